@@ -1,0 +1,39 @@
+// Shared by every kernel: the uniform, the watchdog status, flag bits and integrator codes.
+// Mirrored in Rust by `GpuParams`, `GpuStatus` and `GpuExternalForce` (src/params.rs); a test
+// compares the layouts.
+
+struct Params {
+    dims: vec4<u32>,               // nx, ny, nz, particle count
+    rest: vec4<f32>,               // rest length per family
+    stiffness_damping: vec4<f32>,  // stiffness per family, axial damping
+    gravity_dt: vec4<f32>,         // gravity, dt
+    wind_drag: vec4<f32>,          // wind velocity, linear drag (1/s)
+    room_min_restitution: vec4<f32>,
+    room_max_friction: vec4<f32>,
+    mode: vec4<u32>,               // integrator code, external force count, -, -
+    limits: vec4<f32>,             // watchdog speed limit, -, -, -
+}
+
+struct Status {
+    clock: u32,                    // steps completed
+    first_bad_step: atomic<u32>,   // u32::MAX while healthy
+    bad_kind: atomic<u32>,         // 1 exploded, 2 non-finite
+    pad: u32,
+}
+
+struct ExternalForce {
+    force: vec3<f32>,
+    index: u32,
+}
+
+const FLAG_ACTIVE: u32 = 1u;
+
+const INTEGRATOR_SEED_VERLET: u32 = 0u;
+const INTEGRATOR_SYMPLECTIC_EULER: u32 = 1u;
+
+const WORKGROUP: u32 = 64u;
+
+// Kernels dispatch a 2D grid of 1D workgroups so that more than 65535 · 64 particles fit.
+fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * WORKGROUP;
+}

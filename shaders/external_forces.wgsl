@@ -1,0 +1,27 @@
+// User forces (dragging) on a few particles, added to the accelerations of the spring pass.
+// One thread per entry; the host lists each particle at most once, so no two threads write
+// the same element.
+//
+// Index safety: `e < count` and the host sizes the list buffer to at least `count` entries;
+// the host rejects particle indices at or above the particle count.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> forces: array<ExternalForce>;
+@group(0) @binding(2) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> flags: array<u32>;
+@group(0) @binding(4) var<storage, read_write> accelerations: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn external_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let e = thread_index(gid, groups);
+    if e >= params.mode.y {
+        return;
+    }
+    let entry = forces[e];
+    let i = entry.index;
+    if (flags[i] & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    let a = accelerations[i].xyz + entry.force * positions[i].w;
+    accelerations[i] = vec4(a, 0.0);
+}

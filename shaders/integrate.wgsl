@@ -1,0 +1,40 @@
+// Advances every particle by one step from the accelerations of the spring pass. The
+// integrator is a uniform switch, so all threads take the same branch.
+//
+// Index safety: `i` is checked against the particle count, the length of every buffer here.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> flags: array<u32>;
+
+@compute @workgroup_size(64)
+fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w {
+        return;
+    }
+    let p = positions[i];
+    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    let dt = params.gravity_dt.w;
+    let a = accelerations[i].xyz;
+    var x = p.xyz;
+    var v = velocities[i].xyz;
+    switch params.mode.x {
+        case INTEGRATOR_SEED_VERLET: {
+            // Not velocity Verlet: both updates use the acceleration at the start of the step.
+            x = x + v * dt + 0.5 * a * dt * dt;
+            v = v + a * dt;
+        }
+        case INTEGRATOR_SYMPLECTIC_EULER: {
+            v = v + a * dt;
+            x = x + v * dt;
+        }
+        default: {}
+    }
+    positions[i] = vec4(x, p.w);
+    velocities[i] = vec4(v, 0.0);
+}

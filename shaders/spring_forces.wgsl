@@ -1,0 +1,60 @@
+// Acceleration of every particle from its alive links, gravity and drag, on the state at the
+// start of the step. One thread per particle; each sums its own 24 slots (gather), so nothing
+// is written twice and no atomics are needed.
+//
+// Index safety (the engine may build this module without runtime bounds checks): `i` is
+// checked against the particle count, which is the length of every per-particle buffer; a
+// neighbour index is formed only from coordinates that `lattice_contains` accepted, so it is
+// below nx·ny·nz as well; `k < SLOTS` bounds the table lookups and `slot_family` is < 3.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> velocities: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> masks: array<u32>;
+@group(0) @binding(4) var<storage, read> flags: array<u32>;
+@group(0) @binding(5) var<storage, read_write> accelerations: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w {
+        return;
+    }
+    let p = positions[i];
+    let inv_mass = p.w;
+    if (flags[i] & FLAG_ACTIVE) == 0u || inv_mass == 0.0 {
+        accelerations[i] = vec4(0.0);
+        return;
+    }
+    let dims = params.dims.xyz;
+    let c = lattice_coord(i, dims);
+    let xi = p.xyz;
+    let vi = velocities[i].xyz;
+    let mask = masks[i];
+    var f = vec3(0.0);
+    for (var k = 0u; k < SLOTS; k++) {
+        if ((mask >> k) & 1u) == 0u {
+            continue;
+        }
+        let n = c + OFFSETS[k];
+        if !lattice_contains(n, dims) {
+            continue;
+        }
+        let j = lattice_index(n, dims);
+        if ((masks[j] >> (k ^ 1u)) & 1u) == 0u {
+            continue;
+        }
+        let family = slot_family(k);
+        let d = positions[j].xyz - xi;
+        let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+        let inv_len = select(0.0, 1.0 / len, len > 0.0);
+        let u = d * inv_len;
+        let dv = velocities[j].xyz - vi;
+        let closing = dv.x * u.x + dv.y * u.y + dv.z * u.z;
+        let magnitude = params.stiffness_damping[family] * (len - params.rest[family])
+            + params.stiffness_damping.w * closing;
+        f += magnitude * u;
+    }
+    let a = f * inv_mass + params.gravity_dt.xyz - params.wind_drag.w * (vi - params.wind_drag.xyz);
+    accelerations[i] = vec4(a, 0.0);
+}

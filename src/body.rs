@@ -1,0 +1,415 @@
+//! A deformable body: its lattice (Eq. 1: (x/p+1)(y/p+1)(z/p+1) particles), its material, mass
+//! and pins.
+
+use glam::{IVec3, Vec3};
+use serde::Deserialize;
+
+use crate::error::Error;
+use crate::lattice::{Family, Lattice};
+
+/// Spring stiffness per family, in N/m.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stiffness {
+    /// Axis neighbours.
+    pub structural: f32,
+    /// Face diagonals.
+    pub shear: f32,
+    /// Second neighbours along the axes.
+    pub bend: f32,
+}
+
+impl Stiffness {
+    /// Stiffness of one family.
+    pub fn of(&self, family: Family) -> f32 {
+        match family {
+            Family::Structural => self.structural,
+            Family::Shear => self.shear,
+            Family::Bend => self.bend,
+        }
+    }
+}
+
+/// Spring constants of a body.
+///
+/// The presets are tuned for the default 1 kg particles at spacing around 0.1 m and
+/// dt = 5e-4 s (all three are stable there with both explicit integrators): `rigid` sags under
+/// a millimetre per layer and barely rings, so a cut piece keeps its shape and stays where it
+/// is; `soft` holds its shape but rocks and slides when a cut frees it; `very_soft` slumps
+/// under its own weight, so cut pieces keep neither shape nor position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Material {
+    /// Per-family stiffness in N/m.
+    pub stiffness: Stiffness,
+    /// Axial damping coefficient in N·s/m: force along a link from the relative velocity of
+    /// its ends, the same for all families.
+    pub damping: f32,
+}
+
+impl Material {
+    /// Stiff enough that pieces keep shape and position.
+    pub const fn rigid() -> Self {
+        Self::custom(
+            Stiffness { structural: 1.0e5, shear: 1.0e5, bend: 5.0e4 },
+            40.0,
+        )
+    }
+
+    /// The cube-drop material: keeps its shape, moves freely.
+    pub const fn soft() -> Self {
+        Self::custom(
+            Stiffness { structural: 2.0e4, shear: 2.0e4, bend: 1.0e4 },
+            10.0,
+        )
+    }
+
+    /// Slumps under its own weight.
+    pub const fn very_soft() -> Self {
+        Self::custom(
+            Stiffness { structural: 1.5e3, shear: 1.0e3, bend: 2.0e2 },
+            2.0,
+        )
+    }
+
+    /// Any stiffness and damping.
+    pub const fn custom(stiffness: Stiffness, damping: f32) -> Self {
+        Self { stiffness, damping }
+    }
+
+    /// A preset by its scene-file name: `rigid`, `soft`, `very-soft`.
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "rigid" => Some(Self::rigid()),
+            "soft" => Some(Self::soft()),
+            "very-soft" | "very_soft" => Some(Self::very_soft()),
+            _ => None,
+        }
+    }
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self::soft()
+    }
+}
+
+/// How the mass of a body is given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Mass {
+    /// Every particle has this mass, in kg.
+    PerParticle(f32),
+    /// The body's mass in kg, spread evenly over its particles.
+    Total(f32),
+}
+
+/// A face of the lattice, for pinning a whole layer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Face {
+    /// Lowest x layer.
+    MinX,
+    /// Highest x layer.
+    MaxX,
+    /// Lowest y layer (the bottom).
+    MinY,
+    /// Highest y layer (the top).
+    MaxY,
+    /// Lowest z layer.
+    MinZ,
+    /// Highest z layer.
+    MaxZ,
+}
+
+impl Face {
+    /// A face by its scene-file name: `top`, `bottom`, `-x`, `+x`, `-y`, `+y`, `-z`, `+z`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "-x" => Face::MinX,
+            "+x" => Face::MaxX,
+            "-y" | "bottom" => Face::MinY,
+            "+y" | "top" => Face::MaxY,
+            "-z" => Face::MinZ,
+            "+z" => Face::MaxZ,
+            _ => return None,
+        })
+    }
+}
+
+/// Particles held in place (inverse mass 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pin {
+    /// One particle, by lattice coordinates.
+    Particle([u32; 3]),
+    /// A whole face layer.
+    Face(Face),
+}
+
+/// Description of one cuboid body. Build with [`BodyDesc::cuboid`] and the `with_*` methods.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyDesc {
+    /// Name shown in the UI and in messages.
+    pub name: String,
+    /// Extents in metres (x, y, z); y is up.
+    pub size: Vec3,
+    /// Lattice spacing p in metres.
+    pub spacing: f32,
+    /// Position of the lattice's minimum corner (its first particle).
+    pub origin: Vec3,
+    /// Particle masses.
+    pub mass: Mass,
+    /// Stiffness and damping.
+    pub material: Material,
+    /// Initial velocity of every particle.
+    pub velocity: Vec3,
+    /// Pinned particles.
+    pub pinned: Vec<Pin>,
+}
+
+/// Relative tolerance for a size to count as a whole multiple of the spacing.
+const MULTIPLE_TOLERANCE: f32 = 1e-6;
+
+impl BodyDesc {
+    /// A cuboid of `size` metres with lattice spacing `spacing`, at the origin, 1 kg per
+    /// particle, soft material. Each extent must be a whole multiple of the spacing.
+    pub fn cuboid(size: [f32; 3], spacing: f32) -> Result<Self, Error> {
+        let body = Self {
+            name: "body".into(),
+            size: Vec3::from_array(size),
+            spacing,
+            origin: Vec3::ZERO,
+            mass: Mass::PerParticle(1.0),
+            material: Material::default(),
+            velocity: Vec3::ZERO,
+            pinned: Vec::new(),
+        };
+        body.lattice_in("body")?;
+        Ok(body)
+    }
+
+    /// Sets the position of the minimum corner.
+    pub fn with_origin(mut self, origin: Vec3) -> Self {
+        self.origin = origin;
+        self
+    }
+
+    /// Sets the material.
+    pub fn with_material(mut self, material: Material) -> Self {
+        self.material = material;
+        self
+    }
+
+    /// Sets the mass.
+    pub fn with_mass(mut self, mass: Mass) -> Self {
+        self.mass = mass;
+        self
+    }
+
+    /// Sets the initial velocity.
+    pub fn with_velocity(mut self, velocity: Vec3) -> Self {
+        self.velocity = velocity;
+        self
+    }
+
+    /// Adds a pin.
+    pub fn with_pin(mut self, pin: Pin) -> Self {
+        self.pinned.push(pin);
+        self
+    }
+
+    /// Sets the name.
+    pub fn with_name(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
+    /// The lattice (Eq. 1), or an error naming the field under `path` (e.g. `body[0]`).
+    pub fn lattice(&self) -> Result<Lattice, Error> {
+        self.lattice_in("body")
+    }
+
+    /// Number of particles, (x/p+1)(y/p+1)(z/p+1).
+    pub fn particle_count(&self) -> Result<u64, Error> {
+        Ok(self.lattice()?.dims.iter().map(|&d| d as u64).product())
+    }
+
+    pub(crate) fn lattice_in(&self, path: &str) -> Result<Lattice, Error> {
+        let p = self.spacing;
+        if !(p.is_finite() && p > 0.0) {
+            return Err(Error::field(
+                format!("{path}.spacing"),
+                format!("must be a positive finite length in metres, got {p}"),
+            ));
+        }
+        let mut dims = [0u32; 3];
+        for (axis, name) in ["x", "y", "z"].iter().enumerate() {
+            let s = self.size[axis];
+            let field = format!("{path}.size.{name}");
+            if !(s.is_finite() && s >= 0.0) {
+                return Err(Error::field(
+                    field,
+                    format!("must be a finite extent >= 0 in metres, got {s}"),
+                ));
+            }
+            let cells = s as f64 / p as f64;
+            let whole = cells.round();
+            if (cells - whole).abs() * p as f64 > MULTIPLE_TOLERANCE as f64 * (s as f64).max(p as f64) {
+                let (lo, hi) = (cells.floor() * p as f64, cells.ceil() * p as f64);
+                return Err(Error::field(
+                    field,
+                    format!(
+                        "= {s} is not a whole multiple of the spacing {p}; the nearest valid \
+                         sizes are {lo:.6} and {hi:.6}"
+                    ),
+                ));
+            }
+            if whole + 1.0 > u32::MAX as f64 {
+                return Err(Error::TooLarge {
+                    particles: u64::MAX,
+                    message: format!("`{field}` gives more than 2^32 particles per axis"),
+                });
+            }
+            dims[axis] = whole as u32 + 1;
+        }
+        let total: u128 = dims.iter().map(|&d| d as u128).product();
+        if total > u32::MAX as u128 / 2 {
+            return Err(Error::TooLarge {
+                particles: total.min(u64::MAX as u128) as u64,
+                message: format!(
+                    "particle indices are 32-bit; increase `{path}.spacing` or reduce `{path}.size`"
+                ),
+            });
+        }
+        Ok(Lattice { dims })
+    }
+
+    /// Checks mass, material and velocity; `path` prefixes field names in errors.
+    pub(crate) fn validate(&self, path: &str) -> Result<Lattice, Error> {
+        let lattice = self.lattice_in(path)?;
+        let positive = |v: f32, field: &str, what: &str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::field(format!("{path}.{field}"), format!("must be {what}, got {v}")))
+            }
+        };
+        match self.mass {
+            Mass::PerParticle(m) => positive(m, "mass", "a positive mass in kg")?,
+            Mass::Total(m) => positive(m, "total_mass", "a positive mass in kg")?,
+        }
+        let s = self.material.stiffness;
+        for (v, name) in [(s.structural, "structural"), (s.shear, "shear"), (s.bend, "bend")] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::field(
+                    format!("{path}.stiffness.{name}"),
+                    format!("must be a finite stiffness >= 0 in N/m, got {v}"),
+                ));
+            }
+        }
+        let c = self.material.damping;
+        if !(c.is_finite() && c >= 0.0) {
+            return Err(Error::field(
+                format!("{path}.damping"),
+                format!("must be a finite damping >= 0 in N·s/m, got {c}"),
+            ));
+        }
+        for (v, field) in [(self.origin, "origin"), (self.velocity, "velocity")] {
+            if !v.is_finite() {
+                return Err(Error::field(format!("{path}.{field}"), format!("must be finite, got {v}")));
+            }
+        }
+        for (n, pin) in self.pinned.iter().enumerate() {
+            if let Pin::Particle(c) = pin {
+                if (0..3).any(|a| c[a] >= lattice.dims[a]) {
+                    return Err(Error::field(
+                        format!("{path}.pinned[{n}]"),
+                        format!(
+                            "{c:?} is outside the lattice, whose coordinates run to {:?}",
+                            lattice.dims.map(|d| d - 1)
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(lattice)
+    }
+
+    /// Mass of each particle in kg.
+    pub fn particle_mass(&self, lattice: &Lattice) -> f32 {
+        match self.mass {
+            Mass::PerParticle(m) => m,
+            Mass::Total(m) => m / lattice.len() as f32,
+        }
+    }
+
+    /// Initial position of particle `i`.
+    pub fn rest_position(&self, lattice: &Lattice, i: usize) -> Vec3 {
+        self.origin + lattice.coord(i).as_vec3() * self.spacing
+    }
+
+    /// Whether particle `i` is pinned.
+    pub fn is_pinned(&self, lattice: &Lattice, i: usize) -> bool {
+        let c = lattice.coord(i);
+        let top = IVec3::new(lattice.dims[0] as i32, lattice.dims[1] as i32, lattice.dims[2] as i32) - 1;
+        self.pinned.iter().any(|pin| match *pin {
+            Pin::Particle(p) => c == IVec3::new(p[0] as i32, p[1] as i32, p[2] as i32),
+            Pin::Face(Face::MinX) => c.x == 0,
+            Pin::Face(Face::MaxX) => c.x == top.x,
+            Pin::Face(Face::MinY) => c.y == 0,
+            Pin::Face(Face::MaxY) => c.y == top.y,
+            Pin::Face(Face::MinZ) => c.z == 0,
+            Pin::Face(Face::MaxZ) => c.z == top.z,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq1_particle_counts() {
+        for (size, p, n) in [
+            ([0.9, 0.9, 0.9], 0.1, 1000u64),
+            ([1.0, 0.5, 0.25], 0.25, 5 * 3 * 2),
+            ([0.0, 0.0, 0.0], 0.1, 1),
+            ([3.1, 0.0, 0.0], 0.1, 32),
+            ([6.3, 6.3, 6.3], 0.1, 64 * 64 * 64),
+        ] {
+            assert_eq!(BodyDesc::cuboid(size, p).unwrap().particle_count().unwrap(), n, "{size:?} / {p}");
+        }
+    }
+
+    #[test]
+    fn size_off_the_lattice_names_the_two_nearest_sizes() {
+        let err = BodyDesc::cuboid([0.95, 0.9, 0.9], 0.1).unwrap_err().to_string();
+        assert!(err.contains("body.size.x"), "{err}");
+        assert!(err.contains("0.900000") && err.contains("1.000000"), "{err}");
+    }
+
+    #[test]
+    fn bad_spacing_is_rejected() {
+        for p in [0.0, -0.1, f32::NAN, f32::INFINITY] {
+            let err = BodyDesc::cuboid([1.0; 3], p).unwrap_err();
+            assert!(matches!(&err, Error::InvalidField { field, .. } if field == "body.spacing"), "{err}");
+        }
+    }
+
+    #[test]
+    fn a_lattice_beyond_32_bit_indices_is_too_large() {
+        let err = BodyDesc::cuboid([2000.0; 3], 1.0).unwrap_err();
+        assert!(matches!(err, Error::TooLarge { .. }), "{err}");
+    }
+
+    #[test]
+    fn total_mass_spreads_over_particles() {
+        let b = BodyDesc::cuboid([1.0, 0.0, 0.0], 0.5).unwrap().with_mass(Mass::Total(6.0));
+        assert_eq!(b.particle_mass(&b.lattice().unwrap()), 2.0);
+    }
+
+    #[test]
+    fn faces_pin_whole_layers() {
+        let b = BodyDesc::cuboid([0.2, 0.3, 0.1], 0.1).unwrap().with_pin(Pin::Face(Face::MaxY));
+        let l = b.lattice().unwrap();
+        let pinned = (0..l.len()).filter(|&i| b.is_pinned(&l, i)).count();
+        assert_eq!(pinned, 3 * 2);
+    }
+}

@@ -1,0 +1,93 @@
+//! CPU twin of `shaders/collide_walls.wgsl`: puts particles that left the room back on the
+//! wall and applies the wall impulse (restitution on the normal velocity, Coulomb friction on
+//! the tangential), then checks the state for divergence (the watchdog).
+
+use rayon::prelude::*;
+
+use crate::params::GpuParams;
+use crate::state::{State, flags};
+
+use super::integrate::CHUNK;
+
+/// What the watchdog saw: 0 healthy, 1 a speed over the limit, 2 a non-finite value.
+pub(crate) type Verdict = u32;
+
+pub(crate) const EXPLODED: Verdict = 1;
+pub(crate) const NON_FINITE: Verdict = 2;
+
+pub(crate) fn collide_walls(p: &GpuParams, s: &mut State) -> Verdict {
+    let lo = &p.room_min_restitution;
+    let hi = &p.room_max_friction;
+    let (e, mu) = (lo[3], hi[3]);
+    let v_limit = p.limits[0];
+    let State { pos, vel, inv_mass, flags: f, .. } = s;
+    let [px, py, pz] = pos;
+    let [vx, vy, vz] = vel;
+    px.par_chunks_mut(CHUNK)
+        .zip(py.par_chunks_mut(CHUNK))
+        .zip(pz.par_chunks_mut(CHUNK))
+        .zip(vx.par_chunks_mut(CHUNK))
+        .zip(vy.par_chunks_mut(CHUNK))
+        .zip(vz.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(c, (((((px, py), pz), vx), vy), vz))| {
+            let base = c * CHUNK;
+            let mut verdict = 0;
+            for t in 0..px.len() {
+                let i = base + t;
+                if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 {
+                    continue;
+                }
+                let mut x = [px[t], py[t], pz[t]];
+                let mut v = [vx[t], vy[t], vz[t]];
+                for axis in 0..3 {
+                    if x[axis] < lo[axis] {
+                        x[axis] = lo[axis];
+                        if v[axis] < 0.0 {
+                            wall_impulse(&mut v, axis, e, mu);
+                        }
+                    }
+                    if x[axis] > hi[axis] {
+                        x[axis] = hi[axis];
+                        if v[axis] > 0.0 {
+                            wall_impulse(&mut v, axis, e, mu);
+                        }
+                    }
+                }
+                [px[t], py[t], pz[t]] = x;
+                [vx[t], vy[t], vz[t]] = v;
+                verdict = verdict.max(watchdog(x, v, v_limit));
+            }
+            verdict
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// Reflects the normal velocity (the component on `axis`, pointing out of the room) scaled by
+/// the restitution `e`, and takes μ times the normal impulse (1 + e)·|vn| off the tangential
+/// speed, never reversing it.
+#[inline(always)]
+fn wall_impulse(v: &mut [f32; 3], axis: usize, e: f32, mu: f32) {
+    let vn = v[axis];
+    v[axis] = -e * vn;
+    let (t1, t2) = ((axis + 1) % 3, (axis + 2) % 3);
+    let vt = (v[t1] * v[t1] + v[t2] * v[t2]).sqrt();
+    if vt > 0.0 {
+        let scale = (1.0 - mu * (1.0 + e) * vn.abs() / vt).max(0.0);
+        v[t1] *= scale;
+        v[t2] *= scale;
+    }
+}
+
+#[inline(always)]
+fn watchdog(x: [f32; 3], v: [f32; 3], v_limit: f32) -> Verdict {
+    let finite = x.iter().chain(v.iter()).all(|c| c.is_finite());
+    if !finite {
+        NON_FINITE
+    } else if v[0] * v[0] + v[1] * v[1] + v[2] * v[2] > v_limit * v_limit {
+        EXPLODED
+    } else {
+        0
+    }
+}

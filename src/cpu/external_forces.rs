@@ -1,0 +1,20 @@
+//! CPU twin of `shaders/external_forces.wgsl`: user forces (dragging) on a few particles,
+//! added after the spring pass. The list holds each particle at most once.
+
+use crate::params::GpuExternalForce;
+use crate::state::{State, flags};
+
+use super::spring_forces::Accelerations;
+
+pub(crate) fn external_forces(forces: &[GpuExternalForce], s: &State, acc: &mut Accelerations) {
+    for f in forces {
+        let i = f.index as usize;
+        let im = s.inv_mass[i];
+        if s.flags[i] & flags::ACTIVE == 0 {
+            continue;
+        }
+        for a in 0..3 {
+            acc[a][i] += f.force[a] * im;
+        }
+    }
+}

@@ -1,0 +1,75 @@
+//! Errors are values: every way a scene, a parameter or the device can be wrong has a variant
+//! whose message names the field and the fix.
+
+/// Everything that can go wrong when building or stepping a simulation.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A scene file could not be read from disk.
+    #[error("cannot read scene file `{path}`: {source}")]
+    Io {
+        /// The path that was asked for.
+        path: String,
+        /// What the operating system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The TOML did not parse, or a field is unknown or has the wrong type. The message carries
+    /// the line, column and field from the parser.
+    #[error("scene file is not valid: {0}")]
+    Toml(#[from] toml::de::Error),
+    /// A value is outside what it may be; `field` is its path in the scene, e.g. `body[0].spacing`.
+    #[error("`{field}` {message}")]
+    InvalidField {
+        /// Dotted path of the offending field.
+        field: String,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+    /// The lattice does not fit the engine or the device.
+    #[error("lattice of {particles} particles is too large: {message}")]
+    TooLarge {
+        /// Particles the scene asked for.
+        particles: u64,
+        /// Which limit it hits and how to get under it.
+        message: String,
+    },
+    /// The state became non-finite or exploded; the time step is too large for the stiffness.
+    #[error(
+        "simulation diverged at step {step} (dt = {dt:e} s): {reason}; try dt <= {suggested_dt:e} s"
+    )]
+    Diverged {
+        /// The step (counted from the start of the simulation, 1-based) that first went wrong.
+        step: u64,
+        /// The time step in use.
+        dt: f32,
+        /// A time step that the stability estimate says is safe.
+        suggested_dt: f32,
+        /// What was seen: non-finite value or a speed above the limit.
+        reason: String,
+    },
+    /// `Backend::Gpu` was asked for but no adapter could be opened.
+    #[error("no GPU adapter: {0}")]
+    NoAdapter(String),
+    /// The GPU device reported an error (out of memory, lost device, validation).
+    #[error("GPU error: {0}")]
+    Gpu(String),
+    /// A particle index outside the lattice was passed to an API call.
+    #[error("particle {index} does not exist (the simulation has {count} particles)")]
+    NoSuchParticle {
+        /// The index passed.
+        index: u32,
+        /// How many particles exist.
+        count: u32,
+    },
+}
+
+impl Error {
+    /// Shorthand for [`Error::InvalidField`].
+    pub(crate) fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::InvalidField {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}

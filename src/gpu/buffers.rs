@@ -1,0 +1,118 @@
+//! The GPU state: struct-of-arrays storage buffers, the uniform, the watchdog status and the
+//! external-force list, plus readback.
+
+use wgpu::util::DeviceExt;
+
+use crate::error::Error;
+use crate::params::{GpuExternalForce, GpuParams, GpuStatus};
+use crate::state::State;
+
+/// Bytes of GPU memory per particle held by [`StateBuffers`]: position + inverse mass (16),
+/// velocity (16), acceleration (16), alive mask (4), flags (4).
+pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 4;
+
+/// Storage buffers of every per-particle field, each exactly `particles` elements long (the
+/// kernels' index-safety argument relies on it).
+#[derive(Debug)]
+pub(crate) struct StateBuffers {
+    pub(crate) particles: u32,
+    pub(crate) params: wgpu::Buffer,
+    pub(crate) positions: wgpu::Buffer,
+    pub(crate) velocities: wgpu::Buffer,
+    pub(crate) accelerations: wgpu::Buffer,
+    pub(crate) masks: wgpu::Buffer,
+    pub(crate) flags: wgpu::Buffer,
+    pub(crate) status: wgpu::Buffer,
+    /// Grows when more particles are forced at once than it holds.
+    pub(crate) external: wgpu::Buffer,
+    pub(crate) external_capacity: u32,
+}
+
+const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
+    .union(wgpu::BufferUsages::COPY_SRC)
+    .union(wgpu::BufferUsages::COPY_DST);
+
+impl StateBuffers {
+    /// Uploads `state`; fails with [`Error::TooLarge`] when a buffer would exceed the device's
+    /// limits.
+    pub(crate) fn new(device: &wgpu::Device, params: &GpuParams, state: &State) -> Result<Self, Error> {
+        let n = state.len() as u64;
+        let limits = device.limits();
+        let largest = n * 16;
+        let cap = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+        if largest > cap {
+            return Err(Error::TooLarge {
+                particles: n,
+                message: format!(
+                    "a per-particle buffer would take {largest} bytes, over this device's limit of {cap} \
+                     ({} particles at most); increase the spacing or use the CPU backend",
+                    cap / 16
+                ),
+            });
+        }
+        let init = |label: &str, contents: &[u8], usage| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+        };
+        let external_capacity = 16;
+        let external = vec![GpuExternalForce { force: [0.0; 3], index: 0 }; external_capacity as usize];
+        Ok(Self {
+            particles: n as u32,
+            params: init("params", bytemuck::bytes_of(params), wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST),
+            positions: init("positions", bytemuck::cast_slice(&state.positions_vec4()), STORAGE),
+            velocities: init("velocities", bytemuck::cast_slice(&state.velocities_vec4()), STORAGE),
+            accelerations: init("accelerations", &vec![0u8; (n * 16) as usize], STORAGE),
+            masks: init("masks", bytemuck::cast_slice(&state.masks), STORAGE),
+            flags: init("flags", bytemuck::cast_slice(&state.flags), STORAGE),
+            status: init("status", bytemuck::bytes_of(&GpuStatus::HEALTHY), STORAGE),
+            external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
+            external_capacity,
+        })
+    }
+
+    /// Replaces the external-force list; returns true when the buffer was reallocated (and
+    /// bind groups over it must be rebuilt).
+    pub(crate) fn set_external(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, forces: &[GpuExternalForce]) -> bool {
+        let grown = forces.len() as u32 > self.external_capacity;
+        if grown {
+            self.external_capacity = (forces.len() as u32).next_power_of_two();
+            self.external = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("external forces"),
+                size: self.external_capacity as u64 * std::mem::size_of::<GpuExternalForce>() as u64,
+                usage: STORAGE,
+                mapped_at_creation: false,
+            });
+        }
+        if !forces.is_empty() {
+            queue.write_buffer(&self.external, 0, bytemuck::cast_slice(forces));
+        }
+        grown
+    }
+}
+
+/// Copies `buffer` back to the host. Blocks until the GPU is done.
+pub(crate) fn read_back<T: bytemuck::Pod>(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer) -> Result<Vec<T>, Error> {
+    let size = buffer.size();
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+    encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+    queue.submit([encoder.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    staging.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+    rx.recv()
+        .map_err(|_| Error::Gpu("readback callback never ran".into()))?
+        .map_err(|e| Error::Gpu(format!("mapping a readback buffer: {e}")))?;
+    let data = {
+        let view = staging.get_mapped_range(..).map_err(|e| Error::Gpu(format!("reading a mapped buffer: {e}")))?;
+        bytemuck::cast_slice(&view).to_vec()
+    };
+    staging.unmap();
+    Ok(data)
+}

@@ -1,0 +1,145 @@
+//! One struct per kernel: its pipeline and bind group layout. Buffers live in
+//! [`super::buffers`], the order of passes in [`super::step`].
+
+use crate::shaders::{self, KernelSource};
+
+/// Threads per workgroup (`WORKGROUP` in `shaders/common/params.wgsl`). 64 beat 256 on
+/// lavapipe for the spring kernel.
+pub(crate) const WORKGROUP: u32 = 64;
+
+/// Largest workgroup count per dimension that every device accepts.
+const MAX_GROUPS_PER_DIM: u32 = 65535;
+
+/// How a binding is used by a kernel.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Binding {
+    Uniform,
+    Read,
+    ReadWrite,
+}
+
+/// A compute pipeline with its bind group layout.
+#[derive(Debug)]
+pub(crate) struct ComputeKernel {
+    pub(crate) name: &'static str,
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+impl ComputeKernel {
+    /// Builds the kernel. With `checked == false` the module is built without wgpu's injected
+    /// bounds checks; every kernel file states why its indices are in range by construction.
+    pub(crate) fn new(device: &wgpu::Device, kernel: KernelSource, bindings: &[Binding], checked: bool) -> Self {
+        let desc = wgpu::ShaderModuleDescriptor {
+            label: Some(kernel.name),
+            source: wgpu::ShaderSource::Wgsl(kernel.source.into()),
+        };
+        let module = if checked {
+            device.create_shader_module(desc)
+        } else {
+            // SAFETY: each kernel guards its thread index against the particle count (the
+            // length of every per-particle buffer, which `StateBuffers::new` guarantees),
+            // forms neighbour indices only from coordinates inside the lattice, and bounds its
+            // loops by constants; the index-safety note at the top of each WGSL file spells
+            // this out. The checked build runs the same tests.
+            unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
+        };
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+            .iter()
+            .enumerate()
+            .map(|(n, b)| wgpu::BindGroupLayoutEntry {
+                binding: n as u32,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer {
+                    ty: match b {
+                        Binding::Uniform => wgpu::BufferBindingType::Uniform,
+                        Binding::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                        Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                    },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            })
+            .collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(kernel.name),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(kernel.name),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(kernel.name),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some(kernel.name),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        Self { name: kernel.name, pipeline, layout }
+    }
+
+    /// A bind group over `buffers`, in binding order.
+    pub(crate) fn bind(&self, device: &wgpu::Device, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
+            .collect();
+        device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(self.name), layout: &self.layout, entries: &entries })
+    }
+
+    /// Records a dispatch of at least `threads` threads.
+    pub(crate) fn record(&self, pass: &mut wgpu::ComputePass<'_>, bind_group: &wgpu::BindGroup, threads: u32) {
+        let groups = threads.div_ceil(WORKGROUP).max(1);
+        let (x, y) = if groups <= MAX_GROUPS_PER_DIM { (groups, 1) } else { (MAX_GROUPS_PER_DIM, groups.div_ceil(MAX_GROUPS_PER_DIM)) };
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, bind_group, &[]);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+}
+
+/// Every kernel of a step.
+#[derive(Debug)]
+pub(crate) struct Kernels {
+    pub(crate) advance_clock: ComputeKernel,
+    pub(crate) spring_forces: ComputeKernel,
+    pub(crate) external_forces: ComputeKernel,
+    pub(crate) integrate: ComputeKernel,
+    pub(crate) collide_walls: ComputeKernel,
+}
+
+impl Kernels {
+    pub(crate) fn new(device: &wgpu::Device, checked: bool) -> Self {
+        use Binding::*;
+        Self {
+            advance_clock: ComputeKernel::new(device, shaders::ADVANCE_CLOCK, &[ReadWrite], checked),
+            // params, positions, velocities, masks, flags, accelerations
+            spring_forces: ComputeKernel::new(
+                device,
+                shaders::SPRING_FORCES,
+                &[Uniform, Read, Read, Read, Read, ReadWrite],
+                checked,
+            ),
+            // params, forces, positions, flags, accelerations
+            external_forces: ComputeKernel::new(
+                device,
+                shaders::EXTERNAL_FORCES,
+                &[Uniform, Read, Read, Read, ReadWrite],
+                checked,
+            ),
+            // params, positions, velocities, accelerations, flags
+            integrate: ComputeKernel::new(device, shaders::INTEGRATE, &[Uniform, ReadWrite, ReadWrite, Read, Read], checked),
+            // params, positions, velocities, flags, status
+            collide_walls: ComputeKernel::new(
+                device,
+                shaders::COLLIDE_WALLS,
+                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
+                checked,
+            ),
+        }
+    }
+}

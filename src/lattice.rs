@@ -1,0 +1,255 @@
+//! The regular particle lattice and its 24 link slots.
+//!
+//! Particle `i` sits at lattice coordinates `(x, y, z)` with `i = x + nx·(y + ny·z)`. Its links
+//! are not stored as a list: slot `k` always points at the neighbour `(x, y, z) + OFFSETS[k]`, so
+//! the only topology in memory is one 32-bit alive mask per particle. Slots come in opposite
+//! pairs `(2m, 2m + 1)`, so the slot a neighbour uses to point back is `k ^ 1`. The same tables
+//! are written out in `shaders/common/lattice.wgsl`; a test keeps the two equal.
+
+use glam::IVec3;
+
+/// The three spring families, each with its own rest length and stiffness.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Family {
+    /// The 6 axis neighbours, rest length p.
+    Structural = 0,
+    /// The 12 face diagonals, rest length p·√2.
+    Shear = 1,
+    /// The 6 second neighbours along the axes, rest length 2p.
+    Bend = 2,
+}
+
+impl Family {
+    /// All families, in the order of their index.
+    pub const ALL: [Family; 3] = [Family::Structural, Family::Shear, Family::Bend];
+
+    /// Rest length of a link of this family on a lattice of spacing `p`.
+    pub fn rest_length(self, p: f32) -> f32 {
+        match self {
+            Family::Structural => p,
+            Family::Shear => p * std::f32::consts::SQRT_2,
+            Family::Bend => 2.0 * p,
+        }
+    }
+}
+
+/// Number of link slots per particle.
+pub const SLOTS: usize = 24;
+
+/// Neighbour offset of each slot, in lattice units. Opposite slots are adjacent (`k ^ 1`).
+pub const OFFSETS: [[i32; 3]; SLOTS] = [
+    // structural
+    [1, 0, 0],
+    [-1, 0, 0],
+    [0, 1, 0],
+    [0, -1, 0],
+    [0, 0, 1],
+    [0, 0, -1],
+    // shear: face diagonals of the xy, xz and yz planes
+    [1, 1, 0],
+    [-1, -1, 0],
+    [1, -1, 0],
+    [-1, 1, 0],
+    [1, 0, 1],
+    [-1, 0, -1],
+    [1, 0, -1],
+    [-1, 0, 1],
+    [0, 1, 1],
+    [0, -1, -1],
+    [0, 1, -1],
+    [0, -1, 1],
+    // bend
+    [2, 0, 0],
+    [-2, 0, 0],
+    [0, 2, 0],
+    [0, -2, 0],
+    [0, 0, 2],
+    [0, 0, -2],
+];
+
+/// Family of slot `k`.
+pub const fn family(k: usize) -> Family {
+    match k {
+        0..6 => Family::Structural,
+        6..18 => Family::Shear,
+        _ => Family::Bend,
+    }
+}
+
+/// The slot a neighbour uses to point back along the same link.
+pub const fn opposite(k: usize) -> usize {
+    k ^ 1
+}
+
+/// Mask with every slot bit set.
+pub const ALL_SLOTS: u32 = (1 << SLOTS) - 1;
+
+/// Dimensions of a lattice, in particles per axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Lattice {
+    /// Particles along x, y and z.
+    pub dims: [u32; 3],
+}
+
+impl Lattice {
+    /// Total particle count, nx·ny·nz.
+    pub fn len(&self) -> usize {
+        self.dims.iter().map(|&d| d as usize).product()
+    }
+
+    /// True when the lattice has no particles (never for a valid body).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Linear index of lattice coordinates known to be inside.
+    pub fn index(&self, c: IVec3) -> usize {
+        let [nx, ny, _] = self.dims;
+        c.x as usize + nx as usize * (c.y as usize + ny as usize * c.z as usize)
+    }
+
+    /// Lattice coordinates of particle `i`.
+    pub fn coord(&self, i: usize) -> IVec3 {
+        let [nx, ny, _] = self.dims;
+        let (nx, ny) = (nx as usize, ny as usize);
+        IVec3::new((i % nx) as i32, ((i / nx) % ny) as i32, (i / (nx * ny)) as i32)
+    }
+
+    /// Whether lattice coordinates lie inside the lattice.
+    pub fn contains(&self, c: IVec3) -> bool {
+        let d = IVec3::new(self.dims[0] as i32, self.dims[1] as i32, self.dims[2] as i32);
+        c.cmpge(IVec3::ZERO).all() && c.cmplt(d).all()
+    }
+
+    /// Index of the neighbour of `i` in slot `k`, if it lies inside the lattice.
+    pub fn neighbour(&self, i: usize, k: usize) -> Option<usize> {
+        let n = self.coord(i) + IVec3::from_array(OFFSETS[k]);
+        self.contains(n).then(|| self.index(n))
+    }
+
+    /// Signed difference in linear index between a particle and its neighbour in slot `k`.
+    pub fn index_offset(&self, k: usize) -> isize {
+        let [nx, ny, _] = self.dims;
+        let [dx, dy, dz] = OFFSETS[k];
+        dx as isize + nx as isize * (dy as isize + ny as isize * dz as isize)
+    }
+
+    /// The alive masks of the intact lattice: every slot whose neighbour exists.
+    pub fn full_masks(&self) -> Vec<u32> {
+        (0..self.len())
+            .map(|i| {
+                (0..SLOTS)
+                    .filter(|&k| self.neighbour(i, k).is_some())
+                    .fold(0u32, |m, k| m | (1 << k))
+            })
+            .collect()
+    }
+
+    /// Number of alive springs, each counted once: slot `k` of `i` and slot `k ^ 1` of its
+    /// neighbour both set.
+    pub fn spring_count(&self, masks: &[u32]) -> usize {
+        (0..self.len())
+            .map(|i| {
+                (0..SLOTS)
+                    .step_by(2) // the "positive" slot of each pair, so each link once
+                    .filter(|&k| link_alive(self, masks, i, k).is_some())
+                    .count()
+            })
+            .sum()
+    }
+
+    /// Springs of a full n×n×n cube, from the closed form 3n²(n−1) + 6n(n−1)² + 3n²(n−2).
+    pub fn full_cube_spring_count(n: u64) -> u64 {
+        let bend = if n >= 2 { 3 * n * n * (n - 2) } else { 0 };
+        3 * n * n * (n.saturating_sub(1)) + 6 * n * (n.saturating_sub(1)).pow(2) + bend
+    }
+}
+
+/// The neighbour of `i` in slot `k` when the link between them is alive.
+pub fn link_alive(lattice: &Lattice, masks: &[u32], i: usize, k: usize) -> Option<usize> {
+    if masks[i] & (1 << k) == 0 {
+        return None;
+    }
+    let j = lattice.neighbour(i, k)?;
+    (masks[j] & (1 << opposite(k)) != 0).then_some(j)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slots_pair_with_their_opposites() {
+        for k in 0..SLOTS {
+            let o = opposite(k);
+            let (a, b) = (OFFSETS[k], OFFSETS[o]);
+            assert_eq!([a[0] + b[0], a[1] + b[1], a[2] + b[2]], [0, 0, 0], "slot {k}");
+            assert_eq!(family(k), family(o));
+        }
+    }
+
+    #[test]
+    fn offsets_have_the_length_of_their_family() {
+        let p = 0.25;
+        for (k, off) in OFFSETS.iter().enumerate() {
+            let len = IVec3::from_array(*off).as_vec3().length() * p;
+            assert!((len - family(k).rest_length(p)).abs() < 1e-6, "slot {k}");
+        }
+        let count = |f| (0..SLOTS).filter(|&k| family(k) == f).count();
+        assert_eq!(
+            [count(Family::Structural), count(Family::Shear), count(Family::Bend)],
+            [6, 12, 6]
+        );
+    }
+
+    #[test]
+    fn offsets_are_distinct() {
+        for a in 0..SLOTS {
+            for b in a + 1..SLOTS {
+                assert_ne!(OFFSETS[a], OFFSETS[b]);
+            }
+        }
+    }
+
+    #[test]
+    fn index_and_coord_round_trip() {
+        let l = Lattice { dims: [3, 4, 5] };
+        for i in 0..l.len() {
+            assert_eq!(l.index(l.coord(i)), i);
+        }
+    }
+
+    #[test]
+    fn full_cube_spring_count_matches_brute_force() {
+        for n in 1..=7u32 {
+            let l = Lattice { dims: [n; 3] };
+            let masks = l.full_masks();
+            assert_eq!(
+                l.spring_count(&masks) as u64,
+                Lattice::full_cube_spring_count(n as u64),
+                "n = {n}"
+            );
+        }
+    }
+
+    #[test]
+    fn box_spring_count_matches_per_family_formula() {
+        // For an a×b×c box, links along an axis with step s: (a−s)·b·c etc.
+        let (a, b, c) = (4u64, 3u64, 6u64);
+        let l = Lattice { dims: [a as u32, b as u32, c as u32] };
+        let structural = (a - 1) * b * c + a * (b - 1) * c + a * b * (c - 1);
+        let shear = 2 * ((a - 1) * (b - 1) * c + (a - 1) * b * (c - 1) + a * (b - 1) * (c - 1));
+        let bend = (a - 2) * b * c + a * (b - 2) * c + a * b * (c - 2);
+        assert_eq!(l.spring_count(&l.full_masks()) as u64, structural + shear + bend);
+    }
+
+    #[test]
+    fn cleared_bit_on_one_end_kills_the_link() {
+        let l = Lattice { dims: [3, 1, 1] };
+        let mut masks = l.full_masks();
+        assert_eq!(l.spring_count(&masks), 3); // two structural, one bend
+        masks[0] &= !1; // particle 0 drops its +x link
+        assert_eq!(l.spring_count(&masks), 2);
+        assert!(link_alive(&l, &masks, 1, 1).is_none(), "the other end sees it dead too");
+    }
+}

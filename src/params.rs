@@ -1,0 +1,126 @@
+//! Simulation parameters and the `#[repr(C)]` mirror of the WGSL `Params` uniform.
+
+use serde::Deserialize;
+
+/// Time integration scheme. Each is a GPU kernel branch in `shaders/integrate.wgsl` with a CPU
+/// twin in `src/cpu/integrate.rs`; adding one means a new variant, a new arm in both, and a
+/// new name here.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum Integrator {
+    /// The seed engine's scheme: x ← x + v·dt + ½a·dt², v ← v + a·dt, with `a` taken from the
+    /// state at the start of the step for both updates. This is *not* velocity Verlet (which
+    /// averages the old and new accelerations): the position update is second-order, but the
+    /// velocity update is explicit Euler, so without damping it gains energy at every dt.
+    /// Free fall is integrated exactly. One force evaluation per step.
+    SeedVerlet,
+    /// Semi-implicit (symplectic) Euler: v ← v + a·dt, then x ← x + v·dt with the new v.
+    /// First order, bounded energy error, stable for dt < 2/ω_max when undamped. One force
+    /// evaluation per step.
+    SymplecticEuler,
+}
+
+impl Integrator {
+    /// Every integrator, in a stable order (CLI listings, studies).
+    pub const ALL: [Integrator; 2] = [Integrator::SeedVerlet, Integrator::SymplecticEuler];
+
+    /// The kebab-case name used in scene files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::SeedVerlet => "seed-verlet",
+            Integrator::SymplecticEuler => "symplectic-euler",
+        }
+    }
+
+    /// Parses a kebab-case name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|i| i.name() == name)
+    }
+
+    /// The code the kernels switch on (`INTEGRATOR_*` in `shaders/common/params.wgsl`).
+    pub(crate) fn code(self) -> u32 {
+        match self {
+            Integrator::SeedVerlet => 0,
+            Integrator::SymplecticEuler => 1,
+        }
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// How time advances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimParams {
+    /// Length of one integration step in seconds.
+    pub dt: f32,
+    /// Integration steps per displayed frame (the app and `render` advance this many steps per
+    /// frame); [`crate::Simulation::step`] counts integration steps.
+    pub substeps: u32,
+    /// The scheme.
+    pub integrator: Integrator,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self { dt: 5e-4, substeps: 10, integrator: Integrator::SeedVerlet }
+    }
+}
+
+/// Mirrors `struct Params` in `shaders/common/params.wgsl`: one uniform for every kernel.
+/// Vectors are `vec4` so the std140-like uniform layout needs no hidden padding.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuParams {
+    /// nx, ny, nz, particle count.
+    pub dims: [u32; 4],
+    /// Rest length per family (structural, shear, bend), unused.
+    pub rest: [f32; 4],
+    /// Stiffness per family, then the axial damping coefficient.
+    pub stiffness_damping: [f32; 4],
+    /// Gravity (xyz), then dt.
+    pub gravity_dt: [f32; 4],
+    /// Wind velocity (xyz), then the linear drag coefficient.
+    pub wind_drag: [f32; 4],
+    /// Room minimum corner (xyz), then restitution.
+    pub room_min_restitution: [f32; 4],
+    /// Room maximum corner (xyz), then friction.
+    pub room_max_friction: [f32; 4],
+    /// Integrator code, number of external forces, unused, unused.
+    pub mode: [u32; 4],
+    /// Speed above which the watchdog calls the state exploded, then unused.
+    pub limits: [f32; 4],
+}
+
+/// Mirrors `struct Status` in `shaders/common/params.wgsl`: the watchdog's findings.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuStatus {
+    /// Steps completed since the simulation began.
+    pub clock: u32,
+    /// First step (1-based) at which a particle went bad, `u32::MAX` while all is well.
+    pub first_bad_step: u32,
+    /// 1 for a speed over the limit, 2 for a non-finite value (the larger wins).
+    pub bad_kind: u32,
+    /// Padding.
+    pub pad: u32,
+}
+
+impl GpuStatus {
+    /// Status of a fresh simulation.
+    pub(crate) const HEALTHY: Self = Self { clock: 0, first_bad_step: u32::MAX, bad_kind: 0, pad: 0 };
+}
+
+/// Mirrors `struct ExternalForce` in `shaders/common/params.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuExternalForce {
+    /// Force in newtons.
+    pub force: [f32; 3],
+    /// The particle it acts on.
+    pub index: u32,
+}

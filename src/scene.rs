@@ -1,0 +1,375 @@
+//! A scene: the room, the forces, the time stepping and the bodies, loadable from TOML.
+
+use std::path::Path;
+
+use glam::Vec3;
+use serde::Deserialize;
+
+use crate::body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
+use crate::error::Error;
+use crate::params::{Integrator, SimParams};
+use crate::simulation::Backend;
+
+/// The axis-aligned box the bodies live in. Its walls respond with impulses: restitution on
+/// the normal velocity, Coulomb friction on the tangential.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Room {
+    /// Minimum corner; y = min.y is the floor.
+    pub min: Vec3,
+    /// Maximum corner.
+    pub max: Vec3,
+    /// Fraction of the normal speed kept after a wall hit, in [0, 1].
+    pub restitution: f32,
+    /// Coulomb friction coefficient μ ≥ 0.
+    pub friction: f32,
+}
+
+impl Default for Room {
+    fn default() -> Self {
+        Self { min: Vec3::ZERO, max: Vec3::splat(4.0), restitution: 0.5, friction: 0.0 }
+    }
+}
+
+/// Body forces acting on every particle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Forces {
+    /// Gravitational acceleration in m/s².
+    pub gravity: Vec3,
+    /// Velocity of the air in m/s; the drag pulls particles towards it, so wind acts only
+    /// through `drag`.
+    pub wind: Vec3,
+    /// Linear air drag in 1/s: acceleration −drag·(v − wind).
+    pub drag: f32,
+}
+
+impl Default for Forces {
+    fn default() -> Self {
+        Self { gravity: Vec3::new(0.0, -9.81, 0.0), wind: Vec3::ZERO, drag: 0.0 }
+    }
+}
+
+/// Everything a [`crate::Simulation`] is built from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// The room.
+    pub room: Room,
+    /// Gravity, wind and drag.
+    pub forces: Forces,
+    /// Time stepping.
+    pub sim: SimParams,
+    /// The engine the scene asks for (`[sim] backend`); `Simulation::new` takes its own.
+    pub backend: Backend,
+    /// The bodies (one for now).
+    pub bodies: Vec<BodyDesc>,
+}
+
+impl Scene {
+    /// A scene with one body and the default room, forces and time stepping.
+    pub fn new(body: BodyDesc) -> Self {
+        Self {
+            room: Room::default(),
+            forces: Forces::default(),
+            sim: SimParams::default(),
+            backend: Backend::Auto,
+            bodies: vec![body],
+        }
+    }
+
+    /// Parses and validates a scene from TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Self, Error> {
+        let file: SceneFile = toml::from_str(text)?;
+        let scene = file.into_scene()?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Reads, parses and validates a scene file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, Error> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+        Self::from_toml_str(&text)
+    }
+
+    /// The single body, after validation.
+    pub fn body(&self) -> &BodyDesc {
+        &self.bodies[0]
+    }
+
+    /// Checks every value; the error names the field.
+    pub fn validate(&self) -> Result<(), Error> {
+        let r = &self.room;
+        if !(r.min.is_finite() && r.max.is_finite()) {
+            return Err(Error::field("room", "min and max must be finite"));
+        }
+        for (a, name) in ["x", "y", "z"].iter().enumerate() {
+            if r.min[a] >= r.max[a] {
+                return Err(Error::field(
+                    format!("room.max.{name}"),
+                    format!("must be greater than room.min.{name} ({} >= {})", r.min[a], r.max[a]),
+                ));
+            }
+        }
+        if !(0.0..=1.0).contains(&r.restitution) {
+            return Err(Error::field("room.restitution", format!("must lie in [0, 1], got {}", r.restitution)));
+        }
+        if !(r.friction.is_finite() && r.friction >= 0.0) {
+            return Err(Error::field("room.friction", format!("must be finite and >= 0, got {}", r.friction)));
+        }
+        let f = &self.forces;
+        if !f.gravity.is_finite() {
+            return Err(Error::field("forces.gravity", format!("must be finite, got {}", f.gravity)));
+        }
+        if !f.wind.is_finite() {
+            return Err(Error::field("forces.wind", format!("must be finite, got {}", f.wind)));
+        }
+        if !(f.drag.is_finite() && f.drag >= 0.0) {
+            return Err(Error::field("forces.drag", format!("must be finite and >= 0 (1/s), got {}", f.drag)));
+        }
+        let s = &self.sim;
+        if !(s.dt.is_finite() && s.dt > 0.0) {
+            return Err(Error::field("sim.dt", format!("must be a positive time step in seconds, got {}", s.dt)));
+        }
+        if s.substeps == 0 {
+            return Err(Error::field("sim.substeps", "must be at least 1"));
+        }
+        match self.bodies.len() {
+            0 => return Err(Error::field("body", "the scene has no [[body]]; add one")),
+            1 => {}
+            n => {
+                return Err(Error::field(
+                    "body",
+                    format!("the scene has {n} bodies; this version simulates one [[body]] per scene"),
+                ));
+            }
+        }
+        for (n, body) in self.bodies.iter().enumerate() {
+            let path = format!("body[{n}]");
+            let lattice = body.validate(&path)?;
+            let far = body.origin + lattice_extent(body, &lattice);
+            if body.origin.cmplt(r.min).any() || far.cmpgt(r.max).any() {
+                return Err(Error::field(
+                    format!("{path}.origin"),
+                    format!(
+                        "puts the body at {} .. {}, outside the room {} .. {}; move the origin or grow the room",
+                        body.origin, far, r.min, r.max
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Replaces the body with an n×n×n-particle cube of the same spacing and material, and
+    /// grows the room where the cube would not fit, keeping the cube centred over the room at
+    /// the same height above the floor.
+    pub fn with_cube_of(mut self, n: u32) -> Result<Self, Error> {
+        if n == 0 {
+            return Err(Error::field("--size", "must be at least 1 particle per side"));
+        }
+        let old = self.bodies.first().cloned().ok_or_else(|| Error::field("body", "the scene has no body"))?;
+        let lattice = old.lattice()?;
+        let old_extent = lattice_extent(&old, &lattice);
+        let side = (n - 1) as f32 * old.spacing;
+        let extent = Vec3::splat(side);
+        let room = &mut self.room;
+        let height = old.origin.y - room.min.y;
+        let head = (room.max.y - (old.origin.y + old_extent.y)).max(0.0);
+        for a in [0, 2] {
+            let margin = ((room.max[a] - room.min[a]) - old_extent[a]).max(0.0) / 2.0;
+            let need = side + 2.0 * margin;
+            let centre = (room.min[a] + room.max[a]) / 2.0;
+            let half = ((room.max[a] - room.min[a]).max(need)) / 2.0;
+            room.min[a] = centre - half;
+            room.max[a] = centre + half;
+        }
+        room.max.y = room.max.y.max(room.min.y + height + side + head);
+        let centre = (room.min + room.max) / 2.0;
+        let origin = Vec3::new(centre.x - side / 2.0, room.min.y + height, centre.z - side / 2.0);
+        let body = BodyDesc { size: extent, origin, ..old };
+        self.bodies = vec![body];
+        self.validate()?;
+        Ok(self)
+    }
+}
+
+fn lattice_extent(body: &BodyDesc, lattice: &crate::lattice::Lattice) -> Vec3 {
+    Vec3::new(
+        (lattice.dims[0] - 1) as f32,
+        (lattice.dims[1] - 1) as f32,
+        (lattice.dims[2] - 1) as f32,
+    ) * body.spacing
+}
+
+// ---- the TOML file, as written ----
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    #[serde(default)]
+    room: RoomFile,
+    #[serde(default)]
+    forces: ForcesFile,
+    #[serde(default)]
+    sim: SimFile,
+    #[serde(default)]
+    body: Vec<BodyFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RoomFile {
+    min: [f32; 3],
+    max: [f32; 3],
+    restitution: f32,
+    friction: f32,
+}
+
+impl Default for RoomFile {
+    fn default() -> Self {
+        let r = Room::default();
+        Self { min: r.min.into(), max: r.max.into(), restitution: r.restitution, friction: r.friction }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct ForcesFile {
+    gravity: [f32; 3],
+    wind: [f32; 3],
+    drag: f32,
+}
+
+impl Default for ForcesFile {
+    fn default() -> Self {
+        let f = Forces::default();
+        Self { gravity: f.gravity.into(), wind: f.wind.into(), drag: f.drag }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct SimFile {
+    dt: f32,
+    substeps: u32,
+    integrator: Integrator,
+    backend: Backend,
+}
+
+impl Default for SimFile {
+    fn default() -> Self {
+        let s = SimParams::default();
+        Self { dt: s.dt, substeps: s.substeps, integrator: s.integrator, backend: Backend::Auto }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BodyFile {
+    name: Option<String>,
+    size: [f32; 3],
+    spacing: f32,
+    #[serde(default)]
+    origin: [f32; 3],
+    mass: Option<f32>,
+    total_mass: Option<f32>,
+    material: Option<String>,
+    stiffness: Option<Stiffness>,
+    damping: Option<f32>,
+    #[serde(default)]
+    velocity: [f32; 3],
+    #[serde(default)]
+    pinned: Vec<PinFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum PinFile {
+    Particle([u32; 3]),
+    Face(String),
+}
+
+impl SceneFile {
+    fn into_scene(self) -> Result<Scene, Error> {
+        let bodies = self
+            .body
+            .into_iter()
+            .enumerate()
+            .map(|(n, b)| b.into_body(n))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Scene {
+            room: Room {
+                min: self.room.min.into(),
+                max: self.room.max.into(),
+                restitution: self.room.restitution,
+                friction: self.room.friction,
+            },
+            forces: Forces {
+                gravity: self.forces.gravity.into(),
+                wind: self.forces.wind.into(),
+                drag: self.forces.drag,
+            },
+            sim: SimParams { dt: self.sim.dt, substeps: self.sim.substeps, integrator: self.sim.integrator },
+            backend: self.sim.backend,
+            bodies,
+        })
+    }
+}
+
+impl BodyFile {
+    fn into_body(self, n: usize) -> Result<BodyDesc, Error> {
+        let path = format!("body[{n}]");
+        let mass = match (self.mass, self.total_mass) {
+            (Some(_), Some(_)) => {
+                return Err(Error::field(
+                    format!("{path}.total_mass"),
+                    "give either `mass` (per particle) or `total_mass`, not both",
+                ));
+            }
+            (_, Some(t)) => Mass::Total(t),
+            (m, None) => Mass::PerParticle(m.unwrap_or(1.0)),
+        };
+        let mut material = match self.material.as_deref() {
+            None => Material::default(),
+            Some(name) => Material::preset(name).ok_or_else(|| {
+                Error::field(
+                    format!("{path}.material"),
+                    format!("unknown material \"{name}\"; use \"rigid\", \"soft\" or \"very-soft\""),
+                )
+            })?,
+        };
+        if let Some(s) = self.stiffness {
+            material.stiffness = s;
+        }
+        if let Some(c) = self.damping {
+            material.damping = c;
+        }
+        let pinned = self
+            .pinned
+            .into_iter()
+            .enumerate()
+            .map(|(k, p)| match p {
+                PinFile::Particle(c) => Ok(Pin::Particle(c)),
+                PinFile::Face(name) => Face::from_name(&name).map(Pin::Face).ok_or_else(|| {
+                    Error::field(
+                        format!("{path}.pinned[{k}]"),
+                        format!(
+                            "unknown face \"{name}\"; use [x, y, z] lattice coordinates or one of \
+                             \"top\", \"bottom\", \"-x\", \"+x\", \"-y\", \"+y\", \"-z\", \"+z\""
+                        ),
+                    )
+                }),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(BodyDesc {
+            name: self.name.unwrap_or_else(|| format!("body {n}")),
+            size: self.size.into(),
+            spacing: self.spacing,
+            origin: self.origin.into(),
+            mass,
+            material,
+            velocity: self.velocity.into(),
+            pinned,
+        })
+    }
+}

@@ -1,0 +1,554 @@
+//! `Simulation`: the facade that builds the state from a scene, picks an engine and steps it.
+
+use std::collections::BTreeMap;
+
+use glam::{DVec3, Vec3};
+use serde::Deserialize;
+
+use crate::cpu::{self, CpuEngine};
+use crate::error::Error;
+use crate::lattice::{self, Lattice, SLOTS};
+use crate::params::{GpuExternalForce, GpuParams, SimParams};
+use crate::scene::Scene;
+use crate::stability::Stability;
+use crate::state::{State, flags};
+
+/// Which engine to run on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Backend {
+    /// The wgpu engine on any adapter, software ones included.
+    Gpu,
+    /// The CPU engine (rayon).
+    Cpu,
+    /// A hardware GPU when there is one, otherwise the CPU engine (which outruns software
+    /// adapters such as lavapipe: see the README's benchmark table).
+    #[default]
+    Auto,
+}
+
+impl Backend {
+    /// Parses `gpu`, `cpu` or `auto`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "gpu" => Some(Backend::Gpu),
+            "cpu" => Some(Backend::Cpu),
+            "auto" => Some(Backend::Auto),
+            _ => None,
+        }
+    }
+}
+
+/// The engine a simulation runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Engine {
+    /// The CPU engine.
+    Cpu,
+    /// The wgpu engine.
+    Gpu,
+}
+
+/// What was chosen and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EngineChoice {
+    /// The engine running the simulation.
+    pub engine: Engine,
+    /// The GPU adapter in use (for the GPU engine) or the one passed over (for the CPU engine
+    /// under `Auto`).
+    pub adapter: Option<AdapterInfo>,
+    /// One sentence on why.
+    pub reason: String,
+}
+
+/// What is known about a GPU adapter, without depending on wgpu's types.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdapterInfo {
+    /// Adapter name, e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`.
+    pub name: String,
+    /// Graphics API: Vulkan, Metal, Dx12, Gl.
+    pub backend: String,
+    /// Discrete, integrated, virtual, CPU (software) or other.
+    pub device_type: String,
+    /// True for software rasterisers.
+    pub software: bool,
+}
+
+/// Energies of the body in joules.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Energy {
+    /// Σ ½ m v².
+    pub kinetic: f64,
+    /// Σ −m g·x: m·|g|·y for gravity along −y, zero at y = 0.
+    pub gravity: f64,
+    /// Σ ½ k (L − L₀)² over alive springs, each once.
+    pub elastic: f64,
+}
+
+impl Energy {
+    /// Kinetic plus potential.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.gravity + self.elastic
+    }
+}
+
+enum Runner {
+    Cpu(Box<CpuEngine>),
+    #[cfg(feature = "gpu")]
+    Gpu(Box<crate::gpu::GpuEngine>),
+}
+
+/// A running simulation of one scene.
+///
+/// ```
+/// use springcut::{Backend, Scene, Simulation};
+///
+/// let scene = Scene::from_toml_str(r#"
+///     [room]
+///     min = [0, 0, 0]
+///     max = [2, 2, 2]
+///     [[body]]
+///     size = [0.4, 0.4, 0.4]
+///     spacing = 0.1
+///     origin = [0.8, 0.5, 0.8]
+/// "#)?;
+/// let mut sim = Simulation::new(&scene, Backend::Cpu)?;
+/// sim.step(200)?; // 0.1 s at the default dt
+/// assert_eq!(sim.particle_count(), 125);
+/// assert!(sim.centroid().y < 0.7, "it falls");
+/// # Ok::<(), springcut::Error>(())
+/// ```
+pub struct Simulation {
+    scene: Scene,
+    lattice: Lattice,
+    params: GpuParams,
+    particle_mass: f32,
+    /// Host mirror of the alive masks (the GPU copy changes only when the host says so).
+    masks: Vec<u32>,
+    runner: Runner,
+    choice: EngineChoice,
+    steps: u64,
+    diverged: Option<(u64, u32)>,
+    external: BTreeMap<u32, Vec3>,
+}
+
+/// Options beyond the scene: which engine, an existing device, shader checks.
+#[derive(Default)]
+pub struct SimulationBuilder {
+    backend: Backend,
+    #[cfg(feature = "gpu")]
+    context: Option<crate::gpu::context::GpuContext>,
+    checked_shaders: bool,
+}
+
+impl SimulationBuilder {
+    /// The engine to use (default `Auto`).
+    pub fn backend(mut self, backend: Backend) -> Self {
+        self.backend = backend;
+        self
+    }
+
+    /// Runs on the caller's device and queue (implies the GPU engine).
+    #[cfg(feature = "gpu")]
+    pub fn context(mut self, context: crate::gpu::context::GpuContext) -> Self {
+        self.context = Some(context);
+        self.backend = Backend::Gpu;
+        self
+    }
+
+    /// Keeps wgpu's runtime bounds checks in the kernels (slower; for testing the unchecked
+    /// build against).
+    pub fn checked_shaders(mut self, checked: bool) -> Self {
+        self.checked_shaders = checked;
+        self
+    }
+
+    /// Validates the scene, builds the state and opens the engine.
+    pub fn build(self, scene: &Scene) -> Result<Simulation, Error> {
+        scene.validate()?;
+        let body = scene.body();
+        let lattice = body.lattice()?;
+        let state = State::from_scene(scene, &lattice);
+        let params = kernel_params(scene, &lattice);
+        let masks = state.masks.clone();
+        let (runner, choice) = self.open(scene, &lattice, params, state)?;
+        Ok(Simulation {
+            scene: scene.clone(),
+            lattice,
+            params,
+            particle_mass: body.particle_mass(&lattice),
+            masks,
+            runner,
+            choice,
+            steps: 0,
+            diverged: None,
+            external: BTreeMap::new(),
+        })
+    }
+
+    #[cfg(feature = "gpu")]
+    fn open(self, scene: &Scene, lattice: &Lattice, params: GpuParams, state: State) -> Result<(Runner, EngineChoice), Error> {
+        use crate::gpu::{GpuEngine, context};
+        let cpu = |state, reason: String, adapter| {
+            let engine = CpuEngine::new(*lattice, params, scene.sim.integrator, state);
+            Ok((Runner::Cpu(Box::new(engine)), EngineChoice { engine: Engine::Cpu, adapter, reason }))
+        };
+        let gpu = |ctx: context::GpuContext, state: State, reason: String| {
+            let adapter = Some(adapter_info(&ctx.info));
+            let engine = GpuEngine::new(ctx, params, &state, self.checked_shaders)?;
+            Ok((Runner::Gpu(Box::new(engine)), EngineChoice { engine: Engine::Gpu, adapter, reason }))
+        };
+        if let Some(ctx) = self.context.clone() {
+            return gpu(ctx, state, "the caller supplied a device".into());
+        }
+        match self.backend {
+            Backend::Cpu => cpu(state, "the CPU engine was asked for".into(), None),
+            Backend::Gpu => {
+                let ctx = context::GpuContext::new()?;
+                let name = ctx.info.name.clone();
+                gpu(ctx, state, format!("the GPU engine was asked for; adapter {name}"))
+            }
+            Backend::Auto => match context::best_adapter() {
+                Err(e) => cpu(state, format!("no GPU adapter ({e})"), None),
+                Ok(adapter) => {
+                    let info = adapter.get_info();
+                    if info.device_type == wgpu::DeviceType::Cpu {
+                        let reason = format!(
+                            "the only adapter, {}, is a software rasteriser, slower than the CPU engine",
+                            info.name
+                        );
+                        cpu(state, reason, Some(adapter_info(&info)))
+                    } else {
+                        let ctx = context::GpuContext::open(&adapter)?;
+                        let reason = format!("hardware adapter {} ({:?})", info.name, info.device_type);
+                        gpu(ctx, state, reason)
+                    }
+                }
+            },
+        }
+    }
+
+    #[cfg(not(feature = "gpu"))]
+    fn open(self, scene: &Scene, lattice: &Lattice, params: GpuParams, state: State) -> Result<(Runner, EngineChoice), Error> {
+        if self.backend == Backend::Gpu {
+            return Err(Error::NoAdapter("springcut was built without the `gpu` feature".into()));
+        }
+        let engine = CpuEngine::new(*lattice, params, scene.sim.integrator, state);
+        let reason = "built without the `gpu` feature".to_string();
+        Ok((Runner::Cpu(Box::new(engine)), EngineChoice { engine: Engine::Cpu, adapter: None, reason }))
+    }
+}
+
+#[cfg(feature = "gpu")]
+fn adapter_info(info: &wgpu::AdapterInfo) -> AdapterInfo {
+    AdapterInfo {
+        name: info.name.clone(),
+        backend: format!("{:?}", info.backend),
+        device_type: format!("{:?}", info.device_type),
+        software: info.device_type == wgpu::DeviceType::Cpu,
+    }
+}
+
+/// The uniform every kernel (GPU and CPU twin) reads.
+fn kernel_params(scene: &Scene, lattice: &Lattice) -> GpuParams {
+    let body = scene.body();
+    let p = body.spacing;
+    let s = body.material.stiffness;
+    let (r, f, sim) = (&scene.room, &scene.forces, &scene.sim);
+    GpuParams {
+        dims: [lattice.dims[0], lattice.dims[1], lattice.dims[2], lattice.len() as u32],
+        rest: [
+            lattice::Family::Structural.rest_length(p),
+            lattice::Family::Shear.rest_length(p),
+            lattice::Family::Bend.rest_length(p),
+            0.0,
+        ],
+        stiffness_damping: [s.structural, s.shear, s.bend, body.material.damping],
+        gravity_dt: [f.gravity.x, f.gravity.y, f.gravity.z, sim.dt],
+        wind_drag: [f.wind.x, f.wind.y, f.wind.z, f.drag],
+        room_min_restitution: [r.min.x, r.min.y, r.min.z, r.restitution],
+        room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
+        mode: [sim.integrator.code(), 0, 0, 0],
+        limits: [speed_limit(scene), 0.0, 0.0, 0.0],
+    }
+}
+
+/// Speed above which the watchdog calls the state exploded: a particle crossing a lattice
+/// cell per step has left the regime a mass-spring lattice can represent, and no honest motion
+/// in the room comes near ten times the speed of a fall from its ceiling plus wind and launch.
+fn speed_limit(scene: &Scene) -> f32 {
+    let body = scene.body();
+    let fall = (2.0 * scene.forces.gravity.length() * (scene.room.max - scene.room.min).max_element()).sqrt();
+    let natural = 10.0 * (fall + scene.forces.wind.length() + body.velocity.length()) + 1.0;
+    (body.spacing / scene.sim.dt).max(natural)
+}
+
+impl Simulation {
+    /// Builds a simulation of `scene` on `backend`.
+    pub fn new(scene: &Scene, backend: Backend) -> Result<Self, Error> {
+        Self::builder().backend(backend).build(scene)
+    }
+
+    /// Runs on the caller's own wgpu device and queue.
+    #[cfg(feature = "gpu")]
+    pub fn with_device(scene: &Scene, device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Result<Self, Error> {
+        Self::builder().context(crate::gpu::context::GpuContext::from_device(device, queue, info)).build(scene)
+    }
+
+    /// Options beyond the scene.
+    pub fn builder() -> SimulationBuilder {
+        SimulationBuilder::default()
+    }
+
+    /// Advances `n` integration steps of `dt`. On the GPU all steps are recorded into as few
+    /// submissions as possible and only the 16-byte watchdog status is read back.
+    ///
+    /// Returns [`Error::Diverged`] once the state has gone non-finite or exploded; the state is
+    /// then garbage and stays so (rebuild the simulation with a smaller dt).
+    pub fn step(&mut self, n: u64) -> Result<(), Error> {
+        if let Some((step, kind)) = self.diverged {
+            return Err(self.diverged_error(step, kind));
+        }
+        let bad = match &mut self.runner {
+            Runner::Cpu(e) => e.step(n).map(|(s, kind)| (self.steps + s + 1, kind)),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => {
+                let status = e.step(n)?;
+                (status.first_bad_step != u32::MAX).then_some((status.first_bad_step as u64, status.bad_kind))
+            }
+        };
+        self.steps += n;
+        if let Some((step, kind)) = bad {
+            self.diverged = Some((step, kind));
+            return Err(self.diverged_error(step, kind));
+        }
+        Ok(())
+    }
+
+    fn diverged_error(&self, step: u64, kind: u32) -> Error {
+        let sim = &self.scene.sim;
+        let stability = Stability::of(self.scene.body(), sim.integrator);
+        let reason = match kind {
+            cpu::NON_FINITE => "a position or velocity became non-finite".to_string(),
+            cpu::EXPLODED => format!("a particle moved faster than {:.3e} m/s", self.params.limits[0]),
+            _ => "the watchdog saw an invalid state".to_string(),
+        };
+        let reason = if stability.critical_dt == 0.0 {
+            format!("{reason} ({} without damping gains energy at every dt; add damping or use symplectic-euler)", sim.integrator)
+        } else {
+            format!("{reason} (stability bound for {}: dt < {:.3e} s)", sim.integrator, stability.critical_dt)
+        };
+        Error::Diverged { step, dt: sim.dt, suggested_dt: stability.suggested_dt(sim.dt), reason }
+    }
+
+    /// Positions of every particle (inactive ones included, where they were left).
+    ///
+    /// # Panics
+    /// If the GPU device is lost during the readback; use [`Simulation::try_positions`] to get
+    /// that as an error.
+    pub fn positions(&self) -> Vec<Vec3> {
+        self.try_positions().expect("reading positions back from the GPU")
+    }
+
+    /// Positions, with GPU failures as errors.
+    pub fn try_positions(&self) -> Result<Vec<Vec3>, Error> {
+        match &self.runner {
+            Runner::Cpu(e) => Ok(e.state.positions()),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.positions(),
+        }
+    }
+
+    /// Velocities of every particle.
+    ///
+    /// # Panics
+    /// If the GPU device is lost during the readback (see [`Simulation::try_velocities`]).
+    pub fn velocities(&self) -> Vec<Vec3> {
+        self.try_velocities().expect("reading velocities back from the GPU")
+    }
+
+    /// Velocities, with GPU failures as errors.
+    pub fn try_velocities(&self) -> Result<Vec<Vec3>, Error> {
+        match &self.runner {
+            Runner::Cpu(e) => Ok(e.state.velocities()),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.velocities(),
+        }
+    }
+
+    /// Overwrites every position (one per particle).
+    pub fn set_positions(&mut self, positions: &[Vec3]) -> Result<(), Error> {
+        self.check_len("positions", positions)?;
+        let velocities = self.try_velocities()?;
+        self.replace_state(positions, &velocities)
+    }
+
+    /// Overwrites every velocity (one per particle; pinned particles stay at rest).
+    pub fn set_velocities(&mut self, velocities: &[Vec3]) -> Result<(), Error> {
+        self.check_len("velocities", velocities)?;
+        let positions = self.try_positions()?;
+        self.replace_state(&positions, velocities)
+    }
+
+    fn check_len(&self, field: &str, v: &[Vec3]) -> Result<(), Error> {
+        if v.len() != self.particle_count() {
+            return Err(Error::field(field, format!("has {} entries; the simulation has {} particles", v.len(), self.particle_count())));
+        }
+        if let Some(i) = v.iter().position(|p| !p.is_finite()) {
+            return Err(Error::field(format!("{field}[{i}]"), format!("must be finite, got {}", v[i])));
+        }
+        Ok(())
+    }
+
+    fn replace_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), Error> {
+        match &mut self.runner {
+            Runner::Cpu(e) => {
+                e.state.set_positions(positions);
+                e.state.set_velocities(velocities);
+            }
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => {
+                let mut state = State::from_scene(&self.scene, &self.lattice);
+                state.masks.clone_from(&self.masks);
+                state.set_positions(positions);
+                state.set_velocities(velocities);
+                e.upload_state(&state);
+            }
+        }
+        Ok(())
+    }
+
+    /// Applies a constant force (newtons) to one particle until replaced or cleared; a zero
+    /// force removes it. Used by dragging.
+    pub fn set_external_force(&mut self, particle: u32, force: Vec3) -> Result<(), Error> {
+        let count = self.particle_count() as u32;
+        if particle >= count {
+            return Err(Error::NoSuchParticle { index: particle, count });
+        }
+        if !force.is_finite() {
+            return Err(Error::field("force", format!("must be finite, got {force}")));
+        }
+        if force == Vec3::ZERO {
+            self.external.remove(&particle);
+        } else {
+            self.external.insert(particle, force);
+        }
+        self.upload_external();
+        Ok(())
+    }
+
+    /// Removes every external force.
+    pub fn clear_external_forces(&mut self) {
+        self.external.clear();
+        self.upload_external();
+    }
+
+    fn upload_external(&mut self) {
+        let list: Vec<GpuExternalForce> =
+            self.external.iter().map(|(&index, f)| GpuExternalForce { force: f.to_array(), index }).collect();
+        match &mut self.runner {
+            Runner::Cpu(e) => e.external = list,
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.set_external_forces(&list),
+        }
+    }
+
+    /// Number of particles, (x/p+1)(y/p+1)(z/p+1).
+    pub fn particle_count(&self) -> usize {
+        self.lattice.len()
+    }
+
+    /// Alive springs, each counted once.
+    pub fn spring_count(&self) -> usize {
+        self.lattice.spring_count(&self.masks)
+    }
+
+    /// Mean position of the active particles.
+    pub fn centroid(&self) -> Vec3 {
+        let p = self.positions();
+        let mut sum = DVec3::ZERO;
+        let mut n = 0usize;
+        for (i, q) in p.iter().enumerate() {
+            if self.is_active(i) {
+                sum += q.as_dvec3();
+                n += 1;
+            }
+        }
+        (sum / n.max(1) as f64).as_vec3()
+    }
+
+    fn is_active(&self, i: usize) -> bool {
+        match &self.runner {
+            Runner::Cpu(e) => e.state.flags[i] & flags::ACTIVE != 0,
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(_) => true,
+        }
+    }
+
+    /// Kinetic, gravitational and elastic energy, summed in f64.
+    pub fn energy(&self) -> Energy {
+        let (x, v) = (self.positions(), self.velocities());
+        let m = self.particle_mass as f64;
+        let g = self.scene.forces.gravity.as_dvec3();
+        let mut e = Energy::default();
+        for i in 0..x.len() {
+            if !self.is_active(i) {
+                continue;
+            }
+            e.kinetic += 0.5 * m * v[i].as_dvec3().length_squared();
+            e.gravity -= m * g.dot(x[i].as_dvec3());
+            for k in (0..SLOTS).step_by(2) {
+                if let Some(j) = lattice::link_alive(&self.lattice, &self.masks, i, k) {
+                    let family = lattice::family(k) as usize;
+                    let stretch = (x[j] - x[i]).as_dvec3().length() - self.params.rest[family] as f64;
+                    e.elastic += 0.5 * self.params.stiffness_damping[family] as f64 * stretch * stretch;
+                }
+            }
+        }
+        e
+    }
+
+    /// The adapter of the GPU engine, or the software adapter `Auto` passed over.
+    pub fn adapter_info(&self) -> Option<&AdapterInfo> {
+        self.choice.adapter.as_ref()
+    }
+
+    /// Which engine runs and why.
+    pub fn engine_choice(&self) -> &EngineChoice {
+        &self.choice
+    }
+
+    /// Steps taken so far.
+    pub fn steps_taken(&self) -> u64 {
+        self.steps
+    }
+
+    /// Simulated time in seconds.
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.scene.sim.dt as f64
+    }
+
+    /// The scene as given.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Time stepping in use.
+    pub fn sim_params(&self) -> SimParams {
+        self.scene.sim
+    }
+
+    /// The particle lattice.
+    pub fn lattice(&self) -> &Lattice {
+        &self.lattice
+    }
+
+    /// Bytes of engine memory per particle (GPU buffers on the GPU engine, arrays on the CPU).
+    pub fn bytes_per_particle(&self) -> u64 {
+        match &self.runner {
+            // positions, velocities, accelerations (3 × 12), inverse mass, mask, flags.
+            Runner::Cpu(_) => 36 + 12,
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.bytes_per_particle(),
+        }
+    }
+}
