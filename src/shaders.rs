@@ -45,3 +45,86 @@ pub const PRELUDE: &str = concat!(
     "\n",
     include_str!("../shaders/common/lattice.wgsl"),
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{GpuExternalForce, GpuParams, GpuStatus};
+
+    fn parse(source: &str) -> naga::Module {
+        naga::front::wgsl::parse_str(source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)))
+    }
+
+    #[test]
+    fn every_kernel_parses_and_validates() {
+        for k in ALL {
+            let module = parse(k.source);
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+                .validate(&module)
+                .unwrap_or_else(|e| panic!("{}: {}", k.name, e.emit_to_string(k.source)));
+            assert!(
+                module.entry_points.iter().any(|e| e.name == k.name),
+                "{}.wgsl has no entry point named after its file",
+                k.name
+            );
+        }
+    }
+
+    /// (offset of each member, size) of a WGSL struct, from naga's layouter.
+    fn wgsl_layout(name: &str) -> (Vec<u32>, u32) {
+        let module = parse(PRELUDE);
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).unwrap();
+        let (handle, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).expect(name);
+        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("{name} is not a struct") };
+        assert_eq!(layouter[handle].size, *span);
+        (members.iter().map(|m| m.offset).collect(), *span)
+    }
+
+    macro_rules! offsets {
+        ($t:ty: $($field:ident),*) => {
+            (vec![$(std::mem::offset_of!($t, $field) as u32),*], std::mem::size_of::<$t>() as u32)
+        };
+    }
+
+    #[test]
+    fn params_mirror_matches_wgsl() {
+        let rust = offsets!(GpuParams: dims, rest, stiffness_damping, gravity_dt, wind_drag,
+            room_min_restitution, room_max_friction, mode, limits);
+        assert_eq!(rust, wgsl_layout("Params"));
+    }
+
+    #[test]
+    fn status_mirror_matches_wgsl() {
+        assert_eq!(offsets!(GpuStatus: clock, first_bad_step, bad_kind, pad), wgsl_layout("Status"));
+    }
+
+    #[test]
+    fn external_force_mirror_matches_wgsl() {
+        assert_eq!(offsets!(GpuExternalForce: force, index), wgsl_layout("ExternalForce"));
+    }
+
+    /// Evaluates a constant `vec3<i32>` expression of the prelude.
+    fn ivec3(module: &naga::Module, e: naga::Handle<naga::Expression>) -> [i32; 3] {
+        let naga::Expression::Compose { components, .. } = &module.global_expressions[e] else {
+            panic!("not a vector constructor: {:?}", module.global_expressions[e])
+        };
+        let lit = |h: &naga::Handle<naga::Expression>| match module.global_expressions[*h] {
+            naga::Expression::Literal(naga::Literal::I32(v)) => v,
+            naga::Expression::Literal(naga::Literal::AbstractInt(v)) => v as i32,
+            ref other => panic!("not an integer literal: {other:?}"),
+        };
+        [lit(&components[0]), lit(&components[1]), lit(&components[2])]
+    }
+
+    #[test]
+    fn wgsl_slot_table_matches_rust() {
+        let module = parse(PRELUDE);
+        let (_, offsets) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some("OFFSETS")).unwrap();
+        let naga::Expression::Compose { components, .. } = &module.global_expressions[offsets.init] else {
+            panic!("OFFSETS is not an array constructor")
+        };
+        let wgsl: Vec<[i32; 3]> = components.iter().map(|&c| ivec3(&module, c)).collect();
+        assert_eq!(wgsl, crate::lattice::OFFSETS.to_vec());
+    }
+}

@@ -124,6 +124,8 @@ pub struct Simulation {
     particle_mass: f32,
     /// Host mirror of the alive masks (the GPU copy changes only when the host says so).
     masks: Vec<u32>,
+    /// Host mirror of the flags.
+    flags: Vec<u32>,
     runner: Runner,
     choice: EngineChoice,
     steps: u64,
@@ -167,16 +169,16 @@ impl SimulationBuilder {
         scene.validate()?;
         let body = scene.body();
         let lattice = body.lattice()?;
-        let state = State::from_scene(scene, &lattice);
+        check_host_memory(lattice.len() as u64)?;
         let params = kernel_params(scene, &lattice);
-        let masks = state.masks.clone();
-        let (runner, choice) = self.open(scene, &lattice, params, state)?;
+        let (runner, choice, state) = self.open(scene, &lattice, params)?;
         Ok(Simulation {
             scene: scene.clone(),
             lattice,
             params,
             particle_mass: body.particle_mass(&lattice),
-            masks,
+            masks: state.masks,
+            flags: state.flags,
             runner,
             choice,
             steps: 0,
@@ -185,30 +187,38 @@ impl SimulationBuilder {
         })
     }
 
+    /// Opens the engine; returns it with the initial topology (masks, flags) for the host
+    /// mirror.
     #[cfg(feature = "gpu")]
-    fn open(self, scene: &Scene, lattice: &Lattice, params: GpuParams, state: State) -> Result<(Runner, EngineChoice), Error> {
+    fn open(self, scene: &Scene, lattice: &Lattice, params: GpuParams) -> Result<(Runner, EngineChoice, Topology), Error> {
         use crate::gpu::{GpuEngine, context};
-        let cpu = |state, reason: String, adapter| {
+        let cpu = |reason: String, adapter| {
+            let state = State::from_scene(scene, lattice);
+            let topology = Topology::of(&state);
             let engine = CpuEngine::new(*lattice, params, scene.sim.integrator, state);
-            Ok((Runner::Cpu(Box::new(engine)), EngineChoice { engine: Engine::Cpu, adapter, reason }))
+            Ok((Runner::Cpu(Box::new(engine)), EngineChoice { engine: Engine::Cpu, adapter, reason }, topology))
         };
-        let gpu = |ctx: context::GpuContext, state: State, reason: String| {
+        let gpu = |ctx: context::GpuContext, reason: String| {
+            // Refuse before allocating anything, so an oversized lattice costs no memory.
+            crate::gpu::buffers::check_fits(&ctx.device, lattice.len() as u64)?;
             let adapter = Some(adapter_info(&ctx.info));
+            let state = State::from_scene(scene, lattice);
+            let topology = Topology::of(&state);
             let engine = GpuEngine::new(ctx, params, &state, self.checked_shaders)?;
-            Ok((Runner::Gpu(Box::new(engine)), EngineChoice { engine: Engine::Gpu, adapter, reason }))
+            Ok((Runner::Gpu(Box::new(engine)), EngineChoice { engine: Engine::Gpu, adapter, reason }, topology))
         };
         if let Some(ctx) = self.context.clone() {
-            return gpu(ctx, state, "the caller supplied a device".into());
+            return gpu(ctx, "the caller supplied a device".into());
         }
         match self.backend {
-            Backend::Cpu => cpu(state, "the CPU engine was asked for".into(), None),
+            Backend::Cpu => cpu("the CPU engine was asked for".into(), None),
             Backend::Gpu => {
                 let ctx = context::GpuContext::new()?;
                 let name = ctx.info.name.clone();
-                gpu(ctx, state, format!("the GPU engine was asked for; adapter {name}"))
+                gpu(ctx, format!("the GPU engine was asked for; adapter {name}"))
             }
             Backend::Auto => match context::best_adapter() {
-                Err(e) => cpu(state, format!("no GPU adapter ({e})"), None),
+                Err(e) => cpu(format!("no GPU adapter ({e})"), None),
                 Ok(adapter) => {
                     let info = adapter.get_info();
                     if info.device_type == wgpu::DeviceType::Cpu {
@@ -216,11 +226,11 @@ impl SimulationBuilder {
                             "the only adapter, {}, is a software rasteriser, slower than the CPU engine",
                             info.name
                         );
-                        cpu(state, reason, Some(adapter_info(&info)))
+                        cpu(reason, Some(adapter_info(&info)))
                     } else {
                         let ctx = context::GpuContext::open(&adapter)?;
                         let reason = format!("hardware adapter {} ({:?})", info.name, info.device_type);
-                        gpu(ctx, state, reason)
+                        gpu(ctx, reason)
                     }
                 }
             },
@@ -228,14 +238,57 @@ impl SimulationBuilder {
     }
 
     #[cfg(not(feature = "gpu"))]
-    fn open(self, scene: &Scene, lattice: &Lattice, params: GpuParams, state: State) -> Result<(Runner, EngineChoice), Error> {
+    fn open(self, scene: &Scene, lattice: &Lattice, params: GpuParams) -> Result<(Runner, EngineChoice, Topology), Error> {
         if self.backend == Backend::Gpu {
             return Err(Error::NoAdapter("springcut was built without the `gpu` feature".into()));
         }
+        let state = State::from_scene(scene, lattice);
+        let topology = Topology::of(&state);
         let engine = CpuEngine::new(*lattice, params, scene.sim.integrator, state);
         let reason = "built without the `gpu` feature".to_string();
-        Ok((Runner::Cpu(Box::new(engine)), EngineChoice { engine: Engine::Cpu, adapter: None, reason }))
+        Ok((Runner::Cpu(Box::new(engine)), EngineChoice { engine: Engine::Cpu, adapter: None, reason }, topology))
     }
+}
+
+/// Alive masks and flags: what the host mirrors of the topology.
+struct Topology {
+    masks: Vec<u32>,
+    flags: Vec<u32>,
+}
+
+impl Topology {
+    fn of(state: &State) -> Self {
+        Self { masks: state.masks.clone(), flags: state.flags.clone() }
+    }
+}
+
+/// Host bytes per particle at the peak of building a simulation: the state (48), its GPU
+/// layout while uploading (40), the topology mirror (8) and a readback (16).
+const HOST_BYTES_PER_PARTICLE: u64 = 112;
+
+/// Refuses lattices the host cannot hold, instead of aborting on a failed allocation.
+fn check_host_memory(particles: u64) -> Result<(), Error> {
+    let need = particles * HOST_BYTES_PER_PARTICLE;
+    let Some(available) = available_memory() else { return Ok(()) };
+    if need > available {
+        return Err(Error::TooLarge {
+            particles,
+            message: format!(
+                "it needs about {:.1} GiB of host memory and {:.1} GiB is available; increase the spacing",
+                need as f64 / (1u64 << 30) as f64,
+                available as f64 / (1u64 << 30) as f64
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// `MemAvailable` from `/proc/meminfo`, where there is one.
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 #[cfg(feature = "gpu")]
@@ -409,6 +462,7 @@ impl Simulation {
             Runner::Gpu(e) => {
                 let mut state = State::from_scene(&self.scene, &self.lattice);
                 state.masks.clone_from(&self.masks);
+                state.flags.clone_from(&self.flags);
                 state.set_positions(positions);
                 state.set_velocities(velocities);
                 e.upload_state(&state);
@@ -477,11 +531,7 @@ impl Simulation {
     }
 
     fn is_active(&self, i: usize) -> bool {
-        match &self.runner {
-            Runner::Cpu(e) => e.state.flags[i] & flags::ACTIVE != 0,
-            #[cfg(feature = "gpu")]
-            Runner::Gpu(_) => true,
-        }
+        self.flags[i] & flags::ACTIVE != 0
     }
 
     /// Kinetic, gravitational and elastic energy, summed in f64.

@@ -1,1 +1,255 @@
-fn main(){}
+//! The `springcut` command line: run a scene headless, or benchmark the engines.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use serde_json::json;
+use springcut::{Backend, Engine, Error, Integrator, Scene, Simulation};
+
+#[derive(Parser)]
+#[command(name = "springcut", version, about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs a scene headless and prints a summary.
+    Run {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Integration steps to run.
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        /// Prints one JSON line instead of the human summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measures particle-steps per second on cube-drop for several sizes and both engines;
+    /// prints one JSON line per case.
+    Bench {
+        /// The scene to scale (default: scenes/cube-drop.toml).
+        #[arg(long, default_value = "scenes/cube-drop.toml")]
+        scene: PathBuf,
+        /// Particles per side of each cube.
+        #[arg(long, value_delimiter = ',', default_values_t = [10, 32, 64])]
+        sizes: Vec<u32>,
+        /// Engines to measure.
+        #[arg(long, value_delimiter = ',', default_values_t = [BackendArg::Cpu, BackendArg::Gpu])]
+        backends: Vec<BackendArg>,
+        /// Integrator (default: the scene's).
+        #[arg(long)]
+        integrator: Option<IntegratorArg>,
+        /// Wall-clock seconds to measure each case for.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+        /// JSON lines (the only output format; accepted for symmetry with `run`).
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(clap::Args)]
+struct SceneArgs {
+    /// Scene file (TOML).
+    #[arg(long)]
+    scene: PathBuf,
+    /// Engine (default: the scene's `[sim] backend`).
+    #[arg(long)]
+    backend: Option<BackendArg>,
+    /// Integrator (default: the scene's).
+    #[arg(long)]
+    integrator: Option<IntegratorArg>,
+    /// Time step in seconds (default: the scene's).
+    #[arg(long)]
+    dt: Option<f32>,
+    /// Replaces the body by an N×N×N-particle cube of the same spacing and material.
+    #[arg(long)]
+    size: Option<u32>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BackendArg {
+    Gpu,
+    Cpu,
+    Auto,
+}
+
+impl std::fmt::Display for BackendArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.to_possible_value().expect("no skipped values").get_name())
+    }
+}
+
+impl From<BackendArg> for Backend {
+    fn from(b: BackendArg) -> Self {
+        match b {
+            BackendArg::Gpu => Backend::Gpu,
+            BackendArg::Cpu => Backend::Cpu,
+            BackendArg::Auto => Backend::Auto,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum IntegratorArg {
+    SeedVerlet,
+    SymplecticEuler,
+}
+
+impl From<IntegratorArg> for Integrator {
+    fn from(i: IntegratorArg) -> Self {
+        match i {
+            IntegratorArg::SeedVerlet => Integrator::SeedVerlet,
+            IntegratorArg::SymplecticEuler => Integrator::SymplecticEuler,
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("springcut: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode, Error> {
+    match cli.command {
+        Command::Run { scene, steps, json } => {
+            let (scene, backend) = load(&scene)?;
+            run_scene(&scene, backend, steps, json)
+        }
+        Command::Bench { scene, sizes, backends, integrator, seconds, json: _ } => {
+            let mut base = Scene::from_file(&scene)?;
+            if let Some(i) = integrator {
+                base.sim.integrator = i.into();
+            }
+            for &n in &sizes {
+                let scene = base.clone().with_cube_of(n)?;
+                for &b in &backends {
+                    bench(&scene, b.into(), seconds)?;
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
+    let mut scene = Scene::from_file(&args.scene)?;
+    if let Some(i) = args.integrator {
+        scene.sim.integrator = i.into();
+    }
+    if let Some(dt) = args.dt {
+        scene.sim.dt = dt;
+    }
+    if let Some(n) = args.size {
+        scene = scene.with_cube_of(n)?;
+    }
+    scene.validate()?;
+    let backend = args.backend.map_or(scene.backend, Backend::from);
+    Ok((scene, backend))
+}
+
+fn engine_name(sim: &Simulation) -> &'static str {
+    match sim.engine_choice().engine {
+        Engine::Cpu => "cpu",
+        Engine::Gpu => "gpu",
+    }
+}
+
+fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<ExitCode, Error> {
+    let mut sim = Simulation::new(scene, backend)?;
+    let start = Instant::now();
+    let outcome = sim.step(steps);
+    let seconds = start.elapsed().as_secs_f64();
+    let diverged = match outcome {
+        Ok(()) => None,
+        Err(e @ Error::Diverged { .. }) => Some(e),
+        Err(e) => return Err(e),
+    };
+    let energy = sim.energy();
+    let centroid = sim.centroid();
+    let finite = diverged.is_none() && centroid.is_finite() && energy.total().is_finite();
+    let rate = sim.particle_count() as f64 * steps as f64 / seconds;
+    let adapter = sim.adapter_info().map(|a| a.name.clone());
+    if json {
+        let line = json!({
+            "particles": sim.particle_count(),
+            "springs": sim.spring_count(),
+            "steps": steps,
+            "dt": scene.sim.dt,
+            "integrator": scene.sim.integrator.name(),
+            "backend": engine_name(&sim),
+            "adapter": adapter,
+            "seconds": seconds,
+            "particle_steps_per_s": rate,
+            "centroid": centroid.to_array(),
+            "kinetic_energy": energy.kinetic,
+            "elastic_energy": energy.elastic,
+            "gravity_energy": energy.gravity,
+            "finite": finite,
+        });
+        println!("{line}");
+    } else {
+        let choice = sim.engine_choice();
+        println!("scene      {} particles, {} springs", sim.particle_count(), sim.spring_count());
+        println!("engine     {} ({})", engine_name(&sim), choice.reason);
+        println!("stepping   {steps} steps of {:e} s with {} ({:.3} s simulated)", scene.sim.dt, scene.sim.integrator, sim.time());
+        println!("speed      {seconds:.3} s wall, {:.2} M particle-steps/s", rate / 1e6);
+        println!("centroid   [{:.4}, {:.4}, {:.4}] m", centroid.x, centroid.y, centroid.z);
+        println!(
+            "energy     kinetic {:.4} J, elastic {:.4} J, gravity {:.4} J, total {:.4} J",
+            energy.kinetic,
+            energy.elastic,
+            energy.gravity,
+            energy.total()
+        );
+    }
+    match diverged {
+        Some(e) => {
+            eprintln!("springcut: {e}");
+            Ok(ExitCode::from(3))
+        }
+        None => Ok(ExitCode::SUCCESS),
+    }
+}
+
+fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
+    let mut sim = Simulation::new(scene, backend)?;
+    sim.step(2)?; // warm-up: pipelines, caches, thread pool
+    let mut batch = 1u64;
+    let mut steps = 0u64;
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < seconds {
+        let t = Instant::now();
+        sim.step(batch)?;
+        steps += batch;
+        // Grow batches to about a tenth of the budget, so a batch's sync is a small cost.
+        if t.elapsed().as_secs_f64() < seconds / 10.0 {
+            batch *= 2;
+        }
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let line = json!({
+        "particles": sim.particle_count(),
+        "springs": sim.spring_count(),
+        "steps": steps,
+        "dt": scene.sim.dt,
+        "integrator": scene.sim.integrator.name(),
+        "backend": engine_name(&sim),
+        "adapter": sim.adapter_info().map(|a| a.name.clone()),
+        "seconds": elapsed,
+        "particle_steps_per_s": sim.particle_count() as f64 * steps as f64 / elapsed,
+        "bytes_per_particle": sim.bytes_per_particle(),
+        "finite": sim.centroid().is_finite(),
+    });
+    println!("{line}");
+    Ok(())
+}

@@ -37,19 +37,7 @@ impl StateBuffers {
     /// limits.
     pub(crate) fn new(device: &wgpu::Device, params: &GpuParams, state: &State) -> Result<Self, Error> {
         let n = state.len() as u64;
-        let limits = device.limits();
-        let largest = n * 16;
-        let cap = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
-        if largest > cap {
-            return Err(Error::TooLarge {
-                particles: n,
-                message: format!(
-                    "a per-particle buffer would take {largest} bytes, over this device's limit of {cap} \
-                     ({} particles at most); increase the spacing or use the CPU backend",
-                    cap / 16
-                ),
-            });
-        }
+        check_fits(device, n)?;
         let init = |label: &str, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };
@@ -87,6 +75,25 @@ impl StateBuffers {
         }
         grown
     }
+}
+
+/// Fails with [`Error::TooLarge`] when a per-particle buffer of `particles` `vec4`s would
+/// exceed the device's limits.
+pub(crate) fn check_fits(device: &wgpu::Device, particles: u64) -> Result<(), Error> {
+    let limits = device.limits();
+    let largest = particles * 16;
+    let cap = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+    if largest > cap {
+        return Err(Error::TooLarge {
+            particles,
+            message: format!(
+                "a per-particle buffer would take {largest} bytes, over this device's limit of {cap} \
+                 ({} particles at most); increase the spacing or use the CPU backend",
+                cap / 16
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Copies `buffer` back to the host. Blocks until the GPU is done.
