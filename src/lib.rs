@@ -36,6 +36,7 @@ mod state;
 
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
 pub use error::Error;
+pub use lattice::Lattice;
 pub use params::{Integrator, SimParams};
 pub use scene::{Forces, Room, Scene};
 pub use simulation::{AdapterInfo, Backend, Energy, Engine, EngineChoice, Simulation, SimulationBuilder};

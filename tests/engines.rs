@@ -1,0 +1,176 @@
+//! Engine selection, the caller's device, the divergence watchdog, pins and user forces, on
+//! both engines.
+
+mod common;
+
+use glam::Vec3;
+use springcut::{Backend, BodyDesc, Engine, Error, Face, Forces, Integrator, Lattice, Pin, Scene, SimParams, Simulation};
+
+fn cube_drop() -> Scene {
+    common::scene("cube-drop.toml")
+}
+
+#[test]
+fn auto_prefers_the_cpu_engine_over_a_software_adapter_and_says_why() {
+    let Some(ctx) = common::gpu() else { return };
+    let sim = Simulation::new(&cube_drop(), Backend::Auto).unwrap();
+    let choice = sim.engine_choice();
+    if ctx.is_software() && std::env::var("WGPU_ADAPTER_NAME").is_err() {
+        assert_eq!(choice.engine, Engine::Cpu, "{}", choice.reason);
+        assert!(choice.reason.contains("software") && choice.reason.contains(&ctx.info.name), "{}", choice.reason);
+        assert!(sim.adapter_info().is_some_and(|a| a.software));
+    } else {
+        assert_eq!(choice.engine, Engine::Gpu, "{}", choice.reason);
+    }
+}
+
+#[test]
+fn gpu_backend_takes_any_adapter_and_reports_it() {
+    let Some(_) = common::gpu() else { return };
+    let sim = Simulation::new(&cube_drop(), Backend::Gpu).unwrap();
+    assert_eq!(sim.engine_choice().engine, Engine::Gpu);
+    assert!(!sim.adapter_info().unwrap().name.is_empty());
+}
+
+#[test]
+fn runs_on_the_callers_device() {
+    let Some(ctx) = common::gpu() else { return };
+    let name = ctx.info.name.clone();
+    let mut sim = Simulation::with_device(&cube_drop(), ctx.device, ctx.queue, ctx.info).unwrap();
+    assert_eq!(sim.adapter_info().unwrap().name, name);
+    sim.step(10).unwrap();
+    assert!(sim.centroid().y < 0.95);
+}
+
+#[test]
+fn counts_and_energies_of_the_shipped_cube() {
+    let sim = Simulation::new(&cube_drop(), Backend::Cpu).unwrap();
+    assert_eq!(sim.particle_count(), 1000);
+    assert_eq!(sim.spring_count() as u64, Lattice::full_cube_spring_count(10));
+    let e = sim.energy();
+    // Centroid at y = 0.5 + 0.45: m·|g|·y summed is 1000 · 9.81 · 0.95.
+    assert!((e.gravity - 1000.0 * 9.81 * 0.95).abs() < 1e-2, "{}", e.gravity);
+    assert_eq!(e.kinetic, 0.0);
+    assert!(e.elastic < 1e-6, "the lattice starts at rest length: {}", e.elastic);
+}
+
+fn too_large_dt() -> Scene {
+    let mut scene = cube_drop();
+    scene.sim.dt = 5e-3; // ten times the scene's, five times seed Verlet's bound 2c/k
+    scene
+}
+
+#[test]
+fn divergence_is_an_error_with_the_step_and_a_safe_dt() {
+    let scene = too_large_dt();
+    let mut steps_seen = Vec::new();
+    let mut sims = vec![Simulation::new(&scene, Backend::Cpu).unwrap()];
+    if let Some(ctx) = common::gpu() {
+        sims.push(Simulation::builder().context(ctx).build(&scene).unwrap());
+    }
+    for mut sim in sims {
+        let err = sim.step(2000).unwrap_err();
+        let Error::Diverged { step, dt, suggested_dt, reason } = &err else { panic!("expected Diverged, got {err}") };
+        assert!(*step > 0 && *step <= 2000, "{err}");
+        assert_eq!(*dt, 5e-3);
+        assert!(*suggested_dt < 1e-3 && *suggested_dt > 0.0, "{err}");
+        assert!(!reason.is_empty());
+        steps_seen.push(*step);
+        // The error sticks: the state is garbage now.
+        assert!(matches!(sim.step(1), Err(Error::Diverged { .. })));
+        // And the suggestion works.
+        let mut fixed = scene.clone();
+        fixed.sim.dt = *suggested_dt;
+        let mut sim = Simulation::new(&fixed, Backend::Cpu).unwrap();
+        sim.step((0.5 / *suggested_dt) as u64).unwrap();
+    }
+    // Both engines see the state go bad at the same step.
+    assert!(steps_seen.windows(2).all(|w| w[0] == w[1]), "{steps_seen:?}");
+}
+
+#[test]
+fn a_single_step_of_a_huge_dt_is_caught_before_nan_escapes() {
+    let mut scene = cube_drop();
+    scene.sim.dt = 1.0;
+    let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+    // At 1 s per step the springs (ω·dt ≈ 900) blow up within a few steps of touching the
+    // floor; no step may hand back a non-finite state as a success.
+    for _ in 0..50 {
+        match sim.step(1) {
+            Ok(()) => assert!(sim.positions().iter().all(|p| p.is_finite()), "NaN escaped at step {}", sim.steps_taken()),
+            Err(Error::Diverged { step, .. }) => {
+                assert!(step <= 10, "caught only at step {step}");
+                return;
+            }
+            Err(e) => panic!("{e}"),
+        }
+    }
+    panic!("50 steps of 1 s did not diverge");
+}
+
+fn hanging_slab(integrator: Integrator) -> Scene {
+    let body = BodyDesc::cuboid([0.5, 0.3, 0.5], 0.1).unwrap().with_origin(Vec3::new(1.75, 2.0, 1.75)).with_pin(Pin::Face(Face::MaxY));
+    Scene { sim: SimParams { integrator, ..SimParams::default() }, ..Scene::new(body) }
+}
+
+#[test]
+fn pinned_particles_hold_still_and_the_rest_hangs_below() {
+    for integrator in Integrator::ALL {
+        let scene = hanging_slab(integrator);
+        let lattice = scene.body().lattice().unwrap();
+        let mut sims = vec![Simulation::new(&scene, Backend::Cpu).unwrap()];
+        if let Some(ctx) = common::gpu() {
+            sims.push(Simulation::builder().context(ctx).build(&scene).unwrap());
+        }
+        for mut sim in sims {
+            let start = sim.positions();
+            sim.step(2000).unwrap();
+            let end = sim.positions();
+            for i in 0..lattice.len() {
+                if lattice.coord(i).y == 3 {
+                    assert_eq!(start[i], end[i], "pinned particle {i} moved");
+                } else {
+                    assert!(end[i].y < start[i].y, "particle {i} did not sag");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_user_force_accelerates_the_centroid_by_f_over_m() {
+    // Springs are internal: they cancel pairwise, so the centroid of a free body under one
+    // external force F follows ½·(F/M)·t² whatever the body does inside.
+    let body = BodyDesc::cuboid([0.3, 0.3, 0.3], 0.1).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
+    let scene = Scene {
+        forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
+        sim: SimParams { dt: 5e-4, substeps: 1, integrator: Integrator::SeedVerlet },
+        ..Scene::new(body)
+    };
+    let force = Vec3::new(64.0, 0.0, -32.0); // on a 64 kg body: 1 and −0.5 m/s²
+    let mut sims = vec![Simulation::new(&scene, Backend::Cpu).unwrap()];
+    if let Some(ctx) = common::gpu() {
+        sims.push(Simulation::builder().context(ctx).build(&scene).unwrap());
+    }
+    let mut finals = Vec::new();
+    for mut sim in sims {
+        let c0 = sim.centroid();
+        sim.set_external_force(0, force).unwrap();
+        sim.step(1000).unwrap();
+        let t = sim.time() as f32;
+        let expected = c0 + 0.5 * force / 64.0 * t * t;
+        let c = sim.centroid();
+        assert!(c.distance(expected) < 1e-4, "{:?}: centroid {c}, expected {expected}", sim.engine_choice().engine);
+        // Released, the body coasts at a constant centroid velocity.
+        sim.clear_external_forces();
+        let v = sim.velocities().iter().sum::<Vec3>() / 64.0;
+        sim.step(1000).unwrap();
+        let coast = sim.centroid() - c;
+        assert!(coast.distance(v * 0.5) < 1e-4, "coasting {coast} vs {}", v * 0.5);
+        finals.push(sim.positions());
+    }
+    if finals.len() == 2 {
+        let d = finals[0].iter().zip(&finals[1]).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+        assert!(d < 1e-4, "CPU and GPU differ by {d} m under a user force");
+    }
+}
