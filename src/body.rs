@@ -49,26 +49,17 @@ pub struct Material {
 impl Material {
     /// Stiff enough that pieces keep shape and position.
     pub const fn rigid() -> Self {
-        Self::custom(
-            Stiffness { structural: 1.0e5, shear: 1.0e5, bend: 5.0e4 },
-            40.0,
-        )
+        Self::custom(Stiffness { structural: 1.0e5, shear: 1.0e5, bend: 5.0e4 }, 40.0)
     }
 
     /// The cube-drop material: keeps its shape, moves freely.
     pub const fn soft() -> Self {
-        Self::custom(
-            Stiffness { structural: 2.0e4, shear: 2.0e4, bend: 1.0e4 },
-            10.0,
-        )
+        Self::custom(Stiffness { structural: 2.0e4, shear: 2.0e4, bend: 1.0e4 }, 10.0)
     }
 
     /// Slumps under its own weight.
     pub const fn very_soft() -> Self {
-        Self::custom(
-            Stiffness { structural: 1.5e3, shear: 1.0e3, bend: 2.0e2 },
-            2.0,
-        )
+        Self::custom(Stiffness { structural: 1.5e3, shear: 1.0e3, bend: 2.0e2 }, 2.0)
     }
 
     /// Any stiffness and damping.
@@ -244,10 +235,7 @@ impl BodyDesc {
             let s = self.size[axis];
             let field = format!("{path}.size.{name}");
             if !(s.is_finite() && s >= 0.0) {
-                return Err(Error::field(
-                    field,
-                    format!("must be a finite extent >= 0 in metres, got {s}"),
-                ));
+                return Err(Error::field(field, format!("must be a finite extent >= 0 in metres, got {s}")));
             }
             let cells = s as f64 / p as f64;
             let whole = cells.round();
@@ -273,9 +261,7 @@ impl BodyDesc {
         if total > u32::MAX as u128 / 2 {
             return Err(Error::TooLarge {
                 particles: total.min(u64::MAX as u128) as u64,
-                message: format!(
-                    "particle indices are 32-bit; increase `{path}.spacing` or reduce `{path}.size`"
-                ),
+                message: format!("particle indices are 32-bit; increase `{path}.spacing` or reduce `{path}.size`"),
             });
         }
         Ok(Lattice { dims })
@@ -317,16 +303,13 @@ impl BodyDesc {
             }
         }
         for (n, pin) in self.pinned.iter().enumerate() {
-            if let Pin::Particle(c) = pin {
-                if (0..3).any(|a| c[a] >= lattice.dims[a]) {
-                    return Err(Error::field(
-                        format!("{path}.pinned[{n}]"),
-                        format!(
-                            "{c:?} is outside the lattice, whose coordinates run to {:?}",
-                            lattice.dims.map(|d| d - 1)
-                        ),
-                    ));
-                }
+            if let Pin::Particle(c) = pin
+                && (0..3).any(|a| c[a] >= lattice.dims[a])
+            {
+                return Err(Error::field(
+                    format!("{path}.pinned[{n}]"),
+                    format!("{c:?} is outside the lattice, whose coordinates run to {:?}", lattice.dims.map(|d| d - 1)),
+                ));
             }
         }
         Ok(lattice)

@@ -35,9 +35,7 @@ pub enum Error {
         message: String,
     },
     /// The state became non-finite or exploded; the time step is too large for the stiffness.
-    #[error(
-        "simulation diverged at step {step} (dt = {dt:e} s): {reason}; try dt <= {suggested_dt:e} s"
-    )]
+    #[error("simulation diverged at step {step} (dt = {dt:e} s): {reason}; try dt <= {suggested_dt:e} s")]
     Diverged {
         /// The step (counted from the start of the simulation, 1-based) that first went wrong.
         step: u64,
@@ -67,9 +65,6 @@ pub enum Error {
 impl Error {
     /// Shorthand for [`Error::InvalidField`].
     pub(crate) fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Error::InvalidField {
-            field: field.into(),
-            message: message.into(),
-        }
+        Error::InvalidField { field: field.into(), message: message.into() }
     }
 }

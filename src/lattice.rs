@@ -137,11 +137,7 @@ impl Lattice {
     /// The alive masks of the intact lattice: every slot whose neighbour exists.
     pub fn full_masks(&self) -> Vec<u32> {
         (0..self.len())
-            .map(|i| {
-                (0..SLOTS)
-                    .filter(|&k| self.neighbour(i, k).is_some())
-                    .fold(0u32, |m, k| m | (1 << k))
-            })
+            .map(|i| (0..SLOTS).filter(|&k| self.neighbour(i, k).is_some()).fold(0u32, |m, k| m | (1 << k)))
             .collect()
     }
 
@@ -196,10 +192,7 @@ mod tests {
             assert!((len - family(k).rest_length(p)).abs() < 1e-6, "slot {k}");
         }
         let count = |f| (0..SLOTS).filter(|&k| family(k) == f).count();
-        assert_eq!(
-            [count(Family::Structural), count(Family::Shear), count(Family::Bend)],
-            [6, 12, 6]
-        );
+        assert_eq!([count(Family::Structural), count(Family::Shear), count(Family::Bend)], [6, 12, 6]);
     }
 
     #[test]
@@ -224,11 +217,7 @@ mod tests {
         for n in 1..=7u32 {
             let l = Lattice { dims: [n; 3] };
             let masks = l.full_masks();
-            assert_eq!(
-                l.spring_count(&masks) as u64,
-                Lattice::full_cube_spring_count(n as u64),
-                "n = {n}"
-            );
+            assert_eq!(l.spring_count(&masks) as u64, Lattice::full_cube_spring_count(n as u64), "n = {n}");
         }
     }
 

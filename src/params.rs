@@ -110,6 +110,7 @@ pub(crate) struct GpuStatus {
     pub pad: u32,
 }
 
+#[cfg(feature = "gpu")]
 impl GpuStatus {
     /// Status of a fresh simulation.
     pub(crate) const HEALTHY: Self = Self { clock: 0, first_bad_step: u32::MAX, bad_kind: 0, pad: 0 };

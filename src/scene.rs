@@ -86,8 +86,8 @@ impl Scene {
     /// Reads, parses and validates a scene file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, Error> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.display().to_string(), source })?;
         Self::from_toml_str(&text)
     }
 
@@ -194,11 +194,7 @@ impl Scene {
 }
 
 fn lattice_extent(body: &BodyDesc, lattice: &crate::lattice::Lattice) -> Vec3 {
-    Vec3::new(
-        (lattice.dims[0] - 1) as f32,
-        (lattice.dims[1] - 1) as f32,
-        (lattice.dims[2] - 1) as f32,
-    ) * body.spacing
+    Vec3::new((lattice.dims[0] - 1) as f32, (lattice.dims[1] - 1) as f32, (lattice.dims[2] - 1) as f32) * body.spacing
 }
 
 // ---- the TOML file, as written ----
@@ -291,12 +287,7 @@ enum PinFile {
 
 impl SceneFile {
     fn into_scene(self) -> Result<Scene, Error> {
-        let bodies = self
-            .body
-            .into_iter()
-            .enumerate()
-            .map(|(n, b)| b.into_body(n))
-            .collect::<Result<Vec<_>, _>>()?;
+        let bodies = self.body.into_iter().enumerate().map(|(n, b)| b.into_body(n)).collect::<Result<Vec<_>, _>>()?;
         Ok(Scene {
             room: Room {
                 min: self.room.min.into(),

@@ -40,11 +40,8 @@ pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls");
 pub const ALL: [KernelSource; 5] = [ADVANCE_CLOCK, SPRING_FORCES, EXTERNAL_FORCES, INTEGRATE, COLLIDE_WALLS];
 
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
-pub const PRELUDE: &str = concat!(
-    include_str!("../shaders/common/params.wgsl"),
-    "\n",
-    include_str!("../shaders/common/lattice.wgsl"),
-);
+pub const PRELUDE: &str =
+    concat!(include_str!("../shaders/common/params.wgsl"), "\n", include_str!("../shaders/common/lattice.wgsl"),);
 
 #[cfg(test)]
 mod tests {

@@ -190,7 +190,12 @@ impl SimulationBuilder {
     /// Opens the engine; returns it with the initial topology (masks, flags) for the host
     /// mirror.
     #[cfg(feature = "gpu")]
-    fn open(self, scene: &Scene, lattice: &Lattice, params: GpuParams) -> Result<(Runner, EngineChoice, Topology), Error> {
+    fn open(
+        self,
+        scene: &Scene,
+        lattice: &Lattice,
+        params: GpuParams,
+    ) -> Result<(Runner, EngineChoice, Topology), Error> {
         use crate::gpu::{GpuEngine, context};
         let cpu = |reason: String, adapter| {
             let state = State::from_scene(scene, lattice);
@@ -238,7 +243,12 @@ impl SimulationBuilder {
     }
 
     #[cfg(not(feature = "gpu"))]
-    fn open(self, scene: &Scene, lattice: &Lattice, params: GpuParams) -> Result<(Runner, EngineChoice, Topology), Error> {
+    fn open(
+        self,
+        scene: &Scene,
+        lattice: &Lattice,
+        params: GpuParams,
+    ) -> Result<(Runner, EngineChoice, Topology), Error> {
         if self.backend == Backend::Gpu {
             return Err(Error::NoAdapter("springcut was built without the `gpu` feature".into()));
         }
@@ -343,7 +353,12 @@ impl Simulation {
 
     /// Runs on the caller's own wgpu device and queue.
     #[cfg(feature = "gpu")]
-    pub fn with_device(scene: &Scene, device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Result<Self, Error> {
+    pub fn with_device(
+        scene: &Scene,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        info: wgpu::AdapterInfo,
+    ) -> Result<Self, Error> {
         Self::builder().context(crate::gpu::context::GpuContext::from_device(device, queue, info)).build(scene)
     }
 
@@ -386,7 +401,10 @@ impl Simulation {
             _ => "the watchdog saw an invalid state".to_string(),
         };
         let reason = if stability.critical_dt == 0.0 {
-            format!("{reason} ({} without damping gains energy at every dt; add damping or use symplectic-euler)", sim.integrator)
+            format!(
+                "{reason} ({} without damping gains energy at every dt; add damping or use symplectic-euler)",
+                sim.integrator
+            )
         } else {
             format!("{reason} (stability bound for {}: dt < {:.3e} s)", sim.integrator, stability.critical_dt)
         };
@@ -444,7 +462,10 @@ impl Simulation {
 
     fn check_len(&self, field: &str, v: &[Vec3]) -> Result<(), Error> {
         if v.len() != self.particle_count() {
-            return Err(Error::field(field, format!("has {} entries; the simulation has {} particles", v.len(), self.particle_count())));
+            return Err(Error::field(
+                field,
+                format!("has {} entries; the simulation has {} particles", v.len(), self.particle_count()),
+            ));
         }
         if let Some(i) = v.iter().position(|p| !p.is_finite()) {
             return Err(Error::field(format!("{field}[{i}]"), format!("must be finite, got {}", v[i])));

@@ -37,7 +37,9 @@ impl Stability {
         let omega_max = (2.0 * k_sum / m).sqrt();
         let gamma_max = 2.0 * SLOTS as f32 * c / m;
         let critical_dt = match integrator {
-            Integrator::SymplecticEuler => 4.0 / (gamma_max + (gamma_max * gamma_max + 4.0 * omega_max * omega_max).sqrt()),
+            Integrator::SymplecticEuler => {
+                4.0 / (gamma_max + (gamma_max * gamma_max + 4.0 * omega_max * omega_max).sqrt())
+            }
             Integrator::SeedVerlet => {
                 let k_max = s.structural.max(s.shear).max(s.bend);
                 let by_ratio = if k_max > 0.0 { 2.0 * c / k_max } else { f32::INFINITY };

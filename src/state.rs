@@ -38,9 +38,8 @@ impl State {
             }
             inv_mass.push(if body.is_pinned(lattice, i) { 0.0 } else { inv });
         }
-        let vel = std::array::from_fn(|a| {
-            (0..n).map(|i| if inv_mass[i] > 0.0 { body.velocity[a] } else { 0.0 }).collect()
-        });
+        let vel =
+            std::array::from_fn(|a| (0..n).map(|i| if inv_mass[i] > 0.0 { body.velocity[a] } else { 0.0 }).collect());
         Self { pos, vel, inv_mass, masks: lattice.full_masks(), flags: vec![flags::ACTIVE; n] }
     }
 
@@ -65,12 +64,12 @@ impl State {
     }
 
     /// Positions as `vec4`s with the inverse mass in `w`, the GPU layout.
+    #[cfg(feature = "gpu")]
     pub(crate) fn positions_vec4(&self) -> Vec<[f32; 4]> {
-        (0..self.len())
-            .map(|i| [self.pos[0][i], self.pos[1][i], self.pos[2][i], self.inv_mass[i]])
-            .collect()
+        (0..self.len()).map(|i| [self.pos[0][i], self.pos[1][i], self.pos[2][i], self.inv_mass[i]]).collect()
     }
 
+    #[cfg(feature = "gpu")]
     pub(crate) fn velocities_vec4(&self) -> Vec<[f32; 4]> {
         (0..self.len()).map(|i| [self.vel[0][i], self.vel[1][i], self.vel[2][i], 0.0]).collect()
     }

@@ -159,8 +159,10 @@ fn lattice_too_large_for_the_device_is_refused() {
     let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
     let adapter = adapters.into_iter().find(|a| a.get_info() == adapter).expect("adapter still there");
     let limits = wgpu::Limits { max_storage_buffer_binding_size: 1 << 20, ..wgpu::Limits::downlevel_defaults() };
-    let (device, queue) =
-        pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor { required_limits: limits, ..Default::default() })).unwrap();
+    let (device, queue) = pollster::block_on(
+        adapter.request_device(&wgpu::DeviceDescriptor { required_limits: limits, ..Default::default() }),
+    )
+    .unwrap();
     // 50³ particles × 16 bytes = 2 MB.
     let body = BodyDesc::cuboid([4.9; 3], 0.1).unwrap();
     let mut scene = Scene::new(body);
@@ -178,7 +180,10 @@ fn lattice_too_large_for_the_device_is_refused() {
 #[test]
 fn external_force_on_a_missing_particle_or_non_finite_is_an_error() {
     let mut sim = Simulation::new(&Scene::from_toml_str(GOOD).unwrap(), Backend::Cpu).unwrap();
-    assert!(matches!(sim.set_external_force(1000, glam::Vec3::X), Err(Error::NoSuchParticle { index: 1000, count: 1000 })));
+    assert!(matches!(
+        sim.set_external_force(1000, glam::Vec3::X),
+        Err(Error::NoSuchParticle { index: 1000, count: 1000 })
+    ));
     assert!(matches!(sim.set_external_force(0, glam::Vec3::NAN), Err(Error::InvalidField { .. })));
     assert!(matches!(sim.set_positions(&[glam::Vec3::ZERO; 3]), Err(Error::InvalidField { .. })));
 }

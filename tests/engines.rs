@@ -4,7 +4,9 @@
 mod common;
 
 use glam::Vec3;
-use springcut::{Backend, BodyDesc, Engine, Error, Face, Forces, Integrator, Lattice, Pin, Scene, SimParams, Simulation};
+use springcut::{
+    Backend, BodyDesc, Engine, Error, Face, Forces, Integrator, Lattice, Pin, Scene, SimParams, Simulation,
+};
 
 fn cube_drop() -> Scene {
     common::scene("cube-drop.toml")
@@ -97,7 +99,9 @@ fn a_single_step_of_a_huge_dt_is_caught_before_nan_escapes() {
     // floor; no step may hand back a non-finite state as a success.
     for _ in 0..50 {
         match sim.step(1) {
-            Ok(()) => assert!(sim.positions().iter().all(|p| p.is_finite()), "NaN escaped at step {}", sim.steps_taken()),
+            Ok(()) => {
+                assert!(sim.positions().iter().all(|p| p.is_finite()), "NaN escaped at step {}", sim.steps_taken())
+            }
             Err(Error::Diverged { step, .. }) => {
                 assert!(step <= 10, "caught only at step {step}");
                 return;
@@ -109,7 +113,10 @@ fn a_single_step_of_a_huge_dt_is_caught_before_nan_escapes() {
 }
 
 fn hanging_slab(integrator: Integrator) -> Scene {
-    let body = BodyDesc::cuboid([0.5, 0.3, 0.5], 0.1).unwrap().with_origin(Vec3::new(1.75, 2.0, 1.75)).with_pin(Pin::Face(Face::MaxY));
+    let body = BodyDesc::cuboid([0.5, 0.3, 0.5], 0.1)
+        .unwrap()
+        .with_origin(Vec3::new(1.75, 2.0, 1.75))
+        .with_pin(Pin::Face(Face::MaxY));
     Scene { sim: SimParams { integrator, ..SimParams::default() }, ..Scene::new(body) }
 }
 

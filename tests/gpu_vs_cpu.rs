@@ -15,7 +15,12 @@ fn compare(scene: &Scene, steps: u64, checked: bool) -> f32 {
     gpu.step(steps).unwrap();
     cpu.step(steps).unwrap();
     let d = max_distance(&gpu.positions(), &cpu.positions());
-    eprintln!("{} on {}: max distance after {steps} steps {d:e} m, centroid {}", scene.sim.integrator, gpu.adapter_info().unwrap().name, cpu.centroid());
+    eprintln!(
+        "{} on {}: max distance after {steps} steps {d:e} m, centroid {}",
+        scene.sim.integrator,
+        gpu.adapter_info().unwrap().name,
+        cpu.centroid()
+    );
     d
 }
 

@@ -144,7 +144,11 @@ fn damped_spring_loses_amplitude_at_the_analytic_rate() {
         // instant it lies between the kinetic and elastic extremes of that envelope.
         let ratio = sim.energy().total() / energy0;
         let envelope = (-2.0f64).exp();
-        assert!(ratio < envelope * 1.25 && ratio > envelope * 0.75, "{}: energy ratio {ratio} vs {envelope}", label(&sim));
+        assert!(
+            ratio < envelope * 1.25 && ratio > envelope * 0.75,
+            "{}: energy ratio {ratio} vs {envelope}",
+            label(&sim)
+        );
     }
 }
 

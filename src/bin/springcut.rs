@@ -201,7 +201,12 @@ fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<
         let choice = sim.engine_choice();
         println!("scene      {} particles, {} springs", sim.particle_count(), sim.spring_count());
         println!("engine     {} ({})", engine_name(&sim), choice.reason);
-        println!("stepping   {steps} steps of {:e} s with {} ({:.3} s simulated)", scene.sim.dt, scene.sim.integrator, sim.time());
+        println!(
+            "stepping   {steps} steps of {:e} s with {} ({:.3} s simulated)",
+            scene.sim.dt,
+            scene.sim.integrator,
+            sim.time()
+        );
         println!("speed      {seconds:.3} s wall, {:.2} M particle-steps/s", rate / 1e6);
         println!("centroid   [{:.4}, {:.4}, {:.4}] m", centroid.x, centroid.y, centroid.z);
         println!(

@@ -20,11 +20,8 @@ pub(crate) type Accelerations = [Vec<f32>; 3];
 pub(crate) fn spring_forces(p: &GpuParams, lattice: &Lattice, s: &State, acc: &mut Accelerations) {
     let [nx, ny, nz] = lattice.dims.map(|d| d as usize);
     let [ax, ay, az] = acc;
-    ax.par_chunks_mut(nx)
-        .zip(ay.par_chunks_mut(nx))
-        .zip(az.par_chunks_mut(nx))
-        .enumerate()
-        .for_each(|(row, ((ax, ay), az))| {
+    ax.par_chunks_mut(nx).zip(ay.par_chunks_mut(nx)).zip(az.par_chunks_mut(nx)).enumerate().for_each(
+        |(row, ((ax, ay), az))| {
             let (iy, iz) = ((row % ny) as i32, (row / ny) as i32);
             let base = row * nx;
             ax.fill(0.0);
@@ -57,7 +54,8 @@ pub(crate) fn spring_forces(p: &GpuParams, lattice: &Lattice, s: &State, acc: &m
                 );
             }
             finish_row(p, s, base, (ax, ay, az));
-        });
+        },
+    );
 }
 
 /// One slot over a contiguous run of a row.

@@ -28,9 +28,8 @@ pub(crate) struct StateBuffers {
     pub(crate) external_capacity: u32,
 }
 
-const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
-    .union(wgpu::BufferUsages::COPY_SRC)
-    .union(wgpu::BufferUsages::COPY_DST);
+const STORAGE: wgpu::BufferUsages =
+    wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_SRC).union(wgpu::BufferUsages::COPY_DST);
 
 impl StateBuffers {
     /// Uploads `state`; fails with [`Error::TooLarge`] when a buffer would exceed the device's
@@ -45,7 +44,11 @@ impl StateBuffers {
         let external = vec![GpuExternalForce { force: [0.0; 3], index: 0 }; external_capacity as usize];
         Ok(Self {
             particles: n as u32,
-            params: init("params", bytemuck::bytes_of(params), wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST),
+            params: init(
+                "params",
+                bytemuck::bytes_of(params),
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
             positions: init("positions", bytemuck::cast_slice(&state.positions_vec4()), STORAGE),
             velocities: init("velocities", bytemuck::cast_slice(&state.velocities_vec4()), STORAGE),
             accelerations: init("accelerations", &vec![0u8; (n * 16) as usize], STORAGE),
@@ -59,7 +62,12 @@ impl StateBuffers {
 
     /// Replaces the external-force list; returns true when the buffer was reallocated (and
     /// bind groups over it must be rebuilt).
-    pub(crate) fn set_external(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, forces: &[GpuExternalForce]) -> bool {
+    pub(crate) fn set_external(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        forces: &[GpuExternalForce],
+    ) -> bool {
         let grown = forces.len() as u32 > self.external_capacity;
         if grown {
             self.external_capacity = (forces.len() as u32).next_power_of_two();
@@ -82,7 +90,7 @@ impl StateBuffers {
 pub(crate) fn check_fits(device: &wgpu::Device, particles: u64) -> Result<(), Error> {
     let limits = device.limits();
     let largest = particles * 16;
-    let cap = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+    let cap = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
     if largest > cap {
         return Err(Error::TooLarge {
             particles,
@@ -97,7 +105,11 @@ pub(crate) fn check_fits(device: &wgpu::Device, particles: u64) -> Result<(), Er
 }
 
 /// Copies `buffer` back to the host. Blocks until the GPU is done.
-pub(crate) fn read_back<T: bytemuck::Pod>(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer) -> Result<Vec<T>, Error> {
+pub(crate) fn read_back<T: bytemuck::Pod>(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    buffer: &wgpu::Buffer,
+) -> Result<Vec<T>, Error> {
     let size = buffer.size();
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),

@@ -71,23 +71,15 @@ pub fn best_adapter() -> Result<wgpu::Adapter, Error> {
     if let Ok(wanted) = std::env::var("WGPU_ADAPTER_NAME") {
         let wanted_lc = wanted.to_lowercase();
         let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
-        return adapters
-            .into_iter()
-            .find(|a| a.get_info().name.to_lowercase().contains(&wanted_lc))
-            .ok_or_else(|| {
-                Error::NoAdapter(format!(
-                    "WGPU_ADAPTER_NAME={wanted} matches none of the adapters found: {names:?}"
-                ))
-            });
+        return adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&wanted_lc)).ok_or_else(|| {
+            Error::NoAdapter(format!("WGPU_ADAPTER_NAME={wanted} matches none of the adapters found: {names:?}"))
+        });
     }
-    adapters
-        .into_iter()
-        .min_by_key(|a| rank(a.get_info().device_type))
-        .ok_or_else(|| {
-            Error::NoAdapter(
-                "no Vulkan/Metal/DX12/GL adapter found (on Linux without a GPU, install Mesa's \
+    adapters.into_iter().min_by_key(|a| rank(a.get_info().device_type)).ok_or_else(|| {
+        Error::NoAdapter(
+            "no Vulkan/Metal/DX12/GL adapter found (on Linux without a GPU, install Mesa's \
                  software driver: apt-get install mesa-vulkan-drivers)"
-                    .into(),
-            )
-        })
+                .into(),
+        )
+    })
 }

@@ -43,7 +43,10 @@ impl GpuEngine {
         let oom = pollster::block_on(oom.pop());
         let invalid = pollster::block_on(invalid.pop());
         if let Some(e) = oom {
-            return Err(Error::TooLarge { particles: state.len() as u64, message: format!("the device is out of memory: {e}") });
+            return Err(Error::TooLarge {
+                particles: state.len() as u64,
+                message: format!("the device is out of memory: {e}"),
+            });
         }
         if let Some(e) = invalid {
             return Err(Error::Gpu(format!("creating the engine: {e}")));
@@ -56,8 +59,16 @@ impl GpuEngine {
         let mut left = n;
         while left > 0 {
             let steps = left.min(STEPS_PER_SUBMIT);
-            let mut encoder = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
-            step::record_steps(&mut encoder, &self.kernels, &self.groups, self.buffers.particles, self.external_count, steps as u32);
+            let mut encoder =
+                self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
+            step::record_steps(
+                &mut encoder,
+                &self.kernels,
+                &self.groups,
+                self.buffers.particles,
+                self.external_count,
+                steps as u32,
+            );
             self.ctx.queue.submit([encoder.finish()]);
             left -= steps;
         }
@@ -106,8 +117,12 @@ impl GpuEngine {
 fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGroups {
     BindGroups {
         advance_clock: k.advance_clock.bind(device, &[&b.status]),
-        spring_forces: k.spring_forces.bind(device, &[&b.params, &b.positions, &b.velocities, &b.masks, &b.flags, &b.accelerations]),
-        external_forces: k.external_forces.bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
+        spring_forces: k
+            .spring_forces
+            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.masks, &b.flags, &b.accelerations]),
+        external_forces: k
+            .external_forces
+            .bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
         integrate: k.integrate.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
         collide_walls: k.collide_walls.bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status]),
     }

@@ -23,7 +23,8 @@ pub(crate) fn record_steps(
     external_forces: u32,
     steps: u32,
 ) {
-    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
+    let mut pass =
+        encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
     for _ in 0..steps {
         kernels.advance_clock.record(&mut pass, &groups.advance_clock, 1);
         kernels.spring_forces.record(&mut pass, &groups.spring_forces, particles);

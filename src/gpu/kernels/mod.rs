@@ -62,10 +62,8 @@ impl ComputeKernel {
                 count: None,
             })
             .collect();
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some(kernel.name),
-            entries: &entries,
-        });
+        let layout = device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(kernel.name), entries: &entries });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(kernel.name),
             bind_group_layouts: &[Some(&layout)],
@@ -89,13 +87,21 @@ impl ComputeKernel {
             .enumerate()
             .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
             .collect();
-        device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(self.name), layout: &self.layout, entries: &entries })
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.name),
+            layout: &self.layout,
+            entries: &entries,
+        })
     }
 
     /// Records a dispatch of at least `threads` threads.
     pub(crate) fn record(&self, pass: &mut wgpu::ComputePass<'_>, bind_group: &wgpu::BindGroup, threads: u32) {
         let groups = threads.div_ceil(WORKGROUP).max(1);
-        let (x, y) = if groups <= MAX_GROUPS_PER_DIM { (groups, 1) } else { (MAX_GROUPS_PER_DIM, groups.div_ceil(MAX_GROUPS_PER_DIM)) };
+        let (x, y) = if groups <= MAX_GROUPS_PER_DIM {
+            (groups, 1)
+        } else {
+            (MAX_GROUPS_PER_DIM, groups.div_ceil(MAX_GROUPS_PER_DIM))
+        };
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, bind_group, &[]);
         pass.dispatch_workgroups(x, y, 1);
@@ -132,7 +138,12 @@ impl Kernels {
                 checked,
             ),
             // params, positions, velocities, accelerations, flags
-            integrate: ComputeKernel::new(device, shaders::INTEGRATE, &[Uniform, ReadWrite, ReadWrite, Read, Read], checked),
+            integrate: ComputeKernel::new(
+                device,
+                shaders::INTEGRATE,
+                &[Uniform, ReadWrite, ReadWrite, Read, Read],
+                checked,
+            ),
             // params, positions, velocities, flags, status
             collide_walls: ComputeKernel::new(
                 device,
