@@ -21,6 +21,11 @@
 //! Feature `gpu` (default) adds the wgpu engine; without default features the crate is the
 //! headless CPU engine alone.
 
+/// The README's examples run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 pub mod body;
 mod cpu;
 mod error;
