@@ -164,6 +164,28 @@ fn engine_name(sim: &Simulation) -> &'static str {
     }
 }
 
+/// The JSON line of `run --json`, also the base of each `bench` line.
+fn report(sim: &Simulation, steps: u64, seconds: f64, finite: bool) -> serde_json::Value {
+    let scene = sim.scene();
+    let energy = sim.energy();
+    json!({
+        "particles": sim.particle_count(),
+        "springs": sim.spring_count(),
+        "steps": steps,
+        "dt": scene.sim.dt,
+        "integrator": scene.sim.integrator.name(),
+        "backend": engine_name(sim),
+        "adapter": sim.adapter_info().map(|a| a.name.clone()),
+        "seconds": seconds,
+        "particle_steps_per_s": sim.particle_count() as f64 * steps as f64 / seconds,
+        "centroid": sim.centroid().to_array(),
+        "kinetic_energy": energy.kinetic,
+        "elastic_energy": energy.elastic,
+        "gravity_energy": energy.gravity,
+        "finite": finite,
+    })
+}
+
 fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<ExitCode, Error> {
     let mut sim = Simulation::new(scene, backend)?;
     let start = Instant::now();
@@ -178,25 +200,8 @@ fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<
     let centroid = sim.centroid();
     let finite = diverged.is_none() && centroid.is_finite() && energy.total().is_finite();
     let rate = sim.particle_count() as f64 * steps as f64 / seconds;
-    let adapter = sim.adapter_info().map(|a| a.name.clone());
     if json {
-        let line = json!({
-            "particles": sim.particle_count(),
-            "springs": sim.spring_count(),
-            "steps": steps,
-            "dt": scene.sim.dt,
-            "integrator": scene.sim.integrator.name(),
-            "backend": engine_name(&sim),
-            "adapter": adapter,
-            "seconds": seconds,
-            "particle_steps_per_s": rate,
-            "centroid": centroid.to_array(),
-            "kinetic_energy": energy.kinetic,
-            "elastic_energy": energy.elastic,
-            "gravity_energy": energy.gravity,
-            "finite": finite,
-        });
-        println!("{line}");
+        println!("{}", report(&sim, steps, seconds, finite));
     } else {
         let choice = sim.engine_choice();
         println!("scene      {} particles, {} springs", sim.particle_count(), sim.spring_count());
@@ -242,19 +247,8 @@ fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
-    let line = json!({
-        "particles": sim.particle_count(),
-        "springs": sim.spring_count(),
-        "steps": steps,
-        "dt": scene.sim.dt,
-        "integrator": scene.sim.integrator.name(),
-        "backend": engine_name(&sim),
-        "adapter": sim.adapter_info().map(|a| a.name.clone()),
-        "seconds": elapsed,
-        "particle_steps_per_s": sim.particle_count() as f64 * steps as f64 / elapsed,
-        "bytes_per_particle": sim.bytes_per_particle(),
-        "finite": sim.centroid().is_finite(),
-    });
+    let mut line = report(&sim, steps, elapsed, sim.centroid().is_finite());
+    line["bytes_per_particle"] = sim.bytes_per_particle().into();
     println!("{line}");
     Ok(())
 }

@@ -7,8 +7,6 @@ use rayon::prelude::*;
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
-use super::integrate::CHUNK;
-
 /// What the watchdog saw: 0 healthy, 1 a speed over the limit, 2 a non-finite value.
 pub(crate) type Verdict = u32;
 
@@ -21,25 +19,16 @@ pub(crate) fn collide_walls(p: &GpuParams, s: &mut State) -> Verdict {
     let (e, mu) = (lo[3], hi[3]);
     let v_limit = p.limits[0];
     let State { pos, vel, inv_mass, flags: f, .. } = s;
-    let [px, py, pz] = pos;
-    let [vx, vy, vz] = vel;
-    px.par_chunks_mut(CHUNK)
-        .zip(py.par_chunks_mut(CHUNK))
-        .zip(pz.par_chunks_mut(CHUNK))
-        .zip(vx.par_chunks_mut(CHUNK))
-        .zip(vy.par_chunks_mut(CHUNK))
-        .zip(vz.par_chunks_mut(CHUNK))
-        .enumerate()
-        .map(|(c, (((((px, py), pz), vx), vy), vz))| {
-            let base = c * CHUNK;
+    super::chunks(pos, vel)
+        .map(|c| {
             let mut verdict = 0;
-            for t in 0..px.len() {
-                let i = base + t;
+            for t in 0..c.x[0].len() {
+                let i = c.base + t;
                 if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 {
                     continue;
                 }
-                let mut x = [px[t], py[t], pz[t]];
-                let mut v = [vx[t], vy[t], vz[t]];
+                let mut x = [c.x[0][t], c.x[1][t], c.x[2][t]];
+                let mut v = [c.v[0][t], c.v[1][t], c.v[2][t]];
                 for axis in 0..3 {
                     if x[axis] < lo[axis] {
                         x[axis] = lo[axis];
@@ -54,8 +43,10 @@ pub(crate) fn collide_walls(p: &GpuParams, s: &mut State) -> Verdict {
                         }
                     }
                 }
-                [px[t], py[t], pz[t]] = x;
-                [vx[t], vy[t], vz[t]] = v;
+                for axis in 0..3 {
+                    c.x[axis][t] = x[axis];
+                    c.v[axis][t] = v[axis];
+                }
                 verdict = verdict.max(watchdog(x, v, v_limit));
             }
             verdict

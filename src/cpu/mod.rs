@@ -8,9 +8,38 @@ mod spring_forces;
 
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 
+use rayon::prelude::*;
+
 use crate::lattice::Lattice;
 use crate::params::{GpuExternalForce, GpuParams, Integrator};
 use crate::state::State;
+
+/// Particles per parallel task for the element-wise passes.
+const CHUNK: usize = 4096;
+
+/// Mutable positions and velocities of a run of particles, starting at particle `base`.
+pub(crate) struct Chunk<'a> {
+    pub(crate) base: usize,
+    pub(crate) x: [&'a mut [f32]; 3],
+    pub(crate) v: [&'a mut [f32]; 3],
+}
+
+/// Positions and velocities split into chunks for the element-wise kernels.
+pub(crate) fn chunks<'a>(
+    pos: &'a mut [Vec<f32>; 3],
+    vel: &'a mut [Vec<f32>; 3],
+) -> impl IndexedParallelIterator<Item = Chunk<'a>> {
+    let [px, py, pz] = pos;
+    let [vx, vy, vz] = vel;
+    px.par_chunks_mut(CHUNK)
+        .zip(py.par_chunks_mut(CHUNK))
+        .zip(pz.par_chunks_mut(CHUNK))
+        .zip(vx.par_chunks_mut(CHUNK))
+        .zip(vy.par_chunks_mut(CHUNK))
+        .zip(vz.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(c, (((((px, py), pz), vx), vy), vz))| Chunk { base: c * CHUNK, x: [px, py, pz], v: [vx, vy, vz] })
+}
 
 /// The CPU engine's state and scratch.
 pub(crate) struct CpuEngine {
