@@ -26,6 +26,7 @@
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
 
+pub mod blade;
 pub mod body;
 mod cpu;
 mod error;
@@ -39,10 +40,13 @@ mod simulation;
 pub mod stability;
 mod state;
 
+pub use blade::{Blade, CutMode, Region};
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
 pub use error::Error;
 pub use lattice::Lattice;
 pub use params::{Integrator, SimParams};
 pub use scene::{Forces, Room, Scene};
-pub use simulation::{AdapterInfo, Backend, Energy, Engine, EngineChoice, Simulation, SimulationBuilder};
+pub use simulation::{
+    AdapterInfo, Backend, CutReport, Energy, Engine, EngineChoice, Piece, Simulation, SimulationBuilder,
+};
 pub use stability::Stability;

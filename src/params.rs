@@ -106,14 +106,14 @@ pub(crate) struct GpuStatus {
     pub first_bad_step: u32,
     /// 1 for a speed over the limit, 2 for a non-finite value (the larger wins).
     pub bad_kind: u32,
-    /// Padding.
-    pub pad: u32,
+    /// Bits of the longest alive link after the last step (an f32 ≥ 0).
+    pub max_reach: u32,
 }
 
 #[cfg(feature = "gpu")]
 impl GpuStatus {
     /// Status of a fresh simulation.
-    pub(crate) const HEALTHY: Self = Self { clock: 0, first_bad_step: u32::MAX, bad_kind: 0, pad: 0 };
+    pub(crate) const HEALTHY: Self = Self { clock: 0, first_bad_step: u32::MAX, bad_kind: 0, max_reach: 0 };
 }
 
 /// Mirrors `struct ExternalForce` in `shaders/common/params.wgsl`.
@@ -124,4 +124,59 @@ pub(crate) struct GpuExternalForce {
     pub force: [f32; 3],
     /// The particle it acts on.
     pub index: u32,
+}
+
+/// Mirrors `struct CutParams` in `shaders/common/params.wgsl`: one blade rectangle.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuCutParams {
+    /// Rectangle origin (A), then |AB|.
+    pub origin_length: [f32; 4],
+    /// Unit edge direction, then the depth along d.
+    pub edge_depth: [f32; 4],
+    /// Unit blade direction d, unused.
+    pub along: [f32; 4],
+    /// Unit plane normal, then the absolute tolerance of the culling tests.
+    pub normal_tolerance: [f32; 4],
+    /// Bounding box of the rectangle, not inflated.
+    pub box_min: [f32; 4],
+    /// Bounding box of the rectangle, not inflated.
+    pub box_max: [f32; 4],
+    /// 1 = culling on, 0 = brute force; unused ×3.
+    pub mode: [u32; 4],
+}
+
+impl GpuCutParams {
+    pub(crate) fn new(r: &crate::blade::Region, culling: bool) -> Self {
+        let (lo, hi) = r.aabb();
+        let scale = lo.abs().max(hi.abs()).max_element();
+        let v = |v: glam::Vec3, w: f32| [v.x, v.y, v.z, w];
+        Self {
+            origin_length: v(r.origin, r.length),
+            edge_depth: v(r.edge, r.depth),
+            along: v(r.along, 0.0),
+            normal_tolerance: v(r.normal, CULL_TOLERANCE * (1.0 + scale)),
+            box_min: v(lo, 0.0),
+            box_max: v(hi, 0.0),
+            mode: [culling as u32, 0, 0, 0],
+        }
+    }
+}
+
+/// Relative width added to the culling bounds (see `shaders/cut_links.wgsl` for why it covers
+/// the rounding).
+pub(crate) const CULL_TOLERANCE: f32 = 1e-5;
+
+/// Mirrors `struct CutStats` in `shaders/common/params.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuCutStats {
+    /// Particles whose links were examined.
+    pub particles_tested: u32,
+    /// (particle, link) tests performed: each end of a link tests it.
+    pub links_tested: u32,
+    /// Links broken, each once.
+    pub links_cut: u32,
+    /// Set by a labelling round that changed a label.
+    pub labels_changed: u32,
 }

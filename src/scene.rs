@@ -5,6 +5,7 @@ use std::path::Path;
 use glam::Vec3;
 use serde::Deserialize;
 
+use crate::blade::Blade;
 use crate::body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
 use crate::error::Error;
 use crate::params::{Integrator, SimParams};
@@ -61,6 +62,8 @@ pub struct Scene {
     pub backend: Backend,
     /// The bodies (one for now).
     pub bodies: Vec<BodyDesc>,
+    /// Predefined blades (`[[blade]]`), placed and ready to step.
+    pub blades: Vec<Blade>,
 }
 
 impl Scene {
@@ -72,6 +75,7 @@ impl Scene {
             sim: SimParams::default(),
             backend: Backend::Auto,
             bodies: vec![body],
+            blades: Vec::new(),
         }
     }
 
@@ -210,6 +214,32 @@ struct SceneFile {
     sim: SimFile,
     #[serde(default)]
     body: Vec<BodyFile>,
+    #[serde(default)]
+    blade: Vec<BladeFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BladeFile {
+    a: [f32; 3],
+    b: [f32; 3],
+    d: [f32; 3],
+    width: f32,
+    step: Option<f32>,
+}
+
+impl BladeFile {
+    fn into_blade(self, n: usize) -> Result<Blade, Error> {
+        let path = format!("blade[{n}]");
+        let mut blade = Blade::new_in(&path, self.a.into(), self.b.into(), self.d.into(), self.width)?;
+        if let Some(step) = self.step {
+            blade.set_step(step).map_err(|e| match e {
+                Error::InvalidField { message, .. } => Error::field(format!("{path}.step"), message),
+                other => other,
+            })?;
+        }
+        Ok(blade)
+    }
 }
 
 #[derive(Deserialize)]
@@ -303,6 +333,7 @@ impl SceneFile {
             sim: SimParams { dt: self.sim.dt, substeps: self.sim.substeps, integrator: self.sim.integrator },
             backend: self.sim.backend,
             bodies,
+            blades: self.blade.into_iter().enumerate().map(|(n, b)| b.into_blade(n)).collect::<Result<_, _>>()?,
         })
     }
 }

@@ -36,8 +36,16 @@ pub const INTEGRATE: KernelSource = kernel!("integrate");
 /// `shaders/collide_walls.wgsl`.
 pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls");
 
+/// `shaders/cut_links.wgsl`.
+pub const CUT_LINKS: KernelSource = kernel!("cut_links");
+/// `shaders/init_labels.wgsl`.
+pub const INIT_LABELS: KernelSource = kernel!("init_labels");
+/// `shaders/label_pieces.wgsl`.
+pub const LABEL_PIECES: KernelSource = kernel!("label_pieces");
+
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 5] = [ADVANCE_CLOCK, SPRING_FORCES, EXTERNAL_FORCES, INTEGRATE, COLLIDE_WALLS];
+pub const ALL: [KernelSource; 8] =
+    [ADVANCE_CLOCK, SPRING_FORCES, EXTERNAL_FORCES, INTEGRATE, COLLIDE_WALLS, CUT_LINKS, INIT_LABELS, LABEL_PIECES];
 
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
 pub const PRELUDE: &str =
@@ -93,7 +101,16 @@ mod tests {
 
     #[test]
     fn status_mirror_matches_wgsl() {
-        assert_eq!(offsets!(GpuStatus: clock, first_bad_step, bad_kind, pad), wgsl_layout("Status"));
+        assert_eq!(offsets!(GpuStatus: clock, first_bad_step, bad_kind, max_reach), wgsl_layout("Status"));
+    }
+
+    #[test]
+    fn cut_mirrors_match_wgsl() {
+        use crate::params::{GpuCutParams, GpuCutStats};
+        let rust = offsets!(GpuCutParams: origin_length, edge_depth, along, normal_tolerance, box_min, box_max, mode);
+        assert_eq!(rust, wgsl_layout("CutParams"));
+        let rust = offsets!(GpuCutStats: particles_tested, links_tested, links_cut, labels_changed);
+        assert_eq!(rust, wgsl_layout("CutStats"));
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use glam::{DVec3, Vec3};
 use serde::Deserialize;
 
+use crate::blade::{Blade, CutMode, Region};
 use crate::cpu::{self, CpuEngine};
 use crate::error::Error;
 use crate::lattice::{self, Lattice, SLOTS};
@@ -73,6 +74,32 @@ pub struct AdapterInfo {
     pub software: bool,
 }
 
+/// What a cut did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CutReport {
+    /// Particles whose links were examined (the rest were culled).
+    pub particles_tested: u32,
+    /// Link tests performed; each end of a link tests it, so a brute-force cut reports twice the
+    /// alive links.
+    pub links_tested: u32,
+    /// Links broken, each counted once.
+    pub links_cut: u32,
+    /// Pieces after the cut.
+    pub pieces: usize,
+}
+
+/// A connected set of particles joined by alive links.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Piece {
+    /// The piece's label: its smallest particle index (what [`Simulation::piece_labels`] holds
+    /// for each of its particles).
+    pub label: u32,
+    /// Its particles, in index order.
+    pub particles: Vec<u32>,
+    /// Mean position of its particles.
+    pub centroid: Vec3,
+}
+
 /// Energies of the body in joules.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Energy {
@@ -131,6 +158,8 @@ pub struct Simulation {
     steps: u64,
     diverged: Option<(u64, u32)>,
     external: BTreeMap<u32, Vec3>,
+    /// Piece labels after the last cut that broke links (`None` while uncut or stale).
+    labels: Option<Vec<u32>>,
 }
 
 /// Options beyond the scene: which engine, an existing device, shader checks.
@@ -184,6 +213,7 @@ impl SimulationBuilder {
             steps: 0,
             diverged: None,
             external: BTreeMap::new(),
+            labels: None,
         })
     }
 
@@ -478,6 +508,8 @@ impl Simulation {
             Runner::Cpu(e) => {
                 e.state.set_positions(positions);
                 e.state.set_velocities(velocities);
+                e.stale = true;
+                e.reach_valid = false;
             }
             #[cfg(feature = "gpu")]
             Runner::Gpu(e) => {
@@ -490,6 +522,99 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// Breaks every alive link that crosses the blade's rectangle for `mode` (the blade body
+    /// for `Discrete`, body plus the last step's sweep for `Swept`), culling particles that
+    /// provably cannot be cut; then labels the pieces.
+    pub fn cut(&mut self, blade: &Blade, mode: CutMode) -> Result<CutReport, Error> {
+        self.cut_region(&blade.region(mode), true)
+    }
+
+    /// As [`Simulation::cut`] without culling: every particle tests every alive link. The
+    /// reference the culled cut must equal, and the baseline of its benchmark.
+    pub fn cut_brute_force(&mut self, blade: &Blade, mode: CutMode) -> Result<CutReport, Error> {
+        self.cut_region(&blade.region(mode), false)
+    }
+
+    /// Moves the blade one step Δs edge first and cuts what the move covers.
+    pub fn advance_blade(&mut self, blade: &mut Blade, mode: CutMode) -> Result<CutReport, Error> {
+        let region = blade.step(mode)?;
+        self.cut_region(&region, true)
+    }
+
+    fn cut_region(&mut self, region: &Region, culling: bool) -> Result<CutReport, Error> {
+        let stats = match &mut self.runner {
+            Runner::Cpu(e) => e.cut(region, culling),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.cut(region, culling)?,
+        };
+        if stats.links_cut > 0 {
+            self.masks = match &self.runner {
+                Runner::Cpu(e) => e.state.masks.clone(),
+                #[cfg(feature = "gpu")]
+                Runner::Gpu(e) => e.masks()?,
+            };
+            self.labels = None;
+        }
+        let pieces = self.count_pieces()?;
+        Ok(CutReport {
+            particles_tested: stats.particles_tested,
+            links_tested: stats.links_tested,
+            links_cut: stats.links_cut,
+            pieces,
+        })
+    }
+
+    fn count_pieces(&mut self) -> Result<usize, Error> {
+        if self.labels.is_none() {
+            self.labels = Some(self.compute_labels()?);
+        }
+        let labels = self.labels.as_ref().expect("just computed");
+        Ok(labels.iter().enumerate().filter(|&(i, &l)| l == i as u32).count())
+    }
+
+    fn compute_labels(&self) -> Result<Vec<u32>, Error> {
+        match &self.runner {
+            Runner::Cpu(e) => Ok(e.labels()),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.labels(),
+        }
+    }
+
+    /// Piece label of every particle: the smallest particle index of its piece (`u32::MAX`
+    /// for inactive particles). On the GPU engine the same labels stay in a storage buffer for
+    /// the renderer.
+    pub fn piece_labels(&self) -> Result<Vec<u32>, Error> {
+        match &self.labels {
+            Some(l) => Ok(l.clone()),
+            None => self.compute_labels(),
+        }
+    }
+
+    /// The connected pieces, ordered by label.
+    pub fn pieces(&self) -> Result<Vec<Piece>, Error> {
+        let labels = self.piece_labels()?;
+        let positions = self.try_positions()?;
+        let mut pieces: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+        for (i, &l) in labels.iter().enumerate() {
+            if l != cpu::NO_LABEL {
+                pieces.entry(l).or_default().push(i as u32);
+            }
+        }
+        Ok(pieces
+            .into_iter()
+            .map(|(label, particles)| {
+                let sum: DVec3 = particles.iter().map(|&i| positions[i as usize].as_dvec3()).sum();
+                let centroid = (sum / particles.len() as f64).as_vec3();
+                Piece { label, particles, centroid }
+            })
+            .collect())
+    }
+
+    /// The alive mask of every particle: bit k set when slot k's link is alive.
+    pub fn alive_masks(&self) -> &[u32] {
+        &self.masks
     }
 
     /// Applies a constant force (newtons) to one particle until replaced or cleared; a zero

@@ -18,8 +18,29 @@ struct Status {
     clock: u32,                    // steps completed
     first_bad_step: atomic<u32>,   // u32::MAX while healthy
     bad_kind: atomic<u32>,         // 1 exploded, 2 non-finite
-    pad: u32,
+    max_reach: atomic<u32>,        // bits of the longest alive link (f32 >= 0 orders like u32)
 }
+
+// One blade position or step: the rectangle origin + u·edge + v·along, u in [0, length],
+// v in [0, depth], in the plane with unit normal `normal`.
+struct CutParams {
+    origin_length: vec4<f32>,
+    edge_depth: vec4<f32>,
+    along: vec4<f32>,
+    normal_tolerance: vec4<f32>,   // normal, absolute tolerance of the culling tests
+    box_min: vec4<f32>,            // bounding box of the rectangle (not inflated)
+    box_max: vec4<f32>,
+    mode: vec4<u32>,               // culling on (1) or off (0), -, -, -
+}
+
+struct CutStats {
+    particles_tested: atomic<u32>,
+    links_tested: atomic<u32>,
+    links_cut: atomic<u32>,
+    labels_changed: atomic<u32>,
+}
+
+const NO_LABEL: u32 = 0xffffffffu;
 
 struct ExternalForce {
     force: vec3<f32>,

@@ -2,16 +2,21 @@
 //! a fast adapter. One file per kernel, named and shaped like its WGSL twin.
 
 mod collide_walls;
+mod cut_links;
 mod external_forces;
 mod integrate;
+mod label_pieces;
 mod spring_forces;
+
+pub(crate) use label_pieces::NO_LABEL;
 
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 
 use rayon::prelude::*;
 
+use crate::blade::Region;
 use crate::lattice::Lattice;
-use crate::params::{GpuExternalForce, GpuParams, Integrator};
+use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, Integrator};
 use crate::state::State;
 
 /// Particles per parallel task for the element-wise passes.
@@ -48,6 +53,14 @@ pub(crate) struct CpuEngine {
     pub(crate) integrator: Integrator,
     pub(crate) state: State,
     acc: spring_forces::Accelerations,
+    /// Longest alive link per particle, for the blade's culling.
+    reach: Vec<f32>,
+    max_reach: f32,
+    /// The accelerations no longer describe the state (it was set or cut).
+    pub(crate) stale: bool,
+    /// The reach bounds the current links (false once positions were set from outside; a cut
+    /// only removes links, so the reach stays a valid bound).
+    pub(crate) reach_valid: bool,
     pub(crate) external: Vec<GpuExternalForce>,
 }
 
@@ -60,22 +73,60 @@ impl CpuEngine {
             integrator,
             state,
             acc: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            reach: vec![0.0; n],
+            max_reach: 0.0,
+            stale: true,
+            reach_valid: false,
             external: Vec::new(),
         }
     }
 
+    /// Accelerations and reach of the current state (the end-of-step pass).
+    fn refresh(&mut self) {
+        self.max_reach =
+            spring_forces::spring_forces(&self.params, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
+        self.stale = false;
+        self.reach_valid = true;
+    }
+
     /// Runs `n` steps; returns the index (0-based, within this call) of the first step whose
     /// state the watchdog rejected, with its verdict.
+    ///
+    /// The accelerations a step integrates with were computed at the end of the previous step
+    /// (or by a refresh after the state was changed), so they and the reach always describe the
+    /// current state: the same order as `src/gpu/step.rs`.
     pub(crate) fn step(&mut self, n: u64) -> Option<(u64, Verdict)> {
+        if self.stale && n > 0 {
+            self.refresh();
+        }
         for s in 0..n {
-            spring_forces::spring_forces(&self.params, &self.lattice, &self.state, &mut self.acc);
             external_forces::external_forces(&self.external, &self.state, &mut self.acc);
             integrate::integrate(&self.params, self.integrator, &mut self.state, &self.acc);
             let verdict = collide_walls::collide_walls(&self.params, &mut self.state);
+            self.refresh();
             if verdict != 0 {
                 return Some((s, verdict));
             }
         }
         None
+    }
+
+    /// Breaks the links crossing `region`; marks the forces stale when any broke.
+    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> GpuCutStats {
+        if !self.reach_valid {
+            // The reach must bound the current links for the culling to be exact.
+            self.refresh();
+        }
+        let params = GpuCutParams::new(region, culling);
+        let stats = cut_links::cut_links(&self.lattice, region, &params, &mut self.state, &self.reach, self.max_reach);
+        if stats.links_cut > 0 {
+            self.stale = true;
+        }
+        stats
+    }
+
+    /// Piece label of every particle: the smallest index in its piece.
+    pub(crate) fn labels(&self) -> Vec<u32> {
+        label_pieces::label_pieces(&self.lattice, &self.state)
     }
 }

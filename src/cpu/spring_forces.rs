@@ -1,5 +1,5 @@
 //! CPU twin of `shaders/spring_forces.wgsl`: the acceleration of every particle from its alive
-//! links, gravity and drag, evaluated on the state at the start of the step.
+//! links, gravity and drag, and its reach (longest alive link), on the current state.
 //!
 //! The GPU runs one thread per particle over its 24 slots; here the outer loop runs over rows
 //! of the lattice (one x-line each, in parallel) and slots, and the inner loop over the
@@ -17,16 +17,28 @@ use crate::state::{State, flags};
 /// Accelerations, struct of arrays.
 pub(crate) type Accelerations = [Vec<f32>; 3];
 
-pub(crate) fn spring_forces(p: &GpuParams, lattice: &Lattice, s: &State, acc: &mut Accelerations) {
+/// Returns the longest alive link of the body.
+pub(crate) fn spring_forces(
+    p: &GpuParams,
+    lattice: &Lattice,
+    s: &State,
+    acc: &mut Accelerations,
+    reach: &mut [f32],
+) -> f32 {
     let [nx, ny, nz] = lattice.dims.map(|d| d as usize);
     let [ax, ay, az] = acc;
-    ax.par_chunks_mut(nx).zip(ay.par_chunks_mut(nx)).zip(az.par_chunks_mut(nx)).enumerate().for_each(
-        |(row, ((ax, ay), az))| {
+    ax.par_chunks_mut(nx)
+        .zip(ay.par_chunks_mut(nx))
+        .zip(az.par_chunks_mut(nx))
+        .zip(reach.par_chunks_mut(nx))
+        .enumerate()
+        .map(|(row, (((ax, ay), az), reach))| {
             let (iy, iz) = ((row % ny) as i32, (row / ny) as i32);
             let base = row * nx;
             ax.fill(0.0);
             ay.fill(0.0);
             az.fill(0.0);
+            reach.fill(0.0);
             for k in 0..SLOTS {
                 let [dx, dy, dz] = OFFSETS[k];
                 let (jy, jz) = (iy + dy, iz + dz);
@@ -50,12 +62,13 @@ pub(crate) fn spring_forces(p: &GpuParams, lattice: &Lattice, s: &State, acc: &m
                 row_links(
                     Run { i0, j0, len, bit_i, bit_j, rest, stiffness, damping },
                     s,
-                    (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi]),
+                    (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]),
                 );
             }
-            finish_row(p, s, base, (ax, ay, az));
-        },
-    );
+            finish_row(p, s, base, (ax, ay, az), reach);
+            reach.iter().fold(0.0f32, |m, &r| m.max(r))
+        })
+        .reduce(|| 0.0, f32::max)
 }
 
 /// One slot over a contiguous run of a row.
@@ -71,14 +84,14 @@ struct Run {
 }
 
 #[inline(always)]
-fn row_links(r: Run, s: &State, (fx, fy, fz): (&mut [f32], &mut [f32], &mut [f32])) {
+fn row_links(r: Run, s: &State, (fx, fy, fz, reach): (&mut [f32], &mut [f32], &mut [f32], &mut [f32])) {
     let n = r.len;
     let (xi, yi, zi) = (&s.pos[0][r.i0..][..n], &s.pos[1][r.i0..][..n], &s.pos[2][r.i0..][..n]);
     let (xj, yj, zj) = (&s.pos[0][r.j0..][..n], &s.pos[1][r.j0..][..n], &s.pos[2][r.j0..][..n]);
     let (ui, vi, wi) = (&s.vel[0][r.i0..][..n], &s.vel[1][r.i0..][..n], &s.vel[2][r.i0..][..n]);
     let (uj, vj, wj) = (&s.vel[0][r.j0..][..n], &s.vel[1][r.j0..][..n], &s.vel[2][r.j0..][..n]);
     let (mi, mj) = (&s.masks[r.i0..][..n], &s.masks[r.j0..][..n]);
-    let (fx, fy, fz) = (&mut fx[..n], &mut fy[..n], &mut fz[..n]);
+    let (fx, fy, fz, reach) = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut reach[..n]);
     for t in 0..n {
         let alive = (mi[t] >> r.bit_i) & (mj[t] >> r.bit_j) & 1;
         let (dx, dy, dz) = (xj[t] - xi[t], yj[t] - yi[t], zj[t] - zi[t]);
@@ -88,21 +101,33 @@ fn row_links(r: Run, s: &State, (fx, fy, fz): (&mut [f32], &mut [f32], &mut [f32
         let closing = (uj[t] - ui[t]) * ux + (vj[t] - vi[t]) * uy + (wj[t] - wi[t]) * uz;
         let f = r.stiffness * (length - r.rest) + r.damping * closing;
         let f = if alive != 0 { f } else { 0.0 };
+        reach[t] = reach[t].max(if alive != 0 { length } else { 0.0 });
         fx[t] += f * ux;
         fy[t] += f * uy;
         fz[t] += f * uz;
     }
 }
 
-/// Turns the row's spring forces into accelerations and adds gravity and drag.
-fn finish_row(p: &GpuParams, s: &State, base: usize, (ax, ay, az): (&mut [f32], &mut [f32], &mut [f32])) {
+/// Turns the row's spring forces into accelerations and adds gravity and drag; inactive
+/// particles have neither acceleration nor reach.
+fn finish_row(
+    p: &GpuParams,
+    s: &State,
+    base: usize,
+    (ax, ay, az): (&mut [f32], &mut [f32], &mut [f32]),
+    reach: &mut [f32],
+) {
     let g = &p.gravity_dt;
     let w = &p.wind_drag;
     let drag = w[3];
     for t in 0..ax.len() {
         let i = base + t;
         let im = s.inv_mass[i];
-        let moving = im > 0.0 && s.flags[i] & flags::ACTIVE != 0;
+        let active = s.flags[i] & flags::ACTIVE != 0;
+        if !active {
+            reach[t] = 0.0;
+        }
+        let moving = im > 0.0 && active;
         let a = [
             ax[t] * im + g[0] - drag * (s.vel[0][i] - w[0]),
             ay[t] * im + g[1] - drag * (s.vel[1][i] - w[1]),

@@ -4,12 +4,14 @@
 use wgpu::util::DeviceExt;
 
 use crate::error::Error;
-use crate::params::{GpuExternalForce, GpuParams, GpuStatus};
+use bytemuck::Zeroable;
+
+use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuStatus};
 use crate::state::State;
 
 /// Bytes of GPU memory per particle held by [`StateBuffers`]: position + inverse mass (16),
-/// velocity (16), acceleration (16), alive mask (4), flags (4).
-pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 4;
+/// velocity (16), acceleration (16), alive mask (4), flags (4), reach (4), piece label (4).
+pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 4 + 4 + 4;
 
 /// Storage buffers of every per-particle field, each exactly `particles` elements long (the
 /// kernels' index-safety argument relies on it).
@@ -23,6 +25,14 @@ pub(crate) struct StateBuffers {
     pub(crate) masks: wgpu::Buffer,
     pub(crate) flags: wgpu::Buffer,
     pub(crate) status: wgpu::Buffer,
+    /// Longest alive link per particle (written by `spring_forces`, read by `cut_links`).
+    pub(crate) reach: wgpu::Buffer,
+    /// Piece label per particle.
+    pub(crate) labels: wgpu::Buffer,
+    /// The blade rectangle of the current cut.
+    pub(crate) cut: wgpu::Buffer,
+    /// Counters of the current cut and labelling.
+    pub(crate) cut_stats: wgpu::Buffer,
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
@@ -55,6 +65,14 @@ impl StateBuffers {
             masks: init("masks", bytemuck::cast_slice(&state.masks), STORAGE),
             flags: init("flags", bytemuck::cast_slice(&state.flags), STORAGE),
             status: init("status", bytemuck::bytes_of(&GpuStatus::HEALTHY), STORAGE),
+            reach: init("reach", &vec![0u8; (n * 4) as usize], STORAGE),
+            labels: init("labels", &vec![0u8; (n * 4) as usize], STORAGE),
+            cut: init(
+                "cut",
+                bytemuck::bytes_of(&GpuCutParams::zeroed()),
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
+            cut_stats: init("cut stats", bytemuck::bytes_of(&GpuCutStats::default()), STORAGE),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
             external_capacity,
         })

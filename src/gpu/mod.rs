@@ -8,8 +8,9 @@ pub(crate) mod step;
 
 use glam::Vec3;
 
+use crate::blade::Region;
 use crate::error::Error;
-use crate::params::{GpuExternalForce, GpuParams, GpuStatus};
+use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuStatus};
 use crate::state::State;
 use buffers::{StateBuffers, read_back};
 use context::GpuContext;
@@ -29,6 +30,10 @@ pub(crate) struct GpuEngine {
     groups: BindGroups,
     params: GpuParams,
     external_count: u32,
+    /// The accelerations no longer describe the state (set from the host, or cut).
+    stale: bool,
+    /// The reach bounds the current links (false once the host set positions).
+    reach_valid: bool,
 }
 
 impl GpuEngine {
@@ -51,7 +56,7 @@ impl GpuEngine {
         if let Some(e) = invalid {
             return Err(Error::Gpu(format!("creating the engine: {e}")));
         }
-        Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0 })
+        Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false })
     }
 
     /// Runs `n` steps, then reads the 16-byte watchdog status (the only readback).
@@ -68,8 +73,11 @@ impl GpuEngine {
                 self.buffers.particles,
                 self.external_count,
                 steps as u32,
+                self.stale,
             );
             self.ctx.queue.submit([encoder.finish()]);
+            self.stale = false;
+            self.reach_valid = true;
             left -= steps;
         }
         Ok(read_back::<GpuStatus>(&self.ctx.device, &self.ctx.queue, &self.buffers.status)?[0])
@@ -85,7 +93,70 @@ impl GpuEngine {
         Ok(v.iter().map(|q| Vec3::new(q[0], q[1], q[2])).collect())
     }
 
-    pub(crate) fn upload_state(&self, state: &State) {
+    /// Brings accelerations and reach up to date with the current state.
+    fn refresh(&mut self) {
+        let mut encoder =
+            self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("refresh") });
+        step::record_steps(&mut encoder, &self.kernels, &self.groups, self.buffers.particles, 0, 0, true);
+        self.ctx.queue.submit([encoder.finish()]);
+        self.stale = false;
+        self.reach_valid = true;
+    }
+
+    /// Breaks the links crossing `region` and returns the counters.
+    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> Result<GpuCutStats, Error> {
+        if !self.reach_valid {
+            self.refresh();
+        }
+        let q = &self.ctx.queue;
+        q.write_buffer(&self.buffers.cut, 0, bytemuck::bytes_of(&GpuCutParams::new(region, culling)));
+        q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&GpuCutStats::default()));
+        let mut encoder =
+            self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cut") });
+        {
+            let mut pass =
+                encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("cut"), timestamp_writes: None });
+            self.kernels.cut_links.record(&mut pass, &self.groups.cut_links, self.buffers.particles);
+        }
+        q.submit([encoder.finish()]);
+        let stats = read_back::<GpuCutStats>(&self.ctx.device, q, &self.buffers.cut_stats)?[0];
+        if stats.links_cut > 0 {
+            self.stale = true;
+        }
+        Ok(stats)
+    }
+
+    /// Labels the pieces on the GPU (rounds until no label changes) and reads the labels back.
+    pub(crate) fn labels(&self) -> Result<Vec<u32>, Error> {
+        let (device, q) = (&self.ctx.device, &self.ctx.queue);
+        let mut init = true;
+        loop {
+            q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&GpuCutStats::default()));
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("labels") });
+            step::record_labelling(
+                &mut encoder,
+                &self.kernels,
+                &self.groups,
+                self.buffers.particles,
+                init,
+                step::LABEL_ROUNDS_PER_SUBMIT,
+            );
+            q.submit([encoder.finish()]);
+            init = false;
+            if read_back::<GpuCutStats>(device, q, &self.buffers.cut_stats)?[0].labels_changed == 0 {
+                return read_back(device, q, &self.buffers.labels);
+            }
+        }
+    }
+
+    /// The alive masks.
+    pub(crate) fn masks(&self) -> Result<Vec<u32>, Error> {
+        read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.masks)
+    }
+
+    pub(crate) fn upload_state(&mut self, state: &State) {
+        self.stale = true;
+        self.reach_valid = false;
         let q = &self.ctx.queue;
         q.write_buffer(&self.buffers.positions, 0, bytemuck::cast_slice(&state.positions_vec4()));
         q.write_buffer(&self.buffers.velocities, 0, bytemuck::cast_slice(&state.velocities_vec4()));
@@ -117,13 +188,19 @@ impl GpuEngine {
 fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGroups {
     BindGroups {
         advance_clock: k.advance_clock.bind(device, &[&b.status]),
-        spring_forces: k
-            .spring_forces
-            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.masks, &b.flags, &b.accelerations]),
+        spring_forces: k.spring_forces.bind(
+            device,
+            &[&b.params, &b.positions, &b.velocities, &b.masks, &b.flags, &b.accelerations, &b.reach, &b.status],
+        ),
         external_forces: k
             .external_forces
             .bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
         integrate: k.integrate.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
         collide_walls: k.collide_walls.bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status]),
+        cut_links: k
+            .cut_links
+            .bind(device, &[&b.params, &b.cut, &b.positions, &b.masks, &b.flags, &b.reach, &b.status, &b.cut_stats]),
+        init_labels: k.init_labels.bind(device, &[&b.params, &b.flags, &b.labels]),
+        label_pieces: k.label_pieces.bind(device, &[&b.params, &b.masks, &b.flags, &b.labels, &b.cut_stats]),
     }
 }

@@ -10,11 +10,17 @@ pub(crate) struct BindGroups {
     pub(crate) external_forces: wgpu::BindGroup,
     pub(crate) integrate: wgpu::BindGroup,
     pub(crate) collide_walls: wgpu::BindGroup,
+    pub(crate) cut_links: wgpu::BindGroup,
+    pub(crate) init_labels: wgpu::BindGroup,
+    pub(crate) label_pieces: wgpu::BindGroup,
 }
 
-/// Records `steps` steps: count the step, accelerations, user forces (only when there are
-/// any), integrate, walls and watchdog. wgpu orders the dispatches of a pass and makes each
-/// one's writes visible to the next.
+/// Records `steps` steps: count the step, user forces (only when there are any), integrate,
+/// walls and watchdog, then the accelerations and reach of the new state, which the next step
+/// integrates with and a cut culls with. With `refresh_first`, the accelerations are first
+/// brought up to date with a state the host changed. wgpu orders the dispatches of a pass and
+/// makes each one's writes visible to the next.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn record_steps(
     encoder: &mut wgpu::CommandEncoder,
     kernels: &Kernels,
@@ -22,16 +28,42 @@ pub(crate) fn record_steps(
     particles: u32,
     external_forces: u32,
     steps: u32,
+    refresh_first: bool,
 ) {
     let mut pass =
         encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
+    if refresh_first {
+        kernels.spring_forces.record(&mut pass, &groups.spring_forces, particles);
+    }
     for _ in 0..steps {
         kernels.advance_clock.record(&mut pass, &groups.advance_clock, 1);
-        kernels.spring_forces.record(&mut pass, &groups.spring_forces, particles);
         if external_forces > 0 {
             kernels.external_forces.record(&mut pass, &groups.external_forces, external_forces);
         }
         kernels.integrate.record(&mut pass, &groups.integrate, particles);
         kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
+        kernels.spring_forces.record(&mut pass, &groups.spring_forces, particles);
+    }
+}
+
+/// Labelling rounds recorded per submission; the host reads the changed flag after each batch.
+pub(crate) const LABEL_ROUNDS_PER_SUBMIT: u32 = 8;
+
+/// Records `rounds` labelling rounds, after `init_labels` when `init`.
+pub(crate) fn record_labelling(
+    encoder: &mut wgpu::CommandEncoder,
+    kernels: &Kernels,
+    groups: &BindGroups,
+    particles: u32,
+    init: bool,
+    rounds: u32,
+) {
+    let mut pass =
+        encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("labels"), timestamp_writes: None });
+    if init {
+        kernels.init_labels.record(&mut pass, &groups.init_labels, particles);
+    }
+    for _ in 0..rounds {
+        kernels.label_pieces.record(&mut pass, &groups.label_pieces, particles);
     }
 }

@@ -116,6 +116,9 @@ pub(crate) struct Kernels {
     pub(crate) external_forces: ComputeKernel,
     pub(crate) integrate: ComputeKernel,
     pub(crate) collide_walls: ComputeKernel,
+    pub(crate) cut_links: ComputeKernel,
+    pub(crate) init_labels: ComputeKernel,
+    pub(crate) label_pieces: ComputeKernel,
 }
 
 impl Kernels {
@@ -123,11 +126,11 @@ impl Kernels {
         use Binding::*;
         Self {
             advance_clock: ComputeKernel::new(device, shaders::ADVANCE_CLOCK, &[ReadWrite], checked),
-            // params, positions, velocities, masks, flags, accelerations
+            // params, positions, velocities, masks, flags, accelerations, reach, status
             spring_forces: ComputeKernel::new(
                 device,
                 shaders::SPRING_FORCES,
-                &[Uniform, Read, Read, Read, Read, ReadWrite],
+                &[Uniform, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite],
                 checked,
             ),
             // params, forces, positions, flags, accelerations
@@ -149,6 +152,22 @@ impl Kernels {
                 device,
                 shaders::COLLIDE_WALLS,
                 &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
+                checked,
+            ),
+            // params, cut, positions, masks, flags, reach, status, stats
+            cut_links: ComputeKernel::new(
+                device,
+                shaders::CUT_LINKS,
+                &[Uniform, Uniform, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, flags, labels
+            init_labels: ComputeKernel::new(device, shaders::INIT_LABELS, &[Uniform, Read, ReadWrite], checked),
+            // params, masks, flags, labels, stats
+            label_pieces: ComputeKernel::new(
+                device,
+                shaders::LABEL_PIECES,
+                &[Uniform, Read, Read, ReadWrite, ReadWrite],
                 checked,
             ),
         }

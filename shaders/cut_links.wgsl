@@ -1,0 +1,106 @@
+// Breaks every alive link whose segment crosses the blade's rectangle. One thread per
+// particle; a thread clears only its own mask bits. Both ends of a link decide identically:
+// they evaluate the crossing with the lower-index end first, the same floating-point
+// operations on the same positions. Cuts always clear both bits, so a link is alive exactly
+// when its own bit is set and no thread reads another particle's mask: there is no race.
+//
+// Culling (mode.x == 1) skips work that provably cannot cut anything, so the result is
+// identical to the brute-force test (mode.x == 0):
+// - A particle outside the rectangle's bounding box inflated by the longest alive link
+//   (status.max_reach) is skipped. If a link crosses the rectangle at X, each end lies within
+//   the link's length of X, and X is inside the rectangle, so both ends lie inside the
+//   inflated box.
+// - A particle farther from the plane than its own longest alive link (reach[i]) is skipped.
+//   A crossing link has its ends on opposite sides, so |s_i| <= |s_i - s_j| <= |x_i - x_j|.
+// Both bounds are widened by a relative 1e-5 plus `tolerance`, the host's absolute 1e-5 of
+// the coordinates' magnitude, which exceeds the f32 rounding of the plane distances, the
+// lengths and the crossing point (a few ulps of the coordinates each, < 1e-6 relative).
+//
+// Index safety: `i` is checked against the particle count, the length of every per-particle
+// buffer; neighbour indices come only from coordinates that `lattice_contains` accepted.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<uniform> cut: CutParams;
+@group(0) @binding(2) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> masks: array<u32>;
+@group(0) @binding(4) var<storage, read> flags: array<u32>;
+@group(0) @binding(5) var<storage, read> reach: array<f32>;
+@group(0) @binding(6) var<storage, read_write> status: Status;
+@group(0) @binding(7) var<storage, read_write> stats: CutStats;
+
+fn plane_side(x: vec3<f32>) -> f32 {
+    let r = x - cut.origin_length.xyz;
+    let n = cut.normal_tolerance.xyz;
+    return r.x * n.x + r.y * n.y + r.z * n.z;
+}
+
+// The segment lo–hi (lower particle index first) crosses the plane inside the rectangle; a
+// point on the plane counts as the positive side. Same operations as `Region::crosses`.
+fn crosses(lo: vec3<f32>, hi: vec3<f32>) -> bool {
+    let sa = plane_side(lo);
+    let sb = plane_side(hi);
+    if (sa >= 0.0) == (sb >= 0.0) {
+        return false;
+    }
+    let t = sa / (sa - sb);
+    let x = lo + (hi - lo) * t;
+    let r = x - cut.origin_length.xyz;
+    let e = cut.edge_depth.xyz;
+    let d = cut.along.xyz;
+    let u = r.x * e.x + r.y * e.y + r.z * e.z;
+    let v = r.x * d.x + r.y * d.y + r.z * d.z;
+    return u >= 0.0 && u <= cut.origin_length.w && v >= 0.0 && v <= cut.edge_depth.w;
+}
+
+@compute @workgroup_size(64)
+fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w || (flags[i] & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    let xi = positions[i].xyz;
+    let tolerance = cut.normal_tolerance.w;
+    if cut.mode.x == 1u {
+        let margin = bitcast<f32>(atomicLoad(&status.max_reach)) * (1.0 + 1e-5) + tolerance;
+        if any(xi < cut.box_min.xyz - margin) || any(xi > cut.box_max.xyz + margin) {
+            return;
+        }
+        if abs(plane_side(xi)) > reach[i] * (1.0 + 1e-5) + tolerance {
+            return;
+        }
+    }
+    let dims = params.dims.xyz;
+    let c = lattice_coord(i, dims);
+    let mask = masks[i];
+    var kept = mask;
+    var tested = 0u;
+    var broken = 0u;
+    for (var k = 0u; k < SLOTS; k++) {
+        if ((mask >> k) & 1u) == 0u {
+            continue;
+        }
+        let n = c + OFFSETS[k];
+        if !lattice_contains(n, dims) {
+            continue;
+        }
+        let j = lattice_index(n, dims);
+        let xj = positions[j].xyz;
+        tested += 1u;
+        var hit = false;
+        if i < j {
+            hit = crosses(xi, xj);
+        } else {
+            hit = crosses(xj, xi);
+        }
+        if hit {
+            kept &= ~(1u << k);
+            if i < j {
+                broken += 1u;
+            }
+        }
+    }
+    masks[i] = kept;
+    atomicAdd(&stats.particles_tested, 1u);
+    atomicAdd(&stats.links_tested, tested);
+    atomicAdd(&stats.links_cut, broken);
+}

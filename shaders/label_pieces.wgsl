@@ -1,0 +1,48 @@
+// One round of piece labelling: each active particle takes the smallest label among itself
+// and its alive neighbours, then jumps to its label's label (pointer jumping, which halves
+// chains). Labels only decrease and always name a particle of the same piece, so repeating
+// until no label changes leaves every piece labelled by its smallest particle index, the
+// fixed point the CPU twin reaches too. Labels are atomics: a thread may read a neighbour's
+// label while that neighbour lowers it, and either value is a valid bound.
+//
+// Index safety: `i` is checked against the particle count; neighbour indices come from
+// coordinates `lattice_contains` accepted; an active particle's label is an index below the
+// count (it starts as its own index and only takes smaller ones), so `labels[m]` is in range.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> masks: array<u32>;
+@group(0) @binding(2) var<storage, read> flags: array<u32>;
+@group(0) @binding(3) var<storage, read_write> labels: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> stats: CutStats;
+
+@compute @workgroup_size(64)
+fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w || (flags[i] & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    let dims = params.dims.xyz;
+    let c = lattice_coord(i, dims);
+    let mask = masks[i];
+    let old = atomicLoad(&labels[i]);
+    var m = old;
+    for (var k = 0u; k < SLOTS; k++) {
+        if ((mask >> k) & 1u) == 0u {
+            continue;
+        }
+        let n = c + OFFSETS[k];
+        if !lattice_contains(n, dims) {
+            continue;
+        }
+        let j = lattice_index(n, dims);
+        if ((masks[j] >> (k ^ 1u)) & 1u) == 0u || (flags[j] & FLAG_ACTIVE) == 0u {
+            continue;
+        }
+        m = min(m, atomicLoad(&labels[j]));
+    }
+    m = min(m, atomicLoad(&labels[m]));
+    if m < old {
+        atomicMin(&labels[i], m);
+        atomicStore(&stats.labels_changed, 1u);
+    }
+}

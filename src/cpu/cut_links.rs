@@ -1,0 +1,76 @@
+//! CPU twin of `shaders/cut_links.wgsl`: breaks the alive links that cross the blade's
+//! rectangle, with the same culling and the same per-link arithmetic (see the WGSL file for
+//! why the culling thresholds are safe). Each particle writes only its own mask.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::blade::Region;
+use crate::lattice::{Lattice, OFFSETS, SLOTS};
+use crate::params::{CULL_TOLERANCE, GpuCutParams, GpuCutStats};
+use crate::state::{State, flags};
+
+pub(crate) fn cut_links(
+    lattice: &Lattice,
+    region: &Region,
+    cut: &GpuCutParams,
+    s: &mut State,
+    reach: &[f32],
+    max_reach: f32,
+) -> GpuCutStats {
+    let culling = cut.mode[0] == 1;
+    let tolerance = cut.normal_tolerance[3];
+    let lo = Vec3::from_slice(&cut.box_min[..3]);
+    let hi = Vec3::from_slice(&cut.box_max[..3]);
+    let margin = max_reach * (1.0 + CULL_TOLERANCE) + tolerance;
+    let State { pos, masks, flags: f, .. } = s;
+    let position = |i: usize| Vec3::new(pos[0][i], pos[1][i], pos[2][i]);
+    masks
+        .par_iter_mut()
+        .enumerate()
+        .map(|(i, mask)| {
+            let mut stats = GpuCutStats::default();
+            if f[i] & flags::ACTIVE == 0 {
+                return stats;
+            }
+            let xi = position(i);
+            if culling {
+                if xi.cmplt(lo - margin).any() || xi.cmpgt(hi + margin).any() {
+                    return stats;
+                }
+                if region.side(xi).abs() > reach[i] * (1.0 + CULL_TOLERANCE) + tolerance {
+                    return stats;
+                }
+            }
+            let c = lattice.coord(i);
+            let mut kept = *mask;
+            for k in 0..SLOTS {
+                if (*mask >> k) & 1 == 0 {
+                    continue;
+                }
+                let n = c + glam::IVec3::from_array(OFFSETS[k]);
+                if !lattice.contains(n) {
+                    continue;
+                }
+                let j = lattice.index(n);
+                let xj = position(j);
+                stats.links_tested += 1;
+                let hit = if i < j { region.crosses(xi, xj) } else { region.crosses(xj, xi) };
+                if hit {
+                    kept &= !(1 << k);
+                    if i < j {
+                        stats.links_cut += 1;
+                    }
+                }
+            }
+            *mask = kept;
+            stats.particles_tested = 1;
+            stats
+        })
+        .reduce(GpuCutStats::default, |a, b| GpuCutStats {
+            particles_tested: a.particles_tested + b.particles_tested,
+            links_tested: a.links_tested + b.links_tested,
+            links_cut: a.links_cut + b.links_cut,
+            labels_changed: 0,
+        })
+}
