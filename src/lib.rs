@@ -30,12 +30,14 @@ pub mod blade;
 pub mod body;
 mod cpu;
 mod error;
+pub mod experiment;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod lattice;
 pub mod params;
 pub mod scene;
 pub mod shaders;
+pub mod shape;
 mod simulation;
 pub mod stability;
 mod state;

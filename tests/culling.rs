@@ -17,7 +17,10 @@ const CENTRE: Vec3 = Vec3::new(2.0, 2.0, 2.0);
 /// Rest positions moved by a smooth stretch (so link lengths vary, some up to 1.6×) plus
 /// per-particle noise.
 fn deformed(rest: &[Vec3], stretch: Vec3, noise: &[Vec3]) -> Vec<Vec3> {
-    rest.iter().zip(noise).map(|(p, n)| CENTRE + (*p - CENTRE) * (Vec3::ONE + stretch * (*p - CENTRE).x.abs() * 3.0) + *n).collect()
+    rest.iter()
+        .zip(noise)
+        .map(|(p, n)| CENTRE + (*p - CENTRE) * (Vec3::ONE + stretch * (*p - CENTRE).x.abs() * 3.0) + *n)
+        .collect()
 }
 
 fn vec3(range: f32) -> impl Strategy<Value = Vec3> {
@@ -101,7 +104,15 @@ fn culled_cut_equals_brute_force_on_the_gpu() {
         culled.set_positions(&p).unwrap();
         brute.set_positions(&p).unwrap();
         let blades: Vec<Blade> = (0..3)
-            .filter_map(|_| make_blade((rng.vec(0.4), rng.vec(1.0), rng.vec(1.0), 0.26 + 0.24 * rng.next(), 0.3 + 0.29 * rng.next())))
+            .filter_map(|_| {
+                make_blade((
+                    rng.vec(0.4),
+                    rng.vec(1.0),
+                    rng.vec(1.0),
+                    0.26 + 0.24 * rng.next(),
+                    0.3 + 0.29 * rng.next(),
+                ))
+            })
             .collect();
         total += compare(&mut culled, &mut brute, &blades);
     }

@@ -113,7 +113,10 @@ fn discrete_steps_wider_than_the_blade_miss_links_and_swept_steps_do_not() {
     assert!(missed_by_discrete > 0);
     assert_eq!(swept.pieces().unwrap().len(), 2);
     assert_eq!(discrete.pieces().unwrap().len(), 1, "the missed links still hold the halves together");
-    assert_eq!(swept.spring_count(), springcut::Lattice::full_cube_spring_count(11) as usize - expected_cuts_above(-0.05));
+    assert_eq!(
+        swept.spring_count(),
+        springcut::Lattice::full_cube_spring_count(11) as usize - expected_cuts_above(-0.05)
+    );
 }
 
 #[test]

@@ -5,8 +5,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use glam::Vec3;
 use serde_json::json;
-use springcut::{Backend, Engine, Error, Integrator, Scene, Simulation};
+use springcut::experiment::{CutExperiment, ExperimentReport, run_cut_experiment};
+use springcut::{Backend, Blade, CutMode, Engine, Error, Integrator, Material, Scene, Simulation};
 
 #[derive(Parser)]
 #[command(name = "springcut", version, about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade")]
@@ -25,6 +27,40 @@ enum Command {
         #[arg(long, default_value_t = 2000)]
         steps: u64,
         /// Prints one JSON line instead of the human summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The cut experiment: settle, sweep the scene's blade through the body, simulate on, and
+    /// report each piece's displacement and shape error.
+    Cut {
+        /// Scene file with a `[[blade]]` (unless `--blade` is given).
+        #[arg(long)]
+        scene: PathBuf,
+        /// Replaces the body's material by a preset.
+        #[arg(long)]
+        material: Option<MaterialArg>,
+        /// Engine (default: the scene's).
+        #[arg(long)]
+        backend: Option<BackendArg>,
+        /// The blade as ax,ay,az,bx,by,bz,dx,dy,dz,width (overrides the scene's first blade).
+        #[arg(long, value_delimiter = ',', num_args = 10, allow_hyphen_values = true)]
+        blade: Option<Vec<f32>>,
+        /// Blade step Δs in metres (default: the scene's).
+        #[arg(long)]
+        step: Option<f32>,
+        /// How far the blade advances, metres (default: until it has passed the body).
+        #[arg(long)]
+        sweep: Option<f32>,
+        /// Swept (default) or discrete cutting.
+        #[arg(long, default_value = "swept")]
+        mode: ModeArg,
+        /// Seconds simulated before the cut.
+        #[arg(long, default_value_t = 0.0)]
+        settle: f64,
+        /// Seconds simulated after the cut.
+        #[arg(long, default_value_t = 2.0)]
+        after: f64,
+        /// Prints one JSON line instead of the table.
         #[arg(long)]
         json: bool,
     },
@@ -95,6 +131,19 @@ impl From<BackendArg> for Backend {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum MaterialArg {
+    Rigid,
+    Soft,
+    VerySoft,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Swept,
+    Discrete,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum IntegratorArg {
     SeedVerlet,
     SymplecticEuler,
@@ -124,6 +173,40 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         Command::Run { scene, steps, json } => {
             let (scene, backend) = load(&scene)?;
             run_scene(&scene, backend, steps, json)
+        }
+        Command::Cut { scene, material, backend, blade, step, sweep, mode, settle, after, json } => {
+            let mut scene = Scene::from_file(&scene)?;
+            if let Some(m) = material {
+                scene.bodies[0].material = match m {
+                    MaterialArg::Rigid => Material::rigid(),
+                    MaterialArg::Soft => Material::soft(),
+                    MaterialArg::VerySoft => Material::very_soft(),
+                };
+            }
+            let mut blade = match blade {
+                Some(v) => Blade::new(
+                    Vec3::new(v[0], v[1], v[2]),
+                    Vec3::new(v[3], v[4], v[5]),
+                    Vec3::new(v[6], v[7], v[8]),
+                    v[9],
+                )?,
+                None => *scene.blades.first().ok_or_else(|| Error::InvalidField {
+                    field: "blade".into(),
+                    message: "the scene has no [[blade]]; add one or pass --blade".into(),
+                })?,
+            };
+            if let Some(ds) = step {
+                blade.set_step(ds)?;
+            }
+            let mode = match mode {
+                ModeArg::Swept => CutMode::Swept,
+                ModeArg::Discrete => CutMode::Discrete,
+            };
+            let backend = backend.map_or(scene.backend, Backend::from);
+            let experiment = CutExperiment { blade, mode, sweep, settle, after };
+            let report = run_cut_experiment(&scene, backend, &experiment)?;
+            print_cut(&report, json);
+            Ok(ExitCode::SUCCESS)
         }
         Command::Bench { scene, sizes, backends, integrator, seconds, json: _ } => {
             let mut base = Scene::from_file(&scene)?;
@@ -161,6 +244,35 @@ fn engine_name(sim: &Simulation) -> &'static str {
     match sim.engine_choice().engine {
         Engine::Cpu => "cpu",
         Engine::Gpu => "gpu",
+    }
+}
+
+fn print_cut(r: &ExperimentReport, json: bool) {
+    if json {
+        let pieces: Vec<_> = r
+            .pieces
+            .iter()
+            .map(|p| json!({"particles": p.particles, "displacement": p.displacement, "shape_error": p.shape_error}))
+            .collect();
+        let line = json!({
+            "links_cut": r.cut.links_cut,
+            "links_tested": r.cut.links_tested,
+            "particles_tested": r.cut.particles_tested,
+            "pieces": r.cut.pieces,
+            "blade_steps": r.blade_steps,
+            "simulated_seconds": r.simulation_seconds,
+            "piece_reports": pieces,
+        });
+        println!("{line}");
+    } else {
+        println!(
+            "{} blade steps cut {} links ({} link tests on {} particles): {} pieces",
+            r.blade_steps, r.cut.links_cut, r.cut.links_tested, r.cut.particles_tested, r.cut.pieces
+        );
+        println!("{:>6} {:>10} {:>16} {:>16}", "piece", "particles", "displacement m", "shape error m");
+        for (n, p) in r.pieces.iter().enumerate() {
+            println!("{n:>6} {:>10} {:>16.5} {:>16.5}", p.particles, p.displacement, p.shape_error);
+        }
     }
 }
 

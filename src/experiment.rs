@@ -1,0 +1,103 @@
+//! The cut experiment (the seed's Figure 12, measured): settle, sweep a blade through the body,
+//! simulate on, and report how far each piece moved and how much it lost its shape.
+
+use glam::Vec3;
+
+use crate::blade::{Blade, CutMode};
+use crate::error::Error;
+use crate::scene::Scene;
+use crate::shape::shape_error;
+use crate::simulation::{Backend, CutReport, Simulation};
+
+/// What to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CutExperiment {
+    /// The blade, at its starting position.
+    pub blade: Blade,
+    /// Swept or discrete cutting.
+    pub mode: CutMode,
+    /// How far the blade advances; `None`: until its edge has passed the whole body.
+    pub sweep: Option<f32>,
+    /// Seconds simulated before the cut.
+    pub settle: f64,
+    /// Seconds simulated after it.
+    pub after: f64,
+}
+
+/// One piece after the experiment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PieceReport {
+    /// Particles in the piece.
+    pub particles: usize,
+    /// Distance its centroid moved from the moment of the cut to the end, metres.
+    pub displacement: f32,
+    /// RMS distance of its particles from the best rigid motion of their pre-cut positions.
+    pub shape_error: f32,
+}
+
+/// The outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentReport {
+    /// Totals over all blade steps; `pieces` after the last.
+    pub cut: CutReport,
+    /// Blade steps taken.
+    pub blade_steps: u32,
+    /// One per piece, largest first.
+    pub pieces: Vec<PieceReport>,
+    /// Engine that ran it.
+    pub simulation_seconds: f64,
+}
+
+/// Runs the experiment on `scene`.
+pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) -> Result<ExperimentReport, Error> {
+    for (v, field) in [(e.settle, "--settle"), (e.after, "--after")] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::field(field, format!("must be a finite number of seconds >= 0, got {v}")));
+        }
+    }
+    if let Some(s) = e.sweep
+        && !(s.is_finite() && s > 0.0)
+    {
+        return Err(Error::field("--sweep", format!("must be a positive distance in metres, got {s}")));
+    }
+    let mut sim = Simulation::new(scene, backend)?;
+    let dt = scene.sim.dt as f64;
+    sim.step((e.settle / dt).round() as u64)?;
+    let before = sim.positions();
+    let mut blade = e.blade;
+    // Distance the edge must travel along −d to pass every particle, plus one spacing.
+    let d = blade.direction();
+    let through = before.iter().map(|x| (blade.a() - *x).dot(d)).fold(f32::MIN, f32::max) + scene.body().spacing;
+    let sweep = e.sweep.unwrap_or(through.max(0.0));
+    let mut total = CutReport::default();
+    let mut travelled = 0.0;
+    let mut steps = 0;
+    while travelled < sweep {
+        let r = sim.advance_blade(&mut blade, e.mode)?;
+        total.particles_tested += r.particles_tested;
+        total.links_tested += r.links_tested;
+        total.links_cut += r.links_cut;
+        total.pieces = r.pieces;
+        travelled += blade.step_length();
+        steps += 1;
+    }
+    let at_cut = sim.pieces()?;
+    sim.step((e.after / dt).round() as u64)?;
+    let now = sim.positions();
+    let mut pieces: Vec<PieceReport> = at_cut
+        .iter()
+        .map(|piece| {
+            let idx = |i: &u32| *i as usize;
+            let was: Vec<Vec3> = piece.particles.iter().map(|i| before[idx(i)]).collect();
+            let is: Vec<Vec3> = piece.particles.iter().map(|i| now[idx(i)]).collect();
+            let centroid = is.iter().copied().sum::<Vec3>() / is.len() as f32;
+            PieceReport {
+                particles: piece.particles.len(),
+                displacement: centroid.distance(piece.centroid),
+                shape_error: shape_error(&was, &is),
+            }
+        })
+        .collect();
+    pieces.sort_by_key(|p| std::cmp::Reverse(p.particles));
+    Ok(ExperimentReport { cut: total, blade_steps: steps, pieces, simulation_seconds: sim.time() })
+}
