@@ -6,12 +6,14 @@
 //
 // Culling (mode.x == 1) skips work that provably cannot cut anything, so the result is
 // identical to the brute-force test (mode.x == 0):
-// - A particle outside the rectangle's bounding box inflated by the longest alive link
-//   (status.max_reach) is skipped. If a link crosses the rectangle at X, each end lies within
-//   the link's length of X, and X is inside the rectangle, so both ends lie inside the
-//   inflated box.
-// - A particle farther from the plane than its own longest alive link (reach[i]) is skipped.
-//   A crossing link has its ends on opposite sides, so |s_i| <= |s_i - s_j| <= |x_i - x_j|.
+// - A particle outside the rectangle's bounding box inflated by its own longest alive link
+//   (reach[i], from `spring_forces` on the current positions; a cut only removes links, so it
+//   stays an upper bound until the next step) is skipped. If a link crosses the rectangle at X,
+//   each end lies within the link's length of X, which is at most that end's reach, and X is
+//   inside the rectangle, so both ends pass this test. (This bounds each particle by its own
+//   links: no body-wide maximum, no reduction.)
+// - A particle farther from the plane than its reach is skipped. A crossing link has its ends
+//   on opposite sides, so |s_i| <= |s_i - s_j| <= |x_i - x_j| <= reach[i].
 // Both bounds are widened by a relative 1e-5 plus `tolerance`, the host's absolute 1e-5 of
 // the coordinates' magnitude, which exceeds the f32 rounding of the plane distances, the
 // lengths and the crossing point (a few ulps of the coordinates each, < 1e-6 relative).
@@ -25,8 +27,7 @@
 @group(0) @binding(3) var<storage, read_write> masks: array<u32>;
 @group(0) @binding(4) var<storage, read> flags: array<u32>;
 @group(0) @binding(5) var<storage, read> reach: array<f32>;
-@group(0) @binding(6) var<storage, read_write> status: Status;
-@group(0) @binding(7) var<storage, read_write> stats: CutStats;
+@group(0) @binding(6) var<storage, read_write> stats: CutStats;
 
 fn plane_side(x: vec3<f32>) -> f32 {
     let r = x - cut.origin_length.xyz;
@@ -61,11 +62,11 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     let xi = positions[i].xyz;
     let tolerance = cut.normal_tolerance.w;
     if cut.mode.x == 1u {
-        let margin = bitcast<f32>(atomicLoad(&status.max_reach)) * (1.0 + 1e-5) + tolerance;
+        let margin = reach[i] * (1.0 + 1e-5) + tolerance;
         if any(xi < cut.box_min.xyz - margin) || any(xi > cut.box_max.xyz + margin) {
             return;
         }
-        if abs(plane_side(xi)) > reach[i] * (1.0 + 1e-5) + tolerance {
+        if abs(plane_side(xi)) > margin {
             return;
         }
     }
@@ -79,7 +80,7 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let n = c + OFFSETS[k];
+        let n = c + slot_offset(k);
         if !lattice_contains(n, dims) {
             continue;
         }

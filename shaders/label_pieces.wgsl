@@ -30,7 +30,7 @@ fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let n = c + OFFSETS[k];
+        let n = c + slot_offset(k);
         if !lattice_contains(n, dims) {
             continue;
         }

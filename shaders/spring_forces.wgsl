@@ -2,8 +2,7 @@
 // longest alive link, which the blade's culling relies on). It runs at the end of each step,
 // so that both always describe the current state: the next step integrates with them and a cut
 // between steps culls with them. One thread per particle; each sums its own 24 slots (gather),
-// so nothing is written twice. The longest link of the whole body is reduced per workgroup and
-// merged with one atomicMax per workgroup.
+// so nothing is written twice and no atomics are needed.
 //
 // Index safety (the engine may build this module without runtime bounds checks): `i` is
 // checked against the particle count, which is the length of every per-particle buffer; a
@@ -17,16 +16,17 @@
 @group(0) @binding(4) var<storage, read> flags: array<u32>;
 @group(0) @binding(5) var<storage, read_write> accelerations: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> reach: array<f32>;
-@group(0) @binding(7) var<storage, read_write> status: Status;
 
-var<workgroup> group_reach: atomic<u32>;
-
-// Writes the acceleration and reach of particle i; returns the reach.
-fn accelerate(i: u32) -> f32 {
+@compute @workgroup_size(64)
+fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w {
+        return;
+    }
     if (flags[i] & FLAG_ACTIVE) == 0u {
         accelerations[i] = vec4(0.0);
         reach[i] = 0.0;
-        return 0.0;
+        return;
     }
     let p = positions[i];
     let inv_mass = p.w;
@@ -67,24 +67,5 @@ fn accelerate(i: u32) -> f32 {
     } else {
         let a = f * inv_mass + params.gravity_dt.xyz - params.wind_drag.w * (vi - params.wind_drag.xyz);
         accelerations[i] = vec4(a, 0.0);
-    }
-    return longest;
-}
-
-@compute @workgroup_size(64)
-fn spring_forces(
-    @builtin(global_invocation_id) gid: vec3<u32>,
-    @builtin(num_workgroups) groups: vec3<u32>,
-    @builtin(local_invocation_index) lane: u32,
-) {
-    let i = thread_index(gid, groups);
-    var longest = 0.0;
-    if i < params.dims.w {
-        longest = accelerate(i);
-    }
-    atomicMax(&group_reach, bitcast<u32>(longest));
-    workgroupBarrier();
-    if lane == 0u {
-        atomicMax(&status.max_reach, atomicLoad(&group_reach));
     }
 }

@@ -101,3 +101,24 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
     pieces.sort_by_key(|p| std::cmp::Reverse(p.particles));
     Ok(ExperimentReport { cut: total, blade_steps: steps, pieces, simulation_seconds: sim.time() })
 }
+
+/// The blade the cut benchmarks use: a vertical blade entering the top face of the scene's
+/// body, its edge spanning the middle tenth of the body's x extent, two spacings wide, moving
+/// down half a spacing per step. Its swept rectangle covers well under 10% of the body.
+pub fn benchmark_blade(scene: &Scene) -> Result<Blade, Error> {
+    let body = scene.body();
+    let lattice = body.lattice()?;
+    let p = body.spacing;
+    let extent =
+        Vec3::new((lattice.dims[0] - 1) as f32 * p, (lattice.dims[1] - 1) as f32 * p, (lattice.dims[2] - 1) as f32 * p);
+    let centre = body.origin + extent / 2.0;
+    let top = body.origin.y + extent.y;
+    // Half a spacing off the lattice planes in z, so the blade's plane meets links, not particles.
+    let z = centre.z + 0.5 * p;
+    let half = (0.05 * extent.x).max(p);
+    let a = Vec3::new(centre.x - half, top + 0.25 * p, z);
+    let b = Vec3::new(centre.x + half, top + 0.25 * p, z);
+    let mut blade = Blade::new(a, b, a + Vec3::Y, 2.0 * p)?;
+    blade.set_step(0.5 * p)?;
+    Ok(blade)
+}

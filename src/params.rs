@@ -106,14 +106,14 @@ pub(crate) struct GpuStatus {
     pub first_bad_step: u32,
     /// 1 for a speed over the limit, 2 for a non-finite value (the larger wins).
     pub bad_kind: u32,
-    /// Bits of the longest alive link after the last step (an f32 ≥ 0).
-    pub max_reach: u32,
+    /// Padding.
+    pub pad: u32,
 }
 
 #[cfg(feature = "gpu")]
 impl GpuStatus {
     /// Status of a fresh simulation.
-    pub(crate) const HEALTHY: Self = Self { clock: 0, first_bad_step: u32::MAX, bad_kind: 0, max_reach: 0 };
+    pub(crate) const HEALTHY: Self = Self { clock: 0, first_bad_step: u32::MAX, bad_kind: 0, pad: 0 };
 }
 
 /// Mirrors `struct ExternalForce` in `shaders/common/params.wgsl`.

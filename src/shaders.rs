@@ -101,7 +101,7 @@ mod tests {
 
     #[test]
     fn status_mirror_matches_wgsl() {
-        assert_eq!(offsets!(GpuStatus: clock, first_bad_step, bad_kind, max_reach), wgsl_layout("Status"));
+        assert_eq!(offsets!(GpuStatus: clock, first_bad_step, bad_kind, pad), wgsl_layout("Status"));
     }
 
     #[test]

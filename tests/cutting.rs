@@ -41,7 +41,7 @@ fn demo_cut_yields_two_prisms_of_the_predicted_sizes() {
         let mut sizes: Vec<usize> = pieces.iter().map(|p| p.particles.len()).collect();
         sizes.sort();
         assert_eq!(sizes, vec![55 * 11, 66 * 11]);
-        let lattice = sim.lattice().clone();
+        let lattice = *sim.lattice();
         for piece in &pieces {
             let side = |i: u32| {
                 let c = lattice.coord(i as usize);

@@ -35,3 +35,22 @@ fn non_finite(v: vec3<f32>) -> bool {
     let e = bitcast<vec3<u32>>(v) & vec3(0x7f800000u);
     return any(e == vec3(0x7f800000u));
 }
+
+// OFFSETS[k], computed instead of looked up (a dynamically indexed constant array is copied
+// into every invocation's private memory by some compilers).
+fn slot_offset(k: u32) -> vec3<i32> {
+    let sign = 1 - 2 * i32(k & 1u);
+    if k < 6u {
+        return vec3<i32>(vec3(k / 2u) == vec3(0u, 1u, 2u)) * sign;
+    }
+    if k >= 18u {
+        return vec3<i32>(vec3((k - 18u) / 2u) == vec3(0u, 1u, 2u)) * (2 * sign);
+    }
+    let plane = (k - 6u) / 4u;        // 0: xy, 1: xz, 2: yz
+    let q = (k - 6u) % 4u;            // (+,+), (−,−), (+,−), (−,+)
+    let first = select(-1, 1, q == 0u || q == 2u);
+    let second = select(-1, 1, q == 0u || q == 3u);
+    let a = select(select(vec3(0, 1, 0), vec3(1, 0, 0), plane < 2u), vec3(0, 1, 0), plane == 2u);
+    let b = select(select(vec3(0, 0, 1), vec3(0, 1, 0), plane == 0u), vec3(0, 0, 1), plane == 2u);
+    return a * first + b * second;
+}

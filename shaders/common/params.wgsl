@@ -18,7 +18,7 @@ struct Status {
     clock: u32,                    // steps completed
     first_bad_step: atomic<u32>,   // u32::MAX while healthy
     bad_kind: atomic<u32>,         // 1 exploded, 2 non-finite
-    max_reach: atomic<u32>,        // bits of the longest alive link (f32 >= 0 orders like u32)
+    pad: u32,
 }
 
 // One blade position or step: the rectangle origin + u·edge + v·along, u in [0, length],

@@ -7,7 +7,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use serde_json::json;
-use springcut::experiment::{CutExperiment, ExperimentReport, run_cut_experiment};
+use springcut::experiment::{CutExperiment, ExperimentReport, benchmark_blade, run_cut_experiment};
 use springcut::{Backend, Blade, CutMode, Engine, Error, Integrator, Material, Scene, Simulation};
 
 #[derive(Parser)]
@@ -85,6 +85,9 @@ enum Command {
         /// JSON lines (the only output format; accepted for symmetry with `run`).
         #[arg(long)]
         json: bool,
+        /// Measures one blade step instead (culled and brute force) on each size and engine.
+        #[arg(long)]
+        cut: bool,
     },
 }
 
@@ -208,7 +211,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             print_cut(&report, json);
             Ok(ExitCode::SUCCESS)
         }
-        Command::Bench { scene, sizes, backends, integrator, seconds, json: _ } => {
+        Command::Bench { scene, sizes, backends, integrator, seconds, json: _, cut } => {
             let mut base = Scene::from_file(&scene)?;
             if let Some(i) = integrator {
                 base.sim.integrator = i.into();
@@ -216,7 +219,11 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             for &n in &sizes {
                 let scene = base.clone().with_cube_of(n)?;
                 for &b in &backends {
-                    bench(&scene, b.into(), seconds)?;
+                    if cut {
+                        bench_cut(&scene, b.into(), seconds)?;
+                    } else {
+                        bench(&scene, b.into(), seconds)?;
+                    }
                 }
             }
             Ok(ExitCode::SUCCESS)
@@ -341,6 +348,60 @@ fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<
         }
         None => Ok(ExitCode::SUCCESS),
     }
+}
+
+/// Time per blade step with and without culling, for the benchmark blade (see
+/// `experiment::benchmark_blade`): after a first step into the body, the same position is cut
+/// again and again (no links left to break there, so no relabelling), which times exactly the
+/// link tests that culling saves; then one advancing step that breaks links and relabels.
+fn bench_cut(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
+    let mut sim = Simulation::new(scene, backend)?;
+    sim.step(2)?;
+    let mut blade = benchmark_blade(scene)?;
+    sim.advance_blade(&mut blade, CutMode::Swept)?;
+    sim.advance_blade(&mut blade, CutMode::Swept)?;
+    let mut per_step = Vec::new();
+    for culling in [true, false] {
+        let mut n = 0u32;
+        let mut report = None;
+        let start = Instant::now();
+        while start.elapsed().as_secs_f64() < seconds / 2.0 || n < 3 {
+            report = Some(if culling {
+                sim.cut(&blade, CutMode::Swept)?
+            } else {
+                sim.cut_brute_force(&blade, CutMode::Swept)?
+            });
+            n += 1;
+        }
+        let t = start.elapsed().as_secs_f64() / n as f64;
+        per_step.push(t);
+        let r = report.expect("at least one cut");
+        let line = json!({
+            "case": "cut",
+            "particles": sim.particle_count(),
+            "backend": engine_name(&sim),
+            "adapter": sim.adapter_info().map(|a| a.name.clone()),
+            "culling": culling,
+            "seconds_per_blade_step": t,
+            "particles_tested": r.particles_tested,
+            "links_tested": r.links_tested,
+            "repeats": n,
+        });
+        println!("{line}");
+    }
+    let start = Instant::now();
+    let r = sim.advance_blade(&mut blade, CutMode::Swept)?;
+    let line = json!({
+        "case": "cut_advancing",
+        "particles": sim.particle_count(),
+        "backend": engine_name(&sim),
+        "seconds_per_blade_step": start.elapsed().as_secs_f64(),
+        "links_cut": r.links_cut,
+        "pieces": r.pieces,
+        "culling_speedup": per_step[1] / per_step[0],
+    });
+    println!("{line}");
+    Ok(())
 }
 
 fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {

@@ -16,13 +16,11 @@ pub(crate) fn cut_links(
     cut: &GpuCutParams,
     s: &mut State,
     reach: &[f32],
-    max_reach: f32,
 ) -> GpuCutStats {
     let culling = cut.mode[0] == 1;
     let tolerance = cut.normal_tolerance[3];
     let lo = Vec3::from_slice(&cut.box_min[..3]);
     let hi = Vec3::from_slice(&cut.box_max[..3]);
-    let margin = max_reach * (1.0 + CULL_TOLERANCE) + tolerance;
     let State { pos, masks, flags: f, .. } = s;
     let position = |i: usize| Vec3::new(pos[0][i], pos[1][i], pos[2][i]);
     masks
@@ -35,10 +33,11 @@ pub(crate) fn cut_links(
             }
             let xi = position(i);
             if culling {
+                let margin = reach[i] * (1.0 + CULL_TOLERANCE) + tolerance;
                 if xi.cmplt(lo - margin).any() || xi.cmpgt(hi + margin).any() {
                     return stats;
                 }
-                if region.side(xi).abs() > reach[i] * (1.0 + CULL_TOLERANCE) + tolerance {
+                if region.side(xi).abs() > margin {
                     return stats;
                 }
             }

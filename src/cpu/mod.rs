@@ -55,7 +55,6 @@ pub(crate) struct CpuEngine {
     acc: spring_forces::Accelerations,
     /// Longest alive link per particle, for the blade's culling.
     reach: Vec<f32>,
-    max_reach: f32,
     /// The accelerations no longer describe the state (it was set or cut).
     pub(crate) stale: bool,
     /// The reach bounds the current links (false once positions were set from outside; a cut
@@ -74,7 +73,6 @@ impl CpuEngine {
             state,
             acc: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             reach: vec![0.0; n],
-            max_reach: 0.0,
             stale: true,
             reach_valid: false,
             external: Vec::new(),
@@ -83,8 +81,7 @@ impl CpuEngine {
 
     /// Accelerations and reach of the current state (the end-of-step pass).
     fn refresh(&mut self) {
-        self.max_reach =
-            spring_forces::spring_forces(&self.params, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
+        spring_forces::spring_forces(&self.params, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
         self.stale = false;
         self.reach_valid = true;
     }
@@ -118,7 +115,7 @@ impl CpuEngine {
             self.refresh();
         }
         let params = GpuCutParams::new(region, culling);
-        let stats = cut_links::cut_links(&self.lattice, region, &params, &mut self.state, &self.reach, self.max_reach);
+        let stats = cut_links::cut_links(&self.lattice, region, &params, &mut self.state, &self.reach);
         if stats.links_cut > 0 {
             self.stale = true;
         }

@@ -101,7 +101,8 @@ fn row_links(r: Run, s: &State, (fx, fy, fz, reach): (&mut [f32], &mut [f32], &m
         let closing = (uj[t] - ui[t]) * ux + (vj[t] - vi[t]) * uy + (wj[t] - wi[t]) * uz;
         let f = r.stiffness * (length - r.rest) + r.damping * closing;
         let f = if alive != 0 { f } else { 0.0 };
-        reach[t] = reach[t].max(if alive != 0 { length } else { 0.0 });
+        let l = if alive != 0 { length } else { 0.0 };
+        reach[t] = if l > reach[t] { l } else { reach[t] };
         fx[t] += f * ux;
         fy[t] += f * uy;
         fz[t] += f * uz;

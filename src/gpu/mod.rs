@@ -188,10 +188,9 @@ impl GpuEngine {
 fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGroups {
     BindGroups {
         advance_clock: k.advance_clock.bind(device, &[&b.status]),
-        spring_forces: k.spring_forces.bind(
-            device,
-            &[&b.params, &b.positions, &b.velocities, &b.masks, &b.flags, &b.accelerations, &b.reach, &b.status],
-        ),
+        spring_forces: k
+            .spring_forces
+            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.masks, &b.flags, &b.accelerations, &b.reach]),
         external_forces: k
             .external_forces
             .bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
@@ -199,7 +198,7 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
         collide_walls: k.collide_walls.bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status]),
         cut_links: k
             .cut_links
-            .bind(device, &[&b.params, &b.cut, &b.positions, &b.masks, &b.flags, &b.reach, &b.status, &b.cut_stats]),
+            .bind(device, &[&b.params, &b.cut, &b.positions, &b.masks, &b.flags, &b.reach, &b.cut_stats]),
         init_labels: k.init_labels.bind(device, &[&b.params, &b.flags, &b.labels]),
         label_pieces: k.label_pieces.bind(device, &[&b.params, &b.masks, &b.flags, &b.labels, &b.cut_stats]),
     }

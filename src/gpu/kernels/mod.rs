@@ -126,11 +126,11 @@ impl Kernels {
         use Binding::*;
         Self {
             advance_clock: ComputeKernel::new(device, shaders::ADVANCE_CLOCK, &[ReadWrite], checked),
-            // params, positions, velocities, masks, flags, accelerations, reach, status
+            // params, positions, velocities, masks, flags, accelerations, reach
             spring_forces: ComputeKernel::new(
                 device,
                 shaders::SPRING_FORCES,
-                &[Uniform, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite],
+                &[Uniform, Read, Read, Read, Read, ReadWrite, ReadWrite],
                 checked,
             ),
             // params, forces, positions, flags, accelerations
@@ -154,11 +154,11 @@ impl Kernels {
                 &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
                 checked,
             ),
-            // params, cut, positions, masks, flags, reach, status, stats
+            // params, cut, positions, masks, flags, reach, stats
             cut_links: ComputeKernel::new(
                 device,
                 shaders::CUT_LINKS,
-                &[Uniform, Uniform, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite],
+                &[Uniform, Uniform, Read, ReadWrite, Read, Read, ReadWrite],
                 checked,
             ),
             // params, flags, labels
