@@ -43,7 +43,7 @@ enum Command {
         #[arg(long)]
         backend: Option<BackendArg>,
         /// The blade as ax,ay,az,bx,by,bz,dx,dy,dz,width (overrides the scene's first blade).
-        #[arg(long, value_delimiter = ',', num_args = 10, allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         blade: Option<Vec<f32>>,
         /// Blade step Δs in metres (default: the scene's).
         #[arg(long)]
@@ -187,6 +187,12 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 };
             }
             let mut blade = match blade {
+                Some(v) if v.len() != 10 => {
+                    return Err(Error::InvalidField {
+                        field: "--blade".into(),
+                        message: format!("takes 10 numbers ax,ay,az,bx,by,bz,dx,dy,dz,width; got {}", v.len()),
+                    });
+                }
                 Some(v) => Blade::new(
                     Vec3::new(v[0], v[1], v[2]),
                     Vec3::new(v[3], v[4], v[5]),
