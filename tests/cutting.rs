@@ -180,3 +180,60 @@ fn cut_pieces_separate_physically() {
         assert!(lower.centroid.y < 2.1 - 1.0, "{:?}: lower piece at {}", sim.engine_choice().engine, lower.centroid);
     }
 }
+
+/// Every alive bit has its partner: both ends of every link decided the same.
+fn assert_symmetric(sim: &Simulation) {
+    let l = *sim.lattice();
+    let m = sim.alive_masks();
+    for i in 0..l.len() {
+        for k in 0..lattice::SLOTS {
+            if let Some(j) = l.neighbour(i, k) {
+                let (a, b) = ((m[i] >> k) & 1, (m[j] >> lattice::opposite(k)) & 1);
+                assert_eq!(a, b, "link {i}–{j} (slot {k}) is alive at one end only");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_blade_in_a_lattice_plane_through_particles_decides_ties_the_same_at_both_ends() {
+    // 5³ particles from x = 1.8; the blade's plane is x = 1.8 exactly, through the first layer.
+    // Points on the plane count as its positive side: with the normal pointing into the body
+    // the first layer stays attached, with the normal flipped (A and B swapped) it comes off.
+    let body = springcut::BodyDesc::cuboid([0.4; 3], 0.1).unwrap().with_origin(Vec3::new(1.8, 0.5, 1.8));
+    let scene = Scene::new(body);
+    let mut seen = Vec::new();
+    for (a, b) in [(2.4f32, 1.7f32), (1.7, 2.4)] {
+        for mut sim in engines(&scene) {
+            let mut blade =
+                Blade::new(Vec3::new(1.8, 1.2, a), Vec3::new(1.8, 1.2, b), Vec3::new(1.8, 2.0, 2.0), 0.2).unwrap();
+            blade.set_step(0.1).unwrap();
+            let into_body = blade.normal().x > 0.0;
+            let pieces = if into_body { 1 } else { 2 };
+            seen.push(into_body);
+            while blade.a().y > 0.3 {
+                sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+            }
+            assert_symmetric(&sim);
+            let p = sim.pieces().unwrap();
+            assert_eq!(p.len(), pieces, "normal into the body: {into_body}");
+            if pieces == 2 {
+                let sizes: Vec<usize> = p.iter().map(|p| p.particles.len()).collect();
+                assert!(sizes.contains(&25) && sizes.contains(&100), "{sizes:?}");
+            }
+        }
+    }
+    assert!(seen.contains(&true) && seen.contains(&false), "both orientations were tried");
+}
+
+#[test]
+fn cut_masks_stay_symmetric_on_a_deformed_cube() {
+    let scene = demo();
+    for mut sim in engines(&scene) {
+        sim.step(600).unwrap();
+        let mut blade = scene.blades[0];
+        blade.set_direction_point(Vec3::new(1.7, 2.0, 2.4)).unwrap();
+        sweep_down_to(&mut sim, &mut blade, CutMode::Swept, 0.3);
+        assert_symmetric(&sim);
+    }
+}
