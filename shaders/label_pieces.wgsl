@@ -1,7 +1,8 @@
 // One round of piece labelling: each active particle takes the smallest label among itself
 // and its alive neighbours, then jumps to its label's label (pointer jumping, which halves
 // chains). Labels only decrease and always name a particle of the same piece, so repeating
-// until no label changes leaves every piece labelled by its smallest particle index, the
+// until no label changes leaves every piece labelled by its smallest particle index (a link's
+// two mask bits always agree, so the own bit says whether it is alive), the
 // fixed point the CPU twin reaches too. Labels are atomics: a thread may read a neighbour's
 // label while that neighbour lowers it, and either value is a valid bound.
 //
@@ -35,7 +36,7 @@ fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
             continue;
         }
         let j = lattice_index(n, dims);
-        if ((masks[j] >> (k ^ 1u)) & 1u) == 0u || (flags[j] & FLAG_ACTIVE) == 0u {
+        if (flags[j] & FLAG_ACTIVE) == 0u {
             continue;
         }
         m = min(m, atomicLoad(&labels[j]));

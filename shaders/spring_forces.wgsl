@@ -2,7 +2,9 @@
 // longest alive link, which the blade's culling relies on). It runs at the end of each step,
 // so that both always describe the current state: the next step integrates with them and a cut
 // between steps culls with them. One thread per particle; each sums its own 24 slots (gather),
-// so nothing is written twice and no atomics are needed.
+// so nothing is written twice and no atomics are needed. A link is alive when both ends have
+// its bit, and the bits of a link always change together (the lattice starts symmetric and a cut
+// clears both ends), so a particle's own bit decides and the neighbour's mask is never read.
 //
 // Index safety (the engine may build this module without runtime bounds checks): `i` is
 // checked against the particle count, which is the length of every per-particle buffer; a
@@ -46,9 +48,6 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             continue;
         }
         let j = lattice_index(n, dims);
-        if ((masks[j] >> (k ^ 1u)) & 1u) == 0u {
-            continue;
-        }
         let family = slot_family(k);
         let d = positions[j].xyz - xi;
         let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);

@@ -3,7 +3,10 @@
 //! Particle `i` sits at lattice coordinates `(x, y, z)` with `i = x + nx·(y + ny·z)`. Its links
 //! are not stored as a list: slot `k` always points at the neighbour `(x, y, z) + OFFSETS[k]`, so
 //! the only topology in memory is one 32-bit alive mask per particle. Slots come in opposite
-//! pairs `(2m, 2m + 1)`, so the slot a neighbour uses to point back is `k ^ 1`. The same tables
+//! pairs `(2m, 2m + 1)`, so the slot a neighbour uses to point back is `k ^ 1`. The two bits of a
+//! link always change together (the intact masks are symmetric and a cut clears both ends), so
+//! the kernels read only a particle's own bit; anything that ever removes links or particles must
+//! keep that invariant (the cutting tests check it). The same tables
 //! are written out in `shaders/common/lattice.wgsl`; a test keeps the two equal.
 
 use glam::IVec3;

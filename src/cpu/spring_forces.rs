@@ -55,12 +55,12 @@ pub(crate) fn spring_forces(
                 let rest = p.rest[family];
                 let stiffness = p.stiffness_damping[family];
                 let damping = p.stiffness_damping[3];
-                let (bit_i, bit_j) = (k as u32, lattice::opposite(k) as u32);
+                let bit = k as u32;
                 let i0 = base + lo;
                 let j0 = (i0 as isize + lattice.index_offset(k)) as usize;
                 let len = hi - lo;
                 row_links(
-                    Run { i0, j0, len, bit_i, bit_j, rest, stiffness, damping },
+                    Run { i0, j0, len, bit, rest, stiffness, damping },
                     s,
                     (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]),
                 );
@@ -76,8 +76,8 @@ struct Run {
     i0: usize,
     j0: usize,
     len: usize,
-    bit_i: u32,
-    bit_j: u32,
+    /// The slot's bit: a link's two bits always agree, so the own bit says whether it is alive.
+    bit: u32,
     rest: f32,
     stiffness: f32,
     damping: f32,
@@ -90,10 +90,10 @@ fn row_links(r: Run, s: &State, (fx, fy, fz, reach): (&mut [f32], &mut [f32], &m
     let (xj, yj, zj) = (&s.pos[0][r.j0..][..n], &s.pos[1][r.j0..][..n], &s.pos[2][r.j0..][..n]);
     let (ui, vi, wi) = (&s.vel[0][r.i0..][..n], &s.vel[1][r.i0..][..n], &s.vel[2][r.i0..][..n]);
     let (uj, vj, wj) = (&s.vel[0][r.j0..][..n], &s.vel[1][r.j0..][..n], &s.vel[2][r.j0..][..n]);
-    let (mi, mj) = (&s.masks[r.i0..][..n], &s.masks[r.j0..][..n]);
+    let mi = &s.masks[r.i0..][..n];
     let (fx, fy, fz, reach) = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut reach[..n]);
     for t in 0..n {
-        let alive = (mi[t] >> r.bit_i) & (mj[t] >> r.bit_j) & 1;
+        let alive = (mi[t] >> r.bit) & 1;
         let (dx, dy, dz) = (xj[t] - xi[t], yj[t] - yi[t], zj[t] - zi[t]);
         let length = (dx * dx + dy * dy + dz * dz).sqrt();
         let inv_length = if length > 0.0 { 1.0 / length } else { 0.0 };
