@@ -1,4 +1,5 @@
-// User forces (dragging) on a few particles, added to the accelerations of the spring pass.
+// User forces on a few particles (constant, or a spring towards a target: dragging), added to
+// the accelerations before the step integrates them.
 // One thread per entry; the host lists each particle at most once, so no two threads write
 // the same element.
 //
@@ -22,6 +23,8 @@ fn external_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     if (flags[i] & FLAG_ACTIVE) == 0u {
         return;
     }
-    let a = accelerations[i].xyz + entry.force * positions[i].w;
+    let p = positions[i];
+    let f = entry.force + entry.stiffness * (entry.anchor - p.xyz);
+    let a = accelerations[i].xyz + f * p.w;
     accelerations[i] = vec4(a, 0.0);
 }

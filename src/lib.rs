@@ -33,6 +33,7 @@ mod error;
 pub mod experiment;
 #[cfg(feature = "gpu")]
 pub mod gpu;
+pub mod interaction;
 pub mod lattice;
 pub mod params;
 pub mod scene;
@@ -49,6 +50,6 @@ pub use lattice::Lattice;
 pub use params::{Integrator, SimParams};
 pub use scene::{Forces, Room, Scene};
 pub use simulation::{
-    AdapterInfo, Backend, CutReport, Energy, Engine, EngineChoice, Piece, Simulation, SimulationBuilder,
+    AdapterInfo, Backend, CutReport, Energy, Engine, EngineChoice, Hit, Piece, Simulation, SimulationBuilder,
 };
 pub use stability::Stability;

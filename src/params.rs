@@ -120,10 +120,14 @@ impl GpuStatus {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub(crate) struct GpuExternalForce {
-    /// Force in newtons.
+    /// Constant force in newtons.
     pub force: [f32; 3],
     /// The particle it acts on.
     pub index: u32,
+    /// Where the drag spring pulls.
+    pub anchor: [f32; 3],
+    /// Drag spring stiffness in N/m (0: no drag).
+    pub stiffness: f32,
 }
 
 /// Mirrors `struct CutParams` in `shaders/common/params.wgsl`: one blade rectangle.
@@ -179,4 +183,30 @@ pub(crate) struct GpuCutStats {
     pub links_cut: u32,
     /// Set by a labelling round that changed a label.
     pub labels_changed: u32,
+}
+
+/// Mirrors `struct PickParams` in `shaders/common/params.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuPickParams {
+    /// Ray origin, then the pick radius.
+    pub origin_radius: [f32; 4],
+    /// Unit ray direction, unused.
+    pub direction: [f32; 4],
+}
+
+/// Mirrors `struct PickResult` in `shaders/common/params.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuPickResult {
+    /// Bits of the nearest hit distance; `u32::MAX` for none.
+    pub distance_bits: u32,
+    /// The nearest particle (smallest index among equals); `u32::MAX` for none.
+    pub index: u32,
+}
+
+impl GpuPickResult {
+    /// Nothing hit yet.
+    #[cfg(feature = "gpu")]
+    pub(crate) const NONE: Self = Self { distance_bits: u32::MAX, index: u32::MAX };
 }

@@ -43,9 +43,24 @@ pub const INIT_LABELS: KernelSource = kernel!("init_labels");
 /// `shaders/label_pieces.wgsl`.
 pub const LABEL_PIECES: KernelSource = kernel!("label_pieces");
 
+/// `shaders/pick_nearest.wgsl`.
+pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
+/// `shaders/pick_index.wgsl`.
+pub const PICK_INDEX: KernelSource = kernel!("pick_index");
+
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 8] =
-    [ADVANCE_CLOCK, SPRING_FORCES, EXTERNAL_FORCES, INTEGRATE, COLLIDE_WALLS, CUT_LINKS, INIT_LABELS, LABEL_PIECES];
+pub const ALL: [KernelSource; 10] = [
+    ADVANCE_CLOCK,
+    SPRING_FORCES,
+    EXTERNAL_FORCES,
+    INTEGRATE,
+    COLLIDE_WALLS,
+    CUT_LINKS,
+    INIT_LABELS,
+    LABEL_PIECES,
+    PICK_NEAREST,
+    PICK_INDEX,
+];
 
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
 pub const PRELUDE: &str =
@@ -114,8 +129,15 @@ mod tests {
     }
 
     #[test]
+    fn pick_mirrors_match_wgsl() {
+        use crate::params::{GpuPickParams, GpuPickResult};
+        assert_eq!(offsets!(GpuPickParams: origin_radius, direction), wgsl_layout("PickParams"));
+        assert_eq!(offsets!(GpuPickResult: distance_bits, index), wgsl_layout("PickResult"));
+    }
+
+    #[test]
     fn external_force_mirror_matches_wgsl() {
-        assert_eq!(offsets!(GpuExternalForce: force, index), wgsl_layout("ExternalForce"));
+        assert_eq!(offsets!(GpuExternalForce: force, index, anchor, stiffness), wgsl_layout("ExternalForce"));
     }
 
     /// Evaluates a constant `vec3<i32>` expression of the prelude.

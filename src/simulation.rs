@@ -100,6 +100,23 @@ pub struct Piece {
     pub centroid: Vec3,
 }
 
+/// What a pick found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// The particle.
+    pub particle: u32,
+    /// Distance along the ray to its sphere.
+    pub distance: f32,
+}
+
+/// The user forces on one particle.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct UserForce {
+    force: Vec3,
+    target: Vec3,
+    stiffness: f32,
+}
+
 /// Energies of the body in joules.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Energy {
@@ -157,7 +174,9 @@ pub struct Simulation {
     choice: EngineChoice,
     steps: u64,
     diverged: Option<(u64, u32)>,
-    external: BTreeMap<u32, Vec3>,
+    external: BTreeMap<u32, UserForce>,
+    /// Radius of a particle's sphere for picking.
+    pick_radius: f32,
     /// Piece labels after the last cut that broke links (`None` while uncut or stale).
     labels: Option<Vec<u32>>,
 }
@@ -213,6 +232,7 @@ impl SimulationBuilder {
             steps: 0,
             diverged: None,
             external: BTreeMap::new(),
+            pick_radius: 0.5 * body.spacing,
             labels: None,
         })
     }
@@ -617,23 +637,91 @@ impl Simulation {
         &self.masks
     }
 
-    /// Applies a constant force (newtons) to one particle until replaced or cleared; a zero
-    /// force removes it. Used by dragging.
-    pub fn set_external_force(&mut self, particle: u32, force: Vec3) -> Result<(), Error> {
+    /// The active particle whose sphere (radius [`Simulation::pick_radius`]) the ray meets
+    /// first; the smallest index among equally near ones. On the GPU engine two passes over the
+    /// particles find it, on the CPU engine its twin.
+    pub fn pick(&self, ray: &crate::interaction::Ray) -> Option<Hit> {
+        let found = match &self.runner {
+            Runner::Cpu(e) => cpu::pick_nearest(&e.state, ray, self.pick_radius),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.pick(ray, self.pick_radius).ok().flatten(),
+        };
+        found.map(|(particle, distance)| Hit { particle, distance })
+    }
+
+    /// Radius of each particle's sphere for picking (default half the spacing).
+    pub fn pick_radius(&self) -> f32 {
+        self.pick_radius
+    }
+
+    /// Sets the picking radius.
+    pub fn set_pick_radius(&mut self, radius: f32) -> Result<(), Error> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(Error::field("pick_radius", format!("must be a positive finite length, got {radius}")));
+        }
+        self.pick_radius = radius;
+        Ok(())
+    }
+
+    fn check_particle(&self, particle: u32) -> Result<usize, Error> {
         let count = self.particle_count() as u32;
         if particle >= count {
             return Err(Error::NoSuchParticle { index: particle, count });
         }
+        Ok(particle as usize)
+    }
+
+    /// Toggles the selected flag of a particle (the renderer colours it); returns the new state.
+    pub fn toggle_selected(&mut self, particle: u32) -> Result<bool, Error> {
+        let i = self.check_particle(particle)?;
+        self.flags[i] ^= flags::SELECTED;
+        match &mut self.runner {
+            Runner::Cpu(e) => e.state.flags[i] = self.flags[i],
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.set_flags(i, self.flags[i]),
+        }
+        Ok(self.flags[i] & flags::SELECTED != 0)
+    }
+
+    /// The selected particles, in index order.
+    pub fn selected(&self) -> Vec<u32> {
+        (0..self.flags.len()).filter(|&i| self.flags[i] & flags::SELECTED != 0).map(|i| i as u32).collect()
+    }
+
+    /// Applies a constant force (newtons) to one particle until replaced or cleared; a zero
+    /// force removes it.
+    pub fn set_external_force(&mut self, particle: u32, force: Vec3) -> Result<(), Error> {
+        self.check_particle(particle)?;
         if !force.is_finite() {
             return Err(Error::field("force", format!("must be finite, got {force}")));
         }
-        if force == Vec3::ZERO {
+        let entry = UserForce { force, ..self.external.get(&particle).copied().unwrap_or_default() };
+        self.set_user_force(particle, entry);
+        Ok(())
+    }
+
+    /// Pulls one particle towards `target` by a spring of `stiffness` N/m (dragging); stiffness
+    /// 0 releases it.
+    pub fn set_drag(&mut self, particle: u32, target: Vec3, stiffness: f32) -> Result<(), Error> {
+        self.check_particle(particle)?;
+        if !target.is_finite() {
+            return Err(Error::field("drag target", format!("must be finite, got {target}")));
+        }
+        if !(stiffness.is_finite() && stiffness >= 0.0) {
+            return Err(Error::field("drag strength", format!("must be finite and >= 0 N/m, got {stiffness}")));
+        }
+        let entry = UserForce { target, stiffness, ..self.external.get(&particle).copied().unwrap_or_default() };
+        self.set_user_force(particle, entry);
+        Ok(())
+    }
+
+    fn set_user_force(&mut self, particle: u32, entry: UserForce) {
+        if entry.force == Vec3::ZERO && entry.stiffness == 0.0 {
             self.external.remove(&particle);
         } else {
-            self.external.insert(particle, force);
+            self.external.insert(particle, entry);
         }
         self.upload_external();
-        Ok(())
     }
 
     /// Removes every external force.
@@ -643,8 +731,16 @@ impl Simulation {
     }
 
     fn upload_external(&mut self) {
-        let list: Vec<GpuExternalForce> =
-            self.external.iter().map(|(&index, f)| GpuExternalForce { force: f.to_array(), index }).collect();
+        let list: Vec<GpuExternalForce> = self
+            .external
+            .iter()
+            .map(|(&index, f)| GpuExternalForce {
+                force: f.force.to_array(),
+                index,
+                anchor: f.target.to_array(),
+                stiffness: f.stiffness,
+            })
+            .collect();
         match &mut self.runner {
             Runner::Cpu(e) => e.external = list,
             #[cfg(feature = "gpu")]

@@ -10,6 +10,8 @@ use crate::scene::Scene;
 pub(crate) mod flags {
     /// The particle takes part in the simulation; inactive ones cost nothing and link to nothing.
     pub(crate) const ACTIVE: u32 = 1;
+    /// Selected by the user (the renderer colours it).
+    pub(crate) const SELECTED: u32 = 2;
 }
 
 /// Positions, velocities, inverse masses, alive masks and flags of every particle.

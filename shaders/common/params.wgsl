@@ -42,12 +42,44 @@ struct CutStats {
 
 const NO_LABEL: u32 = 0xffffffffu;
 
+// A picking ray: origin and sphere radius, unit direction.
+struct PickParams {
+    origin_radius: vec4<f32>,
+    direction: vec4<f32>,
+}
+
+struct PickResult {
+    distance_bits: atomic<u32>,    // u32::MAX when nothing was hit
+    index: atomic<u32>,
+}
+
+// Distance along the ray to the sphere around `centre`, 0 when the origin is inside, -1 for a
+// miss. The same operations as `Ray::hit_sphere`.
+fn sphere_hit(centre: vec3<f32>, origin: vec3<f32>, d: vec3<f32>, radius: f32) -> f32 {
+    let oc = origin - centre;
+    let b = oc.x * d.x + oc.y * d.y + oc.z * d.z;
+    let c = oc.x * oc.x + oc.y * oc.y + oc.z * oc.z - radius * radius;
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let disc = b * b - c;
+    if disc < 0.0 || b > 0.0 {
+        return -1.0;
+    }
+    return -b - sqrt(disc);
+}
+
+// A user force on one particle: constant `force` plus a spring of `stiffness` towards `anchor`
+// (dragging), so F = force + stiffness · (anchor − x).
 struct ExternalForce {
     force: vec3<f32>,
     index: u32,
+    anchor: vec3<f32>,
+    stiffness: f32,
 }
 
 const FLAG_ACTIVE: u32 = 1u;
+const FLAG_SELECTED: u32 = 2u;
 
 const INTEGRATOR_SEED_VERLET: u32 = 0u;
 const INTEGRATOR_SYMPLECTIC_EULER: u32 = 1u;

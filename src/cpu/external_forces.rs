@@ -1,5 +1,5 @@
-//! CPU twin of `shaders/external_forces.wgsl`: user forces (dragging) on a few particles,
-//! added after the spring pass. The list holds each particle at most once.
+//! CPU twin of `shaders/external_forces.wgsl`: user forces on a few particles (constant, or a
+//! spring towards a target: dragging). The list holds each particle at most once.
 
 use crate::params::GpuExternalForce;
 use crate::state::{State, flags};
@@ -14,7 +14,8 @@ pub(crate) fn external_forces(forces: &[GpuExternalForce], s: &State, acc: &mut 
             continue;
         }
         for a in 0..3 {
-            acc[a][i] += f.force[a] * im;
+            let force = f.force[a] + f.stiffness * (f.anchor[a] - s.pos[a][i]);
+            acc[a][i] += force * im;
         }
     }
 }

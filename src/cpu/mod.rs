@@ -6,9 +6,11 @@ mod cut_links;
 mod external_forces;
 mod integrate;
 mod label_pieces;
+mod pick_nearest;
 mod spring_forces;
 
 pub(crate) use label_pieces::NO_LABEL;
+pub(crate) use pick_nearest::pick_nearest;
 
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 

@@ -6,7 +6,7 @@ use wgpu::util::DeviceExt;
 use crate::error::Error;
 use bytemuck::Zeroable;
 
-use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuStatus};
+use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuPickResult, GpuStatus};
 use crate::state::State;
 
 /// Bytes of GPU memory per particle held by [`StateBuffers`]: position + inverse mass (16),
@@ -33,6 +33,10 @@ pub(crate) struct StateBuffers {
     pub(crate) cut: wgpu::Buffer,
     /// Counters of the current cut and labelling.
     pub(crate) cut_stats: wgpu::Buffer,
+    /// The picking ray.
+    pub(crate) pick: wgpu::Buffer,
+    /// The nearest hit.
+    pub(crate) pick_result: wgpu::Buffer,
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
@@ -51,7 +55,7 @@ impl StateBuffers {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };
         let external_capacity = 16;
-        let external = vec![GpuExternalForce { force: [0.0; 3], index: 0 }; external_capacity as usize];
+        let external = vec![GpuExternalForce::zeroed(); external_capacity as usize];
         Ok(Self {
             particles: n as u32,
             params: init(
@@ -73,6 +77,12 @@ impl StateBuffers {
                 wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             ),
             cut_stats: init("cut stats", bytemuck::bytes_of(&GpuCutStats::default()), STORAGE),
+            pick: init(
+                "pick",
+                bytemuck::bytes_of(&GpuPickParams::zeroed()),
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
+            pick_result: init("pick result", bytemuck::bytes_of(&GpuPickResult::NONE), STORAGE),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
             external_capacity,
         })

@@ -10,7 +10,7 @@ use glam::Vec3;
 
 use crate::blade::Region;
 use crate::error::Error;
-use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuStatus};
+use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuPickResult, GpuStatus};
 use crate::state::State;
 use buffers::{StateBuffers, read_back};
 use context::GpuContext;
@@ -149,6 +149,33 @@ impl GpuEngine {
         }
     }
 
+    /// The nearest particle the ray hits: (index, distance).
+    pub(crate) fn pick(&self, ray: &crate::interaction::Ray, radius: f32) -> Result<Option<(u32, f32)>, Error> {
+        let q = &self.ctx.queue;
+        let params = GpuPickParams {
+            origin_radius: [ray.origin.x, ray.origin.y, ray.origin.z, radius],
+            direction: [ray.direction.x, ray.direction.y, ray.direction.z, 0.0],
+        };
+        q.write_buffer(&self.buffers.pick, 0, bytemuck::bytes_of(&params));
+        q.write_buffer(&self.buffers.pick_result, 0, bytemuck::bytes_of(&GpuPickResult::NONE));
+        let mut encoder =
+            self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("pick") });
+        {
+            let mut pass = encoder
+                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pick"), timestamp_writes: None });
+            self.kernels.pick_nearest.record(&mut pass, &self.groups.pick_nearest, self.buffers.particles);
+            self.kernels.pick_index.record(&mut pass, &self.groups.pick_index, self.buffers.particles);
+        }
+        q.submit([encoder.finish()]);
+        let r = read_back::<GpuPickResult>(&self.ctx.device, q, &self.buffers.pick_result)?[0];
+        Ok((r.index != u32::MAX).then(|| (r.index, f32::from_bits(r.distance_bits))))
+    }
+
+    /// Overwrites one particle's flags.
+    pub(crate) fn set_flags(&self, i: usize, flags: u32) {
+        self.ctx.queue.write_buffer(&self.buffers.flags, (i * 4) as u64, bytemuck::bytes_of(&flags));
+    }
+
     /// The alive masks.
     pub(crate) fn masks(&self) -> Result<Vec<u32>, Error> {
         read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.masks)
@@ -201,5 +228,7 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
             .bind(device, &[&b.params, &b.cut, &b.positions, &b.masks, &b.flags, &b.reach, &b.cut_stats]),
         init_labels: k.init_labels.bind(device, &[&b.params, &b.flags, &b.labels]),
         label_pieces: k.label_pieces.bind(device, &[&b.params, &b.masks, &b.flags, &b.labels, &b.cut_stats]),
+        pick_nearest: k.pick_nearest.bind(device, &[&b.params, &b.pick, &b.positions, &b.flags, &b.pick_result]),
+        pick_index: k.pick_index.bind(device, &[&b.params, &b.pick, &b.positions, &b.flags, &b.pick_result]),
     }
 }

@@ -13,6 +13,8 @@ pub(crate) struct BindGroups {
     pub(crate) cut_links: wgpu::BindGroup,
     pub(crate) init_labels: wgpu::BindGroup,
     pub(crate) label_pieces: wgpu::BindGroup,
+    pub(crate) pick_nearest: wgpu::BindGroup,
+    pub(crate) pick_index: wgpu::BindGroup,
 }
 
 /// Records `steps` steps: count the step, user forces (only when there are any), integrate,

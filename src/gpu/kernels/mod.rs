@@ -119,6 +119,8 @@ pub(crate) struct Kernels {
     pub(crate) cut_links: ComputeKernel,
     pub(crate) init_labels: ComputeKernel,
     pub(crate) label_pieces: ComputeKernel,
+    pub(crate) pick_nearest: ComputeKernel,
+    pub(crate) pick_index: ComputeKernel,
 }
 
 impl Kernels {
@@ -168,6 +170,19 @@ impl Kernels {
                 device,
                 shaders::LABEL_PIECES,
                 &[Uniform, Read, Read, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, pick, positions, flags, result
+            pick_nearest: ComputeKernel::new(
+                device,
+                shaders::PICK_NEAREST,
+                &[Uniform, Uniform, Read, Read, ReadWrite],
+                checked,
+            ),
+            pick_index: ComputeKernel::new(
+                device,
+                shaders::PICK_INDEX,
+                &[Uniform, Uniform, Read, Read, ReadWrite],
                 checked,
             ),
         }

@@ -1,0 +1,37 @@
+//! Interaction without a window: the orbit camera and its rays, picking, selection, dragging
+//! and the three-click blade editor. The app feeds them pixels; tests feed them synthetic
+//! clicks.
+
+mod blade_editor;
+mod camera;
+mod drag;
+mod ray;
+
+pub use blade_editor::{BladeEditor, BladePoint};
+pub use camera::Camera;
+pub use drag::Drag;
+pub use ray::Ray;
+
+use glam::{Vec2, Vec3};
+
+use crate::simulation::Simulation;
+
+/// The 3D point a click means: where the ray meets the body (the front of the picked particle's
+/// sphere), otherwise where it meets the plane through the body's centroid facing the camera.
+pub fn click_point(sim: &Simulation, camera: &Camera, pixel: Vec2, viewport: Vec2) -> Vec3 {
+    let ray = camera.ray(pixel, viewport);
+    if let Some(hit) = sim.pick(&ray) {
+        return ray.at(hit.distance);
+    }
+    let centre = sim.centroid();
+    let t = ray.hit_plane(centre, camera.forward()).unwrap_or((centre - ray.origin).dot(ray.direction));
+    ray.at(t)
+}
+
+/// Selection by clicking: toggles the selected flag of the particle under the pixel and returns
+/// it; a click in empty space changes nothing.
+pub fn click_select(sim: &mut Simulation, camera: &Camera, pixel: Vec2, viewport: Vec2) -> Option<u32> {
+    let hit = sim.pick(&camera.ray(pixel, viewport))?;
+    sim.toggle_selected(hit.particle).ok()?;
+    Some(hit.particle)
+}
