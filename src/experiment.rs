@@ -65,22 +65,7 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
     sim.step((e.settle / dt).round() as u64)?;
     let before = sim.positions();
     let mut blade = e.blade;
-    // Distance the edge must travel along −d to pass every particle, plus one spacing.
-    let d = blade.direction();
-    let through = before.iter().map(|x| (blade.a() - *x).dot(d)).fold(f32::MIN, f32::max) + scene.body().spacing;
-    let sweep = e.sweep.unwrap_or(through.max(0.0));
-    let mut total = CutReport::default();
-    let mut travelled = 0.0;
-    let mut steps = 0;
-    while travelled < sweep {
-        let r = sim.advance_blade(&mut blade, e.mode)?;
-        total.particles_tested += r.particles_tested;
-        total.links_tested += r.links_tested;
-        total.links_cut += r.links_cut;
-        total.pieces = r.pieces;
-        travelled += blade.step_length();
-        steps += 1;
-    }
+    let (total, steps) = sweep_blade(&mut sim, &mut blade, e.mode, e.sweep)?;
     let at_cut = sim.pieces()?;
     sim.step((e.after / dt).round() as u64)?;
     let now = sim.positions();
@@ -100,6 +85,36 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
         .collect();
     pieces.sort_by_key(|p| std::cmp::Reverse(p.particles));
     Ok(ExperimentReport { cut: total, blade_steps: steps, pieces, simulation_seconds: sim.time() })
+}
+
+/// Advances `blade` step by step for `sweep` metres, or until its edge has passed every particle
+/// (plus one spacing); returns the summed report and the number of steps.
+pub fn sweep_blade(
+    sim: &mut Simulation,
+    blade: &mut Blade,
+    mode: CutMode,
+    sweep: Option<f32>,
+) -> Result<(CutReport, u32), Error> {
+    let d = blade.direction();
+    let spacing = sim.scene().body().spacing;
+    let through = sim.try_positions()?.iter().map(|x| (blade.a() - *x).dot(d)).fold(f32::MIN, f32::max) + spacing;
+    let sweep = sweep.unwrap_or(through.max(0.0));
+    let mut total = CutReport::default();
+    let mut travelled = 0.0;
+    let mut steps = 0;
+    while travelled < sweep {
+        let r = sim.advance_blade(blade, mode)?;
+        total.particles_tested += r.particles_tested;
+        total.links_tested += r.links_tested;
+        total.links_cut += r.links_cut;
+        total.pieces = r.pieces;
+        travelled += blade.step_length();
+        steps += 1;
+    }
+    if steps == 0 {
+        total.pieces = sim.pieces()?.len();
+    }
+    Ok((total, steps))
 }
 
 /// The blade the cut benchmarks use: a vertical blade entering the top face of the scene's

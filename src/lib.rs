@@ -36,6 +36,8 @@ pub mod gpu;
 pub mod interaction;
 pub mod lattice;
 pub mod params;
+#[cfg(feature = "gpu")]
+pub mod render;
 pub mod scene;
 pub mod shaders;
 pub mod shape;

@@ -62,6 +62,11 @@ pub const ALL: [KernelSource; 10] = [
     PICK_INDEX,
 ];
 
+/// `shaders/render_particles.wgsl` (entry points `vs_particle`, `fs_particle`).
+pub const RENDER_PARTICLES: KernelSource = kernel!("render_particles");
+/// `shaders/render_lines.wgsl` (entry points `vs_line`, `fs_line`).
+pub const RENDER_LINES: KernelSource = kernel!("render_lines");
+
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
 pub const PRELUDE: &str =
     concat!(include_str!("../shaders/common/params.wgsl"), "\n", include_str!("../shaders/common/lattice.wgsl"),);
@@ -87,6 +92,20 @@ mod tests {
                 "{}.wgsl has no entry point named after its file",
                 k.name
             );
+        }
+    }
+
+    #[test]
+    fn render_shaders_parse_and_validate() {
+        for (k, entries) in [(RENDER_PARTICLES, ["vs_particle", "fs_particle"]), (RENDER_LINES, ["vs_line", "fs_line"])]
+        {
+            let module = parse(k.source);
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+                .validate(&module)
+                .unwrap_or_else(|e| panic!("{}: {}", k.name, e.emit_to_string(k.source)));
+            for e in entries {
+                assert!(module.entry_points.iter().any(|p| p.name == e), "{} lacks {e}", k.name);
+            }
         }
     }
 

@@ -632,6 +632,30 @@ impl Simulation {
             .collect())
     }
 
+    /// The device and queue of the GPU engine (`None` on the CPU engine), for a renderer that
+    /// shares them.
+    #[cfg(feature = "gpu")]
+    pub fn gpu_context(&self) -> Option<&crate::gpu::context::GpuContext> {
+        match &self.runner {
+            Runner::Gpu(e) => Some(&e.ctx),
+            Runner::Cpu(_) => None,
+        }
+    }
+
+    /// The GPU engine's positions, flags and piece-label buffers, for drawing without a readback.
+    #[cfg(feature = "gpu")]
+    pub(crate) fn gpu_buffers(&self) -> Option<[&wgpu::Buffer; 3]> {
+        match &self.runner {
+            Runner::Gpu(e) => Some(e.render_buffers()),
+            Runner::Cpu(_) => None,
+        }
+    }
+
+    /// Flag bits of every particle (bit 0 active, bit 1 selected).
+    pub fn flags(&self) -> &[u32] {
+        &self.flags
+    }
+
     /// The alive mask of every particle: bit k set when slot k's link is alive.
     pub fn alive_masks(&self) -> &[u32] {
         &self.masks

@@ -7,7 +7,8 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use serde_json::json;
-use springcut::experiment::{CutExperiment, ExperimentReport, benchmark_blade, run_cut_experiment};
+use springcut::experiment::{CutExperiment, ExperimentReport, benchmark_blade, run_cut_experiment, sweep_blade};
+use springcut::render::{Renderer, View, default_camera};
 use springcut::{Backend, Blade, CutMode, Engine, Error, Integrator, Material, Scene, Simulation};
 
 #[derive(Parser)]
@@ -63,6 +64,30 @@ enum Command {
         /// Prints one JSON line instead of the table.
         #[arg(long)]
         json: bool,
+    },
+    /// Renders a scene offscreen to a PNG with the app's renderer.
+    Render {
+        /// Scene file.
+        #[arg(long)]
+        scene: PathBuf,
+        /// Integration steps before the picture (after the cut, with `--cut`).
+        #[arg(long, default_value_t = 0)]
+        steps: u64,
+        /// Sweeps the scene's first blade through the body first.
+        #[arg(long)]
+        cut: bool,
+        /// Image width in pixels.
+        #[arg(long, default_value_t = 800)]
+        width: u32,
+        /// Image height in pixels.
+        #[arg(long, default_value_t = 600)]
+        height: u32,
+        /// Engine (default: the GPU engine, sharing its device with the renderer).
+        #[arg(long, default_value = "gpu")]
+        backend: BackendArg,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Measures particle-steps per second on cube-drop for several sizes and both engines;
     /// prints one JSON line per case.
@@ -215,6 +240,33 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             let experiment = CutExperiment { blade, mode, sweep, settle, after };
             let report = run_cut_experiment(&scene, backend, &experiment)?;
             print_cut(&report, json);
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Render { scene, steps, cut, width, height, backend, out } => {
+            let scene = Scene::from_file(&scene)?;
+            let mut sim = Simulation::new(&scene, backend.into())?;
+            let mut blade = None;
+            if cut {
+                let mut b = *scene.blades.first().ok_or_else(|| Error::InvalidField {
+                    field: "blade".into(),
+                    message: "--cut needs a [[blade]] in the scene".into(),
+                })?;
+                let (report, _) = sweep_blade(&mut sim, &mut b, CutMode::Swept, None)?;
+                println!("cut {} links: {} pieces", report.links_cut, report.pieces);
+                blade = Some(b);
+            }
+            sim.step(steps)?;
+            let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
+            let view = View { camera: default_camera(&sim), size: [width, height], room: true, blade };
+            renderer.render_image(&sim, &view)?.save_png(&out)?;
+            println!(
+                "wrote {} ({width}×{height}): {} particles, {} pieces, {:.3} s simulated on {}",
+                out.display(),
+                sim.particle_count(),
+                sim.pieces()?.len(),
+                sim.time(),
+                renderer.context().info.name
+            );
             Ok(ExitCode::SUCCESS)
         }
         Command::Bench { scene, sizes, backends, integrator, seconds, json: _, cut } => {

@@ -176,6 +176,11 @@ impl GpuEngine {
         self.ctx.queue.write_buffer(&self.buffers.flags, (i * 4) as u64, bytemuck::bytes_of(&flags));
     }
 
+    /// Positions, flags and labels, for the renderer.
+    pub(crate) fn render_buffers(&self) -> [&wgpu::Buffer; 3] {
+        [&self.buffers.positions, &self.buffers.flags, &self.buffers.labels]
+    }
+
     /// The alive masks.
     pub(crate) fn masks(&self) -> Result<Vec<u32>, Error> {
         read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.masks)

@@ -1,0 +1,414 @@
+//! The renderer: particles as lit sphere impostors coloured by piece and selection, the room as
+//! a wireframe, the blade as a translucent rectangle with its edge and direction arrow. It reads
+//! the GPU engine's storage buffers directly (no per-frame readback); for the CPU engine it
+//! uploads the host state. Offscreen rendering to an image is built in; the app draws into its
+//! window's surface with the same code.
+
+mod image;
+
+pub use image::Image;
+
+use glam::{Vec2, Vec3};
+use wgpu::util::DeviceExt;
+
+use crate::blade::Blade;
+use crate::error::Error;
+use crate::gpu::context::GpuContext;
+use crate::interaction::Camera;
+use crate::scene::Room;
+use crate::shaders;
+use crate::simulation::Simulation;
+
+/// Colour of selected particles (magenta: no piece colour comes near it).
+pub const SELECTED_COLOUR: [f32; 3] = [1.0, 0.0, 1.0];
+/// Background colour.
+pub const BACKGROUND: [f64; 3] = [0.06, 0.07, 0.09];
+const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// Mirrors `struct Frame` in `shaders/render_particles.wgsl` and `shaders/render_lines.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct FrameUniform {
+    view: [[f32; 4]; 4],
+    projection: [[f32; 4]; 4],
+    light_radius: [f32; 4],
+    selected_colour: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct LineVertex {
+    position: [f32; 3],
+    colour: [f32; 4],
+}
+
+/// What to draw besides the particles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    /// The camera.
+    pub camera: Camera,
+    /// Target size in pixels.
+    pub size: [u32; 2],
+    /// Draw the room's wireframe.
+    pub room: bool,
+    /// The blade to draw, if any.
+    pub blade: Option<Blade>,
+}
+
+/// Pipelines and the per-frame uniform; owns buffers only for CPU-engine simulations.
+pub struct Renderer {
+    ctx: GpuContext,
+    format: wgpu::TextureFormat,
+    particles: wgpu::RenderPipeline,
+    particle_layout: wgpu::BindGroupLayout,
+    lines: wgpu::RenderPipeline,
+    triangles: wgpu::RenderPipeline,
+    line_layout: wgpu::BindGroupLayout,
+    frame: wgpu::Buffer,
+    host: Option<HostState>,
+}
+
+/// Copies of the host state, for simulations on the CPU engine.
+struct HostState {
+    positions: wgpu::Buffer,
+    flags: wgpu::Buffer,
+    labels: wgpu::Buffer,
+}
+
+impl Renderer {
+    /// A renderer drawing into `format` targets on `ctx`'s device.
+    pub fn new(ctx: GpuContext, format: wgpu::TextureFormat) -> Self {
+        let device = &ctx.device;
+        let storage = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::VERTEX,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let uniform = wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let particle_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("render particles"),
+            entries: &[uniform, storage(1), storage(2), storage(3)],
+        });
+        let line_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("render lines"),
+            entries: &[uniform],
+        });
+        let module = |k: shaders::KernelSource| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(k.name),
+                source: wgpu::ShaderSource::Wgsl(k.source.into()),
+            })
+        };
+        let (pm, lm) = (module(shaders::RENDER_PARTICLES), module(shaders::RENDER_LINES));
+        let layout = |l: &wgpu::BindGroupLayout| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: None,
+                bind_group_layouts: &[Some(l)],
+                immediate_size: 0,
+            })
+        };
+        let depth = |write: bool| wgpu::DepthStencilState {
+            format: DEPTH,
+            depth_write_enabled: Some(write),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: Default::default(),
+            bias: Default::default(),
+        };
+        let target = |blend| Some(wgpu::ColorTargetState { format, blend, write_mask: wgpu::ColorWrites::ALL });
+        let particles = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("particles"),
+            layout: Some(&layout(&particle_layout)),
+            vertex: wgpu::VertexState {
+                module: &pm,
+                entry_point: Some("vs_particle"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &pm,
+                entry_point: Some("fs_particle"),
+                compilation_options: Default::default(),
+                targets: &[target(None)],
+            }),
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: Some(depth(true)),
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        let vertex_layout = wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<LineVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4],
+        };
+        let overlay = |topology, blend, write| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("overlay"),
+                layout: Some(&layout(&line_layout)),
+                vertex: wgpu::VertexState {
+                    module: &lm,
+                    entry_point: Some("vs_line"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(vertex_layout.clone())],
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &lm,
+                    entry_point: Some("fs_line"),
+                    compilation_options: Default::default(),
+                    targets: &[target(blend)],
+                }),
+                primitive: wgpu::PrimitiveState { topology, ..Default::default() },
+                depth_stencil: Some(depth(write)),
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let lines = overlay(wgpu::PrimitiveTopology::LineList, None, true);
+        let triangles = overlay(wgpu::PrimitiveTopology::TriangleList, Some(wgpu::BlendState::ALPHA_BLENDING), false);
+        let frame = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame"),
+            size: std::mem::size_of::<FrameUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Self { ctx, format, particles, particle_layout, lines, triangles, line_layout, frame, host: None }
+    }
+
+    /// A renderer on the simulation's own device when it runs on the GPU, otherwise on the
+    /// preferred adapter.
+    pub fn for_simulation(sim: &Simulation, format: wgpu::TextureFormat) -> Result<Self, Error> {
+        let ctx = match sim.gpu_context() {
+            Some(ctx) => ctx.clone(),
+            None => GpuContext::new()?,
+        };
+        Ok(Self::new(ctx, format))
+    }
+
+    /// The device it draws with.
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    /// Records and submits one frame into `target` (with a matching `depth` view).
+    pub fn draw(
+        &mut self,
+        sim: &Simulation,
+        view: &View,
+        target: &wgpu::TextureView,
+        depth: &wgpu::TextureView,
+    ) -> Result<(), Error> {
+        let own_buffers = sim.gpu_buffers().filter(|_| sim.gpu_context().is_some_and(|c| c.device == self.ctx.device));
+        if own_buffers.is_none() {
+            self.upload_host(sim)?;
+        }
+        let (device, queue) = (&self.ctx.device, &self.ctx.queue);
+        let viewport = Vec2::new(view.size[0] as f32, view.size[1] as f32);
+        let cam = &view.camera;
+        let light = (cam.view() * Vec3::new(0.4, 1.0, 0.6).normalize().extend(0.0)).truncate();
+        let radius = 0.5 * sim.scene().body().spacing;
+        let frame = FrameUniform {
+            view: cam.view().to_cols_array_2d(),
+            projection: cam.projection(viewport).to_cols_array_2d(),
+            light_radius: [light.x, light.y, light.z, radius],
+            selected_colour: [SELECTED_COLOUR[0], SELECTED_COLOUR[1], SELECTED_COLOUR[2], 1.0],
+        };
+        queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
+        let bind = match own_buffers {
+            Some([p, f, l]) => self.particle_bind(p, f, l),
+            None => {
+                let h = self.host.as_ref().expect("uploaded above");
+                self.particle_bind(&h.positions, &h.flags, &h.labels)
+            }
+        };
+        let (lines, triangles) = overlay_geometry(&sim.scene().room, view);
+        let line_buf = vertex_buffer(device, &lines);
+        let tri_buf = vertex_buffer(device, &triangles);
+        let line_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &self.line_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: self.frame.as_entire_binding() }],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        {
+            let [r, g, b] = BACKGROUND;
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("frame"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: target,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: depth,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.particles);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.draw(0..sim.particle_count() as u32 * 6, 0..1);
+            pass.set_bind_group(0, &line_bind, &[]);
+            if !lines.is_empty() {
+                pass.set_pipeline(&self.lines);
+                pass.set_vertex_buffer(0, line_buf.slice(..));
+                pass.draw(0..lines.len() as u32, 0..1);
+            }
+            if !triangles.is_empty() {
+                pass.set_pipeline(&self.triangles);
+                pass.set_vertex_buffer(0, tri_buf.slice(..));
+                pass.draw(0..triangles.len() as u32, 0..1);
+            }
+        }
+        queue.submit([encoder.finish()]);
+        Ok(())
+    }
+
+    /// Renders one frame offscreen and reads it back.
+    pub fn render_image(&mut self, sim: &Simulation, view: &View) -> Result<Image, Error> {
+        let [w, h] = view.size;
+        if w == 0 || h == 0 || w > 8192 || h > 8192 {
+            return Err(Error::field("--width/--height", format!("must be 1..=8192 pixels, got {w}×{h}")));
+        }
+        let device = &self.ctx.device;
+        let texture = |format, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: None,
+                size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let colour = texture(self.format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
+        let depth = texture(DEPTH, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        self.draw(sim, view, &colour.create_view(&Default::default()), &depth.create_view(&Default::default()))?;
+        image::read_texture(&self.ctx, &colour, w, h)
+    }
+
+    fn particle_bind(&self, p: &wgpu::Buffer, f: &wgpu::Buffer, l: &wgpu::Buffer) -> wgpu::BindGroup {
+        let entries = [&self.frame, p, f, l]
+            .iter()
+            .enumerate()
+            .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
+            .collect::<Vec<_>>();
+        self.ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &self.particle_layout,
+            entries: &entries,
+        })
+    }
+
+    fn upload_host(&mut self, sim: &Simulation) -> Result<(), Error> {
+        let positions: Vec<[f32; 4]> = sim.try_positions()?.iter().map(|p| [p.x, p.y, p.z, 1.0]).collect();
+        let labels = sim.piece_labels()?;
+        let flags = sim.flags().to_vec();
+        let device = &self.ctx.device;
+        let make = |label, bytes: &[u8]| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytes,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            })
+        };
+        self.host = Some(HostState {
+            positions: make("host positions", bytemuck::cast_slice(&positions)),
+            flags: make("host flags", bytemuck::cast_slice(&flags)),
+            labels: make("host labels", bytemuck::cast_slice(&labels)),
+        });
+        Ok(())
+    }
+}
+
+fn vertex_buffer(device: &wgpu::Device, v: &[LineVertex]) -> wgpu::Buffer {
+    let bytes: &[u8] = if v.is_empty() { &[0u8; 28] } else { bytemuck::cast_slice(v) };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("overlay"),
+        contents: bytes,
+        usage: wgpu::BufferUsages::VERTEX,
+    })
+}
+
+/// Room edges and the blade outline, edge and arrow as lines; the blade body as triangles.
+fn overlay_geometry(room: &Room, view: &View) -> (Vec<LineVertex>, Vec<LineVertex>) {
+    let mut lines = Vec::new();
+    let mut push = |a: Vec3, b: Vec3, colour: [f32; 4]| {
+        lines.push(LineVertex { position: a.to_array(), colour });
+        lines.push(LineVertex { position: b.to_array(), colour });
+    };
+    if view.room {
+        let (lo, hi) = (room.min, room.max);
+        let corner = |i: u32| {
+            Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        };
+        for i in 0..8u32 {
+            for bit in [1, 2, 4] {
+                if i & bit == 0 {
+                    push(corner(i), corner(i | bit), [0.45, 0.5, 0.55, 1.0]);
+                }
+            }
+        }
+    }
+    let mut triangles = Vec::new();
+    if let Some(blade) = view.blade {
+        let [a, b, b2, a2] = blade.corners();
+        let edge = [1.0, 0.35, 0.1, 1.0];
+        let body = [1.0, 0.75, 0.3, 1.0];
+        push(a, b, edge);
+        push(b, b2, body);
+        push(b2, a2, body);
+        push(a2, a, body);
+        // The arrow shows the cutting motion: from the edge's middle along −d.
+        let mid = (a + b) / 2.0;
+        let tip = mid - blade.direction() * blade.width() * 0.6;
+        push(mid, tip, edge);
+        let side = (b - a).normalize() * blade.width() * 0.15;
+        let back = blade.direction() * blade.width() * 0.2;
+        push(tip, tip + back + side, edge);
+        push(tip, tip + back - side, edge);
+        let fill = [1.0, 0.7, 0.2, 0.25];
+        for p in [a, b, b2, a, b2, a2] {
+            triangles.push(LineVertex { position: p.to_array(), colour: fill });
+        }
+    }
+    (lines, triangles)
+}
+
+/// A camera that frames the scene's body from above and in front.
+pub fn default_camera(sim: &Simulation) -> Camera {
+    let p = sim.positions();
+    let lo = p.iter().fold(Vec3::INFINITY, |m, q| m.min(*q));
+    let hi = p.iter().fold(Vec3::NEG_INFINITY, |m, q| m.max(*q));
+    let mut cam = Camera { yaw: 0.5, pitch: 0.55, ..Camera::default() };
+    cam.frame(lo, hi);
+    cam.distance *= 1.4;
+    cam
+}
