@@ -49,6 +49,9 @@ pub enum Error {
     /// `Backend::Gpu` was asked for but no adapter could be opened.
     #[error("no GPU adapter: {0}")]
     NoAdapter(String),
+    /// No window can be opened (no display, or the windowing system refused).
+    #[error("no display: {0}")]
+    NoDisplay(String),
     /// The GPU device reported an error (out of memory, lost device, validation).
     #[error("GPU error: {0}")]
     Gpu(String),

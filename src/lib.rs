@@ -26,6 +26,8 @@
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
 
+#[cfg(feature = "app")]
+pub mod app;
 pub mod blade;
 pub mod body;
 mod cpu;

@@ -14,12 +14,29 @@ use springcut::{Backend, Blade, CutMode, Engine, Error, Integrator, Material, Sc
 #[derive(Parser)]
 #[command(name = "springcut", version, about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade")]
 struct Cli {
+    /// Without a command: the desktop app on `scenes/cut-demo.toml` (headless demo where no
+    /// display is available).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// The desktop app. Where no display is available it runs the demo headless instead.
+    App {
+        /// Scene file.
+        #[arg(long, default_value = "scenes/cut-demo.toml")]
+        scene: PathBuf,
+        /// Quit after this many frames.
+        #[arg(long)]
+        frames: Option<u64>,
+        /// Save the last frame as a PNG (with --frames).
+        #[arg(long)]
+        screenshot: Option<PathBuf>,
+        /// Scripted input (see `springcut::app::script`).
+        #[arg(long)]
+        script: Option<PathBuf>,
+    },
     /// Runs a scene headless and prints a summary.
     Run {
         #[command(flatten)]
@@ -197,7 +214,14 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> Result<ExitCode, Error> {
-    match cli.command {
+    let command = cli.command.unwrap_or(Command::App {
+        scene: "scenes/cut-demo.toml".into(),
+        frames: None,
+        screenshot: None,
+        script: None,
+    });
+    match command {
+        Command::App { scene, frames, screenshot, script } => app(scene, frames, screenshot, script),
         Command::Run { scene, steps, json } => {
             let (scene, backend) = load(&scene)?;
             run_scene(&scene, backend, steps, json)
@@ -339,6 +363,64 @@ fn print_cut(r: &ExperimentReport, json: bool) {
             println!("{n:>6} {:>10} {:>16.5} {:>16.5}", p.particles, p.displacement, p.shape_error);
         }
     }
+}
+
+#[cfg(feature = "app")]
+fn app(
+    scene: PathBuf,
+    frames: Option<u64>,
+    screenshot: Option<PathBuf>,
+    script: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    let script = match script {
+        Some(path) => Some(springcut::app::script::Script::parse(
+            &std::fs::read_to_string(&path).map_err(|source| Error::Io { path: path.display().to_string(), source })?,
+        )?),
+        None => None,
+    };
+    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script };
+    match springcut::app::run(options) {
+        Ok(()) => Ok(ExitCode::SUCCESS),
+        Err(Error::NoDisplay(why)) => {
+            println!("no display ({why}): running the demo headless instead");
+            headless_demo(&scene)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+#[cfg(not(feature = "app"))]
+fn app(scene: PathBuf, _: Option<u64>, _: Option<PathBuf>, _: Option<PathBuf>) -> Result<ExitCode, Error> {
+    println!("built without the `app` feature: running the demo headless");
+    headless_demo(&scene)
+}
+
+/// The demo without a window: cut with the scene's first blade, simulate 2 s, render a PNG.
+fn headless_demo(scene_path: &std::path::Path) -> Result<ExitCode, Error> {
+    let scene = Scene::from_file(scene_path)?;
+    let mut sim = Simulation::new(&scene, Backend::Gpu).or_else(|_| Simulation::new(&scene, Backend::Cpu))?;
+    let mut blade = scene.blades.first().copied();
+    if let Some(b) = blade.as_mut() {
+        let (report, steps) = sweep_blade(&mut sim, b, CutMode::Swept, None)?;
+        println!("cut: {steps} blade steps broke {} links into {} pieces", report.links_cut, report.pieces);
+    }
+    sim.step((2.0 / scene.sim.dt as f64) as u64)?;
+    let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
+    let view = View { camera: default_camera(&sim), size: [1280, 800], room: true, blade };
+    let out = std::path::PathBuf::from("cut-demo.png");
+    renderer.render_image(&sim, &view)?.save_png(&out)?;
+    let path = std::fs::canonicalize(&out).unwrap_or(out);
+    println!("wrote {}", path.display());
+    for (n, p) in sim.pieces()?.iter().enumerate() {
+        println!(
+            "piece {n}: {} particles, centroid [{:.3}, {:.3}, {:.3}]",
+            p.particles.len(),
+            p.centroid.x,
+            p.centroid.y,
+            p.centroid.z
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The JSON line of `run --json`, also the base of each `bench` line.

@@ -307,7 +307,12 @@ impl Renderer {
         let colour = texture(self.format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
         let depth = texture(DEPTH, wgpu::TextureUsages::RENDER_ATTACHMENT);
         self.draw(sim, view, &colour.create_view(&Default::default()), &depth.create_view(&Default::default()))?;
-        image::read_texture(&self.ctx, &colour, w, h)
+        let mut img = image::read_texture(&self.ctx, &colour, w, h)?;
+        if matches!(self.format, wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb) {
+            // Window surfaces are often BGRA; images are RGBA.
+            img.rgba.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
+        }
+        Ok(img)
     }
 
     fn particle_bind(&self, p: &wgpu::Buffer, f: &wgpu::Buffer, l: &wgpu::Buffer) -> wgpu::BindGroup {

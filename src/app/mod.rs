@@ -1,0 +1,544 @@
+//! The desktop app (feature `app`): a winit window sharing one wgpu device between the
+//! simulation and the renderer, egui panels, camera controls and the tools (select, drag,
+//! blade, cut). Everything it does to the simulation goes through the library's interaction
+//! API, so the window adds no physics of its own.
+
+mod panels;
+pub mod script;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::Vec2;
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::keyboard::{Key, NamedKey};
+use winit::window::{Window, WindowId};
+
+use crate::blade::{Blade, CutMode};
+use crate::error::Error;
+use crate::gpu::context::GpuContext;
+use crate::interaction::{BladeEditor, Camera, Drag, click_point, click_select};
+use crate::render::{Renderer, View, default_camera};
+use crate::scene::Scene;
+use crate::simulation::Simulation;
+use script::{Action, Script};
+
+/// How to run the app.
+#[derive(Debug, Clone, Default)]
+pub struct AppOptions {
+    /// Scene file.
+    pub scene: PathBuf,
+    /// Quit after this many frames (window tests).
+    pub frames: Option<u64>,
+    /// Save the last frame here.
+    pub screenshot: Option<PathBuf>,
+    /// Scripted input.
+    pub script: Option<Script>,
+}
+
+/// The tool the left mouse button uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tool {
+    /// Click toggles a particle's selection.
+    Select,
+    /// Press and move pulls a particle.
+    Drag,
+    /// Three clicks place A, B and D.
+    Blade,
+    /// Keys and buttons advance the blade.
+    Cut,
+}
+
+/// Opens the window and runs until it is closed (or the scripted frames are done). Fails with
+/// [`Error::NoDisplay`] where no display is available.
+pub fn run(options: AppOptions) -> Result<(), Error> {
+    let event_loop = EventLoop::new().map_err(|e| Error::NoDisplay(e.to_string()))?;
+    let scene = Scene::from_file(&options.scene)?;
+    let mut app = App::new(scene, options);
+    event_loop.run_app(&mut app).map_err(|e| Error::NoDisplay(e.to_string()))?;
+    match app.failure.take() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+struct Gfx {
+    window: Arc<Window>,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    depth: wgpu::TextureView,
+    renderer: Renderer,
+    egui: egui::Context,
+    egui_state: egui_winit::State,
+    egui_renderer: egui_wgpu::Renderer,
+}
+
+/// What the panels edit and show.
+pub(crate) struct Ui {
+    pub(crate) scene: Scene,
+    pub(crate) playing: bool,
+    pub(crate) single_step: bool,
+    pub(crate) rebuild: bool,
+    pub(crate) tool: Tool,
+    pub(crate) blade: Option<Blade>,
+    pub(crate) blade_width: f32,
+    pub(crate) blade_step: f32,
+    pub(crate) mode: CutMode,
+    pub(crate) continuous: bool,
+    pub(crate) drag_strength: f32,
+    pub(crate) error: Option<String>,
+    pub(crate) help: bool,
+    pub(crate) stats: Stats,
+    pub(crate) advance: i32,
+}
+
+#[derive(Default, Clone)]
+pub(crate) struct Stats {
+    pub(crate) fps: f32,
+    pub(crate) sim_ms: f32,
+    pub(crate) particle_steps: f64,
+    pub(crate) particles: usize,
+    pub(crate) springs: usize,
+    pub(crate) pieces: usize,
+    pub(crate) adapter: String,
+}
+
+struct App {
+    options: AppOptions,
+    gfx: Option<Gfx>,
+    sim: Option<Simulation>,
+    ui: Ui,
+    camera: Camera,
+    editor: BladeEditor,
+    drag: Option<Drag>,
+    cursor: Vec2,
+    orbiting: Option<Vec2>,
+    panning: Option<Vec2>,
+    frame: u64,
+    last_frame: Instant,
+    scripted_drag: Option<(Vec2, Vec2, u64, u64)>,
+    failure: Option<Error>,
+}
+
+impl App {
+    fn new(scene: Scene, options: AppOptions) -> Self {
+        let blade = scene.blades.first().copied();
+        let ui = Ui {
+            blade_width: blade.map_or(0.2, |b| b.width()),
+            blade_step: blade.map_or(0.05, |b| b.step_length()),
+            blade,
+            scene,
+            playing: true,
+            single_step: false,
+            rebuild: false,
+            tool: Tool::Select,
+            mode: CutMode::Swept,
+            continuous: false,
+            drag_strength: 200.0,
+            error: None,
+            help: false,
+            stats: Stats::default(),
+            advance: 0,
+        };
+        Self {
+            options,
+            gfx: None,
+            sim: None,
+            ui,
+            camera: Camera::default(),
+            editor: BladeEditor::new(),
+            drag: None,
+            cursor: Vec2::ZERO,
+            orbiting: None,
+            panning: None,
+            frame: 0,
+            last_frame: Instant::now(),
+            scripted_drag: None,
+            failure: None,
+        }
+    }
+
+    fn viewport(&self) -> Vec2 {
+        self.gfx.as_ref().map_or(Vec2::ONE, |g| Vec2::new(g.config.width as f32, g.config.height as f32))
+    }
+
+    fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<(), Error> {
+        let attributes = Window::default_attributes()
+            .with_title("springcut")
+            .with_inner_size(winit::dpi::LogicalSize::new(1280, 800));
+        let window = Arc::new(event_loop.create_window(attributes).map_err(|e| Error::NoDisplay(e.to_string()))?);
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let surface = instance
+            .create_surface(window.clone())
+            .map_err(|e| Error::Gpu(format!("creating the window surface: {e}")))?;
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            compatible_surface: Some(&surface),
+            ..Default::default()
+        }))
+        .map_err(|e| Error::NoAdapter(format!("no adapter can draw to this window: {e}")))?;
+        let ctx = GpuContext::open(&adapter)?;
+        let size = window.inner_size();
+        let mut config = surface
+            .get_default_config(&adapter, size.width.max(1), size.height.max(1))
+            .ok_or_else(|| Error::Gpu("the surface is not supported by the adapter".into()))?;
+        config.format = config.format.add_srgb_suffix();
+        surface.configure(&ctx.device, &config);
+        let renderer = Renderer::new(ctx.clone(), config.format);
+        let depth = depth_view(&ctx.device, config.width, config.height);
+        let egui = egui::Context::default();
+        let egui_state = egui_winit::State::new(egui.clone(), egui::ViewportId::ROOT, &window, None, None, None);
+        let egui_renderer = egui_wgpu::Renderer::new(&ctx.device, config.format, egui_wgpu::RendererOptions::default());
+        let sim = Simulation::builder().context(ctx.clone()).build(&self.ui.scene)?;
+        self.camera = default_camera(&sim);
+        self.ui.stats.adapter = ctx.info.name.clone();
+        self.sim = Some(sim);
+        self.gfx = Some(Gfx { window, surface, config, depth, renderer, egui, egui_state, egui_renderer });
+        Ok(())
+    }
+
+    fn rebuild(&mut self) {
+        let Some(gfx) = &self.gfx else { return };
+        match Simulation::builder().context(gfx.renderer.context().clone()).build(&self.ui.scene) {
+            Ok(sim) => {
+                self.sim = Some(sim);
+                self.ui.error = None;
+            }
+            // Bad input keeps the last good scene running.
+            Err(e) => self.ui.error = Some(e.to_string()),
+        }
+    }
+
+    fn left_press(&mut self, pixel: Vec2) {
+        let viewport = self.viewport();
+        let (Some(sim), cam) = (self.sim.as_mut(), self.camera) else { return };
+        match self.ui.tool {
+            Tool::Select => {
+                click_select(sim, &cam, pixel, viewport);
+            }
+            Tool::Drag => self.drag = Drag::begin(sim, &cam, pixel, viewport, self.ui.drag_strength),
+            Tool::Blade => {
+                self.editor.click(click_point(sim, &cam, pixel, viewport));
+                if let Some(blade) = self.editor.blade(self.ui.blade_width) {
+                    match blade.and_then(|mut b| b.set_step(self.ui.blade_step).map(|_| b)) {
+                        Ok(b) => {
+                            self.ui.blade = Some(b);
+                            self.ui.error = None;
+                        }
+                        Err(e) => self.ui.error = Some(e.to_string()),
+                    }
+                }
+            }
+            Tool::Cut => self.ui.advance += 1,
+        }
+    }
+
+    fn mouse_moved(&mut self, pixel: Vec2) {
+        let delta = pixel - self.cursor;
+        self.cursor = pixel;
+        let viewport = self.viewport();
+        if self.orbiting.is_some() {
+            self.camera.orbit(-delta.x * 0.01, delta.y * 0.01);
+        }
+        if self.panning.is_some() {
+            self.camera.pan(-delta.x / viewport.y, delta.y / viewport.y);
+        }
+        if let (Some(drag), Some(sim)) = (self.drag, self.sim.as_mut())
+            && let Err(e) = drag.update(sim, &self.camera, pixel, viewport)
+        {
+            self.ui.error = Some(e.to_string());
+        }
+    }
+
+    fn left_release(&mut self) {
+        if let (Some(drag), Some(sim)) = (self.drag.take(), self.sim.as_mut()) {
+            let _ = drag.end(sim);
+        }
+    }
+
+    fn key(&mut self, name: &str) {
+        match name {
+            "space" => self.ui.playing = !self.ui.playing,
+            "n" => self.ui.single_step = true,
+            "r" => self.rebuild(),
+            "f" => {
+                if let Some(sim) = &self.sim {
+                    self.camera = default_camera(sim);
+                }
+            }
+            "c" | "enter" => self.ui.advance += 1,
+            "b" | "backspace" => self.ui.advance -= 1,
+            "+" | "=" => self.ui.blade_step *= 1.5,
+            "-" => self.ui.blade_step /= 1.5,
+            "1" => self.ui.tool = Tool::Select,
+            "2" => self.ui.tool = Tool::Drag,
+            "3" => self.ui.tool = Tool::Blade,
+            "4" => self.ui.tool = Tool::Cut,
+            "h" | "f1" => self.ui.help = !self.ui.help,
+            _ => {}
+        }
+    }
+
+    fn replay_script(&mut self) {
+        let frame = self.frame;
+        let actions: Vec<Action> = self
+            .options
+            .script
+            .as_ref()
+            .map(|s| s.events.iter().filter(|(f, _)| *f == frame).map(|(_, a)| a.clone()).collect())
+            .unwrap_or_default();
+        for action in actions {
+            match action {
+                Action::Click(x, y) => {
+                    self.cursor = Vec2::new(x, y);
+                    self.left_press(self.cursor);
+                    self.left_release();
+                }
+                Action::Drag(x0, y0, x1, y1, frames) => {
+                    self.cursor = Vec2::new(x0, y0);
+                    self.left_press(self.cursor);
+                    self.scripted_drag = Some((Vec2::new(x0, y0), Vec2::new(x1, y1), frame, frames));
+                }
+                Action::Key(k) => self.key(&k),
+                Action::Tool(t) => {
+                    let n = match t.as_str() {
+                        "drag" => "2",
+                        "blade" => "3",
+                        "cut" => "4",
+                        _ => "1",
+                    };
+                    self.key(n);
+                }
+            }
+        }
+        if let Some((from, to, start, frames)) = self.scripted_drag {
+            let s = ((frame - start) as f32 / frames as f32).min(1.0);
+            self.mouse_moved(from.lerp(to, s));
+            if s >= 1.0 {
+                self.left_release();
+                self.scripted_drag = None;
+            }
+        }
+    }
+
+    /// One frame: script, blade moves, physics, draw, UI.
+    fn frame(&mut self) -> Result<(), Error> {
+        self.replay_script();
+        if self.ui.rebuild {
+            self.ui.rebuild = false;
+            self.rebuild();
+        }
+        let sim = self.sim.as_mut().expect("opened");
+        if let Some(blade) = self.ui.blade.as_mut() {
+            if (blade.step_length() - self.ui.blade_step).abs() > f32::EPSILON
+                && let Err(e) = blade.set_step(self.ui.blade_step)
+            {
+                self.ui.error = Some(e.to_string());
+            }
+            if self.ui.continuous {
+                self.ui.advance += 1;
+            }
+            while self.ui.advance != 0 {
+                if self.ui.advance > 0 {
+                    if let Err(e) = sim.advance_blade(blade, self.ui.mode) {
+                        self.ui.error = Some(e.to_string());
+                        self.ui.advance = 0;
+                        break;
+                    }
+                    self.ui.advance -= 1;
+                } else {
+                    blade.back_up();
+                    self.ui.advance += 1;
+                }
+            }
+        }
+        self.ui.advance = 0;
+        let t = Instant::now();
+        if self.ui.playing || self.ui.single_step {
+            let steps = sim.sim_params().substeps as u64;
+            if let Err(e) = sim.step(steps) {
+                self.ui.error = Some(e.to_string());
+                self.ui.playing = false;
+            }
+            self.ui.single_step = false;
+            self.ui.stats.particle_steps =
+                sim.particle_count() as f64 * steps as f64 / t.elapsed().as_secs_f64().max(1e-9);
+        }
+        self.ui.stats.sim_ms = t.elapsed().as_secs_f32() * 1e3;
+        self.ui.stats.particles = sim.particle_count();
+        self.ui.stats.springs = sim.spring_count();
+        self.ui.stats.pieces =
+            sim.piece_labels().map(|l| l.iter().enumerate().filter(|&(i, &p)| p == i as u32).count()).unwrap_or(0);
+        let dt = self.last_frame.elapsed().as_secs_f32();
+        self.last_frame = Instant::now();
+        self.ui.stats.fps = 0.9 * self.ui.stats.fps + 0.1 / dt.max(1e-6);
+        self.draw()
+    }
+
+    fn draw(&mut self) -> Result<(), Error> {
+        let gfx = self.gfx.as_mut().expect("opened");
+        let sim = self.sim.as_ref().expect("opened");
+        let frame = match gfx.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(f) | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                gfx.surface.configure(&gfx.renderer.context().device, &gfx.config);
+                return Ok(());
+            }
+            _ => return Ok(()),
+        };
+        let target = frame.texture.create_view(&Default::default());
+        let blade = match self.ui.tool {
+            Tool::Blade if self.ui.blade.is_none() => None,
+            _ => self.ui.blade,
+        };
+        let view = View { camera: self.camera, size: [gfx.config.width, gfx.config.height], room: true, blade };
+        gfx.renderer.draw(sim, &view, &target, &gfx.depth)?;
+        // The UI on top.
+        let input = gfx.egui_state.take_egui_input(&gfx.window);
+        let mut output = gfx.egui.run_ui(input, |ui| panels::show(ui, &mut self.ui, &self.editor));
+        gfx.egui_state.handle_platform_output(&gfx.window, output.platform_output);
+        let jobs = gfx.egui.tessellate(output.shapes, output.pixels_per_point);
+        let device = gfx.renderer.context().device.clone();
+        let queue = gfx.renderer.context().queue.clone();
+        for (id, deltas) in &output.textures_delta.set {
+            for delta in deltas.iter() {
+                gfx.egui_renderer.update_texture(&device, &queue, *id, delta);
+            }
+        }
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [gfx.config.width, gfx.config.height],
+            pixels_per_point: output.pixels_per_point,
+        };
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("egui") });
+        let extra = gfx.egui_renderer.update_buffers(&device, &queue, &mut encoder, &jobs, &screen);
+        {
+            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("egui"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &target,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            gfx.egui_renderer.render(&mut pass.forget_lifetime(), &jobs, &screen);
+        }
+        queue.submit(extra.into_iter().chain([encoder.finish()]));
+        for id in &output.textures_delta.free {
+            gfx.egui_renderer.free_texture(id);
+        }
+        output.textures_delta.clear(); // applied above
+        queue.present(frame);
+        Ok(())
+    }
+
+    fn screenshot(&mut self) -> Result<(), Error> {
+        let (Some(path), Some(gfx), Some(sim)) =
+            (self.options.screenshot.clone(), self.gfx.as_mut(), self.sim.as_ref())
+        else {
+            return Ok(());
+        };
+        let view =
+            View { camera: self.camera, size: [gfx.config.width, gfx.config.height], room: true, blade: self.ui.blade };
+        gfx.renderer.render_image(sim, &view)?.save_png(&path)?;
+        println!("screenshot: {}", path.display());
+        Ok(())
+    }
+}
+
+fn depth_view(device: &wgpu::Device, width: u32, height: u32) -> wgpu::TextureView {
+    device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some("depth"),
+            size: wgpu::Extent3d { width: width.max(1), height: height.max(1), depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Depth32Float,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&Default::default())
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.gfx.is_none()
+            && let Err(e) = self.open(event_loop)
+        {
+            self.failure = Some(e);
+            event_loop.exit();
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(gfx) = self.gfx.as_mut() else { return };
+        let consumed = gfx.egui_state.on_window_event(&gfx.window, &event).consumed;
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => {
+                gfx.config.width = size.width.max(1);
+                gfx.config.height = size.height.max(1);
+                gfx.surface.configure(&gfx.renderer.context().device, &gfx.config);
+                gfx.depth = depth_view(&gfx.renderer.context().device, gfx.config.width, gfx.config.height);
+            }
+            WindowEvent::RedrawRequested => {
+                if let Err(e) = self.frame() {
+                    self.failure = Some(e);
+                    event_loop.exit();
+                    return;
+                }
+                self.frame += 1;
+                if self.options.frames.is_some_and(|n| self.frame >= n) {
+                    if let Err(e) = self.screenshot() {
+                        self.failure = Some(e);
+                    }
+                    event_loop.exit();
+                }
+            }
+            _ if consumed => {}
+            WindowEvent::CursorMoved { position, .. } => {
+                self.mouse_moved(Vec2::new(position.x as f32, position.y as f32))
+            }
+            WindowEvent::MouseInput { state, button, .. } => match (button, state) {
+                (MouseButton::Left, ElementState::Pressed) => self.left_press(self.cursor),
+                (MouseButton::Left, ElementState::Released) => self.left_release(),
+                (MouseButton::Right, s) => self.orbiting = (s == ElementState::Pressed).then_some(self.cursor),
+                (MouseButton::Middle, s) => self.panning = (s == ElementState::Pressed).then_some(self.cursor),
+                _ => {}
+            },
+            WindowEvent::MouseWheel { delta, .. } => {
+                let lines = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                };
+                self.camera.zoom(0.9f32.powf(lines));
+            }
+            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
+                let name = match &event.logical_key {
+                    Key::Named(NamedKey::Space) => "space".to_string(),
+                    Key::Named(NamedKey::Enter) => "enter".to_string(),
+                    Key::Named(NamedKey::Backspace) => "backspace".to_string(),
+                    Key::Named(NamedKey::F1) => "f1".to_string(),
+                    Key::Character(c) => c.to_lowercase(),
+                    _ => String::new(),
+                };
+                self.key(&name);
+            }
+            _ => {}
+        }
+    }
+
+    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+        if let Some(gfx) = &self.gfx {
+            gfx.window.request_redraw();
+        }
+    }
+}

@@ -1,0 +1,199 @@
+//! The egui panels: tools, body, forces, simulation, blade, stats, help. They edit the app's
+//! `Ui` state; the app applies it (rebuilding the simulation, moving the blade).
+
+use egui::{Color32, DragValue, Ui as EguiUi};
+use glam::Vec3;
+
+use super::{Tool, Ui};
+use crate::blade::{Blade, CutMode};
+use crate::body::Material;
+use crate::interaction::BladeEditor;
+use crate::params::Integrator;
+
+pub(crate) fn show(root: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
+    egui::Panel::left("controls").default_size(300.0).show(root, |p| {
+        egui::ScrollArea::vertical().show(p, |p| {
+            if let Some(e) = &ui.error {
+                p.colored_label(Color32::from_rgb(255, 110, 90), e);
+            }
+            tools(p, ui, editor);
+            body(p, ui);
+            forces(p, ui);
+            simulation(p, ui);
+            blade(p, ui);
+            stats(p, ui);
+            p.checkbox(&mut ui.help, "Help (H)");
+        });
+    });
+    if ui.help {
+        egui::Window::new("Keys and mouse").show(root.ctx(), |w| {
+            for line in HELP {
+                w.label(*line);
+            }
+        });
+    }
+}
+
+const HELP: &[&str] = &[
+    "Right drag: orbit · middle drag: pan · wheel: zoom · F: frame the body",
+    "1 Select (click toggles a particle) · 2 Drag (hold and move)",
+    "3 Blade (click A, B, then D) · 4 Cut (click or C/Enter to advance)",
+    "C / Enter: advance the blade by Δs · B / Backspace: back it up without cutting",
+    "+ / −: change Δs · Space: play/pause · N: single step · R: reset",
+];
+
+fn vec3(p: &mut EguiUi, label: &str, v: &mut Vec3, speed: f64) -> bool {
+    p.horizontal(|h| {
+        h.label(label);
+        let mut changed = false;
+        for c in [&mut v.x, &mut v.y, &mut v.z] {
+            changed |= h.add(DragValue::new(c).speed(speed)).changed();
+        }
+        changed
+    })
+    .inner
+}
+
+fn tools(p: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
+    p.heading("Tool");
+    p.horizontal(|h| {
+        h.radio_value(&mut ui.tool, Tool::Select, "Select");
+        h.radio_value(&mut ui.tool, Tool::Drag, "Drag");
+        h.radio_value(&mut ui.tool, Tool::Blade, "Blade");
+        h.radio_value(&mut ui.tool, Tool::Cut, "Cut");
+    });
+    if ui.tool == Tool::Drag {
+        p.add(DragValue::new(&mut ui.drag_strength).range(1.0..=1e5).prefix("strength ").suffix(" N/m"));
+    }
+    if ui.tool == Tool::Blade {
+        let next = match editor.next() {
+            Some(crate::interaction::BladePoint::A) | None => "click the edge start A",
+            Some(crate::interaction::BladePoint::B) => "click the edge end B",
+            Some(crate::interaction::BladePoint::D) => "click the direction point D",
+        };
+        p.label(next);
+    }
+}
+
+fn body(p: &mut EguiUi, ui: &mut Ui) {
+    p.collapsing("Body", |p| {
+        let b = &mut ui.scene.bodies[0];
+        vec3(p, "size", &mut b.size, 0.01);
+        p.add(DragValue::new(&mut b.spacing).speed(0.001).range(0.001..=10.0).prefix("spacing "));
+        match b.particle_count() {
+            Ok(n) => p.label(format!("{n} particles")),
+            Err(e) => p.colored_label(Color32::from_rgb(255, 110, 90), e.to_string()),
+        };
+        p.horizontal(|h| {
+            for (name, m) in
+                [("rigid", Material::rigid()), ("soft", Material::soft()), ("very soft", Material::very_soft())]
+            {
+                if h.button(name).clicked() {
+                    b.material = m;
+                }
+            }
+        });
+        let s = &mut b.material.stiffness;
+        p.add(DragValue::new(&mut s.structural).speed(100.0).prefix("structural "));
+        p.add(DragValue::new(&mut s.shear).speed(100.0).prefix("shear "));
+        p.add(DragValue::new(&mut s.bend).speed(100.0).prefix("bend "));
+        p.add(DragValue::new(&mut b.material.damping).speed(0.1).prefix("damping "));
+        if let crate::body::Mass::PerParticle(m) = &mut b.mass {
+            p.add(DragValue::new(m).speed(0.01).prefix("mass/particle "));
+        }
+        if p.button("Rebuild").clicked() {
+            ui.rebuild = true;
+        }
+    });
+}
+
+fn forces(p: &mut EguiUi, ui: &mut Ui) {
+    p.collapsing("Forces", |p| {
+        let f = &mut ui.scene.forces;
+        let mut changed = vec3(p, "gravity", &mut f.gravity, 0.1);
+        changed |= vec3(p, "wind", &mut f.wind, 0.1);
+        changed |= p.add(DragValue::new(&mut f.drag).speed(0.01).range(0.0..=100.0).prefix("drag ")).changed();
+        if changed {
+            ui.rebuild = true;
+        }
+    });
+}
+
+fn simulation(p: &mut EguiUi, ui: &mut Ui) {
+    p.collapsing("Simulation", |p| {
+        let sim = &mut ui.scene.sim;
+        egui::ComboBox::from_label("integrator").selected_text(sim.integrator.name()).show_ui(p, |c| {
+            for i in Integrator::ALL {
+                c.selectable_value(&mut sim.integrator, i, i.name());
+            }
+        });
+        p.add(DragValue::new(&mut sim.dt).speed(1e-5).range(1e-6..=0.1).prefix("dt "));
+        p.add(DragValue::new(&mut sim.substeps).range(1..=1000).prefix("substeps "));
+        p.horizontal(|h| {
+            if h.button(if ui.playing { "Pause" } else { "Play" }).clicked() {
+                ui.playing = !ui.playing;
+            }
+            if h.button("Step").clicked() {
+                ui.single_step = true;
+            }
+            if h.button("Reset").clicked() {
+                ui.rebuild = true;
+            }
+        });
+    });
+}
+
+fn blade(p: &mut EguiUi, ui: &mut Ui) {
+    p.collapsing("Blade", |p| {
+        if let Some(b) = ui.blade {
+            let (mut a, mut bb, mut d) = (b.a(), b.b(), b.direction_point());
+            let mut changed = vec3(p, "A", &mut a, 0.01);
+            changed |= vec3(p, "B", &mut bb, 0.01);
+            changed |= vec3(p, "D", &mut d, 0.01);
+            changed |=
+                p.add(DragValue::new(&mut ui.blade_width).speed(0.005).range(0.001..=10.0).prefix("width ")).changed();
+            if changed {
+                match Blade::new(a, bb, d, ui.blade_width).and_then(|mut n| n.set_step(ui.blade_step).map(|_| n)) {
+                    Ok(n) => {
+                        ui.blade = Some(n);
+                        ui.error = None;
+                    }
+                    Err(e) => ui.error = Some(e.to_string()),
+                }
+            }
+        } else {
+            p.label("no blade: use the Blade tool (3) or a predefined one");
+        }
+        p.add(DragValue::new(&mut ui.blade_step).speed(0.001).range(0.0001..=10.0).prefix("Δs "));
+        p.horizontal(|h| {
+            h.radio_value(&mut ui.mode, CutMode::Swept, "swept");
+            h.radio_value(&mut ui.mode, CutMode::Discrete, "discrete");
+        });
+        p.horizontal(|h| {
+            if h.button("Advance (C)").clicked() {
+                ui.advance += 1;
+            }
+            if h.button("Back up (B)").clicked() {
+                ui.advance -= 1;
+            }
+            h.checkbox(&mut ui.continuous, "continuous");
+        });
+        for (n, b) in ui.scene.blades.clone().iter().enumerate() {
+            if p.button(format!("predefined blade {n}")).clicked() {
+                ui.blade = Some(*b);
+                ui.blade_width = b.width();
+                ui.blade_step = b.step_length();
+            }
+        }
+    });
+}
+
+fn stats(p: &mut EguiUi, ui: &Ui) {
+    p.collapsing("Stats", |p| {
+        let s = &ui.stats;
+        p.label(format!("{:.1} FPS, simulation {:.2} ms/frame", s.fps, s.sim_ms));
+        p.label(format!("{:.2} M particle-steps/s", s.particle_steps / 1e6));
+        p.label(format!("{} particles, {} springs, {} pieces", s.particles, s.springs, s.pieces));
+        p.label(format!("adapter: {}", s.adapter));
+    });
+}
