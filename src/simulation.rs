@@ -179,6 +179,8 @@ pub struct Simulation {
     pick_radius: f32,
     /// Piece labels after the last cut that broke links (`None` while uncut or stale).
     labels: Option<Vec<u32>>,
+    /// Pieces after the last cut (1 for the intact body).
+    piece_count: usize,
 }
 
 /// Options beyond the scene: which engine, an existing device, shader checks.
@@ -234,6 +236,7 @@ impl SimulationBuilder {
             external: BTreeMap::new(),
             pick_radius: 0.5 * body.spacing,
             labels: None,
+            piece_count: 1,
         })
     }
 
@@ -578,6 +581,7 @@ impl Simulation {
             self.labels = None;
         }
         let pieces = self.count_pieces()?;
+        self.piece_count = pieces;
         Ok(CutReport {
             particles_tested: stats.particles_tested,
             links_tested: stats.links_tested,
@@ -610,6 +614,11 @@ impl Simulation {
             Some(l) => Ok(l.clone()),
             None => self.compute_labels(),
         }
+    }
+
+    /// Number of pieces, as counted after the last cut (no GPU work: cheap every frame).
+    pub fn piece_count(&self) -> usize {
+        self.piece_count
     }
 
     /// The connected pieces, ordered by label.

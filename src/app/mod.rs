@@ -37,6 +37,8 @@ pub struct AppOptions {
     pub screenshot: Option<PathBuf>,
     /// Scripted input.
     pub script: Option<Script>,
+    /// Replaces the body by an N×N×N cube (as `springcut run --size`).
+    pub size: Option<u32>,
 }
 
 /// The tool the left mouse button uses.
@@ -56,9 +58,24 @@ pub enum Tool {
 /// [`Error::NoDisplay`] where no display is available.
 pub fn run(options: AppOptions) -> Result<(), Error> {
     let event_loop = EventLoop::new().map_err(|e| Error::NoDisplay(e.to_string()))?;
-    let scene = Scene::from_file(&options.scene)?;
+    let mut scene = Scene::from_file(&options.scene)?;
+    if let Some(n) = options.size {
+        scene = scene.with_cube_of(n)?;
+    }
     let mut app = App::new(scene, options);
+    let start = Instant::now();
     event_loop.run_app(&mut app).map_err(|e| Error::NoDisplay(e.to_string()))?;
+    if let Some(sim) = &app.sim {
+        let seconds = start.elapsed().as_secs_f64();
+        println!(
+            "{} frames in {seconds:.2} s ({:.1} FPS incl. start-up; last {:.1} FPS), {} particles, {:.3} s simulated",
+            app.frame,
+            app.frame as f64 / seconds,
+            app.ui.stats.fps,
+            sim.particle_count(),
+            sim.time()
+        );
+    }
     match app.failure.take() {
         Some(e) => Err(e),
         None => Ok(()),
@@ -370,8 +387,7 @@ impl App {
         self.ui.stats.sim_ms = t.elapsed().as_secs_f32() * 1e3;
         self.ui.stats.particles = sim.particle_count();
         self.ui.stats.springs = sim.spring_count();
-        self.ui.stats.pieces =
-            sim.piece_labels().map(|l| l.iter().enumerate().filter(|&(i, &p)| p == i as u32).count()).unwrap_or(0);
+        self.ui.stats.pieces = sim.piece_count();
         let dt = self.last_frame.elapsed().as_secs_f32();
         self.last_frame = Instant::now();
         self.ui.stats.fps = 0.9 * self.ui.stats.fps + 0.1 / dt.max(1e-6);

@@ -36,6 +36,9 @@ enum Command {
         /// Scripted input (see `springcut::app::script`).
         #[arg(long)]
         script: Option<PathBuf>,
+        /// Replaces the body by an N×N×N-particle cube.
+        #[arg(long)]
+        size: Option<u32>,
     },
     /// Runs a scene headless and prints a summary.
     Run {
@@ -130,6 +133,9 @@ enum Command {
         /// Measures one blade step instead (culled and brute force) on each size and engine.
         #[arg(long)]
         cut: bool,
+        /// Measures one pick (a ray through the body's centre) instead.
+        #[arg(long)]
+        pick: bool,
     },
 }
 
@@ -219,9 +225,10 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         frames: None,
         screenshot: None,
         script: None,
+        size: None,
     });
     match command {
-        Command::App { scene, frames, screenshot, script } => app(scene, frames, screenshot, script),
+        Command::App { scene, frames, screenshot, script, size } => app(scene, frames, screenshot, script, size),
         Command::Run { scene, steps, json } => {
             let (scene, backend) = load(&scene)?;
             run_scene(&scene, backend, steps, json)
@@ -293,7 +300,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Bench { scene, sizes, backends, integrator, seconds, json: _, cut } => {
+        Command::Bench { scene, sizes, backends, integrator, seconds, json: _, cut, pick } => {
             let mut base = Scene::from_file(&scene)?;
             if let Some(i) = integrator {
                 base.sim.integrator = i.into();
@@ -301,7 +308,9 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             for &n in &sizes {
                 let scene = base.clone().with_cube_of(n)?;
                 for &b in &backends {
-                    if cut {
+                    if pick {
+                        bench_pick(&scene, b.into(), seconds)?;
+                    } else if cut {
                         bench_cut(&scene, b.into(), seconds)?;
                     } else {
                         bench(&scene, b.into(), seconds)?;
@@ -371,6 +380,7 @@ fn app(
     frames: Option<u64>,
     screenshot: Option<PathBuf>,
     script: Option<PathBuf>,
+    size: Option<u32>,
 ) -> Result<ExitCode, Error> {
     let script = match script {
         Some(path) => Some(springcut::app::script::Script::parse(
@@ -378,7 +388,7 @@ fn app(
         )?),
         None => None,
     };
-    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script };
+    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script, size };
     match springcut::app::run(options) {
         Ok(()) => Ok(ExitCode::SUCCESS),
         Err(Error::NoDisplay(why)) => {
@@ -390,7 +400,13 @@ fn app(
 }
 
 #[cfg(not(feature = "app"))]
-fn app(scene: PathBuf, _: Option<u64>, _: Option<PathBuf>, _: Option<PathBuf>) -> Result<ExitCode, Error> {
+fn app(
+    scene: PathBuf,
+    _: Option<u64>,
+    _: Option<PathBuf>,
+    _: Option<PathBuf>,
+    _: Option<u32>,
+) -> Result<ExitCode, Error> {
     println!("built without the `app` feature: running the demo headless");
     headless_demo(&scene)
 }
@@ -539,6 +555,32 @@ fn bench_cut(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error>
         "links_cut": r.links_cut,
         "pieces": r.pieces,
         "culling_speedup": per_step[1] / per_step[0],
+    });
+    println!("{line}");
+    Ok(())
+}
+
+/// Time per pick: a ray from outside through the body's centroid (a hit), repeated.
+fn bench_pick(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
+    let mut sim = Simulation::new(scene, backend)?;
+    sim.step(2)?;
+    let c = sim.centroid();
+    let ray = springcut::interaction::Ray::new(c + Vec3::new(5.0, 3.0, 4.0), -Vec3::new(5.0, 3.0, 4.0));
+    let hit = sim.pick(&ray);
+    let mut n = 0u32;
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < seconds || n < 3 {
+        std::hint::black_box(sim.pick(&ray));
+        n += 1;
+    }
+    let line = json!({
+        "case": "pick",
+        "particles": sim.particle_count(),
+        "backend": engine_name(&sim),
+        "adapter": sim.adapter_info().map(|a| a.name.clone()),
+        "seconds_per_pick": start.elapsed().as_secs_f64() / n as f64,
+        "hit": hit.map(|h| h.particle),
+        "repeats": n,
     });
     println!("{line}");
     Ok(())
