@@ -131,3 +131,21 @@ fn three_clicks_place_the_blade_on_the_body_or_on_the_plane_through_its_centre()
     let turned = editor.blade(0.2).unwrap().unwrap();
     assert!(turned.direction().dot(Vec3::Z) > 0.99, "{}", turned.direction());
 }
+
+#[test]
+fn a_placed_blade_point_can_be_grabbed_in_the_view_and_moved() {
+    let cam = front_camera();
+    let blade =
+        springcut::Blade::new(Vec3::new(1.8, 2.5, 2.0), Vec3::new(2.2, 2.5, 2.0), Vec3::new(2.0, 3.0, 2.0), 0.2)
+            .unwrap();
+    let mut editor = BladeEditor::from_blade(&blade);
+    let d_pixel = cam.project(blade.direction_point(), VIEWPORT).unwrap();
+    assert_eq!(editor.grab(&cam, d_pixel + Vec2::new(3.0, -2.0), VIEWPORT, 10.0), Some(BladePoint::D));
+    assert_eq!(editor.grab(&cam, Vec2::new(10.0, 10.0), VIEWPORT, 10.0), None, "nothing near the corner");
+    // Drag D to the pixel of a point in front of the edge: the blade now points towards +z.
+    let target = cam.project(Vec3::new(2.0, 2.5, 2.0) + Vec3::new(0.0, 0.0, 0.0), VIEWPORT).unwrap();
+    let moved = editor.drag_point(BladePoint::D, &cam, target + Vec2::new(0.0, 40.0), VIEWPORT).unwrap();
+    assert!((moved.z - 2.0).abs() < 1e-4, "stays on the plane facing the camera: {moved}");
+    let turned = editor.blade(0.2).unwrap().unwrap();
+    assert!(turned.direction().y < 0.0, "D moved below the edge, so d points down: {}", turned.direction());
+}

@@ -19,7 +19,7 @@ fn gpu_sim(scene: &Scene) -> Option<Simulation> {
 
 fn render(sim: &Simulation, room: bool) -> (Image, View) {
     let mut renderer = Renderer::for_simulation(sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    let view = View { camera: default_camera(sim), size: SIZE, room, blade: None };
+    let view = View { camera: default_camera(sim), size: SIZE, room, blade: None, preview: Vec::new() };
     (renderer.render_image(sim, &view).unwrap(), view)
 }
 

@@ -20,7 +20,7 @@ use winit::window::{Window, WindowId};
 use crate::blade::{Blade, CutMode};
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
-use crate::interaction::{BladeEditor, Camera, Drag, click_point, click_select};
+use crate::interaction::{BladeEditor, BladePoint, Camera, Drag, click_point, click_select};
 use crate::render::{Renderer, View, default_camera};
 use crate::scene::Scene;
 use crate::simulation::Simulation;
@@ -131,6 +131,10 @@ struct App {
     camera: Camera,
     editor: BladeEditor,
     drag: Option<Drag>,
+    /// A blade point grabbed with the Blade tool.
+    moving: Option<BladePoint>,
+    /// What the last frame showed (for the screenshot).
+    last_view: Option<View>,
     cursor: Vec2,
     orbiting: Option<Vec2>,
     panning: Option<Vec2>,
@@ -168,6 +172,8 @@ impl App {
             camera: Camera::default(),
             editor: BladeEditor::new(),
             drag: None,
+            moving: None,
+            last_view: None,
             cursor: Vec2::ZERO,
             orbiting: None,
             panning: None,
@@ -238,6 +244,15 @@ impl App {
             }
             Tool::Drag => self.drag = Drag::begin(sim, &cam, pixel, viewport, self.ui.drag_strength),
             Tool::Blade => {
+                // Near a point of the current blade: grab it instead of placing a new one.
+                if let Some(blade) = &self.ui.blade {
+                    let held = BladeEditor::from_blade(blade);
+                    if let Some(which) = held.grab(&cam, pixel, viewport, 12.0) {
+                        self.editor = held;
+                        self.moving = Some(which);
+                        return;
+                    }
+                }
                 self.editor.click(click_point(sim, &cam, pixel, viewport));
                 if let Some(blade) = self.editor.blade(self.ui.blade_width) {
                     match blade.and_then(|mut b| b.set_step(self.ui.blade_step).map(|_| b)) {
@@ -268,9 +283,22 @@ impl App {
         {
             self.ui.error = Some(e.to_string());
         }
+        if let Some(which) = self.moving
+            && self.editor.drag_point(which, &self.camera, pixel, viewport).is_some()
+            && let Some(blade) = self.editor.blade(self.ui.blade_width)
+        {
+            match blade.and_then(|mut b| b.set_step(self.ui.blade_step).map(|_| b)) {
+                Ok(b) => {
+                    self.ui.blade = Some(b);
+                    self.ui.error = None;
+                }
+                Err(e) => self.ui.error = Some(e.to_string()),
+            }
+        }
     }
 
     fn left_release(&mut self) {
+        self.moving = None;
         if let (Some(drag), Some(sim)) = (self.drag.take(), self.sim.as_mut()) {
             let _ = drag.end(sim);
         }
@@ -406,12 +434,21 @@ impl App {
             _ => return Ok(()),
         };
         let target = frame.texture.create_view(&Default::default());
+        // While a blade is being placed: the points so far and the cursor's point.
+        let mut preview = Vec::new();
+        if self.ui.tool == Tool::Blade && self.editor.next().is_some() && !self.editor.points().is_empty() {
+            let viewport = Vec2::new(gfx.config.width as f32, gfx.config.height as f32);
+            preview.extend_from_slice(self.editor.points());
+            preview.push(click_point(sim, &self.camera, self.cursor, viewport));
+        }
         let blade = match self.ui.tool {
             Tool::Blade if self.ui.blade.is_none() => None,
             _ => self.ui.blade,
         };
-        let view = View { camera: self.camera, size: [gfx.config.width, gfx.config.height], room: true, blade };
+        let view =
+            View { camera: self.camera, size: [gfx.config.width, gfx.config.height], room: true, blade, preview };
         gfx.renderer.draw(sim, &view, &target, &gfx.depth)?;
+        self.last_view = Some(view);
         // The UI on top.
         let input = gfx.egui_state.take_egui_input(&gfx.window);
         let mut output = gfx.egui.run_ui(input, |ui| panels::show(ui, &mut self.ui, &self.editor));
@@ -461,8 +498,7 @@ impl App {
         else {
             return Ok(());
         };
-        let view =
-            View { camera: self.camera, size: [gfx.config.width, gfx.config.height], room: true, blade: self.ui.blade };
+        let Some(view) = self.last_view.clone() else { return Ok(()) };
         gfx.renderer.render_image(sim, &view)?.save_png(&path)?;
         println!("screenshot: {}", path.display());
         Ok(())

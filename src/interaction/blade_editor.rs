@@ -1,7 +1,8 @@
 //! The blade editor: three clicks place A, B and D; any point can be moved later.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
+use super::Camera;
 use crate::blade::Blade;
 use crate::error::Error;
 
@@ -44,6 +45,34 @@ impl BladeEditor {
     /// The points placed so far (for the live preview).
     pub fn points(&self) -> &[Vec3] {
         &self.points
+    }
+
+    /// An editor holding an existing blade's A, B and D, so they can be grabbed and moved.
+    pub fn from_blade(blade: &Blade) -> Self {
+        Self { points: vec![blade.a(), blade.b(), blade.direction_point()] }
+    }
+
+    /// The placed point whose projection lies within `tolerance` pixels of `pixel`, nearest
+    /// first.
+    pub fn grab(&self, camera: &Camera, pixel: Vec2, viewport: Vec2, tolerance: f32) -> Option<BladePoint> {
+        let names = [BladePoint::A, BladePoint::B, BladePoint::D];
+        self.points
+            .iter()
+            .zip(names)
+            .filter_map(|(p, name)| camera.project(*p, viewport).map(|q| (q.distance(pixel), name)))
+            .filter(|(d, _)| *d <= tolerance)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, name)| name)
+    }
+
+    /// Moves a grabbed point to where the cursor's ray meets the plane through the point facing
+    /// the camera; returns the new position.
+    pub fn drag_point(&mut self, which: BladePoint, camera: &Camera, pixel: Vec2, viewport: Vec2) -> Option<Vec3> {
+        let at = *self.points.get(which as usize)?;
+        let ray = camera.ray(pixel, viewport);
+        let to = ray.at(ray.hit_plane(at, camera.forward())?);
+        self.move_point(which, to);
+        Some(to)
     }
 
     /// Moves a placed point (grabbed in the view or edited in the panel).

@@ -43,7 +43,7 @@ struct LineVertex {
 }
 
 /// What to draw besides the particles.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct View {
     /// The camera.
     pub camera: Camera,
@@ -53,6 +53,8 @@ pub struct View {
     pub room: bool,
     /// The blade to draw, if any.
     pub blade: Option<Blade>,
+    /// Points of a blade being placed (A, B, the cursor), drawn as a marked polyline.
+    pub preview: Vec<Vec3>,
 }
 
 /// Pipelines and the per-frame uniform; owns buffers only for CPU-engine simulations.
@@ -380,6 +382,16 @@ fn overlay_geometry(room: &Room, view: &View) -> (Vec<LineVertex>, Vec<LineVerte
                     push(corner(i), corner(i | bit), [0.45, 0.5, 0.55, 1.0]);
                 }
             }
+        }
+    }
+    let preview = [1.0, 1.0, 0.4, 1.0];
+    let mark = 0.03;
+    for (n, p) in view.preview.iter().enumerate() {
+        for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+            push(*p - axis * mark, *p + axis * mark, preview);
+        }
+        if let Some(next) = view.preview.get(n + 1) {
+            push(*p, *next, preview);
         }
     }
     let mut triangles = Vec::new();
