@@ -1,19 +1,46 @@
 // Particles as lit sphere impostors, read straight from the simulation's storage buffers: one
 // camera-facing quad per particle (6 vertices from the vertex index, no vertex buffer), shaded
-// and depth-corrected as a sphere in the fragment shader. Coloured by piece label, selection in
-// its own colour; inactive particles collapse to nothing.
+// and depth-corrected as a sphere in the fragment shader. Coloured by piece label or by strain,
+// selection in its own colour; inactive particles collapse to nothing. Springs are drawn by
+// `vs_spring` as lines, one per alive link, from the same buffers.
 
 struct Frame {
     view: mat4x4<f32>,
     projection: mat4x4<f32>,
     light_radius: vec4<f32>,       // light direction in view space, sphere radius
     selected_colour: vec4<f32>,
+    dims: vec4<u32>,               // lattice nx, ny, nz; colour by strain (1) or by piece (0)
+    rest: vec4<f32>,               // rest length per spring family
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> flags: array<u32>;
 @group(0) @binding(3) var<storage, read> labels: array<u32>;
+@group(0) @binding(4) var<storage, read> masks: array<u32>;
+
+// Largest relative stretch or compression of the particle's alive links.
+fn strain(i: u32) -> f32 {
+    let dims = frame.dims.xyz;
+    let c = lattice_coord(i, dims);
+    let x = positions[i].xyz;
+    var worst = 0.0;
+    for (var k = 0u; k < SLOTS; k++) {
+        let n = c + slot_offset(k);
+        if ((masks[i] >> k) & 1u) == 0u || !lattice_contains(n, dims) {
+            continue;
+        }
+        let rest = frame.rest[slot_family(k)];
+        worst = max(worst, abs(length(positions[lattice_index(n, dims)].xyz - x) - rest) / rest);
+    }
+    return worst;
+}
+
+// Blue (unstrained) through green to red (10 % or more).
+fn strain_colour(s: f32) -> vec3<f32> {
+    let t = clamp(s / 0.1, 0.0, 1.0);
+    return select(mix(vec3(0.2, 0.8, 0.3), vec3(1.0, 0.2, 0.1), t * 2.0 - 1.0), mix(vec3(0.2, 0.4, 1.0), vec3(0.2, 0.8, 0.3), t * 2.0), t < 0.5);
+}
 
 struct Impostor {
     @builtin(position) clip: vec4<f32>,
@@ -45,7 +72,11 @@ fn vs_particle(@builtin(vertex_index) v: u32) -> Impostor {
     out.clip = frame.projection * vec4(centre + vec3(uv * radius, 0.0), 1.0);
     out.uv = uv;
     out.centre = centre;
-    out.colour = select(piece_colour(labels[i]), frame.selected_colour.rgb, (flags[i] & FLAG_SELECTED) != 0u);
+    var colour = piece_colour(labels[i]);
+    if frame.dims.w == 1u {
+        colour = strain_colour(strain(i));
+    }
+    out.colour = select(colour, frame.selected_colour.rgb, (flags[i] & FLAG_SELECTED) != 0u);
     return out;
 }
 
@@ -68,4 +99,36 @@ fn fs_particle(in: Impostor) -> Shaded {
     out.colour = vec4(in.colour * (0.3 + 0.7 * diffuse), 1.0);
     out.depth = clip.z / clip.w;
     return out;
+}
+
+struct Line {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) colour: vec4<f32>,
+}
+
+// 24 vertices per particle: one line for each of its 12 "positive" slots (each link once);
+// dead links and slots outside the lattice collapse to a point.
+@vertex
+fn vs_spring(@builtin(vertex_index) v: u32) -> Line {
+    var out: Line;
+    let i = v / 24u;
+    let k = ((v % 24u) / 2u) * 2u;
+    out.clip = vec4(0.0, 0.0, 0.0, 1.0);
+    out.colour = vec4(0.8, 0.85, 0.9, 0.5);
+    if i >= arrayLength(&positions) || (flags[i] & FLAG_ACTIVE) == 0u || ((masks[i] >> k) & 1u) == 0u {
+        return out;
+    }
+    let dims = frame.dims.xyz;
+    let n = lattice_coord(i, dims) + slot_offset(k);
+    if !lattice_contains(n, dims) {
+        return out;
+    }
+    let j = select(i, lattice_index(n, dims), (v & 1u) == 1u);
+    out.clip = frame.projection * frame.view * vec4(positions[j].xyz, 1.0);
+    return out;
+}
+
+@fragment
+fn fs_spring(in: Line) -> @location(0) vec4<f32> {
+    return in.colour;
 }

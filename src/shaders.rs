@@ -97,14 +97,17 @@ mod tests {
 
     #[test]
     fn render_shaders_parse_and_validate() {
-        for (k, entries) in [(RENDER_PARTICLES, ["vs_particle", "fs_particle"]), (RENDER_LINES, ["vs_line", "fs_line"])]
-        {
+        let cases: [(KernelSource, &[&str]); 2] = [
+            (RENDER_PARTICLES, &["vs_particle", "fs_particle", "vs_spring", "fs_spring"]),
+            (RENDER_LINES, &["vs_line", "fs_line"]),
+        ];
+        for (k, entries) in cases {
             let module = parse(k.source);
             naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
                 .validate(&module)
                 .unwrap_or_else(|e| panic!("{}: {}", k.name, e.emit_to_string(k.source)));
             for e in entries {
-                assert!(module.entry_points.iter().any(|p| p.name == e), "{} lacks {e}", k.name);
+                assert!(module.entry_points.iter().any(|p| p.name == *e), "{} lacks {e}", k.name);
             }
         }
     }

@@ -651,9 +651,10 @@ impl Simulation {
         }
     }
 
-    /// The GPU engine's positions, flags and piece-label buffers, for drawing without a readback.
+    /// The GPU engine's positions, flags, piece-label and mask buffers, for drawing without a
+    /// readback.
     #[cfg(feature = "gpu")]
-    pub(crate) fn gpu_buffers(&self) -> Option<[&wgpu::Buffer; 3]> {
+    pub(crate) fn gpu_buffers(&self) -> Option<[&wgpu::Buffer; 4]> {
         match &self.runner {
             Runner::Gpu(e) => Some(e.render_buffers()),
             Runner::Cpu(_) => None,

@@ -19,7 +19,15 @@ fn gpu_sim(scene: &Scene) -> Option<Simulation> {
 
 fn render(sim: &Simulation, room: bool) -> (Image, View) {
     let mut renderer = Renderer::for_simulation(sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    let view = View { camera: default_camera(sim), size: SIZE, room, blade: None, preview: Vec::new() };
+    let view = View {
+        camera: default_camera(sim),
+        size: SIZE,
+        room,
+        blade: None,
+        preview: Vec::new(),
+        springs: false,
+        strain: false,
+    };
     (renderer.render_image(sim, &view).unwrap(), view)
 }
 
@@ -114,4 +122,45 @@ fn a_selected_particle_shows_the_selection_colour() {
     let p = img.pixel(centre.x as u32, centre.y as u32);
     // Magenta, shaded: red and blue high, green low; no piece colour looks like this.
     assert!(p[0] > 90 && p[2] > 90 && p[1] < 40, "pixel {p:?} at {centre}");
+}
+
+/// Mean colour of the body pixels.
+fn mean_colour(img: &Image) -> [f32; 3] {
+    let body = body_pixels(img);
+    let mut sum = [0.0f32; 3];
+    for (_, _, p) in &body {
+        for c in 0..3 {
+            sum[c] += p[c] as f32;
+        }
+    }
+    sum.map(|s| s / body.len() as f32)
+}
+
+#[test]
+fn strain_colours_go_from_blue_at_rest_to_red_when_stretched() {
+    let scene = common::scene("cube-drop.toml");
+    let Some(mut sim) = gpu_sim(&scene) else { return };
+    let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    let view = View { strain: true, room: false, ..View::new(default_camera(&sim), SIZE) };
+    let rest = mean_colour(&renderer.render_image(&sim, &view).unwrap());
+    assert!(rest[2] > rest[0] && rest[2] > rest[1], "unstrained should be blue: {rest:?}");
+    // Stretch the cube by 15 % about its centre: every link is 15 % long.
+    let c = sim.centroid();
+    let stretched: Vec<Vec3> = sim.positions().iter().map(|p| c + (*p - c) * 1.15).collect();
+    sim.set_positions(&stretched).unwrap();
+    let hot = mean_colour(&renderer.render_image(&sim, &view).unwrap());
+    assert!(hot[0] > hot[1] && hot[0] > hot[2], "15 % strain should be red: {hot:?}");
+}
+
+#[test]
+fn springs_show_between_the_particles() {
+    let scene = common::scene("cube-drop.toml");
+    let Some(sim) = gpu_sim(&scene) else { return };
+    let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
+    let plain = View { room: false, ..View::new(default_camera(&sim), SIZE) };
+    let with_springs = View { springs: true, ..plain.clone() };
+    let a = renderer.render_image(&sim, &plain).unwrap();
+    let b = renderer.render_image(&sim, &with_springs).unwrap();
+    let changed = a.rgba.chunks(4).zip(b.rgba.chunks(4)).filter(|(p, q)| p != q).count();
+    assert!(changed > 200, "springs changed only {changed} pixels");
 }

@@ -108,6 +108,8 @@ pub(crate) struct Ui {
     pub(crate) drag_strength: f32,
     pub(crate) error: Option<String>,
     pub(crate) help: bool,
+    pub(crate) springs: bool,
+    pub(crate) strain: bool,
     pub(crate) stats: Stats,
     pub(crate) advance: i32,
 }
@@ -161,6 +163,8 @@ impl App {
             drag_strength: 200.0,
             error: None,
             help: false,
+            springs: false,
+            strain: false,
             stats: Stats::default(),
             advance: 0,
         };
@@ -445,8 +449,15 @@ impl App {
             Tool::Blade if self.ui.blade.is_none() => None,
             _ => self.ui.blade,
         };
-        let view =
-            View { camera: self.camera, size: [gfx.config.width, gfx.config.height], room: true, blade, preview };
+        let view = View {
+            camera: self.camera,
+            size: [gfx.config.width, gfx.config.height],
+            room: true,
+            blade,
+            preview,
+            springs: self.ui.springs,
+            strain: self.ui.strain,
+        };
         gfx.renderer.draw(sim, &view, &target, &gfx.depth)?;
         self.last_view = Some(view);
         // The UI on top.

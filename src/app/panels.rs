@@ -21,6 +21,10 @@ pub(crate) fn show(root: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
             forces(p, ui);
             simulation(p, ui);
             blade(p, ui);
+            p.horizontal(|h| {
+                h.checkbox(&mut ui.springs, "springs");
+                h.checkbox(&mut ui.strain, "colour by strain");
+            });
             stats(p, ui);
             p.checkbox(&mut ui.help, "Help (H)");
         });

@@ -288,8 +288,15 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             }
             sim.step(steps)?;
             let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
-            let view =
-                View { camera: default_camera(&sim), size: [width, height], room: true, blade, preview: Vec::new() };
+            let view = View {
+                camera: default_camera(&sim),
+                size: [width, height],
+                room: true,
+                blade,
+                preview: Vec::new(),
+                springs: false,
+                strain: false,
+            };
             renderer.render_image(&sim, &view)?.save_png(&out)?;
             println!(
                 "wrote {} ({width}×{height}): {} particles, {} pieces, {:.3} s simulated on {}",
@@ -423,7 +430,15 @@ fn headless_demo(scene_path: &std::path::Path) -> Result<ExitCode, Error> {
     }
     sim.step((2.0 / scene.sim.dt as f64) as u64)?;
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
-    let view = View { camera: default_camera(&sim), size: [1280, 800], room: true, blade, preview: Vec::new() };
+    let view = View {
+        camera: default_camera(&sim),
+        size: [1280, 800],
+        room: true,
+        blade,
+        preview: Vec::new(),
+        springs: false,
+        strain: false,
+    };
     let out = std::path::PathBuf::from("cut-demo.png");
     renderer.render_image(&sim, &view)?.save_png(&out)?;
     let path = std::fs::canonicalize(&out).unwrap_or(out);

@@ -176,9 +176,9 @@ impl GpuEngine {
         self.ctx.queue.write_buffer(&self.buffers.flags, (i * 4) as u64, bytemuck::bytes_of(&flags));
     }
 
-    /// Positions, flags and labels, for the renderer.
-    pub(crate) fn render_buffers(&self) -> [&wgpu::Buffer; 3] {
-        [&self.buffers.positions, &self.buffers.flags, &self.buffers.labels]
+    /// Positions, flags, labels and masks, for the renderer.
+    pub(crate) fn render_buffers(&self) -> [&wgpu::Buffer; 4] {
+        [&self.buffers.positions, &self.buffers.flags, &self.buffers.labels, &self.buffers.masks]
     }
 
     /// The alive masks.

@@ -33,6 +33,8 @@ struct FrameUniform {
     projection: [[f32; 4]; 4],
     light_radius: [f32; 4],
     selected_colour: [f32; 4],
+    dims: [u32; 4],
+    rest: [f32; 4],
 }
 
 #[repr(C)]
@@ -55,6 +57,17 @@ pub struct View {
     pub blade: Option<Blade>,
     /// Points of a blade being placed (A, B, the cursor), drawn as a marked polyline.
     pub preview: Vec<Vec3>,
+    /// Draw every alive spring as a line.
+    pub springs: bool,
+    /// Colour particles by the strain of their links instead of by piece.
+    pub strain: bool,
+}
+
+impl View {
+    /// The body through `camera` at `size`, with the room and nothing else.
+    pub fn new(camera: Camera, size: [u32; 2]) -> Self {
+        Self { camera, size, room: true, blade: None, preview: Vec::new(), springs: false, strain: false }
+    }
 }
 
 /// Pipelines and the per-frame uniform; owns buffers only for CPU-engine simulations.
@@ -62,6 +75,7 @@ pub struct Renderer {
     ctx: GpuContext,
     format: wgpu::TextureFormat,
     particles: wgpu::RenderPipeline,
+    springs: wgpu::RenderPipeline,
     particle_layout: wgpu::BindGroupLayout,
     lines: wgpu::RenderPipeline,
     triangles: wgpu::RenderPipeline,
@@ -75,6 +89,7 @@ struct HostState {
     positions: wgpu::Buffer,
     flags: wgpu::Buffer,
     labels: wgpu::Buffer,
+    masks: wgpu::Buffer,
 }
 
 impl Renderer {
@@ -103,7 +118,7 @@ impl Renderer {
         };
         let particle_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render particles"),
-            entries: &[uniform, storage(1), storage(2), storage(3)],
+            entries: &[uniform, storage(1), storage(2), storage(3), storage(4)],
         });
         let line_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render lines"),
@@ -152,6 +167,27 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
+        let springs = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("springs"),
+            layout: Some(&layout(&particle_layout)),
+            vertex: wgpu::VertexState {
+                module: &pm,
+                entry_point: Some("vs_spring"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &pm,
+                entry_point: Some("fs_spring"),
+                compilation_options: Default::default(),
+                targets: &[target(Some(wgpu::BlendState::ALPHA_BLENDING))],
+            }),
+            primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::LineList, ..Default::default() },
+            depth_stencil: Some(depth(false)),
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<LineVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -188,7 +224,7 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        Self { ctx, format, particles, particle_layout, lines, triangles, line_layout, frame, host: None }
+        Self { ctx, format, particles, springs, particle_layout, lines, triangles, line_layout, frame, host: None }
     }
 
     /// A renderer on the simulation's own device when it runs on the GPU, otherwise on the
@@ -228,13 +264,21 @@ impl Renderer {
             projection: cam.projection(viewport).to_cols_array_2d(),
             light_radius: [light.x, light.y, light.z, radius],
             selected_colour: [SELECTED_COLOUR[0], SELECTED_COLOUR[1], SELECTED_COLOUR[2], 1.0],
+            dims: {
+                let d = sim.lattice().dims;
+                [d[0], d[1], d[2], view.strain as u32]
+            },
+            rest: {
+                let p = sim.scene().body().spacing;
+                [p, p * std::f32::consts::SQRT_2, 2.0 * p, 0.0]
+            },
         };
         queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
         let bind = match own_buffers {
-            Some([p, f, l]) => self.particle_bind(p, f, l),
+            Some(buffers) => self.particle_bind(buffers),
             None => {
                 let h = self.host.as_ref().expect("uploaded above");
-                self.particle_bind(&h.positions, &h.flags, &h.labels)
+                self.particle_bind([&h.positions, &h.flags, &h.labels, &h.masks])
             }
         };
         let (lines, triangles) = overlay_geometry(&sim.scene().room, view);
@@ -271,6 +315,10 @@ impl Renderer {
             pass.set_pipeline(&self.particles);
             pass.set_bind_group(0, &bind, &[]);
             pass.draw(0..sim.particle_count() as u32 * 6, 0..1);
+            if view.springs {
+                pass.set_pipeline(&self.springs);
+                pass.draw(0..sim.particle_count() as u32 * 24, 0..1);
+            }
             pass.set_bind_group(0, &line_bind, &[]);
             if !lines.is_empty() {
                 pass.set_pipeline(&self.lines);
@@ -317,8 +365,8 @@ impl Renderer {
         Ok(img)
     }
 
-    fn particle_bind(&self, p: &wgpu::Buffer, f: &wgpu::Buffer, l: &wgpu::Buffer) -> wgpu::BindGroup {
-        let entries = [&self.frame, p, f, l]
+    fn particle_bind(&self, [p, f, l, m]: [&wgpu::Buffer; 4]) -> wgpu::BindGroup {
+        let entries = [&self.frame, p, f, l, m]
             .iter()
             .enumerate()
             .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
@@ -346,6 +394,7 @@ impl Renderer {
             positions: make("host positions", bytemuck::cast_slice(&positions)),
             flags: make("host flags", bytemuck::cast_slice(&flags)),
             labels: make("host labels", bytemuck::cast_slice(&labels)),
+            masks: make("host masks", bytemuck::cast_slice(sim.alive_masks())),
         });
         Ok(())
     }
