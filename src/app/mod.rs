@@ -135,8 +135,9 @@ struct App {
     drag: Option<Drag>,
     /// A blade point grabbed with the Blade tool.
     moving: Option<BladePoint>,
-    /// What the last frame showed (for the screenshot).
+    /// What the last frame showed (for the screenshot): the 3D view and the UI's paint jobs.
     last_view: Option<View>,
+    last_ui: Option<(Vec<egui::ClippedPrimitive>, egui_wgpu::ScreenDescriptor)>,
     cursor: Vec2,
     orbiting: Option<Vec2>,
     panning: Option<Vec2>,
@@ -178,6 +179,7 @@ impl App {
             drag: None,
             moving: None,
             last_view: None,
+            last_ui: None,
             cursor: Vec2::ZERO,
             orbiting: None,
             panning: None,
@@ -217,6 +219,7 @@ impl App {
         let renderer = Renderer::new(ctx.clone(), config.format);
         let depth = depth_view(&ctx.device, config.width, config.height);
         let egui = egui::Context::default();
+        install_system_font(&egui);
         let egui_state = egui_winit::State::new(egui.clone(), egui::ViewportId::ROOT, &window, None, None, None);
         let egui_renderer = egui_wgpu::Renderer::new(&ctx.device, config.format, egui_wgpu::RendererOptions::default());
         let sim = Simulation::builder().context(ctx.clone()).build(&self.ui.scene)?;
@@ -476,30 +479,13 @@ impl App {
             size_in_pixels: [gfx.config.width, gfx.config.height],
             pixels_per_point: output.pixels_per_point,
         };
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("egui") });
-        let extra = gfx.egui_renderer.update_buffers(&device, &queue, &mut encoder, &jobs, &screen);
-        {
-            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("egui"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            gfx.egui_renderer.render(&mut pass.forget_lifetime(), &jobs, &screen);
-        }
-        queue.submit(extra.into_iter().chain([encoder.finish()]));
+        paint_ui(&mut gfx.egui_renderer, gfx.renderer.context(), &target, &jobs, &screen);
         for id in &output.textures_delta.free {
             gfx.egui_renderer.free_texture(id);
         }
         output.textures_delta.clear(); // applied above
         queue.present(frame);
+        self.last_ui = Some((jobs, screen));
         Ok(())
     }
 
@@ -510,10 +496,70 @@ impl App {
             return Ok(());
         };
         let Some(view) = self.last_view.clone() else { return Ok(()) };
-        gfx.renderer.render_image(sim, &view)?.save_png(&path)?;
+        let ui = self.last_ui.take();
+        let egui_renderer = &mut gfx.egui_renderer;
+        let image = gfx.renderer.render_image_with(sim, &view, |ctx, target| {
+            if let Some((jobs, screen)) = &ui {
+                paint_ui(egui_renderer, ctx, target, jobs, screen);
+            }
+        })?;
+        image.save_png(&path)?;
         println!("screenshot: {}", path.display());
         Ok(())
     }
+}
+
+/// egui 0.38's bundled fonts are not published for this version, so the UI uses a system font;
+/// without one its text shows as boxes (say so once).
+fn install_system_font(ctx: &egui::Context) {
+    const CANDIDATES: &[&str] = &[
+        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+        "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+        "/usr/share/fonts/truetype/noto/NotoSans-Regular.ttf",
+        "/System/Library/Fonts/Supplemental/Arial.ttf",
+        "C:\\Windows\\Fonts\\segoeui.ttf",
+    ];
+    let Some(bytes) = CANDIDATES.iter().find_map(|p| std::fs::read(p).ok()) else {
+        eprintln!("springcut: no system font found for the UI (install fonts-dejavu-core); text will show as boxes");
+        return;
+    };
+    let families = [egui::FontFamily::Proportional, egui::FontFamily::Monospace]
+        .into_iter()
+        .map(|family| egui::epaint::text::InsertFontFamily {
+            family,
+            priority: egui::epaint::text::FontPriority::Highest,
+        })
+        .collect();
+    ctx.add_font(egui::epaint::text::FontInsert::new("system", egui::FontData::from_owned(bytes), families));
+}
+
+/// Draws egui's paint jobs over whatever `target` holds.
+fn paint_ui(
+    renderer: &mut egui_wgpu::Renderer,
+    ctx: &GpuContext,
+    target: &wgpu::TextureView,
+    jobs: &[egui::ClippedPrimitive],
+    screen: &egui_wgpu::ScreenDescriptor,
+) {
+    let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("egui") });
+    let extra = renderer.update_buffers(&ctx.device, &ctx.queue, &mut encoder, jobs, screen);
+    {
+        let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("egui"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        renderer.render(&mut pass.forget_lifetime(), jobs, screen);
+    }
+    ctx.queue.submit(extra.into_iter().chain([encoder.finish()]));
 }
 
 fn depth_view(device: &wgpu::Device, width: u32, height: u32) -> wgpu::TextureView {

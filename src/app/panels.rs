@@ -193,7 +193,7 @@ fn blade(p: &mut EguiUi, ui: &mut Ui) {
 }
 
 fn stats(p: &mut EguiUi, ui: &Ui) {
-    p.collapsing("Stats", |p| {
+    egui::CollapsingHeader::new("Stats").default_open(true).show(p, |p| {
         let s = &ui.stats;
         p.label(format!("{:.1} FPS, simulation {:.2} ms/frame", s.fps, s.sim_ms));
         p.label(format!("{:.2} M particle-steps/s", s.particle_steps / 1e6));

@@ -337,6 +337,17 @@ impl Renderer {
 
     /// Renders one frame offscreen and reads it back.
     pub fn render_image(&mut self, sim: &Simulation, view: &View) -> Result<Image, Error> {
+        self.render_image_with(sim, view, |_, _| {})
+    }
+
+    /// As [`Renderer::render_image`], letting `overlay` draw on top (the app's UI) before the
+    /// readback; it gets the renderer's context and the target view.
+    pub fn render_image_with(
+        &mut self,
+        sim: &Simulation,
+        view: &View,
+        overlay: impl FnOnce(&GpuContext, &wgpu::TextureView),
+    ) -> Result<Image, Error> {
         let [w, h] = view.size;
         if w == 0 || h == 0 || w > 8192 || h > 8192 {
             return Err(Error::field("--width/--height", format!("must be 1..=8192 pixels, got {w}×{h}")));
@@ -356,7 +367,9 @@ impl Renderer {
         };
         let colour = texture(self.format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
         let depth = texture(DEPTH, wgpu::TextureUsages::RENDER_ATTACHMENT);
-        self.draw(sim, view, &colour.create_view(&Default::default()), &depth.create_view(&Default::default()))?;
+        let target = colour.create_view(&Default::default());
+        self.draw(sim, view, &target, &depth.create_view(&Default::default()))?;
+        overlay(&self.ctx, &target);
         let mut img = image::read_texture(&self.ctx, &colour, w, h)?;
         if matches!(self.format, wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb) {
             // Window surfaces are often BGRA; images are RGBA.
