@@ -1,15 +1,6 @@
 // Lines and translucent triangles from a small vertex buffer: the room's wireframe, the blade's
 // rectangle, edge and direction arrow.
 
-struct Frame {
-    view: mat4x4<f32>,
-    projection: mat4x4<f32>,
-    light_radius: vec4<f32>,       // light direction in view space, sphere radius
-    selected_colour: vec4<f32>,
-    dims: vec4<u32>,               // lattice nx, ny, nz; colour by strain (1) or by piece (0)
-    rest: vec4<f32>,               // rest length per spring family
-}
-
 @group(0) @binding(0) var<uniform> frame: Frame;
 
 struct Vertex {

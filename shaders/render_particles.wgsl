@@ -4,15 +4,6 @@
 // selection in its own colour; inactive particles collapse to nothing. Springs are drawn by
 // `vs_spring` as lines, one per alive link, from the same buffers.
 
-struct Frame {
-    view: mat4x4<f32>,
-    projection: mat4x4<f32>,
-    light_radius: vec4<f32>,       // light direction in view space, sphere radius
-    selected_colour: vec4<f32>,
-    dims: vec4<u32>,               // lattice nx, ny, nz; colour by strain (1) or by piece (0)
-    rest: vec4<f32>,               // rest length per spring family
-}
-
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> flags: array<u32>;

@@ -62,10 +62,28 @@ pub const ALL: [KernelSource; 10] = [
     PICK_INDEX,
 ];
 
-/// `shaders/render_particles.wgsl` (entry points `vs_particle`, `fs_particle`).
-pub const RENDER_PARTICLES: KernelSource = kernel!("render_particles");
+macro_rules! render_shader {
+    ($name:literal) => {
+        KernelSource {
+            name: $name,
+            source: concat!(
+                include_str!("../shaders/common/params.wgsl"),
+                "\n",
+                include_str!("../shaders/common/lattice.wgsl"),
+                "\n",
+                include_str!("../shaders/common/frame.wgsl"),
+                "\n",
+                include_str!(concat!("../shaders/", $name, ".wgsl")),
+            ),
+        }
+    };
+}
+
+/// `shaders/render_particles.wgsl` (entry points `vs_particle`, `fs_particle`, `vs_spring`,
+/// `fs_spring`), after the prelude and `shaders/common/frame.wgsl`.
+pub const RENDER_PARTICLES: KernelSource = render_shader!("render_particles");
 /// `shaders/render_lines.wgsl` (entry points `vs_line`, `fs_line`).
-pub const RENDER_LINES: KernelSource = kernel!("render_lines");
+pub const RENDER_LINES: KernelSource = render_shader!("render_lines");
 
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
 pub const PRELUDE: &str =

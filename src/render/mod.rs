@@ -491,3 +491,30 @@ pub fn default_camera(sim: &Simulation) -> Camera {
     cam.distance *= 1.4;
     cam
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_uniform_matches_wgsl() {
+        let source = shaders::RENDER_LINES.source;
+        let module = naga::front::wgsl::parse_str(source).unwrap();
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).unwrap();
+        let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("Frame")).unwrap();
+        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("Frame is not a struct") };
+        let offsets: Vec<u32> = members.iter().map(|m| m.offset).collect();
+        let rust = [
+            std::mem::offset_of!(FrameUniform, view),
+            std::mem::offset_of!(FrameUniform, projection),
+            std::mem::offset_of!(FrameUniform, light_radius),
+            std::mem::offset_of!(FrameUniform, selected_colour),
+            std::mem::offset_of!(FrameUniform, dims),
+            std::mem::offset_of!(FrameUniform, rest),
+        ]
+        .map(|o| o as u32);
+        assert_eq!(offsets, rust.to_vec());
+        assert_eq!(*span as usize, std::mem::size_of::<FrameUniform>());
+    }
+}
