@@ -105,6 +105,10 @@ pub(crate) struct Ui {
     pub(crate) blade_step: f32,
     pub(crate) mode: CutMode,
     pub(crate) continuous: bool,
+    /// Blade speed in continuous mode, metres per simulated second.
+    pub(crate) blade_speed: f32,
+    /// Distance the continuous blade still owes, metres.
+    pub(crate) blade_travel: f32,
     pub(crate) drag_strength: f32,
     pub(crate) error: Option<String>,
     pub(crate) help: bool,
@@ -161,6 +165,8 @@ impl App {
             tool: Tool::Select,
             mode: CutMode::Swept,
             continuous: false,
+            blade_speed: 0.5,
+            blade_travel: 0.0,
             drag_strength: 200.0,
             error: None,
             help: false,
@@ -330,6 +336,7 @@ impl App {
             "3" => self.ui.tool = Tool::Blade,
             "4" => self.ui.tool = Tool::Cut,
             "h" | "f1" => self.ui.help = !self.ui.help,
+            "v" => self.ui.continuous = !self.ui.continuous,
             _ => {}
         }
     }
@@ -390,8 +397,13 @@ impl App {
             {
                 self.ui.error = Some(e.to_string());
             }
-            if self.ui.continuous {
-                self.ui.advance += 1;
+            if self.ui.continuous && self.ui.playing {
+                // Advance at the set speed in simulated time: whole steps of Δs as they come due.
+                let frame_time = sim.sim_params().dt * sim.sim_params().substeps as f32;
+                self.ui.blade_travel += self.ui.blade_speed * frame_time;
+                let due = (self.ui.blade_travel / blade.step_length()).floor();
+                self.ui.blade_travel -= due * blade.step_length();
+                self.ui.advance += due as i32;
             }
             while self.ui.advance != 0 {
                 if self.ui.advance > 0 {

@@ -43,7 +43,8 @@ const HELP: &[&str] = &[
     "1 Select (click toggles a particle) · 2 Drag (hold and move)",
     "3 Blade (click A, B, then D) · 4 Cut (click or C/Enter to advance)",
     "C / Enter: advance the blade by Δs · B / Backspace: back it up without cutting",
-    "+ / −: change Δs · Space: play/pause · N: single step · R: reset",
+    "+ / −: change Δs · V: continuous blade motion at the set speed",
+    "Space: play/pause · N: single step · R: reset",
 ];
 
 fn vec3(p: &mut EguiUi, label: &str, v: &mut Vec3, speed: f64) -> bool {
@@ -180,7 +181,8 @@ fn blade(p: &mut EguiUi, ui: &mut Ui) {
             if h.button("Back up (B)").clicked() {
                 ui.advance -= 1;
             }
-            h.checkbox(&mut ui.continuous, "continuous");
+            h.checkbox(&mut ui.continuous, "continuous at");
+            h.add(DragValue::new(&mut ui.blade_speed).speed(0.01).range(0.001..=100.0).suffix(" m/s"));
         });
         for (n, b) in ui.scene.blades.clone().iter().enumerate() {
             if p.button(format!("predefined blade {n}")).clicked() {
