@@ -10,8 +10,10 @@ pub struct KernelSource {
     pub source: &'static str,
 }
 
+/// `kernel!("name")`: the prelude, then `shaders/name.wgsl`; `kernel!("name", "extra")` also
+/// puts `shaders/common/extra.wgsl` between them.
 macro_rules! kernel {
-    ($name:literal) => {
+    ($name:literal $(, $common:literal)*) => {
         KernelSource {
             name: $name,
             source: concat!(
@@ -19,6 +21,7 @@ macro_rules! kernel {
                 "\n",
                 include_str!("../shaders/common/lattice.wgsl"),
                 "\n",
+                $(include_str!(concat!("../shaders/common/", $common, ".wgsl")), "\n",)*
                 include_str!(concat!("../shaders/", $name, ".wgsl")),
             ),
         }
@@ -62,28 +65,11 @@ pub const ALL: [KernelSource; 10] = [
     PICK_INDEX,
 ];
 
-macro_rules! render_shader {
-    ($name:literal) => {
-        KernelSource {
-            name: $name,
-            source: concat!(
-                include_str!("../shaders/common/params.wgsl"),
-                "\n",
-                include_str!("../shaders/common/lattice.wgsl"),
-                "\n",
-                include_str!("../shaders/common/frame.wgsl"),
-                "\n",
-                include_str!(concat!("../shaders/", $name, ".wgsl")),
-            ),
-        }
-    };
-}
-
 /// `shaders/render_particles.wgsl` (entry points `vs_particle`, `fs_particle`, `vs_spring`,
 /// `fs_spring`), after the prelude and `shaders/common/frame.wgsl`.
-pub const RENDER_PARTICLES: KernelSource = render_shader!("render_particles");
+pub const RENDER_PARTICLES: KernelSource = kernel!("render_particles", "frame");
 /// `shaders/render_lines.wgsl` (entry points `vs_line`, `fs_line`).
-pub const RENDER_LINES: KernelSource = render_shader!("render_lines");
+pub const RENDER_LINES: KernelSource = kernel!("render_lines", "frame");
 
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
 pub const PRELUDE: &str =
