@@ -194,19 +194,3 @@ pub(crate) struct GpuPickParams {
     /// Unit ray direction, unused.
     pub direction: [f32; 4],
 }
-
-/// Mirrors `struct PickResult` in `shaders/common/params.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
-pub(crate) struct GpuPickResult {
-    /// Bits of the nearest hit distance; `u32::MAX` for none.
-    pub distance_bits: u32,
-    /// The nearest particle (smallest index among equals); `u32::MAX` for none.
-    pub index: u32,
-}
-
-impl GpuPickResult {
-    /// Nothing hit yet.
-    #[cfg(feature = "gpu")]
-    pub(crate) const NONE: Self = Self { distance_bits: u32::MAX, index: u32::MAX };
-}

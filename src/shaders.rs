@@ -48,11 +48,9 @@ pub const LABEL_PIECES: KernelSource = kernel!("label_pieces");
 
 /// `shaders/pick_nearest.wgsl`.
 pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
-/// `shaders/pick_index.wgsl`.
-pub const PICK_INDEX: KernelSource = kernel!("pick_index");
 
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 10] = [
+pub const ALL: [KernelSource; 9] = [
     ADVANCE_CLOCK,
     SPRING_FORCES,
     EXTERNAL_FORCES,
@@ -62,7 +60,6 @@ pub const ALL: [KernelSource; 10] = [
     INIT_LABELS,
     LABEL_PIECES,
     PICK_NEAREST,
-    PICK_INDEX,
 ];
 
 /// `shaders/render_particles.wgsl` (entry points `vs_particle`, `fs_particle`, `vs_spring`,
@@ -156,9 +153,8 @@ mod tests {
 
     #[test]
     fn pick_mirrors_match_wgsl() {
-        use crate::params::{GpuPickParams, GpuPickResult};
+        use crate::params::GpuPickParams;
         assert_eq!(offsets!(GpuPickParams: origin_radius, direction), wgsl_layout("PickParams"));
-        assert_eq!(offsets!(GpuPickResult: distance_bits, index), wgsl_layout("PickResult"));
     }
 
     #[test]

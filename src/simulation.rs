@@ -672,8 +672,8 @@ impl Simulation {
     }
 
     /// The active particle whose sphere (radius [`Simulation::pick_radius`]) the ray meets
-    /// first; the smallest index among equally near ones. On the GPU engine two passes over the
-    /// particles find it, on the CPU engine its twin.
+    /// first; the smallest index among equally near ones. On the GPU engine one pass leaves a
+    /// nearest candidate per thread for the host to reduce, on the CPU engine its twin scans.
     pub fn pick(&self, ray: &crate::interaction::Ray) -> Option<Hit> {
         let found = match &self.runner {
             Runner::Cpu(e) => cpu::pick_nearest(&e.state, ray, self.pick_radius),

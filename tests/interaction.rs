@@ -68,6 +68,38 @@ fn gpu_and_cpu_pick_the_same_particle() {
     assert!(hits > 10, "the grid of rays hit the cube only {hits} times");
 }
 
+/// Many workgroups' worth of particles, and ties: with a pick radius of 2.5 p a ray that starts
+/// inside the body starts inside dozens of spheres (distance 0), whose indices span several
+/// GPU threads' and workgroups' ranges; both engines must return the smallest.
+#[test]
+fn gpu_and_cpu_agree_on_a_large_body_and_on_ties() {
+    let Some(ctx) = common::gpu() else { return };
+    let body = BodyDesc::cuboid([1.5; 3], 0.1).unwrap().with_origin(Vec3::splat(1.0)); // 16³
+    let scene = Scene { forces: Forces { gravity: Vec3::ZERO, ..Forces::default() }, ..Scene::new(body) };
+    let mut gpu = Simulation::builder().context(ctx).build(&scene).unwrap();
+    let mut cpu = Simulation::new(&scene, Backend::Cpu).unwrap();
+    for sim in [&mut gpu, &mut cpu] {
+        sim.set_pick_radius(0.25).unwrap();
+    }
+    let mut zero_hits = 0;
+    for k in 0..40 {
+        let t = k as f32 * 0.37;
+        let origin = Vec3::new(1.0 + (t.sin() * 0.5 + 0.5) * 1.5, 1.2 + (k % 7) as f32 * 0.2, 1.05 + k as f32 * 0.035);
+        let ray = Ray::new(origin, Vec3::new(t.cos(), 0.3, t.sin()));
+        let (g, c) = (gpu.pick(&ray).unwrap(), cpu.pick(&ray).unwrap());
+        assert_eq!(g.particle, c.particle, "ray {k}");
+        assert_eq!(g.distance, c.distance, "ray {k}");
+        zero_hits += (c.distance == 0.0) as u32;
+        // The tie rule, checked by brute force: the smallest index among the nearest.
+        let nearest = (0..cpu.positions().len())
+            .filter(|&i| ray.hit_sphere(cpu.positions()[i], 0.25) == Some(c.distance))
+            .min()
+            .unwrap();
+        assert_eq!(c.particle as usize, nearest, "ray {k}");
+    }
+    assert!(zero_hits > 30, "only {zero_hits} rays started inside a sphere");
+}
+
 #[test]
 fn pick_finds_the_nearest_sphere_along_the_ray() {
     let sim = Simulation::new(&floating_cube(), Backend::Cpu).unwrap();

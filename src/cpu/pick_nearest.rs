@@ -1,4 +1,4 @@
-//! CPU twin of `shaders/pick_nearest.wgsl` and `shaders/pick_index.wgsl`: the active particle
+//! CPU twin of `shaders/pick_nearest.wgsl`: the active particle
 //! whose sphere the ray meets first, the smallest index among equally near ones. Chunks of the
 //! struct-of-arrays positions are scanned in parallel with a branch-free inner loop (the same
 //! arithmetic as `Ray::hit_sphere`), so it vectorises.

@@ -6,12 +6,20 @@ use wgpu::util::DeviceExt;
 use crate::error::Error;
 use bytemuck::Zeroable;
 
-use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuPickResult, GpuStatus};
+use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuStatus};
 use crate::state::State;
 
 /// Bytes of GPU memory per particle held by [`StateBuffers`]: position + inverse mass (16),
 /// velocity (16), acceleration (16), alive mask (4), flags (4), reach (4), piece label (4).
 pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 4 + 4 + 4;
+
+/// Particles one picking thread scans (`PICK_PER_THREAD` in `shaders/pick_nearest.wgsl`).
+pub(crate) const PICK_PER_THREAD: u32 = 32;
+
+/// Picking threads (and candidate slots) for `particles`: whole workgroups.
+pub(crate) fn pick_candidates(particles: u32) -> u32 {
+    particles.div_ceil(PICK_PER_THREAD).div_ceil(super::kernels::WORKGROUP).max(1) * super::kernels::WORKGROUP
+}
 
 /// Storage buffers of every per-particle field, each exactly `particles` elements long (the
 /// kernels' index-safety argument relies on it).
@@ -35,8 +43,10 @@ pub(crate) struct StateBuffers {
     pub(crate) cut_stats: wgpu::Buffer,
     /// The picking ray.
     pub(crate) pick: wgpu::Buffer,
-    /// The nearest hit.
-    pub(crate) pick_result: wgpu::Buffer,
+    /// Each picking thread's nearest hit, (distance bits, index); see `shaders/pick_nearest.wgsl`.
+    pub(crate) pick_candidates: wgpu::Buffer,
+    /// Where the candidates are copied for reading, kept so that a pick is one submission.
+    pub(crate) pick_staging: wgpu::Buffer,
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
@@ -82,7 +92,13 @@ impl StateBuffers {
                 bytemuck::bytes_of(&GpuPickParams::zeroed()),
                 wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             ),
-            pick_result: init("pick result", bytemuck::bytes_of(&GpuPickResult::NONE), STORAGE),
+            pick_candidates: init("pick candidates", &vec![0u8; pick_candidates(n as u32) as usize * 8], STORAGE),
+            pick_staging: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("pick staging"),
+                size: pick_candidates(n as u32) as u64 * 8,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
             external_capacity,
         })
@@ -148,6 +164,11 @@ pub(crate) fn read_back<T: bytemuck::Pod>(
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
     encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
     queue.submit([encoder.finish()]);
+    map_read(device, &staging)
+}
+
+/// Waits for the submitted work, then copies a `MAP_READ` buffer's contents out and unmaps it.
+pub(crate) fn map_read<T: bytemuck::Pod>(device: &wgpu::Device, staging: &wgpu::Buffer) -> Result<Vec<T>, Error> {
     let (tx, rx) = std::sync::mpsc::channel();
     staging.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);

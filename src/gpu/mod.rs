@@ -10,7 +10,7 @@ use glam::Vec3;
 
 use crate::blade::Region;
 use crate::error::Error;
-use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuPickResult, GpuStatus};
+use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuStatus};
 use crate::state::State;
 use buffers::{StateBuffers, read_back};
 use context::GpuContext;
@@ -157,18 +157,21 @@ impl GpuEngine {
             direction: [ray.direction.x, ray.direction.y, ray.direction.z, 0.0],
         };
         q.write_buffer(&self.buffers.pick, 0, bytemuck::bytes_of(&params));
-        q.write_buffer(&self.buffers.pick_result, 0, bytemuck::bytes_of(&GpuPickResult::NONE));
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("pick") });
         {
             let mut pass = encoder
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pick"), timestamp_writes: None });
-            self.kernels.pick_nearest.record(&mut pass, &self.groups.pick_nearest, self.buffers.particles);
-            self.kernels.pick_index.record(&mut pass, &self.groups.pick_index, self.buffers.particles);
+            let threads = buffers::pick_candidates(self.buffers.particles);
+            self.kernels.pick_nearest.record(&mut pass, &self.groups.pick_nearest, threads);
         }
+        let (candidates, staging) = (&self.buffers.pick_candidates, &self.buffers.pick_staging);
+        encoder.copy_buffer_to_buffer(candidates, 0, staging, 0, staging.size());
         q.submit([encoder.finish()]);
-        let r = read_back::<GpuPickResult>(&self.ctx.device, q, &self.buffers.pick_result)?[0];
-        Ok((r.index != u32::MAX).then(|| (r.index, f32::from_bits(r.distance_bits))))
+        let candidates = buffers::map_read::<[u32; 2]>(&self.ctx.device, staging)?;
+        // (distance bits, index) in lexicographic order: nearest first, then smallest index.
+        let [bits, index] = candidates.into_iter().min().unwrap_or([u32::MAX; 2]);
+        Ok((index != u32::MAX).then(|| (index, f32::from_bits(bits))))
     }
 
     /// Overwrites one particle's flags.
@@ -233,7 +236,6 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
             .bind(device, &[&b.params, &b.cut, &b.positions, &b.masks, &b.flags, &b.reach, &b.cut_stats]),
         init_labels: k.init_labels.bind(device, &[&b.params, &b.flags, &b.labels]),
         label_pieces: k.label_pieces.bind(device, &[&b.params, &b.masks, &b.flags, &b.labels, &b.cut_stats]),
-        pick_nearest: k.pick_nearest.bind(device, &[&b.params, &b.pick, &b.positions, &b.flags, &b.pick_result]),
-        pick_index: k.pick_index.bind(device, &[&b.params, &b.pick, &b.positions, &b.flags, &b.pick_result]),
+        pick_nearest: k.pick_nearest.bind(device, &[&b.params, &b.pick, &b.positions, &b.flags, &b.pick_candidates]),
     }
 }

@@ -14,7 +14,6 @@ pub(crate) struct BindGroups {
     pub(crate) init_labels: wgpu::BindGroup,
     pub(crate) label_pieces: wgpu::BindGroup,
     pub(crate) pick_nearest: wgpu::BindGroup,
-    pub(crate) pick_index: wgpu::BindGroup,
 }
 
 /// Records `steps` steps: count the step, user forces (only when there are any), integrate,

@@ -120,7 +120,6 @@ pub(crate) struct Kernels {
     pub(crate) init_labels: ComputeKernel,
     pub(crate) label_pieces: ComputeKernel,
     pub(crate) pick_nearest: ComputeKernel,
-    pub(crate) pick_index: ComputeKernel,
 }
 
 impl Kernels {
@@ -172,16 +171,10 @@ impl Kernels {
                 &[Uniform, Read, Read, ReadWrite, ReadWrite],
                 checked,
             ),
-            // params, pick, positions, flags, result
+            // params, pick, positions, flags, candidates
             pick_nearest: ComputeKernel::new(
                 device,
                 shaders::PICK_NEAREST,
-                &[Uniform, Uniform, Read, Read, ReadWrite],
-                checked,
-            ),
-            pick_index: ComputeKernel::new(
-                device,
-                shaders::PICK_INDEX,
                 &[Uniform, Uniform, Read, Read, ReadWrite],
                 checked,
             ),
