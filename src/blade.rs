@@ -229,6 +229,12 @@ impl Region {
         [self.origin, self.origin + u, self.origin + u + v, self.origin + v]
     }
 
+    /// The same rectangle moved `distance` against its normal.
+    pub fn shifted_back(mut self, distance: f32) -> Self {
+        self.origin -= self.normal * distance;
+        self
+    }
+
     /// Axis-aligned bounding box of the rectangle.
     pub fn aabb(&self) -> (Vec3, Vec3) {
         let c = self.corners();
@@ -244,7 +250,9 @@ impl Region {
     /// Whether the segment `lo`–`hi` crosses the plane inside the rectangle. Callers pass the
     /// end with the lower particle index first, so that both ends of a link compute exactly
     /// the same floating-point result (`shaders/cut_links.wgsl` does the same operations).
-    /// A point on the plane counts as being on the positive side.
+    /// A point on the plane counts as being on the positive side (and `Simulation` moves the
+    /// plane it decides with slightly behind the blade, so that points on the blade's own plane
+    /// stay there however rounding moves them).
     pub fn crosses(&self, lo: Vec3, hi: Vec3) -> bool {
         let (sa, sb) = (self.side(lo), self.side(hi));
         if (sa >= 0.0) == (sb >= 0.0) {

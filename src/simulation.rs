@@ -141,6 +141,10 @@ enum Runner {
     Gpu(Box<crate::gpu::GpuEngine>),
 }
 
+/// How far behind the blade's plane, in lattice spacings, the cut decides sides (see
+/// `Simulation::cut_region`).
+const CUT_PLANE_OFFSET: f32 = 0.01;
+
 /// A running simulation of one scene.
 ///
 /// ```
@@ -567,10 +571,17 @@ impl Simulation {
     }
 
     fn cut_region(&mut self, region: &Region, culling: bool) -> Result<CutReport, Error> {
+        // Particles lying on the blade's plane (a blade placed along a lattice plane, as typed
+        // or predefined blades often are) would be judged by the sign of rounding noise, which
+        // changes between steps: one step cuts a particle's links to one side, a later one its
+        // links to the other, and the halves stay joined through links tested at neither. The
+        // decision plane therefore sits a hundredth of the spacing behind the blade, where no
+        // particle of an axis- or diagonal-aligned lattice plane lies.
+        let region = region.shifted_back(CUT_PLANE_OFFSET * self.scene.body().spacing);
         let stats = match &mut self.runner {
-            Runner::Cpu(e) => e.cut(region, culling),
+            Runner::Cpu(e) => e.cut(&region, culling),
             #[cfg(feature = "gpu")]
-            Runner::Gpu(e) => e.cut(region, culling)?,
+            Runner::Gpu(e) => e.cut(&region, culling)?,
         };
         if stats.links_cut > 0 {
             self.masks = match &self.runner {

@@ -1,41 +1,85 @@
-//! The real window under a display (Xvfb in CI): scripted input, then the saved last frame is
-//! checked. Without a display the test is skipped, unless `SPRINGCUT_REQUIRE_DISPLAY=1` (CI sets
-//! it), which makes a missing display a failure.
+//! The real window under a display (Xvfb in CI): scripted input, then the saved last frame and
+//! the run's JSON report are checked. Without a display the tests are skipped, unless
+//! `SPRINGCUT_REQUIRE_DISPLAY=1` (CI sets it), which makes a missing display a failure.
 #![cfg(feature = "app")]
 
+use std::path::PathBuf;
 use std::process::Command;
 
-#[test]
-fn the_app_opens_replays_a_script_and_saves_its_last_frame() {
-    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
-        assert!(
-            std::env::var("SPRINGCUT_REQUIRE_DISPLAY").map_or(true, |v| v != "1"),
-            "SPRINGCUT_REQUIRE_DISPLAY=1 but no DISPLAY is set"
-        );
-        eprintln!("skipping the window test: no display");
-        return;
+use glam::{Vec2, Vec3};
+use serde_json::Value;
+use springcut::interaction::Camera;
+
+fn have_display() -> bool {
+    if std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some() {
+        return true;
     }
-    let dir = std::env::temp_dir().join(format!("springcut-app-{}", std::process::id()));
+    assert!(
+        std::env::var("SPRINGCUT_REQUIRE_DISPLAY").map_or(true, |v| v != "1"),
+        "SPRINGCUT_REQUIRE_DISPLAY=1 but no DISPLAY is set"
+    );
+    eprintln!("skipping the window test: no display");
+    false
+}
+
+/// Runs `springcut app` on cut-demo for `frames` frames with `script`; returns its report and
+/// the path of the screenshot.
+fn run_app(name: &str, script: &str, frames: u32) -> (Value, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("springcut-app-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let shot = dir.join("app.png");
+    let (shot, report, script_path) = (dir.join("app.png"), dir.join("report.json"), dir.join("script.txt"));
+    std::fs::write(&script_path, script).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "app",
-            "--scene",
-            "scenes/cut-demo.toml",
-            "--frames",
-            "12",
-            "--script",
-            "tests/scripts/select-and-cut.txt",
-        ])
+        .args(["app", "--scene", "scenes/cut-demo.toml", "--frames", &frames.to_string()])
+        .arg("--script")
+        .arg(&script_path)
         .arg("--screenshot")
         .arg(&shot)
+        .arg("--report")
+        .arg(&report)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "app failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(!stdout.contains("no display"), "the app fell back to headless: {stdout}");
+    let report = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    (report, shot)
+}
+
+fn vec3(v: &Value) -> Vec3 {
+    Vec3::new(v[0].as_f64().unwrap() as f32, v[1].as_f64().unwrap() as f32, v[2].as_f64().unwrap() as f32)
+}
+
+fn camera(report: &Value) -> (Camera, Vec2) {
+    let c = &report["camera"];
+    let f = |k: &str| c[k].as_f64().unwrap() as f32;
+    let cam = Camera {
+        target: vec3(&c["target"]),
+        yaw: f("yaw"),
+        pitch: f("pitch"),
+        distance: f("distance"),
+        fov_y: f("fov_y"),
+        near: f("near"),
+        far: f("far"),
+    };
+    let v = &report["viewport"];
+    (cam, Vec2::new(v[0].as_f64().unwrap() as f32, v[1].as_f64().unwrap() as f32))
+}
+
+fn errors_seen(report: &Value) -> Vec<String> {
+    report["errors_seen"].as_array().unwrap().iter().map(|e| e.as_str().unwrap().to_string()).collect()
+}
+
+#[test]
+fn selecting_and_cutting_in_the_window_shows_the_selection_and_two_pieces() {
+    if !have_display() {
+        return;
+    }
+    let script = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scripts/select-and-cut.txt"));
+    let (report, shot) = run_app("select", &script.unwrap(), 12);
+    assert_eq!(report["selected"].as_array().unwrap().len(), 1, "{report}");
+    assert_eq!(report["pieces"], 2, "three blade steps split the block in two: {report}");
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
@@ -45,7 +89,84 @@ fn the_app_opens_replays_a_script_and_saves_its_last_frame() {
     let pixels: Vec<&[u8]> = buf.chunks(4).collect();
     let magenta = pixels.iter().filter(|p| p[0] > 90 && p[2] > 90 && p[1] < 40).count();
     assert!(magenta > 20, "no selected particle visible ({magenta} magenta pixels)");
+    // Both pieces show, in different colours (the palette's first two: orange and violet).
+    let orange = pixels.iter().filter(|p| p[0] as i32 > p[2] as i32 + 60 && p[1] > 60).count();
+    let violet = pixels.iter().filter(|p| p[2] as i32 > p[0] as i32 + 30 && p[1] > 40).count();
+    assert!(orange > 5000 && violet > 5000, "pieces in colour: {orange} orange, {violet} violet pixels");
     let distinct: std::collections::HashSet<[u8; 3]> =
         pixels.iter().map(|p| [p[0] / 32, p[1] / 32, p[2] / 32]).collect();
     assert!(distinct.len() > 8, "the frame is nearly flat: {} colour bins", distinct.len());
+}
+
+/// A sideways mouse drag from the block's centre pulls the block along the camera's screen-right
+/// direction (by a spring force, so it slides on the frictionless floor), and releasing stops
+/// the pull.
+#[test]
+fn dragging_in_the_window_pulls_the_block_towards_the_cursor() {
+    if !have_display() {
+        return;
+    }
+    let script = "1 tool drag\n1 set drag_strength 20000\n2 drag 640 400 900 400 30\n";
+    let (report, _) = run_app("drag", script, 70);
+    let (cam, _) = camera(&report);
+    let moved = vec3(&report["centroid"]) - vec3(&report["centroid_start"]);
+    let right = cam.forward().cross(Vec3::Y).normalize();
+    let along = moved.dot(right);
+    assert!(along > 0.02, "the block moved {moved} ({along} m to the right): {report}");
+    let sideways = (moved - along * right).with_y(0.0).length();
+    assert!(sideways < 0.5 * along, "the block moved {moved}, not mostly to the right");
+}
+
+/// Three clicks place A, B and D where the rays through the clicked pixels meet the block or
+/// the plane through its centre: each point projects back onto its pixel. Then D is grabbed and
+/// dragged to another pixel, which changes the blade's direction and nothing else.
+#[test]
+fn three_clicks_place_the_blade_and_its_direction_point_can_be_moved() {
+    if !have_display() {
+        return;
+    }
+    let clicks = [Vec2::new(560.0, 430.0), Vec2::new(760.0, 390.0), Vec2::new(660.0, 230.0)];
+    let moved_to = Vec2::new(720.0, 180.0);
+    let place = format!(
+        "1 tool blade\n2 click {} {}\n3 click {} {}\n4 click {} {}\n5 key space\n",
+        clicks[0].x, clicks[0].y, clicks[1].x, clicks[1].y, clicks[2].x, clicks[2].y
+    );
+    let (placed, _) = run_app("blade", &place, 8);
+    let (cam, viewport) = camera(&placed);
+    let blade = &placed["blade"];
+    for (key, pixel) in ["a", "b", "d"].iter().zip(clicks) {
+        let at = cam.project(vec3(&blade[key]), viewport).unwrap();
+        assert!(at.distance(pixel) < 1.5, "{key} projects to {at}, clicked {pixel}: {placed}");
+    }
+    // The predefined blade's points are far from these clicks, so none of them was a grab.
+    assert!(vec3(&blade["a"]).distance(Vec3::new(1.4, 1.2, 1.4)) > 0.05);
+
+    let moved = format!("{place}6 drag {} {} {} {} 3\n", clicks[2].x, clicks[2].y, moved_to.x, moved_to.y);
+    let (after, _) = run_app("blade-move", &moved, 12);
+    let b = &after["blade"];
+    assert_eq!(b["a"], blade["a"], "A stays");
+    assert_eq!(b["b"], blade["b"], "B stays");
+    let at = cam.project(vec3(&b["d"]), viewport).unwrap();
+    assert!(at.distance(moved_to) < 1.5, "D projects to {at}, dragged to {moved_to}");
+    assert!(vec3(&b["d"]).distance(vec3(&blade["d"])) > 0.05, "D did not move: {after}");
+}
+
+/// Bad values typed into the panels are shown as errors and the last good scene keeps running:
+/// zero spacing, a lattice too large for 32-bit indices, and a blade with A = B.
+#[test]
+fn bad_panel_values_show_an_error_and_keep_the_scene_running() {
+    if !have_display() {
+        return;
+    }
+    let script = "2 set spacing 0\n3 key r\n5 set spacing 0.0001\n6 key r\n8 set blade_b 1.4 1.2 1.4\n";
+    let (report, _) = run_app("bad", script, 12);
+    let errors = errors_seen(&report);
+    assert_eq!(errors.len(), 3, "{errors:?}");
+    assert!(errors[0].contains("spacing") && errors[0].contains("positive"), "{}", errors[0]);
+    assert!(errors[1].contains("too large") && errors[1].contains("spacing"), "{}", errors[1]);
+    assert!(errors[2].contains("blade.b") && errors[2].contains("equals A"), "{}", errors[2]);
+    assert_eq!(report["particles"], 1331, "the 11³ block still runs");
+    let time = report["time"].as_f64().unwrap();
+    assert!((time - 12.0 * 16.0 * 5e-4).abs() < 1e-6, "the simulation kept stepping every frame: {time}");
+    assert_eq!(vec3(&report["blade"]["b"]), Vec3::new(2.6, 1.2, 2.6), "the last good blade stays");
 }

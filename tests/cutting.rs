@@ -53,6 +53,27 @@ fn demo_cut_yields_two_prisms_of_the_predicted_sizes() {
     }
 }
 
+/// As in the app: the block settles for a while and keeps being simulated between blade steps.
+/// Particles on the diagonal plane then sit at rounding-noise distances from it, on either side,
+/// changing from step to step; the cut must still split the block into the same two prisms (it
+/// once cut 344 extra links, isolated one particle and left the halves joined).
+#[test]
+fn a_cut_between_simulation_steps_still_splits_the_block_into_the_two_prisms() {
+    let scene = demo();
+    for mut sim in engines(&scene) {
+        sim.step(96).unwrap();
+        let mut blade = scene.blades[0];
+        blade.set_step(0.45).unwrap();
+        for _ in 0..3 {
+            sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+            sim.step(16).unwrap();
+        }
+        let mut sizes: Vec<usize> = sim.pieces().unwrap().iter().map(|p| p.particles.len()).collect();
+        sizes.sort();
+        assert_eq!(sizes, vec![55 * 11, 66 * 11], "{:?}", sim.engine_choice().engine);
+    }
+}
+
 /// Links of the 11³ demo lattice (origin y = 0, p = 0.1) that the diagonal plane z = x cuts at
 /// or above height `y_edge`, counted from lattice coordinates alone.
 fn expected_cuts_above(y_edge: f64) -> usize {

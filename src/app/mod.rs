@@ -39,6 +39,8 @@ pub struct AppOptions {
     pub script: Option<Script>,
     /// Replaces the body by an N×N×N cube (as `springcut run --size`).
     pub size: Option<u32>,
+    /// Write what the run ended with here (JSON; see [`App::report`]), for window tests.
+    pub report: Option<PathBuf>,
 }
 
 /// The tool the left mouse button uses.
@@ -65,6 +67,10 @@ pub fn run(options: AppOptions) -> Result<(), Error> {
     let mut app = App::new(scene, options);
     let start = Instant::now();
     event_loop.run_app(&mut app).map_err(|e| Error::NoDisplay(e.to_string()))?;
+    if let (Some(path), Some(report)) = (&app.options.report, app.report()) {
+        std::fs::write(path, report.to_string())
+            .map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+    }
     if let Some(sim) = &app.sim {
         let seconds = start.elapsed().as_secs_f64();
         println!(
@@ -149,6 +155,29 @@ struct App {
     last_frame: Instant,
     scripted_drag: Option<(Vec2, Vec2, u64, u64)>,
     failure: Option<Error>,
+    /// The body's centroid when the simulation was first built (for the report).
+    start_centroid: Option<glam::Vec3>,
+    /// Every distinct error the panel showed, in order (for the report).
+    errors_seen: Vec<String>,
+}
+
+impl Ui {
+    /// A blade from points typed into the panel; a bad one (A = B, …) is shown as the error and
+    /// the current blade stays.
+    pub(crate) fn edit_blade(&mut self, a: glam::Vec3, b: glam::Vec3, d: glam::Vec3) {
+        self.accept_blade(Blade::new(a, b, d, self.blade_width));
+    }
+
+    /// Takes a new blade (with the current Δs) or shows why it cannot.
+    pub(crate) fn accept_blade(&mut self, blade: Result<Blade, Error>) {
+        match blade.and_then(|mut b| b.set_step(self.blade_step).map(|_| b)) {
+            Ok(b) => {
+                self.blade = Some(b);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
 }
 
 impl App {
@@ -193,6 +222,8 @@ impl App {
             last_frame: Instant::now(),
             scripted_drag: None,
             failure: None,
+            start_centroid: None,
+            errors_seen: Vec::new(),
         }
     }
 
@@ -230,6 +261,7 @@ impl App {
         let egui_renderer = egui_wgpu::Renderer::new(&ctx.device, config.format, egui_wgpu::RendererOptions::default());
         let sim = Simulation::builder().context(ctx.clone()).build(&self.ui.scene)?;
         self.camera = default_camera(&sim);
+        self.start_centroid = Some(sim.centroid());
         self.ui.stats.adapter = ctx.info.name.clone();
         self.sim = Some(sim);
         self.gfx = Some(Gfx { window, surface, config, depth, renderer, egui, egui_state, egui_renderer });
@@ -268,13 +300,7 @@ impl App {
                 }
                 self.editor.click(click_point(sim, &cam, pixel, viewport));
                 if let Some(blade) = self.editor.blade(self.ui.blade_width) {
-                    match blade.and_then(|mut b| b.set_step(self.ui.blade_step).map(|_| b)) {
-                        Ok(b) => {
-                            self.ui.blade = Some(b);
-                            self.ui.error = None;
-                        }
-                        Err(e) => self.ui.error = Some(e.to_string()),
-                    }
+                    self.ui.accept_blade(blade);
                 }
             }
             Tool::Cut => self.ui.advance += 1,
@@ -300,13 +326,7 @@ impl App {
             && self.editor.drag_point(which, &self.camera, pixel, viewport).is_some()
             && let Some(blade) = self.editor.blade(self.ui.blade_width)
         {
-            match blade.and_then(|mut b| b.set_step(self.ui.blade_step).map(|_| b)) {
-                Ok(b) => {
-                    self.ui.blade = Some(b);
-                    self.ui.error = None;
-                }
-                Err(e) => self.ui.error = Some(e.to_string()),
-            }
+            self.ui.accept_blade(blade);
         }
     }
 
@@ -341,6 +361,69 @@ impl App {
         }
     }
 
+    /// What entering `values` into the panel field `name` does (names: [`script::SETTINGS`]).
+    /// Body and simulation fields take effect on the next rebuild (R or the Rebuild button),
+    /// as in the panel; forces rebuild at once, blade fields re-make the blade.
+    fn set(&mut self, name: &str, values: &[f32]) {
+        let v3 = || glam::Vec3::from_slice(values);
+        let body = &mut self.ui.scene.bodies[0];
+        match name {
+            "size" => body.size = v3(),
+            "spacing" => body.spacing = values[0],
+            "dt" => self.ui.scene.sim.dt = values[0],
+            "substeps" => self.ui.scene.sim.substeps = values[0] as u32,
+            "gravity" => {
+                self.ui.scene.forces.gravity = v3();
+                self.ui.rebuild = true;
+            }
+            "blade_a" | "blade_b" | "blade_d" => {
+                let Some(b) = self.ui.blade else { return };
+                let (mut a, mut bb, mut d) = (b.a(), b.b(), b.direction_point());
+                *match name {
+                    "blade_a" => &mut a,
+                    "blade_b" => &mut bb,
+                    _ => &mut d,
+                } = v3();
+                self.ui.edit_blade(a, bb, d);
+            }
+            "blade_width" => {
+                self.ui.blade_width = values[0];
+                if let Some(b) = self.ui.blade {
+                    self.ui.edit_blade(b.a(), b.b(), b.direction_point());
+                }
+            }
+            "blade_step" => self.ui.blade_step = values[0],
+            "drag_strength" => self.ui.drag_strength = values[0],
+            _ => {}
+        }
+    }
+
+    /// The state a run ended in, as JSON: what window tests check.
+    fn report(&self) -> Option<serde_json::Value> {
+        let sim = self.sim.as_ref()?;
+        let c = self.camera;
+        let v = |p: glam::Vec3| [p.x, p.y, p.z];
+        Some(serde_json::json!({
+            "frames": self.frame,
+            "time": sim.time(),
+            "particles": sim.particle_count(),
+            "pieces": sim.piece_count(),
+            "selected": sim.selected(),
+            "centroid_start": self.start_centroid.map(v),
+            "centroid": v(sim.centroid()),
+            "blade": self.ui.blade.map(|b| serde_json::json!({
+                "a": v(b.a()), "b": v(b.b()), "d": v(b.direction_point()),
+                "width": b.width(), "step": b.step_length(),
+            })),
+            "blade_step": self.ui.blade_step,
+            "error": self.ui.error,
+            "errors_seen": self.errors_seen,
+            "camera": {"target": v(c.target), "yaw": c.yaw, "pitch": c.pitch, "distance": c.distance,
+                       "fov_y": c.fov_y, "near": c.near, "far": c.far},
+            "viewport": v(self.viewport().extend(0.0))[..2],
+        }))
+    }
+
     fn replay_script(&mut self) {
         let frame = self.frame;
         let actions: Vec<Action> = self
@@ -362,6 +445,7 @@ impl App {
                     self.scripted_drag = Some((Vec2::new(x0, y0), Vec2::new(x1, y1), frame, frames));
                 }
                 Action::Key(k) => self.key(&k),
+                Action::Set(name, values) => self.set(&name, &values),
                 Action::Tool(t) => {
                     let n = match t.as_str() {
                         "drag" => "2",
@@ -438,6 +522,11 @@ impl App {
         let dt = self.last_frame.elapsed().as_secs_f32();
         self.last_frame = Instant::now();
         self.ui.stats.fps = 0.9 * self.ui.stats.fps + 0.1 / dt.max(1e-6);
+        if let Some(e) = &self.ui.error
+            && self.errors_seen.last() != Some(e)
+        {
+            self.errors_seen.push(e.clone());
+        }
         self.draw()
     }
 

@@ -5,7 +5,7 @@ use egui::{Color32, DragValue, Ui as EguiUi};
 use glam::Vec3;
 
 use super::{Tool, Ui};
-use crate::blade::{Blade, CutMode};
+use crate::blade::CutMode;
 use crate::body::Material;
 use crate::interaction::BladeEditor;
 use crate::params::Integrator;
@@ -158,13 +158,7 @@ fn blade(p: &mut EguiUi, ui: &mut Ui) {
             changed |=
                 p.add(DragValue::new(&mut ui.blade_width).speed(0.005).range(0.001..=10.0).prefix("width ")).changed();
             if changed {
-                match Blade::new(a, bb, d, ui.blade_width).and_then(|mut n| n.set_step(ui.blade_step).map(|_| n)) {
-                    Ok(n) => {
-                        ui.blade = Some(n);
-                        ui.error = None;
-                    }
-                    Err(e) => ui.error = Some(e.to_string()),
-                }
+                ui.edit_blade(a, bb, d);
             }
         } else {
             p.label("no blade: use the Blade tool (3) or a predefined one");

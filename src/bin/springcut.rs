@@ -39,6 +39,9 @@ enum Command {
         /// Replaces the body by an N×N×N-particle cube.
         #[arg(long)]
         size: Option<u32>,
+        /// Writes the state the run ended in (JSON: selection, centroid, blade, errors, camera).
+        #[arg(long)]
+        report: Option<PathBuf>,
     },
     /// Runs a scene headless and prints a summary.
     Run {
@@ -226,9 +229,12 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         screenshot: None,
         script: None,
         size: None,
+        report: None,
     });
     match command {
-        Command::App { scene, frames, screenshot, script, size } => app(scene, frames, screenshot, script, size),
+        Command::App { scene, frames, screenshot, script, size, report } => {
+            app(scene, frames, screenshot, script, size, report)
+        }
         Command::Run { scene, steps, json } => {
             let (scene, backend) = load(&scene)?;
             run_scene(&scene, backend, steps, json)
@@ -389,6 +395,7 @@ fn app(
     screenshot: Option<PathBuf>,
     script: Option<PathBuf>,
     size: Option<u32>,
+    report: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     let script = match script {
         Some(path) => Some(springcut::app::script::Script::parse(
@@ -396,7 +403,7 @@ fn app(
         )?),
         None => None,
     };
-    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script, size };
+    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script, size, report };
     match springcut::app::run(options) {
         Ok(()) => Ok(ExitCode::SUCCESS),
         Err(Error::NoDisplay(why)) => {
@@ -414,6 +421,7 @@ fn app(
     _: Option<PathBuf>,
     _: Option<PathBuf>,
     _: Option<u32>,
+    _: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     println!("built without the `app` feature: running the demo headless");
     headless_demo(&scene)
