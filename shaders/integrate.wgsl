@@ -1,5 +1,6 @@
 // Advances every particle by one step from the accelerations of the spring pass. The
-// integrator is a uniform switch, so all threads take the same branch.
+// integrator is a uniform switch, so all threads take the same branch. Codes: INTEGRATOR_* in
+// `common/params.wgsl`, the same as `Integrator::code`.
 //
 // Index safety: `i` is checked against the particle count, the length of every buffer here.
 
@@ -31,6 +32,15 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
         }
         case INTEGRATOR_SYMPLECTIC_EULER: {
             v = v + a * dt;
+            x = x + v * dt;
+        }
+        case INTEGRATOR_EXPLICIT_EULER: {
+            x = x + v * dt;
+            v = v + a * dt;
+        }
+        case INTEGRATOR_VELOCITY_VERLET: {
+            // Kick and drift; `kick.wgsl` adds the other half-kick with the new acceleration.
+            v = v + 0.5 * a * dt;
             x = x + v * dt;
         }
         default: {}

@@ -19,18 +19,43 @@ pub enum Integrator {
     /// First order, bounded energy error, stable for dt < 2/ω_max when undamped. One force
     /// evaluation per step.
     SymplecticEuler,
+    /// Forward (explicit) Euler: x ← x + v·dt with the old v, v ← v + a·dt. First order; for a
+    /// reference only: undamped it gains energy at every dt (|amplification| = √(1 + ω²dt²)),
+    /// and damping c stabilises it only below dt ≈ c/k. One force evaluation per step.
+    ExplicitEuler,
+    /// Velocity Verlet (kick-drift-kick): v ← v + ½a·dt, x ← x + v·dt, new a, v ← v + ½a′·dt.
+    /// Second order, symplectic and time-reversible when undamped (bounded energy error),
+    /// stable for dt < 2/ω_max. One force evaluation per step plus a second velocity pass;
+    /// velocity-dependent forces (damping, drag) use the half-step velocity.
+    VelocityVerlet,
 }
 
 impl Integrator {
     /// Every integrator, in a stable order (CLI listings, studies).
-    pub const ALL: [Integrator; 2] = [Integrator::SeedVerlet, Integrator::SymplecticEuler];
+    pub const ALL: [Integrator; 4] =
+        [Integrator::SeedVerlet, Integrator::SymplecticEuler, Integrator::ExplicitEuler, Integrator::VelocityVerlet];
 
     /// The kebab-case name used in scene files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Integrator::SeedVerlet => "seed-verlet",
             Integrator::SymplecticEuler => "symplectic-euler",
+            Integrator::ExplicitEuler => "explicit-euler",
+            Integrator::VelocityVerlet => "velocity-verlet",
         }
+    }
+
+    /// Order of accuracy of the trajectory (global error ∝ dt^order).
+    pub fn order(self) -> u32 {
+        match self {
+            Integrator::SeedVerlet | Integrator::SymplecticEuler | Integrator::ExplicitEuler => 1,
+            Integrator::VelocityVerlet => 2,
+        }
+    }
+
+    /// Whether a step ends with the second half-kick (`shaders/kick.wgsl`).
+    pub(crate) fn kicks_after_forces(self) -> bool {
+        self == Integrator::VelocityVerlet
     }
 
     /// Parses a kebab-case name.
@@ -43,6 +68,8 @@ impl Integrator {
         match self {
             Integrator::SeedVerlet => 0,
             Integrator::SymplecticEuler => 1,
+            Integrator::ExplicitEuler => 2,
+            Integrator::VelocityVerlet => 3,
         }
     }
 }

@@ -36,6 +36,8 @@ pub const SPRING_FORCES: KernelSource = kernel!("spring_forces");
 pub const EXTERNAL_FORCES: KernelSource = kernel!("external_forces");
 /// `shaders/integrate.wgsl`.
 pub const INTEGRATE: KernelSource = kernel!("integrate");
+/// `shaders/kick.wgsl`.
+pub const KICK: KernelSource = kernel!("kick");
 /// `shaders/collide_walls.wgsl`.
 pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls");
 
@@ -50,11 +52,12 @@ pub const LABEL_PIECES: KernelSource = kernel!("label_pieces");
 pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
 
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 9] = [
+pub const ALL: [KernelSource; 10] = [
     ADVANCE_CLOCK,
     SPRING_FORCES,
     EXTERNAL_FORCES,
     INTEGRATE,
+    KICK,
     COLLIDE_WALLS,
     CUT_LINKS,
     INIT_LABELS,

@@ -787,7 +787,10 @@ impl Simulation {
             })
             .collect();
         match &mut self.runner {
-            Runner::Cpu(e) => e.external = list,
+            Runner::Cpu(e) => {
+                e.external = list;
+                e.stale = true; // the next step's accelerations include the user forces
+            }
             #[cfg(feature = "gpu")]
             Runner::Gpu(e) => e.set_external_forces(&list),
         }

@@ -155,12 +155,18 @@ fn damped_spring_loses_amplitude_at_the_analytic_rate() {
 fn cube_drop(integrator: Integrator) -> Scene {
     let mut scene = common::scene("cube-drop.toml");
     scene.sim.integrator = integrator;
+    // The scene's dt is exactly explicit Euler's limit c/k on this material: halve it.
+    if integrator == Integrator::ExplicitEuler {
+        scene.sim.dt *= 0.5;
+    }
     scene
 }
 
 #[test]
 fn dropped_cube_stays_in_the_room_and_never_gains_energy() {
-    for integrator in Integrator::ALL {
+    // Not explicit Euler: its position lags the velocity it has already gained, so even free
+    // fall gains energy (½·m·g²·dt per second); that is the method, documented on it.
+    for integrator in Integrator::ALL.into_iter().filter(|&i| i != Integrator::ExplicitEuler) {
         let scene = cube_drop(integrator);
         let (lo, hi) = (scene.room.min, scene.room.max);
         for mut sim in engines(&scene) {

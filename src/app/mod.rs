@@ -39,7 +39,7 @@ pub struct AppOptions {
     pub script: Option<Script>,
     /// Replaces the body by an N×N×N cube (as `springcut run --size`).
     pub size: Option<u32>,
-    /// Write what the run ended with here (JSON; see [`App::report`]), for window tests.
+    /// Write what the run ended with here (JSON: frames, time, selection, centroid at start and end, blade, every error shown, camera), for window tests.
     pub report: Option<PathBuf>,
 }
 

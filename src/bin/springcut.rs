@@ -201,6 +201,8 @@ enum ModeArg {
 enum IntegratorArg {
     SeedVerlet,
     SymplecticEuler,
+    ExplicitEuler,
+    VelocityVerlet,
 }
 
 impl From<IntegratorArg> for Integrator {
@@ -208,6 +210,8 @@ impl From<IntegratorArg> for Integrator {
         match i {
             IntegratorArg::SeedVerlet => Integrator::SeedVerlet,
             IntegratorArg::SymplecticEuler => Integrator::SymplecticEuler,
+            IntegratorArg::ExplicitEuler => Integrator::ExplicitEuler,
+            IntegratorArg::VelocityVerlet => Integrator::VelocityVerlet,
         }
     }
 }

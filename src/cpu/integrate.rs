@@ -37,5 +37,13 @@ fn step_axis(integrator: Integrator, dt: f32, x: &mut f32, v: &mut f32, a: f32) 
             *v += a * dt;
             *x += *v * dt;
         }
+        Integrator::ExplicitEuler => {
+            *x += *v * dt;
+            *v += a * dt;
+        }
+        Integrator::VelocityVerlet => {
+            *v += 0.5 * a * dt;
+            *x += *v * dt;
+        }
     }
 }

@@ -5,6 +5,7 @@ mod collide_walls;
 mod cut_links;
 mod external_forces;
 mod integrate;
+mod kick;
 mod label_pieces;
 mod pick_nearest;
 mod spring_forces;
@@ -81,9 +82,11 @@ impl CpuEngine {
         }
     }
 
-    /// Accelerations and reach of the current state (the end-of-step pass).
+    /// Accelerations (springs, body forces, then user forces) and reach of the current state:
+    /// the end-of-step passes.
     fn refresh(&mut self) {
         spring_forces::spring_forces(&self.params, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
+        external_forces::external_forces(&self.external, &self.state, &mut self.acc);
         self.stale = false;
         self.reach_valid = true;
     }
@@ -99,10 +102,12 @@ impl CpuEngine {
             self.refresh();
         }
         for s in 0..n {
-            external_forces::external_forces(&self.external, &self.state, &mut self.acc);
             integrate::integrate(&self.params, self.integrator, &mut self.state, &self.acc);
             let verdict = collide_walls::collide_walls(&self.params, &mut self.state);
             self.refresh();
+            if self.integrator.kicks_after_forces() {
+                kick::kick(&self.params, &mut self.state, &self.acc);
+            }
             if verdict != 0 {
                 return Some((s, verdict));
             }

@@ -59,6 +59,11 @@ impl GpuEngine {
         Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false })
     }
 
+    /// Whether steps end with velocity Verlet's second half-kick.
+    fn kicks(&self) -> bool {
+        self.params.mode[0] == crate::params::Integrator::VelocityVerlet.code()
+    }
+
     /// Runs `n` steps, then reads the 16-byte watchdog status (the only readback).
     pub(crate) fn step(&mut self, n: u64) -> Result<GpuStatus, Error> {
         let mut left = n;
@@ -74,6 +79,7 @@ impl GpuEngine {
                 self.external_count,
                 steps as u32,
                 self.stale,
+                self.kicks(),
             );
             self.ctx.queue.submit([encoder.finish()]);
             self.stale = false;
@@ -97,7 +103,8 @@ impl GpuEngine {
     fn refresh(&mut self) {
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("refresh") });
-        step::record_steps(&mut encoder, &self.kernels, &self.groups, self.buffers.particles, 0, 0, true);
+        let (particles, external) = (self.buffers.particles, self.external_count);
+        step::record_steps(&mut encoder, &self.kernels, &self.groups, particles, external, 0, true, false);
         self.ctx.queue.submit([encoder.finish()]);
         self.stale = false;
         self.reach_valid = true;
@@ -209,6 +216,8 @@ impl GpuEngine {
             self.groups = bind_groups(&self.ctx.device, &self.kernels, &self.buffers);
         }
         self.external_count = forces.len() as u32;
+        // The accelerations the next step integrates with include the user forces.
+        self.stale = true;
         let mut params = self.params;
         params.mode[1] = self.external_count;
         self.set_params(params);
@@ -230,6 +239,7 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
             .external_forces
             .bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
         integrate: k.integrate.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
+        kick: k.kick.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
         collide_walls: k.collide_walls.bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status]),
         cut_links: k
             .cut_links

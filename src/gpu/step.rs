@@ -9,6 +9,7 @@ pub(crate) struct BindGroups {
     pub(crate) spring_forces: wgpu::BindGroup,
     pub(crate) external_forces: wgpu::BindGroup,
     pub(crate) integrate: wgpu::BindGroup,
+    pub(crate) kick: wgpu::BindGroup,
     pub(crate) collide_walls: wgpu::BindGroup,
     pub(crate) cut_links: wgpu::BindGroup,
     pub(crate) init_labels: wgpu::BindGroup,
@@ -16,11 +17,12 @@ pub(crate) struct BindGroups {
     pub(crate) pick_nearest: wgpu::BindGroup,
 }
 
-/// Records `steps` steps: count the step, user forces (only when there are any), integrate,
-/// walls and watchdog, then the accelerations and reach of the new state, which the next step
-/// integrates with and a cut culls with. With `refresh_first`, the accelerations are first
-/// brought up to date with a state the host changed. wgpu orders the dispatches of a pass and
-/// makes each one's writes visible to the next.
+/// Records `steps` steps: count the step, integrate, walls and watchdog, then the accelerations
+/// (springs and body forces, then user forces when there are any) and reach of the new state,
+/// which the next step integrates with and a cut culls with, and for velocity Verlet
+/// (`kick`) the second half-kick. With `refresh_first`, the accelerations are first brought up
+/// to date with a state the host changed. wgpu orders the dispatches of a pass and makes each
+/// one's writes visible to the next.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn record_steps(
     encoder: &mut wgpu::CommandEncoder,
@@ -30,20 +32,27 @@ pub(crate) fn record_steps(
     external_forces: u32,
     steps: u32,
     refresh_first: bool,
+    kick: bool,
 ) {
     let mut pass =
         encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
+    let forces = |pass: &mut wgpu::ComputePass<'_>| {
+        kernels.spring_forces.record(pass, &groups.spring_forces, particles);
+        if external_forces > 0 {
+            kernels.external_forces.record(pass, &groups.external_forces, external_forces);
+        }
+    };
     if refresh_first {
-        kernels.spring_forces.record(&mut pass, &groups.spring_forces, particles);
+        forces(&mut pass);
     }
     for _ in 0..steps {
         kernels.advance_clock.record(&mut pass, &groups.advance_clock, 1);
-        if external_forces > 0 {
-            kernels.external_forces.record(&mut pass, &groups.external_forces, external_forces);
-        }
         kernels.integrate.record(&mut pass, &groups.integrate, particles);
         kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
-        kernels.spring_forces.record(&mut pass, &groups.spring_forces, particles);
+        forces(&mut pass);
+        if kick {
+            kernels.kick.record(&mut pass, &groups.kick, particles);
+        }
     }
 }
 

@@ -115,6 +115,7 @@ pub(crate) struct Kernels {
     pub(crate) spring_forces: ComputeKernel,
     pub(crate) external_forces: ComputeKernel,
     pub(crate) integrate: ComputeKernel,
+    pub(crate) kick: ComputeKernel,
     pub(crate) collide_walls: ComputeKernel,
     pub(crate) cut_links: ComputeKernel,
     pub(crate) init_labels: ComputeKernel,
@@ -148,6 +149,8 @@ impl Kernels {
                 &[Uniform, ReadWrite, ReadWrite, Read, Read],
                 checked,
             ),
+            // params, positions, velocities, accelerations, flags
+            kick: ComputeKernel::new(device, shaders::KICK, &[Uniform, Read, ReadWrite, Read, Read], checked),
             // params, positions, velocities, flags, status
             collide_walls: ComputeKernel::new(
                 device,

@@ -1,0 +1,21 @@
+//! CPU twin of `shaders/kick.wgsl`: velocity Verlet's second half-kick with the new
+//! accelerations.
+
+use rayon::prelude::*;
+
+use crate::params::GpuParams;
+use crate::state::{State, flags};
+
+use super::spring_forces::Accelerations;
+
+pub(crate) fn kick(p: &GpuParams, s: &mut State, acc: &Accelerations) {
+    let dt = p.gravity_dt[3];
+    let State { vel, inv_mass, flags: f, .. } = s;
+    for (axis, v) in vel.iter_mut().enumerate() {
+        v.par_iter_mut().enumerate().for_each(|(i, v)| {
+            if inv_mass[i] != 0.0 && f[i] & flags::ACTIVE != 0 {
+                *v += 0.5 * acc[axis][i] * dt;
+            }
+        });
+    }
+}

@@ -1,0 +1,168 @@
+//! The four explicit integrators: GPU = CPU for each, convergence orders measured on the
+//! analytic two-particle oscillator, velocity Verlet's energy drift, and the stability limits
+//! each method's docs state.
+
+mod common;
+
+use glam::Vec3;
+use springcut::{
+    Backend, BodyDesc, Forces, Integrator, Material, Room, Scene, SimParams, Simulation, Stability, Stiffness,
+};
+
+fn max_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
+    a.iter().zip(b).map(|(p, q)| p.distance(*q)).fold(0.0, f32::max)
+}
+
+#[test]
+fn gpu_and_cpu_agree_for_every_integrator_through_the_bounce() {
+    let Some(ctx) = common::gpu() else { return };
+    for integrator in Integrator::ALL {
+        let mut scene = common::scene("cube-drop.toml");
+        scene.sim.integrator = integrator;
+        // Explicit Euler's limit on this material is c/k = 5e-4 s, the scene's dt: halve it.
+        if integrator == Integrator::ExplicitEuler {
+            scene.sim.dt = 2.5e-4;
+        }
+        let steps = (1.0 / scene.sim.dt) as u64; // 1 s: the fall, the bounce and the settling
+        let mut gpu = Simulation::builder().context(ctx.clone()).build(&scene).unwrap();
+        let mut cpu = Simulation::new(&scene, Backend::Cpu).unwrap();
+        gpu.step(steps).unwrap();
+        cpu.step(steps).unwrap();
+        let d = max_distance(&gpu.positions(), &cpu.positions());
+        assert!(d < 1e-4, "{integrator}: max distance {d} m after {steps} steps");
+        let dv = max_distance(&gpu.velocities(), &cpu.velocities());
+        assert!(dv < 1e-3, "{integrator}: max velocity difference {dv} m/s");
+        assert!(cpu.centroid().y < 0.6, "{integrator}: the cube did not fall ({})", cpu.centroid());
+    }
+}
+
+/// Two 1 kg particles, one 100 N/m spring, no damping or gravity, stretched by `amplitude`
+/// metres, near the origin (small f32 rounding). The separation is then
+/// L₀ + amplitude·cos(ωt) with ω = √(2k/m).
+fn oscillator(integrator: Integrator, dt: f32, damping: f32) -> Simulation {
+    let stiffness = Stiffness { structural: 100.0, shear: 0.0, bend: 0.0 };
+    let body = BodyDesc::cuboid([0.1, 0.0, 0.0], 0.1)
+        .unwrap()
+        .with_origin(Vec3::new(-0.05, 0.0, 0.0))
+        .with_material(Material::custom(stiffness, damping));
+    let scene = Scene {
+        room: Room { min: Vec3::splat(-10.0), max: Vec3::splat(10.0), ..Room::default() },
+        forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
+        sim: SimParams { dt, substeps: 1, integrator },
+        ..Scene::new(body)
+    };
+    let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+    let mut p = sim.positions();
+    p[0].x -= 0.01;
+    p[1].x += 0.01;
+    sim.set_positions(&p).unwrap();
+    sim
+}
+
+const OMEGA: f64 = 14.142135623730951; // √(2·100/1)
+
+/// RMS error of the separation at t = 0.05, 0.10, …, 1.0 s against the analytic solution.
+fn oscillator_error(integrator: Integrator, dt: f64) -> f64 {
+    let mut sim = oscillator(integrator, dt as f32, 0.0);
+    let per_sample = (0.05 / dt).round() as u64;
+    let mut sum = 0.0;
+    for n in 1..=20 {
+        sim.step(per_sample).unwrap();
+        let p = sim.positions();
+        let s = (p[1] - p[0]).length() as f64 - 0.1;
+        let exact = 0.02 * (OMEGA * 0.05 * n as f64).cos();
+        sum += (s - exact).powi(2);
+    }
+    (sum / 20.0).sqrt()
+}
+
+/// The log–log slope of the error over dt = 1/200 … 1/1600 s must match each method's order.
+#[test]
+fn convergence_orders_match_the_documented_ones() {
+    let dts = [1.0 / 200.0, 1.0 / 400.0, 1.0 / 800.0, 1.0 / 1600.0];
+    for integrator in Integrator::ALL {
+        let errors: Vec<f64> = dts.iter().map(|&dt| oscillator_error(integrator, dt)).collect();
+        // Least-squares slope of ln(error) on ln(dt).
+        let (xs, ys): (Vec<f64>, Vec<f64>) = dts.iter().zip(&errors).map(|(d, e)| (d.ln(), e.ln())).unzip();
+        let (mx, my) = (xs.iter().sum::<f64>() / 4.0, ys.iter().sum::<f64>() / 4.0);
+        let slope = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
+            / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+        let expected = integrator.order() as f64;
+        assert!(
+            (slope - expected).abs() < 0.25,
+            "{integrator}: slope {slope:.2}, expected {expected}; errors {errors:?}"
+        );
+    }
+}
+
+/// A 5³ rigid cube, undamped, in free space, squeezed by 5 % and let go.
+/// `dt_fraction` is of velocity Verlet's critical dt (explicit Euler has none undamped).
+fn squeezed_cube(integrator: Integrator, dt_fraction: f32) -> (Simulation, f32) {
+    let mut material = Material::rigid();
+    material.damping = 0.0;
+    let body = BodyDesc::cuboid([0.4; 3], 0.1).unwrap().with_origin(Vec3::splat(-0.2)).with_material(material);
+    let critical = Stability::of(&body, Integrator::VelocityVerlet).critical_dt;
+    let dt = dt_fraction * critical;
+    let scene = Scene {
+        room: Room { min: Vec3::splat(-10.0), max: Vec3::splat(10.0), ..Room::default() },
+        forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
+        sim: SimParams { dt, substeps: 1, integrator },
+        ..Scene::new(body)
+    };
+    let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+    let p: Vec<Vec3> = sim.positions().iter().map(|p| *p * Vec3::new(0.95, 1.0, 1.0)).collect();
+    sim.set_positions(&p).unwrap();
+    (sim, dt)
+}
+
+#[test]
+fn velocity_verlet_keeps_undamped_energy_within_one_percent_over_ten_thousand_steps() {
+    let (mut sim, dt) = squeezed_cube(Integrator::VelocityVerlet, 0.1);
+    let e0 = sim.energy().total();
+    assert!(e0 > 0.0);
+    let mut worst: f64 = 0.0;
+    for _ in 0..100 {
+        sim.step(100).unwrap();
+        worst = worst.max((sim.energy().total() - e0).abs() / e0);
+    }
+    assert!(worst < 0.01, "energy drift {:.3}% at dt = {dt} s", worst * 100.0);
+    // Against the same test for explicit Euler, which gains energy at any dt.
+    let (mut euler, _) = squeezed_cube(Integrator::ExplicitEuler, 0.1);
+    let blew_up = euler.step(10_000).is_err();
+    assert!(blew_up || euler.energy().total() > 1.01 * e0, "explicit Euler did not gain energy");
+}
+
+/// Undamped, the two-particle spring's exact limit is 2/ω for symplectic Euler and velocity
+/// Verlet: just below it the energy stays bounded (near the limit it swings far above its
+/// start, as the leapfrog's invariant ellipse flattens, but it does not grow), just above it
+/// blows up and the watchdog reports a suggested dt under the limit.
+#[test]
+fn the_stability_limit_is_two_over_omega_for_the_leapfrog_schemes() {
+    let limit = 2.0 / OMEGA;
+    for integrator in [Integrator::SymplecticEuler, Integrator::VelocityVerlet] {
+        let mut below = oscillator(integrator, (0.97 * limit) as f32, 0.0);
+        let peak = |sim: &mut Simulation| {
+            (0..1000)
+                .map(|_| {
+                    sim.step(1).unwrap();
+                    sim.energy().total()
+                })
+                .fold(0.0, f64::max)
+        };
+        let (first, second) = (peak(&mut below), peak(&mut below));
+        assert!(
+            second.is_finite() && second < 1.05 * first,
+            "{integrator} at 0.97·2/ω: peak energy {first} then {second}"
+        );
+        let mut above = oscillator(integrator, (1.03 * limit) as f32, 0.0);
+        let err = above.step(2000).unwrap_err();
+        match err {
+            springcut::Error::Diverged { suggested_dt, .. } => {
+                assert!((suggested_dt as f64) < limit, "{integrator}: suggested {suggested_dt} s");
+            }
+            other => panic!("{integrator}: {other}"),
+        }
+        let predicted = Stability::of(above.scene().body(), integrator).critical_dt as f64;
+        assert!((predicted - limit).abs() < 1e-3 * limit, "{integrator}: predicted {predicted} vs {limit}");
+    }
+}
