@@ -38,6 +38,7 @@ pub mod gpu;
 pub mod interaction;
 pub mod lattice;
 pub mod params;
+pub mod reference;
 #[cfg(feature = "gpu")]
 pub mod render;
 pub mod scene;
@@ -46,6 +47,10 @@ pub mod shape;
 mod simulation;
 pub mod stability;
 mod state;
+#[cfg(feature = "study")]
+pub mod study;
+#[cfg(any(feature = "app", feature = "study"))]
+mod system_font;
 
 pub use blade::{Blade, CutMode, Region};
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};

@@ -98,6 +98,47 @@ impl Default for SimParams {
     }
 }
 
+impl SimParams {
+    /// Simulated seconds per displayed frame that [`SimParams::auto`] fits whole steps into.
+    pub const FRAME: f32 = 1.0 / 60.0;
+
+    /// A time step from the physics instead of a guess: the largest dt that is both under half
+    /// of the integrator's critical dt ([`crate::Stability`], for the scene's body) and keeps
+    /// the phase error per step of the body's fastest mode under `accuracy` radians (≈ θ²/2
+    /// for the first-order schemes, θ³/24 for velocity Verlet, θ = ω_max·dt); then rounded
+    /// down so that a whole number of steps makes one 1/60 s frame, which is `substeps`.
+    /// Fails when the integrator has no stable step for this body (seed Verlet or explicit
+    /// Euler without damping) or `accuracy` is not a positive number.
+    pub fn auto(scene: &crate::scene::Scene, integrator: Integrator, accuracy: f32) -> Result<Self, crate::Error> {
+        if !(accuracy.is_finite() && accuracy > 0.0) {
+            return Err(crate::Error::field(
+                "accuracy",
+                format!("must be a positive phase error in radians, got {accuracy}"),
+            ));
+        }
+        let stability = crate::Stability::of(scene.body(), integrator);
+        if stability.critical_dt <= 0.0 {
+            return Err(crate::Error::field(
+                "sim.integrator",
+                format!(
+                    "{integrator} has no stable time step for this body (it gains energy at any dt without damping); \
+                     give the material damping or use symplectic-euler or velocity-verlet"
+                ),
+            ));
+        }
+        let order = integrator.order() as f32;
+        let constant = if integrator.order() >= 2 { 24.0 } else { 2.0 };
+        let by_accuracy = if stability.omega_estimate > 0.0 {
+            (accuracy * constant).powf(1.0 / (order + 1.0)) / stability.omega_estimate
+        } else {
+            f32::INFINITY
+        };
+        let dt = (0.5 * stability.critical_dt).min(by_accuracy).min(Self::FRAME);
+        let substeps = (Self::FRAME / dt).ceil().max(1.0) as u32;
+        Ok(Self { dt: Self::FRAME / substeps as f32, substeps, integrator })
+    }
+}
+
 /// Mirrors `struct Params` in `shaders/common/params.wgsl`: one uniform for every kernel.
 /// Vectors are `vec4` so the std140-like uniform layout needs no hidden padding.
 #[repr(C)]

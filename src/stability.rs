@@ -29,9 +29,21 @@ pub struct Stability {
     pub omega_max: f32,
     /// Upper bound on the fastest damping rate, 1/s.
     pub gamma_max: f32,
-    /// Largest stable time step by the bounds above; 0 when no step is stable.
+    /// The highest angular frequency refined by power iteration on the body's linearised
+    /// stiffness at rest (a Rayleigh quotient: at most the true value, within about a percent
+    /// after the iterations run); the bound itself for bodies over [`POWER_LIMIT`] particles.
+    pub omega_estimate: f32,
+    /// The fastest damping rate, refined the same way.
+    pub gamma_estimate: f32,
+    /// Largest stable time step by the estimates; 0 when no step is stable.
     pub critical_dt: f32,
 }
+
+/// Largest body (particles) whose frequencies are refined by power iteration; each of its
+/// [`POWER_ITERATIONS`] costs one pass over the links, like a force evaluation.
+pub const POWER_LIMIT: usize = 200_000;
+/// Power iterations per estimate.
+pub const POWER_ITERATIONS: u32 = 60;
 
 impl Stability {
     /// Bounds for `body` stepped with `integrator`.
@@ -48,6 +60,14 @@ impl Stability {
         };
         let omega_max = (2.0 * k_sum / m).sqrt();
         let gamma_max = 2.0 * links as f32 * c / m;
+        let refined = body.lattice().ok().filter(|l| l.len() <= POWER_LIMIT).map(|l| {
+            let k = power_max(body, &l, [s.structural, s.shear, s.bend]);
+            let g = power_max(body, &l, [c; 3]);
+            ((k / m).sqrt().min(omega_max), (g / m).min(gamma_max))
+        });
+        let (omega_estimate, gamma_estimate) = refined.unwrap_or((omega_max, gamma_max));
+        let bound = (omega_max, gamma_max);
+        let (omega_max, gamma_max) = (omega_estimate, gamma_estimate);
         let critical_dt = match integrator {
             Integrator::SymplecticEuler | Integrator::VelocityVerlet => {
                 4.0 / (gamma_max + (gamma_max * gamma_max + 4.0 * omega_max * omega_max).sqrt())
@@ -62,8 +82,64 @@ impl Stability {
                 if dt.is_finite() { dt } else { 0.0 }
             }
         };
-        Self { omega_max, gamma_max, critical_dt }
+        Self { omega_max: bound.0, gamma_max: bound.1, omega_estimate, gamma_estimate, critical_dt }
     }
+}
+
+/// The largest eigenvalue of the linearised link matrix Σ w·uuᵀ (weights per family) at rest,
+/// over the free particles (pins hold their neighbours' ends), by power iteration from the
+/// checkerboard pattern that the highest lattice modes resemble.
+fn power_max(body: &BodyDesc, l: &lattice::Lattice, weights: [f32; 3]) -> f32 {
+    use glam::{IVec3, Vec3};
+    let n = l.len();
+    let free: Vec<bool> = (0..n).map(|i| !body.is_pinned(l, i)).collect();
+    let links: Vec<(usize, usize, f32, Vec3)> = (0..n)
+        .flat_map(|i| {
+            let c = l.coord(i);
+            lattice::OFFSETS.iter().enumerate().step_by(2).filter_map(move |(k, o)| {
+                let o = IVec3::from_array(*o);
+                l.contains(c + o).then(|| {
+                    let w = weights[match lattice::family(k) {
+                        lattice::Family::Structural => 0,
+                        lattice::Family::Shear => 1,
+                        lattice::Family::Bend => 2,
+                    }];
+                    (i, l.index(c + o), w, o.as_vec3().normalize())
+                })
+            })
+        })
+        .filter(|&(_, _, w, _)| w > 0.0)
+        .collect();
+    let mut x: Vec<Vec3> = (0..n)
+        .map(|i| {
+            let c = l.coord(i);
+            let sign = if (c.x + c.y + c.z) % 2 == 0 { 1.0 } else { -1.0 };
+            let wobble = 1.0 + 0.1 * ((i * 7919) % 13) as f32 / 13.0;
+            if free[i] { Vec3::new(sign, -sign, sign) * wobble } else { Vec3::ZERO }
+        })
+        .collect();
+    let mut lambda = 0.0;
+    for _ in 0..POWER_ITERATIONS {
+        let norm = x.iter().map(|v| v.length_squared()).sum::<f32>().sqrt();
+        if norm == 0.0 {
+            return 0.0;
+        }
+        x.iter_mut().for_each(|v| *v /= norm);
+        let mut y = vec![Vec3::ZERO; n];
+        for &(i, j, w, u) in &links {
+            let f = w * u.dot(x[i] - x[j]) * u;
+            y[i] += f;
+            y[j] -= f;
+        }
+        for (yi, &f) in y.iter_mut().zip(&free) {
+            if !f {
+                *yi = Vec3::ZERO;
+            }
+        }
+        lambda = x.iter().zip(&y).map(|(a, b)| a.dot(*b)).sum::<f32>();
+        x = y;
+    }
+    lambda.max(0.0)
 }
 
 /// Over the free particles: the largest Σ k of a particle's links, and the most links.
@@ -128,5 +204,41 @@ mod tests {
         // The interior of a larger body has all 24 links: 6 structural of 100 N/m.
         let big = BodyDesc { size: glam::Vec3::splat(0.4), ..body };
         assert!((Stability::of(&big, Integrator::SymplecticEuler).omega_max - 1200f32.sqrt()).abs() < 1e-3);
+    }
+
+    #[test]
+    fn power_iteration_finds_the_free_chains_highest_mode() {
+        // N = 10 particles in a free-free chain: ω_j² = 4(k/m)·sin²(jπ/2N), j < N.
+        let mut body = BodyDesc::cuboid([0.9, 0.0, 0.0], 0.1).unwrap();
+        body.material = Material::custom(crate::body::Stiffness { structural: 100.0, shear: 0.0, bend: 0.0 }, 2.0);
+        let exact = (4.0f32 * 100.0).sqrt() * (9.0 * std::f32::consts::PI / 20.0).sin();
+        let s = Stability::of(&body, Integrator::SymplecticEuler);
+        assert!((s.omega_estimate - exact).abs() < 0.01 * exact, "{} vs {exact}", s.omega_estimate);
+        assert!(s.omega_estimate <= s.omega_max + 1e-4, "the bound holds");
+        // Every link damps, the zero-stiffness bend links (second neighbours) too: the damping
+        // matrix is c·(L₁ + L₂). Its top eigenvalue from the dense 10×10 matrix, by a long f64
+        // power iteration on the shifted matrix (all eigenvalues ≥ 0, so no sign trouble).
+        let n = 10;
+        let mut dense = vec![vec![0.0f64; n]; n];
+        for i in 0..n {
+            for j in [i + 1, i + 2] {
+                if j < n {
+                    dense[i][i] += 2.0;
+                    dense[j][j] += 2.0;
+                    dense[i][j] -= 2.0;
+                    dense[j][i] -= 2.0;
+                }
+            }
+        }
+        let mut v: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 1.0 } else { -0.7 }).collect();
+        let mut gamma = 0.0;
+        for _ in 0..5000 {
+            let w: Vec<f64> = (0..n).map(|i| (0..n).map(|j| dense[i][j] * v[j]).sum()).collect();
+            let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+            gamma = (0..n).map(|i| w[i] * v[i]).sum::<f64>() / v.iter().map(|x| x * x).sum::<f64>();
+            v = w.iter().map(|x| x / norm).collect();
+        }
+        let gamma = gamma as f32;
+        assert!((s.gamma_estimate - gamma).abs() < 0.01 * gamma, "{} vs {gamma}", s.gamma_estimate);
     }
 }

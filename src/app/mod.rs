@@ -613,14 +613,7 @@ impl App {
 /// egui 0.38's bundled fonts are not published for this version, so the UI uses a system font;
 /// without one its text shows as boxes (say so once).
 fn install_system_font(ctx: &egui::Context) {
-    const CANDIDATES: &[&str] = &[
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-        "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-        "/usr/share/fonts/truetype/noto/NotoSans-Regular.ttf",
-        "/System/Library/Fonts/Supplemental/Arial.ttf",
-        "C:\\Windows\\Fonts\\segoeui.ttf",
-    ];
-    let Some(bytes) = CANDIDATES.iter().find_map(|p| std::fs::read(p).ok()) else {
+    let Some(bytes) = crate::system_font::system_font() else {
         eprintln!("springcut: no system font found for the UI (install fonts-dejavu-core); text will show as boxes");
         return;
     };
@@ -631,7 +624,7 @@ fn install_system_font(ctx: &egui::Context) {
             priority: egui::epaint::text::FontPriority::Highest,
         })
         .collect();
-    ctx.add_font(egui::epaint::text::FontInsert::new("system", egui::FontData::from_owned(bytes), families));
+    ctx.add_font(egui::epaint::text::FontInsert::new("system", egui::FontData::from_static(bytes), families));
 }
 
 /// Draws egui's paint jobs over whatever `target` holds.

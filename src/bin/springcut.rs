@@ -112,6 +112,22 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The integrator study: error against cost for every integrator, and the largest stable
+    /// dt against stiffness; writes pareto.svg/.png, stability.svg/.png, study.json, study.csv.
+    Study {
+        /// Scene to study (its bodies must stay clear of the walls: the f64 reference has none).
+        #[arg(long, default_value = "scenes/study-cube.toml")]
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// A small sweep (seconds, not minutes): what CI runs.
+        #[arg(long)]
+        quick: bool,
+        /// Engines to time.
+        #[arg(long, value_delimiter = ',', default_value = "cpu")]
+        backends: Vec<BackendArg>,
+    },
     /// Measures particle-steps per second on cube-drop for several sizes and both engines;
     /// prints one JSON line per case.
     Bench {
@@ -239,6 +255,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         Command::App { scene, frames, screenshot, script, size, report } => {
             app(scene, frames, screenshot, script, size, report)
         }
+        Command::Study { scene, out, quick, backends } => study(&scene, &out, quick, &backends),
         Command::Run { scene, steps, json } => {
             let (scene, backend) = load(&scene)?;
             run_scene(&scene, backend, steps, json)
@@ -634,4 +651,44 @@ fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
     line["bytes_per_particle"] = sim.bytes_per_particle().into();
     println!("{line}");
     Ok(())
+}
+
+#[cfg(feature = "study")]
+fn study(
+    scene_path: &std::path::Path,
+    out: &std::path::Path,
+    quick: bool,
+    backends: &[BackendArg],
+) -> Result<ExitCode, Error> {
+    let scene = Scene::from_file(scene_path)?;
+    let options = springcut::study::StudyOptions {
+        backends: backends.iter().map(|&b| b.into()).collect(),
+        quick,
+        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    };
+    let study = springcut::study::run_study(&scene, &scene_path.display().to_string(), &options, out)?;
+    for p in springcut::study::charts::pareto_front(&study.points) {
+        println!(
+            "pareto: {} dt = {:.3e} s ({} steps per 1/60 s): error {:.2e}, {:.3} s per simulated s ({})",
+            p.integrator,
+            p.dt,
+            p.substeps,
+            p.error.unwrap_or_default(),
+            p.seconds,
+            p.backend
+        );
+    }
+    for s in &study.stability {
+        println!(
+            "stability: {} k = {:.0} N/m, c = {}: measured {:.3e} s, predicted {:.3e} s",
+            s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
+        );
+    }
+    println!("wrote {}/{{pareto,stability}}.{{svg,png}}, study.json, study.csv", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(not(feature = "study"))]
+fn study(_: &std::path::Path, _: &std::path::Path, _: bool, _: &[BackendArg]) -> Result<ExitCode, Error> {
+    Err(Error::field("study", "this springcut was built without the `study` feature"))
 }

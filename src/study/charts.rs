@@ -1,0 +1,222 @@
+//! The study's two charts, as SVG and PNG (plotters): error against cost with the Pareto front,
+//! and the largest stable dt against stiffness with the predicted limits.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::{Point, Study};
+use crate::error::Error;
+use crate::params::Integrator;
+
+const SIZE: (u32, u32) = (960, 640);
+const FONT: &str = "sans-serif";
+
+fn colour(integrator: &str) -> RGBColor {
+    match Integrator::from_name(integrator) {
+        Some(Integrator::SeedVerlet) => RGBColor(214, 96, 40),
+        Some(Integrator::SymplecticEuler) => RGBColor(40, 110, 200),
+        Some(Integrator::ExplicitEuler) => RGBColor(150, 150, 150),
+        Some(Integrator::VelocityVerlet) => RGBColor(40, 160, 80),
+        _ => RGBColor(120, 60, 160),
+    }
+}
+
+fn chart_error(what: &str, e: impl std::fmt::Display) -> Error {
+    Error::field("study charts", format!("drawing the {what}: {e}"))
+}
+
+/// Registers the system font with plotters (it needs one to measure and draw text).
+fn register_font() -> Result<(), Error> {
+    static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        crate::system_font::system_font()
+            .is_some_and(|bytes| plotters::style::register_font(FONT, FontStyle::Normal, bytes).is_ok())
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::field(
+            "study charts",
+            "no usable TrueType font found for the chart text (install fonts-dejavu-core); study.json and study.csv \
+             were written",
+        ))
+    }
+}
+
+/// Writes `pareto.svg`, `pareto.png`, `stability.svg` and `stability.png` into `dir`.
+pub fn write_all(study: &Study, dir: &Path) -> Result<(), Error> {
+    register_font()?;
+    let svg = dir.join("pareto.svg");
+    pareto(SVGBackend::new(&svg, SIZE).into_drawing_area(), study)?;
+    let png = dir.join("pareto.png");
+    pareto(BitMapBackend::new(&png, SIZE).into_drawing_area(), study)?;
+    let svg = dir.join("stability.svg");
+    stability(SVGBackend::new(&svg, SIZE).into_drawing_area(), study)?;
+    let png = dir.join("stability.png");
+    stability(BitMapBackend::new(&png, SIZE).into_drawing_area(), study)?;
+    Ok(())
+}
+
+/// Log range covering `values` with a margin.
+fn log_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite() && *v > 0.0).fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    if lo > hi { 1e-3..1.0 } else { lo / 2.0..hi * 2.0 }
+}
+
+/// The points no other point beats in both cost and error, by increasing cost.
+pub fn pareto_front(points: &[Point]) -> Vec<&Point> {
+    let mut done: Vec<&Point> = points.iter().filter(|p| p.error.is_some()).collect();
+    done.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
+    let mut front = Vec::new();
+    let mut best = f64::INFINITY;
+    for p in done {
+        let e = p.error.unwrap_or(f64::INFINITY);
+        if e < best {
+            best = e;
+            front.push(p);
+        }
+    }
+    front
+}
+
+fn pareto<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) -> Result<(), Error> {
+    let err = |e| chart_error("pareto chart", e);
+    area.fill(&WHITE).map_err(err)?;
+    let done: Vec<&Point> = study.points.iter().filter(|p| p.error.is_some()).collect();
+    let x = log_range(done.iter().map(|p| p.seconds));
+    let y = log_range(done.iter().filter_map(|p| p.error));
+    let mut chart = ChartBuilder::on(&area)
+        .caption(format!("Error against cost: {}", study.scene), (FONT, 22))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x.log_scale(), y.log_scale())
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("wall-clock seconds per simulated second (this machine)")
+        .y_desc("RMS error ÷ body size")
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(err)?;
+    let mut backends: Vec<&str> = done.iter().map(|p| p.backend.as_str()).collect();
+    backends.dedup();
+    for integrator in Integrator::ALL {
+        for backend in &backends {
+            let series: Vec<(f64, f64)> = done
+                .iter()
+                .filter(|p| p.integrator == integrator.name() && p.backend == *backend)
+                .map(|p| (p.seconds, p.error.unwrap_or_default()))
+                .collect();
+            if series.is_empty() {
+                continue;
+            }
+            // Joined in the sweep's dt order (coarsest first), not by cost: timings are noisy.
+            let c = colour(integrator.name());
+            let dashed = *backend != "cpu";
+            let style = if dashed { c.mix(0.6).stroke_width(2) } else { c.stroke_width(2) };
+            chart
+                .draw_series(LineSeries::new(series.clone(), style))
+                .map_err(err)?
+                .label(format!("{} ({backend})", integrator.name()))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            chart.draw_series(series.iter().map(|&p| Circle::new(p, 4, c.filled()))).map_err(err)?;
+        }
+    }
+    let front: Vec<(f64, f64)> =
+        pareto_front(&study.points).iter().map(|p| (p.seconds, p.error.unwrap_or_default())).collect();
+    chart
+        .draw_series(LineSeries::new(front.clone(), BLACK.stroke_width(1)))
+        .map_err(err)?
+        .label("Pareto front")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
+    chart.draw_series(front.iter().map(|&p| Circle::new(p, 7, BLACK.stroke_width(1)))).map_err(err)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()
+        .map_err(err)?;
+    area.present().map_err(err)
+}
+
+fn stability<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) -> Result<(), Error> {
+    let err = |e| chart_error("stability chart", e);
+    area.fill(&WHITE).map_err(err)?;
+    // The stiffness sweep: the points at the scene's own damping.
+    let damping = study
+        .stability
+        .iter()
+        .map(|s| s.damping)
+        .fold(std::collections::BTreeMap::new(), |mut m, d| {
+            *m.entry(d.to_bits()).or_insert(0) += 1;
+            m
+        })
+        .into_iter()
+        .max_by_key(|(_, n)| *n)
+        .map(|(bits, _)| f64::from_bits(bits))
+        .unwrap_or_default();
+    let sweep: Vec<_> = study.stability.iter().filter(|s| s.damping == damping).collect();
+    let x = log_range(sweep.iter().map(|s| s.stiffness));
+    let y = log_range(sweep.iter().flat_map(|s| [s.measured_dt, s.predicted_dt]));
+    let mut chart = ChartBuilder::on(&area)
+        .caption(format!("Largest stable dt (damping {damping} N·s/m): measured ●, predicted ―"), (FONT, 22))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x.log_scale(), y.log_scale())
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("structural stiffness, N/m (shear and bend scaled with it)")
+        .y_desc("time step, s")
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(err)?;
+    for integrator in Integrator::ALL {
+        let c = colour(integrator.name());
+        let mut mine: Vec<_> = sweep.iter().filter(|s| s.integrator == integrator.name()).collect();
+        mine.sort_by(|a, b| a.stiffness.total_cmp(&b.stiffness));
+        let predicted: Vec<(f64, f64)> =
+            mine.iter().filter(|s| s.predicted_dt > 0.0).map(|s| (s.stiffness, s.predicted_dt)).collect();
+        // Velocity Verlet's prediction equals symplectic Euler's: dashed so both show.
+        let drawn = if integrator == Integrator::VelocityVerlet {
+            chart.draw_series(DashedLineSeries::new(predicted, 10, 8, c.stroke_width(2)))
+        } else {
+            chart.draw_series(LineSeries::new(predicted, c.stroke_width(2)))
+        };
+        drawn
+            .map_err(err)?
+            .label(integrator.name())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart
+            .draw_series(
+                mine.iter()
+                    .filter(|s| s.measured_dt > 0.0)
+                    .map(|s| Circle::new((s.stiffness, s.measured_dt), 5, c.filled())),
+            )
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()
+        .map_err(err)?;
+    area.present().map_err(err)
+}

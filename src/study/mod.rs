@@ -1,0 +1,361 @@
+//! The integrator study: error against cost for every integrator (a dt sweep against the f64
+//! reference), and the largest stable dt against stiffness (bisection) next to the prediction
+//! of [`crate::Stability`]. Results are written as they are measured (`study.json`,
+//! `study.csv`), so an interrupted study leaves what it finished; charts come from
+//! [`charts`].
+
+pub mod charts;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::error::Error;
+use crate::params::{Integrator, SimParams};
+use crate::reference::{Reference, Trajectory};
+use crate::scene::Scene;
+use crate::simulation::{Backend, Simulation};
+use crate::stability::Stability;
+
+/// What to sweep.
+#[derive(Debug, Clone)]
+pub struct StudyOptions {
+    /// Engines to time.
+    pub backends: Vec<Backend>,
+    /// A small sweep for CI: a short time span, few dt values and bisection steps.
+    pub quick: bool,
+    /// Progress bars on stderr.
+    pub progress: bool,
+}
+
+/// One run of the accuracy sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct Point {
+    /// Integrator name.
+    pub integrator: String,
+    /// Time step, s.
+    pub dt: f64,
+    /// Steps per 1/60 s of simulated time.
+    pub substeps: u32,
+    /// Solver iterations per step (1 for the explicit schemes).
+    pub iterations: u32,
+    /// Largest RMS particle distance from the reference over the samples, ÷ the body's size;
+    /// `None` when the run diverged.
+    pub error: Option<f64>,
+    /// Largest |E − E_ref| over the samples ÷ the energy the reference exchanges.
+    pub energy_drift: Option<f64>,
+    /// Wall-clock seconds per simulated second on this machine.
+    pub seconds: f64,
+    /// Engine.
+    pub backend: String,
+    /// GPU adapter, when the GPU engine ran.
+    pub adapter: Option<String>,
+}
+
+/// One bisection of the stability sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilityPoint {
+    /// Integrator name.
+    pub integrator: String,
+    /// Structural stiffness, N/m (shear and bend scaled with it as in the scene).
+    pub stiffness: f64,
+    /// Axial damping, N·s/m.
+    pub damping: f64,
+    /// Largest dt found stable (energy below 10× its start); 0 when none was.
+    pub measured_dt: f64,
+    /// `Stability::critical_dt`.
+    pub predicted_dt: f64,
+}
+
+/// Everything the study measured.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Study {
+    /// The scene's name or path.
+    pub scene: String,
+    /// Simulated seconds of each accuracy run.
+    pub span: f64,
+    /// The converged reference's dt.
+    pub reference_dt: f64,
+    /// Accuracy sweep.
+    pub points: Vec<Point>,
+    /// Stability sweep.
+    pub stability: Vec<StabilityPoint>,
+}
+
+impl Study {
+    /// Writes `study.json` and `study.csv` (both sweeps, one table each, separated by a blank
+    /// line) into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<(), Error> {
+        let io = |path: PathBuf| move |source| Error::Io { path: path.display().to_string(), source };
+        let json = serde_json::to_string_pretty(self).expect("plain data serialises");
+        std::fs::write(dir.join("study.json"), json).map_err(io(dir.join("study.json")))?;
+        let mut csv = String::from("integrator,dt,substeps,iterations,error,energy_drift,seconds,backend,adapter\n");
+        let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:e}"));
+        for p in &self.points {
+            csv += &format!(
+                "{},{:e},{},{},{},{},{:e},{},{}\n",
+                p.integrator,
+                p.dt,
+                p.substeps,
+                p.iterations,
+                opt(p.error),
+                opt(p.energy_drift),
+                p.seconds,
+                p.backend,
+                p.adapter.clone().unwrap_or_default().replace(',', ";")
+            );
+        }
+        csv += "\nintegrator,stiffness,damping,measured_dt,predicted_dt\n";
+        for s in &self.stability {
+            csv += &format!(
+                "{},{:e},{:e},{:e},{:e}\n",
+                s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
+            );
+        }
+        std::fs::write(dir.join("study.csv"), csv).map_err(io(dir.join("study.csv")))
+    }
+}
+
+/// Sizes of one study.
+struct Plan {
+    span: f64,
+    samples: usize,
+    rungs: usize,
+    stiffness_factors: &'static [f64],
+    damping_factors: &'static [f64],
+    stability_span: f32,
+    bisections: u32,
+}
+
+impl Plan {
+    fn of(quick: bool) -> Self {
+        if quick {
+            Plan {
+                span: 0.1,
+                samples: 5,
+                rungs: 3,
+                stiffness_factors: &[0.25, 1.0, 4.0],
+                damping_factors: &[],
+                stability_span: 0.2,
+                bisections: 5,
+            }
+        } else {
+            Plan {
+                span: 1.0,
+                samples: 10,
+                rungs: 6,
+                stiffness_factors: &[0.1, 0.3, 1.0, 3.0, 10.0],
+                damping_factors: &[0.0, 0.25, 4.0],
+                stability_span: 2.0,
+                bisections: 10,
+            }
+        }
+    }
+}
+
+/// Runs both sweeps on `scene`, writing results into `out` as they come and the charts at
+/// the end.
+pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) -> Result<Study, Error> {
+    std::fs::create_dir_all(out).map_err(|source| Error::Io { path: out.display().to_string(), source })?;
+    let plan = Plan::of(options.quick);
+    let size = scene.body().size.max_element().max(scene.body().spacing) as f64;
+    let times: Vec<f64> = (1..=plan.samples).map(|s| plan.span * s as f64 / plan.samples as f64).collect();
+    let reference = Reference::new(scene)?.converged(1e-4, &times, size, 6)?;
+    let mut study =
+        Study { scene: name.to_string(), span: plan.span, reference_dt: reference.dt, ..Default::default() };
+    study.write(out)?;
+
+    let sample = plan.span / plan.samples as f64;
+    let runs = Integrator::ALL.len() * plan.rungs * options.backends.len();
+    let bar = progress(options.progress, runs as u64, "accuracy");
+    for integrator in Integrator::ALL {
+        let critical = Stability::of(scene.body(), integrator).critical_dt as f64;
+        // The coarsest dt that divides the sample interval and sits under 90 % of the limit.
+        let first = (sample / (0.9 * critical).min(sample)).ceil().max(1.0) as u64;
+        for rung in 0..plan.rungs {
+            let dt = sample / (first << rung) as f64;
+            for &backend in &options.backends {
+                let point = accuracy_point(scene, integrator, dt, backend, &reference, size)?;
+                study.points.push(point);
+                study.write(out)?;
+                bar.inc(1);
+            }
+        }
+    }
+    bar.finish();
+
+    let cases = plan.stiffness_factors.len() + plan.damping_factors.len();
+    let bar = progress(options.progress, (Integrator::ALL.len() * cases) as u64, "stability");
+    let base = scene.body().material;
+    let sweeps = plan.stiffness_factors.iter().map(|&f| (f, 1.0)).chain(plan.damping_factors.iter().map(|&f| (1.0, f)));
+    for (stiffness, damping) in sweeps {
+        for integrator in Integrator::ALL {
+            let mut body = scene.body().clone();
+            let s = &mut body.material.stiffness;
+            s.structural *= stiffness as f32;
+            s.shear *= stiffness as f32;
+            s.bend *= stiffness as f32;
+            body.material.damping = base.damping * damping as f32;
+            let predicted = Stability::of(&body, integrator).critical_dt as f64;
+            let measured = largest_stable_dt(scene, &body, integrator, predicted, &plan)?;
+            study.stability.push(StabilityPoint {
+                integrator: integrator.name().into(),
+                stiffness: body.material.stiffness.structural as f64,
+                damping: body.material.damping as f64,
+                measured_dt: measured,
+                predicted_dt: predicted,
+            });
+            study.write(out)?;
+            bar.inc(1);
+        }
+    }
+    bar.finish();
+    charts::write_all(&study, out)?;
+    Ok(study)
+}
+
+fn accuracy_point(
+    scene: &Scene,
+    integrator: Integrator,
+    dt: f64,
+    backend: Backend,
+    reference: &Trajectory,
+    size: f64,
+) -> Result<Point, Error> {
+    let mut scene = scene.clone();
+    scene.sim = SimParams { dt: dt as f32, substeps: ((1.0 / 60.0) / dt).round().max(1.0) as u32, integrator };
+    // Warm the engine up (thread pool, pipelines) on a throwaway copy before timing.
+    Simulation::new(&scene, backend)?.step(8).ok();
+    let mut sim = Simulation::new(&scene, backend)?;
+    let start_energy = sim.energy().total();
+    let exchanged = reference.energy.iter().map(|e| (e - reference.energy0).abs()).fold(0.0, f64::max);
+    let mut elapsed = 0.0;
+    let (mut error, mut drift) = (Some(0.0f64), Some(0.0f64));
+    let mut done = 0u64;
+    for (s, &t) in reference.times.iter().enumerate() {
+        let target = (t / dt).round() as u64;
+        let start = Instant::now();
+        let stepped = sim.step(target - done);
+        elapsed += start.elapsed().as_secs_f64();
+        done = target;
+        if stepped.is_err() {
+            (error, drift) = (None, None);
+            break;
+        }
+        let x = sim.positions();
+        let rms = (x.iter().zip(&reference.positions[s]).map(|(p, q)| p.as_dvec3().distance_squared(*q)).sum::<f64>()
+            / x.len() as f64)
+            .sqrt();
+        error = error.map(|e| e.max(rms / size));
+        // Energies as changes since the start, so that constant terms (pinned particles'
+        // height) cancel whatever convention each side uses.
+        let change = sim.energy().total() - start_energy;
+        let reference_change = reference.energy[s] - reference.energy0;
+        drift = drift.map(|d| d.max((change - reference_change).abs() / exchanged.max(f64::MIN_POSITIVE)));
+    }
+    let simulated = done as f64 * dt;
+    Ok(Point {
+        integrator: integrator.name().into(),
+        dt,
+        substeps: scene.sim.substeps,
+        iterations: 1,
+        error,
+        energy_drift: drift,
+        seconds: elapsed / simulated.max(f64::MIN_POSITIVE),
+        backend: format!("{:?}", sim.engine_choice().engine).to_lowercase(),
+        adapter: match sim.engine_choice().engine {
+            crate::simulation::Engine::Gpu => sim.engine_choice().adapter.as_ref().map(|a| a.name.clone()),
+            crate::simulation::Engine::Cpu => None,
+        },
+    })
+}
+
+/// The scene's body with `body`'s material, gravity off, every particle displaced by up to 2 %
+/// of the spacing (a fixed pseudo-random pattern, so that every mode, the fastest included,
+/// starts excited) and let go (the pins, if any, hold): stable at dt when the watchdog stays
+/// quiet and kinetic plus elastic energy stays below 10× its start over the plan's span.
+/// Without the jitter a smooth initial shape leaves the fastest modes at rounding level, and a
+/// slowly unstable dt takes longer than any span to show.
+fn stable_at(scene: &Scene, body: &crate::body::BodyDesc, integrator: Integrator, dt: f64, span: f32) -> bool {
+    let mut scene = scene.clone();
+    scene.bodies = vec![body.clone()];
+    scene.forces.gravity = glam::Vec3::ZERO;
+    scene.sim = SimParams { dt: dt as f32, substeps: 1, integrator };
+    let Ok(mut sim) = Simulation::new(&scene, Backend::Cpu) else { return false };
+    let p = body.spacing;
+    let jitter = |i: usize, axis: usize| {
+        let h = (i as u64 * 3 + axis as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+        (h as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * 0.02 * p
+    };
+    let jittered: Vec<glam::Vec3> = sim
+        .positions()
+        .iter()
+        .enumerate()
+        .map(|(i, x)| *x + glam::Vec3::new(jitter(i, 0), jitter(i, 1), jitter(i, 2)))
+        .collect();
+    if sim.set_positions(&jittered).is_err() {
+        return false;
+    }
+    let mechanical = |sim: &Simulation| {
+        let e = sim.energy();
+        e.kinetic + e.elastic
+    };
+    let start = mechanical(&sim);
+    let steps = ((span as f64 / dt).ceil() as u64).max(10);
+    let chunk = (steps / 20).max(1);
+    let mut done = 0;
+    while done < steps {
+        if sim.step(chunk).is_err() {
+            return false;
+        }
+        let e = mechanical(&sim);
+        if !e.is_finite() || e > 10.0 * start {
+            return false;
+        }
+        done += chunk;
+    }
+    true
+}
+
+/// Bisection (on log dt) between a stable and an unstable dt around the prediction.
+fn largest_stable_dt(
+    scene: &Scene,
+    body: &crate::body::BodyDesc,
+    integrator: Integrator,
+    predicted: f64,
+    plan: &Plan,
+) -> Result<f64, Error> {
+    let guess = if predicted > 0.0 && predicted.is_finite() { predicted } else { 1e-4 };
+    let stable = |dt: f64| stable_at(scene, body, integrator, dt, plan.stability_span);
+    // A bracket that does not put the prediction itself on a bisection point.
+    let (mut lo, mut hi) = (guess / 50.0, guess * 3.7);
+    if !stable(lo) {
+        return Ok(0.0);
+    }
+    while stable(hi) {
+        lo = hi;
+        hi *= 4.0;
+        if hi > 1.0 {
+            return Ok(lo);
+        }
+    }
+    for _ in 0..plan.bisections {
+        let mid = (lo * hi).sqrt();
+        if stable(mid) { lo = mid } else { hi = mid }
+    }
+    Ok(lo)
+}
+
+/// A progress bar, or a hidden one.
+fn progress(shown: bool, len: u64, what: &str) -> indicatif::ProgressBar {
+    if !shown {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix:>9} {bar:40} {pos}/{len} {elapsed}") {
+        bar.set_style(style);
+    }
+    bar.set_prefix(what.to_string());
+    bar
+}
