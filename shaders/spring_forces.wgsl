@@ -56,8 +56,12 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         let u = d * inv_len;
         let dv = velocities[j].xyz - vi;
         let closing = dv.x * u.x + dv.y * u.y + dv.z * u.z;
-        let magnitude = params.stiffness_damping[family] * (len - params.rest[family])
-            + params.stiffness_damping.w * closing;
+        // XPBD enforces the springs as constraints: here only the reach and the body forces.
+        let magnitude = select(
+            params.stiffness_damping[family] * (len - params.rest[family]) + params.stiffness_damping.w * closing,
+            0.0,
+            params.mode.x == INTEGRATOR_XPBD,
+        );
         f += magnitude * u;
     }
     reach[i] = longest;

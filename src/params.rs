@@ -26,14 +26,27 @@ pub enum Integrator {
     /// Velocity Verlet (kick-drift-kick): v ← v + ½a·dt, x ← x + v·dt, new a, v ← v + ½a′·dt.
     /// Second order, symplectic and time-reversible when undamped (bounded energy error),
     /// stable for dt < 2/ω_max. One force evaluation per step plus a second velocity pass;
-    /// velocity-dependent forces (damping, drag) use the half-step velocity.
+    /// velocity-dependent forces (damping, drag) use the half-step velocity, which makes it
+    /// first order when the body is damped.
     VelocityVerlet,
+    /// Extended position-based dynamics (Macklin, Müller & Chentanez 2016): predict with the
+    /// body and user forces, then `iterations` Gauss–Seidel sweeps over the links as compliant
+    /// distance constraints (compliance 1/k, the paper's damping from c), coloured so that each
+    /// colour runs in parallel without races; v = Δx/dt. Unconditionally stable (energy is
+    /// only ever removed), first order; cost per step ≈ (1 + iterations) force passes. Links of
+    /// zero stiffness carry no constraint (and so no damping).
+    Xpbd,
 }
 
 impl Integrator {
     /// Every integrator, in a stable order (CLI listings, studies).
-    pub const ALL: [Integrator; 4] =
-        [Integrator::SeedVerlet, Integrator::SymplecticEuler, Integrator::ExplicitEuler, Integrator::VelocityVerlet];
+    pub const ALL: [Integrator; 5] = [
+        Integrator::SeedVerlet,
+        Integrator::SymplecticEuler,
+        Integrator::ExplicitEuler,
+        Integrator::VelocityVerlet,
+        Integrator::Xpbd,
+    ];
 
     /// The kebab-case name used in scene files and on the command line.
     pub fn name(self) -> &'static str {
@@ -42,13 +55,14 @@ impl Integrator {
             Integrator::SymplecticEuler => "symplectic-euler",
             Integrator::ExplicitEuler => "explicit-euler",
             Integrator::VelocityVerlet => "velocity-verlet",
+            Integrator::Xpbd => "xpbd",
         }
     }
 
     /// Order of accuracy of the trajectory (global error ∝ dt^order).
     pub fn order(self) -> u32 {
         match self {
-            Integrator::SeedVerlet | Integrator::SymplecticEuler | Integrator::ExplicitEuler => 1,
+            Integrator::SeedVerlet | Integrator::SymplecticEuler | Integrator::ExplicitEuler | Integrator::Xpbd => 1,
             Integrator::VelocityVerlet => 2,
         }
     }
@@ -70,6 +84,7 @@ impl Integrator {
             Integrator::SymplecticEuler => 1,
             Integrator::ExplicitEuler => 2,
             Integrator::VelocityVerlet => 3,
+            Integrator::Xpbd => 4,
         }
     }
 }
@@ -90,11 +105,13 @@ pub struct SimParams {
     pub substeps: u32,
     /// The scheme.
     pub integrator: Integrator,
+    /// Solver iterations per step (XPBD's Gauss–Seidel sweeps); the explicit schemes ignore it.
+    pub iterations: u32,
 }
 
 impl Default for SimParams {
     fn default() -> Self {
-        Self { dt: 5e-4, substeps: 10, integrator: Integrator::SeedVerlet }
+        Self { dt: 5e-4, substeps: 10, integrator: Integrator::SeedVerlet, iterations: 1 }
     }
 }
 
@@ -135,7 +152,7 @@ impl SimParams {
         };
         let dt = (0.5 * stability.critical_dt).min(by_accuracy).min(Self::FRAME);
         let substeps = (Self::FRAME / dt).ceil().max(1.0) as u32;
-        Ok(Self { dt: Self::FRAME / substeps as f32, substeps, integrator })
+        Ok(Self { dt: Self::FRAME / substeps as f32, substeps, integrator, iterations: 1 })
     }
 }
 

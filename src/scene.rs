@@ -134,6 +134,9 @@ impl Scene {
         if !(s.dt.is_finite() && s.dt > 0.0) {
             return Err(Error::field("sim.dt", format!("must be a positive time step in seconds, got {}", s.dt)));
         }
+        if s.iterations == 0 {
+            return Err(Error::field("sim.iterations", "must be at least 1"));
+        }
         if s.substeps == 0 {
             return Err(Error::field("sim.substeps", "must be at least 1"));
         }
@@ -279,13 +282,20 @@ struct SimFile {
     dt: f32,
     substeps: u32,
     integrator: Integrator,
+    iterations: u32,
     backend: Backend,
 }
 
 impl Default for SimFile {
     fn default() -> Self {
         let s = SimParams::default();
-        Self { dt: s.dt, substeps: s.substeps, integrator: s.integrator, backend: Backend::Auto }
+        Self {
+            dt: s.dt,
+            substeps: s.substeps,
+            integrator: s.integrator,
+            iterations: s.iterations,
+            backend: Backend::Auto,
+        }
     }
 }
 
@@ -330,7 +340,12 @@ impl SceneFile {
                 wind: self.forces.wind.into(),
                 drag: self.forces.drag,
             },
-            sim: SimParams { dt: self.sim.dt, substeps: self.sim.substeps, integrator: self.sim.integrator },
+            sim: SimParams {
+                dt: self.sim.dt,
+                substeps: self.sim.substeps,
+                integrator: self.sim.integrator,
+                iterations: self.sim.iterations,
+            },
             backend: self.sim.backend,
             bodies,
             blades: self.blade.into_iter().enumerate().map(|(n, b)| b.into_blade(n)).collect::<Result<_, _>>()?,

@@ -36,6 +36,12 @@ pub const SPRING_FORCES: KernelSource = kernel!("spring_forces");
 pub const EXTERNAL_FORCES: KernelSource = kernel!("external_forces");
 /// `shaders/integrate.wgsl`.
 pub const INTEGRATE: KernelSource = kernel!("integrate");
+/// `shaders/xpbd_predict.wgsl`.
+pub const XPBD_PREDICT: KernelSource = kernel!("xpbd_predict");
+/// `shaders/xpbd_project.wgsl`.
+pub const XPBD_PROJECT: KernelSource = kernel!("xpbd_project");
+/// `shaders/xpbd_finish.wgsl`.
+pub const XPBD_FINISH: KernelSource = kernel!("xpbd_finish");
 /// `shaders/kick.wgsl`.
 pub const KICK: KernelSource = kernel!("kick");
 /// `shaders/collide_walls.wgsl`.
@@ -52,12 +58,15 @@ pub const LABEL_PIECES: KernelSource = kernel!("label_pieces");
 pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
 
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 10] = [
+pub const ALL: [KernelSource; 13] = [
     ADVANCE_CLOCK,
     SPRING_FORCES,
     EXTERNAL_FORCES,
     INTEGRATE,
     KICK,
+    XPBD_PREDICT,
+    XPBD_PROJECT,
+    XPBD_FINISH,
     COLLIDE_WALLS,
     CUT_LINKS,
     INIT_LABELS,

@@ -387,7 +387,7 @@ fn kernel_params(scene: &Scene, lattice: &Lattice) -> GpuParams {
         wind_drag: [f.wind.x, f.wind.y, f.wind.z, f.drag],
         room_min_restitution: [r.min.x, r.min.y, r.min.z, r.restitution],
         room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
-        mode: [sim.integrator.code(), 0, 0, 0],
+        mode: [sim.integrator.code(), 0, sim.iterations, 0],
         limits: [speed_limit(scene), 0.0, 0.0, 0.0],
     }
 }

@@ -48,7 +48,7 @@ fn oscillator(integrator: Integrator, dt: f32, damping: f32) -> Simulation {
     let scene = Scene {
         room: Room { min: Vec3::splat(-10.0), max: Vec3::splat(10.0), ..Room::default() },
         forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt, substeps: 1, integrator },
+        sim: SimParams { dt, substeps: 1, integrator, iterations: 1 },
         ..Scene::new(body)
     };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
@@ -106,7 +106,7 @@ fn squeezed_cube(integrator: Integrator, dt_fraction: f32) -> (Simulation, f32) 
     let scene = Scene {
         room: Room { min: Vec3::splat(-10.0), max: Vec3::splat(10.0), ..Room::default() },
         forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt, substeps: 1, integrator },
+        sim: SimParams { dt, substeps: 1, integrator, iterations: 1 },
         ..Scene::new(body)
     };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
@@ -165,4 +165,90 @@ fn the_stability_limit_is_two_over_omega_for_the_leapfrog_schemes() {
         let predicted = Stability::of(above.scene().body(), integrator).critical_dt as f64;
         assert!((predicted - limit).abs() < 1e-3 * limit, "{integrator}: predicted {predicted} vs {limit}");
     }
+}
+
+/// XPBD at a hundred times symplectic Euler's critical dt: the hanging, swinging study cube
+/// with the rigid material (so that this dt, 0.15 s, is a fall of about two lattice cells per
+/// step) stays finite, in the room, its energy bounded (the first, far from converged, step
+/// stretches it: 6.5 kJ from 3.8 kJ), and comes to rest. Its rest shape is not the physical
+/// one at this dt (8 sweeps do not converge a 6-layer rigid cube: it hangs soft). Contacts
+/// are another matter: the walls act after the solve, so a body that falls through several
+/// cells in one step lands squashed; solving them inside the sweeps belongs with collisions.
+#[test]
+fn xpbd_is_stable_far_beyond_the_explicit_limit() {
+    let mut scene = common::scene("study-cube.toml");
+    scene.bodies[0].material = Material::rigid();
+    let critical = Stability::of(scene.body(), Integrator::SymplecticEuler).critical_dt;
+    scene.sim = SimParams { dt: 100.0 * critical, substeps: 1, integrator: Integrator::Xpbd, iterations: 8 };
+    let (lo, hi) = (scene.room.min, scene.room.max);
+    for mut sim in engines(&scene) {
+        let start = sim.energy().total();
+        let steps = (3.0 / scene.sim.dt).ceil() as u64;
+        let mut peak = 0.0f64;
+        for _ in 0..steps {
+            sim.step(1).unwrap();
+            for p in sim.positions() {
+                assert!(p.is_finite() && p.cmpge(lo).all() && p.cmple(hi).all(), "particle at {p}");
+            }
+            let e = sim.energy().total();
+            assert!(e < 2.0 * start, "energy {e} from {start} at dt = {} s", scene.sim.dt);
+            peak = peak.max(sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max) as f64);
+        }
+        let still = sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max);
+        assert!(still < 0.01, "after 3 s it still moves at {still} m/s (peak {peak})");
+    }
+}
+
+fn engines(scene: &Scene) -> Vec<Simulation> {
+    let mut sims = vec![Simulation::new(scene, Backend::Cpu).unwrap()];
+    if let Some(ctx) = common::gpu() {
+        sims.push(Simulation::builder().context(ctx).build(scene).unwrap());
+    }
+    sims
+}
+
+/// A chain of five 1 kg particles hanging from its pinned top one by 1000 N/m springs: at rest
+/// each link is stretched by the weight below it, 10·m·g/k = 0.0981 m in all. From two
+/// Gauss–Seidel sweeps per step on, XPBD's rest stretch is within 0.5 % of that whatever the
+/// iteration count (the multipliers accumulate, so the compliance sets the stiffness); one
+/// sweep per step leaves the 4-link chain about 8 % soft (measured: 0.1060 m), because one
+/// sweep does not carry the weight all the way up.
+#[test]
+fn xpbd_stiffness_does_not_depend_on_the_iteration_count() {
+    let expected = 10.0 * 9.81 / 1000.0;
+    let mut stretches = Vec::new();
+    for iterations in [1, 2, 4, 16] {
+        let stiffness = Stiffness { structural: 1000.0, shear: 0.0, bend: 0.0 };
+        let body = BodyDesc::cuboid([0.0, 0.4, 0.0], 0.1)
+            .unwrap()
+            .with_origin(Vec3::new(1.0, 1.0, 1.0))
+            .with_material(Material::custom(stiffness, 20.0))
+            .with_pin(springcut::Pin::Face(springcut::Face::MaxY));
+        let scene = Scene {
+            room: Room { min: Vec3::ZERO, max: Vec3::splat(3.0), ..Room::default() },
+            forces: Forces { gravity: Vec3::new(0.0, -9.81, 0.0), wind: Vec3::ZERO, drag: 0.5 },
+            sim: SimParams { dt: 1.0 / 240.0, substeps: 4, integrator: Integrator::Xpbd, iterations },
+            ..Scene::new(body)
+        };
+        // The GPU engine (equal to the CPU one, see above) only at 4 sweeps: each sweep is 24
+        // dispatches, which a software adapter pays for one by one.
+        let sims = if iterations == 4 { engines(&scene) } else { vec![Simulation::new(&scene, Backend::Cpu).unwrap()] };
+        for mut sim in sims {
+            sim.step(240 * 5).unwrap(); // 5 s: damped to rest
+            let p = sim.positions();
+            let stretch = (p[4].y - p[0].y) as f64 - 0.4;
+            let v = sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max);
+            assert!(v < 1e-3, "{iterations} iterations: still moving at {v} m/s");
+            let tolerance = if iterations == 1 { 0.1 } else { 0.005 };
+            assert!(
+                (stretch - expected).abs() < tolerance * expected,
+                "{iterations} iterations: stretch {stretch} vs {expected}"
+            );
+            if iterations > 1 {
+                stretches.push(stretch);
+            }
+        }
+    }
+    let spread = stretches.iter().fold(0.0f64, |m, s| m.max((s - stretches[0]).abs()));
+    assert!(spread < 0.005 * expected, "stretches {stretches:?}");
 }

@@ -54,3 +54,19 @@ fn slot_offset(k: u32) -> vec3<i32> {
     let b = select(select(vec3(0, 0, 1), vec3(0, 1, 0), plane == 0u), vec3(0, 0, 1), plane == 2u);
     return a * first + b * second;
 }
+
+// XPBD link colours: 24, two per direction (even slot 2·(colour / 2)). A link belongs to the
+// colour of its parity along the direction's first non-zero axis (of the coordinate divided by
+// the step, 1 or 2), so two links of one colour never share a particle.
+const XPBD_COLOURS: u32 = 24u;
+
+fn xpbd_colour_of(c: vec3<i32>, k: u32) -> u32 {
+    let o = slot_offset(k);
+    var axis = 0u;
+    if o.x == 0 {
+        axis = select(2u, 1u, o.y != 0);
+    }
+    let step = abs(o[axis]);
+    let parity = u32(c[axis] / step) & 1u;
+    return k + parity; // k is even
+}

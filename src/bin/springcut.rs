@@ -219,6 +219,7 @@ enum IntegratorArg {
     SymplecticEuler,
     ExplicitEuler,
     VelocityVerlet,
+    Xpbd,
 }
 
 impl From<IntegratorArg> for Integrator {
@@ -228,6 +229,7 @@ impl From<IntegratorArg> for Integrator {
             IntegratorArg::SymplecticEuler => Integrator::SymplecticEuler,
             IntegratorArg::ExplicitEuler => Integrator::ExplicitEuler,
             IntegratorArg::VelocityVerlet => Integrator::VelocityVerlet,
+            IntegratorArg::Xpbd => Integrator::Xpbd,
         }
     }
 }

@@ -9,6 +9,7 @@ mod kick;
 mod label_pieces;
 mod pick_nearest;
 mod spring_forces;
+mod xpbd;
 
 pub(crate) use label_pieces::NO_LABEL;
 pub(crate) use pick_nearest::pick_nearest;
@@ -64,6 +65,8 @@ pub(crate) struct CpuEngine {
     /// only removes links, so the reach stays a valid bound).
     pub(crate) reach_valid: bool,
     pub(crate) external: Vec<GpuExternalForce>,
+    /// XPBD's working state, when the integrator is XPBD.
+    xpbd: Option<xpbd::Xpbd>,
 }
 
 impl CpuEngine {
@@ -79,6 +82,7 @@ impl CpuEngine {
             stale: true,
             reach_valid: false,
             external: Vec::new(),
+            xpbd: (integrator == Integrator::Xpbd).then(|| xpbd::Xpbd::new(n)),
         }
     }
 
@@ -102,7 +106,17 @@ impl CpuEngine {
             self.refresh();
         }
         for s in 0..n {
-            integrate::integrate(&self.params, self.integrator, &mut self.state, &self.acc);
+            if let Some(x) = self.xpbd.as_mut() {
+                xpbd::predict(&self.params, &mut self.state, &self.acc, x);
+                for _ in 0..self.params.mode[2].max(1) {
+                    for colour in 0..xpbd::COLOURS {
+                        xpbd::project(&self.params, &self.lattice, &mut self.state, x, colour);
+                    }
+                }
+                xpbd::finish(&self.params, &mut self.state, x);
+            } else {
+                integrate::integrate(&self.params, self.integrator, &mut self.state, &self.acc);
+            }
             let verdict = collide_walls::collide_walls(&self.params, &mut self.state);
             self.refresh();
             if self.integrator.kicks_after_forces() {

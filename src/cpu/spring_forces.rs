@@ -53,8 +53,10 @@ pub(crate) fn spring_forces(
                 }
                 let family = lattice::family(k) as usize;
                 let rest = p.rest[family];
-                let stiffness = p.stiffness_damping[family];
-                let damping = p.stiffness_damping[3];
+                // XPBD enforces the springs as constraints: here only the reach and body forces.
+                let xpbd = p.mode[0] == crate::params::Integrator::Xpbd.code();
+                let stiffness = if xpbd { 0.0 } else { p.stiffness_damping[family] };
+                let damping = if xpbd { 0.0 } else { p.stiffness_damping[3] };
                 let bit = k as u32;
                 let i0 = base + lo;
                 let j0 = (i0 as isize + lattice.index_offset(k)) as usize;

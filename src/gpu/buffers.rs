@@ -12,6 +12,8 @@ use crate::state::State;
 /// Bytes of GPU memory per particle held by [`StateBuffers`]: position + inverse mass (16),
 /// velocity (16), acceleration (16), alive mask (4), flags (4), reach (4), piece label (4).
 pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 4 + 4 + 4;
+/// What XPBD adds: the step's start positions (16) and 12 link multipliers (48).
+pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 48;
 
 /// Particles one picking thread scans (`PICK_PER_THREAD` in `shaders/pick_nearest.wgsl`).
 pub(crate) const PICK_PER_THREAD: u32 = 32;
@@ -47,6 +49,13 @@ pub(crate) struct StateBuffers {
     pub(crate) pick_candidates: wgpu::Buffer,
     /// Where the candidates are copied for reading, kept so that a pick is one submission.
     pub(crate) pick_staging: wgpu::Buffer,
+    /// XPBD: positions at the start of the step (one per particle when the integrator is
+    /// XPBD, otherwise one element).
+    pub(crate) prev: wgpu::Buffer,
+    /// XPBD: one multiplier per link (12 per particle), likewise.
+    pub(crate) lambda: wgpu::Buffer,
+    /// XPBD: the colour index of each of the 24 colour dispatches.
+    pub(crate) colours: Vec<wgpu::Buffer>,
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
@@ -61,6 +70,7 @@ impl StateBuffers {
     pub(crate) fn new(device: &wgpu::Device, params: &GpuParams, state: &State) -> Result<Self, Error> {
         let n = state.len() as u64;
         check_fits(device, n)?;
+        let xpbd = params.mode[0] == crate::params::Integrator::Xpbd.code();
         let init = |label: &str, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };
@@ -99,6 +109,11 @@ impl StateBuffers {
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             }),
+            prev: init("xpbd prev", &vec![0u8; if xpbd { n as usize * 16 } else { 16 }], STORAGE),
+            lambda: init("xpbd lambda", &vec![0u8; if xpbd { n as usize * 48 } else { 48 }], STORAGE),
+            colours: (0..24u32)
+                .map(|c| init("xpbd colour", bytemuck::bytes_of(&[c, 0, 0, 0]), wgpu::BufferUsages::UNIFORM))
+                .collect(),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
             external_capacity,
         })

@@ -59,9 +59,13 @@ impl GpuEngine {
         Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false })
     }
 
-    /// Whether steps end with velocity Verlet's second half-kick.
-    fn kicks(&self) -> bool {
-        self.params.mode[0] == crate::params::Integrator::VelocityVerlet.code()
+    /// How a step moves the particles, from the integrator code.
+    fn scheme(&self) -> step::Scheme {
+        use crate::params::Integrator;
+        match self.params.mode[0] {
+            c if c == Integrator::Xpbd.code() => step::Scheme::Xpbd { iterations: self.params.mode[2].max(1) },
+            c => step::Scheme::Explicit { kick: c == Integrator::VelocityVerlet.code() },
+        }
     }
 
     /// Runs `n` steps, then reads the 16-byte watchdog status (the only readback).
@@ -79,7 +83,7 @@ impl GpuEngine {
                 self.external_count,
                 steps as u32,
                 self.stale,
-                self.kicks(),
+                self.scheme(),
             );
             self.ctx.queue.submit([encoder.finish()]);
             self.stale = false;
@@ -104,7 +108,8 @@ impl GpuEngine {
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("refresh") });
         let (particles, external) = (self.buffers.particles, self.external_count);
-        step::record_steps(&mut encoder, &self.kernels, &self.groups, particles, external, 0, true, false);
+        let scheme = self.scheme();
+        step::record_steps(&mut encoder, &self.kernels, &self.groups, particles, external, 0, true, scheme);
         self.ctx.queue.submit([encoder.finish()]);
         self.stale = false;
         self.reach_valid = true;
@@ -225,7 +230,8 @@ impl GpuEngine {
 
     /// Bytes of GPU memory per particle for the state.
     pub(crate) fn bytes_per_particle(&self) -> u64 {
-        buffers::BYTES_PER_PARTICLE
+        let xpbd = self.params.mode[0] == crate::params::Integrator::Xpbd.code();
+        buffers::BYTES_PER_PARTICLE + if xpbd { buffers::XPBD_BYTES_PER_PARTICLE } else { 0 }
     }
 }
 
@@ -240,6 +246,17 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
             .bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
         integrate: k.integrate.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
         kick: k.kick.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
+        xpbd_predict: k
+            .xpbd_predict
+            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.prev, &b.lambda]),
+        xpbd_project: b
+            .colours
+            .iter()
+            .map(|colour| {
+                k.xpbd_project.bind(device, &[&b.params, colour, &b.positions, &b.prev, &b.masks, &b.flags, &b.lambda])
+            })
+            .collect(),
+        xpbd_finish: k.xpbd_finish.bind(device, &[&b.params, &b.positions, &b.velocities, &b.prev, &b.flags]),
         collide_walls: k.collide_walls.bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status]),
         cut_links: k
             .cut_links

@@ -10,6 +10,10 @@ pub(crate) struct BindGroups {
     pub(crate) external_forces: wgpu::BindGroup,
     pub(crate) integrate: wgpu::BindGroup,
     pub(crate) kick: wgpu::BindGroup,
+    pub(crate) xpbd_predict: wgpu::BindGroup,
+    /// One per colour.
+    pub(crate) xpbd_project: Vec<wgpu::BindGroup>,
+    pub(crate) xpbd_finish: wgpu::BindGroup,
     pub(crate) collide_walls: wgpu::BindGroup,
     pub(crate) cut_links: wgpu::BindGroup,
     pub(crate) init_labels: wgpu::BindGroup,
@@ -32,7 +36,7 @@ pub(crate) fn record_steps(
     external_forces: u32,
     steps: u32,
     refresh_first: bool,
-    kick: bool,
+    scheme: Scheme,
 ) {
     let mut pass =
         encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
@@ -47,13 +51,33 @@ pub(crate) fn record_steps(
     }
     for _ in 0..steps {
         kernels.advance_clock.record(&mut pass, &groups.advance_clock, 1);
-        kernels.integrate.record(&mut pass, &groups.integrate, particles);
+        match scheme {
+            Scheme::Xpbd { iterations } => {
+                kernels.xpbd_predict.record(&mut pass, &groups.xpbd_predict, particles);
+                for _ in 0..iterations {
+                    for colour in &groups.xpbd_project {
+                        kernels.xpbd_project.record(&mut pass, colour, particles);
+                    }
+                }
+                kernels.xpbd_finish.record(&mut pass, &groups.xpbd_finish, particles);
+            }
+            Scheme::Explicit { .. } => kernels.integrate.record(&mut pass, &groups.integrate, particles),
+        }
         kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
         forces(&mut pass);
-        if kick {
+        if let Scheme::Explicit { kick: true } = scheme {
             kernels.kick.record(&mut pass, &groups.kick, particles);
         }
     }
+}
+
+/// How a step moves the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Scheme {
+    /// `integrate.wgsl`, then for velocity Verlet (`kick`) the second half-kick.
+    Explicit { kick: bool },
+    /// Predict, `iterations` sweeps of the 24 link colours, velocities from the motion.
+    Xpbd { iterations: u32 },
 }
 
 /// Labelling rounds recorded per submission; the host reads the changed flag after each batch.

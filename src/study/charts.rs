@@ -19,6 +19,7 @@ fn colour(integrator: &str) -> RGBColor {
         Some(Integrator::SymplecticEuler) => RGBColor(40, 110, 200),
         Some(Integrator::ExplicitEuler) => RGBColor(150, 150, 150),
         Some(Integrator::VelocityVerlet) => RGBColor(40, 160, 80),
+        Some(Integrator::Xpbd) => RGBColor(170, 60, 170),
         _ => RGBColor(120, 60, 160),
     }
 }
@@ -110,24 +111,37 @@ fn pareto<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) -> Re
     backends.dedup();
     for integrator in Integrator::ALL {
         for backend in &backends {
-            let series: Vec<(f64, f64)> = done
-                .iter()
-                .filter(|p| p.integrator == integrator.name() && p.backend == *backend)
-                .map(|p| (p.seconds, p.error.unwrap_or_default()))
-                .collect();
-            if series.is_empty() {
-                continue;
+            let mut runs: Vec<u32> =
+                done.iter().filter(|p| p.integrator == integrator.name()).map(|p| p.iterations).collect();
+            runs.dedup();
+            for iterations in runs {
+                let series: Vec<(f64, f64)> = done
+                    .iter()
+                    .filter(|p| {
+                        p.integrator == integrator.name() && p.backend == *backend && p.iterations == iterations
+                    })
+                    .map(|p| (p.seconds, p.error.unwrap_or_default()))
+                    .collect();
+                if series.is_empty() {
+                    continue;
+                }
+                let name = if integrator == Integrator::Xpbd {
+                    format!("xpbd ×{iterations} ({backend})")
+                } else {
+                    format!("{} ({backend})", integrator.name())
+                };
+                // Joined in the sweep's dt order (coarsest first), not by cost: timings are noisy.
+                let c = colour(integrator.name());
+                let dashed = *backend != "cpu";
+                let faint = dashed || (integrator == Integrator::Xpbd && iterations == 1);
+            let style = if faint { c.mix(0.5).stroke_width(2) } else { c.stroke_width(2) };
+                chart
+                    .draw_series(LineSeries::new(series.clone(), style))
+                    .map_err(err)?
+                    .label(name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                chart.draw_series(series.iter().map(|&p| Circle::new(p, 4, c.filled()))).map_err(err)?;
             }
-            // Joined in the sweep's dt order (coarsest first), not by cost: timings are noisy.
-            let c = colour(integrator.name());
-            let dashed = *backend != "cpu";
-            let style = if dashed { c.mix(0.6).stroke_width(2) } else { c.stroke_width(2) };
-            chart
-                .draw_series(LineSeries::new(series.clone(), style))
-                .map_err(err)?
-                .label(format!("{} ({backend})", integrator.name()))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-            chart.draw_series(series.iter().map(|&p| Circle::new(p, 4, c.filled()))).map_err(err)?;
         }
     }
     let front: Vec<(f64, f64)> =
@@ -167,7 +181,7 @@ fn stability<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) ->
         .unwrap_or_default();
     let sweep: Vec<_> = study.stability.iter().filter(|s| s.damping == damping).collect();
     let x = log_range(sweep.iter().map(|s| s.stiffness));
-    let y = log_range(sweep.iter().flat_map(|s| [s.measured_dt, s.predicted_dt]));
+    let y = log_range(sweep.iter().flat_map(|s| [s.measured_dt, s.predicted_dt]).filter(|v| v.is_finite()));
     let mut chart = ChartBuilder::on(&area)
         .caption(format!("Largest stable dt (damping {damping} N·s/m): measured ●, predicted ―"), (FONT, 22))
         .margin(16)
@@ -190,8 +204,11 @@ fn stability<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) ->
         let c = colour(integrator.name());
         let mut mine: Vec<_> = sweep.iter().filter(|s| s.integrator == integrator.name()).collect();
         mine.sort_by(|a, b| a.stiffness.total_cmp(&b.stiffness));
-        let predicted: Vec<(f64, f64)> =
-            mine.iter().filter(|s| s.predicted_dt > 0.0).map(|s| (s.stiffness, s.predicted_dt)).collect();
+        let predicted: Vec<(f64, f64)> = mine
+            .iter()
+            .filter(|s| s.predicted_dt > 0.0 && s.predicted_dt.is_finite())
+            .map(|s| (s.stiffness, s.predicted_dt))
+            .collect();
         // Velocity Verlet's prediction equals symplectic Euler's: dashed so both show.
         let drawn = if integrator == Integrator::VelocityVerlet {
             chart.draw_series(DashedLineSeries::new(predicted, 10, 8, c.stroke_width(2)))

@@ -62,9 +62,10 @@ pub struct StabilityPoint {
     pub stiffness: f64,
     /// Axial damping, N·s/m.
     pub damping: f64,
-    /// Largest dt found stable (energy below 10× its start); 0 when none was.
+    /// Largest dt found stable (energy below 10× its start); 0 when none was; XPBD's search
+    /// stops at 1 s.
     pub measured_dt: f64,
-    /// `Stability::critical_dt`.
+    /// `Stability::critical_dt` (infinite, written as null, for XPBD).
     pub predicted_dt: f64,
 }
 
@@ -126,6 +127,7 @@ struct Plan {
     damping_factors: &'static [f64],
     stability_span: f32,
     bisections: u32,
+    xpbd_iterations: &'static [u32],
 }
 
 impl Plan {
@@ -139,6 +141,7 @@ impl Plan {
                 damping_factors: &[],
                 stability_span: 0.2,
                 bisections: 5,
+                xpbd_iterations: &[1, 4],
             }
         } else {
             Plan {
@@ -149,6 +152,7 @@ impl Plan {
                 damping_factors: &[0.0, 0.25, 4.0],
                 stability_span: 2.0,
                 bisections: 10,
+                xpbd_iterations: &[1, 4, 16],
             }
         }
     }
@@ -167,19 +171,25 @@ pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) 
     study.write(out)?;
 
     let sample = plan.span / plan.samples as f64;
-    let runs = Integrator::ALL.len() * plan.rungs * options.backends.len();
+    let iterations = |i: Integrator| if i == Integrator::Xpbd { plan.xpbd_iterations } else { &[1][..] };
+    let runs: usize =
+        Integrator::ALL.iter().map(|&i| iterations(i).len()).sum::<usize>() * plan.rungs * options.backends.len();
     let bar = progress(options.progress, runs as u64, "accuracy");
     for integrator in Integrator::ALL {
         let critical = Stability::of(scene.body(), integrator).critical_dt as f64;
-        // The coarsest dt that divides the sample interval and sits under 90 % of the limit.
-        let first = (sample / (0.9 * critical).min(sample)).ceil().max(1.0) as u64;
-        for rung in 0..plan.rungs {
-            let dt = sample / (first << rung) as f64;
-            for &backend in &options.backends {
-                let point = accuracy_point(scene, integrator, dt, backend, &reference, size)?;
-                study.points.push(point);
-                study.write(out)?;
-                bar.inc(1);
+        // The coarsest dt that divides the sample interval and sits under 90 % of the limit
+        // (and under a frame, for XPBD, which has none).
+        let largest = (0.9 * critical).min(sample).min(SimParams::FRAME as f64);
+        let first = (sample / largest).ceil().max(1.0) as u64;
+        for &iterations in iterations(integrator) {
+            for rung in 0..plan.rungs {
+                let dt = sample / (first << rung) as f64;
+                for &backend in &options.backends {
+                    let point = accuracy_point(scene, integrator, iterations, dt, backend, &reference, size)?;
+                    study.points.push(point);
+                    study.write(out)?;
+                    bar.inc(1);
+                }
             }
         }
     }
@@ -218,13 +228,15 @@ pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) 
 fn accuracy_point(
     scene: &Scene,
     integrator: Integrator,
+    iterations: u32,
     dt: f64,
     backend: Backend,
     reference: &Trajectory,
     size: f64,
 ) -> Result<Point, Error> {
     let mut scene = scene.clone();
-    scene.sim = SimParams { dt: dt as f32, substeps: ((1.0 / 60.0) / dt).round().max(1.0) as u32, integrator };
+    scene.sim =
+        SimParams { dt: dt as f32, substeps: ((1.0 / 60.0) / dt).round().max(1.0) as u32, integrator, iterations };
     // Warm the engine up (thread pool, pipelines) on a throwaway copy before timing.
     Simulation::new(&scene, backend)?.step(8).ok();
     let mut sim = Simulation::new(&scene, backend)?;
@@ -259,7 +271,7 @@ fn accuracy_point(
         integrator: integrator.name().into(),
         dt,
         substeps: scene.sim.substeps,
-        iterations: 1,
+        iterations,
         error,
         energy_drift: drift,
         seconds: elapsed / simulated.max(f64::MIN_POSITIVE),
@@ -281,7 +293,7 @@ fn stable_at(scene: &Scene, body: &crate::body::BodyDesc, integrator: Integrator
     let mut scene = scene.clone();
     scene.bodies = vec![body.clone()];
     scene.forces.gravity = glam::Vec3::ZERO;
-    scene.sim = SimParams { dt: dt as f32, substeps: 1, integrator };
+    scene.sim = SimParams { dt: dt as f32, substeps: 1, integrator, iterations: 4 };
     let Ok(mut sim) = Simulation::new(&scene, Backend::Cpu) else { return false };
     let p = body.spacing;
     let jitter = |i: usize, axis: usize| {
@@ -326,7 +338,8 @@ fn largest_stable_dt(
     predicted: f64,
     plan: &Plan,
 ) -> Result<f64, Error> {
-    let guess = if predicted > 0.0 && predicted.is_finite() { predicted } else { 1e-4 };
+    // No prediction (XPBD: unconditionally stable): start from a frame.
+    let guess = if predicted > 0.0 && predicted.is_finite() { predicted } else { SimParams::FRAME as f64 };
     let stable = |dt: f64| stable_at(scene, body, integrator, dt, plan.stability_span);
     // A bracket that does not put the prediction itself on a bisection point.
     let (mut lo, mut hi) = (guess / 50.0, guess * 3.7);

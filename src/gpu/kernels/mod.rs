@@ -116,6 +116,9 @@ pub(crate) struct Kernels {
     pub(crate) external_forces: ComputeKernel,
     pub(crate) integrate: ComputeKernel,
     pub(crate) kick: ComputeKernel,
+    pub(crate) xpbd_predict: ComputeKernel,
+    pub(crate) xpbd_project: ComputeKernel,
+    pub(crate) xpbd_finish: ComputeKernel,
     pub(crate) collide_walls: ComputeKernel,
     pub(crate) cut_links: ComputeKernel,
     pub(crate) init_labels: ComputeKernel,
@@ -151,6 +154,27 @@ impl Kernels {
             ),
             // params, positions, velocities, accelerations, flags
             kick: ComputeKernel::new(device, shaders::KICK, &[Uniform, Read, ReadWrite, Read, Read], checked),
+            // params, positions, velocities, accelerations, flags, prev, lambda
+            xpbd_predict: ComputeKernel::new(
+                device,
+                shaders::XPBD_PREDICT,
+                &[Uniform, ReadWrite, ReadWrite, Read, Read, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, colour, positions, prev, masks, flags, lambda
+            xpbd_project: ComputeKernel::new(
+                device,
+                shaders::XPBD_PROJECT,
+                &[Uniform, Uniform, ReadWrite, Read, Read, Read, ReadWrite],
+                checked,
+            ),
+            // params, positions, velocities, prev, flags
+            xpbd_finish: ComputeKernel::new(
+                device,
+                shaders::XPBD_FINISH,
+                &[Uniform, Read, ReadWrite, Read, Read],
+                checked,
+            ),
             // params, positions, velocities, flags, status
             collide_walls: ComputeKernel::new(
                 device,

@@ -1,0 +1,36 @@
+// XPBD, 1 of 3 (Macklin, Müller & Chentanez 2016): remember the positions, clear the link
+// multipliers, and move every free particle by its velocity after the body and user forces
+// (gravity, drag, wind, dragging; the spring pass leaves the springs out for XPBD).
+//
+// Index safety: `i` is checked against the particle count, the length of every per-particle
+// buffer; `lambda` holds XPBD_LINKS entries per particle.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> flags: array<u32>;
+@group(0) @binding(5) var<storage, read_write> prev: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> lambda: array<f32>;
+
+const XPBD_LINKS: u32 = 12u;
+
+@compute @workgroup_size(64)
+fn xpbd_predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w {
+        return;
+    }
+    for (var d = 0u; d < XPBD_LINKS; d++) {
+        lambda[i * XPBD_LINKS + d] = 0.0;
+    }
+    let p = positions[i];
+    prev[i] = p;
+    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    let dt = params.gravity_dt.w;
+    let v = velocities[i].xyz + accelerations[i].xyz * dt;
+    velocities[i] = vec4(v, 0.0);
+    positions[i] = vec4(p.xyz + v * dt, p.w);
+}

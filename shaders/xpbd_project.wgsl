@@ -1,0 +1,65 @@
+// XPBD, 2 of 3: one colour of one Gauss–Seidel sweep over the links. A thread owns the link in
+// even slot k = colour − parity from its particle i to j = i + offset_k, when the link is
+// alive, has this colour's parity and a non-zero stiffness; no two links of a colour share a
+// particle, so the thread writes both ends without a race. Compliance α̃ = 1/(k·dt²) and the
+// paper's damping γ = α̃·β̃/dt with β̃ = c·dt² (so γ = c/(k·dt)):
+//   Δλ = (−C − α̃λ − γ·∇C·(x − x_prev)) / ((1 + γ)(wᵢ + wⱼ) + α̃),  x ± w·∇C·Δλ.
+// λ accumulates over the step's iterations, so the stiffness reached does not depend on
+// their number (only how close to it a step gets).
+//
+// Index safety: `i` is checked against the particle count, `j` comes from coordinates that
+// `lattice_contains` accepted, and `lambda` holds XPBD_LINKS entries per particle.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<uniform> colour: vec4<u32>;
+@group(0) @binding(2) var<storage, read_write> positions: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> masks: array<u32>;
+@group(0) @binding(5) var<storage, read> flags: array<u32>;
+@group(0) @binding(6) var<storage, read_write> lambda: array<f32>;
+
+const XPBD_LINKS: u32 = 12u;
+
+@compute @workgroup_size(64)
+fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w || (flags[i] & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    let k = colour.x & ~1u;
+    let dims = params.dims.xyz;
+    let c = lattice_coord(i, dims);
+    if xpbd_colour_of(c, k) != colour.x || ((masks[i] >> k) & 1u) == 0u {
+        return;
+    }
+    let n = c + slot_offset(k);
+    if !lattice_contains(n, dims) {
+        return;
+    }
+    let j = lattice_index(n, dims);
+    let family = slot_family(k);
+    let stiffness = params.stiffness_damping[family];
+    let pi = positions[i];
+    let pj = positions[j];
+    let w = pi.w + pj.w;
+    if stiffness <= 0.0 || w == 0.0 || (flags[j] & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    let d = pi.xyz - pj.xyz;
+    let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+    if len == 0.0 {
+        return;
+    }
+    let g = d * (1.0 / len);
+    let dt = params.gravity_dt.w;
+    let alpha = 1.0 / (stiffness * dt * dt);
+    let gamma = params.stiffness_damping.w / (stiffness * dt);
+    let moved = (pi.xyz - prev[i].xyz) - (pj.xyz - prev[j].xyz);
+    let rate = g.x * moved.x + g.y * moved.y + g.z * moved.z;
+    let slot = i * XPBD_LINKS + k / 2u;
+    let lam = lambda[slot];
+    let dl = (-(len - params.rest[family]) - alpha * lam - gamma * rate) / ((1.0 + gamma) * w + alpha);
+    lambda[slot] = lam + dl;
+    positions[i] = vec4(pi.xyz + g * (pi.w * dl), pi.w);
+    positions[j] = vec4(pj.xyz - g * (pj.w * dl), pj.w);
+}

@@ -1,0 +1,140 @@
+//! CPU twin of `shaders/xpbd_predict.wgsl`, `xpbd_project.wgsl` and `xpbd_finish.wgsl`: the
+//! same colours in the same order and the same arithmetic per link. Within a colour no two
+//! links share a particle, so the corrections are computed in parallel from the positions and
+//! then applied.
+
+use glam::IVec3;
+use rayon::prelude::*;
+
+use crate::lattice::{self, Lattice, OFFSETS};
+use crate::params::GpuParams;
+use crate::state::{State, flags};
+
+/// Links per particle with a multiplier: the even slots.
+pub(crate) const LINKS: usize = 12;
+/// Link colours (two per direction).
+pub(crate) const COLOURS: u32 = 24;
+/// Particles from which a colour's links are evaluated in parallel.
+const PARALLEL_FROM: usize = 8192;
+
+/// The XPBD working state: positions at the start of the step and one multiplier per link.
+#[derive(Debug, Clone)]
+pub(crate) struct Xpbd {
+    pub(crate) prev: [Vec<f32>; 3],
+    pub(crate) lambda: Vec<f32>,
+}
+
+impl Xpbd {
+    pub(crate) fn new(n: usize) -> Self {
+        Self { prev: [vec![0.0; n], vec![0.0; n], vec![0.0; n]], lambda: vec![0.0; n * LINKS] }
+    }
+}
+
+/// Mirrors `xpbd_colour_of` in `shaders/common/lattice.wgsl`.
+pub(crate) fn colour_of(c: IVec3, k: usize) -> u32 {
+    let o = OFFSETS[k];
+    let axis = if o[0] != 0 {
+        0
+    } else if o[1] != 0 {
+        1
+    } else {
+        2
+    };
+    let parity = ((c[axis] / o[axis].abs()) as u32) & 1;
+    k as u32 + parity
+}
+
+pub(crate) fn predict(p: &GpuParams, s: &mut State, acc: &[Vec<f32>; 3], x: &mut Xpbd) {
+    let dt = p.gravity_dt[3];
+    x.lambda.par_iter_mut().for_each(|l| *l = 0.0);
+    for axis in 0..3 {
+        x.prev[axis].copy_from_slice(&s.pos[axis]);
+    }
+    let State { pos, vel, inv_mass, flags: f, .. } = s;
+    super::chunks(pos, vel).for_each(|c| {
+        for t in 0..c.x[0].len() {
+            let i = c.base + t;
+            if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 {
+                continue;
+            }
+            for axis in 0..3 {
+                let v = c.v[axis][t] + acc[axis][i] * dt;
+                c.v[axis][t] = v;
+                c.x[axis][t] += v * dt;
+            }
+        }
+    });
+}
+
+pub(crate) fn project(p: &GpuParams, lattice: &Lattice, s: &mut State, x: &mut Xpbd, colour: u32) {
+    let k = (colour & !1) as usize;
+    let family = lattice::family(k) as usize;
+    let stiffness = p.stiffness_damping[family];
+    if stiffness <= 0.0 {
+        return;
+    }
+    let dt = p.gravity_dt[3];
+    let alpha = 1.0 / (stiffness * dt * dt);
+    let gamma = p.stiffness_damping[3] / (stiffness * dt);
+    let rest = p.rest[family];
+    let offset = IVec3::from_array(OFFSETS[k]);
+    let (pos, prev, lambda) = (&s.pos, &x.prev, &x.lambda);
+    let (masks, fl, inv_mass) = (&s.masks, &s.flags, &s.inv_mass);
+    let link = |i: usize| {
+        if fl[i] & flags::ACTIVE == 0 {
+            return None;
+        }
+        let c = lattice.coord(i);
+        if colour_of(c, k) != colour || (masks[i] >> k) & 1 == 0 || !lattice.contains(c + offset) {
+            return None;
+        }
+        let j = lattice.index(c + offset);
+        let w = inv_mass[i] + inv_mass[j];
+        if w == 0.0 || fl[j] & flags::ACTIVE == 0 {
+            return None;
+        }
+        let d = [pos[0][i] - pos[0][j], pos[1][i] - pos[1][j], pos[2][i] - pos[2][j]];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if len == 0.0 {
+            return None;
+        }
+        let inv = 1.0 / len;
+        let g = [d[0] * inv, d[1] * inv, d[2] * inv];
+        let moved: [f32; 3] = std::array::from_fn(|a| (pos[a][i] - prev[a][i]) - (pos[a][j] - prev[a][j]));
+        let rate = g[0] * moved[0] + g[1] * moved[1] + g[2] * moved[2];
+        let slot = i * LINKS + k / 2;
+        let lam = lambda[slot];
+        let dl = (-(len - rest) - alpha * lam - gamma * rate) / ((1.0 + gamma) * w + alpha);
+        Some((i, j, slot, dl, g))
+    };
+    // 24 colours × iterations per step: small bodies are not worth a parallel pass each.
+    let updates: Vec<(usize, usize, usize, f32, [f32; 3])> = if s.len() >= PARALLEL_FROM {
+        (0..s.len()).into_par_iter().filter_map(link).collect()
+    } else {
+        (0..s.len()).filter_map(link).collect()
+    };
+    for (i, j, slot, dl, g) in updates {
+        x.lambda[slot] += dl;
+        let (wi, wj) = (s.inv_mass[i], s.inv_mass[j]);
+        for a in 0..3 {
+            s.pos[a][i] += g[a] * (wi * dl);
+            s.pos[a][j] -= g[a] * (wj * dl);
+        }
+    }
+}
+
+pub(crate) fn finish(p: &GpuParams, s: &mut State, x: &Xpbd) {
+    let inv_dt = 1.0 / p.gravity_dt[3];
+    let State { pos, vel, inv_mass, flags: f, .. } = s;
+    super::chunks(pos, vel).for_each(|c| {
+        for t in 0..c.x[0].len() {
+            let i = c.base + t;
+            if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 {
+                continue;
+            }
+            for axis in 0..3 {
+                c.v[axis][t] = (c.x[axis][t] - x.prev[axis][i]) * inv_dt;
+            }
+        }
+    });
+}
