@@ -51,8 +51,10 @@ fn quick_study_writes_both_charts_and_consistent_results() {
 
     for integrator in Integrator::ALL {
         let mine: Vec<_> = study.points.iter().filter(|p| p.integrator == integrator.name()).collect();
-        assert_eq!(mine.len(), 3, "{integrator}");
-        for pair in mine.windows(2) {
+        // Three dt rungs; XPBD at 1 and at 4 sweeps per step.
+        let runs = if integrator == Integrator::Xpbd { 2 } else { 1 };
+        assert_eq!(mine.len(), 3 * runs, "{integrator}");
+        for pair in mine.windows(2).filter(|w| w[0].iterations == w[1].iterations) {
             let (coarse, fine) = (pair[0].error.unwrap(), pair[1].error.unwrap());
             assert!(pair[1].dt < pair[0].dt && fine < coarse, "{integrator}: error {coarse} → {fine} as dt halves");
         }

@@ -134,7 +134,7 @@ fn pareto<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) -> Re
                 let c = colour(integrator.name());
                 let dashed = *backend != "cpu";
                 let faint = dashed || (integrator == Integrator::Xpbd && iterations == 1);
-            let style = if faint { c.mix(0.5).stroke_width(2) } else { c.stroke_width(2) };
+                let style = if faint { c.mix(0.5).stroke_width(2) } else { c.stroke_width(2) };
                 chart
                     .draw_series(LineSeries::new(series.clone(), style))
                     .map_err(err)?
