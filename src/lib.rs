@@ -60,5 +60,6 @@ pub use params::{Integrator, SimParams};
 pub use scene::{Forces, Room, Scene};
 pub use simulation::{
     AdapterInfo, Backend, CutReport, Energy, Engine, EngineChoice, Hit, Piece, Simulation, SimulationBuilder,
+    SolverReport,
 };
 pub use stability::Stability;

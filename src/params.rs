@@ -36,16 +36,24 @@ pub enum Integrator {
     /// only ever removed), first order; cost per step ≈ (1 + iterations) force passes. Links of
     /// zero stiffness carry no constraint (and so no damping).
     Xpbd,
+    /// Backward Euler linearised once per step (Baraff & Witkin 1998):
+    /// (M − dt·∂f/∂v − dt²·∂f/∂x)·Δv = dt·(f + dt·∂f/∂x·v), solved matrix-free by conjugate
+    /// gradients over the lattice stencil (at most `iterations`, until the residual falls by
+    /// `tolerance`), then v += Δv, x += dt·v. The spring Jacobian's geometric term is dropped
+    /// for compressed links so the matrix stays positive definite. Unconditionally stable,
+    /// first order, heavily damping at large dt; cost per step ≈ 2 + 2·(CG iterations) passes.
+    ImplicitEuler,
 }
 
 impl Integrator {
     /// Every integrator, in a stable order (CLI listings, studies).
-    pub const ALL: [Integrator; 5] = [
+    pub const ALL: [Integrator; 6] = [
         Integrator::SeedVerlet,
         Integrator::SymplecticEuler,
         Integrator::ExplicitEuler,
         Integrator::VelocityVerlet,
         Integrator::Xpbd,
+        Integrator::ImplicitEuler,
     ];
 
     /// The kebab-case name used in scene files and on the command line.
@@ -56,13 +64,18 @@ impl Integrator {
             Integrator::ExplicitEuler => "explicit-euler",
             Integrator::VelocityVerlet => "velocity-verlet",
             Integrator::Xpbd => "xpbd",
+            Integrator::ImplicitEuler => "implicit-euler",
         }
     }
 
     /// Order of accuracy of the trajectory (global error ∝ dt^order).
     pub fn order(self) -> u32 {
         match self {
-            Integrator::SeedVerlet | Integrator::SymplecticEuler | Integrator::ExplicitEuler | Integrator::Xpbd => 1,
+            Integrator::SeedVerlet
+            | Integrator::SymplecticEuler
+            | Integrator::ExplicitEuler
+            | Integrator::Xpbd
+            | Integrator::ImplicitEuler => 1,
             Integrator::VelocityVerlet => 2,
         }
     }
@@ -85,6 +98,7 @@ impl Integrator {
             Integrator::ExplicitEuler => 2,
             Integrator::VelocityVerlet => 3,
             Integrator::Xpbd => 4,
+            Integrator::ImplicitEuler => 5,
         }
     }
 }
@@ -105,13 +119,16 @@ pub struct SimParams {
     pub substeps: u32,
     /// The scheme.
     pub integrator: Integrator,
-    /// Solver iterations per step (XPBD's Gauss–Seidel sweeps); the explicit schemes ignore it.
+    /// Solver iterations per step: XPBD's Gauss–Seidel sweeps, implicit Euler's largest number
+    /// of conjugate-gradient iterations; the explicit schemes ignore it.
     pub iterations: u32,
+    /// Implicit Euler's conjugate gradients stop once the residual has fallen by this factor.
+    pub tolerance: f32,
 }
 
 impl Default for SimParams {
     fn default() -> Self {
-        Self { dt: 5e-4, substeps: 10, integrator: Integrator::SeedVerlet, iterations: 1 }
+        Self { dt: 5e-4, substeps: 10, integrator: Integrator::SeedVerlet, iterations: 1, tolerance: 1e-4 }
     }
 }
 
@@ -152,7 +169,7 @@ impl SimParams {
         };
         let dt = (0.5 * stability.critical_dt).min(by_accuracy).min(Self::FRAME);
         let substeps = (Self::FRAME / dt).ceil().max(1.0) as u32;
-        Ok(Self { dt: Self::FRAME / substeps as f32, substeps, integrator, iterations: 1 })
+        Ok(Self { dt: Self::FRAME / substeps as f32, substeps, integrator, ..Self::default() })
     }
 }
 
@@ -278,4 +295,19 @@ pub(crate) struct GpuPickParams {
     pub origin_radius: [f32; 4],
     /// Unit ray direction, unused.
     pub direction: [f32; 4],
+}
+
+/// Mirrors `struct Cg` in `shaders/common/params.wgsl`: implicit Euler's conjugate-gradient
+/// scalars.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuCg {
+    pub rr: f32,
+    pub rr0: f32,
+    pub pap: f32,
+    pub alpha: f32,
+    pub beta: f32,
+    pub done: u32,
+    pub iterations: u32,
+    pub pad: u32,
 }

@@ -137,6 +137,12 @@ impl Scene {
         if s.iterations == 0 {
             return Err(Error::field("sim.iterations", "must be at least 1"));
         }
+        if !(s.tolerance.is_finite() && s.tolerance > 0.0 && s.tolerance < 1.0) {
+            return Err(Error::field(
+                "sim.tolerance",
+                format!("must be a residual reduction in (0, 1), got {}", s.tolerance),
+            ));
+        }
         if s.substeps == 0 {
             return Err(Error::field("sim.substeps", "must be at least 1"));
         }
@@ -283,6 +289,7 @@ struct SimFile {
     substeps: u32,
     integrator: Integrator,
     iterations: u32,
+    tolerance: f32,
     backend: Backend,
 }
 
@@ -294,6 +301,7 @@ impl Default for SimFile {
             substeps: s.substeps,
             integrator: s.integrator,
             iterations: s.iterations,
+            tolerance: s.tolerance,
             backend: Backend::Auto,
         }
     }
@@ -345,6 +353,7 @@ impl SceneFile {
                 substeps: self.sim.substeps,
                 integrator: self.sim.integrator,
                 iterations: self.sim.iterations,
+                tolerance: self.sim.tolerance,
             },
             backend: self.sim.backend,
             bodies,

@@ -42,6 +42,18 @@ pub const XPBD_PREDICT: KernelSource = kernel!("xpbd_predict");
 pub const XPBD_PROJECT: KernelSource = kernel!("xpbd_project");
 /// `shaders/xpbd_finish.wgsl`.
 pub const XPBD_FINISH: KernelSource = kernel!("xpbd_finish");
+/// `shaders/implicit_rhs.wgsl`.
+pub const IMPLICIT_RHS: KernelSource = kernel!("implicit_rhs");
+/// `shaders/cg_apply.wgsl`.
+pub const CG_APPLY: KernelSource = kernel!("cg_apply");
+/// `shaders/cg_reduce.wgsl`.
+pub const CG_REDUCE: KernelSource = kernel!("cg_reduce");
+/// `shaders/cg_update.wgsl`.
+pub const CG_UPDATE: KernelSource = kernel!("cg_update");
+/// `shaders/cg_direction.wgsl`.
+pub const CG_DIRECTION: KernelSource = kernel!("cg_direction");
+/// `shaders/implicit_finish.wgsl`.
+pub const IMPLICIT_FINISH: KernelSource = kernel!("implicit_finish");
 /// `shaders/kick.wgsl`.
 pub const KICK: KernelSource = kernel!("kick");
 /// `shaders/collide_walls.wgsl`.
@@ -58,7 +70,7 @@ pub const LABEL_PIECES: KernelSource = kernel!("label_pieces");
 pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
 
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 13] = [
+pub const ALL: [KernelSource; 19] = [
     ADVANCE_CLOCK,
     SPRING_FORCES,
     EXTERNAL_FORCES,
@@ -67,6 +79,12 @@ pub const ALL: [KernelSource; 13] = [
     XPBD_PREDICT,
     XPBD_PROJECT,
     XPBD_FINISH,
+    IMPLICIT_RHS,
+    CG_APPLY,
+    CG_REDUCE,
+    CG_UPDATE,
+    CG_DIRECTION,
+    IMPLICIT_FINISH,
     COLLIDE_WALLS,
     CUT_LINKS,
     INIT_LABELS,
@@ -167,6 +185,13 @@ mod tests {
     fn pick_mirrors_match_wgsl() {
         use crate::params::GpuPickParams;
         assert_eq!(offsets!(GpuPickParams: origin_radius, direction), wgsl_layout("PickParams"));
+    }
+
+    #[test]
+    fn cg_mirror_matches_wgsl() {
+        use crate::params::GpuCg;
+        let rust = offsets!(GpuCg: rr, rr0, pap, alpha, beta, done, iterations, pad);
+        assert_eq!(rust, wgsl_layout("Cg"));
     }
 
     #[test]

@@ -141,6 +141,15 @@ enum Runner {
     Gpu(Box<crate::gpu::GpuEngine>),
 }
 
+/// What an iterative solver achieved in the last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverReport {
+    /// Iterations that changed the solution.
+    pub iterations: u32,
+    /// The residual relative to the right-hand side.
+    pub relative_residual: f32,
+}
+
 /// How far behind the blade's plane, in lattice spacings, the cut decides sides (see
 /// `Simulation::cut_region`).
 const CUT_PLANE_OFFSET: f32 = 0.01;
@@ -388,7 +397,7 @@ fn kernel_params(scene: &Scene, lattice: &Lattice) -> GpuParams {
         room_min_restitution: [r.min.x, r.min.y, r.min.z, r.restitution],
         room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
         mode: [sim.integrator.code(), 0, sim.iterations, 0],
-        limits: [speed_limit(scene), 0.0, 0.0, 0.0],
+        limits: [speed_limit(scene), sim.tolerance, 0.0, 0.0],
     }
 }
 
@@ -860,6 +869,18 @@ impl Simulation {
     /// Steps taken so far.
     pub fn steps_taken(&self) -> u64 {
         self.steps
+    }
+
+    /// Implicit Euler's last solve: CG iterations that changed the solution, and the residual
+    /// relative to the right-hand side (√(r·r / b·b)); `None` for the other integrators.
+    pub fn solver_report(&self) -> Option<SolverReport> {
+        let cg = match &self.runner {
+            Runner::Cpu(e) => e.implicit.as_ref().map(|x| x.cg)?,
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.cg().ok().flatten()?,
+        };
+        let residual = if cg.rr0 > 0.0 { (cg.rr / cg.rr0).max(0.0).sqrt() } else { 0.0 };
+        Some(SolverReport { iterations: cg.iterations, relative_residual: residual })
     }
 
     /// Simulated time in seconds.

@@ -73,7 +73,7 @@ impl Stability {
                 4.0 / (gamma_max + (gamma_max * gamma_max + 4.0 * omega_max * omega_max).sqrt())
             }
             // Only removes energy: no step is too large for stability (accuracy is another matter).
-            Integrator::Xpbd => f32::INFINITY,
+            Integrator::Xpbd | Integrator::ImplicitEuler => f32::INFINITY,
             Integrator::SeedVerlet | Integrator::ExplicitEuler => {
                 let k_max = s.structural.max(s.shear).max(s.bend);
                 // det = 1 − γdt + f·ω²dt²: f = ½ for seed Verlet, 1 for explicit Euler.

@@ -94,6 +94,9 @@ fn room_and_force_values_are_checked() {
         ("gravity = [0, -9.81, 0]", "gravity = [0, nan, 0]", "forces.gravity"),
         ("dt = 5e-4", "dt = 0.0", "sim.dt"),
         ("dt = 5e-4", "dt = inf", "sim.dt"),
+        ("dt = 5e-4", "dt = 5e-4\niterations = 0", "sim.iterations"),
+        ("dt = 5e-4", "dt = 5e-4\ntolerance = 1.5", "sim.tolerance"),
+        ("dt = 5e-4", "dt = 5e-4\ntolerance = 0.0", "sim.tolerance"),
         ("origin = [1.55, 0.5, 1.55]", "origin = [3.55, 0.5, 1.55]", "body[0].origin"),
     ] {
         let (field, message) = invalid_field(&with(from, to));

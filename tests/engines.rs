@@ -151,7 +151,13 @@ fn a_user_force_accelerates_the_centroid_by_f_over_m() {
     let body = BodyDesc::cuboid([0.3, 0.3, 0.3], 0.1).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
     let scene = Scene {
         forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt: 5e-4, substeps: 1, integrator: Integrator::SeedVerlet, iterations: 1 },
+        sim: SimParams {
+            dt: 5e-4,
+            substeps: 1,
+            integrator: Integrator::SeedVerlet,
+            iterations: 1,
+            ..SimParams::default()
+        },
         ..Scene::new(body)
     };
     let force = Vec3::new(64.0, 0.0, -32.0); // on a 64 kg body: 1 and −0.5 m/s²

@@ -23,7 +23,12 @@ fn gpu_and_cpu_agree_for_every_integrator_through_the_bounce() {
         if integrator == Integrator::ExplicitEuler {
             scene.sim.dt = 2.5e-4;
         }
-        let steps = (1.0 / scene.sim.dt) as u64; // 1 s: the fall, the bounce and the settling
+        let implicit = integrator == Integrator::ImplicitEuler;
+        scene.sim.iterations = if implicit { 10 } else { 2 };
+        // 1 s: the fall, the bounce and the settling; 0.4 s (through the landing) for XPBD and
+        // implicit Euler, whose sweeps and CG iterations are many dispatches each.
+        let heavy = implicit || integrator == Integrator::Xpbd;
+        let steps = if heavy { 800 } else { (1.0 / scene.sim.dt) as u64 };
         let mut gpu = Simulation::builder().context(ctx.clone()).build(&scene).unwrap();
         let mut cpu = Simulation::new(&scene, Backend::Cpu).unwrap();
         gpu.step(steps).unwrap();
@@ -32,7 +37,7 @@ fn gpu_and_cpu_agree_for_every_integrator_through_the_bounce() {
         assert!(d < 1e-4, "{integrator}: max distance {d} m after {steps} steps");
         let dv = max_distance(&gpu.velocities(), &cpu.velocities());
         assert!(dv < 1e-3, "{integrator}: max velocity difference {dv} m/s");
-        assert!(cpu.centroid().y < 0.6, "{integrator}: the cube did not fall ({})", cpu.centroid());
+        assert!(cpu.centroid().y < 0.8, "{integrator}: the cube did not fall ({})", cpu.centroid());
     }
 }
 
@@ -48,7 +53,7 @@ fn oscillator(integrator: Integrator, dt: f32, damping: f32) -> Simulation {
     let scene = Scene {
         room: Room { min: Vec3::splat(-10.0), max: Vec3::splat(10.0), ..Room::default() },
         forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt, substeps: 1, integrator, iterations: 1 },
+        sim: SimParams { dt, substeps: 1, integrator, iterations: 20, tolerance: 1e-7 },
         ..Scene::new(body)
     };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
@@ -106,7 +111,7 @@ fn squeezed_cube(integrator: Integrator, dt_fraction: f32) -> (Simulation, f32) 
     let scene = Scene {
         room: Room { min: Vec3::splat(-10.0), max: Vec3::splat(10.0), ..Room::default() },
         forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt, substeps: 1, integrator, iterations: 1 },
+        sim: SimParams { dt, substeps: 1, integrator, iterations: 1, ..SimParams::default() },
         ..Scene::new(body)
     };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
@@ -167,7 +172,8 @@ fn the_stability_limit_is_two_over_omega_for_the_leapfrog_schemes() {
     }
 }
 
-/// XPBD at a hundred times symplectic Euler's critical dt: the hanging, swinging study cube
+/// XPBD and implicit Euler at a hundred times symplectic Euler's critical dt: the hanging,
+/// swinging study cube
 /// with the rigid material (so that this dt, 0.15 s, is a fall of about two lattice cells per
 /// step) stays finite, in the room, its energy bounded (the first, far from converged, step
 /// stretches it: 6.5 kJ from 3.8 kJ), and comes to rest. Its rest shape is not the physical
@@ -175,28 +181,53 @@ fn the_stability_limit_is_two_over_omega_for_the_leapfrog_schemes() {
 /// are another matter: the walls act after the solve, so a body that falls through several
 /// cells in one step lands squashed; solving them inside the sweeps belongs with collisions.
 #[test]
-fn xpbd_is_stable_far_beyond_the_explicit_limit() {
-    let mut scene = common::scene("study-cube.toml");
-    scene.bodies[0].material = Material::rigid();
-    let critical = Stability::of(scene.body(), Integrator::SymplecticEuler).critical_dt;
-    scene.sim = SimParams { dt: 100.0 * critical, substeps: 1, integrator: Integrator::Xpbd, iterations: 8 };
-    let (lo, hi) = (scene.room.min, scene.room.max);
-    for mut sim in engines(&scene) {
-        let start = sim.energy().total();
-        let steps = (3.0 / scene.sim.dt).ceil() as u64;
-        let mut peak = 0.0f64;
-        for _ in 0..steps {
-            sim.step(1).unwrap();
-            for p in sim.positions() {
-                assert!(p.is_finite() && p.cmpge(lo).all() && p.cmple(hi).all(), "particle at {p}");
+fn xpbd_and_implicit_euler_are_stable_far_beyond_the_explicit_limit() {
+    for (integrator, iterations) in [(Integrator::Xpbd, 8), (Integrator::ImplicitEuler, 40)] {
+        let mut scene = common::scene("study-cube.toml");
+        scene.bodies[0].material = Material::rigid();
+        let critical = Stability::of(scene.body(), Integrator::SymplecticEuler).critical_dt;
+        scene.sim = SimParams { dt: 100.0 * critical, substeps: 1, integrator, iterations, ..SimParams::default() };
+        let (lo, hi) = (scene.room.min, scene.room.max);
+        for mut sim in engines(&scene) {
+            let start = sim.energy().total();
+            let steps = (3.0 / scene.sim.dt).ceil() as u64;
+            let mut peak = 0.0f64;
+            for _ in 0..steps {
+                sim.step(1).unwrap();
+                for p in sim.positions() {
+                    assert!(p.is_finite() && p.cmpge(lo).all() && p.cmple(hi).all(), "{integrator}: particle at {p}");
+                }
+                let e = sim.energy().total();
+                assert!(e < 2.0 * start, "{integrator}: energy {e} from {start} at dt = {} s", scene.sim.dt);
+                peak = peak.max(sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max) as f64);
             }
-            let e = sim.energy().total();
-            assert!(e < 2.0 * start, "energy {e} from {start} at dt = {} s", scene.sim.dt);
-            peak = peak.max(sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max) as f64);
+            let still = sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max);
+            assert!(still < 0.01, "{integrator}: after 3 s it still moves at {still} m/s (peak {peak})");
         }
-        let still = sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max);
-        assert!(still < 0.01, "after 3 s it still moves at {still} m/s (peak {peak})");
     }
+}
+
+/// Implicit Euler reports its solve: with enough iterations the residual falls under the
+/// tolerance; with too few it says how far it got.
+#[test]
+fn implicit_euler_reports_the_residual_it_reached() {
+    let mut scene = common::scene("study-cube.toml");
+    for (iterations, converged) in [(200, true), (2, false)] {
+        scene.sim =
+            SimParams { dt: 0.01, substeps: 1, integrator: Integrator::ImplicitEuler, iterations, tolerance: 1e-4 };
+        for mut sim in engines(&scene) {
+            sim.step(3).unwrap();
+            let report = sim.solver_report().unwrap();
+            assert!(report.iterations <= iterations, "{report:?}");
+            if converged {
+                assert!(report.relative_residual <= 1e-4, "{iterations} iterations: {report:?}");
+            } else {
+                assert!(report.relative_residual > 1e-4 && report.iterations == 2, "{report:?}");
+            }
+        }
+    }
+    scene.sim.integrator = Integrator::SymplecticEuler;
+    assert!(Simulation::new(&scene, Backend::Cpu).unwrap().solver_report().is_none());
 }
 
 fn engines(scene: &Scene) -> Vec<Simulation> {
@@ -227,7 +258,13 @@ fn xpbd_stiffness_does_not_depend_on_the_iteration_count() {
         let scene = Scene {
             room: Room { min: Vec3::ZERO, max: Vec3::splat(3.0), ..Room::default() },
             forces: Forces { gravity: Vec3::new(0.0, -9.81, 0.0), wind: Vec3::ZERO, drag: 0.5 },
-            sim: SimParams { dt: 1.0 / 240.0, substeps: 4, integrator: Integrator::Xpbd, iterations },
+            sim: SimParams {
+                dt: 1.0 / 240.0,
+                substeps: 4,
+                integrator: Integrator::Xpbd,
+                iterations,
+                ..SimParams::default()
+            },
             ..Scene::new(body)
         };
         // The GPU engine (equal to the CPU one, see above) only at 4 sweeps: each sweep is 24

@@ -26,7 +26,7 @@ fn free_particle(integrator: Integrator, v0: Vec3) -> Scene {
     Scene {
         room: Room { min: Vec3::splat(-100.0), max: Vec3::splat(100.0), ..Room::default() },
         forces: Forces { gravity: Vec3::new(0.0, -9.81, 0.0), wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt: 4e-3, substeps: 1, integrator, iterations: 1 },
+        sim: SimParams { dt: 4e-3, substeps: 1, integrator, iterations: 1, ..SimParams::default() },
         ..Scene::new(body)
     }
 }
@@ -83,7 +83,7 @@ fn two_particle_spring(integrator: Integrator, damping: f32) -> Scene {
         .with_material(Material::custom(stiffness, damping));
     Scene {
         forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt: 1e-3, substeps: 1, integrator, iterations: 1 },
+        sim: SimParams { dt: 1e-3, substeps: 1, integrator, iterations: 1, ..SimParams::default() },
         ..Scene::new(body)
     }
 }

@@ -89,7 +89,13 @@ fn the_f64_reference_converges_and_the_engine_follows_it() {
     let check = reference.run(converged.dt / 2.0, &times).unwrap();
     assert!(max_distance(&converged, &check) < 1e-6 * 0.5, "halving dt again moves it");
     let mut s = scene.clone();
-    s.sim = SimParams { dt: 1e-4, substeps: 1, integrator: Integrator::VelocityVerlet, iterations: 1 };
+    s.sim = SimParams {
+        dt: 1e-4,
+        substeps: 1,
+        integrator: Integrator::VelocityVerlet,
+        iterations: 1,
+        ..SimParams::default()
+    };
     let mut sim = Simulation::new(&s, Backend::Cpu).unwrap();
     let mut worst: f64 = 0.0;
     let mut moved: f64 = 0.0;

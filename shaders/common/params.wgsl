@@ -86,10 +86,32 @@ const INTEGRATOR_SYMPLECTIC_EULER: u32 = 1u;
 const INTEGRATOR_EXPLICIT_EULER: u32 = 2u;
 const INTEGRATOR_VELOCITY_VERLET: u32 = 3u;
 const INTEGRATOR_XPBD: u32 = 4u;
+const INTEGRATOR_IMPLICIT_EULER: u32 = 5u;
 
 const WORKGROUP: u32 = 64u;
 
 // Kernels dispatch a 2D grid of 1D workgroups so that more than 65535 · 64 particles fit.
 fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return gid.x + gid.y * groups.x * WORKGROUP;
+}
+
+// Implicit Euler's conjugate-gradient scalars (one per engine; see `cg_reduce.wgsl`).
+struct Cg {
+    rr: f32,          // r·r now
+    rr0: f32,         // r·r at the start of the step
+    pap: f32,         // p·Ap
+    alpha: f32,
+    beta: f32,
+    done: u32,        // 1 once rr <= tolerance²·rr0 (or nothing to solve)
+    iterations: u32,  // CG iterations that changed the solution this step
+    pad: u32,
+}
+
+// Implicit Euler's matrix applied to one link's share: dt·c·(u·d)u + dt²·k·((u·d)u + g·(d − (u·d)u))
+// with d the difference of the two ends' vectors and g = max(0, 1 − L0/L) (the geometric
+// stiffness, dropped for compressed links so the matrix stays positive definite).
+fn implicit_link(d: vec3<f32>, u: vec3<f32>, g: f32, k: f32, c: f32, dt: f32) -> vec3<f32> {
+    let ud = u.x * d.x + u.y * d.y + u.z * d.z;
+    let along = ud * u;
+    return (dt * c) * along + (dt * dt * k) * (along + g * (d - along));
 }

@@ -220,6 +220,7 @@ enum IntegratorArg {
     ExplicitEuler,
     VelocityVerlet,
     Xpbd,
+    ImplicitEuler,
 }
 
 impl From<IntegratorArg> for Integrator {
@@ -230,6 +231,7 @@ impl From<IntegratorArg> for Integrator {
             IntegratorArg::ExplicitEuler => Integrator::ExplicitEuler,
             IntegratorArg::VelocityVerlet => Integrator::VelocityVerlet,
             IntegratorArg::Xpbd => Integrator::Xpbd,
+            IntegratorArg::ImplicitEuler => Integrator::ImplicitEuler,
         }
     }
 }

@@ -45,6 +45,6 @@ fn step_axis(integrator: Integrator, dt: f32, x: &mut f32, v: &mut f32, a: f32) 
             *v += 0.5 * a * dt;
             *x += *v * dt;
         }
-        Integrator::Xpbd => {} // XPBD steps through `cpu::xpbd` instead
+        Integrator::Xpbd | Integrator::ImplicitEuler => {} // their own kernels: `cpu::xpbd`, `cpu::implicit`
     }
 }

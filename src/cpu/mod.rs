@@ -4,6 +4,7 @@
 mod collide_walls;
 mod cut_links;
 mod external_forces;
+mod implicit;
 mod integrate;
 mod kick;
 mod label_pieces;
@@ -67,6 +68,8 @@ pub(crate) struct CpuEngine {
     pub(crate) external: Vec<GpuExternalForce>,
     /// XPBD's working state, when the integrator is XPBD.
     xpbd: Option<xpbd::Xpbd>,
+    /// Implicit Euler's solver, when the integrator is implicit Euler.
+    pub(crate) implicit: Option<implicit::Implicit>,
 }
 
 impl CpuEngine {
@@ -83,6 +86,7 @@ impl CpuEngine {
             reach_valid: false,
             external: Vec::new(),
             xpbd: (integrator == Integrator::Xpbd).then(|| xpbd::Xpbd::new(n)),
+            implicit: (integrator == Integrator::ImplicitEuler).then(|| implicit::Implicit::new(n)),
         }
     }
 
@@ -114,6 +118,9 @@ impl CpuEngine {
                     }
                 }
                 xpbd::finish(&self.params, &mut self.state, x);
+            } else if let Some(x) = self.implicit.as_mut() {
+                let iterations = self.params.mode[2].max(1);
+                implicit::step(&self.params, &self.lattice, &mut self.state, &self.acc, x, iterations);
             } else {
                 integrate::integrate(&self.params, self.integrator, &mut self.state, &self.acc);
             }

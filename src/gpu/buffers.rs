@@ -14,6 +14,8 @@ use crate::state::State;
 pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 4 + 4 + 4;
 /// What XPBD adds: the step's start positions (16) and 12 link multipliers (48).
 pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 48;
+/// What implicit Euler adds: Δv, r, p, Ap (4 × 16) and a dot-product term (4).
+pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
 
 /// Particles one picking thread scans (`PICK_PER_THREAD` in `shaders/pick_nearest.wgsl`).
 pub(crate) const PICK_PER_THREAD: u32 = 32;
@@ -56,6 +58,13 @@ pub(crate) struct StateBuffers {
     pub(crate) lambda: wgpu::Buffer,
     /// XPBD: the colour index of each of the 24 colour dispatches.
     pub(crate) colours: Vec<wgpu::Buffer>,
+    /// Implicit Euler: Δv, r, p, Ap (one vec4 per particle each when the integrator is
+    /// implicit Euler, otherwise one), the dot-product terms and the CG scalars.
+    pub(crate) cg_vectors: [wgpu::Buffer; 4],
+    pub(crate) dots: wgpu::Buffer,
+    pub(crate) cg: wgpu::Buffer,
+    /// Implicit Euler: the stage of each reduction (0 setup, 1 p·Ap, 2 r·r).
+    pub(crate) stages: Vec<wgpu::Buffer>,
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
@@ -71,6 +80,7 @@ impl StateBuffers {
         let n = state.len() as u64;
         check_fits(device, n)?;
         let xpbd = params.mode[0] == crate::params::Integrator::Xpbd.code();
+        let implicit = params.mode[0] == crate::params::Integrator::ImplicitEuler.code();
         let init = |label: &str, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };
@@ -111,6 +121,14 @@ impl StateBuffers {
             }),
             prev: init("xpbd prev", &vec![0u8; if xpbd { n as usize * 16 } else { 16 }], STORAGE),
             lambda: init("xpbd lambda", &vec![0u8; if xpbd { n as usize * 48 } else { 48 }], STORAGE),
+            cg_vectors: std::array::from_fn(|_| {
+                init("cg vector", &vec![0u8; if implicit { n as usize * 16 } else { 16 }], STORAGE)
+            }),
+            dots: init("cg dots", &vec![0u8; if implicit { n as usize * 4 } else { 4 }], STORAGE),
+            cg: init("cg", bytemuck::bytes_of(&crate::params::GpuCg::default()), STORAGE),
+            stages: (0..3u32)
+                .map(|s| init("cg stage", bytemuck::bytes_of(&[s, 0, 0, 0]), wgpu::BufferUsages::UNIFORM))
+                .collect(),
             colours: (0..24u32)
                 .map(|c| init("xpbd colour", bytemuck::bytes_of(&[c, 0, 0, 0]), wgpu::BufferUsages::UNIFORM))
                 .collect(),

@@ -64,6 +64,9 @@ impl GpuEngine {
         use crate::params::Integrator;
         match self.params.mode[0] {
             c if c == Integrator::Xpbd.code() => step::Scheme::Xpbd { iterations: self.params.mode[2].max(1) },
+            c if c == Integrator::ImplicitEuler.code() => {
+                step::Scheme::Implicit { iterations: self.params.mode[2].max(1) }
+            }
             c => step::Scheme::Explicit { kick: c == Integrator::VelocityVerlet.code() },
         }
     }
@@ -186,6 +189,14 @@ impl GpuEngine {
         Ok((index != u32::MAX).then(|| (index, f32::from_bits(bits))))
     }
 
+    /// Implicit Euler's CG scalars after the last step (`None` for the other integrators).
+    pub(crate) fn cg(&self) -> Result<Option<crate::params::GpuCg>, Error> {
+        if self.params.mode[0] != crate::params::Integrator::ImplicitEuler.code() {
+            return Ok(None);
+        }
+        Ok(Some(read_back::<crate::params::GpuCg>(&self.ctx.device, &self.ctx.queue, &self.buffers.cg)?[0]))
+    }
+
     /// Overwrites one particle's flags.
     pub(crate) fn set_flags(&self, i: usize, flags: u32) {
         self.ctx.queue.write_buffer(&self.buffers.flags, (i * 4) as u64, bytemuck::bytes_of(&flags));
@@ -230,8 +241,13 @@ impl GpuEngine {
 
     /// Bytes of GPU memory per particle for the state.
     pub(crate) fn bytes_per_particle(&self) -> u64 {
-        let xpbd = self.params.mode[0] == crate::params::Integrator::Xpbd.code();
-        buffers::BYTES_PER_PARTICLE + if xpbd { buffers::XPBD_BYTES_PER_PARTICLE } else { 0 }
+        use crate::params::Integrator;
+        buffers::BYTES_PER_PARTICLE
+            + match self.params.mode[0] {
+                c if c == Integrator::Xpbd.code() => buffers::XPBD_BYTES_PER_PARTICLE,
+                c if c == Integrator::ImplicitEuler.code() => buffers::IMPLICIT_BYTES_PER_PARTICLE,
+                _ => 0,
+            }
     }
 }
 
@@ -257,6 +273,33 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
             })
             .collect(),
         xpbd_finish: k.xpbd_finish.bind(device, &[&b.params, &b.positions, &b.velocities, &b.prev, &b.flags]),
+        implicit_rhs: k.implicit_rhs.bind(
+            device,
+            &[
+                &b.params,
+                &b.positions,
+                &b.velocities,
+                &b.accelerations,
+                &b.masks,
+                &b.flags,
+                &b.cg_vectors[0],
+                &b.cg_vectors[1],
+                &b.cg_vectors[2],
+                &b.dots,
+            ],
+        ),
+        cg_apply: k
+            .cg_apply
+            .bind(device, &[&b.params, &b.positions, &b.masks, &b.flags, &b.cg_vectors[2], &b.cg_vectors[3], &b.dots]),
+        cg_reduce: b.stages.iter().map(|stage| k.cg_reduce.bind(device, &[&b.params, stage, &b.dots, &b.cg])).collect(),
+        cg_update: k.cg_update.bind(
+            device,
+            &[&b.params, &b.cg, &b.cg_vectors[2], &b.cg_vectors[3], &b.cg_vectors[0], &b.cg_vectors[1], &b.dots],
+        ),
+        cg_direction: k.cg_direction.bind(device, &[&b.params, &b.cg, &b.cg_vectors[1], &b.cg_vectors[2]]),
+        implicit_finish: k
+            .implicit_finish
+            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.cg_vectors[0], &b.flags]),
         collide_walls: k.collide_walls.bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status]),
         cut_links: k
             .cut_links

@@ -14,6 +14,13 @@ pub(crate) struct BindGroups {
     /// One per colour.
     pub(crate) xpbd_project: Vec<wgpu::BindGroup>,
     pub(crate) xpbd_finish: wgpu::BindGroup,
+    pub(crate) implicit_rhs: wgpu::BindGroup,
+    pub(crate) cg_apply: wgpu::BindGroup,
+    /// One per stage.
+    pub(crate) cg_reduce: Vec<wgpu::BindGroup>,
+    pub(crate) cg_update: wgpu::BindGroup,
+    pub(crate) cg_direction: wgpu::BindGroup,
+    pub(crate) implicit_finish: wgpu::BindGroup,
     pub(crate) collide_walls: wgpu::BindGroup,
     pub(crate) cut_links: wgpu::BindGroup,
     pub(crate) init_labels: wgpu::BindGroup,
@@ -61,6 +68,22 @@ pub(crate) fn record_steps(
                 }
                 kernels.xpbd_finish.record(&mut pass, &groups.xpbd_finish, particles);
             }
+            Scheme::Implicit { iterations } => {
+                let reduce = |pass: &mut wgpu::ComputePass<'_>, stage: usize| {
+                    // One workgroup of 256 threads (`REDUCE`): `record` counts threads in 64s.
+                    kernels.cg_reduce.record(pass, &groups.cg_reduce[stage], 1);
+                };
+                kernels.implicit_rhs.record(&mut pass, &groups.implicit_rhs, particles);
+                reduce(&mut pass, 0);
+                for _ in 0..iterations {
+                    kernels.cg_apply.record(&mut pass, &groups.cg_apply, particles);
+                    reduce(&mut pass, 1);
+                    kernels.cg_update.record(&mut pass, &groups.cg_update, particles);
+                    reduce(&mut pass, 2);
+                    kernels.cg_direction.record(&mut pass, &groups.cg_direction, particles);
+                }
+                kernels.implicit_finish.record(&mut pass, &groups.implicit_finish, particles);
+            }
             Scheme::Explicit { .. } => kernels.integrate.record(&mut pass, &groups.integrate, particles),
         }
         kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
@@ -78,6 +101,8 @@ pub(crate) enum Scheme {
     Explicit { kick: bool },
     /// Predict, `iterations` sweeps of the 24 link colours, velocities from the motion.
     Xpbd { iterations: u32 },
+    /// The linearised backward-Euler system by at most `iterations` CG iterations.
+    Implicit { iterations: u32 },
 }
 
 /// Labelling rounds recorded per submission; the host reads the changed flag after each batch.

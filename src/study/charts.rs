@@ -20,6 +20,7 @@ fn colour(integrator: &str) -> RGBColor {
         Some(Integrator::ExplicitEuler) => RGBColor(150, 150, 150),
         Some(Integrator::VelocityVerlet) => RGBColor(40, 160, 80),
         Some(Integrator::Xpbd) => RGBColor(170, 60, 170),
+        Some(Integrator::ImplicitEuler) => RGBColor(30, 30, 30),
         _ => RGBColor(120, 60, 160),
     }
 }
@@ -114,6 +115,7 @@ fn pareto<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) -> Re
             let mut runs: Vec<u32> =
                 done.iter().filter(|p| p.integrator == integrator.name()).map(|p| p.iterations).collect();
             runs.dedup();
+            let (runs_of_integrator, first_run) = (runs.len(), runs.first().copied().unwrap_or(1));
             for iterations in runs {
                 let series: Vec<(f64, f64)> = done
                     .iter()
@@ -125,21 +127,22 @@ fn pareto<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) -> Re
                 if series.is_empty() {
                     continue;
                 }
-                let name = if integrator == Integrator::Xpbd {
-                    format!("xpbd ×{iterations} ({backend})")
+                let name = if matches!(integrator, Integrator::Xpbd | Integrator::ImplicitEuler) {
+                    format!("{} ×{iterations} ({backend})", integrator.name())
                 } else {
                     format!("{} ({backend})", integrator.name())
                 };
                 // Joined in the sweep's dt order (coarsest first), not by cost: timings are noisy.
                 let c = colour(integrator.name());
                 let dashed = *backend != "cpu";
-                let faint = dashed || (integrator == Integrator::Xpbd && iterations == 1);
+                // The smaller of two iteration counts drawn faint.
+                let faint = dashed || (runs_of_integrator > 1 && iterations == first_run);
                 let style = if faint { c.mix(0.5).stroke_width(2) } else { c.stroke_width(2) };
                 chart
                     .draw_series(LineSeries::new(series.clone(), style))
                     .map_err(err)?
                     .label(name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
                 chart.draw_series(series.iter().map(|&p| Circle::new(p, 4, c.filled()))).map_err(err)?;
             }
         }

@@ -128,6 +128,7 @@ struct Plan {
     stability_span: f32,
     bisections: u32,
     xpbd_iterations: &'static [u32],
+    cg_iterations: &'static [u32],
 }
 
 impl Plan {
@@ -142,6 +143,7 @@ impl Plan {
                 stability_span: 0.2,
                 bisections: 5,
                 xpbd_iterations: &[1, 4],
+                cg_iterations: &[20],
             }
         } else {
             Plan {
@@ -153,6 +155,7 @@ impl Plan {
                 stability_span: 2.0,
                 bisections: 10,
                 xpbd_iterations: &[1, 4, 16],
+                cg_iterations: &[5, 40],
             }
         }
     }
@@ -171,7 +174,11 @@ pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) 
     study.write(out)?;
 
     let sample = plan.span / plan.samples as f64;
-    let iterations = |i: Integrator| if i == Integrator::Xpbd { plan.xpbd_iterations } else { &[1][..] };
+    let iterations = |i: Integrator| match i {
+        Integrator::Xpbd => plan.xpbd_iterations,
+        Integrator::ImplicitEuler => plan.cg_iterations,
+        _ => &[1][..],
+    };
     let runs: usize =
         Integrator::ALL.iter().map(|&i| iterations(i).len()).sum::<usize>() * plan.rungs * options.backends.len();
     let bar = progress(options.progress, runs as u64, "accuracy");
@@ -235,8 +242,13 @@ fn accuracy_point(
     size: f64,
 ) -> Result<Point, Error> {
     let mut scene = scene.clone();
-    scene.sim =
-        SimParams { dt: dt as f32, substeps: ((1.0 / 60.0) / dt).round().max(1.0) as u32, integrator, iterations };
+    scene.sim = SimParams {
+        dt: dt as f32,
+        substeps: ((1.0 / 60.0) / dt).round().max(1.0) as u32,
+        integrator,
+        iterations,
+        ..SimParams::default()
+    };
     // Warm the engine up (thread pool, pipelines) on a throwaway copy before timing.
     Simulation::new(&scene, backend)?.step(8).ok();
     let mut sim = Simulation::new(&scene, backend)?;
@@ -293,7 +305,8 @@ fn stable_at(scene: &Scene, body: &crate::body::BodyDesc, integrator: Integrator
     let mut scene = scene.clone();
     scene.bodies = vec![body.clone()];
     scene.forces.gravity = glam::Vec3::ZERO;
-    scene.sim = SimParams { dt: dt as f32, substeps: 1, integrator, iterations: 4 };
+    let iterations = if integrator == Integrator::ImplicitEuler { 40 } else { 4 };
+    scene.sim = SimParams { dt: dt as f32, substeps: 1, integrator, iterations, ..SimParams::default() };
     let Ok(mut sim) = Simulation::new(&scene, Backend::Cpu) else { return false };
     let p = body.spacing;
     let jitter = |i: usize, axis: usize| {

@@ -119,6 +119,12 @@ pub(crate) struct Kernels {
     pub(crate) xpbd_predict: ComputeKernel,
     pub(crate) xpbd_project: ComputeKernel,
     pub(crate) xpbd_finish: ComputeKernel,
+    pub(crate) implicit_rhs: ComputeKernel,
+    pub(crate) cg_apply: ComputeKernel,
+    pub(crate) cg_reduce: ComputeKernel,
+    pub(crate) cg_update: ComputeKernel,
+    pub(crate) cg_direction: ComputeKernel,
+    pub(crate) implicit_finish: ComputeKernel,
     pub(crate) collide_walls: ComputeKernel,
     pub(crate) cut_links: ComputeKernel,
     pub(crate) init_labels: ComputeKernel,
@@ -166,6 +172,38 @@ impl Kernels {
                 device,
                 shaders::XPBD_PROJECT,
                 &[Uniform, Uniform, ReadWrite, Read, Read, Read, ReadWrite],
+                checked,
+            ),
+            // params, positions, velocities, accelerations, masks, flags, dv, r, p, dots
+            implicit_rhs: ComputeKernel::new(
+                device,
+                shaders::IMPLICIT_RHS,
+                &[Uniform, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, positions, masks, flags, p, ap, dots
+            cg_apply: ComputeKernel::new(
+                device,
+                shaders::CG_APPLY,
+                &[Uniform, Read, Read, Read, Read, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, stage, dots, cg
+            cg_reduce: ComputeKernel::new(device, shaders::CG_REDUCE, &[Uniform, Uniform, Read, ReadWrite], checked),
+            // params, cg, p, ap, dv, r, dots
+            cg_update: ComputeKernel::new(
+                device,
+                shaders::CG_UPDATE,
+                &[Uniform, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, cg, r, p
+            cg_direction: ComputeKernel::new(device, shaders::CG_DIRECTION, &[Uniform, Read, Read, ReadWrite], checked),
+            // params, positions, velocities, dv, flags
+            implicit_finish: ComputeKernel::new(
+                device,
+                shaders::IMPLICIT_FINISH,
+                &[Uniform, ReadWrite, ReadWrite, Read, Read],
                 checked,
             ),
             // params, positions, velocities, prev, flags

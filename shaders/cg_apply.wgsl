@@ -1,0 +1,54 @@
+// Implicit Euler, CG: Ap = (M(1 + dt·drag) + dt·C + dt²·K)·p over the lattice stencil, and
+// dots[i] = p·Ap. Pinned and inactive particles are identity rows (their p is 0).
+//
+// Index safety: `i` is checked against the particle count, the length of every per-particle
+// buffer; `j` comes from coordinates that `lattice_contains` accepted.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> masks: array<u32>;
+@group(0) @binding(3) var<storage, read> flags: array<u32>;
+@group(0) @binding(4) var<storage, read> p: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> ap: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> dots: array<f32>;
+
+@compute @workgroup_size(64)
+fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w {
+        return;
+    }
+    let pi = positions[i];
+    let vi = p[i].xyz;
+    if pi.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+        ap[i] = vec4(vi, 0.0);
+        dots[i] = vi.x * vi.x + vi.y * vi.y + vi.z * vi.z;
+        return;
+    }
+    let dt = params.gravity_dt.w;
+    let dims = params.dims.xyz;
+    let c = lattice_coord(i, dims);
+    let mask = masks[i];
+    var y = vi * ((1.0 / pi.w) * (1.0 + dt * params.wind_drag.w));
+    for (var k = 0u; k < SLOTS; k++) {
+        if ((mask >> k) & 1u) == 0u {
+            continue;
+        }
+        let n = c + slot_offset(k);
+        if !lattice_contains(n, dims) {
+            continue;
+        }
+        let j = lattice_index(n, dims);
+        let family = slot_family(k);
+        let e = positions[j].xyz - pi.xyz;
+        let len = sqrt(e.x * e.x + e.y * e.y + e.z * e.z);
+        if len == 0.0 {
+            continue;
+        }
+        let u = e * (1.0 / len);
+        let g = max(0.0, 1.0 - params.rest[family] / len);
+        y += implicit_link(vi - p[j].xyz, u, g, params.stiffness_damping[family], params.stiffness_damping.w, dt);
+    }
+    ap[i] = vec4(y, 0.0);
+    dots[i] = vi.x * y.x + vi.y * y.y + vi.z * y.z;
+}

@@ -1,0 +1,63 @@
+// Implicit Euler, setup: the right-hand side b = dt·(f + dt·∂f/∂x·v) of the mass-weighted
+// system, with f = m·a from the force passes; the solve starts at Δv = 0, so r = p = b.
+// dots[i] = r·r for the first reduction. Pinned and inactive particles have b = 0.
+//
+// Index safety: `i` is checked against the particle count, the length of every per-particle
+// buffer; `j` comes from coordinates that `lattice_contains` accepted.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> velocities: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> masks: array<u32>;
+@group(0) @binding(5) var<storage, read> flags: array<u32>;
+@group(0) @binding(6) var<storage, read_write> dv: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> r: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> p: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> dots: array<f32>;
+
+@compute @workgroup_size(64)
+fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = thread_index(gid, groups);
+    if i >= params.dims.w {
+        return;
+    }
+    dv[i] = vec4(0.0);
+    let pi = positions[i];
+    if pi.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+        r[i] = vec4(0.0);
+        p[i] = vec4(0.0);
+        dots[i] = 0.0;
+        return;
+    }
+    let dt = params.gravity_dt.w;
+    let dims = params.dims.xyz;
+    let c = lattice_coord(i, dims);
+    let vi = velocities[i].xyz;
+    let mask = masks[i];
+    var kv = vec3(0.0);
+    for (var k = 0u; k < SLOTS; k++) {
+        if ((mask >> k) & 1u) == 0u {
+            continue;
+        }
+        let n = c + slot_offset(k);
+        if !lattice_contains(n, dims) {
+            continue;
+        }
+        let j = lattice_index(n, dims);
+        let family = slot_family(k);
+        let e = positions[j].xyz - pi.xyz;
+        let len = sqrt(e.x * e.x + e.y * e.y + e.z * e.z);
+        if len == 0.0 {
+            continue;
+        }
+        let u = e * (1.0 / len);
+        let g = max(0.0, 1.0 - params.rest[family] / len);
+        // Stiffness only (c = 0, dt = 1): K·(vᵢ − vⱼ) for this link.
+        kv += implicit_link(vi - velocities[j].xyz, u, g, params.stiffness_damping[family], 0.0, 1.0);
+    }
+    let b = dt * (accelerations[i].xyz * (1.0 / pi.w) - dt * kv);
+    r[i] = vec4(b, 0.0);
+    p[i] = vec4(b, 0.0);
+    dots[i] = b.x * b.x + b.y * b.y + b.z * b.z;
+}

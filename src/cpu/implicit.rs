@@ -1,0 +1,192 @@
+//! CPU twin of the implicit-Euler kernels (`implicit_rhs`, `cg_apply`, `cg_reduce`,
+//! `cg_update`, `cg_direction`, `implicit_finish`): the same arithmetic per particle, and the
+//! reductions add in the GPU's order (256 strided partial sums, then a tree), so both engines
+//! take the same CG steps.
+
+use glam::{IVec3, Vec3};
+use rayon::prelude::*;
+
+use crate::lattice::{self, Lattice, OFFSETS, SLOTS};
+use crate::params::GpuParams;
+use crate::state::{State, flags};
+
+/// Threads of the GPU reduction (`REDUCE` in `shaders/cg_reduce.wgsl`).
+const REDUCE: usize = 256;
+
+/// The solver's vectors and scalars (`struct Cg` in `shaders/common/params.wgsl`).
+#[derive(Debug, Clone)]
+pub(crate) struct Implicit {
+    dv: Vec<Vec3>,
+    r: Vec<Vec3>,
+    p: Vec<Vec3>,
+    ap: Vec<Vec3>,
+    dots: Vec<f32>,
+    pub(crate) cg: crate::params::GpuCg,
+}
+
+impl Implicit {
+    pub(crate) fn new(n: usize) -> Self {
+        Self {
+            dv: vec![Vec3::ZERO; n],
+            r: vec![Vec3::ZERO; n],
+            p: vec![Vec3::ZERO; n],
+            ap: vec![Vec3::ZERO; n],
+            dots: vec![0.0; n],
+            cg: Default::default(),
+        }
+    }
+}
+
+/// Mirrors `implicit_link` in `shaders/common/params.wgsl`.
+fn link(d: Vec3, u: Vec3, g: f32, k: f32, c: f32, dt: f32) -> Vec3 {
+    let ud = u.x * d.x + u.y * d.y + u.z * d.z;
+    let along = ud * u;
+    (dt * c) * along + (dt * dt * k) * (along + g * (d - along))
+}
+
+fn position(s: &State, i: usize) -> Vec3 {
+    Vec3::new(s.pos[0][i], s.pos[1][i], s.pos[2][i])
+}
+
+/// Σ over particle i's alive links of `f(j, u, g, family)`, in slot order.
+fn over_links(p: &GpuParams, l: &Lattice, s: &State, i: usize, mut f: impl FnMut(usize, Vec3, f32, usize)) {
+    let c = l.coord(i);
+    let xi = position(s, i);
+    for k in 0..SLOTS {
+        if (s.masks[i] >> k) & 1 == 0 {
+            continue;
+        }
+        let n = c + IVec3::from_array(OFFSETS[k]);
+        if !l.contains(n) {
+            continue;
+        }
+        let j = l.index(n);
+        let family = lattice::family(k) as usize;
+        let e = position(s, j) - xi;
+        let len = (e.x * e.x + e.y * e.y + e.z * e.z).sqrt();
+        if len == 0.0 {
+            continue;
+        }
+        let u = e * (1.0 / len);
+        let g = (1.0 - p.rest[family] / len).max(0.0);
+        f(j, u, g, family);
+    }
+}
+
+fn free(s: &State, i: usize) -> bool {
+    s.inv_mass[i] != 0.0 && s.flags[i] & flags::ACTIVE != 0
+}
+
+/// The sum of `dots` in the GPU's order.
+fn reduce(dots: &[f32]) -> f32 {
+    let mut partial = [0.0f32; REDUCE];
+    for (t, slot) in partial.iter_mut().enumerate() {
+        let mut s = 0.0f32;
+        let mut i = t;
+        while i < dots.len() {
+            s += dots[i];
+            i += REDUCE;
+        }
+        *slot = s;
+    }
+    let mut stride = REDUCE / 2;
+    while stride > 0 {
+        for t in 0..stride {
+            partial[t] += partial[t + stride];
+        }
+        stride /= 2;
+    }
+    partial[0]
+}
+
+/// One implicit step's solve and update (the walls and force passes follow, as for every
+/// integrator).
+pub(crate) fn step(p: &GpuParams, l: &Lattice, s: &mut State, acc: &[Vec<f32>; 3], x: &mut Implicit, iterations: u32) {
+    let dt = p.gravity_dt[3];
+    let state = &*s;
+    // Setup: b = dt·(m·a − dt·K·v), r = p = b, Δv = 0.
+    let rhs: Vec<Vec3> = (0..state.len())
+        .into_par_iter()
+        .map(|i| {
+            if !free(state, i) {
+                return Vec3::ZERO;
+            }
+            let vi = Vec3::new(state.vel[0][i], state.vel[1][i], state.vel[2][i]);
+            let mut kv = Vec3::ZERO;
+            over_links(p, l, state, i, |j, u, g, family| {
+                let vj = Vec3::new(state.vel[0][j], state.vel[1][j], state.vel[2][j]);
+                kv += link(vi - vj, u, g, p.stiffness_damping[family], 0.0, 1.0);
+            });
+            let a = Vec3::new(acc[0][i], acc[1][i], acc[2][i]);
+            dt * (a * (1.0 / state.inv_mass[i]) - dt * kv)
+        })
+        .collect();
+    x.dv.iter_mut().for_each(|v| *v = Vec3::ZERO);
+    x.r.copy_from_slice(&rhs);
+    x.p.copy_from_slice(&rhs);
+    x.dots.par_iter_mut().zip(&rhs).for_each(|(d, b)| *d = b.x * b.x + b.y * b.y + b.z * b.z);
+    let sum = reduce(&x.dots);
+    x.cg = crate::params::GpuCg { rr: sum, rr0: sum, done: (sum == 0.0) as u32, ..Default::default() };
+    let tol = p.limits[1];
+    for _ in 0..iterations {
+        if x.cg.done == 1 {
+            break; // α = 0 from here on: the GPU's remaining iterations change nothing
+        }
+        // Ap and p·Ap.
+        let (pv, drag) = (&x.p, p.wind_drag[3]);
+        let ap: Vec<Vec3> = (0..state.len())
+            .into_par_iter()
+            .map(|i| {
+                let vi = pv[i];
+                if !free(state, i) {
+                    return vi;
+                }
+                let mut y = vi * ((1.0 / state.inv_mass[i]) * (1.0 + dt * drag));
+                over_links(p, l, state, i, |j, u, g, family| {
+                    y += link(vi - pv[j], u, g, p.stiffness_damping[family], p.stiffness_damping[3], dt);
+                });
+                y
+            })
+            .collect();
+        x.ap = ap;
+        x.dots.par_iter_mut().enumerate().for_each(|(i, d)| {
+            let (v, y) = (x.p[i], x.ap[i]);
+            *d = v.x * y.x + v.y * y.y + v.z * y.z;
+        });
+        let pap = reduce(&x.dots);
+        x.cg.pap = pap;
+        x.cg.alpha = if x.cg.done == 1 || pap <= 0.0 { 0.0 } else { x.cg.rr / pap };
+        let alpha = x.cg.alpha;
+        // Update.
+        for i in 0..state.len() {
+            x.dv[i] += alpha * x.p[i];
+            let ri = x.r[i] - alpha * x.ap[i];
+            x.r[i] = ri;
+            x.dots[i] = ri.x * ri.x + ri.y * ri.y + ri.z * ri.z;
+        }
+        let sum = reduce(&x.dots);
+        x.cg.iterations += 1;
+        x.cg.beta = if x.cg.rr <= 0.0 { 0.0 } else { sum / x.cg.rr };
+        x.cg.rr = sum;
+        if sum <= tol * tol * x.cg.rr0 {
+            x.cg.done = 1;
+            x.cg.beta = 0.0;
+        }
+        // Direction.
+        let beta = x.cg.beta;
+        for i in 0..state.len() {
+            x.p[i] = x.r[i] + beta * x.p[i];
+        }
+    }
+    // Finish: v += Δv, x += dt·v.
+    for i in 0..s.len() {
+        if !free(s, i) {
+            continue;
+        }
+        for a in 0..3 {
+            let v = s.vel[a][i] + x.dv[i][a];
+            s.vel[a][i] = v;
+            s.pos[a][i] += v * dt;
+        }
+    }
+}
