@@ -217,3 +217,48 @@ fn dropped_cube_comes_to_rest_on_the_floor() {
         assert!((c.x - 2.0).abs() < 1e-3 && (c.z - 2.0).abs() < 1e-3, "{integrator}: drifted to {c}");
     }
 }
+
+/// A 1D chain carries a long wave at a·√(k/m): a smooth displacement pulse (σ = 10 spacings,
+/// so that the lattice's dispersion is small) splits in two, and the right-moving pulse's
+/// centre moves between t = 1 s and 2 s at 0.1·√1000 = 3.162 m/s within 1 %.
+#[test]
+fn a_chain_carries_waves_at_its_sound_speed() {
+    let (a, k) = (0.1f32, 1000.0f32);
+    let stiffness = Stiffness { structural: k, shear: 0.0, bend: 0.0 };
+    let body = BodyDesc::cuboid([20.0, 0.0, 0.0], a)
+        .unwrap()
+        .with_origin(Vec3::new(1.0, 1.0, 1.0))
+        .with_material(Material::custom(stiffness, 0.0));
+    let scene = Scene {
+        room: Room { min: Vec3::ZERO, max: Vec3::new(22.0, 2.0, 2.0), ..Room::default() },
+        forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
+        sim: SimParams { dt: 1e-3, substeps: 1, integrator: Integrator::SymplecticEuler, ..SimParams::default() },
+        ..Scene::new(body)
+    };
+    let expected = (a * (k / 1.0).sqrt()) as f64;
+    for mut sim in engines(&scene) {
+        let rest = sim.positions();
+        let centre = 11.0f32;
+        let displaced: Vec<Vec3> =
+            rest.iter().map(|p| *p + Vec3::X * 0.01 * (-((p.x - centre) / (10.0 * a)).powi(2) / 2.0).exp()).collect();
+        sim.set_positions(&displaced).unwrap();
+        // The right-moving pulse's centre: the displacement-weighted mean position right of the
+        // centre (robust where a three-point peak fit drowns in f32 rounding of ~15 m coordinates).
+        let peak = |sim: &Simulation| {
+            let p = sim.positions();
+            let (mut w, mut wx) = (0.0f64, 0.0f64);
+            for (x, r) in p.iter().zip(&rest).filter(|(_, r)| r.x > centre) {
+                let u = (x.x - r.x) as f64;
+                w += u;
+                wx += u * r.x as f64;
+            }
+            wx / w
+        };
+        sim.step(1000).unwrap();
+        let x1 = peak(&sim);
+        sim.step(1000).unwrap();
+        let x2 = peak(&sim);
+        let speed = x2 - x1;
+        assert!((speed - expected).abs() < 0.01 * expected, "{}: {speed} m/s vs {expected}", label(&sim));
+    }
+}
