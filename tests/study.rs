@@ -35,6 +35,9 @@ fn quick_study_writes_both_charts_and_consistent_results() {
         assert_eq!((w, h), (960, 640));
         assert!(colours > 20, "{chart} has only {colours} colours: nothing drawn");
     }
+    let back = springcut::study::Study::read(&out).unwrap();
+    assert_eq!((back.points.len(), back.stability.len()), (study.points.len(), study.stability.len()));
+    assert!(back.stability.iter().any(|s| s.predicted_dt.is_infinite()), "XPBD's unbounded limit survives JSON");
     let svg = std::fs::read_to_string(out.join("pareto.svg")).unwrap();
     assert!(svg.contains("velocity-verlet") && svg.contains("Pareto front"), "legend missing");
     let json: serde_json::Value =

@@ -127,6 +127,9 @@ enum Command {
         /// Engines to time.
         #[arg(long, value_delimiter = ',', default_value = "cpu")]
         backends: Vec<BackendArg>,
+        /// Redraws the charts from OUT/study.json instead of measuring.
+        #[arg(long)]
+        replot: bool,
     },
     /// Measures particle-steps per second on cube-drop for several sizes and both engines;
     /// prints one JSON line per case.
@@ -259,7 +262,13 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         Command::App { scene, frames, screenshot, script, size, report } => {
             app(scene, frames, screenshot, script, size, report)
         }
-        Command::Study { scene, out, quick, backends } => study(&scene, &out, quick, &backends),
+        Command::Study { scene, out, quick, backends, replot } => {
+            if replot {
+                replot_study(&out)
+            } else {
+                study(&scene, &out, quick, &backends)
+            }
+        }
         Command::Run { scene, steps, json } => {
             let (scene, backend) = load(&scene)?;
             run_scene(&scene, backend, steps, json)
@@ -690,6 +699,19 @@ fn study(
     }
     println!("wrote {}/{{pareto,stability}}.{{svg,png}}, study.json, study.csv", out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(feature = "study")]
+fn replot_study(out: &std::path::Path) -> Result<ExitCode, Error> {
+    let study = springcut::study::Study::read(out)?;
+    springcut::study::charts::write_all(&study, out)?;
+    println!("redrew {}/{{pareto,stability}}.{{svg,png}} from study.json", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(not(feature = "study"))]
+fn replot_study(_: &std::path::Path) -> Result<ExitCode, Error> {
+    Err(Error::field("study", "this springcut was built without the `study` feature"))
 }
 
 #[cfg(not(feature = "study"))]

@@ -20,7 +20,7 @@ fn colour(integrator: &str) -> RGBColor {
         Some(Integrator::ExplicitEuler) => RGBColor(150, 150, 150),
         Some(Integrator::VelocityVerlet) => RGBColor(40, 160, 80),
         Some(Integrator::Xpbd) => RGBColor(170, 60, 170),
-        Some(Integrator::ImplicitEuler) => RGBColor(30, 30, 30),
+        Some(Integrator::ImplicitEuler) => RGBColor(0, 140, 150),
         _ => RGBColor(120, 60, 160),
     }
 }

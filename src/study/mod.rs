@@ -9,7 +9,7 @@ pub mod charts;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::error::Error;
 use crate::params::{Integrator, SimParams};
@@ -30,7 +30,7 @@ pub struct StudyOptions {
 }
 
 /// One run of the accuracy sweep.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Point {
     /// Integrator name.
     pub integrator: String,
@@ -54,7 +54,7 @@ pub struct Point {
 }
 
 /// One bisection of the stability sweep.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StabilityPoint {
     /// Integrator name.
     pub integrator: String,
@@ -65,12 +65,13 @@ pub struct StabilityPoint {
     /// Largest dt found stable (energy below 10× its start); 0 when none was; XPBD's search
     /// stops at 1 s.
     pub measured_dt: f64,
-    /// `Stability::critical_dt` (infinite, written as null, for XPBD).
+    /// `Stability::critical_dt` (infinite, written as null, for XPBD and implicit Euler).
+    #[serde(deserialize_with = "infinite_if_null")]
     pub predicted_dt: f64,
 }
 
 /// Everything the study measured.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Study {
     /// The scene's name or path.
     pub scene: String,
@@ -84,7 +85,20 @@ pub struct Study {
     pub stability: Vec<StabilityPoint>,
 }
 
+/// JSON has no infinity: serde_json writes it as null, and this reads it back.
+fn infinite_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+}
+
 impl Study {
+    /// Reads a `study.json` written by [`Study::write`].
+    pub fn read(dir: &Path) -> Result<Self, Error> {
+        let path = dir.join("study.json");
+        let text =
+            std::fs::read_to_string(&path).map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+        serde_json::from_str(&text).map_err(|e| Error::field("study.json", format!("{}: {e}", path.display())))
+    }
+
     /// Writes `study.json` and `study.csv` (both sweeps, one table each, separated by a blank
     /// line) into `dir`.
     pub fn write(&self, dir: &Path) -> Result<(), Error> {
