@@ -133,6 +133,8 @@ pub(crate) struct Stats {
     pub(crate) springs: usize,
     pub(crate) pieces: usize,
     pub(crate) adapter: String,
+    /// Implicit Euler's last solve: CG iterations and relative residual.
+    pub(crate) solver: Option<crate::simulation::SolverReport>,
 }
 
 struct App {
@@ -519,6 +521,7 @@ impl App {
         self.ui.stats.particles = sim.particle_count();
         self.ui.stats.springs = sim.spring_count();
         self.ui.stats.pieces = sim.piece_count();
+        self.ui.stats.solver = sim.solver_report();
         let dt = self.last_frame.elapsed().as_secs_f32();
         self.last_frame = Instant::now();
         self.ui.stats.fps = 0.9 * self.ui.stats.fps + 0.1 / dt.max(1e-6);

@@ -134,6 +134,17 @@ fn simulation(p: &mut EguiUi, ui: &mut Ui) {
         });
         p.add(DragValue::new(&mut sim.dt).speed(1e-5).range(1e-6..=0.1).prefix("dt "));
         p.add(DragValue::new(&mut sim.substeps).range(1..=1000).prefix("substeps "));
+        match sim.integrator {
+            Integrator::Xpbd => {
+                p.add(DragValue::new(&mut sim.iterations).range(1..=200).prefix("sweeps per step "));
+            }
+            Integrator::ImplicitEuler => {
+                p.add(DragValue::new(&mut sim.iterations).range(1..=1000).prefix("CG iterations ≤ "));
+                p.add(DragValue::new(&mut sim.tolerance).speed(1e-5).range(1e-8..=0.5).prefix("tolerance "));
+            }
+            _ => {}
+        }
+        p.label("(integrator, dt, substeps and solver take effect on Reset)");
         p.horizontal(|h| {
             if h.button(if ui.playing { "Pause" } else { "Play" }).clicked() {
                 ui.playing = !ui.playing;
@@ -194,6 +205,9 @@ fn stats(p: &mut EguiUi, ui: &Ui) {
         p.label(format!("{:.1} FPS, simulation {:.2} ms/frame", s.fps, s.sim_ms));
         p.label(format!("{:.2} M particle-steps/s", s.particle_steps / 1e6));
         p.label(format!("{} particles, {} springs, {} pieces", s.particles, s.springs, s.pieces));
+        if let Some(r) = s.solver {
+            p.label(format!("solver: {} CG iterations, residual {:.1e}", r.iterations, r.relative_residual));
+        }
         p.label(format!("adapter: {}", s.adapter));
     });
 }
