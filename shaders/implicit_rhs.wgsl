@@ -46,13 +46,12 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         }
         let j = lattice_index(n, dims);
         let family = slot_family(k);
-        let e = positions[j].xyz - pi.xyz;
-        let len = sqrt(e.x * e.x + e.y * e.y + e.z * e.z);
-        if len == 0.0 {
+        let axis = implicit_axis(positions[j].xyz - pi.xyz, params.rest[family]);
+        if axis.w < 0.0 {
             continue;
         }
-        let u = e * (1.0 / len);
-        let g = max(0.0, 1.0 - params.rest[family] / len);
+        let u = axis.xyz;
+        let g = axis.w;
         // Stiffness only (c = 0, dt = 1): K·(vᵢ − vⱼ) for this link.
         kv += implicit_link(vi - velocities[j].xyz, u, g, params.stiffness_damping[family], 0.0, 1.0);
     }

@@ -4,19 +4,13 @@
 
 mod common;
 
+use common::engines;
+
 use glam::{IVec3, Vec3};
 use springcut::{Backend, Blade, CutMode, Scene, Simulation, lattice};
 
 fn demo() -> Scene {
     common::scene("cut-demo.toml")
-}
-
-fn engines(scene: &Scene) -> Vec<Simulation> {
-    let mut sims = vec![Simulation::new(scene, Backend::Cpu).unwrap()];
-    if let Some(ctx) = common::gpu() {
-        sims.push(Simulation::builder().context(ctx).build(scene).unwrap());
-    }
-    sims
 }
 
 /// Advances `blade` until its edge is at height `y` or below, cutting on the way.

@@ -4,6 +4,8 @@
 
 mod common;
 
+use common::engines;
+
 use glam::Vec3;
 use springcut::{
     Backend, BodyDesc, Forces, Integrator, Material, Room, Scene, SimParams, Simulation, Stability, Stiffness,
@@ -228,14 +230,6 @@ fn implicit_euler_reports_the_residual_it_reached() {
     }
     scene.sim.integrator = Integrator::SymplecticEuler;
     assert!(Simulation::new(&scene, Backend::Cpu).unwrap().solver_report().is_none());
-}
-
-fn engines(scene: &Scene) -> Vec<Simulation> {
-    let mut sims = vec![Simulation::new(scene, Backend::Cpu).unwrap()];
-    if let Some(ctx) = common::gpu() {
-        sims.push(Simulation::builder().context(ctx).build(scene).unwrap());
-    }
-    sims
 }
 
 /// A chain of five 1 kg particles hanging from its pinned top one by 1000 N/m springs: at rest

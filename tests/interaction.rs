@@ -3,6 +3,8 @@
 
 mod common;
 
+use common::engines;
+
 use glam::{Vec2, Vec3};
 use springcut::interaction::{BladeEditor, BladePoint, Camera, Drag, Ray, click_point, click_select};
 use springcut::{Backend, BodyDesc, Forces, Scene, Simulation};
@@ -13,14 +15,6 @@ const VIEWPORT: Vec2 = Vec2::new(800.0, 600.0);
 fn floating_cube() -> Scene {
     let body = BodyDesc::cuboid([0.4; 3], 0.1).unwrap().with_origin(Vec3::splat(1.8));
     Scene { forces: Forces { gravity: Vec3::ZERO, ..Forces::default() }, ..Scene::new(body) }
-}
-
-fn engines(scene: &Scene) -> Vec<Simulation> {
-    let mut sims = vec![Simulation::new(scene, Backend::Cpu).unwrap()];
-    if let Some(ctx) = common::gpu() {
-        sims.push(Simulation::builder().context(ctx).build(scene).unwrap());
-    }
-    sims
 }
 
 /// Looking at the cube's centre from +z (straight on, so the front face is z = 2.2).

@@ -4,17 +4,10 @@
 
 mod common;
 
+use common::engines;
+
 use glam::Vec3;
 use springcut::{Backend, BodyDesc, Forces, Integrator, Material, Room, Scene, SimParams, Simulation, Stiffness};
-
-/// Both engines for `scene`: the CPU one always, the GPU one when a device exists.
-fn engines(scene: &Scene) -> Vec<Simulation> {
-    let mut sims = vec![Simulation::new(scene, Backend::Cpu).unwrap()];
-    if let Some(ctx) = common::gpu() {
-        sims.push(Simulation::builder().context(ctx).build(scene).unwrap());
-    }
-    sims
-}
 
 fn label(sim: &Simulation) -> String {
     format!("{:?} {}", sim.engine_choice().engine, sim.sim_params().integrator)

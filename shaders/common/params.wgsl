@@ -107,6 +107,16 @@ struct Cg {
     pad: u32,
 }
 
+// A link's unit direction u from xᵢ towards xⱼ (e = xⱼ − xᵢ) and its geometric factor
+// g = max(0, 1 − L0/L) for `implicit_link`; w < 0 for a zero-length link, which is skipped.
+fn implicit_axis(e: vec3<f32>, rest: f32) -> vec4<f32> {
+    let len = sqrt(e.x * e.x + e.y * e.y + e.z * e.z);
+    if len == 0.0 {
+        return vec4(0.0, 0.0, 0.0, -1.0);
+    }
+    return vec4(e * (1.0 / len), max(0.0, 1.0 - rest / len));
+}
+
 // Implicit Euler's matrix applied to one link's share: dt·c·(u·d)u + dt²·k·((u·d)u + g·(d − (u·d)u))
 // with d the difference of the two ends' vectors and g = max(0, 1 − L0/L) (the geometric
 // stiffness, dropped for compressed links so the matrix stays positive definite).

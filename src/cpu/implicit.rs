@@ -105,26 +105,23 @@ pub(crate) fn step(p: &GpuParams, l: &Lattice, s: &mut State, acc: &[Vec<f32>; 3
     let dt = p.gravity_dt[3];
     let state = &*s;
     // Setup: b = dt·(m·a − dt·K·v), r = p = b, Δv = 0.
-    let rhs: Vec<Vec3> = (0..state.len())
-        .into_par_iter()
-        .map(|i| {
-            if !free(state, i) {
-                return Vec3::ZERO;
-            }
-            let vi = Vec3::new(state.vel[0][i], state.vel[1][i], state.vel[2][i]);
-            let mut kv = Vec3::ZERO;
-            over_links(p, l, state, i, |j, u, g, family| {
-                let vj = Vec3::new(state.vel[0][j], state.vel[1][j], state.vel[2][j]);
-                kv += link(vi - vj, u, g, p.stiffness_damping[family], 0.0, 1.0);
-            });
-            let a = Vec3::new(acc[0][i], acc[1][i], acc[2][i]);
-            dt * (a * (1.0 / state.inv_mass[i]) - dt * kv)
-        })
-        .collect();
+    x.r.par_iter_mut().enumerate().for_each(|(i, b)| {
+        *b = Vec3::ZERO;
+        if !free(state, i) {
+            return;
+        }
+        let vi = Vec3::new(state.vel[0][i], state.vel[1][i], state.vel[2][i]);
+        let mut kv = Vec3::ZERO;
+        over_links(p, l, state, i, |j, u, g, family| {
+            let vj = Vec3::new(state.vel[0][j], state.vel[1][j], state.vel[2][j]);
+            kv += link(vi - vj, u, g, p.stiffness_damping[family], 0.0, 1.0);
+        });
+        let a = Vec3::new(acc[0][i], acc[1][i], acc[2][i]);
+        *b = dt * (a * (1.0 / state.inv_mass[i]) - dt * kv);
+    });
     x.dv.iter_mut().for_each(|v| *v = Vec3::ZERO);
-    x.r.copy_from_slice(&rhs);
-    x.p.copy_from_slice(&rhs);
-    x.dots.par_iter_mut().zip(&rhs).for_each(|(d, b)| *d = b.x * b.x + b.y * b.y + b.z * b.z);
+    x.p.copy_from_slice(&x.r);
+    x.dots.par_iter_mut().zip(&x.r).for_each(|(d, b)| *d = b.x * b.x + b.y * b.y + b.z * b.z);
     let sum = reduce(&x.dots);
     x.cg = crate::params::GpuCg { rr: sum, rr0: sum, done: (sum == 0.0) as u32, ..Default::default() };
     let tol = p.limits[1];
@@ -134,21 +131,18 @@ pub(crate) fn step(p: &GpuParams, l: &Lattice, s: &mut State, acc: &[Vec<f32>; 3
         }
         // Ap and p·Ap.
         let (pv, drag) = (&x.p, p.wind_drag[3]);
-        let ap: Vec<Vec3> = (0..state.len())
-            .into_par_iter()
-            .map(|i| {
-                let vi = pv[i];
-                if !free(state, i) {
-                    return vi;
-                }
-                let mut y = vi * ((1.0 / state.inv_mass[i]) * (1.0 + dt * drag));
-                over_links(p, l, state, i, |j, u, g, family| {
-                    y += link(vi - pv[j], u, g, p.stiffness_damping[family], p.stiffness_damping[3], dt);
-                });
-                y
-            })
-            .collect();
-        x.ap = ap;
+        x.ap.par_iter_mut().enumerate().for_each(|(i, y)| {
+            let vi = pv[i];
+            if !free(state, i) {
+                *y = vi;
+                return;
+            }
+            let mut sum = vi * ((1.0 / state.inv_mass[i]) * (1.0 + dt * drag));
+            over_links(p, l, state, i, |j, u, g, family| {
+                sum += link(vi - pv[j], u, g, p.stiffness_damping[family], p.stiffness_damping[3], dt);
+            });
+            *y = sum;
+        });
         x.dots.par_iter_mut().enumerate().for_each(|(i, d)| {
             let (v, y) = (x.p[i], x.ap[i]);
             *d = v.x * y.x + v.y * y.y + v.z * y.z;

@@ -22,11 +22,16 @@ const PARALLEL_FROM: usize = 8192;
 pub(crate) struct Xpbd {
     pub(crate) prev: [Vec<f32>; 3],
     pub(crate) lambda: Vec<f32>,
+    /// One colour's corrections, kept between colours so no sweep allocates.
+    updates: Vec<Update>,
 }
+
+/// (i, j, multiplier slot, Δλ, ∇C) of one link.
+type Update = (usize, usize, usize, f32, [f32; 3]);
 
 impl Xpbd {
     pub(crate) fn new(n: usize) -> Self {
-        Self { prev: [vec![0.0; n], vec![0.0; n], vec![0.0; n]], lambda: vec![0.0; n * LINKS] }
+        Self { prev: [vec![0.0; n], vec![0.0; n], vec![0.0; n]], lambda: vec![0.0; n * LINKS], updates: Vec::new() }
     }
 }
 
@@ -78,7 +83,7 @@ pub(crate) fn project(p: &GpuParams, lattice: &Lattice, s: &mut State, x: &mut X
     let gamma = p.stiffness_damping[3] / (stiffness * dt);
     let rest = p.rest[family];
     let offset = IVec3::from_array(OFFSETS[k]);
-    let (pos, prev, lambda) = (&s.pos, &x.prev, &x.lambda);
+    let (pos, prev, lambda, updates) = (&s.pos, &x.prev, &x.lambda, &mut x.updates);
     let (masks, fl, inv_mass) = (&s.masks, &s.flags, &s.inv_mass);
     let link = |i: usize| {
         if fl[i] & flags::ACTIVE == 0 {
@@ -108,12 +113,13 @@ pub(crate) fn project(p: &GpuParams, lattice: &Lattice, s: &mut State, x: &mut X
         Some((i, j, slot, dl, g))
     };
     // 24 colours × iterations per step: small bodies are not worth a parallel pass each.
-    let updates: Vec<(usize, usize, usize, f32, [f32; 3])> = if s.len() >= PARALLEL_FROM {
-        (0..s.len()).into_par_iter().filter_map(link).collect()
+    updates.clear();
+    if s.len() >= PARALLEL_FROM {
+        updates.par_extend((0..s.len()).into_par_iter().filter_map(link));
     } else {
-        (0..s.len()).filter_map(link).collect()
-    };
-    for (i, j, slot, dl, g) in updates {
+        updates.extend((0..s.len()).filter_map(link));
+    }
+    for &(i, j, slot, dl, g) in x.updates.iter() {
         x.lambda[slot] += dl;
         let (wi, wj) = (s.inv_mass[i], s.inv_mass[j]);
         for a in 0..3 {

@@ -84,30 +84,55 @@ pub fn pareto_front(points: &[Point]) -> Vec<&Point> {
     front
 }
 
+/// Both charts' frame: log–log axes with the caption, axis names and labels.
+type LogLog<'a, DB> = ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+
+fn log_log<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    (x_desc, y_desc): (&str, &str),
+) -> Result<LogLog<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, 22))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x.log_scale(), y.log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style((FONT, 14))
+        .draw()?;
+    Ok(chart)
+}
+
+/// The legend of every labelled series, top right.
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut LogLog<'a, DB>) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()
+}
+
 fn pareto<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) -> Result<(), Error> {
     let err = |e| chart_error("pareto chart", e);
     area.fill(&WHITE).map_err(err)?;
     let done: Vec<&Point> = study.points.iter().filter(|p| p.error.is_some()).collect();
     let x = log_range(done.iter().map(|p| p.seconds));
     let y = log_range(done.iter().filter_map(|p| p.error));
-    let mut chart = ChartBuilder::on(&area)
-        .caption(format!("Error against cost: {}", study.scene), (FONT, 22))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(72)
-        .build_cartesian_2d(x.log_scale(), y.log_scale())
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("wall-clock seconds per simulated second (this machine)")
-        .y_desc("RMS error ÷ body size")
-        .x_labels(8)
-        .y_labels(8)
-        .x_label_formatter(&|v| format!("{v:.0e}"))
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(err)?;
+    let caption = format!("Error against cost: {}", study.scene);
+    let axes = ("wall-clock seconds per simulated second (this machine)", "RMS error ÷ body size");
+    let mut chart = log_log(&area, &caption, x, y, axes).map_err(err)?;
     let mut backends: Vec<&str> = done.iter().map(|p| p.backend.as_str()).collect();
     backends.dedup();
     for integrator in Integrator::ALL {
@@ -155,14 +180,7 @@ fn pareto<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) -> Re
         .label("Pareto front")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
     chart.draw_series(front.iter().map(|&p| Circle::new(p, 7, BLACK.stroke_width(1)))).map_err(err)?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 14))
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart).map_err(err)?;
     area.present().map_err(err)
 }
 
@@ -185,24 +203,9 @@ fn stability<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) ->
     let sweep: Vec<_> = study.stability.iter().filter(|s| s.damping == damping).collect();
     let x = log_range(sweep.iter().map(|s| s.stiffness));
     let y = log_range(sweep.iter().flat_map(|s| [s.measured_dt, s.predicted_dt]).filter(|v| v.is_finite()));
-    let mut chart = ChartBuilder::on(&area)
-        .caption(format!("Largest stable dt (damping {damping} N·s/m): measured ●, predicted ―"), (FONT, 22))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(72)
-        .build_cartesian_2d(x.log_scale(), y.log_scale())
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("structural stiffness, N/m (shear and bend scaled with it)")
-        .y_desc("time step, s")
-        .x_labels(8)
-        .y_labels(8)
-        .x_label_formatter(&|v| format!("{v:.0e}"))
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(err)?;
+    let caption = format!("Largest stable dt (damping {damping} N·s/m): measured ●, predicted ―");
+    let axes = ("structural stiffness, N/m (shear and bend scaled with it)", "time step, s");
+    let mut chart = log_log(&area, &caption, x, y, axes).map_err(err)?;
     for integrator in Integrator::ALL {
         let c = colour(integrator.name());
         let mut mine: Vec<_> = sweep.iter().filter(|s| s.integrator == integrator.name()).collect();
@@ -230,13 +233,6 @@ fn stability<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) ->
             )
             .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 14))
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart).map_err(err)?;
     area.present().map_err(err)
 }

@@ -2,8 +2,8 @@
 //! scene loading.
 #![allow(dead_code)]
 
-use springcut::Scene;
 use springcut::gpu::context::GpuContext;
+use springcut::{Backend, Scene, Simulation};
 
 /// A device for one test, or `None` (test skipped) when no adapter exists. With
 /// `SPRINGCUT_REQUIRE_GPU=1` a missing adapter fails the test instead: CI sets it so that GPU
@@ -42,4 +42,13 @@ fn open() -> Result<GpuContext, String> {
 /// A scene from `scenes/`.
 pub(crate) fn scene(name: &str) -> Scene {
     Scene::from_file(format!("{}/scenes/{name}", env!("CARGO_MANIFEST_DIR"))).expect("shipped scene loads")
+}
+
+/// Both engines for `scene`: the CPU one always, the GPU one when a device exists.
+pub(crate) fn engines(scene: &Scene) -> Vec<Simulation> {
+    let mut sims = vec![Simulation::new(scene, Backend::Cpu).unwrap()];
+    if let Some(ctx) = gpu() {
+        sims.push(Simulation::builder().context(ctx).build(scene).unwrap());
+    }
+    sims
 }
