@@ -1,14 +1,17 @@
-// Advances every particle by one step from the accelerations of the spring pass. The
-// integrator is a uniform switch, so all threads take the same branch. Codes: INTEGRATOR_* in
-// `common/params.wgsl`, the same as `Integrator::code`.
+// Advances every particle by one step from the accelerations of the spring pass, then resolves
+// the walls and lets the watchdog look (`common/walls.wgsl`): one pass over the particles
+// instead of two. The integrator is a uniform switch, so all threads take the same branch.
+// Codes: INTEGRATOR_* in `common/params.wgsl`, the same as `Integrator::code`.
 //
-// Index safety: `i` is checked against the particle count, the length of every buffer here.
+// Index safety: `i` is checked against the particle count, the length of every buffer here;
+// `axis < 3` indexes vec3s.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> flags: array<u32>;
+@group(0) @binding(5) var<storage, read_write> status: Status;
 
 @compute @workgroup_size(64)
 fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -45,6 +48,8 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
         }
         default: {}
     }
-    positions[i] = vec4(x, p.w);
-    velocities[i] = vec4(v, 0.0);
+    let m = collide_with_walls(x, v);
+    positions[i] = vec4(m.x, p.w);
+    velocities[i] = vec4(m.v, 0.0);
+    watchdog(m);
 }

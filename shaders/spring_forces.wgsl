@@ -8,8 +8,9 @@
 //
 // Index safety (the engine may build this module without runtime bounds checks): `i` is
 // checked against the particle count, which is the length of every per-particle buffer; a
-// neighbour index is formed only from coordinates that `lattice_contains` accepted, so it is
-// below nx·ny·nz as well; `k < SLOTS` bounds the table lookups and `slot_family` is < 3.
+// neighbour index is formed only for an alive slot, whose neighbour exists (`neighbour_at`),
+// so it is below the particle count as well; `k < SLOTS` bounds the offset lookups and
+// `slot_family` is < 3.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
@@ -32,8 +33,6 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     let p = positions[i];
     let inv_mass = p.w;
-    let dims = params.dims.xyz;
-    let c = lattice_coord(i, dims);
     let xi = p.xyz;
     let vi = velocities[i].xyz;
     let mask = masks[i];
@@ -43,11 +42,7 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let n = c + OFFSETS[k];
-        if !lattice_contains(n, dims) {
-            continue;
-        }
-        let j = lattice_index(n, dims);
+        let j = neighbour_at(i, params.slot_offsets[k / 4u][k % 4u]);
         let family = slot_family(k);
         let d = positions[j].xyz - xi;
         let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);

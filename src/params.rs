@@ -196,6 +196,9 @@ pub(crate) struct GpuParams {
     pub mode: [u32; 4],
     /// Speed above which the watchdog calls the state exploded, then unused.
     pub limits: [f32; 4],
+    /// Index offset of each of the 24 slots (`Lattice::index_offset`): a thread finds slot
+    /// `k`'s neighbour as `i + offset` without computing its coordinates.
+    pub slot_offsets: [[i32; 4]; 6],
 }
 
 /// Mirrors `struct Status` in `shaders/common/params.wgsl`: the watchdog's findings.

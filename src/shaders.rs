@@ -35,7 +35,7 @@ pub const SPRING_FORCES: KernelSource = kernel!("spring_forces");
 /// `shaders/external_forces.wgsl`.
 pub const EXTERNAL_FORCES: KernelSource = kernel!("external_forces");
 /// `shaders/integrate.wgsl`.
-pub const INTEGRATE: KernelSource = kernel!("integrate");
+pub const INTEGRATE: KernelSource = kernel!("integrate", "walls");
 /// `shaders/xpbd_predict.wgsl`.
 pub const XPBD_PREDICT: KernelSource = kernel!("xpbd_predict");
 /// `shaders/xpbd_project.wgsl`.
@@ -57,7 +57,7 @@ pub const IMPLICIT_FINISH: KernelSource = kernel!("implicit_finish");
 /// `shaders/kick.wgsl`.
 pub const KICK: KernelSource = kernel!("kick");
 /// `shaders/collide_walls.wgsl`.
-pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls");
+pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls", "walls");
 
 /// `shaders/cut_links.wgsl`.
 pub const CUT_LINKS: KernelSource = kernel!("cut_links");

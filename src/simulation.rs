@@ -398,6 +398,7 @@ fn kernel_params(scene: &Scene, lattice: &Lattice) -> GpuParams {
         room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
         mode: [sim.integrator.code(), 0, sim.iterations, 0],
         limits: [speed_limit(scene), sim.tolerance, 0.0, 0.0],
+        slot_offsets: std::array::from_fn(|q| std::array::from_fn(|r| lattice.index_offset(4 * q + r) as i32)),
     }
 }
 
@@ -901,6 +902,22 @@ impl Simulation {
     /// The particle lattice.
     pub fn lattice(&self) -> &Lattice {
         &self.lattice
+    }
+
+    /// Seconds per call of each kernel (GPU) or pass (CPU) of an explicit step, each run
+    /// `repeats` times on its own: where a step's time goes. Consumes the simulation, whose
+    /// state the out-of-order passes leave meaningless.
+    pub fn profile(mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
+        // Warms pipelines and caches; how the state evolves does not matter here.
+        match self.step(1) {
+            Ok(()) | Err(Error::Diverged { .. }) => {}
+            Err(e) => return Err(e),
+        }
+        match &mut self.runner {
+            Runner::Cpu(e) => Ok(e.profile(repeats)),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.profile(repeats),
+        }
     }
 
     /// Bytes of engine memory per particle (GPU buffers on the GPU engine, arrays on the CPU).

@@ -12,6 +12,14 @@ struct Params {
     room_max_friction: vec4<f32>,
     mode: vec4<u32>,               // integrator code, external force count, -, -
     limits: vec4<f32>,             // watchdog speed limit, -, -, -
+    slot_offsets: array<vec4<i32>, 6>, // index offset of slot k at [k / 4][k % 4]
+}
+
+// The neighbour of particle i at a slot's index offset (`Params::slot_offsets`). Only for
+// alive slots: a slot's bit is set only where the neighbour exists (the lattice's full masks;
+// cuts only clear bits), so the index is in range.
+fn neighbour_at(i: u32, offset: i32) -> u32 {
+    return u32(i32(i) + offset);
 }
 
 struct Status {

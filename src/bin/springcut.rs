@@ -158,6 +158,10 @@ enum Command {
         /// Measures one pick (a ray through the body's centre) instead.
         #[arg(long)]
         pick: bool,
+        /// Times each kernel (GPU) or pass (CPU) of a step on its own instead: where a step's
+        /// time goes.
+        #[arg(long)]
+        profile: bool,
     },
 }
 
@@ -348,7 +352,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Bench { scene, sizes, backends, integrator, seconds, json: _, cut, pick } => {
+        Command::Bench { scene, sizes, backends, integrator, seconds, json: _, cut, pick, profile } => {
             let mut base = Scene::from_file(&scene)?;
             if let Some(i) = integrator {
                 base.sim.integrator = i.into();
@@ -356,7 +360,9 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             for &n in &sizes {
                 let scene = base.clone().with_cube_of(n)?;
                 for &b in &backends {
-                    if pick {
+                    if profile {
+                        bench_profile(&scene, b.into())?;
+                    } else if pick {
                         bench_pick(&scene, b.into(), seconds)?;
                     } else if cut {
                         bench_cut(&scene, b.into(), seconds)?;
@@ -641,6 +647,26 @@ fn bench_pick(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error
         "repeats": n,
     });
     println!("{line}");
+    Ok(())
+}
+
+/// One JSON line per kernel: microseconds per dispatch and its share of a step.
+fn bench_profile(scene: &Scene, backend: Backend) -> Result<(), Error> {
+    let sim = Simulation::new(scene, backend)?;
+    let (engine, particles) = (sim.engine_choice().engine, sim.particle_count());
+    let passes = sim.profile(50)?;
+    let total: f64 = passes.iter().filter(|(name, _)| *name != "submit + wait").map(|(_, t)| t).sum();
+    for (name, t) in passes {
+        let line = serde_json::json!({
+            "case": "profile",
+            "backend": format!("{engine:?}").to_lowercase(),
+            "particles": particles,
+            "kernel": name,
+            "us": t * 1e6,
+            "share": t / total,
+        });
+        println!("{line}");
+    }
     Ok(())
 }
 

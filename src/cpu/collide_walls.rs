@@ -1,6 +1,7 @@
-//! CPU twin of `shaders/collide_walls.wgsl`: puts particles that left the room back on the
-//! wall and applies the wall impulse (restitution on the normal velocity, Coulomb friction on
-//! the tangential), then checks the state for divergence (the watchdog).
+//! CPU twin of `shaders/collide_walls.wgsl` and `shaders/common/walls.wgsl`: puts particles
+//! that left the room back on the wall and applies the wall impulse (restitution on the normal
+//! velocity, Coulomb friction on the tangential), then checks the state for divergence (the
+//! watchdog). `integrate` calls the same per-particle functions in its own pass.
 
 use rayon::prelude::*;
 
@@ -14,10 +15,6 @@ pub(crate) const EXPLODED: Verdict = 1;
 pub(crate) const NON_FINITE: Verdict = 2;
 
 pub(crate) fn collide_walls(p: &GpuParams, s: &mut State) -> Verdict {
-    let lo = &p.room_min_restitution;
-    let hi = &p.room_max_friction;
-    let (e, mu) = (lo[3], hi[3]);
-    let v_limit = p.limits[0];
     let State { pos, vel, inv_mass, flags: f, .. } = s;
     super::chunks(pos, vel)
         .map(|c| {
@@ -29,30 +26,39 @@ pub(crate) fn collide_walls(p: &GpuParams, s: &mut State) -> Verdict {
                 }
                 let mut x = [c.x[0][t], c.x[1][t], c.x[2][t]];
                 let mut v = [c.v[0][t], c.v[1][t], c.v[2][t]];
-                for axis in 0..3 {
-                    if x[axis] < lo[axis] {
-                        x[axis] = lo[axis];
-                        if v[axis] < 0.0 {
-                            wall_impulse(&mut v, axis, e, mu);
-                        }
-                    }
-                    if x[axis] > hi[axis] {
-                        x[axis] = hi[axis];
-                        if v[axis] > 0.0 {
-                            wall_impulse(&mut v, axis, e, mu);
-                        }
-                    }
-                }
+                verdict = verdict.max(collide_with_walls(p, &mut x, &mut v));
                 for axis in 0..3 {
                     c.x[axis][t] = x[axis];
                     c.v[axis][t] = v[axis];
                 }
-                verdict = verdict.max(watchdog(x, v, v_limit));
             }
             verdict
         })
         .max()
         .unwrap_or(0)
+}
+
+/// One particle: back on the wall with the wall impulse, then the watchdog's verdict.
+#[inline(always)]
+pub(crate) fn collide_with_walls(p: &GpuParams, x: &mut [f32; 3], v: &mut [f32; 3]) -> Verdict {
+    let lo = &p.room_min_restitution;
+    let hi = &p.room_max_friction;
+    let (e, mu) = (lo[3], hi[3]);
+    for axis in 0..3 {
+        if x[axis] < lo[axis] {
+            x[axis] = lo[axis];
+            if v[axis] < 0.0 {
+                wall_impulse(v, axis, e, mu);
+            }
+        }
+        if x[axis] > hi[axis] {
+            x[axis] = hi[axis];
+            if v[axis] > 0.0 {
+                wall_impulse(v, axis, e, mu);
+            }
+        }
+    }
+    watchdog(*x, *v, p.limits[0])
 }
 
 /// Reflects the normal velocity (the component on `axis`, pointing out of the room) scaled by

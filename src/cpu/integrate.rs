@@ -1,28 +1,42 @@
 //! CPU twin of `shaders/integrate.wgsl`: advances positions and velocities by one step from
-//! the accelerations of the spring pass.
+//! the accelerations of the spring pass, then resolves the walls and runs the watchdog in the
+//! same pass (`collide_walls::collide_with_walls`).
 
 use rayon::prelude::*;
 
 use crate::params::{GpuParams, Integrator};
 use crate::state::{State, flags};
 
+use super::collide_walls::{Verdict, collide_with_walls};
 use super::spring_forces::Accelerations;
 
-pub(crate) fn integrate(p: &GpuParams, integrator: Integrator, s: &mut State, acc: &Accelerations) {
+/// Returns the watchdog's verdict.
+pub(crate) fn integrate(p: &GpuParams, integrator: Integrator, s: &mut State, acc: &Accelerations) -> Verdict {
     let dt = p.gravity_dt[3];
     let State { pos, vel, inv_mass, flags: f, .. } = s;
-    super::chunks(pos, vel).for_each(|c| {
-        let [x, v] = [c.x, c.v];
-        for t in 0..x[0].len() {
-            let i = c.base + t;
-            if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 {
-                continue;
+    super::chunks(pos, vel)
+        .map(|c| {
+            let mut verdict = 0;
+            for t in 0..c.x[0].len() {
+                let i = c.base + t;
+                if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 {
+                    continue;
+                }
+                let mut x = [c.x[0][t], c.x[1][t], c.x[2][t]];
+                let mut v = [c.v[0][t], c.v[1][t], c.v[2][t]];
+                for axis in 0..3 {
+                    step_axis(integrator, dt, &mut x[axis], &mut v[axis], acc[axis][i]);
+                }
+                verdict = verdict.max(collide_with_walls(p, &mut x, &mut v));
+                for axis in 0..3 {
+                    c.x[axis][t] = x[axis];
+                    c.v[axis][t] = v[axis];
+                }
             }
-            for axis in 0..3 {
-                step_axis(integrator, dt, &mut x[axis][t], &mut v[axis][t], acc[axis][i]);
-            }
-        }
-    });
+            verdict
+        })
+        .max()
+        .unwrap_or(0)
 }
 
 /// One coordinate of one particle; the same expressions as the WGSL `switch`.

@@ -110,7 +110,7 @@ impl CpuEngine {
             self.refresh();
         }
         for s in 0..n {
-            if let Some(x) = self.xpbd.as_mut() {
+            let verdict = if let Some(x) = self.xpbd.as_mut() {
                 xpbd::predict(&self.params, &mut self.state, &self.acc, x);
                 for _ in 0..self.params.mode[2].max(1) {
                     for colour in 0..xpbd::COLOURS {
@@ -118,13 +118,15 @@ impl CpuEngine {
                     }
                 }
                 xpbd::finish(&self.params, &mut self.state, x);
+                collide_walls::collide_walls(&self.params, &mut self.state)
             } else if let Some(x) = self.implicit.as_mut() {
                 let iterations = self.params.mode[2].max(1);
                 implicit::step(&self.params, &self.lattice, &mut self.state, &self.acc, x, iterations);
+                collide_walls::collide_walls(&self.params, &mut self.state)
             } else {
-                integrate::integrate(&self.params, self.integrator, &mut self.state, &self.acc);
-            }
-            let verdict = collide_walls::collide_walls(&self.params, &mut self.state);
+                // Walls and watchdog included.
+                integrate::integrate(&self.params, self.integrator, &mut self.state, &self.acc)
+            };
             self.refresh();
             if self.integrator.kicks_after_forces() {
                 kick::kick(&self.params, &mut self.state, &self.acc);
@@ -153,5 +155,36 @@ impl CpuEngine {
     /// Piece label of every particle: the smallest index in its piece.
     pub(crate) fn labels(&self) -> Vec<u32> {
         label_pieces::label_pieces(&self.lattice, &self.state)
+    }
+}
+
+impl CpuEngine {
+    /// Seconds per call of each pass of an explicit step, over `repeats` calls (best of three
+    /// rounds). The state is garbage afterwards: profile a throwaway engine.
+    pub(crate) fn profile(&mut self, repeats: u32) -> Vec<(&'static str, f64)> {
+        let time = |f: &mut dyn FnMut()| {
+            (0..3)
+                .map(|_| {
+                    let t = std::time::Instant::now();
+                    for _ in 0..repeats {
+                        f();
+                    }
+                    t.elapsed().as_secs_f64() / repeats as f64
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let integrator = self.integrator;
+        let integrate = time(&mut || {
+            integrate::integrate(&self.params, integrator, &mut self.state, &self.acc);
+        });
+        let walls = time(&mut || {
+            collide_walls::collide_walls(&self.params, &mut self.state);
+        });
+        let springs = time(&mut || {
+            spring_forces::spring_forces(&self.params, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
+        });
+        // The explicit step runs `integrate` (walls included) and `spring_forces`; `collide_walls`
+        // alone is what XPBD and implicit Euler add after their solve.
+        vec![("integrate", integrate), ("collide_walls", walls), ("spring_forces", springs)]
     }
 }

@@ -1,21 +1,28 @@
 //! CPU twin of `shaders/spring_forces.wgsl`: the acceleration of every particle from its alive
 //! links, gravity and drag, and its reach (longest alive link), on the current state.
 //!
-//! The GPU runs one thread per particle over its 24 slots; here the outer loop runs over rows
-//! of the lattice (one x-line each, in parallel) and slots, and the inner loop over the
-//! particles of the row. Along a row, slot `k`'s neighbours are the contiguous run
-//! `i + offset_k`, so the inner loop reads straight slices and vectorises. Each particle still
-//! adds its slots in the order 0..24, the order of the GPU loop, so both sum the same terms in
-//! the same order.
+//! The GPU runs one thread per particle over its 24 slots; here the particles are split into
+//! blocks (in parallel), and for each block the loop runs over slots outside and particles
+//! inside. Slot `k`'s neighbour of particle `i` is always `i + offset_k`, so for one slot a block
+//! reads two straight runs of memory and the inner loop vectorises without gathers. A slot's
+//! bit is set only where its neighbour exists (the lattice's full masks, then cuts only clear
+//! bits), so the alive bit alone decides and no coordinates are computed; lanes whose
+//! neighbour would fall outside the arrays are dead by that rule and are left out of the run.
+//! Each particle still adds its slots in the order 0..24, the order of the GPU loop, so both
+//! sum the same terms in the same order.
 
 use rayon::prelude::*;
 
-use crate::lattice::{self, Lattice, OFFSETS, SLOTS};
+use crate::lattice::{self, Lattice, SLOTS};
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
 /// Accelerations, struct of arrays.
 pub(crate) type Accelerations = [Vec<f32>; 3];
+
+/// Particles per block: long runs for the vector units, and a block's 16 input runs and four
+/// outputs stay in the L1 and L2 caches.
+const BLOCK: usize = 1024;
 
 /// Returns the longest alive link of the body.
 pub(crate) fn spring_forces(
@@ -25,55 +32,54 @@ pub(crate) fn spring_forces(
     acc: &mut Accelerations,
     reach: &mut [f32],
 ) -> f32 {
-    let [nx, ny, nz] = lattice.dims.map(|d| d as usize);
+    let n = s.len();
+    let offsets: [isize; SLOTS] = std::array::from_fn(|k| lattice.index_offset(k));
+    // XPBD enforces the springs as constraints: here only the reach and body forces.
+    let xpbd = p.mode[0] == crate::params::Integrator::Xpbd.code();
     let [ax, ay, az] = acc;
-    ax.par_chunks_mut(nx)
-        .zip(ay.par_chunks_mut(nx))
-        .zip(az.par_chunks_mut(nx))
-        .zip(reach.par_chunks_mut(nx))
+    ax.par_chunks_mut(BLOCK)
+        .zip(ay.par_chunks_mut(BLOCK))
+        .zip(az.par_chunks_mut(BLOCK))
+        .zip(reach.par_chunks_mut(BLOCK))
         .enumerate()
-        .map(|(row, (((ax, ay), az), reach))| {
-            let (iy, iz) = ((row % ny) as i32, (row / ny) as i32);
-            let base = row * nx;
+        .map(|(block, (((ax, ay), az), reach))| {
+            let base = block * BLOCK;
+            let len = ax.len();
             ax.fill(0.0);
             ay.fill(0.0);
             az.fill(0.0);
             reach.fill(0.0);
             for k in 0..SLOTS {
-                let [dx, dy, dz] = OFFSETS[k];
-                let (jy, jz) = (iy + dy, iz + dz);
-                if jy < 0 || jy >= ny as i32 || jz < 0 || jz >= nz as i32 {
-                    continue;
-                }
-                // Particles of this row whose slot-k neighbour lies inside the lattice.
-                let lo = (-dx).max(0) as usize;
-                let hi = (nx as i32 - dx.max(0)).max(lo as i32) as usize;
+                // Particles of this block whose slot-k neighbour index lies in 0..n.
+                let o = offsets[k];
+                let lo = (-(base as isize) - o).clamp(0, len as isize) as usize;
+                let hi = (n as isize - o - base as isize).clamp(lo as isize, len as isize) as usize;
                 if hi <= lo {
                     continue;
                 }
                 let family = lattice::family(k) as usize;
-                let rest = p.rest[family];
-                // XPBD enforces the springs as constraints: here only the reach and body forces.
-                let xpbd = p.mode[0] == crate::params::Integrator::Xpbd.code();
-                let stiffness = if xpbd { 0.0 } else { p.stiffness_damping[family] };
-                let damping = if xpbd { 0.0 } else { p.stiffness_damping[3] };
-                let bit = k as u32;
                 let i0 = base + lo;
-                let j0 = (i0 as isize + lattice.index_offset(k)) as usize;
-                let len = hi - lo;
                 row_links(
-                    Run { i0, j0, len, bit, rest, stiffness, damping },
+                    Run {
+                        i0,
+                        j0: (i0 as isize + o) as usize,
+                        len: hi - lo,
+                        bit: k as u32,
+                        rest: p.rest[family],
+                        stiffness: if xpbd { 0.0 } else { p.stiffness_damping[family] },
+                        damping: if xpbd { 0.0 } else { p.stiffness_damping[3] },
+                    },
                     s,
                     (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]),
                 );
             }
-            finish_row(p, s, base, (ax, ay, az), reach);
+            finish_block(p, s, base, (ax, ay, az), reach);
             reach.iter().fold(0.0f32, |m, &r| m.max(r))
         })
         .reduce(|| 0.0, f32::max)
 }
 
-/// One slot over a contiguous run of a row.
+/// One slot over a contiguous run of particles.
 struct Run {
     i0: usize,
     j0: usize,
@@ -111,9 +117,9 @@ fn row_links(r: Run, s: &State, (fx, fy, fz, reach): (&mut [f32], &mut [f32], &m
     }
 }
 
-/// Turns the row's spring forces into accelerations and adds gravity and drag; inactive
+/// Turns the block's spring forces into accelerations and adds gravity and drag; inactive
 /// particles have neither acceleration nor reach.
-fn finish_row(
+fn finish_block(
     p: &GpuParams,
     s: &State,
     base: usize,

@@ -4,6 +4,7 @@
 pub(crate) mod buffers;
 pub mod context;
 pub(crate) mod kernels;
+mod profile;
 pub(crate) mod step;
 
 use glam::Vec3;
@@ -260,7 +261,9 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
         external_forces: k
             .external_forces
             .bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
-        integrate: k.integrate.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
+        integrate: k
+            .integrate
+            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.status]),
         kick: k.kick.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
         xpbd_predict: k
             .xpbd_predict

@@ -28,7 +28,8 @@ pub(crate) struct BindGroups {
     pub(crate) pick_nearest: wgpu::BindGroup,
 }
 
-/// Records `steps` steps: count the step, integrate, walls and watchdog, then the accelerations
+/// Records `steps` steps: count the step, integrate, walls and watchdog (one kernel for the
+/// explicit integrators), then the accelerations
 /// (springs and body forces, then user forces when there are any) and reach of the new state,
 /// which the next step integrates with and a cut culls with, and for velocity Verlet
 /// (`kick`) the second half-kick. With `refresh_first`, the accelerations are first brought up
@@ -84,9 +85,12 @@ pub(crate) fn record_steps(
                 }
                 kernels.implicit_finish.record(&mut pass, &groups.implicit_finish, particles);
             }
+            // Walls and watchdog included.
             Scheme::Explicit { .. } => kernels.integrate.record(&mut pass, &groups.integrate, particles),
         }
-        kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
+        if !matches!(scheme, Scheme::Explicit { .. }) {
+            kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
+        }
         forces(&mut pass);
         if let Scheme::Explicit { kick: true } = scheme {
             kernels.kick.record(&mut pass, &groups.kick, particles);

@@ -151,11 +151,11 @@ impl Kernels {
                 &[Uniform, Read, Read, Read, ReadWrite],
                 checked,
             ),
-            // params, positions, velocities, accelerations, flags
+            // params, positions, velocities, accelerations, flags, status
             integrate: ComputeKernel::new(
                 device,
                 shaders::INTEGRATE,
-                &[Uniform, ReadWrite, ReadWrite, Read, Read],
+                &[Uniform, ReadWrite, ReadWrite, Read, Read, ReadWrite],
                 checked,
             ),
             // params, positions, velocities, accelerations, flags

@@ -1,0 +1,62 @@
+// The room's walls and the watchdog, shared by `integrate` (explicit integrators, fused into
+// the one pass that moves the particles) and `collide_walls` (the solvers with their own
+// kernels). Needs `params` and `status` bindings.
+
+struct Moved {
+    x: vec3<f32>,
+    v: vec3<f32>,
+}
+
+// Reflects the outward normal component scaled by `e` and takes μ·(1 + e)·|vn| off the
+// tangential speed, never reversing it.
+fn wall_impulse(v_in: vec3<f32>, axis: u32, e: f32, mu: f32) -> vec3<f32> {
+    var v = v_in;
+    let vn = v[axis];
+    v[axis] = -e * vn;
+    let t1 = (axis + 1u) % 3u;
+    let t2 = (axis + 2u) % 3u;
+    let vt = sqrt(v[t1] * v[t1] + v[t2] * v[t2]);
+    if vt > 0.0 {
+        let scale = max(1.0 - mu * (1.0 + e) * abs(vn) / vt, 0.0);
+        v[t1] = v[t1] * scale;
+        v[t2] = v[t2] * scale;
+    }
+    return v;
+}
+
+// Puts a particle that left the room back on the wall with the wall impulse.
+fn collide_with_walls(x_in: vec3<f32>, v_in: vec3<f32>) -> Moved {
+    let lo = params.room_min_restitution;
+    let hi = params.room_max_friction;
+    var x = x_in;
+    var v = v_in;
+    for (var axis = 0u; axis < 3u; axis++) {
+        if x[axis] < lo[axis] {
+            x[axis] = lo[axis];
+            if v[axis] < 0.0 {
+                v = wall_impulse(v, axis, lo.w, hi.w);
+            }
+        }
+        if x[axis] > hi[axis] {
+            x[axis] = hi[axis];
+            if v[axis] > 0.0 {
+                v = wall_impulse(v, axis, lo.w, hi.w);
+            }
+        }
+    }
+    return Moved(x, v);
+}
+
+// Records the first step with a non-finite value or a speed over the limit.
+fn watchdog(m: Moved) {
+    var verdict = 0u;
+    if non_finite(m.x) || non_finite(m.v) {
+        verdict = 2u;
+    } else if dot(m.v, m.v) > params.limits.x * params.limits.x {
+        verdict = 1u;
+    }
+    if verdict != 0u {
+        atomicMin(&status.first_bad_step, status.clock);
+        atomicMax(&status.bad_kind, verdict);
+    }
+}
