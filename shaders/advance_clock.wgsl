@@ -1,9 +1,27 @@
-// One thread: counts the step, so that the watchdog in `collide_walls` can name the step at
-// which the state went bad without a readback per step.
+// One thread: counts the step, so that the watchdog can name the step at which the state went
+// bad without a readback per step, and decides which sleep bins sleep during it: those no
+// particle stamped in the last `sleep steps` steps (see `sleep_bin`). XPBD and implicit Euler
+// solve the whole body as one system, so they sleep only when every bin is quiet.
 
-@group(0) @binding(0) var<storage, read_write> status: Status;
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> status: Status;
 
 @compute @workgroup_size(1)
 fn advance_clock() {
-    status.clock = status.clock + 1u;
+    let now = status.clock + 1u;
+    status.clock = now;
+    var asleep = 0u;
+    if params.limits.z > 0.0 {
+        let quiet = u32(params.limits.w);
+        for (var b = 0u; b < 32u; b++) {
+            if now - atomicLoad(&status.last_moved[b]) > quiet {
+                asleep |= 1u << b;
+            }
+        }
+        let whole = params.mode.x == INTEGRATOR_XPBD || params.mode.x == INTEGRATOR_IMPLICIT_EULER;
+        if whole && asleep != 0xffffffffu {
+            asleep = 0u;
+        }
+    }
+    status.asleep = asleep;
 }

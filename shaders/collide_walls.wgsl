@@ -12,6 +12,7 @@
 @group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> flags: array<u32>;
 @group(0) @binding(4) var<storage, read_write> status: Status;
+@group(0) @binding(5) var<storage, read> labels: array<u32>;
 
 @compute @workgroup_size(64)
 fn collide_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -20,11 +21,12 @@ fn collide_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         return;
     }
     let p = positions[i];
-    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u || asleep(i) {
         return;
     }
     let m = collide_with_walls(p.xyz, velocities[i].xyz);
     positions[i] = vec4(m.x, p.w);
     velocities[i] = vec4(m.v, 0.0);
     watchdog(m);
+    mark_moving(i, dot(m.v, m.v));
 }

@@ -12,6 +12,7 @@
 @group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> flags: array<u32>;
 @group(0) @binding(5) var<storage, read_write> status: Status;
+@group(0) @binding(6) var<storage, read> labels: array<u32>;
 
 @compute @workgroup_size(64)
 fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -20,7 +21,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
         return;
     }
     let p = positions[i];
-    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u || asleep(i) {
         return;
     }
     let dt = params.gravity_dt.w;
@@ -52,4 +53,9 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     positions[i] = vec4(m.x, p.w);
     velocities[i] = vec4(m.v, 0.0);
     watchdog(m);
+    // Sleeping asks whether the particle moves, so the displacement of the step: a particle
+    // resting on the floor keeps bouncing off it at restitution × (its load)·dt in velocity
+    // while its position stays put.
+    let moved = m.x - p.xyz;
+    mark_moving(i, dot(moved, moved) / (dt * dt));
 }

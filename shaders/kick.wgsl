@@ -9,6 +9,8 @@
 @group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> flags: array<u32>;
+@group(0) @binding(5) var<storage, read> labels: array<u32>;
+@group(0) @binding(6) var<storage, read> status: StatusView;
 
 @compute @workgroup_size(64)
 fn kick(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -17,6 +19,10 @@ fn kick(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     if positions[i].w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    // A sleeping bin (`sleep_bin`) keeps its velocities.
+    if status.asleep != 0u && in_sleeping_bin(status.asleep, labels[i]) {
         return;
     }
     let dt = params.gravity_dt.w;

@@ -19,6 +19,8 @@
 @group(0) @binding(4) var<storage, read> flags: array<u32>;
 @group(0) @binding(5) var<storage, read_write> accelerations: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> reach: array<f32>;
+@group(0) @binding(7) var<storage, read> labels: array<u32>;
+@group(0) @binding(8) var<storage, read> status: StatusView;
 
 @compute @workgroup_size(64)
 fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -29,6 +31,11 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if (flags[i] & FLAG_ACTIVE) == 0u {
         accelerations[i] = vec4(0.0);
         reach[i] = 0.0;
+        return;
+    }
+    // A sleeping bin (`sleep_bin`) is left as it is; the host refreshes every particle's
+    // acceleration when it wakes one. Its reach stays a bound: nothing in it moved.
+    if status.asleep != 0u && in_sleeping_bin(status.asleep, labels[i]) {
         return;
     }
     let p = positions[i];

@@ -155,6 +155,49 @@ pub struct BodyDesc {
     pub pinned: Vec<Pin>,
 }
 
+/// The smallest features a scene must resolve, for [`BodyDesc::spacing_for`]. Each is
+/// optional; the budget is not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Resolution {
+    /// Depth of the narrowest blade (its width w): a spacing above it lets a slit fall
+    /// between two lattice layers and cut nothing.
+    pub blade_width: Option<f32>,
+    /// Radius of the picking sphere: particles farther apart than twice it leave gaps where a
+    /// click on the body picks nothing.
+    pub pick_radius: Option<f32>,
+    /// Smallest piece a cut must be able to leave, as a length: it needs at least two
+    /// spacings across to be a lattice of its own (three layers of particles).
+    pub min_piece: Option<f32>,
+    /// Most particles the body may have.
+    pub max_particles: u64,
+}
+
+impl Resolution {
+    /// No feature, a budget of `max_particles`.
+    pub fn within(max_particles: u64) -> Self {
+        Self { blade_width: None, pick_radius: None, min_piece: None, max_particles }
+    }
+
+    /// The largest spacing every feature allows, with the feature that sets it.
+    fn finest(&self) -> Result<(f32, &'static str), Error> {
+        let mut best = (f32::INFINITY, "no feature");
+        for (value, name, per) in [
+            (self.blade_width, "blade_width", 1.0),
+            (self.pick_radius, "pick_radius", 2.0),
+            (self.min_piece, "min_piece", 0.5),
+        ] {
+            let Some(v) = value else { continue };
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::field(format!("resolution.{name}"), format!("must be a positive length, got {v}")));
+            }
+            if v * per < best.0 {
+                best = (v * per, name);
+            }
+        }
+        Ok(best)
+    }
+}
+
 /// Relative tolerance for a size to count as a whole multiple of the spacing.
 const MULTIPLE_TOLERANCE: f32 = 1e-6;
 
@@ -210,6 +253,46 @@ impl BodyDesc {
     pub fn with_name(mut self, name: impl Into<String>) -> Self {
         self.name = name.into();
         self
+    }
+
+    /// The coarsest spacing that resolves every feature of `needs` and keeps each extent a whole
+    /// multiple of it (the longest extent divided into k cells, k growing from the fewest the
+    /// features allow, until every other extent divides too), within the particle budget.
+    /// Without features, the coarsest spacing whose lattice has at least two cells on the longest
+    /// extent. Fails, naming the feature, when the budget cannot resolve it.
+    pub fn spacing_for(&self, needs: &Resolution) -> Result<f32, Error> {
+        let (limit, feature) = needs.finest()?;
+        let size = self.size;
+        if !size.is_finite() || size.min_element() < 0.0 || size.max_element() <= 0.0 {
+            return Err(Error::field("body.size", format!("must be finite, >= 0 and not all zero, got {size}")));
+        }
+        let longest = size.max_element() as f64;
+        let first = ((longest / limit as f64).ceil() as u64).max(2);
+        let count = |p: f64| size.to_array().iter().map(|&e| (e as f64 / p).round() as u64 + 1).product::<u64>();
+        let mut k = first;
+        loop {
+            let p = longest / k as f64;
+            if count(p) > needs.max_particles {
+                let p_needed = longest / first as f64;
+                return Err(Error::field(
+                    format!("resolution.{feature}"),
+                    format!(
+                        "needs a spacing of at most {p_needed:.4e} m ({} particles), over the budget of {}; \
+                         raise max_particles, coarsen the feature or shrink the body",
+                        count(p_needed),
+                        needs.max_particles
+                    ),
+                ));
+            }
+            let whole = size.to_array().iter().all(|&e| {
+                let cells = e as f64 / p;
+                (cells - cells.round()).abs() * p <= MULTIPLE_TOLERANCE as f64 * (e as f64).max(p)
+            });
+            if whole {
+                return Ok(p as f32);
+            }
+            k += 1;
+        }
     }
 
     /// The lattice (Eq. 1), or an error naming the field under `path` (e.g. `body[0]`).

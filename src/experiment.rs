@@ -61,7 +61,8 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
         return Err(Error::field("--sweep", format!("must be a positive distance in metres, got {s}")));
     }
     let mut sim = Simulation::new(scene, backend)?;
-    let dt = scene.sim.dt as f64;
+    // The simulation's own step: `dt = "auto"` chooses it for the body as built.
+    let dt = sim.sim_params().dt as f64;
     sim.step((e.settle / dt).round() as u64)?;
     let before = sim.positions();
     let mut blade = e.blade;

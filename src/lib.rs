@@ -53,7 +53,7 @@ pub mod study;
 mod system_font;
 
 pub use blade::{Blade, CutMode, Region};
-pub use body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
+pub use body::{BodyDesc, Face, Mass, Material, Pin, Resolution, Stiffness};
 pub use error::Error;
 pub use lattice::Lattice;
 pub use params::{Integrator, SimParams};

@@ -124,15 +124,43 @@ pub struct SimParams {
     pub iterations: u32,
     /// Implicit Euler's conjugate gradients stop once the residual has fallen by this factor.
     pub tolerance: f32,
+    /// A piece whose particles all stay slower than this (m/s) for `sleep_after` seconds falls
+    /// asleep: no kernel touches it until something wakes it. 0 turns sleeping off.
+    pub sleep_speed: f32,
+    /// Seconds of quiet before a piece falls asleep.
+    pub sleep_after: f32,
+    /// `Some(accuracy)`: `dt` and `substeps` are not the user's but chosen from the physics by
+    /// [`SimParams::auto`] with this accuracy, again whenever a simulation is built (so a
+    /// stiffer material or finer spacing gets a smaller step). Scene files say `dt = "auto"`.
+    pub auto_accuracy: Option<f32>,
 }
 
 impl Default for SimParams {
     fn default() -> Self {
-        Self { dt: 5e-4, substeps: 10, integrator: Integrator::SeedVerlet, iterations: 1, tolerance: 1e-4 }
+        Self {
+            dt: 5e-4,
+            substeps: 10,
+            integrator: Integrator::SeedVerlet,
+            iterations: 1,
+            tolerance: 1e-4,
+            sleep_speed: Self::SLEEP_SPEED,
+            sleep_after: Self::SLEEP_AFTER,
+            auto_accuracy: None,
+        }
     }
 }
 
 impl SimParams {
+    /// Default sleep speed (of a particle's displacement per step, not its velocity, which a
+    /// particle resting on the floor keeps reversing): 2 cm/s, a third of a millimetre per
+    /// frame at 60 fps. The shipped cube-drop cube falls asleep about 8 s after landing.
+    pub const SLEEP_SPEED: f32 = 0.02;
+    /// Default quiet time before sleeping.
+    pub const SLEEP_AFTER: f32 = 0.5;
+    /// Accuracy of `dt = "auto"` when the scene names none: 0.05 rad of phase error per step
+    /// in the fastest mode (the study's charts show the error this costs).
+    pub const AUTO_ACCURACY: f32 = 0.05;
+
     /// Simulated seconds per displayed frame that [`SimParams::auto`] fits whole steps into.
     pub const FRAME: f32 = 1.0 / 60.0;
 
@@ -169,7 +197,25 @@ impl SimParams {
         };
         let dt = (0.5 * stability.critical_dt).min(by_accuracy).min(Self::FRAME);
         let substeps = (Self::FRAME / dt).ceil().max(1.0) as u32;
-        Ok(Self { dt: Self::FRAME / substeps as f32, substeps, integrator, ..Self::default() })
+        Ok(Self {
+            dt: Self::FRAME / substeps as f32,
+            substeps,
+            integrator,
+            auto_accuracy: Some(accuracy),
+            ..Self::default()
+        })
+    }
+
+    /// These parameters with `dt` and `substeps` chosen for `scene` when `auto_accuracy` asks
+    /// for it (unchanged otherwise).
+    pub fn resolved(self, scene: &crate::scene::Scene) -> Result<Self, crate::Error> {
+        match self.auto_accuracy {
+            None => Ok(self),
+            Some(accuracy) => {
+                let auto = Self::auto(scene, self.integrator, accuracy)?;
+                Ok(Self { dt: auto.dt, substeps: auto.substeps, ..self })
+            }
+        }
     }
 }
 
@@ -192,9 +238,11 @@ pub(crate) struct GpuParams {
     pub room_min_restitution: [f32; 4],
     /// Room maximum corner (xyz), then friction.
     pub room_max_friction: [f32; 4],
-    /// Integrator code, number of external forces, unused, unused.
+    /// Integrator code, number of external forces, solver iterations, unused.
     pub mode: [u32; 4],
-    /// Speed above which the watchdog calls the state exploded, then unused.
+    /// Speed above which the watchdog calls the state exploded, CG tolerance, sleep speed
+    /// (0: nothing sleeps), steps of quiet before a sleep bin sleeps (see `sleep_bin` in
+    /// `shaders/common/params.wgsl`).
     pub limits: [f32; 4],
     /// Index offset of each of the 24 slots (`Lattice::index_offset`): a thread finds slot
     /// `k`'s neighbour as `i + offset` without computing its coordinates.
@@ -211,14 +259,17 @@ pub(crate) struct GpuStatus {
     pub first_bad_step: u32,
     /// 1 for a speed over the limit, 2 for a non-finite value (the larger wins).
     pub bad_kind: u32,
-    /// Padding.
-    pub pad: u32,
+    /// Sleep bins asleep during the last step.
+    pub asleep: u32,
+    /// Per sleep bin, the last step in which one of its particles moved.
+    pub last_moved: [u32; 32],
 }
 
 #[cfg(feature = "gpu")]
 impl GpuStatus {
     /// Status of a fresh simulation.
-    pub(crate) const HEALTHY: Self = Self { clock: 0, first_bad_step: u32::MAX, bad_kind: 0, pad: 0 };
+    pub(crate) const HEALTHY: Self =
+        Self { clock: 0, first_bad_step: u32::MAX, bad_kind: 0, asleep: 0, last_moved: [0; 32] };
 }
 
 /// Mirrors `struct ExternalForce` in `shaders/common/params.wgsl`.

@@ -82,8 +82,9 @@ impl Scene {
     /// Parses and validates a scene from TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self, Error> {
         let file: SceneFile = toml::from_str(text)?;
-        let scene = file.into_scene()?;
+        let mut scene = file.into_scene()?;
         scene.validate()?;
+        scene.sim = scene.sim.resolved(&scene)?;
         Ok(scene)
     }
 
@@ -145,6 +146,23 @@ impl Scene {
         }
         if s.substeps == 0 {
             return Err(Error::field("sim.substeps", "must be at least 1"));
+        }
+        if !(s.sleep_speed.is_finite() && s.sleep_speed >= 0.0) {
+            return Err(Error::field(
+                "sim.sleep_speed",
+                format!("must be a speed >= 0 m/s (0 turns sleeping off), got {}", s.sleep_speed),
+            ));
+        }
+        if !(s.sleep_after.is_finite() && s.sleep_after >= 0.0) {
+            return Err(Error::field("sim.sleep_after", format!("must be >= 0 s, got {}", s.sleep_after)));
+        }
+        if let Some(a) = s.auto_accuracy
+            && !(a.is_finite() && a > 0.0)
+        {
+            return Err(Error::field(
+                "sim.accuracy",
+                format!("must be a positive phase error per step in radians, got {a}"),
+            ));
         }
         match self.bodies.len() {
             0 => return Err(Error::field("body", "the scene has no [[body]]; add one")),
@@ -285,25 +303,77 @@ impl Default for ForcesFile {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct SimFile {
-    dt: f32,
-    substeps: u32,
+    dt: DtFile,
+    /// Phase error per step for `dt = "auto"`.
+    accuracy: Option<f32>,
+    substeps: Option<u32>,
     integrator: Integrator,
     iterations: u32,
     tolerance: f32,
+    sleep_speed: f32,
+    sleep_after: f32,
     backend: Backend,
+}
+
+/// `dt = 5e-4` or `dt = "auto"`.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum DtFile {
+    Seconds(f32),
+    Word(String),
 }
 
 impl Default for SimFile {
     fn default() -> Self {
         let s = SimParams::default();
         Self {
-            dt: s.dt,
-            substeps: s.substeps,
+            dt: DtFile::Seconds(s.dt),
+            accuracy: None,
+            substeps: None,
             integrator: s.integrator,
             iterations: s.iterations,
             tolerance: s.tolerance,
+            sleep_speed: s.sleep_speed,
+            sleep_after: s.sleep_after,
             backend: Backend::Auto,
         }
+    }
+}
+
+impl SimFile {
+    fn params(&self) -> Result<SimParams, Error> {
+        let defaults = SimParams::default();
+        let (dt, auto_accuracy) = match (&self.dt, self.accuracy) {
+            (DtFile::Seconds(dt), None) => (*dt, None),
+            (DtFile::Seconds(_), Some(_)) => {
+                return Err(Error::field(
+                    "sim.accuracy",
+                    "applies only to dt = \"auto\"; remove it or set dt = \"auto\"",
+                ));
+            }
+            (DtFile::Word(w), accuracy) if w == "auto" => {
+                if self.substeps.is_some() {
+                    return Err(Error::field(
+                        "sim.substeps",
+                        "is chosen with dt = \"auto\" (whole steps per 1/60 s frame); remove it or give dt in seconds",
+                    ));
+                }
+                (defaults.dt, Some(accuracy.unwrap_or(SimParams::AUTO_ACCURACY)))
+            }
+            (DtFile::Word(w), _) => {
+                return Err(Error::field("sim.dt", format!("must be seconds or \"auto\", got \"{w}\"")));
+            }
+        };
+        Ok(SimParams {
+            dt,
+            substeps: self.substeps.unwrap_or(defaults.substeps),
+            integrator: self.integrator,
+            iterations: self.iterations,
+            tolerance: self.tolerance,
+            sleep_speed: self.sleep_speed,
+            sleep_after: self.sleep_after,
+            auto_accuracy,
+        })
     }
 }
 
@@ -348,13 +418,7 @@ impl SceneFile {
                 wind: self.forces.wind.into(),
                 drag: self.forces.drag,
             },
-            sim: SimParams {
-                dt: self.sim.dt,
-                substeps: self.sim.substeps,
-                integrator: self.sim.integrator,
-                iterations: self.sim.iterations,
-                tolerance: self.sim.tolerance,
-            },
+            sim: self.sim.params()?,
             backend: self.sim.backend,
             bodies,
             blades: self.blade.into_iter().enumerate().map(|(n, b)| b.into_blade(n)).collect::<Result<_, _>>()?,

@@ -163,13 +163,15 @@ mod tests {
     #[test]
     fn params_mirror_matches_wgsl() {
         let rust = offsets!(GpuParams: dims, rest, stiffness_damping, gravity_dt, wind_drag,
-            room_min_restitution, room_max_friction, mode, limits);
+            room_min_restitution, room_max_friction, mode, limits, slot_offsets);
         assert_eq!(rust, wgsl_layout("Params"));
     }
 
     #[test]
     fn status_mirror_matches_wgsl() {
-        assert_eq!(offsets!(GpuStatus: clock, first_bad_step, bad_kind, pad), wgsl_layout("Status"));
+        let rust = offsets!(GpuStatus: clock, first_bad_step, bad_kind, asleep, last_moved);
+        assert_eq!(rust, wgsl_layout("Status"));
+        assert_eq!(rust, wgsl_layout("StatusView"));
     }
 
     #[test]

@@ -194,6 +194,18 @@ pub struct Simulation {
     labels: Option<Vec<u32>>,
     /// Pieces after the last cut (1 for the intact body).
     piece_count: usize,
+    sleep: Sleep,
+}
+
+/// The host's side of sleeping (the engines decide which bins sleep, step by step; see
+/// `sleep_bin` in `shaders/common/params.wgsl`): the bins asleep after the last step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Sleep {
+    asleep: u32,
+}
+
+impl Sleep {
+    const ALL: u32 = u32::MAX;
 }
 
 /// Options beyond the scene: which engine, an existing device, shader checks.
@@ -230,6 +242,8 @@ impl SimulationBuilder {
     /// Validates the scene, builds the state and opens the engine.
     pub fn build(self, scene: &Scene) -> Result<Simulation, Error> {
         scene.validate()?;
+        // `dt = "auto"` follows the body it is built for.
+        let scene = &Scene { sim: scene.sim.resolved(scene)?, ..scene.clone() };
         let body = scene.body();
         let lattice = body.lattice()?;
         check_host_memory(lattice.len() as u64)?;
@@ -250,6 +264,7 @@ impl SimulationBuilder {
             pick_radius: 0.5 * body.spacing,
             labels: None,
             piece_count: 1,
+            sleep: Sleep::default(),
         })
     }
 
@@ -397,7 +412,7 @@ fn kernel_params(scene: &Scene, lattice: &Lattice) -> GpuParams {
         room_min_restitution: [r.min.x, r.min.y, r.min.z, r.restitution],
         room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
         mode: [sim.integrator.code(), 0, sim.iterations, 0],
-        limits: [speed_limit(scene), sim.tolerance, 0.0, 0.0],
+        limits: [speed_limit(scene), sim.tolerance, sim.sleep_speed, (sim.sleep_after / sim.dt).ceil().max(1.0)],
         slot_offsets: std::array::from_fn(|q| std::array::from_fn(|r| lattice.index_offset(4 * q + r) as i32)),
     }
 }
@@ -443,20 +458,50 @@ impl Simulation {
         if let Some((step, kind)) = self.diverged {
             return Err(self.diverged_error(step, kind));
         }
-        let bad = match &mut self.runner {
-            Runner::Cpu(e) => e.step(n).map(|(s, kind)| (self.steps + s + 1, kind)),
+        if self.sleep.asleep == Sleep::ALL {
+            // Everything rests, and nothing wakes by itself: no work, only time passes.
+            self.steps += n;
+            return Ok(());
+        }
+        let (bad, asleep) = match &mut self.runner {
+            Runner::Cpu(e) => (e.step(n).map(|(s, kind)| (self.steps + s + 1, kind)), e.asleep),
             #[cfg(feature = "gpu")]
             Runner::Gpu(e) => {
                 let status = e.step(n)?;
-                (status.first_bad_step != u32::MAX).then_some((status.first_bad_step as u64, status.bad_kind))
+                let bad =
+                    (status.first_bad_step != u32::MAX).then_some((status.first_bad_step as u64, status.bad_kind));
+                (bad, status.asleep)
             }
         };
         self.steps += n;
+        self.sleep.asleep = asleep;
         if let Some((step, kind)) = bad {
             self.diverged = Some((step, kind));
             return Err(self.diverged_error(step, kind));
         }
         Ok(())
+    }
+
+    /// Wakes every sleeping piece; it continues from exactly the state it fell asleep in.
+    /// Grabbing, pushing, cutting or replacing the state does this by itself.
+    pub fn wake(&mut self) {
+        self.sleep.asleep = 0;
+        let steps = self.steps;
+        match &mut self.runner {
+            Runner::Cpu(e) => e.wake(steps),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.wake(steps),
+        }
+    }
+
+    /// Whether every piece sleeps, so that a step costs nothing.
+    pub fn is_resting(&self) -> bool {
+        self.sleep.asleep == Sleep::ALL
+    }
+
+    /// The sleep bins (pieces hashed by label, `label % 32`) that sleep now.
+    pub fn sleeping_bins(&self) -> u32 {
+        self.sleep.asleep
     }
 
     fn diverged_error(&self, step: u64, kind: u32) -> Error {
@@ -541,6 +586,7 @@ impl Simulation {
     }
 
     fn replace_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), Error> {
+        self.wake();
         match &mut self.runner {
             Runner::Cpu(e) => {
                 e.state.set_positions(positions);
@@ -594,6 +640,7 @@ impl Simulation {
             Runner::Gpu(e) => e.cut(&region, culling)?,
         };
         if stats.links_cut > 0 {
+            self.wake();
             self.masks = match &self.runner {
                 Runner::Cpu(e) => e.state.masks.clone(),
                 #[cfg(feature = "gpu")]
@@ -616,6 +663,10 @@ impl Simulation {
             self.labels = Some(self.compute_labels()?);
         }
         let labels = self.labels.as_ref().expect("just computed");
+        // The CPU engine's sleep bins follow the new labels (the GPU's labels buffer already did).
+        if let Runner::Cpu(e) = &mut self.runner {
+            e.sleep_labels.clone_from(labels);
+        }
         Ok(labels.iter().enumerate().filter(|&(i, &l)| l == i as u32).count())
     }
 
@@ -786,6 +837,7 @@ impl Simulation {
     }
 
     fn upload_external(&mut self) {
+        self.wake();
         let list: Vec<GpuExternalForce> = self
             .external
             .iter()
@@ -917,6 +969,17 @@ impl Simulation {
             Runner::Cpu(e) => Ok(e.profile(repeats)),
             #[cfg(feature = "gpu")]
             Runner::Gpu(e) => e.profile(repeats),
+        }
+    }
+
+    /// Bytes a step must move per particle at the least, each element of the state read or
+    /// written once: with [`Simulation::particle_count`] and a step's time, the memory bandwidth
+    /// a step achieves. `None` for XPBD and implicit Euler (it depends on their iterations).
+    pub fn traffic_per_particle_step(&self) -> Option<u64> {
+        match &self.runner {
+            Runner::Cpu(e) => e.traffic_per_particle(),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.traffic_per_particle(),
         }
     }
 

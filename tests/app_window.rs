@@ -167,6 +167,8 @@ fn bad_panel_values_show_an_error_and_keep_the_scene_running() {
     assert!(errors[2].contains("blade.b") && errors[2].contains("equals A"), "{}", errors[2]);
     assert_eq!(report["particles"], 1331, "the 11³ block still runs");
     let time = report["time"].as_f64().unwrap();
-    assert!((time - 12.0 * 16.0 * 5e-4).abs() < 1e-6, "the simulation kept stepping every frame: {time}");
+    let demo = springcut::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
+    let frame = demo.sim.substeps as f64 * demo.sim.dt as f64;
+    assert!((time - 12.0 * frame).abs() < 1e-6, "the simulation kept stepping every frame: {time} s");
     assert_eq!(vec3(&report["blade"]["b"]), Vec3::new(2.6, 1.2, 2.6), "the last good blade stays");
 }

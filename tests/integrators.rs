@@ -55,7 +55,7 @@ fn oscillator(integrator: Integrator, dt: f32, damping: f32) -> Simulation {
     let scene = Scene {
         room: Room { min: Vec3::splat(-10.0), max: Vec3::splat(10.0), ..Room::default() },
         forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt, substeps: 1, integrator, iterations: 20, tolerance: 1e-7 },
+        sim: SimParams { dt, substeps: 1, integrator, iterations: 20, tolerance: 1e-7, ..SimParams::default() },
         ..Scene::new(body)
     };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
@@ -215,8 +215,14 @@ fn xpbd_and_implicit_euler_are_stable_far_beyond_the_explicit_limit() {
 fn implicit_euler_reports_the_residual_it_reached() {
     let mut scene = common::scene("study-cube.toml");
     for (iterations, converged) in [(200, true), (2, false)] {
-        scene.sim =
-            SimParams { dt: 0.01, substeps: 1, integrator: Integrator::ImplicitEuler, iterations, tolerance: 1e-4 };
+        scene.sim = SimParams {
+            dt: 0.01,
+            substeps: 1,
+            integrator: Integrator::ImplicitEuler,
+            iterations,
+            tolerance: 1e-4,
+            ..SimParams::default()
+        };
         for mut sim in engines(&scene) {
             sim.step(3).unwrap();
             let report = sim.solver_report().unwrap();

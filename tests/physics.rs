@@ -225,7 +225,15 @@ fn a_chain_carries_waves_at_its_sound_speed() {
     let scene = Scene {
         room: Room { min: Vec3::ZERO, max: Vec3::new(22.0, 2.0, 2.0), ..Room::default() },
         forces: Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 },
-        sim: SimParams { dt: 1e-3, substeps: 1, integrator: Integrator::SymplecticEuler, ..SimParams::default() },
+        // The pulse is 1 cm high and its particles slower than the default sleep speed once it
+        // has split: sleeping would freeze the chain.
+        sim: SimParams {
+            dt: 1e-3,
+            substeps: 1,
+            integrator: Integrator::SymplecticEuler,
+            sleep_speed: 0.0,
+            ..SimParams::default()
+        },
         ..Scene::new(body)
     };
     let expected = (a * (k / 1.0).sqrt()) as f64;

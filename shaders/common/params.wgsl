@@ -10,8 +10,8 @@ struct Params {
     wind_drag: vec4<f32>,          // wind velocity, linear drag (1/s)
     room_min_restitution: vec4<f32>,
     room_max_friction: vec4<f32>,
-    mode: vec4<u32>,               // integrator code, external force count, -, -
-    limits: vec4<f32>,             // watchdog speed limit, -, -, -
+    mode: vec4<u32>,               // integrator code, external force count, solver iterations, -
+    limits: vec4<f32>,             // watchdog speed limit, CG tolerance, sleep speed (0: never), sleep steps
     slot_offsets: array<vec4<i32>, 6>, // index offset of slot k at [k / 4][k % 4]
 }
 
@@ -26,7 +26,33 @@ struct Status {
     clock: u32,                    // steps completed
     first_bad_step: atomic<u32>,   // u32::MAX while healthy
     bad_kind: atomic<u32>,         // 1 exploded, 2 non-finite
-    pad: u32,
+    asleep: u32,                   // sleep bins asleep during this step (`advance_clock`)
+    last_moved: array<atomic<u32>, 32>, // per sleep bin, the last step in which a particle moved
+}
+
+// `Status` for kernels that only read it.
+struct StatusView {
+    clock: u32,
+    first_bad_step: u32,
+    bad_kind: u32,
+    asleep: u32,
+    last_moved: array<u32, 32>,
+}
+
+// Sleeping: pieces are hashed by label into 32 bins (`sleep_bin`). A particle that moves
+// faster than the sleep speed stamps its bin with the step (`mark_moving`); at the start of
+// each step `advance_clock` puts the bins unstamped for `sleep steps` to sleep, and every
+// kernel of the step leaves their particles alone. The decision is made on the device, step
+// by step, so it does not depend on how the host batches steps. Labels name whole pieces (a
+// stale label a union of today's pieces: cuts only split), so a bin is a union of whole pieces,
+// which no alive link joins to another: freezing it changes nothing for the rest, and waking
+// it (the host) resumes exactly where it stopped.
+fn sleep_bin(label: u32) -> u32 {
+    return 1u << (label % 32u);
+}
+
+fn in_sleeping_bin(asleep: u32, label: u32) -> bool {
+    return asleep != 0u && (asleep & sleep_bin(label)) != 0u;
 }
 
 // One blade position or step: the rectangle origin + u·edge + v·along, u in [0, length],

@@ -372,7 +372,10 @@ impl App {
         match name {
             "size" => body.size = v3(),
             "spacing" => body.spacing = values[0],
-            "dt" => self.ui.scene.sim.dt = values[0],
+            "dt" => {
+                self.ui.scene.sim.dt = values[0];
+                self.ui.scene.sim.auto_accuracy = None;
+            }
             "substeps" => self.ui.scene.sim.substeps = values[0] as u32,
             "gravity" => {
                 self.ui.scene.forces.gravity = v3();

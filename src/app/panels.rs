@@ -82,13 +82,25 @@ fn tools(p: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
 
 fn body(p: &mut EguiUi, ui: &mut Ui) {
     p.collapsing("Body", |p| {
+        let rate = ui.stats.particle_steps;
         let b = &mut ui.scene.bodies[0];
         vec3(p, "size", &mut b.size, 0.01);
         p.add(DragValue::new(&mut b.spacing).speed(0.001).range(0.001..=10.0).prefix("spacing "));
         match b.particle_count() {
-            Ok(n) => p.label(format!("{n} particles")),
-            Err(e) => p.colored_label(Color32::from_rgb(255, 110, 90), e.to_string()),
-        };
+            Ok(n) => {
+                p.label(format!("{n} particles"));
+                // What a Rebuild would cost, at the speed the engine shows now.
+                let substeps = ui.scene.sim.resolved(&ui.scene).map_or(ui.scene.sim.substeps, |s| s.substeps);
+                if rate > 0.0 {
+                    let ms = n as f64 * substeps as f64 / rate * 1e3;
+                    p.label(format!("≈ {ms:.1} ms of simulation per frame ({substeps} steps) at the current speed"));
+                }
+            }
+            Err(e) => {
+                p.colored_label(Color32::from_rgb(255, 110, 90), e.to_string());
+            }
+        }
+        let b = &mut ui.scene.bodies[0];
         p.horizontal(|h| {
             for (name, m) in
                 [("rigid", Material::rigid()), ("soft", Material::soft()), ("very soft", Material::very_soft())]
@@ -132,8 +144,17 @@ fn simulation(p: &mut EguiUi, ui: &mut Ui) {
                 c.selectable_value(&mut sim.integrator, i, i.name());
             }
         });
-        p.add(DragValue::new(&mut sim.dt).speed(1e-5).range(1e-6..=0.1).prefix("dt "));
-        p.add(DragValue::new(&mut sim.substeps).range(1..=1000).prefix("substeps "));
+        let mut auto = sim.auto_accuracy.is_some();
+        if p.checkbox(&mut auto, "dt from the physics").changed() {
+            sim.auto_accuracy = auto.then_some(crate::params::SimParams::AUTO_ACCURACY);
+        }
+        if let Some(accuracy) = sim.auto_accuracy.as_mut() {
+            p.add(DragValue::new(accuracy).speed(1e-3).range(1e-4..=0.5).prefix("phase error per step (rad) "));
+            p.label(format!("dt {:.2e} s × {} steps per frame", sim.dt, sim.substeps));
+        } else {
+            p.add(DragValue::new(&mut sim.dt).speed(1e-5).range(1e-6..=0.1).prefix("dt "));
+            p.add(DragValue::new(&mut sim.substeps).range(1..=1000).prefix("substeps "));
+        }
         match sim.integrator {
             Integrator::Xpbd => {
                 p.add(DragValue::new(&mut sim.iterations).range(1..=200).prefix("sweeps per step "));

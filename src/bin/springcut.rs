@@ -138,14 +138,17 @@ enum Command {
         #[arg(long, default_value = "scenes/cube-drop.toml")]
         scene: PathBuf,
         /// Particles per side of each cube.
-        #[arg(long, value_delimiter = ',', default_values_t = [10, 32, 64])]
+        #[arg(long, value_delimiter = ',', default_values_t = [8, 16, 32, 64, 128])]
         sizes: Vec<u32>,
         /// Engines to measure.
         #[arg(long, value_delimiter = ',', default_values_t = [BackendArg::Cpu, BackendArg::Gpu])]
         backends: Vec<BackendArg>,
-        /// Integrator (default: the scene's).
+        /// Integrators to measure (default: the scene's).
+        #[arg(long, alias = "integrator", value_delimiter = ',')]
+        integrators: Vec<IntegratorArg>,
+        /// Measures every integrator.
         #[arg(long)]
-        integrator: Option<IntegratorArg>,
+        all_integrators: bool,
         /// Wall-clock seconds to measure each case for.
         #[arg(long, default_value_t = 2.0)]
         seconds: f64,
@@ -184,7 +187,7 @@ struct SceneArgs {
     size: Option<u32>,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, Debug, ValueEnum)]
 enum BackendArg {
     Gpu,
     Cpu,
@@ -352,22 +355,57 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Bench { scene, sizes, backends, integrator, seconds, json: _, cut, pick, profile } => {
-            let mut base = Scene::from_file(&scene)?;
-            if let Some(i) = integrator {
-                base.sim.integrator = i.into();
-            }
-            for &n in &sizes {
-                let scene = base.clone().with_cube_of(n)?;
+        Command::Bench {
+            scene,
+            sizes,
+            backends,
+            integrators,
+            all_integrators,
+            seconds,
+            json: _,
+            cut,
+            pick,
+            profile,
+        } => {
+            let base = Scene::from_file(&scene)?;
+            let integrators: Vec<Integrator> = if all_integrators {
+                Integrator::ALL.to_vec()
+            } else if integrators.is_empty() {
+                vec![base.sim.integrator]
+            } else {
+                integrators.into_iter().map(Into::into).collect()
+            };
+            if !(pick || cut || profile) {
+                println!("{}", json!({ "case": "memory", "host_copy_gb_s": host_copy_bandwidth() }));
+                // The scene as given (cube-drop's 10³ cube): active, then at rest.
                 for &b in &backends {
-                    if profile {
-                        bench_profile(&scene, b.into())?;
-                    } else if pick {
-                        bench_pick(&scene, b.into(), seconds)?;
-                    } else if cut {
-                        bench_cut(&scene, b.into(), seconds)?;
-                    } else {
-                        bench(&scene, b.into(), seconds)?;
+                    bench_resting(&base, b.into(), seconds)?;
+                }
+            }
+            for &integrator in &integrators {
+                let mut base = base.clone();
+                base.sim.integrator = integrator;
+                for &n in &sizes {
+                    let scene = base.clone().with_cube_of(n)?;
+                    for &b in &backends {
+                        let result = if profile {
+                            bench_profile(&scene, b.into())
+                        } else if pick {
+                            bench_pick(&scene, b.into(), seconds)
+                        } else if cut {
+                            bench_cut(&scene, b.into(), seconds)
+                        } else {
+                            bench(&scene, b.into(), seconds)
+                        };
+                        match result {
+                            // A size that does not fit one engine is a finding, not a failure.
+                            Err(e @ Error::TooLarge { .. }) => println!(
+                                "{}",
+                                json!({ "case": "too_large", "particles": scene.body().lattice()?.len(),
+                                        "backend": format!("{b:?}").to_lowercase(), "error": e.to_string() })
+                            ),
+                            other => other?,
+                        }
                     }
                 }
             }
@@ -383,6 +421,7 @@ fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
     }
     if let Some(dt) = args.dt {
         scene.sim.dt = dt;
+        scene.sim.auto_accuracy = None;
     }
     if let Some(n) = args.size {
         scene = scene.with_cube_of(n)?;
@@ -476,7 +515,7 @@ fn headless_demo(scene_path: &std::path::Path) -> Result<ExitCode, Error> {
         let (report, steps) = sweep_blade(&mut sim, b, CutMode::Swept, None)?;
         println!("cut: {steps} blade steps broke {} links into {} pieces", report.links_cut, report.pieces);
     }
-    sim.step((2.0 / scene.sim.dt as f64) as u64)?;
+    sim.step((2.0 / sim.sim_params().dt as f64) as u64)?;
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
     let view = View {
         camera: default_camera(&sim),
@@ -522,6 +561,8 @@ fn report(sim: &Simulation, steps: u64, seconds: f64, finite: bool) -> serde_jso
         "elastic_energy": energy.elastic,
         "gravity_energy": energy.gravity,
         "finite": finite,
+        "resting": sim.is_resting(),
+        "max_speed": sim.velocities().iter().map(|v| v.length()).fold(0.0f32, f32::max),
     })
 }
 
@@ -547,8 +588,8 @@ fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<
         println!("engine     {} ({})", engine_name(&sim), choice.reason);
         println!(
             "stepping   {steps} steps of {:e} s with {} ({:.3} s simulated)",
-            scene.sim.dt,
-            scene.sim.integrator,
+            sim.sim_params().dt,
+            sim.sim_params().integrator,
             sim.time()
         );
         println!("speed      {seconds:.3} s wall, {:.2} M particle-steps/s", rate / 1e6);
@@ -650,6 +691,79 @@ fn bench_pick(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error
     Ok(())
 }
 
+/// Bytes per second of a large host memory copy (read + write), best of five: the memory
+/// roofline of the CPU engine, and of lavapipe, which runs on the same memory.
+fn host_copy_bandwidth() -> f64 {
+    let n = 64 << 20; // 256 MB of f32
+    let src = vec![1.0f32; n];
+    let mut dst = vec![0.0f32; n];
+    let best = (0..5)
+        .map(|_| {
+            let t = Instant::now();
+            dst.copy_from_slice(&src);
+            std::hint::black_box(&mut dst);
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min);
+    2.0 * (n * 4) as f64 / best / 1e9
+}
+
+/// Seconds per step over about `seconds` of wall clock, in doubling batches.
+fn time_steps(sim: &mut Simulation, seconds: f64) -> Result<f64, Error> {
+    let mut batch = 1u64;
+    let mut steps = 0u64;
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < seconds {
+        let t = Instant::now();
+        sim.step(batch)?;
+        steps += batch;
+        if t.elapsed().as_secs_f64() < seconds / 10.0 {
+            batch *= 2;
+        }
+    }
+    Ok(start.elapsed().as_secs_f64() / steps as f64)
+}
+
+/// Cost of a step once the scene has come to rest (everything asleep) against the same scene
+/// falling: the `{"case": "resting", "ratio_to_active": …}` line.
+fn bench_resting(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
+    if scene.sim.sleep_speed <= 0.0 {
+        println!("{}", json!({ "case": "resting", "skipped": "sleeping is off (sim.sleep_speed = 0)" }));
+        return Ok(());
+    }
+    // Active: the same scene with sleeping off, so that no step of the measurement is free.
+    let mut awake = scene.clone();
+    awake.sim.sleep_speed = 0.0;
+    let mut sim = Simulation::new(&awake, backend)?;
+    sim.step(2)?;
+    let active = time_steps(&mut sim, seconds)?;
+    let mut sim = Simulation::new(scene, backend)?;
+    let limit = 60.0; // simulated seconds
+    let frame = scene.sim.substeps.max(1) as u64;
+    while !sim.is_resting() && sim.time() < limit {
+        sim.step(frame * 10)?;
+    }
+    if !sim.is_resting() {
+        return Err(Error::InvalidField {
+            field: "sim.sleep_speed".into(),
+            message: format!("the scene did not come to rest within {limit} s; raise sleep_speed or damping"),
+        });
+    }
+    let settled = sim.time();
+    let resting = time_steps(&mut sim, seconds)?;
+    let line = json!({
+        "case": "resting",
+        "backend": engine_name(&sim),
+        "particles": sim.particle_count(),
+        "asleep_after_s": settled,
+        "active_s_per_step": active,
+        "resting_s_per_step": resting,
+        "ratio_to_active": resting / active,
+    });
+    println!("{line}");
+    Ok(())
+}
+
 /// One JSON line per kernel: microseconds per dispatch and its share of a step.
 fn bench_profile(scene: &Scene, backend: Backend) -> Result<(), Error> {
     let sim = Simulation::new(scene, backend)?;
@@ -671,23 +785,20 @@ fn bench_profile(scene: &Scene, backend: Backend) -> Result<(), Error> {
 }
 
 fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
-    let mut sim = Simulation::new(scene, backend)?;
+    // The cost of a moving scene: a cube that came to rest and slept would make steps free.
+    let mut scene = scene.clone();
+    scene.sim.sleep_speed = 0.0;
+    let mut sim = Simulation::new(&scene, backend)?;
     sim.step(2)?; // warm-up: pipelines, caches, thread pool
-    let mut batch = 1u64;
-    let mut steps = 0u64;
-    let start = Instant::now();
-    while start.elapsed().as_secs_f64() < seconds {
-        let t = Instant::now();
-        sim.step(batch)?;
-        steps += batch;
-        // Grow batches to about a tenth of the budget, so a batch's sync is a small cost.
-        if t.elapsed().as_secs_f64() < seconds / 10.0 {
-            batch *= 2;
-        }
-    }
-    let elapsed = start.elapsed().as_secs_f64();
-    let mut line = report(&sim, steps, elapsed, sim.centroid().is_finite());
+    let before = sim.steps_taken();
+    // Batches grow to about a tenth of the budget, so a batch's sync is a small cost.
+    let per_step = time_steps(&mut sim, seconds)?;
+    let steps = sim.steps_taken() - before;
+    let mut line = report(&sim, steps, per_step * steps as f64, sim.centroid().is_finite());
     line["bytes_per_particle"] = sim.bytes_per_particle().into();
+    let traffic = sim.traffic_per_particle_step();
+    line["traffic_per_particle_step"] = traffic.into();
+    line["bandwidth_gb_s"] = traffic.map(|t| t as f64 * sim.particle_count() as f64 / per_step / 1e9).into();
     println!("{line}");
     Ok(())
 }

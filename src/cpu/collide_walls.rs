@@ -8,34 +8,37 @@ use rayon::prelude::*;
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
+use super::Sleep;
+
 /// What the watchdog saw: 0 healthy, 1 a speed over the limit, 2 a non-finite value.
 pub(crate) type Verdict = u32;
 
 pub(crate) const EXPLODED: Verdict = 1;
 pub(crate) const NON_FINITE: Verdict = 2;
 
-pub(crate) fn collide_walls(p: &GpuParams, s: &mut State) -> Verdict {
+/// Returns the watchdog's verdict and the sleep bins that moved.
+pub(crate) fn collide_walls(p: &GpuParams, sleep: Sleep<'_>, s: &mut State) -> (Verdict, u32) {
     let State { pos, vel, inv_mass, flags: f, .. } = s;
     super::chunks(pos, vel)
         .map(|c| {
-            let mut verdict = 0;
+            let (mut verdict, mut moving) = (0, 0);
             for t in 0..c.x[0].len() {
                 let i = c.base + t;
-                if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 {
+                if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 || sleep.asleep(i) {
                     continue;
                 }
                 let mut x = [c.x[0][t], c.x[1][t], c.x[2][t]];
                 let mut v = [c.v[0][t], c.v[1][t], c.v[2][t]];
                 verdict = verdict.max(collide_with_walls(p, &mut x, &mut v));
+                moving |= sleep.moving(i, v, 1.0);
                 for axis in 0..3 {
                     c.x[axis][t] = x[axis];
                     c.v[axis][t] = v[axis];
                 }
             }
-            verdict
+            (verdict, moving)
         })
-        .max()
-        .unwrap_or(0)
+        .reduce(|| (0, 0), |a, b| (a.0.max(b.0), a.1 | b.1))
 }
 
 /// One particle: back on the wall with the wall impulse, then the watchdog's verdict.

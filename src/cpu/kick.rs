@@ -6,14 +6,15 @@ use rayon::prelude::*;
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
+use super::Sleep;
 use super::spring_forces::Accelerations;
 
-pub(crate) fn kick(p: &GpuParams, s: &mut State, acc: &Accelerations) {
+pub(crate) fn kick(p: &GpuParams, sleep: Sleep<'_>, s: &mut State, acc: &Accelerations) {
     let dt = p.gravity_dt[3];
     let State { vel, inv_mass, flags: f, .. } = s;
     for (axis, v) in vel.iter_mut().enumerate() {
         v.par_iter_mut().enumerate().for_each(|(i, v)| {
-            if inv_mass[i] != 0.0 && f[i] & flags::ACTIVE != 0 {
+            if inv_mass[i] != 0.0 && f[i] & flags::ACTIVE != 0 && !sleep.asleep(i) {
                 *v += 0.5 * acc[axis][i] * dt;
             }
         });

@@ -51,6 +51,40 @@ pub(crate) fn chunks<'a>(
         .map(|(c, (((((px, py), pz), vx), vy), vz))| Chunk { base: c * CHUNK, x: [px, py, pz], v: [vx, vy, vz] })
 }
 
+/// `sleep_bin` of `shaders/common/params.wgsl`: the bit of a piece label's sleep bin.
+#[inline(always)]
+pub(crate) fn sleep_bin(label: u32) -> u32 {
+    1 << (label % 32)
+}
+
+/// What the kernels need to know about sleeping: the bins asleep this step, the sleep speed
+/// (`params.limits[2]`) and each particle's piece label.
+#[derive(Clone, Copy)]
+pub(crate) struct Sleep<'a> {
+    pub(crate) asleep_bins: u32,
+    pub(crate) speed: f32,
+    pub(crate) labels: &'a [u32],
+}
+
+impl<'a> Sleep<'a> {
+    pub(crate) fn new(p: &GpuParams, asleep_bins: u32, labels: &'a [u32]) -> Self {
+        Self { asleep_bins, speed: p.limits[2], labels }
+    }
+
+    #[inline(always)]
+    pub(crate) fn asleep(&self, i: usize) -> bool {
+        self.asleep_bins != 0 && self.asleep_bins & sleep_bin(self.labels[i]) != 0
+    }
+
+    /// The bin bit to mark as moving for a particle whose speed is `d / dt` (`mark_moving` in
+    /// `shaders/common/walls.wgsl`; 0 when slow enough).
+    #[inline(always)]
+    pub(crate) fn moving(&self, i: usize, d: [f32; 3], dt: f32) -> u32 {
+        let s2 = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) / (dt * dt);
+        if self.speed > 0.0 && s2 > self.speed * self.speed { sleep_bin(self.labels[i]) } else { 0 }
+    }
+}
+
 /// The CPU engine's state and scratch.
 pub(crate) struct CpuEngine {
     pub(crate) lattice: Lattice,
@@ -70,6 +104,13 @@ pub(crate) struct CpuEngine {
     xpbd: Option<xpbd::Xpbd>,
     /// Implicit Euler's solver, when the integrator is implicit Euler.
     pub(crate) implicit: Option<implicit::Implicit>,
+    /// Piece labels as of the last labelling (zeros before any: one piece), for the sleep bins.
+    pub(crate) sleep_labels: Vec<u32>,
+    /// The sleep clock, `shaders/advance_clock.wgsl`'s twin: steps counted, bins asleep this
+    /// step, and each bin's last step with motion.
+    clock: u32,
+    pub(crate) asleep: u32,
+    last_moved: [u32; 32],
 }
 
 impl CpuEngine {
@@ -87,13 +128,18 @@ impl CpuEngine {
             external: Vec::new(),
             xpbd: (integrator == Integrator::Xpbd).then(|| xpbd::Xpbd::new(n)),
             implicit: (integrator == Integrator::ImplicitEuler).then(|| implicit::Implicit::new(n)),
+            sleep_labels: vec![0; n],
+            clock: 0,
+            asleep: 0,
+            last_moved: [0; 32],
         }
     }
 
     /// Accelerations (springs, body forces, then user forces) and reach of the current state:
     /// the end-of-step passes.
     fn refresh(&mut self) {
-        spring_forces::spring_forces(&self.params, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
+        let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
+        spring_forces::spring_forces(&self.params, sleep, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
         external_forces::external_forces(&self.external, &self.state, &mut self.acc);
         self.stale = false;
         self.reach_valid = true;
@@ -110,7 +156,9 @@ impl CpuEngine {
             self.refresh();
         }
         for s in 0..n {
-            let verdict = if let Some(x) = self.xpbd.as_mut() {
+            self.advance_clock();
+            let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
+            let (verdict, moving) = if let Some(x) = self.xpbd.as_mut() {
                 xpbd::predict(&self.params, &mut self.state, &self.acc, x);
                 for _ in 0..self.params.mode[2].max(1) {
                     for colour in 0..xpbd::COLOURS {
@@ -118,24 +166,69 @@ impl CpuEngine {
                     }
                 }
                 xpbd::finish(&self.params, &mut self.state, x);
-                collide_walls::collide_walls(&self.params, &mut self.state)
+                collide_walls::collide_walls(&self.params, sleep, &mut self.state)
             } else if let Some(x) = self.implicit.as_mut() {
                 let iterations = self.params.mode[2].max(1);
                 implicit::step(&self.params, &self.lattice, &mut self.state, &self.acc, x, iterations);
-                collide_walls::collide_walls(&self.params, &mut self.state)
+                collide_walls::collide_walls(&self.params, sleep, &mut self.state)
             } else {
                 // Walls and watchdog included.
-                integrate::integrate(&self.params, self.integrator, &mut self.state, &self.acc)
+                integrate::integrate(&self.params, sleep, self.integrator, &mut self.state, &self.acc)
             };
+            for b in 0..32 {
+                if moving & (1 << b) != 0 {
+                    self.last_moved[b] = self.clock;
+                }
+            }
             self.refresh();
             if self.integrator.kicks_after_forces() {
-                kick::kick(&self.params, &mut self.state, &self.acc);
+                let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
+                kick::kick(&self.params, sleep, &mut self.state, &self.acc);
             }
             if verdict != 0 {
                 return Some((s, verdict));
             }
         }
         None
+    }
+
+    /// Bytes a step must move per particle at the least (see `GpuEngine::traffic_per_particle`):
+    /// `integrate` reads x, v, a, inverse mass and flags (44) and writes x, v (24);
+    /// `spring_forces` reads x, v, mask, inverse mass and flags (36) and writes a and reach (16);
+    /// velocity Verlet's kick reads v, a, inverse mass, flags (32) and writes v (12).
+    pub(crate) fn traffic_per_particle(&self) -> Option<u64> {
+        match self.integrator {
+            Integrator::Xpbd | Integrator::ImplicitEuler => None,
+            Integrator::VelocityVerlet => Some(44 + 24 + 36 + 16 + 32 + 12),
+            _ => Some(44 + 24 + 36 + 16),
+        }
+    }
+
+    /// `shaders/advance_clock.wgsl`: counts the step and decides which bins sleep during it.
+    fn advance_clock(&mut self) {
+        self.clock += 1;
+        let (speed, quiet) = (self.params.limits[2], self.params.limits[3] as u32);
+        let mut asleep = 0u32;
+        if speed > 0.0 {
+            for b in 0..32 {
+                if self.clock - self.last_moved[b] > quiet {
+                    asleep |= 1 << b;
+                }
+            }
+            let whole = matches!(self.integrator, Integrator::Xpbd | Integrator::ImplicitEuler);
+            if whole && asleep != u32::MAX {
+                asleep = 0;
+            }
+        }
+        self.asleep = asleep;
+    }
+
+    /// Wakes every bin as of step `steps` (see `GpuEngine::wake`).
+    pub(crate) fn wake(&mut self, steps: u64) {
+        self.clock = steps as u32;
+        self.asleep = 0;
+        self.last_moved = [self.clock; 32];
+        self.stale = true;
     }
 
     /// Breaks the links crossing `region`; marks the forces stale when any broke.
@@ -174,14 +267,23 @@ impl CpuEngine {
                 .fold(f64::INFINITY, f64::min)
         };
         let integrator = self.integrator;
+        let labels = self.sleep_labels.clone();
+        let sleep = Sleep::new(&self.params, self.asleep, &labels);
         let integrate = time(&mut || {
-            integrate::integrate(&self.params, integrator, &mut self.state, &self.acc);
+            integrate::integrate(&self.params, sleep, integrator, &mut self.state, &self.acc);
         });
         let walls = time(&mut || {
-            collide_walls::collide_walls(&self.params, &mut self.state);
+            collide_walls::collide_walls(&self.params, sleep, &mut self.state);
         });
         let springs = time(&mut || {
-            spring_forces::spring_forces(&self.params, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
+            spring_forces::spring_forces(
+                &self.params,
+                sleep,
+                &self.lattice,
+                &self.state,
+                &mut self.acc,
+                &mut self.reach,
+            );
         });
         // The explicit step runs `integrate` (walls included) and `spring_forces`; `collide_walls`
         // alone is what XPBD and implicit Euler add after their solve.

@@ -17,6 +17,8 @@ use crate::lattice::{self, Lattice, SLOTS};
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
+use super::Sleep;
+
 /// Accelerations, struct of arrays.
 pub(crate) type Accelerations = [Vec<f32>; 3];
 
@@ -27,6 +29,7 @@ const BLOCK: usize = 1024;
 /// Returns the longest alive link of the body.
 pub(crate) fn spring_forces(
     p: &GpuParams,
+    sleep: Sleep<'_>,
     lattice: &Lattice,
     s: &State,
     acc: &mut Accelerations,
@@ -45,6 +48,11 @@ pub(crate) fn spring_forces(
         .map(|(block, (((ax, ay), az), reach))| {
             let base = block * BLOCK;
             let len = ax.len();
+            // A block that only sleeps keeps what it had, as on the GPU (whose threads skip
+            // sleeping particles one by one); the host refreshes everything on waking.
+            if sleep.asleep_bins != 0 && (base..base + len).all(|i| sleep.asleep(i)) {
+                return reach.iter().fold(0.0f32, |m, &r| m.max(r));
+            }
             ax.fill(0.0);
             ay.fill(0.0);
             az.fill(0.0);

@@ -17,6 +17,15 @@ pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 48;
 /// What implicit Euler adds: Δv, r, p, Ap (4 × 16) and a dot-product term (4).
 pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
 
+/// Bytes an explicit step must move per particle at the least, each element read or written
+/// once (neighbours' positions and velocities come from cache): `integrate` reads position,
+/// velocity, acceleration and flags (52) and writes position and velocity (32); `spring_forces`
+/// reads position, velocity, mask and flags (40) and writes acceleration and reach (20).
+pub(crate) const EXPLICIT_TRAFFIC_PER_PARTICLE: u64 = 52 + 32 + 40 + 20;
+/// What velocity Verlet's `kick` adds: reads inverse mass, velocity, acceleration and flags,
+/// writes velocity.
+pub(crate) const KICK_TRAFFIC_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 16;
+
 /// Particles one picking thread scans (`PICK_PER_THREAD` in `shaders/pick_nearest.wgsl`).
 pub(crate) const PICK_PER_THREAD: u32 = 32;
 

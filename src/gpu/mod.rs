@@ -72,7 +72,7 @@ impl GpuEngine {
         }
     }
 
-    /// Runs `n` steps, then reads the 16-byte watchdog status (the only readback).
+    /// Runs `n` steps, then reads the watchdog and sleep status (the only readback).
     pub(crate) fn step(&mut self, n: u64) -> Result<GpuStatus, Error> {
         let mut left = n;
         while left > 0 {
@@ -223,6 +223,19 @@ impl GpuEngine {
         q.write_buffer(&self.buffers.flags, 0, bytemuck::cast_slice(&state.flags));
     }
 
+    /// Wakes every sleep bin as of step `steps` (the host's count, which steps it skipped
+    /// while everything slept are part of): the sleepers' accelerations are recomputed first.
+    pub(crate) fn wake(&mut self, steps: u64) {
+        let clock = steps as u32;
+        let q = &self.ctx.queue;
+        q.write_buffer(&self.buffers.status, 0, bytemuck::bytes_of(&clock));
+        let asleep = std::mem::offset_of!(GpuStatus, asleep) as u64;
+        let stamps = [clock; 32];
+        q.write_buffer(&self.buffers.status, asleep, bytemuck::bytes_of(&0u32));
+        q.write_buffer(&self.buffers.status, asleep + 4, bytemuck::cast_slice(&stamps));
+        self.stale = true;
+    }
+
     pub(crate) fn set_params(&mut self, params: GpuParams) {
         self.params = params;
         self.ctx.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
@@ -240,6 +253,17 @@ impl GpuEngine {
         self.set_params(params);
     }
 
+    /// Bytes a step must move per particle at the least (`None` for XPBD and implicit Euler,
+    /// whose traffic depends on the iterations).
+    pub(crate) fn traffic_per_particle(&self) -> Option<u64> {
+        match self.scheme() {
+            step::Scheme::Explicit { kick } => {
+                Some(buffers::EXPLICIT_TRAFFIC_PER_PARTICLE + if kick { buffers::KICK_TRAFFIC_PER_PARTICLE } else { 0 })
+            }
+            _ => None,
+        }
+    }
+
     /// Bytes of GPU memory per particle for the state.
     pub(crate) fn bytes_per_particle(&self) -> u64 {
         use crate::params::Integrator;
@@ -254,17 +278,30 @@ impl GpuEngine {
 
 fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGroups {
     BindGroups {
-        advance_clock: k.advance_clock.bind(device, &[&b.status]),
-        spring_forces: k
-            .spring_forces
-            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.masks, &b.flags, &b.accelerations, &b.reach]),
+        advance_clock: k.advance_clock.bind(device, &[&b.params, &b.status]),
+        spring_forces: k.spring_forces.bind(
+            device,
+            &[
+                &b.params,
+                &b.positions,
+                &b.velocities,
+                &b.masks,
+                &b.flags,
+                &b.accelerations,
+                &b.reach,
+                &b.labels,
+                &b.status,
+            ],
+        ),
         external_forces: k
             .external_forces
             .bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
         integrate: k
             .integrate
-            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.status]),
-        kick: k.kick.bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags]),
+            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.status, &b.labels]),
+        kick: k
+            .kick
+            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.labels, &b.status]),
         xpbd_predict: k
             .xpbd_predict
             .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.prev, &b.lambda]),
@@ -303,7 +340,9 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
         implicit_finish: k
             .implicit_finish
             .bind(device, &[&b.params, &b.positions, &b.velocities, &b.cg_vectors[0], &b.flags]),
-        collide_walls: k.collide_walls.bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status]),
+        collide_walls: k
+            .collide_walls
+            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status, &b.labels]),
         cut_links: k
             .cut_links
             .bind(device, &[&b.params, &b.cut, &b.positions, &b.masks, &b.flags, &b.reach, &b.cut_stats]),

@@ -261,6 +261,8 @@ fn accuracy_point(
         substeps: ((1.0 / 60.0) / dt).round().max(1.0) as u32,
         integrator,
         iterations,
+        // Accuracy is measured on the motion itself: nothing may freeze.
+        sleep_speed: 0.0,
         ..SimParams::default()
     };
     // Warm the engine up (thread pool, pipelines) on a throwaway copy before timing.
@@ -320,7 +322,8 @@ fn stable_at(scene: &Scene, body: &crate::body::BodyDesc, integrator: Integrator
     scene.bodies = vec![body.clone()];
     scene.forces.gravity = glam::Vec3::ZERO;
     let iterations = if integrator == Integrator::ImplicitEuler { 40 } else { 4 };
-    scene.sim = SimParams { dt: dt as f32, substeps: 1, integrator, iterations, ..SimParams::default() };
+    scene.sim =
+        SimParams { dt: dt as f32, substeps: 1, integrator, iterations, sleep_speed: 0.0, ..SimParams::default() };
     let Ok(mut sim) = Simulation::new(&scene, Backend::Cpu) else { return false };
     let p = body.spacing;
     let jitter = |i: usize, axis: usize| {

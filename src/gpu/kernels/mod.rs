@@ -136,12 +136,13 @@ impl Kernels {
     pub(crate) fn new(device: &wgpu::Device, checked: bool) -> Self {
         use Binding::*;
         Self {
-            advance_clock: ComputeKernel::new(device, shaders::ADVANCE_CLOCK, &[ReadWrite], checked),
-            // params, positions, velocities, masks, flags, accelerations, reach
+            // params, status
+            advance_clock: ComputeKernel::new(device, shaders::ADVANCE_CLOCK, &[Uniform, ReadWrite], checked),
+            // params, positions, velocities, masks, flags, accelerations, reach, labels, status
             spring_forces: ComputeKernel::new(
                 device,
                 shaders::SPRING_FORCES,
-                &[Uniform, Read, Read, Read, Read, ReadWrite, ReadWrite],
+                &[Uniform, Read, Read, Read, Read, ReadWrite, ReadWrite, Read, Read],
                 checked,
             ),
             // params, forces, positions, flags, accelerations
@@ -151,15 +152,20 @@ impl Kernels {
                 &[Uniform, Read, Read, Read, ReadWrite],
                 checked,
             ),
-            // params, positions, velocities, accelerations, flags, status
+            // params, positions, velocities, accelerations, flags, status, labels
             integrate: ComputeKernel::new(
                 device,
                 shaders::INTEGRATE,
-                &[Uniform, ReadWrite, ReadWrite, Read, Read, ReadWrite],
+                &[Uniform, ReadWrite, ReadWrite, Read, Read, ReadWrite, Read],
                 checked,
             ),
-            // params, positions, velocities, accelerations, flags
-            kick: ComputeKernel::new(device, shaders::KICK, &[Uniform, Read, ReadWrite, Read, Read], checked),
+            // params, positions, velocities, accelerations, flags, labels, status
+            kick: ComputeKernel::new(
+                device,
+                shaders::KICK,
+                &[Uniform, Read, ReadWrite, Read, Read, Read, Read],
+                checked,
+            ),
             // params, positions, velocities, accelerations, flags, prev, lambda
             xpbd_predict: ComputeKernel::new(
                 device,
@@ -213,11 +219,11 @@ impl Kernels {
                 &[Uniform, Read, ReadWrite, Read, Read],
                 checked,
             ),
-            // params, positions, velocities, flags, status
+            // params, positions, velocities, flags, status, labels
             collide_walls: ComputeKernel::new(
                 device,
                 shaders::COLLIDE_WALLS,
-                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
+                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite, Read],
                 checked,
             ),
             // params, cut, positions, masks, flags, reach, stats
