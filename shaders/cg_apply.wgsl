@@ -5,12 +5,10 @@
 // buffer; `j` comes from coordinates that `lattice_contains` accepted.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> masks: array<u32>;
-@group(0) @binding(3) var<storage, read> flags: array<u32>;
-@group(0) @binding(4) var<storage, read> p: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> ap: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> dots: array<f32>;
+@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read> p: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> ap: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> dots: array<f32>;
 
 @compute @workgroup_size(64)
 fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -18,9 +16,9 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     if i >= params.dims.w {
         return;
     }
-    let pi = positions[i];
+    let mask = positions[i].bits;
     let vi = p[i].xyz;
-    if pi.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+    if !moves(mask) {
         ap[i] = vec4(vi, 0.0);
         dots[i] = vi.x * vi.x + vi.y * vi.y + vi.z * vi.z;
         return;
@@ -28,8 +26,8 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     let dt = params.gravity_dt.w;
     let dims = params.dims.xyz;
     let c = lattice_coord(i, dims);
-    let mask = masks[i];
-    var y = vi * ((1.0 / pi.w) * (1.0 + dt * params.wind_drag.w));
+    let xi = positions[i].x;
+    var y = vi * ((1.0 / params.rest.w) * (1.0 + dt * params.wind_drag.w));
     for (var k = 0u; k < SLOTS; k++) {
         if ((mask >> k) & 1u) == 0u {
             continue;
@@ -40,7 +38,7 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
         }
         let j = lattice_index(n, dims);
         let family = slot_family(k);
-        let axis = implicit_axis(positions[j].xyz - pi.xyz, params.rest[family]);
+        let axis = implicit_axis(positions[j].x - xi, params.rest[family]);
         if axis.w < 0.0 {
             continue;
         }

@@ -8,11 +8,10 @@
 // `axis < 3` indexes vec3s.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> flags: array<u32>;
+@group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
+@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
 @group(0) @binding(4) var<storage, read_write> status: Status;
-@group(0) @binding(5) var<storage, read> labels: array<u32>;
 
 @compute @workgroup_size(64)
 fn collide_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -20,13 +19,12 @@ fn collide_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if i >= params.dims.w {
         return;
     }
-    let p = positions[i];
-    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u || asleep(i) {
+    if !moves(positions[i].bits) || asleep(i) {
         return;
     }
-    let m = collide_with_walls(p.xyz, velocities[i].xyz);
-    positions[i] = vec4(m.x, p.w);
-    velocities[i] = vec4(m.v, 0.0);
+    let m = collide_with_walls(positions[i].x, velocities[i].v);
+    positions[i].x = m.x;
+    velocities[i].v = m.v;
     watchdog(m);
     mark_moving(i, dot(m.v, m.v));
 }

@@ -7,7 +7,7 @@
 // Culling (mode.x == 1) skips work that provably cannot cut anything, so the result is
 // identical to the brute-force test (mode.x == 0):
 // - A particle outside the rectangle's bounding box inflated by its own longest alive link
-//   (reach[i], from `spring_forces` on the current positions; a cut only removes links, so it
+//   (its `Motion.reach`, from `spring_forces` on the current positions; a cut only removes links, so it
 //   stays an upper bound until the next step) is skipped. If a link crosses the rectangle at X,
 //   each end lies within the link's length of X, which is at most that end's reach, and X is
 //   inside the rectangle, so both ends pass this test. (This bounds each particle by its own
@@ -23,11 +23,10 @@
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> cut: CutParams;
-@group(0) @binding(2) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> masks: array<u32>;
-@group(0) @binding(4) var<storage, read> flags: array<u32>;
-@group(0) @binding(5) var<storage, read> reach: array<f32>;
-@group(0) @binding(6) var<storage, read_write> stats: CutStats;
+// A thread rewrites only its own `bits` while its neighbours read its `x`: disjoint bytes.
+@group(0) @binding(2) var<storage, read_write> positions: array<Particle>;
+@group(0) @binding(3) var<storage, read> velocities: array<Motion>;
+@group(0) @binding(4) var<storage, read_write> stats: CutStats;
 
 fn plane_side(x: vec3<f32>) -> f32 {
     let r = x - cut.origin_length.xyz;
@@ -56,13 +55,17 @@ fn crosses(lo: vec3<f32>, hi: vec3<f32>) -> bool {
 @compute @workgroup_size(64)
 fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w || (flags[i] & FLAG_ACTIVE) == 0u {
+    if i >= params.dims.w {
         return;
     }
-    let xi = positions[i].xyz;
+    let mask = positions[i].bits;
+    if (mask & FLAG_ACTIVE) == 0u {
+        return;
+    }
+    let xi = positions[i].x;
     let tolerance = cut.normal_tolerance.w;
     if cut.mode.x == 1u {
-        let margin = reach[i] * (1.0 + 1e-5) + tolerance;
+        let margin = velocities[i].reach * (1.0 + 1e-5) + tolerance;
         if any(xi < cut.box_min.xyz - margin) || any(xi > cut.box_max.xyz + margin) {
             return;
         }
@@ -72,7 +75,6 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     }
     let dims = params.dims.xyz;
     let c = lattice_coord(i, dims);
-    let mask = masks[i];
     var kept = mask;
     var tested = 0u;
     var broken = 0u;
@@ -85,7 +87,7 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
             continue;
         }
         let j = lattice_index(n, dims);
-        let xj = positions[j].xyz;
+        let xj = positions[j].x;
         tested += 1u;
         var hit = false;
         if i < j {
@@ -100,7 +102,7 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
             }
         }
     }
-    masks[i] = kept;
+    positions[i].bits = kept;
     atomicAdd(&stats.particles_tested, 1u);
     atomicAdd(&stats.links_tested, tested);
     atomicAdd(&stats.links_cut, broken);

@@ -8,9 +8,8 @@
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> forces: array<ExternalForce>;
-@group(0) @binding(2) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> flags: array<u32>;
-@group(0) @binding(4) var<storage, read_write> accelerations: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> positions: array<Particle>;
+@group(0) @binding(3) var<storage, read_write> accelerations: array<Force>;
 
 @compute @workgroup_size(64)
 fn external_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -20,11 +19,10 @@ fn external_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     }
     let entry = forces[e];
     let i = entry.index;
-    if (flags[i] & FLAG_ACTIVE) == 0u {
+    let bits = positions[i].bits;
+    if (bits & FLAG_ACTIVE) == 0u {
         return;
     }
-    let p = positions[i];
-    let f = entry.force + entry.stiffness * (entry.anchor - p.xyz);
-    let a = accelerations[i].xyz + f * p.w;
-    accelerations[i] = vec4(a, 0.0);
+    let f = entry.force + entry.stiffness * (entry.anchor - positions[i].x);
+    accelerations[i].a = accelerations[i].a + f * inverse_mass(bits, params.rest.w);
 }

@@ -6,15 +6,13 @@
 // buffer; `j` comes from coordinates that `lattice_contains` accepted.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> velocities: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> masks: array<u32>;
-@group(0) @binding(5) var<storage, read> flags: array<u32>;
-@group(0) @binding(6) var<storage, read_write> dv: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> r: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read_write> p: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> dots: array<f32>;
+@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read> velocities: array<Motion>;
+@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
+@group(0) @binding(4) var<storage, read_write> dv: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> r: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> p: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> dots: array<f32>;
 
 @compute @workgroup_size(64)
 fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -23,8 +21,8 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         return;
     }
     dv[i] = vec4(0.0);
-    let pi = positions[i];
-    if pi.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+    let mask = positions[i].bits;
+    if !moves(mask) {
         r[i] = vec4(0.0);
         p[i] = vec4(0.0);
         dots[i] = 0.0;
@@ -33,8 +31,8 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let dt = params.gravity_dt.w;
     let dims = params.dims.xyz;
     let c = lattice_coord(i, dims);
-    let vi = velocities[i].xyz;
-    let mask = masks[i];
+    let xi = positions[i].x;
+    let vi = velocities[i].v;
     var kv = vec3(0.0);
     for (var k = 0u; k < SLOTS; k++) {
         if ((mask >> k) & 1u) == 0u {
@@ -46,16 +44,16 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         }
         let j = lattice_index(n, dims);
         let family = slot_family(k);
-        let axis = implicit_axis(positions[j].xyz - pi.xyz, params.rest[family]);
+        let axis = implicit_axis(positions[j].x - xi, params.rest[family]);
         if axis.w < 0.0 {
             continue;
         }
         let u = axis.xyz;
         let g = axis.w;
         // Stiffness only (c = 0, dt = 1): K·(vᵢ − vⱼ) for this link.
-        kv += implicit_link(vi - velocities[j].xyz, u, g, params.stiffness_damping[family], 0.0, 1.0);
+        kv += implicit_link(vi - velocities[j].v, u, g, params.stiffness_damping[family], 0.0, 1.0);
     }
-    let b = dt * (accelerations[i].xyz * (1.0 / pi.w) - dt * kv);
+    let b = dt * (accelerations[i].a * (1.0 / params.rest.w) - dt * kv);
     r[i] = vec4(b, 0.0);
     p[i] = vec4(b, 0.0);
     dots[i] = b.x * b.x + b.y * b.y + b.z * b.z;

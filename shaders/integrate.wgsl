@@ -7,12 +7,10 @@
 // `axis < 3` indexes vec3s.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> flags: array<u32>;
-@group(0) @binding(5) var<storage, read_write> status: Status;
-@group(0) @binding(6) var<storage, read> labels: array<u32>;
+@group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
+@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
+@group(0) @binding(4) var<storage, read_write> status: Status;
 
 @compute @workgroup_size(64)
 fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -20,14 +18,14 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if i >= params.dims.w {
         return;
     }
-    let p = positions[i];
-    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u || asleep(i) {
+    if !moves(positions[i].bits) || asleep(i) {
         return;
     }
     let dt = params.gravity_dt.w;
-    let a = accelerations[i].xyz;
-    var x = p.xyz;
-    var v = velocities[i].xyz;
+    let a = accelerations[i].a;
+    let x0 = positions[i].x;
+    var x = x0;
+    var v = velocities[i].v;
     switch params.mode.x {
         case INTEGRATOR_SEED_VERLET: {
             // Not velocity Verlet: both updates use the acceleration at the start of the step.
@@ -50,12 +48,12 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
         default: {}
     }
     let m = collide_with_walls(x, v);
-    positions[i] = vec4(m.x, p.w);
-    velocities[i] = vec4(m.v, 0.0);
+    positions[i].x = m.x;
+    velocities[i].v = m.v;
     watchdog(m);
     // Sleeping asks whether the particle moves, so the displacement of the step: a particle
     // resting on the floor keeps bouncing off it at restitution × (its load)·dt in velocity
     // while its position stays put.
-    let moved = m.x - p.xyz;
+    let moved = m.x - x0;
     mark_moving(i, dot(moved, moved) / (dt * dt));
 }

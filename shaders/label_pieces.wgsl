@@ -8,24 +8,31 @@
 //
 // Index safety: `i` is checked against the particle count; neighbour indices come from
 // coordinates `lattice_contains` accepted; an active particle's label is an index below the
-// count (it starts as its own index and only takes smaller ones), so `labels[m]` is in range.
+// count (it starts as its own index and only takes smaller ones), so `label(m)` is in range.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> masks: array<u32>;
-@group(0) @binding(2) var<storage, read> flags: array<u32>;
-@group(0) @binding(3) var<storage, read_write> labels: array<atomic<u32>>;
-@group(0) @binding(4) var<storage, read_write> stats: CutStats;
+@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+// The acceleration records seen as words: the label of particle i is word 4i + 3.
+@group(0) @binding(2) var<storage, read_write> labels: array<atomic<u32>>;
+@group(0) @binding(3) var<storage, read_write> stats: CutStats;
+
+fn label(i: u32) -> u32 {
+    return atomicLoad(&labels[4u * i + 3u]);
+}
 
 @compute @workgroup_size(64)
 fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w || (flags[i] & FLAG_ACTIVE) == 0u {
+    if i >= params.dims.w {
+        return;
+    }
+    let mask = positions[i].bits;
+    if (mask & FLAG_ACTIVE) == 0u {
         return;
     }
     let dims = params.dims.xyz;
     let c = lattice_coord(i, dims);
-    let mask = masks[i];
-    let old = atomicLoad(&labels[i]);
+    let old = label(i);
     var m = old;
     for (var k = 0u; k < SLOTS; k++) {
         if ((mask >> k) & 1u) == 0u {
@@ -36,14 +43,14 @@ fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
             continue;
         }
         let j = lattice_index(n, dims);
-        if (flags[j] & FLAG_ACTIVE) == 0u {
+        if (positions[j].bits & FLAG_ACTIVE) == 0u {
             continue;
         }
-        m = min(m, atomicLoad(&labels[j]));
+        m = min(m, label(j));
     }
-    m = min(m, atomicLoad(&labels[m]));
+    m = min(m, label(m));
     if m < old {
-        atomicMin(&labels[i], m);
+        atomicMin(&labels[4u * i + 3u], m);
         atomicStore(&stats.labels_changed, 1u);
     }
 }

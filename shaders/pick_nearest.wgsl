@@ -14,9 +14,8 @@ const NO_HIT: vec2<u32> = vec2<u32>(0xffffffffu, 0xffffffffu);
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> pick: PickParams;
-@group(0) @binding(2) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> flags: array<u32>;
-@group(0) @binding(4) var<storage, read_write> candidates: array<vec2<u32>>;
+@group(0) @binding(2) var<storage, read> positions: array<Particle>;
+@group(0) @binding(3) var<storage, read_write> candidates: array<vec2<u32>>;
 
 @compute @workgroup_size(64)
 fn pick_nearest(
@@ -36,11 +35,11 @@ fn pick_nearest(
         if i >= n {
             break;
         }
-        let t = sphere_hit(positions[i].xyz, pick.origin_radius.xyz, pick.direction.xyz, pick.origin_radius.w);
+        let t = sphere_hit(positions[i].x, pick.origin_radius.xyz, pick.direction.xyz, pick.origin_radius.w);
         // Distances are >= 0, so their bits order like the values; indices rise with j, so a
         // strict comparison keeps the smallest index among equal distances.
         let bits = bitcast<u32>(t);
-        let better = t >= 0.0 && bits < best.x && (flags[i] & FLAG_ACTIVE) != 0u;
+        let better = t >= 0.0 && bits < best.x && (positions[i].bits & FLAG_ACTIVE) != 0u;
         best = select(best, vec2<u32>(bits, i), better);
     }
     candidates[group * WORKGROUP + lane] = best;

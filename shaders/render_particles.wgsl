@@ -5,24 +5,23 @@
 // `vs_spring` as lines, one per alive link, from the same buffers.
 
 @group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> flags: array<u32>;
-@group(0) @binding(3) var<storage, read> labels: array<u32>;
-@group(0) @binding(4) var<storage, read> masks: array<u32>;
+@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+// The simulation's acceleration records, for their piece labels.
+@group(0) @binding(2) var<storage, read> forces: array<Force>;
 
 // Largest relative stretch or compression of the particle's alive links.
 fn strain(i: u32) -> f32 {
     let dims = frame.dims.xyz;
     let c = lattice_coord(i, dims);
-    let x = positions[i].xyz;
+    let x = positions[i].x;
     var worst = 0.0;
     for (var k = 0u; k < SLOTS; k++) {
         let n = c + slot_offset(k);
-        if ((masks[i] >> k) & 1u) == 0u || !lattice_contains(n, dims) {
+        if ((positions[i].bits >> k) & 1u) == 0u || !lattice_contains(n, dims) {
             continue;
         }
         let rest = frame.rest[slot_family(k)];
-        worst = max(worst, abs(length(positions[lattice_index(n, dims)].xyz - x) - rest) / rest);
+        worst = max(worst, abs(length(positions[lattice_index(n, dims)].x - x) - rest) / rest);
     }
     return worst;
 }
@@ -54,20 +53,20 @@ fn vs_particle(@builtin(vertex_index) v: u32) -> Impostor {
     let i = v / 6u;
     let corners = array<vec2<f32>, 6>(vec2(-1.0, -1.0), vec2(1.0, -1.0), vec2(1.0, 1.0), vec2(-1.0, -1.0), vec2(1.0, 1.0), vec2(-1.0, 1.0));
     let uv = corners[v % 6u];
-    if i >= arrayLength(&positions) || (flags[i] & FLAG_ACTIVE) == 0u {
+    if i >= arrayLength(&positions) || (positions[i].bits & FLAG_ACTIVE) == 0u {
         out.clip = vec4(0.0, 0.0, 0.0, 1.0);
         return out;
     }
     let radius = frame.light_radius.w;
-    let centre = (frame.view * vec4(positions[i].xyz, 1.0)).xyz;
+    let centre = (frame.view * vec4(positions[i].x, 1.0)).xyz;
     out.clip = frame.projection * vec4(centre + vec3(uv * radius, 0.0), 1.0);
     out.uv = uv;
     out.centre = centre;
-    var colour = piece_colour(labels[i]);
+    var colour = piece_colour(forces[i].label);
     if frame.dims.w == 1u {
         colour = strain_colour(strain(i));
     }
-    out.colour = select(colour, frame.selected_colour.rgb, (flags[i] & FLAG_SELECTED) != 0u);
+    out.colour = select(colour, frame.selected_colour.rgb, (positions[i].bits & FLAG_SELECTED) != 0u);
     return out;
 }
 
@@ -106,7 +105,7 @@ fn vs_spring(@builtin(vertex_index) v: u32) -> Line {
     let k = ((v % 24u) / 2u) * 2u;
     out.clip = vec4(0.0, 0.0, 0.0, 1.0);
     out.colour = vec4(0.8, 0.85, 0.9, 0.5);
-    if i >= arrayLength(&positions) || (flags[i] & FLAG_ACTIVE) == 0u || ((masks[i] >> k) & 1u) == 0u {
+    if i >= arrayLength(&positions) || (positions[i].bits & FLAG_ACTIVE) == 0u || ((positions[i].bits >> k) & 1u) == 0u {
         return out;
     }
     let dims = frame.dims.xyz;
@@ -115,7 +114,7 @@ fn vs_spring(@builtin(vertex_index) v: u32) -> Line {
         return out;
     }
     let j = select(i, lattice_index(n, dims), (v & 1u) == 1u);
-    out.clip = frame.projection * frame.view * vec4(positions[j].xyz, 1.0);
+    out.clip = frame.projection * frame.view * vec4(positions[j].x, 1.0);
     return out;
 }
 

@@ -3,10 +3,9 @@
 // Index safety: `i` is checked against the particle count, the length of every buffer here.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
 @group(0) @binding(3) var<storage, read> prev: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> flags: array<u32>;
 
 @compute @workgroup_size(64)
 fn xpbd_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -14,10 +13,8 @@ fn xpbd_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     if i >= params.dims.w {
         return;
     }
-    let p = positions[i];
-    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+    if !moves(positions[i].bits) {
         return;
     }
-    let v = (p.xyz - prev[i].xyz) * (1.0 / params.gravity_dt.w);
-    velocities[i] = vec4(v, 0.0);
+    velocities[i].v = (positions[i].x - prev[i].xyz) * (1.0 / params.gravity_dt.w);
 }

@@ -6,12 +6,11 @@
 // buffer; `lambda` holds XPBD_LINKS entries per particle.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> accelerations: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> flags: array<u32>;
-@group(0) @binding(5) var<storage, read_write> prev: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> lambda: array<f32>;
+@group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
+@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
+@group(0) @binding(4) var<storage, read_write> prev: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> lambda: array<f32>;
 
 const XPBD_LINKS: u32 = 12u;
 
@@ -24,13 +23,13 @@ fn xpbd_predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     for (var d = 0u; d < XPBD_LINKS; d++) {
         lambda[i * XPBD_LINKS + d] = 0.0;
     }
-    let p = positions[i];
-    prev[i] = p;
-    if p.w == 0.0 || (flags[i] & FLAG_ACTIVE) == 0u {
+    let x = positions[i].x;
+    prev[i] = vec4(x, 0.0);
+    if !moves(positions[i].bits) {
         return;
     }
     let dt = params.gravity_dt.w;
-    let v = velocities[i].xyz + accelerations[i].xyz * dt;
-    velocities[i] = vec4(v, 0.0);
-    positions[i] = vec4(p.xyz + v * dt, p.w);
+    let v = velocities[i].v + accelerations[i].a * dt;
+    velocities[i].v = v;
+    positions[i].x = x + v * dt;
 }

@@ -12,24 +12,26 @@
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> colour: vec4<u32>;
-@group(0) @binding(2) var<storage, read_write> positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> positions: array<Particle>;
 @group(0) @binding(3) var<storage, read> prev: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> masks: array<u32>;
-@group(0) @binding(5) var<storage, read> flags: array<u32>;
-@group(0) @binding(6) var<storage, read_write> lambda: array<f32>;
+@group(0) @binding(4) var<storage, read_write> lambda: array<f32>;
 
 const XPBD_LINKS: u32 = 12u;
 
 @compute @workgroup_size(64)
 fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w || (flags[i] & FLAG_ACTIVE) == 0u {
+    if i >= params.dims.w {
+        return;
+    }
+    let bits_i = positions[i].bits;
+    if (bits_i & FLAG_ACTIVE) == 0u {
         return;
     }
     let k = colour.x & ~1u;
     let dims = params.dims.xyz;
     let c = lattice_coord(i, dims);
-    if xpbd_colour_of(c, k) != colour.x || ((masks[i] >> k) & 1u) == 0u {
+    if xpbd_colour_of(c, k) != colour.x || ((bits_i >> k) & 1u) == 0u {
         return;
     }
     let n = c + slot_offset(k);
@@ -39,13 +41,16 @@ fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let j = lattice_index(n, dims);
     let family = slot_family(k);
     let stiffness = params.stiffness_damping[family];
-    let pi = positions[i];
-    let pj = positions[j];
-    let w = pi.w + pj.w;
-    if stiffness <= 0.0 || w == 0.0 || (flags[j] & FLAG_ACTIVE) == 0u {
+    let bits_j = positions[j].bits;
+    let wi = inverse_mass(bits_i, params.rest.w);
+    let wj = inverse_mass(bits_j, params.rest.w);
+    let w = wi + wj;
+    if stiffness <= 0.0 || w == 0.0 || (bits_j & FLAG_ACTIVE) == 0u {
         return;
     }
-    let d = pi.xyz - pj.xyz;
+    let xi = positions[i].x;
+    let xj = positions[j].x;
+    let d = xi - xj;
     let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
     if len == 0.0 {
         return;
@@ -54,12 +59,12 @@ fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let dt = params.gravity_dt.w;
     let alpha = 1.0 / (stiffness * dt * dt);
     let gamma = params.stiffness_damping.w / (stiffness * dt);
-    let moved = (pi.xyz - prev[i].xyz) - (pj.xyz - prev[j].xyz);
+    let moved = (xi - prev[i].xyz) - (xj - prev[j].xyz);
     let rate = g.x * moved.x + g.y * moved.y + g.z * moved.z;
     let slot = i * XPBD_LINKS + k / 2u;
     let lam = lambda[slot];
     let dl = (-(len - params.rest[family]) - alpha * lam - gamma * rate) / ((1.0 + gamma) * w + alpha);
     lambda[slot] = lam + dl;
-    positions[i] = vec4(pi.xyz + g * (pi.w * dl), pi.w);
-    positions[j] = vec4(pj.xyz - g * (pj.w * dl), pj.w);
+    positions[i].x = xi + g * (wi * dl);
+    positions[j].x = xj - g * (wj * dl);
 }

@@ -39,6 +39,9 @@ impl Family {
 /// Number of link slots per particle.
 pub const SLOTS: usize = 24;
 
+/// The bits of an alive mask: one per slot.
+pub const FULL_MASK: u32 = (1 << SLOTS) - 1;
+
 /// Neighbour offset of each slot, in lattice units. Opposite slots are adjacent (`k ^ 1`).
 pub const OFFSETS: [[i32; 3]; SLOTS] = [
     // structural

@@ -226,7 +226,7 @@ impl SimParams {
 pub(crate) struct GpuParams {
     /// nx, ny, nz, particle count.
     pub dims: [u32; 4],
-    /// Rest length per family (structural, shear, bend), unused.
+    /// Rest length per family (structural, shear, bend), then the inverse mass of a free particle.
     pub rest: [f32; 4],
     /// Stiffness per family, then the axial damping coefficient.
     pub stiffness_damping: [f32; 4],
@@ -364,4 +364,46 @@ pub(crate) struct GpuCg {
     pub done: u32,
     pub iterations: u32,
     pub pad: u32,
+}
+
+/// Mirrors `struct Particle` in `shaders/common/params.wgsl`: position, then the topology word
+/// ([`topology_word`]).
+#[cfg(feature = "gpu")]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuParticle {
+    pub x: [f32; 3],
+    pub bits: u32,
+}
+
+/// Mirrors `struct Motion`: velocity, then the reach (longest alive link).
+#[cfg(feature = "gpu")]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuMotion {
+    pub v: [f32; 3],
+    pub reach: f32,
+}
+
+/// Mirrors `struct Force`: acceleration, then the piece label.
+#[cfg(feature = "gpu")]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuForce {
+    pub a: [f32; 3],
+    pub label: u32,
+}
+
+/// Bits of the GPU's topology word above the 24 link bits: the host's flags (`state::flags`),
+/// then `FLAG_PINNED`.
+#[cfg(feature = "gpu")]
+pub(crate) const FLAG_SHIFT: u32 = 24;
+#[cfg(feature = "gpu")]
+pub(crate) const PINNED_BIT: u32 = 4 << FLAG_SHIFT;
+
+/// The GPU's per-particle topology word: alive mask in bits 0..23, the host's flags from bit
+/// 24, and `FLAG_PINNED` for a particle without inverse mass.
+#[cfg(feature = "gpu")]
+pub(crate) fn topology_word(mask: u32, flags: u32, pinned: bool) -> u32 {
+    mask | (flags << FLAG_SHIFT) | if pinned { PINNED_BIT } else { 0 }
 }

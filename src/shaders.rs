@@ -175,6 +175,29 @@ mod tests {
     }
 
     #[test]
+    fn state_record_mirrors_match_wgsl() {
+        use crate::params::{GpuForce, GpuMotion, GpuParticle};
+        assert_eq!(offsets!(GpuParticle: x, bits), wgsl_layout("Particle"));
+        assert_eq!(offsets!(GpuMotion: v, reach), wgsl_layout("Motion"));
+        assert_eq!(offsets!(GpuForce: a, label), wgsl_layout("Force"));
+        // 48 bytes per particle: three 16-byte records.
+        assert_eq!(wgsl_layout("Particle").1 + wgsl_layout("Motion").1 + wgsl_layout("Force").1, 48);
+        let module = parse(PRELUDE);
+        let flag = |name: &str| {
+            let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
+            match module.global_expressions[c.init] {
+                naga::Expression::Literal(naga::Literal::U32(v)) => v,
+                ref other => panic!("{name}: {other:?}"),
+            }
+        };
+        use crate::state::flags;
+        assert_eq!(flag("FLAG_ACTIVE"), crate::params::topology_word(0, flags::ACTIVE, false));
+        assert_eq!(flag("FLAG_SELECTED"), crate::params::topology_word(0, flags::SELECTED, false));
+        assert_eq!(flag("FLAG_PINNED"), crate::params::topology_word(0, 0, true));
+        assert_eq!(flag("MASK_BITS"), crate::lattice::FULL_MASK);
+    }
+
+    #[test]
     fn cut_mirrors_match_wgsl() {
         use crate::params::{GpuCutParams, GpuCutStats};
         let rust = offsets!(GpuCutParams: origin_length, edge_depth, along, normal_tolerance, box_min, box_max, mode);

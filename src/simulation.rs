@@ -404,7 +404,8 @@ fn kernel_params(scene: &Scene, lattice: &Lattice) -> GpuParams {
             lattice::Family::Structural.rest_length(p),
             lattice::Family::Shear.rest_length(p),
             lattice::Family::Bend.rest_length(p),
-            0.0,
+            // The GPU derives every free particle's inverse mass from this and a pinned bit.
+            1.0 / body.particle_mass(lattice),
         ],
         stiffness_damping: [s.structural, s.shear, s.bend, body.material.damping],
         gravity_dt: [f.gravity.x, f.gravity.y, f.gravity.z, sim.dt],
@@ -723,10 +724,10 @@ impl Simulation {
         }
     }
 
-    /// The GPU engine's positions, flags, piece-label and mask buffers, for drawing without a
-    /// readback.
+    /// The GPU engine's particle records (position, mask, flags) and acceleration records (with
+    /// the piece labels), for drawing without a readback.
     #[cfg(feature = "gpu")]
-    pub(crate) fn gpu_buffers(&self) -> Option<[&wgpu::Buffer; 4]> {
+    pub(crate) fn gpu_buffers(&self) -> Option<[&wgpu::Buffer; 2]> {
         match &self.runner {
             Runner::Gpu(e) => Some(e.render_buffers()),
             Runner::Cpu(_) => None,
@@ -784,7 +785,10 @@ impl Simulation {
         match &mut self.runner {
             Runner::Cpu(e) => e.state.flags[i] = self.flags[i],
             #[cfg(feature = "gpu")]
-            Runner::Gpu(e) => e.set_flags(i, self.flags[i]),
+            Runner::Gpu(e) => {
+                let pinned = self.scene.body().is_pinned(&self.lattice, i);
+                e.set_topology(i, crate::params::topology_word(self.masks[i], self.flags[i], pinned));
+            }
         }
         Ok(self.flags[i] & flags::SELECTED != 0)
     }

@@ -65,15 +65,21 @@ impl State {
         (0..self.len()).map(|i| self.velocity(i)).collect()
     }
 
-    /// Positions as `vec4`s with the inverse mass in `w`, the GPU layout.
+    /// Positions with the topology word (mask, flags, pinned), the GPU's particle records.
     #[cfg(feature = "gpu")]
-    pub(crate) fn positions_vec4(&self) -> Vec<[f32; 4]> {
-        (0..self.len()).map(|i| [self.pos[0][i], self.pos[1][i], self.pos[2][i], self.inv_mass[i]]).collect()
+    pub(crate) fn gpu_particles(&self) -> Vec<crate::params::GpuParticle> {
+        (0..self.len())
+            .map(|i| crate::params::GpuParticle {
+                x: self.position(i).to_array(),
+                bits: crate::params::topology_word(self.masks[i], self.flags[i], self.inv_mass[i] == 0.0),
+            })
+            .collect()
     }
 
+    /// Velocities with a zero reach, the GPU's motion records.
     #[cfg(feature = "gpu")]
-    pub(crate) fn velocities_vec4(&self) -> Vec<[f32; 4]> {
-        (0..self.len()).map(|i| [self.vel[0][i], self.vel[1][i], self.vel[2][i], 0.0]).collect()
+    pub(crate) fn gpu_motions(&self) -> Vec<crate::params::GpuMotion> {
+        (0..self.len()).map(|i| crate::params::GpuMotion { v: self.velocity(i).to_array(), reach: 0.0 }).collect()
     }
 
     pub(crate) fn set_positions(&mut self, p: &[Vec3]) {

@@ -4,7 +4,7 @@
 
 struct Params {
     dims: vec4<u32>,               // nx, ny, nz, particle count
-    rest: vec4<f32>,               // rest length per family
+    rest: vec4<f32>,               // rest length per family, inverse mass of a free particle
     stiffness_damping: vec4<f32>,  // stiffness per family, axial damping
     gravity_dt: vec4<f32>,         // gravity, dt
     wind_drag: vec4<f32>,          // wind velocity, linear drag (1/s)
@@ -112,8 +112,39 @@ struct ExternalForce {
     stiffness: f32,
 }
 
-const FLAG_ACTIVE: u32 = 1u;
-const FLAG_SELECTED: u32 = 2u;
+// The state is three 16-byte records per particle (48 bytes; `StateBuffers` in
+// src/gpu/buffers.rs): each vec3 shares its record with one 32-bit field. Kernels read and
+// write the members, never the whole record, so a thread that writes its own `bits`, `reach`
+// or `label` never races with a neighbour reading its `x`, `v` or `a` (disjoint bytes).
+struct Particle {
+    x: vec3<f32>,
+    bits: u32,                     // alive-link mask (bits 0..23) and FLAG_* (24..)
+}
+
+struct Motion {
+    v: vec3<f32>,
+    reach: f32,                    // longest alive link (for the blade's culling)
+}
+
+struct Force {
+    a: vec3<f32>,
+    label: u32,                    // piece label (an atomic word 4i + 3 for the labelling)
+}
+
+const MASK_BITS: u32 = 0x00ffffffu;
+const FLAG_ACTIVE: u32 = 0x01000000u;
+const FLAG_SELECTED: u32 = 0x02000000u;
+const FLAG_PINNED: u32 = 0x04000000u;
+
+// Pinned particles have no inverse mass; every other one the body's (`params.rest.w`).
+fn inverse_mass(bits: u32, free: f32) -> f32 {
+    return select(free, 0.0, (bits & FLAG_PINNED) != 0u);
+}
+
+// Active and free to move.
+fn moves(bits: u32) -> bool {
+    return (bits & (FLAG_ACTIVE | FLAG_PINNED)) == FLAG_ACTIVE;
+}
 
 const INTEGRATOR_SEED_VERLET: u32 = 0u;
 const INTEGRATOR_SYMPLECTIC_EULER: u32 = 1u;

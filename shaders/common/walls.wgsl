@@ -1,6 +1,6 @@
 // The room's walls and the watchdog, shared by `integrate` (explicit integrators, fused into
 // the one pass that moves the particles) and `collide_walls` (the solvers with their own
-// kernels). Needs `params`, `status` and `labels` bindings.
+// kernels). Needs `params`, `status` and `accelerations` (for the piece labels) bindings.
 
 struct Moved {
     x: vec3<f32>,
@@ -49,7 +49,7 @@ fn collide_with_walls(x_in: vec3<f32>, v_in: vec3<f32>) -> Moved {
 
 // Whether particle i belongs to a sleeping bin (`sleep_bin`).
 fn asleep(i: u32) -> bool {
-    return status.asleep != 0u && in_sleeping_bin(status.asleep, labels[i]);
+    return status.asleep != 0u && in_sleeping_bin(status.asleep, accelerations[i].label);
 }
 
 // Stamps particle i's sleep bin with this step when its speed² is over the sleep speed's
@@ -57,7 +57,7 @@ fn asleep(i: u32) -> bool {
 fn mark_moving(i: u32, speed2: f32) {
     let sleep_speed = params.limits.z;
     if sleep_speed > 0.0 && speed2 > sleep_speed * sleep_speed {
-        let b = labels[i] % 32u;
+        let b = accelerations[i].label % 32u;
         let now = status.clock;
         if atomicLoad(&status.last_moved[b]) != now {
             atomicMax(&status.last_moved[b], now);

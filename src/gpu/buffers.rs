@@ -9,22 +9,23 @@ use bytemuck::Zeroable;
 use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuStatus};
 use crate::state::State;
 
-/// Bytes of GPU memory per particle held by [`StateBuffers`]: position + inverse mass (16),
-/// velocity (16), acceleration (16), alive mask (4), flags (4), reach (4), piece label (4).
-pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 4 + 4 + 4;
+/// Bytes of GPU memory per particle held by [`StateBuffers`]: three 16-byte records, each a
+/// vec3 and one 32-bit field (`Particle`, `Motion`, `Force` in `shaders/common/params.wgsl`):
+/// position + topology word (alive mask, flags, pinned), velocity + reach, acceleration +
+/// piece label. The inverse mass is not stored: it is the body's, or 0 with the pinned bit.
+pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16;
 /// What XPBD adds: the step's start positions (16) and 12 link multipliers (48).
 pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 48;
 /// What implicit Euler adds: Δv, r, p, Ap (4 × 16) and a dot-product term (4).
 pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
 
 /// Bytes an explicit step must move per particle at the least, each element read or written
-/// once (neighbours' positions and velocities come from cache): `integrate` reads position,
-/// velocity, acceleration and flags (52) and writes position and velocity (32); `spring_forces`
-/// reads position, velocity, mask and flags (40) and writes acceleration and reach (20).
-pub(crate) const EXPLICIT_TRAFFIC_PER_PARTICLE: u64 = 52 + 32 + 40 + 20;
-/// What velocity Verlet's `kick` adds: reads inverse mass, velocity, acceleration and flags,
-/// writes velocity.
-pub(crate) const KICK_TRAFFIC_PER_PARTICLE: u64 = 16 + 16 + 16 + 4 + 16;
+/// once (neighbours' records come from cache): `integrate` reads the three records (48) and
+/// writes position and velocity (24); `spring_forces` reads position and velocity with their
+/// words (32) and writes acceleration and reach (16).
+pub(crate) const EXPLICIT_TRAFFIC_PER_PARTICLE: u64 = 48 + 24 + 32 + 16;
+/// What velocity Verlet's `kick` adds: reads the three records, writes the velocity.
+pub(crate) const KICK_TRAFFIC_PER_PARTICLE: u64 = 48 + 12;
 
 /// Particles one picking thread scans (`PICK_PER_THREAD` in `shaders/pick_nearest.wgsl`).
 pub(crate) const PICK_PER_THREAD: u32 = 32;
@@ -40,16 +41,14 @@ pub(crate) fn pick_candidates(particles: u32) -> u32 {
 pub(crate) struct StateBuffers {
     pub(crate) particles: u32,
     pub(crate) params: wgpu::Buffer,
+    /// `Particle` records: position, alive mask and flags.
     pub(crate) positions: wgpu::Buffer,
+    /// `Motion` records: velocity and reach (the longest alive link, written by
+    /// `spring_forces`, read by `cut_links`).
     pub(crate) velocities: wgpu::Buffer,
+    /// `Force` records: acceleration and piece label.
     pub(crate) accelerations: wgpu::Buffer,
-    pub(crate) masks: wgpu::Buffer,
-    pub(crate) flags: wgpu::Buffer,
     pub(crate) status: wgpu::Buffer,
-    /// Longest alive link per particle (written by `spring_forces`, read by `cut_links`).
-    pub(crate) reach: wgpu::Buffer,
-    /// Piece label per particle.
-    pub(crate) labels: wgpu::Buffer,
     /// The blade rectangle of the current cut.
     pub(crate) cut: wgpu::Buffer,
     /// Counters of the current cut and labelling.
@@ -102,14 +101,11 @@ impl StateBuffers {
                 bytemuck::bytes_of(params),
                 wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             ),
-            positions: init("positions", bytemuck::cast_slice(&state.positions_vec4()), STORAGE),
-            velocities: init("velocities", bytemuck::cast_slice(&state.velocities_vec4()), STORAGE),
-            accelerations: init("accelerations", &vec![0u8; (n * 16) as usize], STORAGE),
-            masks: init("masks", bytemuck::cast_slice(&state.masks), STORAGE),
-            flags: init("flags", bytemuck::cast_slice(&state.flags), STORAGE),
+            positions: init("particles", bytemuck::cast_slice(&state.gpu_particles()), STORAGE),
+            velocities: init("motions", bytemuck::cast_slice(&state.gpu_motions()), STORAGE),
+            // Label 0 for everyone until the first labelling: one piece, one sleep bin.
+            accelerations: init("forces", &vec![0u8; (n * 16) as usize], STORAGE),
             status: init("status", bytemuck::bytes_of(&GpuStatus::HEALTHY), STORAGE),
-            reach: init("reach", &vec![0u8; (n * 4) as usize], STORAGE),
-            labels: init("labels", &vec![0u8; (n * 4) as usize], STORAGE),
             cut: init(
                 "cut",
                 bytemuck::bytes_of(&GpuCutParams::zeroed()),

@@ -11,7 +11,9 @@ use glam::Vec3;
 
 use crate::blade::Region;
 use crate::error::Error;
-use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuStatus};
+use crate::params::{
+    GpuCutParams, GpuCutStats, GpuExternalForce, GpuForce, GpuMotion, GpuParams, GpuParticle, GpuPickParams, GpuStatus,
+};
 use crate::state::State;
 use buffers::{StateBuffers, read_back};
 use context::GpuContext;
@@ -98,13 +100,13 @@ impl GpuEngine {
     }
 
     pub(crate) fn positions(&self) -> Result<Vec<Vec3>, Error> {
-        let p: Vec<[f32; 4]> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.positions)?;
-        Ok(p.iter().map(|q| Vec3::new(q[0], q[1], q[2])).collect())
+        let p: Vec<GpuParticle> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.positions)?;
+        Ok(p.iter().map(|q| Vec3::from_array(q.x)).collect())
     }
 
     pub(crate) fn velocities(&self) -> Result<Vec<Vec3>, Error> {
-        let v: Vec<[f32; 4]> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.velocities)?;
-        Ok(v.iter().map(|q| Vec3::new(q[0], q[1], q[2])).collect())
+        let v: Vec<GpuMotion> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.velocities)?;
+        Ok(v.iter().map(|q| Vec3::from_array(q.v)).collect())
     }
 
     /// Brings accelerations and reach up to date with the current state.
@@ -160,7 +162,8 @@ impl GpuEngine {
             q.submit([encoder.finish()]);
             init = false;
             if read_back::<GpuCutStats>(device, q, &self.buffers.cut_stats)?[0].labels_changed == 0 {
-                return read_back(device, q, &self.buffers.labels);
+                let forces: Vec<GpuForce> = read_back(device, q, &self.buffers.accelerations)?;
+                return Ok(forces.iter().map(|f| f.label).collect());
             }
         }
     }
@@ -198,29 +201,32 @@ impl GpuEngine {
         Ok(Some(read_back::<crate::params::GpuCg>(&self.ctx.device, &self.ctx.queue, &self.buffers.cg)?[0]))
     }
 
-    /// Overwrites one particle's flags.
-    pub(crate) fn set_flags(&self, i: usize, flags: u32) {
-        self.ctx.queue.write_buffer(&self.buffers.flags, (i * 4) as u64, bytemuck::bytes_of(&flags));
+    /// Overwrites one particle's topology word ([`crate::params::topology_word`]); the host
+    /// keeps the masks mirrored, so it can write the whole word.
+    pub(crate) fn set_topology(&self, i: usize, word: u32) {
+        let at = (i * std::mem::size_of::<GpuParticle>() + std::mem::offset_of!(GpuParticle, bits)) as u64;
+        self.ctx.queue.write_buffer(&self.buffers.positions, at, bytemuck::bytes_of(&word));
     }
 
-    /// Positions, flags, labels and masks, for the renderer.
-    pub(crate) fn render_buffers(&self) -> [&wgpu::Buffer; 4] {
-        [&self.buffers.positions, &self.buffers.flags, &self.buffers.labels, &self.buffers.masks]
+    /// The particle records (position, mask, flags) and the acceleration records (with the
+    /// piece labels), for the renderer.
+    pub(crate) fn render_buffers(&self) -> [&wgpu::Buffer; 2] {
+        [&self.buffers.positions, &self.buffers.accelerations]
     }
 
     /// The alive masks.
     pub(crate) fn masks(&self) -> Result<Vec<u32>, Error> {
-        read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.masks)
+        let p: Vec<GpuParticle> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.positions)?;
+        Ok(p.iter().map(|q| q.bits & crate::lattice::FULL_MASK).collect())
     }
 
+    /// Replaces positions, velocities, masks and flags (the piece labels stay).
     pub(crate) fn upload_state(&mut self, state: &State) {
         self.stale = true;
         self.reach_valid = false;
         let q = &self.ctx.queue;
-        q.write_buffer(&self.buffers.positions, 0, bytemuck::cast_slice(&state.positions_vec4()));
-        q.write_buffer(&self.buffers.velocities, 0, bytemuck::cast_slice(&state.velocities_vec4()));
-        q.write_buffer(&self.buffers.masks, 0, bytemuck::cast_slice(&state.masks));
-        q.write_buffer(&self.buffers.flags, 0, bytemuck::cast_slice(&state.flags));
+        q.write_buffer(&self.buffers.positions, 0, bytemuck::cast_slice(&state.gpu_particles()));
+        q.write_buffer(&self.buffers.velocities, 0, bytemuck::cast_slice(&state.gpu_motions()));
     }
 
     /// Wakes every sleep bin as of step `steps` (the host's count, which steps it skipped
@@ -277,77 +283,36 @@ impl GpuEngine {
 }
 
 fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGroups {
+    let (x, v, a) = (&b.positions, &b.velocities, &b.accelerations);
     BindGroups {
         advance_clock: k.advance_clock.bind(device, &[&b.params, &b.status]),
-        spring_forces: k.spring_forces.bind(
-            device,
-            &[
-                &b.params,
-                &b.positions,
-                &b.velocities,
-                &b.masks,
-                &b.flags,
-                &b.accelerations,
-                &b.reach,
-                &b.labels,
-                &b.status,
-            ],
-        ),
-        external_forces: k
-            .external_forces
-            .bind(device, &[&b.params, &b.external, &b.positions, &b.flags, &b.accelerations]),
-        integrate: k
-            .integrate
-            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.status, &b.labels]),
-        kick: k
-            .kick
-            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.labels, &b.status]),
-        xpbd_predict: k
-            .xpbd_predict
-            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.accelerations, &b.flags, &b.prev, &b.lambda]),
+        spring_forces: k.spring_forces.bind(device, &[&b.params, x, v, a, &b.status]),
+        external_forces: k.external_forces.bind(device, &[&b.params, &b.external, x, a]),
+        integrate: k.integrate.bind(device, &[&b.params, x, v, a, &b.status]),
+        kick: k.kick.bind(device, &[&b.params, x, v, a, &b.status]),
+        xpbd_predict: k.xpbd_predict.bind(device, &[&b.params, x, v, a, &b.prev, &b.lambda]),
         xpbd_project: b
             .colours
             .iter()
-            .map(|colour| {
-                k.xpbd_project.bind(device, &[&b.params, colour, &b.positions, &b.prev, &b.masks, &b.flags, &b.lambda])
-            })
+            .map(|colour| k.xpbd_project.bind(device, &[&b.params, colour, x, &b.prev, &b.lambda]))
             .collect(),
-        xpbd_finish: k.xpbd_finish.bind(device, &[&b.params, &b.positions, &b.velocities, &b.prev, &b.flags]),
-        implicit_rhs: k.implicit_rhs.bind(
-            device,
-            &[
-                &b.params,
-                &b.positions,
-                &b.velocities,
-                &b.accelerations,
-                &b.masks,
-                &b.flags,
-                &b.cg_vectors[0],
-                &b.cg_vectors[1],
-                &b.cg_vectors[2],
-                &b.dots,
-            ],
-        ),
-        cg_apply: k
-            .cg_apply
-            .bind(device, &[&b.params, &b.positions, &b.masks, &b.flags, &b.cg_vectors[2], &b.cg_vectors[3], &b.dots]),
+        xpbd_finish: k.xpbd_finish.bind(device, &[&b.params, x, v, &b.prev]),
+        implicit_rhs: k
+            .implicit_rhs
+            .bind(device, &[&b.params, x, v, a, &b.cg_vectors[0], &b.cg_vectors[1], &b.cg_vectors[2], &b.dots]),
+        cg_apply: k.cg_apply.bind(device, &[&b.params, x, &b.cg_vectors[2], &b.cg_vectors[3], &b.dots]),
         cg_reduce: b.stages.iter().map(|stage| k.cg_reduce.bind(device, &[&b.params, stage, &b.dots, &b.cg])).collect(),
         cg_update: k.cg_update.bind(
             device,
             &[&b.params, &b.cg, &b.cg_vectors[2], &b.cg_vectors[3], &b.cg_vectors[0], &b.cg_vectors[1], &b.dots],
         ),
         cg_direction: k.cg_direction.bind(device, &[&b.params, &b.cg, &b.cg_vectors[1], &b.cg_vectors[2]]),
-        implicit_finish: k
-            .implicit_finish
-            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.cg_vectors[0], &b.flags]),
-        collide_walls: k
-            .collide_walls
-            .bind(device, &[&b.params, &b.positions, &b.velocities, &b.flags, &b.status, &b.labels]),
-        cut_links: k
-            .cut_links
-            .bind(device, &[&b.params, &b.cut, &b.positions, &b.masks, &b.flags, &b.reach, &b.cut_stats]),
-        init_labels: k.init_labels.bind(device, &[&b.params, &b.flags, &b.labels]),
-        label_pieces: k.label_pieces.bind(device, &[&b.params, &b.masks, &b.flags, &b.labels, &b.cut_stats]),
-        pick_nearest: k.pick_nearest.bind(device, &[&b.params, &b.pick, &b.positions, &b.flags, &b.pick_candidates]),
+        implicit_finish: k.implicit_finish.bind(device, &[&b.params, x, v, &b.cg_vectors[0]]),
+        collide_walls: k.collide_walls.bind(device, &[&b.params, x, v, a, &b.status]),
+        cut_links: k.cut_links.bind(device, &[&b.params, &b.cut, x, v, &b.cut_stats]),
+        // The labelling kernels see the acceleration records as words (label = word 4i + 3).
+        init_labels: k.init_labels.bind(device, &[&b.params, x, a]),
+        label_pieces: k.label_pieces.bind(device, &[&b.params, x, a, &b.cut_stats]),
+        pick_nearest: k.pick_nearest.bind(device, &[&b.params, &b.pick, x, &b.pick_candidates]),
     }
 }

@@ -15,6 +15,7 @@ use crate::blade::Blade;
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
 use crate::interaction::Camera;
+use crate::params::{GpuForce, GpuParticle, topology_word};
 use crate::scene::Room;
 use crate::shaders;
 use crate::simulation::Simulation;
@@ -84,12 +85,10 @@ pub struct Renderer {
     host: Option<HostState>,
 }
 
-/// Copies of the host state, for simulations on the CPU engine.
+/// Copies of the host state in the GPU engine's layout, for simulations on the CPU engine.
 struct HostState {
     positions: wgpu::Buffer,
-    flags: wgpu::Buffer,
-    labels: wgpu::Buffer,
-    masks: wgpu::Buffer,
+    forces: wgpu::Buffer,
 }
 
 impl Renderer {
@@ -118,7 +117,7 @@ impl Renderer {
         };
         let particle_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render particles"),
-            entries: &[uniform, storage(1), storage(2), storage(3), storage(4)],
+            entries: &[uniform, storage(1), storage(2)],
         });
         let line_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render lines"),
@@ -278,7 +277,7 @@ impl Renderer {
             Some(buffers) => self.particle_bind(buffers),
             None => {
                 let h = self.host.as_ref().expect("uploaded above");
-                self.particle_bind([&h.positions, &h.flags, &h.labels, &h.masks])
+                self.particle_bind([&h.positions, &h.forces])
             }
         };
         let (lines, triangles) = overlay_geometry(&sim.scene().room, view);
@@ -378,8 +377,10 @@ impl Renderer {
         Ok(img)
     }
 
-    fn particle_bind(&self, [p, f, l, m]: [&wgpu::Buffer; 4]) -> wgpu::BindGroup {
-        let entries = [&self.frame, p, f, l, m]
+    /// Over the particle records (position, mask and flags) and the acceleration records
+    /// (for the piece labels).
+    fn particle_bind(&self, [p, f]: [&wgpu::Buffer; 2]) -> wgpu::BindGroup {
+        let entries = [&self.frame, p, f]
             .iter()
             .enumerate()
             .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
@@ -392,9 +393,15 @@ impl Renderer {
     }
 
     fn upload_host(&mut self, sim: &Simulation) -> Result<(), Error> {
-        let positions: Vec<[f32; 4]> = sim.try_positions()?.iter().map(|p| [p.x, p.y, p.z, 1.0]).collect();
-        let labels = sim.piece_labels()?;
-        let flags = sim.flags().to_vec();
+        let (masks, flags) = (sim.alive_masks(), sim.flags());
+        let positions: Vec<GpuParticle> = sim
+            .try_positions()?
+            .iter()
+            .enumerate()
+            .map(|(i, p)| GpuParticle { x: p.to_array(), bits: topology_word(masks[i], flags[i], false) })
+            .collect();
+        let forces: Vec<GpuForce> =
+            sim.piece_labels()?.into_iter().map(|label| GpuForce { a: [0.0; 3], label }).collect();
         let device = &self.ctx.device;
         let make = |label, bytes: &[u8]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -405,9 +412,7 @@ impl Renderer {
         };
         self.host = Some(HostState {
             positions: make("host positions", bytemuck::cast_slice(&positions)),
-            flags: make("host flags", bytemuck::cast_slice(&flags)),
-            labels: make("host labels", bytemuck::cast_slice(&labels)),
-            masks: make("host masks", bytemuck::cast_slice(sim.alive_masks())),
+            forces: make("host labels", bytemuck::cast_slice(&forces)),
         });
         Ok(())
     }

@@ -138,60 +138,55 @@ impl Kernels {
         Self {
             // params, status
             advance_clock: ComputeKernel::new(device, shaders::ADVANCE_CLOCK, &[Uniform, ReadWrite], checked),
-            // params, positions, velocities, masks, flags, accelerations, reach, labels, status
+            // params, particles, motions (reach), forces, status
             spring_forces: ComputeKernel::new(
                 device,
                 shaders::SPRING_FORCES,
-                &[Uniform, Read, Read, Read, Read, ReadWrite, ReadWrite, Read, Read],
+                &[Uniform, Read, ReadWrite, ReadWrite, Read],
                 checked,
             ),
-            // params, forces, positions, flags, accelerations
+            // params, forces list, particles, forces
             external_forces: ComputeKernel::new(
                 device,
                 shaders::EXTERNAL_FORCES,
-                &[Uniform, Read, Read, Read, ReadWrite],
+                &[Uniform, Read, Read, ReadWrite],
                 checked,
             ),
-            // params, positions, velocities, accelerations, flags, status, labels
+            // params, particles, motions, forces, status
             integrate: ComputeKernel::new(
                 device,
                 shaders::INTEGRATE,
-                &[Uniform, ReadWrite, ReadWrite, Read, Read, ReadWrite, Read],
+                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
                 checked,
             ),
-            // params, positions, velocities, accelerations, flags, labels, status
-            kick: ComputeKernel::new(
-                device,
-                shaders::KICK,
-                &[Uniform, Read, ReadWrite, Read, Read, Read, Read],
-                checked,
-            ),
-            // params, positions, velocities, accelerations, flags, prev, lambda
+            // params, particles, motions, forces, status
+            kick: ComputeKernel::new(device, shaders::KICK, &[Uniform, Read, ReadWrite, Read, Read], checked),
+            // params, particles, motions, forces, prev, lambda
             xpbd_predict: ComputeKernel::new(
                 device,
                 shaders::XPBD_PREDICT,
-                &[Uniform, ReadWrite, ReadWrite, Read, Read, ReadWrite, ReadWrite],
+                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite, ReadWrite],
                 checked,
             ),
-            // params, colour, positions, prev, masks, flags, lambda
+            // params, colour, particles, prev, lambda
             xpbd_project: ComputeKernel::new(
                 device,
                 shaders::XPBD_PROJECT,
-                &[Uniform, Uniform, ReadWrite, Read, Read, Read, ReadWrite],
+                &[Uniform, Uniform, ReadWrite, Read, ReadWrite],
                 checked,
             ),
-            // params, positions, velocities, accelerations, masks, flags, dv, r, p, dots
+            // params, particles, motions, forces, dv, r, p, dots
             implicit_rhs: ComputeKernel::new(
                 device,
                 shaders::IMPLICIT_RHS,
-                &[Uniform, Read, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
+                &[Uniform, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
                 checked,
             ),
-            // params, positions, masks, flags, p, ap, dots
+            // params, particles, p, ap, dots
             cg_apply: ComputeKernel::new(
                 device,
                 shaders::CG_APPLY,
-                &[Uniform, Read, Read, Read, Read, ReadWrite, ReadWrite],
+                &[Uniform, Read, Read, ReadWrite, ReadWrite],
                 checked,
             ),
             // params, stage, dots, cg
@@ -205,48 +200,43 @@ impl Kernels {
             ),
             // params, cg, r, p
             cg_direction: ComputeKernel::new(device, shaders::CG_DIRECTION, &[Uniform, Read, Read, ReadWrite], checked),
-            // params, positions, velocities, dv, flags
+            // params, particles, motions, dv
             implicit_finish: ComputeKernel::new(
                 device,
                 shaders::IMPLICIT_FINISH,
-                &[Uniform, ReadWrite, ReadWrite, Read, Read],
+                &[Uniform, ReadWrite, ReadWrite, Read],
                 checked,
             ),
-            // params, positions, velocities, prev, flags
-            xpbd_finish: ComputeKernel::new(
-                device,
-                shaders::XPBD_FINISH,
-                &[Uniform, Read, ReadWrite, Read, Read],
-                checked,
-            ),
-            // params, positions, velocities, flags, status, labels
+            // params, particles, motions, prev
+            xpbd_finish: ComputeKernel::new(device, shaders::XPBD_FINISH, &[Uniform, Read, ReadWrite, Read], checked),
+            // params, particles, motions, forces, status
             collide_walls: ComputeKernel::new(
                 device,
                 shaders::COLLIDE_WALLS,
-                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite, Read],
+                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
                 checked,
             ),
-            // params, cut, positions, masks, flags, reach, stats
+            // params, cut, particles (masks), motions (reach), stats
             cut_links: ComputeKernel::new(
                 device,
                 shaders::CUT_LINKS,
-                &[Uniform, Uniform, Read, ReadWrite, Read, Read, ReadWrite],
+                &[Uniform, Uniform, ReadWrite, Read, ReadWrite],
                 checked,
             ),
-            // params, flags, labels
+            // params, particles, forces as words (labels)
             init_labels: ComputeKernel::new(device, shaders::INIT_LABELS, &[Uniform, Read, ReadWrite], checked),
-            // params, masks, flags, labels, stats
+            // params, particles, forces as words (labels), stats
             label_pieces: ComputeKernel::new(
                 device,
                 shaders::LABEL_PIECES,
-                &[Uniform, Read, Read, ReadWrite, ReadWrite],
+                &[Uniform, Read, ReadWrite, ReadWrite],
                 checked,
             ),
-            // params, pick, positions, flags, candidates
+            // params, pick, particles, candidates
             pick_nearest: ComputeKernel::new(
                 device,
                 shaders::PICK_NEAREST,
-                &[Uniform, Uniform, Read, Read, ReadWrite],
+                &[Uniform, Uniform, Read, ReadWrite],
                 checked,
             ),
         }
