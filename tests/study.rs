@@ -37,6 +37,16 @@ fn quick_study_writes_both_charts_and_consistent_results() {
     }
     let back = springcut::study::Study::read(&out).unwrap();
     assert_eq!((back.points.len(), back.stability.len()), (study.points.len(), study.stability.len()));
+    // The cut-resolution sweep: a lattice of n particles per side puts the n² particles on the
+    // diagonal plane all on one side, so a piece holds n(n+1)/2·n of n³: an error of 1/(2n).
+    assert_eq!(back.cut_resolution.len(), 2);
+    for c in &back.cut_resolution {
+        let n = (1.0 / c.spacing).round() + 1.0;
+        assert_eq!(c.pieces, 2);
+        assert!((c.mass_error - 1.0 / (2.0 * n)).abs() < 1e-12, "p = {}: {} vs 1/(2n)", c.spacing, c.mass_error);
+        assert!(c.centroid_error < c.spacing, "p = {}: centroid off by {}", c.spacing, c.centroid_error);
+    }
+    assert!(back.cut_resolution[1].centroid_error < 0.6 * back.cut_resolution[0].centroid_error, "first order");
     assert!(back.stability.iter().any(|s| s.predicted_dt.is_infinite()), "XPBD's unbounded limit survives JSON");
     let svg = std::fs::read_to_string(out.join("pareto.svg")).unwrap();
     assert!(svg.contains("velocity-verlet") && svg.contains("Pareto front"), "legend missing");

@@ -834,6 +834,12 @@ fn study(
             s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
         );
     }
+    for c in &study.cut_resolution {
+        println!(
+            "cut: p = {} m ({} particles): {} pieces, mass error {:.2e}, centroid error {:.2e} m, {:.3} s",
+            c.spacing, c.particles, c.pieces, c.mass_error, c.centroid_error, c.seconds
+        );
+    }
     println!("wrote {}/{{pareto,stability}}.{{svg,png}}, study.json, study.csv", out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -1,8 +1,8 @@
 //! The integrator study: error against cost for every integrator (a dt sweep against the f64
 //! reference), and the largest stable dt against stiffness (bisection) next to the prediction
-//! of [`crate::Stability`]. Results are written as they are measured (`study.json`,
-//! `study.csv`), so an interrupted study leaves what it finished; charts come from
-//! [`charts`].
+//! of [`crate::Stability`], and how the error of a cut scene falls with the spacing. Results are
+//! written as they are measured (`study.json`, `study.csv`), so an interrupted study leaves
+//! what it finished; charts come from [`charts`].
 
 pub mod charts;
 
@@ -70,6 +70,25 @@ pub struct StabilityPoint {
     pub predicted_dt: f64,
 }
 
+/// One spacing of the cut-resolution sweep: cut-demo's 1 m block split along the diagonal
+/// plane of its top face, whose exact halves are two triangular prisms of half the mass each,
+/// with centroids at (2/3, 1/2, 1/3) and (1/3, 1/2, 2/3) of the block.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CutResolutionPoint {
+    /// Lattice spacing p in metres.
+    pub spacing: f64,
+    /// Particles of the block.
+    pub particles: usize,
+    /// Pieces the cut left (2 when it worked).
+    pub pieces: usize,
+    /// Largest |mass fraction − 1/2| of the two pieces.
+    pub mass_error: f64,
+    /// Largest distance of a piece's centroid from its prism's, over the block's size.
+    pub centroid_error: f64,
+    /// Wall-clock seconds of the whole cut (every blade step and the labelling).
+    pub seconds: f64,
+}
+
 /// Everything the study measured.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Study {
@@ -83,6 +102,9 @@ pub struct Study {
     pub points: Vec<Point>,
     /// Stability sweep.
     pub stability: Vec<StabilityPoint>,
+    /// Cut error against spacing (absent from studies written before it existed).
+    #[serde(default)]
+    pub cut_resolution: Vec<CutResolutionPoint>,
 }
 
 /// JSON has no infinity: serde_json writes it as null, and this reads it back.
@@ -128,6 +150,13 @@ impl Study {
                 s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
             );
         }
+        csv += "\nspacing,particles,pieces,mass_error,centroid_error,seconds\n";
+        for c in &self.cut_resolution {
+            csv += &format!(
+                "{:e},{},{},{:e},{:e},{:e}\n",
+                c.spacing, c.particles, c.pieces, c.mass_error, c.centroid_error, c.seconds
+            );
+        }
         std::fs::write(dir.join("study.csv"), csv).map_err(io(dir.join("study.csv")))
     }
 }
@@ -143,6 +172,7 @@ struct Plan {
     bisections: u32,
     xpbd_iterations: &'static [u32],
     cg_iterations: &'static [u32],
+    cut_spacings: &'static [f32],
 }
 
 impl Plan {
@@ -158,6 +188,7 @@ impl Plan {
                 bisections: 5,
                 xpbd_iterations: &[1, 4],
                 cg_iterations: &[20],
+                cut_spacings: &[0.25, 0.125],
             }
         } else {
             Plan {
@@ -170,6 +201,7 @@ impl Plan {
                 bisections: 10,
                 xpbd_iterations: &[1, 4, 16],
                 cg_iterations: &[5, 40],
+                cut_spacings: &[0.25, 0.125, 0.0625, 0.03125, 0.015625],
             }
         }
     }
@@ -242,8 +274,52 @@ pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) 
         }
     }
     bar.finish();
+
+    let bar = progress(options.progress, plan.cut_spacings.len() as u64, "cut resolution");
+    for &spacing in plan.cut_spacings {
+        study.cut_resolution.push(cut_resolution_point(spacing)?);
+        study.write(out)?;
+        bar.inc(1);
+    }
+    bar.finish();
     charts::write_all(&study, out)?;
     Ok(study)
+}
+
+/// Cuts cut-demo's block (its blade, swept down through it) at `spacing` and compares the
+/// pieces with the exact prisms. Geometry only: no gravity, no steps between blade steps.
+pub fn cut_resolution_point(spacing: f32) -> Result<CutResolutionPoint, Error> {
+    use glam::{DVec3, Vec3};
+    let origin = Vec3::new(1.5, 0.0, 1.5);
+    let body = crate::body::BodyDesc::cuboid([1.0; 3], spacing)?.with_origin(origin);
+    let mut scene = Scene::new(body);
+    scene.forces.gravity = Vec3::ZERO;
+    let mut sim = Simulation::new(&scene, Backend::Cpu)?;
+    let mut blade =
+        crate::blade::Blade::new(Vec3::new(1.4, 1.2, 1.4), Vec3::new(2.6, 1.2, 2.6), Vec3::new(2.0, 2.0, 2.0), 0.2)?;
+    blade.set_step(0.05)?;
+    let start = Instant::now();
+    let (report, _) = crate::experiment::sweep_blade(&mut sim, &mut blade, crate::blade::CutMode::Swept, None)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let pieces = sim.pieces()?;
+    let n = sim.particle_count() as f64;
+    let o = origin.as_dvec3();
+    let prisms = [o + DVec3::new(2.0 / 3.0, 0.5, 1.0 / 3.0), o + DVec3::new(1.0 / 3.0, 0.5, 2.0 / 3.0)];
+    let (mut mass_error, mut centroid_error) = (0.0f64, 0.0f64);
+    for piece in &pieces {
+        mass_error = mass_error.max((piece.particles.len() as f64 / n - 0.5).abs());
+        let c = piece.centroid.as_dvec3();
+        let nearest = prisms.iter().map(|p| (c - *p).length()).fold(f64::INFINITY, f64::min);
+        centroid_error = centroid_error.max(nearest);
+    }
+    Ok(CutResolutionPoint {
+        spacing: spacing as f64,
+        particles: sim.particle_count(),
+        pieces: report.pieces.max(pieces.len()),
+        mass_error,
+        centroid_error,
+        seconds,
+    })
 }
 
 fn accuracy_point(
