@@ -461,7 +461,7 @@ impl Simulation {
         }
         if self.sleep.asleep == Sleep::ALL {
             // Everything rests, and nothing wakes by itself: no work, only time passes.
-            self.steps += n;
+            self.steps = self.steps.saturating_add(n);
             return Ok(());
         }
         let (bad, asleep) = match &mut self.runner {
@@ -712,6 +712,34 @@ impl Simulation {
                 Piece { label, particles, centroid }
             })
             .collect())
+    }
+
+    /// Removes the piece labelled `label` (see [`Simulation::piece_labels`]) from the
+    /// simulation: its particles become inactive, link to nothing, are no longer drawn and cost
+    /// nothing but the flag test each kernel makes. Returns how many particles it had.
+    pub fn remove_piece(&mut self, label: u32) -> Result<usize, Error> {
+        let labels = self.piece_labels()?;
+        let members: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == label && self.is_active(i)).collect();
+        if members.is_empty() {
+            return Err(Error::field("piece", format!("no piece has label {label}; see Simulation::pieces")));
+        }
+        // A piece has no alive link to any other particle, so clearing its own bits keeps every
+        // link's two bits equal.
+        for &i in &members {
+            self.flags[i] &= !flags::ACTIVE;
+            self.masks[i] = 0;
+            self.external.remove(&(i as u32));
+        }
+        if let Runner::Cpu(e) = &mut self.runner {
+            e.state.flags.clone_from(&self.flags);
+            e.state.masks.clone_from(&self.masks);
+        }
+        let (x, v) = (self.try_positions()?, self.try_velocities()?);
+        self.replace_state(&x, &v)?;
+        self.upload_external();
+        self.labels = None;
+        self.piece_count = self.count_pieces()?;
+        Ok(members.len())
     }
 
     /// The device and queue of the GPU engine (`None` on the CPU engine), for a renderer that

@@ -172,3 +172,17 @@ fn bad_panel_values_show_an_error_and_keep_the_scene_running() {
     assert!((time - 12.0 * frame).abs() < 1e-6, "the simulation kept stepping every frame: {time} s");
     assert_eq!(vec3(&report["blade"]["b"]), Vec3::new(2.6, 1.2, 2.6), "the last good blade stays");
 }
+
+/// After the demo cut, X over one piece removes it: one piece is left and it keeps running.
+#[test]
+fn x_removes_the_piece_under_the_cursor() {
+    if !have_display() {
+        return;
+    }
+    let cut = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scripts/select-and-cut.txt"));
+    // A drag tool click puts the cursor over the block (and lets go at once), then X.
+    let script = format!("{}10 tool drag\n11 click 640 400\n13 key x\n", cut.unwrap());
+    let (report, _) = run_app("remove", &script, 16);
+    assert_eq!(report["pieces"], 1, "{report}");
+    assert!(errors_seen(&report).is_empty(), "{report}");
+}

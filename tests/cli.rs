@@ -120,3 +120,39 @@ fn bad_scene_is_an_error_not_a_panic() {
     assert_eq!(code, 2);
     assert!(err.contains("no/such.toml") && !err.contains("panicked"), "{err}");
 }
+
+/// `bench --json`: the host's copy bandwidth, the resting case (cube-drop's cube asleep costs
+/// well under 5 % of it falling) and a line per size with memory, traffic and bandwidth.
+#[test]
+fn bench_reports_the_resting_case_and_the_traffic_of_a_step() {
+    let (code, out, err) = springcut(&[
+        "bench",
+        "--sizes",
+        "8",
+        "--backends",
+        "cpu",
+        "--integrators",
+        "seed-verlet,velocity-verlet",
+        "--seconds",
+        "0.2",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<serde_json::Value> = out.lines().map(json).collect();
+    let case = |name: &'static str| lines.iter().find(|v| v["case"] == name).unwrap_or_else(|| panic!("no {name}"));
+    assert!(case("memory")["host_copy_gb_s"].as_f64().unwrap() > 0.0);
+    let resting = case("resting");
+    let ratio = resting["ratio_to_active"].as_f64().unwrap();
+    assert!(ratio <= 0.05, "resting costs {ratio} of active: {resting}");
+    assert!(resting["asleep_after_s"].as_f64().unwrap() > 0.5, "it fell and bounced first: {resting}");
+    let sized: Vec<_> = lines.iter().filter(|v| v.get("case").is_none()).collect();
+    assert_eq!(sized.len(), 2, "one line per integrator: {out}");
+    for v in &sized {
+        assert_eq!(v["particles"], 512);
+        assert_eq!(v["bytes_per_particle"], 48);
+        assert!(v["bandwidth_gb_s"].as_f64().unwrap() > 0.0, "{v}");
+    }
+    // Velocity Verlet's second kick moves more bytes per step.
+    let traffic = |i: &str| sized.iter().find(|v| v["integrator"] == i).unwrap()["traffic_per_particle_step"].as_u64();
+    assert!(traffic("velocity-verlet") > traffic("seed-verlet"));
+}

@@ -201,3 +201,32 @@ fn spacing_for_picks_the_coarsest_lattice_that_resolves_the_finest_feature() {
         other => panic!("expected a field error, got {other:?}"),
     }
 }
+
+#[test]
+fn a_removed_piece_is_gone_from_the_simulation() {
+    let scene = common::scene("cut-demo.toml");
+    for mut sim in engines(&scene) {
+        let mut blade = scene.blades[0];
+        springcut::experiment::sweep_blade(&mut sim, &mut blade, CutMode::Swept, None).unwrap();
+        let pieces = sim.pieces().unwrap();
+        assert_eq!(pieces.len(), 2, "{}", label(&sim));
+        let (gone, kept) = (&pieces[0], &pieces[1]);
+        assert_eq!(sim.remove_piece(gone.label).unwrap(), gone.particles.len());
+        assert_eq!(sim.piece_count(), 1);
+        assert_eq!(sim.pieces().unwrap()[0].particles, kept.particles, "{}: the other piece stays whole", label(&sim));
+        let springs = sim.spring_count();
+        let before = sim.positions();
+        sim.step(200).unwrap();
+        let after = sim.positions();
+        for &i in &gone.particles {
+            assert_eq!(after[i as usize], before[i as usize], "{}: a removed particle moved", label(&sim));
+        }
+        assert!(kept.particles.iter().any(|&i| after[i as usize] != before[i as usize]), "the rest still moves");
+        assert_eq!(sim.spring_count(), springs);
+        assert!(
+            sim.pick(&springcut::interaction::Ray::new(Vec3::new(2.2, 0.5, -5.0), Vec3::Z))
+                .is_none_or(|h| { kept.particles.contains(&h.particle) })
+        );
+        assert!(matches!(sim.remove_piece(gone.label), Err(springcut::Error::InvalidField { .. })));
+    }
+}

@@ -359,7 +359,20 @@ impl App {
             "4" => self.ui.tool = Tool::Cut,
             "h" | "f1" => self.ui.help = !self.ui.help,
             "v" => self.ui.continuous = !self.ui.continuous,
+            "x" | "delete" => self.remove_piece_under_cursor(),
             _ => {}
+        }
+    }
+
+    /// Removes the piece whose particle is under the cursor (it stops costing anything).
+    fn remove_piece_under_cursor(&mut self) {
+        let viewport = self.viewport();
+        let Some(sim) = self.sim.as_mut() else { return };
+        let ray = self.camera.ray(self.cursor, viewport);
+        let Some(hit) = sim.pick(&ray) else { return };
+        let result = sim.piece_labels().and_then(|labels| sim.remove_piece(labels[hit.particle as usize]));
+        if let Err(e) = result {
+            self.ui.error = Some(e.to_string());
         }
     }
 
@@ -735,6 +748,7 @@ impl ApplicationHandler for App {
                     Key::Named(NamedKey::Space) => "space".to_string(),
                     Key::Named(NamedKey::Enter) => "enter".to_string(),
                     Key::Named(NamedKey::Backspace) => "backspace".to_string(),
+                    Key::Named(NamedKey::Delete) => "delete".to_string(),
                     Key::Named(NamedKey::F1) => "f1".to_string(),
                     Key::Character(c) => c.to_lowercase(),
                     _ => String::new(),

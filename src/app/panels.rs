@@ -44,6 +44,7 @@ const HELP: &[&str] = &[
     "3 Blade (click A, B, then D) · 4 Cut (click or C/Enter to advance)",
     "C / Enter: advance the blade by Δs · B / Backspace: back it up without cutting",
     "+ / −: change Δs · V: continuous blade motion at the set speed",
+    "X / Delete: remove the piece under the cursor",
     "Space: play/pause · N: single step · R: reset",
 ];
 

@@ -717,7 +717,8 @@ fn time_steps(sim: &mut Simulation, seconds: f64) -> Result<f64, Error> {
         let t = Instant::now();
         sim.step(batch)?;
         steps += batch;
-        if t.elapsed().as_secs_f64() < seconds / 10.0 {
+        // (A resting scene's steps are free: the batch stops growing at a million.)
+        if t.elapsed().as_secs_f64() < seconds / 10.0 && batch < 1 << 20 {
             batch *= 2;
         }
     }

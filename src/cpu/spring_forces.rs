@@ -49,8 +49,17 @@ pub(crate) fn spring_forces(
             let base = block * BLOCK;
             let len = ax.len();
             // A block that only sleeps keeps what it had, as on the GPU (whose threads skip
-            // sleeping particles one by one); the host refreshes everything on waking.
-            if sleep.asleep_bins != 0 && (base..base + len).all(|i| sleep.asleep(i)) {
+            // sleeping particles one by one); the host refreshes everything on waking. A block
+            // of inactive particles has nothing to compute.
+            let inactive = |i: usize| s.flags[i] & flags::ACTIVE == 0;
+            if (base..base + len).all(inactive) {
+                ax.fill(0.0);
+                ay.fill(0.0);
+                az.fill(0.0);
+                reach.fill(0.0);
+                return 0.0;
+            }
+            if sleep.asleep_bins != 0 && (base..base + len).all(|i| sleep.asleep(i) || inactive(i)) {
                 return reach.iter().fold(0.0f32, |m, &r| m.max(r));
             }
             ax.fill(0.0);
