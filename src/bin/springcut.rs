@@ -789,6 +789,12 @@ fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
     // The cost of a moving scene: a cube that came to rest and slept would make steps free.
     let mut scene = scene.clone();
     scene.sim.sleep_speed = 0.0;
+    // A method the scene's dt is too long for gets a step from the physics (the cost of a
+    // step barely depends on its length).
+    let critical = springcut::Stability::of(scene.body(), scene.sim.integrator).critical_dt;
+    if scene.sim.dt >= critical {
+        scene.sim.auto_accuracy = Some(springcut::SimParams::AUTO_ACCURACY);
+    }
     let mut sim = Simulation::new(&scene, backend)?;
     sim.step(2)?; // warm-up: pipelines, caches, thread pool
     let before = sim.steps_taken();
