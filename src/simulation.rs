@@ -1018,8 +1018,7 @@ impl Simulation {
     /// Bytes of engine memory per particle (GPU buffers on the GPU engine, arrays on the CPU).
     pub fn bytes_per_particle(&self) -> u64 {
         match &self.runner {
-            // positions, velocities, accelerations (3 × 12), inverse mass, mask, flags.
-            Runner::Cpu(_) => 36 + 12,
+            Runner::Cpu(e) => e.bytes_per_particle(),
             #[cfg(feature = "gpu")]
             Runner::Gpu(e) => e.bytes_per_particle(),
         }

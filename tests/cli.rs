@@ -149,7 +149,7 @@ fn bench_reports_the_resting_case_and_the_traffic_of_a_step() {
     assert_eq!(sized.len(), 2, "one line per integrator: {out}");
     for v in &sized {
         assert_eq!(v["particles"], 512);
-        assert_eq!(v["bytes_per_particle"], 48);
+        assert_eq!(v["bytes_per_particle"], 56, "the CPU engine's arrays: {v}");
         assert!(v["bandwidth_gb_s"].as_f64().unwrap() > 0.0, "{v}");
     }
     // Velocity Verlet's second kick moves more bytes per step.

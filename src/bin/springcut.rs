@@ -767,9 +767,15 @@ fn bench_resting(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Er
 
 /// One JSON line per kernel: microseconds per dispatch and its share of a step.
 fn bench_profile(scene: &Scene, backend: Backend) -> Result<(), Error> {
-    let sim = Simulation::new(scene, backend)?;
+    // A moving scene, as `bench` measures it.
+    let mut scene = scene.clone();
+    scene.sim.sleep_speed = 0.0;
+    // Short runs read slow (caches, clocks, thread pool): a trial sizes a ~2 s profile.
+    let trial: f64 = Simulation::new(&scene, backend)?.profile(5)?.iter().map(|(_, t)| t).sum();
+    let repeats = (2.0 / trial.max(1e-6)).clamp(10.0, 5000.0) as u32;
+    let sim = Simulation::new(&scene, backend)?;
     let (engine, particles) = (sim.engine_choice().engine, sim.particle_count());
-    let passes = sim.profile(50)?;
+    let passes = sim.profile(repeats)?;
     let total: f64 = passes.iter().filter(|(name, _)| *name != "submit + wait").map(|(_, t)| t).sum();
     for (name, t) in passes {
         let line = serde_json::json!({

@@ -81,7 +81,7 @@ fn wall_impulse(v: &mut [f32; 3], axis: usize, e: f32, mu: f32) {
 }
 
 #[inline(always)]
-fn watchdog(x: [f32; 3], v: [f32; 3], v_limit: f32) -> Verdict {
+pub(crate) fn watchdog(x: [f32; 3], v: [f32; 3], v_limit: f32) -> Verdict {
     let finite = x.iter().chain(v.iter()).all(|c| c.is_finite());
     if !finite {
         NON_FINITE

@@ -8,10 +8,15 @@ use crate::params::{GpuParams, Integrator};
 use crate::state::{State, flags};
 
 use super::Sleep;
-use super::collide_walls::{Verdict, collide_with_walls};
+use super::collide_walls::{EXPLODED, NON_FINITE, Verdict, collide_with_walls};
 use super::spring_forces::Accelerations;
 
 /// Returns the watchdog's verdict and the sleep bins that moved.
+///
+/// Per chunk: which particles move, then the update axis by axis over straight slices (a
+/// select keeps the others; it vectorises), then one loop for the walls (only particles outside
+/// the room take the scalar wall response), the watchdog and the sleep bins. Every particle goes
+/// through the same floating-point operations, in the same order, as in the WGSL kernel.
 pub(crate) fn integrate(
     p: &GpuParams,
     sleep: Sleep<'_>,
@@ -20,53 +25,88 @@ pub(crate) fn integrate(
     acc: &Accelerations,
 ) -> (Verdict, u32) {
     let dt = p.gravity_dt[3];
+    match integrator {
+        Integrator::SeedVerlet => pass(p, sleep, s, acc, |x, v, a| (x + v * dt + 0.5 * a * dt * dt, v + a * dt)),
+        Integrator::SymplecticEuler => pass(p, sleep, s, acc, |x, v, a| {
+            let v = v + a * dt;
+            (x + v * dt, v)
+        }),
+        Integrator::ExplicitEuler => pass(p, sleep, s, acc, |x, v, a| (x + v * dt, v + a * dt)),
+        Integrator::VelocityVerlet => pass(p, sleep, s, acc, |x, v, a| {
+            let v = v + 0.5 * a * dt;
+            (x + v * dt, v)
+        }),
+        // Their own kernels: `cpu::xpbd`, `cpu::implicit`.
+        Integrator::Xpbd | Integrator::ImplicitEuler => (0, 0),
+    }
+}
+
+fn pass(
+    p: &GpuParams,
+    sleep: Sleep<'_>,
+    s: &mut State,
+    acc: &Accelerations,
+    step: impl Fn(f32, f32, f32) -> (f32, f32) + Sync,
+) -> (Verdict, u32) {
+    let dt = p.gravity_dt[3];
+    let (lo, hi) = (&p.room_min_restitution, &p.room_max_friction);
+    let limit2 = p.limits[0] * p.limits[0];
     let State { pos, vel, inv_mass, flags: f, .. } = s;
     super::chunks(pos, vel)
         .map(|c| {
-            let (mut verdict, mut moving) = (0, 0);
-            for t in 0..c.x[0].len() {
-                let i = c.base + t;
-                if inv_mass[i] == 0.0 || f[i] & flags::ACTIVE == 0 || sleep.asleep(i) {
-                    continue;
+            let (base, n) = (c.base, c.x[0].len());
+            let mut moves = [false; super::CHUNK];
+            for (t, m) in moves[..n].iter_mut().enumerate() {
+                let i = base + t;
+                *m = inv_mass[i] != 0.0 && f[i] & flags::ACTIVE != 0 && !sleep.asleep(i);
+            }
+            let moves = &moves[..n];
+            let track = sleep.speed > 0.0;
+            // Start-of-step positions, for the sleep bins' displacement test only.
+            let before: [Vec<f32>; 3] = std::array::from_fn(|axis| if track { c.x[axis].to_vec() } else { Vec::new() });
+            let mut outside = [false; super::CHUNK];
+            let mut speed2 = [0.0f32; super::CHUNK];
+            let mut finite = true;
+            for axis in 0..3 {
+                let (x, v, a) = (&mut *c.x[axis], &mut *c.v[axis], &acc[axis][base..base + n]);
+                let lanes = x.iter_mut().zip(v.iter_mut()).zip(a.iter().zip(moves));
+                for (((x, v), (&a, &m)), (out, s2)) in lanes.zip(outside.iter_mut().zip(speed2.iter_mut())) {
+                    let (nx, nv) = step(*x, *v, a);
+                    *x = if m { nx } else { *x };
+                    *v = if m { nv } else { *v };
+                    *out |= m & ((*x < lo[axis]) | (*x > hi[axis]));
+                    *s2 += if m { *v * *v } else { 0.0 };
+                    finite &= !m | (x.is_finite() & v.is_finite());
                 }
-                let x0 = [c.x[0][t], c.x[1][t], c.x[2][t]];
-                let mut x = x0;
+            }
+            // The watchdog on every moving particle inside the room (the same verdict as the
+            // per-particle test: any non-finite value wins over any speed over the limit) ...
+            let fast = speed2[..n].iter().zip(&outside[..n]).any(|(&s2, &out)| !out & (s2 > limit2));
+            let mut verdict = if !finite {
+                NON_FINITE
+            } else if fast {
+                EXPLODED
+            } else {
+                0
+            };
+            // ... and the walls, with their own watchdog, on those outside.
+            for t in (0..n).filter(|&t| outside[t]) {
+                let mut x = [c.x[0][t], c.x[1][t], c.x[2][t]];
                 let mut v = [c.v[0][t], c.v[1][t], c.v[2][t]];
-                for axis in 0..3 {
-                    step_axis(integrator, dt, &mut x[axis], &mut v[axis], acc[axis][i]);
-                }
                 verdict = verdict.max(collide_with_walls(p, &mut x, &mut v));
-                moving |= sleep.moving(i, [x[0] - x0[0], x[1] - x0[1], x[2] - x0[2]], dt);
                 for axis in 0..3 {
                     c.x[axis][t] = x[axis];
                     c.v[axis][t] = v[axis];
                 }
             }
+            let mut moving = 0;
+            if track {
+                for t in (0..n).filter(|&t| moves[t]) {
+                    let d = [c.x[0][t] - before[0][t], c.x[1][t] - before[1][t], c.x[2][t] - before[2][t]];
+                    moving |= sleep.moving(base + t, d, dt);
+                }
+            }
             (verdict, moving)
         })
         .reduce(|| (0, 0), |a, b| (a.0.max(b.0), a.1 | b.1))
-}
-
-/// One coordinate of one particle; the same expressions as the WGSL `switch`.
-#[inline(always)]
-fn step_axis(integrator: Integrator, dt: f32, x: &mut f32, v: &mut f32, a: f32) {
-    match integrator {
-        Integrator::SeedVerlet => {
-            *x = *x + *v * dt + 0.5 * a * dt * dt;
-            *v += a * dt;
-        }
-        Integrator::SymplecticEuler => {
-            *v += a * dt;
-            *x += *v * dt;
-        }
-        Integrator::ExplicitEuler => {
-            *x += *v * dt;
-            *v += a * dt;
-        }
-        Integrator::VelocityVerlet => {
-            *v += 0.5 * a * dt;
-            *x += *v * dt;
-        }
-        Integrator::Xpbd | Integrator::ImplicitEuler => {} // their own kernels: `cpu::xpbd`, `cpu::implicit`
-    }
 }

@@ -25,7 +25,7 @@ use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, Inte
 use crate::state::State;
 
 /// Particles per parallel task for the element-wise passes.
-const CHUNK: usize = 4096;
+pub(crate) const CHUNK: usize = 4096;
 
 /// Mutable positions and velocities of a run of particles, starting at particle `base`.
 pub(crate) struct Chunk<'a> {
@@ -192,6 +192,18 @@ impl CpuEngine {
         None
     }
 
+    /// Bytes of memory per particle: positions, velocities, accelerations (3 × 12), inverse
+    /// mass, mask, flags, reach and sleep label (5 × 4); XPBD adds start positions and 12
+    /// multipliers (60), implicit Euler four vectors and a dot-product term (52).
+    pub(crate) fn bytes_per_particle(&self) -> u64 {
+        36 + 20
+            + match self.integrator {
+                Integrator::Xpbd => 12 + 48,
+                Integrator::ImplicitEuler => 4 * 12 + 4,
+                _ => 0,
+            }
+    }
+
     /// Bytes a step must move per particle at the least (see `GpuEngine::traffic_per_particle`):
     /// `integrate` reads x, v, a, inverse mass and flags (44) and writes x, v (24);
     /// `spring_forces` reads x, v, mask, inverse mass and flags (36) and writes a and reach (16);
@@ -252,41 +264,30 @@ impl CpuEngine {
 }
 
 impl CpuEngine {
-    /// Seconds per call of each pass of an explicit step, over `repeats` calls (best of three
-    /// rounds). The state is garbage afterwards: profile a throwaway engine.
+    /// Seconds per call of each pass of an explicit step, averaged over `repeats` real steps
+    /// (the passes in their order, each timed on its own).
     pub(crate) fn profile(&mut self, repeats: u32) -> Vec<(&'static str, f64)> {
-        let time = |f: &mut dyn FnMut()| {
-            (0..3)
-                .map(|_| {
-                    let t = std::time::Instant::now();
-                    for _ in 0..repeats {
-                        f();
-                    }
-                    t.elapsed().as_secs_f64() / repeats as f64
-                })
-                .fold(f64::INFINITY, f64::min)
-        };
-        let integrator = self.integrator;
+        self.refresh();
+        let mut totals = [0.0f64; 3];
         let labels = self.sleep_labels.clone();
-        let sleep = Sleep::new(&self.params, self.asleep, &labels);
-        let integrate = time(&mut || {
-            integrate::integrate(&self.params, sleep, integrator, &mut self.state, &self.acc);
-        });
-        let walls = time(&mut || {
-            collide_walls::collide_walls(&self.params, sleep, &mut self.state);
-        });
-        let springs = time(&mut || {
-            spring_forces::spring_forces(
-                &self.params,
-                sleep,
-                &self.lattice,
-                &self.state,
-                &mut self.acc,
-                &mut self.reach,
-            );
-        });
-        // The explicit step runs `integrate` (walls included) and `spring_forces`; `collide_walls`
-        // alone is what XPBD and implicit Euler add after their solve.
-        vec![("integrate", integrate), ("collide_walls", walls), ("spring_forces", springs)]
+        for _ in 0..repeats {
+            let sleep = Sleep::new(&self.params, self.asleep, &labels);
+            let t = std::time::Instant::now();
+            integrate::integrate(&self.params, sleep, self.integrator, &mut self.state, &self.acc);
+            totals[0] += t.elapsed().as_secs_f64();
+            let t = std::time::Instant::now();
+            self.refresh();
+            totals[1] += t.elapsed().as_secs_f64();
+            if self.integrator.kicks_after_forces() {
+                let t = std::time::Instant::now();
+                kick::kick(&self.params, sleep, &mut self.state, &self.acc);
+                totals[2] += t.elapsed().as_secs_f64();
+            }
+        }
+        let mut out = vec![("integrate", totals[0] / repeats as f64), ("spring_forces", totals[1] / repeats as f64)];
+        if self.integrator.kicks_after_forces() {
+            out.push(("kick", totals[2] / repeats as f64));
+        }
+        out
     }
 }
