@@ -665,8 +665,10 @@ impl Simulation {
         }
         let labels = self.labels.as_ref().expect("just computed");
         // The CPU engine's sleep bins follow the new labels (the GPU's labels buffer already did).
-        if let Runner::Cpu(e) = &mut self.runner {
-            e.sleep_labels.clone_from(labels);
+        match &mut self.runner {
+            Runner::Cpu(e) => e.sleep_labels.clone_from(labels),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(_) => {}
         }
         Ok(labels.iter().enumerate().filter(|&(i, &l)| l == i as u32).count())
     }
@@ -730,9 +732,13 @@ impl Simulation {
             self.masks[i] = 0;
             self.external.remove(&(i as u32));
         }
-        if let Runner::Cpu(e) = &mut self.runner {
-            e.state.flags.clone_from(&self.flags);
-            e.state.masks.clone_from(&self.masks);
+        match &mut self.runner {
+            Runner::Cpu(e) => {
+                e.state.flags.clone_from(&self.flags);
+                e.state.masks.clone_from(&self.masks);
+            }
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(_) => {} // replace_state uploads the mirrors
         }
         let (x, v) = (self.try_positions()?, self.try_velocities()?);
         self.replace_state(&x, &v)?;
