@@ -64,25 +64,37 @@ fn pass(
             let track = sleep.speed > 0.0;
             // Start-of-step positions, for the sleep bins' displacement test only.
             let before: [Vec<f32>; 3] = std::array::from_fn(|axis| if track { c.x[axis].to_vec() } else { Vec::new() });
+            // The update (a select keeps the particles that do not move), then per particle
+            // whether it left the room, its speed² and whether it is finite: straight loops
+            // over slices, which vectorise.
             let mut outside = [false; super::CHUNK];
             let mut speed2 = [0.0f32; super::CHUNK];
-            let mut finite = true;
+            let mut bad = [false; super::CHUNK];
             for axis in 0..3 {
                 let (x, v, a) = (&mut *c.x[axis], &mut *c.v[axis], &acc[axis][base..base + n]);
-                let lanes = x.iter_mut().zip(v.iter_mut()).zip(a.iter().zip(moves));
-                for (((x, v), (&a, &m)), (out, s2)) in lanes.zip(outside.iter_mut().zip(speed2.iter_mut())) {
+                for ((x, v), (&a, &m)) in x.iter_mut().zip(v.iter_mut()).zip(a.iter().zip(moves)) {
                     let (nx, nv) = step(*x, *v, a);
                     *x = if m { nx } else { *x };
                     *v = if m { nv } else { *v };
-                    *out |= m & ((*x < lo[axis]) | (*x > hi[axis]));
-                    *s2 += if m { *v * *v } else { 0.0 };
-                    finite &= !m | (x.is_finite() & v.is_finite());
+                }
+                let (l, h) = (lo[axis], hi[axis]);
+                let lanes = x.iter().zip(v.iter()).zip(outside.iter_mut().zip(speed2.iter_mut()).zip(bad.iter_mut()));
+                for ((&x, &v), ((out, s2), bad)) in lanes {
+                    *out |= (x < l) | (x > h);
+                    *s2 += v * v;
+                    *bad |= !(x.is_finite() & v.is_finite());
                 }
             }
             // The watchdog on every moving particle inside the room (the same verdict as the
             // per-particle test: any non-finite value wins over any speed over the limit) ...
-            let fast = speed2[..n].iter().zip(&outside[..n]).any(|(&s2, &out)| !out & (s2 > limit2));
-            let mut verdict = if !finite {
+            let (mut nonfinite, mut fast) = (false, false);
+            for t in 0..n {
+                let inside = moves[t] & !outside[t];
+                nonfinite |= inside & bad[t];
+                fast |= inside & (speed2[t] > limit2);
+                outside[t] &= moves[t];
+            }
+            let mut verdict = if nonfinite {
                 NON_FINITE
             } else if fast {
                 EXPLODED
