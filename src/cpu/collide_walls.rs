@@ -30,7 +30,7 @@ pub(crate) fn collide_walls(p: &GpuParams, sleep: Sleep<'_>, s: &mut State) -> (
                 let mut x = [c.x[0][t], c.x[1][t], c.x[2][t]];
                 let mut v = [c.v[0][t], c.v[1][t], c.v[2][t]];
                 verdict = verdict.max(collide_with_walls(p, &mut x, &mut v));
-                moving |= sleep.moving(i, v, 1.0);
+                moving |= sleep.moving(i, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
                 for axis in 0..3 {
                     c.x[axis][t] = x[axis];
                     c.v[axis][t] = v[axis];

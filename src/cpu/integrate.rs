@@ -115,7 +115,8 @@ fn pass(
             if track {
                 for t in (0..n).filter(|&t| moves[t]) {
                     let d = [c.x[0][t] - before[0][t], c.x[1][t] - before[1][t], c.x[2][t] - before[2][t]];
-                    moving |= sleep.moving(base + t, d, dt);
+                    // The displacement's speed, as `integrate.wgsl` measures it.
+                    moving |= sleep.moving(base + t, (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) / (dt * dt));
                 }
             }
             (verdict, moving)

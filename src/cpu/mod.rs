@@ -76,12 +76,11 @@ impl<'a> Sleep<'a> {
         self.asleep_bins != 0 && self.asleep_bins & sleep_bin(self.labels[i]) != 0
     }
 
-    /// The bin bit to mark as moving for a particle whose speed is `d / dt` (`mark_moving` in
+    /// The bin bit to mark as moving for a particle of speed² `speed2` (`mark_moving` in
     /// `shaders/common/walls.wgsl`; 0 when slow enough).
     #[inline(always)]
-    pub(crate) fn moving(&self, i: usize, d: [f32; 3], dt: f32) -> u32 {
-        let s2 = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) / (dt * dt);
-        if self.speed > 0.0 && s2 > self.speed * self.speed { sleep_bin(self.labels[i]) } else { 0 }
+    pub(crate) fn moving(&self, i: usize, speed2: f32) -> u32 {
+        if self.speed > 0.0 && speed2 > self.speed * self.speed { sleep_bin(self.labels[i]) } else { 0 }
     }
 }
 
