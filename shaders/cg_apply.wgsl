@@ -2,7 +2,7 @@
 // dots[i] = p·Ap. Pinned and inactive particles are identity rows (their p is 0).
 //
 // Index safety: `i` is checked against the particle count, the length of every per-particle
-// buffer; `j` comes from coordinates that `lattice_contains` accepted.
+// buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> positions: array<Particle>;
@@ -24,19 +24,13 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
         return;
     }
     let dt = params.gravity_dt.w;
-    let dims = params.dims.xyz;
-    let c = lattice_coord(i, dims);
     let xi = positions[i].x;
     var y = vi * ((1.0 / params.rest.w) * (1.0 + dt * params.wind_drag.w));
     for (var k = 0u; k < SLOTS; k++) {
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let n = c + slot_offset(k);
-        if !lattice_contains(n, dims) {
-            continue;
-        }
-        let j = lattice_index(n, dims);
+        let j = slot_neighbour(i, k);
         let family = slot_family(k);
         let axis = implicit_axis(positions[j].x - xi, params.rest[family]);
         if axis.w < 0.0 {

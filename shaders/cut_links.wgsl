@@ -19,7 +19,7 @@
 // lengths and the crossing point (a few ulps of the coordinates each, < 1e-6 relative).
 //
 // Index safety: `i` is checked against the particle count, the length of every per-particle
-// buffer; neighbour indices come only from coordinates that `lattice_contains` accepted.
+// buffer; neighbour indices are only formed for alive slots (`slot_neighbour`), below the count.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> cut: CutParams;
@@ -73,8 +73,6 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
             return;
         }
     }
-    let dims = params.dims.xyz;
-    let c = lattice_coord(i, dims);
     var kept = mask;
     var tested = 0u;
     var broken = 0u;
@@ -82,11 +80,7 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let n = c + slot_offset(k);
-        if !lattice_contains(n, dims) {
-            continue;
-        }
-        let j = lattice_index(n, dims);
+        let j = slot_neighbour(i, k);
         let xj = positions[j].x;
         tested += 1u;
         var hit = false;

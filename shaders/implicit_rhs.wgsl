@@ -3,7 +3,7 @@
 // dots[i] = r·r for the first reduction. Pinned and inactive particles have b = 0.
 //
 // Index safety: `i` is checked against the particle count, the length of every per-particle
-// buffer; `j` comes from coordinates that `lattice_contains` accepted.
+// buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> positions: array<Particle>;
@@ -29,8 +29,6 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         return;
     }
     let dt = params.gravity_dt.w;
-    let dims = params.dims.xyz;
-    let c = lattice_coord(i, dims);
     let xi = positions[i].x;
     let vi = velocities[i].v;
     var kv = vec3(0.0);
@@ -38,11 +36,7 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let n = c + slot_offset(k);
-        if !lattice_contains(n, dims) {
-            continue;
-        }
-        let j = lattice_index(n, dims);
+        let j = slot_neighbour(i, k);
         let family = slot_family(k);
         let axis = implicit_axis(positions[j].x - xi, params.rest[family]);
         if axis.w < 0.0 {

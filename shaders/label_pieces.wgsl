@@ -6,8 +6,8 @@
 // fixed point the CPU twin reaches too. Labels are atomics: a thread may read a neighbour's
 // label while that neighbour lowers it, and either value is a valid bound.
 //
-// Index safety: `i` is checked against the particle count; neighbour indices come from
-// coordinates `lattice_contains` accepted; an active particle's label is an index below the
+// Index safety: `i` is checked against the particle count; neighbour indices are only formed
+// for alive slots (`slot_neighbour`), below the count; an active particle's label is an index below the
 // count (it starts as its own index and only takes smaller ones), so `label(m)` is in range.
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -30,19 +30,13 @@ fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     if (mask & FLAG_ACTIVE) == 0u {
         return;
     }
-    let dims = params.dims.xyz;
-    let c = lattice_coord(i, dims);
     let old = label(i);
     var m = old;
     for (var k = 0u; k < SLOTS; k++) {
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let n = c + slot_offset(k);
-        if !lattice_contains(n, dims) {
-            continue;
-        }
-        let j = lattice_index(n, dims);
+        let j = slot_neighbour(i, k);
         if (positions[j].bits & FLAG_ACTIVE) == 0u {
             continue;
         }

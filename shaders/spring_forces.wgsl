@@ -10,7 +10,7 @@
 //
 // Index safety (the engine may build this module without runtime bounds checks): `i` is
 // checked against the particle count, which is the length of every per-particle buffer; a
-// neighbour index is formed only for an alive slot, whose neighbour exists (`neighbour_at`),
+// neighbour index is formed only for an alive slot, whose neighbour exists (`slot_neighbour`),
 // so it is below the particle count as well; `k < SLOTS` bounds the offset lookups and
 // `slot_family` is < 3.
 
@@ -45,7 +45,7 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let j = neighbour_at(i, params.slot_offsets[k / 4u][k % 4u]);
+        let j = slot_neighbour(i, k);
         let family = slot_family(k);
         let d = positions[j].x - xi;
         let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);

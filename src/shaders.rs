@@ -31,7 +31,7 @@ macro_rules! kernel {
 /// `shaders/advance_clock.wgsl`.
 pub const ADVANCE_CLOCK: KernelSource = kernel!("advance_clock");
 /// `shaders/spring_forces.wgsl`.
-pub const SPRING_FORCES: KernelSource = kernel!("spring_forces");
+pub const SPRING_FORCES: KernelSource = kernel!("spring_forces", "slots");
 /// `shaders/external_forces.wgsl`.
 pub const EXTERNAL_FORCES: KernelSource = kernel!("external_forces");
 /// `shaders/integrate.wgsl`.
@@ -43,9 +43,9 @@ pub const XPBD_PROJECT: KernelSource = kernel!("xpbd_project");
 /// `shaders/xpbd_finish.wgsl`.
 pub const XPBD_FINISH: KernelSource = kernel!("xpbd_finish");
 /// `shaders/implicit_rhs.wgsl`.
-pub const IMPLICIT_RHS: KernelSource = kernel!("implicit_rhs");
+pub const IMPLICIT_RHS: KernelSource = kernel!("implicit_rhs", "slots");
 /// `shaders/cg_apply.wgsl`.
-pub const CG_APPLY: KernelSource = kernel!("cg_apply");
+pub const CG_APPLY: KernelSource = kernel!("cg_apply", "slots");
 /// `shaders/cg_reduce.wgsl`.
 pub const CG_REDUCE: KernelSource = kernel!("cg_reduce");
 /// `shaders/cg_update.wgsl`.
@@ -60,11 +60,11 @@ pub const KICK: KernelSource = kernel!("kick");
 pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls", "walls");
 
 /// `shaders/cut_links.wgsl`.
-pub const CUT_LINKS: KernelSource = kernel!("cut_links");
+pub const CUT_LINKS: KernelSource = kernel!("cut_links", "slots");
 /// `shaders/init_labels.wgsl`.
 pub const INIT_LABELS: KernelSource = kernel!("init_labels");
 /// `shaders/label_pieces.wgsl`.
-pub const LABEL_PIECES: KernelSource = kernel!("label_pieces");
+pub const LABEL_PIECES: KernelSource = kernel!("label_pieces", "slots");
 
 /// `shaders/pick_nearest.wgsl`.
 pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
