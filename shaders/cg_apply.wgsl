@@ -13,10 +13,11 @@
 @compute @workgroup_size(64)
 fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     let mask = positions[i].bits;
+    let body = body_of(mask);
     let vi = p[i].xyz;
     if !moves(mask) {
         ap[i] = vec4(vi, 0.0);
@@ -25,20 +26,20 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     }
     let dt = params.gravity_dt.w;
     let xi = positions[i].x;
-    var y = vi * ((1.0 / params.rest.w) * (1.0 + dt * params.wind_drag.w));
+    var y = vi * ((1.0 / params.bodies[body].rest.w) * (1.0 + dt * params.wind_drag.w));
     for (var k = 0u; k < SLOTS; k++) {
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let j = slot_neighbour(i, k);
+        let j = slot_neighbour(i, body, k);
         let family = slot_family(k);
-        let axis = implicit_axis(positions[j].x - xi, params.rest[family]);
+        let axis = implicit_axis(positions[j].x - xi, params.bodies[body].rest[family]);
         if axis.w < 0.0 {
             continue;
         }
         let u = axis.xyz;
         let g = axis.w;
-        y += implicit_link(vi - p[j].xyz, u, g, params.stiffness_damping[family], params.stiffness_damping.w, dt);
+        y += implicit_link(vi - p[j].xyz, u, g, params.bodies[body].stiffness_damping[family], params.bodies[body].stiffness_damping.w, dt);
     }
     ap[i] = vec4(y, 0.0);
     dots[i] = vi.x * y.x + vi.y * y.y + vi.z * y.z;

@@ -10,7 +10,7 @@
 @compute @workgroup_size(64)
 fn cg_direction(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     p[i] = vec4(r[i].xyz + cg.beta * p[i].xyz, 0.0);

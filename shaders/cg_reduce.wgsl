@@ -17,7 +17,7 @@ var<workgroup> partial: array<f32, 256>;
 @compute @workgroup_size(256)
 fn cg_reduce(@builtin(local_invocation_index) t: u32) {
     var s = 0.0;
-    for (var i = t; i < params.dims.w; i += REDUCE) {
+    for (var i = t; i < params.counts.x; i += REDUCE) {
         s += dots[i];
     }
     partial[t] = s;

@@ -55,10 +55,11 @@ fn crosses(lo: vec3<f32>, hi: vec3<f32>) -> bool {
 @compute @workgroup_size(64)
 fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     let mask = positions[i].bits;
+    let body = body_of(mask);
     if (mask & FLAG_ACTIVE) == 0u {
         return;
     }
@@ -80,7 +81,7 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let j = slot_neighbour(i, k);
+        let j = slot_neighbour(i, body, k);
         let xj = positions[j].x;
         tested += 1u;
         var hit = false;

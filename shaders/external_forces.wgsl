@@ -20,9 +20,10 @@ fn external_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     let entry = forces[e];
     let i = entry.index;
     let bits = positions[i].bits;
+    let body = body_of(bits);
     if (bits & FLAG_ACTIVE) == 0u {
         return;
     }
     let f = entry.force + entry.stiffness * (entry.anchor - positions[i].x);
-    accelerations[i].a = accelerations[i].a + f * inverse_mass(bits, params.rest.w);
+    accelerations[i].a = accelerations[i].a + f * inverse_mass(bits, params.bodies[body].rest.w);
 }

@@ -17,11 +17,12 @@
 @compute @workgroup_size(64)
 fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     dv[i] = vec4(0.0);
     let mask = positions[i].bits;
+    let body = body_of(mask);
     if !moves(mask) {
         r[i] = vec4(0.0);
         p[i] = vec4(0.0);
@@ -36,18 +37,18 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let j = slot_neighbour(i, k);
+        let j = slot_neighbour(i, body, k);
         let family = slot_family(k);
-        let axis = implicit_axis(positions[j].x - xi, params.rest[family]);
+        let axis = implicit_axis(positions[j].x - xi, params.bodies[body].rest[family]);
         if axis.w < 0.0 {
             continue;
         }
         let u = axis.xyz;
         let g = axis.w;
         // Stiffness only (c = 0, dt = 1): K·(vᵢ − vⱼ) for this link.
-        kv += implicit_link(vi - velocities[j].v, u, g, params.stiffness_damping[family], 0.0, 1.0);
+        kv += implicit_link(vi - velocities[j].v, u, g, params.bodies[body].stiffness_damping[family], 0.0, 1.0);
     }
-    let b = dt * (accelerations[i].a * (1.0 / params.rest.w) - dt * kv);
+    let b = dt * (accelerations[i].a * (1.0 / params.bodies[body].rest.w) - dt * kv);
     r[i] = vec4(b, 0.0);
     p[i] = vec4(b, 0.0);
     dots[i] = b.x * b.x + b.y * b.y + b.z * b.z;

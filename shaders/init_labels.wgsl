@@ -10,7 +10,7 @@
 @compute @workgroup_size(64)
 fn init_labels(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     atomicStore(&labels[4u * i + 3u], select(NO_LABEL, i, (positions[i].bits & FLAG_ACTIVE) != 0u));

@@ -23,10 +23,11 @@ fn label(i: u32) -> u32 {
 @compute @workgroup_size(64)
 fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     let mask = positions[i].bits;
+    let body = body_of(mask);
     if (mask & FLAG_ACTIVE) == 0u {
         return;
     }
@@ -36,7 +37,7 @@ fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let j = slot_neighbour(i, k);
+        let j = slot_neighbour(i, body, k);
         if (positions[j].bits & FLAG_ACTIVE) == 0u {
             continue;
         }

@@ -25,7 +25,7 @@ fn pick_nearest(
 ) {
     let group = wid.x + wid.y * groups.x;
     let first = group * WORKGROUP * PICK_PER_THREAD;
-    let n = params.dims.w;
+    let n = params.counts.x;
     if first >= n {
         return;
     }

@@ -9,10 +9,13 @@
 // The simulation's acceleration records, for their piece labels.
 @group(0) @binding(2) var<storage, read> forces: array<Force>;
 
-// Largest relative stretch or compression of the particle's alive links.
+// Largest relative stretch or compression of the particle's alive links, in its body's
+// own lattice coordinates.
 fn strain(i: u32) -> f32 {
-    let dims = frame.dims.xyz;
-    let c = lattice_coord(i, dims);
+    let body = frame.bodies[body_of(positions[i].bits)];
+    let dims = body.lattice.xyz;
+    let base = body.lattice.w;
+    let c = lattice_coord(i - base, dims);
     let x = positions[i].x;
     var worst = 0.0;
     for (var k = 0u; k < SLOTS; k++) {
@@ -20,8 +23,8 @@ fn strain(i: u32) -> f32 {
         if ((positions[i].bits >> k) & 1u) == 0u || !lattice_contains(n, dims) {
             continue;
         }
-        let rest = frame.rest[slot_family(k)];
-        worst = max(worst, abs(length(positions[lattice_index(n, dims)].x - x) - rest) / rest);
+        let rest = body.rest_radius[slot_family(k)];
+        worst = max(worst, abs(length(positions[base + lattice_index(n, dims)].x - x) - rest) / rest);
     }
     return worst;
 }
@@ -37,6 +40,7 @@ struct Impostor {
     @location(0) uv: vec2<f32>,
     @location(1) centre: vec3<f32>,
     @location(2) colour: vec3<f32>,
+    @location(3) radius: f32,
 }
 
 // A well-spread colour per piece label (golden-ratio hues).
@@ -57,13 +61,14 @@ fn vs_particle(@builtin(vertex_index) v: u32) -> Impostor {
         out.clip = vec4(0.0, 0.0, 0.0, 1.0);
         return out;
     }
-    let radius = frame.light_radius.w;
+    let radius = frame.bodies[body_of(positions[i].bits)].rest_radius.w;
     let centre = (frame.view * vec4(positions[i].x, 1.0)).xyz;
     out.clip = frame.projection * vec4(centre + vec3(uv * radius, 0.0), 1.0);
     out.uv = uv;
     out.centre = centre;
+    out.radius = radius;
     var colour = piece_colour(forces[i].label);
-    if frame.dims.w == 1u {
+    if frame.mode.x == 1u {
         colour = strain_colour(strain(i));
     }
     out.colour = select(colour, frame.selected_colour.rgb, (positions[i].bits & FLAG_SELECTED) != 0u);
@@ -82,9 +87,9 @@ fn fs_particle(in: Impostor) -> Shaded {
         discard;
     }
     let normal = vec3(in.uv, sqrt(1.0 - r2));
-    let surface = in.centre + normal * frame.light_radius.w;
+    let surface = in.centre + normal * in.radius;
     let clip = frame.projection * vec4(surface, 1.0);
-    let diffuse = max(dot(normal, normalize(frame.light_radius.xyz)), 0.0);
+    let diffuse = max(dot(normal, normalize(frame.light.xyz)), 0.0);
     var out: Shaded;
     out.colour = vec4(in.colour * (0.3 + 0.7 * diffuse), 1.0);
     out.depth = clip.z / clip.w;
@@ -108,12 +113,13 @@ fn vs_spring(@builtin(vertex_index) v: u32) -> Line {
     if i >= arrayLength(&positions) || (positions[i].bits & FLAG_ACTIVE) == 0u || ((positions[i].bits >> k) & 1u) == 0u {
         return out;
     }
-    let dims = frame.dims.xyz;
-    let n = lattice_coord(i, dims) + slot_offset(k);
+    let body = frame.bodies[body_of(positions[i].bits)];
+    let dims = body.lattice.xyz;
+    let n = lattice_coord(i - body.lattice.w, dims) + slot_offset(k);
     if !lattice_contains(n, dims) {
         return out;
     }
-    let j = select(i, lattice_index(n, dims), (v & 1u) == 1u);
+    let j = select(i, body.lattice.w + lattice_index(n, dims), (v & 1u) == 1u);
     out.clip = frame.projection * frame.view * vec4(positions[j].x, 1.0);
     return out;
 }

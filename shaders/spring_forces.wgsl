@@ -23,10 +23,11 @@
 @compute @workgroup_size(64)
 fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     let mask = positions[i].bits;
+    let body = body_of(mask);
     if (mask & FLAG_ACTIVE) == 0u {
         accelerations[i].a = vec3(0.0);
         velocities[i].reach = 0.0;
@@ -45,7 +46,7 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
-        let j = slot_neighbour(i, k);
+        let j = slot_neighbour(i, body, k);
         let family = slot_family(k);
         let d = positions[j].x - xi;
         let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
@@ -56,7 +57,7 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         let closing = dv.x * u.x + dv.y * u.y + dv.z * u.z;
         // XPBD enforces the springs as constraints: here only the reach and the body forces.
         let magnitude = select(
-            params.stiffness_damping[family] * (len - params.rest[family]) + params.stiffness_damping.w * closing,
+            params.bodies[body].stiffness_damping[family] * (len - params.bodies[body].rest[family]) + params.bodies[body].stiffness_damping.w * closing,
             0.0,
             params.mode.x == INTEGRATOR_XPBD,
         );
@@ -64,7 +65,7 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     velocities[i].reach = longest;
     if moves(mask) {
-        let inv_mass = params.rest.w;
+        let inv_mass = params.bodies[body].rest.w;
         accelerations[i].a = f * inv_mass + params.gravity_dt.xyz - params.wind_drag.w * (vi - params.wind_drag.xyz);
     } else {
         accelerations[i].a = vec3(0.0);

@@ -10,7 +10,7 @@
 @compute @workgroup_size(64)
 fn xpbd_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     if !moves(positions[i].bits) {

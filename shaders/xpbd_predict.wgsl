@@ -17,7 +17,7 @@ const XPBD_LINKS: u32 = 12u;
 @compute @workgroup_size(64)
 fn xpbd_predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     for (var d = 0u; d < XPBD_LINKS; d++) {

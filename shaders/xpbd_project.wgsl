@@ -8,7 +8,9 @@
 // their number (only how close to it a step gets).
 //
 // Index safety: `i` is checked against the particle count, `j` comes from coordinates that
-// `lattice_contains` accepted, and `lambda` holds XPBD_LINKS entries per particle.
+// `lattice_contains` accepted inside `i`'s body (whose particles are all below the count), the
+// body index has four bits (`body_of`, below MAX_BODIES) and `lambda` holds XPBD_LINKS entries
+// per particle.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> colour: vec4<u32>;
@@ -21,7 +23,7 @@ const XPBD_LINKS: u32 = 12u;
 @compute @workgroup_size(64)
 fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.dims.w {
+    if i >= params.counts.x {
         return;
     }
     let bits_i = positions[i].bits;
@@ -29,8 +31,11 @@ fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         return;
     }
     let k = colour.x & ~1u;
-    let dims = params.dims.xyz;
-    let c = lattice_coord(i, dims);
+    // Colours follow the body's own coordinates, so links of a colour still share no particle.
+    let body = body_of(bits_i);
+    let base = params.bodies[body].lattice.w;
+    let dims = params.bodies[body].lattice.xyz;
+    let c = lattice_coord(i - base, dims);
     if xpbd_colour_of(c, k) != colour.x || ((bits_i >> k) & 1u) == 0u {
         return;
     }
@@ -38,12 +43,12 @@ fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     if !lattice_contains(n, dims) {
         return;
     }
-    let j = lattice_index(n, dims);
+    let j = base + lattice_index(n, dims);
     let family = slot_family(k);
-    let stiffness = params.stiffness_damping[family];
+    let stiffness = params.bodies[body].stiffness_damping[family];
     let bits_j = positions[j].bits;
-    let wi = inverse_mass(bits_i, params.rest.w);
-    let wj = inverse_mass(bits_j, params.rest.w);
+    let wi = inverse_mass(bits_i, params.bodies[body].rest.w);
+    let wj = inverse_mass(bits_j, params.bodies[body].rest.w);
     let w = wi + wj;
     if stiffness <= 0.0 || w == 0.0 || (bits_j & FLAG_ACTIVE) == 0u {
         return;
@@ -58,12 +63,12 @@ fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let g = d * (1.0 / len);
     let dt = params.gravity_dt.w;
     let alpha = 1.0 / (stiffness * dt * dt);
-    let gamma = params.stiffness_damping.w / (stiffness * dt);
+    let gamma = params.bodies[body].stiffness_damping.w / (stiffness * dt);
     let moved = (xi - prev[i].xyz) - (xj - prev[j].xyz);
     let rate = g.x * moved.x + g.y * moved.y + g.z * moved.z;
     let slot = i * XPBD_LINKS + k / 2u;
     let lam = lambda[slot];
-    let dl = (-(len - params.rest[family]) - alpha * lam - gamma * rate) / ((1.0 + gamma) * w + alpha);
+    let dl = (-(len - params.bodies[body].rest[family]) - alpha * lam - gamma * rate) / ((1.0 + gamma) * w + alpha);
     lambda[slot] = lam + dl;
     positions[i].x = xi + g * (wi * dl);
     positions[j].x = xj - g * (wj * dl);

@@ -97,7 +97,7 @@ pub fn sweep_blade(
     sweep: Option<f32>,
 ) -> Result<(CutReport, u32), Error> {
     let d = blade.direction();
-    let spacing = sim.scene().body().spacing;
+    let spacing = sim.scene().min_spacing();
     let through = sim.try_positions()?.iter().map(|x| (blade.a() - *x).dot(d)).fold(f32::MIN, f32::max) + spacing;
     let sweep = sweep.unwrap_or(through.max(0.0));
     let mut total = CutReport::default();

@@ -167,6 +167,96 @@ impl Lattice {
     }
 }
 
+/// One body's lattice and where its particles start in the simulation's arrays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Span {
+    /// Index of the body's first particle.
+    pub base: usize,
+    /// The body's own lattice (its indices are local: global = `base` + local).
+    pub lattice: Lattice,
+}
+
+impl Span {
+    /// The global indices of the body's particles.
+    pub fn range(&self) -> std::ops::Range<usize> {
+        self.base..self.base + self.lattice.len()
+    }
+}
+
+/// Every body's lattice, laid out one after the other: body `b` owns a consecutive run of
+/// indices, so inside a body slot `k`'s neighbour is still `i + offset_k` (with that body's
+/// offsets) and the kernels need only the body's index to find its constants. No link joins
+/// two bodies: a mask only has bits for neighbours inside the particle's own lattice.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Layout {
+    spans: Vec<Span>,
+}
+
+impl Layout {
+    /// The bodies' lattices in order.
+    pub fn new(lattices: impl IntoIterator<Item = Lattice>) -> Self {
+        let mut base = 0;
+        let spans = lattices
+            .into_iter()
+            .map(|lattice| {
+                let span = Span { base, lattice };
+                base += lattice.len();
+                span
+            })
+            .collect();
+        Self { spans }
+    }
+
+    /// Every body, in index order.
+    pub fn spans(&self) -> &[Span] {
+        &self.spans
+    }
+
+    /// Total particle count.
+    pub fn len(&self) -> usize {
+        self.spans.last().map_or(0, |s| s.base + s.lattice.len())
+    }
+
+    /// True without particles.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The body particle `i` belongs to.
+    pub fn body_of(&self, i: usize) -> usize {
+        self.spans.partition_point(|s| s.base <= i) - 1
+    }
+
+    /// Body and lattice coordinates of particle `i`.
+    pub fn coord(&self, i: usize) -> (usize, IVec3) {
+        let b = self.body_of(i);
+        let s = &self.spans[b];
+        (b, s.lattice.coord(i - s.base))
+    }
+
+    /// Index of the neighbour of `i` in slot `k`, if it lies inside `i`'s body.
+    pub fn neighbour(&self, i: usize, k: usize) -> Option<usize> {
+        let s = &self.spans[self.body_of(i)];
+        s.lattice.neighbour(i - s.base, k).map(|j| j + s.base)
+    }
+
+    /// The alive masks of the intact bodies.
+    pub fn full_masks(&self) -> Vec<u32> {
+        self.spans.iter().flat_map(|s| s.lattice.full_masks()).collect()
+    }
+
+    /// Number of alive springs, each counted once.
+    pub fn spring_count(&self, masks: &[u32]) -> usize {
+        self.spans.iter().map(|s| s.lattice.spring_count(&masks[s.range()])).sum()
+    }
+
+    /// The neighbour of `i` in slot `k` when the link between them is alive.
+    pub fn link_alive(&self, masks: &[u32], i: usize, k: usize) -> Option<usize> {
+        let s = &self.spans[self.body_of(i)];
+        link_alive(&s.lattice, &masks[s.range()], i - s.base, k).map(|j| j + s.base)
+    }
+}
+
 /// The neighbour of `i` in slot `k` when the link between them is alive.
 pub fn link_alive(lattice: &Lattice, masks: &[u32], i: usize, k: usize) -> Option<usize> {
     if masks[i] & (1 << k) == 0 {
@@ -236,6 +326,32 @@ mod tests {
         let shear = 2 * ((a - 1) * (b - 1) * c + (a - 1) * b * (c - 1) + a * (b - 1) * (c - 1));
         let bend = (a - 2) * b * c + a * (b - 2) * c + a * b * (c - 2);
         assert_eq!(l.spring_count(&l.full_masks()) as u64, structural + shear + bend);
+    }
+
+    #[test]
+    fn layout_keeps_each_body_to_itself() {
+        let a = Lattice { dims: [3, 2, 2] };
+        let b = Lattice { dims: [2, 2, 4] };
+        let layout = Layout::new([a, b]);
+        assert_eq!(layout.len(), a.len() + b.len());
+        assert_eq!(layout.spans()[1].base, 12);
+        assert_eq!(layout.body_of(11), 0);
+        assert_eq!(layout.body_of(12), 1);
+        let masks = layout.full_masks();
+        assert_eq!(layout.spring_count(&masks), a.spring_count(&a.full_masks()) + b.spring_count(&b.full_masks()));
+        for i in 0..layout.len() {
+            let (body, c) = layout.coord(i);
+            let span = layout.spans()[body];
+            assert_eq!(span.base + span.lattice.index(c), i);
+            for k in 0..SLOTS {
+                let j = layout.neighbour(i, k);
+                assert_eq!(j.is_some(), masks[i] & (1 << k) != 0, "particle {i} slot {k}");
+                if let Some(j) = j {
+                    assert_eq!(layout.body_of(j), body, "a link never leaves its body");
+                    assert_eq!(j as isize - i as isize, span.lattice.index_offset(k));
+                }
+            }
+        }
     }
 
     #[test]

@@ -178,7 +178,7 @@ impl SimParams {
                 format!("must be a positive phase error in radians, got {accuracy}"),
             ));
         }
-        let stability = crate::Stability::of(scene.body(), integrator);
+        let stability = crate::Stability::of_scene(scene, integrator);
         if stability.critical_dt <= 0.0 {
             return Err(crate::Error::field(
                 "sim.integrator",
@@ -219,17 +219,32 @@ impl SimParams {
     }
 }
 
+/// Most bodies one simulation holds: the body table lives in the uniform, and a particle's
+/// body index takes the top four bits of its topology word.
+pub const MAX_BODIES: usize = 16;
+
+/// Mirrors `struct Body` in `shaders/common/params.wgsl`: one body's lattice and material.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuBody {
+    /// nx, ny, nz, index of the body's first particle.
+    pub lattice: [u32; 4],
+    /// Rest length per family (structural, shear, bend), then the inverse mass of a free particle.
+    pub rest: [f32; 4],
+    /// Stiffness per family, then the axial damping coefficient.
+    pub stiffness_damping: [f32; 4],
+    /// Index offset of each of the 24 slots (`Lattice::index_offset`): a thread finds slot
+    /// `k`'s neighbour as `i + offset` without computing its coordinates.
+    pub slot_offsets: [[i32; 4]; 6],
+}
+
 /// Mirrors `struct Params` in `shaders/common/params.wgsl`: one uniform for every kernel.
 /// Vectors are `vec4` so the std140-like uniform layout needs no hidden padding.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub(crate) struct GpuParams {
-    /// nx, ny, nz, particle count.
-    pub dims: [u32; 4],
-    /// Rest length per family (structural, shear, bend), then the inverse mass of a free particle.
-    pub rest: [f32; 4],
-    /// Stiffness per family, then the axial damping coefficient.
-    pub stiffness_damping: [f32; 4],
+    /// Particle count, body count, unused, unused.
+    pub counts: [u32; 4],
     /// Gravity (xyz), then dt.
     pub gravity_dt: [f32; 4],
     /// Wind velocity (xyz), then the linear drag coefficient.
@@ -244,9 +259,8 @@ pub(crate) struct GpuParams {
     /// (0: nothing sleeps), steps of quiet before a sleep bin sleeps (see `sleep_bin` in
     /// `shaders/common/params.wgsl`).
     pub limits: [f32; 4],
-    /// Index offset of each of the 24 slots (`Lattice::index_offset`): a thread finds slot
-    /// `k`'s neighbour as `i + offset` without computing its coordinates.
-    pub slot_offsets: [[i32; 4]; 6],
+    /// Every body's constants, indexed by the body bits of the topology word.
+    pub bodies: [GpuBody; MAX_BODIES],
 }
 
 /// Mirrors `struct Status` in `shaders/common/params.wgsl`: the watchdog's findings.
@@ -402,7 +416,8 @@ pub(crate) const FLAG_SHIFT: u32 = 24;
 pub(crate) const PINNED_BIT: u32 = 4 << FLAG_SHIFT;
 
 /// The GPU's per-particle topology word: alive mask in bits 0..23, the host's flags from bit
-/// 24, and `FLAG_PINNED` for a particle without inverse mass.
+/// 24 (the body index among them, in bits 28..31), and `FLAG_PINNED` for a particle without
+/// inverse mass.
 #[cfg(feature = "gpu")]
 pub(crate) fn topology_word(mask: u32, flags: u32, pinned: bool) -> u32 {
     mask | (flags << FLAG_SHIFT) | if pinned { PINNED_BIT } else { 0 }

@@ -46,10 +46,19 @@ pub struct Reference {
 impl Reference {
     /// The scene's body in its initial state.
     pub fn new(scene: &Scene) -> Result<Self, Error> {
+        if scene.bodies.len() != 1 {
+            return Err(Error::field(
+                "body",
+                format!(
+                    "the f64 reference steps one body and the scene has {}; study one body at a time",
+                    scene.bodies.len()
+                ),
+            ));
+        }
         let body = scene.body();
         let lattice = body.lattice()?;
         let n = lattice.len();
-        let state = crate::state::State::from_scene(scene, &lattice);
+        let state = crate::state::State::from_scene(scene, &crate::lattice::Layout::new([lattice]));
         let active = |i: usize| state.flags[i] & flags::ACTIVE != 0;
         let p = body.spacing as f64;
         let s = body.material.stiffness;

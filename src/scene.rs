@@ -8,7 +8,8 @@ use serde::Deserialize;
 use crate::blade::Blade;
 use crate::body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
 use crate::error::Error;
-use crate::params::{Integrator, SimParams};
+use crate::lattice::Layout;
+use crate::params::{Integrator, MAX_BODIES, SimParams};
 use crate::simulation::Backend;
 
 /// The axis-aligned box the bodies live in. Its walls respond with impulses: restitution on
@@ -60,7 +61,8 @@ pub struct Scene {
     pub sim: SimParams,
     /// The engine the scene asks for (`[sim] backend`); `Simulation::new` takes its own.
     pub backend: Backend,
-    /// The bodies (one for now).
+    /// The bodies, at most [`crate::params::MAX_BODIES`], each its own lattice, material and
+    /// origin; particles are numbered body after body ([`Scene::layout`]).
     pub bodies: Vec<BodyDesc>,
     /// Predefined blades (`[[blade]]`), placed and ready to step.
     pub blades: Vec<Blade>,
@@ -96,9 +98,19 @@ impl Scene {
         Self::from_toml_str(&text)
     }
 
-    /// The single body, after validation.
+    /// The first body (the only one of a single-body scene), after validation.
     pub fn body(&self) -> &BodyDesc {
         &self.bodies[0]
+    }
+
+    /// Where each body's particles sit in the simulation's arrays.
+    pub fn layout(&self) -> Result<Layout, Error> {
+        Ok(Layout::new(self.bodies.iter().map(BodyDesc::lattice).collect::<Result<Vec<_>, _>>()?))
+    }
+
+    /// The finest spacing of any body: the length scale of the scene's smallest detail.
+    pub fn min_spacing(&self) -> f32 {
+        self.bodies.iter().map(|b| b.spacing).fold(f32::INFINITY, f32::min)
     }
 
     /// Checks every value; the error names the field.
@@ -166,14 +178,17 @@ impl Scene {
         }
         match self.bodies.len() {
             0 => return Err(Error::field("body", "the scene has no [[body]]; add one")),
-            1 => {}
-            n => {
+            n if n > MAX_BODIES => {
                 return Err(Error::field(
                     "body",
-                    format!("the scene has {n} bodies; this version simulates one [[body]] per scene"),
+                    format!(
+                        "the scene has {n} bodies, more than the {MAX_BODIES} one simulation holds; merge or drop some"
+                    ),
                 ));
             }
+            _ => {}
         }
+        let mut boxes: Vec<(Vec3, Vec3)> = Vec::with_capacity(self.bodies.len());
         for (n, body) in self.bodies.iter().enumerate() {
             let path = format!("body[{n}]");
             let lattice = body.validate(&path)?;
@@ -187,11 +202,23 @@ impl Scene {
                     ),
                 ));
             }
+            // Bodies start apart: particles of two bodies in one place would have no defined
+            // response.
+            if let Some(other) = boxes.iter().position(|&(lo, hi)| body.origin.cmple(hi).all() && far.cmpge(lo).all()) {
+                return Err(Error::field(
+                    format!("{path}.origin"),
+                    format!(
+                        "puts the body at {} .. {}, overlapping or touching body[{other}] at {} .. {}; move them apart",
+                        body.origin, far, boxes[other].0, boxes[other].1
+                    ),
+                ));
+            }
+            boxes.push((body.origin, far));
         }
         Ok(())
     }
 
-    /// Replaces the body with an n×n×n-particle cube of the same spacing and material, and
+    /// Replaces the bodies with an n×n×n-particle cube of the first one's spacing and material, and
     /// grows the room where the cube would not fit, keeping the cube centred over the room at
     /// the same height above the floor.
     pub fn with_cube_of(mut self, n: u32) -> Result<Self, Error> {

@@ -162,9 +162,11 @@ mod tests {
 
     #[test]
     fn params_mirror_matches_wgsl() {
-        let rust = offsets!(GpuParams: dims, rest, stiffness_damping, gravity_dt, wind_drag,
-            room_min_restitution, room_max_friction, mode, limits, slot_offsets);
+        let rust = offsets!(GpuParams: counts, gravity_dt, wind_drag,
+            room_min_restitution, room_max_friction, mode, limits, bodies);
         assert_eq!(rust, wgsl_layout("Params"));
+        let rust = offsets!(crate::params::GpuBody: lattice, rest, stiffness_damping, slot_offsets);
+        assert_eq!(rust, wgsl_layout("Body"));
     }
 
     #[test]
@@ -195,6 +197,10 @@ mod tests {
         assert_eq!(flag("FLAG_SELECTED"), crate::params::topology_word(0, flags::SELECTED, false));
         assert_eq!(flag("FLAG_PINNED"), crate::params::topology_word(0, 0, true));
         assert_eq!(flag("MASK_BITS"), crate::lattice::FULL_MASK);
+        assert_eq!(flag("BODY_SHIFT"), crate::params::FLAG_SHIFT + flags::BODY_SHIFT);
+        assert_eq!(flag("MAX_BODIES") as usize, crate::params::MAX_BODIES);
+        // The body index fills the word's top bits, so `body_of` is below MAX_BODIES.
+        assert_eq!(1u64 << (32 - flag("BODY_SHIFT")), crate::params::MAX_BODIES as u64);
     }
 
     #[test]

@@ -8,11 +8,12 @@ use serde::Deserialize;
 use crate::blade::{Blade, CutMode, Region};
 use crate::cpu::{self, CpuEngine};
 use crate::error::Error;
-use crate::lattice::{self, Lattice, SLOTS};
-use crate::params::{GpuExternalForce, GpuParams, SimParams};
+use crate::lattice::{self, Layout, SLOTS};
+use crate::params::{GpuBody, GpuExternalForce, GpuParams, MAX_BODIES, SimParams};
 use crate::scene::Scene;
 use crate::stability::Stability;
 use crate::state::{State, flags};
+use bytemuck::Zeroable;
 
 /// Which engine to run on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -176,9 +177,8 @@ const CUT_PLANE_OFFSET: f32 = 0.01;
 /// ```
 pub struct Simulation {
     scene: Scene,
-    lattice: Lattice,
+    layout: Layout,
     params: GpuParams,
-    particle_mass: f32,
     /// Host mirror of the alive masks (the GPU copy changes only when the host says so).
     masks: Vec<u32>,
     /// Host mirror of the flags.
@@ -192,7 +192,7 @@ pub struct Simulation {
     pick_radius: f32,
     /// Piece labels after the last cut that broke links (`None` while uncut or stale).
     labels: Option<Vec<u32>>,
-    /// Pieces after the last cut (1 for the intact body).
+    /// Pieces after the last cut (one per body while nothing is cut).
     piece_count: usize,
     sleep: Sleep,
 }
@@ -244,16 +244,14 @@ impl SimulationBuilder {
         scene.validate()?;
         // `dt = "auto"` follows the body it is built for.
         let scene = &Scene { sim: scene.sim.resolved(scene)?, ..scene.clone() };
-        let body = scene.body();
-        let lattice = body.lattice()?;
-        check_host_memory(lattice.len() as u64)?;
-        let params = kernel_params(scene, &lattice);
-        let (runner, choice, state) = self.open(scene, &lattice, params)?;
+        let layout = scene.layout()?;
+        check_host_memory(layout.len() as u64)?;
+        let params = kernel_params(scene, &layout);
+        let (runner, choice, state) = self.open(scene, &layout, params)?;
         Ok(Simulation {
             scene: scene.clone(),
-            lattice,
+            layout,
             params,
-            particle_mass: body.particle_mass(&lattice),
             masks: state.masks,
             flags: state.flags,
             runner,
@@ -261,9 +259,9 @@ impl SimulationBuilder {
             steps: 0,
             diverged: None,
             external: BTreeMap::new(),
-            pick_radius: 0.5 * body.spacing,
+            pick_radius: 0.5 * scene.min_spacing(),
             labels: None,
-            piece_count: 1,
+            piece_count: scene.bodies.len(),
             sleep: Sleep::default(),
         })
     }
@@ -274,21 +272,21 @@ impl SimulationBuilder {
     fn open(
         self,
         scene: &Scene,
-        lattice: &Lattice,
+        layout: &Layout,
         params: GpuParams,
     ) -> Result<(Runner, EngineChoice, Topology), Error> {
         use crate::gpu::{GpuEngine, context};
         let cpu = |reason: String, adapter| {
-            let state = State::from_scene(scene, lattice);
+            let state = State::from_scene(scene, layout);
             let topology = Topology::of(&state);
-            let engine = CpuEngine::new(*lattice, params, scene.sim.integrator, state);
+            let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);
             Ok((Runner::Cpu(Box::new(engine)), EngineChoice { engine: Engine::Cpu, adapter, reason }, topology))
         };
         let gpu = |ctx: context::GpuContext, reason: String| {
             // Refuse before allocating anything, so an oversized lattice costs no memory.
-            crate::gpu::buffers::check_fits(&ctx.device, lattice.len() as u64)?;
+            crate::gpu::buffers::check_fits(&ctx.device, layout.len() as u64)?;
             let adapter = Some(adapter_info(&ctx.info));
-            let state = State::from_scene(scene, lattice);
+            let state = State::from_scene(scene, layout);
             let topology = Topology::of(&state);
             let engine = GpuEngine::new(ctx, params, &state, self.checked_shaders)?;
             Ok((Runner::Gpu(Box::new(engine)), EngineChoice { engine: Engine::Gpu, adapter, reason }, topology))
@@ -327,15 +325,15 @@ impl SimulationBuilder {
     fn open(
         self,
         scene: &Scene,
-        lattice: &Lattice,
+        layout: &Layout,
         params: GpuParams,
     ) -> Result<(Runner, EngineChoice, Topology), Error> {
         if self.backend == Backend::Gpu {
             return Err(Error::NoAdapter("springcut was built without the `gpu` feature".into()));
         }
-        let state = State::from_scene(scene, lattice);
+        let state = State::from_scene(scene, layout);
         let topology = Topology::of(&state);
-        let engine = CpuEngine::new(*lattice, params, scene.sim.integrator, state);
+        let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);
         let reason = "built without the `gpu` feature".to_string();
         Ok((Runner::Cpu(Box::new(engine)), EngineChoice { engine: Engine::Cpu, adapter: None, reason }, topology))
     }
@@ -393,28 +391,33 @@ fn adapter_info(info: &wgpu::AdapterInfo) -> AdapterInfo {
 }
 
 /// The uniform every kernel (GPU and CPU twin) reads.
-fn kernel_params(scene: &Scene, lattice: &Lattice) -> GpuParams {
-    let body = scene.body();
-    let p = body.spacing;
-    let s = body.material.stiffness;
+fn kernel_params(scene: &Scene, layout: &Layout) -> GpuParams {
     let (r, f, sim) = (&scene.room, &scene.forces, &scene.sim);
+    let mut bodies = [GpuBody::zeroed(); MAX_BODIES];
+    for ((slot, body), span) in bodies.iter_mut().zip(&scene.bodies).zip(layout.spans()) {
+        let (p, s, l) = (body.spacing, body.material.stiffness, &span.lattice);
+        *slot = GpuBody {
+            lattice: [l.dims[0], l.dims[1], l.dims[2], span.base as u32],
+            rest: [
+                lattice::Family::Structural.rest_length(p),
+                lattice::Family::Shear.rest_length(p),
+                lattice::Family::Bend.rest_length(p),
+                // The GPU derives every free particle's inverse mass from this and a pinned bit.
+                1.0 / body.particle_mass(l),
+            ],
+            stiffness_damping: [s.structural, s.shear, s.bend, body.material.damping],
+            slot_offsets: std::array::from_fn(|q| std::array::from_fn(|r| l.index_offset(4 * q + r) as i32)),
+        };
+    }
     GpuParams {
-        dims: [lattice.dims[0], lattice.dims[1], lattice.dims[2], lattice.len() as u32],
-        rest: [
-            lattice::Family::Structural.rest_length(p),
-            lattice::Family::Shear.rest_length(p),
-            lattice::Family::Bend.rest_length(p),
-            // The GPU derives every free particle's inverse mass from this and a pinned bit.
-            1.0 / body.particle_mass(lattice),
-        ],
-        stiffness_damping: [s.structural, s.shear, s.bend, body.material.damping],
+        counts: [layout.len() as u32, scene.bodies.len() as u32, 0, 0],
         gravity_dt: [f.gravity.x, f.gravity.y, f.gravity.z, sim.dt],
         wind_drag: [f.wind.x, f.wind.y, f.wind.z, f.drag],
         room_min_restitution: [r.min.x, r.min.y, r.min.z, r.restitution],
         room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
         mode: [sim.integrator.code(), 0, sim.iterations, 0],
         limits: [speed_limit(scene), sim.tolerance, sim.sleep_speed, (sim.sleep_after / sim.dt).ceil().max(1.0)],
-        slot_offsets: std::array::from_fn(|q| std::array::from_fn(|r| lattice.index_offset(4 * q + r) as i32)),
+        bodies,
     }
 }
 
@@ -422,10 +425,10 @@ fn kernel_params(scene: &Scene, lattice: &Lattice) -> GpuParams {
 /// cell per step has left the regime a mass-spring lattice can represent, and no honest motion
 /// in the room comes near ten times the speed of a fall from its ceiling plus wind and launch.
 fn speed_limit(scene: &Scene) -> f32 {
-    let body = scene.body();
+    let launch = scene.bodies.iter().map(|b| b.velocity.length()).fold(0.0, f32::max);
     let fall = (2.0 * scene.forces.gravity.length() * (scene.room.max - scene.room.min).max_element()).sqrt();
-    let natural = 10.0 * (fall + scene.forces.wind.length() + body.velocity.length()) + 1.0;
-    (body.spacing / scene.sim.dt).max(natural)
+    let natural = 10.0 * (fall + scene.forces.wind.length() + launch) + 1.0;
+    (scene.min_spacing() / scene.sim.dt).max(natural)
 }
 
 impl Simulation {
@@ -507,7 +510,7 @@ impl Simulation {
 
     fn diverged_error(&self, step: u64, kind: u32) -> Error {
         let sim = &self.scene.sim;
-        let stability = Stability::of(self.scene.body(), sim.integrator);
+        let stability = Stability::of_scene(&self.scene, sim.integrator);
         let reason = match kind {
             cpu::NON_FINITE => "a position or velocity became non-finite".to_string(),
             cpu::EXPLODED => format!("a particle moved faster than {:.3e} m/s", self.params.limits[0]),
@@ -597,7 +600,7 @@ impl Simulation {
             }
             #[cfg(feature = "gpu")]
             Runner::Gpu(e) => {
-                let mut state = State::from_scene(&self.scene, &self.lattice);
+                let mut state = State::from_scene(&self.scene, &self.layout);
                 state.masks.clone_from(&self.masks);
                 state.flags.clone_from(&self.flags);
                 state.set_positions(positions);
@@ -634,7 +637,7 @@ impl Simulation {
         // links to the other, and the halves stay joined through links tested at neither. The
         // decision plane therefore sits a hundredth of the spacing behind the blade, where no
         // particle of an axis- or diagonal-aligned lattice plane lies.
-        let region = region.shifted_back(CUT_PLANE_OFFSET * self.scene.body().spacing);
+        let region = region.shifted_back(CUT_PLANE_OFFSET * self.scene.min_spacing());
         let stats = match &mut self.runner {
             Runner::Cpu(e) => e.cut(&region, culling),
             #[cfg(feature = "gpu")]
@@ -816,11 +819,12 @@ impl Simulation {
     pub fn toggle_selected(&mut self, particle: u32) -> Result<bool, Error> {
         let i = self.check_particle(particle)?;
         self.flags[i] ^= flags::SELECTED;
+        #[cfg(feature = "gpu")]
+        let pinned = self.is_pinned(i);
         match &mut self.runner {
             Runner::Cpu(e) => e.state.flags[i] = self.flags[i],
             #[cfg(feature = "gpu")]
             Runner::Gpu(e) => {
-                let pinned = self.scene.body().is_pinned(&self.lattice, i);
                 e.set_topology(i, crate::params::topology_word(self.masks[i], self.flags[i], pinned));
             }
         }
@@ -896,14 +900,26 @@ impl Simulation {
         }
     }
 
-    /// Number of particles, (x/p+1)(y/p+1)(z/p+1).
+    /// Number of particles, (x/p+1)(y/p+1)(z/p+1) summed over the bodies.
     pub fn particle_count(&self) -> usize {
-        self.lattice.len()
+        self.layout.len()
     }
 
     /// Alive springs, each counted once.
     pub fn spring_count(&self) -> usize {
-        self.lattice.spring_count(&self.masks)
+        self.layout.spring_count(&self.masks)
+    }
+
+    /// The body (index into [`Scene::bodies`]) a particle belongs to.
+    pub fn body_of(&self, particle: u32) -> Result<usize, Error> {
+        Ok(self.layout.body_of(self.check_particle(particle)?))
+    }
+
+    #[cfg(feature = "gpu")]
+    fn is_pinned(&self, i: usize) -> bool {
+        let (b, _) = self.layout.coord(i);
+        let span = &self.layout.spans()[b];
+        self.scene.bodies[b].is_pinned(&span.lattice, i - span.base)
     }
 
     /// Mean position of the active particles.
@@ -927,20 +943,20 @@ impl Simulation {
     /// Kinetic, gravitational and elastic energy, summed in f64.
     pub fn energy(&self) -> Energy {
         let (x, v) = (self.positions(), self.velocities());
-        let m = self.particle_mass as f64;
         let g = self.scene.forces.gravity.as_dvec3();
         let mut e = Energy::default();
-        for i in 0..x.len() {
-            if !self.is_active(i) {
-                continue;
-            }
-            e.kinetic += 0.5 * m * v[i].as_dvec3().length_squared();
-            e.gravity -= m * g.dot(x[i].as_dvec3());
-            for k in (0..SLOTS).step_by(2) {
-                if let Some(j) = lattice::link_alive(&self.lattice, &self.masks, i, k) {
-                    let family = lattice::family(k) as usize;
-                    let stretch = (x[j] - x[i]).as_dvec3().length() - self.params.rest[family] as f64;
-                    e.elastic += 0.5 * self.params.stiffness_damping[family] as f64 * stretch * stretch;
+        for (b, span) in self.layout.spans().iter().enumerate() {
+            let body = &self.params.bodies[b];
+            let m = 1.0 / body.rest[3] as f64;
+            for i in span.range().filter(|&i| self.is_active(i)) {
+                e.kinetic += 0.5 * m * v[i].as_dvec3().length_squared();
+                e.gravity -= m * g.dot(x[i].as_dvec3());
+                for k in (0..SLOTS).step_by(2) {
+                    if let Some(j) = self.layout.link_alive(&self.masks, i, k) {
+                        let family = lattice::family(k) as usize;
+                        let stretch = (x[j] - x[i]).as_dvec3().length() - body.rest[family] as f64;
+                        e.elastic += 0.5 * body.stiffness_damping[family] as f64 * stretch * stretch;
+                    }
                 }
             }
         }
@@ -989,9 +1005,9 @@ impl Simulation {
         self.scene.sim
     }
 
-    /// The particle lattice.
-    pub fn lattice(&self) -> &Lattice {
-        &self.lattice
+    /// Every body's lattice and the range of particle indices it owns.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
     }
 
     /// Seconds per call of each kernel (GPU) or pass (CPU) of an explicit step, each run

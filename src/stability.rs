@@ -88,6 +88,31 @@ impl Stability {
     }
 }
 
+impl Stability {
+    /// Bounds for every body of `scene` at once: the fastest frequency and damping rate of
+    /// any body, and the smallest critical step (bodies share one dt).
+    pub fn of_scene(scene: &crate::Scene, integrator: Integrator) -> Self {
+        scene
+            .bodies
+            .iter()
+            .map(|b| Self::of(b, integrator))
+            .reduce(|a, b| Self {
+                omega_max: a.omega_max.max(b.omega_max),
+                gamma_max: a.gamma_max.max(b.gamma_max),
+                omega_estimate: a.omega_estimate.max(b.omega_estimate),
+                gamma_estimate: a.gamma_estimate.max(b.gamma_estimate),
+                critical_dt: a.critical_dt.min(b.critical_dt),
+            })
+            .unwrap_or(Self {
+                omega_max: 0.0,
+                gamma_max: 0.0,
+                omega_estimate: 0.0,
+                gamma_estimate: 0.0,
+                critical_dt: f32::INFINITY,
+            })
+    }
+}
+
 /// The largest eigenvalue of the linearised link matrix Σ w·uuᵀ (weights per family) at rest,
 /// over the free particles (pins hold their neighbours' ends), by power iteration from the
 /// checkerboard pattern that the highest lattice modes resemble.

@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use crate::lattice::Lattice;
+use crate::lattice::Layout;
 use crate::scene::Scene;
 
 /// Flag bits per particle (`FLAG_*` in `shaders/common/params.wgsl`).
@@ -12,6 +12,13 @@ pub(crate) mod flags {
     pub(crate) const ACTIVE: u32 = 1;
     /// Selected by the user (the renderer colours it).
     pub(crate) const SELECTED: u32 = 2;
+    /// The body index sits in bits 4..8 (bits 28..31 of the GPU's topology word).
+    pub(crate) const BODY_SHIFT: u32 = 4;
+
+    /// The flags of an active particle of body `b`.
+    pub(crate) const fn active_in(b: usize) -> u32 {
+        ACTIVE | ((b as u32) << BODY_SHIFT)
+    }
 }
 
 /// Positions, velocities, inverse masses, alive masks and flags of every particle.
@@ -26,23 +33,37 @@ pub(crate) struct State {
 }
 
 impl State {
-    /// The rest state of the scene's body.
-    pub(crate) fn from_scene(scene: &Scene, lattice: &Lattice) -> Self {
-        let body = scene.body();
-        let n = lattice.len();
-        let inv = 1.0 / body.particle_mass(lattice);
-        let mut pos = [Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n)];
-        let mut inv_mass = Vec::with_capacity(n);
-        for i in 0..n {
-            let p = body.rest_position(lattice, i);
-            for a in 0..3 {
-                pos[a].push(p[a]);
+    /// The rest state of the scene's bodies, laid out by `layout` (`Scene::layout`).
+    pub(crate) fn from_scene(scene: &Scene, layout: &Layout) -> Self {
+        let n = layout.len();
+        let mut s = Self {
+            pos: std::array::from_fn(|_| Vec::with_capacity(n)),
+            vel: std::array::from_fn(|_| Vec::with_capacity(n)),
+            inv_mass: Vec::with_capacity(n),
+            masks: layout.full_masks(),
+            flags: Vec::with_capacity(n),
+        };
+        for (b, (body, span)) in scene.bodies.iter().zip(layout.spans()).enumerate() {
+            let lattice = &span.lattice;
+            let inv = 1.0 / body.particle_mass(lattice);
+            for i in 0..lattice.len() {
+                let p = body.rest_position(lattice, i);
+                let pinned = body.is_pinned(lattice, i);
+                for a in 0..3 {
+                    s.pos[a].push(p[a]);
+                    s.vel[a].push(if pinned { 0.0 } else { body.velocity[a] });
+                }
+                s.inv_mass.push(if pinned { 0.0 } else { inv });
+                s.flags.push(flags::active_in(b));
             }
-            inv_mass.push(if body.is_pinned(lattice, i) { 0.0 } else { inv });
         }
-        let vel =
-            std::array::from_fn(|a| (0..n).map(|i| if inv_mass[i] > 0.0 { body.velocity[a] } else { 0.0 }).collect());
-        Self { pos, vel, inv_mass, masks: lattice.full_masks(), flags: vec![flags::ACTIVE; n] }
+        s
+    }
+
+    /// Piece labels of the intact bodies, what the labelling would find: each body is one
+    /// piece, labelled by its first particle (`params.bodies[b].lattice[3]`).
+    pub(crate) fn initial_labels(&self, params: &crate::params::GpuParams) -> Vec<u32> {
+        self.flags.iter().map(|&f| params.bodies[(f >> flags::BODY_SHIFT) as usize].lattice[3]).collect()
     }
 
     pub(crate) fn len(&self) -> usize {

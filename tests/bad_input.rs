@@ -122,13 +122,19 @@ fn body_values_are_checked() {
 }
 
 #[test]
-fn scenes_without_exactly_one_body_are_explained() {
+fn scenes_without_a_body_or_with_clashing_bodies_are_explained() {
     let none = GOOD.split("[[body]]").next().unwrap();
     assert_eq!(invalid_field(none).0, "body");
-    let two = format!("{GOOD}\n[[body]]\nsize = [0, 0, 0]\nspacing = 0.1\norigin = [1, 1, 1]\n");
-    let (field, message) = invalid_field(&two);
-    assert_eq!(field, "body");
-    assert!(message.contains("2 bodies"), "{message}");
+    // A second body is welcome, but a bad one is named by its index...
+    let bad = format!("{GOOD}\n[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = -0.1\norigin = [0.1, 0.1, 0.1]\n");
+    assert!(invalid_field(&bad).0.starts_with("body[1]"), "{:?}", invalid_field(&bad));
+    // ...and one in the space of the first is refused.
+    let inside = format!("{GOOD}\n[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [1.6, 0.6, 1.6]\n");
+    let (field, message) = invalid_field(&inside);
+    assert_eq!(field, "body[1].origin");
+    assert!(message.contains("body[0]") && message.contains("apart"), "{message}");
+    let apart = format!("{GOOD}\n[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [0.2, 0.2, 0.2]\n");
+    assert_eq!(Scene::from_toml_str(&apart).unwrap().bodies.len(), 2);
 }
 
 #[test]

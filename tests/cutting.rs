@@ -35,7 +35,7 @@ fn demo_cut_yields_two_prisms_of_the_predicted_sizes() {
         let mut sizes: Vec<usize> = pieces.iter().map(|p| p.particles.len()).collect();
         sizes.sort();
         assert_eq!(sizes, vec![55 * 11, 66 * 11]);
-        let lattice = *sim.lattice();
+        let lattice = sim.layout().spans()[0].lattice;
         for piece in &pieces {
             let side = |i: u32| {
                 let c = lattice.coord(i as usize);
@@ -198,7 +198,7 @@ fn cut_pieces_separate_physically() {
 
 /// Every alive bit has its partner: both ends of every link decided the same.
 fn assert_symmetric(sim: &Simulation) {
-    let l = *sim.lattice();
+    let l = sim.layout().spans()[0].lattice;
     let m = sim.alive_masks();
     for i in 0..l.len() {
         for k in 0..lattice::SLOTS {

@@ -2,20 +2,29 @@
 // Mirrored in Rust by `GpuParams`, `GpuStatus` and `GpuExternalForce` (src/params.rs); a test
 // compares the layouts.
 
-struct Params {
-    dims: vec4<u32>,               // nx, ny, nz, particle count
+// One body's lattice and material (`GpuBody`): bodies own consecutive index ranges, so slot k's
+// neighbour inside a body is i + its offset_k.
+struct Body {
+    lattice: vec4<u32>,            // nx, ny, nz, index of the body's first particle
     rest: vec4<f32>,               // rest length per family, inverse mass of a free particle
     stiffness_damping: vec4<f32>,  // stiffness per family, axial damping
+    slot_offsets: array<vec4<i32>, 6>, // index offset of slot k at [k / 4][k % 4]
+}
+
+const MAX_BODIES: u32 = 16u;
+
+struct Params {
+    counts: vec4<u32>,             // particle count, body count, -, -
     gravity_dt: vec4<f32>,         // gravity, dt
     wind_drag: vec4<f32>,          // wind velocity, linear drag (1/s)
     room_min_restitution: vec4<f32>,
     room_max_friction: vec4<f32>,
     mode: vec4<u32>,               // integrator code, external force count, solver iterations, -
     limits: vec4<f32>,             // watchdog speed limit, CG tolerance, sleep speed (0: never), sleep steps
-    slot_offsets: array<vec4<i32>, 6>, // index offset of slot k at [k / 4][k % 4]
+    bodies: array<Body, MAX_BODIES>,
 }
 
-// The neighbour of particle i at a slot's index offset (`Params::slot_offsets`). Only for
+// The neighbour of particle i at a slot's index offset (`Body.slot_offsets`). Only for
 // alive slots: a slot's bit is set only where the neighbour exists (the lattice's full masks;
 // cuts only clear bits), so the index is in range.
 fn neighbour_at(i: u32, offset: i32) -> u32 {
@@ -118,7 +127,7 @@ struct ExternalForce {
 // or `label` never races with a neighbour reading its `x`, `v` or `a` (disjoint bytes).
 struct Particle {
     x: vec3<f32>,
-    bits: u32,                     // alive-link mask (bits 0..23) and FLAG_* (24..)
+    bits: u32,                     // alive-link mask (bits 0..23), FLAG_* (24..27), body (28..31)
 }
 
 struct Motion {
@@ -135,8 +144,15 @@ const MASK_BITS: u32 = 0x00ffffffu;
 const FLAG_ACTIVE: u32 = 0x01000000u;
 const FLAG_SELECTED: u32 = 0x02000000u;
 const FLAG_PINNED: u32 = 0x04000000u;
+const BODY_SHIFT: u32 = 28u;
 
-// Pinned particles have no inverse mass; every other one the body's (`params.rest.w`).
+// The body a particle belongs to, from the top four bits of its topology word: always below
+// MAX_BODIES, so indexing `params.bodies` with it is in bounds.
+fn body_of(bits: u32) -> u32 {
+    return bits >> BODY_SHIFT;
+}
+
+// Pinned particles have no inverse mass; every other one its body's (`Body.rest.w`).
 fn inverse_mass(bits: u32, free: f32) -> f32 {
     return select(free, 0.0, (bits & FLAG_PINNED) != 0u);
 }

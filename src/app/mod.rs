@@ -122,6 +122,8 @@ pub(crate) struct Ui {
     pub(crate) strain: bool,
     pub(crate) stats: Stats,
     pub(crate) advance: i32,
+    /// The body the Body panel (and a script's `size`, `spacing`) edits.
+    pub(crate) body: usize,
 }
 
 #[derive(Default, Clone)]
@@ -205,6 +207,7 @@ impl App {
             strain: false,
             stats: Stats::default(),
             advance: 0,
+            body: 0,
         };
         Self {
             options,
@@ -381,7 +384,8 @@ impl App {
     /// as in the panel; forces rebuild at once, blade fields re-make the blade.
     fn set(&mut self, name: &str, values: &[f32]) {
         let v3 = || glam::Vec3::from_slice(values);
-        let body = &mut self.ui.scene.bodies[0];
+        let index = self.ui.body.min(self.ui.scene.bodies.len() - 1);
+        let body = &mut self.ui.scene.bodies[index];
         match name {
             "size" => body.size = v3(),
             "spacing" => body.spacing = values[0],

@@ -84,10 +84,25 @@ fn tools(p: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
 fn body(p: &mut EguiUi, ui: &mut Ui) {
     p.collapsing("Body", |p| {
         let rate = ui.stats.particle_steps;
-        let b = &mut ui.scene.bodies[0];
+        let count = ui.scene.bodies.len();
+        ui.body = ui.body.min(count - 1);
+        if count > 1 {
+            let name = |n: usize, scene: &crate::Scene| format!("{} ({})", n + 1, scene.bodies[n].name);
+            egui::ComboBox::from_label(format!("of {count} bodies")).selected_text(name(ui.body, &ui.scene)).show_ui(
+                p,
+                |c| {
+                    for n in 0..count {
+                        let text = name(n, &ui.scene);
+                        c.selectable_value(&mut ui.body, n, text);
+                    }
+                },
+            );
+        }
+        let b = &mut ui.scene.bodies[ui.body];
         vec3(p, "size", &mut b.size, 0.01);
         p.add(DragValue::new(&mut b.spacing).speed(0.001).range(0.001..=10.0).prefix("spacing "));
-        match b.particle_count() {
+        let total: Result<u64, _> = ui.scene.bodies.iter().map(|b| b.particle_count()).sum();
+        match total {
             Ok(n) => {
                 p.label(format!("{n} particles"));
                 // What a Rebuild would cost, at the speed the engine shows now.
@@ -101,7 +116,7 @@ fn body(p: &mut EguiUi, ui: &mut Ui) {
                 p.colored_label(Color32::from_rgb(255, 110, 90), e.to_string());
             }
         }
-        let b = &mut ui.scene.bodies[0];
+        let b = &mut ui.scene.bodies[ui.body];
         p.horizontal(|h| {
             for (name, m) in
                 [("rigid", Material::rigid()), ("soft", Material::soft()), ("very soft", Material::very_soft())]

@@ -60,7 +60,7 @@ enum Command {
         /// Scene file with a `[[blade]]` (unless `--blade` is given).
         #[arg(long)]
         scene: PathBuf,
-        /// Replaces the body's material by a preset.
+        /// Replaces every body's material by a preset.
         #[arg(long)]
         material: Option<MaterialArg>,
         /// Engine (default: the scene's).
@@ -283,11 +283,12 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         Command::Cut { scene, material, backend, blade, step, sweep, mode, settle, after, json } => {
             let mut scene = Scene::from_file(&scene)?;
             if let Some(m) = material {
-                scene.bodies[0].material = match m {
+                let material = match m {
                     MaterialArg::Rigid => Material::rigid(),
                     MaterialArg::Soft => Material::soft(),
                     MaterialArg::VerySoft => Material::very_soft(),
                 };
+                scene.bodies.iter_mut().for_each(|b| b.material = material);
             }
             let mut blade = match blade {
                 Some(v) if v.len() != 10 => {
@@ -401,7 +402,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                             // A size that does not fit one engine is a finding, not a failure.
                             Err(e @ Error::TooLarge { .. }) => println!(
                                 "{}",
-                                json!({ "case": "too_large", "particles": scene.body().lattice()?.len(),
+                                json!({ "case": "too_large", "particles": scene.layout()?.len(),
                                         "backend": format!("{b:?}").to_lowercase(), "error": e.to_string() })
                             ),
                             other => other?,
@@ -797,7 +798,7 @@ fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
     scene.sim.sleep_speed = 0.0;
     // A method the scene's dt is too long for gets a step from the physics (the cost of a
     // step barely depends on its length).
-    let critical = springcut::Stability::of(scene.body(), scene.sim.integrator).critical_dt;
+    let critical = springcut::Stability::of_scene(&scene, scene.sim.integrator).critical_dt;
     if scene.sim.dt >= critical {
         scene.sim.auto_accuracy = Some(springcut::SimParams::AUTO_ACCURACY);
     }

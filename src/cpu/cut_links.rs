@@ -6,12 +6,12 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::blade::Region;
-use crate::lattice::{Lattice, OFFSETS, SLOTS};
+use crate::lattice::{Layout, SLOTS};
 use crate::params::{CULL_TOLERANCE, GpuCutParams, GpuCutStats};
 use crate::state::{State, flags};
 
 pub(crate) fn cut_links(
-    lattice: &Lattice,
+    layout: &Layout,
     region: &Region,
     cut: &GpuCutParams,
     s: &mut State,
@@ -41,17 +41,12 @@ pub(crate) fn cut_links(
                     return stats;
                 }
             }
-            let c = lattice.coord(i);
             let mut kept = *mask;
             for k in 0..SLOTS {
                 if (*mask >> k) & 1 == 0 {
                     continue;
                 }
-                let n = c + glam::IVec3::from_array(OFFSETS[k]);
-                if !lattice.contains(n) {
-                    continue;
-                }
-                let j = lattice.index(n);
+                let Some(j) = layout.neighbour(i, k) else { continue };
                 let xj = position(j);
                 stats.links_tested += 1;
                 let hit = if i < j { region.crosses(xi, xj) } else { region.crosses(xj, xi) };

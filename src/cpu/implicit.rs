@@ -6,7 +6,7 @@
 use glam::{IVec3, Vec3};
 use rayon::prelude::*;
 
-use crate::lattice::{self, Lattice, OFFSETS, SLOTS};
+use crate::lattice::{self, Layout, OFFSETS, SLOTS};
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
@@ -48,9 +48,11 @@ fn position(s: &State, i: usize) -> Vec3 {
     Vec3::new(s.pos[0][i], s.pos[1][i], s.pos[2][i])
 }
 
-/// Σ over particle i's alive links of `f(j, u, g, family)`, in slot order.
-fn over_links(p: &GpuParams, l: &Lattice, s: &State, i: usize, mut f: impl FnMut(usize, Vec3, f32, usize)) {
-    let c = l.coord(i);
+/// Σ over particle i's alive links of `f(j, u, g, stiffness, damping)`, in slot order.
+fn over_links(p: &GpuParams, layout: &Layout, s: &State, i: usize, mut f: impl FnMut(usize, Vec3, f32, f32, f32)) {
+    let (b, c) = layout.coord(i);
+    let (span, body) = (&layout.spans()[b], &p.bodies[b]);
+    let l = &span.lattice;
     let xi = position(s, i);
     for k in 0..SLOTS {
         if (s.masks[i] >> k) & 1 == 0 {
@@ -60,7 +62,7 @@ fn over_links(p: &GpuParams, l: &Lattice, s: &State, i: usize, mut f: impl FnMut
         if !l.contains(n) {
             continue;
         }
-        let j = l.index(n);
+        let j = span.base + l.index(n);
         let family = lattice::family(k) as usize;
         let e = position(s, j) - xi;
         let len = (e.x * e.x + e.y * e.y + e.z * e.z).sqrt();
@@ -68,8 +70,8 @@ fn over_links(p: &GpuParams, l: &Lattice, s: &State, i: usize, mut f: impl FnMut
             continue;
         }
         let u = e * (1.0 / len);
-        let g = (1.0 - p.rest[family] / len).max(0.0);
-        f(j, u, g, family);
+        let g = (1.0 - body.rest[family] / len).max(0.0);
+        f(j, u, g, body.stiffness_damping[family], body.stiffness_damping[3]);
     }
 }
 
@@ -101,7 +103,7 @@ fn reduce(dots: &[f32]) -> f32 {
 
 /// One implicit step's solve and update (the walls and force passes follow, as for every
 /// integrator).
-pub(crate) fn step(p: &GpuParams, l: &Lattice, s: &mut State, acc: &[Vec<f32>; 3], x: &mut Implicit, iterations: u32) {
+pub(crate) fn step(p: &GpuParams, l: &Layout, s: &mut State, acc: &[Vec<f32>; 3], x: &mut Implicit, iterations: u32) {
     let dt = p.gravity_dt[3];
     let state = &*s;
     // Setup: b = dt·(m·a − dt·K·v), r = p = b, Δv = 0.
@@ -112,9 +114,9 @@ pub(crate) fn step(p: &GpuParams, l: &Lattice, s: &mut State, acc: &[Vec<f32>; 3
         }
         let vi = Vec3::new(state.vel[0][i], state.vel[1][i], state.vel[2][i]);
         let mut kv = Vec3::ZERO;
-        over_links(p, l, state, i, |j, u, g, family| {
+        over_links(p, l, state, i, |j, u, g, k, _| {
             let vj = Vec3::new(state.vel[0][j], state.vel[1][j], state.vel[2][j]);
-            kv += link(vi - vj, u, g, p.stiffness_damping[family], 0.0, 1.0);
+            kv += link(vi - vj, u, g, k, 0.0, 1.0);
         });
         let a = Vec3::new(acc[0][i], acc[1][i], acc[2][i]);
         *b = dt * (a * (1.0 / state.inv_mass[i]) - dt * kv);
@@ -138,8 +140,8 @@ pub(crate) fn step(p: &GpuParams, l: &Lattice, s: &mut State, acc: &[Vec<f32>; 3
                 return;
             }
             let mut sum = vi * ((1.0 / state.inv_mass[i]) * (1.0 + dt * drag));
-            over_links(p, l, state, i, |j, u, g, family| {
-                sum += link(vi - pv[j], u, g, p.stiffness_damping[family], p.stiffness_damping[3], dt);
+            over_links(p, l, state, i, |j, u, g, k, c| {
+                sum += link(vi - pv[j], u, g, k, c, dt);
             });
             *y = sum;
         });

@@ -3,13 +3,13 @@
 //! CPU runs each round in index order, updating in place, which reaches the same fixed point
 //! (every piece labelled by its smallest particle index) in fewer rounds.
 
-use crate::lattice::{self, Lattice, SLOTS};
+use crate::lattice::{Layout, SLOTS};
 use crate::state::{State, flags};
 
 /// Label of inactive particles (`NO_LABEL` in WGSL).
 pub(crate) const NO_LABEL: u32 = u32::MAX;
 
-pub(crate) fn label_pieces(lattice: &Lattice, s: &State) -> Vec<u32> {
+pub(crate) fn label_pieces(layout: &Layout, s: &State) -> Vec<u32> {
     let n = s.len();
     let active = |i: usize| s.flags[i] & flags::ACTIVE != 0;
     let mut labels: Vec<u32> = (0..n).map(|i| if active(i) { i as u32 } else { NO_LABEL }).collect();
@@ -22,7 +22,7 @@ pub(crate) fn label_pieces(lattice: &Lattice, s: &State) -> Vec<u32> {
             let old = labels[i];
             let mut m = old;
             for k in 0..SLOTS {
-                if let Some(j) = lattice::link_alive(lattice, &s.masks, i, k)
+                if let Some(j) = layout.link_alive(&s.masks, i, k)
                     && active(j)
                 {
                     m = m.min(labels[j]);

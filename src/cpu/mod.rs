@@ -20,7 +20,7 @@ pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 use rayon::prelude::*;
 
 use crate::blade::Region;
-use crate::lattice::Lattice;
+use crate::lattice::Layout;
 use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, Integrator};
 use crate::state::State;
 
@@ -86,7 +86,7 @@ impl<'a> Sleep<'a> {
 
 /// The CPU engine's state and scratch.
 pub(crate) struct CpuEngine {
-    pub(crate) lattice: Lattice,
+    pub(crate) layout: Layout,
     pub(crate) params: GpuParams,
     pub(crate) integrator: Integrator,
     pub(crate) state: State,
@@ -113,10 +113,11 @@ pub(crate) struct CpuEngine {
 }
 
 impl CpuEngine {
-    pub(crate) fn new(lattice: Lattice, params: GpuParams, integrator: Integrator, state: State) -> Self {
+    pub(crate) fn new(layout: Layout, params: GpuParams, integrator: Integrator, state: State) -> Self {
         let n = state.len();
+        let sleep_labels = state.initial_labels(&params);
         Self {
-            lattice,
+            layout,
             params,
             integrator,
             state,
@@ -127,7 +128,7 @@ impl CpuEngine {
             external: Vec::new(),
             xpbd: (integrator == Integrator::Xpbd).then(|| xpbd::Xpbd::new(n)),
             implicit: (integrator == Integrator::ImplicitEuler).then(|| implicit::Implicit::new(n)),
-            sleep_labels: vec![0; n],
+            sleep_labels,
             clock: 0,
             asleep: 0,
             last_moved: [0; 32],
@@ -138,7 +139,7 @@ impl CpuEngine {
     /// the end-of-step passes.
     fn refresh(&mut self) {
         let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
-        spring_forces::spring_forces(&self.params, sleep, &self.lattice, &self.state, &mut self.acc, &mut self.reach);
+        spring_forces::spring_forces(&self.params, sleep, &self.layout, &self.state, &mut self.acc, &mut self.reach);
         external_forces::external_forces(&self.external, &self.state, &mut self.acc);
         self.stale = false;
         self.reach_valid = true;
@@ -161,14 +162,14 @@ impl CpuEngine {
                 xpbd::predict(&self.params, &mut self.state, &self.acc, x);
                 for _ in 0..self.params.mode[2].max(1) {
                     for colour in 0..xpbd::COLOURS {
-                        xpbd::project(&self.params, &self.lattice, &mut self.state, x, colour);
+                        xpbd::project(&self.params, &self.layout, &mut self.state, x, colour);
                     }
                 }
                 xpbd::finish(&self.params, &mut self.state, x);
                 collide_walls::collide_walls(&self.params, sleep, &mut self.state)
             } else if let Some(x) = self.implicit.as_mut() {
                 let iterations = self.params.mode[2].max(1);
-                implicit::step(&self.params, &self.lattice, &mut self.state, &self.acc, x, iterations);
+                implicit::step(&self.params, &self.layout, &mut self.state, &self.acc, x, iterations);
                 collide_walls::collide_walls(&self.params, sleep, &mut self.state)
             } else {
                 // Walls and watchdog included.
@@ -249,7 +250,7 @@ impl CpuEngine {
             self.refresh();
         }
         let params = GpuCutParams::new(region, culling);
-        let stats = cut_links::cut_links(&self.lattice, region, &params, &mut self.state, &self.reach);
+        let stats = cut_links::cut_links(&self.layout, region, &params, &mut self.state, &self.reach);
         if stats.links_cut > 0 {
             self.stale = true;
         }
@@ -258,7 +259,7 @@ impl CpuEngine {
 
     /// Piece label of every particle: the smallest index in its piece.
     pub(crate) fn labels(&self) -> Vec<u32> {
-        label_pieces::label_pieces(&self.lattice, &self.state)
+        label_pieces::label_pieces(&self.layout, &self.state)
     }
 }
 

@@ -13,7 +13,7 @@
 
 use rayon::prelude::*;
 
-use crate::lattice::{self, Lattice, SLOTS};
+use crate::lattice::{self, Layout, SLOTS};
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
@@ -26,17 +26,18 @@ pub(crate) type Accelerations = [Vec<f32>; 3];
 /// outputs stay in the L1 and L2 caches.
 const BLOCK: usize = 1024;
 
-/// Returns the longest alive link of the body.
+/// Returns the longest alive link of any body.
 pub(crate) fn spring_forces(
     p: &GpuParams,
     sleep: Sleep<'_>,
-    lattice: &Lattice,
+    layout: &Layout,
     s: &State,
     acc: &mut Accelerations,
     reach: &mut [f32],
 ) -> f32 {
     let n = s.len();
-    let offsets: [isize; SLOTS] = std::array::from_fn(|k| lattice.index_offset(k));
+    let bodies: Vec<([isize; SLOTS], std::ops::Range<usize>)> =
+        layout.spans().iter().map(|b| (std::array::from_fn(|k| b.lattice.index_offset(k)), b.range())).collect();
     // XPBD enforces the springs as constraints: here only the reach and body forces.
     let xpbd = p.mode[0] == crate::params::Integrator::Xpbd.code();
     let [ax, ay, az] = acc;
@@ -66,29 +67,38 @@ pub(crate) fn spring_forces(
             ay.fill(0.0);
             az.fill(0.0);
             reach.fill(0.0);
-            for k in 0..SLOTS {
-                // Particles of this block whose slot-k neighbour index lies in 0..n.
-                let o = offsets[k];
-                let lo = (-(base as isize) - o).clamp(0, len as isize) as usize;
-                let hi = (n as isize - o - base as isize).clamp(lo as isize, len as isize) as usize;
-                if hi <= lo {
+            // Each body's share of the block, with its own offsets and constants.
+            for (b, (offsets, range)) in bodies.iter().enumerate() {
+                let (start, end) = (range.start.max(base), range.end.min(base + len));
+                if start >= end {
                     continue;
                 }
-                let family = lattice::family(k) as usize;
-                let i0 = base + lo;
-                row_links(
-                    Run {
-                        i0,
-                        j0: (i0 as isize + o) as usize,
-                        len: hi - lo,
-                        bit: k as u32,
-                        rest: p.rest[family],
-                        stiffness: if xpbd { 0.0 } else { p.stiffness_damping[family] },
-                        damping: if xpbd { 0.0 } else { p.stiffness_damping[3] },
-                    },
-                    s,
-                    (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]),
-                );
+                let body = &p.bodies[b];
+                for k in 0..SLOTS {
+                    // Particles of this share whose slot-k neighbour index lies in 0..n.
+                    let o = offsets[k];
+                    let (from, to) = ((start - base) as isize, (end - base) as isize);
+                    let lo = (-(base as isize) - o).clamp(from, to) as usize;
+                    let hi = (n as isize - o - base as isize).clamp(lo as isize, to) as usize;
+                    if hi <= lo {
+                        continue;
+                    }
+                    let family = lattice::family(k) as usize;
+                    let i0 = base + lo;
+                    row_links(
+                        Run {
+                            i0,
+                            j0: (i0 as isize + o) as usize,
+                            len: hi - lo,
+                            bit: k as u32,
+                            rest: body.rest[family],
+                            stiffness: if xpbd { 0.0 } else { body.stiffness_damping[family] },
+                            damping: if xpbd { 0.0 } else { body.stiffness_damping[3] },
+                        },
+                        s,
+                        (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]),
+                    );
+                }
             }
             finish_block(p, s, base, (ax, ay, az), reach);
             reach.iter().fold(0.0f32, |m, &r| m.max(r))

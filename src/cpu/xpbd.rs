@@ -6,7 +6,7 @@
 use glam::IVec3;
 use rayon::prelude::*;
 
-use crate::lattice::{self, Lattice, OFFSETS};
+use crate::lattice::{self, Layout, OFFSETS};
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
@@ -71,17 +71,10 @@ pub(crate) fn predict(p: &GpuParams, s: &mut State, acc: &[Vec<f32>; 3], x: &mut
     });
 }
 
-pub(crate) fn project(p: &GpuParams, lattice: &Lattice, s: &mut State, x: &mut Xpbd, colour: u32) {
+pub(crate) fn project(p: &GpuParams, layout: &Layout, s: &mut State, x: &mut Xpbd, colour: u32) {
     let k = (colour & !1) as usize;
     let family = lattice::family(k) as usize;
-    let stiffness = p.stiffness_damping[family];
-    if stiffness <= 0.0 {
-        return;
-    }
     let dt = p.gravity_dt[3];
-    let alpha = 1.0 / (stiffness * dt * dt);
-    let gamma = p.stiffness_damping[3] / (stiffness * dt);
-    let rest = p.rest[family];
     let offset = IVec3::from_array(OFFSETS[k]);
     let (pos, prev, lambda, updates) = (&s.pos, &x.prev, &x.lambda, &mut x.updates);
     let (masks, fl, inv_mass) = (&s.masks, &s.flags, &s.inv_mass);
@@ -89,11 +82,18 @@ pub(crate) fn project(p: &GpuParams, lattice: &Lattice, s: &mut State, x: &mut X
         if fl[i] & flags::ACTIVE == 0 {
             return None;
         }
-        let c = lattice.coord(i);
-        if colour_of(c, k) != colour || (masks[i] >> k) & 1 == 0 || !lattice.contains(c + offset) {
+        // Colours follow the body's own coordinates: links of a colour still share no particle.
+        let (b, c) = layout.coord(i);
+        let (span, body) = (&layout.spans()[b], &p.bodies[b]);
+        let lattice = &span.lattice;
+        let stiffness = body.stiffness_damping[family];
+        if stiffness <= 0.0 || colour_of(c, k) != colour || (masks[i] >> k) & 1 == 0 || !lattice.contains(c + offset) {
             return None;
         }
-        let j = lattice.index(c + offset);
+        let alpha = 1.0 / (stiffness * dt * dt);
+        let gamma = body.stiffness_damping[3] / (stiffness * dt);
+        let rest = body.rest[family];
+        let j = span.base + lattice.index(c + offset);
         let w = inv_mass[i] + inv_mass[j];
         if w == 0.0 || fl[j] & flags::ACTIVE == 0 {
             return None;

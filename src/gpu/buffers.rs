@@ -103,8 +103,18 @@ impl StateBuffers {
             ),
             positions: init("particles", bytemuck::cast_slice(&state.gpu_particles()), STORAGE),
             velocities: init("motions", bytemuck::cast_slice(&state.gpu_motions()), STORAGE),
-            // Label 0 for everyone until the first labelling: one piece, one sleep bin.
-            accelerations: init("forces", &vec![0u8; (n * 16) as usize], STORAGE),
+            // Each intact body is one piece (and one sleep bin) until the first labelling.
+            accelerations: init(
+                "forces",
+                bytemuck::cast_slice(
+                    &state
+                        .initial_labels(params)
+                        .into_iter()
+                        .map(|label| crate::params::GpuForce { a: [0.0; 3], label })
+                        .collect::<Vec<_>>(),
+                ),
+                STORAGE,
+            ),
             status: init("status", bytemuck::bytes_of(&GpuStatus::HEALTHY), STORAGE),
             cut: init(
                 "cut",

@@ -8,6 +8,7 @@ mod image;
 
 pub use image::Image;
 
+use bytemuck::Zeroable;
 use glam::{Vec2, Vec3};
 use wgpu::util::DeviceExt;
 
@@ -32,10 +33,20 @@ const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 struct FrameUniform {
     view: [[f32; 4]; 4],
     projection: [[f32; 4]; 4],
-    light_radius: [f32; 4],
+    light: [f32; 4],
     selected_colour: [f32; 4],
-    dims: [u32; 4],
-    rest: [f32; 4],
+    mode: [u32; 4],
+    bodies: [FrameBody; crate::params::MAX_BODIES],
+}
+
+/// Mirrors `struct FrameBody`: what drawing needs of one body.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct FrameBody {
+    /// nx, ny, nz, index of the first particle.
+    lattice: [u32; 4],
+    /// Rest length per family, sphere radius.
+    rest_radius: [f32; 4],
 }
 
 #[repr(C)]
@@ -257,20 +268,21 @@ impl Renderer {
         let viewport = Vec2::new(view.size[0] as f32, view.size[1] as f32);
         let cam = &view.camera;
         let light = (cam.view() * Vec3::new(0.4, 1.0, 0.6).normalize().extend(0.0)).truncate();
-        let radius = 0.5 * sim.scene().body().spacing;
+        let mut bodies = [FrameBody::zeroed(); crate::params::MAX_BODIES];
+        for ((slot, span), body) in bodies.iter_mut().zip(sim.layout().spans()).zip(&sim.scene().bodies) {
+            let (d, p) = (span.lattice.dims, body.spacing);
+            *slot = FrameBody {
+                lattice: [d[0], d[1], d[2], span.base as u32],
+                rest_radius: [p, p * std::f32::consts::SQRT_2, 2.0 * p, 0.5 * p],
+            };
+        }
         let frame = FrameUniform {
             view: cam.view().to_cols_array_2d(),
             projection: cam.projection(viewport).to_cols_array_2d(),
-            light_radius: [light.x, light.y, light.z, radius],
+            light: [light.x, light.y, light.z, 0.0],
             selected_colour: [SELECTED_COLOUR[0], SELECTED_COLOUR[1], SELECTED_COLOUR[2], 1.0],
-            dims: {
-                let d = sim.lattice().dims;
-                [d[0], d[1], d[2], view.strain as u32]
-            },
-            rest: {
-                let p = sim.scene().body().spacing;
-                [p, p * std::f32::consts::SQRT_2, 2.0 * p, 0.0]
-            },
+            mode: [view.strain as u32, 0, 0, 0],
+            bodies,
         };
         queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
         let bind = match own_buffers {
@@ -513,10 +525,10 @@ mod tests {
         let rust = [
             std::mem::offset_of!(FrameUniform, view),
             std::mem::offset_of!(FrameUniform, projection),
-            std::mem::offset_of!(FrameUniform, light_radius),
+            std::mem::offset_of!(FrameUniform, light),
             std::mem::offset_of!(FrameUniform, selected_colour),
-            std::mem::offset_of!(FrameUniform, dims),
-            std::mem::offset_of!(FrameUniform, rest),
+            std::mem::offset_of!(FrameUniform, mode),
+            std::mem::offset_of!(FrameUniform, bodies),
         ]
         .map(|o| o as u32);
         assert_eq!(offsets, rust.to_vec());
