@@ -9,7 +9,7 @@
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
 @group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
-@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
+@group(0) @binding(3) var<storage, read_write> accelerations: array<Force>;
 @group(0) @binding(4) var<storage, read_write> status: Status;
 
 @compute @workgroup_size(64)
@@ -54,6 +54,13 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     // Sleeping asks whether the particle moves, so the displacement of the step: a particle
     // resting on the floor keeps bouncing off it at restitution × (its load)·dt in velocity
     // while its position stays put.
-    let moved = m.x - x0;
-    mark_moving(i, dot(moved, moved) / (dt * dt));
+    if params.grid.y == 1u && on_surface(positions[i].bits) {
+        // A surface particle may yet be pushed back by a contact, as the walls push back above:
+        // `collide_particles` measures its displacement over the whole step, from the start
+        // position left in its acceleration record (no longer needed in this step).
+        accelerations[i].a = x0;
+    } else {
+        let moved = m.x - x0;
+        mark_moving(i, dot(moved, moved) / (dt * dt));
+    }
 }

@@ -57,9 +57,9 @@ pub use body::{BodyDesc, Face, Mass, Material, Pin, Resolution, Stiffness};
 pub use error::Error;
 pub use lattice::Lattice;
 pub use params::{Integrator, SimParams};
-pub use scene::{Forces, Room, Scene};
+pub use scene::{Collision, Forces, Room, Scene};
 pub use simulation::{
-    AdapterInfo, Backend, CutReport, Energy, Engine, EngineChoice, Hit, Piece, Simulation, SimulationBuilder,
-    SolverReport,
+    AdapterInfo, Backend, ContactReport, CutReport, Energy, Engine, EngineChoice, Hit, Piece, Simulation,
+    SimulationBuilder, SolverReport,
 };
 pub use stability::Stability;

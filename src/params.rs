@@ -236,6 +236,8 @@ pub(crate) struct GpuBody {
     /// Index offset of each of the 24 slots (`Lattice::index_offset`): a thread finds slot
     /// `k`'s neighbour as `i + offset` without computing its coordinates.
     pub slot_offsets: [[i32; 4]; 6],
+    /// Collision radius of the body's particles, then unused.
+    pub collision: [f32; 4],
 }
 
 /// Mirrors `struct Params` in `shaders/common/params.wgsl`: one uniform for every kernel.
@@ -259,8 +261,25 @@ pub(crate) struct GpuParams {
     /// (0: nothing sleeps), steps of quiet before a sleep bin sleeps (see `sleep_bin` in
     /// `shaders/common/params.wgsl`).
     pub limits: [f32; 4],
+    /// Particle contacts: inverse grid cell size (cells a little over twice the largest contact
+    /// distance), the largest contact distance (sum of two radii), restitution, friction.
+    pub contact: [f32; 4],
+    /// Hash table size of the contact grid (a power of two, a multiple of 256), contacts on (1)
+    /// or off (0), unused, unused.
+    pub grid: [u32; 4],
     /// Every body's constants, indexed by the body bits of the topology word.
     pub bodies: [GpuBody; MAX_BODIES],
+}
+
+/// Mirrors `struct ContactStats` in `shaders/common/params.wgsl`: the contacts of the last step.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuContactStats {
+    /// Contact pairs, each counted once.
+    pub pairs: u32,
+    /// The deepest overlap, as the bits of a non-negative f32 (whose order is the integers').
+    pub max_penetration: u32,
+    pub pad: [u32; 2],
 }
 
 /// Mirrors `struct Status` in `shaders/common/params.wgsl`: the watchdog's findings.

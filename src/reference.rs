@@ -55,6 +55,13 @@ impl Reference {
                 ),
             ));
         }
+        if scene.collision.enabled {
+            return Err(Error::field(
+                "collision.enabled",
+                "the f64 reference models no particle contacts; study a scene with [collision] enabled = false \
+                 whose body never touches itself (e.g. scenes/study-cube.toml)",
+            ));
+        }
         let body = scene.body();
         let lattice = body.lattice()?;
         let n = lattice.len();

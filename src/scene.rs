@@ -50,6 +50,36 @@ impl Default for Forces {
     }
 }
 
+/// Contacts between particles that no alive link joins: of different pieces, of different
+/// bodies, and of one piece folding onto itself. Each particle is a sphere of its body's
+/// collision radius; overlapping spheres get an impulse (restitution on the normal relative
+/// velocity, Coulomb friction on the tangential) and are pushed apart.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Collision {
+    /// Particles collide at all.
+    pub enabled: bool,
+    /// Collision radius of every particle; `None`: half of each body's spacing, so that no
+    /// particle slips through the gaps of another piece's face.
+    pub radius: Option<f32>,
+    /// Fraction of the normal relative speed kept after a contact, in [0, 1].
+    pub restitution: f32,
+    /// Coulomb friction coefficient μ ≥ 0 between particles.
+    pub friction: f32,
+}
+
+impl Default for Collision {
+    fn default() -> Self {
+        Self { enabled: true, radius: None, restitution: 0.2, friction: 0.3 }
+    }
+}
+
+impl Collision {
+    /// The collision radius of `body`'s particles.
+    pub fn radius_of(&self, body: &BodyDesc) -> f32 {
+        self.radius.unwrap_or(0.5 * body.spacing)
+    }
+}
+
 /// Everything a [`crate::Simulation`] is built from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
@@ -57,6 +87,8 @@ pub struct Scene {
     pub room: Room,
     /// Gravity, wind and drag.
     pub forces: Forces,
+    /// Contacts between particles.
+    pub collision: Collision,
     /// Time stepping.
     pub sim: SimParams,
     /// The engine the scene asks for (`[sim] backend`); `Simulation::new` takes its own.
@@ -74,6 +106,7 @@ impl Scene {
         Self {
             room: Room::default(),
             forces: Forces::default(),
+            collision: Collision::default(),
             sim: SimParams::default(),
             backend: Backend::Auto,
             bodies: vec![body],
@@ -142,6 +175,30 @@ impl Scene {
         }
         if !(f.drag.is_finite() && f.drag >= 0.0) {
             return Err(Error::field("forces.drag", format!("must be finite and >= 0 (1/s), got {}", f.drag)));
+        }
+        let c = &self.collision;
+        if let Some(radius) = c.radius {
+            let room = (r.max - r.min).min_element();
+            if !(radius.is_finite() && radius > 0.0) {
+                return Err(Error::field(
+                    "collision.radius",
+                    format!("must be a positive length in metres (or left out for half the spacing), got {radius}"),
+                ));
+            }
+            if 2.0 * radius > room {
+                return Err(Error::field(
+                    "collision.radius",
+                    format!(
+                        "{radius} m gives spheres wider than the room's smallest side ({room} m); use a radius near half the spacing"
+                    ),
+                ));
+            }
+        }
+        if !(0.0..=1.0).contains(&c.restitution) {
+            return Err(Error::field("collision.restitution", format!("must lie in [0, 1], got {}", c.restitution)));
+        }
+        if !(c.friction.is_finite() && c.friction >= 0.0) {
+            return Err(Error::field("collision.friction", format!("must be finite and >= 0, got {}", c.friction)));
         }
         let s = &self.sim;
         if !(s.dt.is_finite() && s.dt > 0.0) {
@@ -213,6 +270,19 @@ impl Scene {
                     ),
                 ));
             }
+            // Unlinked lattice neighbours are at least a body diagonal, p·√3, apart: wider
+            // spheres would make every intact body collide with itself at rest.
+            let limit = 0.5 * 3f32.sqrt() * body.spacing;
+            if self.collision.enabled && self.collision.radius_of(body) > limit {
+                return Err(Error::field(
+                    "collision.radius",
+                    format!(
+                        "{} m is over {path}'s limit of {limit} m (√3/2 of its spacing): its particles' spheres would \
+                         overlap across the lattice's body diagonals at rest; use at most {limit}",
+                        self.collision.radius_of(body)
+                    ),
+                ));
+            }
             boxes.push((body.origin, far));
         }
         Ok(())
@@ -265,6 +335,8 @@ struct SceneFile {
     #[serde(default)]
     forces: ForcesFile,
     #[serde(default)]
+    collision: CollisionFile,
+    #[serde(default)]
     sim: SimFile,
     #[serde(default)]
     body: Vec<BodyFile>,
@@ -309,6 +381,22 @@ impl Default for RoomFile {
     fn default() -> Self {
         let r = Room::default();
         Self { min: r.min.into(), max: r.max.into(), restitution: r.restitution, friction: r.friction }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct CollisionFile {
+    enabled: bool,
+    radius: Option<f32>,
+    restitution: f32,
+    friction: f32,
+}
+
+impl Default for CollisionFile {
+    fn default() -> Self {
+        let c = Collision::default();
+        Self { enabled: c.enabled, radius: c.radius, restitution: c.restitution, friction: c.friction }
     }
 }
 
@@ -444,6 +532,12 @@ impl SceneFile {
                 gravity: self.forces.gravity.into(),
                 wind: self.forces.wind.into(),
                 drag: self.forces.drag,
+            },
+            collision: Collision {
+                enabled: self.collision.enabled,
+                radius: self.collision.radius,
+                restitution: self.collision.restitution,
+                friction: self.collision.friction,
             },
             sim: self.sim.params()?,
             backend: self.sim.backend,

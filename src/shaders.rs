@@ -35,7 +35,7 @@ pub const SPRING_FORCES: KernelSource = kernel!("spring_forces", "slots");
 /// `shaders/external_forces.wgsl`.
 pub const EXTERNAL_FORCES: KernelSource = kernel!("external_forces");
 /// `shaders/integrate.wgsl`.
-pub const INTEGRATE: KernelSource = kernel!("integrate", "walls");
+pub const INTEGRATE: KernelSource = kernel!("integrate", "walls", "grid");
 /// `shaders/xpbd_predict.wgsl`.
 pub const XPBD_PREDICT: KernelSource = kernel!("xpbd_predict");
 /// `shaders/xpbd_project.wgsl`.
@@ -59,6 +59,21 @@ pub const KICK: KernelSource = kernel!("kick");
 /// `shaders/collide_walls.wgsl`.
 pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls", "walls");
 
+/// `shaders/grid_count.wgsl`.
+pub const GRID_COUNT: KernelSource = kernel!("grid_count", "grid");
+/// `shaders/grid_scan_blocks.wgsl`.
+pub const GRID_SCAN_BLOCKS: KernelSource = kernel!("grid_scan_blocks", "grid");
+/// `shaders/grid_scan_sums.wgsl`.
+pub const GRID_SCAN_SUMS: KernelSource = kernel!("grid_scan_sums", "grid");
+/// `shaders/grid_scan_add.wgsl`.
+pub const GRID_SCAN_ADD: KernelSource = kernel!("grid_scan_add", "grid");
+/// `shaders/grid_scatter.wgsl`.
+pub const GRID_SCATTER: KernelSource = kernel!("grid_scatter", "grid");
+/// `shaders/collide_particles.wgsl`.
+pub const COLLIDE_PARTICLES: KernelSource = kernel!("collide_particles", "grid", "walls");
+/// `shaders/apply_contacts.wgsl`.
+pub const APPLY_CONTACTS: KernelSource = kernel!("apply_contacts");
+
 /// `shaders/cut_links.wgsl`.
 pub const CUT_LINKS: KernelSource = kernel!("cut_links", "slots");
 /// `shaders/init_labels.wgsl`.
@@ -70,7 +85,7 @@ pub const LABEL_PIECES: KernelSource = kernel!("label_pieces", "slots");
 pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
 
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 19] = [
+pub const ALL: [KernelSource; 26] = [
     ADVANCE_CLOCK,
     SPRING_FORCES,
     EXTERNAL_FORCES,
@@ -86,6 +101,13 @@ pub const ALL: [KernelSource; 19] = [
     CG_DIRECTION,
     IMPLICIT_FINISH,
     COLLIDE_WALLS,
+    GRID_COUNT,
+    GRID_SCAN_BLOCKS,
+    GRID_SCAN_SUMS,
+    GRID_SCAN_ADD,
+    GRID_SCATTER,
+    COLLIDE_PARTICLES,
+    APPLY_CONTACTS,
     CUT_LINKS,
     INIT_LABELS,
     LABEL_PIECES,
@@ -163,10 +185,12 @@ mod tests {
     #[test]
     fn params_mirror_matches_wgsl() {
         let rust = offsets!(GpuParams: counts, gravity_dt, wind_drag,
-            room_min_restitution, room_max_friction, mode, limits, bodies);
+            room_min_restitution, room_max_friction, mode, limits, contact, grid, bodies);
         assert_eq!(rust, wgsl_layout("Params"));
-        let rust = offsets!(crate::params::GpuBody: lattice, rest, stiffness_damping, slot_offsets);
+        let rust = offsets!(crate::params::GpuBody: lattice, rest, stiffness_damping, slot_offsets, collision);
         assert_eq!(rust, wgsl_layout("Body"));
+        let rust = offsets!(crate::params::GpuContactStats: pairs, max_penetration, pad);
+        assert_eq!(rust.1, wgsl_layout("ContactStats").1);
     }
 
     #[test]

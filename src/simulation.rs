@@ -142,6 +142,15 @@ enum Runner {
     Gpu(Box<crate::gpu::GpuEngine>),
 }
 
+/// The particle contacts of the last step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactReport {
+    /// Pairs of particles in contact, each counted once.
+    pub pairs: u32,
+    /// The deepest overlap of two collision spheres, in metres.
+    pub max_penetration: f32,
+}
+
 /// What an iterative solver achieved in the last step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverReport {
@@ -407,8 +416,13 @@ fn kernel_params(scene: &Scene, layout: &Layout) -> GpuParams {
             ],
             stiffness_damping: [s.structural, s.shear, s.bend, body.material.damping],
             slot_offsets: std::array::from_fn(|q| std::array::from_fn(|r| l.index_offset(4 * q + r) as i32)),
+            collision: [scene.collision.radius_of(body), 0.0, 0.0, 0.0],
         };
     }
+    let c = &scene.collision;
+    // The largest contact distance R; grid cells a little over 2R wide, so that the cells from
+    // x − R to x + R are at most two per axis however the products round.
+    let reach = scene.bodies.iter().map(|b| 2.0 * c.radius_of(b)).fold(0.0, f32::max);
     GpuParams {
         counts: [layout.len() as u32, scene.bodies.len() as u32, 0, 0],
         gravity_dt: [f.gravity.x, f.gravity.y, f.gravity.z, sim.dt],
@@ -417,6 +431,8 @@ fn kernel_params(scene: &Scene, layout: &Layout) -> GpuParams {
         room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
         mode: [sim.integrator.code(), 0, sim.iterations, 0],
         limits: [speed_limit(scene), sim.tolerance, sim.sleep_speed, (sim.sleep_after / sim.dt).ceil().max(1.0)],
+        contact: [1.0 / (2.02 * reach), reach, c.restitution, c.friction],
+        grid: [crate::cpu::grid_table_size(layout.len()), c.enabled as u32, 0, 0],
         bodies,
     }
 }
@@ -915,7 +931,6 @@ impl Simulation {
         Ok(self.layout.body_of(self.check_particle(particle)?))
     }
 
-    #[cfg(feature = "gpu")]
     fn is_pinned(&self, i: usize) -> bool {
         let (b, _) = self.layout.coord(i);
         let span = &self.layout.spans()[b];
@@ -988,6 +1003,38 @@ impl Simulation {
         };
         let residual = if cg.rr0 > 0.0 { (cg.rr / cg.rr0).max(0.0).sqrt() } else { 0.0 };
         Some(SolverReport { iterations: cg.iterations, relative_residual: residual })
+    }
+
+    /// Contact pairs and the deepest overlap in the last step (zeros with collisions off).
+    pub fn contacts(&self) -> Result<ContactReport, Error> {
+        match &self.runner {
+            Runner::Cpu(e) => {
+                Ok(ContactReport { pairs: e.contact_stats.pairs, max_penetration: e.contact_stats.max_penetration })
+            }
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => {
+                let s = e.contact_stats()?;
+                Ok(ContactReport { pairs: s.pairs, max_penetration: f32::from_bits(s.max_penetration) })
+            }
+        }
+    }
+
+    /// Contacts of each particle in the last step, for checking one engine against the other:
+    /// 0 for particles that did not move in it (inactive, pinned or asleep).
+    pub fn contact_counts(&self) -> Result<Vec<u32>, Error> {
+        let mut counts = match &self.runner {
+            Runner::Cpu(e) => e.contact_counts(),
+            #[cfg(feature = "gpu")]
+            Runner::Gpu(e) => e.contact_counts()?,
+        };
+        let labels = if self.sleep.asleep != 0 { Some(self.piece_labels()?) } else { None };
+        for (i, c) in counts.iter_mut().enumerate() {
+            let asleep = labels.as_ref().is_some_and(|l| self.sleep.asleep & (1 << (l[i] % 32)) != 0);
+            if !self.is_active(i) || self.is_pinned(i) || asleep {
+                *c = 0;
+            }
+        }
+        Ok(counts)
     }
 
     /// Simulated time in seconds.

@@ -135,6 +135,8 @@ fn bench_reports_the_resting_case_and_the_traffic_of_a_step() {
         "seed-verlet,velocity-verlet",
         "--seconds",
         "0.2",
+        "--collisions",
+        "off",
         "--json",
     ]);
     assert_eq!(code, 0, "{err}");

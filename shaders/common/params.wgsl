@@ -9,6 +9,7 @@ struct Body {
     rest: vec4<f32>,               // rest length per family, inverse mass of a free particle
     stiffness_damping: vec4<f32>,  // stiffness per family, axial damping
     slot_offsets: array<vec4<i32>, 6>, // index offset of slot k at [k / 4][k % 4]
+    collision: vec4<f32>,          // collision radius of its particles, -, -, -
 }
 
 const MAX_BODIES: u32 = 16u;
@@ -21,6 +22,8 @@ struct Params {
     room_max_friction: vec4<f32>,
     mode: vec4<u32>,               // integrator code, external force count, solver iterations, -
     limits: vec4<f32>,             // watchdog speed limit, CG tolerance, sleep speed (0: never), sleep steps
+    contact: vec4<f32>,            // inverse grid cell size, largest contact distance, restitution, friction
+    grid: vec4<u32>,               // hash table size (a power of two, a multiple of 256), contacts on, -, -
     bodies: array<Body, MAX_BODIES>,
 }
 
@@ -84,6 +87,14 @@ struct CutStats {
 }
 
 const NO_LABEL: u32 = 0xffffffffu;
+
+// The contacts of the last step (`GpuContactStats`), reset by `grid_scan_sums`.
+struct ContactStats {
+    pairs: atomic<u32>,            // contact pairs, each once
+    max_penetration: atomic<u32>,  // bits of the deepest overlap (non-negative f32s order as u32s)
+    pad0: u32,
+    pad1: u32,
+}
 
 // A picking ray: origin and sphere radius, unit direction.
 struct PickParams {

@@ -165,7 +165,18 @@ enum Command {
         /// time goes.
         #[arg(long)]
         profile: bool,
+        /// Particle contacts: as the scene says (default), on, off, or both (each case twice,
+        /// then a `{"case": "contacts", "ratio_to_without": ...}` line).
+        #[arg(long)]
+        collisions: Option<CollisionsArg>,
     },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
+enum CollisionsArg {
+    On,
+    Off,
+    Both,
 }
 
 #[derive(clap::Args)]
@@ -367,8 +378,15 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             cut,
             pick,
             profile,
+            collisions,
         } => {
-            let base = Scene::from_file(&scene)?;
+            let mut base = Scene::from_file(&scene)?;
+            match collisions {
+                Some(CollisionsArg::On) => base.collision.enabled = true,
+                Some(CollisionsArg::Off) => base.collision.enabled = false,
+                _ => {}
+            }
+            let both = collisions == Some(CollisionsArg::Both);
             let integrators: Vec<Integrator> = if all_integrators {
                 Integrator::ALL.to_vec()
             } else if integrators.is_empty() {
@@ -395,8 +413,10 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                             bench_pick(&scene, b.into(), seconds)
                         } else if cut {
                             bench_cut(&scene, b.into(), seconds)
+                        } else if both {
+                            bench_contacts(&scene, b.into(), seconds)
                         } else {
-                            bench(&scene, b.into(), seconds)
+                            bench(&scene, b.into(), seconds).map(|_| ())
                         };
                         match result {
                             // A size that does not fit one engine is a finding, not a failure.
@@ -792,7 +812,37 @@ fn bench_profile(scene: &Scene, backend: Backend) -> Result<(), Error> {
     Ok(())
 }
 
-fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
+/// `bench` without and with particle contacts, then the ratio of their step times.
+fn bench_contacts(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
+    let off = bench(
+        &Scene { collision: springcut::Collision { enabled: false, ..scene.collision }, ..scene.clone() },
+        backend,
+        seconds,
+    )?;
+    let on = bench(
+        &Scene { collision: springcut::Collision { enabled: true, ..scene.collision }, ..scene.clone() },
+        backend,
+        seconds,
+    )?;
+    println!(
+        "{}",
+        json!({ "case": "contacts", "backend": on.engine, "particles": on.particles,
+                "integrator": scene.sim.integrator.to_string(), "ratio_to_without": on.step / off.step,
+                "contacts": on.contacts })
+    );
+    Ok(())
+}
+
+/// What `bench` measured of one case.
+struct Measured {
+    engine: &'static str,
+    particles: usize,
+    /// Seconds per step.
+    step: f64,
+    contacts: u32,
+}
+
+fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<Measured, Error> {
     // The cost of a moving scene: a cube that came to rest and slept would make steps free.
     let mut scene = scene.clone();
     scene.sim.sleep_speed = 0.0;
@@ -813,8 +863,11 @@ fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
     let traffic = sim.traffic_per_particle_step();
     line["traffic_per_particle_step"] = traffic.into();
     line["bandwidth_gb_s"] = traffic.map(|t| t as f64 * sim.particle_count() as f64 / per_step / 1e9).into();
+    line["collisions"] = scene.collision.enabled.into();
+    let contacts = sim.contacts()?.pairs;
+    line["contacts"] = contacts.into();
     println!("{line}");
-    Ok(())
+    Ok(Measured { engine: engine_name(&sim), particles: sim.particle_count(), step: per_step, contacts })
 }
 
 #[cfg(feature = "study")]

@@ -51,7 +51,10 @@ fn pass(
     let dt = p.gravity_dt[3];
     let (lo, hi) = (&p.room_min_restitution, &p.room_max_friction);
     let limit2 = p.limits[0] * p.limits[0];
-    let State { pos, vel, inv_mass, flags: f, .. } = s;
+    // With contacts on, surface particles are judged over the whole step by
+    // `collide_particles` (a contact may still push them back).
+    let contacts = p.grid[1] == 1;
+    let State { pos, vel, inv_mass, flags: f, masks, .. } = s;
     super::chunks(pos, vel)
         .map(|c| {
             let (base, n) = (c.base, c.x[0].len());
@@ -114,6 +117,10 @@ fn pass(
             let mut moving = 0;
             if track {
                 for t in (0..n).filter(|&t| moves[t]) {
+                    let i = base + t;
+                    if contacts && super::grid::surface(f[i], masks[i]) {
+                        continue;
+                    }
                     let d = [c.x[0][t] - before[0][t], c.x[1][t] - before[1][t], c.x[2][t] - before[2][t]];
                     // The displacement's speed, as `integrate.wgsl` measures it.
                     moving |= sleep.moving(base + t, (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) / (dt * dt));

@@ -1,9 +1,11 @@
 //! The CPU engine: the reference the GPU is tested against and the engine for machines without
 //! a fast adapter. One file per kernel, named and shaped like its WGSL twin.
 
+mod collide_particles;
 mod collide_walls;
 mod cut_links;
 mod external_forces;
+mod grid;
 mod implicit;
 mod integrate;
 mod kick;
@@ -15,7 +17,9 @@ mod xpbd;
 pub(crate) use label_pieces::NO_LABEL;
 pub(crate) use pick_nearest::pick_nearest;
 
+pub(crate) use collide_particles::ContactStats;
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
+pub(crate) use grid::grid_table_size;
 
 use rayon::prelude::*;
 
@@ -110,6 +114,14 @@ pub(crate) struct CpuEngine {
     clock: u32,
     pub(crate) asleep: u32,
     last_moved: [u32; 32],
+    /// The contact grid and responses, when particles collide.
+    grid: grid::Grid,
+    contacts: collide_particles::Contacts,
+    /// Start-of-step positions of the surface particles (`integrate.wgsl` leaves them in the
+    /// acceleration records), for judging their motion over the whole step.
+    start: Vec<[f32; 3]>,
+    /// Contacts of the last step.
+    pub(crate) contact_stats: ContactStats,
 }
 
 impl CpuEngine {
@@ -132,6 +144,10 @@ impl CpuEngine {
             clock: 0,
             asleep: 0,
             last_moved: [0; 32],
+            grid: grid::Grid::default(),
+            start: Vec::new(),
+            contacts: collide_particles::Contacts::default(),
+            contact_stats: ContactStats::default(),
         }
     }
 
@@ -157,6 +173,9 @@ impl CpuEngine {
         }
         for s in 0..n {
             self.advance_clock();
+            if self.xpbd.is_none() && self.implicit.is_none() {
+                self.remember_surface();
+            }
             let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
             let (verdict, moving) = if let Some(x) = self.xpbd.as_mut() {
                 xpbd::predict(&self.params, &mut self.state, &self.acc, x);
@@ -175,6 +194,7 @@ impl CpuEngine {
                 // Walls and watchdog included.
                 integrate::integrate(&self.params, sleep, self.integrator, &mut self.state, &self.acc)
             };
+            let moving = moving | self.collide_particles();
             for b in 0..32 {
                 if moving & (1 << b) != 0 {
                     self.last_moved[b] = self.clock;
@@ -192,11 +212,60 @@ impl CpuEngine {
         None
     }
 
+    /// The contact passes (`grid_*`, `collide_particles`, `apply_contacts`), when particles
+    /// collide; returns the sleep bins of sleepers that were hit.
+    fn collide_particles(&mut self) -> u32 {
+        if self.params.grid[1] == 0 {
+            return 0;
+        }
+        self.grid.build(&self.params, &self.state);
+        let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
+        let explicit = !matches!(self.integrator, Integrator::Xpbd | Integrator::ImplicitEuler);
+        let start = (explicit && self.start.len() == self.state.len()).then_some(&self.start[..]);
+        let (stats, hit) = collide_particles::collide_particles(
+            &self.params,
+            sleep,
+            &self.state,
+            &self.grid,
+            start,
+            &mut self.contacts,
+        );
+        collide_particles::apply_contacts(&mut self.state, &self.grid, &self.contacts);
+        self.contact_stats = stats;
+        hit
+    }
+
+    /// The start positions of the surface particles, when contacts judge their motion.
+    fn remember_surface(&mut self) {
+        if self.params.grid[1] == 0 || self.params.limits[2] <= 0.0 {
+            return;
+        }
+        let s = &self.state;
+        self.start.resize(s.len(), [0.0; 3]);
+        for (i, x) in self.start.iter_mut().enumerate() {
+            if grid::on_surface(s, i) {
+                *x = [s.pos[0][i], s.pos[1][i], s.pos[2][i]];
+            }
+        }
+    }
+
+    /// Contacts per particle in the last step.
+    pub(crate) fn contact_counts(&self) -> Vec<u32> {
+        let mut counts = vec![0; self.state.len()];
+        for (slot, &i) in self.grid.sorted[..self.grid.count()].iter().enumerate() {
+            counts[i as usize] = self.contacts.corrections[slot][3] as u32;
+        }
+        counts
+    }
+
     /// Bytes of memory per particle: positions, velocities, accelerations (3 × 12), inverse
-    /// mass, mask, flags, reach and sleep label (5 × 4); XPBD adds start positions and 12
-    /// multipliers (60), implicit Euler four vectors and a dot-product term (52).
+    /// mass, mask, flags, reach and sleep label (5 × 4); the contact grid (12) and responses
+    /// (28) when particles collide; XPBD adds start positions and 12 multipliers (60), implicit
+    /// Euler four vectors and a dot-product term (52).
     pub(crate) fn bytes_per_particle(&self) -> u64 {
+        let contacts = if self.params.grid[1] == 1 { grid::Grid::BYTES_PER_PARTICLE + 16 + 12 } else { 0 };
         36 + 20
+            + contacts
             + match self.integrator {
                 Integrator::Xpbd => 12 + 48,
                 Integrator::ImplicitEuler => 4 * 12 + 4,
@@ -268,13 +337,30 @@ impl CpuEngine {
     /// (the passes in their order, each timed on its own).
     pub(crate) fn profile(&mut self, repeats: u32) -> Vec<(&'static str, f64)> {
         self.refresh();
-        let mut totals = [0.0f64; 3];
+        let contacts = self.params.grid[1] == 1;
+        let mut totals = [0.0f64; 5];
         let labels = self.sleep_labels.clone();
         for _ in 0..repeats {
             let sleep = Sleep::new(&self.params, self.asleep, &labels);
             let t = std::time::Instant::now();
             integrate::integrate(&self.params, sleep, self.integrator, &mut self.state, &self.acc);
             totals[0] += t.elapsed().as_secs_f64();
+            if contacts {
+                let t = std::time::Instant::now();
+                self.grid.build(&self.params, &self.state);
+                totals[3] += t.elapsed().as_secs_f64();
+                let t = std::time::Instant::now();
+                collide_particles::collide_particles(
+                    &self.params,
+                    sleep,
+                    &self.state,
+                    &self.grid,
+                    None,
+                    &mut self.contacts,
+                );
+                collide_particles::apply_contacts(&mut self.state, &self.grid, &self.contacts);
+                totals[4] += t.elapsed().as_secs_f64();
+            }
             let t = std::time::Instant::now();
             self.refresh();
             totals[1] += t.elapsed().as_secs_f64();
@@ -284,9 +370,15 @@ impl CpuEngine {
                 totals[2] += t.elapsed().as_secs_f64();
             }
         }
-        let mut out = vec![("integrate", totals[0] / repeats as f64), ("spring_forces", totals[1] / repeats as f64)];
+        let per = |t: f64| t / repeats as f64;
+        let mut out = vec![("integrate", per(totals[0]))];
+        if contacts {
+            out.push(("grid", per(totals[3])));
+            out.push(("collide_particles", per(totals[4])));
+        }
+        out.push(("spring_forces", per(totals[1])));
         if self.integrator.kicks_after_forces() {
-            out.push(("kick", totals[2] / repeats as f64));
+            out.push(("kick", per(totals[2])));
         }
         out
     }

@@ -18,6 +18,13 @@ pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16;
 pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 48;
 /// What implicit Euler adds: Δv, r, p, Ap (4 × 16) and a dot-product term (4).
 pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
+/// What the contact grid adds when particles collide: a rank and a sorted slot per particle, and
+/// at most one bucket start per particle (the table is the largest power of two not above the
+/// count).
+pub(crate) const GRID_BYTES_PER_PARTICLE: u64 = 4 + 4 + 4;
+/// What the contact response adds: each particle's position change and contact count (its
+/// velocity change borrows the acceleration record, free between integration and the forces).
+pub(crate) const CONTACT_BYTES_PER_PARTICLE: u64 = 16;
 
 /// Bytes an explicit step must move per particle at the least, each element read or written
 /// once (neighbours' records come from cache): `integrate` reads the three records (48) and
@@ -73,6 +80,16 @@ pub(crate) struct StateBuffers {
     pub(crate) cg: wgpu::Buffer,
     /// Implicit Euler: the stage of each reduction (0 setup, 1 p·Ap, 2 r·r).
     pub(crate) stages: Vec<wgpu::Buffer>,
+    /// Contact grid (one element each while particles do not collide): each particle's rank in
+    /// its bucket, the bucket starts (table + 1), the scan's block sums, the sorted particles.
+    pub(crate) ranks: wgpu::Buffer,
+    pub(crate) starts: wgpu::Buffer,
+    pub(crate) block_sums: wgpu::Buffer,
+    pub(crate) sorted: wgpu::Buffer,
+    /// Each particle's contact position change and count (`collide_particles`).
+    pub(crate) corrections: wgpu::Buffer,
+    /// `ContactStats` of the last step.
+    pub(crate) contact_stats: wgpu::Buffer,
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
@@ -93,6 +110,9 @@ impl StateBuffers {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };
         let external_capacity = 16;
+        let contacts = params.grid[1] == 1;
+        let table = params.grid[0] as usize;
+        let per_particle = |bytes: usize| vec![0u8; if contacts { n as usize * bytes } else { bytes }];
         let external = vec![GpuExternalForce::zeroed(); external_capacity as usize];
         Ok(Self {
             particles: n as u32,
@@ -147,6 +167,21 @@ impl StateBuffers {
             colours: (0..24u32)
                 .map(|c| init("xpbd colour", bytemuck::bytes_of(&[c, 0, 0, 0]), wgpu::BufferUsages::UNIFORM))
                 .collect(),
+            ranks: init("grid ranks", &per_particle(4), STORAGE),
+            // Zero: the counters of the first step's `grid_count`.
+            starts: init("grid starts", &vec![0u8; if contacts { (table + 1) * 4 } else { 4 }], STORAGE),
+            block_sums: init(
+                "grid block sums",
+                &vec![0u8; if contacts { table / super::step::SCAN_BLOCK as usize * 4 } else { 4 }],
+                STORAGE,
+            ),
+            sorted: init("grid sorted", &per_particle(4), STORAGE),
+            corrections: init("contact corrections", &per_particle(16), STORAGE),
+            contact_stats: init(
+                "contact stats",
+                bytemuck::bytes_of(&crate::params::GpuContactStats::default()),
+                STORAGE,
+            ),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
             external_capacity,
         })

@@ -74,6 +74,32 @@ impl GpuEngine {
         }
     }
 
+    /// The contact grid's table size when particles collide.
+    fn contacts(&self) -> Option<u32> {
+        (self.params.grid[1] == 1).then_some(self.params.grid[0])
+    }
+
+    /// Contacts of the last step.
+    pub(crate) fn contact_stats(&self) -> Result<crate::params::GpuContactStats, Error> {
+        Ok(read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.contact_stats)?[0])
+    }
+
+    /// Contacts per particle in the last step (for the particles that responded in it).
+    pub(crate) fn contact_counts(&self) -> Result<Vec<u32>, Error> {
+        if self.contacts().is_none() {
+            return Ok(vec![0; self.buffers.particles as usize]);
+        }
+        let (device, q) = (&self.ctx.device, &self.ctx.queue);
+        let c: Vec<[f32; 4]> = read_back(device, q, &self.buffers.corrections)?;
+        let sorted: Vec<u32> = read_back(device, q, &self.buffers.sorted)?;
+        let starts: Vec<u32> = read_back(device, q, &self.buffers.starts)?;
+        let mut counts = vec![0; self.buffers.particles as usize];
+        for s in 0..starts[self.params.grid[0] as usize] as usize {
+            counts[sorted[s] as usize] = c[s][3] as u32;
+        }
+        Ok(counts)
+    }
+
     /// Runs `n` steps, then reads the watchdog and sleep status (the only readback).
     pub(crate) fn step(&mut self, n: u64) -> Result<GpuStatus, Error> {
         let mut left = n;
@@ -90,6 +116,7 @@ impl GpuEngine {
                 steps as u32,
                 self.stale,
                 self.scheme(),
+                self.contacts(),
             );
             self.ctx.queue.submit([encoder.finish()]);
             self.stale = false;
@@ -115,7 +142,7 @@ impl GpuEngine {
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("refresh") });
         let (particles, external) = (self.buffers.particles, self.external_count);
         let scheme = self.scheme();
-        step::record_steps(&mut encoder, &self.kernels, &self.groups, particles, external, 0, true, scheme);
+        step::record_steps(&mut encoder, &self.kernels, &self.groups, particles, external, 0, true, scheme, None);
         self.ctx.queue.submit([encoder.finish()]);
         self.stale = false;
         self.reach_valid = true;
@@ -273,7 +300,13 @@ impl GpuEngine {
     /// Bytes of GPU memory per particle for the state.
     pub(crate) fn bytes_per_particle(&self) -> u64 {
         use crate::params::Integrator;
+        let contacts = if self.contacts().is_some() {
+            buffers::GRID_BYTES_PER_PARTICLE + buffers::CONTACT_BYTES_PER_PARTICLE
+        } else {
+            0
+        };
         buffers::BYTES_PER_PARTICLE
+            + contacts
             + match self.params.mode[0] {
                 c if c == Integrator::Xpbd.code() => buffers::XPBD_BYTES_PER_PARTICLE,
                 c if c == Integrator::ImplicitEuler.code() => buffers::IMPLICIT_BYTES_PER_PARTICLE,
@@ -309,6 +342,15 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
         cg_direction: k.cg_direction.bind(device, &[&b.params, &b.cg, &b.cg_vectors[1], &b.cg_vectors[2]]),
         implicit_finish: k.implicit_finish.bind(device, &[&b.params, x, v, &b.cg_vectors[0]]),
         collide_walls: k.collide_walls.bind(device, &[&b.params, x, v, a, &b.status]),
+        grid_count: k.grid_count.bind(device, &[&b.params, x, &b.starts, &b.ranks]),
+        grid_scan_blocks: k.grid_scan_blocks.bind(device, &[&b.params, &b.starts, &b.block_sums]),
+        grid_scan_sums: k.grid_scan_sums.bind(device, &[&b.params, &b.block_sums, &b.starts, &b.contact_stats]),
+        grid_scan_add: k.grid_scan_add.bind(device, &[&b.params, &b.starts, &b.block_sums]),
+        grid_scatter: k.grid_scatter.bind(device, &[&b.params, x, &b.starts, &b.ranks, &b.sorted]),
+        collide_particles: k
+            .collide_particles
+            .bind(device, &[&b.params, x, v, a, &b.starts, &b.sorted, &b.corrections, &b.status, &b.contact_stats]),
+        apply_contacts: k.apply_contacts.bind(device, &[&b.params, x, v, a, &b.corrections, &b.starts, &b.sorted]),
         cut_links: k.cut_links.bind(device, &[&b.params, &b.cut, x, v, &b.cut_stats]),
         // The labelling kernels see the acceleration records as words (label = word 4i + 3).
         init_labels: k.init_labels.bind(device, &[&b.params, x, a]),

@@ -2,6 +2,9 @@
 
 use super::kernels::Kernels;
 
+/// Buckets per block of the contact grid's scan (`SCAN_BLOCK` in `shaders/common/grid.wgsl`).
+pub(crate) const SCAN_BLOCK: u32 = 64;
+
 /// Bind groups of every kernel over the state buffers.
 #[derive(Debug)]
 pub(crate) struct BindGroups {
@@ -22,6 +25,13 @@ pub(crate) struct BindGroups {
     pub(crate) cg_direction: wgpu::BindGroup,
     pub(crate) implicit_finish: wgpu::BindGroup,
     pub(crate) collide_walls: wgpu::BindGroup,
+    pub(crate) grid_count: wgpu::BindGroup,
+    pub(crate) grid_scan_blocks: wgpu::BindGroup,
+    pub(crate) grid_scan_sums: wgpu::BindGroup,
+    pub(crate) grid_scan_add: wgpu::BindGroup,
+    pub(crate) grid_scatter: wgpu::BindGroup,
+    pub(crate) collide_particles: wgpu::BindGroup,
+    pub(crate) apply_contacts: wgpu::BindGroup,
     pub(crate) cut_links: wgpu::BindGroup,
     pub(crate) init_labels: wgpu::BindGroup,
     pub(crate) label_pieces: wgpu::BindGroup,
@@ -29,7 +39,8 @@ pub(crate) struct BindGroups {
 }
 
 /// Records `steps` steps: count the step, integrate, walls and watchdog (one kernel for the
-/// explicit integrators), then the accelerations
+/// explicit integrators), the particle contacts when `contacts` gives the grid's table size
+/// (build the grid, gather each particle's contacts, apply them), then the accelerations
 /// (springs and body forces, then user forces when there are any) and reach of the new state,
 /// which the next step integrates with and a cut culls with, and for velocity Verlet
 /// (`kick`) the second half-kick. With `refresh_first`, the accelerations are first brought up
@@ -45,6 +56,7 @@ pub(crate) fn record_steps(
     steps: u32,
     refresh_first: bool,
     scheme: Scheme,
+    contacts: Option<u32>,
 ) {
     let mut pass =
         encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
@@ -90,6 +102,16 @@ pub(crate) fn record_steps(
         }
         if !matches!(scheme, Scheme::Explicit { .. }) {
             kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
+        }
+        if let Some(table) = contacts {
+            kernels.grid_count.record(&mut pass, &groups.grid_count, particles);
+            kernels.grid_scan_blocks.record(&mut pass, &groups.grid_scan_blocks, table / SCAN_BLOCK);
+            // One workgroup of 256 threads: `record` counts threads in 64s.
+            kernels.grid_scan_sums.record(&mut pass, &groups.grid_scan_sums, 1);
+            kernels.grid_scan_add.record(&mut pass, &groups.grid_scan_add, table);
+            kernels.grid_scatter.record(&mut pass, &groups.grid_scatter, particles);
+            kernels.collide_particles.record(&mut pass, &groups.collide_particles, particles);
+            kernels.apply_contacts.record(&mut pass, &groups.apply_contacts, particles.max(table));
         }
         forces(&mut pass);
         if let Scheme::Explicit { kick: true } = scheme {

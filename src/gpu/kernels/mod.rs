@@ -126,6 +126,13 @@ pub(crate) struct Kernels {
     pub(crate) cg_direction: ComputeKernel,
     pub(crate) implicit_finish: ComputeKernel,
     pub(crate) collide_walls: ComputeKernel,
+    pub(crate) grid_count: ComputeKernel,
+    pub(crate) grid_scan_blocks: ComputeKernel,
+    pub(crate) grid_scan_sums: ComputeKernel,
+    pub(crate) grid_scan_add: ComputeKernel,
+    pub(crate) grid_scatter: ComputeKernel,
+    pub(crate) collide_particles: ComputeKernel,
+    pub(crate) apply_contacts: ComputeKernel,
     pub(crate) cut_links: ComputeKernel,
     pub(crate) init_labels: ComputeKernel,
     pub(crate) label_pieces: ComputeKernel,
@@ -152,11 +159,11 @@ impl Kernels {
                 &[Uniform, Read, Read, ReadWrite],
                 checked,
             ),
-            // params, particles, motions, forces, status
+            // params, particles, motions, forces (start positions of surface particles), status
             integrate: ComputeKernel::new(
                 device,
                 shaders::INTEGRATE,
-                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
+                &[Uniform, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
                 checked,
             ),
             // params, particles, motions, forces, status
@@ -214,6 +221,50 @@ impl Kernels {
                 device,
                 shaders::COLLIDE_WALLS,
                 &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
+                checked,
+            ),
+            // params, particles, starts (counters), ranks
+            grid_count: ComputeKernel::new(
+                device,
+                shaders::GRID_COUNT,
+                &[Uniform, Read, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, starts, block sums
+            grid_scan_blocks: ComputeKernel::new(
+                device,
+                shaders::GRID_SCAN_BLOCKS,
+                &[Uniform, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, block sums, starts, contact stats
+            grid_scan_sums: ComputeKernel::new(
+                device,
+                shaders::GRID_SCAN_SUMS,
+                &[Uniform, ReadWrite, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, starts, block sums
+            grid_scan_add: ComputeKernel::new(device, shaders::GRID_SCAN_ADD, &[Uniform, ReadWrite, Read], checked),
+            // params, particles, starts, ranks, sorted
+            grid_scatter: ComputeKernel::new(
+                device,
+                shaders::GRID_SCATTER,
+                &[Uniform, Read, Read, Read, ReadWrite],
+                checked,
+            ),
+            // params, particles, motions, forces, starts, sorted, corrections, status, stats
+            collide_particles: ComputeKernel::new(
+                device,
+                shaders::COLLIDE_PARTICLES,
+                &[Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite],
+                checked,
+            ),
+            // params, particles, motions, forces, corrections, starts, sorted
+            apply_contacts: ComputeKernel::new(
+                device,
+                shaders::APPLY_CONTACTS,
+                &[Uniform, ReadWrite, ReadWrite, Read, Read, ReadWrite, Read],
                 checked,
             ),
             // params, cut, particles (masks), motions (reach), stats

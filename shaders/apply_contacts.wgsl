@@ -1,0 +1,36 @@
+// Adds the contact response `collide_particles` left (velocity change in the acceleration
+// record, position change in the slot's `corrections`) to the particles that respond, one
+// thread per sorted slot, and zeroes the grid counters for the next step's `grid_count` (one
+// thread per bucket as well).
+//
+// Index safety: the thread index is checked against the table size before clearing `starts`
+// (table size + 1 entries; the count of sorted particles, `starts[table]`, is left) and against
+// that count before reading its slot of `sorted` and `corrections`; `sorted` holds particle
+// indices.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
+@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
+@group(0) @binding(4) var<storage, read> corrections: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> starts: array<u32>;
+@group(0) @binding(6) var<storage, read> sorted: array<u32>;
+
+@compute @workgroup_size(64)
+fn apply_contacts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let e = thread_index(gid, groups);
+    if e < params.grid.x {
+        starts[e] = 0u;
+    }
+    if e >= starts[params.grid.x] {
+        return;
+    }
+    let c = corrections[e];
+    if c.w == 0.0 {
+        return;
+    }
+    // Only particles that responded have contacts counted (the others' slots are zero).
+    let i = sorted[e];
+    positions[i].x = positions[i].x + c.xyz;
+    velocities[i].v = velocities[i].v + accelerations[i].a;
+}

@@ -1,0 +1,51 @@
+// Contact grid, 3 of 5: one workgroup turns the block totals into each block's start (each
+// thread a run of blocks, then a scan of the runs), writes the particle total after the last
+// bucket, and resets the contact counters of the step.
+//
+// Index safety: the runs cover blocks below table size / SCAN_BLOCK, the length of
+// `block_sums`; `starts` holds table size + 1 entries; `lid < THREADS` indexes `scratch`.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> block_sums: array<u32>;
+@group(0) @binding(2) var<storage, read_write> starts: array<u32>;
+@group(0) @binding(3) var<storage, read_write> stats: ContactStats;
+
+const THREADS: u32 = 256u;
+
+var<workgroup> scratch: array<u32, THREADS>;
+
+@compute @workgroup_size(256)
+fn grid_scan_sums(@builtin(local_invocation_id) lid: vec3<u32>) {
+    let blocks = params.grid.x / SCAN_BLOCK;
+    let run = (blocks + THREADS - 1u) / THREADS;
+    let first = lid.x * run;
+    let last = min(first + run, blocks);
+    var own = 0u;
+    for (var b = first; b < last; b++) {
+        own += block_sums[b];
+    }
+    scratch[lid.x] = own;
+    workgroupBarrier();
+    for (var offset = 1u; offset < THREADS; offset *= 2u) {
+        var add = 0u;
+        if lid.x >= offset {
+            add = scratch[lid.x - offset];
+        }
+        workgroupBarrier();
+        scratch[lid.x] += add;
+        workgroupBarrier();
+    }
+    var running = scratch[lid.x] - own;
+    for (var b = first; b < last; b++) {
+        let count = block_sums[b];
+        block_sums[b] = running;
+        running += count;
+    }
+    if lid.x == THREADS - 1u {
+        starts[params.grid.x] = scratch[lid.x];
+    }
+    if lid.x == 0u {
+        atomicStore(&stats.pairs, 0u);
+        atomicStore(&stats.max_penetration, 0u);
+    }
+}

@@ -1,0 +1,204 @@
+//! CPU twin of `shaders/collide_particles.wgsl` and `shaders/apply_contacts.wgsl`: the same
+//! pairs (overlapping spheres of surface particles that no alive link joins, found in the grid
+//! cells within reach), the same impulse, friction and overlap push per pair, each particle
+//! gathering its own, then applied.
+
+use rayon::prelude::*;
+
+use super::Sleep;
+use super::grid::{Grid, grid_cell, grid_hash};
+use crate::params::GpuParams;
+use crate::state::{State, flags};
+
+/// Fraction of a contact's overlap removed in one step (`CONTACT_CORRECTION` in WGSL): half, so
+/// that a particle pressed by several neighbours at once is not pushed past all of them and
+/// resting contacts settle within a few steps instead of jittering.
+pub(crate) const CONTACT_CORRECTION: f32 = 0.5;
+
+/// The response of each sorted slot's particle (`Grid::sorted`): position change and contact
+/// count, velocity change.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Contacts {
+    pub(crate) corrections: Vec<[f32; 4]>,
+    pub(crate) dv: Vec<[f32; 3]>,
+}
+
+/// Contact pairs of a step and the deepest overlap.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct ContactStats {
+    pub(crate) pairs: u32,
+    pub(crate) max_penetration: f32,
+}
+
+fn body_of(f: u32) -> usize {
+    (f >> flags::BODY_SHIFT) as usize
+}
+
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Whether an alive link joins i to j (a particle of the same body).
+fn linked(p: &GpuParams, s: &State, i: usize, j: usize, body: usize) -> bool {
+    let offset = j as i32 - i as i32;
+    let offsets = &p.bodies[body].slot_offsets;
+    (0..24).any(|k| (s.masks[i] >> k) & 1 != 0 && offsets[k / 4][k % 4] == offset)
+}
+
+/// Gathers every responding particle's contacts; returns the stats and the sleep bins that
+/// moved: those of sleeping particles that were hit (to wake), and, given the start positions
+/// of the step (`start`, explicit integrators), those whose particles moved over the step,
+/// contacts included.
+pub(crate) fn collide_particles(
+    p: &GpuParams,
+    sleep: Sleep<'_>,
+    s: &State,
+    grid: &Grid,
+    start: Option<&[[f32; 3]]>,
+    out: &mut Contacts,
+) -> (ContactStats, u32) {
+    let sorted = &grid.sorted[..grid.count()];
+    out.corrections.resize(sorted.len(), [0.0; 4]);
+    out.dv.resize(sorted.len(), [0.0; 3]);
+    let responds = |j: usize| s.inv_mass[j] > 0.0 && s.flags[j] & flags::ACTIVE != 0 && !sleep.asleep(j);
+    let (reach_max, e, mu) = (p.contact[1], p.contact[2], p.contact[3]);
+    let position = |j: usize| [s.pos[0][j], s.pos[1][j], s.pos[2][j]];
+    let velocity = |j: usize| [s.vel[0][j], s.vel[1][j], s.vel[2][j]];
+    out.corrections
+        .par_iter_mut()
+        .zip(out.dv.par_iter_mut())
+        .zip(sorted.par_iter())
+        .with_min_len(1024)
+        .map(|((corr, dvi), &i)| {
+            let i = i as usize;
+            let mut stats = (ContactStats::default(), 0u32);
+            if !responds(i) {
+                *corr = [0.0; 4];
+                return stats;
+            }
+            let body = body_of(s.flags[i]);
+            let ri = p.bodies[body].collision[0];
+            let wi = p.bodies[body].rest[3];
+            let (xi, vi) = (position(i), velocity(i));
+            let lo = grid_cell(p, xi.map(|c| c - reach_max));
+            let hi = grid_cell(p, xi.map(|c| c + reach_max));
+            let (mut dx, mut dv, mut count) = ([0.0f32; 3], [0.0f32; 3], 0u32);
+            // Sleep bins of the sleeping particles in contact.
+            let mut touched = 0u32;
+            let mut visited = [u32::MAX; 8];
+            for c in 0..8 {
+                let corner = [c & 1, (c >> 1) & 1, c >> 2];
+                if (0..3).any(|a| corner[a] > hi[a] - lo[a]) {
+                    continue;
+                }
+                // Each bucket once: a particle lies in one bucket, so it is met once, and one
+                // that lies in a bucket's other cells fails the distance test.
+                let h = grid_hash(p, [lo[0] + corner[0], lo[1] + corner[1], lo[2] + corner[2]]);
+                if visited[..c as usize].contains(&h) {
+                    continue;
+                }
+                visited[c as usize] = h;
+                for &j in grid.bucket(h) {
+                    let j = j as usize;
+                    if j == i {
+                        continue;
+                    }
+                    let xj = position(j);
+                    let body_j = body_of(s.flags[j]);
+                    let reach = ri + p.bodies[body_j].collision[0];
+                    let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
+                    let d2 = dot(d, d);
+                    if d2 >= reach * reach || d2 == 0.0 {
+                        continue;
+                    }
+                    if body_j == body && linked(p, s, i, j, body) {
+                        continue;
+                    }
+                    let len = d2.sqrt();
+                    let inv = 1.0 / len;
+                    let nrm = d.map(|c| c * inv);
+                    let overlap = reach - len;
+                    let sleeping = sleep.asleep(j);
+                    if sleeping {
+                        touched |= super::sleep_bin(sleep.labels[j]);
+                    }
+                    let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
+                    let w = wi + wj;
+                    let vj = velocity(j);
+                    let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+                    let vn = dot(v, nrm);
+                    if vn < 0.0 {
+                        let jn = -(1.0 + e) * vn / w;
+                        for a in 0..3 {
+                            dv[a] += (wi * jn) * nrm[a];
+                        }
+                        let vt = [v[0] - vn * nrm[0], v[1] - vn * nrm[1], v[2] - vn * nrm[2]];
+                        let vt_len = dot(vt, vt).sqrt();
+                        if vt_len > 0.0 {
+                            let jt = (mu * jn).min(vt_len / w);
+                            for a in 0..3 {
+                                dv[a] -= (wi * jt / vt_len) * vt[a];
+                            }
+                        }
+                    }
+                    for a in 0..3 {
+                        dx[a] += (CONTACT_CORRECTION * overlap * wi / w) * nrm[a];
+                    }
+                    count += 1;
+                    if i < j || !responds(j) {
+                        stats.0.pairs += 1;
+                        stats.0.max_penetration = stats.0.max_penetration.max(overlap);
+                    }
+                }
+            }
+            // Motion over the step, contacts included (from the start positions, or for XPBD
+            // and implicit Euler the velocity); a moving particle wakes the sleepers it touches.
+            let dt = p.gravity_dt[3];
+            let speed2 = match start {
+                Some(start) => {
+                    let moved: [f32; 3] = std::array::from_fn(|a| xi[a] + dx[a] - start[i][a]);
+                    let speed2 = dot(moved, moved) / (dt * dt);
+                    stats.1 |= sleep.moving(i, speed2);
+                    speed2
+                }
+                None => {
+                    let v: [f32; 3] = std::array::from_fn(|a| vi[a] + dv[a]);
+                    dot(v, v)
+                }
+            };
+            if touched != 0 && sleep.speed > 0.0 && speed2 > sleep.speed * sleep.speed {
+                stats.1 |= touched;
+            }
+            *corr = [dx[0], dx[1], dx[2], count as f32];
+            *dvi = dv;
+            stats
+        })
+        .reduce(
+            || (ContactStats::default(), 0),
+            |a, b| {
+                (
+                    ContactStats {
+                        pairs: a.0.pairs + b.0.pairs,
+                        max_penetration: a.0.max_penetration.max(b.0.max_penetration),
+                    },
+                    a.1 | b.1,
+                )
+            },
+        )
+}
+
+/// `apply_contacts`: adds the responses to the particles that responded (the others' slots
+/// count no contacts).
+pub(crate) fn apply_contacts(s: &mut State, grid: &Grid, c: &Contacts) {
+    for (slot, &i) in grid.sorted[..grid.count()].iter().enumerate() {
+        let corr = c.corrections[slot];
+        if corr[3] == 0.0 {
+            continue;
+        }
+        let i = i as usize;
+        for a in 0..3 {
+            s.pos[a][i] += corr[a];
+            s.vel[a][i] += c.dv[slot][a];
+        }
+    }
+}

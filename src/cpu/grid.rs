@@ -1,0 +1,188 @@
+//! CPU twin of the contact grid (`shaders/common/grid.wgsl`, `grid_count`, the three scans and
+//! `grid_scatter`): the same surface particles, cells, hash and starts. The counting sort runs in
+//! index order, so a bucket lists its particles in ascending order (the GPU's atomics leave any
+//! order; the contacts found are the same set either way).
+
+use crate::params::GpuParams;
+use crate::state::{State, flags};
+
+/// Size of the hash table for `particles`: the largest power of two not above the count (one
+/// bucket per particle or more, so a lattice with one particle per cell rarely shares one), at
+/// least 256 (whole scan blocks, and a table worth hashing into).
+pub(crate) fn grid_table_size(particles: usize) -> u32 {
+    (particles.max(256) as u32 + 1).next_power_of_two() / 2
+}
+
+/// The axis links (`AXIS_LINKS`): a particle missing one is on a surface.
+const AXIS_LINKS: u32 = 0x3f;
+
+/// `on_surface`: active, with an axis link missing; only these collide.
+#[inline(always)]
+pub(crate) fn on_surface(s: &State, i: usize) -> bool {
+    surface(s.flags[i], s.masks[i])
+}
+
+/// [`on_surface`] from a particle's flags and mask.
+#[inline(always)]
+pub(crate) fn surface(flags: u32, mask: u32) -> bool {
+    flags & flags::ACTIVE != 0 && mask & AXIS_LINKS != AXIS_LINKS
+}
+
+/// The cell of a position (`grid_cell`).
+#[inline(always)]
+pub(crate) fn grid_cell(p: &GpuParams, x: [f32; 3]) -> [i32; 3] {
+    std::array::from_fn(|a| floor((x[a] - p.room_min_restitution[a]) * p.contact[0]))
+}
+
+/// ⌊v⌋ for the cell coordinates of a room (|v| < 2³¹), without the `floorf` call the baseline
+/// x86-64 target makes of `f32::floor`.
+#[inline(always)]
+fn floor(v: f32) -> i32 {
+    let t = v as i32;
+    if (t as f32) > v { t - 1 } else { t }
+}
+
+/// The bucket of a cell (`grid_hash`).
+#[inline(always)]
+pub(crate) fn grid_hash(p: &GpuParams, c: [i32; 3]) -> u32 {
+    let [x, y, z] = c.map(|v| v as u32);
+    (x.wrapping_mul(73856093) ^ y.wrapping_mul(19349663) ^ z.wrapping_mul(83492791)) & (p.grid[0] - 1)
+}
+
+/// Every active particle sorted by bucket.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Grid {
+    /// First sorted slot of each bucket, then the number of particles sorted (table + 1).
+    pub(crate) starts: Vec<u32>,
+    /// Particle indices, bucket after bucket.
+    pub(crate) sorted: Vec<u32>,
+    /// Each particle's bucket (`u32::MAX` for those not on a surface).
+    bucket: Vec<u32>,
+}
+
+impl Grid {
+    /// Bytes per particle: the starts (at most one per particle, plus one), the sorted list and
+    /// the buckets.
+    pub(crate) const BYTES_PER_PARTICLE: u64 = 12;
+
+    /// Sorts the surface particles of `s` into the buckets of `p`'s table.
+    pub(crate) fn build(&mut self, p: &GpuParams, s: &State) {
+        let n = s.len();
+        let table = p.grid[0] as usize;
+        self.starts.clear();
+        self.starts.resize(table + 1, 0);
+        self.sorted.resize(n, 0);
+        self.bucket.resize(n, u32::MAX);
+        for i in 0..n {
+            if !on_surface(s, i) {
+                self.bucket[i] = u32::MAX;
+                continue;
+            }
+            let h = grid_hash(p, grid_cell(p, [s.pos[0][i], s.pos[1][i], s.pos[2][i]]));
+            self.bucket[i] = h;
+            self.starts[h as usize] += 1;
+        }
+        // Inclusive sums (each bucket's end), then a scatter from the back that counts every
+        // end down to its start.
+        let mut total = 0;
+        for count in &mut self.starts[..table] {
+            total += *count;
+            *count = total;
+        }
+        self.starts[table] = total;
+        for i in (0..n).rev() {
+            let h = self.bucket[i];
+            if h != u32::MAX {
+                let slot = &mut self.starts[h as usize];
+                *slot -= 1;
+                self.sorted[*slot as usize] = i as u32;
+            }
+        }
+    }
+
+    /// Number of particles sorted.
+    pub(crate) fn count(&self) -> usize {
+        self.starts.last().map_or(0, |&c| c as usize)
+    }
+
+    /// The particles of bucket `h`.
+    #[inline(always)]
+    pub(crate) fn bucket(&self, h: u32) -> &[u32] {
+        &self.sorted[self.starts[h as usize] as usize..self.starts[h as usize + 1] as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bytemuck::Zeroable;
+
+    fn params(table: u32, cell: f32) -> GpuParams {
+        let mut p = GpuParams::zeroed();
+        p.grid = [table, 1, 0, 0];
+        p.contact = [1.0 / cell, 0.5 * cell, 0.0, 0.0];
+        p
+    }
+
+    fn state(points: &[[f32; 3]]) -> State {
+        State {
+            pos: std::array::from_fn(|a| points.iter().map(|x| x[a]).collect()),
+            vel: std::array::from_fn(|_| vec![0.0; points.len()]),
+            inv_mass: vec![1.0; points.len()],
+            masks: vec![0; points.len()],
+            flags: vec![flags::ACTIVE; points.len()],
+        }
+    }
+
+    #[test]
+    fn every_surface_particle_is_listed_once_in_its_bucket() {
+        let points: Vec<[f32; 3]> = (0..1000)
+            .map(|i| [(i * 37 % 101) as f32 * 0.013, (i * 11 % 53) as f32 * 0.029, (i % 17) as f32 * 0.07])
+            .collect();
+        let mut s = state(&points);
+        s.flags[5] = 0;
+        let p = params(256, 0.05);
+        let mut g = Grid::default();
+        g.build(&p, &s);
+        let mut seen = vec![0; points.len()];
+        for h in 0..256 {
+            for &i in g.bucket(h) {
+                assert_eq!(grid_hash(&p, grid_cell(&p, points[i as usize])), h);
+                seen[i as usize] += 1;
+            }
+            assert!(g.bucket(h).windows(2).all(|w| w[0] < w[1]), "ascending within a bucket");
+        }
+        s.masks[7] = AXIS_LINKS;
+        g.build(&p, &s);
+        let mut seen = vec![0; points.len()];
+        for h in 0..256 {
+            for &i in g.bucket(h) {
+                seen[i as usize] += 1;
+            }
+        }
+        assert_eq!(seen[5], 0, "inactive particles are left out");
+        assert_eq!(seen[7], 0, "so are particles with all six axis links");
+        assert!(seen.iter().enumerate().all(|(i, &c)| c == (i != 5 && i != 7) as u32));
+        assert_eq!(g.starts[256], 998);
+    }
+
+    #[test]
+    fn all_particles_in_one_cell_overflow_nothing() {
+        let s = state(&vec![[1.0, 1.0, 1.0]; 5000]);
+        let p = params(256, 0.1);
+        let mut g = Grid::default();
+        g.build(&p, &s);
+        let h = grid_hash(&p, grid_cell(&p, [1.0; 3]));
+        assert_eq!(g.bucket(h).len(), 5000);
+        assert_eq!(g.bucket(h), (0..5000).collect::<Vec<u32>>().as_slice());
+    }
+
+    #[test]
+    fn table_size_is_a_power_of_two_near_the_count() {
+        assert_eq!(grid_table_size(10), 256);
+        assert_eq!(grid_table_size(1000), 512);
+        assert_eq!(grid_table_size(1024), 1024);
+        assert_eq!(grid_table_size(32768), 32768);
+        assert_eq!(grid_table_size(40000), 32768);
+    }
+}
