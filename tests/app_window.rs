@@ -25,13 +25,18 @@ fn have_display() -> bool {
 /// Runs `springcut app` on cut-demo for `frames` frames with `script`; returns its report and
 /// the path of the screenshot.
 fn run_app(name: &str, script: &str, frames: u32) -> (Value, PathBuf) {
+    run_app_on("scenes/cut-demo.toml", name, script, frames)
+}
+
+/// [`run_app`] on another scene.
+fn run_app_on(scene: &str, name: &str, script: &str, frames: u32) -> (Value, PathBuf) {
     let dir = std::env::temp_dir().join(format!("springcut-app-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (shot, report, script_path) = (dir.join("app.png"), dir.join("report.json"), dir.join("script.txt"));
     std::fs::write(&script_path, script).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["app", "--scene", "scenes/cut-demo.toml", "--frames", &frames.to_string()])
+        .args(["app", "--scene", scene, "--frames", &frames.to_string()])
         .arg("--script")
         .arg(&script_path)
         .arg("--screenshot")
@@ -185,4 +190,45 @@ fn x_removes_the_piece_under_the_cursor() {
     let (report, _) = run_app("remove", &script, 16);
     assert_eq!(report["pieces"], 1, "{report}");
     assert!(errors_seen(&report).is_empty(), "{report}");
+}
+
+/// Dragging one cube into another pushes it: the bodies collide. The cubes stand side by side
+/// along the default camera's right axis (yaw 0.5), so a horizontal screen drag, which moves
+/// the grabbed particle along that axis at its depth, runs one into the other: pulled to where
+/// the other stands, the dragged cube shoves it out of the way.
+#[test]
+fn dragging_one_body_into_another_pushes_it() {
+    if !have_display() {
+        return;
+    }
+    let right = Vec3::new(0.5f32.cos(), 0.0, -(0.5f32.sin()));
+    let (a, b) = (Vec3::new(1.2, 0.0, 2.2), Vec3::new(1.2, 0.0, 2.2) + 1.2 * right);
+    let cube = |o: Vec3, name: &str| {
+        format!(
+            "[[body]]\nname = \"{name}\"\nsize = [0.4, 0.4, 0.4]\nspacing = 0.1\norigin = [{}, {}, {}]\nmaterial = \"rigid\"\n",
+            o.x, o.y, o.z
+        )
+    };
+    let text = format!(
+        "[room]\nmax = [4.0, 3.0, 4.0]\nfriction = 0.3\n[sim]\ndt = \"auto\"\naccuracy = 0.1\nintegrator = \"symplectic-euler\"\n{}{}",
+        cube(a, "pushed"),
+        cube(b, "dragged")
+    );
+    let path = std::env::temp_dir().join(format!("springcut-push-{}.toml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    let scene = path.to_str().unwrap();
+    let (report, _) = run_app_on(scene, "push-look", "", 1);
+    let (cam, viewport) = camera(&report);
+    assert!(cam.forward().cross(Vec3::Y).normalize().distance(right) < 1e-3, "the default camera changed");
+    let centres: Vec<Vec3> = report["body_centroids"].as_array().unwrap().iter().map(vec3).collect();
+    let pixel = |p: Vec3| cam.project(p, viewport).expect("in view");
+    let (pushed, dragged) = (pixel(centres[0]), pixel(centres[1]));
+    let script = format!(
+        "1 tool drag\n1 set drag_strength 20000\n2 drag {} {} {} {} 40\n",
+        dragged.x, dragged.y, pushed.x, dragged.y
+    );
+    let (report, _) = run_app_on(scene, "push", &script, 60);
+    let moved: Vec<Vec3> = report["body_centroids"].as_array().unwrap().iter().map(vec3).collect();
+    let shove = (moved[0] - centres[0]).dot(-right);
+    assert!(shove > 0.05, "the pushed cube moved {} ({shove} m along the push): {report}", moved[0] - centres[0]);
 }

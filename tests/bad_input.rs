@@ -138,6 +138,27 @@ fn scenes_without_a_body_or_with_clashing_bodies_are_explained() {
 }
 
 #[test]
+fn collision_radius_must_be_positive_and_fit_the_room_and_the_lattice() {
+    for (radius, hint) in [("0.0", "positive"), ("-0.05", "positive"), ("nan", "positive"), ("3.0", "room")] {
+        let text = format!("{GOOD}\n[collision]\nradius = {radius}\n");
+        let (field, message) = invalid_field(&text);
+        assert_eq!(field, "collision.radius", "{radius}: {message}");
+        assert!(message.contains(hint), "{radius}: {message}");
+    }
+    // Over √3/2 of the spacing the spheres of an intact lattice overlap across its diagonals.
+    let (field, message) = invalid_field(&format!("{GOOD}\n[collision]\nradius = 0.09\n"));
+    assert_eq!(field, "collision.radius");
+    assert!(message.contains("body[0]") && message.contains("0.0866"), "{message}");
+    let ok = Scene::from_toml_str(&format!("{GOOD}\n[collision]\nradius = 0.06\nrestitution = 0.5\n")).unwrap();
+    assert_eq!(ok.collision.radius, Some(0.06));
+    let (field, _) = invalid_field(&format!("{GOOD}\n[collision]\nrestitution = 1.5\n"));
+    assert_eq!(field, "collision.restitution");
+    let (field, _) = invalid_field(&format!("{GOOD}\n[collision]\nfriction = -1\n"));
+    assert_eq!(field, "collision.friction");
+    assert!(toml_error(&format!("{GOOD}\n[collision]\nradious = 0.05\n")).contains("radious"));
+}
+
+#[test]
 fn missing_scene_file_is_an_io_error_with_the_path() {
     let e = Scene::from_file("no/such/scene.toml").unwrap_err();
     assert!(matches!(e, Error::Io { .. }) && e.to_string().contains("no/such/scene.toml"), "{e}");

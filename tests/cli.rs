@@ -40,6 +40,8 @@ fn run_json_has_every_field() {
         "elastic_energy",
         "gravity_energy",
         "finite",
+        "contacts",
+        "max_penetration",
     ] {
         assert!(v.get(key).is_some(), "missing {key}: {v}");
     }
@@ -94,6 +96,36 @@ fn cut_json_reports_both_prisms() {
     }
     for key in ["links_cut", "links_tested", "particles_tested"] {
         assert!(v[key].as_u64().unwrap() > 0, "{key}: {v}");
+    }
+}
+
+/// Collisions are on by default: a horizontal blade through the settled block leaves its top
+/// half standing on the bottom half (the blade's edge runs along x in front of the block and
+/// moves edge first through it towards +z, away from D, between the lattice planes at 0.4 and
+/// 0.5 m).
+#[test]
+fn cut_with_a_horizontal_blade_leaves_the_top_resting_on_the_bottom() {
+    let (code, out, err) = springcut(&[
+        "cut",
+        "--scene",
+        "scenes/cut-demo.toml",
+        "--backend",
+        "cpu",
+        "--blade",
+        "1.3,0.45,1.4,2.7,0.45,1.4,1.3,0.45,0.4,0.2",
+        "--settle",
+        "3",
+        "--after",
+        "5",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    assert_eq!(v["pieces"], 2, "{v}");
+    for r in v["piece_reports"].as_array().unwrap() {
+        // Neither half falls or slides: both stay within 1 cm of where the cut left them.
+        assert!(r["displacement"].as_f64().unwrap() < 0.01, "{r}");
+        assert!(r["shape_error"].as_f64().unwrap() < 1e-3, "{r}");
     }
 }
 

@@ -425,6 +425,13 @@ impl App {
         let sim = self.sim.as_ref()?;
         let c = self.camera;
         let v = |p: glam::Vec3| [p.x, p.y, p.z];
+        let x = sim.positions();
+        let bodies: Vec<[f32; 3]> = sim
+            .layout()
+            .spans()
+            .iter()
+            .map(|s| v(s.range().map(|i| x[i]).sum::<glam::Vec3>() / s.lattice.len() as f32))
+            .collect();
         Some(serde_json::json!({
             "frames": self.frame,
             "time": sim.time(),
@@ -433,6 +440,7 @@ impl App {
             "selected": sim.selected(),
             "centroid_start": self.start_centroid.map(v),
             "centroid": v(sim.centroid()),
+            "body_centroids": bodies,
             "blade": self.ui.blade.map(|b| serde_json::json!({
                 "a": v(b.a()), "b": v(b.b()), "d": v(b.direction_point()),
                 "width": b.width(), "step": b.step_length(),

@@ -567,6 +567,7 @@ fn headless_demo(scene_path: &std::path::Path) -> Result<ExitCode, Error> {
 fn report(sim: &Simulation, steps: u64, seconds: f64, finite: bool) -> serde_json::Value {
     let scene = sim.scene();
     let energy = sim.energy();
+    let contacts = sim.contacts().unwrap_or_default();
     json!({
         "particles": sim.particle_count(),
         "springs": sim.spring_count(),
@@ -584,6 +585,8 @@ fn report(sim: &Simulation, steps: u64, seconds: f64, finite: bool) -> serde_jso
         "finite": finite,
         "resting": sim.is_resting(),
         "max_speed": sim.velocities().iter().map(|v| v.length()).fold(0.0f32, f32::max),
+        "contacts": contacts.pairs,
+        "max_penetration": contacts.max_penetration,
     })
 }
 
@@ -615,6 +618,10 @@ fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<
         );
         println!("speed      {seconds:.3} s wall, {:.2} M particle-steps/s", rate / 1e6);
         println!("centroid   [{:.4}, {:.4}, {:.4}] m", centroid.x, centroid.y, centroid.z);
+        if scene.collision.enabled {
+            let c = sim.contacts()?;
+            println!("contacts   {} pairs in the last step, deepest overlap {:.2e} m", c.pairs, c.max_penetration);
+        }
         println!(
             "energy     kinetic {:.4} J, elastic {:.4} J, gravity {:.4} J, total {:.4} J",
             energy.kinetic,
