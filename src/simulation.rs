@@ -431,11 +431,16 @@ fn kernel_params(scene: &Scene, layout: &Layout) -> GpuParams {
         room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
         mode: [sim.integrator.code(), 0, sim.iterations, 0],
         limits: [speed_limit(scene), sim.tolerance, sim.sleep_speed, (sim.sleep_after / sim.dt).ceil().max(1.0)],
-        contact: [1.0 / (2.02 * reach), reach, c.restitution, c.friction],
+        contact: [1.0 / (CELL_PER_REACH * reach), reach, c.restitution, c.friction],
         grid: [crate::cpu::grid_table_size(layout.len()), c.enabled as u32, 0, 0],
         bodies,
     }
 }
+
+/// Contact grid cell edge over the largest contact distance: over 2, so that a particle's
+/// contacts lie in at most 2 × 2 × 2 cells. (Cells of 1.01 R and up to 27 per particle measured
+/// slower on both engines: fewer candidates, but more buckets and a cell test per candidate.)
+const CELL_PER_REACH: f32 = 2.02;
 
 /// Speed above which the watchdog calls the state exploded: a particle crossing a lattice
 /// cell per step has left the regime a mass-spring lattice can represent, and no honest motion

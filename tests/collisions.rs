@@ -280,3 +280,40 @@ fn a_sleeping_cube_wakes_when_another_lands_on_it() {
     let top = lower.clone().map(|i| x[i].y).fold(f32::MIN, f32::max);
     assert!(top < 0.4 + 1e-3, "the lower cube is pressed down, not lifted: top at {top}");
 }
+
+/// Contacts work with every integrator: a cube dropped on another (on a bouncy, frictionless
+/// floor) stays on top for 2 s without ever overlapping it by a tenth of the spacing, on the CPU engine
+/// (the GPU runs the same contact kernels for all of them).
+#[test]
+fn cubes_stack_with_every_integrator() {
+    for integrator in Integrator::ALL {
+        let cube = |y: f32| {
+            BodyDesc::cuboid([0.5; 3], 0.1)
+                .unwrap()
+                .with_material(Material::rigid())
+                .with_origin(Vec3::new(1.0, y, 1.0))
+        };
+        let mut scene = Scene::new(cube(0.0));
+        scene.bodies.push(cube(0.9));
+        scene.sim = SimParams { integrator, auto_accuracy: Some(0.1), iterations: 8, ..SimParams::default() };
+        let scene = Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene };
+        let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+        let (lower, upper) = (sim.layout().spans()[0].range(), sim.layout().spans()[1].range());
+        let mut deepest = 0.0f32;
+        for _ in 0..2 * 60 {
+            sim.step(scene.sim.substeps as u64).unwrap();
+            deepest = deepest.max(sim.contacts().unwrap().max_penetration);
+        }
+        let x = sim.positions();
+        let c = upper.clone().map(|i| x[i]).sum::<Vec3>() / upper.len() as f32;
+        let gap = lowest(&x, upper) - highest(&x, lower);
+        eprintln!(
+            "{integrator}: dt {:.2e}, gap {gap} m, deepest overlap {deepest} m, upper centroid {c}",
+            scene.sim.dt
+        );
+        // On top, not beside or through (which would put the centroid at 0.25 m), and never
+        // overlapping the lower one by a tenth of the spacing.
+        assert!(c.y > 0.8 && (c.x - 1.25).abs() < 0.1, "{integrator}: upper centroid {c}, gap {gap}");
+        assert!(deepest < 0.01, "{integrator}: overlap {deepest} m");
+    }
+}
