@@ -132,9 +132,10 @@ fn a_cube_thrown_at_another_bounces_with_the_contact_restitution() {
     }
 }
 
-/// Two cubes pushed into each other by hand (positions set, random velocities): both engines
-/// find the contacts a brute-force search over all pairs finds, and the contact impulses are
-/// equal and opposite (total momentum kept).
+/// Two cubes pushed into each other by hand (positions set, random velocities), then one of
+/// them crushed into a single grid cell: both engines find the contacts a brute-force search
+/// over all pairs finds, however many share a cell, and the contact impulses are equal and
+/// opposite (total momentum kept).
 #[test]
 fn both_engines_find_the_brute_force_contacts_and_keep_momentum() {
     let cube = |x: f32| {
@@ -154,8 +155,9 @@ fn both_engines_find_the_brute_force_contacts_and_keep_momentum() {
     };
     let reference = Simulation::new(&scene, Backend::Cpu).unwrap();
     let layout = reference.layout().clone();
-    // The second cube overlapping the first by 0.35 m, everything jittered by up to 2 cm.
-    let x: Vec<Vec3> = reference
+    // The second cube overlapping the first by 0.35 m, everything jittered by up to 2 cm; then
+    // the worst case for the grid, the first cube crushed into one cell.
+    let overlapping: Vec<Vec3> = reference
         .positions()
         .iter()
         .enumerate()
@@ -164,34 +166,48 @@ fn both_engines_find_the_brute_force_contacts_and_keep_momentum() {
             *p + shift + 0.04 * Vec3::new(random(), random(), random())
         })
         .collect();
-    let v: Vec<Vec3> = (0..x.len()).map(|_| Vec3::new(random(), random(), random())).collect();
-    let masks = reference.alive_masks().to_vec();
-    let surface = |i: usize| masks[i] & 0x3f != 0x3f;
-    let linked = |i: usize, j: usize| (0..24).any(|k| layout.link_alive(&masks, i, k) == Some(j));
-    let expected: Vec<u32> = (0..x.len())
-        .map(|i| {
-            if !surface(i) {
-                return 0;
+    let crushed: Vec<Vec3> = overlapping
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if layout.body_of(i) == 0 {
+                Vec3::new(0.7, 1.2, 1.2) + 0.02 * Vec3::new(random(), random(), random())
+            } else {
+                *p
             }
-            (0..x.len()).filter(|&j| j != i && surface(j) && x[i].distance(x[j]) < 0.1 && !linked(i, j)).count() as u32
         })
         .collect();
-    let pairs = expected.iter().sum::<u32>() / 2;
-    assert!(pairs > 100, "the set-up makes contacts: {pairs}");
-    for mut sim in common::engines(&scene) {
-        let engine = sim.engine_choice().engine;
-        sim.set_positions(&x).unwrap();
-        sim.set_velocities(&v).unwrap();
-        sim.step(1).unwrap();
-        assert_eq!(sim.contact_counts().unwrap(), expected, "{engine:?}");
-        assert_eq!(sim.contacts().unwrap().pairs, pairs, "{engine:?}");
-        let after = sim.velocities();
-        let momentum = |v: &[Vec3]| v.iter().map(|w| w.as_dvec3()).sum::<glam::DVec3>();
-        let change: f64 = after.iter().zip(&v).map(|(a, b)| (*a - *b).as_dvec3().length()).sum();
-        let drift = (momentum(&after) - momentum(&v)).length();
-        eprintln!("{engine:?}: {pairs} pairs, momentum drift {drift:e} of {change} m/s of velocity change");
-        assert!(change > 10.0, "{engine:?}: the contacts changed velocities ({change})");
-        assert!(drift < 1e-5 * change, "{engine:?}: momentum drift {drift}");
+    let v: Vec<Vec3> = (0..overlapping.len()).map(|_| Vec3::new(random(), random(), random())).collect();
+    for x in [overlapping, crushed] {
+        let masks = reference.alive_masks().to_vec();
+        let surface = |i: usize| masks[i] & 0x3f != 0x3f;
+        let linked = |i: usize, j: usize| (0..24).any(|k| layout.link_alive(&masks, i, k) == Some(j));
+        let expected: Vec<u32> = (0..x.len())
+            .map(|i| {
+                if !surface(i) {
+                    return 0;
+                }
+                (0..x.len()).filter(|&j| j != i && surface(j) && x[i].distance(x[j]) < 0.1 && !linked(i, j)).count()
+                    as u32
+            })
+            .collect();
+        let pairs = expected.iter().sum::<u32>() / 2;
+        assert!(pairs > 100, "the set-up makes contacts: {pairs}");
+        for mut sim in common::engines(&scene) {
+            let engine = sim.engine_choice().engine;
+            sim.set_positions(&x).unwrap();
+            sim.set_velocities(&v).unwrap();
+            sim.step(1).unwrap();
+            assert_eq!(sim.contact_counts().unwrap(), expected, "{engine:?}");
+            assert_eq!(sim.contacts().unwrap().pairs, pairs, "{engine:?}");
+            let after = sim.velocities();
+            let momentum = |v: &[Vec3]| v.iter().map(|w| w.as_dvec3()).sum::<glam::DVec3>();
+            let change: f64 = after.iter().zip(&v).map(|(a, b)| (*a - *b).as_dvec3().length()).sum();
+            let drift = (momentum(&after) - momentum(&v)).length();
+            eprintln!("{engine:?}: {pairs} pairs, momentum drift {drift:e} of {change} m/s of velocity change");
+            assert!(change > 10.0, "{engine:?}: the contacts changed velocities ({change})");
+            assert!(drift < 1e-5 * change, "{engine:?}: momentum drift {drift}");
+        }
     }
 }
 

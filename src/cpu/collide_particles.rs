@@ -98,19 +98,20 @@ pub(crate) fn collide_particles(
                     continue;
                 }
                 visited[c as usize] = h;
-                for &j in grid.bucket(h) {
-                    let j = j as usize;
-                    if j == i {
-                        continue;
-                    }
-                    let xj = position(j);
-                    let body_j = body_of(s.flags[j]);
-                    let reach = ri + p.bodies[body_j].collision[0];
-                    let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
+                for slot in grid.slots(h) {
+                    let [x0, x1, x2, rj] = grid.points[slot];
+                    let reach = ri + rj;
+                    let d = [xi[0] - x0, xi[1] - x1, xi[2] - x2];
                     let d2 = dot(d, d);
+                    // Out of reach, or the particle itself (d² = 0, skipped as on the GPU).
                     if d2 >= reach * reach || d2 == 0.0 {
                         continue;
                     }
+                    let j = grid.sorted[slot] as usize;
+                    if j == i {
+                        continue;
+                    }
+                    let body_j = body_of(s.flags[j]);
                     if body_j == body && linked(p, s, i, j, body) {
                         continue;
                     }

@@ -58,11 +58,14 @@ pub(crate) struct Grid {
     pub(crate) sorted: Vec<u32>,
     /// Each particle's bucket (`u32::MAX` for those not on a surface).
     bucket: Vec<u32>,
+    /// Position and radius of each sorted particle, in sorted order: a bucket's candidates are
+    /// one straight run of memory instead of three gathers each.
+    pub(crate) points: Vec<[f32; 4]>,
 }
 
 impl Grid {
     /// Bytes per particle: the starts (at most one per particle, plus one), the sorted list and
-    /// the buckets.
+    /// the buckets (the sorted points add 16 per surface particle).
     pub(crate) const BYTES_PER_PARTICLE: u64 = 12;
 
     /// Sorts the surface particles of `s` into the buckets of `p`'s table.
@@ -98,6 +101,12 @@ impl Grid {
                 self.sorted[*slot as usize] = i as u32;
             }
         }
+        self.points.clear();
+        self.points.extend(self.sorted[..total as usize].iter().map(|&i| {
+            let i = i as usize;
+            let body = (s.flags[i] >> flags::BODY_SHIFT) as usize;
+            [s.pos[0][i], s.pos[1][i], s.pos[2][i], p.bodies[body].collision[0]]
+        }));
     }
 
     /// Number of particles sorted.
@@ -106,9 +115,15 @@ impl Grid {
     }
 
     /// The particles of bucket `h`.
+    #[cfg(test)]
+    fn bucket(&self, h: u32) -> &[u32] {
+        &self.sorted[self.slots(h)]
+    }
+
+    /// The sorted slots of bucket `h`.
     #[inline(always)]
-    pub(crate) fn bucket(&self, h: u32) -> &[u32] {
-        &self.sorted[self.starts[h as usize] as usize..self.starts[h as usize + 1] as usize]
+    pub(crate) fn slots(&self, h: u32) -> std::ops::Range<usize> {
+        self.starts[h as usize] as usize..self.starts[h as usize + 1] as usize
     }
 }
 
