@@ -1,6 +1,7 @@
 //! Particle-steps per second of cube-drop from 8³ to 128³, for every integrator on both
-//! engines (sleeping off: the cost of a moving scene). `springcut bench` prints the same cases,
-//! and more, as JSON lines.
+//! engines (sleeping off: the cost of a moving scene), without particle contacts; then seed
+//! Verlet with contacts (`cube_drop_contacts`), to set against `cube_drop_seed-verlet`.
+//! `springcut bench` prints the same cases, and more, as JSON lines.
 
 use std::time::Duration;
 
@@ -11,8 +12,16 @@ fn step(c: &mut Criterion) {
     let mut base =
         Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cube-drop.toml")).expect("shipped scene");
     base.sim.sleep_speed = 0.0;
-    for integrator in Integrator::ALL {
-        let mut group = c.benchmark_group(format!("cube_drop_{}", integrator.name()));
+    base.collision.enabled = false;
+    let with_contacts = {
+        let mut s = base.clone();
+        s.collision.enabled = true;
+        s
+    };
+    let cases = Integrator::ALL.iter().map(|&i| (format!("cube_drop_{}", i.name()), i, &base));
+    let cases = cases.chain(std::iter::once(("cube_drop_contacts".to_string(), base.sim.integrator, &with_contacts)));
+    for (group_name, integrator, base) in cases {
+        let mut group = c.benchmark_group(group_name);
         group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
         for n in [8u32, 16, 32, 64, 128] {
             let mut scene = base.clone().with_cube_of(n).expect("cube fits");

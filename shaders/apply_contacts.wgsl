@@ -1,5 +1,5 @@
 // Adds the contact response `collide_particles` left (velocity change in the acceleration
-// record, position change in the slot's `corrections`) to the particles that respond, one
+// record, position change in the slot's `corrections`, kept inside the room) to the particles that respond, one
 // thread per sorted slot, and zeroes the grid counters for the next step's `grid_count` (one
 // thread per bucket as well).
 //
@@ -31,6 +31,7 @@ fn apply_contacts(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
     }
     // Only particles that responded have contacts counted (the others' slots are zero).
     let i = sorted[e];
-    positions[i].x = positions[i].x + c.xyz;
+    // The push may not take a particle through a wall the walls just put it back on.
+    positions[i].x = min(max(positions[i].x + c.xyz, params.room_min_restitution.xyz), params.room_max_friction.xyz);
     velocities[i].v = velocities[i].v + accelerations[i].a;
 }

@@ -125,7 +125,9 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
             // Each pair once: by the smaller index when both ends respond.
             if i < j || !responds(j, bits_j) {
                 atomicAdd(&stats.pairs, 1u);
-                atomicMax(&stats.max_penetration, bitcast<u32>(overlap));
+                // A pair just inside reach can have a rounded overlap a few ulps below zero, whose
+                // bits would win the unsigned maximum.
+                atomicMax(&stats.max_penetration, bitcast<u32>(max(overlap, 0.0)));
             }
         }
     }

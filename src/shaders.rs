@@ -194,6 +194,25 @@ mod tests {
     }
 
     #[test]
+    fn contact_grid_constants_match_rust() {
+        let module = parse(GRID_COUNT.source);
+        let value = |name: &str| {
+            let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
+            module.global_expressions[c.init].clone()
+        };
+        let u32_of = |name: &str| match value(name) {
+            naga::Expression::Literal(naga::Literal::U32(v)) => v,
+            other => panic!("{name}: {other:?}"),
+        };
+        assert_eq!(u32_of("SCAN_BLOCK"), crate::gpu::step::SCAN_BLOCK);
+        assert_eq!(u32_of("AXIS_LINKS"), crate::cpu::AXIS_LINKS);
+        match value("CONTACT_CORRECTION") {
+            naga::Expression::Literal(naga::Literal::F32(v)) => assert_eq!(v, crate::cpu::CONTACT_CORRECTION),
+            other => panic!("CONTACT_CORRECTION: {other:?}"),
+        }
+    }
+
+    #[test]
     fn status_mirror_matches_wgsl() {
         let rust = offsets!(GpuStatus: clock, first_bad_step, bad_kind, asleep, last_moved);
         assert_eq!(rust, wgsl_layout("Status"));

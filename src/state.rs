@@ -15,6 +15,11 @@ pub(crate) mod flags {
     /// The body index sits in bits 4..8 (bits 28..31 of the GPU's topology word).
     pub(crate) const BODY_SHIFT: u32 = 4;
 
+    /// The body a particle's flags name.
+    pub(crate) const fn body_of(flags: u32) -> usize {
+        (flags >> BODY_SHIFT) as usize
+    }
+
     /// The flags of an active particle of body `b`.
     pub(crate) const fn active_in(b: usize) -> u32 {
         ACTIVE | ((b as u32) << BODY_SHIFT)
@@ -63,7 +68,7 @@ impl State {
     /// Piece labels of the intact bodies, what the labelling would find: each body is one
     /// piece, labelled by its first particle (`params.bodies[b].lattice[3]`).
     pub(crate) fn initial_labels(&self, params: &crate::params::GpuParams) -> Vec<u32> {
-        self.flags.iter().map(|&f| params.bodies[(f >> flags::BODY_SHIFT) as usize].lattice[3]).collect()
+        self.flags.iter().map(|&f| params.bodies[flags::body_of(f)].lattice[3]).collect()
     }
 
     pub(crate) fn len(&self) -> usize {

@@ -30,10 +30,6 @@ pub(crate) struct ContactStats {
     pub(crate) max_penetration: f32,
 }
 
-fn body_of(f: u32) -> usize {
-    (f >> flags::BODY_SHIFT) as usize
-}
-
 fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
@@ -76,7 +72,7 @@ pub(crate) fn collide_particles(
                 *corr = [0.0; 4];
                 return stats;
             }
-            let body = body_of(s.flags[i]);
+            let body = flags::body_of(s.flags[i]);
             let ri = p.bodies[body].collision[0];
             let wi = p.bodies[body].rest[3];
             let (xi, vi) = (position(i), velocity(i));
@@ -111,7 +107,7 @@ pub(crate) fn collide_particles(
                     if j == i {
                         continue;
                     }
-                    let body_j = body_of(s.flags[j]);
+                    let body_j = flags::body_of(s.flags[j]);
                     if body_j == body && linked(p, s, i, j, body) {
                         continue;
                     }
@@ -148,7 +144,7 @@ pub(crate) fn collide_particles(
                     count += 1;
                     if i < j || !responds(j) {
                         stats.0.pairs += 1;
-                        stats.0.max_penetration = stats.0.max_penetration.max(overlap);
+                        stats.0.max_penetration = stats.0.max_penetration.max(overlap.max(0.0));
                     }
                 }
             }
@@ -189,8 +185,8 @@ pub(crate) fn collide_particles(
 }
 
 /// `apply_contacts`: adds the responses to the particles that responded (the others' slots
-/// count no contacts).
-pub(crate) fn apply_contacts(s: &mut State, grid: &Grid, c: &Contacts) {
+/// count no contacts), keeping them inside the room.
+pub(crate) fn apply_contacts(p: &GpuParams, s: &mut State, grid: &Grid, c: &Contacts) {
     for (slot, &i) in grid.sorted[..grid.count()].iter().enumerate() {
         let corr = c.corrections[slot];
         if corr[3] == 0.0 {
@@ -198,7 +194,8 @@ pub(crate) fn apply_contacts(s: &mut State, grid: &Grid, c: &Contacts) {
         }
         let i = i as usize;
         for a in 0..3 {
-            s.pos[a][i] += corr[a];
+            let x = s.pos[a][i] + corr[a];
+            s.pos[a][i] = x.max(p.room_min_restitution[a]).min(p.room_max_friction[a]);
             s.vel[a][i] += c.dv[slot][a];
         }
     }

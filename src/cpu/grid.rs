@@ -14,7 +14,7 @@ pub(crate) fn grid_table_size(particles: usize) -> u32 {
 }
 
 /// The axis links (`AXIS_LINKS`): a particle missing one is on a surface.
-const AXIS_LINKS: u32 = 0x3f;
+pub(crate) const AXIS_LINKS: u32 = 0x3f;
 
 /// `on_surface`: active, with an axis link missing; only these collide.
 #[inline(always)]
@@ -104,8 +104,7 @@ impl Grid {
         self.points.clear();
         self.points.extend(self.sorted[..total as usize].iter().map(|&i| {
             let i = i as usize;
-            let body = (s.flags[i] >> flags::BODY_SHIFT) as usize;
-            [s.pos[0][i], s.pos[1][i], s.pos[2][i], p.bodies[body].collision[0]]
+            [s.pos[0][i], s.pos[1][i], s.pos[2][i], p.bodies[flags::body_of(s.flags[i])].collision[0]]
         }));
     }
 

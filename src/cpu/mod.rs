@@ -17,8 +17,12 @@ mod xpbd;
 pub(crate) use label_pieces::NO_LABEL;
 pub(crate) use pick_nearest::pick_nearest;
 
+#[cfg(test)]
+pub(crate) use collide_particles::CONTACT_CORRECTION;
 pub(crate) use collide_particles::ContactStats;
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
+#[cfg(test)]
+pub(crate) use grid::AXIS_LINKS;
 pub(crate) use grid::grid_table_size;
 
 use rayon::prelude::*;
@@ -230,7 +234,7 @@ impl CpuEngine {
             start,
             &mut self.contacts,
         );
-        collide_particles::apply_contacts(&mut self.state, &self.grid, &self.contacts);
+        collide_particles::apply_contacts(&self.params, &mut self.state, &self.grid, &self.contacts);
         self.contact_stats = stats;
         hit
     }
@@ -259,11 +263,13 @@ impl CpuEngine {
     }
 
     /// Bytes of memory per particle: positions, velocities, accelerations (3 × 12), inverse
-    /// mass, mask, flags, reach and sleep label (5 × 4); the contact grid (12) and responses
-    /// (28) when particles collide; XPBD adds start positions and 12 multipliers (60), implicit
+    /// mass, mask, flags, reach and sleep label (5 × 4); with contacts at most 68 more (grid,
+    /// sorted points, responses, start positions); XPBD adds start positions and 12 multipliers (60), implicit
     /// Euler four vectors and a dot-product term (52).
     pub(crate) fn bytes_per_particle(&self) -> u64 {
-        let contacts = if self.params.grid[1] == 1 { grid::Grid::BYTES_PER_PARTICLE + 16 + 12 } else { 0 };
+        // At most: the grid (12), the sorted points (16), the responses (28, per surface
+        // particle) and the start positions (12).
+        let contacts = if self.params.grid[1] == 1 { grid::Grid::BYTES_PER_PARTICLE + 16 + 28 + 12 } else { 0 };
         36 + 20
             + contacts
             + match self.integrator {
@@ -358,7 +364,7 @@ impl CpuEngine {
                     None,
                     &mut self.contacts,
                 );
-                collide_particles::apply_contacts(&mut self.state, &self.grid, &self.contacts);
+                collide_particles::apply_contacts(&self.params, &mut self.state, &self.grid, &self.contacts);
                 totals[4] += t.elapsed().as_secs_f64();
             }
             let t = std::time::Instant::now();

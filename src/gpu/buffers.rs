@@ -20,7 +20,7 @@ pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 48;
 pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
 /// What the contact grid adds when particles collide: a rank and a sorted slot per particle, and
 /// at most one bucket start per particle (the table is the largest power of two not above the
-/// count).
+/// count, for 256 particles or more), plus a block sum per 64 buckets.
 pub(crate) const GRID_BYTES_PER_PARTICLE: u64 = 4 + 4 + 4;
 /// What the contact response adds: each particle's position change and contact count (its
 /// velocity change borrows the acceleration record, free between integration and the forces).

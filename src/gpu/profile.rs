@@ -17,37 +17,23 @@ impl GpuEngine {
         let empty = (0..5).map(|_| self.time_pass(None)).collect::<Result<Vec<_>, _>>()?;
         let empty = empty.into_iter().fold(f64::INFINITY, f64::min);
         let table = self.contacts();
-        let mut names = vec!["advance_clock", "integrate"];
-        if table.is_some() {
-            names.extend(["grid_count", "grid_scan_blocks", "grid_scan_sums", "grid_scan_add", "grid_scatter"]);
-            names.extend(["collide_particles", "apply_contacts"]);
-        }
-        names.push("spring_forces");
-        if kick {
-            names.push("kick");
-        }
-        let mut totals = vec![0.0f64; names.len()];
-        for _ in 0..repeats {
-            let k = &self.kernels;
-            let g = &self.groups;
+        let passes = || {
+            let (k, g) = (&self.kernels, &self.groups);
             let mut list: Vec<(&ComputeKernel, &wgpu::BindGroup, u32)> =
                 vec![(&k.advance_clock, &g.advance_clock, 1), (&k.integrate, &g.integrate, n)];
             if let Some(t) = table {
-                list.extend([
-                    (&k.grid_count, &g.grid_count, n),
-                    (&k.grid_scan_blocks, &g.grid_scan_blocks, t / super::step::SCAN_BLOCK),
-                    (&k.grid_scan_sums, &g.grid_scan_sums, 1),
-                    (&k.grid_scan_add, &g.grid_scan_add, t),
-                    (&k.grid_scatter, &g.grid_scatter, n),
-                    (&k.collide_particles, &g.collide_particles, n),
-                    (&k.apply_contacts, &g.apply_contacts, n.max(t)),
-                ]);
+                list.extend(super::step::contact_passes(k, g, n, t));
             }
             list.push((&k.spring_forces, &g.spring_forces, n));
             if kick {
                 list.push((&k.kick, &g.kick, n));
             }
-            for (slot, entry) in list.into_iter().enumerate() {
+            list
+        };
+        let names: Vec<&'static str> = passes().iter().map(|(kernel, _, _)| kernel.name).collect();
+        let mut totals = vec![0.0f64; names.len()];
+        for _ in 0..repeats {
+            for (slot, entry) in passes().into_iter().enumerate() {
                 totals[slot] += (self.time_pass(Some(entry))? - empty).max(0.0);
             }
         }

@@ -1,6 +1,6 @@
 //! The order of passes in a step, and `n` steps recorded into one compute pass.
 
-use super::kernels::Kernels;
+use super::kernels::{ComputeKernel, Kernels};
 
 /// Buckets per block of the contact grid's scan (`SCAN_BLOCK` in `shaders/common/grid.wgsl`).
 pub(crate) const SCAN_BLOCK: u32 = 64;
@@ -104,20 +104,37 @@ pub(crate) fn record_steps(
             kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
         }
         if let Some(table) = contacts {
-            kernels.grid_count.record(&mut pass, &groups.grid_count, particles);
-            kernels.grid_scan_blocks.record(&mut pass, &groups.grid_scan_blocks, table / SCAN_BLOCK);
-            // One workgroup of 256 threads: `record` counts threads in 64s.
-            kernels.grid_scan_sums.record(&mut pass, &groups.grid_scan_sums, 1);
-            kernels.grid_scan_add.record(&mut pass, &groups.grid_scan_add, table);
-            kernels.grid_scatter.record(&mut pass, &groups.grid_scatter, particles);
-            kernels.collide_particles.record(&mut pass, &groups.collide_particles, particles);
-            kernels.apply_contacts.record(&mut pass, &groups.apply_contacts, particles.max(table));
+            for (kernel, group, threads) in contact_passes(kernels, groups, particles, table) {
+                kernel.record(&mut pass, group, threads);
+            }
         }
         forces(&mut pass);
         if let Scheme::Explicit { kick: true } = scheme {
             kernels.kick.record(&mut pass, &groups.kick, particles);
         }
     }
+}
+
+/// The contact passes of a step in order, each with its bind group and thread count (the
+/// profile times the same list): build the grid, gather each particle's contacts, apply them.
+pub(crate) fn contact_passes<'a>(
+    kernels: &'a Kernels,
+    groups: &'a BindGroups,
+    particles: u32,
+    table: u32,
+) -> [(&'a ComputeKernel, &'a wgpu::BindGroup, u32); 7] {
+    let (k, g) = (kernels, groups);
+    [
+        (&k.grid_count, &g.grid_count, particles),
+        (&k.grid_scan_blocks, &g.grid_scan_blocks, table / SCAN_BLOCK),
+        // One workgroup of 256 threads: `record` counts threads in 64s.
+        (&k.grid_scan_sums, &g.grid_scan_sums, 1),
+        (&k.grid_scan_add, &g.grid_scan_add, table),
+        (&k.grid_scatter, &g.grid_scatter, particles),
+        (&k.collide_particles, &g.collide_particles, particles),
+        // Also one thread per bucket, which zeroes the counters.
+        (&k.apply_contacts, &g.apply_contacts, particles.max(table)),
+    ]
 }
 
 /// How a step moves the particles.

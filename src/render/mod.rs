@@ -271,9 +271,11 @@ impl Renderer {
         let mut bodies = [FrameBody::zeroed(); crate::params::MAX_BODIES];
         for ((slot, span), body) in bodies.iter_mut().zip(sim.layout().spans()).zip(&sim.scene().bodies) {
             let (d, p) = (span.lattice.dims, body.spacing);
+            let rest = crate::lattice::Family::ALL.map(|f| f.rest_length(p));
             *slot = FrameBody {
                 lattice: [d[0], d[1], d[2], span.base as u32],
-                rest_radius: [p, p * std::f32::consts::SQRT_2, 2.0 * p, 0.5 * p],
+                // Drawn as the spheres that collide.
+                rest_radius: [rest[0], rest[1], rest[2], sim.scene().collision.radius_of(body)],
             };
         }
         let frame = FrameUniform {
