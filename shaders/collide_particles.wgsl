@@ -13,6 +13,15 @@
 // the acceleration record (`spring_forces` overwrites it later in the step) and the position
 // change with the contact count in the slot's `corrections`; `apply_contacts` adds both.
 //
+// Two phases, because lanes run a branch's code whenever any lane of their group takes it, and
+// a loop's body at least once: the first scans every candidate with only the loads and tests
+// each needs (in reach of the largest contact distance, not the particle itself, not a
+// structural neighbour — the only links short enough to be in reach at rest) and notes which
+// cells hold a possible contact; the second walks just those cells' particles, as one flat loop,
+// with the whole response. Between touching pieces both run; on a lone body (nearly every
+// particle of a scene, nearly every step) the second does nothing and the kernel costs a third
+// of what one full loop over the candidates did on lavapipe.
+//
 // Index safety: the slot is checked against the number sorted (`starts[table]`), at most the
 // particle count, the length of `sorted` and `corrections`; `sorted` holds particle indices,
 // below the length of every per-particle buffer; bucket hashes are below the table size and `starts` holds table size + 1 entries;
@@ -29,15 +38,10 @@
 @group(0) @binding(7) var<storage, read_write> status: Status;
 @group(0) @binding(8) var<storage, read_write> stats: ContactStats;
 
-// Whether an alive link joins i to j (a particle of the same body).
-fn linked(i: u32, j: u32, bits: u32, body: u32) -> bool {
-    let offset = i32(j) - i32(i);
-    for (var k = 0u; k < SLOTS; k++) {
-        if ((bits >> k) & 1u) != 0u && params.bodies[body].slot_offsets[k / 4u][k % 4u] == offset {
-            return true;
-        }
-    }
-    return false;
+// The alive-link bits of slots 4q..4q+3, one lane each (with `slot_offsets[q]`, a link test is
+// four compares).
+fn link_bits(bits: u32, q: u32) -> vec4<bool> {
+    return ((vec4(bits) >> (vec4(4u * q) + vec4(0u, 1u, 2u, 3u))) & vec4(1u)) != vec4(0u);
 }
 
 // Moves this step: free, active and awake.
@@ -66,20 +70,66 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
     let vi = velocities[i].v;
     let lo = grid_cell(xi - params.contact.y);
     let span = grid_cell(xi + params.contact.y) - lo; // 0 or 1 per axis
-    var dx = vec3(0.0);
-    var dv = vec3(0.0);
-    var count = 0u;
-    var touched = 0u; // sleep bins of the sleeping particles in contact
+    // Phase 1. A set structural bit of i pointing at j means j is that neighbour (a mask only has
+    // bits for neighbours inside i's body), so the test is exact where it rejects.
+    let reach_max = params.contact.y;
+    let nx = params.bodies[body].lattice.x;
+    let nxy = nx * params.bodies[body].lattice.y;
+    var hit_cells = 0u;
     for (var c = 0u; c < 8u; c++) {
         let corner = vec3<i32>(vec3(c & 1u, (c >> 1u) & 1u, c >> 2u));
         if any(corner > span) {
             continue;
         }
-        let cell = lo + corner;
-        let h = grid_hash(cell);
+        let h = grid_hash(lo + corner);
         let end = starts[h + 1u];
         for (var s = starts[h]; s < end; s++) {
             let j = sorted[s];
+            let d = xi - positions[j].x;
+            let d2 = dot(d, d);
+            let o = i32(j) - i32(i);
+            let a = u32(abs(o));
+            let axis = select(select(select(3u, 2u, a == nxy), 1u, a == nx), 0u, a == 1u);
+            let structural = axis < 3u && ((bits >> (2u * axis + select(0u, 1u, o < 0))) & 1u) != 0u;
+            if d2 < reach_max * reach_max && d2 > 0.0 && !structural {
+                hit_cells |= 1u << c;
+            }
+        }
+    }
+    // Phase 2, over the noted cells' slots.
+    let offsets = params.bodies[body].slot_offsets;
+    let l0 = link_bits(bits, 0u);
+    let l1 = link_bits(bits, 1u);
+    let l2 = link_bits(bits, 2u);
+    let l3 = link_bits(bits, 3u);
+    let l4 = link_bits(bits, 4u);
+    let l5 = link_bits(bits, 5u);
+    var dx = vec3(0.0);
+    var dv = vec3(0.0);
+    var count = 0u;
+    var touched = 0u; // sleep bins of the sleeping particles in contact
+    var pairs = 0u;
+    var deepest = 0.0;
+    var cells = hit_cells;
+    var cell = vec3(0);
+    var s = 0u;
+    var end = 0u;
+    loop {
+        if s == end {
+            if cells == 0u {
+                break;
+            }
+            let c = firstTrailingBit(cells);
+            cells &= cells - 1u;
+            cell = lo + vec3<i32>(vec3(c & 1u, (c >> 1u) & 1u, c >> 2u));
+            let h = grid_hash(cell);
+            s = starts[h];
+            end = starts[h + 1u];
+            continue;
+        }
+        {
+            let j = sorted[s];
+            s++;
             let xj = positions[j].x;
             // j == i, or a particle of another cell in the same bucket (met as itself when its
             // cell is in the window, or out of reach). The CPU twin visits each bucket once
@@ -95,7 +145,9 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
             if d2 >= reach * reach || d2 == 0.0 {
                 continue;
             }
-            if body_j == body && linked(i, j, bits, body) {
+            // An alive link to j (only ever to a particle of i's body).
+            let o = vec4(i32(j) - i32(i));
+            if any(((o == offsets[0]) & l0) | ((o == offsets[1]) & l1) | ((o == offsets[2]) & l2) | ((o == offsets[3]) & l3) | ((o == offsets[4]) & l4) | ((o == offsets[5]) & l5)) {
                 continue;
             }
             let len = sqrt(d2);
@@ -124,12 +176,16 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
             count += 1u;
             // Each pair once: by the smaller index when both ends respond.
             if i < j || !responds(j, bits_j) {
-                atomicAdd(&stats.pairs, 1u);
-                // A pair just inside reach can have a rounded overlap a few ulps below zero, whose
-                // bits would win the unsigned maximum.
-                atomicMax(&stats.max_penetration, bitcast<u32>(max(overlap, 0.0)));
+                pairs += 1u;
+                deepest = max(deepest, overlap);
             }
         }
+    }
+    if pairs != 0u {
+        atomicAdd(&stats.pairs, pairs);
+        // A pair just inside reach can have a rounded overlap a few ulps below zero, whose bits
+        // would win the unsigned maximum: `deepest` starts at 0.
+        atomicMax(&stats.max_penetration, bitcast<u32>(deepest));
     }
     // Sleeping asks whether the particle moved over the step, contacts included (`integrate`
     // left the start position; for XPBD and implicit Euler, which sleep only as a whole scene,
@@ -147,10 +203,10 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
     }
     let sleep_speed = params.limits.z;
     if touched != 0u && sleep_speed > 0.0 && speed2 > sleep_speed * sleep_speed {
-        for (var b = 0u; b < 32u; b++) {
-            if (touched & (1u << b)) != 0u {
-                atomicMax(&status.last_moved[b], status.clock);
-            }
+        var bins = touched;
+        while bins != 0u {
+            atomicMax(&status.last_moved[firstTrailingBit(bins)], status.clock);
+            bins &= bins - 1u;
         }
     }
     accelerations[i].a = dv;
