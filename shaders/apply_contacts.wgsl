@@ -1,6 +1,6 @@
 // Adds the contact response `collide_particles` left (velocity change in the acceleration
 // record, position change in the slot's `corrections`, kept inside the room) to the particles that respond, one
-// thread per sorted slot, and zeroes the grid counters for the next step's `grid_count` (one
+// thread per sorted slot, and zeroes the grid counters for the next step's `grid_enter` (one
 // thread per bucket as well).
 //
 // Index safety: the thread index is checked against the table size before clearing `starts`

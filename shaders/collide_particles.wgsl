@@ -76,14 +76,32 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
     let nx = params.bodies[body].lattice.x;
     let nxy = nx * params.bodies[body].lattice.y;
     var hit_cells = 0u;
-    for (var c = 0u; c < 8u; c++) {
-        let corner = vec3<i32>(vec3(c & 1u, (c >> 1u) & 1u, c >> 2u));
-        if any(corner > span) {
+    for (var r = 0u; r < 4u; r++) {
+        let row = vec2<i32>(vec2(r & 1u, r >> 1u));
+        if any(row > span.yz) {
             continue;
         }
-        let h = grid_hash(lo + corner);
-        let end = starts[h + 1u];
-        for (var s = starts[h]; s < end; s++) {
+        let y = lo.y + row.x;
+        let z = lo.z + row.y;
+        let h0 = grid_hash(vec3(lo.x, y, z));
+        let h1 = grid_hash(vec3(lo.x + span.x, y, z));
+        // The row's cells: one stretch when the buckets are consecutive (or the same cell), else
+        // the second bucket after the first. Slots from `second` on are the second cell's.
+        var second = starts[h0 + 1u];
+        var s = starts[h0];
+        var end = select(second, starts[h1 + 1u], span.x == 1 && h1 == h0 + 1u);
+        var apart = span.x == 1 && h1 != h0 + 1u;
+        loop {
+            if s >= end {
+                if !apart {
+                    break;
+                }
+                apart = false;
+                s = starts[h1];
+                end = starts[h1 + 1u];
+                second = 0u;
+                continue;
+            }
             let j = sorted[s];
             let d = xi - positions[j].x;
             let d2 = dot(d, d);
@@ -92,8 +110,9 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
             let axis = select(select(select(3u, 2u, a == nxy), 1u, a == nx), 0u, a == 1u);
             let structural = axis < 3u && ((bits >> (2u * axis + select(0u, 1u, o < 0))) & 1u) != 0u;
             if d2 < reach_max * reach_max && d2 > 0.0 && !structural {
-                hit_cells |= 1u << c;
+                hit_cells |= 1u << (select(0u, 1u, s >= second) | (r << 1u));
             }
+            s++;
         }
     }
     // Phase 2, over the noted cells' slots.

@@ -12,6 +12,8 @@
 @group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
 @group(0) @binding(3) var<storage, read> accelerations: array<Force>;
 @group(0) @binding(4) var<storage, read_write> status: Status;
+@group(0) @binding(5) var<storage, read_write> starts: array<atomic<u32>>;
+@group(0) @binding(6) var<storage, read_write> ranks: array<u32>;
 
 @compute @workgroup_size(64)
 fn collide_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -19,12 +21,15 @@ fn collide_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if i >= params.counts.x {
         return;
     }
-    if !moves(positions[i].bits) || asleep(i) {
+    let bits = positions[i].bits;
+    if !moves(bits) || asleep(i) {
+        grid_enter(i, positions[i].x, bits);
         return;
     }
     let m = collide_with_walls(positions[i].x, velocities[i].v);
     positions[i].x = m.x;
     velocities[i].v = m.v;
+    grid_enter(i, m.x, bits);
     watchdog(m);
     mark_moving(i, dot(m.v, m.v));
 }

@@ -1,4 +1,4 @@
-// Contact grid, 4 of 5: adds each block's start to its buckets, leaving in `starts[h]` the first
+// Contact grid, 3 of 4: adds each block's start to its buckets, leaving in `starts[h]` the first
 // sorted slot of bucket h (and in `starts[h + 1]` the end).
 //
 // Index safety: `e` is checked against the table size; `e / SCAN_BLOCK` is below the number of

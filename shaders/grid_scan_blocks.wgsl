@@ -1,4 +1,4 @@
-// Contact grid, 2 of 5: the exclusive prefix sum of the bucket counts within each block of
+// Contact grid, 1 of 4: the exclusive prefix sum of the bucket counts within each block of
 // SCAN_BLOCK buckets, one thread per block walking it in order (no workgroup barriers, which
 // software rasterisers pay dearly for); each block's total goes to `block_sums` for
 // `grid_scan_sums`.

@@ -1,4 +1,4 @@
-// Contact grid, 3 of 5: one workgroup turns the block totals into each block's start (each
+// Contact grid, 2 of 4: one workgroup turns the block totals into each block's start (each
 // thread a run of blocks, then a scan of the runs), writes the particle total after the last
 // bucket, and resets the contact counters of the step.
 //

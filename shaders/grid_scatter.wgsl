@@ -1,5 +1,5 @@
-// Contact grid, 5 of 5: writes every surface particle to its bucket's start plus its rank. The
-// positions are those `grid_count` hashed (nothing moves in between), so each lands in the slot
+// Contact grid, 4 of 4: writes every surface particle to its bucket's start plus its rank. The
+// positions are those `grid_enter` hashed (nothing moves in between), so each lands in the slot
 // counted for it.
 //
 // Index safety: `i` is checked against the particle count, the length of `positions`, `ranks`

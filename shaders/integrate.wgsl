@@ -1,6 +1,6 @@
 // Advances every particle by one step from the accelerations of the spring pass, then resolves
-// the walls and lets the watchdog look (`common/walls.wgsl`): one pass over the particles
-// instead of two. The integrator is a uniform switch, so all threads take the same branch.
+// the walls, lets the watchdog look (`common/walls.wgsl`) and enters the particle into the
+// contact grid (`common/grid_enter.wgsl`): one pass over the particles instead of three. The integrator is a uniform switch, so all threads take the same branch.
 // Codes: INTEGRATOR_* in `common/params.wgsl`, the same as `Integrator::code`.
 //
 // Index safety: `i` is checked against the particle count, the length of every buffer here;
@@ -11,6 +11,8 @@
 @group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
 @group(0) @binding(3) var<storage, read_write> accelerations: array<Force>;
 @group(0) @binding(4) var<storage, read_write> status: Status;
+@group(0) @binding(5) var<storage, read_write> starts: array<atomic<u32>>;
+@group(0) @binding(6) var<storage, read_write> ranks: array<u32>;
 
 @compute @workgroup_size(64)
 fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -18,7 +20,9 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if i >= params.counts.x {
         return;
     }
-    if !moves(positions[i].bits) || asleep(i) {
+    let bits = positions[i].bits;
+    if !moves(bits) || asleep(i) {
+        grid_enter(i, positions[i].x, bits);
         return;
     }
     let dt = params.gravity_dt.w;
@@ -50,11 +54,12 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     let m = collide_with_walls(x, v);
     positions[i].x = m.x;
     velocities[i].v = m.v;
+    grid_enter(i, m.x, bits);
     watchdog(m);
     // Sleeping asks whether the particle moves, so the displacement of the step: a particle
     // resting on the floor keeps bouncing off it at restitution × (its load)·dt in velocity
     // while its position stays put.
-    if params.grid.y == 1u && on_surface(positions[i].bits) {
+    if params.grid.y == 1u && on_surface(bits) {
         // A surface particle may yet be pushed back by a contact, as the walls push back above:
         // `collide_particles` measures its displacement over the whole step, from the start
         // position left in its acceleration record (no longer needed in this step).

@@ -103,6 +103,12 @@ impl Lattice {
         self.dims.iter().map(|&d| d as usize).product()
     }
 
+    /// Particles on the faces of the intact lattice (those missing an axis link): all but the
+    /// interior (nx−2)(ny−2)(nz−2).
+    pub fn surface_len(&self) -> usize {
+        self.len() - self.dims.iter().map(|&d| d.saturating_sub(2) as usize).product::<usize>()
+    }
+
     /// True when the lattice has no particles (never for a valid body).
     pub fn is_empty(&self) -> bool {
         self.len() == 0
@@ -215,6 +221,11 @@ impl Layout {
     /// Total particle count.
     pub fn len(&self) -> usize {
         self.spans.last().map_or(0, |s| s.base + s.lattice.len())
+    }
+
+    /// Particles on the faces of the intact bodies.
+    pub fn surface_len(&self) -> usize {
+        self.spans.iter().map(|s| s.lattice.surface_len()).sum()
     }
 
     /// True without particles.

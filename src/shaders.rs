@@ -35,7 +35,7 @@ pub const SPRING_FORCES: KernelSource = kernel!("spring_forces", "slots");
 /// `shaders/external_forces.wgsl`.
 pub const EXTERNAL_FORCES: KernelSource = kernel!("external_forces");
 /// `shaders/integrate.wgsl`.
-pub const INTEGRATE: KernelSource = kernel!("integrate", "walls", "grid");
+pub const INTEGRATE: KernelSource = kernel!("integrate", "walls", "grid", "grid_enter");
 /// `shaders/xpbd_predict.wgsl`.
 pub const XPBD_PREDICT: KernelSource = kernel!("xpbd_predict");
 /// `shaders/xpbd_project.wgsl`.
@@ -57,10 +57,8 @@ pub const IMPLICIT_FINISH: KernelSource = kernel!("implicit_finish");
 /// `shaders/kick.wgsl`.
 pub const KICK: KernelSource = kernel!("kick");
 /// `shaders/collide_walls.wgsl`.
-pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls", "walls");
+pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls", "walls", "grid", "grid_enter");
 
-/// `shaders/grid_count.wgsl`.
-pub const GRID_COUNT: KernelSource = kernel!("grid_count", "grid");
 /// `shaders/grid_scan_blocks.wgsl`.
 pub const GRID_SCAN_BLOCKS: KernelSource = kernel!("grid_scan_blocks", "grid");
 /// `shaders/grid_scan_sums.wgsl`.
@@ -85,7 +83,7 @@ pub const LABEL_PIECES: KernelSource = kernel!("label_pieces", "slots");
 pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
 
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 26] = [
+pub const ALL: [KernelSource; 25] = [
     ADVANCE_CLOCK,
     SPRING_FORCES,
     EXTERNAL_FORCES,
@@ -101,7 +99,6 @@ pub const ALL: [KernelSource; 26] = [
     CG_DIRECTION,
     IMPLICIT_FINISH,
     COLLIDE_WALLS,
-    GRID_COUNT,
     GRID_SCAN_BLOCKS,
     GRID_SCAN_SUMS,
     GRID_SCAN_ADD,
@@ -195,7 +192,7 @@ mod tests {
 
     #[test]
     fn contact_grid_constants_match_rust() {
-        let module = parse(GRID_COUNT.source);
+        let module = parse(COLLIDE_PARTICLES.source);
         let value = |name: &str| {
             let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
             module.global_expressions[c.init].clone()

@@ -432,7 +432,7 @@ fn kernel_params(scene: &Scene, layout: &Layout) -> GpuParams {
         mode: [sim.integrator.code(), 0, sim.iterations, 0],
         limits: [speed_limit(scene), sim.tolerance, sim.sleep_speed, (sim.sleep_after / sim.dt).ceil().max(1.0)],
         contact: [1.0 / (CELL_PER_REACH * reach), reach, c.restitution, c.friction],
-        grid: [crate::cpu::grid_table_size(layout.len()), c.enabled as u32, 0, 0],
+        grid: [crate::cpu::grid_table_size(layout.len(), layout.surface_len()), c.enabled as u32, 0, 0],
         bodies,
     }
 }

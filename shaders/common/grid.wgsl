@@ -4,8 +4,9 @@
 // least one axis link missing). Space is cut into cubes of twice the largest contact distance
 // R (`params.contact.x` is the inverse edge) and the cells are hashed into a table of
 // `params.grid.x` buckets (a power of two). A counting sort per step lists the particles of
-// each bucket together: `grid_count` counts them and gives each its rank, the three scans turn
-// counts into starts, `grid_scatter` writes every particle to start + rank. Any number of
+// each bucket together: `grid_enter` (`integrate` or `collide_walls` calls it as a particle's
+// motion for the step ends) counts them and gives each its rank, the three scans turn counts into
+// starts, `grid_scatter` writes every particle to start + rank. Any number of
 // particles may share a cell or a bucket: nothing has a fixed capacity. Everything within R of
 // x lies in the cells from x − R to x + R, at most two per axis: eight cells to search.
 // Needs `params`.
@@ -21,9 +22,14 @@ fn grid_cell(x: vec3<f32>) -> vec3<i32> {
     return vec3<i32>(floor((x - params.room_min_restitution.xyz) * params.contact.x));
 }
 
+// Cells are hashed in runs of ROW_RUN along x: two cells of a run side by side have consecutive
+// buckets, so the two cells of a search window's row are one stretch of sorted slots.
+const ROW_RUN: u32 = 8u;
+
 fn grid_hash(c: vec3<i32>) -> u32 {
     let u = bitcast<vec3<u32>>(c);
-    return ((u.x * 73856093u) ^ (u.y * 19349663u) ^ (u.z * 83492791u)) & (params.grid.x - 1u);
+    let run = ((u.x / ROW_RUN) * 73856093u) ^ (u.y * 19349663u) ^ (u.z * 83492791u);
+    return (run * ROW_RUN + u.x % ROW_RUN) & (params.grid.x - 1u);
 }
 
 // Buckets per block of the scan (`grid_scan_blocks`): the table size is a multiple of it.

@@ -831,13 +831,46 @@ fn bench_contacts(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), E
         backend,
         seconds,
     )?;
+    let interleaved = interleaved_ratio(scene, backend, seconds)?;
     println!(
         "{}",
         json!({ "case": "contacts", "backend": on.engine, "particles": on.particles,
                 "integrator": scene.sim.integrator.to_string(), "ratio_to_without": on.step / off.step,
-                "contacts": on.contacts })
+                "interleaved_ratio_to_without": interleaved, "contacts": on.contacts })
     );
     Ok(())
+}
+
+/// Step time with contacts over step time without: the median over rounds of the two
+/// simulations stepped one after the other in equal batches from the same start, so that both
+/// pass through the same motion and the machine's drift falls on both alike (the two runs above
+/// each measure their own stretch of time and of motion).
+fn interleaved_ratio(scene: &Scene, backend: Backend, seconds: f64) -> Result<f64, Error> {
+    const ROUNDS: u32 = 21;
+    let make = |enabled| -> Result<Simulation, Error> {
+        let collision = springcut::Collision { enabled, ..scene.collision };
+        let mut sim = Simulation::new(&bench_scene(&Scene { collision, ..scene.clone() }), backend)?;
+        sim.step(2)?;
+        Ok(sim)
+    };
+    let mut sims = [make(false)?, make(true)?];
+    sims[0].step(1)?;
+    let start = Instant::now();
+    sims[1].step(1)?;
+    let batch = (seconds / (2 * ROUNDS) as f64 / start.elapsed().as_secs_f64()).clamp(1.0, 1e5) as u64;
+    let mut ratios: Vec<f64> = (0..ROUNDS)
+        .map(|round| {
+            let mut t = [0.0; 2];
+            for k in [round as usize % 2, 1 - round as usize % 2] {
+                let start = Instant::now();
+                sims[k].step(batch)?;
+                t[k] = start.elapsed().as_secs_f64();
+            }
+            Ok(t[1] / t[0])
+        })
+        .collect::<Result<_, Error>>()?;
+    ratios.sort_by(f64::total_cmp);
+    Ok(ratios[ratios.len() / 2])
 }
 
 /// What `bench` measured of one case.
@@ -849,8 +882,9 @@ struct Measured {
     contacts: u32,
 }
 
-fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<Measured, Error> {
-    // The cost of a moving scene: a cube that came to rest and slept would make steps free.
+/// The scene as `bench` runs it. The cost of a moving scene: a cube that came to rest and slept
+/// would make steps free.
+fn bench_scene(scene: &Scene) -> Scene {
     let mut scene = scene.clone();
     scene.sim.sleep_speed = 0.0;
     // A method the scene's dt is too long for gets a step from the physics (the cost of a
@@ -859,6 +893,11 @@ fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<Measured, Erro
     if scene.sim.dt >= critical {
         scene.sim.auto_accuracy = Some(springcut::SimParams::AUTO_ACCURACY);
     }
+    scene
+}
+
+fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<Measured, Error> {
+    let scene = bench_scene(scene);
     let mut sim = Simulation::new(&scene, backend)?;
     sim.step(2)?; // warm-up: pipelines, caches, thread pool
     let before = sim.steps_taken();

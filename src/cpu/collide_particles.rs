@@ -15,7 +15,7 @@ use crate::state::{State, flags};
 /// resting contacts settle within a few steps instead of jittering.
 pub(crate) const CONTACT_CORRECTION: f32 = 0.5;
 
-/// The response of each sorted slot's particle (`Grid::sorted`): position change and contact
+/// The response of each searching particle (`Grid::surface`, index order): position change and contact
 /// count, velocity change.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Contacts {
@@ -34,11 +34,32 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// Whether an alive link joins i to j (a particle of the same body).
-fn linked(p: &GpuParams, s: &State, i: usize, j: usize, body: usize) -> bool {
+/// Whether an alive link joins i to j: slot k's bit set and j at i + offset k (a mask only has
+/// bits for neighbours inside i's body, so j is then of i's body). One compare per slot, no
+/// early exit: the 24 vectorise.
+fn linked(mask: u32, offsets: &[i32; 24], i: usize, j: usize) -> bool {
     let offset = j as i32 - i as i32;
-    let offsets = &p.bodies[body].slot_offsets;
-    (0..24).any(|k| (s.masks[i] >> k) & 1 != 0 && offsets[k / 4][k % 4] == offset)
+    let hits = (0..24).fold(0u32, |m, k| m | (((offsets[k] == offset) as u32) << k));
+    hits & mask != 0
+}
+
+/// Whether j is i's structural neighbour by an alive link (the only links short enough to be in
+/// reach at rest, so the cheap test that rejects most candidates in reach); `nx`, `nxy` are
+/// the index offsets of a step along y and z.
+#[inline(always)]
+fn structural(mask: u32, nx: u32, nxy: u32, i: usize, j: usize) -> bool {
+    let offset = j as i64 - i as i64;
+    let a = offset.unsigned_abs();
+    let axis = if a == 1 {
+        0
+    } else if a == nx as u64 {
+        1
+    } else if a == nxy as u64 {
+        2
+    } else {
+        return false;
+    };
+    mask >> (2 * axis + (offset < 0) as u32) & 1 != 0
 }
 
 /// Gathers every responding particle's contacts; returns the stats and the sleep bins that
@@ -53,9 +74,9 @@ pub(crate) fn collide_particles(
     start: Option<&[[f32; 3]]>,
     out: &mut Contacts,
 ) -> (ContactStats, u32) {
-    let sorted = &grid.sorted[..grid.count()];
-    out.corrections.resize(sorted.len(), [0.0; 4]);
-    out.dv.resize(sorted.len(), [0.0; 3]);
+    let searchers = &grid.surface;
+    out.corrections.resize(searchers.len(), [0.0; 4]);
+    out.dv.resize(searchers.len(), [0.0; 3]);
     let responds = |j: usize| s.inv_mass[j] > 0.0 && s.flags[j] & flags::ACTIVE != 0 && !sleep.asleep(j);
     let (reach_max, e, mu) = (p.contact[1], p.contact[2], p.contact[3]);
     let position = |j: usize| [s.pos[0][j], s.pos[1][j], s.pos[2][j]];
@@ -63,7 +84,7 @@ pub(crate) fn collide_particles(
     out.corrections
         .par_iter_mut()
         .zip(out.dv.par_iter_mut())
-        .zip(sorted.par_iter())
+        .zip(searchers.par_iter())
         .with_min_len(1024)
         .map(|((corr, dvi), &i)| {
             let i = i as usize;
@@ -75,76 +96,85 @@ pub(crate) fn collide_particles(
             let body = flags::body_of(s.flags[i]);
             let ri = p.bodies[body].collision[0];
             let wi = p.bodies[body].rest[3];
+            let mask = s.masks[i];
+            let [nx, ny, ..] = p.bodies[body].lattice;
+            let offsets: &[i32; 24] = bytemuck::cast_ref(&p.bodies[body].slot_offsets);
             let (xi, vi) = (position(i), velocity(i));
             let lo = grid_cell(p, xi.map(|c| c - reach_max));
             let hi = grid_cell(p, xi.map(|c| c + reach_max));
             let (mut dx, mut dv, mut count) = ([0.0f32; 3], [0.0f32; 3], 0u32);
             // Sleep bins of the sleeping particles in contact.
             let mut touched = 0u32;
-            let mut visited = [u32::MAX; 8];
-            for c in 0..8 {
-                let corner = [c & 1, (c >> 1) & 1, c >> 2];
-                if (0..3).any(|a| corner[a] > hi[a] - lo[a]) {
-                    continue;
-                }
-                // Each bucket once: a particle lies in one bucket, so it is met once, and one
-                // that lies in a bucket's other cells fails the distance test.
-                let h = grid_hash(p, [lo[0] + corner[0], lo[1] + corner[1], lo[2] + corner[2]]);
-                if visited[..c as usize].contains(&h) {
-                    continue;
-                }
-                visited[c as usize] = h;
-                for slot in grid.slots(h) {
-                    let [x0, x1, x2, rj] = grid.points[slot];
-                    let reach = ri + rj;
-                    let d = [xi[0] - x0, xi[1] - x1, xi[2] - x2];
-                    let d2 = dot(d, d);
-                    // Out of reach, or the particle itself (d² = 0, skipped as on the GPU).
-                    if d2 >= reach * reach || d2 == 0.0 {
-                        continue;
-                    }
-                    let j = grid.sorted[slot] as usize;
-                    if j == i {
-                        continue;
-                    }
-                    let body_j = flags::body_of(s.flags[j]);
-                    if body_j == body && linked(p, s, i, j, body) {
-                        continue;
-                    }
-                    let len = d2.sqrt();
-                    let inv = 1.0 / len;
-                    let nrm = d.map(|c| c * inv);
-                    let overlap = reach - len;
-                    let sleeping = sleep.asleep(j);
-                    if sleeping {
-                        touched |= super::sleep_bin(sleep.labels[j]);
-                    }
-                    let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
-                    let w = wi + wj;
-                    let vj = velocity(j);
-                    let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-                    let vn = dot(v, nrm);
-                    if vn < 0.0 {
-                        let jn = -(1.0 + e) * vn / w;
-                        for a in 0..3 {
-                            dv[a] += (wi * jn) * nrm[a];
+            // Each bucket once: a particle lies in one bucket, so it is met once, and one that
+            // lies in a bucket's other cells fails the distance test. A row's two cells are one
+            // stretch of slots when their buckets are consecutive and new (nearly always).
+            let mut visited = [u32::MAX; 18];
+            let mut seen = 0;
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    let h0 = grid_hash(p, [lo[0], y, z]);
+                    let h1 = grid_hash(p, [hi[0], y, z]);
+                    let new0 = !visited[..seen].contains(&h0);
+                    let new1 = h1 != h0 && !visited[..seen].contains(&h1);
+                    let runs = if new0 && new1 && h1 == h0 + 1 {
+                        [grid.starts[h0 as usize] as usize..grid.starts[h0 as usize + 2] as usize, 0..0]
+                    } else {
+                        [if new0 { grid.slots(h0) } else { 0..0 }, if new1 { grid.slots(h1) } else { 0..0 }]
+                    };
+                    for (h, new) in [(h0, new0), (h1, new1)] {
+                        if new {
+                            visited[seen] = h;
+                            seen += 1;
                         }
-                        let vt = [v[0] - vn * nrm[0], v[1] - vn * nrm[1], v[2] - vn * nrm[2]];
-                        let vt_len = dot(vt, vt).sqrt();
-                        if vt_len > 0.0 {
-                            let jt = (mu * jn).min(vt_len / w);
+                    }
+                    for slot in runs.into_iter().flatten() {
+                        let [x0, x1, x2, rj] = grid.points[slot];
+                        let reach = ri + rj;
+                        let d = [xi[0] - x0, xi[1] - x1, xi[2] - x2];
+                        let d2 = dot(d, d);
+                        // Out of reach, or the particle itself (d² = 0, skipped as on the GPU).
+                        if d2 >= reach * reach || d2 == 0.0 {
+                            continue;
+                        }
+                        let j = grid.sorted[slot] as usize;
+                        if j == i || structural(mask, nx, nx * ny, i, j) || linked(mask, offsets, i, j) {
+                            continue;
+                        }
+                        let len = d2.sqrt();
+                        let inv = 1.0 / len;
+                        let nrm = d.map(|c| c * inv);
+                        let overlap = reach - len;
+                        let sleeping = sleep.asleep(j);
+                        if sleeping {
+                            touched |= super::sleep_bin(sleep.labels[j]);
+                        }
+                        let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
+                        let w = wi + wj;
+                        let vj = velocity(j);
+                        let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+                        let vn = dot(v, nrm);
+                        if vn < 0.0 {
+                            let jn = -(1.0 + e) * vn / w;
                             for a in 0..3 {
-                                dv[a] -= (wi * jt / vt_len) * vt[a];
+                                dv[a] += (wi * jn) * nrm[a];
+                            }
+                            let vt = [v[0] - vn * nrm[0], v[1] - vn * nrm[1], v[2] - vn * nrm[2]];
+                            let vt_len = dot(vt, vt).sqrt();
+                            if vt_len > 0.0 {
+                                let jt = (mu * jn).min(vt_len / w);
+                                for a in 0..3 {
+                                    dv[a] -= (wi * jt / vt_len) * vt[a];
+                                }
                             }
                         }
-                    }
-                    for a in 0..3 {
-                        dx[a] += (CONTACT_CORRECTION * overlap * wi / w) * nrm[a];
-                    }
-                    count += 1;
-                    if i < j || !responds(j) {
-                        stats.0.pairs += 1;
-                        stats.0.max_penetration = stats.0.max_penetration.max(overlap.max(0.0));
+                        for a in 0..3 {
+                            dx[a] += (CONTACT_CORRECTION * overlap * wi / w) * nrm[a];
+                        }
+                        count += 1;
+                        if i < j || !responds(j) {
+                            stats.0.pairs += 1;
+                            stats.0.max_penetration = stats.0.max_penetration.max(overlap.max(0.0));
+                        }
                     }
                 }
             }
@@ -187,8 +217,8 @@ pub(crate) fn collide_particles(
 /// `apply_contacts`: adds the responses to the particles that responded (the others' slots
 /// count no contacts), keeping them inside the room.
 pub(crate) fn apply_contacts(p: &GpuParams, s: &mut State, grid: &Grid, c: &Contacts) {
-    for (slot, &i) in grid.sorted[..grid.count()].iter().enumerate() {
-        let corr = c.corrections[slot];
+    for (k, &i) in grid.surface.iter().enumerate() {
+        let corr = c.corrections[k];
         if corr[3] == 0.0 {
             continue;
         }
@@ -196,7 +226,7 @@ pub(crate) fn apply_contacts(p: &GpuParams, s: &mut State, grid: &Grid, c: &Cont
         for a in 0..3 {
             let x = s.pos[a][i] + corr[a];
             s.pos[a][i] = x.max(p.room_min_restitution[a]).min(p.room_max_friction[a]);
-            s.vel[a][i] += c.dv[slot][a];
+            s.vel[a][i] += c.dv[k][a];
         }
     }
 }

@@ -1,4 +1,4 @@
-//! CPU twin of the contact grid (`shaders/common/grid.wgsl`, `grid_count`, the three scans and
+//! CPU twin of the contact grid (`shaders/common/grid.wgsl`, `grid_enter`, the three scans and
 //! `grid_scatter`): the same surface particles, cells, hash and starts. The counting sort runs in
 //! index order, so a bucket lists its particles in ascending order (the GPU's atomics leave any
 //! order; the contacts found are the same set either way).
@@ -6,11 +6,14 @@
 use crate::params::GpuParams;
 use crate::state::{State, flags};
 
-/// Size of the hash table for `particles`: the largest power of two not above the count (one
-/// bucket per particle or more, so a lattice with one particle per cell rarely shares one), at
-/// least 256 (whole scan blocks, and a table worth hashing into).
-pub(crate) fn grid_table_size(particles: usize) -> u32 {
-    (particles.max(256) as u32 + 1).next_power_of_two() / 2
+/// Size of the hash table for a scene of `particles` with `surface` of them on the faces of the
+/// intact bodies (the only ones in the grid): the largest power of two not above four buckets
+/// per surface particle (cuts add more; a fuller table costs candidates, never pairs), nor above
+/// the particle count (one start per particle at most), at least 256 (whole scan blocks, and a
+/// table worth hashing into). A small table keeps the starts in cache and the scans short.
+pub(crate) fn grid_table_size(particles: usize, surface: usize) -> u32 {
+    let floor_pow2 = |n: usize| (n.max(256) as u32 + 1).next_power_of_two() / 2;
+    floor_pow2(particles).min(floor_pow2(4 * surface))
 }
 
 /// The axis links (`AXIS_LINKS`): a particle missing one is on a surface.
@@ -42,11 +45,16 @@ fn floor(v: f32) -> i32 {
     if (t as f32) > v { t - 1 } else { t }
 }
 
+/// Cells hashed together along x (`ROW_RUN`): two cells of a run side by side have consecutive
+/// buckets, so the two cells of a search window's row are one stretch of sorted slots.
+pub(crate) const ROW_RUN: u32 = 8;
+
 /// The bucket of a cell (`grid_hash`).
 #[inline(always)]
 pub(crate) fn grid_hash(p: &GpuParams, c: [i32; 3]) -> u32 {
     let [x, y, z] = c.map(|v| v as u32);
-    (x.wrapping_mul(73856093) ^ y.wrapping_mul(19349663) ^ z.wrapping_mul(83492791)) & (p.grid[0] - 1)
+    let run = (x / ROW_RUN).wrapping_mul(73856093) ^ y.wrapping_mul(19349663) ^ z.wrapping_mul(83492791);
+    (run.wrapping_mul(ROW_RUN) + x % ROW_RUN) & (p.grid[0] - 1)
 }
 
 /// Every active particle sorted by bucket.
@@ -56,17 +64,21 @@ pub(crate) struct Grid {
     pub(crate) starts: Vec<u32>,
     /// Particle indices, bucket after bucket.
     pub(crate) sorted: Vec<u32>,
-    /// Each particle's bucket (`u32::MAX` for those not on a surface).
+    /// The bucket of each particle of `surface`.
     bucket: Vec<u32>,
+    /// The particles sorted, in index order: the order the CPU searches in, so that their own
+    /// records are read as streams instead of one cache miss each (the GPU's threads take the
+    /// sorted order instead, whose neighbouring lanes search the same cells).
+    pub(crate) surface: Vec<u32>,
     /// Position and radius of each sorted particle, in sorted order: a bucket's candidates are
     /// one straight run of memory instead of three gathers each.
     pub(crate) points: Vec<[f32; 4]>,
 }
 
 impl Grid {
-    /// Bytes per particle: the starts (at most one per particle, plus one), the sorted list and
-    /// the buckets (the sorted points add 16 per surface particle).
-    pub(crate) const BYTES_PER_PARTICLE: u64 = 12;
+    /// Bytes per particle: the starts (at most one per particle, plus one), the sorted list, the
+    /// buckets and the index-order list (the sorted points add 16 per surface particle).
+    pub(crate) const BYTES_PER_PARTICLE: u64 = 16;
 
     /// Sorts the surface particles of `s` into the buckets of `p`'s table.
     pub(crate) fn build(&mut self, p: &GpuParams, s: &State) {
@@ -74,15 +86,14 @@ impl Grid {
         let table = p.grid[0] as usize;
         self.starts.clear();
         self.starts.resize(table + 1, 0);
-        self.sorted.resize(n, 0);
-        self.bucket.resize(n, u32::MAX);
-        for i in 0..n {
-            if !on_surface(s, i) {
-                self.bucket[i] = u32::MAX;
-                continue;
-            }
-            let h = grid_hash(p, grid_cell(p, [s.pos[0][i], s.pos[1][i], s.pos[2][i]]));
-            self.bucket[i] = h;
+        self.surface.clear();
+        self.surface.extend((0..n as u32).filter(|&i| on_surface(s, i as usize)));
+        self.bucket.clear();
+        self.bucket.extend(self.surface.iter().map(|&i| {
+            let i = i as usize;
+            grid_hash(p, grid_cell(p, [s.pos[0][i], s.pos[1][i], s.pos[2][i]]))
+        }));
+        for &h in &self.bucket {
             self.starts[h as usize] += 1;
         }
         // Inclusive sums (each bucket's end), then a scatter from the back that counts every
@@ -93,24 +104,17 @@ impl Grid {
             *count = total;
         }
         self.starts[table] = total;
-        for i in (0..n).rev() {
-            let h = self.bucket[i];
-            if h != u32::MAX {
-                let slot = &mut self.starts[h as usize];
-                *slot -= 1;
-                self.sorted[*slot as usize] = i as u32;
-            }
+        self.sorted.resize(self.surface.len(), 0);
+        for (&i, &h) in self.surface.iter().zip(&self.bucket).rev() {
+            let slot = &mut self.starts[h as usize];
+            *slot -= 1;
+            self.sorted[*slot as usize] = i;
         }
         self.points.clear();
         self.points.extend(self.sorted[..total as usize].iter().map(|&i| {
             let i = i as usize;
             [s.pos[0][i], s.pos[1][i], s.pos[2][i], p.bodies[flags::body_of(s.flags[i])].collision[0]]
         }));
-    }
-
-    /// Number of particles sorted.
-    pub(crate) fn count(&self) -> usize {
-        self.starts.last().map_or(0, |&c| c as usize)
     }
 
     /// The particles of bucket `h`.
@@ -192,11 +196,13 @@ mod tests {
     }
 
     #[test]
-    fn table_size_is_a_power_of_two_near_the_count() {
-        assert_eq!(grid_table_size(10), 256);
-        assert_eq!(grid_table_size(1000), 512);
-        assert_eq!(grid_table_size(1024), 1024);
-        assert_eq!(grid_table_size(32768), 32768);
-        assert_eq!(grid_table_size(40000), 32768);
+    fn table_size_is_a_power_of_two_near_four_per_surface_particle() {
+        assert_eq!(grid_table_size(10, 10), 256);
+        assert_eq!(grid_table_size(1000, 1000), 512);
+        assert_eq!(grid_table_size(1024, 1024), 1024);
+        assert_eq!(grid_table_size(32768, 5768), 16384);
+        assert_eq!(grid_table_size(32768, 32768), 32768);
+        assert_eq!(grid_table_size(40000, 9000), 32768);
+        assert_eq!(grid_table_size(1 << 18, 6 * 64 * 64), 65536);
     }
 }

@@ -256,8 +256,8 @@ impl CpuEngine {
     /// Contacts per particle in the last step.
     pub(crate) fn contact_counts(&self) -> Vec<u32> {
         let mut counts = vec![0; self.state.len()];
-        for (slot, &i) in self.grid.sorted[..self.grid.count()].iter().enumerate() {
-            counts[i as usize] = self.contacts.corrections[slot][3] as u32;
+        for (k, &i) in self.grid.surface.iter().enumerate() {
+            counts[i as usize] = self.contacts.corrections[k][3] as u32;
         }
         counts
     }

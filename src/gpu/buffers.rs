@@ -168,7 +168,7 @@ impl StateBuffers {
                 .map(|c| init("xpbd colour", bytemuck::bytes_of(&[c, 0, 0, 0]), wgpu::BufferUsages::UNIFORM))
                 .collect(),
             ranks: init("grid ranks", &per_particle(4), STORAGE),
-            // Zero: the counters of the first step's `grid_count`.
+            // Zero: the counters of the first step's `grid_enter`.
             starts: init("grid starts", &vec![0u8; if contacts { (table + 1) * 4 } else { 4 }], STORAGE),
             block_sums: init(
                 "grid block sums",

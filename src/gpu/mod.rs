@@ -321,7 +321,7 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
         advance_clock: k.advance_clock.bind(device, &[&b.params, &b.status]),
         spring_forces: k.spring_forces.bind(device, &[&b.params, x, v, a, &b.status]),
         external_forces: k.external_forces.bind(device, &[&b.params, &b.external, x, a]),
-        integrate: k.integrate.bind(device, &[&b.params, x, v, a, &b.status]),
+        integrate: k.integrate.bind(device, &[&b.params, x, v, a, &b.status, &b.starts, &b.ranks]),
         kick: k.kick.bind(device, &[&b.params, x, v, a, &b.status]),
         xpbd_predict: k.xpbd_predict.bind(device, &[&b.params, x, v, a, &b.prev, &b.lambda]),
         xpbd_project: b
@@ -341,8 +341,7 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
         ),
         cg_direction: k.cg_direction.bind(device, &[&b.params, &b.cg, &b.cg_vectors[1], &b.cg_vectors[2]]),
         implicit_finish: k.implicit_finish.bind(device, &[&b.params, x, v, &b.cg_vectors[0]]),
-        collide_walls: k.collide_walls.bind(device, &[&b.params, x, v, a, &b.status]),
-        grid_count: k.grid_count.bind(device, &[&b.params, x, &b.starts, &b.ranks]),
+        collide_walls: k.collide_walls.bind(device, &[&b.params, x, v, a, &b.status, &b.starts, &b.ranks]),
         grid_scan_blocks: k.grid_scan_blocks.bind(device, &[&b.params, &b.starts, &b.block_sums]),
         grid_scan_sums: k.grid_scan_sums.bind(device, &[&b.params, &b.block_sums, &b.starts, &b.contact_stats]),
         grid_scan_add: k.grid_scan_add.bind(device, &[&b.params, &b.starts, &b.block_sums]),

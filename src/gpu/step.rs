@@ -25,7 +25,6 @@ pub(crate) struct BindGroups {
     pub(crate) cg_direction: wgpu::BindGroup,
     pub(crate) implicit_finish: wgpu::BindGroup,
     pub(crate) collide_walls: wgpu::BindGroup,
-    pub(crate) grid_count: wgpu::BindGroup,
     pub(crate) grid_scan_blocks: wgpu::BindGroup,
     pub(crate) grid_scan_sums: wgpu::BindGroup,
     pub(crate) grid_scan_add: wgpu::BindGroup,
@@ -122,10 +121,9 @@ pub(crate) fn contact_passes<'a>(
     groups: &'a BindGroups,
     particles: u32,
     table: u32,
-) -> [(&'a ComputeKernel, &'a wgpu::BindGroup, u32); 7] {
+) -> [(&'a ComputeKernel, &'a wgpu::BindGroup, u32); 6] {
     let (k, g) = (kernels, groups);
     [
-        (&k.grid_count, &g.grid_count, particles),
         (&k.grid_scan_blocks, &g.grid_scan_blocks, table / SCAN_BLOCK),
         // One workgroup of 256 threads: `record` counts threads in 64s.
         (&k.grid_scan_sums, &g.grid_scan_sums, 1),

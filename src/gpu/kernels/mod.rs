@@ -126,7 +126,6 @@ pub(crate) struct Kernels {
     pub(crate) cg_direction: ComputeKernel,
     pub(crate) implicit_finish: ComputeKernel,
     pub(crate) collide_walls: ComputeKernel,
-    pub(crate) grid_count: ComputeKernel,
     pub(crate) grid_scan_blocks: ComputeKernel,
     pub(crate) grid_scan_sums: ComputeKernel,
     pub(crate) grid_scan_add: ComputeKernel,
@@ -159,11 +158,12 @@ impl Kernels {
                 &[Uniform, Read, Read, ReadWrite],
                 checked,
             ),
-            // params, particles, motions, forces (start positions of surface particles), status
+            // params, particles, motions, forces (start positions of surface particles), status,
+            // grid counters, ranks
             integrate: ComputeKernel::new(
                 device,
                 shaders::INTEGRATE,
-                &[Uniform, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
+                &[Uniform, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
                 checked,
             ),
             // params, particles, motions, forces, status
@@ -216,18 +216,11 @@ impl Kernels {
             ),
             // params, particles, motions, prev
             xpbd_finish: ComputeKernel::new(device, shaders::XPBD_FINISH, &[Uniform, Read, ReadWrite, Read], checked),
-            // params, particles, motions, forces, status
+            // params, particles, motions, forces, status, grid counters, ranks
             collide_walls: ComputeKernel::new(
                 device,
                 shaders::COLLIDE_WALLS,
-                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite],
-                checked,
-            ),
-            // params, particles, starts (counters), ranks
-            grid_count: ComputeKernel::new(
-                device,
-                shaders::GRID_COUNT,
-                &[Uniform, Read, ReadWrite, ReadWrite],
+                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite, ReadWrite, ReadWrite],
                 checked,
             ),
             // params, starts, block sums
