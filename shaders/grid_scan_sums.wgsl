@@ -9,6 +9,7 @@
 @group(0) @binding(1) var<storage, read_write> block_sums: array<u32>;
 @group(0) @binding(2) var<storage, read_write> starts: array<u32>;
 @group(0) @binding(3) var<storage, read_write> stats: ContactStats;
+@group(0) @binding(4) var<storage, read_write> respond: Dispatch;
 
 const THREADS: u32 = 256u;
 
@@ -47,5 +48,9 @@ fn grid_scan_sums(@builtin(local_invocation_id) lid: vec3<u32>) {
     if lid.x == 0u {
         atomicStore(&stats.pairs, 0u);
         atomicStore(&stats.max_penetration, 0u);
+        atomicStore(&stats.responders, 0u);
+        atomicStore(&respond.x, 0u);
+        respond.y = 1u;
+        respond.z = 1u;
     }
 }

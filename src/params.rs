@@ -279,7 +279,20 @@ pub(crate) struct GpuContactStats {
     pub pairs: u32,
     /// The deepest overlap, as the bits of a non-negative f32 (whose order is the integers').
     pub max_penetration: u32,
-    pub pad: [u32; 2],
+    /// Slots listed for `collide_respond`.
+    pub responders: u32,
+    pub pad: u32,
+}
+
+/// Mirrors `struct Dispatch` in `shaders/common/params.wgsl`: the workgroups (x, y, z) of an
+/// indirect dispatch, and padding.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct GpuDispatch {
+    pub x: u32,
+    pub y: u32,
+    pub z: u32,
+    pub pad: u32,
 }
 
 /// Mirrors `struct Status` in `shaders/common/params.wgsl`: the watchdog's findings.

@@ -68,7 +68,9 @@ pub const GRID_SCAN_ADD: KernelSource = kernel!("grid_scan_add", "grid");
 /// `shaders/grid_scatter.wgsl`.
 pub const GRID_SCATTER: KernelSource = kernel!("grid_scatter", "grid");
 /// `shaders/collide_particles.wgsl`.
-pub const COLLIDE_PARTICLES: KernelSource = kernel!("collide_particles", "grid", "walls");
+pub const COLLIDE_PARTICLES: KernelSource = kernel!("collide_particles", "grid", "walls", "contacts");
+/// `shaders/collide_respond.wgsl`.
+pub const COLLIDE_RESPOND: KernelSource = kernel!("collide_respond", "grid", "walls", "contacts");
 /// `shaders/apply_contacts.wgsl`.
 pub const APPLY_CONTACTS: KernelSource = kernel!("apply_contacts");
 
@@ -83,7 +85,7 @@ pub const LABEL_PIECES: KernelSource = kernel!("label_pieces", "slots");
 pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
 
 /// Every kernel, for validation.
-pub const ALL: [KernelSource; 25] = [
+pub const ALL: [KernelSource; 26] = [
     ADVANCE_CLOCK,
     SPRING_FORCES,
     EXTERNAL_FORCES,
@@ -104,6 +106,7 @@ pub const ALL: [KernelSource; 25] = [
     GRID_SCAN_ADD,
     GRID_SCATTER,
     COLLIDE_PARTICLES,
+    COLLIDE_RESPOND,
     APPLY_CONTACTS,
     CUT_LINKS,
     INIT_LABELS,
@@ -186,8 +189,10 @@ mod tests {
         assert_eq!(rust, wgsl_layout("Params"));
         let rust = offsets!(crate::params::GpuBody: lattice, rest, stiffness_damping, slot_offsets, collision);
         assert_eq!(rust, wgsl_layout("Body"));
-        let rust = offsets!(crate::params::GpuContactStats: pairs, max_penetration, pad);
+        let rust = offsets!(crate::params::GpuContactStats: pairs, max_penetration, responders, pad);
         assert_eq!(rust.1, wgsl_layout("ContactStats").1);
+        let rust = offsets!(crate::params::GpuDispatch: x, y, z, pad);
+        assert_eq!(rust, wgsl_layout("Dispatch"));
     }
 
     #[test]

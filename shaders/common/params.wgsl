@@ -92,8 +92,17 @@ const NO_LABEL: u32 = 0xffffffffu;
 struct ContactStats {
     pairs: atomic<u32>,            // contact pairs, each once
     max_penetration: atomic<u32>,  // bits of the deepest overlap (non-negative f32s order as u32s)
-    pad0: u32,
-    pad1: u32,
+    responders: atomic<u32>,       // slots listed for `collide_respond`
+    pad: u32,
+}
+
+// `collide_respond`'s workgroups, an indirect dispatch (`GpuDispatch`): written by
+// `collide_particles`, reset by `grid_scan_sums`.
+struct Dispatch {
+    x: atomic<u32>,
+    y: u32,
+    z: u32,
+    pad: u32,
 }
 
 // A picking ray: origin and sphere radius, unit direction.

@@ -24,7 +24,8 @@ pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
 pub(crate) const GRID_BYTES_PER_PARTICLE: u64 = 4 + 4 + 4;
 /// What the contact response adds: each particle's position change and contact count (its
 /// velocity change borrows the acceleration record, free between integration and the forces).
-pub(crate) const CONTACT_BYTES_PER_PARTICLE: u64 = 16;
+/// The list of particles `collide_respond` answers adds 4 more.
+pub(crate) const CONTACT_BYTES_PER_PARTICLE: u64 = 16 + 4;
 
 /// Bytes an explicit step must move per particle at the least, each element read or written
 /// once (neighbours' records come from cache): `integrate` reads the three records (48) and
@@ -88,8 +89,12 @@ pub(crate) struct StateBuffers {
     pub(crate) sorted: wgpu::Buffer,
     /// Each particle's contact position change and count (`collide_particles`).
     pub(crate) corrections: wgpu::Buffer,
+    /// The sorted slots `collide_particles` lists for `collide_respond`.
+    pub(crate) responders: wgpu::Buffer,
     /// `ContactStats` of the last step.
     pub(crate) contact_stats: wgpu::Buffer,
+    /// `collide_respond`'s indirect dispatch.
+    pub(crate) respond_dispatch: wgpu::Buffer,
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
@@ -177,10 +182,16 @@ impl StateBuffers {
             ),
             sorted: init("grid sorted", &per_particle(4), STORAGE),
             corrections: init("contact corrections", &per_particle(16), STORAGE),
+            responders: init("contact responders", &per_particle(4), STORAGE),
             contact_stats: init(
                 "contact stats",
                 bytemuck::bytes_of(&crate::params::GpuContactStats::default()),
                 STORAGE,
+            ),
+            respond_dispatch: init(
+                "respond dispatch",
+                bytemuck::bytes_of(&crate::params::GpuDispatch::default()),
+                STORAGE | wgpu::BufferUsages::INDIRECT,
             ),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
             external_capacity,

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use super::GpuEngine;
 use super::kernels::ComputeKernel;
+use super::step::Dispatch;
 use crate::error::Error;
 
 impl GpuEngine {
@@ -19,14 +20,16 @@ impl GpuEngine {
         let table = self.contacts();
         let passes = || {
             let (k, g) = (&self.kernels, &self.groups);
-            let mut list: Vec<(&ComputeKernel, &wgpu::BindGroup, u32)> =
-                vec![(&k.advance_clock, &g.advance_clock, 1), (&k.integrate, &g.integrate, n)];
+            let mut list: Vec<(&ComputeKernel, &wgpu::BindGroup, Dispatch)> = vec![
+                (&k.advance_clock, &g.advance_clock, Dispatch::Threads(1)),
+                (&k.integrate, &g.integrate, Dispatch::Threads(n)),
+            ];
             if let Some(t) = table {
                 list.extend(super::step::contact_passes(k, g, n, t));
             }
-            list.push((&k.spring_forces, &g.spring_forces, n));
+            list.push((&k.spring_forces, &g.spring_forces, Dispatch::Threads(n)));
             if kick {
-                list.push((&k.kick, &g.kick, n));
+                list.push((&k.kick, &g.kick, Dispatch::Threads(n)));
             }
             list
         };
@@ -43,14 +46,14 @@ impl GpuEngine {
         Ok(out)
     }
 
-    fn time_pass(&self, kernel: Option<(&ComputeKernel, &wgpu::BindGroup, u32)>) -> Result<f64, Error> {
+    fn time_pass(&self, kernel: Option<(&ComputeKernel, &wgpu::BindGroup, Dispatch)>) -> Result<f64, Error> {
         let device = &self.ctx.device;
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("profile") });
         {
             let mut pass = encoder
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("profile"), timestamp_writes: None });
-            if let Some((kernel, group, threads)) = kernel {
-                kernel.record(&mut pass, group, threads);
+            if let Some((kernel, group, dispatch)) = kernel {
+                kernel.record_dispatch(&mut pass, group, dispatch);
             }
         }
         let t = Instant::now();

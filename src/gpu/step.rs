@@ -30,6 +30,9 @@ pub(crate) struct BindGroups {
     pub(crate) grid_scan_add: wgpu::BindGroup,
     pub(crate) grid_scatter: wgpu::BindGroup,
     pub(crate) collide_particles: wgpu::BindGroup,
+    pub(crate) collide_respond: wgpu::BindGroup,
+    /// `collide_respond`'s indirect dispatch, written by `collide_particles`.
+    pub(crate) respond_dispatch: wgpu::Buffer,
     pub(crate) apply_contacts: wgpu::BindGroup,
     pub(crate) cut_links: wgpu::BindGroup,
     pub(crate) init_labels: wgpu::BindGroup,
@@ -103,8 +106,8 @@ pub(crate) fn record_steps(
             kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
         }
         if let Some(table) = contacts {
-            for (kernel, group, threads) in contact_passes(kernels, groups, particles, table) {
-                kernel.record(&mut pass, group, threads);
+            for (kernel, group, dispatch) in contact_passes(kernels, groups, particles, table) {
+                kernel.record_dispatch(&mut pass, group, dispatch);
             }
         }
         forces(&mut pass);
@@ -114,24 +117,34 @@ pub(crate) fn record_steps(
     }
 }
 
-/// The contact passes of a step in order, each with its bind group and thread count (the
-/// profile times the same list): build the grid, gather each particle's contacts, apply them.
+/// How many threads a pass runs: a count, or the indirect arguments at an offset of a buffer
+/// that an earlier pass of the step wrote.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Dispatch<'a> {
+    Threads(u32),
+    Indirect(&'a wgpu::Buffer, u64),
+}
+
+/// The contact passes of a step in order, each with its bind group and dispatch (the profile
+/// times the same list): build the grid, find who may touch, answer those, apply.
 pub(crate) fn contact_passes<'a>(
     kernels: &'a Kernels,
     groups: &'a BindGroups,
     particles: u32,
     table: u32,
-) -> [(&'a ComputeKernel, &'a wgpu::BindGroup, u32); 6] {
+) -> [(&'a ComputeKernel, &'a wgpu::BindGroup, Dispatch<'a>); 7] {
     let (k, g) = (kernels, groups);
+    let respond = Dispatch::Indirect(&g.respond_dispatch, 0);
     [
-        (&k.grid_scan_blocks, &g.grid_scan_blocks, table / SCAN_BLOCK),
+        (&k.grid_scan_blocks, &g.grid_scan_blocks, Dispatch::Threads(table / SCAN_BLOCK)),
         // One workgroup of 256 threads: `record` counts threads in 64s.
-        (&k.grid_scan_sums, &g.grid_scan_sums, 1),
-        (&k.grid_scan_add, &g.grid_scan_add, table),
-        (&k.grid_scatter, &g.grid_scatter, particles),
-        (&k.collide_particles, &g.collide_particles, particles),
+        (&k.grid_scan_sums, &g.grid_scan_sums, Dispatch::Threads(1)),
+        (&k.grid_scan_add, &g.grid_scan_add, Dispatch::Threads(table)),
+        (&k.grid_scatter, &g.grid_scatter, Dispatch::Threads(particles)),
+        (&k.collide_particles, &g.collide_particles, Dispatch::Threads(particles)),
+        (&k.collide_respond, &g.collide_respond, respond),
         // Also one thread per bucket, which zeroes the counters.
-        (&k.apply_contacts, &g.apply_contacts, particles.max(table)),
+        (&k.apply_contacts, &g.apply_contacts, Dispatch::Threads(particles.max(table))),
     ]
 }
 

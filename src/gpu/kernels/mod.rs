@@ -106,6 +106,23 @@ impl ComputeKernel {
         pass.set_bind_group(0, bind_group, &[]);
         pass.dispatch_workgroups(x, y, 1);
     }
+
+    /// Records one dispatch of either kind.
+    pub(crate) fn record_dispatch(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        bind_group: &wgpu::BindGroup,
+        dispatch: crate::gpu::step::Dispatch<'_>,
+    ) {
+        match dispatch {
+            crate::gpu::step::Dispatch::Threads(threads) => self.record(pass, bind_group, threads),
+            crate::gpu::step::Dispatch::Indirect(buffer, offset) => {
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, bind_group, &[]);
+                pass.dispatch_workgroups_indirect(buffer, offset);
+            }
+        }
+    }
 }
 
 /// Every kernel of a step.
@@ -131,6 +148,7 @@ pub(crate) struct Kernels {
     pub(crate) grid_scan_add: ComputeKernel,
     pub(crate) grid_scatter: ComputeKernel,
     pub(crate) collide_particles: ComputeKernel,
+    pub(crate) collide_respond: ComputeKernel,
     pub(crate) apply_contacts: ComputeKernel,
     pub(crate) cut_links: ComputeKernel,
     pub(crate) init_labels: ComputeKernel,
@@ -230,11 +248,11 @@ impl Kernels {
                 &[Uniform, ReadWrite, ReadWrite],
                 checked,
             ),
-            // params, block sums, starts, contact stats
+            // params, block sums, starts, contact stats, respond dispatch
             grid_scan_sums: ComputeKernel::new(
                 device,
                 shaders::GRID_SCAN_SUMS,
-                &[Uniform, ReadWrite, ReadWrite, ReadWrite],
+                &[Uniform, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
                 checked,
             ),
             // params, starts, block sums
@@ -246,11 +264,22 @@ impl Kernels {
                 &[Uniform, Read, Read, Read, ReadWrite],
                 checked,
             ),
-            // params, particles, motions, forces, starts, sorted, corrections, status, stats
+            // params, particles, motions, forces, starts, sorted, corrections, status, stats,
+            // cells (the ranks), responders, respond dispatch
             collide_particles: ComputeKernel::new(
                 device,
                 shaders::COLLIDE_PARTICLES,
-                &[Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite],
+                &[
+                    Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
+                    ReadWrite,
+                ],
+                checked,
+            ),
+            // the same, cells and responders read
+            collide_respond: ComputeKernel::new(
+                device,
+                shaders::COLLIDE_RESPOND,
+                &[Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, Read, Read],
                 checked,
             ),
             // params, particles, motions, forces, corrections, starts, sorted

@@ -1,0 +1,135 @@
+// Contact response, phase 2 of 2 (`collide_particles` is phase 1, `src/cpu/collide_particles.rs`
+// the twin of both): for each slot phase 1 listed, the contacts in the cells it noted, each
+// answered as the header of `collide_particles.wgsl` says, then the particle's response. An
+// indirect dispatch sized by phase 1: when nothing touches, no workgroup runs.
+//
+// Index safety: list entries below `stats.responders` were written this step and hold sorted
+// slots below the number sorted; the rest as in `collide_particles.wgsl`.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read> velocities: array<Motion>;
+@group(0) @binding(3) var<storage, read_write> accelerations: array<Force>;
+@group(0) @binding(4) var<storage, read> starts: array<u32>;
+@group(0) @binding(5) var<storage, read> sorted: array<u32>;
+@group(0) @binding(6) var<storage, read_write> corrections: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> status: Status;
+@group(0) @binding(8) var<storage, read_write> stats: ContactStats;
+@group(0) @binding(9) var<storage, read> cells_of: array<u32>;
+@group(0) @binding(10) var<storage, read> responders: array<u32>;
+
+fn respond(slot: u32) {
+    let i = sorted[slot];
+    let bits = positions[i].bits;
+    let hit_cells = cells_of[i];
+    let body = body_of(bits);
+    let ri = params.bodies[body].collision.x;
+    let wi = params.bodies[body].rest.w;
+    let e = params.contact.z;
+    let mu = params.contact.w;
+    let xi = positions[i].x;
+    let vi = velocities[i].v;
+    let lo = grid_cell(xi - params.contact.y);
+    let span = grid_cell(xi + params.contact.y) - lo; // 0 or 1 per axis
+    // Phase 2, over the noted cells' slots.
+    let offsets = params.bodies[body].slot_offsets;
+    let l0 = link_bits(bits, 0u);
+    let l1 = link_bits(bits, 1u);
+    let l2 = link_bits(bits, 2u);
+    let l3 = link_bits(bits, 3u);
+    let l4 = link_bits(bits, 4u);
+    let l5 = link_bits(bits, 5u);
+    var dx = vec3(0.0);
+    var dv = vec3(0.0);
+    var count = 0u;
+    var touched = 0u; // sleep bins of the sleeping particles in contact
+    var pairs = 0u;
+    var deepest = 0.0;
+    var cells = hit_cells;
+    var cell = vec3(0);
+    var s = 0u;
+    var end = 0u;
+    loop {
+        if s == end {
+            if cells == 0u {
+                break;
+            }
+            let c = firstTrailingBit(cells);
+            cells &= cells - 1u;
+            cell = lo + vec3<i32>(vec3(c & 1u, (c >> 1u) & 1u, c >> 2u));
+            let h = grid_hash(cell);
+            s = starts[h];
+            end = starts[h + 1u];
+            continue;
+        }
+        {
+            let j = sorted[s];
+            s++;
+            let xj = positions[j].x;
+            // j == i, or a particle of another cell in the same bucket (met as itself when its
+            // cell is in the window, or out of reach). The CPU twin visits each bucket once
+            // instead: the same pairs.
+            if j == i || any(grid_cell(xj) != cell) {
+                continue;
+            }
+            let bits_j = positions[j].bits;
+            let body_j = body_of(bits_j);
+            let reach = ri + params.bodies[body_j].collision.x;
+            let d = xi - xj;
+            let d2 = dot(d, d);
+            if d2 >= reach * reach || d2 == 0.0 {
+                continue;
+            }
+            // An alive link to j (only ever to a particle of i's body).
+            let o = vec4(i32(j) - i32(i));
+            if any(((o == offsets[0]) & l0) | ((o == offsets[1]) & l1) | ((o == offsets[2]) & l2) | ((o == offsets[3]) & l3) | ((o == offsets[4]) & l4) | ((o == offsets[5]) & l5)) {
+                continue;
+            }
+            let len = sqrt(d2);
+            let n = d * (1.0 / len);
+            let overlap = reach - len;
+            let sleeping = asleep(j);
+            if sleeping {
+                touched |= sleep_bin(accelerations[j].label);
+            }
+            let wj = select(inverse_mass(bits_j, params.bodies[body_j].rest.w), 0.0, sleeping);
+            let w = wi + wj;
+            let v = vi - velocities[j].v;
+            let vn = dot(v, n);
+            if vn < 0.0 {
+                let jn = -(1.0 + e) * vn / w;
+                dv += (wi * jn) * n;
+                let vt = v - vn * n;
+                let vt_len = length(vt);
+                if vt_len > 0.0 {
+                    let jt = min(mu * jn, vt_len / w);
+                    dv -= (wi * jt / vt_len) * vt;
+                }
+
+            }
+            dx += (CONTACT_CORRECTION * overlap * wi / w) * n;
+            count += 1u;
+            // Each pair once: by the smaller index when both ends respond.
+            if i < j || !responds(j, bits_j) {
+                pairs += 1u;
+                deepest = max(deepest, overlap);
+            }
+        }
+    }
+    if pairs != 0u {
+        atomicAdd(&stats.pairs, pairs);
+        // A pair just inside reach can have a rounded overlap a few ulps below zero, whose bits
+        // would win the unsigned maximum: `deepest` starts at 0.
+        atomicMax(&stats.max_penetration, bitcast<u32>(deepest));
+    }
+    finish_contacts(i, slot, xi, vi, dx, dv, count, touched);
+}
+
+@compute @workgroup_size(64)
+fn collide_respond(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let listed = atomicLoad(&stats.responders);
+    let stride = groups.x * groups.y * RESPOND_GROUP;
+    for (var k = thread_index(gid, groups); k < listed; k += stride) {
+        respond(responders[k]);
+    }
+}
