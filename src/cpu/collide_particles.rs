@@ -15,12 +15,24 @@ use crate::state::{State, flags};
 /// resting contacts settle within a few steps instead of jittering.
 pub(crate) const CONTACT_CORRECTION: f32 = 0.5;
 
-/// The response of each searching particle (`Grid::surface`, index order): position change and contact
-/// count, velocity change.
+/// The responses of a step, only of the particles in contact (nearly always few: a record per
+/// searcher would be written and read back by every step, and evict the spring pass's data).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Contacts {
-    pub(crate) corrections: Vec<[f32; 4]>,
-    pub(crate) dv: Vec<[f32; 3]>,
+    pub(crate) responses: Vec<Response>,
+}
+
+/// One particle's contacts: how many, its position and velocity changes.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Response {
+    pub(crate) particle: u32,
+    pub(crate) count: u32,
+    pub(crate) dx: [f32; 3],
+    pub(crate) dv: [f32; 3],
+}
+
+fn merge(a: ContactStats, b: ContactStats) -> ContactStats {
+    ContactStats { pairs: a.pairs + b.pairs, max_penetration: a.max_penetration.max(b.max_penetration) }
 }
 
 /// Contact pairs of a step and the deepest overlap.
@@ -75,23 +87,18 @@ pub(crate) fn collide_particles(
     out: &mut Contacts,
 ) -> (ContactStats, u32) {
     let searchers = &grid.surface;
-    out.corrections.resize(searchers.len(), [0.0; 4]);
-    out.dv.resize(searchers.len(), [0.0; 3]);
     let responds = |j: usize| s.inv_mass[j] > 0.0 && s.flags[j] & flags::ACTIVE != 0 && !sleep.asleep(j);
     let (reach_max, e, mu) = (p.contact[1], p.contact[2], p.contact[3]);
     let position = |j: usize| [s.pos[0][j], s.pos[1][j], s.pos[2][j]];
     let velocity = |j: usize| [s.vel[0][j], s.vel[1][j], s.vel[2][j]];
-    out.corrections
-        .par_iter_mut()
-        .zip(out.dv.par_iter_mut())
-        .zip(searchers.par_iter())
-        .with_min_len(1024)
-        .map(|((corr, dvi), &i)| {
+    let (responses, stats, moved) = searchers
+        .par_iter()
+        .with_min_len(256)
+        .map(|&i| {
             let i = i as usize;
             let mut stats = (ContactStats::default(), 0u32);
             if !responds(i) {
-                *corr = [0.0; 4];
-                return stats;
+                return (stats.0, stats.1, None);
             }
             let body = flags::body_of(s.flags[i]);
             let ri = p.bodies[body].collision[0];
@@ -127,18 +134,18 @@ pub(crate) fn collide_particles(
                             seen += 1;
                         }
                     }
-                    for slot in runs.into_iter().flatten() {
+                    let mut visit = |slot: usize| {
                         let [x0, x1, x2, rj] = grid.points[slot];
                         let reach = ri + rj;
                         let d = [xi[0] - x0, xi[1] - x1, xi[2] - x2];
                         let d2 = dot(d, d);
                         // Out of reach, or the particle itself (d² = 0, skipped as on the GPU).
                         if d2 >= reach * reach || d2 == 0.0 {
-                            continue;
+                            return;
                         }
                         let j = grid.sorted[slot] as usize;
                         if j == i || structural(mask, nx, nx * ny, i, j) || linked(mask, offsets, i, j) {
-                            continue;
+                            return;
                         }
                         let len = d2.sqrt();
                         let inv = 1.0 / len;
@@ -175,7 +182,9 @@ pub(crate) fn collide_particles(
                             stats.0.pairs += 1;
                             stats.0.max_penetration = stats.0.max_penetration.max(overlap.max(0.0));
                         }
-                    }
+                    };
+                    runs[0].clone().for_each(&mut visit);
+                    runs[1].clone().for_each(&mut visit);
                 }
             }
             // Motion over the step, contacts included (from the start positions, or for XPBD
@@ -196,37 +205,35 @@ pub(crate) fn collide_particles(
             if touched != 0 && sleep.speed > 0.0 && speed2 > sleep.speed * sleep.speed {
                 stats.1 |= touched;
             }
-            *corr = [dx[0], dx[1], dx[2], count as f32];
-            *dvi = dv;
-            stats
+            let response = (count > 0).then_some(Response { particle: i as u32, count, dx, dv });
+            (stats.0, stats.1, response)
         })
-        .reduce(
-            || (ContactStats::default(), 0),
-            |a, b| {
-                (
-                    ContactStats {
-                        pairs: a.0.pairs + b.0.pairs,
-                        max_penetration: a.0.max_penetration.max(b.0.max_penetration),
-                    },
-                    a.1 | b.1,
-                )
+        .fold(
+            || (Vec::new(), ContactStats::default(), 0),
+            |(mut list, st, mv), (s, m, r)| {
+                list.extend(r);
+                (list, merge(st, s), mv | m)
             },
         )
+        .reduce(
+            || (Vec::new(), ContactStats::default(), 0),
+            |(mut a, sa, ma), (b, sb, mb)| {
+                a.extend(b);
+                (a, merge(sa, sb), ma | mb)
+            },
+        );
+    out.responses = responses;
+    (stats, moved)
 }
 
-/// `apply_contacts`: adds the responses to the particles that responded (the others' slots
-/// count no contacts), keeping them inside the room.
-pub(crate) fn apply_contacts(p: &GpuParams, s: &mut State, grid: &Grid, c: &Contacts) {
-    for (k, &i) in grid.surface.iter().enumerate() {
-        let corr = c.corrections[k];
-        if corr[3] == 0.0 {
-            continue;
-        }
-        let i = i as usize;
+/// `apply_contacts`: adds the responses to their particles, keeping them inside the room.
+pub(crate) fn apply_contacts(p: &GpuParams, s: &mut State, c: &Contacts) {
+    for r in &c.responses {
+        let i = r.particle as usize;
         for a in 0..3 {
-            let x = s.pos[a][i] + corr[a];
+            let x = s.pos[a][i] + r.dx[a];
             s.pos[a][i] = x.max(p.room_min_restitution[a]).min(p.room_max_friction[a]);
-            s.vel[a][i] += c.dv[k][a];
+            s.vel[a][i] += r.dv[a];
         }
     }
 }

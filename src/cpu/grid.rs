@@ -82,12 +82,19 @@ impl Grid {
 
     /// Sorts the surface particles of `s` into the buckets of `p`'s table.
     pub(crate) fn build(&mut self, p: &GpuParams, s: &State) {
-        let n = s.len();
         let table = p.grid[0] as usize;
         self.starts.clear();
         self.starts.resize(table + 1, 0);
+        // The surface particles 64 at a time: a branch-free test that vectorises, then the set
+        // bits (the faces make the pattern too irregular for a branch per particle).
         self.surface.clear();
-        self.surface.extend((0..n as u32).filter(|&i| on_surface(s, i as usize)));
+        for (block, (f, m)) in s.flags.chunks(64).zip(s.masks.chunks(64)).enumerate() {
+            let mut bits = f.iter().zip(m).enumerate().fold(0u64, |b, (k, (&f, &m))| b | (surface(f, m) as u64) << k);
+            while bits != 0 {
+                self.surface.push((block * 64) as u32 + bits.trailing_zeros());
+                bits &= bits - 1;
+            }
+        }
         self.bucket.clear();
         self.bucket.extend(self.surface.iter().map(|&i| {
             let i = i as usize;

@@ -234,7 +234,7 @@ impl CpuEngine {
             start,
             &mut self.contacts,
         );
-        collide_particles::apply_contacts(&self.params, &mut self.state, &self.grid, &self.contacts);
+        collide_particles::apply_contacts(&self.params, &mut self.state, &self.contacts);
         self.contact_stats = stats;
         hit
     }
@@ -256,20 +256,20 @@ impl CpuEngine {
     /// Contacts per particle in the last step.
     pub(crate) fn contact_counts(&self) -> Vec<u32> {
         let mut counts = vec![0; self.state.len()];
-        for (k, &i) in self.grid.surface.iter().enumerate() {
-            counts[i as usize] = self.contacts.corrections[k][3] as u32;
+        for r in &self.contacts.responses {
+            counts[r.particle as usize] = r.count;
         }
         counts
     }
 
     /// Bytes of memory per particle: positions, velocities, accelerations (3 × 12), inverse
-    /// mass, mask, flags, reach and sleep label (5 × 4); with contacts at most 68 more (grid,
+    /// mass, mask, flags, reach and sleep label (5 × 4); with contacts at most 76 more (grid,
     /// sorted points, responses, start positions); XPBD adds start positions and 12 multipliers (60), implicit
     /// Euler four vectors and a dot-product term (52).
     pub(crate) fn bytes_per_particle(&self) -> u64 {
-        // At most: the grid (12), the sorted points (16), the responses (28, per surface
-        // particle) and the start positions (12).
-        let contacts = if self.params.grid[1] == 1 { grid::Grid::BYTES_PER_PARTICLE + 16 + 28 + 12 } else { 0 };
+        // At most: the grid (16), the sorted points (16), the responses (32, if every surface
+        // particle touched something) and the start positions (12).
+        let contacts = if self.params.grid[1] == 1 { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
         36 + 20
             + contacts
             + match self.integrator {
@@ -364,7 +364,7 @@ impl CpuEngine {
                     None,
                     &mut self.contacts,
                 );
-                collide_particles::apply_contacts(&self.params, &mut self.state, &self.grid, &self.contacts);
+                collide_particles::apply_contacts(&self.params, &mut self.state, &self.contacts);
                 totals[4] += t.elapsed().as_secs_f64();
             }
             let t = std::time::Instant::now();
