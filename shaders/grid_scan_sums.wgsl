@@ -1,6 +1,8 @@
 // Contact grid, 2 of 4: one workgroup turns the block totals into each block's start (each
 // thread a run of blocks, then a scan of the runs), writes the particle total after the last
-// bucket, and resets the contact counters of the step.
+// bucket, the workgroups of `collide_particles` (one thread per sorted particle) and
+// `apply_contacts` (and per bucket) as indirect dispatches, and resets the contact counters of
+// the step.
 //
 // Index safety: the runs cover blocks below table size / SCAN_BLOCK, the length of
 // `block_sums`; `starts` holds table size + 1 entries; `lid < THREADS` indexes `scratch`.
@@ -10,10 +12,18 @@
 @group(0) @binding(2) var<storage, read_write> starts: array<u32>;
 @group(0) @binding(3) var<storage, read_write> stats: ContactStats;
 @group(0) @binding(4) var<storage, read_write> respond: Dispatch;
+@group(0) @binding(5) var<storage, read_write> passes: array<vec4<u32>, 2>;
 
 const THREADS: u32 = 256u;
 
 var<workgroup> scratch: array<u32, THREADS>;
+
+// Workgroups (x, y, 1) for `threads` threads, as `ComputeKernel::record` splits them.
+fn workgroups(threads: u32) -> vec4<u32> {
+    let groups = max((threads + WORKGROUP - 1u) / WORKGROUP, 1u);
+    let x = min(groups, 65535u);
+    return vec4(x, (groups + x - 1u) / x, 1u, 0u);
+}
 
 @compute @workgroup_size(256)
 fn grid_scan_sums(@builtin(local_invocation_id) lid: vec3<u32>) {
@@ -43,7 +53,10 @@ fn grid_scan_sums(@builtin(local_invocation_id) lid: vec3<u32>) {
         running += count;
     }
     if lid.x == THREADS - 1u {
-        starts[params.grid.x] = scratch[lid.x];
+        let sorted = scratch[lid.x];
+        starts[params.grid.x] = sorted;
+        passes[0] = workgroups(sorted);
+        passes[1] = workgroups(max(sorted, params.grid.x));
     }
     if lid.x == 0u {
         atomicStore(&stats.pairs, 0u);

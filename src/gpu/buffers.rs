@@ -95,6 +95,9 @@ pub(crate) struct StateBuffers {
     pub(crate) contact_stats: wgpu::Buffer,
     /// `collide_respond`'s indirect dispatch.
     pub(crate) respond_dispatch: wgpu::Buffer,
+    /// The indirect dispatches of `collide_particles` and `apply_contacts` (x, y, z, pad each),
+    /// sized by `grid_scan_sums` to the particles sorted.
+    pub(crate) pass_dispatch: wgpu::Buffer,
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
@@ -191,6 +194,11 @@ impl StateBuffers {
             respond_dispatch: init(
                 "respond dispatch",
                 bytemuck::bytes_of(&crate::params::GpuDispatch::default()),
+                STORAGE | wgpu::BufferUsages::INDIRECT,
+            ),
+            pass_dispatch: init(
+                "contact pass dispatches",
+                bytemuck::bytes_of(&[crate::params::GpuDispatch::default(); 2]),
                 STORAGE | wgpu::BufferUsages::INDIRECT,
             ),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),

@@ -343,9 +343,10 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
         implicit_finish: k.implicit_finish.bind(device, &[&b.params, x, v, &b.cg_vectors[0]]),
         collide_walls: k.collide_walls.bind(device, &[&b.params, x, v, a, &b.status, &b.starts, &b.ranks]),
         grid_scan_blocks: k.grid_scan_blocks.bind(device, &[&b.params, &b.starts, &b.block_sums]),
-        grid_scan_sums: k
-            .grid_scan_sums
-            .bind(device, &[&b.params, &b.block_sums, &b.starts, &b.contact_stats, &b.respond_dispatch]),
+        grid_scan_sums: k.grid_scan_sums.bind(
+            device,
+            &[&b.params, &b.block_sums, &b.starts, &b.contact_stats, &b.respond_dispatch, &b.pass_dispatch],
+        ),
         grid_scan_add: k.grid_scan_add.bind(device, &[&b.params, &b.starts, &b.block_sums]),
         grid_scatter: k.grid_scatter.bind(device, &[&b.params, x, &b.starts, &b.ranks, &b.sorted]),
         collide_particles: k.collide_particles.bind(
@@ -382,6 +383,7 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
             ],
         ),
         respond_dispatch: b.respond_dispatch.clone(),
+        pass_dispatch: b.pass_dispatch.clone(),
         apply_contacts: k.apply_contacts.bind(device, &[&b.params, x, v, a, &b.corrections, &b.starts, &b.sorted]),
         cut_links: k.cut_links.bind(device, &[&b.params, &b.cut, x, v, &b.cut_stats]),
         // The labelling kernels see the acceleration records as words (label = word 4i + 3).

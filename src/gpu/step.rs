@@ -33,6 +33,8 @@ pub(crate) struct BindGroups {
     pub(crate) collide_respond: wgpu::BindGroup,
     /// `collide_respond`'s indirect dispatch, written by `collide_particles`.
     pub(crate) respond_dispatch: wgpu::Buffer,
+    /// Those of `collide_particles` and `apply_contacts`, written by `grid_scan_sums`.
+    pub(crate) pass_dispatch: wgpu::Buffer,
     pub(crate) apply_contacts: wgpu::BindGroup,
     pub(crate) cut_links: wgpu::BindGroup,
     pub(crate) init_labels: wgpu::BindGroup,
@@ -141,10 +143,11 @@ pub(crate) fn contact_passes<'a>(
         (&k.grid_scan_sums, &g.grid_scan_sums, Dispatch::Threads(1)),
         (&k.grid_scan_add, &g.grid_scan_add, Dispatch::Threads(table)),
         (&k.grid_scatter, &g.grid_scatter, Dispatch::Threads(particles)),
-        (&k.collide_particles, &g.collide_particles, Dispatch::Threads(particles)),
+        // One thread per sorted particle.
+        (&k.collide_particles, &g.collide_particles, Dispatch::Indirect(&g.pass_dispatch, 0)),
         (&k.collide_respond, &g.collide_respond, respond),
         // Also one thread per bucket, which zeroes the counters.
-        (&k.apply_contacts, &g.apply_contacts, Dispatch::Threads(particles.max(table))),
+        (&k.apply_contacts, &g.apply_contacts, Dispatch::Indirect(&g.pass_dispatch, 16)),
     ]
 }
 

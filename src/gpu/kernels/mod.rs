@@ -248,11 +248,11 @@ impl Kernels {
                 &[Uniform, ReadWrite, ReadWrite],
                 checked,
             ),
-            // params, block sums, starts, contact stats, respond dispatch
+            // params, block sums, starts, contact stats, respond dispatch, pass dispatches
             grid_scan_sums: ComputeKernel::new(
                 device,
                 shaders::GRID_SCAN_SUMS,
-                &[Uniform, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
+                &[Uniform, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
                 checked,
             ),
             // params, starts, block sums
