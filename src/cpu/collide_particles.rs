@@ -117,6 +117,9 @@ pub(crate) fn collide_particles(
             // stretch of slots when their buckets are consecutive and new (nearly always).
             let mut visited = [u32::MAX; 18];
             let mut seen = 0;
+            // The window's runs of slots first, then their particles.
+            let mut all: [std::ops::Range<usize>; 18] = Default::default();
+            let mut m = 0;
             for z in lo[2]..=hi[2] {
                 for y in lo[1]..=hi[1] {
                     let h0 = grid_hash(p, [lo[0], y, z]);
@@ -134,58 +137,72 @@ pub(crate) fn collide_particles(
                             seen += 1;
                         }
                     }
-                    let mut visit = |slot: usize| {
-                        let [x0, x1, x2, rj] = grid.points[slot];
-                        let reach = ri + rj;
-                        let d = [xi[0] - x0, xi[1] - x1, xi[2] - x2];
-                        let d2 = dot(d, d);
-                        // Out of reach, or the particle itself (d² = 0, skipped as on the GPU).
-                        if d2 >= reach * reach || d2 == 0.0 {
-                            return;
+                    for run in runs.into_iter().filter(|r| !r.is_empty()) {
+                        // Each run's first points requested now: the rows' cache misses overlap
+                        // instead of coming one after the other.
+                        #[cfg(target_arch = "x86_64")]
+                        // SAFETY: a prefetch is a hint, valid for any address; this one is
+                        // inside `points`.
+                        unsafe {
+                            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+                            _mm_prefetch::<_MM_HINT_T0>(grid.points.as_ptr().add(run.start).cast());
                         }
-                        let j = grid.sorted[slot] as usize;
-                        if j == i || structural(mask, nx, nx * ny, i, j) || linked(mask, offsets, i, j) {
-                            return;
-                        }
-                        let len = d2.sqrt();
-                        let inv = 1.0 / len;
-                        let nrm = d.map(|c| c * inv);
-                        let overlap = reach - len;
-                        let sleeping = sleep.asleep(j);
-                        if sleeping {
-                            touched |= super::sleep_bin(sleep.labels[j]);
-                        }
-                        let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
-                        let w = wi + wj;
-                        let vj = velocity(j);
-                        let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-                        let vn = dot(v, nrm);
-                        if vn < 0.0 {
-                            let jn = -(1.0 + e) * vn / w;
-                            for a in 0..3 {
-                                dv[a] += (wi * jn) * nrm[a];
-                            }
-                            let vt = [v[0] - vn * nrm[0], v[1] - vn * nrm[1], v[2] - vn * nrm[2]];
-                            let vt_len = dot(vt, vt).sqrt();
-                            if vt_len > 0.0 {
-                                let jt = (mu * jn).min(vt_len / w);
-                                for a in 0..3 {
-                                    dv[a] -= (wi * jt / vt_len) * vt[a];
-                                }
-                            }
-                        }
-                        for a in 0..3 {
-                            dx[a] += (CONTACT_CORRECTION * overlap * wi / w) * nrm[a];
-                        }
-                        count += 1;
-                        if i < j || !responds(j) {
-                            stats.0.pairs += 1;
-                            stats.0.max_penetration = stats.0.max_penetration.max(overlap.max(0.0));
-                        }
-                    };
-                    runs[0].clone().for_each(&mut visit);
-                    runs[1].clone().for_each(&mut visit);
+                        all[m] = run;
+                        m += 1;
+                    }
                 }
+            }
+            let mut visit = |slot: usize| {
+                let [x0, x1, x2, rj] = grid.points[slot];
+                let reach = ri + rj;
+                let d = [xi[0] - x0, xi[1] - x1, xi[2] - x2];
+                let d2 = dot(d, d);
+                // Out of reach, or the particle itself (d² = 0, skipped as on the GPU).
+                if d2 >= reach * reach || d2 == 0.0 {
+                    return;
+                }
+                let j = grid.sorted[slot] as usize;
+                if j == i || structural(mask, nx, nx * ny, i, j) || linked(mask, offsets, i, j) {
+                    return;
+                }
+                let len = d2.sqrt();
+                let inv = 1.0 / len;
+                let nrm = d.map(|c| c * inv);
+                let overlap = reach - len;
+                let sleeping = sleep.asleep(j);
+                if sleeping {
+                    touched |= super::sleep_bin(sleep.labels[j]);
+                }
+                let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
+                let w = wi + wj;
+                let vj = velocity(j);
+                let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+                let vn = dot(v, nrm);
+                if vn < 0.0 {
+                    let jn = -(1.0 + e) * vn / w;
+                    for a in 0..3 {
+                        dv[a] += (wi * jn) * nrm[a];
+                    }
+                    let vt = [v[0] - vn * nrm[0], v[1] - vn * nrm[1], v[2] - vn * nrm[2]];
+                    let vt_len = dot(vt, vt).sqrt();
+                    if vt_len > 0.0 {
+                        let jt = (mu * jn).min(vt_len / w);
+                        for a in 0..3 {
+                            dv[a] -= (wi * jt / vt_len) * vt[a];
+                        }
+                    }
+                }
+                for a in 0..3 {
+                    dx[a] += (CONTACT_CORRECTION * overlap * wi / w) * nrm[a];
+                }
+                count += 1;
+                if i < j || !responds(j) {
+                    stats.0.pairs += 1;
+                    stats.0.max_penetration = stats.0.max_penetration.max(overlap.max(0.0));
+                }
+            };
+            for run in &all[..m] {
+                run.clone().for_each(&mut visit);
             }
             // Motion over the step, contacts included (from the start positions, or for XPBD
             // and implicit Euler the velocity); a moving particle wakes the sleepers it touches.
