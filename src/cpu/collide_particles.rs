@@ -74,6 +74,15 @@ fn structural(mask: u32, nx: u32, nxy: u32, i: usize, j: usize) -> bool {
     mask >> (2 * axis + (offset < 0) as u32) & 1 != 0
 }
 
+/// A searcher's window of cells and the runs of sorted slots it covers.
+#[derive(Default)]
+struct Window {
+    /// `lo` and `hi`, once a window was searched.
+    key: Option<([i32; 3], [i32; 3])>,
+    runs: [std::ops::Range<usize>; 18],
+    len: usize,
+}
+
 /// Gathers every responding particle's contacts; returns the stats and the sleep bins that
 /// moved: those of sleeping particles that were hit (to wake), and, given the start positions
 /// of the step (`start`, explicit integrators), those whose particles moved over the step,
@@ -94,7 +103,7 @@ pub(crate) fn collide_particles(
     let (responses, stats, moved) = searchers
         .par_iter()
         .with_min_len(256)
-        .map(|&i| {
+        .map_init(Window::default, |window, &i| {
             let i = i as usize;
             let mut stats = (ContactStats::default(), 0u32);
             if !responds(i) {
@@ -112,43 +121,45 @@ pub(crate) fn collide_particles(
             let (mut dx, mut dv, mut count) = ([0.0f32; 3], [0.0f32; 3], 0u32);
             // Sleep bins of the sleeping particles in contact.
             let mut touched = 0u32;
-            // Each bucket once: a particle lies in one bucket, so it is met once, and one that
-            // lies in a bucket's other cells fails the distance test. A row's two cells are one
-            // stretch of slots when their buckets are consecutive and new (nearly always).
-            let mut visited = [u32::MAX; 18];
-            let mut seen = 0;
-            // The window's runs of slots first, then their particles.
-            let mut all: [std::ops::Range<usize>; 18] = Default::default();
-            let mut m = 0;
-            for z in lo[2]..=hi[2] {
-                for y in lo[1]..=hi[1] {
-                    let h0 = grid_hash(p, [lo[0], y, z]);
-                    let h1 = grid_hash(p, [hi[0], y, z]);
-                    let new0 = !visited[..seen].contains(&h0);
-                    let new1 = h1 != h0 && !visited[..seen].contains(&h1);
-                    let runs = if new0 && new1 && h1 == h0 + 1 {
-                        [grid.starts[h0 as usize] as usize..grid.starts[h0 as usize + 2] as usize, 0..0]
-                    } else {
-                        [if new0 { grid.slots(h0) } else { 0..0 }, if new1 { grid.slots(h1) } else { 0..0 }]
-                    };
-                    for (h, new) in [(h0, new0), (h1, new1)] {
-                        if new {
-                            visited[seen] = h;
-                            seen += 1;
+            // The window's runs of slots first, then their particles. Each bucket once: a
+            // particle lies in one bucket, so it is met once, and one that lies in a bucket's
+            // other cells fails the distance test. A row's two cells are one stretch of slots
+            // when their buckets are consecutive and new (nearly always). Particles next to each
+            // other in index order often share their window: its runs are kept.
+            if window.key != Some((lo, hi)) {
+                (window.key, window.len) = (Some((lo, hi)), 0);
+                let mut visited = [u32::MAX; 18];
+                let mut seen = 0;
+                for z in lo[2]..=hi[2] {
+                    for y in lo[1]..=hi[1] {
+                        let h0 = grid_hash(p, [lo[0], y, z]);
+                        let h1 = grid_hash(p, [hi[0], y, z]);
+                        let new0 = !visited[..seen].contains(&h0);
+                        let new1 = h1 != h0 && !visited[..seen].contains(&h1);
+                        let runs = if new0 && new1 && h1 == h0 + 1 {
+                            [grid.starts[h0 as usize] as usize..grid.starts[h0 as usize + 2] as usize, 0..0]
+                        } else {
+                            [if new0 { grid.slots(h0) } else { 0..0 }, if new1 { grid.slots(h1) } else { 0..0 }]
+                        };
+                        for (h, new) in [(h0, new0), (h1, new1)] {
+                            if new {
+                                visited[seen] = h;
+                                seen += 1;
+                            }
                         }
-                    }
-                    for run in runs.into_iter().filter(|r| !r.is_empty()) {
-                        // Each run's first points requested now: the rows' cache misses overlap
-                        // instead of coming one after the other.
-                        #[cfg(target_arch = "x86_64")]
-                        // SAFETY: a prefetch is a hint, valid for any address; this one is
-                        // inside `points`.
-                        unsafe {
-                            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-                            _mm_prefetch::<_MM_HINT_T0>(grid.points.as_ptr().add(run.start).cast());
+                        for run in runs.into_iter().filter(|r| !r.is_empty()) {
+                            // Each run's first points requested now: the rows' cache misses overlap
+                            // instead of coming one after the other.
+                            #[cfg(target_arch = "x86_64")]
+                            // SAFETY: a prefetch is a hint, valid for any address; this one is
+                            // inside `points`.
+                            unsafe {
+                                use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+                                _mm_prefetch::<_MM_HINT_T0>(grid.points.as_ptr().add(run.start).cast());
+                            }
+                            window.runs[window.len] = run;
+                            window.len += 1;
                         }
-                        all[m] = run;
-                        m += 1;
                     }
                 }
             }
@@ -201,7 +212,7 @@ pub(crate) fn collide_particles(
                     stats.0.max_penetration = stats.0.max_penetration.max(overlap.max(0.0));
                 }
             };
-            for run in &all[..m] {
+            for run in &window.runs[..window.len] {
                 run.clone().for_each(&mut visit);
             }
             // Motion over the step, contacts included (from the start positions, or for XPBD
