@@ -113,5 +113,5 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
     let k = atomicAdd(&stats.responders, 1u);
     responders[k] = slot;
     cells_of[i] = hit_cells;
-    atomicMax(&respond.x, min(k / RESPOND_GROUP + 1u, MAX_GROUPS));
+    atomicMax(&respond.x, min(k / WORKGROUP + 1u, MAX_GROUPS));
 }

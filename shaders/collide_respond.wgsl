@@ -30,8 +30,7 @@ fn respond(slot: u32) {
     let xi = positions[i].x;
     let vi = velocities[i].v;
     let lo = grid_cell(xi - params.contact.y);
-    let span = grid_cell(xi + params.contact.y) - lo; // 0 or 1 per axis
-    // Phase 2, over the noted cells' slots.
+    // The noted cells' slots, as one flat loop.
     let offsets = params.bodies[body].slot_offsets;
     let l0 = link_bits(bits, 0u);
     let l1 = link_bits(bits, 1u);
@@ -128,7 +127,7 @@ fn respond(slot: u32) {
 @compute @workgroup_size(64)
 fn collide_respond(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let listed = atomicLoad(&stats.responders);
-    let stride = groups.x * groups.y * RESPOND_GROUP;
+    let stride = groups.x * groups.y * WORKGROUP;
     for (var k = thread_index(gid, groups); k < listed; k += stride) {
         respond(responders[k]);
     }

@@ -21,7 +21,7 @@ var<workgroup> scratch: array<u32, THREADS>;
 // Workgroups (x, y, 1) for `threads` threads, as `ComputeKernel::record` splits them.
 fn workgroups(threads: u32) -> vec4<u32> {
     let groups = max((threads + WORKGROUP - 1u) / WORKGROUP, 1u);
-    let x = min(groups, 65535u);
+    let x = min(groups, MAX_GROUPS);
     return vec4(x, (groups + x - 1u) / x, 1u, 0u);
 }
 

@@ -207,6 +207,8 @@ mod tests {
             other => panic!("{name}: {other:?}"),
         };
         assert_eq!(u32_of("SCAN_BLOCK"), crate::gpu::step::SCAN_BLOCK);
+        assert_eq!(u32_of("ROW_RUN"), crate::cpu::ROW_RUN);
+        assert_eq!(u32_of("MAX_GROUPS"), crate::gpu::kernels::MAX_GROUPS_PER_DIM);
         assert_eq!(u32_of("AXIS_LINKS"), crate::cpu::AXIS_LINKS);
         match value("CONTACT_CORRECTION") {
             naga::Expression::Literal(naga::Literal::F32(v)) => assert_eq!(v, crate::cpu::CONTACT_CORRECTION),

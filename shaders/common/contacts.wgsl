@@ -2,10 +2,6 @@
 // window may hold a contact) and `collide_respond` (the slots that may: their response). Needs
 // `params`, `accelerations`, `corrections` and `status`.
 
-// Threads per workgroup of `collide_respond`, and the most workgroups of a dispatch along x.
-const RESPOND_GROUP: u32 = 64u;
-const MAX_GROUPS: u32 = 65535u;
-
 // The alive-link bits of slots 4q..4q+3, one lane each (with `slot_offsets[q]`, a link test is
 // four compares).
 fn link_bits(bits: u32, q: u32) -> vec4<bool> {

@@ -190,6 +190,8 @@ const INTEGRATOR_XPBD: u32 = 4u;
 const INTEGRATOR_IMPLICIT_EULER: u32 = 5u;
 
 const WORKGROUP: u32 = 64u;
+// The most workgroups of a dispatch along one axis (`MAX_GROUPS_PER_DIM` in Rust).
+const MAX_GROUPS: u32 = 65535u;
 
 // Kernels dispatch a 2D grid of 1D workgroups so that more than 65535 · 64 particles fit.
 fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {

@@ -23,6 +23,8 @@ pub(crate) use collide_particles::ContactStats;
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 #[cfg(test)]
 pub(crate) use grid::AXIS_LINKS;
+#[cfg(test)]
+pub(crate) use grid::ROW_RUN;
 pub(crate) use grid::grid_table_size;
 
 use rayon::prelude::*;

@@ -8,7 +8,7 @@ use crate::shaders::{self, KernelSource};
 pub(crate) const WORKGROUP: u32 = 64;
 
 /// Largest workgroup count per dimension that every device accepts.
-const MAX_GROUPS_PER_DIM: u32 = 65535;
+pub(crate) const MAX_GROUPS_PER_DIM: u32 = 65535;
 
 /// How a binding is used by a kernel.
 #[derive(Debug, Clone, Copy)]
