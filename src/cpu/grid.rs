@@ -177,6 +177,7 @@ mod tests {
             }
             assert!(g.bucket(h).windows(2).all(|w| w[0] < w[1]), "ascending within a bucket");
         }
+        assert!(seen.iter().enumerate().all(|(i, &c)| c == (i != 5) as u32), "every active particle once");
         s.masks[7] = AXIS_LINKS;
         g.build(&p, &s);
         let mut seen = vec![0; points.len()];
