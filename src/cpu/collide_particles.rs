@@ -265,3 +265,39 @@ pub(crate) fn apply_contacts(p: &GpuParams, s: &mut State, c: &Contacts) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::{Lattice, SLOTS};
+
+    /// Both link tests against the lattice's own neighbours, on thick and one-particle-thick
+    /// lattices (whose index offsets coincide) with some links cut.
+    #[test]
+    fn link_tests_agree_with_the_lattice() {
+        for dims in [[4, 3, 5], [1, 4, 3], [3, 1, 4], [4, 3, 1], [1, 1, 5], [2, 2, 2]] {
+            let l = Lattice { dims };
+            let offsets: [i32; 24] = std::array::from_fn(|k| l.index_offset(k) as i32);
+            let masks: Vec<u32> = l
+                .full_masks()
+                .iter()
+                .enumerate()
+                .map(|(i, &m)| m & !(0x2492_4925u32.rotate_left(i as u32) & 0xff_ffff))
+                .collect();
+            for i in 0..l.len() {
+                for j in 0..l.len() {
+                    let alive = (0..SLOTS).any(|k| masks[i] & 1 << k != 0 && l.neighbour(i, k) == Some(j));
+                    let [nx, ny, _] = dims;
+                    assert_eq!(linked(masks[i], &offsets, i, j), alive, "{dims:?} {i} {j}");
+                    if structural(masks[i], nx, nx * ny, i, j) {
+                        assert!(alive, "structural says linked: {dims:?} {i} {j}");
+                    }
+                    let axis = (0..6).any(|k| masks[i] & 1 << k != 0 && l.neighbour(i, k) == Some(j));
+                    if axis && dims.iter().all(|&d| d > 1) {
+                        assert!(structural(masks[i], nx, nx * ny, i, j), "axis link missed: {dims:?} {i} {j}");
+                    }
+                }
+            }
+        }
+    }
+}
