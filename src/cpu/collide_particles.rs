@@ -1,7 +1,8 @@
 //! CPU twin of `shaders/collide_particles.wgsl` and `shaders/apply_contacts.wgsl`: the same
 //! pairs (overlapping spheres of surface particles that no alive link joins, found in the grid
-//! cells within reach), the same impulse, friction and overlap push per pair, each particle
-//! gathering its own, then applied.
+//! cells within reach), the same impulse, friction and overlap push per pair and particle, then
+//! applied. Each particle gathers its own, as on the GPU, unless every surface particle searches:
+//! then each pair is found once and gives both ends their sides (see [`collide_particles`]).
 
 use rayon::prelude::*;
 
@@ -83,10 +84,105 @@ struct Window {
     len: usize,
 }
 
+impl Window {
+    /// The window of cells `lo..=hi`: its runs of slots, each bucket once (a particle lies in
+    /// one bucket, so it is met once, and one that lies in a bucket's other cells fails the
+    /// distance test). A row's two cells are one stretch of slots when their buckets are
+    /// consecutive and new (nearly always). Kept as they are when the cells are the same as the
+    /// last searcher's (particles next to each other in index order often share them).
+    fn set(&mut self, p: &GpuParams, grid: &Grid, lo: [i32; 3], hi: [i32; 3]) {
+        if self.key == Some((lo, hi)) {
+            return;
+        }
+        (self.key, self.len) = (Some((lo, hi)), 0);
+        let mut visited = [u32::MAX; 18];
+        let mut seen = 0;
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                let h0 = grid_hash(p, [lo[0], y, z]);
+                let h1 = grid_hash(p, [hi[0], y, z]);
+                let new0 = !visited[..seen].contains(&h0);
+                let new1 = h1 != h0 && !visited[..seen].contains(&h1);
+                let runs = if new0 && new1 && h1 == h0 + 1 {
+                    [grid.starts[h0 as usize] as usize..grid.starts[h0 as usize + 2] as usize, 0..0]
+                } else {
+                    [if new0 { grid.slots(h0) } else { 0..0 }, if new1 { grid.slots(h1) } else { 0..0 }]
+                };
+                for (h, new) in [(h0, new0), (h1, new1)] {
+                    if new {
+                        visited[seen] = h;
+                        seen += 1;
+                    }
+                }
+                for run in runs.into_iter().filter(|r| !r.is_empty()) {
+                    // Each run's first points requested now: the rows' cache misses overlap
+                    // instead of coming one after the other.
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: a prefetch is a hint, valid for any address; this one is
+                    // inside `points`.
+                    unsafe {
+                        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+                        _mm_prefetch::<_MM_HINT_T0>(grid.points.as_ptr().add(run.start).cast());
+                    }
+                    self.runs[self.len] = run;
+                    self.len += 1;
+                }
+            }
+        }
+    }
+}
+
+/// One particle's side of a pair: its changes of position and velocity, from its own view (the
+/// same as `shaders/collide_respond.wgsl` computes for it).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn side(
+    d: [f32; 3],
+    d2: f32,
+    reach: f32,
+    v: [f32; 3],
+    w_self: f32,
+    w_other: f32,
+    e: f32,
+    mu: f32,
+) -> ([f32; 3], [f32; 3]) {
+    let len = d2.sqrt();
+    let inv = 1.0 / len;
+    let nrm = d.map(|c| c * inv);
+    let overlap = reach - len;
+    let w = w_self + w_other;
+    let mut dv = [0.0f32; 3];
+    let vn = dot(v, nrm);
+    if vn < 0.0 {
+        let jn = -(1.0 + e) * vn / w;
+        for a in 0..3 {
+            dv[a] += (w_self * jn) * nrm[a];
+        }
+        let vt = [v[0] - vn * nrm[0], v[1] - vn * nrm[1], v[2] - vn * nrm[2]];
+        let vt_len = dot(vt, vt).sqrt();
+        if vt_len > 0.0 {
+            let jt = (mu * jn).min(vt_len / w);
+            for a in 0..3 {
+                dv[a] -= (w_self * jt / vt_len) * vt[a];
+            }
+        }
+    }
+    (nrm.map(|c| (CONTACT_CORRECTION * overlap * w_self / w) * c), dv)
+}
+
+/// Searchers per parallel task.
+const SEARCH_CHUNK: usize = 256;
+
 /// Gathers every responding particle's contacts; returns the stats and the sleep bins that
 /// moved: those of sleeping particles that were hit (to wake), and, given the start positions
 /// of the step (`start`, explicit integrators), those whose particles moved over the step,
 /// contacts included.
+///
+/// When every surface particle searches (none pinned or asleep), a pair is found once, by its
+/// end with the lower sorted slot, which computes both ends' sides exactly as each would (so
+/// the stretches of slots below a searcher's own are skipped: half the candidates); the sides
+/// are then summed per particle. Otherwise each responding particle gathers its own, as on the
+/// GPU.
 pub(crate) fn collide_particles(
     p: &GpuParams,
     sleep: Sleep<'_>,
@@ -95,154 +191,107 @@ pub(crate) fn collide_particles(
     start: Option<&[[f32; 3]]>,
     out: &mut Contacts,
 ) -> (ContactStats, u32) {
-    let searchers = &grid.surface;
+    let once = grid.all_free && sleep.asleep_bins == 0;
     let responds = |j: usize| s.inv_mass[j] > 0.0 && s.flags[j] & flags::ACTIVE != 0 && !sleep.asleep(j);
     let (reach_max, e, mu) = (p.contact[1], p.contact[2], p.contact[3]);
     let position = |j: usize| [s.pos[0][j], s.pos[1][j], s.pos[2][j]];
     let velocity = |j: usize| [s.vel[0][j], s.vel[1][j], s.vel[2][j]];
-    let (responses, stats, moved) = searchers
-        .par_iter()
-        .with_min_len(256)
-        .map_init(Window::default, |window, &i| {
-            let i = i as usize;
-            let mut stats = (ContactStats::default(), 0u32);
-            if !responds(i) {
-                return (stats.0, stats.1, None);
-            }
-            let body = flags::body_of(s.flags[i]);
-            let ri = p.bodies[body].collision[0];
-            let wi = p.bodies[body].rest[3];
-            let mask = s.masks[i];
-            let [nx, ny, ..] = p.bodies[body].lattice;
-            let offsets: &[i32; 24] = bytemuck::cast_ref(&p.bodies[body].slot_offsets);
-            let (xi, vi) = (position(i), velocity(i));
-            let lo = grid_cell(p, xi.map(|c| c - reach_max));
-            let hi = grid_cell(p, xi.map(|c| c + reach_max));
-            let (mut dx, mut dv, mut count) = ([0.0f32; 3], [0.0f32; 3], 0u32);
-            // Sleep bins of the sleeping particles in contact.
-            let mut touched = 0u32;
-            // The window's runs of slots first, then their particles. Each bucket once: a
-            // particle lies in one bucket, so it is met once, and one that lies in a bucket's
-            // other cells fails the distance test. A row's two cells are one stretch of slots
-            // when their buckets are consecutive and new (nearly always). Particles next to each
-            // other in index order often share their window: its runs are kept.
-            if window.key != Some((lo, hi)) {
-                (window.key, window.len) = (Some((lo, hi)), 0);
-                let mut visited = [u32::MAX; 18];
-                let mut seen = 0;
-                for z in lo[2]..=hi[2] {
-                    for y in lo[1]..=hi[1] {
-                        let h0 = grid_hash(p, [lo[0], y, z]);
-                        let h1 = grid_hash(p, [hi[0], y, z]);
-                        let new0 = !visited[..seen].contains(&h0);
-                        let new1 = h1 != h0 && !visited[..seen].contains(&h1);
-                        let runs = if new0 && new1 && h1 == h0 + 1 {
-                            [grid.starts[h0 as usize] as usize..grid.starts[h0 as usize + 2] as usize, 0..0]
-                        } else {
-                            [if new0 { grid.slots(h0) } else { 0..0 }, if new1 { grid.slots(h1) } else { 0..0 }]
-                        };
-                        for (h, new) in [(h0, new0), (h1, new1)] {
-                            if new {
-                                visited[seen] = h;
-                                seen += 1;
-                            }
+    let dt = p.gravity_dt[3];
+    let (mut responses, stats, moved) = grid
+        .surface
+        .par_chunks(SEARCH_CHUNK)
+        .zip(grid.own_slot.par_chunks(SEARCH_CHUNK))
+        .map(|(chunk, own_slots)| {
+            let mut window = Window::default();
+            let mut sides = Vec::new();
+            let (mut stats, mut moved) = (ContactStats::default(), 0u32);
+            for (&i, &own) in chunk.iter().zip(own_slots) {
+                let i = i as usize;
+                if !responds(i) {
+                    continue;
+                }
+                let body = flags::body_of(s.flags[i]);
+                let ri = p.bodies[body].collision[0];
+                let wi = p.bodies[body].rest[3];
+                let mask = s.masks[i];
+                let [nx, ny, ..] = p.bodies[body].lattice;
+                let offsets: &[i32; 24] = bytemuck::cast_ref(&p.bodies[body].slot_offsets);
+                let (xi, vi) = (position(i), velocity(i));
+                let lo = grid_cell(p, xi.map(|c| c - reach_max));
+                let hi = grid_cell(p, xi.map(|c| c + reach_max));
+                window.set(p, grid, lo, hi);
+                let (mut dx, mut dv, mut count) = ([0.0f32; 3], [0.0f32; 3], 0u32);
+                // Sleep bins of the sleeping particles in contact.
+                let mut touched = 0u32;
+                // Slots from which this searcher takes pairs.
+                let first = if once { own as usize + 1 } else { 0 };
+                for run in &window.runs[..window.len] {
+                    for slot in run.start.max(first)..run.end {
+                        let [x0, x1, x2, rj] = grid.points[slot];
+                        let reach = ri + rj;
+                        let d = [xi[0] - x0, xi[1] - x1, xi[2] - x2];
+                        let d2 = dot(d, d);
+                        // Out of reach, or the particle itself (d² = 0, skipped as on the GPU).
+                        if d2 >= reach * reach || d2 == 0.0 {
+                            continue;
                         }
-                        for run in runs.into_iter().filter(|r| !r.is_empty()) {
-                            // Each run's first points requested now: the rows' cache misses overlap
-                            // instead of coming one after the other.
-                            #[cfg(target_arch = "x86_64")]
-                            // SAFETY: a prefetch is a hint, valid for any address; this one is
-                            // inside `points`.
-                            unsafe {
-                                use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-                                _mm_prefetch::<_MM_HINT_T0>(grid.points.as_ptr().add(run.start).cast());
-                            }
-                            window.runs[window.len] = run;
-                            window.len += 1;
+                        let j = grid.sorted[slot] as usize;
+                        if j == i || structural(mask, nx, nx * ny, i, j) || linked(mask, offsets, i, j) {
+                            continue;
                         }
-                    }
-                }
-            }
-            let mut visit = |slot: usize| {
-                let [x0, x1, x2, rj] = grid.points[slot];
-                let reach = ri + rj;
-                let d = [xi[0] - x0, xi[1] - x1, xi[2] - x2];
-                let d2 = dot(d, d);
-                // Out of reach, or the particle itself (d² = 0, skipped as on the GPU).
-                if d2 >= reach * reach || d2 == 0.0 {
-                    return;
-                }
-                let j = grid.sorted[slot] as usize;
-                if j == i || structural(mask, nx, nx * ny, i, j) || linked(mask, offsets, i, j) {
-                    return;
-                }
-                let len = d2.sqrt();
-                let inv = 1.0 / len;
-                let nrm = d.map(|c| c * inv);
-                let overlap = reach - len;
-                let sleeping = sleep.asleep(j);
-                if sleeping {
-                    touched |= super::sleep_bin(sleep.labels[j]);
-                }
-                let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
-                let w = wi + wj;
-                let vj = velocity(j);
-                let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-                let vn = dot(v, nrm);
-                if vn < 0.0 {
-                    let jn = -(1.0 + e) * vn / w;
-                    for a in 0..3 {
-                        dv[a] += (wi * jn) * nrm[a];
-                    }
-                    let vt = [v[0] - vn * nrm[0], v[1] - vn * nrm[1], v[2] - vn * nrm[2]];
-                    let vt_len = dot(vt, vt).sqrt();
-                    if vt_len > 0.0 {
-                        let jt = (mu * jn).min(vt_len / w);
+                        let sleeping = sleep.asleep(j);
+                        if sleeping {
+                            touched |= super::sleep_bin(sleep.labels[j]);
+                        }
+                        let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
+                        let vj = velocity(j);
+                        let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+                        let (ddx, ddv) = side(d, d2, reach, v, wi, wj, e, mu);
                         for a in 0..3 {
-                            dv[a] -= (wi * jt / vt_len) * vt[a];
+                            dx[a] += ddx[a];
+                            dv[a] += ddv[a];
+                        }
+                        count += 1;
+                        if once {
+                            // j's side from j's view: every term is i's negated exactly.
+                            let wj_self = p.bodies[flags::body_of(s.flags[j])].rest[3];
+                            let (jdx, jdv) =
+                                side(d.map(|c| -c), d2, reach, v.map(|c| -c), wj_self, s.inv_mass[i], e, mu);
+                            sides.push(Response { particle: j as u32, count: 1, dx: jdx, dv: jdv });
+                        }
+                        if once || i < j || !responds(j) {
+                            stats.pairs += 1;
+                            stats.max_penetration = stats.max_penetration.max((reach - d2.sqrt()).max(0.0));
                         }
                     }
                 }
-                for a in 0..3 {
-                    dx[a] += (CONTACT_CORRECTION * overlap * wi / w) * nrm[a];
+                if count > 0 {
+                    sides.push(Response { particle: i as u32, count, dx, dv });
                 }
-                count += 1;
-                if i < j || !responds(j) {
-                    stats.0.pairs += 1;
-                    stats.0.max_penetration = stats.0.max_penetration.max(overlap.max(0.0));
+                if once {
+                    // The motion needs every side of i: judged once they are summed.
+                    continue;
                 }
-            };
-            for run in &window.runs[..window.len] {
-                run.clone().for_each(&mut visit);
+                // Motion over the step, contacts included (from the start positions, or for XPBD
+                // and implicit Euler the velocity); a moving particle wakes the sleepers it touches.
+                let speed2 = match start {
+                    Some(start) => {
+                        let moved_by: [f32; 3] = std::array::from_fn(|a| xi[a] + dx[a] - start[i][a]);
+                        let speed2 = dot(moved_by, moved_by) / (dt * dt);
+                        moved |= sleep.moving(i, speed2);
+                        speed2
+                    }
+                    None => {
+                        let v: [f32; 3] = std::array::from_fn(|a| vi[a] + dv[a]);
+                        dot(v, v)
+                    }
+                };
+                if touched != 0 && sleep.speed > 0.0 && speed2 > sleep.speed * sleep.speed {
+                    moved |= touched;
+                }
             }
-            // Motion over the step, contacts included (from the start positions, or for XPBD
-            // and implicit Euler the velocity); a moving particle wakes the sleepers it touches.
-            let dt = p.gravity_dt[3];
-            let speed2 = match start {
-                Some(start) => {
-                    let moved: [f32; 3] = std::array::from_fn(|a| xi[a] + dx[a] - start[i][a]);
-                    let speed2 = dot(moved, moved) / (dt * dt);
-                    stats.1 |= sleep.moving(i, speed2);
-                    speed2
-                }
-                None => {
-                    let v: [f32; 3] = std::array::from_fn(|a| vi[a] + dv[a]);
-                    dot(v, v)
-                }
-            };
-            if touched != 0 && sleep.speed > 0.0 && speed2 > sleep.speed * sleep.speed {
-                stats.1 |= touched;
-            }
-            let response = (count > 0).then_some(Response { particle: i as u32, count, dx, dv });
-            (stats.0, stats.1, response)
+            (sides, stats, moved)
         })
-        .fold(
-            || (Vec::new(), ContactStats::default(), 0),
-            |(mut list, st, mv), (s, m, r)| {
-                list.extend(r);
-                (list, merge(st, s), mv | m)
-            },
-        )
         .reduce(
             || (Vec::new(), ContactStats::default(), 0),
             |(mut a, sa, ma), (b, sb, mb)| {
@@ -250,6 +299,36 @@ pub(crate) fn collide_particles(
                 (a, merge(sa, sb), ma | mb)
             },
         );
+    let mut moved = moved;
+    if once {
+        // Each particle's sides summed (in slot order of their finders; pairs are few).
+        responses.sort_unstable_by_key(|r| r.particle);
+        responses.dedup_by(|r, kept| {
+            if r.particle != kept.particle {
+                return false;
+            }
+            kept.count += r.count;
+            for a in 0..3 {
+                kept.dx[a] += r.dx[a];
+                kept.dv[a] += r.dv[a];
+            }
+            true
+        });
+        if let (Some(start), true) = (start, sleep.speed > 0.0) {
+            // Motion over the step, contacts included, of every searcher (nobody sleeps, so
+            // there is nobody to wake).
+            let mut contacts = responses.iter().peekable();
+            for &i in &grid.surface {
+                let i = i as usize;
+                let dx = match contacts.next_if(|r| r.particle as usize == i) {
+                    Some(r) => r.dx,
+                    None => [0.0; 3],
+                };
+                let moved_by: [f32; 3] = std::array::from_fn(|a| s.pos[a][i] + dx[a] - start[i][a]);
+                moved |= sleep.moving(i, dot(moved_by, moved_by) / (dt * dt));
+            }
+        }
+    }
     out.responses = responses;
     (stats, moved)
 }

@@ -64,8 +64,12 @@ pub(crate) struct Grid {
     pub(crate) starts: Vec<u32>,
     /// Particle indices, bucket after bucket.
     pub(crate) sorted: Vec<u32>,
-    /// The bucket of each particle of `surface`.
-    bucket: Vec<u32>,
+    /// The bucket of each particle of `surface` while sorting, then its sorted slot (the CPU
+    /// takes a pair from the end with the lower slot).
+    pub(crate) own_slot: Vec<u32>,
+    /// Every surface particle has mass (none pinned): with nobody asleep either, every one of
+    /// them searches, and a pair can be left to the end with the lower slot.
+    pub(crate) all_free: bool,
     /// The particles sorted, in index order: the order the CPU searches in, so that their own
     /// records are read as streams instead of one cache miss each (the GPU's threads take the
     /// sorted order instead, whose neighbouring lanes search the same cells).
@@ -95,12 +99,15 @@ impl Grid {
                 bits &= bits - 1;
             }
         }
-        self.bucket.clear();
-        self.bucket.extend(self.surface.iter().map(|&i| {
+        self.own_slot.clear();
+        let mut free = true;
+        self.own_slot.extend(self.surface.iter().map(|&i| {
             let i = i as usize;
+            free &= s.inv_mass[i] > 0.0; // as `responds` judges it
             grid_hash(p, grid_cell(p, [s.pos[0][i], s.pos[1][i], s.pos[2][i]]))
         }));
-        for &h in &self.bucket {
+        self.all_free = free;
+        for &h in &self.own_slot {
             self.starts[h as usize] += 1;
         }
         // Inclusive sums (each bucket's end), then a scatter from the back that counts every
@@ -112,10 +119,11 @@ impl Grid {
         }
         self.starts[table] = total;
         self.sorted.resize(self.surface.len(), 0);
-        for (&i, &h) in self.surface.iter().zip(&self.bucket).rev() {
-            let slot = &mut self.starts[h as usize];
+        for (&i, h) in self.surface.iter().zip(&mut self.own_slot).rev() {
+            let slot = &mut self.starts[*h as usize];
             *slot -= 1;
             self.sorted[*slot as usize] = i;
+            *h = *slot;
         }
         self.points.clear();
         self.points.extend(self.sorted[..total as usize].iter().map(|&i| {
