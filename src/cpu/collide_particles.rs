@@ -253,7 +253,8 @@ pub(crate) fn collide_particles(
                         }
                         count += 1;
                         if once {
-                            // j's side from j's view: every term is i's negated exactly.
+                            // j's side from j's view: the distance and relative velocity negated
+                            // (exactly), the inverse masses swapped.
                             let wj_self = p.bodies[flags::body_of(s.flags[j])].rest[3];
                             let (jdx, jdv) =
                                 side(d.map(|c| -c), d2, reach, v.map(|c| -c), wj_self, s.inv_mass[i], e, mu);
@@ -301,7 +302,8 @@ pub(crate) fn collide_particles(
         );
     let mut moved = moved;
     if once {
-        // Each particle's sides summed (in slot order of their finders; pairs are few).
+        // Each particle's sides summed (pairs are few; the order of a particle's sides differs
+        // from a gather's, so its sums may differ in the last bits).
         responses.sort_unstable_by_key(|r| r.particle);
         responses.dedup_by(|r, kept| {
             if r.particle != kept.particle {
@@ -349,6 +351,63 @@ pub(crate) fn apply_contacts(p: &GpuParams, s: &mut State, c: &Contacts) {
 mod tests {
     use super::*;
     use crate::lattice::{Lattice, SLOTS};
+    use bytemuck::Zeroable;
+
+    /// Finding each pair once (every surface particle free and awake) gives every particle the
+    /// contacts, position and velocity changes it gathers itself when one particle is pinned,
+    /// on a dense random cloud of unlinked particles (about twenty in reach of each).
+    #[test]
+    fn pairs_found_once_give_what_each_end_gathers() {
+        let n = 600;
+        let reach = 0.1f32;
+        let mut p = GpuParams::zeroed();
+        p.grid = [256, 1, 0, 0];
+        p.contact = [1.0 / (2.02 * reach), reach, 0.5, 0.3];
+        p.room_max_friction = [10.0, 10.0, 10.0, 0.0];
+        p.gravity_dt[3] = 1e-3;
+        p.bodies[0].collision[0] = reach / 2.0;
+        p.bodies[0].rest[3] = 1.0;
+        p.bodies[0].lattice = [n as u32 + 1, 1, 1, 0];
+        let mut seed = 12345u32;
+        let mut random = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32
+        };
+        let points: Vec<[f32; 3]> = (0..n).map(|_| std::array::from_fn(|_| 1.0 + 0.5 * random())).collect();
+        let velocities: Vec<[f32; 3]> = (0..n).map(|_| std::array::from_fn(|_| 2.0 * random() - 1.0)).collect();
+        // With `pinned`, one more particle far away and without mass: everybody gathers.
+        let run = |pinned: bool| {
+            let len = n + pinned as usize;
+            let extra = |value: f32| pinned.then_some(value);
+            let s = State {
+                pos: std::array::from_fn(|a| points.iter().map(|x| x[a]).chain(extra(9.0)).collect()),
+                vel: std::array::from_fn(|a| velocities.iter().map(|v| v[a]).chain(extra(0.0)).collect()),
+                inv_mass: (0..len).map(|i| if i < n { 1.0 } else { 0.0 }).collect(),
+                masks: vec![0; len],
+                flags: vec![flags::ACTIVE; len],
+            };
+            let mut grid = Grid::default();
+            grid.build(&p, &s);
+            assert_eq!(grid.all_free, !pinned);
+            let labels = vec![0; len];
+            let mut out = Contacts::default();
+            let (stats, _) = collide_particles(&p, Sleep::new(&p, 0, &labels), &s, &grid, None, &mut out);
+            out.responses.sort_by_key(|r| r.particle);
+            (stats, out.responses)
+        };
+        let (once, found_once) = run(false);
+        let (gather, gathered) = run(true);
+        assert!(once.pairs > 2 * n as u32, "a dense cloud: {} pairs", once.pairs);
+        assert_eq!(once, gather);
+        assert_eq!(found_once.len(), gathered.len());
+        for (a, b) in found_once.iter().zip(&gathered) {
+            assert_eq!((a.particle, a.count), (b.particle, b.count));
+            for k in 0..3 {
+                assert!((a.dx[k] - b.dx[k]).abs() < 1e-6, "{a:?} {b:?}");
+                assert!((a.dv[k] - b.dv[k]).abs() < 1e-5, "{a:?} {b:?}");
+            }
+        }
+    }
 
     /// Both link tests against the lattice's own neighbours, on thick and one-particle-thick
     /// lattices (whose index offsets coincide) with some links cut.
