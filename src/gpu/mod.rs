@@ -317,6 +317,20 @@ impl GpuEngine {
 
 fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGroups {
     let (x, v, a) = (&b.positions, &b.velocities, &b.accelerations);
+    let contact = [
+        &b.params,
+        x,
+        v,
+        a,
+        &b.starts,
+        &b.sorted,
+        &b.corrections,
+        &b.status,
+        &b.contact_stats,
+        &b.ranks,
+        &b.responders,
+        &b.respond_dispatch,
+    ];
     BindGroups {
         advance_clock: k.advance_clock.bind(device, &[&b.params, &b.status]),
         spring_forces: k.spring_forces.bind(device, &[&b.params, x, v, a, &b.status]),
@@ -349,39 +363,9 @@ fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGrou
         ),
         grid_scan_add: k.grid_scan_add.bind(device, &[&b.params, &b.starts, &b.block_sums]),
         grid_scatter: k.grid_scatter.bind(device, &[&b.params, x, &b.starts, &b.ranks, &b.sorted]),
-        collide_particles: k.collide_particles.bind(
-            device,
-            &[
-                &b.params,
-                x,
-                v,
-                a,
-                &b.starts,
-                &b.sorted,
-                &b.corrections,
-                &b.status,
-                &b.contact_stats,
-                &b.ranks,
-                &b.responders,
-                &b.respond_dispatch,
-            ],
-        ),
-        collide_respond: k.collide_respond.bind(
-            device,
-            &[
-                &b.params,
-                x,
-                v,
-                a,
-                &b.starts,
-                &b.sorted,
-                &b.corrections,
-                &b.status,
-                &b.contact_stats,
-                &b.ranks,
-                &b.responders,
-            ],
-        ),
+        // The two contact phases share their bindings; only the search writes the dispatch.
+        collide_particles: k.collide_particles.bind(device, &contact),
+        collide_respond: k.collide_respond.bind(device, &contact[..contact.len() - 1]),
         respond_dispatch: b.respond_dispatch.clone(),
         pass_dispatch: b.pass_dispatch.clone(),
         apply_contacts: k.apply_contacts.bind(device, &[&b.params, x, v, a, &b.corrections, &b.starts, &b.sorted]),
