@@ -270,7 +270,8 @@ impl CpuEngine {
     /// Euler four vectors and a dot-product term (52).
     pub(crate) fn bytes_per_particle(&self) -> u64 {
         // At most: the grid (16), the sorted points (16), the responses (32, if every surface
-        // particle touched something) and the start positions (12).
+        // particle touched something; pairs found once add one side per pair until they are
+        // summed, a step's scratch that this leaves out) and the start positions (12).
         let contacts = if self.params.grid[1] == 1 { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
         36 + 20
             + contacts
