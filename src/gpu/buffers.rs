@@ -87,7 +87,8 @@ pub(crate) struct StateBuffers {
     pub(crate) starts: wgpu::Buffer,
     pub(crate) block_sums: wgpu::Buffer,
     pub(crate) sorted: wgpu::Buffer,
-    /// Each particle's contact position change and count (`collide_particles`).
+    /// Each sorted slot's contact position change and count (zero from `collide_particles`,
+    /// the rest from `collide_respond`).
     pub(crate) corrections: wgpu::Buffer,
     /// The sorted slots `collide_particles` lists for `collide_respond`.
     pub(crate) responders: wgpu::Buffer,

@@ -1,6 +1,7 @@
 //! One struct per kernel: its pipeline and bind group layout. Buffers live in
 //! [`super::buffers`], the order of passes in [`super::step`].
 
+use crate::gpu::step::Dispatch;
 use crate::shaders::{self, KernelSource};
 
 /// Threads per workgroup (`WORKGROUP` in `shaders/common/params.wgsl`). 64 beat 256 on
@@ -112,11 +113,11 @@ impl ComputeKernel {
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         bind_group: &wgpu::BindGroup,
-        dispatch: crate::gpu::step::Dispatch<'_>,
+        dispatch: Dispatch<'_>,
     ) {
         match dispatch {
-            crate::gpu::step::Dispatch::Threads(threads) => self.record(pass, bind_group, threads),
-            crate::gpu::step::Dispatch::Indirect(buffer, offset) => {
+            Dispatch::Threads(threads) => self.record(pass, bind_group, threads),
+            Dispatch::Indirect(buffer, offset) => {
                 pass.set_pipeline(&self.pipeline);
                 pass.set_bind_group(0, bind_group, &[]);
                 pass.dispatch_workgroups_indirect(buffer, offset);
