@@ -6,9 +6,7 @@ use springcut::{Backend, Scene, Simulation};
 
 fn main() -> Result<(), springcut::Error> {
     let backend = match std::env::args().nth(1).as_deref() {
-        Some(name) => {
-            Backend::from_name(name).unwrap_or_else(|| panic!("unknown backend {name}: use cpu, gpu or auto"))
-        }
+        Some(name) => name.parse::<Backend>()?,
         None => Backend::Auto,
     };
     let scene = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cube-drop.toml"))?;

@@ -22,6 +22,23 @@ pub enum CutMode {
     Swept,
 }
 
+impl CutMode {
+    /// The names [`CutMode::from_str`](std::str::FromStr) accepts.
+    pub const NAMES: &'static [&'static str] = &["discrete", "swept"];
+}
+
+impl std::str::FromStr for CutMode {
+    type Err = crate::error::ParseNameError;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        match name {
+            "discrete" => Ok(CutMode::Discrete),
+            "swept" => Ok(CutMode::Swept),
+            _ => Err(crate::error::ParseNameError::new("cut mode", name, Self::NAMES)),
+        }
+    }
+}
+
 /// A blade: edge A→B, direction point D, width w and step Δs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Blade {

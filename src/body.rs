@@ -67,13 +67,25 @@ impl Material {
         Self { stiffness, damping }
     }
 
+    /// The preset names [`Material::from_str`](std::str::FromStr) accepts.
+    pub const PRESETS: &'static [&'static str] = &["rigid", "soft", "very-soft"];
+
     /// A preset by its scene-file name: `rigid`, `soft`, `very-soft`.
     pub fn preset(name: &str) -> Option<Self> {
+        name.parse().ok()
+    }
+}
+
+impl std::str::FromStr for Material {
+    type Err = crate::error::ParseNameError;
+
+    /// A preset by its scene-file name: `rigid`, `soft`, `very-soft` (also `very_soft`).
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
         match name {
-            "rigid" => Some(Self::rigid()),
-            "soft" => Some(Self::soft()),
-            "very-soft" | "very_soft" => Some(Self::very_soft()),
-            _ => None,
+            "rigid" => Ok(Self::rigid()),
+            "soft" => Ok(Self::soft()),
+            "very-soft" | "very_soft" => Ok(Self::very_soft()),
+            _ => Err(crate::error::ParseNameError::new("material preset", name, Self::PRESETS)),
         }
     }
 }
@@ -111,16 +123,28 @@ pub enum Face {
 }
 
 impl Face {
+    /// The scene-file names [`Face::from_str`](std::str::FromStr) accepts.
+    pub const NAMES: &'static [&'static str] = &["top", "bottom", "-x", "+x", "-y", "+y", "-z", "+z"];
+
     /// A face by its scene-file name: `top`, `bottom`, `-x`, `+x`, `-y`, `+y`, `-z`, `+z`.
+    #[deprecated(since = "0.2.0", note = "use `str::parse::<Face>()`")]
     pub fn from_name(name: &str) -> Option<Self> {
-        Some(match name {
+        name.parse().ok()
+    }
+}
+
+impl std::str::FromStr for Face {
+    type Err = crate::error::ParseNameError;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        Ok(match name {
             "-x" => Face::MinX,
             "+x" => Face::MaxX,
             "-y" | "bottom" => Face::MinY,
             "+y" | "top" => Face::MaxY,
             "-z" => Face::MinZ,
             "+z" => Face::MaxZ,
-            _ => return None,
+            _ => return Err(crate::error::ParseNameError::new("face", name, Self::NAMES)),
         })
     }
 }

@@ -55,6 +55,9 @@ pub enum Error {
     /// The GPU device reported an error (out of memory, lost device, validation).
     #[error("GPU error: {0}")]
     Gpu(String),
+    /// A name that is not one of the accepted ones (backend, integrator, cut mode, face, preset).
+    #[error(transparent)]
+    UnknownName(#[from] ParseNameError),
     /// A particle index outside the lattice was passed to an API call.
     #[error("particle {index} does not exist (the simulation has {count} particles)")]
     NoSuchParticle {
@@ -63,6 +66,25 @@ pub enum Error {
         /// How many particles exist.
         count: u32,
     },
+}
+
+/// A name (of an engine, integrator, cut mode, face or material preset) that is not one of the
+/// accepted ones; what [`std::str::FromStr`] gives for the crate's named enums.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {kind} `{got}`; expected one of: {}", .expected.join(", "))]
+pub struct ParseNameError {
+    /// What was being named, e.g. `integrator`.
+    pub kind: &'static str,
+    /// The name given.
+    pub got: String,
+    /// The accepted names.
+    pub expected: &'static [&'static str],
+}
+
+impl ParseNameError {
+    pub(crate) fn new(kind: &'static str, got: &str, expected: &'static [&'static str]) -> Self {
+        Self { kind, got: got.to_string(), expected }
+    }
 }
 
 impl Error {

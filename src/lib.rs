@@ -54,7 +54,7 @@ mod system_font;
 
 pub use blade::{Blade, CutMode, Region};
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Resolution, Stiffness};
-pub use error::Error;
+pub use error::{Error, ParseNameError};
 pub use lattice::Lattice;
 pub use params::{Integrator, SimParams};
 pub use scene::{Collision, Forces, Room, Scene};

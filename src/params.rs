@@ -85,9 +85,14 @@ impl Integrator {
         self == Integrator::VelocityVerlet
     }
 
+    /// The kebab-case names, in the order of [`Integrator::ALL`].
+    pub const NAMES: &'static [&'static str] =
+        &["seed-verlet", "symplectic-euler", "explicit-euler", "velocity-verlet", "xpbd", "implicit-euler"];
+
     /// Parses a kebab-case name.
+    #[deprecated(since = "0.2.0", note = "use `str::parse::<Integrator>()`")]
     pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|i| i.name() == name)
+        name.parse().ok()
     }
 
     /// The code the kernels switch on (`INTEGRATOR_*` in `shaders/common/params.wgsl`).
@@ -100,6 +105,17 @@ impl Integrator {
             Integrator::Xpbd => 4,
             Integrator::ImplicitEuler => 5,
         }
+    }
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = crate::error::ParseNameError;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|i| i.name() == name)
+            .ok_or_else(|| crate::error::ParseNameError::new("integrator", name, Self::NAMES))
     }
 }
 

@@ -562,7 +562,7 @@ impl BodyFile {
         };
         let mut material = match self.material.as_deref() {
             None => Material::default(),
-            Some(name) => Material::preset(name).ok_or_else(|| {
+            Some(name) => name.parse::<Material>().map_err(|_| {
                 Error::field(
                     format!("{path}.material"),
                     format!("unknown material \"{name}\"; use \"rigid\", \"soft\" or \"very-soft\""),
@@ -581,7 +581,7 @@ impl BodyFile {
             .enumerate()
             .map(|(k, p)| match p {
                 PinFile::Particle(c) => Ok(Pin::Particle(c)),
-                PinFile::Face(name) => Face::from_name(&name).map(Pin::Face).ok_or_else(|| {
+                PinFile::Face(name) => name.parse::<Face>().map(Pin::Face).map_err(|_| {
                     Error::field(
                         format!("{path}.pinned[{k}]"),
                         format!(

@@ -30,13 +30,25 @@ pub enum Backend {
 }
 
 impl Backend {
+    /// The names [`Backend::from_str`](std::str::FromStr) accepts.
+    pub const NAMES: &'static [&'static str] = &["gpu", "cpu", "auto"];
+
     /// Parses `gpu`, `cpu` or `auto`.
+    #[deprecated(since = "0.2.0", note = "use `str::parse::<Backend>()`")]
     pub fn from_name(name: &str) -> Option<Self> {
+        name.parse().ok()
+    }
+}
+
+impl std::str::FromStr for Backend {
+    type Err = crate::error::ParseNameError;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
         match name {
-            "gpu" => Some(Backend::Gpu),
-            "cpu" => Some(Backend::Cpu),
-            "auto" => Some(Backend::Auto),
-            _ => None,
+            "gpu" => Ok(Backend::Gpu),
+            "cpu" => Ok(Backend::Cpu),
+            "auto" => Ok(Backend::Auto),
+            _ => Err(crate::error::ParseNameError::new("backend", name, Self::NAMES)),
         }
     }
 }

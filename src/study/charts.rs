@@ -14,7 +14,7 @@ const SIZE: (u32, u32) = (960, 640);
 const FONT: &str = "sans-serif";
 
 fn colour(integrator: &str) -> RGBColor {
-    match Integrator::from_name(integrator) {
+    match integrator.parse::<Integrator>().ok() {
         Some(Integrator::SeedVerlet) => RGBColor(214, 96, 40),
         Some(Integrator::SymplecticEuler) => RGBColor(40, 110, 200),
         Some(Integrator::ExplicitEuler) => RGBColor(150, 150, 150),
