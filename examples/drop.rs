@@ -20,11 +20,11 @@ fn main() -> Result<(), springcut::Error> {
     );
     println!("{:>6} {:>10} {:>12} {:>12} {:>12}", "t [s]", "centroid y", "kinetic [J]", "elastic [J]", "total [J]");
     for _ in 0..=20 {
-        let e = sim.energy();
+        let e = sim.energy()?;
         println!(
             "{:>6.2} {:>10.4} {:>12.3} {:>12.3} {:>12.3}",
             sim.time(),
-            sim.centroid().y,
+            sim.centroid()?.y,
             e.kinetic,
             e.elastic,
             e.total()

@@ -7,7 +7,7 @@ use crate::blade::{Blade, CutMode};
 use crate::error::Error;
 use crate::scene::Scene;
 use crate::shape::shape_error;
-use crate::simulation::{Backend, CutReport, Simulation};
+use crate::{Backend, CutReport, Simulation};
 
 /// What to do.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,12 +64,12 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
     // The simulation's own step: `dt = "auto"` chooses it for the body as built.
     let dt = sim.sim_params().dt as f64;
     sim.step((e.settle / dt).round() as u64)?;
-    let before = sim.positions();
+    let before = sim.positions()?;
     let mut blade = e.blade;
     let (total, steps) = sweep_blade(&mut sim, &mut blade, e.mode, e.sweep)?;
     let at_cut = sim.pieces()?;
     sim.step((e.after / dt).round() as u64)?;
-    let now = sim.positions();
+    let now = sim.positions()?;
     let mut pieces: Vec<PieceReport> = at_cut
         .iter()
         .map(|piece| {
@@ -98,7 +98,7 @@ pub fn sweep_blade(
 ) -> Result<(CutReport, u32), Error> {
     let d = blade.direction();
     let spacing = sim.scene().min_spacing();
-    let through = sim.try_positions()?.iter().map(|x| (blade.a() - *x).dot(d)).fold(f32::MIN, f32::max) + spacing;
+    let through = sim.positions()?.iter().map(|x| (blade.a() - *x).dot(d)).fold(f32::MIN, f32::max) + spacing;
     let sweep = sweep.unwrap_or(through.max(0.0));
     let mut total = CutReport::default();
     let mut travelled = 0.0;

@@ -28,38 +28,48 @@ struct ReadmeDoctests;
 
 #[cfg(feature = "app")]
 pub mod app;
-pub mod blade;
-pub mod body;
+mod backend;
+mod blade;
+mod body;
 mod cpu;
+mod energy;
+mod engine;
 mod error;
 pub mod experiment;
+mod geometry;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod interaction;
 pub mod lattice;
-pub mod params;
+mod memory;
+mod params;
 pub mod reference;
 #[cfg(feature = "gpu")]
 pub mod render;
-pub mod scene;
+mod report;
+mod scene;
 pub mod shaders;
 pub mod shape;
 mod simulation;
-pub mod stability;
+mod stability;
 mod state;
 #[cfg(feature = "study")]
 pub mod study;
 #[cfg(any(feature = "app", feature = "study"))]
 mod system_font;
 
+pub use backend::Backend;
 pub use blade::{Blade, CutMode, Region};
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Resolution, Stiffness};
 pub use error::{Error, ParseNameError};
-pub use lattice::Lattice;
-pub use params::{Integrator, SimParams};
+pub use geometry::Ray;
+pub use lattice::{Lattice, Layout, Span};
+pub use params::{Integrator, MAX_BODIES, SimParams};
+pub use report::{AdapterInfo, ContactReport, CutReport, Energy, EngineChoice, EngineKind, Hit, Piece, SolverReport};
 pub use scene::{Collision, Forces, Room, Scene};
-pub use simulation::{
-    AdapterInfo, Backend, ContactReport, CutReport, Energy, Engine, EngineChoice, Hit, Piece, Simulation,
-    SimulationBuilder, SolverReport,
-};
+pub use simulation::{Simulation, SimulationBuilder};
 pub use stability::Stability;
+
+/// The engine a simulation runs on; renamed.
+#[deprecated(since = "0.2.0", note = "renamed `EngineKind`")]
+pub type Engine = EngineKind;

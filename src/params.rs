@@ -1,6 +1,10 @@
 //! Simulation parameters and the `#[repr(C)]` mirror of the WGSL `Params` uniform.
 
+use bytemuck::Zeroable;
 use serde::Deserialize;
+
+use crate::lattice::{self, Layout};
+use crate::scene::Scene;
 
 /// Time integration scheme. Each is a GPU kernel branch in `shaders/integrate.wgsl` with a CPU
 /// twin in `src/cpu/integrate.rs`; adding one means a new variant, a new arm in both, and a
@@ -179,60 +183,6 @@ impl SimParams {
 
     /// Simulated seconds per displayed frame that [`SimParams::auto`] fits whole steps into.
     pub const FRAME: f32 = 1.0 / 60.0;
-
-    /// A time step from the physics instead of a guess: the largest dt that is both under half
-    /// of the integrator's critical dt ([`crate::Stability`], for the scene's body) and keeps
-    /// the phase error per step of the body's fastest mode under `accuracy` radians (≈ θ²/2
-    /// for the first-order schemes, θ³/24 for velocity Verlet, θ = ω_max·dt); then rounded
-    /// down so that a whole number of steps makes one 1/60 s frame, which is `substeps`.
-    /// Fails when the integrator has no stable step for this body (seed Verlet or explicit
-    /// Euler without damping) or `accuracy` is not a positive number.
-    pub fn auto(scene: &crate::scene::Scene, integrator: Integrator, accuracy: f32) -> Result<Self, crate::Error> {
-        if !(accuracy.is_finite() && accuracy > 0.0) {
-            return Err(crate::Error::field(
-                "accuracy",
-                format!("must be a positive phase error in radians, got {accuracy}"),
-            ));
-        }
-        let stability = crate::Stability::of_scene(scene, integrator);
-        if stability.critical_dt <= 0.0 {
-            return Err(crate::Error::field(
-                "sim.integrator",
-                format!(
-                    "{integrator} has no stable time step for this body (it gains energy at any dt without damping); \
-                     give the material damping or use symplectic-euler or velocity-verlet"
-                ),
-            ));
-        }
-        let order = integrator.order() as f32;
-        let constant = if integrator.order() >= 2 { 24.0 } else { 2.0 };
-        let by_accuracy = if stability.omega_estimate > 0.0 {
-            (accuracy * constant).powf(1.0 / (order + 1.0)) / stability.omega_estimate
-        } else {
-            f32::INFINITY
-        };
-        let dt = (0.5 * stability.critical_dt).min(by_accuracy).min(Self::FRAME);
-        let substeps = (Self::FRAME / dt).ceil().max(1.0) as u32;
-        Ok(Self {
-            dt: Self::FRAME / substeps as f32,
-            substeps,
-            integrator,
-            auto_accuracy: Some(accuracy),
-            ..Self::default()
-        })
-    }
-
-    /// These parameters with `dt` and `substeps` chosen for `scene` when `auto_accuracy` asks
-    /// for it (unchanged otherwise).
-    pub fn resolved(self, scene: &crate::scene::Scene) -> Result<Self, crate::Error> {
-        match self.auto_accuracy {
-            None => Ok(self),
-            Some(accuracy) => {
-                let auto = Self::auto(scene, self.integrator, accuracy)?;
-                Ok(Self { dt: auto.dt, substeps: auto.substeps, ..self })
-            }
-        }
-    }
 }
 
 /// Most bodies one simulation holds: the body table lives in the uniform, and a particle's
@@ -469,4 +419,57 @@ pub(crate) const PINNED_BIT: u32 = 4 << FLAG_SHIFT;
 #[cfg(feature = "gpu")]
 pub(crate) fn topology_word(mask: u32, flags: u32, pinned: bool) -> u32 {
     mask | (flags << FLAG_SHIFT) | if pinned { PINNED_BIT } else { 0 }
+}
+
+/// The uniform every kernel (GPU and CPU twin) reads.
+pub(crate) fn kernel_params(scene: &Scene, layout: &Layout) -> GpuParams {
+    let (r, f, sim) = (&scene.room, &scene.forces, &scene.sim);
+    let mut bodies = [GpuBody::zeroed(); MAX_BODIES];
+    for ((slot, body), span) in bodies.iter_mut().zip(&scene.bodies).zip(layout.spans()) {
+        let (p, s, l) = (body.spacing, body.material.stiffness, &span.lattice);
+        *slot = GpuBody {
+            lattice: [l.dims[0], l.dims[1], l.dims[2], span.base as u32],
+            rest: [
+                lattice::Family::Structural.rest_length(p),
+                lattice::Family::Shear.rest_length(p),
+                lattice::Family::Bend.rest_length(p),
+                // The GPU derives every free particle's inverse mass from this and a pinned bit.
+                1.0 / body.particle_mass(l),
+            ],
+            stiffness_damping: [s.structural, s.shear, s.bend, body.material.damping],
+            slot_offsets: std::array::from_fn(|q| std::array::from_fn(|r| l.index_offset(4 * q + r) as i32)),
+            collision: [scene.collision.radius_of(body), 0.0, 0.0, 0.0],
+        };
+    }
+    let c = &scene.collision;
+    // The largest contact distance R; grid cells a little over 2R wide, so that the cells from
+    // x − R to x + R are at most two per axis however the products round.
+    let reach = scene.bodies.iter().map(|b| 2.0 * c.radius_of(b)).fold(0.0, f32::max);
+    GpuParams {
+        counts: [layout.len() as u32, scene.bodies.len() as u32, 0, 0],
+        gravity_dt: [f.gravity.x, f.gravity.y, f.gravity.z, sim.dt],
+        wind_drag: [f.wind.x, f.wind.y, f.wind.z, f.drag],
+        room_min_restitution: [r.min.x, r.min.y, r.min.z, r.restitution],
+        room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
+        mode: [sim.integrator.code(), 0, sim.iterations, 0],
+        limits: [speed_limit(scene), sim.tolerance, sim.sleep_speed, (sim.sleep_after / sim.dt).ceil().max(1.0)],
+        contact: [1.0 / (CELL_PER_REACH * reach), reach, c.restitution, c.friction],
+        grid: [crate::cpu::grid_table_size(layout.len(), layout.surface_len()), c.enabled as u32, 0, 0],
+        bodies,
+    }
+}
+
+/// Contact grid cell edge over the largest contact distance: over 2, so that a particle's
+/// contacts lie in at most 2 × 2 × 2 cells. (Cells of 1.01 R and up to 27 per particle measured
+/// slower on both engines: fewer candidates, but more buckets and a cell test per candidate.)
+const CELL_PER_REACH: f32 = 2.02;
+
+/// Speed above which the watchdog calls the state exploded: a particle crossing a lattice
+/// cell per step has left the regime a mass-spring lattice can represent, and no honest motion
+/// in the room comes near ten times the speed of a fall from its ceiling plus wind and launch.
+fn speed_limit(scene: &Scene) -> f32 {
+    let launch = scene.bodies.iter().map(|b| b.velocity.length()).fold(0.0, f32::max);
+    let fall = (2.0 * scene.forces.gravity.length() * (scene.room.max - scene.room.min).max_element()).sqrt();
+    let natural = 10.0 * (fall + scene.forces.wind.length() + launch) + 1.0;
+    (scene.min_spacing() / scene.sim.dt).max(natural)
 }

@@ -5,12 +5,13 @@ use std::path::Path;
 use glam::Vec3;
 use serde::Deserialize;
 
+use crate::backend::Backend;
 use crate::blade::Blade;
 use crate::body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
 use crate::error::Error;
 use crate::lattice::Layout;
 use crate::params::{Integrator, MAX_BODIES, SimParams};
-use crate::simulation::Backend;
+use crate::stability::Stability;
 
 /// The axis-aligned box the bodies live in. Its walls respond with impulses: restitution on
 /// the normal velocity, Coulomb friction on the tangential.
@@ -602,5 +603,87 @@ impl BodyFile {
             velocity: self.velocity.into(),
             pinned,
         })
+    }
+}
+
+// The scene-level views of the physics below it: the stability bounds of all its bodies and the
+// time step chosen from them. They live here, above `params` and `stability`, so neither of
+// those needs to know what a scene is.
+
+impl Stability {
+    /// Bounds for every body of `scene` at once: the fastest frequency and damping rate of
+    /// any body, and the smallest critical step (bodies share one dt).
+    pub fn of_scene(scene: &Scene, integrator: Integrator) -> Self {
+        scene
+            .bodies
+            .iter()
+            .map(|b| Self::of(b, integrator))
+            .reduce(|a, b| Self {
+                omega_max: a.omega_max.max(b.omega_max),
+                gamma_max: a.gamma_max.max(b.gamma_max),
+                omega_estimate: a.omega_estimate.max(b.omega_estimate),
+                gamma_estimate: a.gamma_estimate.max(b.gamma_estimate),
+                critical_dt: a.critical_dt.min(b.critical_dt),
+            })
+            .unwrap_or(Self {
+                omega_max: 0.0,
+                gamma_max: 0.0,
+                omega_estimate: 0.0,
+                gamma_estimate: 0.0,
+                critical_dt: f32::INFINITY,
+            })
+    }
+}
+
+impl SimParams {
+    /// A time step from the physics instead of a guess: the largest dt that is both under half
+    /// of the integrator's critical dt ([`crate::Stability`], for the scene's body) and keeps
+    /// the phase error per step of the body's fastest mode under `accuracy` radians (≈ θ²/2
+    /// for the first-order schemes, θ³/24 for velocity Verlet, θ = ω_max·dt); then rounded
+    /// down so that a whole number of steps makes one 1/60 s frame, which is `substeps`.
+    /// Fails when the integrator has no stable step for this body (seed Verlet or explicit
+    /// Euler without damping) or `accuracy` is not a positive number.
+    pub fn auto(scene: &Scene, integrator: Integrator, accuracy: f32) -> Result<Self, Error> {
+        if !(accuracy.is_finite() && accuracy > 0.0) {
+            return Err(Error::field("accuracy", format!("must be a positive phase error in radians, got {accuracy}")));
+        }
+        let stability = Stability::of_scene(scene, integrator);
+        if stability.critical_dt <= 0.0 {
+            return Err(Error::field(
+                "sim.integrator",
+                format!(
+                    "{integrator} has no stable time step for this body (it gains energy at any dt without damping); \
+                     give the material damping or use symplectic-euler or velocity-verlet"
+                ),
+            ));
+        }
+        let order = integrator.order() as f32;
+        let constant = if integrator.order() >= 2 { 24.0 } else { 2.0 };
+        let by_accuracy = if stability.omega_estimate > 0.0 {
+            (accuracy * constant).powf(1.0 / (order + 1.0)) / stability.omega_estimate
+        } else {
+            f32::INFINITY
+        };
+        let dt = (0.5 * stability.critical_dt).min(by_accuracy).min(Self::FRAME);
+        let substeps = (Self::FRAME / dt).ceil().max(1.0) as u32;
+        Ok(Self {
+            dt: Self::FRAME / substeps as f32,
+            substeps,
+            integrator,
+            auto_accuracy: Some(accuracy),
+            ..Self::default()
+        })
+    }
+
+    /// These parameters with `dt` and `substeps` chosen for `scene` when `auto_accuracy` asks
+    /// for it (unchanged otherwise).
+    pub fn resolved(self, scene: &Scene) -> Result<Self, Error> {
+        match self.auto_accuracy {
+            None => Ok(self),
+            Some(accuracy) => {
+                let auto = Self::auto(scene, self.integrator, accuracy)?;
+                Ok(Self { dt: auto.dt, substeps: auto.substeps, ..self })
+            }
+        }
     }
 }

@@ -41,77 +41,9 @@ pub struct Stability {
 
 /// Largest body (particles) whose frequencies are refined by power iteration; each of its
 /// [`POWER_ITERATIONS`] costs one pass over the links, like a force evaluation.
-pub const POWER_LIMIT: usize = 200_000;
+pub(crate) const POWER_LIMIT: usize = 200_000;
 /// Power iterations per estimate.
-pub const POWER_ITERATIONS: u32 = 60;
-
-impl Stability {
-    /// Bounds for `body` stepped with `integrator`.
-    pub fn of(body: &BodyDesc, integrator: Integrator) -> Self {
-        let s = body.material.stiffness;
-        let c = body.material.damping;
-        let (m, k_sum, links) = match body.lattice() {
-            Ok(l) => {
-                let (k_sum, links) = best_connected(body, &l);
-                (body.particle_mass(&l), k_sum, links)
-            }
-            // No lattice (an invalid size): the interior of an unbounded one.
-            Err(_) => (1.0, (0..SLOTS).map(|k| s.of(lattice::family(k))).sum(), SLOTS as u32),
-        };
-        let omega_max = (2.0 * k_sum / m).sqrt();
-        let gamma_max = 2.0 * links as f32 * c / m;
-        let refined = body.lattice().ok().filter(|l| l.len() <= POWER_LIMIT).map(|l| {
-            let k = power_max(body, &l, [s.structural, s.shear, s.bend]);
-            let g = power_max(body, &l, [c; 3]);
-            ((k / m).sqrt().min(omega_max), (g / m).min(gamma_max))
-        });
-        let (omega_estimate, gamma_estimate) = refined.unwrap_or((omega_max, gamma_max));
-        let bound = (omega_max, gamma_max);
-        let (omega_max, gamma_max) = (omega_estimate, gamma_estimate);
-        let critical_dt = match integrator {
-            Integrator::SymplecticEuler | Integrator::VelocityVerlet => {
-                4.0 / (gamma_max + (gamma_max * gamma_max + 4.0 * omega_max * omega_max).sqrt())
-            }
-            // Only removes energy: no step is too large for stability (accuracy is another matter).
-            Integrator::Xpbd | Integrator::ImplicitEuler => f32::INFINITY,
-            Integrator::SeedVerlet | Integrator::ExplicitEuler => {
-                let k_max = s.structural.max(s.shear).max(s.bend);
-                // det = 1 − γdt + f·ω²dt²: f = ½ for seed Verlet, 1 for explicit Euler.
-                let ratio = if integrator == Integrator::SeedVerlet { 2.0 } else { 1.0 };
-                let by_ratio = if k_max > 0.0 { ratio * c / k_max } else { f32::INFINITY };
-                let by_rate = if gamma_max > 0.0 { 2.0 / gamma_max } else { f32::INFINITY };
-                let dt = by_ratio.min(by_rate);
-                if dt.is_finite() { dt } else { 0.0 }
-            }
-        };
-        Self { omega_max: bound.0, gamma_max: bound.1, omega_estimate, gamma_estimate, critical_dt }
-    }
-}
-
-impl Stability {
-    /// Bounds for every body of `scene` at once: the fastest frequency and damping rate of
-    /// any body, and the smallest critical step (bodies share one dt).
-    pub fn of_scene(scene: &crate::Scene, integrator: Integrator) -> Self {
-        scene
-            .bodies
-            .iter()
-            .map(|b| Self::of(b, integrator))
-            .reduce(|a, b| Self {
-                omega_max: a.omega_max.max(b.omega_max),
-                gamma_max: a.gamma_max.max(b.gamma_max),
-                omega_estimate: a.omega_estimate.max(b.omega_estimate),
-                gamma_estimate: a.gamma_estimate.max(b.gamma_estimate),
-                critical_dt: a.critical_dt.min(b.critical_dt),
-            })
-            .unwrap_or(Self {
-                omega_max: 0.0,
-                gamma_max: 0.0,
-                omega_estimate: 0.0,
-                gamma_estimate: 0.0,
-                critical_dt: f32::INFINITY,
-            })
-    }
-}
+pub(crate) const POWER_ITERATIONS: u32 = 60;
 
 /// The largest eigenvalue of the linearised link matrix Σ w·uuᵀ (weights per family) at rest,
 /// over the free particles (pins hold their neighbours' ends), by power iteration from the
@@ -192,6 +124,49 @@ fn best_connected(body: &BodyDesc, l: &lattice::Lattice) -> (f32, u32) {
         }
     }
     (k_best, links_best)
+}
+
+impl Stability {
+    /// Bounds for `body` stepped with `integrator`.
+    pub fn of(body: &BodyDesc, integrator: Integrator) -> Self {
+        let s = body.material.stiffness;
+        let c = body.material.damping;
+        let (m, k_sum, links) = match body.lattice() {
+            Ok(l) => {
+                let (k_sum, links) = best_connected(body, &l);
+                (body.particle_mass(&l), k_sum, links)
+            }
+            // No lattice (an invalid size): the interior of an unbounded one.
+            Err(_) => (1.0, (0..SLOTS).map(|k| s.of(lattice::family(k))).sum(), SLOTS as u32),
+        };
+        let omega_max = (2.0 * k_sum / m).sqrt();
+        let gamma_max = 2.0 * links as f32 * c / m;
+        let refined = body.lattice().ok().filter(|l| l.len() <= POWER_LIMIT).map(|l| {
+            let k = power_max(body, &l, [s.structural, s.shear, s.bend]);
+            let g = power_max(body, &l, [c; 3]);
+            ((k / m).sqrt().min(omega_max), (g / m).min(gamma_max))
+        });
+        let (omega_estimate, gamma_estimate) = refined.unwrap_or((omega_max, gamma_max));
+        let bound = (omega_max, gamma_max);
+        let (omega_max, gamma_max) = (omega_estimate, gamma_estimate);
+        let critical_dt = match integrator {
+            Integrator::SymplecticEuler | Integrator::VelocityVerlet => {
+                4.0 / (gamma_max + (gamma_max * gamma_max + 4.0 * omega_max * omega_max).sqrt())
+            }
+            // Only removes energy: no step is too large for stability (accuracy is another matter).
+            Integrator::Xpbd | Integrator::ImplicitEuler => f32::INFINITY,
+            Integrator::SeedVerlet | Integrator::ExplicitEuler => {
+                let k_max = s.structural.max(s.shear).max(s.bend);
+                // det = 1 − γdt + f·ω²dt²: f = ½ for seed Verlet, 1 for explicit Euler.
+                let ratio = if integrator == Integrator::SeedVerlet { 2.0 } else { 1.0 };
+                let by_ratio = if k_max > 0.0 { ratio * c / k_max } else { f32::INFINITY };
+                let by_rate = if gamma_max > 0.0 { 2.0 / gamma_max } else { f32::INFINITY };
+                let dt = by_ratio.min(by_rate);
+                if dt.is_finite() { dt } else { 0.0 }
+            }
+        };
+        Self { omega_max: bound.0, gamma_max: bound.1, omega_estimate, gamma_estimate, critical_dt }
+    }
 }
 
 impl Stability {

@@ -77,12 +77,12 @@ fn each_body_moves_as_it_would_alone() {
         };
         let mut both = Simulation::new(&scene, Backend::Cpu).unwrap();
         both.step(steps(&scene)).unwrap();
-        let x = both.positions();
+        let x = both.positions().unwrap();
         for body in 0..2 {
             let mut one = Simulation::new(&alone(&scene, body), Backend::Cpu).unwrap();
             one.step(steps(&scene)).unwrap();
             let range = both.layout().spans()[body].range();
-            let d = max_distance(&x[range], &one.positions());
+            let d = max_distance(&x[range], &one.positions().unwrap());
             assert!(d < tolerance, "{integrator}: body {body} is {d} m from where it goes alone");
         }
         // And the slab flew: its centroid follows the ballistic path (drag of 0.1/s moves it
@@ -90,7 +90,7 @@ fn each_body_moves_as_it_would_alone() {
         let slab = &x[both.layout().spans()[1].range()];
         let centroid = slab.iter().copied().sum::<Vec3>() / slab.len() as f32;
         let start = alone(&scene, 1);
-        let c0 = Simulation::new(&start, Backend::Cpu).unwrap().centroid();
+        let c0 = Simulation::new(&start, Backend::Cpu).unwrap().centroid().unwrap();
         let t = steps(&scene) as f32 * scene.sim.dt;
         // Stepped gravity adds g·dt·t/2 to the continuous fall (under a millimetre here).
         let expected = c0 + scene.bodies[1].velocity * t + 0.5 * scene.forces.gravity * t * (t + scene.sim.dt);
@@ -111,10 +111,10 @@ fn gpu_agrees_with_cpu_on_two_bodies() {
         let mut cpu = Simulation::new(&scene, Backend::Cpu).unwrap();
         gpu.step(steps(&scene) / 3).unwrap();
         cpu.step(steps(&scene) / 3).unwrap();
-        let d = max_distance(&gpu.positions(), &cpu.positions());
+        let d = max_distance(&gpu.positions().unwrap(), &cpu.positions().unwrap());
         assert!(d < 1e-4, "{integrator}: GPU and CPU {d} m apart");
-        let e = (gpu.energy().total() - cpu.energy().total()).abs();
-        assert!(e < 1e-3 * cpu.energy().total().abs(), "{integrator}: energies differ by {e} J");
+        let e = (gpu.energy().unwrap().total() - cpu.energy().unwrap().total()).abs();
+        assert!(e < 1e-3 * cpu.energy().unwrap().total().abs(), "{integrator}: energies differ by {e} J");
     }
 }
 
@@ -123,8 +123,9 @@ fn gpu_agrees_with_cpu_on_two_bodies() {
 #[test]
 fn energy_is_the_sum_of_the_bodies() {
     let scene = pair(Integrator::SymplecticEuler);
-    let both = Simulation::new(&scene, Backend::Cpu).unwrap().energy();
-    let sum: f64 = (0..2).map(|b| Simulation::new(&alone(&scene, b), Backend::Cpu).unwrap().energy().total()).sum();
+    let both = Simulation::new(&scene, Backend::Cpu).unwrap().energy().unwrap();
+    let sum: f64 =
+        (0..2).map(|b| Simulation::new(&alone(&scene, b), Backend::Cpu).unwrap().energy().unwrap().total()).sum();
     assert!((both.total() - sum).abs() < 1e-9 * sum.abs().max(1.0), "{} vs {sum}", both.total());
     assert!(both.kinetic > 0.0, "the slab was launched");
 }

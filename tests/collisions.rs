@@ -32,7 +32,7 @@ fn the_top_half_of_a_cut_block_rests_on_the_bottom_half() {
         assert_eq!(report.pieces, 2, "{engine:?}");
         let pieces = sim.pieces().unwrap();
         let top = pieces.iter().max_by(|a, b| a.centroid.y.total_cmp(&b.centroid.y)).unwrap().particles.clone();
-        let start = centroid(&sim.positions(), &top);
+        let start = centroid(&sim.positions().unwrap(), &top);
         let (mut deepest, mut pairs) = (0.0f32, 0);
         for _ in 0..5 * 60 {
             sim.step(frame).unwrap();
@@ -40,7 +40,7 @@ fn the_top_half_of_a_cut_block_rests_on_the_bottom_half() {
             deepest = deepest.max(contacts.max_penetration);
             pairs = pairs.max(contacts.pairs);
         }
-        let drop = start.y - centroid(&sim.positions(), &top).y;
+        let drop = start.y - centroid(&sim.positions().unwrap(), &top).y;
         eprintln!("{engine:?}: top piece dropped {drop} m, deepest overlap {deepest} m");
         assert!(drop < 0.05 * 1.0, "{engine:?}: the top piece sank {drop} m into the bottom one");
         assert!(deepest < 0.1 * p, "{engine:?}: overlap {deepest} m");
@@ -81,7 +81,7 @@ fn a_cube_dropped_onto_another_stacks_and_comes_to_rest() {
             sim.step(frame).unwrap();
             frames += 1;
         }
-        let x = sim.positions();
+        let x = sim.positions().unwrap();
         let gap = lowest(&x, upper.clone()) - highest(&x, lower.clone());
         eprintln!("{engine:?}: at rest after {frames} frames, gap {gap} m");
         assert!(sim.is_resting(), "{engine:?}: still moving after 6 s");
@@ -116,7 +116,7 @@ fn a_cube_thrown_at_another_bounces_with_the_contact_restitution() {
         let engine = sim.engine_choice().engine;
         let spans = [sim.layout().spans()[0].range(), sim.layout().spans()[1].range()];
         let velocity = |sim: &Simulation, r: &std::ops::Range<usize>| {
-            let v = sim.velocities();
+            let v = sim.velocities().unwrap();
             r.clone().map(|i| v[i].x).sum::<f32>() / r.len() as f32
         };
         let before = velocity(&sim, &spans[0]) - velocity(&sim, &spans[1]);
@@ -159,6 +159,7 @@ fn both_engines_find_the_brute_force_contacts_and_keep_momentum() {
     // the worst case for the grid, the first cube crushed into one cell.
     let overlapping: Vec<Vec3> = reference
         .positions()
+        .unwrap()
         .iter()
         .enumerate()
         .map(|(i, p)| {
@@ -200,7 +201,7 @@ fn both_engines_find_the_brute_force_contacts_and_keep_momentum() {
             sim.step(1).unwrap();
             assert_eq!(sim.contact_counts().unwrap(), expected, "{engine:?}");
             assert_eq!(sim.contacts().unwrap().pairs, pairs, "{engine:?}");
-            let after = sim.velocities();
+            let after = sim.velocities().unwrap();
             let momentum = |v: &[Vec3]| v.iter().map(|w| w.as_dvec3()).sum::<glam::DVec3>();
             let change: f64 = after.iter().zip(&v).map(|(a, b)| (*a - *b).as_dvec3().length()).sum();
             let drift = (momentum(&after) - momentum(&v)).length();
@@ -245,7 +246,7 @@ fn a_soft_slab_draped_over_a_pinned_bar_passes_through_nothing() {
     let mut worst = f32::INFINITY;
     for _ in 0..90 {
         sim.step(scene.sim.substeps as u64).unwrap();
-        let x = sim.positions();
+        let x = sim.positions().unwrap();
         for &(i, j) in &unlinked {
             let half = 0.5 * (radius(i) + radius(j));
             let d = x[i].distance(x[j]);
@@ -254,7 +255,7 @@ fn a_soft_slab_draped_over_a_pinned_bar_passes_through_nothing() {
         }
     }
     // It draped: both ends hang below the bar's top.
-    let x = sim.positions();
+    let x = sim.positions().unwrap();
     let ends = [slab.start, slab.start + 24];
     assert!(ends.iter().all(|&i| x[i].y < 0.85), "ends at {:?}", ends.map(|i| x[i]));
     eprintln!("closest unlinked pair: {worst} of the collision diameter");
@@ -292,7 +293,7 @@ fn a_sleeping_cube_wakes_when_another_lands_on_it() {
     assert!(asleep_before, "the lower cube slept while the other fell");
     assert!(woke, "the landing woke it");
     assert!(sim.is_resting(), "both rest in the end");
-    let x = sim.positions();
+    let x = sim.positions().unwrap();
     let top = lower.clone().map(|i| x[i].y).fold(f32::MIN, f32::max);
     assert!(top < 0.4 + 1e-3, "the lower cube is pressed down, not lifted: top at {top}");
 }
@@ -320,7 +321,7 @@ fn cubes_stack_with_every_integrator() {
             sim.step(scene.sim.substeps as u64).unwrap();
             deepest = deepest.max(sim.contacts().unwrap().max_penetration);
         }
-        let x = sim.positions();
+        let x = sim.positions().unwrap();
         let c = upper.clone().map(|i| x[i]).sum::<Vec3>() / upper.len() as f32;
         let gap = lowest(&x, upper) - highest(&x, lower);
         eprintln!(

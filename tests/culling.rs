@@ -68,7 +68,7 @@ proptest! {
         let scene = cube();
         let mut culled = Simulation::new(&scene, Backend::Cpu).unwrap();
         let mut brute = Simulation::new(&scene, Backend::Cpu).unwrap();
-        let p = deformed(&culled.positions(), stretch, &noise);
+        let p = deformed(&culled.positions().unwrap(), stretch, &noise);
         culled.set_positions(&p).unwrap();
         brute.set_positions(&p).unwrap();
         let blades: Vec<Blade> = blades.into_iter().filter_map(make_blade).collect();
@@ -95,7 +95,7 @@ fn culled_cut_equals_brute_force_on_the_gpu() {
     let scene = cube();
     let mut culled = Simulation::builder().context(a).build(&scene).unwrap();
     let mut brute = Simulation::builder().context(b).build(&scene).unwrap();
-    let rest = culled.positions();
+    let rest = culled.positions().unwrap();
     let mut rng = Lcg(7);
     let mut total = 0;
     for _ in 0..8 {

@@ -157,7 +157,8 @@ fn gpu_and_cpu_cut_the_same_links_on_a_deformed_cube() {
     // The pieces then move on the same way.
     gpu.step(200).unwrap();
     cpu.step(200).unwrap();
-    let d = gpu.positions().iter().zip(cpu.positions()).map(|(a, b)| a.distance(b)).fold(0.0, f32::max);
+    let d =
+        gpu.positions().unwrap().iter().zip(cpu.positions().unwrap()).map(|(a, b)| a.distance(b)).fold(0.0, f32::max);
     assert!(d < 1e-4, "{d}");
 }
 

@@ -33,11 +33,11 @@ fn a_resting_cube_falls_asleep_at_the_same_step_on_both_engines_and_then_nothing
     for mut sim in engines(&scene) {
         let steps = settle(&mut sim, 50, 20.0);
         asleep_at.push(steps);
-        let before = sim.positions();
+        let before = sim.positions().unwrap();
         assert!(before.iter().all(|p| p.y >= 0.0), "{}: resting inside the room", label(&sim));
         sim.step(4000).unwrap();
         assert!(sim.is_resting());
-        assert_eq!(sim.positions(), before, "{}: a sleeping body is not touched", label(&sim));
+        assert_eq!(sim.positions().unwrap(), before, "{}: a sleeping body is not touched", label(&sim));
         assert!((sim.time() - (steps + 4000) as f64 * scene.sim.dt as f64).abs() < 1e-9, "time still passes");
     }
     // The decision is made on the device step by step, so it does not depend on batching either.
@@ -52,7 +52,7 @@ fn waking_resumes_exactly_the_state_it_slept_in() {
     let scene = small_drop();
     for mut sim in engines(&scene) {
         settle(&mut sim, 50, 20.0);
-        let (x, v) = (sim.positions(), sim.velocities());
+        let (x, v) = (sim.positions().unwrap(), sim.velocities().unwrap());
         // A twin that never sleeps, started from the frozen state: the true continuation.
         let mut awake = Scene { sim: SimParams { sleep_speed: 0.0, ..scene.sim }, ..scene.clone() };
         awake.bodies[0].velocity = Vec3::ZERO;
@@ -63,11 +63,17 @@ fn waking_resumes_exactly_the_state_it_slept_in() {
         assert!(!sim.is_resting());
         sim.step(1).unwrap();
         twin.step(1).unwrap();
-        let jump = sim.positions().iter().zip(&x).map(|(a, b)| (*a - *b).length()).fold(0.0f32, f32::max);
+        let jump = sim.positions().unwrap().iter().zip(&x).map(|(a, b)| (*a - *b).length()).fold(0.0f32, f32::max);
         assert!(jump < scene.sim.sleep_speed * scene.sim.dt * 4.0, "{}: woke with a jump of {jump} m", label(&sim));
         sim.step(499).unwrap();
         twin.step(499).unwrap();
-        let d = sim.positions().iter().zip(twin.positions()).map(|(a, b)| (*a - b).length()).fold(0.0f32, f32::max);
+        let d = sim
+            .positions()
+            .unwrap()
+            .iter()
+            .zip(twin.positions().unwrap())
+            .map(|(a, b)| (*a - b).length())
+            .fold(0.0f32, f32::max);
         assert!(d < 1e-5, "{}: {d} m from the twin that never slept", label(&sim));
     }
 }
@@ -77,13 +83,13 @@ fn grabbing_a_sleeping_body_wakes_it() {
     let scene = small_drop();
     for mut sim in engines(&scene) {
         settle(&mut sim, 50, 20.0);
-        let top = sim.positions().iter().enumerate().max_by(|a, b| a.1.y.total_cmp(&b.1.y)).unwrap().0 as u32;
-        let start = sim.positions()[top as usize];
+        let top = sim.positions().unwrap().iter().enumerate().max_by(|a, b| a.1.y.total_cmp(&b.1.y)).unwrap().0 as u32;
+        let start = sim.positions().unwrap()[top as usize];
         // 1000 N up on one corner of a 125 kg body: it lifts the corner without lifting the body.
         sim.set_drag(top, start + Vec3::Y * 0.5, 2000.0).unwrap();
         assert!(!sim.is_resting(), "{}", label(&sim));
         sim.step(400).unwrap();
-        let lift = sim.positions()[top as usize].y - start.y;
+        let lift = sim.positions().unwrap()[top as usize].y - start.y;
         assert!(lift > 5e-3, "{}: the grabbed particle rose {lift} m", label(&sim));
     }
 }
@@ -114,9 +120,9 @@ fn a_piece_at_rest_sleeps_while_another_still_moves() {
             seen = sim.sleeping_bins() & top_bit != 0 && sim.sleeping_bins() & bottom_bit == 0;
         }
         assert!(seen, "{}: the hanging piece never slept alone (bins {:#x})", label(&sim), sim.sleeping_bins());
-        let before = sim.positions();
+        let before = sim.positions().unwrap();
         sim.step(20).unwrap();
-        let after = sim.positions();
+        let after = sim.positions().unwrap();
         let (mut top_moved, mut bottom_moved) = (0.0f32, 0.0f32);
         for i in 0..before.len() {
             let d = (after[i] - before[i]).length();
@@ -215,9 +221,9 @@ fn a_removed_piece_is_gone_from_the_simulation() {
         assert_eq!(sim.piece_count(), 1);
         assert_eq!(sim.pieces().unwrap()[0].particles, kept.particles, "{}: the other piece stays whole", label(&sim));
         let springs = sim.spring_count();
-        let before = sim.positions();
+        let before = sim.positions().unwrap();
         sim.step(200).unwrap();
-        let after = sim.positions();
+        let after = sim.positions().unwrap();
         for &i in &gone.particles {
             assert_eq!(after[i as usize], before[i as usize], "{}: a removed particle moved", label(&sim));
         }
@@ -225,6 +231,7 @@ fn a_removed_piece_is_gone_from_the_simulation() {
         assert_eq!(sim.spring_count(), springs);
         assert!(
             sim.pick(&springcut::interaction::Ray::new(Vec3::new(2.2, 0.5, -5.0), Vec3::Z))
+                .unwrap()
                 .is_none_or(|h| { kept.particles.contains(&h.particle) })
         );
         assert!(matches!(sim.remove_piece(gone.label), Err(springcut::Error::InvalidField { .. })));

@@ -5,7 +5,7 @@ mod common;
 
 use glam::Vec3;
 use springcut::{
-    Backend, BodyDesc, Engine, Error, Face, Forces, Integrator, Lattice, Pin, Scene, SimParams, Simulation,
+    Backend, BodyDesc, EngineKind, Error, Face, Forces, Integrator, Lattice, Pin, Scene, SimParams, Simulation,
 };
 
 fn cube_drop() -> Scene {
@@ -18,11 +18,11 @@ fn auto_prefers_the_cpu_engine_over_a_software_adapter_and_says_why() {
     let sim = Simulation::new(&cube_drop(), Backend::Auto).unwrap();
     let choice = sim.engine_choice();
     if ctx.is_software() && std::env::var("WGPU_ADAPTER_NAME").is_err() {
-        assert_eq!(choice.engine, Engine::Cpu, "{}", choice.reason);
+        assert_eq!(choice.engine, EngineKind::Cpu, "{}", choice.reason);
         assert!(choice.reason.contains("software") && choice.reason.contains(&ctx.info.name), "{}", choice.reason);
         assert!(sim.adapter_info().is_some_and(|a| a.software));
     } else {
-        assert_eq!(choice.engine, Engine::Gpu, "{}", choice.reason);
+        assert_eq!(choice.engine, EngineKind::Gpu, "{}", choice.reason);
     }
 }
 
@@ -30,7 +30,7 @@ fn auto_prefers_the_cpu_engine_over_a_software_adapter_and_says_why() {
 fn gpu_backend_takes_any_adapter_and_reports_it() {
     let Some(_) = common::gpu() else { return };
     let sim = Simulation::new(&cube_drop(), Backend::Gpu).unwrap();
-    assert_eq!(sim.engine_choice().engine, Engine::Gpu);
+    assert_eq!(sim.engine_choice().engine, EngineKind::Gpu);
     assert!(!sim.adapter_info().unwrap().name.is_empty());
 }
 
@@ -41,7 +41,7 @@ fn runs_on_the_callers_device() {
     let mut sim = Simulation::with_device(&cube_drop(), ctx.device, ctx.queue, ctx.info).unwrap();
     assert_eq!(sim.adapter_info().unwrap().name, name);
     sim.step(10).unwrap();
-    assert!(sim.centroid().y < 0.95);
+    assert!(sim.centroid().unwrap().y < 0.95);
 }
 
 #[test]
@@ -49,7 +49,7 @@ fn counts_and_energies_of_the_shipped_cube() {
     let sim = Simulation::new(&cube_drop(), Backend::Cpu).unwrap();
     assert_eq!(sim.particle_count(), 1000);
     assert_eq!(sim.spring_count() as u64, Lattice::full_cube_spring_count(10));
-    let e = sim.energy();
+    let e = sim.energy().unwrap();
     // Centroid at y = 0.5 + 0.45: m·|g|·y summed is 1000 · 9.81 · 0.95.
     assert!((e.gravity - 1000.0 * 9.81 * 0.95).abs() < 1e-2, "{}", e.gravity);
     assert_eq!(e.kinetic, 0.0);
@@ -100,7 +100,11 @@ fn a_single_step_of_a_huge_dt_is_caught_before_nan_escapes() {
     for _ in 0..50 {
         match sim.step(1) {
             Ok(()) => {
-                assert!(sim.positions().iter().all(|p| p.is_finite()), "NaN escaped at step {}", sim.steps_taken())
+                assert!(
+                    sim.positions().unwrap().iter().all(|p| p.is_finite()),
+                    "NaN escaped at step {}",
+                    sim.steps_taken()
+                )
             }
             Err(Error::Diverged { step, .. }) => {
                 assert!(step <= 10, "caught only at step {step}");
@@ -130,9 +134,9 @@ fn pinned_particles_hold_still_and_the_rest_hangs_below() {
             sims.push(Simulation::builder().context(ctx).build(&scene).unwrap());
         }
         for mut sim in sims {
-            let start = sim.positions();
+            let start = sim.positions().unwrap();
             sim.step(2000).unwrap();
-            let end = sim.positions();
+            let end = sim.positions().unwrap();
             for i in 0..lattice.len() {
                 if lattice.coord(i).y == 3 {
                     assert_eq!(start[i], end[i], "pinned particle {i} moved");
@@ -167,20 +171,20 @@ fn a_user_force_accelerates_the_centroid_by_f_over_m() {
     }
     let mut finals = Vec::new();
     for mut sim in sims {
-        let c0 = sim.centroid();
+        let c0 = sim.centroid().unwrap();
         sim.set_external_force(0, force).unwrap();
         sim.step(1000).unwrap();
         let t = sim.time() as f32;
         let expected = c0 + 0.5 * force / 64.0 * t * t;
-        let c = sim.centroid();
+        let c = sim.centroid().unwrap();
         assert!(c.distance(expected) < 1e-4, "{:?}: centroid {c}, expected {expected}", sim.engine_choice().engine);
         // Released, the body coasts at a constant centroid velocity.
         sim.clear_external_forces();
-        let v = sim.velocities().iter().sum::<Vec3>() / 64.0;
+        let v = sim.velocities().unwrap().iter().sum::<Vec3>() / 64.0;
         sim.step(1000).unwrap();
-        let coast = sim.centroid() - c;
+        let coast = sim.centroid().unwrap() - c;
         assert!(coast.distance(v * 0.5) < 1e-4, "coasting {coast} vs {}", v * 0.5);
-        finals.push(sim.positions());
+        finals.push(sim.positions().unwrap());
     }
     if finals.len() == 2 {
         let d = finals[0].iter().zip(&finals[1]).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);

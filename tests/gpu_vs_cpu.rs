@@ -14,12 +14,12 @@ fn compare(scene: &Scene, steps: u64, checked: bool) -> f32 {
     let mut cpu = Simulation::new(scene, Backend::Cpu).unwrap();
     gpu.step(steps).unwrap();
     cpu.step(steps).unwrap();
-    let d = max_distance(&gpu.positions(), &cpu.positions());
+    let d = max_distance(&gpu.positions().unwrap(), &cpu.positions().unwrap());
     eprintln!(
         "{} on {}: max distance after {steps} steps {d:e} m, centroid {}",
         scene.sim.integrator,
         gpu.adapter_info().unwrap().name,
-        cpu.centroid()
+        cpu.centroid().unwrap()
     );
     d
 }

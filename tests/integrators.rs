@@ -35,11 +35,11 @@ fn gpu_and_cpu_agree_for_every_integrator_through_the_bounce() {
         let mut cpu = Simulation::new(&scene, Backend::Cpu).unwrap();
         gpu.step(steps).unwrap();
         cpu.step(steps).unwrap();
-        let d = max_distance(&gpu.positions(), &cpu.positions());
+        let d = max_distance(&gpu.positions().unwrap(), &cpu.positions().unwrap());
         assert!(d < 1e-4, "{integrator}: max distance {d} m after {steps} steps");
-        let dv = max_distance(&gpu.velocities(), &cpu.velocities());
+        let dv = max_distance(&gpu.velocities().unwrap(), &cpu.velocities().unwrap());
         assert!(dv < 1e-3, "{integrator}: max velocity difference {dv} m/s");
-        assert!(cpu.centroid().y < 0.8, "{integrator}: the cube did not fall ({})", cpu.centroid());
+        assert!(cpu.centroid().unwrap().y < 0.8, "{integrator}: the cube did not fall ({})", cpu.centroid().unwrap());
     }
 }
 
@@ -59,7 +59,7 @@ fn oscillator(integrator: Integrator, dt: f32, damping: f32) -> Simulation {
         ..Scene::new(body)
     };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
-    let mut p = sim.positions();
+    let mut p = sim.positions().unwrap();
     p[0].x -= 0.01;
     p[1].x += 0.01;
     sim.set_positions(&p).unwrap();
@@ -75,7 +75,7 @@ fn oscillator_error(integrator: Integrator, dt: f64) -> f64 {
     let mut sum = 0.0;
     for n in 1..=20 {
         sim.step(per_sample).unwrap();
-        let p = sim.positions();
+        let p = sim.positions().unwrap();
         let s = (p[1] - p[0]).length() as f64 - 0.1;
         let exact = 0.02 * (OMEGA * 0.05 * n as f64).cos();
         sum += (s - exact).powi(2);
@@ -117,7 +117,7 @@ fn squeezed_cube(integrator: Integrator, dt_fraction: f32) -> (Simulation, f32) 
         ..Scene::new(body)
     };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
-    let p: Vec<Vec3> = sim.positions().iter().map(|p| *p * Vec3::new(0.95, 1.0, 1.0)).collect();
+    let p: Vec<Vec3> = sim.positions().unwrap().iter().map(|p| *p * Vec3::new(0.95, 1.0, 1.0)).collect();
     sim.set_positions(&p).unwrap();
     (sim, dt)
 }
@@ -125,18 +125,18 @@ fn squeezed_cube(integrator: Integrator, dt_fraction: f32) -> (Simulation, f32) 
 #[test]
 fn velocity_verlet_keeps_undamped_energy_within_one_percent_over_ten_thousand_steps() {
     let (mut sim, dt) = squeezed_cube(Integrator::VelocityVerlet, 0.1);
-    let e0 = sim.energy().total();
+    let e0 = sim.energy().unwrap().total();
     assert!(e0 > 0.0);
     let mut worst: f64 = 0.0;
     for _ in 0..100 {
         sim.step(100).unwrap();
-        worst = worst.max((sim.energy().total() - e0).abs() / e0);
+        worst = worst.max((sim.energy().unwrap().total() - e0).abs() / e0);
     }
     assert!(worst < 0.01, "energy drift {:.3}% at dt = {dt} s", worst * 100.0);
     // Against the same test for explicit Euler, which gains energy at any dt.
     let (mut euler, _) = squeezed_cube(Integrator::ExplicitEuler, 0.1);
     let blew_up = euler.step(10_000).is_err();
-    assert!(blew_up || euler.energy().total() > 1.01 * e0, "explicit Euler did not gain energy");
+    assert!(blew_up || euler.energy().unwrap().total() > 1.01 * e0, "explicit Euler did not gain energy");
 }
 
 /// Undamped, the two-particle spring's exact limit is 2/ω for symplectic Euler and velocity
@@ -152,7 +152,7 @@ fn the_stability_limit_is_two_over_omega_for_the_leapfrog_schemes() {
             (0..1000)
                 .map(|_| {
                     sim.step(1).unwrap();
-                    sim.energy().total()
+                    sim.energy().unwrap().total()
                 })
                 .fold(0.0, f64::max)
         };
@@ -191,19 +191,19 @@ fn xpbd_and_implicit_euler_are_stable_far_beyond_the_explicit_limit() {
         scene.sim = SimParams { dt: 100.0 * critical, substeps: 1, integrator, iterations, ..SimParams::default() };
         let (lo, hi) = (scene.room.min, scene.room.max);
         for mut sim in engines(&scene) {
-            let start = sim.energy().total();
+            let start = sim.energy().unwrap().total();
             let steps = (3.0 / scene.sim.dt).ceil() as u64;
             let mut peak = 0.0f64;
             for _ in 0..steps {
                 sim.step(1).unwrap();
-                for p in sim.positions() {
+                for p in sim.positions().unwrap() {
                     assert!(p.is_finite() && p.cmpge(lo).all() && p.cmple(hi).all(), "{integrator}: particle at {p}");
                 }
-                let e = sim.energy().total();
+                let e = sim.energy().unwrap().total();
                 assert!(e < 2.0 * start, "{integrator}: energy {e} from {start} at dt = {} s", scene.sim.dt);
-                peak = peak.max(sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max) as f64);
+                peak = peak.max(sim.velocities().unwrap().iter().map(|v| v.length()).fold(0.0, f32::max) as f64);
             }
-            let still = sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max);
+            let still = sim.velocities().unwrap().iter().map(|v| v.length()).fold(0.0, f32::max);
             assert!(still < 0.01, "{integrator}: after 3 s it still moves at {still} m/s (peak {peak})");
         }
     }
@@ -225,7 +225,7 @@ fn implicit_euler_reports_the_residual_it_reached() {
         };
         for mut sim in engines(&scene) {
             sim.step(3).unwrap();
-            let report = sim.solver_report().unwrap();
+            let report = sim.solver_report().unwrap().unwrap();
             assert!(report.iterations <= iterations, "{report:?}");
             if converged {
                 assert!(report.relative_residual <= 1e-4, "{iterations} iterations: {report:?}");
@@ -235,7 +235,7 @@ fn implicit_euler_reports_the_residual_it_reached() {
         }
     }
     scene.sim.integrator = Integrator::SymplecticEuler;
-    assert!(Simulation::new(&scene, Backend::Cpu).unwrap().solver_report().is_none());
+    assert!(Simulation::new(&scene, Backend::Cpu).unwrap().solver_report().unwrap().is_none());
 }
 
 /// A chain of five 1 kg particles hanging from its pinned top one by 1000 N/m springs: at rest
@@ -272,9 +272,9 @@ fn xpbd_stiffness_does_not_depend_on_the_iteration_count() {
         let sims = if iterations == 4 { engines(&scene) } else { vec![Simulation::new(&scene, Backend::Cpu).unwrap()] };
         for mut sim in sims {
             sim.step(240 * 5).unwrap(); // 5 s: damped to rest
-            let p = sim.positions();
+            let p = sim.positions().unwrap();
             let stretch = (p[4].y - p[0].y) as f64 - 0.4;
-            let v = sim.velocities().iter().map(|v| v.length()).fold(0.0, f32::max);
+            let v = sim.velocities().unwrap().iter().map(|v| v.length()).fold(0.0, f32::max);
             assert!(v < 1e-3, "{iterations} iterations: still moving at {v} m/s");
             let tolerance = if iterations == 1 { 0.1 } else { 0.005 };
             assert!(

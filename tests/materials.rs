@@ -12,7 +12,7 @@ fn settled_height(material: Material) -> f32 {
     scene.sim.integrator = Integrator::SymplecticEuler;
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
     sim.step(6000).unwrap(); // 3 s
-    let p = sim.positions();
+    let p = sim.positions().unwrap();
     let top = p.iter().map(|q| q.y).fold(f32::MIN, f32::max);
     let bottom = p.iter().map(|q| q.y).fold(f32::MAX, f32::min);
     (top - bottom) / 0.9

@@ -35,13 +35,13 @@ fn free_particle_follows_the_parabola_exactly_with_seed_verlet() {
             sim.step(50).unwrap();
             let t = sim.time();
             let expected = x0 + v0.as_dvec3() * t + 0.5 * g * t * t;
-            let err = (sim.positions()[0].as_dvec3() - expected).length();
+            let err = (sim.positions().unwrap()[0].as_dvec3() - expected).length();
             // Exact in exact arithmetic; what is left is f32 rounding, at most an ulp of a
             // coordinate (< 8 m here, ulp < 1e-6) per step. A first-order scheme would be off by
             // ½·g·t·h ≈ 2 cm at t = 1 s.
             let rounding = sim.steps_taken() as f64 * 1e-6;
             assert!(err < rounding, "{}: t = {t}: error {err} m", label(&sim));
-            let v_err = (sim.velocities()[0].as_dvec3() - (v0.as_dvec3() + g * t)).length();
+            let v_err = (sim.velocities().unwrap()[0].as_dvec3() - (v0.as_dvec3() + g * t)).length();
             assert!(v_err < 5e-5, "{}: velocity error {v_err}", label(&sim));
         }
     }
@@ -58,12 +58,12 @@ fn free_particle_with_symplectic_euler_matches_its_closed_form() {
         sim.step(n).unwrap();
         let nf = n as f64;
         let expected = x0 + nf * h * v0.as_dvec3() + h * h * g * nf * (nf + 1.0) / 2.0;
-        let err = (sim.positions()[0].as_dvec3() - expected).length();
+        let err = (sim.positions().unwrap()[0].as_dvec3() - expected).length();
         assert!(err < nf * 1e-6, "{}: error {err} m", label(&sim));
         // ...and that closed form is not the exact parabola: the first-order error is there.
         let t = nf * h;
         let parabola = x0 + v0.as_dvec3() * t + 0.5 * g * t * t;
-        assert!((sim.positions()[0].as_dvec3() - parabola).length() > 0.5 * 0.5 * 9.81 * t * h);
+        assert!((sim.positions().unwrap()[0].as_dvec3() - parabola).length() > 0.5 * 0.5 * 9.81 * t * h);
     }
 }
 
@@ -85,7 +85,7 @@ fn two_particle_spring(integrator: Integrator, damping: f32) -> Scene {
 fn stretch_crossings(sim: &mut Simulation, steps: u32) -> Vec<f64> {
     let dt = sim.sim_params().dt as f64;
     let stretch = |sim: &Simulation| {
-        let p = sim.positions();
+        let p = sim.positions().unwrap();
         (p[1] - p[0]).length() as f64 - 0.1
     };
     let mut crossings = Vec::new();
@@ -102,7 +102,7 @@ fn stretch_crossings(sim: &mut Simulation, steps: u32) -> Vec<f64> {
 }
 
 fn stretch_by_ten_percent(sim: &mut Simulation) {
-    let mut p = sim.positions();
+    let mut p = sim.positions().unwrap();
     p[0].x -= 0.005;
     p[1].x += 0.005;
     sim.set_positions(&p).unwrap();
@@ -131,11 +131,11 @@ fn damped_spring_loses_amplitude_at_the_analytic_rate() {
     let scene = two_particle_spring(Integrator::SymplecticEuler, 1.0);
     for mut sim in engines(&scene) {
         stretch_by_ten_percent(&mut sim);
-        let energy0 = sim.energy().total();
+        let energy0 = sim.energy().unwrap().total();
         sim.step(1000).unwrap(); // 1 s
         // Energy ∝ amplitude², so it decays as e^(−2t) when averaged over a period; at one
         // instant it lies between the kinetic and elastic extremes of that envelope.
-        let ratio = sim.energy().total() / energy0;
+        let ratio = sim.energy().unwrap().total() / energy0;
         let envelope = (-2.0f64).exp();
         assert!(
             ratio < envelope * 1.25 && ratio > envelope * 0.75,
@@ -167,17 +167,17 @@ fn dropped_cube_stays_in_the_room_and_never_gains_energy() {
         let scene = cube_drop(integrator);
         let (lo, hi) = (scene.room.min, scene.room.max);
         for mut sim in engines(&scene) {
-            let start = sim.energy().total();
+            let start = sim.energy().unwrap().total();
             let mut peak = f64::MIN;
             // Through the fall, the bounce and the settling: every 5th step on the CPU, every
             // 50th on the GPU (each look is a readback).
-            let every = if sim.engine_choice().engine == springcut::Engine::Cpu { 5 } else { 50 };
+            let every = if sim.engine_choice().engine == springcut::EngineKind::Cpu { 5 } else { 50 };
             for _ in 0..(3000 / every) {
                 sim.step(every).unwrap();
-                for p in sim.positions() {
+                for p in sim.positions().unwrap() {
                     assert!(p.cmpge(lo).all() && p.cmple(hi).all(), "{}: particle at {p} left the room", label(&sim));
                 }
-                peak = peak.max(sim.energy().total());
+                peak = peak.max(sim.energy().unwrap().total());
             }
             // The floor of f32 rounding: every particle's height is known to an ulp.
             let rounding = sim.particle_count() as f64 * 9.81 * (f32::EPSILON as f64 * hi.y as f64);
@@ -197,15 +197,15 @@ fn dropped_cube_comes_to_rest_on_the_floor() {
         let scene = cube_drop(integrator);
         let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
         sim.step((seconds / scene.sim.dt as f64) as u64).unwrap();
-        let before = sim.positions();
+        let before = sim.positions().unwrap();
         sim.step(400).unwrap(); // 0.2 s
-        let after = sim.positions();
+        let after = sim.positions().unwrap();
         let moved = before.iter().zip(&after).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
         assert!(moved / 0.2 < 2e-3, "{integrator}: still moving at {} m/s after {seconds} s", moved / 0.2);
         let lowest = after.iter().map(|p| p.y).fold(f32::MAX, f32::min);
         assert!(lowest.abs() < 1e-3, "{integrator}: rests at y = {lowest}, not on the floor");
         // Resting on the floor, the centroid sits near half the height, less the sag.
-        let c = sim.centroid();
+        let c = sim.centroid().unwrap();
         assert!(c.y > 0.40 && c.y < 0.45, "{integrator}: centroid {c}");
         assert!((c.x - 2.0).abs() < 1e-3 && (c.z - 2.0).abs() < 1e-3, "{integrator}: drifted to {c}");
     }
@@ -238,7 +238,7 @@ fn a_chain_carries_waves_at_its_sound_speed() {
     };
     let expected = (a * (k / 1.0).sqrt()) as f64;
     for mut sim in engines(&scene) {
-        let rest = sim.positions();
+        let rest = sim.positions().unwrap();
         let centre = 11.0f32;
         let displaced: Vec<Vec3> =
             rest.iter().map(|p| *p + Vec3::X * 0.01 * (-((p.x - centre) / (10.0 * a)).powi(2) / 2.0).exp()).collect();
@@ -246,7 +246,7 @@ fn a_chain_carries_waves_at_its_sound_speed() {
         // The right-moving pulse's centre: the displacement-weighted mean position right of the
         // centre (robust where a three-point peak fit drowns in f32 rounding of ~15 m coordinates).
         let peak = |sim: &Simulation| {
-            let p = sim.positions();
+            let p = sim.positions().unwrap();
             let (mut w, mut wx) = (0.0f64, 0.0f64);
             for (x, r) in p.iter().zip(&rest).filter(|(_, r)| r.x > centre) {
                 let u = (x.x - r.x) as f64;

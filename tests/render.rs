@@ -20,7 +20,7 @@ fn gpu_sim(scene: &Scene) -> Option<Simulation> {
 fn render(sim: &Simulation, room: bool) -> (Image, View) {
     let mut renderer = Renderer::for_simulation(sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
     let view = View {
-        camera: default_camera(sim),
+        camera: default_camera(sim).unwrap(),
         size: SIZE,
         room,
         blade: None,
@@ -60,7 +60,7 @@ fn the_body_covers_a_plausible_area() {
     let body = body_pixels(&img);
     // The projected bounding box of the lattice (corners ± a particle radius).
     let viewport = Vec2::new(SIZE[0] as f32, SIZE[1] as f32);
-    let p = sim.positions();
+    let p = sim.positions().unwrap();
     let (lo, hi) = p.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), q| (a.min(*q), b.max(*q)));
     let corners: Vec<Vec2> = (0..8)
         .map(|i| Vec3::new([lo.x, hi.x][i & 1], [lo.y, hi.y][(i >> 1) & 1], [lo.z, hi.z][(i >> 2) & 1]))
@@ -112,13 +112,13 @@ fn after_the_demo_cut_two_regions_show_different_piece_colours() {
 fn a_selected_particle_shows_the_selection_colour() {
     let scene = common::scene("cube-drop.toml");
     let Some(mut sim) = gpu_sim(&scene) else { return };
-    let cam = default_camera(&sim);
+    let cam = default_camera(&sim).unwrap();
     let viewport = Vec2::new(SIZE[0] as f32, SIZE[1] as f32);
     // The particle nearest the camera, at the top front corner.
-    let hit = sim.pick(&cam.ray(viewport / 2.0, viewport)).expect("the centre ray hits the cube");
+    let hit = sim.pick(&cam.ray(viewport / 2.0, viewport)).unwrap().expect("the centre ray hits the cube");
     sim.toggle_selected(hit.particle).unwrap();
     let (img, view) = render(&sim, true);
-    let centre = view.camera.project(sim.positions()[hit.particle as usize], viewport).unwrap();
+    let centre = view.camera.project(sim.positions().unwrap()[hit.particle as usize], viewport).unwrap();
     let p = img.pixel(centre.x as u32, centre.y as u32);
     // Magenta, shaded: red and blue high, green low; no piece colour looks like this.
     assert!(p[0] > 90 && p[2] > 90 && p[1] < 40, "pixel {p:?} at {centre}");
@@ -141,12 +141,12 @@ fn strain_colours_go_from_blue_at_rest_to_red_when_stretched() {
     let scene = common::scene("cube-drop.toml");
     let Some(mut sim) = gpu_sim(&scene) else { return };
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    let view = View { strain: true, room: false, ..View::new(default_camera(&sim), SIZE) };
+    let view = View { strain: true, room: false, ..View::new(default_camera(&sim).unwrap(), SIZE) };
     let rest = mean_colour(&renderer.render_image(&sim, &view).unwrap());
     assert!(rest[2] > rest[0] && rest[2] > rest[1], "unstrained should be blue: {rest:?}");
     // Stretch the cube by 15 % about its centre: every link is 15 % long.
-    let c = sim.centroid();
-    let stretched: Vec<Vec3> = sim.positions().iter().map(|p| c + (*p - c) * 1.15).collect();
+    let c = sim.centroid().unwrap();
+    let stretched: Vec<Vec3> = sim.positions().unwrap().iter().map(|p| c + (*p - c) * 1.15).collect();
     sim.set_positions(&stretched).unwrap();
     let hot = mean_colour(&renderer.render_image(&sim, &view).unwrap());
     assert!(hot[0] > hot[1] && hot[0] > hot[2], "15 % strain should be red: {hot:?}");
@@ -157,7 +157,7 @@ fn springs_show_between_the_particles() {
     let scene = common::scene("cube-drop.toml");
     let Some(sim) = gpu_sim(&scene) else { return };
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    let plain = View { room: false, ..View::new(default_camera(&sim), SIZE) };
+    let plain = View { room: false, ..View::new(default_camera(&sim).unwrap(), SIZE) };
     let with_springs = View { springs: true, ..plain.clone() };
     let a = renderer.render_image(&sim, &plain).unwrap();
     let b = renderer.render_image(&sim, &with_springs).unwrap();

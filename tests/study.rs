@@ -114,7 +114,7 @@ fn the_f64_reference_converges_and_the_engine_follows_it() {
     let mut moved: f64 = 0.0;
     for (k, x_ref) in converged.positions.iter().enumerate() {
         sim.step(500).unwrap();
-        let x = sim.positions();
+        let x = sim.positions().unwrap();
         for (i, (a, b)) in x.iter().zip(x_ref).enumerate() {
             worst = worst.max(a.as_dvec3().distance(*b));
             if k == 3 {

@@ -124,6 +124,11 @@ pub(crate) struct Ui {
     pub(crate) advance: i32,
     /// The body the Body panel (and a script's `size`, `spacing`) edits.
     pub(crate) body: usize,
+    /// The engine asked for in the Simulation panel; `Auto` takes the CPU engine when the
+    /// window's adapter is a software rasteriser.
+    pub(crate) backend: crate::Backend,
+    /// The panel changed `backend`: move the running simulation over.
+    pub(crate) switch_engine: bool,
 }
 
 #[derive(Default, Clone)]
@@ -135,8 +140,10 @@ pub(crate) struct Stats {
     pub(crate) springs: usize,
     pub(crate) pieces: usize,
     pub(crate) adapter: String,
+    /// The engine stepping the simulation, and why.
+    pub(crate) engine: String,
     /// Implicit Euler's last solve: CG iterations and relative residual.
-    pub(crate) solver: Option<crate::simulation::SolverReport>,
+    pub(crate) solver: Option<crate::SolverReport>,
 }
 
 struct App {
@@ -208,6 +215,8 @@ impl App {
             stats: Stats::default(),
             advance: 0,
             body: 0,
+            backend: crate::Backend::Auto,
+            switch_engine: false,
         };
         Self {
             options,
@@ -264,18 +273,33 @@ impl App {
         install_system_font(&egui);
         let egui_state = egui_winit::State::new(egui.clone(), egui::ViewportId::ROOT, &window, None, None, None);
         let egui_renderer = egui_wgpu::Renderer::new(&ctx.device, config.format, egui_wgpu::RendererOptions::default());
-        let sim = Simulation::builder().context(ctx.clone()).build(&self.ui.scene)?;
-        self.camera = default_camera(&sim);
-        self.start_centroid = Some(sim.centroid());
+        let sim = self.engine_options(&ctx).build(&self.ui.scene)?;
+        self.camera = default_camera(&sim)?;
+        self.start_centroid = Some(sim.centroid()?);
         self.ui.stats.adapter = ctx.info.name.clone();
         self.sim = Some(sim);
         self.gfx = Some(Gfx { window, surface, config, depth, renderer, egui, egui_state, egui_renderer });
         Ok(())
     }
 
+    /// The engine the Simulation panel asks for, on the renderer's device where it is the GPU
+    /// engine (so the renderer draws its buffers without a readback).
+    fn engine_options(&self, ctx: &GpuContext) -> crate::SimulationBuilder {
+        Simulation::builder().context(ctx.clone()).backend(self.ui.backend)
+    }
+
+    /// Moves the running simulation onto the engine the panel now asks for.
+    fn switch_engine(&mut self) {
+        let Some(gfx) = &self.gfx else { return };
+        let options = self.engine_options(gfx.renderer.context());
+        if let Some(Err(e)) = self.sim.as_mut().map(|sim| sim.switch_engine(options)) {
+            self.ui.error = Some(e.to_string());
+        }
+    }
+
     fn rebuild(&mut self) {
         let Some(gfx) = &self.gfx else { return };
-        match Simulation::builder().context(gfx.renderer.context().clone()).build(&self.ui.scene) {
+        match self.engine_options(gfx.renderer.context()).build(&self.ui.scene) {
             Ok(sim) => {
                 self.sim = Some(sim);
                 self.ui.error = None;
@@ -288,11 +312,9 @@ impl App {
     fn left_press(&mut self, pixel: Vec2) {
         let viewport = self.viewport();
         let (Some(sim), cam) = (self.sim.as_mut(), self.camera) else { return };
-        match self.ui.tool {
-            Tool::Select => {
-                click_select(sim, &cam, pixel, viewport);
-            }
-            Tool::Drag => self.drag = Drag::begin(sim, &cam, pixel, viewport, self.ui.drag_strength),
+        let result = match self.ui.tool {
+            Tool::Select => click_select(sim, &cam, pixel, viewport).map(|_| ()),
+            Tool::Drag => Drag::begin(sim, &cam, pixel, viewport, self.ui.drag_strength).map(|d| self.drag = d),
             Tool::Blade => {
                 // Near a point of the current blade: grab it instead of placing a new one.
                 if let Some(blade) = &self.ui.blade {
@@ -303,12 +325,20 @@ impl App {
                         return;
                     }
                 }
-                self.editor.click(click_point(sim, &cam, pixel, viewport));
-                if let Some(blade) = self.editor.blade(self.ui.blade_width) {
-                    self.ui.accept_blade(blade);
-                }
+                click_point(sim, &cam, pixel, viewport).map(|point| {
+                    self.editor.click(point);
+                    if let Some(blade) = self.editor.blade(self.ui.blade_width) {
+                        self.ui.accept_blade(blade);
+                    }
+                })
             }
-            Tool::Cut => self.ui.advance += 1,
+            Tool::Cut => {
+                self.ui.advance += 1;
+                Ok(())
+            }
+        };
+        if let Err(e) = result {
+            self.ui.error = Some(e.to_string());
         }
     }
 
@@ -349,7 +379,10 @@ impl App {
             "r" => self.rebuild(),
             "f" => {
                 if let Some(sim) = &self.sim {
-                    self.camera = default_camera(sim);
+                    match default_camera(sim) {
+                        Ok(camera) => self.camera = camera,
+                        Err(e) => self.ui.error = Some(e.to_string()),
+                    }
                 }
             }
             "c" | "enter" => self.ui.advance += 1,
@@ -372,8 +405,10 @@ impl App {
         let viewport = self.viewport();
         let Some(sim) = self.sim.as_mut() else { return };
         let ray = self.camera.ray(self.cursor, viewport);
-        let Some(hit) = sim.pick(&ray) else { return };
-        let result = sim.piece_labels().and_then(|labels| sim.remove_piece(labels[hit.particle as usize]));
+        let result = sim.pick(&ray).and_then(|hit| match hit {
+            Some(hit) => sim.remove_piece(sim.piece_labels()?[hit.particle as usize]).map(|_| ()),
+            None => Ok(()),
+        });
         if let Err(e) = result {
             self.ui.error = Some(e.to_string());
         }
@@ -425,7 +460,7 @@ impl App {
         let sim = self.sim.as_ref()?;
         let c = self.camera;
         let v = |p: glam::Vec3| [p.x, p.y, p.z];
-        let x = sim.positions();
+        let x = sim.positions().ok()?;
         let bodies: Vec<[f32; 3]> = sim
             .layout()
             .spans()
@@ -434,12 +469,13 @@ impl App {
             .collect();
         Some(serde_json::json!({
             "frames": self.frame,
+            "engine": sim.engine_choice().engine.name(),
             "time": sim.time(),
             "particles": sim.particle_count(),
             "pieces": sim.piece_count(),
             "selected": sim.selected(),
             "centroid_start": self.start_centroid.map(v),
-            "centroid": v(sim.centroid()),
+            "centroid": sim.centroid().ok().map(v),
             "body_centroids": bodies,
             "blade": self.ui.blade.map(|b| serde_json::json!({
                 "a": v(b.a()), "b": v(b.b()), "d": v(b.direction_point()),
@@ -476,6 +512,10 @@ impl App {
                 }
                 Action::Key(k) => self.key(&k),
                 Action::Set(name, values) => self.set(&name, &values),
+                Action::Engine(backend) => {
+                    self.ui.switch_engine |= self.ui.backend != backend;
+                    self.ui.backend = backend;
+                }
                 Action::Tool(t) => {
                     let n = match t.as_str() {
                         "drag" => "2",
@@ -503,6 +543,10 @@ impl App {
         if self.ui.rebuild {
             self.ui.rebuild = false;
             self.rebuild();
+        }
+        if self.ui.switch_engine {
+            self.ui.switch_engine = false;
+            self.switch_engine();
         }
         let sim = self.sim.as_mut().expect("opened");
         if let Some(blade) = self.ui.blade.as_mut() {
@@ -549,7 +593,9 @@ impl App {
         self.ui.stats.particles = sim.particle_count();
         self.ui.stats.springs = sim.spring_count();
         self.ui.stats.pieces = sim.piece_count();
-        self.ui.stats.solver = sim.solver_report();
+        self.ui.stats.solver = sim.solver_report().ok().flatten();
+        let choice = sim.engine_choice();
+        self.ui.stats.engine = format!("{} engine: {}", choice.engine, choice.reason);
         let dt = self.last_frame.elapsed().as_secs_f32();
         self.last_frame = Instant::now();
         self.ui.stats.fps = 0.9 * self.ui.stats.fps + 0.1 / dt.max(1e-6);
@@ -578,7 +624,9 @@ impl App {
         if self.ui.tool == Tool::Blade && self.editor.next().is_some() && !self.editor.points().is_empty() {
             let viewport = Vec2::new(gfx.config.width as f32, gfx.config.height as f32);
             preview.extend_from_slice(self.editor.points());
-            preview.push(click_point(sim, &self.camera, self.cursor, viewport));
+            if let Ok(point) = click_point(sim, &self.camera, self.cursor, viewport) {
+                preview.push(point);
+            }
         }
         let blade = match self.ui.tool {
             Tool::Blade if self.ui.blade.is_none() => None,

@@ -182,6 +182,14 @@ fn simulation(p: &mut EguiUi, ui: &mut Ui) {
             _ => {}
         }
         p.label("(integrator, dt, substeps and solver take effect on Reset)");
+        let before = ui.backend;
+        egui::ComboBox::from_label("engine").selected_text(backend_label(ui.backend)).show_ui(p, |c| {
+            for b in [crate::Backend::Auto, crate::Backend::Gpu, crate::Backend::Cpu] {
+                c.selectable_value(&mut ui.backend, b, backend_label(b));
+            }
+        });
+        ui.switch_engine |= ui.backend != before;
+        p.label(&ui.stats.engine);
         p.horizontal(|h| {
             if h.button(if ui.playing { "Pause" } else { "Play" }).clicked() {
                 ui.playing = !ui.playing;
@@ -234,6 +242,15 @@ fn blade(p: &mut EguiUi, ui: &mut Ui) {
             }
         }
     });
+}
+
+/// The engine choices as the panel names them.
+fn backend_label(backend: crate::Backend) -> &'static str {
+    match backend {
+        crate::Backend::Auto => "auto (the faster here)",
+        crate::Backend::Gpu => "GPU (the window's device)",
+        crate::Backend::Cpu => "CPU",
+    }
 }
 
 fn stats(p: &mut EguiUi, ui: &Ui) {

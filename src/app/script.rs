@@ -1,6 +1,6 @@
 //! Scripted input for window tests: one event per line, `FRAME ACTION ARGS`, e.g.
 //! `10 click 400 300`, `20 drag 400 300 480 300 30` (press, move over 30 frames, release),
-//! `5 key space`, `1 tool select`, and `8 set spacing 0.0001` (what typing a value into a panel
+//! `5 key space`, `1 tool select`, `30 engine cpu` (the Simulation panel's engine), and `8 set spacing 0.0001` (what typing a value into a panel
 //! field does; see [`SETTINGS`]). `#` starts a comment.
 
 use crate::error::Error;
@@ -18,6 +18,8 @@ pub enum Action {
     Tool(String),
     /// Enter values into a panel field, by name (one of [`SETTINGS`]).
     Set(String, Vec<f32>),
+    /// Pick the engine in the Simulation panel: `auto`, `gpu` or `cpu`.
+    Engine(crate::Backend),
 }
 
 /// Panel fields a script can set, with how many numbers each takes.
@@ -64,6 +66,10 @@ impl Script {
                 Some("click") => Action::Click(num(2)?, num(3)?),
                 Some("drag") => Action::Drag(num(2)?, num(3)?, num(4)?, num(5)?, num(6)?.max(1.0) as u64),
                 Some("key") => Action::Key(words.get(2).ok_or_else(|| bad("needs a key name"))?.to_string()),
+                Some("engine") => {
+                    let name = words.get(2).copied().unwrap_or("");
+                    Action::Engine(name.parse().map_err(|e: crate::ParseNameError| bad(&e.to_string()))?)
+                }
                 Some("tool") => Action::Tool(words.get(2).ok_or_else(|| bad("needs a tool name"))?.to_string()),
                 Some("set") => {
                     let name = words.get(2).copied().unwrap_or("");
@@ -76,7 +82,7 @@ impl Script {
                     }
                     Action::Set(name.to_string(), (3..3 + count).map(num).collect::<Result<_, _>>()?)
                 }
-                _ => return Err(bad("expects click, drag, key, tool or set")),
+                _ => return Err(bad("expects click, drag, key, tool, set or engine")),
             };
             events.push((frame, action));
         }

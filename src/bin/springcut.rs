@@ -9,7 +9,7 @@ use glam::Vec3;
 use serde_json::json;
 use springcut::experiment::{CutExperiment, ExperimentReport, benchmark_blade, run_cut_experiment, sweep_blade};
 use springcut::render::{Renderer, View, default_camera};
-use springcut::{Backend, Blade, CutMode, Engine, Error, Integrator, Material, Scene, Simulation};
+use springcut::{Backend, Blade, CutMode, EngineKind, Error, Integrator, Material, Scene, Simulation};
 
 #[derive(Parser)]
 #[command(name = "springcut", version, about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade")]
@@ -348,7 +348,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             sim.step(steps)?;
             let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
             let view = View {
-                camera: default_camera(&sim),
+                camera: default_camera(&sim)?,
                 size: [width, height],
                 room: true,
                 blade,
@@ -454,8 +454,8 @@ fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
 
 fn engine_name(sim: &Simulation) -> &'static str {
     match sim.engine_choice().engine {
-        Engine::Cpu => "cpu",
-        Engine::Gpu => "gpu",
+        EngineKind::Cpu => "cpu",
+        EngineKind::Gpu => "gpu",
     }
 }
 
@@ -539,7 +539,7 @@ fn headless_demo(scene_path: &std::path::Path) -> Result<ExitCode, Error> {
     sim.step((2.0 / sim.sim_params().dt as f64) as u64)?;
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
     let view = View {
-        camera: default_camera(&sim),
+        camera: default_camera(&sim)?,
         size: [1280, 800],
         room: true,
         blade,
@@ -564,11 +564,11 @@ fn headless_demo(scene_path: &std::path::Path) -> Result<ExitCode, Error> {
 }
 
 /// The JSON line of `run --json`, also the base of each `bench` line.
-fn report(sim: &Simulation, steps: u64, seconds: f64, finite: bool) -> serde_json::Value {
+fn report(sim: &Simulation, steps: u64, seconds: f64, finite: bool) -> Result<serde_json::Value, Error> {
     let scene = sim.scene();
-    let energy = sim.energy();
+    let energy = sim.energy()?;
     let contacts = sim.contacts().unwrap_or_default();
-    json!({
+    Ok(json!({
         "particles": sim.particle_count(),
         "springs": sim.spring_count(),
         "steps": steps,
@@ -578,16 +578,16 @@ fn report(sim: &Simulation, steps: u64, seconds: f64, finite: bool) -> serde_jso
         "adapter": sim.adapter_info().map(|a| a.name.clone()),
         "seconds": seconds,
         "particle_steps_per_s": sim.particle_count() as f64 * steps as f64 / seconds,
-        "centroid": sim.centroid().to_array(),
+        "centroid": sim.centroid()?.to_array(),
         "kinetic_energy": energy.kinetic,
         "elastic_energy": energy.elastic,
         "gravity_energy": energy.gravity,
         "finite": finite,
         "resting": sim.is_resting(),
-        "max_speed": sim.velocities().iter().map(|v| v.length()).fold(0.0f32, f32::max),
+        "max_speed": sim.velocities()?.iter().map(|v| v.length()).fold(0.0f32, f32::max),
         "contacts": contacts.pairs,
         "max_penetration": contacts.max_penetration,
-    })
+    }))
 }
 
 fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<ExitCode, Error> {
@@ -600,12 +600,12 @@ fn run_scene(scene: &Scene, backend: Backend, steps: u64, json: bool) -> Result<
         Err(e @ Error::Diverged { .. }) => Some(e),
         Err(e) => return Err(e),
     };
-    let energy = sim.energy();
-    let centroid = sim.centroid();
+    let energy = sim.energy()?;
+    let centroid = sim.centroid()?;
     let finite = diverged.is_none() && centroid.is_finite() && energy.total().is_finite();
     let rate = sim.particle_count() as f64 * steps as f64 / seconds;
     if json {
-        println!("{}", report(&sim, steps, seconds, finite));
+        println!("{}", report(&sim, steps, seconds, finite)?);
     } else {
         let choice = sim.engine_choice();
         println!("scene      {} particles, {} springs", sim.particle_count(), sim.spring_count());
@@ -697,13 +697,13 @@ fn bench_cut(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error>
 fn bench_pick(scene: &Scene, backend: Backend, seconds: f64) -> Result<(), Error> {
     let mut sim = Simulation::new(scene, backend)?;
     sim.step(2)?;
-    let c = sim.centroid();
+    let c = sim.centroid()?;
     let ray = springcut::interaction::Ray::new(c + Vec3::new(5.0, 3.0, 4.0), -Vec3::new(5.0, 3.0, 4.0));
-    let hit = sim.pick(&ray);
+    let hit = sim.pick(&ray)?;
     let mut n = 0u32;
     let start = Instant::now();
     while start.elapsed().as_secs_f64() < seconds || n < 3 {
-        std::hint::black_box(sim.pick(&ray));
+        std::hint::black_box(sim.pick(&ray)?);
         n += 1;
     }
     let line = json!({
@@ -904,7 +904,7 @@ fn bench(scene: &Scene, backend: Backend, seconds: f64) -> Result<Measured, Erro
     // Batches grow to about a tenth of the budget, so a batch's sync is a small cost.
     let per_step = time_steps(&mut sim, seconds)?;
     let steps = sim.steps_taken() - before;
-    let mut line = report(&sim, steps, per_step * steps as f64, sim.centroid().is_finite());
+    let mut line = report(&sim, steps, per_step * steps as f64, sim.centroid()?.is_finite())?;
     line["bytes_per_particle"] = sim.bytes_per_particle().into();
     let traffic = sim.traffic_per_particle_step();
     line["traffic_per_particle_step"] = traffic.into();

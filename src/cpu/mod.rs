@@ -15,7 +15,6 @@ mod spring_forces;
 mod xpbd;
 
 pub(crate) use label_pieces::NO_LABEL;
-pub(crate) use pick_nearest::pick_nearest;
 
 #[cfg(test)]
 pub(crate) use collide_particles::CONTACT_CORRECTION;
@@ -29,10 +28,16 @@ pub(crate) use grid::grid_table_size;
 
 use rayon::prelude::*;
 
+use glam::Vec3;
+
 use crate::blade::Region;
+use crate::engine::{Engine, Stepped};
+use crate::error::Error;
+use crate::geometry::Ray;
 use crate::lattice::Layout;
 use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, Integrator};
-use crate::state::State;
+use crate::report::{ContactReport, Hit, SolverReport};
+use crate::state::{State, flags};
 
 /// Particles per parallel task for the element-wise passes.
 pub(crate) const CHUNK: usize = 4096;
@@ -96,29 +101,29 @@ impl<'a> Sleep<'a> {
 
 /// The CPU engine's state and scratch.
 pub(crate) struct CpuEngine {
-    pub(crate) layout: Layout,
-    pub(crate) params: GpuParams,
-    pub(crate) integrator: Integrator,
-    pub(crate) state: State,
+    layout: Layout,
+    params: GpuParams,
+    integrator: Integrator,
+    state: State,
     acc: spring_forces::Accelerations,
     /// Longest alive link per particle, for the blade's culling.
     reach: Vec<f32>,
     /// The accelerations no longer describe the state (it was set or cut).
-    pub(crate) stale: bool,
+    stale: bool,
     /// The reach bounds the current links (false once positions were set from outside; a cut
     /// only removes links, so the reach stays a valid bound).
-    pub(crate) reach_valid: bool,
-    pub(crate) external: Vec<GpuExternalForce>,
+    reach_valid: bool,
+    external: Vec<GpuExternalForce>,
     /// XPBD's working state, when the integrator is XPBD.
     xpbd: Option<xpbd::Xpbd>,
     /// Implicit Euler's solver, when the integrator is implicit Euler.
-    pub(crate) implicit: Option<implicit::Implicit>,
+    implicit: Option<implicit::Implicit>,
     /// Piece labels as of the last labelling (zeros before any: one piece), for the sleep bins.
-    pub(crate) sleep_labels: Vec<u32>,
+    sleep_labels: Vec<u32>,
     /// The sleep clock, `shaders/advance_clock.wgsl`'s twin: steps counted, bins asleep this
     /// step, and each bin's last step with motion.
     clock: u32,
-    pub(crate) asleep: u32,
+    asleep: u32,
     last_moved: [u32; 32],
     /// The contact grid and responses, when particles collide.
     grid: grid::Grid,
@@ -127,7 +132,7 @@ pub(crate) struct CpuEngine {
     /// acceleration records), for judging their motion over the whole step.
     start: Vec<[f32; 3]>,
     /// Contacts of the last step.
-    pub(crate) contact_stats: ContactStats,
+    contact_stats: ContactStats,
 }
 
 impl CpuEngine {
@@ -334,11 +339,6 @@ impl CpuEngine {
         }
         stats
     }
-
-    /// Piece label of every particle: the smallest index in its piece.
-    pub(crate) fn labels(&self) -> Vec<u32> {
-        label_pieces::label_pieces(&self.layout, &self.state)
-    }
 }
 
 impl CpuEngine {
@@ -390,5 +390,103 @@ impl CpuEngine {
             out.push(("kick", per(totals[2])));
         }
         out
+    }
+}
+
+impl Engine for CpuEngine {
+    fn step(&mut self, n: u64) -> Result<Stepped, Error> {
+        let before = self.clock as u64;
+        let diverged = CpuEngine::step(self, n).map(|(s, kind)| (before + s + 1, kind));
+        Ok(Stepped { diverged, asleep: self.asleep })
+    }
+
+    fn wake(&mut self, steps: u64) {
+        CpuEngine::wake(self, steps);
+    }
+
+    fn positions(&self) -> Result<Vec<Vec3>, Error> {
+        Ok(self.state.positions())
+    }
+
+    fn velocities(&self) -> Result<Vec<Vec3>, Error> {
+        Ok(self.state.velocities())
+    }
+
+    fn set_motion(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), Error> {
+        self.state.set_positions(positions);
+        self.state.set_velocities(velocities);
+        self.stale = true;
+        self.reach_valid = false;
+        Ok(())
+    }
+
+    fn masks(&self) -> &[u32] {
+        &self.state.masks
+    }
+
+    fn flags(&self) -> &[u32] {
+        &self.state.flags
+    }
+
+    fn set_flags(&mut self, particle: usize, flags: u32) {
+        self.state.flags[particle] = flags;
+    }
+
+    fn deactivate(&mut self, particles: &[usize]) -> Result<(), Error> {
+        for &i in particles {
+            self.state.flags[i] &= !flags::ACTIVE;
+            self.state.masks[i] = 0;
+        }
+        self.stale = true;
+        self.reach_valid = false;
+        Ok(())
+    }
+
+    fn cut(&mut self, region: &Region, culling: bool) -> Result<GpuCutStats, Error> {
+        Ok(CpuEngine::cut(self, region, culling))
+    }
+
+    fn label_pieces(&mut self) -> Result<(), Error> {
+        self.sleep_labels = label_pieces::label_pieces(&self.layout, &self.state);
+        Ok(())
+    }
+
+    fn labels(&self) -> &[u32] {
+        &self.sleep_labels
+    }
+
+    fn set_external_forces(&mut self, forces: &[GpuExternalForce]) {
+        self.external = forces.to_vec();
+        self.stale = true; // the next step's accelerations include the user forces
+    }
+
+    fn pick(&self, ray: &Ray, radius: f32) -> Result<Option<Hit>, Error> {
+        let found = pick_nearest::pick_nearest(&self.state, ray, radius);
+        Ok(found.map(|(particle, distance)| Hit { particle, distance }))
+    }
+
+    fn contacts(&self) -> Result<ContactReport, Error> {
+        let s = self.contact_stats;
+        Ok(ContactReport { pairs: s.pairs, max_penetration: s.max_penetration })
+    }
+
+    fn contact_counts(&self) -> Result<Vec<u32>, Error> {
+        Ok(CpuEngine::contact_counts(self))
+    }
+
+    fn solver_report(&self) -> Result<Option<SolverReport>, Error> {
+        Ok(self.implicit.as_ref().map(|x| SolverReport::from_cg(x.cg.iterations, x.cg.rr, x.cg.rr0)))
+    }
+
+    fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
+        Ok(CpuEngine::profile(self, repeats))
+    }
+
+    fn bytes_per_particle(&self) -> u64 {
+        CpuEngine::bytes_per_particle(self)
+    }
+
+    fn traffic_per_particle_step(&self) -> Option<u64> {
+        self.traffic_per_particle()
     }
 }

@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::interaction::Ray;
+use crate::geometry::Ray;
 use crate::state::{State, flags};
 
 const CHUNK: usize = 8192;

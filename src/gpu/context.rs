@@ -83,3 +83,13 @@ pub fn best_adapter() -> Result<wgpu::Adapter, Error> {
         )
     })
 }
+
+/// What the facade reports of an adapter, without wgpu's types.
+pub(crate) fn adapter_info(info: &wgpu::AdapterInfo) -> crate::report::AdapterInfo {
+    crate::report::AdapterInfo {
+        name: info.name.clone(),
+        graphics_api: format!("{:?}", info.backend),
+        device_type: format!("{:?}", info.device_type),
+        software: info.device_type == wgpu::DeviceType::Cpu,
+    }
+}

@@ -10,11 +10,14 @@ pub(crate) mod step;
 use glam::Vec3;
 
 use crate::blade::Region;
+use crate::engine::{Engine, GpuView, Stepped};
 use crate::error::Error;
+use crate::geometry::Ray;
 use crate::params::{
     GpuCutParams, GpuCutStats, GpuExternalForce, GpuForce, GpuMotion, GpuParams, GpuParticle, GpuPickParams, GpuStatus,
 };
-use crate::state::State;
+use crate::report::{ContactReport, Hit, SolverReport};
+use crate::state::{State, flags};
 use buffers::{StateBuffers, read_back};
 use context::GpuContext;
 use kernels::Kernels;
@@ -27,7 +30,7 @@ const STEPS_PER_SUBMIT: u64 = 512;
 /// The GPU engine.
 #[derive(Debug)]
 pub(crate) struct GpuEngine {
-    pub(crate) ctx: GpuContext,
+    ctx: GpuContext,
     kernels: Kernels,
     buffers: StateBuffers,
     groups: BindGroups,
@@ -37,6 +40,18 @@ pub(crate) struct GpuEngine {
     stale: bool,
     /// The reach bounds the current links (false once the host set positions).
     reach_valid: bool,
+    /// What the host keeps of the state: the topology (the device changes the masks only in a
+    /// cut, which reads them back), the inverse masses for re-uploads, the last labelling.
+    host: HostMirror,
+}
+
+/// The GPU engine's host copy of what only the host changes or last read back.
+#[derive(Debug)]
+struct HostMirror {
+    masks: Vec<u32>,
+    flags: Vec<u32>,
+    inv_mass: Vec<f32>,
+    labels: Vec<u32>,
 }
 
 impl GpuEngine {
@@ -59,7 +74,13 @@ impl GpuEngine {
         if let Some(e) = invalid {
             return Err(Error::Gpu(format!("creating the engine: {e}")));
         }
-        Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false })
+        let host = HostMirror {
+            masks: state.masks.clone(),
+            flags: state.flags.clone(),
+            inv_mass: state.inv_mass.clone(),
+            labels: state.initial_labels(&params),
+        };
+        Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false, host })
     }
 
     /// How a step moves the particles, from the integrator code.
@@ -101,7 +122,7 @@ impl GpuEngine {
     }
 
     /// Runs `n` steps, then reads the watchdog and sleep status (the only readback).
-    pub(crate) fn step(&mut self, n: u64) -> Result<GpuStatus, Error> {
+    fn run_steps(&mut self, n: u64) -> Result<GpuStatus, Error> {
         let mut left = n;
         while left > 0 {
             let steps = left.min(STEPS_PER_SUBMIT);
@@ -124,16 +145,6 @@ impl GpuEngine {
             left -= steps;
         }
         Ok(read_back::<GpuStatus>(&self.ctx.device, &self.ctx.queue, &self.buffers.status)?[0])
-    }
-
-    pub(crate) fn positions(&self) -> Result<Vec<Vec3>, Error> {
-        let p: Vec<GpuParticle> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.positions)?;
-        Ok(p.iter().map(|q| Vec3::from_array(q.x)).collect())
-    }
-
-    pub(crate) fn velocities(&self) -> Result<Vec<Vec3>, Error> {
-        let v: Vec<GpuMotion> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.velocities)?;
-        Ok(v.iter().map(|q| Vec3::from_array(q.v)).collect())
     }
 
     /// Brings accelerations and reach up to date with the current state.
@@ -167,12 +178,13 @@ impl GpuEngine {
         let stats = read_back::<GpuCutStats>(&self.ctx.device, q, &self.buffers.cut_stats)?[0];
         if stats.links_cut > 0 {
             self.stale = true;
+            self.host.masks = self.read_masks()?;
         }
         Ok(stats)
     }
 
     /// Labels the pieces on the GPU (rounds until no label changes) and reads the labels back.
-    pub(crate) fn labels(&self) -> Result<Vec<u32>, Error> {
+    fn run_labelling(&self) -> Result<Vec<u32>, Error> {
         let (device, q) = (&self.ctx.device, &self.ctx.queue);
         let mut init = true;
         loop {
@@ -196,7 +208,7 @@ impl GpuEngine {
     }
 
     /// The nearest particle the ray hits: (index, distance).
-    pub(crate) fn pick(&self, ray: &crate::interaction::Ray, radius: f32) -> Result<Option<(u32, f32)>, Error> {
+    fn pick_nearest(&self, ray: &Ray, radius: f32) -> Result<Option<(u32, f32)>, Error> {
         let q = &self.ctx.queue;
         let params = GpuPickParams {
             origin_radius: [ray.origin.x, ray.origin.y, ray.origin.z, radius],
@@ -228,29 +240,35 @@ impl GpuEngine {
         Ok(Some(read_back::<crate::params::GpuCg>(&self.ctx.device, &self.ctx.queue, &self.buffers.cg)?[0]))
     }
 
-    /// Overwrites one particle's topology word ([`crate::params::topology_word`]); the host
-    /// keeps the masks mirrored, so it can write the whole word.
-    pub(crate) fn set_topology(&self, i: usize, word: u32) {
+    /// Rewrites one particle's topology word ([`crate::params::topology_word`]) from the host
+    /// mirror.
+    fn write_topology(&self, i: usize) {
+        let h = &self.host;
+        let word = crate::params::topology_word(h.masks[i], h.flags[i], h.inv_mass[i] == 0.0);
         let at = (i * std::mem::size_of::<GpuParticle>() + std::mem::offset_of!(GpuParticle, bits)) as u64;
         self.ctx.queue.write_buffer(&self.buffers.positions, at, bytemuck::bytes_of(&word));
     }
 
-    /// The particle records (position, mask, flags) and the acceleration records (with the
-    /// piece labels), for the renderer.
-    pub(crate) fn render_buffers(&self) -> [&wgpu::Buffer; 2] {
-        [&self.buffers.positions, &self.buffers.accelerations]
-    }
-
-    /// The alive masks.
-    pub(crate) fn masks(&self) -> Result<Vec<u32>, Error> {
+    /// The alive masks on the device.
+    fn read_masks(&self) -> Result<Vec<u32>, Error> {
         let p: Vec<GpuParticle> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.positions)?;
         Ok(p.iter().map(|q| q.bits & crate::lattice::FULL_MASK).collect())
     }
 
-    /// Replaces positions, velocities, masks and flags (the piece labels stay).
-    pub(crate) fn upload_state(&mut self, state: &State) {
+    /// Uploads positions and velocities with the host's topology (the piece labels stay).
+    fn upload_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) {
         self.stale = true;
         self.reach_valid = false;
+        let h = &self.host;
+        let mut state = State {
+            pos: std::array::from_fn(|_| vec![0.0; positions.len()]),
+            vel: std::array::from_fn(|_| vec![0.0; positions.len()]),
+            inv_mass: h.inv_mass.clone(),
+            masks: h.masks.clone(),
+            flags: h.flags.clone(),
+        };
+        state.set_positions(positions);
+        state.set_velocities(velocities);
         let q = &self.ctx.queue;
         q.write_buffer(&self.buffers.positions, 0, bytemuck::cast_slice(&state.gpu_particles()));
         q.write_buffer(&self.buffers.velocities, 0, bytemuck::cast_slice(&state.gpu_motions()));
@@ -258,7 +276,7 @@ impl GpuEngine {
 
     /// Wakes every sleep bin as of step `steps` (the host's count, which steps it skipped
     /// while everything slept are part of): the sleepers' accelerations are recomputed first.
-    pub(crate) fn wake(&mut self, steps: u64) {
+    fn wake_bins(&mut self, steps: u64) {
         let clock = steps as u32;
         let q = &self.ctx.queue;
         q.write_buffer(&self.buffers.status, 0, bytemuck::bytes_of(&clock));
@@ -274,7 +292,7 @@ impl GpuEngine {
         self.ctx.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
 
-    pub(crate) fn set_external_forces(&mut self, forces: &[GpuExternalForce]) {
+    fn upload_external_forces(&mut self, forces: &[GpuExternalForce]) {
         if self.buffers.set_external(&self.ctx.device, &self.ctx.queue, forces) {
             self.groups = bind_groups(&self.ctx.device, &self.kernels, &self.buffers);
         }
@@ -312,6 +330,107 @@ impl GpuEngine {
                 c if c == Integrator::ImplicitEuler.code() => buffers::IMPLICIT_BYTES_PER_PARTICLE,
                 _ => 0,
             }
+    }
+}
+
+impl Engine for GpuEngine {
+    fn step(&mut self, n: u64) -> Result<Stepped, Error> {
+        let status = self.run_steps(n)?;
+        let diverged = (status.first_bad_step != u32::MAX).then_some((status.first_bad_step as u64, status.bad_kind));
+        Ok(Stepped { diverged, asleep: status.asleep })
+    }
+
+    fn wake(&mut self, steps: u64) {
+        self.wake_bins(steps);
+    }
+
+    fn positions(&self) -> Result<Vec<Vec3>, Error> {
+        let p: Vec<GpuParticle> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.positions)?;
+        Ok(p.iter().map(|q| Vec3::from_array(q.x)).collect())
+    }
+
+    fn velocities(&self) -> Result<Vec<Vec3>, Error> {
+        let v: Vec<GpuMotion> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.velocities)?;
+        Ok(v.iter().map(|q| Vec3::from_array(q.v)).collect())
+    }
+
+    fn set_motion(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), Error> {
+        self.upload_state(positions, velocities);
+        Ok(())
+    }
+
+    fn masks(&self) -> &[u32] {
+        &self.host.masks
+    }
+
+    fn flags(&self) -> &[u32] {
+        &self.host.flags
+    }
+
+    fn set_flags(&mut self, particle: usize, flags: u32) {
+        self.host.flags[particle] = flags;
+        self.write_topology(particle);
+    }
+
+    fn deactivate(&mut self, particles: &[usize]) -> Result<(), Error> {
+        let (x, v) = (self.positions()?, self.velocities()?);
+        for &i in particles {
+            self.host.flags[i] &= !flags::ACTIVE;
+            self.host.masks[i] = 0;
+        }
+        self.upload_state(&x, &v);
+        Ok(())
+    }
+
+    fn cut(&mut self, region: &Region, culling: bool) -> Result<GpuCutStats, Error> {
+        GpuEngine::cut(self, region, culling)
+    }
+
+    fn label_pieces(&mut self) -> Result<(), Error> {
+        self.host.labels = self.run_labelling()?;
+        Ok(())
+    }
+
+    fn labels(&self) -> &[u32] {
+        &self.host.labels
+    }
+
+    fn set_external_forces(&mut self, forces: &[GpuExternalForce]) {
+        self.upload_external_forces(forces);
+    }
+
+    fn pick(&self, ray: &Ray, radius: f32) -> Result<Option<Hit>, Error> {
+        let found = self.pick_nearest(ray, radius)?;
+        Ok(found.map(|(particle, distance)| Hit { particle, distance }))
+    }
+
+    fn contacts(&self) -> Result<ContactReport, Error> {
+        let s = self.contact_stats()?;
+        Ok(ContactReport { pairs: s.pairs, max_penetration: f32::from_bits(s.max_penetration) })
+    }
+
+    fn contact_counts(&self) -> Result<Vec<u32>, Error> {
+        GpuEngine::contact_counts(self)
+    }
+
+    fn solver_report(&self) -> Result<Option<SolverReport>, Error> {
+        Ok(self.cg()?.map(|cg| SolverReport::from_cg(cg.iterations, cg.rr, cg.rr0)))
+    }
+
+    fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
+        GpuEngine::profile(self, repeats)
+    }
+
+    fn bytes_per_particle(&self) -> u64 {
+        GpuEngine::bytes_per_particle(self)
+    }
+
+    fn traffic_per_particle_step(&self) -> Option<u64> {
+        self.traffic_per_particle()
+    }
+
+    fn gpu_view(&self) -> Option<GpuView<'_>> {
+        Some(GpuView { context: &self.ctx, particles: &self.buffers.positions, forces: &self.buffers.accelerations })
     }
 }
 

@@ -3,7 +3,7 @@
 
 use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
 
-use super::ray::Ray;
+use crate::geometry::Ray;
 
 /// Orbit camera. Yaw turns about +y, pitch lifts the eye above the target's horizontal plane.
 #[derive(Debug, Clone, Copy, PartialEq)]

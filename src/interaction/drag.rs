@@ -23,15 +23,21 @@ pub struct Drag {
 
 impl Drag {
     /// Grabs the particle under `pixel`, if any.
-    pub fn begin(sim: &Simulation, camera: &Camera, pixel: Vec2, viewport: Vec2, strength: f32) -> Option<Self> {
+    pub fn begin(
+        sim: &Simulation,
+        camera: &Camera,
+        pixel: Vec2,
+        viewport: Vec2,
+        strength: f32,
+    ) -> Result<Option<Self>, Error> {
         let ray = camera.ray(pixel, viewport);
-        let hit = sim.pick(&ray)?;
-        Some(Self {
+        let Some(hit) = sim.pick(&ray)? else { return Ok(None) };
+        Ok(Some(Self {
             particle: hit.particle,
             plane_point: ray.at(hit.distance),
             plane_normal: camera.forward(),
             strength,
-        })
+        }))
     }
 
     /// Where the cursor at `pixel` wants the particle: its ray's point on the drag plane (the

@@ -407,9 +407,9 @@ impl Renderer {
     }
 
     fn upload_host(&mut self, sim: &Simulation) -> Result<(), Error> {
-        let (masks, flags) = (sim.alive_masks(), sim.flags());
+        let (masks, flags) = (sim.alive_masks(), sim.particle_flags());
         let positions: Vec<GpuParticle> = sim
-            .try_positions()?
+            .positions()?
             .iter()
             .enumerate()
             .map(|(i, p)| GpuParticle { x: p.to_array(), bits: topology_word(masks[i], flags[i], false) })
@@ -501,14 +501,14 @@ fn overlay_geometry(room: &Room, view: &View) -> (Vec<LineVertex>, Vec<LineVerte
 }
 
 /// A camera that frames the scene's body from above and in front.
-pub fn default_camera(sim: &Simulation) -> Camera {
-    let p = sim.positions();
+pub fn default_camera(sim: &Simulation) -> Result<Camera, Error> {
+    let p = sim.positions()?;
     let lo = p.iter().fold(Vec3::INFINITY, |m, q| m.min(*q));
     let hi = p.iter().fold(Vec3::NEG_INFINITY, |m, q| m.max(*q));
     let mut cam = Camera { yaw: 0.5, pitch: 0.55, ..Camera::default() };
     cam.frame(lo, hi);
     cam.distance *= 1.4;
-    cam
+    Ok(cam)
 }
 
 #[cfg(test)]

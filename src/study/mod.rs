@@ -15,8 +15,8 @@ use crate::error::Error;
 use crate::params::{Integrator, SimParams};
 use crate::reference::{Reference, Trajectory};
 use crate::scene::Scene;
-use crate::simulation::{Backend, Simulation};
 use crate::stability::Stability;
+use crate::{Backend, Simulation};
 
 /// What to sweep.
 #[derive(Debug, Clone)]
@@ -344,7 +344,7 @@ fn accuracy_point(
     // Warm the engine up (thread pool, pipelines) on a throwaway copy before timing.
     Simulation::new(&scene, backend)?.step(8).ok();
     let mut sim = Simulation::new(&scene, backend)?;
-    let start_energy = sim.energy().total();
+    let start_energy = sim.energy()?.total();
     let exchanged = reference.energy.iter().map(|e| (e - reference.energy0).abs()).fold(0.0, f64::max);
     let mut elapsed = 0.0;
     let (mut error, mut drift) = (Some(0.0f64), Some(0.0f64));
@@ -359,14 +359,14 @@ fn accuracy_point(
             (error, drift) = (None, None);
             break;
         }
-        let x = sim.positions();
+        let x = sim.positions()?;
         let rms = (x.iter().zip(&reference.positions[s]).map(|(p, q)| p.as_dvec3().distance_squared(*q)).sum::<f64>()
             / x.len() as f64)
             .sqrt();
         error = error.map(|e| e.max(rms / size));
         // Energies as changes since the start, so that constant terms (pinned particles'
         // height) cancel whatever convention each side uses.
-        let change = sim.energy().total() - start_energy;
+        let change = sim.energy()?.total() - start_energy;
         let reference_change = reference.energy[s] - reference.energy0;
         drift = drift.map(|d| d.max((change - reference_change).abs() / exchanged.max(f64::MIN_POSITIVE)));
     }
@@ -381,8 +381,8 @@ fn accuracy_point(
         seconds: elapsed / simulated.max(f64::MIN_POSITIVE),
         backend: format!("{:?}", sim.engine_choice().engine).to_lowercase(),
         adapter: match sim.engine_choice().engine {
-            crate::simulation::Engine::Gpu => sim.engine_choice().adapter.as_ref().map(|a| a.name.clone()),
-            crate::simulation::Engine::Cpu => None,
+            crate::EngineKind::Gpu => sim.engine_choice().adapter.as_ref().map(|a| a.name.clone()),
+            crate::EngineKind::Cpu => None,
         },
     })
 }
@@ -406,8 +406,8 @@ fn stable_at(scene: &Scene, body: &crate::body::BodyDesc, integrator: Integrator
         let h = (i as u64 * 3 + axis as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
         (h as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * 0.02 * p
     };
-    let jittered: Vec<glam::Vec3> = sim
-        .positions()
+    let Ok(positions) = sim.positions() else { return false };
+    let jittered: Vec<glam::Vec3> = positions
         .iter()
         .enumerate()
         .map(|(i, x)| *x + glam::Vec3::new(jitter(i, 0), jitter(i, 1), jitter(i, 2)))
@@ -415,10 +415,8 @@ fn stable_at(scene: &Scene, body: &crate::body::BodyDesc, integrator: Integrator
     if sim.set_positions(&jittered).is_err() {
         return false;
     }
-    let mechanical = |sim: &Simulation| {
-        let e = sim.energy();
-        e.kinetic + e.elastic
-    };
+    // A readback that fails counts as unstable.
+    let mechanical = |sim: &Simulation| sim.energy().map_or(f64::INFINITY, |e| e.kinetic + e.elastic);
     let start = mechanical(&sim);
     let steps = ((span as f64 / dt).ceil() as u64).max(10);
     let chunk = (steps / 20).max(1);

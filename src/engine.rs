@@ -1,0 +1,107 @@
+//! [`Engine`]: the one interface of the CPU twin (`src/cpu/`) and the wgpu engine
+//! (`src/gpu/`). Each engine owns its state — positions, velocities, alive masks, flags, labels,
+//! sleep clock, user forces — and changes it only through these methods; the facade
+//! ([`crate::Simulation`]) holds no copy of it.
+
+use glam::Vec3;
+
+use crate::blade::Region;
+use crate::error::Error;
+use crate::geometry::Ray;
+use crate::params::{GpuCutStats, GpuExternalForce};
+use crate::report::{ContactReport, Hit, SolverReport};
+
+/// What a run of steps ended with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Stepped {
+    /// The first step the watchdog rejected (1-based, counted from the start of the
+    /// simulation) and its verdict (`cpu::EXPLODED` or `cpu::NON_FINITE`).
+    pub(crate) diverged: Option<(u64, u32)>,
+    /// The sleep bins asleep after the last step.
+    pub(crate) asleep: u32,
+}
+
+/// A simulation engine: steps, reads and edits the state it owns.
+pub(crate) trait Engine: Send + Sync {
+    /// Runs `n` steps.
+    fn step(&mut self, n: u64) -> Result<Stepped, Error>;
+
+    /// Wakes every sleep bin as of step `steps` (the facade's count, which includes the steps
+    /// it skipped while everything slept); the next step recomputes the sleepers' forces.
+    fn wake(&mut self, steps: u64);
+
+    /// Positions of every particle.
+    fn positions(&self) -> Result<Vec<Vec3>, Error>;
+
+    /// Velocities of every particle.
+    fn velocities(&self) -> Result<Vec<Vec3>, Error>;
+
+    /// Replaces every position and velocity (pinned particles keep zero velocity).
+    fn set_motion(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), Error>;
+
+    /// The alive mask of every particle (bit k: slot k's link is alive).
+    fn masks(&self) -> &[u32];
+
+    /// The flag bits of every particle (`state::flags`).
+    fn flags(&self) -> &[u32];
+
+    /// Replaces one particle's flags (selection).
+    fn set_flags(&mut self, particle: usize, flags: u32);
+
+    /// Takes particles out of the simulation: inactive, linked to nothing. The caller passes a
+    /// whole piece, so every link's two bits stay equal.
+    fn deactivate(&mut self, particles: &[usize]) -> Result<(), Error>;
+
+    /// Breaks the alive links crossing `region` (culled when `culling`), returns the counters.
+    fn cut(&mut self, region: &Region, culling: bool) -> Result<GpuCutStats, Error>;
+
+    /// Labels the pieces after the topology changed (each particle gets its piece's smallest
+    /// index, inactive ones `cpu::NO_LABEL`); the sleep bins and the renderer follow the new
+    /// labels.
+    fn label_pieces(&mut self) -> Result<(), Error>;
+
+    /// The piece label of every particle as of the last labelling (each body's first index
+    /// while nothing is cut).
+    fn labels(&self) -> &[u32];
+
+    /// Replaces the user forces (constant forces and drag springs).
+    fn set_external_forces(&mut self, forces: &[GpuExternalForce]);
+
+    /// The active particle whose sphere of `radius` the ray meets first.
+    fn pick(&self, ray: &Ray, radius: f32) -> Result<Option<Hit>, Error>;
+
+    /// Contact pairs and the deepest overlap in the last step.
+    fn contacts(&self) -> Result<ContactReport, Error>;
+
+    /// Contacts of each particle in the last step (for the particles that moved in it).
+    fn contact_counts(&self) -> Result<Vec<u32>, Error>;
+
+    /// Implicit Euler's last solve (`None` for the other integrators).
+    fn solver_report(&self) -> Result<Option<SolverReport>, Error>;
+
+    /// Seconds per call of each pass of a step, each run `repeats` times; leaves the state
+    /// meaningless.
+    fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error>;
+
+    /// Bytes of engine memory per particle.
+    fn bytes_per_particle(&self) -> u64;
+
+    /// Bytes a step must move per particle at the least (`None` for XPBD and implicit Euler).
+    fn traffic_per_particle_step(&self) -> Option<u64>;
+
+    /// The GPU engine's device and the buffers the renderer draws from (`None` on the CPU).
+    #[cfg(feature = "gpu")]
+    fn gpu_view(&self) -> Option<GpuView<'_>> {
+        None
+    }
+}
+
+/// What a renderer sharing the GPU engine's device reads: the device and queue, the particle
+/// records (position, mask, flags) and the force records (with the piece labels).
+#[cfg(feature = "gpu")]
+#[derive(Clone, Copy)]
+pub(crate) struct GpuView<'a> {
+    pub(crate) context: &'a crate::gpu::context::GpuContext,
+    pub(crate) particles: &'a wgpu::Buffer,
+    pub(crate) forces: &'a wgpu::Buffer,
+}

@@ -1,0 +1,142 @@
+//! [`SimulationBuilder`]: options beyond the scene (engine, device, shader checks), and the
+//! policy that turns a [`Backend`] preference into an engine with the reason for the choice.
+
+use crate::backend::Backend;
+use crate::cpu::CpuEngine;
+use crate::engine::Engine;
+use crate::error::Error;
+use crate::lattice::Layout;
+use crate::params::GpuParams;
+use crate::report::{EngineChoice, EngineKind};
+use crate::scene::Scene;
+use crate::simulation::Simulation;
+use crate::state::State;
+
+/// Options beyond the scene: which engine, an existing device, shader checks.
+#[derive(Default, Clone)]
+pub struct SimulationBuilder {
+    backend: Backend,
+    #[cfg(feature = "gpu")]
+    context: Option<crate::gpu::context::GpuContext>,
+    checked_shaders: bool,
+}
+
+impl SimulationBuilder {
+    /// The engine to use (default `Auto`).
+    pub fn backend(mut self, backend: Backend) -> Self {
+        self.backend = backend;
+        self
+    }
+
+    /// Runs the GPU engine on the caller's device and queue. This asks for the GPU engine; a
+    /// [`SimulationBuilder::backend`] given afterwards decides instead: `Cpu` ignores the
+    /// device, `Auto` takes it unless it is a software adapter (then the CPU engine, which is
+    /// faster there), as an app that shares its window's device wants.
+    #[cfg(feature = "gpu")]
+    pub fn context(mut self, context: crate::gpu::context::GpuContext) -> Self {
+        self.context = Some(context);
+        self.backend = Backend::Gpu;
+        self
+    }
+
+    /// Keeps wgpu's runtime bounds checks in the kernels (slower; for testing the unchecked
+    /// build against).
+    pub fn checked_shaders(mut self, checked: bool) -> Self {
+        self.checked_shaders = checked;
+        self
+    }
+
+    /// Validates the scene, builds the state and opens the engine.
+    pub fn build(self, scene: &Scene) -> Result<Simulation, Error> {
+        scene.validate()?;
+        // `dt = "auto"` follows the body it is built for.
+        let scene = Scene { sim: scene.sim.resolved(scene)?, ..scene.clone() };
+        let layout = scene.layout()?;
+        crate::memory::check_host_memory(layout.len() as u64)?;
+        let params = crate::params::kernel_params(&scene, &layout);
+        let state = State::from_scene(&scene, &layout);
+        let (engine, choice) = self.open(&scene, &layout, params, state)?;
+        Ok(Simulation::from_parts(scene, layout, params, engine, choice))
+    }
+
+    /// Opens the engine this builder asks for on `state`.
+    #[cfg(feature = "gpu")]
+    pub(crate) fn open(
+        &self,
+        scene: &Scene,
+        layout: &Layout,
+        params: GpuParams,
+        state: State,
+    ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
+        use crate::gpu::{GpuEngine, context};
+        let cpu = |reason: String, adapter, state| {
+            let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);
+            Ok((Box::new(engine) as Box<dyn Engine>, EngineChoice { engine: EngineKind::Cpu, adapter, reason }))
+        };
+        let gpu = |ctx: context::GpuContext, reason: String, state: State| {
+            // Refuse before allocating anything, so an oversized lattice costs no memory.
+            crate::gpu::buffers::check_fits(&ctx.device, layout.len() as u64)?;
+            let adapter = Some(context::adapter_info(&ctx.info));
+            let engine = GpuEngine::new(ctx, params, &state, self.checked_shaders)?;
+            Ok((Box::new(engine) as Box<dyn Engine>, EngineChoice { engine: EngineKind::Gpu, adapter, reason }))
+        };
+        match (self.backend, self.context.clone()) {
+            (Backend::Gpu, Some(ctx)) => return gpu(ctx, "the caller supplied a device".into(), state),
+            (Backend::Auto, Some(ctx)) if ctx.is_software() => {
+                let reason = format!(
+                    "the caller's adapter, {}, is a software rasteriser, slower than the CPU engine",
+                    ctx.info.name
+                );
+                return cpu(reason, Some(context::adapter_info(&ctx.info)), state);
+            }
+            (Backend::Auto, Some(ctx)) => {
+                let reason =
+                    format!("the caller's adapter {} is a hardware GPU ({:?})", ctx.info.name, ctx.info.device_type);
+                return gpu(ctx, reason, state);
+            }
+            _ => {}
+        }
+        match self.backend {
+            Backend::Cpu => cpu("the CPU engine was asked for".into(), None, state),
+            Backend::Gpu => {
+                let ctx = context::GpuContext::new()?;
+                let name = ctx.info.name.clone();
+                gpu(ctx, format!("the GPU engine was asked for; adapter {name}"), state)
+            }
+            Backend::Auto => match context::best_adapter() {
+                Err(e) => cpu(format!("no GPU adapter ({e})"), None, state),
+                Ok(adapter) => {
+                    let info = adapter.get_info();
+                    if info.device_type == wgpu::DeviceType::Cpu {
+                        let reason = format!(
+                            "the only adapter, {}, is a software rasteriser, slower than the CPU engine",
+                            info.name
+                        );
+                        cpu(reason, Some(context::adapter_info(&info)), state)
+                    } else {
+                        let ctx = context::GpuContext::open(&adapter)?;
+                        let reason = format!("hardware adapter {} ({:?})", info.name, info.device_type);
+                        gpu(ctx, reason, state)
+                    }
+                }
+            },
+        }
+    }
+
+    /// Opens the CPU engine: the only one without the `gpu` feature.
+    #[cfg(not(feature = "gpu"))]
+    pub(crate) fn open(
+        &self,
+        scene: &Scene,
+        layout: &Layout,
+        params: GpuParams,
+        state: State,
+    ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
+        if self.backend == Backend::Gpu {
+            return Err(Error::NoAdapter("springcut was built without the `gpu` feature".into()));
+        }
+        let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);
+        let reason = "built without the `gpu` feature".to_string();
+        Ok((Box::new(engine), EngineChoice { engine: EngineKind::Cpu, adapter: None, reason }))
+    }
+}
