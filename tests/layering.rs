@@ -1,7 +1,8 @@
 //! The crate's layers point down only (ARCHITECTURE.md, "Layers"): a module may name modules of
-//! its own layer or below, never above. This reads every `crate::…` path in `src/` (and the
-//! crate-root names re-exported by `src/lib.rs`) and fails on the first upward one, so an
-//! engine importing the facade, or the scene importing an engine, fails `cargo test`.
+//! its own layer or below, never above. This reads every `crate::…` path in the code of `src/`
+//! (comments, where doc links may point anywhere, are left out; crate-root names re-exported by
+//! `src/lib.rs` count as their module) and fails on every upward one, so an engine importing
+//! the facade, or the scene importing an engine, fails `cargo test`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -44,23 +45,6 @@ const LAYERS: &[(&str, u32)] = &[
     ("system_font", 6),
     // The desktop app.
     ("app", 7),
-];
-
-/// Same-layer edges that are not upward in spirit: the engines' shared interface and kernel
-/// sources, and the render module drawing what interaction's camera sees.
-const ALLOWED: &[(&str, &str)] = &[
-    ("cpu", "engine"),
-    ("gpu", "engine"),
-    ("engine", "gpu"), // only `gpu::context`, the device handle the renderer shares
-    ("gpu", "shaders"),
-    ("shaders", "cpu"),
-    ("shaders", "gpu"),
-    ("gpu", "cpu"), // constants the kernels and their twins share (grid table size)
-    ("render", "interaction"),
-    ("study", "experiment"),
-    ("render", "system_font"),
-    ("study", "system_font"),
-    ("app", "system_font"),
 ];
 
 fn layer(module: &str) -> u32 {
@@ -143,19 +127,18 @@ fn layers_point_down_only() {
             continue;
         }
         let text = std::fs::read_to_string(&file).unwrap();
-        for named in named_modules(&text, &roots) {
-            if named == module || ALLOWED.contains(&(module.as_str(), named.as_str())) {
-                continue;
-            }
+        let code: String =
+            text.lines().filter(|l| !l.trim_start().starts_with("//")).map(|l| format!("{l}\n")).collect();
+        for named in named_modules(&code, &roots) {
             let (from, to) = (layer(&module), layer(&named));
-            if to > from || (to == from && named != module) {
+            if to > from {
                 upward.push(format!("{} (layer {from}) names `crate::{named}` (layer {to})", relative.display()));
             }
         }
     }
     upward.sort();
     upward.dedup();
-    assert!(upward.is_empty(), "imports that point up or sideways:\n{}", upward.join("\n"));
+    assert!(upward.is_empty(), "imports that point up:\n{}", upward.join("\n"));
 }
 
 #[test]
