@@ -14,7 +14,7 @@ use crate::error::Error;
 /// How a blade step decides which links it breaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum CutMode {
-    /// The seed's rule: only the rectangle at the new position is tested. Misses links between
+    /// The original paper's rule: only the rectangle at the new position is tested. Misses links between
     /// consecutive positions unless 0 < Δs < w, so larger steps are refused.
     Discrete,
     /// The rectangle swept since the previous position: nothing is missed for any Δs > 0.

@@ -1,5 +1,6 @@
-//! The cut experiment (the seed's Figure 12, measured): settle, sweep a blade through the body,
-//! simulate on, and report how far each piece moved and how much it lost its shape.
+//! The cut experiment (Figure 12 of the original mass-spring cutting paper, measured): settle,
+//! sweep a blade through the body, simulate on, and report how far each piece moved and how much
+//! it lost its shape.
 
 use glam::Vec3;
 

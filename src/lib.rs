@@ -13,13 +13,15 @@
 //!     .with_origin(Vec3::new(1.85, 1.0, 1.85));
 //! let mut sim = Simulation::new(&Scene::new(body), Backend::Cpu)?;
 //! sim.step(400)?; // 0.2 s
-//! let e = sim.energy();
+//! let e = sim.energy()?;
 //! println!("{} particles, {} springs, kinetic {:.2} J", sim.particle_count(), sim.spring_count(), e.kinetic);
 //! # Ok::<(), springcut::Error>(())
 //! ```
 //!
-//! Feature `gpu` (default) adds the wgpu engine; without default features the crate is the
-//! headless CPU engine alone.
+//! Features: `gpu` adds the wgpu engine, `app` (with `gpu`) the desktop app, `study` the
+//! integrator study's charts; all are on by default. Without default features the crate is the
+//! headless CPU engine alone. ARCHITECTURE.md draws the layers; `docs/` holds the physics,
+//! cutting, the study and the performance figures.
 
 /// The README's examples run as doctests.
 #[cfg(doctest)]

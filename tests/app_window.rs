@@ -232,3 +232,27 @@ fn dragging_one_body_into_another_pushes_it() {
     let shove = (moved[0] - centres[0]).dot(-right);
     assert!(shove > 0.05, "the pushed cube moved {} ({shove} m along the push): {report}", moved[0] - centres[0]);
 }
+
+/// The app steps the engine `Auto` picks for the window's adapter (the CPU engine on a software
+/// rasteriser such as lavapipe, the GPU engine on hardware) and says why; the Simulation panel's
+/// engine switch moves the running scene over and back in the middle of a drag without losing
+/// it: the block ends where it ends in a run that never switched.
+#[test]
+fn the_app_picks_the_faster_engine_and_switches_it_live() {
+    if !have_display() {
+        return;
+    }
+    let drag = "1 tool drag\n1 set drag_strength 20000\n2 drag 640 400 900 400 30\n";
+    let (stay, _) = run_app("engine-stay", drag, 50);
+    let reason = stay["engine_reason"].as_str().unwrap();
+    match stay["engine"].as_str().unwrap() {
+        "cpu" => assert!(reason.contains("software rasteriser"), "{reason}"),
+        engine => assert_eq!(engine, "gpu", "{reason}"),
+    }
+    let (moved, _) = run_app("engine-switch", &format!("{drag}10 engine gpu\n25 engine cpu\n"), 50);
+    assert_eq!(moved["engine"], "cpu");
+    assert!(errors_seen(&moved).is_empty(), "{:?}", errors_seen(&moved));
+    let (a, b) = (vec3(&stay["centroid"]), vec3(&moved["centroid"]));
+    assert!(a.distance(vec3(&stay["centroid_start"])) > 0.02, "the drag moves the block");
+    assert!(a.distance(b) < 1e-3, "switching engines moved the block: {a} vs {b}");
+}

@@ -191,3 +191,44 @@ fn a_user_force_accelerates_the_centroid_by_f_over_m() {
         assert!(d < 1e-4, "CPU and GPU differ by {d} m under a user force");
     }
 }
+
+/// A simulation moved to the other engine mid-run carries its whole state: positions,
+/// velocities, the cut and its pieces, a user force and the step count, bit for bit; and then
+/// moves as the engine it came from would have (the GPU-vs-CPU tolerance), and back again.
+#[test]
+fn switching_engines_mid_run_carries_the_state_over() {
+    let Some(ctx) = common::gpu() else { return };
+    let scene = common::scene("cut-demo.toml");
+    let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+    let mut twin = Simulation::new(&scene, Backend::Cpu).unwrap();
+    for s in [&mut sim, &mut twin] {
+        s.step(40).unwrap();
+        let mut blade = scene.blades[0];
+        springcut::experiment::sweep_blade(s, &mut blade, springcut::CutMode::Swept, None).unwrap();
+        s.set_external_force(3, Vec3::new(0.0, 2.0, 0.0)).unwrap();
+        s.step(20).unwrap();
+    }
+    assert!(sim.piece_count() >= 2, "the demo's blade cuts the body apart");
+    let before = (sim.positions().unwrap(), sim.velocities().unwrap(), sim.piece_labels().unwrap());
+    let (masks, steps, pieces) = (sim.alive_masks().to_vec(), sim.steps_taken(), sim.piece_count());
+
+    sim.switch_engine(Simulation::builder().context(ctx)).unwrap();
+    assert_eq!(sim.engine_choice().engine, EngineKind::Gpu, "{}", sim.engine_choice().reason);
+    assert_eq!(sim.positions().unwrap(), before.0);
+    assert_eq!(sim.velocities().unwrap(), before.1);
+    assert_eq!(sim.piece_labels().unwrap(), before.2);
+    assert_eq!(sim.alive_masks(), masks);
+    assert_eq!((sim.steps_taken(), sim.piece_count()), (steps, pieces));
+
+    sim.step(200).unwrap();
+    twin.step(200).unwrap();
+    let d =
+        sim.positions().unwrap().iter().zip(twin.positions().unwrap()).map(|(a, b)| a.distance(b)).fold(0.0, f32::max);
+    assert!(d < 1e-4, "after the switch the GPU engine is {d} m from the CPU engine that stayed");
+
+    let on_gpu = sim.positions().unwrap();
+    sim.switch_engine(Simulation::builder().backend(Backend::Cpu)).unwrap();
+    assert_eq!(sim.engine_choice().engine, EngineKind::Cpu);
+    assert_eq!(sim.positions().unwrap(), on_gpu);
+    assert_eq!(sim.piece_labels().unwrap(), before.2, "no cut happened since");
+}

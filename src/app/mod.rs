@@ -470,6 +470,7 @@ impl App {
         Some(serde_json::json!({
             "frames": self.frame,
             "engine": sim.engine_choice().engine.name(),
+            "engine_reason": sim.engine_choice().reason,
             "time": sim.time(),
             "particles": sim.particle_count(),
             "pieces": sim.piece_count(),

@@ -1,17 +1,18 @@
 //! [`Simulation`]: the facade over one engine. It validates what the caller passes, keeps the
 //! step count and the watchdog's verdict, and forwards the rest to the engine, which owns the
 //! state. Building and the choice of engine live in `builder.rs`, cutting and pieces in
-//! `cutting.rs`, user forces in `user_forces.rs`.
+//! `cutting.rs`, user forces in `user_forces.rs`, measurements in `diagnostics.rs`.
 
 mod builder;
 mod cutting;
+mod diagnostics;
 mod user_forces;
 
 pub use builder::SimulationBuilder;
 
 use std::collections::BTreeMap;
 
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 
 use crate::backend::Backend;
 use crate::engine::Engine;
@@ -19,7 +20,7 @@ use crate::error::Error;
 use crate::geometry::Ray;
 use crate::lattice::Layout;
 use crate::params::{GpuParams, SimParams};
-use crate::report::{AdapterInfo, ContactReport, Energy, EngineChoice, Hit, SolverReport};
+use crate::report::{AdapterInfo, EngineChoice, Hit};
 use crate::scene::Scene;
 use crate::stability::Stability;
 use crate::state::{State, flags};
@@ -130,7 +131,7 @@ impl Simulation {
     }
 
     /// Advances `n` integration steps of `dt`. On the GPU all steps are recorded into as few
-    /// submissions as possible and only the 16-byte watchdog status is read back.
+    /// submissions as possible and only the watchdog and sleep status (144 bytes) is read back.
     ///
     /// Returns [`Error::Diverged`] once the state has gone non-finite or exploded; the state is
     /// then garbage and stays so (rebuild the simulation with a smaller dt).
@@ -339,21 +340,6 @@ impl Simulation {
         self.scene.bodies[b].is_pinned(&span.lattice, i - span.base)
     }
 
-    /// Mean position of the active particles.
-    pub fn centroid(&self) -> Result<Vec3, Error> {
-        let p = self.positions()?;
-        let (sum, n) = (0..p.len())
-            .filter(|&i| self.active(i))
-            .fold((DVec3::ZERO, 0usize), |(sum, n), i| (sum + p[i].as_dvec3(), n + 1));
-        Ok((sum / n.max(1) as f64).as_vec3())
-    }
-
-    /// Kinetic, gravitational and elastic energy, summed in f64.
-    pub fn energy(&self) -> Result<Energy, Error> {
-        let (x, v) = (self.positions()?, self.velocities()?);
-        Ok(crate::energy::energy(&self.scene, &self.layout, self.engine.masks(), self.engine.flags(), &x, &v))
-    }
-
     /// The adapter of the GPU engine, or the software adapter `Auto` passed over.
     pub fn adapter_info(&self) -> Option<&AdapterInfo> {
         self.choice.adapter.as_ref()
@@ -374,31 +360,6 @@ impl Simulation {
         self.steps as f64 * self.scene.sim.dt as f64
     }
 
-    /// Implicit Euler's last solve: CG iterations that changed the solution, and the residual
-    /// relative to the right-hand side (√(r·r / b·b)); `None` for the other integrators.
-    pub fn solver_report(&self) -> Result<Option<SolverReport>, Error> {
-        self.engine.solver_report()
-    }
-
-    /// Contact pairs and the deepest overlap in the last step (zeros with collisions off).
-    pub fn contacts(&self) -> Result<ContactReport, Error> {
-        self.engine.contacts()
-    }
-
-    /// Contacts of each particle in the last step, for checking one engine against the other:
-    /// 0 for particles that did not move in it (inactive, pinned or asleep).
-    pub fn contact_counts(&self) -> Result<Vec<u32>, Error> {
-        let mut counts = self.engine.contact_counts()?;
-        let labels = self.engine.labels();
-        for (i, c) in counts.iter_mut().enumerate() {
-            let asleep = self.asleep != 0 && self.asleep & crate::cpu::sleep_bin(labels[i]) != 0;
-            if !self.active(i) || self.is_pinned(i) || asleep {
-                *c = 0;
-            }
-        }
-        Ok(counts)
-    }
-
     /// The scene as given (with `dt = "auto"` resolved).
     pub fn scene(&self) -> &Scene {
         &self.scene
@@ -412,30 +373,6 @@ impl Simulation {
     /// Every body's lattice and the range of particle indices it owns.
     pub fn layout(&self) -> &Layout {
         &self.layout
-    }
-
-    /// Seconds per call of each kernel (GPU) or pass (CPU) of an explicit step, each run
-    /// `repeats` times on its own: where a step's time goes. Consumes the simulation, whose
-    /// state the out-of-order passes leave meaningless.
-    pub fn profile(mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
-        // Warms pipelines and caches; how the state evolves does not matter here.
-        match self.step(1) {
-            Ok(()) | Err(Error::Diverged { .. }) => {}
-            Err(e) => return Err(e),
-        }
-        self.engine.profile(repeats)
-    }
-
-    /// Bytes a step must move per particle at the least, each element of the state read or
-    /// written once: with [`Simulation::particle_count`] and a step's time, the memory bandwidth
-    /// a step achieves. `None` for XPBD and implicit Euler (it depends on their iterations).
-    pub fn traffic_per_particle_step(&self) -> Option<u64> {
-        self.engine.traffic_per_particle_step()
-    }
-
-    /// Bytes of engine memory per particle (GPU buffers on the GPU engine, arrays on the CPU).
-    pub fn bytes_per_particle(&self) -> u64 {
-        self.engine.bytes_per_particle()
     }
 
     /// The device and queue of the GPU engine (`None` on the CPU engine), for a renderer that
