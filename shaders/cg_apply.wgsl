@@ -4,8 +4,8 @@
 // Index safety: `i` is checked against the particle count, the length of every per-particle
 // buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
 @group(0) @binding(2) var<storage, read> p: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> ap: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> dots: array<f32>;
@@ -13,10 +13,10 @@
 @compute @workgroup_size(64)
 fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
-    let mask = positions[i].bits;
+    let mask = particles[i].bits;
     let body = body_of(mask);
     let vi = p[i].xyz;
     if !moves(mask) {
@@ -24,22 +24,22 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
         dots[i] = vi.x * vi.x + vi.y * vi.y + vi.z * vi.z;
         return;
     }
-    let dt = params.gravity_dt.w;
-    let xi = positions[i].x;
-    var y = vi * ((1.0 / params.bodies[body].rest.w) * (1.0 + dt * params.wind_drag.w));
+    let dt = params.dt;
+    let xi = particles[i].x;
+    var y = vi * ((1.0 / params.bodies[body].inverse_mass) * (1.0 + dt * params.drag));
     for (var k = 0u; k < SLOTS; k++) {
         if ((mask >> k) & 1u) == 0u {
             continue;
         }
         let j = slot_neighbour(i, body, k);
         let family = slot_family(k);
-        let axis = implicit_axis(positions[j].x - xi, params.bodies[body].rest[family]);
+        let axis = implicit_axis(particles[j].x - xi, params.bodies[body].rest[family]);
         if axis.w < 0.0 {
             continue;
         }
         let u = axis.xyz;
         let g = axis.w;
-        y += implicit_link(vi - p[j].xyz, u, g, params.bodies[body].stiffness_damping[family], params.bodies[body].stiffness_damping.w, dt);
+        y += implicit_link(vi - p[j].xyz, u, g, params.bodies[body].stiffness[family], params.bodies[body].damping, dt);
     }
     ap[i] = vec4(y, 0.0);
     dots[i] = vi.x * y.x + vi.y * y.y + vi.z * y.z;

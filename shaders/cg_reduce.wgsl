@@ -1,15 +1,15 @@
 // Implicit Euler, CG: sums `dots` in one workgroup (thread t adds t, t + 256, … in order,
 // then a tree over the 256 partial sums; the CPU twin adds in exactly this order) and updates
-// the CG scalars for `stage.x`: 0 after the setup (r·r), 1 after Ap (p·Ap → α), 2 after the
-// update (r·r → β, convergence against `params.limits.y`, the tolerance).
+// the CG scalars for `reduction.stage`: 0 after the setup (r·r), 1 after Ap (p·Ap → α), 2 after the
+// update (r·r → β, convergence against `params.tolerance`, the tolerance).
 //
 // Index safety: the loop stays below the particle count, the length of `dots`; the shared
 // array is indexed by the local index (< 256) and `t + stride` with stride < 256 − t.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<uniform> stage: vec4<u32>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<uniform> reduction: CgReduction;
 @group(0) @binding(2) var<storage, read> dots: array<f32>;
-@group(0) @binding(3) var<storage, read_write> cg: Cg;
+@group(0) @binding(3) var<storage, read_write> cg: CgScalars;
 
 const REDUCE: u32 = 256u;
 var<workgroup> partial: array<f32, 256>;
@@ -17,7 +17,7 @@ var<workgroup> partial: array<f32, 256>;
 @compute @workgroup_size(256)
 fn cg_reduce(@builtin(local_invocation_index) t: u32) {
     var s = 0.0;
-    for (var i = t; i < params.counts.x; i += REDUCE) {
+    for (var i = t; i < params.particle_count; i += REDUCE) {
         s += dots[i];
     }
     partial[t] = s;
@@ -32,7 +32,7 @@ fn cg_reduce(@builtin(local_invocation_index) t: u32) {
         return;
     }
     let sum = partial[0];
-    switch stage.x {
+    switch reduction.stage {
         case 0u: {
             cg.rr = sum;
             cg.rr0 = sum;
@@ -50,7 +50,7 @@ fn cg_reduce(@builtin(local_invocation_index) t: u32) {
                 cg.iterations += 1u;
                 cg.beta = select(sum / cg.rr, 0.0, cg.rr <= 0.0);
                 cg.rr = sum;
-                let tol = params.limits.y;
+                let tol = params.tolerance;
                 if sum <= tol * tol * cg.rr0 {
                     cg.done = 1u;
                 }

@@ -2,8 +2,8 @@
 //
 // Index safety: `i` is checked against the particle count, the length of every buffer here.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> cg: Cg;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read> cg: CgScalars;
 @group(0) @binding(2) var<storage, read> p: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> ap: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> dv: array<vec4<f32>>;
@@ -13,7 +13,7 @@
 @compute @workgroup_size(64)
 fn cg_update(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
     let alpha = cg.alpha;

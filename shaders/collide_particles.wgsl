@@ -29,41 +29,41 @@
 // sorted slots between two starts are below the active count, and `sorted` holds particle
 // indices; body indices come from `body_of`.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<Particle>;
-@group(0) @binding(2) var<storage, read> velocities: array<Motion>;
-@group(0) @binding(3) var<storage, read_write> accelerations: array<Force>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
+@group(0) @binding(2) var<storage, read> motions: array<MotionRecord>;
+@group(0) @binding(3) var<storage, read_write> forces: array<ForceRecord>;
 @group(0) @binding(4) var<storage, read> starts: array<u32>;
 @group(0) @binding(5) var<storage, read> sorted: array<u32>;
 @group(0) @binding(6) var<storage, read_write> corrections: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> status: Status;
+@group(0) @binding(7) var<storage, read_write> status: StepStatus;
 @group(0) @binding(8) var<storage, read_write> stats: ContactStats;
 @group(0) @binding(9) var<storage, read_write> cells_of: array<u32>;
 @group(0) @binding(10) var<storage, read_write> responders: array<u32>;
-@group(0) @binding(11) var<storage, read_write> respond: Dispatch;
+@group(0) @binding(11) var<storage, read_write> respond: IndirectDispatch;
 
 @compute @workgroup_size(64)
 fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let slot = thread_index(gid, groups);
-    if slot >= starts[params.grid.x] {
+    if slot >= starts[params.grid_table_size] {
         return;
     }
     let i = sorted[slot];
-    let bits = positions[i].bits;
+    let bits = particles[i].bits;
     if !responds(i, bits) {
         corrections[slot] = vec4(0.0);
         return;
     }
     let body = body_of(bits);
-    let xi = positions[i].x;
-    let vi = velocities[i].v;
-    let lo = grid_cell(xi - params.contact.y);
-    let span = grid_cell(xi + params.contact.y) - lo; // 0 or 1 per axis
+    let xi = particles[i].x;
+    let vi = motions[i].v;
+    let lo = grid_cell(xi - params.contact_distance);
+    let span = grid_cell(xi + params.contact_distance) - lo; // 0 or 1 per axis
     // Phase 1. A set structural bit of i pointing at j means j is that neighbour (a mask only has
     // bits for neighbours inside i's body), so the test is exact where it rejects.
-    let reach_max = params.contact.y;
-    let nx = params.bodies[body].lattice.x;
-    let nxy = nx * params.bodies[body].lattice.y;
+    let reach_max = params.contact_distance;
+    let nx = params.bodies[body].dims.x;
+    let nxy = nx * params.bodies[body].dims.y;
     var hit_cells = 0u;
     for (var r = 0u; r < 4u; r++) {
         let row = vec2<i32>(vec2(r & 1u, r >> 1u));
@@ -92,7 +92,7 @@ fn collide_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
                 continue;
             }
             let j = sorted[s];
-            let d = xi - positions[j].x;
+            let d = xi - particles[j].x;
             let d2 = dot(d, d);
             let o = i32(j) - i32(i);
             let a = u32(abs(o));

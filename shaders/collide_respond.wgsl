@@ -6,30 +6,30 @@
 // Index safety: list entries below `stats.responders` were written this step and hold sorted
 // slots below the number sorted; the rest as in `collide_particles.wgsl`.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<Particle>;
-@group(0) @binding(2) var<storage, read> velocities: array<Motion>;
-@group(0) @binding(3) var<storage, read_write> accelerations: array<Force>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
+@group(0) @binding(2) var<storage, read> motions: array<MotionRecord>;
+@group(0) @binding(3) var<storage, read_write> forces: array<ForceRecord>;
 @group(0) @binding(4) var<storage, read> starts: array<u32>;
 @group(0) @binding(5) var<storage, read> sorted: array<u32>;
 @group(0) @binding(6) var<storage, read_write> corrections: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> status: Status;
+@group(0) @binding(7) var<storage, read_write> status: StepStatus;
 @group(0) @binding(8) var<storage, read_write> stats: ContactStats;
 @group(0) @binding(9) var<storage, read> cells_of: array<u32>;
 @group(0) @binding(10) var<storage, read> responders: array<u32>;
 
 fn respond(slot: u32) {
     let i = sorted[slot];
-    let bits = positions[i].bits;
+    let bits = particles[i].bits;
     let hit_cells = cells_of[i];
     let body = body_of(bits);
-    let ri = params.bodies[body].collision.x;
-    let wi = params.bodies[body].rest.w;
-    let e = params.contact.z;
-    let mu = params.contact.w;
-    let xi = positions[i].x;
-    let vi = velocities[i].v;
-    let lo = grid_cell(xi - params.contact.y);
+    let ri = params.bodies[body].collision_radius;
+    let wi = params.bodies[body].inverse_mass;
+    let e = params.contact_restitution;
+    let mu = params.contact_friction;
+    let xi = particles[i].x;
+    let vi = motions[i].v;
+    let lo = grid_cell(xi - params.contact_distance);
     // The noted cells' slots, as one flat loop.
     let offsets = params.bodies[body].slot_offsets;
     let l0 = link_bits(bits, 0u);
@@ -64,16 +64,16 @@ fn respond(slot: u32) {
         {
             let j = sorted[s];
             s++;
-            let xj = positions[j].x;
+            let xj = particles[j].x;
             // j == i, or a particle of another cell in the same bucket (met as itself when its
             // cell is in the window, or out of reach). The CPU twin visits each bucket once
             // instead: the same pairs.
             if j == i || any(grid_cell(xj) != cell) {
                 continue;
             }
-            let bits_j = positions[j].bits;
+            let bits_j = particles[j].bits;
             let body_j = body_of(bits_j);
-            let reach = ri + params.bodies[body_j].collision.x;
+            let reach = ri + params.bodies[body_j].collision_radius;
             let d = xi - xj;
             let d2 = dot(d, d);
             if d2 >= reach * reach || d2 == 0.0 {
@@ -89,11 +89,11 @@ fn respond(slot: u32) {
             let overlap = reach - len;
             let sleeping = asleep(j);
             if sleeping {
-                touched |= sleep_bin(accelerations[j].label);
+                touched |= sleep_bin(forces[j].label);
             }
-            let wj = select(inverse_mass(bits_j, params.bodies[body_j].rest.w), 0.0, sleeping);
+            let wj = select(inverse_mass(bits_j, params.bodies[body_j].inverse_mass), 0.0, sleeping);
             let w = wi + wj;
-            let v = vi - velocities[j].v;
+            let v = vi - motions[j].v;
             let vn = dot(v, n);
             if vn < 0.0 {
                 let jn = -(1.0 + e) * vn / w;

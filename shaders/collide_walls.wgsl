@@ -7,28 +7,28 @@
 // Index safety: `i` is checked against the particle count, the length of every buffer here;
 // `axis < 3` indexes vec3s.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
-@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
-@group(0) @binding(4) var<storage, read_write> status: Status;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read_write> particles: array<ParticleRecord>;
+@group(0) @binding(2) var<storage, read_write> motions: array<MotionRecord>;
+@group(0) @binding(3) var<storage, read> forces: array<ForceRecord>;
+@group(0) @binding(4) var<storage, read_write> status: StepStatus;
 @group(0) @binding(5) var<storage, read_write> starts: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> ranks: array<u32>;
 
 @compute @workgroup_size(64)
 fn collide_walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
-    let bits = positions[i].bits;
+    let bits = particles[i].bits;
     if !moves(bits) || asleep(i) {
-        grid_enter(i, positions[i].x, bits);
+        grid_enter(i, particles[i].x, bits);
         return;
     }
-    let m = collide_with_walls(positions[i].x, velocities[i].v);
-    positions[i].x = m.x;
-    velocities[i].v = m.v;
+    let m = collide_with_walls(particles[i].x, motions[i].v);
+    particles[i].x = m.x;
+    motions[i].v = m.v;
     grid_enter(i, m.x, bits);
     watchdog(m);
     mark_moving(i, dot(m.v, m.v));

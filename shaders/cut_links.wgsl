@@ -7,7 +7,7 @@
 // Culling (mode.x == 1) skips work that provably cannot cut anything, so the result is
 // identical to the brute-force test (mode.x == 0):
 // - A particle outside the rectangle's bounding box inflated by its own longest alive link
-//   (its `Motion.reach`, from `spring_forces` on the current positions; a cut only removes links, so it
+//   (its `MotionRecord.reach`, from `spring_forces` on the current positions; a cut only removes links, so it
 //   stays an upper bound until the next step) is skipped. If a link crosses the rectangle at X,
 //   each end lies within the link's length of X, which is at most that end's reach, and X is
 //   inside the rectangle, so both ends pass this test. (This bounds each particle by its own
@@ -21,16 +21,16 @@
 // Index safety: `i` is checked against the particle count, the length of every per-particle
 // buffer; neighbour indices are only formed for alive slots (`slot_neighbour`), below the count.
 
-@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(0) var<uniform> params: KernelParams;
 @group(0) @binding(1) var<uniform> cut: CutParams;
 // A thread rewrites only its own `bits` while its neighbours read its `x`: disjoint bytes.
-@group(0) @binding(2) var<storage, read_write> positions: array<Particle>;
-@group(0) @binding(3) var<storage, read> velocities: array<Motion>;
+@group(0) @binding(2) var<storage, read_write> particles: array<ParticleRecord>;
+@group(0) @binding(3) var<storage, read> motions: array<MotionRecord>;
 @group(0) @binding(4) var<storage, read_write> stats: CutStats;
 
 fn plane_side(x: vec3<f32>) -> f32 {
-    let r = x - cut.origin_length.xyz;
-    let n = cut.normal_tolerance.xyz;
+    let r = x - cut.origin;
+    let n = cut.normal;
     return r.x * n.x + r.y * n.y + r.z * n.z;
 }
 
@@ -44,30 +44,30 @@ fn crosses(lo: vec3<f32>, hi: vec3<f32>) -> bool {
     }
     let t = sa / (sa - sb);
     let x = lo + (hi - lo) * t;
-    let r = x - cut.origin_length.xyz;
-    let e = cut.edge_depth.xyz;
-    let d = cut.along.xyz;
+    let r = x - cut.origin;
+    let e = cut.edge;
+    let d = cut.along;
     let u = r.x * e.x + r.y * e.y + r.z * e.z;
     let v = r.x * d.x + r.y * d.y + r.z * d.z;
-    return u >= 0.0 && u <= cut.origin_length.w && v >= 0.0 && v <= cut.edge_depth.w;
+    return u >= 0.0 && u <= cut.length && v >= 0.0 && v <= cut.depth;
 }
 
 @compute @workgroup_size(64)
 fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
-    let mask = positions[i].bits;
+    let mask = particles[i].bits;
     let body = body_of(mask);
     if (mask & FLAG_ACTIVE) == 0u {
         return;
     }
-    let xi = positions[i].x;
-    let tolerance = cut.normal_tolerance.w;
-    if cut.mode.x == 1u {
-        let margin = velocities[i].reach * (1.0 + 1e-5) + tolerance;
-        if any(xi < cut.box_min.xyz - margin) || any(xi > cut.box_max.xyz + margin) {
+    let xi = particles[i].x;
+    let tolerance = cut.tolerance;
+    if cut.culling == 1u {
+        let margin = motions[i].reach * (1.0 + 1e-5) + tolerance;
+        if any(xi < cut.box_min - margin) || any(xi > cut.box_max + margin) {
             return;
         }
         if abs(plane_side(xi)) > margin {
@@ -82,7 +82,7 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
             continue;
         }
         let j = slot_neighbour(i, body, k);
-        let xj = positions[j].x;
+        let xj = particles[j].x;
         tested += 1u;
         var hit = false;
         if i < j {
@@ -97,7 +97,7 @@ fn cut_links(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
             }
         }
     }
-    positions[i].bits = kept;
+    particles[i].bits = kept;
     atomicAdd(&stats.particles_tested, 1u);
     atomicAdd(&stats.links_tested, tested);
     atomicAdd(&stats.links_cut, broken);

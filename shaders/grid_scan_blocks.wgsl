@@ -6,14 +6,14 @@
 // Index safety: the block is checked against table size / SCAN_BLOCK, the length of
 // `block_sums`, so its buckets are below the table size.
 
-@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(0) var<uniform> params: KernelParams;
 @group(0) @binding(1) var<storage, read_write> starts: array<u32>;
 @group(0) @binding(2) var<storage, read_write> block_sums: array<u32>;
 
 @compute @workgroup_size(64)
 fn grid_scan_blocks(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let block = thread_index(gid, groups);
-    if block >= params.grid.x / SCAN_BLOCK {
+    if block >= params.grid_table_size / SCAN_BLOCK {
         return;
     }
     var running = 0u;

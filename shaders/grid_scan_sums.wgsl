@@ -7,11 +7,11 @@
 // Index safety: the runs cover blocks below table size / SCAN_BLOCK, the length of
 // `block_sums`; `starts` holds table size + 1 entries; `lid < THREADS` indexes `scratch`.
 
-@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(0) var<uniform> params: KernelParams;
 @group(0) @binding(1) var<storage, read_write> block_sums: array<u32>;
 @group(0) @binding(2) var<storage, read_write> starts: array<u32>;
 @group(0) @binding(3) var<storage, read_write> stats: ContactStats;
-@group(0) @binding(4) var<storage, read_write> respond: Dispatch;
+@group(0) @binding(4) var<storage, read_write> respond: IndirectDispatch;
 @group(0) @binding(5) var<storage, read_write> passes: array<vec4<u32>, 2>;
 
 const THREADS: u32 = 256u;
@@ -27,7 +27,7 @@ fn workgroups(threads: u32) -> vec4<u32> {
 
 @compute @workgroup_size(256)
 fn grid_scan_sums(@builtin(local_invocation_id) lid: vec3<u32>) {
-    let blocks = params.grid.x / SCAN_BLOCK;
+    let blocks = params.grid_table_size / SCAN_BLOCK;
     let run = (blocks + THREADS - 1u) / THREADS;
     let first = lid.x * run;
     let last = min(first + run, blocks);
@@ -54,9 +54,9 @@ fn grid_scan_sums(@builtin(local_invocation_id) lid: vec3<u32>) {
     }
     if lid.x == THREADS - 1u {
         let sorted = scratch[lid.x];
-        starts[params.grid.x] = sorted;
+        starts[params.grid_table_size] = sorted;
         passes[0] = workgroups(sorted);
-        passes[1] = workgroups(max(sorted, params.grid.x));
+        passes[1] = workgroups(max(sorted, params.grid_table_size));
     }
     if lid.x == 0u {
         atomicStore(&stats.pairs, 0u);

@@ -2,21 +2,21 @@
 //
 // Index safety: `i` is checked against the particle count, the length of every buffer here.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read_write> particles: array<ParticleRecord>;
+@group(0) @binding(2) var<storage, read_write> motions: array<MotionRecord>;
 @group(0) @binding(3) var<storage, read> dv: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn implicit_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
-    if !moves(positions[i].bits) {
+    if !moves(particles[i].bits) {
         return;
     }
-    let v = velocities[i].v + dv[i].xyz;
-    velocities[i].v = v;
-    positions[i].x = positions[i].x + v * params.gravity_dt.w;
+    let v = motions[i].v + dv[i].xyz;
+    motions[i].v = v;
+    particles[i].x = particles[i].x + v * params.dt;
 }

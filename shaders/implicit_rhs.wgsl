@@ -5,10 +5,10 @@
 // Index safety: `i` is checked against the particle count, the length of every per-particle
 // buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<Particle>;
-@group(0) @binding(2) var<storage, read> velocities: array<Motion>;
-@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
+@group(0) @binding(2) var<storage, read> motions: array<MotionRecord>;
+@group(0) @binding(3) var<storage, read> forces: array<ForceRecord>;
 @group(0) @binding(4) var<storage, read_write> dv: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> r: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> p: array<vec4<f32>>;
@@ -17,11 +17,11 @@
 @compute @workgroup_size(64)
 fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
     dv[i] = vec4(0.0);
-    let mask = positions[i].bits;
+    let mask = particles[i].bits;
     let body = body_of(mask);
     if !moves(mask) {
         r[i] = vec4(0.0);
@@ -29,9 +29,9 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         dots[i] = 0.0;
         return;
     }
-    let dt = params.gravity_dt.w;
-    let xi = positions[i].x;
-    let vi = velocities[i].v;
+    let dt = params.dt;
+    let xi = particles[i].x;
+    let vi = motions[i].v;
     var kv = vec3(0.0);
     for (var k = 0u; k < SLOTS; k++) {
         if ((mask >> k) & 1u) == 0u {
@@ -39,16 +39,16 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         }
         let j = slot_neighbour(i, body, k);
         let family = slot_family(k);
-        let axis = implicit_axis(positions[j].x - xi, params.bodies[body].rest[family]);
+        let axis = implicit_axis(particles[j].x - xi, params.bodies[body].rest[family]);
         if axis.w < 0.0 {
             continue;
         }
         let u = axis.xyz;
         let g = axis.w;
         // Stiffness only (c = 0, dt = 1): K·(vᵢ − vⱼ) for this link.
-        kv += implicit_link(vi - velocities[j].v, u, g, params.bodies[body].stiffness_damping[family], 0.0, 1.0);
+        kv += implicit_link(vi - motions[j].v, u, g, params.bodies[body].stiffness[family], 0.0, 1.0);
     }
-    let b = dt * (accelerations[i].a * (1.0 / params.bodies[body].rest.w) - dt * kv);
+    let b = dt * (forces[i].a * (1.0 / params.bodies[body].inverse_mass) - dt * kv);
     r[i] = vec4(b, 0.0);
     p[i] = vec4(b, 0.0);
     dots[i] = b.x * b.x + b.y * b.y + b.z * b.z;

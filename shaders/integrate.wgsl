@@ -6,31 +6,31 @@
 // Index safety: `i` is checked against the particle count, the length of every buffer here;
 // `axis < 3` indexes vec3s.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
-@group(0) @binding(3) var<storage, read_write> accelerations: array<Force>;
-@group(0) @binding(4) var<storage, read_write> status: Status;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read_write> particles: array<ParticleRecord>;
+@group(0) @binding(2) var<storage, read_write> motions: array<MotionRecord>;
+@group(0) @binding(3) var<storage, read_write> forces: array<ForceRecord>;
+@group(0) @binding(4) var<storage, read_write> status: StepStatus;
 @group(0) @binding(5) var<storage, read_write> starts: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> ranks: array<u32>;
 
 @compute @workgroup_size(64)
 fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
-    let bits = positions[i].bits;
+    let bits = particles[i].bits;
     if !moves(bits) || asleep(i) {
-        grid_enter(i, positions[i].x, bits);
+        grid_enter(i, particles[i].x, bits);
         return;
     }
-    let dt = params.gravity_dt.w;
-    let a = accelerations[i].a;
-    let x0 = positions[i].x;
+    let dt = params.dt;
+    let a = forces[i].a;
+    let x0 = particles[i].x;
     var x = x0;
-    var v = velocities[i].v;
-    switch params.mode.x {
+    var v = motions[i].v;
+    switch params.integrator {
         case INTEGRATOR_SEED_VERLET: {
             // Not velocity Verlet: both updates use the acceleration at the start of the step.
             x = x + v * dt + 0.5 * a * dt * dt;
@@ -52,18 +52,18 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
         default: {}
     }
     let m = collide_with_walls(x, v);
-    positions[i].x = m.x;
-    velocities[i].v = m.v;
+    particles[i].x = m.x;
+    motions[i].v = m.v;
     grid_enter(i, m.x, bits);
     watchdog(m);
     // Sleeping asks whether the particle moves, so the displacement of the step: a particle
     // resting on the floor keeps bouncing off it at restitution × (its load)·dt in velocity
     // while its position stays put.
-    if params.grid.y == 1u && on_surface(bits) {
+    if params.contacts_on == 1u && on_surface(bits) {
         // A surface particle may yet be pushed back by a contact, as the walls push back above:
         // `collide_particles` measures its displacement over the whole step, from the start
         // position left in its acceleration record (no longer needed in this step).
-        accelerations[i].a = x0;
+        forces[i].a = x0;
     } else {
         let moved = m.x - x0;
         mark_moving(i, dot(moved, moved) / (dt * dt));

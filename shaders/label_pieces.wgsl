@@ -10,8 +10,8 @@
 // for alive slots (`slot_neighbour`), below the count; an active particle's label is an index below the
 // count (it starts as its own index and only takes smaller ones), so `label(m)` is in range.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
 // The acceleration records seen as words: the label of particle i is word 4i + 3.
 @group(0) @binding(2) var<storage, read_write> labels: array<atomic<u32>>;
 @group(0) @binding(3) var<storage, read_write> stats: CutStats;
@@ -23,10 +23,10 @@ fn label(i: u32) -> u32 {
 @compute @workgroup_size(64)
 fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
-    let mask = positions[i].bits;
+    let mask = particles[i].bits;
     let body = body_of(mask);
     if (mask & FLAG_ACTIVE) == 0u {
         return;
@@ -38,7 +38,7 @@ fn label_pieces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
             continue;
         }
         let j = slot_neighbour(i, body, k);
-        if (positions[j].bits & FLAG_ACTIVE) == 0u {
+        if (particles[j].bits & FLAG_ACTIVE) == 0u {
             continue;
         }
         m = min(m, label(j));

@@ -6,15 +6,15 @@
 // with a shared atomic.
 //
 // Index safety: every particle index is checked against the particle count, the length of
-// `positions` and `flags`; a workgroup starting past the last particle returns before writing,
+// `particles` and `flags`; a workgroup starting past the last particle returns before writing,
 // so `candidates` (WORKGROUP slots per workgroup that holds a particle) is written in range.
 
 const PICK_PER_THREAD: u32 = 32u;
 const NO_HIT: vec2<u32> = vec2<u32>(0xffffffffu, 0xffffffffu);
 
-@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(0) var<uniform> params: KernelParams;
 @group(0) @binding(1) var<uniform> pick: PickParams;
-@group(0) @binding(2) var<storage, read> positions: array<Particle>;
+@group(0) @binding(2) var<storage, read> particles: array<ParticleRecord>;
 @group(0) @binding(3) var<storage, read_write> candidates: array<vec2<u32>>;
 
 @compute @workgroup_size(64)
@@ -25,7 +25,7 @@ fn pick_nearest(
 ) {
     let group = wid.x + wid.y * groups.x;
     let first = group * WORKGROUP * PICK_PER_THREAD;
-    let n = params.counts.x;
+    let n = params.particle_count;
     if first >= n {
         return;
     }
@@ -35,11 +35,11 @@ fn pick_nearest(
         if i >= n {
             break;
         }
-        let t = sphere_hit(positions[i].x, pick.origin_radius.xyz, pick.direction.xyz, pick.origin_radius.w);
+        let t = sphere_hit(particles[i].x, pick.origin, pick.direction, pick.radius);
         // Distances are >= 0, so their bits order like the values; indices rise with j, so a
         // strict comparison keeps the smallest index among equal distances.
         let bits = bitcast<u32>(t);
-        let better = t >= 0.0 && bits < best.x && (positions[i].bits & FLAG_ACTIVE) != 0u;
+        let better = t >= 0.0 && bits < best.x && (particles[i].bits & FLAG_ACTIVE) != 0u;
         best = select(best, vec2<u32>(bits, i), better);
     }
     candidates[group * WORKGROUP + lane] = best;

@@ -5,26 +5,26 @@
 // `vs_spring` as lines, one per alive link, from the same buffers.
 
 @group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<storage, read> positions: array<Particle>;
+@group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
 // The simulation's acceleration records, for their piece labels.
-@group(0) @binding(2) var<storage, read> forces: array<Force>;
+@group(0) @binding(2) var<storage, read> forces: array<ForceRecord>;
 
 // Largest relative stretch or compression of the particle's alive links, in its body's
 // own lattice coordinates.
 fn strain(i: u32) -> f32 {
-    let body = frame.bodies[body_of(positions[i].bits)];
-    let dims = body.lattice.xyz;
-    let base = body.lattice.w;
+    let body = frame.bodies[body_of(particles[i].bits)];
+    let dims = body.dims;
+    let base = body.base;
     let c = lattice_coord(i - base, dims);
-    let x = positions[i].x;
+    let x = particles[i].x;
     var worst = 0.0;
     for (var k = 0u; k < SLOTS; k++) {
         let n = c + slot_offset(k);
-        if ((positions[i].bits >> k) & 1u) == 0u || !lattice_contains(n, dims) {
+        if ((particles[i].bits >> k) & 1u) == 0u || !lattice_contains(n, dims) {
             continue;
         }
-        let rest = body.rest_radius[slot_family(k)];
-        worst = max(worst, abs(length(positions[base + lattice_index(n, dims)].x - x) - rest) / rest);
+        let rest = body.rest[slot_family(k)];
+        worst = max(worst, abs(length(particles[base + lattice_index(n, dims)].x - x) - rest) / rest);
     }
     return worst;
 }
@@ -57,21 +57,21 @@ fn vs_particle(@builtin(vertex_index) v: u32) -> Impostor {
     let i = v / 6u;
     let corners = array<vec2<f32>, 6>(vec2(-1.0, -1.0), vec2(1.0, -1.0), vec2(1.0, 1.0), vec2(-1.0, -1.0), vec2(1.0, 1.0), vec2(-1.0, 1.0));
     let uv = corners[v % 6u];
-    if i >= arrayLength(&positions) || (positions[i].bits & FLAG_ACTIVE) == 0u {
+    if i >= arrayLength(&particles) || (particles[i].bits & FLAG_ACTIVE) == 0u {
         out.clip = vec4(0.0, 0.0, 0.0, 1.0);
         return out;
     }
-    let radius = frame.bodies[body_of(positions[i].bits)].rest_radius.w;
-    let centre = (frame.view * vec4(positions[i].x, 1.0)).xyz;
+    let radius = frame.bodies[body_of(particles[i].bits)].radius;
+    let centre = (frame.view * vec4(particles[i].x, 1.0)).xyz;
     out.clip = frame.projection * vec4(centre + vec3(uv * radius, 0.0), 1.0);
     out.uv = uv;
     out.centre = centre;
     out.radius = radius;
     var colour = piece_colour(forces[i].label);
-    if frame.mode.x == 1u {
+    if frame.strain == 1u {
         colour = strain_colour(strain(i));
     }
-    out.colour = select(colour, frame.selected_colour.rgb, (positions[i].bits & FLAG_SELECTED) != 0u);
+    out.colour = select(colour, frame.selected_colour.rgb, (particles[i].bits & FLAG_SELECTED) != 0u);
     return out;
 }
 
@@ -89,7 +89,7 @@ fn fs_particle(in: Impostor) -> Shaded {
     let normal = vec3(in.uv, sqrt(1.0 - r2));
     let surface = in.centre + normal * in.radius;
     let clip = frame.projection * vec4(surface, 1.0);
-    let diffuse = max(dot(normal, normalize(frame.light.xyz)), 0.0);
+    let diffuse = max(dot(normal, normalize(frame.light)), 0.0);
     var out: Shaded;
     out.colour = vec4(in.colour * (0.3 + 0.7 * diffuse), 1.0);
     out.depth = clip.z / clip.w;
@@ -110,17 +110,17 @@ fn vs_spring(@builtin(vertex_index) v: u32) -> Line {
     let k = ((v % 24u) / 2u) * 2u;
     out.clip = vec4(0.0, 0.0, 0.0, 1.0);
     out.colour = vec4(0.8, 0.85, 0.9, 0.5);
-    if i >= arrayLength(&positions) || (positions[i].bits & FLAG_ACTIVE) == 0u || ((positions[i].bits >> k) & 1u) == 0u {
+    if i >= arrayLength(&particles) || (particles[i].bits & FLAG_ACTIVE) == 0u || ((particles[i].bits >> k) & 1u) == 0u {
         return out;
     }
-    let body = frame.bodies[body_of(positions[i].bits)];
-    let dims = body.lattice.xyz;
-    let n = lattice_coord(i - body.lattice.w, dims) + slot_offset(k);
+    let body = frame.bodies[body_of(particles[i].bits)];
+    let dims = body.dims;
+    let n = lattice_coord(i - body.base, dims) + slot_offset(k);
     if !lattice_contains(n, dims) {
         return out;
     }
-    let j = select(i, body.lattice.w + lattice_index(n, dims), (v & 1u) == 1u);
-    out.clip = frame.projection * frame.view * vec4(positions[j].x, 1.0);
+    let j = select(i, body.base + lattice_index(n, dims), (v & 1u) == 1u);
+    out.clip = frame.projection * frame.view * vec4(particles[j].x, 1.0);
     return out;
 }
 

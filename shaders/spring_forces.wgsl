@@ -5,8 +5,8 @@
 // so nothing is written twice and no atomics are needed. A link is alive when both ends have
 // its bit, and the bits of a link always change together (the lattice starts symmetric and a cut
 // clears both ends), so a particle's own bit decides and the neighbour's mask is never read.
-// The reach goes to the particle's own `Motion.reach` while neighbours read `Motion.v`, and the
-// acceleration to `Force.a`, leaving the piece label beside it alone.
+// The reach goes to the particle's own `MotionRecord.reach` while neighbours read `MotionRecord.v`, and the
+// acceleration to `ForceRecord.a`, leaving the piece label beside it alone.
 //
 // Index safety (the engine may build this module without runtime bounds checks): `i` is
 // checked against the particle count, which is the length of every per-particle buffer; a
@@ -14,32 +14,32 @@
 // so it is below the particle count as well; `k < SLOTS` bounds the offset lookups and
 // `slot_family` is < 3.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> positions: array<Particle>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
-@group(0) @binding(3) var<storage, read_write> accelerations: array<Force>;
-@group(0) @binding(4) var<storage, read> status: StatusView;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
+@group(0) @binding(2) var<storage, read_write> motions: array<MotionRecord>;
+@group(0) @binding(3) var<storage, read_write> forces: array<ForceRecord>;
+@group(0) @binding(4) var<storage, read> status: StepStatusView;
 
 @compute @workgroup_size(64)
 fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
-    let mask = positions[i].bits;
+    let mask = particles[i].bits;
     let body = body_of(mask);
     if (mask & FLAG_ACTIVE) == 0u {
-        accelerations[i].a = vec3(0.0);
-        velocities[i].reach = 0.0;
+        forces[i].a = vec3(0.0);
+        motions[i].reach = 0.0;
         return;
     }
     // A sleeping bin (`sleep_bin`) is left as it is; the host refreshes every particle's
     // acceleration when it wakes one. Its reach stays a bound: nothing in it moved.
-    if status.asleep != 0u && in_sleeping_bin(status.asleep, accelerations[i].label) {
+    if status.asleep != 0u && in_sleeping_bin(status.asleep, forces[i].label) {
         return;
     }
-    let xi = positions[i].x;
-    let vi = velocities[i].v;
+    let xi = particles[i].x;
+    let vi = motions[i].v;
     var f = vec3(0.0);
     var longest = 0.0;
     for (var k = 0u; k < SLOTS; k++) {
@@ -48,26 +48,26 @@ fn spring_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         }
         let j = slot_neighbour(i, body, k);
         let family = slot_family(k);
-        let d = positions[j].x - xi;
+        let d = particles[j].x - xi;
         let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
         longest = max(longest, len);
         let inv_len = select(0.0, 1.0 / len, len > 0.0);
         let u = d * inv_len;
-        let dv = velocities[j].v - vi;
+        let dv = motions[j].v - vi;
         let closing = dv.x * u.x + dv.y * u.y + dv.z * u.z;
         // XPBD enforces the springs as constraints: here only the reach and the body forces.
         let magnitude = select(
-            params.bodies[body].stiffness_damping[family] * (len - params.bodies[body].rest[family]) + params.bodies[body].stiffness_damping.w * closing,
+            params.bodies[body].stiffness[family] * (len - params.bodies[body].rest[family]) + params.bodies[body].damping * closing,
             0.0,
-            params.mode.x == INTEGRATOR_XPBD,
+            params.integrator == INTEGRATOR_XPBD,
         );
         f += magnitude * u;
     }
-    velocities[i].reach = longest;
+    motions[i].reach = longest;
     if moves(mask) {
-        let inv_mass = params.bodies[body].rest.w;
-        accelerations[i].a = f * inv_mass + params.gravity_dt.xyz - params.wind_drag.w * (vi - params.wind_drag.xyz);
+        let inv_mass = params.bodies[body].inverse_mass;
+        forces[i].a = f * inv_mass + params.gravity - params.drag * (vi - params.wind);
     } else {
-        accelerations[i].a = vec3(0.0);
+        forces[i].a = vec3(0.0);
     }
 }

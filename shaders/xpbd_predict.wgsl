@@ -5,10 +5,10 @@
 // Index safety: `i` is checked against the particle count, the length of every per-particle
 // buffer; `lambda` holds XPBD_LINKS entries per particle.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read_write> positions: array<Particle>;
-@group(0) @binding(2) var<storage, read_write> velocities: array<Motion>;
-@group(0) @binding(3) var<storage, read> accelerations: array<Force>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<storage, read_write> particles: array<ParticleRecord>;
+@group(0) @binding(2) var<storage, read_write> motions: array<MotionRecord>;
+@group(0) @binding(3) var<storage, read> forces: array<ForceRecord>;
 @group(0) @binding(4) var<storage, read_write> prev: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> lambda: array<f32>;
 
@@ -17,19 +17,19 @@ const XPBD_LINKS: u32 = 12u;
 @compute @workgroup_size(64)
 fn xpbd_predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
     for (var d = 0u; d < XPBD_LINKS; d++) {
         lambda[i * XPBD_LINKS + d] = 0.0;
     }
-    let x = positions[i].x;
+    let x = particles[i].x;
     prev[i] = vec4(x, 0.0);
-    if !moves(positions[i].bits) {
+    if !moves(particles[i].bits) {
         return;
     }
-    let dt = params.gravity_dt.w;
-    let v = velocities[i].v + accelerations[i].a * dt;
-    velocities[i].v = v;
-    positions[i].x = x + v * dt;
+    let dt = params.dt;
+    let v = motions[i].v + forces[i].a * dt;
+    motions[i].v = v;
+    particles[i].x = x + v * dt;
 }

@@ -12,9 +12,9 @@
 // body index has four bits (`body_of`, below MAX_BODIES) and `lambda` holds XPBD_LINKS entries
 // per particle.
 
-@group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<uniform> colour: vec4<u32>;
-@group(0) @binding(2) var<storage, read_write> positions: array<Particle>;
+@group(0) @binding(0) var<uniform> params: KernelParams;
+@group(0) @binding(1) var<uniform> sweep: XpbdSweep;
+@group(0) @binding(2) var<storage, read_write> particles: array<ParticleRecord>;
 @group(0) @binding(3) var<storage, read> prev: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> lambda: array<f32>;
 
@@ -23,20 +23,20 @@ const XPBD_LINKS: u32 = 12u;
 @compute @workgroup_size(64)
 fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = thread_index(gid, groups);
-    if i >= params.counts.x {
+    if i >= params.particle_count {
         return;
     }
-    let bits_i = positions[i].bits;
+    let bits_i = particles[i].bits;
     if (bits_i & FLAG_ACTIVE) == 0u {
         return;
     }
-    let k = colour.x & ~1u;
+    let k = sweep.colour & ~1u;
     // Colours follow the body's own coordinates, so links of a colour still share no particle.
     let body = body_of(bits_i);
-    let base = params.bodies[body].lattice.w;
-    let dims = params.bodies[body].lattice.xyz;
+    let base = params.bodies[body].base;
+    let dims = params.bodies[body].dims;
     let c = lattice_coord(i - base, dims);
-    if xpbd_colour_of(c, k) != colour.x || ((bits_i >> k) & 1u) == 0u {
+    if xpbd_colour_of(c, k) != sweep.colour || ((bits_i >> k) & 1u) == 0u {
         return;
     }
     let n = c + slot_offset(k);
@@ -45,31 +45,31 @@ fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     }
     let j = base + lattice_index(n, dims);
     let family = slot_family(k);
-    let stiffness = params.bodies[body].stiffness_damping[family];
-    let bits_j = positions[j].bits;
-    let wi = inverse_mass(bits_i, params.bodies[body].rest.w);
-    let wj = inverse_mass(bits_j, params.bodies[body].rest.w);
+    let stiffness = params.bodies[body].stiffness[family];
+    let bits_j = particles[j].bits;
+    let wi = inverse_mass(bits_i, params.bodies[body].inverse_mass);
+    let wj = inverse_mass(bits_j, params.bodies[body].inverse_mass);
     let w = wi + wj;
     if stiffness <= 0.0 || w == 0.0 || (bits_j & FLAG_ACTIVE) == 0u {
         return;
     }
-    let xi = positions[i].x;
-    let xj = positions[j].x;
+    let xi = particles[i].x;
+    let xj = particles[j].x;
     let d = xi - xj;
     let len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
     if len == 0.0 {
         return;
     }
     let g = d * (1.0 / len);
-    let dt = params.gravity_dt.w;
+    let dt = params.dt;
     let alpha = 1.0 / (stiffness * dt * dt);
-    let gamma = params.bodies[body].stiffness_damping.w / (stiffness * dt);
+    let gamma = params.bodies[body].damping / (stiffness * dt);
     let moved = (xi - prev[i].xyz) - (xj - prev[j].xyz);
     let rate = g.x * moved.x + g.y * moved.y + g.z * moved.z;
     let slot = i * XPBD_LINKS + k / 2u;
     let lam = lambda[slot];
     let dl = (-(len - params.bodies[body].rest[family]) - alpha * lam - gamma * rate) / ((1.0 + gamma) * w + alpha);
     lambda[slot] = lam + dl;
-    positions[i].x = xi + g * (wi * dl);
-    positions[j].x = xj - g * (wj * dl);
+    particles[i].x = xi + g * (wi * dl);
+    particles[j].x = xj - g * (wj * dl);
 }

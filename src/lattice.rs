@@ -87,9 +87,6 @@ pub const fn opposite(k: usize) -> usize {
     k ^ 1
 }
 
-/// Mask with every slot bit set.
-pub const ALL_SLOTS: u32 = (1 << SLOTS) - 1;
-
 /// Dimensions of a lattice, in particles per axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Lattice {
@@ -153,14 +150,23 @@ impl Lattice {
             .collect()
     }
 
-    /// Number of alive springs, each counted once: slot `k` of `i` and slot `k ^ 1` of its
-    /// neighbour both set.
+    /// The neighbour of `i` in slot `k` when the link between them is alive: slot `k` of `i`
+    /// and slot `k ^ 1` of its neighbour both set. `masks` are this lattice's own.
+    pub fn link_alive(&self, masks: &[u32], i: usize, k: usize) -> Option<usize> {
+        if masks[i] & (1 << k) == 0 {
+            return None;
+        }
+        let j = self.neighbour(i, k)?;
+        (masks[j] & (1 << opposite(k)) != 0).then_some(j)
+    }
+
+    /// Number of alive springs, each counted once.
     pub fn spring_count(&self, masks: &[u32]) -> usize {
         (0..self.len())
             .map(|i| {
                 (0..SLOTS)
                     .step_by(2) // the "positive" slot of each pair, so each link once
-                    .filter(|&k| link_alive(self, masks, i, k).is_some())
+                    .filter(|&k| self.link_alive(masks, i, k).is_some())
                     .count()
             })
             .sum()
@@ -264,17 +270,8 @@ impl Layout {
     /// The neighbour of `i` in slot `k` when the link between them is alive.
     pub fn link_alive(&self, masks: &[u32], i: usize, k: usize) -> Option<usize> {
         let s = &self.spans[self.body_of(i)];
-        link_alive(&s.lattice, &masks[s.range()], i - s.base, k).map(|j| j + s.base)
+        s.lattice.link_alive(&masks[s.range()], i - s.base, k).map(|j| j + s.base)
     }
-}
-
-/// The neighbour of `i` in slot `k` when the link between them is alive.
-pub fn link_alive(lattice: &Lattice, masks: &[u32], i: usize, k: usize) -> Option<usize> {
-    if masks[i] & (1 << k) == 0 {
-        return None;
-    }
-    let j = lattice.neighbour(i, k)?;
-    (masks[j] & (1 << opposite(k)) != 0).then_some(j)
 }
 
 #[cfg(test)]
@@ -372,6 +369,6 @@ mod tests {
         assert_eq!(l.spring_count(&masks), 3); // two structural, one bend
         masks[0] &= !1; // particle 0 drops its +x link
         assert_eq!(l.spring_count(&masks), 2);
-        assert!(link_alive(&l, &masks, 1, 1).is_none(), "the other end sees it dead too");
+        assert!(l.link_alive(&masks, 1, 1).is_none(), "the other end sees it dead too");
     }
 }

@@ -51,6 +51,7 @@ mod state;
 pub mod study;
 #[cfg(any(feature = "app", feature = "study"))]
 mod system_font;
+mod uniforms;
 
 pub use blade::{Blade, CutMode, Region};
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Resolution, Stiffness};

@@ -125,9 +125,9 @@ pub const PRELUDE: &str =
     concat!(include_str!("../shaders/common/params.wgsl"), "\n", include_str!("../shaders/common/lattice.wgsl"),);
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use crate::params::{GpuExternalForce, GpuParams, GpuStatus};
+    use crate::uniforms::*;
 
     fn parse(source: &str) -> naga::Module {
         naga::front::wgsl::parse_str(source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)))
@@ -165,34 +165,91 @@ mod tests {
         }
     }
 
-    /// (offset of each member, size) of a WGSL struct, from naga's layouter.
-    fn wgsl_layout(name: &str) -> (Vec<u32>, u32) {
-        let module = parse(PRELUDE);
+    /// Each member's (name, offset) and the size of the struct `name` in `source`, from naga's
+    /// layouter.
+    pub(crate) fn wgsl_layout_in(source: &str, name: &str) -> (Vec<(String, u32)>, u32) {
+        let module = parse(source);
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).unwrap();
         let (handle, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).expect(name);
         let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("{name} is not a struct") };
         assert_eq!(layouter[handle].size, *span);
-        (members.iter().map(|m| m.offset).collect(), *span)
+        let fields = members.iter().map(|m| (m.name.clone().expect("a named member"), m.offset)).collect();
+        (fields, *span)
     }
 
-    macro_rules! offsets {
-        ($t:ty: $($field:ident),*) => {
-            (vec![$(std::mem::offset_of!($t, $field) as u32),*], std::mem::size_of::<$t>() as u32)
-        };
+    /// [`wgsl_layout_in`] of the prelude.
+    fn wgsl_layout(name: &str) -> (Vec<(String, u32)>, u32) {
+        wgsl_layout_in(PRELUDE, name)
     }
+
+    /// `rust_layout!(Type { a, b, c })`: each field's (name, offset) and the size of a Rust
+    /// mirror, in the order given. The list must name every field (a struct pattern without
+    /// `..` checks it), so a field added on one side only fails the comparison.
+    macro_rules! rust_layout {
+        ($t:ident { $($field:ident),* $(,)? }) => {{
+            let _every_field = |v: $t| {
+                let $t { $($field: _),* } = v;
+            };
+            let fields: Vec<(String, u32)> =
+                vec![$((stringify!($field).to_string(), std::mem::offset_of!($t, $field) as u32)),*];
+            (fields, std::mem::size_of::<$t>() as u32)
+        }};
+    }
+    pub(crate) use rust_layout;
 
     #[test]
     fn params_mirror_matches_wgsl() {
-        let rust = offsets!(GpuParams: counts, gravity_dt, wind_drag,
-            room_min_restitution, room_max_friction, mode, limits, contact, grid, bodies);
-        assert_eq!(rust, wgsl_layout("Params"));
-        let rust = offsets!(crate::params::GpuBody: lattice, rest, stiffness_damping, slot_offsets, collision);
-        assert_eq!(rust, wgsl_layout("Body"));
-        let rust = offsets!(crate::params::GpuContactStats: pairs, max_penetration, responders, pad);
-        assert_eq!(rust.1, wgsl_layout("ContactStats").1);
-        let rust = offsets!(crate::params::GpuDispatch: x, y, z, pad);
-        assert_eq!(rust, wgsl_layout("Dispatch"));
+        let rust = rust_layout!(KernelParams {
+            particle_count,
+            body_count,
+            _pad0,
+            _pad1,
+            gravity,
+            dt,
+            wind,
+            drag,
+            room_min,
+            wall_restitution,
+            room_max,
+            wall_friction,
+            integrator,
+            external_force_count,
+            iterations,
+            _pad2,
+            speed_limit,
+            tolerance,
+            sleep_speed,
+            sleep_steps,
+            inverse_cell_size,
+            contact_distance,
+            contact_restitution,
+            contact_friction,
+            grid_table_size,
+            contacts_on,
+            _pad3,
+            _pad4,
+            bodies,
+        });
+        assert_eq!(rust, wgsl_layout("KernelParams"));
+        let rust = rust_layout!(BodyParams {
+            dims,
+            base,
+            rest,
+            inverse_mass,
+            stiffness,
+            damping,
+            slot_offsets,
+            collision_radius,
+            _pad0,
+            _pad1,
+            _pad2,
+        });
+        assert_eq!(rust, wgsl_layout("BodyParams"));
+        let rust = rust_layout!(ContactStats { pairs, max_penetration, responders, _pad });
+        assert_eq!(rust, wgsl_layout("ContactStats"));
+        let rust = rust_layout!(IndirectDispatch { x, y, z, _pad });
+        assert_eq!(rust, wgsl_layout("IndirectDispatch"));
     }
 
     #[test]
@@ -218,19 +275,19 @@ mod tests {
 
     #[test]
     fn status_mirror_matches_wgsl() {
-        let rust = offsets!(GpuStatus: clock, first_bad_step, bad_kind, asleep, last_moved);
-        assert_eq!(rust, wgsl_layout("Status"));
-        assert_eq!(rust, wgsl_layout("StatusView"));
+        let rust = rust_layout!(StepStatus { clock, first_bad_step, bad_kind, asleep, last_moved });
+        assert_eq!(rust, wgsl_layout("StepStatus"));
+        assert_eq!(rust, wgsl_layout("StepStatusView"));
     }
 
     #[test]
     fn state_record_mirrors_match_wgsl() {
-        use crate::params::{GpuForce, GpuMotion, GpuParticle};
-        assert_eq!(offsets!(GpuParticle: x, bits), wgsl_layout("Particle"));
-        assert_eq!(offsets!(GpuMotion: v, reach), wgsl_layout("Motion"));
-        assert_eq!(offsets!(GpuForce: a, label), wgsl_layout("Force"));
+        assert_eq!(rust_layout!(ParticleRecord { x, bits }), wgsl_layout("ParticleRecord"));
+        assert_eq!(rust_layout!(MotionRecord { v, reach }), wgsl_layout("MotionRecord"));
+        assert_eq!(rust_layout!(ForceRecord { a, label }), wgsl_layout("ForceRecord"));
         // 48 bytes per particle: three 16-byte records.
-        assert_eq!(wgsl_layout("Particle").1 + wgsl_layout("Motion").1 + wgsl_layout("Force").1, 48);
+        let size = |name| wgsl_layout(name).1;
+        assert_eq!(size("ParticleRecord") + size("MotionRecord") + size("ForceRecord"), 48);
         let module = parse(PRELUDE);
         let flag = |name: &str| {
             let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
@@ -240,11 +297,11 @@ mod tests {
             }
         };
         use crate::state::flags;
-        assert_eq!(flag("FLAG_ACTIVE"), crate::params::topology_word(0, flags::ACTIVE, false));
-        assert_eq!(flag("FLAG_SELECTED"), crate::params::topology_word(0, flags::SELECTED, false));
-        assert_eq!(flag("FLAG_PINNED"), crate::params::topology_word(0, 0, true));
+        assert_eq!(flag("FLAG_ACTIVE"), crate::uniforms::topology_word(0, flags::ACTIVE, false));
+        assert_eq!(flag("FLAG_SELECTED"), crate::uniforms::topology_word(0, flags::SELECTED, false));
+        assert_eq!(flag("FLAG_PINNED"), crate::uniforms::topology_word(0, 0, true));
         assert_eq!(flag("MASK_BITS"), crate::lattice::FULL_MASK);
-        assert_eq!(flag("BODY_SHIFT"), crate::params::FLAG_SHIFT + flags::BODY_SHIFT);
+        assert_eq!(flag("BODY_SHIFT"), crate::uniforms::FLAG_SHIFT + flags::BODY_SHIFT);
         assert_eq!(flag("MAX_BODIES") as usize, crate::params::MAX_BODIES);
         // The body index fills the word's top bits, so `body_of` is below MAX_BODIES.
         assert_eq!(1u64 << (32 - flag("BODY_SHIFT")), crate::params::MAX_BODIES as u64);
@@ -252,29 +309,50 @@ mod tests {
 
     #[test]
     fn cut_mirrors_match_wgsl() {
-        use crate::params::{GpuCutParams, GpuCutStats};
-        let rust = offsets!(GpuCutParams: origin_length, edge_depth, along, normal_tolerance, box_min, box_max, mode);
+        let rust = rust_layout!(CutParams {
+            origin,
+            length,
+            edge,
+            depth,
+            along,
+            _pad0,
+            normal,
+            tolerance,
+            box_min,
+            _pad1,
+            box_max,
+            _pad2,
+            culling,
+            _pad3,
+            _pad4,
+            _pad5,
+        });
         assert_eq!(rust, wgsl_layout("CutParams"));
-        let rust = offsets!(GpuCutStats: particles_tested, links_tested, links_cut, labels_changed);
+        let rust = rust_layout!(CutStats { particles_tested, links_tested, links_cut, labels_changed });
         assert_eq!(rust, wgsl_layout("CutStats"));
     }
 
     #[test]
     fn pick_mirrors_match_wgsl() {
-        use crate::params::GpuPickParams;
-        assert_eq!(offsets!(GpuPickParams: origin_radius, direction), wgsl_layout("PickParams"));
+        assert_eq!(rust_layout!(PickParams { origin, radius, direction, _pad0 }), wgsl_layout("PickParams"));
     }
 
     #[test]
-    fn cg_mirror_matches_wgsl() {
-        use crate::params::GpuCg;
-        let rust = offsets!(GpuCg: rr, rr0, pap, alpha, beta, done, iterations, pad);
-        assert_eq!(rust, wgsl_layout("Cg"));
+    fn cg_mirrors_match_wgsl() {
+        let rust = rust_layout!(CgScalars { rr, rr0, pap, alpha, beta, done, iterations, _pad });
+        assert_eq!(rust, wgsl_layout("CgScalars"));
+        assert_eq!(rust_layout!(CgReduction { stage, _pad0, _pad1, _pad2 }), wgsl_layout("CgReduction"));
+    }
+
+    #[test]
+    fn xpbd_sweep_mirror_matches_wgsl() {
+        assert_eq!(rust_layout!(XpbdSweep { colour, _pad0, _pad1, _pad2 }), wgsl_layout("XpbdSweep"));
     }
 
     #[test]
     fn external_force_mirror_matches_wgsl() {
-        assert_eq!(offsets!(GpuExternalForce: force, index, anchor, stiffness), wgsl_layout("ExternalForce"));
+        let rust = rust_layout!(ExternalForce { force, index, anchor, stiffness });
+        assert_eq!(rust, wgsl_layout("ExternalForce"));
     }
 
     /// Evaluates a constant `vec3<i32>` expression of the prelude.

@@ -9,11 +9,11 @@ use crate::blade::{Blade, CutMode, Region};
 use crate::cpu::{self, CpuEngine};
 use crate::error::Error;
 use crate::lattice::{self, Layout, SLOTS};
-use crate::params::{GpuBody, GpuExternalForce, GpuParams, MAX_BODIES, SimParams};
+use crate::params::SimParams;
 use crate::scene::Scene;
 use crate::stability::Stability;
 use crate::state::{State, flags};
-use bytemuck::Zeroable;
+use crate::uniforms::{ExternalForce, KernelParams};
 
 /// Which engine to run on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -199,7 +199,7 @@ const CUT_PLANE_OFFSET: f32 = 0.01;
 pub struct Simulation {
     scene: Scene,
     layout: Layout,
-    params: GpuParams,
+    params: KernelParams,
     /// Host mirror of the alive masks (the GPU copy changes only when the host says so).
     masks: Vec<u32>,
     /// Host mirror of the flags.
@@ -267,7 +267,7 @@ impl SimulationBuilder {
         let scene = &Scene { sim: scene.sim.resolved(scene)?, ..scene.clone() };
         let layout = scene.layout()?;
         check_host_memory(layout.len() as u64)?;
-        let params = kernel_params(scene, &layout);
+        let params = KernelParams::new(scene, &layout);
         let (runner, choice, state) = self.open(scene, &layout, params)?;
         Ok(Simulation {
             scene: scene.clone(),
@@ -294,7 +294,7 @@ impl SimulationBuilder {
         self,
         scene: &Scene,
         layout: &Layout,
-        params: GpuParams,
+        params: KernelParams,
     ) -> Result<(Runner, EngineChoice, Topology), Error> {
         use crate::gpu::{GpuEngine, context};
         let cpu = |reason: String, adapter| {
@@ -347,7 +347,7 @@ impl SimulationBuilder {
         self,
         scene: &Scene,
         layout: &Layout,
-        params: GpuParams,
+        params: KernelParams,
     ) -> Result<(Runner, EngineChoice, Topology), Error> {
         if self.backend == Backend::Gpu {
             return Err(Error::NoAdapter("springcut was built without the `gpu` feature".into()));
@@ -409,59 +409,6 @@ fn adapter_info(info: &wgpu::AdapterInfo) -> AdapterInfo {
         device_type: format!("{:?}", info.device_type),
         software: info.device_type == wgpu::DeviceType::Cpu,
     }
-}
-
-/// The uniform every kernel (GPU and CPU twin) reads.
-fn kernel_params(scene: &Scene, layout: &Layout) -> GpuParams {
-    let (r, f, sim) = (&scene.room, &scene.forces, &scene.sim);
-    let mut bodies = [GpuBody::zeroed(); MAX_BODIES];
-    for ((slot, body), span) in bodies.iter_mut().zip(&scene.bodies).zip(layout.spans()) {
-        let (p, s, l) = (body.spacing, body.material.stiffness, &span.lattice);
-        *slot = GpuBody {
-            lattice: [l.dims[0], l.dims[1], l.dims[2], span.base as u32],
-            rest: [
-                lattice::Family::Structural.rest_length(p),
-                lattice::Family::Shear.rest_length(p),
-                lattice::Family::Bend.rest_length(p),
-                // The GPU derives every free particle's inverse mass from this and a pinned bit.
-                1.0 / body.particle_mass(l),
-            ],
-            stiffness_damping: [s.structural, s.shear, s.bend, body.material.damping],
-            slot_offsets: std::array::from_fn(|q| std::array::from_fn(|r| l.index_offset(4 * q + r) as i32)),
-            collision: [scene.collision.radius_of(body), 0.0, 0.0, 0.0],
-        };
-    }
-    let c = &scene.collision;
-    // The largest contact distance R; grid cells a little over 2R wide, so that the cells from
-    // x − R to x + R are at most two per axis however the products round.
-    let reach = scene.bodies.iter().map(|b| 2.0 * c.radius_of(b)).fold(0.0, f32::max);
-    GpuParams {
-        counts: [layout.len() as u32, scene.bodies.len() as u32, 0, 0],
-        gravity_dt: [f.gravity.x, f.gravity.y, f.gravity.z, sim.dt],
-        wind_drag: [f.wind.x, f.wind.y, f.wind.z, f.drag],
-        room_min_restitution: [r.min.x, r.min.y, r.min.z, r.restitution],
-        room_max_friction: [r.max.x, r.max.y, r.max.z, r.friction],
-        mode: [sim.integrator.code(), 0, sim.iterations, 0],
-        limits: [speed_limit(scene), sim.tolerance, sim.sleep_speed, (sim.sleep_after / sim.dt).ceil().max(1.0)],
-        contact: [1.0 / (CELL_PER_REACH * reach), reach, c.restitution, c.friction],
-        grid: [crate::cpu::grid_table_size(layout.len(), layout.surface_len()), c.enabled as u32, 0, 0],
-        bodies,
-    }
-}
-
-/// Contact grid cell edge over the largest contact distance: over 2, so that a particle's
-/// contacts lie in at most 2 × 2 × 2 cells. (Cells of 1.01 R and up to 27 per particle measured
-/// slower on both engines: fewer candidates, but more buckets and a cell test per candidate.)
-const CELL_PER_REACH: f32 = 2.02;
-
-/// Speed above which the watchdog calls the state exploded: a particle crossing a lattice
-/// cell per step has left the regime a mass-spring lattice can represent, and no honest motion
-/// in the room comes near ten times the speed of a fall from its ceiling plus wind and launch.
-fn speed_limit(scene: &Scene) -> f32 {
-    let launch = scene.bodies.iter().map(|b| b.velocity.length()).fold(0.0, f32::max);
-    let fall = (2.0 * scene.forces.gravity.length() * (scene.room.max - scene.room.min).max_element()).sqrt();
-    let natural = 10.0 * (fall + scene.forces.wind.length() + launch) + 1.0;
-    (scene.min_spacing() / scene.sim.dt).max(natural)
 }
 
 impl Simulation {
@@ -546,7 +493,7 @@ impl Simulation {
         let stability = Stability::of_scene(&self.scene, sim.integrator);
         let reason = match kind {
             cpu::NON_FINITE => "a position or velocity became non-finite".to_string(),
-            cpu::EXPLODED => format!("a particle moved faster than {:.3e} m/s", self.params.limits[0]),
+            cpu::EXPLODED => format!("a particle moved faster than {:.3e} m/s", self.params.speed_limit),
             _ => "the watchdog saw an invalid state".to_string(),
         };
         let reason = if stability.critical_dt == 0.0 {
@@ -858,7 +805,7 @@ impl Simulation {
             Runner::Cpu(e) => e.state.flags[i] = self.flags[i],
             #[cfg(feature = "gpu")]
             Runner::Gpu(e) => {
-                e.set_topology(i, crate::params::topology_word(self.masks[i], self.flags[i], pinned));
+                e.set_topology(i, crate::uniforms::topology_word(self.masks[i], self.flags[i], pinned));
             }
         }
         Ok(self.flags[i] & flags::SELECTED != 0)
@@ -913,10 +860,10 @@ impl Simulation {
 
     fn upload_external(&mut self) {
         self.wake();
-        let list: Vec<GpuExternalForce> = self
+        let list: Vec<ExternalForce> = self
             .external
             .iter()
-            .map(|(&index, f)| GpuExternalForce {
+            .map(|(&index, f)| ExternalForce {
                 force: f.force.to_array(),
                 index,
                 anchor: f.target.to_array(),
@@ -979,7 +926,7 @@ impl Simulation {
         let mut e = Energy::default();
         for (b, span) in self.layout.spans().iter().enumerate() {
             let body = &self.params.bodies[b];
-            let m = 1.0 / body.rest[3] as f64;
+            let m = 1.0 / body.inverse_mass as f64;
             for i in span.range().filter(|&i| self.is_active(i)) {
                 e.kinetic += 0.5 * m * v[i].as_dvec3().length_squared();
                 e.gravity -= m * g.dot(x[i].as_dvec3());
@@ -987,7 +934,7 @@ impl Simulation {
                     if let Some(j) = self.layout.link_alive(&self.masks, i, k) {
                         let family = lattice::family(k) as usize;
                         let stretch = (x[j] - x[i]).as_dvec3().length() - body.rest[family] as f64;
-                        e.elastic += 0.5 * body.stiffness_damping[family] as f64 * stretch * stretch;
+                        e.elastic += 0.5 * body.stiffness[family] as f64 * stretch * stretch;
                     }
                 }
             }

@@ -66,9 +66,9 @@ impl State {
     }
 
     /// Piece labels of the intact bodies, what the labelling would find: each body is one
-    /// piece, labelled by its first particle (`params.bodies[b].lattice[3]`).
-    pub(crate) fn initial_labels(&self, params: &crate::params::GpuParams) -> Vec<u32> {
-        self.flags.iter().map(|&f| params.bodies[flags::body_of(f)].lattice[3]).collect()
+    /// piece, labelled by its first particle (`params.bodies[b].base`).
+    pub(crate) fn initial_labels(&self, params: &crate::uniforms::KernelParams) -> Vec<u32> {
+        self.flags.iter().map(|&f| params.bodies[flags::body_of(f)].base).collect()
     }
 
     pub(crate) fn len(&self) -> usize {
@@ -93,19 +93,19 @@ impl State {
 
     /// Positions with the topology word (mask, flags, pinned), the GPU's particle records.
     #[cfg(feature = "gpu")]
-    pub(crate) fn gpu_particles(&self) -> Vec<crate::params::GpuParticle> {
+    pub(crate) fn particle_records(&self) -> Vec<crate::uniforms::ParticleRecord> {
         (0..self.len())
-            .map(|i| crate::params::GpuParticle {
+            .map(|i| crate::uniforms::ParticleRecord {
                 x: self.position(i).to_array(),
-                bits: crate::params::topology_word(self.masks[i], self.flags[i], self.inv_mass[i] == 0.0),
+                bits: crate::uniforms::topology_word(self.masks[i], self.flags[i], self.inv_mass[i] == 0.0),
             })
             .collect()
     }
 
     /// Velocities with a zero reach, the GPU's motion records.
     #[cfg(feature = "gpu")]
-    pub(crate) fn gpu_motions(&self) -> Vec<crate::params::GpuMotion> {
-        (0..self.len()).map(|i| crate::params::GpuMotion { v: self.velocity(i).to_array(), reach: 0.0 }).collect()
+    pub(crate) fn motion_records(&self) -> Vec<crate::uniforms::MotionRecord> {
+        (0..self.len()).map(|i| crate::uniforms::MotionRecord { v: self.velocity(i).to_array(), reach: 0.0 }).collect()
     }
 
     pub(crate) fn set_positions(&mut self, p: &[Vec3]) {

@@ -1,6 +1,6 @@
 // Shared by the two contact kernels: `collide_particles` (every sorted slot: which cells of its
 // window may hold a contact) and `collide_respond` (the slots that may: their response). Needs
-// `params`, `accelerations`, `corrections` and `status`.
+// `params`, `forces`, `corrections` and `status`.
 
 // The alive-link bits of slots 4q..4q+3, one lane each (with `slot_offsets[q]`, a link test is
 // four compares).
@@ -20,17 +20,17 @@ fn finish_contacts(i: u32, slot: u32, xi: vec3<f32>, vi: vec3<f32>, dx: vec3<f32
     // left the start position; for XPBD and implicit Euler, which sleep only as a whole scene,
     // its velocity as `collide_walls` judges it). A moving particle wakes the sleepers it
     // touches; a resting one pressing on them does not.
-    let dt = params.gravity_dt.w;
+    let dt = params.dt;
     var speed2 = 0.0;
-    if params.mode.x <= INTEGRATOR_VELOCITY_VERLET {
-        let moved = xi + dx - accelerations[i].a;
+    if params.integrator <= INTEGRATOR_VELOCITY_VERLET {
+        let moved = xi + dx - forces[i].a;
         speed2 = dot(moved, moved) / (dt * dt);
         mark_moving(i, speed2);
     } else {
         let v = vi + dv;
         speed2 = dot(v, v);
     }
-    let sleep_speed = params.limits.z;
+    let sleep_speed = params.sleep_speed;
     if touched != 0u && sleep_speed > 0.0 && speed2 > sleep_speed * sleep_speed {
         var bins = touched;
         while bins != 0u {
@@ -38,6 +38,6 @@ fn finish_contacts(i: u32, slot: u32, xi: vec3<f32>, vi: vec3<f32>, dx: vec3<f32
             bins &= bins - 1u;
         }
     }
-    accelerations[i].a = dv;
+    forces[i].a = dv;
     corrections[slot] = vec4(dx, f32(count));
 }

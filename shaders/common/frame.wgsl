@@ -2,15 +2,21 @@
 
 // What drawing needs of one body (`FrameBody`).
 struct FrameBody {
-    lattice: vec4<u32>,            // nx, ny, nz, index of the body's first particle
-    rest_radius: vec4<f32>,        // rest length per spring family, sphere radius
+    dims: vec3<u32>,               // particles along x, y, z
+    base: u32,                     // index of the body's first particle
+    rest: vec3<f32>,               // rest length per spring family
+    radius: f32,                   // of the spheres drawn
 }
 
 struct Frame {
     view: mat4x4<f32>,
     projection: mat4x4<f32>,
-    light: vec4<f32>,              // light direction in view space
-    selected_colour: vec4<f32>,
-    mode: vec4<u32>,               // colour by strain (1) or by piece (0), -, -, -
+    light: vec3<f32>,              // light direction in view space
+    _pad0: f32,
+    selected_colour: vec4<f32>,    // RGBA
+    strain: u32,                   // colour by strain (1) or by piece (0)
+    _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
     bodies: array<FrameBody, 16>,  // MAX_BODIES
 }

@@ -2,8 +2,8 @@
 // with all six axis links alive is enclosed by its own lattice neighbours, and anything
 // reaching it meets one of them first (a cut or a lattice face leaves a particle with at
 // least one axis link missing). Space is cut into cubes of twice the largest contact distance
-// R (`params.contact.x` is the inverse edge) and the cells are hashed into a table of
-// `params.grid.x` buckets (a power of two). A counting sort per step lists the particles of
+// R (`params.inverse_cell_size` is the inverse edge) and the cells are hashed into a table of
+// `params.grid_table_size` buckets (a power of two). A counting sort per step lists the particles of
 // each bucket together: `grid_enter` (`integrate` or `collide_walls` calls it as a particle's
 // motion for the step ends) counts them and gives each its rank, the three scans turn counts into
 // starts, `grid_scatter` writes every particle to start + rank. Any number of
@@ -19,7 +19,7 @@ fn on_surface(bits: u32) -> bool {
 }
 
 fn grid_cell(x: vec3<f32>) -> vec3<i32> {
-    return vec3<i32>(floor((x - params.room_min_restitution.xyz) * params.contact.x));
+    return vec3<i32>(floor((x - params.room_min) * params.inverse_cell_size));
 }
 
 // Cells are hashed in runs of ROW_RUN along x: two cells of a run side by side have consecutive
@@ -29,7 +29,7 @@ const ROW_RUN: u32 = 8u;
 fn grid_hash(c: vec3<i32>) -> u32 {
     let u = bitcast<vec3<u32>>(c);
     let run = ((u.x / ROW_RUN) * 73856093u) ^ (u.y * 19349663u) ^ (u.z * 83492791u);
-    return (run * ROW_RUN + u.x % ROW_RUN) & (params.grid.x - 1u);
+    return (run * ROW_RUN + u.x % ROW_RUN) & (params.grid_table_size - 1u);
 }
 
 // Buckets per block of the scan (`grid_scan_blocks`): the table size is a multiple of it.

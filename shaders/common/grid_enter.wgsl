@@ -7,7 +7,7 @@
 // `i` is below the particle count, the length of `ranks`.
 
 fn grid_enter(i: u32, x: vec3<f32>, bits: u32) {
-    if params.grid.y == 1u && on_surface(bits) {
+    if params.contacts_on == 1u && on_surface(bits) {
         ranks[i] = atomicAdd(&starts[grid_hash(grid_cell(x))], 1u);
     }
 }

@@ -1,40 +1,66 @@
 // Shared by every kernel: the uniform, the watchdog status, flag bits and integrator codes.
-// Mirrored in Rust by `GpuParams`, `GpuStatus` and `GpuExternalForce` (src/params.rs); a test
-// compares the layouts.
+// Mirrored field for field in Rust by `KernelParams`, `BodyParams`, `StepStatus`, ... (one
+// struct of the same name each, src/uniforms.rs); a test compares the layouts by field name.
+// A `vec3` followed by a scalar shares one 16-byte row; `_pad*` fields fill the rest of a row.
 
-// One body's lattice and material (`GpuBody`): bodies own consecutive index ranges, so slot k's
-// neighbour inside a body is i + its offset_k.
-struct Body {
-    lattice: vec4<u32>,            // nx, ny, nz, index of the body's first particle
-    rest: vec4<f32>,               // rest length per family, inverse mass of a free particle
-    stiffness_damping: vec4<f32>,  // stiffness per family, axial damping
+// One body's lattice and material: bodies own consecutive index ranges, so slot k's neighbour
+// inside a body is i + its slot offset k.
+struct BodyParams {
+    dims: vec3<u32>,               // particles along x, y, z
+    base: u32,                     // index of the body's first particle
+    rest: vec3<f32>,               // rest length per family (structural, shear, bend)
+    inverse_mass: f32,             // of a free particle
+    stiffness: vec3<f32>,          // per family
+    damping: f32,                  // axial damping coefficient
     slot_offsets: array<vec4<i32>, 6>, // index offset of slot k at [k / 4][k % 4]
-    collision: vec4<f32>,          // collision radius of its particles, -, -, -
+    collision_radius: f32,         // of its particles
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
 }
 
 const MAX_BODIES: u32 = 16u;
 
-struct Params {
-    counts: vec4<u32>,             // particle count, body count, -, -
-    gravity_dt: vec4<f32>,         // gravity, dt
-    wind_drag: vec4<f32>,          // wind velocity, linear drag (1/s)
-    room_min_restitution: vec4<f32>,
-    room_max_friction: vec4<f32>,
-    mode: vec4<u32>,               // integrator code, external force count, solver iterations, -
-    limits: vec4<f32>,             // watchdog speed limit, CG tolerance, sleep speed (0: never), sleep steps
-    contact: vec4<f32>,            // inverse grid cell size, largest contact distance, restitution, friction
-    grid: vec4<u32>,               // hash table size (a power of two, a multiple of 256), contacts on, -, -
-    bodies: array<Body, MAX_BODIES>,
+struct KernelParams {
+    particle_count: u32,
+    body_count: u32,
+    _pad0: u32,
+    _pad1: u32,
+    gravity: vec3<f32>,
+    dt: f32,
+    wind: vec3<f32>,               // wind velocity
+    drag: f32,                     // linear drag (1/s)
+    room_min: vec3<f32>,
+    wall_restitution: f32,
+    room_max: vec3<f32>,
+    wall_friction: f32,
+    integrator: u32,               // INTEGRATOR_*
+    external_force_count: u32,
+    iterations: u32,               // solver iterations
+    _pad2: u32,
+    speed_limit: f32,              // the watchdog calls a faster particle exploded
+    tolerance: f32,                // CG: the residual's fall that ends the iterations
+    sleep_speed: f32,              // 0: nothing sleeps
+    sleep_steps: u32,              // steps of quiet before a sleep bin sleeps
+    inverse_cell_size: f32,        // of the contact grid
+    contact_distance: f32,         // largest contact distance (sum of two radii)
+    contact_restitution: f32,
+    contact_friction: f32,
+    grid_table_size: u32,          // a power of two, a multiple of 256
+    contacts_on: u32,              // particles collide (1) or not (0)
+    _pad3: u32,
+    _pad4: u32,
+    bodies: array<BodyParams, MAX_BODIES>,
 }
 
-// The neighbour of particle i at a slot's index offset (`Body.slot_offsets`). Only for
+// The neighbour of particle i at a slot's index offset (`BodyParams.slot_offsets`). Only for
 // alive slots: a slot's bit is set only where the neighbour exists (the lattice's full masks;
 // cuts only clear bits), so the index is in range.
 fn neighbour_at(i: u32, offset: i32) -> u32 {
     return u32(i32(i) + offset);
 }
 
-struct Status {
+struct StepStatus {
     clock: u32,                    // steps completed
     first_bad_step: atomic<u32>,   // u32::MAX while healthy
     bad_kind: atomic<u32>,         // 1 exploded, 2 non-finite
@@ -42,8 +68,8 @@ struct Status {
     last_moved: array<atomic<u32>, 32>, // per sleep bin, the last step in which a particle moved
 }
 
-// `Status` for kernels that only read it.
-struct StatusView {
+// `StepStatus` for kernels that only read it.
+struct StepStatusView {
     clock: u32,
     first_bad_step: u32,
     bad_kind: u32,
@@ -70,13 +96,22 @@ fn in_sleeping_bin(asleep: u32, label: u32) -> bool {
 // One blade position or step: the rectangle origin + u·edge + v·along, u in [0, length],
 // v in [0, depth], in the plane with unit normal `normal`.
 struct CutParams {
-    origin_length: vec4<f32>,
-    edge_depth: vec4<f32>,
-    along: vec4<f32>,
-    normal_tolerance: vec4<f32>,   // normal, absolute tolerance of the culling tests
-    box_min: vec4<f32>,            // bounding box of the rectangle (not inflated)
-    box_max: vec4<f32>,
-    mode: vec4<u32>,               // culling on (1) or off (0), -, -, -
+    origin: vec3<f32>,
+    length: f32,
+    edge: vec3<f32>,               // unit
+    depth: f32,
+    along: vec3<f32>,              // unit
+    _pad0: f32,
+    normal: vec3<f32>,             // unit
+    tolerance: f32,                // absolute tolerance of the culling tests
+    box_min: vec3<f32>,            // bounding box of the rectangle (not inflated)
+    _pad1: f32,
+    box_max: vec3<f32>,
+    _pad2: f32,
+    culling: u32,                  // culling on (1) or off (0)
+    _pad3: u32,
+    _pad4: u32,
+    _pad5: u32,
 }
 
 struct CutStats {
@@ -88,27 +123,29 @@ struct CutStats {
 
 const NO_LABEL: u32 = 0xffffffffu;
 
-// The contacts of the last step (`GpuContactStats`), reset by `grid_scan_sums`.
+// The contacts of the last step, reset by `grid_scan_sums`.
 struct ContactStats {
     pairs: atomic<u32>,            // contact pairs, each once
     max_penetration: atomic<u32>,  // bits of the deepest overlap (non-negative f32s order as u32s)
     responders: atomic<u32>,       // slots listed for `collide_respond`
-    pad: u32,
+    _pad: u32,
 }
 
-// `collide_respond`'s workgroups, an indirect dispatch (`GpuDispatch`): written by
-// `collide_particles`, reset by `grid_scan_sums`.
-struct Dispatch {
+// `collide_respond`'s workgroups, an indirect dispatch: written by `collide_particles`, reset
+// by `grid_scan_sums`.
+struct IndirectDispatch {
     x: atomic<u32>,
     y: u32,
     z: u32,
-    pad: u32,
+    _pad: u32,
 }
 
 // A picking ray: origin and sphere radius, unit direction.
 struct PickParams {
-    origin_radius: vec4<f32>,
-    direction: vec4<f32>,
+    origin: vec3<f32>,
+    radius: f32,
+    direction: vec3<f32>,
+    _pad0: f32,
 }
 
 struct PickResult {
@@ -142,20 +179,20 @@ struct ExternalForce {
 }
 
 // The state is three 16-byte records per particle (48 bytes; `StateBuffers` in
-// src/gpu/buffers.rs): each vec3 shares its record with one 32-bit field. Kernels read and
+// src/gpu/buffers.rs: `particles`, `motions`, `forces`): each vec3 shares its record with one 32-bit field. Kernels read and
 // write the members, never the whole record, so a thread that writes its own `bits`, `reach`
 // or `label` never races with a neighbour reading its `x`, `v` or `a` (disjoint bytes).
-struct Particle {
+struct ParticleRecord {
     x: vec3<f32>,
     bits: u32,                     // alive-link mask (bits 0..23), FLAG_* (24..27), body (28..31)
 }
 
-struct Motion {
+struct MotionRecord {
     v: vec3<f32>,
     reach: f32,                    // longest alive link (for the blade's culling)
 }
 
-struct Force {
+struct ForceRecord {
     a: vec3<f32>,
     label: u32,                    // piece label (an atomic word 4i + 3 for the labelling)
 }
@@ -172,7 +209,7 @@ fn body_of(bits: u32) -> u32 {
     return bits >> BODY_SHIFT;
 }
 
-// Pinned particles have no inverse mass; every other one its body's (`Body.rest.w`).
+// Pinned particles have no inverse mass; every other one its body's (`BodyParams.inverse_mass`).
 fn inverse_mass(bits: u32, free: f32) -> f32 {
     return select(free, 0.0, (bits & FLAG_PINNED) != 0u);
 }
@@ -198,8 +235,25 @@ fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return gid.x + gid.y * groups.x * WORKGROUP;
 }
 
+// Which colour one `xpbd_project` dispatch projects (one uniform per colour).
+struct XpbdSweep {
+    colour: u32,                   // 0..24
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+// Which stage one `cg_reduce` dispatch finishes (one uniform per stage): 0 the setup, 1 p·Ap,
+// 2 r·r.
+struct CgReduction {
+    stage: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
 // Implicit Euler's conjugate-gradient scalars (one per engine; see `cg_reduce.wgsl`).
-struct Cg {
+struct CgScalars {
     rr: f32,          // r·r now
     rr0: f32,         // r·r at the start of the step
     pap: f32,         // p·Ap
@@ -207,7 +261,7 @@ struct Cg {
     beta: f32,
     done: u32,        // 1 once rr <= tolerance²·rr0 (or nothing to solve)
     iterations: u32,  // CG iterations that changed the solution this step
-    pad: u32,
+    _pad: u32,
 }
 
 // A link's unit direction u from xᵢ towards xⱼ (e = xⱼ − xᵢ) and its geometric factor

@@ -8,8 +8,8 @@ use rayon::prelude::*;
 
 use super::Sleep;
 use super::grid::{Grid, grid_cell, grid_hash};
-use crate::params::GpuParams;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 
 /// Fraction of a contact's overlap removed in one step (`CONTACT_CORRECTION` in WGSL): half, so
 /// that a particle pressed by several neighbours at once is not pushed past all of them and
@@ -90,7 +90,7 @@ impl Window {
     /// distance test). A row's two cells are one stretch of slots when their buckets are
     /// consecutive and new (nearly always). Kept as they are when the cells are the same as the
     /// last searcher's (particles next to each other in index order often share them).
-    fn set(&mut self, p: &GpuParams, grid: &Grid, lo: [i32; 3], hi: [i32; 3]) {
+    fn set(&mut self, p: &KernelParams, grid: &Grid, lo: [i32; 3], hi: [i32; 3]) {
         if self.key == Some((lo, hi)) {
             return;
         }
@@ -184,7 +184,7 @@ const SEARCH_CHUNK: usize = 256;
 /// are then summed per particle. Otherwise each responding particle gathers its own, as on the
 /// GPU.
 pub(crate) fn collide_particles(
-    p: &GpuParams,
+    p: &KernelParams,
     sleep: Sleep<'_>,
     s: &State,
     grid: &Grid,
@@ -193,10 +193,10 @@ pub(crate) fn collide_particles(
 ) -> (ContactStats, u32) {
     let once = grid.all_free && sleep.asleep_bins == 0;
     let responds = |j: usize| s.inv_mass[j] > 0.0 && s.flags[j] & flags::ACTIVE != 0 && !sleep.asleep(j);
-    let (reach_max, e, mu) = (p.contact[1], p.contact[2], p.contact[3]);
+    let (reach_max, e, mu) = (p.contact_distance, p.contact_restitution, p.contact_friction);
     let position = |j: usize| [s.pos[0][j], s.pos[1][j], s.pos[2][j]];
     let velocity = |j: usize| [s.vel[0][j], s.vel[1][j], s.vel[2][j]];
-    let dt = p.gravity_dt[3];
+    let dt = p.dt;
     let (mut responses, stats, moved) = grid
         .surface
         .par_chunks(SEARCH_CHUNK)
@@ -211,10 +211,10 @@ pub(crate) fn collide_particles(
                     continue;
                 }
                 let body = flags::body_of(s.flags[i]);
-                let ri = p.bodies[body].collision[0];
-                let wi = p.bodies[body].rest[3];
+                let ri = p.bodies[body].collision_radius;
+                let wi = p.bodies[body].inverse_mass;
                 let mask = s.masks[i];
-                let [nx, ny, ..] = p.bodies[body].lattice;
+                let [nx, ny, _] = p.bodies[body].dims;
                 let offsets: &[i32; 24] = bytemuck::cast_ref(&p.bodies[body].slot_offsets);
                 let (xi, vi) = (position(i), velocity(i));
                 let lo = grid_cell(p, xi.map(|c| c - reach_max));
@@ -255,7 +255,7 @@ pub(crate) fn collide_particles(
                         if once {
                             // j's side from j's view: the distance and relative velocity negated
                             // (exactly), the inverse masses swapped.
-                            let wj_self = p.bodies[flags::body_of(s.flags[j])].rest[3];
+                            let wj_self = p.bodies[flags::body_of(s.flags[j])].inverse_mass;
                             let (jdx, jdv) =
                                 side(d.map(|c| -c), d2, reach, v.map(|c| -c), wj_self, s.inv_mass[i], e, mu);
                             sides.push(Response { particle: j as u32, count: 1, dx: jdx, dv: jdv });
@@ -336,12 +336,12 @@ pub(crate) fn collide_particles(
 }
 
 /// `apply_contacts`: adds the responses to their particles, keeping them inside the room.
-pub(crate) fn apply_contacts(p: &GpuParams, s: &mut State, c: &Contacts) {
+pub(crate) fn apply_contacts(p: &KernelParams, s: &mut State, c: &Contacts) {
     for r in &c.responses {
         let i = r.particle as usize;
         for a in 0..3 {
             let x = s.pos[a][i] + r.dx[a];
-            s.pos[a][i] = x.max(p.room_min_restitution[a]).min(p.room_max_friction[a]);
+            s.pos[a][i] = x.max(p.room_min[a]).min(p.room_max[a]);
             s.vel[a][i] += r.dv[a];
         }
     }
@@ -360,14 +360,16 @@ mod tests {
     fn pairs_found_once_give_what_each_end_gathers() {
         let n = 600;
         let reach = 0.1f32;
-        let mut p = GpuParams::zeroed();
-        p.grid = [256, 1, 0, 0];
-        p.contact = [1.0 / (2.02 * reach), reach, 0.5, 0.3];
-        p.room_max_friction = [10.0, 10.0, 10.0, 0.0];
-        p.gravity_dt[3] = 1e-3;
-        p.bodies[0].collision[0] = reach / 2.0;
-        p.bodies[0].rest[3] = 1.0;
-        p.bodies[0].lattice = [n as u32 + 1, 1, 1, 0];
+        let mut p = KernelParams::zeroed();
+        (p.grid_table_size, p.contacts_on) = (256, 1);
+        p.inverse_cell_size = 1.0 / (2.02 * reach);
+        p.contact_distance = reach;
+        (p.contact_restitution, p.contact_friction) = (0.5, 0.3);
+        p.room_max = [10.0; 3];
+        p.dt = 1e-3;
+        p.bodies[0].collision_radius = reach / 2.0;
+        p.bodies[0].inverse_mass = 1.0;
+        p.bodies[0].dims = [n as u32 + 1, 1, 1];
         let mut seed = 12345u32;
         let mut random = || {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);

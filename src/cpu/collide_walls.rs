@@ -5,8 +5,8 @@
 
 use rayon::prelude::*;
 
-use crate::params::GpuParams;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 
 use super::Sleep;
 
@@ -17,7 +17,7 @@ pub(crate) const EXPLODED: Verdict = 1;
 pub(crate) const NON_FINITE: Verdict = 2;
 
 /// Returns the watchdog's verdict and the sleep bins that moved.
-pub(crate) fn collide_walls(p: &GpuParams, sleep: Sleep<'_>, s: &mut State) -> (Verdict, u32) {
+pub(crate) fn collide_walls(p: &KernelParams, sleep: Sleep<'_>, s: &mut State) -> (Verdict, u32) {
     let State { pos, vel, inv_mass, flags: f, .. } = s;
     super::chunks(pos, vel)
         .map(|c| {
@@ -43,10 +43,9 @@ pub(crate) fn collide_walls(p: &GpuParams, sleep: Sleep<'_>, s: &mut State) -> (
 
 /// One particle: back on the wall with the wall impulse, then the watchdog's verdict.
 #[inline(always)]
-pub(crate) fn collide_with_walls(p: &GpuParams, x: &mut [f32; 3], v: &mut [f32; 3]) -> Verdict {
-    let lo = &p.room_min_restitution;
-    let hi = &p.room_max_friction;
-    let (e, mu) = (lo[3], hi[3]);
+pub(crate) fn collide_with_walls(p: &KernelParams, x: &mut [f32; 3], v: &mut [f32; 3]) -> Verdict {
+    let (lo, hi) = (&p.room_min, &p.room_max);
+    let (e, mu) = (p.wall_restitution, p.wall_friction);
     for axis in 0..3 {
         if x[axis] < lo[axis] {
             x[axis] = lo[axis];
@@ -61,7 +60,7 @@ pub(crate) fn collide_with_walls(p: &GpuParams, x: &mut [f32; 3], v: &mut [f32; 
             }
         }
     }
-    watchdog(*x, *v, p.limits[0])
+    watchdog(*x, *v, p.speed_limit)
 }
 
 /// Reflects the normal velocity (the component on `axis`, pointing out of the room) scaled by

@@ -7,27 +7,21 @@ use rayon::prelude::*;
 
 use crate::blade::Region;
 use crate::lattice::{Layout, SLOTS};
-use crate::params::{CULL_TOLERANCE, GpuCutParams, GpuCutStats};
 use crate::state::{State, flags};
+use crate::uniforms::{CULL_TOLERANCE, CutParams, CutStats};
 
-pub(crate) fn cut_links(
-    layout: &Layout,
-    region: &Region,
-    cut: &GpuCutParams,
-    s: &mut State,
-    reach: &[f32],
-) -> GpuCutStats {
-    let culling = cut.mode[0] == 1;
-    let tolerance = cut.normal_tolerance[3];
-    let lo = Vec3::from_slice(&cut.box_min[..3]);
-    let hi = Vec3::from_slice(&cut.box_max[..3]);
+pub(crate) fn cut_links(layout: &Layout, region: &Region, cut: &CutParams, s: &mut State, reach: &[f32]) -> CutStats {
+    let culling = cut.culling == 1;
+    let tolerance = cut.tolerance;
+    let lo = Vec3::from_array(cut.box_min);
+    let hi = Vec3::from_array(cut.box_max);
     let State { pos, masks, flags: f, .. } = s;
     let position = |i: usize| Vec3::new(pos[0][i], pos[1][i], pos[2][i]);
     masks
         .par_iter_mut()
         .enumerate()
         .map(|(i, mask)| {
-            let mut stats = GpuCutStats::default();
+            let mut stats = CutStats::default();
             if f[i] & flags::ACTIVE == 0 {
                 return stats;
             }
@@ -61,7 +55,7 @@ pub(crate) fn cut_links(
             stats.particles_tested = 1;
             stats
         })
-        .reduce(GpuCutStats::default, |a, b| GpuCutStats {
+        .reduce(CutStats::default, |a, b| CutStats {
             particles_tested: a.particles_tested + b.particles_tested,
             links_tested: a.links_tested + b.links_tested,
             links_cut: a.links_cut + b.links_cut,

@@ -1,12 +1,12 @@
 //! CPU twin of `shaders/external_forces.wgsl`: user forces on a few particles (constant, or a
 //! spring towards a target: dragging). The list holds each particle at most once.
 
-use crate::params::GpuExternalForce;
 use crate::state::{State, flags};
+use crate::uniforms::ExternalForce;
 
 use super::spring_forces::Accelerations;
 
-pub(crate) fn external_forces(forces: &[GpuExternalForce], s: &State, acc: &mut Accelerations) {
+pub(crate) fn external_forces(forces: &[ExternalForce], s: &State, acc: &mut Accelerations) {
     for f in forces {
         let i = f.index as usize;
         let im = s.inv_mass[i];

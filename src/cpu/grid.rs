@@ -3,8 +3,8 @@
 //! index order, so a bucket lists its particles in ascending order (the GPU's atomics leave any
 //! order; the contacts found are the same set either way).
 
-use crate::params::GpuParams;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 
 /// Size of the hash table for a scene of `particles` with `surface` of them on the faces of the
 /// intact bodies (the only ones in the grid): the largest power of two not above four buckets
@@ -33,8 +33,8 @@ pub(crate) fn surface(flags: u32, mask: u32) -> bool {
 
 /// The cell of a position (`grid_cell`).
 #[inline(always)]
-pub(crate) fn grid_cell(p: &GpuParams, x: [f32; 3]) -> [i32; 3] {
-    std::array::from_fn(|a| floor((x[a] - p.room_min_restitution[a]) * p.contact[0]))
+pub(crate) fn grid_cell(p: &KernelParams, x: [f32; 3]) -> [i32; 3] {
+    std::array::from_fn(|a| floor((x[a] - p.room_min[a]) * p.inverse_cell_size))
 }
 
 /// ⌊v⌋ for the cell coordinates of a room (|v| < 2³¹), without the `floorf` call the baseline
@@ -51,10 +51,10 @@ pub(crate) const ROW_RUN: u32 = 8;
 
 /// The bucket of a cell (`grid_hash`).
 #[inline(always)]
-pub(crate) fn grid_hash(p: &GpuParams, c: [i32; 3]) -> u32 {
+pub(crate) fn grid_hash(p: &KernelParams, c: [i32; 3]) -> u32 {
     let [x, y, z] = c.map(|v| v as u32);
     let run = (x / ROW_RUN).wrapping_mul(73856093) ^ y.wrapping_mul(19349663) ^ z.wrapping_mul(83492791);
-    (run.wrapping_mul(ROW_RUN) + x % ROW_RUN) & (p.grid[0] - 1)
+    (run.wrapping_mul(ROW_RUN) + x % ROW_RUN) & (p.grid_table_size - 1)
 }
 
 /// Every active particle sorted by bucket.
@@ -85,8 +85,8 @@ impl Grid {
     pub(crate) const BYTES_PER_PARTICLE: u64 = 16;
 
     /// Sorts the surface particles of `s` into the buckets of `p`'s table.
-    pub(crate) fn build(&mut self, p: &GpuParams, s: &State) {
-        let table = p.grid[0] as usize;
+    pub(crate) fn build(&mut self, p: &KernelParams, s: &State) {
+        let table = p.grid_table_size as usize;
         self.starts.clear();
         self.starts.resize(table + 1, 0);
         // The surface particles 64 at a time: a branch-free test that vectorises, then the set
@@ -128,7 +128,7 @@ impl Grid {
         self.points.clear();
         self.points.extend(self.sorted[..total as usize].iter().map(|&i| {
             let i = i as usize;
-            [s.pos[0][i], s.pos[1][i], s.pos[2][i], p.bodies[flags::body_of(s.flags[i])].collision[0]]
+            [s.pos[0][i], s.pos[1][i], s.pos[2][i], p.bodies[flags::body_of(s.flags[i])].collision_radius]
         }));
     }
 
@@ -150,10 +150,11 @@ mod tests {
     use super::*;
     use bytemuck::Zeroable;
 
-    fn params(table: u32, cell: f32) -> GpuParams {
-        let mut p = GpuParams::zeroed();
-        p.grid = [table, 1, 0, 0];
-        p.contact = [1.0 / cell, 0.5 * cell, 0.0, 0.0];
+    fn params(table: u32, cell: f32) -> KernelParams {
+        let mut p = KernelParams::zeroed();
+        (p.grid_table_size, p.contacts_on) = (table, 1);
+        p.inverse_cell_size = 1.0 / cell;
+        p.contact_distance = 0.5 * cell;
         p
     }
 

@@ -7,8 +7,8 @@ use glam::{IVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::lattice::{self, Layout, OFFSETS, SLOTS};
-use crate::params::GpuParams;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 
 /// Threads of the GPU reduction (`REDUCE` in `shaders/cg_reduce.wgsl`).
 const REDUCE: usize = 256;
@@ -21,7 +21,7 @@ pub(crate) struct Implicit {
     p: Vec<Vec3>,
     ap: Vec<Vec3>,
     dots: Vec<f32>,
-    pub(crate) cg: crate::params::GpuCg,
+    pub(crate) cg: crate::uniforms::CgScalars,
 }
 
 impl Implicit {
@@ -49,7 +49,7 @@ fn position(s: &State, i: usize) -> Vec3 {
 }
 
 /// Σ over particle i's alive links of `f(j, u, g, stiffness, damping)`, in slot order.
-fn over_links(p: &GpuParams, layout: &Layout, s: &State, i: usize, mut f: impl FnMut(usize, Vec3, f32, f32, f32)) {
+fn over_links(p: &KernelParams, layout: &Layout, s: &State, i: usize, mut f: impl FnMut(usize, Vec3, f32, f32, f32)) {
     let (b, c) = layout.coord(i);
     let (span, body) = (&layout.spans()[b], &p.bodies[b]);
     let l = &span.lattice;
@@ -71,7 +71,7 @@ fn over_links(p: &GpuParams, layout: &Layout, s: &State, i: usize, mut f: impl F
         }
         let u = e * (1.0 / len);
         let g = (1.0 - body.rest[family] / len).max(0.0);
-        f(j, u, g, body.stiffness_damping[family], body.stiffness_damping[3]);
+        f(j, u, g, body.stiffness[family], body.damping);
     }
 }
 
@@ -103,8 +103,15 @@ fn reduce(dots: &[f32]) -> f32 {
 
 /// One implicit step's solve and update (the walls and force passes follow, as for every
 /// integrator).
-pub(crate) fn step(p: &GpuParams, l: &Layout, s: &mut State, acc: &[Vec<f32>; 3], x: &mut Implicit, iterations: u32) {
-    let dt = p.gravity_dt[3];
+pub(crate) fn step(
+    p: &KernelParams,
+    l: &Layout,
+    s: &mut State,
+    acc: &[Vec<f32>; 3],
+    x: &mut Implicit,
+    iterations: u32,
+) {
+    let dt = p.dt;
     let state = &*s;
     // Setup: b = dt·(m·a − dt·K·v), r = p = b, Δv = 0.
     x.r.par_iter_mut().enumerate().for_each(|(i, b)| {
@@ -125,14 +132,14 @@ pub(crate) fn step(p: &GpuParams, l: &Layout, s: &mut State, acc: &[Vec<f32>; 3]
     x.p.copy_from_slice(&x.r);
     x.dots.par_iter_mut().zip(&x.r).for_each(|(d, b)| *d = b.x * b.x + b.y * b.y + b.z * b.z);
     let sum = reduce(&x.dots);
-    x.cg = crate::params::GpuCg { rr: sum, rr0: sum, done: (sum == 0.0) as u32, ..Default::default() };
-    let tol = p.limits[1];
+    x.cg = crate::uniforms::CgScalars { rr: sum, rr0: sum, done: (sum == 0.0) as u32, ..Default::default() };
+    let tol = p.tolerance;
     for _ in 0..iterations {
         if x.cg.done == 1 {
             break; // α = 0 from here on: the GPU's remaining iterations change nothing
         }
         // Ap and p·Ap.
-        let (pv, drag) = (&x.p, p.wind_drag[3]);
+        let (pv, drag) = (&x.p, p.drag);
         x.ap.par_iter_mut().enumerate().for_each(|(i, y)| {
             let vi = pv[i];
             if !free(state, i) {

@@ -4,8 +4,9 @@
 
 use rayon::prelude::*;
 
-use crate::params::{GpuParams, Integrator};
+use crate::params::Integrator;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 
 use super::Sleep;
 use super::collide_walls::{EXPLODED, NON_FINITE, Verdict, collide_with_walls};
@@ -18,13 +19,13 @@ use super::spring_forces::Accelerations;
 /// the room take the scalar wall response), the watchdog and the sleep bins. Every particle goes
 /// through the same floating-point operations, in the same order, as in the WGSL kernel.
 pub(crate) fn integrate(
-    p: &GpuParams,
+    p: &KernelParams,
     sleep: Sleep<'_>,
     integrator: Integrator,
     s: &mut State,
     acc: &Accelerations,
 ) -> (Verdict, u32) {
-    let dt = p.gravity_dt[3];
+    let dt = p.dt;
     match integrator {
         Integrator::SeedVerlet => pass(p, sleep, s, acc, |x, v, a| (x + v * dt + 0.5 * a * dt * dt, v + a * dt)),
         Integrator::SymplecticEuler => pass(p, sleep, s, acc, |x, v, a| {
@@ -42,18 +43,18 @@ pub(crate) fn integrate(
 }
 
 fn pass(
-    p: &GpuParams,
+    p: &KernelParams,
     sleep: Sleep<'_>,
     s: &mut State,
     acc: &Accelerations,
     step: impl Fn(f32, f32, f32) -> (f32, f32) + Sync,
 ) -> (Verdict, u32) {
-    let dt = p.gravity_dt[3];
-    let (lo, hi) = (&p.room_min_restitution, &p.room_max_friction);
-    let limit2 = p.limits[0] * p.limits[0];
+    let dt = p.dt;
+    let (lo, hi) = (&p.room_min, &p.room_max);
+    let limit2 = p.speed_limit * p.speed_limit;
     // With contacts on, surface particles are judged over the whole step by
     // `collide_particles` (a contact may still push them back).
-    let contacts = p.grid[1] == 1;
+    let contacts = p.contacts();
     let State { pos, vel, inv_mass, flags: f, masks, .. } = s;
     super::chunks(pos, vel)
         .map(|c| {

@@ -3,14 +3,14 @@
 
 use rayon::prelude::*;
 
-use crate::params::GpuParams;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 
 use super::Sleep;
 use super::spring_forces::Accelerations;
 
-pub(crate) fn kick(p: &GpuParams, sleep: Sleep<'_>, s: &mut State, acc: &Accelerations) {
-    let dt = p.gravity_dt[3];
+pub(crate) fn kick(p: &KernelParams, sleep: Sleep<'_>, s: &mut State, acc: &Accelerations) {
+    let dt = p.dt;
     let State { vel, inv_mass, flags: f, .. } = s;
     for (axis, v) in vel.iter_mut().enumerate() {
         v.par_iter_mut().enumerate().for_each(|(i, v)| {

@@ -31,8 +31,9 @@ use rayon::prelude::*;
 
 use crate::blade::Region;
 use crate::lattice::Layout;
-use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, Integrator};
+use crate::params::Integrator;
 use crate::state::State;
+use crate::uniforms::{CutParams, CutStats, ExternalForce, KernelParams};
 
 /// Particles per parallel task for the element-wise passes.
 pub(crate) const CHUNK: usize = 4096;
@@ -68,7 +69,7 @@ pub(crate) fn sleep_bin(label: u32) -> u32 {
 }
 
 /// What the kernels need to know about sleeping: the bins asleep this step, the sleep speed
-/// (`params.limits[2]`) and each particle's piece label.
+/// (`params.sleep_speed`) and each particle's piece label.
 #[derive(Clone, Copy)]
 pub(crate) struct Sleep<'a> {
     pub(crate) asleep_bins: u32,
@@ -77,8 +78,8 @@ pub(crate) struct Sleep<'a> {
 }
 
 impl<'a> Sleep<'a> {
-    pub(crate) fn new(p: &GpuParams, asleep_bins: u32, labels: &'a [u32]) -> Self {
-        Self { asleep_bins, speed: p.limits[2], labels }
+    pub(crate) fn new(p: &KernelParams, asleep_bins: u32, labels: &'a [u32]) -> Self {
+        Self { asleep_bins, speed: p.sleep_speed, labels }
     }
 
     #[inline(always)]
@@ -97,7 +98,7 @@ impl<'a> Sleep<'a> {
 /// The CPU engine's state and scratch.
 pub(crate) struct CpuEngine {
     pub(crate) layout: Layout,
-    pub(crate) params: GpuParams,
+    pub(crate) params: KernelParams,
     pub(crate) integrator: Integrator,
     pub(crate) state: State,
     acc: spring_forces::Accelerations,
@@ -108,7 +109,7 @@ pub(crate) struct CpuEngine {
     /// The reach bounds the current links (false once positions were set from outside; a cut
     /// only removes links, so the reach stays a valid bound).
     pub(crate) reach_valid: bool,
-    pub(crate) external: Vec<GpuExternalForce>,
+    pub(crate) external: Vec<ExternalForce>,
     /// XPBD's working state, when the integrator is XPBD.
     xpbd: Option<xpbd::Xpbd>,
     /// Implicit Euler's solver, when the integrator is implicit Euler.
@@ -131,7 +132,7 @@ pub(crate) struct CpuEngine {
 }
 
 impl CpuEngine {
-    pub(crate) fn new(layout: Layout, params: GpuParams, integrator: Integrator, state: State) -> Self {
+    pub(crate) fn new(layout: Layout, params: KernelParams, integrator: Integrator, state: State) -> Self {
         let n = state.len();
         let sleep_labels = state.initial_labels(&params);
         Self {
@@ -185,7 +186,7 @@ impl CpuEngine {
             let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
             let (verdict, moving) = if let Some(x) = self.xpbd.as_mut() {
                 xpbd::predict(&self.params, &mut self.state, &self.acc, x);
-                for _ in 0..self.params.mode[2].max(1) {
+                for _ in 0..self.params.iterations.max(1) {
                     for colour in 0..xpbd::COLOURS {
                         xpbd::project(&self.params, &self.layout, &mut self.state, x, colour);
                     }
@@ -193,7 +194,7 @@ impl CpuEngine {
                 xpbd::finish(&self.params, &mut self.state, x);
                 collide_walls::collide_walls(&self.params, sleep, &mut self.state)
             } else if let Some(x) = self.implicit.as_mut() {
-                let iterations = self.params.mode[2].max(1);
+                let iterations = self.params.iterations.max(1);
                 implicit::step(&self.params, &self.layout, &mut self.state, &self.acc, x, iterations);
                 collide_walls::collide_walls(&self.params, sleep, &mut self.state)
             } else {
@@ -221,7 +222,7 @@ impl CpuEngine {
     /// The contact passes (`grid_*`, `collide_particles`, `apply_contacts`), when particles
     /// collide; returns the sleep bins of sleepers that were hit.
     fn collide_particles(&mut self) -> u32 {
-        if self.params.grid[1] == 0 {
+        if !self.params.contacts() {
             return 0;
         }
         self.grid.build(&self.params, &self.state);
@@ -243,7 +244,7 @@ impl CpuEngine {
 
     /// The start positions of the surface particles, when contacts judge their motion.
     fn remember_surface(&mut self) {
-        if self.params.grid[1] == 0 || self.params.limits[2] <= 0.0 {
+        if !self.params.contacts() || self.params.sleep_speed <= 0.0 {
             return;
         }
         let s = &self.state;
@@ -272,7 +273,7 @@ impl CpuEngine {
         // At most: the grid (16), the sorted points (16), the responses (32, if every surface
         // particle touched something; pairs found once add one side per pair until they are
         // summed, a step's scratch that this leaves out) and the start positions (12).
-        let contacts = if self.params.grid[1] == 1 { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
+        let contacts = if self.params.contacts() { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
         36 + 20
             + contacts
             + match self.integrator {
@@ -297,7 +298,7 @@ impl CpuEngine {
     /// `shaders/advance_clock.wgsl`: counts the step and decides which bins sleep during it.
     fn advance_clock(&mut self) {
         self.clock += 1;
-        let (speed, quiet) = (self.params.limits[2], self.params.limits[3] as u32);
+        let (speed, quiet) = (self.params.sleep_speed, self.params.sleep_steps);
         let mut asleep = 0u32;
         if speed > 0.0 {
             for b in 0..32 {
@@ -322,12 +323,12 @@ impl CpuEngine {
     }
 
     /// Breaks the links crossing `region`; marks the forces stale when any broke.
-    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> GpuCutStats {
+    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> CutStats {
         if !self.reach_valid {
             // The reach must bound the current links for the culling to be exact.
             self.refresh();
         }
-        let params = GpuCutParams::new(region, culling);
+        let params = CutParams::new(region, culling);
         let stats = cut_links::cut_links(&self.layout, region, &params, &mut self.state, &self.reach);
         if stats.links_cut > 0 {
             self.stale = true;
@@ -346,7 +347,7 @@ impl CpuEngine {
     /// (the passes in their order, each timed on its own).
     pub(crate) fn profile(&mut self, repeats: u32) -> Vec<(&'static str, f64)> {
         self.refresh();
-        let contacts = self.params.grid[1] == 1;
+        let contacts = self.params.contacts();
         let mut totals = [0.0f64; 5];
         let labels = self.sleep_labels.clone();
         for _ in 0..repeats {

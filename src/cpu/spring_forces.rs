@@ -14,8 +14,8 @@
 use rayon::prelude::*;
 
 use crate::lattice::{self, Layout, SLOTS};
-use crate::params::GpuParams;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 
 use super::Sleep;
 
@@ -28,7 +28,7 @@ const BLOCK: usize = 1024;
 
 /// Returns the longest alive link of any body.
 pub(crate) fn spring_forces(
-    p: &GpuParams,
+    p: &KernelParams,
     sleep: Sleep<'_>,
     layout: &Layout,
     s: &State,
@@ -39,7 +39,7 @@ pub(crate) fn spring_forces(
     let bodies: Vec<([isize; SLOTS], std::ops::Range<usize>)> =
         layout.spans().iter().map(|b| (std::array::from_fn(|k| b.lattice.index_offset(k)), b.range())).collect();
     // XPBD enforces the springs as constraints: here only the reach and body forces.
-    let xpbd = p.mode[0] == crate::params::Integrator::Xpbd.code();
+    let xpbd = p.integrator == crate::params::Integrator::Xpbd.code();
     let [ax, ay, az] = acc;
     ax.par_chunks_mut(BLOCK)
         .zip(ay.par_chunks_mut(BLOCK))
@@ -92,8 +92,8 @@ pub(crate) fn spring_forces(
                             len: hi - lo,
                             bit: k as u32,
                             rest: body.rest[family],
-                            stiffness: if xpbd { 0.0 } else { body.stiffness_damping[family] },
-                            damping: if xpbd { 0.0 } else { body.stiffness_damping[3] },
+                            stiffness: if xpbd { 0.0 } else { body.stiffness[family] },
+                            damping: if xpbd { 0.0 } else { body.damping },
                         },
                         s,
                         (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]),
@@ -147,15 +147,13 @@ fn row_links(r: Run, s: &State, (fx, fy, fz, reach): (&mut [f32], &mut [f32], &m
 /// Turns the block's spring forces into accelerations and adds gravity and drag; inactive
 /// particles have neither acceleration nor reach.
 fn finish_block(
-    p: &GpuParams,
+    p: &KernelParams,
     s: &State,
     base: usize,
     (ax, ay, az): (&mut [f32], &mut [f32], &mut [f32]),
     reach: &mut [f32],
 ) {
-    let g = &p.gravity_dt;
-    let w = &p.wind_drag;
-    let drag = w[3];
+    let (g, w, drag) = (&p.gravity, &p.wind, p.drag);
     for t in 0..ax.len() {
         let i = base + t;
         let im = s.inv_mass[i];

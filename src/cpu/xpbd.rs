@@ -7,8 +7,8 @@ use glam::IVec3;
 use rayon::prelude::*;
 
 use crate::lattice::{self, Layout, OFFSETS};
-use crate::params::GpuParams;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 
 /// Links per particle with a multiplier: the even slots.
 pub(crate) const LINKS: usize = 12;
@@ -49,8 +49,8 @@ pub(crate) fn colour_of(c: IVec3, k: usize) -> u32 {
     k as u32 + parity
 }
 
-pub(crate) fn predict(p: &GpuParams, s: &mut State, acc: &[Vec<f32>; 3], x: &mut Xpbd) {
-    let dt = p.gravity_dt[3];
+pub(crate) fn predict(p: &KernelParams, s: &mut State, acc: &[Vec<f32>; 3], x: &mut Xpbd) {
+    let dt = p.dt;
     x.lambda.par_iter_mut().for_each(|l| *l = 0.0);
     for axis in 0..3 {
         x.prev[axis].copy_from_slice(&s.pos[axis]);
@@ -71,10 +71,10 @@ pub(crate) fn predict(p: &GpuParams, s: &mut State, acc: &[Vec<f32>; 3], x: &mut
     });
 }
 
-pub(crate) fn project(p: &GpuParams, layout: &Layout, s: &mut State, x: &mut Xpbd, colour: u32) {
+pub(crate) fn project(p: &KernelParams, layout: &Layout, s: &mut State, x: &mut Xpbd, colour: u32) {
     let k = (colour & !1) as usize;
     let family = lattice::family(k) as usize;
-    let dt = p.gravity_dt[3];
+    let dt = p.dt;
     let offset = IVec3::from_array(OFFSETS[k]);
     let (pos, prev, lambda, updates) = (&s.pos, &x.prev, &x.lambda, &mut x.updates);
     let (masks, fl, inv_mass) = (&s.masks, &s.flags, &s.inv_mass);
@@ -86,12 +86,12 @@ pub(crate) fn project(p: &GpuParams, layout: &Layout, s: &mut State, x: &mut Xpb
         let (b, c) = layout.coord(i);
         let (span, body) = (&layout.spans()[b], &p.bodies[b]);
         let lattice = &span.lattice;
-        let stiffness = body.stiffness_damping[family];
+        let stiffness = body.stiffness[family];
         if stiffness <= 0.0 || colour_of(c, k) != colour || (masks[i] >> k) & 1 == 0 || !lattice.contains(c + offset) {
             return None;
         }
         let alpha = 1.0 / (stiffness * dt * dt);
-        let gamma = body.stiffness_damping[3] / (stiffness * dt);
+        let gamma = body.damping / (stiffness * dt);
         let rest = body.rest[family];
         let j = span.base + lattice.index(c + offset);
         let w = inv_mass[i] + inv_mass[j];
@@ -129,8 +129,8 @@ pub(crate) fn project(p: &GpuParams, layout: &Layout, s: &mut State, x: &mut Xpb
     }
 }
 
-pub(crate) fn finish(p: &GpuParams, s: &mut State, x: &Xpbd) {
-    let inv_dt = 1.0 / p.gravity_dt[3];
+pub(crate) fn finish(p: &KernelParams, s: &mut State, x: &Xpbd) {
+    let inv_dt = 1.0 / p.dt;
     let State { pos, vel, inv_mass, flags: f, .. } = s;
     super::chunks(pos, vel).for_each(|c| {
         for t in 0..c.x[0].len() {

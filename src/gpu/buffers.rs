@@ -6,13 +6,16 @@ use wgpu::util::DeviceExt;
 use crate::error::Error;
 use bytemuck::Zeroable;
 
-use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, GpuPickParams, GpuStatus};
 use crate::state::State;
+use crate::uniforms::{
+    CgReduction, CgScalars, ContactStats, CutParams, CutStats, ExternalForce, ForceRecord, IndirectDispatch,
+    KernelParams, PickParams, StepStatus, XpbdSweep,
+};
 
 /// Bytes of GPU memory per particle held by [`StateBuffers`]: three 16-byte records, each a
-/// vec3 and one 32-bit field (`Particle`, `Motion`, `Force` in `shaders/common/params.wgsl`):
-/// position + topology word (alive mask, flags, pinned), velocity + reach, acceleration +
-/// piece label. The inverse mass is not stored: it is the body's, or 0 with the pinned bit.
+/// vec3 and one 32-bit field (`ParticleRecord`, `MotionRecord`, `ForceRecord` in
+/// `shaders/common/params.wgsl`): position + topology word (alive mask, flags, pinned),
+/// velocity + reach, acceleration + piece label. The inverse mass is not stored: it is the body's, or 0 with the pinned bit.
 pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16;
 /// What XPBD adds: the step's start positions (16) and 12 link multipliers (48).
 pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 48;
@@ -47,15 +50,19 @@ pub(crate) fn pick_candidates(particles: u32) -> u32 {
 /// kernels' index-safety argument relies on it).
 #[derive(Debug)]
 pub(crate) struct StateBuffers {
-    pub(crate) particles: u32,
+    pub(crate) particle_count: u32,
+    /// The [`KernelParams`] uniform.
     pub(crate) params: wgpu::Buffer,
-    /// `Particle` records: position, alive mask and flags.
-    pub(crate) positions: wgpu::Buffer,
-    /// `Motion` records: velocity and reach (the longest alive link, written by
+    /// `ParticleRecord`s: position, alive mask and flags.
+    pub(crate) particles: wgpu::Buffer,
+    /// `MotionRecord`s: velocity and reach (the longest alive link, written by
     /// `spring_forces`, read by `cut_links`).
-    pub(crate) velocities: wgpu::Buffer,
-    /// `Force` records: acceleration and piece label.
-    pub(crate) accelerations: wgpu::Buffer,
+    pub(crate) motions: wgpu::Buffer,
+    /// `ForceRecord`s: acceleration and piece label. Between integration and the force passes
+    /// the acceleration slot holds other things: an explicit step's start positions of the
+    /// surface particles (for the sleep test), then the contact velocity change; the labelling
+    /// kernels see the records as words (label = word 4i + 3).
+    pub(crate) forces: wgpu::Buffer,
     pub(crate) status: wgpu::Buffer,
     /// The blade rectangle of the current cut.
     pub(crate) cut: wgpu::Buffer,
@@ -110,50 +117,50 @@ const STORAGE: wgpu::BufferUsages =
 impl StateBuffers {
     /// Uploads `state`; fails with [`Error::TooLarge`] when a buffer would exceed the device's
     /// limits.
-    pub(crate) fn new(device: &wgpu::Device, params: &GpuParams, state: &State) -> Result<Self, Error> {
+    pub(crate) fn new(device: &wgpu::Device, params: &KernelParams, state: &State) -> Result<Self, Error> {
         let n = state.len() as u64;
         check_fits(device, n)?;
-        let xpbd = params.mode[0] == crate::params::Integrator::Xpbd.code();
-        let implicit = params.mode[0] == crate::params::Integrator::ImplicitEuler.code();
+        let xpbd = params.integrator == crate::params::Integrator::Xpbd.code();
+        let implicit = params.integrator == crate::params::Integrator::ImplicitEuler.code();
         let init = |label: &str, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };
         let external_capacity = 16;
-        let contacts = params.grid[1] == 1;
-        let table = params.grid[0] as usize;
+        let contacts = params.contacts();
+        let table = params.grid_table_size as usize;
         let per_particle = |bytes: usize| vec![0u8; if contacts { n as usize * bytes } else { bytes }];
-        let external = vec![GpuExternalForce::zeroed(); external_capacity as usize];
+        let external = vec![ExternalForce::zeroed(); external_capacity as usize];
         Ok(Self {
-            particles: n as u32,
+            particle_count: n as u32,
             params: init(
                 "params",
                 bytemuck::bytes_of(params),
                 wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             ),
-            positions: init("particles", bytemuck::cast_slice(&state.gpu_particles()), STORAGE),
-            velocities: init("motions", bytemuck::cast_slice(&state.gpu_motions()), STORAGE),
+            particles: init("particles", bytemuck::cast_slice(&state.particle_records()), STORAGE),
+            motions: init("motions", bytemuck::cast_slice(&state.motion_records()), STORAGE),
             // Each intact body is one piece (and one sleep bin) until the first labelling.
-            accelerations: init(
+            forces: init(
                 "forces",
                 bytemuck::cast_slice(
                     &state
                         .initial_labels(params)
                         .into_iter()
-                        .map(|label| crate::params::GpuForce { a: [0.0; 3], label })
+                        .map(|label| ForceRecord { a: [0.0; 3], label })
                         .collect::<Vec<_>>(),
                 ),
                 STORAGE,
             ),
-            status: init("status", bytemuck::bytes_of(&GpuStatus::HEALTHY), STORAGE),
+            status: init("status", bytemuck::bytes_of(&StepStatus::HEALTHY), STORAGE),
             cut: init(
                 "cut",
-                bytemuck::bytes_of(&GpuCutParams::zeroed()),
+                bytemuck::bytes_of(&CutParams::zeroed()),
                 wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             ),
-            cut_stats: init("cut stats", bytemuck::bytes_of(&GpuCutStats::default()), STORAGE),
+            cut_stats: init("cut stats", bytemuck::bytes_of(&CutStats::default()), STORAGE),
             pick: init(
                 "pick",
-                bytemuck::bytes_of(&GpuPickParams::zeroed()),
+                bytemuck::bytes_of(&PickParams::zeroed()),
                 wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             ),
             pick_candidates: init("pick candidates", &vec![0u8; pick_candidates(n as u32) as usize * 8], STORAGE),
@@ -169,12 +176,18 @@ impl StateBuffers {
                 init("cg vector", &vec![0u8; if implicit { n as usize * 16 } else { 16 }], STORAGE)
             }),
             dots: init("cg dots", &vec![0u8; if implicit { n as usize * 4 } else { 4 }], STORAGE),
-            cg: init("cg", bytemuck::bytes_of(&crate::params::GpuCg::default()), STORAGE),
+            cg: init("cg", bytemuck::bytes_of(&CgScalars::default()), STORAGE),
             stages: (0..3u32)
-                .map(|s| init("cg stage", bytemuck::bytes_of(&[s, 0, 0, 0]), wgpu::BufferUsages::UNIFORM))
+                .map(|stage| {
+                    let reduction = CgReduction { stage, ..CgReduction::zeroed() };
+                    init("cg stage", bytemuck::bytes_of(&reduction), wgpu::BufferUsages::UNIFORM)
+                })
                 .collect(),
             colours: (0..24u32)
-                .map(|c| init("xpbd colour", bytemuck::bytes_of(&[c, 0, 0, 0]), wgpu::BufferUsages::UNIFORM))
+                .map(|colour| {
+                    let sweep = XpbdSweep { colour, ..XpbdSweep::zeroed() };
+                    init("xpbd colour", bytemuck::bytes_of(&sweep), wgpu::BufferUsages::UNIFORM)
+                })
                 .collect(),
             ranks: init("grid ranks", &per_particle(4), STORAGE),
             // Zero: the counters of the first step's `grid_enter`.
@@ -187,19 +200,15 @@ impl StateBuffers {
             sorted: init("grid sorted", &per_particle(4), STORAGE),
             corrections: init("contact corrections", &per_particle(16), STORAGE),
             responders: init("contact responders", &per_particle(4), STORAGE),
-            contact_stats: init(
-                "contact stats",
-                bytemuck::bytes_of(&crate::params::GpuContactStats::default()),
-                STORAGE,
-            ),
+            contact_stats: init("contact stats", bytemuck::bytes_of(&ContactStats::default()), STORAGE),
             respond_dispatch: init(
                 "respond dispatch",
-                bytemuck::bytes_of(&crate::params::GpuDispatch::default()),
+                bytemuck::bytes_of(&IndirectDispatch::default()),
                 STORAGE | wgpu::BufferUsages::INDIRECT,
             ),
             pass_dispatch: init(
                 "contact pass dispatches",
-                bytemuck::bytes_of(&[crate::params::GpuDispatch::default(); 2]),
+                bytemuck::bytes_of(&[IndirectDispatch::default(); 2]),
                 STORAGE | wgpu::BufferUsages::INDIRECT,
             ),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
@@ -213,14 +222,14 @@ impl StateBuffers {
         &mut self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        forces: &[GpuExternalForce],
+        forces: &[ExternalForce],
     ) -> bool {
         let grown = forces.len() as u32 > self.external_capacity;
         if grown {
             self.external_capacity = (forces.len() as u32).next_power_of_two();
             self.external = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("external forces"),
-                size: self.external_capacity as u64 * std::mem::size_of::<GpuExternalForce>() as u64,
+                size: self.external_capacity as u64 * std::mem::size_of::<ExternalForce>() as u64,
                 usage: STORAGE,
                 mapped_at_creation: false,
             });

@@ -11,10 +11,10 @@ use glam::Vec3;
 
 use crate::blade::Region;
 use crate::error::Error;
-use crate::params::{
-    GpuCutParams, GpuCutStats, GpuExternalForce, GpuForce, GpuMotion, GpuParams, GpuParticle, GpuPickParams, GpuStatus,
-};
 use crate::state::State;
+use crate::uniforms::{
+    CutParams, CutStats, ExternalForce, ForceRecord, KernelParams, MotionRecord, ParticleRecord, PickParams, StepStatus,
+};
 use buffers::{StateBuffers, read_back};
 use context::GpuContext;
 use kernels::Kernels;
@@ -31,7 +31,7 @@ pub(crate) struct GpuEngine {
     kernels: Kernels,
     buffers: StateBuffers,
     groups: BindGroups,
-    params: GpuParams,
+    params: KernelParams,
     external_count: u32,
     /// The accelerations no longer describe the state (set from the host, or cut).
     stale: bool,
@@ -41,7 +41,7 @@ pub(crate) struct GpuEngine {
 
 impl GpuEngine {
     /// Uploads `state`; `checked` keeps wgpu's runtime bounds checks in the shaders.
-    pub(crate) fn new(ctx: GpuContext, params: GpuParams, state: &State, checked: bool) -> Result<Self, Error> {
+    pub(crate) fn new(ctx: GpuContext, params: KernelParams, state: &State, checked: bool) -> Result<Self, Error> {
         let device = &ctx.device;
         let invalid = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
@@ -65,10 +65,10 @@ impl GpuEngine {
     /// How a step moves the particles, from the integrator code.
     fn scheme(&self) -> step::Scheme {
         use crate::params::Integrator;
-        match self.params.mode[0] {
-            c if c == Integrator::Xpbd.code() => step::Scheme::Xpbd { iterations: self.params.mode[2].max(1) },
+        match self.params.integrator {
+            c if c == Integrator::Xpbd.code() => step::Scheme::Xpbd { iterations: self.params.iterations.max(1) },
             c if c == Integrator::ImplicitEuler.code() => {
-                step::Scheme::Implicit { iterations: self.params.mode[2].max(1) }
+                step::Scheme::Implicit { iterations: self.params.iterations.max(1) }
             }
             c => step::Scheme::Explicit { kick: c == Integrator::VelocityVerlet.code() },
         }
@@ -76,32 +76,32 @@ impl GpuEngine {
 
     /// The contact grid's table size when particles collide.
     fn contacts(&self) -> Option<u32> {
-        (self.params.grid[1] == 1).then_some(self.params.grid[0])
+        self.params.contacts().then_some(self.params.grid_table_size)
     }
 
     /// Contacts of the last step.
-    pub(crate) fn contact_stats(&self) -> Result<crate::params::GpuContactStats, Error> {
+    pub(crate) fn contact_stats(&self) -> Result<crate::uniforms::ContactStats, Error> {
         Ok(read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.contact_stats)?[0])
     }
 
     /// Contacts per particle in the last step (for the particles that responded in it).
     pub(crate) fn contact_counts(&self) -> Result<Vec<u32>, Error> {
         if self.contacts().is_none() {
-            return Ok(vec![0; self.buffers.particles as usize]);
+            return Ok(vec![0; self.buffers.particle_count as usize]);
         }
         let (device, q) = (&self.ctx.device, &self.ctx.queue);
         let c: Vec<[f32; 4]> = read_back(device, q, &self.buffers.corrections)?;
         let sorted: Vec<u32> = read_back(device, q, &self.buffers.sorted)?;
         let starts: Vec<u32> = read_back(device, q, &self.buffers.starts)?;
-        let mut counts = vec![0; self.buffers.particles as usize];
-        for s in 0..starts[self.params.grid[0] as usize] as usize {
+        let mut counts = vec![0; self.buffers.particle_count as usize];
+        for s in 0..starts[self.params.grid_table_size as usize] as usize {
             counts[sorted[s] as usize] = c[s][3] as u32;
         }
         Ok(counts)
     }
 
     /// Runs `n` steps, then reads the watchdog and sleep status (the only readback).
-    pub(crate) fn step(&mut self, n: u64) -> Result<GpuStatus, Error> {
+    pub(crate) fn step(&mut self, n: u64) -> Result<StepStatus, Error> {
         let mut left = n;
         while left > 0 {
             let steps = left.min(STEPS_PER_SUBMIT);
@@ -111,7 +111,7 @@ impl GpuEngine {
                 &mut encoder,
                 &self.kernels,
                 &self.groups,
-                self.buffers.particles,
+                self.buffers.particle_count,
                 self.external_count,
                 steps as u32,
                 self.stale,
@@ -123,16 +123,16 @@ impl GpuEngine {
             self.reach_valid = true;
             left -= steps;
         }
-        Ok(read_back::<GpuStatus>(&self.ctx.device, &self.ctx.queue, &self.buffers.status)?[0])
+        Ok(read_back::<StepStatus>(&self.ctx.device, &self.ctx.queue, &self.buffers.status)?[0])
     }
 
     pub(crate) fn positions(&self) -> Result<Vec<Vec3>, Error> {
-        let p: Vec<GpuParticle> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.positions)?;
+        let p: Vec<ParticleRecord> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.particles)?;
         Ok(p.iter().map(|q| Vec3::from_array(q.x)).collect())
     }
 
     pub(crate) fn velocities(&self) -> Result<Vec<Vec3>, Error> {
-        let v: Vec<GpuMotion> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.velocities)?;
+        let v: Vec<MotionRecord> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.motions)?;
         Ok(v.iter().map(|q| Vec3::from_array(q.v)).collect())
     }
 
@@ -140,7 +140,7 @@ impl GpuEngine {
     fn refresh(&mut self) {
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("refresh") });
-        let (particles, external) = (self.buffers.particles, self.external_count);
+        let (particles, external) = (self.buffers.particle_count, self.external_count);
         let scheme = self.scheme();
         step::record_steps(&mut encoder, &self.kernels, &self.groups, particles, external, 0, true, scheme, None);
         self.ctx.queue.submit([encoder.finish()]);
@@ -149,22 +149,22 @@ impl GpuEngine {
     }
 
     /// Breaks the links crossing `region` and returns the counters.
-    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> Result<GpuCutStats, Error> {
+    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> Result<CutStats, Error> {
         if !self.reach_valid {
             self.refresh();
         }
         let q = &self.ctx.queue;
-        q.write_buffer(&self.buffers.cut, 0, bytemuck::bytes_of(&GpuCutParams::new(region, culling)));
-        q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&GpuCutStats::default()));
+        q.write_buffer(&self.buffers.cut, 0, bytemuck::bytes_of(&CutParams::new(region, culling)));
+        q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&CutStats::default()));
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cut") });
         {
             let mut pass =
                 encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("cut"), timestamp_writes: None });
-            self.kernels.cut_links.record(&mut pass, &self.groups.cut_links, self.buffers.particles);
+            self.kernels.cut_links.record(&mut pass, &self.groups.cut_links, self.buffers.particle_count);
         }
         q.submit([encoder.finish()]);
-        let stats = read_back::<GpuCutStats>(&self.ctx.device, q, &self.buffers.cut_stats)?[0];
+        let stats = read_back::<CutStats>(&self.ctx.device, q, &self.buffers.cut_stats)?[0];
         if stats.links_cut > 0 {
             self.stale = true;
         }
@@ -176,20 +176,20 @@ impl GpuEngine {
         let (device, q) = (&self.ctx.device, &self.ctx.queue);
         let mut init = true;
         loop {
-            q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&GpuCutStats::default()));
+            q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&CutStats::default()));
             let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("labels") });
             step::record_labelling(
                 &mut encoder,
                 &self.kernels,
                 &self.groups,
-                self.buffers.particles,
+                self.buffers.particle_count,
                 init,
                 step::LABEL_ROUNDS_PER_SUBMIT,
             );
             q.submit([encoder.finish()]);
             init = false;
-            if read_back::<GpuCutStats>(device, q, &self.buffers.cut_stats)?[0].labels_changed == 0 {
-                let forces: Vec<GpuForce> = read_back(device, q, &self.buffers.accelerations)?;
+            if read_back::<CutStats>(device, q, &self.buffers.cut_stats)?[0].labels_changed == 0 {
+                let forces: Vec<ForceRecord> = read_back(device, q, &self.buffers.forces)?;
                 return Ok(forces.iter().map(|f| f.label).collect());
             }
         }
@@ -198,17 +198,15 @@ impl GpuEngine {
     /// The nearest particle the ray hits: (index, distance).
     pub(crate) fn pick(&self, ray: &crate::interaction::Ray, radius: f32) -> Result<Option<(u32, f32)>, Error> {
         let q = &self.ctx.queue;
-        let params = GpuPickParams {
-            origin_radius: [ray.origin.x, ray.origin.y, ray.origin.z, radius],
-            direction: [ray.direction.x, ray.direction.y, ray.direction.z, 0.0],
-        };
+        let params =
+            PickParams { origin: ray.origin.to_array(), radius, direction: ray.direction.to_array(), _pad0: 0.0 };
         q.write_buffer(&self.buffers.pick, 0, bytemuck::bytes_of(&params));
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("pick") });
         {
             let mut pass = encoder
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pick"), timestamp_writes: None });
-            let threads = buffers::pick_candidates(self.buffers.particles);
+            let threads = buffers::pick_candidates(self.buffers.particle_count);
             self.kernels.pick_nearest.record(&mut pass, &self.groups.pick_nearest, threads);
         }
         let (candidates, staging) = (&self.buffers.pick_candidates, &self.buffers.pick_staging);
@@ -221,29 +219,29 @@ impl GpuEngine {
     }
 
     /// Implicit Euler's CG scalars after the last step (`None` for the other integrators).
-    pub(crate) fn cg(&self) -> Result<Option<crate::params::GpuCg>, Error> {
-        if self.params.mode[0] != crate::params::Integrator::ImplicitEuler.code() {
+    pub(crate) fn cg(&self) -> Result<Option<crate::uniforms::CgScalars>, Error> {
+        if self.params.integrator != crate::params::Integrator::ImplicitEuler.code() {
             return Ok(None);
         }
-        Ok(Some(read_back::<crate::params::GpuCg>(&self.ctx.device, &self.ctx.queue, &self.buffers.cg)?[0]))
+        Ok(Some(read_back::<crate::uniforms::CgScalars>(&self.ctx.device, &self.ctx.queue, &self.buffers.cg)?[0]))
     }
 
-    /// Overwrites one particle's topology word ([`crate::params::topology_word`]); the host
+    /// Overwrites one particle's topology word ([`crate::uniforms::topology_word`]); the host
     /// keeps the masks mirrored, so it can write the whole word.
     pub(crate) fn set_topology(&self, i: usize, word: u32) {
-        let at = (i * std::mem::size_of::<GpuParticle>() + std::mem::offset_of!(GpuParticle, bits)) as u64;
-        self.ctx.queue.write_buffer(&self.buffers.positions, at, bytemuck::bytes_of(&word));
+        let at = (i * std::mem::size_of::<ParticleRecord>() + std::mem::offset_of!(ParticleRecord, bits)) as u64;
+        self.ctx.queue.write_buffer(&self.buffers.particles, at, bytemuck::bytes_of(&word));
     }
 
     /// The particle records (position, mask, flags) and the acceleration records (with the
     /// piece labels), for the renderer.
     pub(crate) fn render_buffers(&self) -> [&wgpu::Buffer; 2] {
-        [&self.buffers.positions, &self.buffers.accelerations]
+        [&self.buffers.particles, &self.buffers.forces]
     }
 
     /// The alive masks.
     pub(crate) fn masks(&self) -> Result<Vec<u32>, Error> {
-        let p: Vec<GpuParticle> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.positions)?;
+        let p: Vec<ParticleRecord> = read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.particles)?;
         Ok(p.iter().map(|q| q.bits & crate::lattice::FULL_MASK).collect())
     }
 
@@ -252,8 +250,8 @@ impl GpuEngine {
         self.stale = true;
         self.reach_valid = false;
         let q = &self.ctx.queue;
-        q.write_buffer(&self.buffers.positions, 0, bytemuck::cast_slice(&state.gpu_particles()));
-        q.write_buffer(&self.buffers.velocities, 0, bytemuck::cast_slice(&state.gpu_motions()));
+        q.write_buffer(&self.buffers.particles, 0, bytemuck::cast_slice(&state.particle_records()));
+        q.write_buffer(&self.buffers.motions, 0, bytemuck::cast_slice(&state.motion_records()));
     }
 
     /// Wakes every sleep bin as of step `steps` (the host's count, which steps it skipped
@@ -262,19 +260,19 @@ impl GpuEngine {
         let clock = steps as u32;
         let q = &self.ctx.queue;
         q.write_buffer(&self.buffers.status, 0, bytemuck::bytes_of(&clock));
-        let asleep = std::mem::offset_of!(GpuStatus, asleep) as u64;
+        let asleep = std::mem::offset_of!(StepStatus, asleep) as u64;
         let stamps = [clock; 32];
         q.write_buffer(&self.buffers.status, asleep, bytemuck::bytes_of(&0u32));
         q.write_buffer(&self.buffers.status, asleep + 4, bytemuck::cast_slice(&stamps));
         self.stale = true;
     }
 
-    pub(crate) fn set_params(&mut self, params: GpuParams) {
+    pub(crate) fn set_params(&mut self, params: KernelParams) {
         self.params = params;
         self.ctx.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
 
-    pub(crate) fn set_external_forces(&mut self, forces: &[GpuExternalForce]) {
+    pub(crate) fn set_external_forces(&mut self, forces: &[ExternalForce]) {
         if self.buffers.set_external(&self.ctx.device, &self.ctx.queue, forces) {
             self.groups = bind_groups(&self.ctx.device, &self.kernels, &self.buffers);
         }
@@ -282,7 +280,7 @@ impl GpuEngine {
         // The accelerations the next step integrates with include the user forces.
         self.stale = true;
         let mut params = self.params;
-        params.mode[1] = self.external_count;
+        params.external_force_count = self.external_count;
         self.set_params(params);
     }
 
@@ -307,7 +305,7 @@ impl GpuEngine {
         };
         buffers::BYTES_PER_PARTICLE
             + contacts
-            + match self.params.mode[0] {
+            + match self.params.integrator {
                 c if c == Integrator::Xpbd.code() => buffers::XPBD_BYTES_PER_PARTICLE,
                 c if c == Integrator::ImplicitEuler.code() => buffers::IMPLICIT_BYTES_PER_PARTICLE,
                 _ => 0,
@@ -316,7 +314,7 @@ impl GpuEngine {
 }
 
 fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGroups {
-    let (x, v, a) = (&b.positions, &b.velocities, &b.accelerations);
+    let (x, v, a) = (&b.particles, &b.motions, &b.forces);
     let contact = [
         &b.params,
         x,

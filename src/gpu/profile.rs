@@ -13,7 +13,7 @@ impl GpuEngine {
     /// Seconds per dispatch of each kernel of an explicit step, averaged over `repeats` steps,
     /// and the fixed cost of a submission ("submit + wait", already taken off the others).
     pub(crate) fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
-        let n = self.buffers.particles;
+        let n = self.buffers.particle_count;
         let kick = matches!(self.scheme(), super::step::Scheme::Explicit { kick: true });
         let empty = (0..5).map(|_| self.time_pass(None)).collect::<Result<Vec<_>, _>>()?;
         let empty = empty.into_iter().fold(f64::INFINITY, f64::min);

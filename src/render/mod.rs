@@ -16,10 +16,10 @@ use crate::blade::Blade;
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
 use crate::interaction::Camera;
-use crate::params::{GpuForce, GpuParticle, topology_word};
 use crate::scene::Room;
 use crate::shaders;
 use crate::simulation::Simulation;
+use crate::uniforms::{ForceRecord, ParticleRecord, topology_word};
 
 /// Colour of selected particles (magenta: no piece colour comes near it).
 pub const SELECTED_COLOUR: [f32; 3] = [1.0, 0.0, 1.0];
@@ -27,26 +27,38 @@ pub const SELECTED_COLOUR: [f32; 3] = [1.0, 0.0, 1.0];
 pub const BACKGROUND: [f64; 3] = [0.06, 0.07, 0.09];
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
-/// Mirrors `struct Frame` in `shaders/render_particles.wgsl` and `shaders/render_lines.wgsl`.
+/// Mirrors `struct Frame` in `shaders/common/frame.wgsl` (the uniform of
+/// `shaders/render_particles.wgsl` and `shaders/render_lines.wgsl`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct FrameUniform {
     view: [[f32; 4]; 4],
     projection: [[f32; 4]; 4],
-    light: [f32; 4],
+    /// Light direction in view space.
+    light: [f32; 3],
+    _pad0: f32,
+    /// RGBA.
     selected_colour: [f32; 4],
-    mode: [u32; 4],
+    /// Colour by strain (1) or by piece (0).
+    strain: u32,
+    _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
     bodies: [FrameBody; crate::params::MAX_BODIES],
 }
 
-/// Mirrors `struct FrameBody`: what drawing needs of one body.
+/// Mirrors `struct FrameBody` in `shaders/common/frame.wgsl`: what drawing needs of one body.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct FrameBody {
-    /// nx, ny, nz, index of the first particle.
-    lattice: [u32; 4],
-    /// Rest length per family, sphere radius.
-    rest_radius: [f32; 4],
+    /// Particles along x, y and z.
+    dims: [u32; 3],
+    /// Index of the first particle.
+    base: u32,
+    /// Rest length per family.
+    rest: [f32; 3],
+    /// Radius of the spheres drawn.
+    radius: f32,
 }
 
 #[repr(C)]
@@ -98,7 +110,7 @@ pub struct Renderer {
 
 /// Copies of the host state in the GPU engine's layout, for simulations on the CPU engine.
 struct HostState {
-    positions: wgpu::Buffer,
+    particles: wgpu::Buffer,
     forces: wgpu::Buffer,
 }
 
@@ -270,28 +282,29 @@ impl Renderer {
         let light = (cam.view() * Vec3::new(0.4, 1.0, 0.6).normalize().extend(0.0)).truncate();
         let mut bodies = [FrameBody::zeroed(); crate::params::MAX_BODIES];
         for ((slot, span), body) in bodies.iter_mut().zip(sim.layout().spans()).zip(&sim.scene().bodies) {
-            let (d, p) = (span.lattice.dims, body.spacing);
-            let rest = crate::lattice::Family::ALL.map(|f| f.rest_length(p));
             *slot = FrameBody {
-                lattice: [d[0], d[1], d[2], span.base as u32],
+                dims: span.lattice.dims,
+                base: span.base as u32,
+                rest: crate::lattice::Family::ALL.map(|f| f.rest_length(body.spacing)),
                 // Drawn as the spheres that collide.
-                rest_radius: [rest[0], rest[1], rest[2], sim.scene().collision.radius_of(body)],
+                radius: sim.scene().collision.radius_of(body),
             };
         }
         let frame = FrameUniform {
             view: cam.view().to_cols_array_2d(),
             projection: cam.projection(viewport).to_cols_array_2d(),
-            light: [light.x, light.y, light.z, 0.0],
+            light: light.to_array(),
             selected_colour: [SELECTED_COLOUR[0], SELECTED_COLOUR[1], SELECTED_COLOUR[2], 1.0],
-            mode: [view.strain as u32, 0, 0, 0],
+            strain: view.strain as u32,
             bodies,
+            ..FrameUniform::zeroed()
         };
         queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
         let bind = match own_buffers {
             Some(buffers) => self.particle_bind(buffers),
             None => {
                 let h = self.host.as_ref().expect("uploaded above");
-                self.particle_bind([&h.positions, &h.forces])
+                self.particle_bind([&h.particles, &h.forces])
             }
         };
         let (lines, triangles) = overlay_geometry(&sim.scene().room, view);
@@ -408,14 +421,14 @@ impl Renderer {
 
     fn upload_host(&mut self, sim: &Simulation) -> Result<(), Error> {
         let (masks, flags) = (sim.alive_masks(), sim.flags());
-        let positions: Vec<GpuParticle> = sim
+        let particles: Vec<ParticleRecord> = sim
             .try_positions()?
             .iter()
             .enumerate()
-            .map(|(i, p)| GpuParticle { x: p.to_array(), bits: topology_word(masks[i], flags[i], false) })
+            .map(|(i, p)| ParticleRecord { x: p.to_array(), bits: topology_word(masks[i], flags[i], false) })
             .collect();
-        let forces: Vec<GpuForce> =
-            sim.piece_labels()?.into_iter().map(|label| GpuForce { a: [0.0; 3], label }).collect();
+        let forces: Vec<ForceRecord> =
+            sim.piece_labels()?.into_iter().map(|label| ForceRecord { a: [0.0; 3], label }).collect();
         let device = &self.ctx.device;
         let make = |label, bytes: &[u8]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -425,7 +438,7 @@ impl Renderer {
             })
         };
         self.host = Some(HostState {
-            positions: make("host positions", bytemuck::cast_slice(&positions)),
+            particles: make("host particles", bytemuck::cast_slice(&particles)),
             forces: make("host labels", bytemuck::cast_slice(&forces)),
         });
         Ok(())
@@ -517,23 +530,21 @@ mod tests {
 
     #[test]
     fn frame_uniform_matches_wgsl() {
+        use crate::shaders::tests::{rust_layout, wgsl_layout_in};
         let source = shaders::RENDER_LINES.source;
-        let module = naga::front::wgsl::parse_str(source).unwrap();
-        let mut layouter = naga::proc::Layouter::default();
-        layouter.update(module.to_ctx()).unwrap();
-        let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("Frame")).unwrap();
-        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("Frame is not a struct") };
-        let offsets: Vec<u32> = members.iter().map(|m| m.offset).collect();
-        let rust = [
-            std::mem::offset_of!(FrameUniform, view),
-            std::mem::offset_of!(FrameUniform, projection),
-            std::mem::offset_of!(FrameUniform, light),
-            std::mem::offset_of!(FrameUniform, selected_colour),
-            std::mem::offset_of!(FrameUniform, mode),
-            std::mem::offset_of!(FrameUniform, bodies),
-        ]
-        .map(|o| o as u32);
-        assert_eq!(offsets, rust.to_vec());
-        assert_eq!(*span as usize, std::mem::size_of::<FrameUniform>());
+        let rust = rust_layout!(FrameUniform {
+            view,
+            projection,
+            light,
+            _pad0,
+            selected_colour,
+            strain,
+            _pad1,
+            _pad2,
+            _pad3,
+            bodies,
+        });
+        assert_eq!(rust, wgsl_layout_in(source, "Frame"));
+        assert_eq!(rust_layout!(FrameBody { dims, base, rest, radius }), wgsl_layout_in(source, "FrameBody"));
     }
 }
