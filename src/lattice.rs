@@ -150,26 +150,9 @@ impl Lattice {
             .collect()
     }
 
-    /// The neighbour of `i` in slot `k` when the link between them is alive: slot `k` of `i`
-    /// and slot `k ^ 1` of its neighbour both set. `masks` are this lattice's own.
-    pub fn link_alive(&self, masks: &[u32], i: usize, k: usize) -> Option<usize> {
-        if masks[i] & (1 << k) == 0 {
-            return None;
-        }
-        let j = self.neighbour(i, k)?;
-        (masks[j] & (1 << opposite(k)) != 0).then_some(j)
-    }
-
-    /// Number of alive springs, each counted once.
+    /// Number of alive springs, each counted once (see [`Layout::spring_count`]).
     pub fn spring_count(&self, masks: &[u32]) -> usize {
-        (0..self.len())
-            .map(|i| {
-                (0..SLOTS)
-                    .step_by(2) // the "positive" slot of each pair, so each link once
-                    .filter(|&k| self.link_alive(masks, i, k).is_some())
-                    .count()
-            })
-            .sum()
+        Layout::new([*self]).spring_count(masks)
     }
 
     /// Springs of a full n×n×n cube, from the closed form 3n²(n−1) + 6n(n−1)² + 3n²(n−2).
@@ -262,15 +245,26 @@ impl Layout {
         self.spans.iter().flat_map(|s| s.lattice.full_masks()).collect()
     }
 
-    /// Number of alive springs, each counted once.
+    /// Number of alive springs, each counted once: slot `k` of `i` and slot `k ^ 1` of its
+    /// neighbour both set.
     pub fn spring_count(&self, masks: &[u32]) -> usize {
-        self.spans.iter().map(|s| s.lattice.spring_count(&masks[s.range()])).sum()
+        (0..self.len())
+            .map(|i| {
+                (0..SLOTS)
+                    .step_by(2) // the "positive" slot of each pair, so each link once
+                    .filter(|&k| self.link_alive(masks, i, k).is_some())
+                    .count()
+            })
+            .sum()
     }
 
     /// The neighbour of `i` in slot `k` when the link between them is alive.
     pub fn link_alive(&self, masks: &[u32], i: usize, k: usize) -> Option<usize> {
-        let s = &self.spans[self.body_of(i)];
-        s.lattice.link_alive(&masks[s.range()], i - s.base, k).map(|j| j + s.base)
+        if masks[i] & (1 << k) == 0 {
+            return None;
+        }
+        let j = self.neighbour(i, k)?;
+        (masks[j] & (1 << opposite(k)) != 0).then_some(j)
     }
 }
 
@@ -369,6 +363,6 @@ mod tests {
         assert_eq!(l.spring_count(&masks), 3); // two structural, one bend
         masks[0] &= !1; // particle 0 drops its +x link
         assert_eq!(l.spring_count(&masks), 2);
-        assert!(l.link_alive(&masks, 1, 1).is_none(), "the other end sees it dead too");
+        assert!(Layout::new([l]).link_alive(&masks, 1, 1).is_none(), "the other end sees it dead too");
     }
 }
