@@ -8,8 +8,8 @@ use glam::Vec3;
 use crate::blade::Region;
 use crate::error::Error;
 use crate::geometry::Ray;
-use crate::params::{GpuCutStats, GpuExternalForce};
 use crate::report::{ContactReport, Hit, SolverReport};
+use crate::uniforms::{CutStats, ExternalForce};
 
 /// What a run of steps ended with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,7 +53,7 @@ pub(crate) trait Engine: Send + Sync {
     fn deactivate(&mut self, particles: &[usize]) -> Result<(), Error>;
 
     /// Breaks the alive links crossing `region` (culled when `culling`), returns the counters.
-    fn cut(&mut self, region: &Region, culling: bool) -> Result<GpuCutStats, Error>;
+    fn cut(&mut self, region: &Region, culling: bool) -> Result<CutStats, Error>;
 
     /// Labels the pieces after the topology changed (each particle gets its piece's smallest
     /// index, inactive ones `cpu::NO_LABEL`); the sleep bins and the renderer follow the new
@@ -65,7 +65,7 @@ pub(crate) trait Engine: Send + Sync {
     fn labels(&self) -> &[u32];
 
     /// Replaces the user forces (constant forces and drag springs).
-    fn set_external_forces(&mut self, forces: &[GpuExternalForce]);
+    fn set_external_forces(&mut self, forces: &[ExternalForce]);
 
     /// The active particle whose sphere of `radius` the ray meets first.
     fn pick(&self, ray: &Ray, radius: f32) -> Result<Option<Hit>, Error>;

@@ -59,6 +59,7 @@ mod state;
 pub mod study;
 #[cfg(any(feature = "app", feature = "study"))]
 mod system_font;
+mod uniforms;
 
 pub use backend::Backend;
 pub use blade::{Blade, CutMode, Region};

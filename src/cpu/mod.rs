@@ -24,7 +24,6 @@ pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 pub(crate) use grid::AXIS_LINKS;
 #[cfg(test)]
 pub(crate) use grid::ROW_RUN;
-pub(crate) use grid::grid_table_size;
 
 use rayon::prelude::*;
 
@@ -35,9 +34,10 @@ use crate::engine::{Engine, Stepped};
 use crate::error::Error;
 use crate::geometry::Ray;
 use crate::lattice::Layout;
-use crate::params::{GpuCutParams, GpuCutStats, GpuExternalForce, GpuParams, Integrator};
+use crate::params::Integrator;
 use crate::report::{ContactReport, Hit, SolverReport};
 use crate::state::{State, flags};
+use crate::uniforms::{CutParams, CutStats, ExternalForce, KernelParams};
 
 /// Particles per parallel task for the element-wise passes.
 pub(crate) const CHUNK: usize = 4096;
@@ -73,7 +73,7 @@ pub(crate) fn sleep_bin(label: u32) -> u32 {
 }
 
 /// What the kernels need to know about sleeping: the bins asleep this step, the sleep speed
-/// (`params.limits[2]`) and each particle's piece label.
+/// (`params.sleep_speed`) and each particle's piece label.
 #[derive(Clone, Copy)]
 pub(crate) struct Sleep<'a> {
     pub(crate) asleep_bins: u32,
@@ -82,8 +82,8 @@ pub(crate) struct Sleep<'a> {
 }
 
 impl<'a> Sleep<'a> {
-    pub(crate) fn new(p: &GpuParams, asleep_bins: u32, labels: &'a [u32]) -> Self {
-        Self { asleep_bins, speed: p.limits[2], labels }
+    pub(crate) fn new(p: &KernelParams, asleep_bins: u32, labels: &'a [u32]) -> Self {
+        Self { asleep_bins, speed: p.sleep_speed, labels }
     }
 
     #[inline(always)]
@@ -102,7 +102,7 @@ impl<'a> Sleep<'a> {
 /// The CPU engine's state and scratch.
 pub(crate) struct CpuEngine {
     layout: Layout,
-    params: GpuParams,
+    params: KernelParams,
     integrator: Integrator,
     state: State,
     acc: spring_forces::Accelerations,
@@ -113,7 +113,7 @@ pub(crate) struct CpuEngine {
     /// The reach bounds the current links (false once positions were set from outside; a cut
     /// only removes links, so the reach stays a valid bound).
     reach_valid: bool,
-    external: Vec<GpuExternalForce>,
+    external: Vec<ExternalForce>,
     /// XPBD's working state, when the integrator is XPBD.
     xpbd: Option<xpbd::Xpbd>,
     /// Implicit Euler's solver, when the integrator is implicit Euler.
@@ -136,7 +136,7 @@ pub(crate) struct CpuEngine {
 }
 
 impl CpuEngine {
-    pub(crate) fn new(layout: Layout, params: GpuParams, integrator: Integrator, state: State) -> Self {
+    pub(crate) fn new(layout: Layout, params: KernelParams, integrator: Integrator, state: State) -> Self {
         let n = state.len();
         let sleep_labels = state.initial_labels(&params);
         Self {
@@ -190,7 +190,7 @@ impl CpuEngine {
             let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
             let (verdict, moving) = if let Some(x) = self.xpbd.as_mut() {
                 xpbd::predict(&self.params, &mut self.state, &self.acc, x);
-                for _ in 0..self.params.mode[2].max(1) {
+                for _ in 0..self.params.iterations.max(1) {
                     for colour in 0..xpbd::COLOURS {
                         xpbd::project(&self.params, &self.layout, &mut self.state, x, colour);
                     }
@@ -198,7 +198,7 @@ impl CpuEngine {
                 xpbd::finish(&self.params, &mut self.state, x);
                 collide_walls::collide_walls(&self.params, sleep, &mut self.state)
             } else if let Some(x) = self.implicit.as_mut() {
-                let iterations = self.params.mode[2].max(1);
+                let iterations = self.params.iterations.max(1);
                 implicit::step(&self.params, &self.layout, &mut self.state, &self.acc, x, iterations);
                 collide_walls::collide_walls(&self.params, sleep, &mut self.state)
             } else {
@@ -226,7 +226,7 @@ impl CpuEngine {
     /// The contact passes (`grid_*`, `collide_particles`, `apply_contacts`), when particles
     /// collide; returns the sleep bins of sleepers that were hit.
     fn collide_particles(&mut self) -> u32 {
-        if self.params.grid[1] == 0 {
+        if !self.params.contacts() {
             return 0;
         }
         self.grid.build(&self.params, &self.state);
@@ -248,7 +248,7 @@ impl CpuEngine {
 
     /// The start positions of the surface particles, when contacts judge their motion.
     fn remember_surface(&mut self) {
-        if self.params.grid[1] == 0 || self.params.limits[2] <= 0.0 {
+        if !self.params.contacts() || self.params.sleep_speed <= 0.0 {
             return;
         }
         let s = &self.state;
@@ -277,7 +277,7 @@ impl CpuEngine {
         // At most: the grid (16), the sorted points (16), the responses (32, if every surface
         // particle touched something; pairs found once add one side per pair until they are
         // summed, a step's scratch that this leaves out) and the start positions (12).
-        let contacts = if self.params.grid[1] == 1 { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
+        let contacts = if self.params.contacts() { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
         36 + 20
             + contacts
             + match self.integrator {
@@ -302,7 +302,7 @@ impl CpuEngine {
     /// `shaders/advance_clock.wgsl`: counts the step and decides which bins sleep during it.
     fn advance_clock(&mut self) {
         self.clock += 1;
-        let (speed, quiet) = (self.params.limits[2], self.params.limits[3] as u32);
+        let (speed, quiet) = (self.params.sleep_speed, self.params.sleep_steps);
         let mut asleep = 0u32;
         if speed > 0.0 {
             for b in 0..32 {
@@ -327,12 +327,12 @@ impl CpuEngine {
     }
 
     /// Breaks the links crossing `region`; marks the forces stale when any broke.
-    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> GpuCutStats {
+    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> CutStats {
         if !self.reach_valid {
             // The reach must bound the current links for the culling to be exact.
             self.refresh();
         }
-        let params = GpuCutParams::new(region, culling);
+        let params = CutParams::new(region, culling);
         let stats = cut_links::cut_links(&self.layout, region, &params, &mut self.state, &self.reach);
         if stats.links_cut > 0 {
             self.stale = true;
@@ -346,7 +346,7 @@ impl CpuEngine {
     /// (the passes in their order, each timed on its own).
     pub(crate) fn profile(&mut self, repeats: u32) -> Vec<(&'static str, f64)> {
         self.refresh();
-        let contacts = self.params.grid[1] == 1;
+        let contacts = self.params.contacts();
         let mut totals = [0.0f64; 5];
         let labels = self.sleep_labels.clone();
         for _ in 0..repeats {
@@ -442,7 +442,7 @@ impl Engine for CpuEngine {
         Ok(())
     }
 
-    fn cut(&mut self, region: &Region, culling: bool) -> Result<GpuCutStats, Error> {
+    fn cut(&mut self, region: &Region, culling: bool) -> Result<CutStats, Error> {
         Ok(CpuEngine::cut(self, region, culling))
     }
 
@@ -455,7 +455,7 @@ impl Engine for CpuEngine {
         &self.sleep_labels
     }
 
-    fn set_external_forces(&mut self, forces: &[GpuExternalForce]) {
+    fn set_external_forces(&mut self, forces: &[ExternalForce]) {
         self.external = forces.to_vec();
         self.stale = true; // the next step's accelerations include the user forces
     }

@@ -6,11 +6,11 @@ use crate::cpu::CpuEngine;
 use crate::engine::Engine;
 use crate::error::Error;
 use crate::lattice::Layout;
-use crate::params::GpuParams;
 use crate::report::{EngineChoice, EngineKind};
 use crate::scene::Scene;
 use crate::simulation::Simulation;
 use crate::state::State;
+use crate::uniforms::KernelParams;
 
 /// Options beyond the scene: which engine, an existing device, shader checks.
 #[derive(Default, Clone)]
@@ -53,7 +53,7 @@ impl SimulationBuilder {
         let scene = Scene { sim: scene.sim.resolved(scene)?, ..scene.clone() };
         let layout = scene.layout()?;
         crate::memory::check_host_memory(layout.len() as u64)?;
-        let params = crate::params::kernel_params(&scene, &layout);
+        let params = KernelParams::new(&scene, &layout);
         let state = State::from_scene(&scene, &layout);
         let (engine, choice) = self.open(&scene, &layout, params, state)?;
         Ok(Simulation::from_parts(scene, layout, params, engine, choice))
@@ -65,7 +65,7 @@ impl SimulationBuilder {
         &self,
         scene: &Scene,
         layout: &Layout,
-        params: GpuParams,
+        params: KernelParams,
         state: State,
     ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
         use crate::gpu::{GpuEngine, context};
@@ -129,7 +129,7 @@ impl SimulationBuilder {
         &self,
         scene: &Scene,
         layout: &Layout,
-        params: GpuParams,
+        params: KernelParams,
         state: State,
     ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
         if self.backend == Backend::Gpu {

@@ -19,11 +19,12 @@ use crate::engine::Engine;
 use crate::error::Error;
 use crate::geometry::Ray;
 use crate::lattice::Layout;
-use crate::params::{GpuParams, SimParams};
+use crate::params::SimParams;
 use crate::report::{AdapterInfo, EngineChoice, Hit};
 use crate::scene::Scene;
 use crate::stability::Stability;
 use crate::state::{State, flags};
+use crate::uniforms::KernelParams;
 use user_forces::UserForce;
 
 /// Every sleep bin: all pieces asleep.
@@ -52,7 +53,7 @@ const ALL_BINS: u32 = u32::MAX;
 pub struct Simulation {
     scene: Scene,
     layout: Layout,
-    params: GpuParams,
+    params: KernelParams,
     engine: Box<dyn Engine>,
     choice: EngineChoice,
     steps: u64,
@@ -92,7 +93,7 @@ impl Simulation {
     fn from_parts(
         scene: Scene,
         layout: Layout,
-        params: GpuParams,
+        params: KernelParams,
         engine: Box<dyn Engine>,
         choice: EngineChoice,
     ) -> Self {
@@ -160,7 +161,7 @@ impl Simulation {
         let stability = Stability::of_scene(&self.scene, sim.integrator);
         let reason = match kind {
             crate::cpu::NON_FINITE => "a position or velocity became non-finite".to_string(),
-            crate::cpu::EXPLODED => format!("a particle moved faster than {:.3e} m/s", self.params.limits[0]),
+            crate::cpu::EXPLODED => format!("a particle moved faster than {:.3e} m/s", self.params.speed_limit),
             _ => "the watchdog saw an invalid state".to_string(),
         };
         let reason = if stability.critical_dt == 0.0 {

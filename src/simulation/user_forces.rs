@@ -5,7 +5,7 @@ use glam::Vec3;
 
 use super::Simulation;
 use crate::error::Error;
-use crate::params::GpuExternalForce;
+use crate::uniforms::ExternalForce;
 
 /// The user forces on one particle.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -61,10 +61,10 @@ impl Simulation {
     /// Wakes the bodies and gives the engine the merged list.
     pub(super) fn upload_external(&mut self) {
         self.wake();
-        let list: Vec<GpuExternalForce> = self
+        let list: Vec<ExternalForce> = self
             .external
             .iter()
-            .map(|(&index, f)| GpuExternalForce {
+            .map(|(&index, f)| ExternalForce {
                 force: f.force.to_array(),
                 index,
                 anchor: f.target.to_array(),
