@@ -23,8 +23,9 @@ pub enum CutMode {
 }
 
 impl CutMode {
-    /// The names [`CutMode::from_str`](std::str::FromStr) accepts.
-    pub const NAMES: &'static [&'static str] = &["discrete", "swept"];
+    /// The names [`CutMode::from_str`](std::str::FromStr) accepts, the default first (the order
+    /// `springcut cut --help` lists them in).
+    pub const NAMES: &'static [&'static str] = &["swept", "discrete"];
 }
 
 impl std::str::FromStr for CutMode {

@@ -2,6 +2,7 @@
 //! simulate on, and report how far each piece moved and how much it lost its shape.
 
 use glam::Vec3;
+use serde::Serialize;
 
 use crate::blade::{Blade, CutMode};
 use crate::error::Error;
@@ -137,4 +138,56 @@ pub fn benchmark_blade(scene: &Scene) -> Result<Blade, Error> {
     let mut blade = Blade::new(a, b, a + Vec3::Y, 2.0 * p)?;
     blade.set_step(0.5 * p)?;
     Ok(blade)
+}
+
+/// The JSON line of `springcut cut --json`: the cut's totals, then one entry per piece.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExperimentLine {
+    /// Links broken.
+    pub links_cut: u32,
+    /// Link tests performed.
+    pub links_tested: u32,
+    /// Particles whose links were examined.
+    pub particles_tested: u32,
+    /// Pieces after the last blade step.
+    pub pieces: usize,
+    /// Blade steps taken.
+    pub blade_steps: u32,
+    /// Simulated seconds at the end.
+    pub simulated_seconds: f64,
+    /// One per piece, largest first.
+    pub piece_reports: Vec<PieceLine>,
+}
+
+/// One piece in an [`ExperimentLine`], its lengths widened to f64 as the line always wrote them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PieceLine {
+    /// Particles in the piece.
+    pub particles: usize,
+    /// Metres its centroid moved after the cut.
+    pub displacement: f64,
+    /// RMS distance from the best rigid motion of its pre-cut shape, metres.
+    pub shape_error: f64,
+}
+
+impl From<&ExperimentReport> for ExperimentLine {
+    fn from(r: &ExperimentReport) -> Self {
+        Self {
+            links_cut: r.cut.links_cut,
+            links_tested: r.cut.links_tested,
+            particles_tested: r.cut.particles_tested,
+            pieces: r.cut.pieces,
+            blade_steps: r.blade_steps,
+            simulated_seconds: r.simulation_seconds,
+            piece_reports: r
+                .pieces
+                .iter()
+                .map(|p| PieceLine {
+                    particles: p.particles,
+                    displacement: p.displacement.into(),
+                    shape_error: p.shape_error.into(),
+                })
+                .collect(),
+        }
+    }
 }

@@ -28,6 +28,7 @@ struct ReadmeDoctests;
 
 #[cfg(feature = "app")]
 pub mod app;
+pub mod bench;
 pub mod blade;
 pub mod body;
 mod cpu;

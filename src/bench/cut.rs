@@ -1,0 +1,102 @@
+//! The cost of one blade step, with and without culling.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::BenchLine;
+use super::report::engine_name;
+use crate::blade::CutMode;
+use crate::error::Error;
+use crate::experiment::benchmark_blade;
+use crate::scene::Scene;
+use crate::simulation::{Backend, Simulation};
+
+/// `{"case": "cut", …}`: one blade position cut again and again.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CutCase {
+    /// Particles in the scene.
+    pub particles: usize,
+    /// [`engine_name`].
+    pub backend: &'static str,
+    /// The GPU adapter in use, or the one `auto` passed over.
+    pub adapter: Option<String>,
+    /// Whether the cut culled particles far from the blade (or tested every link).
+    pub culling: bool,
+    /// Mean seconds per cut.
+    pub seconds_per_blade_step: f64,
+    /// Particles whose links the last cut examined.
+    pub particles_tested: u32,
+    /// Link tests of the last cut.
+    pub links_tested: u32,
+    /// Cuts timed.
+    pub repeats: u32,
+}
+
+/// `{"case": "cut_advancing", …}`: one blade step that breaks links and relabels the pieces.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CutAdvancingCase {
+    /// Particles in the scene.
+    pub particles: usize,
+    /// [`engine_name`].
+    pub backend: &'static str,
+    /// Seconds of the step.
+    pub seconds_per_blade_step: f64,
+    /// Links it broke.
+    pub links_cut: u32,
+    /// Pieces after it.
+    pub pieces: usize,
+    /// Seconds per brute-force cut over seconds per culled cut.
+    pub culling_speedup: f64,
+}
+
+/// Time per blade step with and without culling, for the [`benchmark_blade`]: after a first step
+/// into the body, the same position is cut again and again for about `seconds / 2` each (no
+/// links left to break there, so no relabelling), which times exactly the link tests that
+/// culling saves; then one advancing step that breaks links and relabels. Each of the three
+/// lines goes to `emit` as soon as it is measured.
+pub fn cut_cases(scene: &Scene, backend: Backend, seconds: f64, emit: &mut dyn FnMut(BenchLine)) -> Result<(), Error> {
+    let mut sim = Simulation::new(scene, backend)?;
+    sim.step(2)?;
+    let mut blade = benchmark_blade(scene)?;
+    sim.advance_blade(&mut blade, CutMode::Swept)?;
+    sim.advance_blade(&mut blade, CutMode::Swept)?;
+    let mut per_step = Vec::new();
+    for culling in [true, false] {
+        let mut n = 0u32;
+        let mut report = None;
+        let start = Instant::now();
+        while start.elapsed().as_secs_f64() < seconds / 2.0 || n < 3 {
+            report = Some(if culling {
+                sim.cut(&blade, CutMode::Swept)?
+            } else {
+                sim.cut_brute_force(&blade, CutMode::Swept)?
+            });
+            n += 1;
+        }
+        let t = start.elapsed().as_secs_f64() / n as f64;
+        per_step.push(t);
+        let r = report.expect("at least one cut");
+        emit(BenchLine::Cut(CutCase {
+            particles: sim.particle_count(),
+            backend: engine_name(&sim),
+            adapter: sim.adapter_info().map(|a| a.name.clone()),
+            culling,
+            seconds_per_blade_step: t,
+            particles_tested: r.particles_tested,
+            links_tested: r.links_tested,
+            repeats: n,
+        }));
+    }
+    let start = Instant::now();
+    let r = sim.advance_blade(&mut blade, CutMode::Swept)?;
+    emit(BenchLine::CutAdvancing(CutAdvancingCase {
+        particles: sim.particle_count(),
+        backend: engine_name(&sim),
+        seconds_per_blade_step: start.elapsed().as_secs_f64(),
+        links_cut: r.links_cut,
+        pieces: r.pieces,
+        culling_speedup: per_step[1] / per_step[0],
+    }));
+    Ok(())
+}

@@ -1,0 +1,194 @@
+//! The benchmark harness behind `springcut bench`: what each case measures, how it is timed, and
+//! the JSON line it reports.
+//!
+//! [`run`] walks integrators × sizes × engines and hands every line to the caller as soon as it
+//! is measured (a size can take a minute); the caller prints it with `serde_json::to_string`.
+//! Each case is also a function of its own ([`step_case`], [`cut_cases`], [`pick_case`],
+//! [`profile_cases`], [`resting_case`], [`contacts_cases`]) for programs that want one number.
+
+mod contacts;
+mod cut;
+mod memory;
+mod pick;
+mod profile;
+mod report;
+mod resting;
+mod step;
+mod timing;
+
+use serde::Serialize;
+
+pub use contacts::{ContactsCase, contacts_cases, interleaved_ratio};
+pub use cut::{CutAdvancingCase, CutCase, cut_cases};
+pub use memory::{MemoryCase, host_copy_bandwidth};
+pub use pick::{PickCase, pick_case};
+pub use profile::{ProfileCase, profile_cases};
+pub use report::{HeadlessRun, RunReport, engine_name};
+pub use resting::{RestingCase, RestingTimes, resting_case};
+pub use step::{StepCase, bench_scene, step_case};
+pub use timing::time_steps;
+
+use crate::error::{Error, ParseNameError};
+use crate::params::Integrator;
+use crate::scene::Scene;
+use crate::simulation::Backend;
+
+/// What each case of a [`run`] measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Measure {
+    /// Particle-steps per second of whole steps ([`step_case`]); the run starts with the
+    /// [`MemoryCase`] and a [`RestingCase`] per engine.
+    #[default]
+    Steps,
+    /// One blade step, culled and brute force ([`cut_cases`]).
+    Cut,
+    /// One pick, a ray through the body's centre ([`pick_case`]).
+    Pick,
+    /// Each kernel (GPU) or pass (CPU) of a step on its own ([`profile_cases`]).
+    Profile,
+}
+
+/// Particle contacts in the cases of a [`run`], against what the scene says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Collisions {
+    /// Contacts on.
+    On,
+    /// Contacts off.
+    Off,
+    /// Each [`Measure::Steps`] case off, then on, then their ratio ([`contacts_cases`]).
+    Both,
+}
+
+impl Collisions {
+    /// The names [`Collisions::from_str`](std::str::FromStr) accepts.
+    pub const NAMES: &'static [&'static str] = &["on", "off", "both"];
+}
+
+impl std::str::FromStr for Collisions {
+    type Err = ParseNameError;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        match name {
+            "on" => Ok(Collisions::On),
+            "off" => Ok(Collisions::Off),
+            "both" => Ok(Collisions::Both),
+            _ => Err(ParseNameError::new("collisions setting", name, Self::NAMES)),
+        }
+    }
+}
+
+/// What a [`run`] measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchOptions {
+    /// Particles per side of each cube ([`Scene::with_cube_of`]).
+    pub sizes: Vec<u32>,
+    /// Engines to measure, each on every size.
+    pub backends: Vec<Backend>,
+    /// Integrators to measure; empty: the scene's.
+    pub integrators: Vec<Integrator>,
+    /// Wall-clock seconds to measure each case for.
+    pub seconds: f64,
+    /// What each case measures.
+    pub measure: Measure,
+    /// Particle contacts; `None`: as the scene says.
+    pub collisions: Option<Collisions>,
+}
+
+impl Default for BenchOptions {
+    /// Cubes of 8 to 128 particles per side on both engines, the scene's integrator, 2 s a case.
+    fn default() -> Self {
+        Self {
+            sizes: vec![8, 16, 32, 64, 128],
+            backends: vec![Backend::Cpu, Backend::Gpu],
+            integrators: Vec::new(),
+            seconds: 2.0,
+            measure: Measure::Steps,
+            collisions: None,
+        }
+    }
+}
+
+/// One line of `springcut bench`: `{"case": …, …}`, or for a [`StepCase`] the bare measurement.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "case", rename_all = "snake_case")]
+pub enum BenchLine {
+    /// The host's copy bandwidth.
+    Memory(MemoryCase),
+    /// A resting scene against the same scene falling.
+    Resting(RestingCase),
+    /// Repeated cuts at one blade position.
+    Cut(CutCase),
+    /// One blade step that breaks links.
+    CutAdvancing(CutAdvancingCase),
+    /// Repeated picks.
+    Pick(PickCase),
+    /// One kernel or pass of a step.
+    Profile(ProfileCase),
+    /// Steps with contacts against steps without.
+    Contacts(ContactsCase),
+    /// A size that does not fit an engine: a finding, not a failure.
+    TooLarge(TooLargeCase),
+    /// Whole steps of one size, integrator and engine (the line has no `case`).
+    #[serde(untagged)]
+    Step(StepCase),
+}
+
+/// A size that does not fit one engine.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TooLargeCase {
+    /// Particles the size asked for.
+    pub particles: usize,
+    /// The backend asked for: `cpu`, `gpu` or `auto`.
+    pub backend: String,
+    /// The engine's [`Error::TooLarge`] message.
+    pub error: String,
+}
+
+/// Measures every integrator × size × engine of `options` on `base` (its first body replaced by
+/// cubes of each size) and hands each line to `emit` as soon as it is measured.
+pub fn run(base: &Scene, options: &BenchOptions, emit: &mut dyn FnMut(BenchLine)) -> Result<(), Error> {
+    let mut base = base.clone();
+    match options.collisions {
+        Some(Collisions::On) => base.collision.enabled = true,
+        Some(Collisions::Off) => base.collision.enabled = false,
+        _ => {}
+    }
+    let integrators =
+        if options.integrators.is_empty() { vec![base.sim.integrator] } else { options.integrators.clone() };
+    if options.measure == Measure::Steps {
+        emit(BenchLine::Memory(MemoryCase { host_copy_gb_s: host_copy_bandwidth() }));
+        // The scene as given (cube-drop's 10³ cube): active, then at rest.
+        for &backend in &options.backends {
+            emit(BenchLine::Resting(resting_case(&base, backend, options.seconds)?));
+        }
+    }
+    for &integrator in &integrators {
+        let mut base = base.clone();
+        base.sim.integrator = integrator;
+        for &n in &options.sizes {
+            let scene = base.clone().with_cube_of(n)?;
+            for &backend in &options.backends {
+                let seconds = options.seconds;
+                let result = match options.measure {
+                    Measure::Profile => profile_cases(&scene, backend)
+                        .map(|cases| cases.into_iter().for_each(|c| emit(BenchLine::Profile(c)))),
+                    Measure::Pick => pick_case(&scene, backend, seconds).map(|c| emit(BenchLine::Pick(c))),
+                    Measure::Cut => cut_cases(&scene, backend, seconds, emit),
+                    Measure::Steps if options.collisions == Some(Collisions::Both) => {
+                        contacts_cases(&scene, backend, seconds, emit)
+                    }
+                    Measure::Steps => step_case(&scene, backend, seconds).map(|c| emit(BenchLine::Step(c))),
+                };
+                match result {
+                    Err(e @ Error::TooLarge { .. }) => emit(BenchLine::TooLarge(TooLargeCase {
+                        particles: scene.layout()?.len(),
+                        backend: format!("{backend:?}").to_lowercase(),
+                        error: e.to_string(),
+                    })),
+                    other => other?,
+                }
+            }
+        }
+    }
+    Ok(())
+}

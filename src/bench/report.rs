@@ -1,0 +1,143 @@
+//! A headless run and its JSON line (`springcut run --json`), the base of every step case.
+
+use std::time::Instant;
+
+use glam::Vec3;
+use serde::Serialize;
+
+use crate::error::Error;
+use crate::scene::Scene;
+use crate::simulation::{Backend, Energy, Engine, Simulation};
+
+/// `cpu` or `gpu`: the engine `sim` runs on, as the JSON lines name it.
+pub fn engine_name(sim: &Simulation) -> &'static str {
+    match sim.engine_choice().engine {
+        Engine::Cpu => "cpu",
+        Engine::Gpu => "gpu",
+    }
+}
+
+/// The JSON line of `springcut run --json`: the run's size, speed and end state.
+///
+/// Single-precision quantities are written widened to f64, as the line always has been.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunReport {
+    /// Particles in the scene.
+    pub particles: usize,
+    /// Springs in the scene.
+    pub springs: usize,
+    /// Steps timed.
+    pub steps: u64,
+    /// Time step, seconds.
+    pub dt: f64,
+    /// The integrator's kebab-case name.
+    pub integrator: &'static str,
+    /// [`engine_name`].
+    pub backend: &'static str,
+    /// The GPU adapter in use, or the one `auto` passed over.
+    pub adapter: Option<String>,
+    /// Wall-clock seconds of the steps.
+    pub seconds: f64,
+    /// Particles × steps / seconds.
+    pub particle_steps_per_s: f64,
+    /// Mean position of the active particles, metres.
+    pub centroid: [f64; 3],
+    /// Joules.
+    pub kinetic_energy: f64,
+    /// Joules.
+    pub elastic_energy: f64,
+    /// Joules.
+    pub gravity_energy: f64,
+    /// Whether the run stayed finite, as the caller judged it.
+    pub finite: bool,
+    /// Whether every particle is asleep.
+    pub resting: bool,
+    /// The fastest particle, m/s.
+    pub max_speed: f64,
+    /// Particle pairs in contact in the last step (0 where the engine cannot say).
+    pub contacts: u32,
+    /// The deepest overlap of two collision spheres, metres.
+    pub max_penetration: f64,
+}
+
+impl RunReport {
+    /// Reads the report of `sim` after `steps` steps that took `seconds`.
+    pub fn of(sim: &Simulation, steps: u64, seconds: f64, finite: bool) -> Self {
+        let params = &sim.scene().sim;
+        let energy = sim.energy();
+        let contacts = sim.contacts().unwrap_or_default();
+        Self {
+            particles: sim.particle_count(),
+            springs: sim.spring_count(),
+            steps,
+            dt: params.dt.into(),
+            integrator: params.integrator.name(),
+            backend: engine_name(sim),
+            adapter: sim.adapter_info().map(|a| a.name.clone()),
+            seconds,
+            particle_steps_per_s: particle_steps_per_s(sim, steps, seconds),
+            centroid: sim.centroid().as_dvec3().to_array(),
+            kinetic_energy: energy.kinetic,
+            elastic_energy: energy.elastic,
+            gravity_energy: energy.gravity,
+            finite,
+            resting: sim.is_resting(),
+            max_speed: sim.velocities().iter().map(|v| v.length()).fold(0.0f32, f32::max).into(),
+            contacts: contacts.pairs,
+            max_penetration: contacts.max_penetration.into(),
+        }
+    }
+}
+
+/// A scene stepped headless and timed (`springcut run`).
+pub struct HeadlessRun {
+    /// The simulation after the run.
+    pub sim: Simulation,
+    /// Steps asked for.
+    pub steps: u64,
+    /// Wall-clock seconds they took.
+    pub seconds: f64,
+    /// The divergence that stopped the run early, if one did.
+    pub diverged: Option<Error>,
+    /// Mean position of the active particles at the end.
+    pub centroid: Vec3,
+    /// Energies at the end.
+    pub energy: Energy,
+}
+
+impl HeadlessRun {
+    /// Builds the simulation of `scene` on `backend` and times `steps` steps of it. A divergence
+    /// is a result (in [`HeadlessRun::diverged`]); any other error is returned.
+    pub fn new(scene: &Scene, backend: Backend, steps: u64) -> Result<Self, Error> {
+        let mut sim = Simulation::new(scene, backend)?;
+        let start = Instant::now();
+        let outcome = sim.step(steps);
+        let seconds = start.elapsed().as_secs_f64();
+        let diverged = match outcome {
+            Ok(()) => None,
+            Err(e @ Error::Diverged { .. }) => Some(e),
+            Err(e) => return Err(e),
+        };
+        let (energy, centroid) = (sim.energy(), sim.centroid());
+        Ok(Self { sim, steps, seconds, diverged, centroid, energy })
+    }
+
+    /// No divergence, and a finite centroid and energy.
+    pub fn finite(&self) -> bool {
+        self.diverged.is_none() && self.centroid.is_finite() && self.energy.total().is_finite()
+    }
+
+    /// Particles × steps / wall-clock seconds.
+    pub fn particle_steps_per_s(&self) -> f64 {
+        particle_steps_per_s(&self.sim, self.steps, self.seconds)
+    }
+
+    /// The JSON line of `springcut run --json`.
+    pub fn report(&self) -> RunReport {
+        RunReport::of(&self.sim, self.steps, self.seconds, self.finite())
+    }
+}
+
+fn particle_steps_per_s(sim: &Simulation, steps: u64, seconds: f64) -> f64 {
+    sim.particle_count() as f64 * steps as f64 / seconds
+}
