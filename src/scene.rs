@@ -290,10 +290,10 @@ impl Scene {
 
     /// Replaces the bodies with an n×n×n-particle cube of the first one's spacing and material, and
     /// grows the room where the cube would not fit, keeping the cube centred over the room at
-    /// the same height above the floor.
+    /// the same height above the floor. An `n` of 0 is an [`Error::InvalidField`] on `size`.
     pub fn with_cube_of(mut self, n: u32) -> Result<Self, Error> {
         if n == 0 {
-            return Err(Error::field("--size", "must be at least 1 particle per side"));
+            return Err(Error::field("size", "must be at least 1 particle per side"));
         }
         let old = self.bodies.first().cloned().ok_or_else(|| Error::field("body", "the scene has no body"))?;
         let lattice = old.lattice()?;

@@ -190,3 +190,51 @@ fn bench_reports_the_resting_case_and_the_traffic_of_a_step() {
     let traffic = |i: &str| sized.iter().find(|v| v["integrator"] == i).unwrap()["traffic_per_particle_step"].as_u64();
     assert!(traffic("velocity-verlet") > traffic("seed-verlet"));
 }
+
+#[test]
+fn size_zero_is_an_error_naming_the_flag() {
+    let (code, _, err) =
+        springcut(&["run", "--scene", "scenes/cube-drop.toml", "--steps", "1", "--backend", "cpu", "--size", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("`--size` must be at least 1 particle per side"), "{err}");
+}
+
+/// The flags take the library's names (`FromStr`), and `--help` lists them.
+#[test]
+fn help_lists_every_name_the_flags_accept() {
+    for (command, names) in [
+        ("run", springcut::Integrator::NAMES),
+        ("run", springcut::Backend::NAMES),
+        ("cut", springcut::Material::PRESETS),
+        ("cut", springcut::CutMode::NAMES),
+        ("bench", springcut::bench::Collisions::NAMES),
+    ] {
+        let (code, out, err) = springcut(&[command, "--help"]);
+        assert_eq!(code, 0, "{err}");
+        let listed = format!("[possible values: {}]", names.join(", "));
+        assert!(out.contains(&listed), "`{command} --help` lacks {listed}:\n{out}");
+    }
+}
+
+/// Every `bench` mode's lines keep their fields (scripts read them by name).
+#[test]
+fn bench_lines_keep_their_fields() {
+    let mut lines = Vec::new();
+    for mode in ["--cut", "--pick", "--profile", "--collisions=both"] {
+        let (code, out, err) = springcut(&["bench", "--sizes", "4", "--backends", "cpu", "--seconds", "0.05", mode]);
+        assert_eq!(code, 0, "{mode}: {err}");
+        lines.extend(out.lines().map(json));
+    }
+    for (case, fields) in [
+        ("cut", "adapter,backend,case,culling,links_tested,particles,particles_tested,repeats,seconds_per_blade_step"),
+        ("cut_advancing", "backend,case,culling_speedup,links_cut,particles,pieces,seconds_per_blade_step"),
+        ("pick", "adapter,backend,case,hit,particles,repeats,seconds_per_pick"),
+        ("profile", "backend,case,kernel,particles,share,us"),
+        ("contacts", "backend,case,contacts,integrator,interleaved_ratio_to_without,particles,ratio_to_without"),
+    ] {
+        let line = lines.iter().find(|v| v["case"] == case).unwrap_or_else(|| panic!("no {case} line"));
+        let mut keys: Vec<&str> = line.as_object().expect("an object").keys().map(String::as_str).collect();
+        keys.sort();
+        assert_eq!(keys.join(","), fields, "{line}");
+    }
+}
