@@ -1,7 +1,7 @@
 //! The real window under a display (Xvfb in CI): scripted input, then the saved last frame and
 //! the run's JSON report are checked. Without a display the tests are skipped, unless
 //! `SPRINGCUT_REQUIRE_DISPLAY=1` (CI sets it), which makes a missing display a failure.
-#![cfg(feature = "app")]
+#![cfg(all(feature = "app", feature = "cli"))]
 
 use std::path::PathBuf;
 use std::process::Command;

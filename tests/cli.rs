@@ -1,4 +1,5 @@
 //! The `springcut` binary: JSON output fields, the cut experiment, and errors as exit codes.
+#![cfg(feature = "cli")]
 
 use std::process::Command;
 
