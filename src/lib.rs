@@ -31,6 +31,7 @@ struct ReadmeDoctests;
 #[cfg(feature = "app")]
 pub mod app;
 mod backend;
+pub mod bench;
 mod blade;
 mod body;
 mod cpu;
