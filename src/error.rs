@@ -47,14 +47,32 @@ pub enum Error {
         reason: String,
     },
     /// `Backend::Gpu` was asked for but no adapter could be opened.
-    #[error("no GPU adapter: {0}")]
-    NoAdapter(String),
+    #[error("no GPU adapter: {reason}")]
+    NoAdapter {
+        /// What was tried and what to do.
+        reason: String,
+        /// What wgpu said, where it said something.
+        #[source]
+        source: Option<Source>,
+    },
     /// No window can be opened (no display, or the windowing system refused).
-    #[error("no display: {0}")]
-    NoDisplay(String),
+    #[error("no display: {reason}")]
+    NoDisplay {
+        /// What was tried.
+        reason: String,
+        /// What the windowing system said.
+        #[source]
+        source: Option<Source>,
+    },
     /// The GPU device reported an error (out of memory, lost device, validation).
-    #[error("GPU error: {0}")]
-    Gpu(String),
+    #[error("GPU error: {during}")]
+    Gpu {
+        /// What the device was doing.
+        during: String,
+        /// What wgpu said, where it said something.
+        #[source]
+        source: Option<Source>,
+    },
     /// A name that is not one of the accepted ones (backend, integrator, cut mode, face, preset).
     #[error(transparent)]
     UnknownName(#[from] ParseNameError),
@@ -87,7 +105,43 @@ impl ParseNameError {
     }
 }
 
+/// The error of a dependency (wgpu, winit) that an [`Error`] wraps.
+pub type Source = Box<dyn std::error::Error + Send + Sync + 'static>;
+
 impl Error {
+    /// The message followed by its causes, `: `-separated (what the command line and the app
+    /// show).
+    pub fn with_causes(&self) -> String {
+        let mut text = self.to_string();
+        let mut cause = std::error::Error::source(self);
+        while let Some(c) = cause {
+            text.push_str(": ");
+            text.push_str(&c.to_string());
+            cause = c.source();
+        }
+        text
+    }
+
+    /// [`Error::Gpu`] with nothing underneath.
+    pub(crate) fn gpu(during: impl Into<String>) -> Self {
+        Error::Gpu { during: during.into(), source: None }
+    }
+
+    /// [`Error::Gpu`] caused by `source`.
+    pub(crate) fn gpu_because(during: impl Into<String>, source: impl Into<Source>) -> Self {
+        Error::Gpu { during: during.into(), source: Some(source.into()) }
+    }
+
+    /// [`Error::NoAdapter`] with nothing underneath.
+    pub(crate) fn no_adapter(reason: impl Into<String>) -> Self {
+        Error::NoAdapter { reason: reason.into(), source: None }
+    }
+
+    /// [`Error::NoDisplay`] caused by `source`.
+    pub(crate) fn no_display(reason: impl Into<String>, source: impl Into<Source>) -> Self {
+        Error::NoDisplay { reason: reason.into(), source: Some(source.into()) }
+    }
+
     /// Shorthand for [`Error::InvalidField`].
     pub(crate) fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
         Error::InvalidField { field: field.into(), message: message.into() }

@@ -59,14 +59,14 @@ pub enum Tool {
 /// Opens the window and runs until it is closed (or the scripted frames are done). Fails with
 /// [`Error::NoDisplay`] where no display is available.
 pub fn run(options: AppOptions) -> Result<(), Error> {
-    let event_loop = EventLoop::new().map_err(|e| Error::NoDisplay(e.to_string()))?;
+    let event_loop = EventLoop::new().map_err(|e| Error::no_display("opening the event loop", e))?;
     let mut scene = Scene::from_file(&options.scene)?;
     if let Some(n) = options.size {
         scene = scene.with_cube_of(n)?;
     }
     let mut app = App::new(scene, options);
     let start = Instant::now();
-    event_loop.run_app(&mut app).map_err(|e| Error::NoDisplay(e.to_string()))?;
+    event_loop.run_app(&mut app).map_err(|e| Error::no_display("running the event loop", e))?;
     if let (Some(path), Some(report)) = (&app.options.report, app.report()) {
         std::fs::write(path, report.to_string())
             .map_err(|source| Error::Io { path: path.display().to_string(), source })?;
@@ -186,7 +186,7 @@ impl Ui {
                 self.blade = Some(b);
                 self.error = None;
             }
-            Err(e) => self.error = Some(e.to_string()),
+            Err(e) => self.error = Some(e.with_causes()),
         }
     }
 }
@@ -249,22 +249,26 @@ impl App {
         let attributes = Window::default_attributes()
             .with_title("springcut")
             .with_inner_size(winit::dpi::LogicalSize::new(1280, 800));
-        let window = Arc::new(event_loop.create_window(attributes).map_err(|e| Error::NoDisplay(e.to_string()))?);
+        let window =
+            Arc::new(event_loop.create_window(attributes).map_err(|e| Error::no_display("creating the window", e))?);
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let surface = instance
             .create_surface(window.clone())
-            .map_err(|e| Error::Gpu(format!("creating the window surface: {e}")))?;
+            .map_err(|e| Error::gpu_because("creating the window surface", e))?;
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             compatible_surface: Some(&surface),
             ..Default::default()
         }))
-        .map_err(|e| Error::NoAdapter(format!("no adapter can draw to this window: {e}")))?;
+        .map_err(|e| Error::NoAdapter {
+            reason: "no adapter can draw to this window".into(),
+            source: Some(e.into()),
+        })?;
         let ctx = GpuContext::open(&adapter)?;
         let size = window.inner_size();
         let mut config = surface
             .get_default_config(&adapter, size.width.max(1), size.height.max(1))
-            .ok_or_else(|| Error::Gpu("the surface is not supported by the adapter".into()))?;
+            .ok_or_else(|| Error::gpu("configuring the window surface: the adapter does not support it"))?;
         config.format = config.format.add_srgb_suffix();
         surface.configure(&ctx.device, &config);
         let renderer = Renderer::new(ctx.clone(), config.format);
@@ -293,7 +297,7 @@ impl App {
         let Some(gfx) = &self.gfx else { return };
         let options = self.engine_options(gfx.renderer.context());
         if let Some(Err(e)) = self.sim.as_mut().map(|sim| sim.switch_engine(options)) {
-            self.ui.error = Some(e.to_string());
+            self.ui.error = Some(e.with_causes());
         }
     }
 
@@ -305,7 +309,7 @@ impl App {
                 self.ui.error = None;
             }
             // Bad input keeps the last good scene running.
-            Err(e) => self.ui.error = Some(e.to_string()),
+            Err(e) => self.ui.error = Some(e.with_causes()),
         }
     }
 
@@ -338,7 +342,7 @@ impl App {
             }
         };
         if let Err(e) = result {
-            self.ui.error = Some(e.to_string());
+            self.ui.error = Some(e.with_causes());
         }
     }
 
@@ -355,7 +359,7 @@ impl App {
         if let (Some(drag), Some(sim)) = (self.drag, self.sim.as_mut())
             && let Err(e) = drag.update(sim, &self.camera, pixel, viewport)
         {
-            self.ui.error = Some(e.to_string());
+            self.ui.error = Some(e.with_causes());
         }
         if let Some(which) = self.moving
             && self.editor.drag_point(which, &self.camera, pixel, viewport).is_some()
@@ -381,7 +385,7 @@ impl App {
                 if let Some(sim) = &self.sim {
                     match default_camera(sim) {
                         Ok(camera) => self.camera = camera,
-                        Err(e) => self.ui.error = Some(e.to_string()),
+                        Err(e) => self.ui.error = Some(e.with_causes()),
                     }
                 }
             }
@@ -410,7 +414,7 @@ impl App {
             None => Ok(()),
         });
         if let Err(e) = result {
-            self.ui.error = Some(e.to_string());
+            self.ui.error = Some(e.with_causes());
         }
     }
 
@@ -554,7 +558,7 @@ impl App {
             if (blade.step_length() - self.ui.blade_step).abs() > f32::EPSILON
                 && let Err(e) = blade.set_step(self.ui.blade_step)
             {
-                self.ui.error = Some(e.to_string());
+                self.ui.error = Some(e.with_causes());
             }
             if self.ui.continuous && self.ui.playing {
                 // Advance at the set speed in simulated time: whole steps of Δs as they come due.
@@ -567,7 +571,7 @@ impl App {
             while self.ui.advance != 0 {
                 if self.ui.advance > 0 {
                     if let Err(e) = sim.advance_blade(blade, self.ui.mode) {
-                        self.ui.error = Some(e.to_string());
+                        self.ui.error = Some(e.with_causes());
                         self.ui.advance = 0;
                         break;
                     }
@@ -583,7 +587,7 @@ impl App {
         if self.ui.playing || self.ui.single_step {
             let steps = sim.sim_params().substeps as u64;
             if let Err(e) = sim.step(steps) {
-                self.ui.error = Some(e.to_string());
+                self.ui.error = Some(e.with_causes());
                 self.ui.playing = false;
             }
             self.ui.single_step = false;

@@ -206,7 +206,7 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("springcut: {}", as_flags(e));
+            eprintln!("springcut: {}", as_flags(e).with_causes());
             ExitCode::from(2)
         }
     }
@@ -359,7 +359,7 @@ fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, E
     }
     match &run.diverged {
         Some(e) => {
-            eprintln!("springcut: {e}");
+            eprintln!("springcut: {}", e.with_causes());
             Ok(ExitCode::from(3))
         }
         None => Ok(ExitCode::SUCCESS),
@@ -451,8 +451,8 @@ fn app(
     let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script, size, report };
     match springcut::app::run(options) {
         Ok(()) => Ok(ExitCode::SUCCESS),
-        Err(Error::NoDisplay(why)) => {
-            println!("no display ({why}): running the demo headless instead");
+        Err(e @ Error::NoDisplay { .. }) => {
+            println!("{}: running the demo headless instead", e.with_causes());
             headless_demo(&scene)
         }
         Err(e) => Err(e),

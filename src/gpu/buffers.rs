@@ -285,12 +285,12 @@ pub(crate) fn map_read<T: bytemuck::Pod>(device: &wgpu::Device, staging: &wgpu::
     staging.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);
     });
-    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::gpu_because("waiting for the GPU", e))?;
     rx.recv()
-        .map_err(|_| Error::Gpu("readback callback never ran".into()))?
-        .map_err(|e| Error::Gpu(format!("mapping a readback buffer: {e}")))?;
+        .map_err(|_| Error::gpu("reading a buffer back: the readback callback never ran"))?
+        .map_err(|e| Error::gpu_because("mapping a readback buffer", e))?;
     let data = {
-        let view = staging.get_mapped_range(..).map_err(|e| Error::Gpu(format!("reading a mapped buffer: {e}")))?;
+        let view = staging.get_mapped_range(..).map_err(|e| Error::gpu_because("reading a mapped buffer", e))?;
         bytemuck::cast_slice(&view).to_vec()
     };
     staging.unmap();

@@ -37,7 +37,7 @@ impl GpuContext {
             required_limits: adapter.limits(),
             ..Default::default()
         }))
-        .map_err(|e| Error::NoAdapter(format!("{} refused a device: {e}", info.name)))?;
+        .map_err(|e| Error::NoAdapter { reason: format!("{} refused a device", info.name), source: Some(e.into()) })?;
         Ok(Self { device, queue, info })
     }
 
@@ -72,14 +72,13 @@ pub fn best_adapter() -> Result<wgpu::Adapter, Error> {
         let wanted_lc = wanted.to_lowercase();
         let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
         return adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&wanted_lc)).ok_or_else(|| {
-            Error::NoAdapter(format!("WGPU_ADAPTER_NAME={wanted} matches none of the adapters found: {names:?}"))
+            Error::no_adapter(format!("WGPU_ADAPTER_NAME={wanted} matches none of the adapters found: {names:?}"))
         });
     }
     adapters.into_iter().min_by_key(|a| rank(a.get_info().device_type)).ok_or_else(|| {
-        Error::NoAdapter(
+        Error::no_adapter(
             "no Vulkan/Metal/DX12/GL adapter found (on Linux without a GPU, install Mesa's \
-                 software driver: apt-get install mesa-vulkan-drivers)"
-                .into(),
+                 software driver: apt-get install mesa-vulkan-drivers)",
         )
     })
 }

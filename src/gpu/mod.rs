@@ -72,7 +72,7 @@ impl GpuEngine {
             });
         }
         if let Some(e) = invalid {
-            return Err(Error::Gpu(format!("creating the engine: {e}")));
+            return Err(Error::gpu_because("creating the engine", e));
         }
         let host = HostMirror {
             masks: state.masks.clone(),

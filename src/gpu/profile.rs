@@ -58,9 +58,7 @@ impl GpuEngine {
         }
         let t = Instant::now();
         self.ctx.queue.submit([encoder.finish()]);
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::gpu_because("waiting for the GPU", e))?;
         Ok(t.elapsed().as_secs_f64())
     }
 }

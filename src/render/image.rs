@@ -65,15 +65,13 @@ pub(crate) fn read_texture(ctx: &GpuContext, texture: &wgpu::Texture, width: u32
     buffer.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);
     });
-    ctx.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+    ctx.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::gpu_because("waiting for the GPU", e))?;
     rx.recv()
-        .map_err(|_| Error::Gpu("image readback never completed".into()))?
-        .map_err(|e| Error::Gpu(format!("mapping the image: {e}")))?;
+        .map_err(|_| Error::gpu("reading the image back: the readback never completed"))?
+        .map_err(|e| Error::gpu_because("mapping the image", e))?;
     let mut rgba = Vec::with_capacity((row * height) as usize);
     {
-        let view = buffer.get_mapped_range(..).map_err(|e| Error::Gpu(format!("reading the image: {e}")))?;
+        let view = buffer.get_mapped_range(..).map_err(|e| Error::gpu_because("reading the image", e))?;
         for y in 0..height as usize {
             rgba.extend_from_slice(&view[y * padded as usize..][..row as usize]);
         }

@@ -133,7 +133,7 @@ impl SimulationBuilder {
         state: State,
     ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
         if self.backend == Backend::Gpu {
-            return Err(Error::NoAdapter("springcut was built without the `gpu` feature".into()));
+            return Err(Error::no_adapter("springcut was built without the `gpu` feature"));
         }
         let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);
         let reason = "built without the `gpu` feature".to_string();
