@@ -42,7 +42,8 @@ pub mod reference;
 #[cfg(feature = "gpu")]
 pub mod render;
 pub mod scene;
-pub mod shaders;
+#[cfg(feature = "gpu")]
+mod shaders;
 pub mod shape;
 mod simulation;
 pub mod stability;

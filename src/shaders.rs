@@ -1,127 +1,45 @@
-//! WGSL sources of the kernels. WGSL has no `#include`, so each kernel is compiled as the
-//! shared prelude (`shaders/common/*.wgsl`) followed by its own file.
+//! WGSL sources. WGSL has no `#include`, so each kernel is compiled as the shared prelude
+//! (`shaders/common/*.wgsl`) followed by its own file: `kernel!` puts them together. The
+//! compute kernels are declared, source and bindings, in `src/gpu/kernels/mod.rs`; the render
+//! shaders here. The tests compare the prelude's structs with their Rust mirrors.
 
-/// One compute kernel: its entry point (also its file name) and full source.
+/// One shader: its name (a compute kernel's entry point, and its file name) and full source.
 #[derive(Debug, Clone, Copy)]
-pub struct KernelSource {
+pub(crate) struct KernelSource {
     /// Entry point and file stem.
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// Prelude plus the kernel's own file.
-    pub source: &'static str,
+    pub(crate) source: &'static str,
 }
 
 /// `kernel!("name")`: the prelude, then `shaders/name.wgsl`; `kernel!("name", "extra")` also
 /// puts `shaders/common/extra.wgsl` between them.
 macro_rules! kernel {
     ($name:literal $(, $common:literal)*) => {
-        KernelSource {
+        $crate::shaders::KernelSource {
             name: $name,
             source: concat!(
-                include_str!("../shaders/common/params.wgsl"),
+                include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/common/params.wgsl")),
                 "\n",
-                include_str!("../shaders/common/lattice.wgsl"),
+                include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/common/lattice.wgsl")),
                 "\n",
-                $(include_str!(concat!("../shaders/common/", $common, ".wgsl")), "\n",)*
-                include_str!(concat!("../shaders/", $name, ".wgsl")),
+                $(include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/common/", $common, ".wgsl")), "\n",)*
+                include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/", $name, ".wgsl")),
             ),
         }
     };
 }
-
-/// `shaders/advance_clock.wgsl`.
-pub const ADVANCE_CLOCK: KernelSource = kernel!("advance_clock");
-/// `shaders/spring_forces.wgsl`.
-pub const SPRING_FORCES: KernelSource = kernel!("spring_forces", "slots");
-/// `shaders/external_forces.wgsl`.
-pub const EXTERNAL_FORCES: KernelSource = kernel!("external_forces");
-/// `shaders/integrate.wgsl`.
-pub const INTEGRATE: KernelSource = kernel!("integrate", "walls", "grid", "grid_enter");
-/// `shaders/xpbd_predict.wgsl`.
-pub const XPBD_PREDICT: KernelSource = kernel!("xpbd_predict");
-/// `shaders/xpbd_project.wgsl`.
-pub const XPBD_PROJECT: KernelSource = kernel!("xpbd_project");
-/// `shaders/xpbd_finish.wgsl`.
-pub const XPBD_FINISH: KernelSource = kernel!("xpbd_finish");
-/// `shaders/implicit_rhs.wgsl`.
-pub const IMPLICIT_RHS: KernelSource = kernel!("implicit_rhs", "slots");
-/// `shaders/cg_apply.wgsl`.
-pub const CG_APPLY: KernelSource = kernel!("cg_apply", "slots");
-/// `shaders/cg_reduce.wgsl`.
-pub const CG_REDUCE: KernelSource = kernel!("cg_reduce");
-/// `shaders/cg_update.wgsl`.
-pub const CG_UPDATE: KernelSource = kernel!("cg_update");
-/// `shaders/cg_direction.wgsl`.
-pub const CG_DIRECTION: KernelSource = kernel!("cg_direction");
-/// `shaders/implicit_finish.wgsl`.
-pub const IMPLICIT_FINISH: KernelSource = kernel!("implicit_finish");
-/// `shaders/kick.wgsl`.
-pub const KICK: KernelSource = kernel!("kick");
-/// `shaders/collide_walls.wgsl`.
-pub const COLLIDE_WALLS: KernelSource = kernel!("collide_walls", "walls", "grid", "grid_enter");
-
-/// `shaders/grid_scan_blocks.wgsl`.
-pub const GRID_SCAN_BLOCKS: KernelSource = kernel!("grid_scan_blocks", "grid");
-/// `shaders/grid_scan_sums.wgsl`.
-pub const GRID_SCAN_SUMS: KernelSource = kernel!("grid_scan_sums", "grid");
-/// `shaders/grid_scan_add.wgsl`.
-pub const GRID_SCAN_ADD: KernelSource = kernel!("grid_scan_add", "grid");
-/// `shaders/grid_scatter.wgsl`.
-pub const GRID_SCATTER: KernelSource = kernel!("grid_scatter", "grid");
-/// `shaders/collide_particles.wgsl`.
-pub const COLLIDE_PARTICLES: KernelSource = kernel!("collide_particles", "grid", "walls", "contacts");
-/// `shaders/collide_respond.wgsl`.
-pub const COLLIDE_RESPOND: KernelSource = kernel!("collide_respond", "grid", "walls", "contacts");
-/// `shaders/apply_contacts.wgsl`.
-pub const APPLY_CONTACTS: KernelSource = kernel!("apply_contacts");
-
-/// `shaders/cut_links.wgsl`.
-pub const CUT_LINKS: KernelSource = kernel!("cut_links", "slots");
-/// `shaders/init_labels.wgsl`.
-pub const INIT_LABELS: KernelSource = kernel!("init_labels");
-/// `shaders/label_pieces.wgsl`.
-pub const LABEL_PIECES: KernelSource = kernel!("label_pieces", "slots");
-
-/// `shaders/pick_nearest.wgsl`.
-pub const PICK_NEAREST: KernelSource = kernel!("pick_nearest");
-
-/// Every kernel, for validation.
-pub const ALL: [KernelSource; 26] = [
-    ADVANCE_CLOCK,
-    SPRING_FORCES,
-    EXTERNAL_FORCES,
-    INTEGRATE,
-    KICK,
-    XPBD_PREDICT,
-    XPBD_PROJECT,
-    XPBD_FINISH,
-    IMPLICIT_RHS,
-    CG_APPLY,
-    CG_REDUCE,
-    CG_UPDATE,
-    CG_DIRECTION,
-    IMPLICIT_FINISH,
-    COLLIDE_WALLS,
-    GRID_SCAN_BLOCKS,
-    GRID_SCAN_SUMS,
-    GRID_SCAN_ADD,
-    GRID_SCATTER,
-    COLLIDE_PARTICLES,
-    COLLIDE_RESPOND,
-    APPLY_CONTACTS,
-    CUT_LINKS,
-    INIT_LABELS,
-    LABEL_PIECES,
-    PICK_NEAREST,
-];
+pub(crate) use kernel;
 
 /// `shaders/render_particles.wgsl` (entry points `vs_particle`, `fs_particle`, `vs_spring`,
 /// `fs_spring`), after the prelude and `shaders/common/frame.wgsl`.
-pub const RENDER_PARTICLES: KernelSource = kernel!("render_particles", "frame");
+pub(crate) const RENDER_PARTICLES: KernelSource = kernel!("render_particles", "frame");
 /// `shaders/render_lines.wgsl` (entry points `vs_line`, `fs_line`).
-pub const RENDER_LINES: KernelSource = kernel!("render_lines", "frame");
+pub(crate) const RENDER_LINES: KernelSource = kernel!("render_lines", "frame");
 
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
-pub const PRELUDE: &str =
+#[cfg(test)]
+pub(crate) const PRELUDE: &str =
     concat!(include_str!("../shaders/common/params.wgsl"), "\n", include_str!("../shaders/common/lattice.wgsl"),);
 
 #[cfg(test)]
@@ -129,23 +47,8 @@ pub(crate) mod tests {
     use super::*;
     use crate::uniforms::*;
 
-    fn parse(source: &str) -> naga::Module {
+    pub(crate) fn parse(source: &str) -> naga::Module {
         naga::front::wgsl::parse_str(source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)))
-    }
-
-    #[test]
-    fn every_kernel_parses_and_validates() {
-        for k in ALL {
-            let module = parse(k.source);
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-                .validate(&module)
-                .unwrap_or_else(|e| panic!("{}: {}", k.name, e.emit_to_string(k.source)));
-            assert!(
-                module.entry_points.iter().any(|e| e.name == k.name),
-                "{}.wgsl has no entry point named after its file",
-                k.name
-            );
-        }
     }
 
     #[test]
@@ -254,7 +157,7 @@ pub(crate) mod tests {
 
     #[test]
     fn contact_grid_constants_match_rust() {
-        let module = parse(COLLIDE_PARTICLES.source);
+        let module = parse(crate::gpu::kernels::Kernel::CollideParticles.source().source);
         let value = |name: &str| {
             let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
             module.global_expressions[c.init].clone()

@@ -79,15 +79,15 @@ pub(crate) struct StateBuffers {
     pub(crate) prev: wgpu::Buffer,
     /// XPBD: one multiplier per link (12 per particle), likewise.
     pub(crate) lambda: wgpu::Buffer,
-    /// XPBD: the colour index of each of the 24 colour dispatches.
-    pub(crate) colours: Vec<wgpu::Buffer>,
+    /// XPBD: the `XpbdSweep` uniform of each of the 24 colour dispatches.
+    pub(crate) xpbd_sweeps: Vec<wgpu::Buffer>,
     /// Implicit Euler: Δv, r, p, Ap (one vec4 per particle each when the integrator is
     /// implicit Euler, otherwise one), the dot-product terms and the CG scalars.
     pub(crate) cg_vectors: [wgpu::Buffer; 4],
     pub(crate) dots: wgpu::Buffer,
     pub(crate) cg: wgpu::Buffer,
-    /// Implicit Euler: the stage of each reduction (0 setup, 1 p·Ap, 2 r·r).
-    pub(crate) stages: Vec<wgpu::Buffer>,
+    /// Implicit Euler: the `CgReduction` uniform of each stage (0 setup, 1 p·Ap, 2 r·r).
+    pub(crate) cg_reductions: Vec<wgpu::Buffer>,
     /// Contact grid (one element each while particles do not collide): each particle's rank in
     /// its bucket, the bucket starts (table + 1), the scan's block sums, the sorted particles.
     pub(crate) ranks: wgpu::Buffer,
@@ -109,6 +109,43 @@ pub(crate) struct StateBuffers {
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
+}
+
+/// A buffer of [`StateBuffers`] as the kernel tables (`src/gpu/kernels/mod.rs`) name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum BufferId {
+    Params,
+    Particles,
+    Motions,
+    Forces,
+    Status,
+    Cut,
+    CutStats,
+    Pick,
+    PickCandidates,
+    Prev,
+    Lambda,
+    /// One per colour: a kernel binding it gets a bind group per colour.
+    XpbdSweeps,
+    /// Implicit Euler's vectors Δv, r, p and Ap.
+    Dv,
+    R,
+    P,
+    Ap,
+    Dots,
+    Cg,
+    /// One per stage: a kernel binding it gets a bind group per stage.
+    CgReductions,
+    Ranks,
+    Starts,
+    BlockSums,
+    Sorted,
+    Corrections,
+    Responders,
+    ContactStats,
+    RespondDispatch,
+    PassDispatch,
+    External,
 }
 
 const STORAGE: wgpu::BufferUsages =
@@ -177,13 +214,13 @@ impl StateBuffers {
             }),
             dots: init("cg dots", &vec![0u8; if implicit { n as usize * 4 } else { 4 }], STORAGE),
             cg: init("cg", bytemuck::bytes_of(&CgScalars::default()), STORAGE),
-            stages: (0..3u32)
+            cg_reductions: (0..3u32)
                 .map(|stage| {
                     let reduction = CgReduction { stage, ..CgReduction::zeroed() };
                     init("cg stage", bytemuck::bytes_of(&reduction), wgpu::BufferUsages::UNIFORM)
                 })
                 .collect(),
-            colours: (0..24u32)
+            xpbd_sweeps: (0..24u32)
                 .map(|colour| {
                     let sweep = XpbdSweep { colour, ..XpbdSweep::zeroed() };
                     init("xpbd colour", bytemuck::bytes_of(&sweep), wgpu::BufferUsages::UNIFORM)
@@ -214,6 +251,52 @@ impl StateBuffers {
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
             external_capacity,
         })
+    }
+
+    /// The buffer `id` names; of those with one buffer per dispatch (colours, stages), the
+    /// `instance`th (the others have one).
+    pub(crate) fn buffer(&self, id: BufferId, instance: usize) -> &wgpu::Buffer {
+        use BufferId::*;
+        match id {
+            Params => &self.params,
+            Particles => &self.particles,
+            Motions => &self.motions,
+            Forces => &self.forces,
+            Status => &self.status,
+            Cut => &self.cut,
+            CutStats => &self.cut_stats,
+            Pick => &self.pick,
+            PickCandidates => &self.pick_candidates,
+            Prev => &self.prev,
+            Lambda => &self.lambda,
+            XpbdSweeps => &self.xpbd_sweeps[instance],
+            Dv => &self.cg_vectors[0],
+            R => &self.cg_vectors[1],
+            P => &self.cg_vectors[2],
+            Ap => &self.cg_vectors[3],
+            Dots => &self.dots,
+            Cg => &self.cg,
+            CgReductions => &self.cg_reductions[instance],
+            Ranks => &self.ranks,
+            Starts => &self.starts,
+            BlockSums => &self.block_sums,
+            Sorted => &self.sorted,
+            Corrections => &self.corrections,
+            Responders => &self.responders,
+            ContactStats => &self.contact_stats,
+            RespondDispatch => &self.respond_dispatch,
+            PassDispatch => &self.pass_dispatch,
+            External => &self.external,
+        }
+    }
+
+    /// How many buffers `id` names: one per colour or stage, otherwise 1.
+    pub(crate) fn instances(&self, id: BufferId) -> usize {
+        match id {
+            BufferId::XpbdSweeps => self.xpbd_sweeps.len(),
+            BufferId::CgReductions => self.cg_reductions.len(),
+            _ => 1,
+        }
     }
 
     /// Replaces the external-force list; returns true when the buffer was reallocated (and

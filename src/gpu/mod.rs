@@ -17,8 +17,7 @@ use crate::uniforms::{
 };
 use buffers::{StateBuffers, read_back};
 use context::GpuContext;
-use kernels::Kernels;
-use step::BindGroups;
+use kernels::{BindGroups, Kernel, Kernels};
 
 /// Steps recorded per command buffer: long runs are split so one submission never holds the
 /// GPU for too long (watchdogs on some drivers reset a device after a few seconds).
@@ -47,7 +46,7 @@ impl GpuEngine {
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let buffers = StateBuffers::new(device, &params, state)?;
         let kernels = Kernels::new(device, checked);
-        let groups = bind_groups(device, &kernels, &buffers);
+        let groups = BindGroups::new(device, &kernels, &buffers);
         let oom = pollster::block_on(oom.pop());
         let invalid = pollster::block_on(invalid.pop());
         if let Some(e) = oom {
@@ -111,7 +110,7 @@ impl GpuEngine {
                 &mut encoder,
                 &self.kernels,
                 &self.groups,
-                self.buffers.particle_count,
+                &self.buffers,
                 self.external_count,
                 steps as u32,
                 self.stale,
@@ -140,9 +139,8 @@ impl GpuEngine {
     fn refresh(&mut self) {
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("refresh") });
-        let (particles, external) = (self.buffers.particle_count, self.external_count);
-        let scheme = self.scheme();
-        step::record_steps(&mut encoder, &self.kernels, &self.groups, particles, external, 0, true, scheme, None);
+        let (k, g, b) = (&self.kernels, &self.groups, &self.buffers);
+        step::record_steps(&mut encoder, k, g, b, self.external_count, 0, true, self.scheme(), None);
         self.ctx.queue.submit([encoder.finish()]);
         self.stale = false;
         self.reach_valid = true;
@@ -161,7 +159,8 @@ impl GpuEngine {
         {
             let mut pass =
                 encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("cut"), timestamp_writes: None });
-            self.kernels.cut_links.record(&mut pass, &self.groups.cut_links, self.buffers.particle_count);
+            let threads = step::Dispatch::Threads(self.buffers.particle_count);
+            self.kernels.record(&mut pass, &self.groups, Kernel::CutLinks, 0, threads);
         }
         q.submit([encoder.finish()]);
         let stats = read_back::<CutStats>(&self.ctx.device, q, &self.buffers.cut_stats)?[0];
@@ -207,7 +206,7 @@ impl GpuEngine {
             let mut pass = encoder
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pick"), timestamp_writes: None });
             let threads = buffers::pick_candidates(self.buffers.particle_count);
-            self.kernels.pick_nearest.record(&mut pass, &self.groups.pick_nearest, threads);
+            self.kernels.record(&mut pass, &self.groups, Kernel::PickNearest, 0, step::Dispatch::Threads(threads));
         }
         let (candidates, staging) = (&self.buffers.pick_candidates, &self.buffers.pick_staging);
         encoder.copy_buffer_to_buffer(candidates, 0, staging, 0, staging.size());
@@ -274,7 +273,7 @@ impl GpuEngine {
 
     pub(crate) fn set_external_forces(&mut self, forces: &[ExternalForce]) {
         if self.buffers.set_external(&self.ctx.device, &self.ctx.queue, forces) {
-            self.groups = bind_groups(&self.ctx.device, &self.kernels, &self.buffers);
+            self.groups = BindGroups::new(&self.ctx.device, &self.kernels, &self.buffers);
         }
         self.external_count = forces.len() as u32;
         // The accelerations the next step integrates with include the user forces.
@@ -310,67 +309,5 @@ impl GpuEngine {
                 c if c == Integrator::ImplicitEuler.code() => buffers::IMPLICIT_BYTES_PER_PARTICLE,
                 _ => 0,
             }
-    }
-}
-
-fn bind_groups(device: &wgpu::Device, k: &Kernels, b: &StateBuffers) -> BindGroups {
-    let (x, v, a) = (&b.particles, &b.motions, &b.forces);
-    let contact = [
-        &b.params,
-        x,
-        v,
-        a,
-        &b.starts,
-        &b.sorted,
-        &b.corrections,
-        &b.status,
-        &b.contact_stats,
-        &b.ranks,
-        &b.responders,
-        &b.respond_dispatch,
-    ];
-    BindGroups {
-        advance_clock: k.advance_clock.bind(device, &[&b.params, &b.status]),
-        spring_forces: k.spring_forces.bind(device, &[&b.params, x, v, a, &b.status]),
-        external_forces: k.external_forces.bind(device, &[&b.params, &b.external, x, a]),
-        integrate: k.integrate.bind(device, &[&b.params, x, v, a, &b.status, &b.starts, &b.ranks]),
-        kick: k.kick.bind(device, &[&b.params, x, v, a, &b.status]),
-        xpbd_predict: k.xpbd_predict.bind(device, &[&b.params, x, v, a, &b.prev, &b.lambda]),
-        xpbd_project: b
-            .colours
-            .iter()
-            .map(|colour| k.xpbd_project.bind(device, &[&b.params, colour, x, &b.prev, &b.lambda]))
-            .collect(),
-        xpbd_finish: k.xpbd_finish.bind(device, &[&b.params, x, v, &b.prev]),
-        implicit_rhs: k
-            .implicit_rhs
-            .bind(device, &[&b.params, x, v, a, &b.cg_vectors[0], &b.cg_vectors[1], &b.cg_vectors[2], &b.dots]),
-        cg_apply: k.cg_apply.bind(device, &[&b.params, x, &b.cg_vectors[2], &b.cg_vectors[3], &b.dots]),
-        cg_reduce: b.stages.iter().map(|stage| k.cg_reduce.bind(device, &[&b.params, stage, &b.dots, &b.cg])).collect(),
-        cg_update: k.cg_update.bind(
-            device,
-            &[&b.params, &b.cg, &b.cg_vectors[2], &b.cg_vectors[3], &b.cg_vectors[0], &b.cg_vectors[1], &b.dots],
-        ),
-        cg_direction: k.cg_direction.bind(device, &[&b.params, &b.cg, &b.cg_vectors[1], &b.cg_vectors[2]]),
-        implicit_finish: k.implicit_finish.bind(device, &[&b.params, x, v, &b.cg_vectors[0]]),
-        collide_walls: k.collide_walls.bind(device, &[&b.params, x, v, a, &b.status, &b.starts, &b.ranks]),
-        grid_scan_blocks: k.grid_scan_blocks.bind(device, &[&b.params, &b.starts, &b.block_sums]),
-        grid_scan_sums: k.grid_scan_sums.bind(
-            device,
-            &[&b.params, &b.block_sums, &b.starts, &b.contact_stats, &b.respond_dispatch, &b.pass_dispatch],
-        ),
-        grid_scan_add: k.grid_scan_add.bind(device, &[&b.params, &b.starts, &b.block_sums]),
-        grid_scatter: k.grid_scatter.bind(device, &[&b.params, x, &b.starts, &b.ranks, &b.sorted]),
-        // The two contact phases share their bindings; only the search writes the dispatch.
-        collide_particles: k.collide_particles.bind(device, &contact),
-        collide_respond: k.collide_respond.bind(device, &contact[..contact.len() - 1]),
-        respond_dispatch: b.respond_dispatch.clone(),
-        pass_dispatch: b.pass_dispatch.clone(),
-        apply_contacts: k.apply_contacts.bind(device, &[&b.params, x, v, a, &b.corrections, &b.starts, &b.sorted]),
-        cut_links: k.cut_links.bind(device, &[&b.params, &b.cut, x, v, &b.cut_stats]),
-        // The labelling kernels see the acceleration records as words (label = word 4i + 3).
-        init_labels: k.init_labels.bind(device, &[&b.params, x, a]),
-        label_pieces: k.label_pieces.bind(device, &[&b.params, x, a, &b.cut_stats]),
-        pick_nearest: k.pick_nearest.bind(device, &[&b.params, &b.pick, x, &b.pick_candidates]),
     }
 }

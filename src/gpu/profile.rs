@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use super::GpuEngine;
-use super::kernels::ComputeKernel;
+use super::kernels::Kernel;
 use super::step::Dispatch;
 use crate::error::Error;
 
@@ -19,21 +19,18 @@ impl GpuEngine {
         let empty = empty.into_iter().fold(f64::INFINITY, f64::min);
         let table = self.contacts();
         let passes = || {
-            let (k, g) = (&self.kernels, &self.groups);
-            let mut list: Vec<(&ComputeKernel, &wgpu::BindGroup, Dispatch)> = vec![
-                (&k.advance_clock, &g.advance_clock, Dispatch::Threads(1)),
-                (&k.integrate, &g.integrate, Dispatch::Threads(n)),
-            ];
+            let mut list: Vec<(Kernel, Dispatch)> =
+                vec![(Kernel::AdvanceClock, Dispatch::Threads(1)), (Kernel::Integrate, Dispatch::Threads(n))];
             if let Some(t) = table {
-                list.extend(super::step::contact_passes(k, g, n, t));
+                list.extend(super::step::contact_passes(&self.buffers, t));
             }
-            list.push((&k.spring_forces, &g.spring_forces, Dispatch::Threads(n)));
+            list.push((Kernel::SpringForces, Dispatch::Threads(n)));
             if kick {
-                list.push((&k.kick, &g.kick, Dispatch::Threads(n)));
+                list.push((Kernel::Kick, Dispatch::Threads(n)));
             }
             list
         };
-        let names: Vec<&'static str> = passes().iter().map(|(kernel, _, _)| kernel.name).collect();
+        let names: Vec<&'static str> = passes().iter().map(|(kernel, _)| kernel.name()).collect();
         let mut totals = vec![0.0f64; names.len()];
         for _ in 0..repeats {
             for (slot, entry) in passes().into_iter().enumerate() {
@@ -46,14 +43,14 @@ impl GpuEngine {
         Ok(out)
     }
 
-    fn time_pass(&self, kernel: Option<(&ComputeKernel, &wgpu::BindGroup, Dispatch)>) -> Result<f64, Error> {
+    fn time_pass(&self, kernel: Option<(Kernel, Dispatch)>) -> Result<f64, Error> {
         let device = &self.ctx.device;
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("profile") });
         {
             let mut pass = encoder
                 .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("profile"), timestamp_writes: None });
-            if let Some((kernel, group, dispatch)) = kernel {
-                kernel.record_dispatch(&mut pass, group, dispatch);
+            if let Some((kernel, dispatch)) = kernel {
+                self.kernels.record(&mut pass, &self.groups, kernel, 0, dispatch);
             }
         }
         let t = Instant::now();

@@ -1,46 +1,10 @@
 //! The order of passes in a step, and `n` steps recorded into one compute pass.
 
-use super::kernels::{ComputeKernel, Kernels};
+use super::buffers::StateBuffers;
+use super::kernels::{BindGroups, Kernel, Kernels};
 
 /// Buckets per block of the contact grid's scan (`SCAN_BLOCK` in `shaders/common/grid.wgsl`).
 pub(crate) const SCAN_BLOCK: u32 = 64;
-
-/// Bind groups of every kernel over the state buffers.
-#[derive(Debug)]
-pub(crate) struct BindGroups {
-    pub(crate) advance_clock: wgpu::BindGroup,
-    pub(crate) spring_forces: wgpu::BindGroup,
-    pub(crate) external_forces: wgpu::BindGroup,
-    pub(crate) integrate: wgpu::BindGroup,
-    pub(crate) kick: wgpu::BindGroup,
-    pub(crate) xpbd_predict: wgpu::BindGroup,
-    /// One per colour.
-    pub(crate) xpbd_project: Vec<wgpu::BindGroup>,
-    pub(crate) xpbd_finish: wgpu::BindGroup,
-    pub(crate) implicit_rhs: wgpu::BindGroup,
-    pub(crate) cg_apply: wgpu::BindGroup,
-    /// One per stage.
-    pub(crate) cg_reduce: Vec<wgpu::BindGroup>,
-    pub(crate) cg_update: wgpu::BindGroup,
-    pub(crate) cg_direction: wgpu::BindGroup,
-    pub(crate) implicit_finish: wgpu::BindGroup,
-    pub(crate) collide_walls: wgpu::BindGroup,
-    pub(crate) grid_scan_blocks: wgpu::BindGroup,
-    pub(crate) grid_scan_sums: wgpu::BindGroup,
-    pub(crate) grid_scan_add: wgpu::BindGroup,
-    pub(crate) grid_scatter: wgpu::BindGroup,
-    pub(crate) collide_particles: wgpu::BindGroup,
-    pub(crate) collide_respond: wgpu::BindGroup,
-    /// `collide_respond`'s indirect dispatch, written by `collide_particles`.
-    pub(crate) respond_dispatch: wgpu::Buffer,
-    /// Those of `collide_particles` and `apply_contacts`, written by `grid_scan_sums`.
-    pub(crate) pass_dispatch: wgpu::Buffer,
-    pub(crate) apply_contacts: wgpu::BindGroup,
-    pub(crate) cut_links: wgpu::BindGroup,
-    pub(crate) init_labels: wgpu::BindGroup,
-    pub(crate) label_pieces: wgpu::BindGroup,
-    pub(crate) pick_nearest: wgpu::BindGroup,
-}
 
 /// Records `steps` steps: count the step, integrate, walls and watchdog (one kernel for the
 /// explicit integrators), the particle contacts when `contacts` gives the grid's table size
@@ -55,66 +19,69 @@ pub(crate) fn record_steps(
     encoder: &mut wgpu::CommandEncoder,
     kernels: &Kernels,
     groups: &BindGroups,
-    particles: u32,
+    buffers: &StateBuffers,
     external_forces: u32,
     steps: u32,
     refresh_first: bool,
     scheme: Scheme,
     contacts: Option<u32>,
 ) {
+    let particles = buffers.particle_count;
     let mut pass =
         encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
+    let record = |pass: &mut wgpu::ComputePass<'_>, k: Kernel, instance: usize, dispatch: Dispatch<'_>| {
+        kernels.record(pass, groups, k, instance, dispatch)
+    };
+    let threads = Dispatch::Threads(particles);
     let forces = |pass: &mut wgpu::ComputePass<'_>| {
-        kernels.spring_forces.record(pass, &groups.spring_forces, particles);
+        record(pass, Kernel::SpringForces, 0, threads);
         if external_forces > 0 {
-            kernels.external_forces.record(pass, &groups.external_forces, external_forces);
+            record(pass, Kernel::ExternalForces, 0, Dispatch::Threads(external_forces));
         }
     };
     if refresh_first {
         forces(&mut pass);
     }
     for _ in 0..steps {
-        kernels.advance_clock.record(&mut pass, &groups.advance_clock, 1);
+        record(&mut pass, Kernel::AdvanceClock, 0, Dispatch::Threads(1));
         match scheme {
             Scheme::Xpbd { iterations } => {
-                kernels.xpbd_predict.record(&mut pass, &groups.xpbd_predict, particles);
+                record(&mut pass, Kernel::XpbdPredict, 0, threads);
                 for _ in 0..iterations {
-                    for colour in &groups.xpbd_project {
-                        kernels.xpbd_project.record(&mut pass, colour, particles);
+                    for colour in 0..buffers.xpbd_sweeps.len() {
+                        record(&mut pass, Kernel::XpbdProject, colour, threads);
                     }
                 }
-                kernels.xpbd_finish.record(&mut pass, &groups.xpbd_finish, particles);
+                record(&mut pass, Kernel::XpbdFinish, 0, threads);
             }
             Scheme::Implicit { iterations } => {
-                let reduce = |pass: &mut wgpu::ComputePass<'_>, stage: usize| {
-                    // One workgroup of 256 threads (`REDUCE`): `record` counts threads in 64s.
-                    kernels.cg_reduce.record(pass, &groups.cg_reduce[stage], 1);
-                };
-                kernels.implicit_rhs.record(&mut pass, &groups.implicit_rhs, particles);
-                reduce(&mut pass, 0);
+                // One workgroup of 256 threads (`REDUCE`): `record` counts threads in 64s.
+                let reduce = Dispatch::Threads(1);
+                record(&mut pass, Kernel::ImplicitRhs, 0, threads);
+                record(&mut pass, Kernel::CgReduce, 0, reduce);
                 for _ in 0..iterations {
-                    kernels.cg_apply.record(&mut pass, &groups.cg_apply, particles);
-                    reduce(&mut pass, 1);
-                    kernels.cg_update.record(&mut pass, &groups.cg_update, particles);
-                    reduce(&mut pass, 2);
-                    kernels.cg_direction.record(&mut pass, &groups.cg_direction, particles);
+                    record(&mut pass, Kernel::CgApply, 0, threads);
+                    record(&mut pass, Kernel::CgReduce, 1, reduce);
+                    record(&mut pass, Kernel::CgUpdate, 0, threads);
+                    record(&mut pass, Kernel::CgReduce, 2, reduce);
+                    record(&mut pass, Kernel::CgDirection, 0, threads);
                 }
-                kernels.implicit_finish.record(&mut pass, &groups.implicit_finish, particles);
+                record(&mut pass, Kernel::ImplicitFinish, 0, threads);
             }
             // Walls and watchdog included.
-            Scheme::Explicit { .. } => kernels.integrate.record(&mut pass, &groups.integrate, particles),
+            Scheme::Explicit { .. } => record(&mut pass, Kernel::Integrate, 0, threads),
         }
         if !matches!(scheme, Scheme::Explicit { .. }) {
-            kernels.collide_walls.record(&mut pass, &groups.collide_walls, particles);
+            record(&mut pass, Kernel::CollideWalls, 0, threads);
         }
         if let Some(table) = contacts {
-            for (kernel, group, dispatch) in contact_passes(kernels, groups, particles, table) {
-                kernel.record_dispatch(&mut pass, group, dispatch);
+            for (k, dispatch) in contact_passes(buffers, table) {
+                record(&mut pass, k, 0, dispatch);
             }
         }
         forces(&mut pass);
         if let Scheme::Explicit { kick: true } = scheme {
-            kernels.kick.record(&mut pass, &groups.kick, particles);
+            record(&mut pass, Kernel::Kick, 0, threads);
         }
     }
 }
@@ -127,27 +94,21 @@ pub(crate) enum Dispatch<'a> {
     Indirect(&'a wgpu::Buffer, u64),
 }
 
-/// The contact passes of a step in order, each with its bind group and dispatch (the profile
-/// times the same list): build the grid, find who may touch, answer those, apply.
-pub(crate) fn contact_passes<'a>(
-    kernels: &'a Kernels,
-    groups: &'a BindGroups,
-    particles: u32,
-    table: u32,
-) -> [(&'a ComputeKernel, &'a wgpu::BindGroup, Dispatch<'a>); 7] {
-    let (k, g) = (kernels, groups);
-    let respond = Dispatch::Indirect(&g.respond_dispatch, 0);
+/// The contact passes of a step in order, each with its dispatch (the profile times the same
+/// list): build the grid, find who may touch, answer those, apply.
+pub(crate) fn contact_passes(buffers: &StateBuffers, table: u32) -> [(Kernel, Dispatch<'_>); 7] {
+    let passes = &buffers.pass_dispatch;
     [
-        (&k.grid_scan_blocks, &g.grid_scan_blocks, Dispatch::Threads(table / SCAN_BLOCK)),
+        (Kernel::GridScanBlocks, Dispatch::Threads(table / SCAN_BLOCK)),
         // One workgroup of 256 threads: `record` counts threads in 64s.
-        (&k.grid_scan_sums, &g.grid_scan_sums, Dispatch::Threads(1)),
-        (&k.grid_scan_add, &g.grid_scan_add, Dispatch::Threads(table)),
-        (&k.grid_scatter, &g.grid_scatter, Dispatch::Threads(particles)),
+        (Kernel::GridScanSums, Dispatch::Threads(1)),
+        (Kernel::GridScanAdd, Dispatch::Threads(table)),
+        (Kernel::GridScatter, Dispatch::Threads(buffers.particle_count)),
         // One thread per sorted particle.
-        (&k.collide_particles, &g.collide_particles, Dispatch::Indirect(&g.pass_dispatch, 0)),
-        (&k.collide_respond, &g.collide_respond, respond),
+        (Kernel::CollideParticles, Dispatch::Indirect(passes, 0)),
+        (Kernel::CollideRespond, Dispatch::Indirect(&buffers.respond_dispatch, 0)),
         // Also one thread per bucket, which zeroes the counters.
-        (&k.apply_contacts, &g.apply_contacts, Dispatch::Indirect(&g.pass_dispatch, 16)),
+        (Kernel::ApplyContacts, Dispatch::Indirect(passes, 16)),
     ]
 }
 
@@ -177,9 +138,9 @@ pub(crate) fn record_labelling(
     let mut pass =
         encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("labels"), timestamp_writes: None });
     if init {
-        kernels.init_labels.record(&mut pass, &groups.init_labels, particles);
+        kernels.record(&mut pass, groups, Kernel::InitLabels, 0, Dispatch::Threads(particles));
     }
     for _ in 0..rounds {
-        kernels.label_pieces.record(&mut pass, &groups.label_pieces, particles);
+        kernels.record(&mut pass, groups, Kernel::LabelPieces, 0, Dispatch::Threads(particles));
     }
 }

@@ -1,8 +1,12 @@
-//! One struct per kernel: its pipeline and bind group layout. Buffers live in
-//! [`super::buffers`], the order of passes in [`super::step`].
+//! Every compute kernel declared once: [`Kernel`]'s table gives each its WGSL (entry point =
+//! file name, after the prelude and the shared files it needs) and its bindings in binding
+//! order, by buffer and access. The bind group layout, the pipeline layout and the bind groups
+//! are all made from that table, and a test checks it against the globals naga finds in each
+//! module. Buffers live in [`super::buffers`], the order of passes in [`super::step`].
 
+use super::buffers::{BufferId, StateBuffers};
 use crate::gpu::step::Dispatch;
-use crate::shaders::{self, KernelSource};
+use crate::shaders::{KernelSource, kernel};
 
 /// Threads per workgroup (`WORKGROUP` in `shaders/common/params.wgsl`). 64 beat 256 on
 /// lavapipe for the spring kernel.
@@ -11,18 +15,153 @@ pub(crate) const WORKGROUP: u32 = 64;
 /// Largest workgroup count per dimension that every device accepts.
 pub(crate) const MAX_GROUPS_PER_DIM: u32 = 65535;
 
-/// How a binding is used by a kernel.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum Binding {
+/// How a kernel uses one of its bindings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Access {
+    /// `var<uniform>`.
     Uniform,
+    /// `var<storage, read>`.
     Read,
+    /// `var<storage, read_write>`.
     ReadWrite,
+}
+
+/// `kernels! { Name = "file" + "common" ... { Buffer: Access, ... } ... }`: the [`Kernel`] enum
+/// with one variant per entry, its source and its bindings in binding order.
+macro_rules! kernels {
+    ($(
+        $(#[$doc:meta])*
+        $id:ident = $name:literal $(+ $common:literal)* { $($buffer:ident: $access:ident),* $(,)? }
+    )*) => {
+        /// A compute kernel: a WGSL file in `shaders/`, named after its entry point.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub(crate) enum Kernel {
+            $($(#[$doc])* $id,)*
+        }
+
+        impl Kernel {
+            /// Every kernel, in the order of the table.
+            pub(crate) const ALL: &[Kernel] = &[$(Kernel::$id),*];
+
+            /// The WGSL: the prelude, the shared files named, the kernel's own file.
+            pub(crate) fn source(self) -> KernelSource {
+                match self {
+                    $(Kernel::$id => kernel!($name $(, $common)*),)*
+                }
+            }
+
+            /// The bindings of group 0, binding `n` at index `n`.
+            pub(crate) fn bindings(self) -> &'static [(BufferId, Access)] {
+                use Access::*;
+                use BufferId::*;
+                match self {
+                    $(Kernel::$id => &[$(($buffer, $access)),*],)*
+                }
+            }
+
+            /// Entry point and file stem.
+            pub(crate) fn name(self) -> &'static str {
+                self.source().name
+            }
+        }
+    };
+}
+
+kernels! {
+    /// Counts the step and decides which sleep bins sleep during it.
+    AdvanceClock = "advance_clock" { Params: Uniform, Status: ReadWrite }
+    /// Accelerations (springs, body forces) and reach.
+    SpringForces = "spring_forces" + "slots" {
+        Params: Uniform, Particles: Read, Motions: ReadWrite, Forces: ReadWrite, Status: Read,
+    }
+    /// User forces added to the accelerations.
+    ExternalForces = "external_forces" { Params: Uniform, External: Read, Particles: Read, Forces: ReadWrite }
+    /// The explicit integrators, walls, watchdog and grid entry (forces: start positions of
+    /// the surface particles).
+    Integrate = "integrate" + "walls" + "grid" + "grid_enter" {
+        Params: Uniform, Particles: ReadWrite, Motions: ReadWrite, Forces: ReadWrite, Status: ReadWrite,
+        Starts: ReadWrite, Ranks: ReadWrite,
+    }
+    /// Velocity Verlet's second half-kick.
+    Kick = "kick" { Params: Uniform, Particles: Read, Motions: ReadWrite, Forces: Read, Status: Read }
+    /// XPBD, 1 of 3.
+    XpbdPredict = "xpbd_predict" {
+        Params: Uniform, Particles: ReadWrite, Motions: ReadWrite, Forces: Read, Prev: ReadWrite, Lambda: ReadWrite,
+    }
+    /// XPBD, 2 of 3: one bind group per colour.
+    XpbdProject = "xpbd_project" {
+        Params: Uniform, XpbdSweeps: Uniform, Particles: ReadWrite, Prev: Read, Lambda: ReadWrite,
+    }
+    /// XPBD, 3 of 3.
+    XpbdFinish = "xpbd_finish" { Params: Uniform, Particles: Read, Motions: ReadWrite, Prev: Read }
+    /// Implicit Euler: the right-hand side, r = p = b, Δv = 0.
+    ImplicitRhs = "implicit_rhs" + "slots" {
+        Params: Uniform, Particles: Read, Motions: Read, Forces: Read, Dv: ReadWrite, R: ReadWrite, P: ReadWrite,
+        Dots: ReadWrite,
+    }
+    /// Implicit Euler: Ap.
+    CgApply = "cg_apply" + "slots" { Params: Uniform, Particles: Read, P: Read, Ap: ReadWrite, Dots: ReadWrite }
+    /// Implicit Euler: one workgroup sums the dot products; one bind group per stage.
+    CgReduce = "cg_reduce" { Params: Uniform, CgReductions: Uniform, Dots: Read, Cg: ReadWrite }
+    /// Implicit Euler: Δv and r.
+    CgUpdate = "cg_update" {
+        Params: Uniform, Cg: Read, P: Read, Ap: Read, Dv: ReadWrite, R: ReadWrite, Dots: ReadWrite,
+    }
+    /// Implicit Euler: the next direction.
+    CgDirection = "cg_direction" { Params: Uniform, Cg: Read, R: Read, P: ReadWrite }
+    /// Implicit Euler: v += Δv, x += dt·v.
+    ImplicitFinish = "implicit_finish" { Params: Uniform, Particles: ReadWrite, Motions: ReadWrite, Dv: Read }
+    /// Walls, watchdog and grid entry for the solvers with their own kernels.
+    CollideWalls = "collide_walls" + "walls" + "grid" + "grid_enter" {
+        Params: Uniform, Particles: ReadWrite, Motions: ReadWrite, Forces: Read, Status: ReadWrite,
+        Starts: ReadWrite, Ranks: ReadWrite,
+    }
+    /// Contact grid, 1 of 4.
+    GridScanBlocks = "grid_scan_blocks" + "grid" { Params: Uniform, Starts: ReadWrite, BlockSums: ReadWrite }
+    /// Contact grid, 2 of 4 (also writes the next passes' indirect dispatches).
+    GridScanSums = "grid_scan_sums" + "grid" {
+        Params: Uniform, BlockSums: ReadWrite, Starts: ReadWrite, ContactStats: ReadWrite,
+        RespondDispatch: ReadWrite, PassDispatch: ReadWrite,
+    }
+    /// Contact grid, 3 of 4.
+    GridScanAdd = "grid_scan_add" + "grid" { Params: Uniform, Starts: ReadWrite, BlockSums: Read }
+    /// Contact grid, 4 of 4.
+    GridScatter = "grid_scatter" + "grid" {
+        Params: Uniform, Particles: Read, Starts: Read, Ranks: Read, Sorted: ReadWrite,
+    }
+    /// Contacts, phase 1: who may touch (a listed particle's cells kept in its rank record).
+    CollideParticles = "collide_particles" + "grid" + "walls" + "contacts" {
+        Params: Uniform, Particles: Read, Motions: Read, Forces: ReadWrite, Starts: Read, Sorted: Read,
+        Corrections: ReadWrite, Status: ReadWrite, ContactStats: ReadWrite, Ranks: ReadWrite,
+        Responders: ReadWrite, RespondDispatch: ReadWrite,
+    }
+    /// Contacts, phase 2: the listed answer; phase 1's bindings but the dispatch it does not
+    /// write.
+    CollideRespond = "collide_respond" + "grid" + "walls" + "contacts" {
+        Params: Uniform, Particles: Read, Motions: Read, Forces: ReadWrite, Starts: Read, Sorted: Read,
+        Corrections: ReadWrite, Status: ReadWrite, ContactStats: ReadWrite, Ranks: Read, Responders: Read,
+    }
+    /// Contacts applied (and the grid counters zeroed for the next step).
+    ApplyContacts = "apply_contacts" {
+        Params: Uniform, Particles: ReadWrite, Motions: ReadWrite, Forces: Read, Corrections: Read,
+        Starts: ReadWrite, Sorted: Read,
+    }
+    /// Breaks the links crossing the blade.
+    CutLinks = "cut_links" + "slots" {
+        Params: Uniform, Cut: Uniform, Particles: ReadWrite, Motions: Read, CutStats: ReadWrite,
+    }
+    /// Labelling: every active particle its own piece (the force records seen as words).
+    InitLabels = "init_labels" { Params: Uniform, Particles: Read, Forces: ReadWrite }
+    /// Labelling: one round of smallest-label propagation.
+    LabelPieces = "label_pieces" + "slots" { Params: Uniform, Particles: Read, Forces: ReadWrite, CutStats: ReadWrite }
+    /// Picking: each thread's nearest hit.
+    PickNearest = "pick_nearest" { Params: Uniform, Pick: Uniform, Particles: Read, PickCandidates: ReadWrite }
 }
 
 /// A compute pipeline with its bind group layout.
 #[derive(Debug)]
 pub(crate) struct ComputeKernel {
-    pub(crate) name: &'static str,
+    id: Kernel,
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
 }
@@ -30,7 +169,8 @@ pub(crate) struct ComputeKernel {
 impl ComputeKernel {
     /// Builds the kernel. With `checked == false` the module is built without wgpu's injected
     /// bounds checks; every kernel file states why its indices are in range by construction.
-    pub(crate) fn new(device: &wgpu::Device, kernel: KernelSource, bindings: &[Binding], checked: bool) -> Self {
+    pub(crate) fn new(device: &wgpu::Device, id: Kernel, checked: bool) -> Self {
+        let kernel = id.source();
         let desc = wgpu::ShaderModuleDescriptor {
             label: Some(kernel.name),
             source: wgpu::ShaderSource::Wgsl(kernel.source.into()),
@@ -45,17 +185,18 @@ impl ComputeKernel {
             // this out. The checked build runs the same tests.
             unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
         };
-        let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = id
+            .bindings()
             .iter()
             .enumerate()
-            .map(|(n, b)| wgpu::BindGroupLayoutEntry {
+            .map(|(n, (_, access))| wgpu::BindGroupLayoutEntry {
                 binding: n as u32,
                 visibility: wgpu::ShaderStages::COMPUTE,
                 ty: wgpu::BindingType::Buffer {
-                    ty: match b {
-                        Binding::Uniform => wgpu::BufferBindingType::Uniform,
-                        Binding::Read => wgpu::BufferBindingType::Storage { read_only: true },
-                        Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                    ty: match access {
+                        Access::Uniform => wgpu::BufferBindingType::Uniform,
+                        Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                        Access::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
                     },
                     has_dynamic_offset: false,
                     min_binding_size: None,
@@ -78,241 +219,199 @@ impl ComputeKernel {
             compilation_options: Default::default(),
             cache: None,
         });
-        Self { name: kernel.name, pipeline, layout }
+        Self { id, pipeline, layout }
     }
 
-    /// A bind group over `buffers`, in binding order.
-    pub(crate) fn bind(&self, device: &wgpu::Device, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
-            .collect();
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(self.name),
-            layout: &self.layout,
-            entries: &entries,
-        })
+    /// The bind groups of the kernel's table over `buffers`: one, or one per colour or stage
+    /// when a binding names one buffer per dispatch.
+    fn bind(&self, device: &wgpu::Device, buffers: &StateBuffers) -> Vec<wgpu::BindGroup> {
+        let bindings = self.id.bindings();
+        let instances = bindings.iter().map(|&(buffer, _)| buffers.instances(buffer)).max().unwrap_or(1);
+        (0..instances)
+            .map(|instance| {
+                let entries: Vec<wgpu::BindGroupEntry> = bindings
+                    .iter()
+                    .enumerate()
+                    .map(|(n, &(buffer, _))| wgpu::BindGroupEntry {
+                        binding: n as u32,
+                        resource: buffers.buffer(buffer, instance).as_entire_binding(),
+                    })
+                    .collect();
+                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some(self.id.name()),
+                    layout: &self.layout,
+                    entries: &entries,
+                })
+            })
+            .collect()
     }
 
-    /// Records a dispatch of at least `threads` threads.
-    pub(crate) fn record(&self, pass: &mut wgpu::ComputePass<'_>, bind_group: &wgpu::BindGroup, threads: u32) {
-        let groups = threads.div_ceil(WORKGROUP).max(1);
-        let (x, y) = if groups <= MAX_GROUPS_PER_DIM {
-            (groups, 1)
-        } else {
-            (MAX_GROUPS_PER_DIM, groups.div_ceil(MAX_GROUPS_PER_DIM))
-        };
+    /// Records one dispatch: of at least `threads` threads (a 2D grid of workgroups past
+    /// `MAX_GROUPS_PER_DIM`), or indirect.
+    fn record(&self, pass: &mut wgpu::ComputePass<'_>, bind_group: &wgpu::BindGroup, dispatch: Dispatch<'_>) {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, bind_group, &[]);
-        pass.dispatch_workgroups(x, y, 1);
-    }
-
-    /// Records one dispatch of either kind.
-    pub(crate) fn record_dispatch(
-        &self,
-        pass: &mut wgpu::ComputePass<'_>,
-        bind_group: &wgpu::BindGroup,
-        dispatch: Dispatch<'_>,
-    ) {
         match dispatch {
-            Dispatch::Threads(threads) => self.record(pass, bind_group, threads),
-            Dispatch::Indirect(buffer, offset) => {
-                pass.set_pipeline(&self.pipeline);
-                pass.set_bind_group(0, bind_group, &[]);
-                pass.dispatch_workgroups_indirect(buffer, offset);
+            Dispatch::Threads(threads) => {
+                let groups = threads.div_ceil(WORKGROUP).max(1);
+                let (x, y) = if groups <= MAX_GROUPS_PER_DIM {
+                    (groups, 1)
+                } else {
+                    (MAX_GROUPS_PER_DIM, groups.div_ceil(MAX_GROUPS_PER_DIM))
+                };
+                pass.dispatch_workgroups(x, y, 1);
             }
+            Dispatch::Indirect(buffer, offset) => pass.dispatch_workgroups_indirect(buffer, offset),
         }
     }
 }
 
-/// Every kernel of a step.
+/// Every kernel's pipeline, in the order of [`Kernel::ALL`].
 #[derive(Debug)]
-pub(crate) struct Kernels {
-    pub(crate) advance_clock: ComputeKernel,
-    pub(crate) spring_forces: ComputeKernel,
-    pub(crate) external_forces: ComputeKernel,
-    pub(crate) integrate: ComputeKernel,
-    pub(crate) kick: ComputeKernel,
-    pub(crate) xpbd_predict: ComputeKernel,
-    pub(crate) xpbd_project: ComputeKernel,
-    pub(crate) xpbd_finish: ComputeKernel,
-    pub(crate) implicit_rhs: ComputeKernel,
-    pub(crate) cg_apply: ComputeKernel,
-    pub(crate) cg_reduce: ComputeKernel,
-    pub(crate) cg_update: ComputeKernel,
-    pub(crate) cg_direction: ComputeKernel,
-    pub(crate) implicit_finish: ComputeKernel,
-    pub(crate) collide_walls: ComputeKernel,
-    pub(crate) grid_scan_blocks: ComputeKernel,
-    pub(crate) grid_scan_sums: ComputeKernel,
-    pub(crate) grid_scan_add: ComputeKernel,
-    pub(crate) grid_scatter: ComputeKernel,
-    pub(crate) collide_particles: ComputeKernel,
-    pub(crate) collide_respond: ComputeKernel,
-    pub(crate) apply_contacts: ComputeKernel,
-    pub(crate) cut_links: ComputeKernel,
-    pub(crate) init_labels: ComputeKernel,
-    pub(crate) label_pieces: ComputeKernel,
-    pub(crate) pick_nearest: ComputeKernel,
-}
+pub(crate) struct Kernels(Vec<ComputeKernel>);
 
 impl Kernels {
     pub(crate) fn new(device: &wgpu::Device, checked: bool) -> Self {
-        use Binding::*;
-        Self {
-            // params, status
-            advance_clock: ComputeKernel::new(device, shaders::ADVANCE_CLOCK, &[Uniform, ReadWrite], checked),
-            // params, particles, motions (reach), forces, status
-            spring_forces: ComputeKernel::new(
-                device,
-                shaders::SPRING_FORCES,
-                &[Uniform, Read, ReadWrite, ReadWrite, Read],
-                checked,
-            ),
-            // params, forces list, particles, forces
-            external_forces: ComputeKernel::new(
-                device,
-                shaders::EXTERNAL_FORCES,
-                &[Uniform, Read, Read, ReadWrite],
-                checked,
-            ),
-            // params, particles, motions, forces (start positions of surface particles), status,
-            // grid counters, ranks
-            integrate: ComputeKernel::new(
-                device,
-                shaders::INTEGRATE,
-                &[Uniform, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, particles, motions, forces, status
-            kick: ComputeKernel::new(device, shaders::KICK, &[Uniform, Read, ReadWrite, Read, Read], checked),
-            // params, particles, motions, forces, prev, lambda
-            xpbd_predict: ComputeKernel::new(
-                device,
-                shaders::XPBD_PREDICT,
-                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, colour, particles, prev, lambda
-            xpbd_project: ComputeKernel::new(
-                device,
-                shaders::XPBD_PROJECT,
-                &[Uniform, Uniform, ReadWrite, Read, ReadWrite],
-                checked,
-            ),
-            // params, particles, motions, forces, dv, r, p, dots
-            implicit_rhs: ComputeKernel::new(
-                device,
-                shaders::IMPLICIT_RHS,
-                &[Uniform, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, particles, p, ap, dots
-            cg_apply: ComputeKernel::new(
-                device,
-                shaders::CG_APPLY,
-                &[Uniform, Read, Read, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, stage, dots, cg
-            cg_reduce: ComputeKernel::new(device, shaders::CG_REDUCE, &[Uniform, Uniform, Read, ReadWrite], checked),
-            // params, cg, p, ap, dv, r, dots
-            cg_update: ComputeKernel::new(
-                device,
-                shaders::CG_UPDATE,
-                &[Uniform, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, cg, r, p
-            cg_direction: ComputeKernel::new(device, shaders::CG_DIRECTION, &[Uniform, Read, Read, ReadWrite], checked),
-            // params, particles, motions, dv
-            implicit_finish: ComputeKernel::new(
-                device,
-                shaders::IMPLICIT_FINISH,
-                &[Uniform, ReadWrite, ReadWrite, Read],
-                checked,
-            ),
-            // params, particles, motions, prev
-            xpbd_finish: ComputeKernel::new(device, shaders::XPBD_FINISH, &[Uniform, Read, ReadWrite, Read], checked),
-            // params, particles, motions, forces, status, grid counters, ranks
-            collide_walls: ComputeKernel::new(
-                device,
-                shaders::COLLIDE_WALLS,
-                &[Uniform, ReadWrite, ReadWrite, Read, ReadWrite, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, starts, block sums
-            grid_scan_blocks: ComputeKernel::new(
-                device,
-                shaders::GRID_SCAN_BLOCKS,
-                &[Uniform, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, block sums, starts, contact stats, respond dispatch, pass dispatches
-            grid_scan_sums: ComputeKernel::new(
-                device,
-                shaders::GRID_SCAN_SUMS,
-                &[Uniform, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, starts, block sums
-            grid_scan_add: ComputeKernel::new(device, shaders::GRID_SCAN_ADD, &[Uniform, ReadWrite, Read], checked),
-            // params, particles, starts, ranks, sorted
-            grid_scatter: ComputeKernel::new(
-                device,
-                shaders::GRID_SCATTER,
-                &[Uniform, Read, Read, Read, ReadWrite],
-                checked,
-            ),
-            // params, particles, motions, forces, starts, sorted, corrections, status, stats,
-            // cells (the ranks), responders, respond dispatch
-            collide_particles: ComputeKernel::new(
-                device,
-                shaders::COLLIDE_PARTICLES,
-                &[
-                    Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
-                    ReadWrite,
-                ],
-                checked,
-            ),
-            // the same, cells and responders read
-            collide_respond: ComputeKernel::new(
-                device,
-                shaders::COLLIDE_RESPOND,
-                &[Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, Read, Read],
-                checked,
-            ),
-            // params, particles, motions, forces, corrections, starts, sorted
-            apply_contacts: ComputeKernel::new(
-                device,
-                shaders::APPLY_CONTACTS,
-                &[Uniform, ReadWrite, ReadWrite, Read, Read, ReadWrite, Read],
-                checked,
-            ),
-            // params, cut, particles (masks), motions (reach), stats
-            cut_links: ComputeKernel::new(
-                device,
-                shaders::CUT_LINKS,
-                &[Uniform, Uniform, ReadWrite, Read, ReadWrite],
-                checked,
-            ),
-            // params, particles, forces as words (labels)
-            init_labels: ComputeKernel::new(device, shaders::INIT_LABELS, &[Uniform, Read, ReadWrite], checked),
-            // params, particles, forces as words (labels), stats
-            label_pieces: ComputeKernel::new(
-                device,
-                shaders::LABEL_PIECES,
-                &[Uniform, Read, ReadWrite, ReadWrite],
-                checked,
-            ),
-            // params, pick, particles, candidates
-            pick_nearest: ComputeKernel::new(
-                device,
-                shaders::PICK_NEAREST,
-                &[Uniform, Uniform, Read, ReadWrite],
-                checked,
-            ),
+        Self(Kernel::ALL.iter().map(|&k| ComputeKernel::new(device, k, checked)).collect())
+    }
+
+    /// Records one dispatch of kernel `k` over its bind group `instance`.
+    pub(crate) fn record(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        groups: &BindGroups,
+        k: Kernel,
+        instance: usize,
+        dispatch: Dispatch<'_>,
+    ) {
+        self.0[k as usize].record(pass, groups.get(k, instance), dispatch);
+    }
+}
+
+/// Every kernel's bind groups over the state buffers, made from the kernel tables.
+#[derive(Debug)]
+pub(crate) struct BindGroups(Vec<Vec<wgpu::BindGroup>>);
+
+impl BindGroups {
+    pub(crate) fn new(device: &wgpu::Device, kernels: &Kernels, buffers: &StateBuffers) -> Self {
+        Self(kernels.0.iter().map(|k| k.bind(device, buffers)).collect())
+    }
+
+    /// Kernel `k`'s bind group `instance` (the colour or stage; 0 for the others).
+    pub(crate) fn get(&self, k: Kernel, instance: usize) -> &wgpu::BindGroup {
+        &self.0[k as usize][instance]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shaders::tests::parse;
+
+    #[test]
+    fn every_kernel_parses_and_validates() {
+        for &k in Kernel::ALL {
+            let source = k.source();
+            let module = parse(source.source);
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+                .validate(&module)
+                .unwrap_or_else(|e| panic!("{}: {}", source.name, e.emit_to_string(source.source)));
+            assert!(
+                module.entry_points.iter().any(|e| e.name == source.name),
+                "{}.wgsl has no entry point named after its file",
+                source.name
+            );
+        }
+    }
+
+    /// The names a buffer's binding has in the kernels: its own, or the view a kernel takes of
+    /// it.
+    fn wgsl_names(buffer: BufferId) -> &'static [&'static str] {
+        use BufferId::*;
+        match buffer {
+            Params => &["params"],
+            Particles => &["particles"],
+            Motions => &["motions"],
+            // The labelling sees the force records as words.
+            Forces => &["forces", "labels"],
+            Status => &["status"],
+            Cut => &["cut"],
+            CutStats | ContactStats => &["stats"],
+            Pick => &["pick"],
+            PickCandidates => &["candidates"],
+            Prev => &["prev"],
+            Lambda => &["lambda"],
+            XpbdSweeps => &["sweep"],
+            Dv => &["dv"],
+            R => &["r"],
+            P => &["p"],
+            Ap => &["ap"],
+            Dots => &["dots"],
+            Cg => &["cg"],
+            CgReductions => &["reduction"],
+            // The contact phases keep each slot's cells in the ranks.
+            Ranks => &["ranks", "cells_of"],
+            Starts => &["starts"],
+            BlockSums => &["block_sums"],
+            Sorted => &["sorted"],
+            Corrections => &["corrections"],
+            Responders => &["responders"],
+            RespondDispatch => &["respond"],
+            PassDispatch => &["passes"],
+            External => &["user_forces"],
+        }
+    }
+
+    /// Every table entry against the module's globals: the same bindings (group 0, no index
+    /// missing or extra), uniform vs storage, read vs read_write, and a buffer whose name fits
+    /// the variable (so two bindings of the same kind cannot be swapped unnoticed).
+    #[test]
+    fn binding_tables_match_the_wgsl() {
+        for &k in Kernel::ALL {
+            let module = parse(k.source().source);
+            let mut globals: Vec<(u32, &str, Access)> = module
+                .global_variables
+                .iter()
+                .filter_map(|(_, g)| {
+                    let binding = g.binding.as_ref()?;
+                    let name = g.name.as_deref().expect("a named binding");
+                    assert_eq!(binding.group, 0, "{}: {name} is not in group 0", k.name());
+                    let access = match g.space {
+                        naga::AddressSpace::Uniform => Access::Uniform,
+                        naga::AddressSpace::Storage { access } if access.contains(naga::StorageAccess::STORE) => {
+                            Access::ReadWrite
+                        }
+                        naga::AddressSpace::Storage { .. } => Access::Read,
+                        other => panic!("{}: {name} in {other:?}", k.name()),
+                    };
+                    Some((binding.binding, name, access))
+                })
+                .collect();
+            globals.sort_by_key(|&(binding, _, _)| binding);
+            let table = k.bindings();
+            let wgsl: Vec<u32> = globals.iter().map(|g| g.0).collect();
+            assert_eq!(
+                wgsl,
+                (0..table.len() as u32).collect::<Vec<_>>(),
+                "{}: bindings in WGSL vs the table",
+                k.name()
+            );
+            for (&(binding, name, access), &(buffer, declared)) in globals.iter().zip(table) {
+                assert_eq!(access, declared, "{} binding {binding} ({name}): WGSL vs the table", k.name());
+                assert!(
+                    wgsl_names(buffer).contains(&name),
+                    "{} binding {binding}: the table binds {buffer:?} to `{name}`",
+                    k.name()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn kernel_names_are_distinct() {
+        for (n, a) in Kernel::ALL.iter().enumerate() {
+            assert_eq!(*a as usize, n, "ALL is in declaration order");
+            assert!(Kernel::ALL[n + 1..].iter().all(|b| a.name() != b.name()), "{} twice", a.name());
         }
     }
 }
