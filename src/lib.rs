@@ -51,7 +51,8 @@ pub mod reference;
 pub mod render;
 mod report;
 mod scene;
-pub mod shaders;
+#[cfg(feature = "gpu")]
+mod shaders;
 pub mod shape;
 mod simulation;
 mod stability;
