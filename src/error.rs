@@ -123,11 +123,13 @@ impl Error {
     }
 
     /// [`Error::Gpu`] with nothing underneath.
+    #[cfg(feature = "gpu")]
     pub(crate) fn gpu(during: impl Into<String>) -> Self {
         Error::Gpu { during: during.into(), source: None }
     }
 
     /// [`Error::Gpu`] caused by `source`.
+    #[cfg(feature = "gpu")]
     pub(crate) fn gpu_because(during: impl Into<String>, source: impl Into<Source>) -> Self {
         Error::Gpu { during: during.into(), source: Some(source.into()) }
     }
@@ -138,6 +140,7 @@ impl Error {
     }
 
     /// [`Error::NoDisplay`] caused by `source`.
+    #[cfg(feature = "app")]
     pub(crate) fn no_display(reason: impl Into<String>, source: impl Into<Source>) -> Self {
         Error::NoDisplay { reason: reason.into(), source: Some(source.into()) }
     }
