@@ -52,6 +52,9 @@ fn run_app_on(scene: &str, name: &str, script: &str, frames: u32) -> (Value, Pat
     (report, shot)
 }
 
+/// Grabs the block's centre and drags it 260 pixels to the right over 30 frames.
+const DRAG_RIGHT: &str = "1 tool drag\n1 set drag_strength 20000\n2 drag 640 400 900 400 30\n";
+
 fn vec3(v: &Value) -> Vec3 {
     Vec3::new(v[0].as_f64().unwrap() as f32, v[1].as_f64().unwrap() as f32, v[2].as_f64().unwrap() as f32)
 }
@@ -111,8 +114,7 @@ fn dragging_in_the_window_pulls_the_block_towards_the_cursor() {
     if !have_display() {
         return;
     }
-    let script = "1 tool drag\n1 set drag_strength 20000\n2 drag 640 400 900 400 30\n";
-    let (report, _) = run_app("drag", script, 70);
+    let (report, _) = run_app("drag", DRAG_RIGHT, 70);
     let (cam, _) = camera(&report);
     let moved = vec3(&report["centroid"]) - vec3(&report["centroid_start"]);
     let right = cam.forward().cross(Vec3::Y).normalize();
@@ -242,7 +244,7 @@ fn the_app_picks_the_faster_engine_and_switches_it_live() {
     if !have_display() {
         return;
     }
-    let drag = "1 tool drag\n1 set drag_strength 20000\n2 drag 640 400 900 400 30\n";
+    let drag = DRAG_RIGHT;
     let (stay, _) = run_app("engine-stay", drag, 50);
     let reason = stay["engine_reason"].as_str().unwrap();
     match stay["engine"].as_str().unwrap() {

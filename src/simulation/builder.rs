@@ -60,7 +60,6 @@ impl SimulationBuilder {
     }
 
     /// Opens the engine this builder asks for on `state`.
-    #[cfg(feature = "gpu")]
     pub(crate) fn open(
         &self,
         scene: &Scene,
@@ -68,75 +67,70 @@ impl SimulationBuilder {
         params: KernelParams,
         state: State,
     ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
-        use crate::gpu::{GpuEngine, context};
         let cpu = |reason: String, adapter, state| {
             let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);
             Ok((Box::new(engine) as Box<dyn Engine>, EngineChoice { engine: EngineKind::Cpu, adapter, reason }))
         };
-        let gpu = |ctx: context::GpuContext, reason: String, state: State| {
-            // Refuse before allocating anything, so an oversized lattice costs no memory.
-            crate::gpu::buffers::check_fits(&ctx.device, layout.len() as u64)?;
-            let adapter = Some(context::adapter_info(&ctx.info));
-            let engine = GpuEngine::new(ctx, params, &state, self.checked_shaders)?;
-            Ok((Box::new(engine) as Box<dyn Engine>, EngineChoice { engine: EngineKind::Gpu, adapter, reason }))
-        };
-        match (self.backend, self.context.clone()) {
-            (Backend::Gpu, Some(ctx)) => return gpu(ctx, "the caller supplied a device".into(), state),
-            (Backend::Auto, Some(ctx)) if ctx.is_software() => {
-                let reason = format!(
-                    "the caller's adapter, {}, is a software rasteriser, slower than the CPU engine",
-                    ctx.info.name
-                );
-                return cpu(reason, Some(context::adapter_info(&ctx.info)), state);
+        #[cfg(not(feature = "gpu"))]
+        {
+            if self.backend == Backend::Gpu {
+                return Err(Error::no_adapter("springcut was built without the `gpu` feature"));
             }
-            (Backend::Auto, Some(ctx)) => {
-                let reason =
-                    format!("the caller's adapter {} is a hardware GPU ({:?})", ctx.info.name, ctx.info.device_type);
-                return gpu(ctx, reason, state);
-            }
-            _ => {}
+            cpu("built without the `gpu` feature".to_string(), None, state)
         }
-        match self.backend {
-            Backend::Cpu => cpu("the CPU engine was asked for".into(), None, state),
-            Backend::Gpu => {
-                let ctx = context::GpuContext::new()?;
-                let name = ctx.info.name.clone();
-                gpu(ctx, format!("the GPU engine was asked for; adapter {name}"), state)
-            }
-            Backend::Auto => match context::best_adapter() {
-                Err(e) => cpu(format!("no GPU adapter ({e})"), None, state),
-                Ok(adapter) => {
-                    let info = adapter.get_info();
-                    if info.device_type == wgpu::DeviceType::Cpu {
-                        let reason = format!(
-                            "the only adapter, {}, is a software rasteriser, slower than the CPU engine",
-                            info.name
-                        );
-                        cpu(reason, Some(context::adapter_info(&info)), state)
-                    } else {
-                        let ctx = context::GpuContext::open(&adapter)?;
-                        let reason = format!("hardware adapter {} ({:?})", info.name, info.device_type);
-                        gpu(ctx, reason, state)
-                    }
+        #[cfg(feature = "gpu")]
+        {
+            use crate::gpu::{GpuEngine, context};
+            let gpu = |ctx: context::GpuContext, reason: String, state: State| {
+                // Refuse before allocating anything, so an oversized lattice costs no memory.
+                crate::gpu::buffers::check_fits(&ctx.device, layout.len() as u64)?;
+                let adapter = Some(context::adapter_info(&ctx.info));
+                let engine = GpuEngine::new(ctx, params, &state, self.checked_shaders)?;
+                Ok((Box::new(engine) as Box<dyn Engine>, EngineChoice { engine: EngineKind::Gpu, adapter, reason }))
+            };
+            match (self.backend, self.context.clone()) {
+                (Backend::Gpu, Some(ctx)) => return gpu(ctx, "the caller supplied a device".into(), state),
+                (Backend::Auto, Some(ctx)) if ctx.is_software() => {
+                    let reason = format!(
+                        "the caller's adapter, {}, is a software rasteriser, slower than the CPU engine",
+                        ctx.info.name
+                    );
+                    return cpu(reason, Some(context::adapter_info(&ctx.info)), state);
                 }
-            },
+                (Backend::Auto, Some(ctx)) => {
+                    let reason = format!(
+                        "the caller's adapter {} is a hardware GPU ({:?})",
+                        ctx.info.name, ctx.info.device_type
+                    );
+                    return gpu(ctx, reason, state);
+                }
+                _ => {}
+            }
+            match self.backend {
+                Backend::Cpu => cpu("the CPU engine was asked for".into(), None, state),
+                Backend::Gpu => {
+                    let ctx = context::GpuContext::new()?;
+                    let name = ctx.info.name.clone();
+                    gpu(ctx, format!("the GPU engine was asked for; adapter {name}"), state)
+                }
+                Backend::Auto => match context::best_adapter() {
+                    Err(e) => cpu(format!("no GPU adapter ({e})"), None, state),
+                    Ok(adapter) => {
+                        let info = adapter.get_info();
+                        if info.device_type == wgpu::DeviceType::Cpu {
+                            let reason = format!(
+                                "the only adapter, {}, is a software rasteriser, slower than the CPU engine",
+                                info.name
+                            );
+                            cpu(reason, Some(context::adapter_info(&info)), state)
+                        } else {
+                            let ctx = context::GpuContext::open(&adapter)?;
+                            let reason = format!("hardware adapter {} ({:?})", info.name, info.device_type);
+                            gpu(ctx, reason, state)
+                        }
+                    }
+                },
+            }
         }
-    }
-
-    /// Opens the CPU engine: the only one without the `gpu` feature.
-    #[cfg(not(feature = "gpu"))]
-    pub(crate) fn open(
-        &self,
-        scene: &Scene,
-        layout: &Layout,
-        params: KernelParams,
-        state: State,
-    ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
-        if self.backend == Backend::Gpu {
-            return Err(Error::no_adapter("springcut was built without the `gpu` feature"));
-        }
-        let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);
-        let reason = "built without the `gpu` feature".to_string();
-        Ok((Box::new(engine), EngineChoice { engine: EngineKind::Cpu, adapter: None, reason }))
     }
 }
