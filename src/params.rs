@@ -10,8 +10,8 @@ use serde::Deserialize;
 #[serde(rename_all = "kebab-case")]
 #[non_exhaustive]
 pub enum Integrator {
-    /// The seed engine's scheme: x ← x + v·dt + ½a·dt², v ← v + a·dt, with `a` taken from the
-    /// state at the start of the step for both updates. This is *not* velocity Verlet (which
+    /// The scheme of the original paper's engine (hence `seed-verlet`): x ← x + v·dt + ½a·dt²,
+    /// v ← v + a·dt, with `a` taken from the state at the start of the step for both updates. This is *not* velocity Verlet (which
     /// averages the old and new accelerations): the position update is second-order, but the
     /// velocity update is explicit Euler, so without damping it gains energy at every dt.
     /// Free fall is integrated exactly. One force evaluation per step.
