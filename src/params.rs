@@ -11,9 +11,10 @@ use serde::Deserialize;
 #[non_exhaustive]
 pub enum Integrator {
     /// The scheme of the original paper's engine (hence `seed-verlet`): x ← x + v·dt + ½a·dt²,
-    /// v ← v + a·dt, with `a` taken from the state at the start of the step for both updates. This is *not* velocity Verlet (which
-    /// averages the old and new accelerations): the position update is second-order, but the
-    /// velocity update is explicit Euler, so without damping it gains energy at every dt.
+    /// v ← v + a·dt, with `a` taken from the state at the start of the step for both updates.
+    /// This is *not* velocity Verlet (which averages the old and new accelerations): the
+    /// position update is second-order, but the velocity update is explicit Euler, so without
+    /// damping it gains energy at every dt.
     /// Free fall is integrated exactly. One force evaluation per step.
     SeedVerlet,
     /// Semi-implicit (symplectic) Euler: v ← v + a·dt, then x ← x + v·dt with the new v.
