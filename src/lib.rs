@@ -38,6 +38,7 @@ pub mod gpu;
 pub mod interaction;
 pub mod lattice;
 pub mod params;
+mod passes;
 pub mod reference;
 #[cfg(feature = "gpu")]
 pub mod render;

@@ -81,11 +81,6 @@ impl Integrator {
         }
     }
 
-    /// Whether a step ends with the second half-kick (`shaders/kick.wgsl`).
-    pub(crate) fn kicks_after_forces(self) -> bool {
-        self == Integrator::VelocityVerlet
-    }
-
     /// The kebab-case names, in the order of [`Integrator::ALL`].
     pub const NAMES: &'static [&'static str] =
         &["seed-verlet", "symplectic-euler", "explicit-euler", "velocity-verlet", "xpbd", "implicit-euler"];

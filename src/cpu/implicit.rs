@@ -13,7 +13,7 @@ use crate::uniforms::KernelParams;
 /// Threads of the GPU reduction (`REDUCE` in `shaders/cg_reduce.wgsl`).
 const REDUCE: usize = 256;
 
-/// The solver's vectors and scalars (`struct Cg` in `shaders/common/params.wgsl`).
+/// The solver's vectors and scalars (`struct CgScalars` in `shaders/common/params.wgsl`).
 #[derive(Debug, Clone)]
 pub(crate) struct Implicit {
     dv: Vec<Vec3>,
@@ -101,19 +101,10 @@ fn reduce(dots: &[f32]) -> f32 {
     partial[0]
 }
 
-/// One implicit step's solve and update (the walls and force passes follow, as for every
-/// integrator).
-pub(crate) fn step(
-    p: &KernelParams,
-    l: &Layout,
-    s: &mut State,
-    acc: &[Vec<f32>; 3],
-    x: &mut Implicit,
-    iterations: u32,
-) {
+/// `implicit_rhs` and the first `cg_reduce`: b = dt·(m·a − dt·K·v), r = p = b, Δv = 0, and
+/// the CG scalars for r·r.
+pub(crate) fn implicit_rhs(p: &KernelParams, l: &Layout, state: &State, acc: &[Vec<f32>; 3], x: &mut Implicit) {
     let dt = p.dt;
-    let state = &*s;
-    // Setup: b = dt·(m·a − dt·K·v), r = p = b, Δv = 0.
     x.r.par_iter_mut().enumerate().for_each(|(i, b)| {
         *b = Vec3::ZERO;
         if !free(state, i) {
@@ -133,6 +124,12 @@ pub(crate) fn step(
     x.dots.par_iter_mut().zip(&x.r).for_each(|(d, b)| *d = b.x * b.x + b.y * b.y + b.z * b.z);
     let sum = reduce(&x.dots);
     x.cg = crate::uniforms::CgScalars { rr: sum, rr0: sum, done: (sum == 0.0) as u32, ..Default::default() };
+}
+
+/// At most `iterations` CG iterations (`cg_apply`, `cg_reduce`, `cg_update`, `cg_reduce`,
+/// `cg_direction` each), until the residual fell by the tolerance.
+pub(crate) fn conjugate_gradient(p: &KernelParams, l: &Layout, state: &State, x: &mut Implicit, iterations: u32) {
+    let dt = p.dt;
     let tol = p.tolerance;
     for _ in 0..iterations {
         if x.cg.done == 1 {
@@ -181,7 +178,12 @@ pub(crate) fn step(
             x.p[i] = x.r[i] + beta * x.p[i];
         }
     }
-    // Finish: v += Δv, x += dt·v.
+}
+
+/// `implicit_finish`: v += Δv, x += dt·v (the walls and force passes follow, as for every
+/// integrator).
+pub(crate) fn implicit_finish(p: &KernelParams, s: &mut State, x: &Implicit) {
+    let dt = p.dt;
     for i in 0..s.len() {
         if !free(s, i) {
             continue;

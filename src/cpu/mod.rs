@@ -32,6 +32,7 @@ use rayon::prelude::*;
 use crate::blade::Region;
 use crate::lattice::Layout;
 use crate::params::Integrator;
+use crate::passes::{FORCES, Pass, Scheme, passes};
 use crate::state::State;
 use crate::uniforms::{CutParams, CutStats, ExternalForce, KernelParams};
 
@@ -161,9 +162,10 @@ impl CpuEngine {
     /// Accelerations (springs, body forces, then user forces) and reach of the current state:
     /// the end-of-step passes.
     fn refresh(&mut self) {
-        let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
-        spring_forces::spring_forces(&self.params, sleep, &self.layout, &self.state, &mut self.acc, &mut self.reach);
-        external_forces::external_forces(&self.external, &self.state, &mut self.acc);
+        let scheme = Scheme::of(&self.params);
+        for pass in FORCES {
+            self.run(scheme, pass);
+        }
         self.stale = false;
         self.reach_valid = true;
     }
@@ -173,45 +175,28 @@ impl CpuEngine {
     ///
     /// The accelerations a step integrates with were computed at the end of the previous step
     /// (or by a refresh after the state was changed), so they and the reach always describe the
-    /// current state: the same order as `src/gpu/step.rs`.
+    /// current state: the passes of `crate::passes`, as on the GPU.
     pub(crate) fn step(&mut self, n: u64) -> Option<(u64, Verdict)> {
         if self.stale && n > 0 {
             self.refresh();
         }
+        let scheme = Scheme::of(&self.params);
+        let step = passes(scheme, self.params.contacts());
         for s in 0..n {
-            self.advance_clock();
-            if self.xpbd.is_none() && self.implicit.is_none() {
-                self.remember_surface();
+            let (mut verdict, mut moving) = (0, 0);
+            for pass in step.clone() {
+                let (v, m) = self.run(scheme, pass);
+                verdict = verdict.max(v);
+                moving |= m;
             }
-            let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
-            let (verdict, moving) = if let Some(x) = self.xpbd.as_mut() {
-                xpbd::predict(&self.params, &mut self.state, &self.acc, x);
-                for _ in 0..self.params.iterations.max(1) {
-                    for colour in 0..xpbd::COLOURS {
-                        xpbd::project(&self.params, &self.layout, &mut self.state, x, colour);
-                    }
-                }
-                xpbd::finish(&self.params, &mut self.state, x);
-                collide_walls::collide_walls(&self.params, sleep, &mut self.state)
-            } else if let Some(x) = self.implicit.as_mut() {
-                let iterations = self.params.iterations.max(1);
-                implicit::step(&self.params, &self.layout, &mut self.state, &self.acc, x, iterations);
-                collide_walls::collide_walls(&self.params, sleep, &mut self.state)
-            } else {
-                // Walls and watchdog included.
-                integrate::integrate(&self.params, sleep, self.integrator, &mut self.state, &self.acc)
-            };
-            let moving = moving | self.collide_particles();
+            // The bins that moved (or whose sleepers were hit) stay awake for the next steps.
             for b in 0..32 {
                 if moving & (1 << b) != 0 {
                     self.last_moved[b] = self.clock;
                 }
             }
-            self.refresh();
-            if self.integrator.kicks_after_forces() {
-                let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
-                kick::kick(&self.params, sleep, &mut self.state, &self.acc);
-            }
+            self.stale = false;
+            self.reach_valid = true;
             if verdict != 0 {
                 return Some((s, verdict));
             }
@@ -219,37 +204,68 @@ impl CpuEngine {
         None
     }
 
-    /// The contact passes (`grid_*`, `collide_particles`, `apply_contacts`), when particles
-    /// collide; returns the sleep bins of sleepers that were hit.
-    fn collide_particles(&mut self) -> u32 {
-        if !self.params.contacts() {
-            return 0;
+    /// One pass of a step of `scheme`, by the twins of its kernels; returns the watchdog's
+    /// verdict and the sleep bins that moved (or, for the contacts, of the sleepers that were
+    /// hit).
+    fn run(&mut self, scheme: Scheme, pass: Pass) -> (Verdict, u32) {
+        let (p, layout) = (&self.params, &self.layout);
+        let sleep = Sleep::new(p, self.asleep, &self.sleep_labels);
+        const XPBD: &str = "XPBD passes run with the XPBD integrator";
+        const IMPLICIT: &str = "implicit Euler's passes run with implicit Euler";
+        match pass {
+            Pass::AdvanceClock => self.advance_clock(),
+            Pass::Integrate => {
+                Self::remember_surface(p, &self.state, &mut self.start);
+                // Walls and watchdog included.
+                return integrate::integrate(p, sleep, self.integrator, &mut self.state, &self.acc);
+            }
+            Pass::XpbdPredict => xpbd::predict(p, &mut self.state, &self.acc, self.xpbd.as_mut().expect(XPBD)),
+            Pass::XpbdProject => {
+                let x = self.xpbd.as_mut().expect(XPBD);
+                for _ in 0..scheme.iterations() {
+                    for colour in 0..xpbd::COLOURS {
+                        xpbd::project(p, layout, &mut self.state, x, colour);
+                    }
+                }
+            }
+            Pass::XpbdFinish => xpbd::finish(p, &mut self.state, self.xpbd.as_ref().expect(XPBD)),
+            Pass::ImplicitRhs => {
+                implicit::implicit_rhs(p, layout, &self.state, &self.acc, self.implicit.as_mut().expect(IMPLICIT))
+            }
+            Pass::ConjugateGradient => {
+                let x = self.implicit.as_mut().expect(IMPLICIT);
+                implicit::conjugate_gradient(p, layout, &self.state, x, scheme.iterations());
+            }
+            Pass::ImplicitFinish => {
+                implicit::implicit_finish(p, &mut self.state, self.implicit.as_ref().expect(IMPLICIT))
+            }
+            Pass::CollideWalls => return collide_walls::collide_walls(p, sleep, &mut self.state),
+            Pass::BuildGrid => self.grid.build(p, &self.state),
+            Pass::CollideParticles => {
+                let explicit = matches!(scheme, Scheme::Explicit { .. });
+                let start = (explicit && self.start.len() == self.state.len()).then_some(&self.start[..]);
+                let (stats, hit) =
+                    collide_particles::collide_particles(p, sleep, &self.state, &self.grid, start, &mut self.contacts);
+                self.contact_stats = stats;
+                return (0, hit);
+            }
+            Pass::ApplyContacts => collide_particles::apply_contacts(p, &mut self.state, &self.contacts),
+            Pass::SpringForces => {
+                spring_forces::spring_forces(p, sleep, layout, &self.state, &mut self.acc, &mut self.reach);
+            }
+            Pass::ExternalForces => external_forces::external_forces(&self.external, &self.state, &mut self.acc),
+            Pass::Kick => kick::kick(p, sleep, &mut self.state, &self.acc),
         }
-        self.grid.build(&self.params, &self.state);
-        let sleep = Sleep::new(&self.params, self.asleep, &self.sleep_labels);
-        let explicit = !matches!(self.integrator, Integrator::Xpbd | Integrator::ImplicitEuler);
-        let start = (explicit && self.start.len() == self.state.len()).then_some(&self.start[..]);
-        let (stats, hit) = collide_particles::collide_particles(
-            &self.params,
-            sleep,
-            &self.state,
-            &self.grid,
-            start,
-            &mut self.contacts,
-        );
-        collide_particles::apply_contacts(&self.params, &mut self.state, &self.contacts);
-        self.contact_stats = stats;
-        hit
+        (0, 0)
     }
 
     /// The start positions of the surface particles, when contacts judge their motion.
-    fn remember_surface(&mut self) {
-        if !self.params.contacts() || self.params.sleep_speed <= 0.0 {
+    fn remember_surface(p: &KernelParams, s: &State, start: &mut Vec<[f32; 3]>) {
+        if !p.contacts() || p.sleep_speed <= 0.0 {
             return;
         }
-        let s = &self.state;
-        self.start.resize(s.len(), [0.0; 3]);
-        for (i, x) in self.start.iter_mut().enumerate() {
+        start.resize(s.len(), [0.0; 3]);
+        for (i, x) in start.iter_mut().enumerate() {
             if grid::on_surface(s, i) {
                 *x = [s.pos[0][i], s.pos[1][i], s.pos[2][i]];
             }
@@ -344,52 +360,52 @@ impl CpuEngine {
 
 impl CpuEngine {
     /// Seconds per call of each pass of an explicit step, averaged over `repeats` real steps
-    /// (the passes in their order, each timed on its own).
+    /// (the passes of `crate::passes` in their order, each timed on its own, under the names
+    /// of [`profile_name`]).
     pub(crate) fn profile(&mut self, repeats: u32) -> Vec<(&'static str, f64)> {
         self.refresh();
-        let contacts = self.params.contacts();
-        let mut totals = [0.0f64; 5];
-        let labels = self.sleep_labels.clone();
+        let scheme = Scheme::of(&self.params).profiled();
+        let timed: Vec<(Pass, &'static str)> =
+            passes(scheme, self.params.contacts()).filter_map(|pass| Some((pass, profile_name(pass)?))).collect();
+        let mut out: Vec<(&'static str, f64)> = Vec::new();
+        for &(_, name) in &timed {
+            if !out.iter().any(|&(n, _)| n == name) {
+                out.push((name, 0.0));
+            }
+        }
         for _ in 0..repeats {
-            let sleep = Sleep::new(&self.params, self.asleep, &labels);
-            let t = std::time::Instant::now();
-            integrate::integrate(&self.params, sleep, self.integrator, &mut self.state, &self.acc);
-            totals[0] += t.elapsed().as_secs_f64();
-            if contacts {
+            for &(pass, name) in &timed {
                 let t = std::time::Instant::now();
-                self.grid.build(&self.params, &self.state);
-                totals[3] += t.elapsed().as_secs_f64();
-                let t = std::time::Instant::now();
-                collide_particles::collide_particles(
-                    &self.params,
-                    sleep,
-                    &self.state,
-                    &self.grid,
-                    None,
-                    &mut self.contacts,
-                );
-                collide_particles::apply_contacts(&self.params, &mut self.state, &self.contacts);
-                totals[4] += t.elapsed().as_secs_f64();
-            }
-            let t = std::time::Instant::now();
-            self.refresh();
-            totals[1] += t.elapsed().as_secs_f64();
-            if self.integrator.kicks_after_forces() {
-                let t = std::time::Instant::now();
-                kick::kick(&self.params, sleep, &mut self.state, &self.acc);
-                totals[2] += t.elapsed().as_secs_f64();
+                self.run(scheme, pass);
+                let elapsed = t.elapsed().as_secs_f64();
+                out.iter_mut().find(|(n, _)| *n == name).expect("listed above").1 += elapsed;
             }
         }
-        let per = |t: f64| t / repeats as f64;
-        let mut out = vec![("integrate", per(totals[0]))];
-        if contacts {
-            out.push(("grid", per(totals[3])));
-            out.push(("collide_particles", per(totals[4])));
-        }
-        out.push(("spring_forces", per(totals[1])));
-        if self.integrator.kicks_after_forces() {
-            out.push(("kick", per(totals[2])));
+        for (_, t) in &mut out {
+            *t /= repeats as f64;
         }
         out
     }
+}
+
+/// The name the CPU profile times a pass under: its kernel's, except that the grid's build is
+/// "grid", the contacts applied count with "collide_particles" and the user forces with
+/// "spring_forces" (one group each, as the CPU profile always reported them); `None` for the
+/// sleep clock, which is bookkeeping of 32 bins and not timed.
+fn profile_name(pass: Pass) -> Option<&'static str> {
+    Some(match pass {
+        Pass::AdvanceClock => return None,
+        Pass::Integrate => "integrate",
+        Pass::XpbdPredict => "xpbd_predict",
+        Pass::XpbdProject => "xpbd_project",
+        Pass::XpbdFinish => "xpbd_finish",
+        Pass::ImplicitRhs => "implicit_rhs",
+        Pass::ConjugateGradient => "conjugate_gradient",
+        Pass::ImplicitFinish => "implicit_finish",
+        Pass::CollideWalls => "collide_walls",
+        Pass::BuildGrid => "grid",
+        Pass::CollideParticles | Pass::ApplyContacts => "collide_particles",
+        Pass::SpringForces | Pass::ExternalForces => "spring_forces",
+        Pass::Kick => "kick",
+    })
 }

@@ -11,6 +11,7 @@ use glam::Vec3;
 
 use crate::blade::Region;
 use crate::error::Error;
+use crate::passes::Scheme;
 use crate::state::State;
 use crate::uniforms::{
     CutParams, CutStats, ExternalForce, ForceRecord, KernelParams, MotionRecord, ParticleRecord, PickParams, StepStatus,
@@ -61,15 +62,12 @@ impl GpuEngine {
         Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false })
     }
 
-    /// How a step moves the particles, from the integrator code.
-    fn scheme(&self) -> step::Scheme {
-        use crate::params::Integrator;
-        match self.params.integrator {
-            c if c == Integrator::Xpbd.code() => step::Scheme::Xpbd { iterations: self.params.iterations.max(1) },
-            c if c == Integrator::ImplicitEuler.code() => {
-                step::Scheme::Implicit { iterations: self.params.iterations.max(1) }
-            }
-            c => step::Scheme::Explicit { kick: c == Integrator::VelocityVerlet.code() },
+    /// What the next steps' dispatches depend on.
+    fn shape(&self) -> step::StepShape {
+        step::StepShape {
+            scheme: Scheme::of(&self.params),
+            contacts: self.contacts(),
+            external_forces: self.external_count,
         }
     }
 
@@ -106,17 +104,8 @@ impl GpuEngine {
             let steps = left.min(STEPS_PER_SUBMIT);
             let mut encoder =
                 self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
-            step::record_steps(
-                &mut encoder,
-                &self.kernels,
-                &self.groups,
-                &self.buffers,
-                self.external_count,
-                steps as u32,
-                self.stale,
-                self.scheme(),
-                self.contacts(),
-            );
+            let (k, g, b) = (&self.kernels, &self.groups, &self.buffers);
+            step::record_steps(&mut encoder, k, g, b, self.shape(), steps as u32, self.stale);
             self.ctx.queue.submit([encoder.finish()]);
             self.stale = false;
             self.reach_valid = true;
@@ -140,7 +129,7 @@ impl GpuEngine {
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("refresh") });
         let (k, g, b) = (&self.kernels, &self.groups, &self.buffers);
-        step::record_steps(&mut encoder, k, g, b, self.external_count, 0, true, self.scheme(), None);
+        step::record_steps(&mut encoder, k, g, b, self.shape(), 0, true);
         self.ctx.queue.submit([encoder.finish()]);
         self.stale = false;
         self.reach_valid = true;
@@ -286,8 +275,8 @@ impl GpuEngine {
     /// Bytes a step must move per particle at the least (`None` for XPBD and implicit Euler,
     /// whose traffic depends on the iterations).
     pub(crate) fn traffic_per_particle(&self) -> Option<u64> {
-        match self.scheme() {
-            step::Scheme::Explicit { kick } => {
+        match Scheme::of(&self.params) {
+            Scheme::Explicit { kick } => {
                 Some(buffers::EXPLICIT_TRAFFIC_PER_PARTICLE + if kick { buffers::KICK_TRAFFIC_PER_PARTICLE } else { 0 })
             }
             _ => None,

@@ -1,88 +1,48 @@
-//! The order of passes in a step, and `n` steps recorded into one compute pass.
+//! The GPU's kernels for each pass of `crate::passes`, and `n` steps recorded into one
+//! compute pass.
 
 use super::buffers::StateBuffers;
 use super::kernels::{BindGroups, Kernel, Kernels};
+use crate::passes::{FORCES, Pass, Scheme, passes};
 
 /// Buckets per block of the contact grid's scan (`SCAN_BLOCK` in `shaders/common/grid.wgsl`).
 pub(crate) const SCAN_BLOCK: u32 = 64;
 
-/// Records `steps` steps: count the step, integrate, walls and watchdog (one kernel for the
-/// explicit integrators), the particle contacts when `contacts` gives the grid's table size
-/// (build the grid, gather each particle's contacts, apply them), then the accelerations
-/// (springs and body forces, then user forces when there are any) and reach of the new state,
-/// which the next step integrates with and a cut culls with, and for velocity Verlet
-/// (`kick`) the second half-kick. With `refresh_first`, the accelerations are first brought up
-/// to date with a state the host changed. wgpu orders the dispatches of a pass and makes each
-/// one's writes visible to the next.
-#[allow(clippy::too_many_arguments)]
+/// What a step's dispatches depend on besides the pass: the scheme, the contact grid's table
+/// size when particles collide, and the number of user forces.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StepShape {
+    pub(crate) scheme: Scheme,
+    pub(crate) contacts: Option<u32>,
+    pub(crate) external_forces: u32,
+}
+
+/// Records `steps` steps, each the passes of `crate::passes` for the shape's scheme; with
+/// `refresh_first`, the force passes first bring the accelerations up to date with a state the
+/// host changed. wgpu orders the dispatches of a pass and makes each one's writes visible to
+/// the next.
 pub(crate) fn record_steps(
     encoder: &mut wgpu::CommandEncoder,
     kernels: &Kernels,
     groups: &BindGroups,
     buffers: &StateBuffers,
-    external_forces: u32,
+    shape: StepShape,
     steps: u32,
     refresh_first: bool,
-    scheme: Scheme,
-    contacts: Option<u32>,
 ) {
-    let particles = buffers.particle_count;
     let mut pass =
         encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
-    let record = |pass: &mut wgpu::ComputePass<'_>, k: Kernel, instance: usize, dispatch: Dispatch<'_>| {
-        kernels.record(pass, groups, k, instance, dispatch)
-    };
-    let threads = Dispatch::Threads(particles);
-    let forces = |pass: &mut wgpu::ComputePass<'_>| {
-        record(pass, Kernel::SpringForces, 0, threads);
-        if external_forces > 0 {
-            record(pass, Kernel::ExternalForces, 0, Dispatch::Threads(external_forces));
-        }
+    let mut record = |step: Pass| {
+        dispatches(step, shape, buffers, |k, instance, dispatch| {
+            kernels.record(&mut pass, groups, k, instance, dispatch)
+        })
     };
     if refresh_first {
-        forces(&mut pass);
+        FORCES.into_iter().for_each(&mut record);
     }
+    let step = passes(shape.scheme, shape.contacts.is_some());
     for _ in 0..steps {
-        record(&mut pass, Kernel::AdvanceClock, 0, Dispatch::Threads(1));
-        match scheme {
-            Scheme::Xpbd { iterations } => {
-                record(&mut pass, Kernel::XpbdPredict, 0, threads);
-                for _ in 0..iterations {
-                    for colour in 0..buffers.xpbd_sweeps.len() {
-                        record(&mut pass, Kernel::XpbdProject, colour, threads);
-                    }
-                }
-                record(&mut pass, Kernel::XpbdFinish, 0, threads);
-            }
-            Scheme::Implicit { iterations } => {
-                // One workgroup of 256 threads (`REDUCE`): `record` counts threads in 64s.
-                let reduce = Dispatch::Threads(1);
-                record(&mut pass, Kernel::ImplicitRhs, 0, threads);
-                record(&mut pass, Kernel::CgReduce, 0, reduce);
-                for _ in 0..iterations {
-                    record(&mut pass, Kernel::CgApply, 0, threads);
-                    record(&mut pass, Kernel::CgReduce, 1, reduce);
-                    record(&mut pass, Kernel::CgUpdate, 0, threads);
-                    record(&mut pass, Kernel::CgReduce, 2, reduce);
-                    record(&mut pass, Kernel::CgDirection, 0, threads);
-                }
-                record(&mut pass, Kernel::ImplicitFinish, 0, threads);
-            }
-            // Walls and watchdog included.
-            Scheme::Explicit { .. } => record(&mut pass, Kernel::Integrate, 0, threads),
-        }
-        if !matches!(scheme, Scheme::Explicit { .. }) {
-            record(&mut pass, Kernel::CollideWalls, 0, threads);
-        }
-        if let Some(table) = contacts {
-            for (k, dispatch) in contact_passes(buffers, table) {
-                record(&mut pass, k, 0, dispatch);
-            }
-        }
-        forces(&mut pass);
-        if let Scheme::Explicit { kick: true } = scheme {
-            record(&mut pass, Kernel::Kick, 0, threads);
-        }
+        step.clone().for_each(&mut record);
     }
 }
 
@@ -94,33 +54,69 @@ pub(crate) enum Dispatch<'a> {
     Indirect(&'a wgpu::Buffer, u64),
 }
 
-/// The contact passes of a step in order, each with its dispatch (the profile times the same
-/// list): build the grid, find who may touch, answer those, apply.
-pub(crate) fn contact_passes(buffers: &StateBuffers, table: u32) -> [(Kernel, Dispatch<'_>); 7] {
-    let passes = &buffers.pass_dispatch;
-    [
-        (Kernel::GridScanBlocks, Dispatch::Threads(table / SCAN_BLOCK)),
-        // One workgroup of 256 threads: `record` counts threads in 64s.
-        (Kernel::GridScanSums, Dispatch::Threads(1)),
-        (Kernel::GridScanAdd, Dispatch::Threads(table)),
-        (Kernel::GridScatter, Dispatch::Threads(buffers.particle_count)),
-        // One thread per sorted particle.
-        (Kernel::CollideParticles, Dispatch::Indirect(passes, 0)),
-        (Kernel::CollideRespond, Dispatch::Indirect(&buffers.respond_dispatch, 0)),
+/// Calls `f` with each dispatch of `pass` in order: the kernel, its bind group (the colour or
+/// stage) and how many threads. The step records them; the profile times them one by one.
+pub(crate) fn dispatches<'a>(
+    pass: Pass,
+    shape: StepShape,
+    buffers: &'a StateBuffers,
+    mut f: impl FnMut(Kernel, usize, Dispatch<'a>),
+) {
+    let threads = Dispatch::Threads(buffers.particle_count);
+    // One workgroup of 256 threads (`REDUCE`, `THREADS`): `Dispatch::Threads` counts in 64s.
+    let one_workgroup = Dispatch::Threads(1);
+    let iterations = shape.scheme.iterations();
+    match pass {
+        Pass::AdvanceClock => f(Kernel::AdvanceClock, 0, Dispatch::Threads(1)),
+        // Walls, watchdog and grid entry included.
+        Pass::Integrate => f(Kernel::Integrate, 0, threads),
+        Pass::XpbdPredict => f(Kernel::XpbdPredict, 0, threads),
+        Pass::XpbdProject => {
+            for _ in 0..iterations {
+                for colour in 0..buffers.xpbd_sweeps.len() {
+                    f(Kernel::XpbdProject, colour, threads);
+                }
+            }
+        }
+        Pass::XpbdFinish => f(Kernel::XpbdFinish, 0, threads),
+        Pass::ImplicitRhs => {
+            f(Kernel::ImplicitRhs, 0, threads);
+            f(Kernel::CgReduce, 0, one_workgroup);
+        }
+        Pass::ConjugateGradient => {
+            for _ in 0..iterations {
+                f(Kernel::CgApply, 0, threads);
+                f(Kernel::CgReduce, 1, one_workgroup);
+                f(Kernel::CgUpdate, 0, threads);
+                f(Kernel::CgReduce, 2, one_workgroup);
+                f(Kernel::CgDirection, 0, threads);
+            }
+        }
+        Pass::ImplicitFinish => f(Kernel::ImplicitFinish, 0, threads),
+        Pass::CollideWalls => f(Kernel::CollideWalls, 0, threads),
+        Pass::BuildGrid => {
+            let table = shape.contacts.expect("the contact passes run with contacts on");
+            f(Kernel::GridScanBlocks, 0, Dispatch::Threads(table / SCAN_BLOCK));
+            // Also writes the indirect dispatches of the next passes.
+            f(Kernel::GridScanSums, 0, one_workgroup);
+            f(Kernel::GridScanAdd, 0, Dispatch::Threads(table));
+            f(Kernel::GridScatter, 0, threads);
+        }
+        Pass::CollideParticles => {
+            // One thread per sorted particle, then one per particle it listed.
+            f(Kernel::CollideParticles, 0, Dispatch::Indirect(&buffers.pass_dispatch, 0));
+            f(Kernel::CollideRespond, 0, Dispatch::Indirect(&buffers.respond_dispatch, 0));
+        }
         // Also one thread per bucket, which zeroes the counters.
-        (Kernel::ApplyContacts, Dispatch::Indirect(passes, 16)),
-    ]
-}
-
-/// How a step moves the particles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Scheme {
-    /// `integrate.wgsl`, then for velocity Verlet (`kick`) the second half-kick.
-    Explicit { kick: bool },
-    /// Predict, `iterations` sweeps of the 24 link colours, velocities from the motion.
-    Xpbd { iterations: u32 },
-    /// The linearised backward-Euler system by at most `iterations` CG iterations.
-    Implicit { iterations: u32 },
+        Pass::ApplyContacts => f(Kernel::ApplyContacts, 0, Dispatch::Indirect(&buffers.pass_dispatch, 16)),
+        Pass::SpringForces => f(Kernel::SpringForces, 0, threads),
+        Pass::ExternalForces => {
+            if shape.external_forces > 0 {
+                f(Kernel::ExternalForces, 0, Dispatch::Threads(shape.external_forces));
+            }
+        }
+        Pass::Kick => f(Kernel::Kick, 0, threads),
+    }
 }
 
 /// Labelling rounds recorded per submission; the host reads the changed flag after each batch.
