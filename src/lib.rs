@@ -46,6 +46,7 @@ pub mod interaction;
 pub mod lattice;
 mod memory;
 mod params;
+mod passes;
 pub mod reference;
 #[cfg(feature = "gpu")]
 pub mod render;

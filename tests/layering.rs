@@ -31,6 +31,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("reference", 3),
     // The engines, their interface and their kernels.
     ("engine", 4),
+    ("passes", 4),
     ("shaders", 4),
     ("cpu", 4),
     ("gpu", 4),
