@@ -31,7 +31,7 @@ pub struct Stability {
     pub gamma_max: f32,
     /// The highest angular frequency refined by power iteration on the body's linearised
     /// stiffness at rest (a Rayleigh quotient: at most the true value, within about a percent
-    /// after the iterations run); the bound itself for bodies over [`POWER_LIMIT`] particles.
+    /// after the iterations run); the bound itself for bodies over 200 000 particles (`POWER_LIMIT`).
     pub omega_estimate: f32,
     /// The fastest damping rate, refined the same way.
     pub gamma_estimate: f32,
