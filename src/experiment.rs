@@ -52,7 +52,7 @@ pub struct ExperimentReport {
 
 /// Runs the experiment on `scene`.
 pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) -> Result<ExperimentReport, Error> {
-    for (v, field) in [(e.settle, "--settle"), (e.after, "--after")] {
+    for (v, field) in [(e.settle, "experiment.settle"), (e.after, "experiment.after")] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(Error::field(field, format!("must be a finite number of seconds >= 0, got {v}")));
         }
@@ -60,7 +60,7 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
     if let Some(s) = e.sweep
         && !(s.is_finite() && s > 0.0)
     {
-        return Err(Error::field("--sweep", format!("must be a positive distance in metres, got {s}")));
+        return Err(Error::field("experiment.sweep", format!("must be a positive distance in metres, got {s}")));
     }
     let mut sim = Simulation::new(scene, backend)?;
     // The simulation's own step: `dt = "auto"` chooses it for the body as built.

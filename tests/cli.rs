@@ -200,6 +200,34 @@ fn size_zero_is_an_error_naming_the_flag() {
     assert!(err.contains("`--size` must be at least 1 particle per side"), "{err}");
 }
 
+/// The library names its own arguments; the command line words them as the flags they came from.
+#[test]
+fn bad_experiment_and_image_values_name_their_flags() {
+    let cut = |flag: &str| {
+        let arg = format!("{flag}=-1");
+        springcut(&["cut", "--scene", "scenes/cut-demo.toml", "--backend", "cpu", &arg])
+    };
+    for flag in ["--settle", "--after", "--sweep"] {
+        let (code, _, err) = cut(flag);
+        assert_eq!(code, 2, "{flag}: {err}");
+        assert!(err.contains(&format!("`{flag}` must be")), "{flag}: {err}");
+    }
+    let out = std::env::temp_dir().join(format!("springcut-zero-{}.png", std::process::id()));
+    let (code, _, err) = springcut(&[
+        "render",
+        "--scene",
+        "scenes/cube-drop.toml",
+        "--backend",
+        "cpu",
+        "--width",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("`--width/--height` must be 1..=8192 pixels"), "{err}");
+}
+
 /// The flags take the library's names (`FromStr`), and `--help` lists them.
 #[test]
 fn help_lists_every_name_the_flags_accept() {

@@ -214,10 +214,18 @@ fn main() -> ExitCode {
 
 /// The library names the arguments of its functions; on the command line they are flags.
 fn as_flags(e: Error) -> Error {
-    match e {
+    let flag = |field: &str| match field {
         // `Scene::with_cube_of`'s particles per side: `--size` of `run` and `app`, `--sizes` of `bench`.
-        Error::InvalidField { field, message } if field == "size" => {
-            Error::InvalidField { field: "--size".into(), message }
+        "size" => Some("--size"),
+        "experiment.settle" => Some("--settle"),
+        "experiment.after" => Some("--after"),
+        "experiment.sweep" => Some("--sweep"),
+        "view.size" => Some("--width/--height"),
+        _ => None,
+    };
+    match e {
+        Error::InvalidField { field, message } if flag(&field).is_some() => {
+            Error::InvalidField { field: flag(&field).unwrap_or_default().into(), message }
         }
         e => e,
     }

@@ -376,7 +376,7 @@ impl Renderer {
     ) -> Result<Image, Error> {
         let [w, h] = view.size;
         if w == 0 || h == 0 || w > 8192 || h > 8192 {
-            return Err(Error::field("--width/--height", format!("must be 1..=8192 pixels, got {w}×{h}")));
+            return Err(Error::field("view.size", format!("must be 1..=8192 pixels, got {w}×{h}")));
         }
         let device = &self.ctx.device;
         let texture = |format, usage| {
