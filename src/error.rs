@@ -110,13 +110,17 @@ pub type Source = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 impl Error {
     /// The message followed by its causes, `: `-separated (what the command line and the app
-    /// show).
+    /// show); a cause whose words the message already holds (a scene file's I/O or TOML error)
+    /// is not repeated.
     pub fn with_causes(&self) -> String {
         let mut text = self.to_string();
         let mut cause = std::error::Error::source(self);
         while let Some(c) = cause {
-            text.push_str(": ");
-            text.push_str(&c.to_string());
+            let words = c.to_string();
+            if !text.contains(&words) {
+                text.push_str(": ");
+                text.push_str(&words);
+            }
             cause = c.source();
         }
         text
@@ -148,5 +152,20 @@ impl Error {
     /// Shorthand for [`Error::InvalidField`].
     pub(crate) fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
         Error::InvalidField { field: field.into(), message: message.into() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn causes_follow_the_message_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let e = Error::Io { path: "a.toml".into(), source: io };
+        assert_eq!(e.with_causes(), "cannot read scene file `a.toml`: no such file");
+        let wrapped =
+            Error::NoAdapter { reason: "llvmpipe refused a device".into(), source: Some("out of memory".into()) };
+        assert_eq!(wrapped.with_causes(), "no GPU adapter: llvmpipe refused a device: out of memory");
     }
 }
