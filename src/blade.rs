@@ -82,7 +82,19 @@ fn positive(field: &str, v: f32, what: &str) -> Result<(), Error> {
     }
 }
 
+/// Distance below which two points count as one: a few f32 roundings of the largest coordinate
+/// involved (at least enough that the squared length of the difference stays a normal number).
+/// The blade's width is no coordinate and does not enter.
+fn tolerance(points: &[Vec3]) -> f32 {
+    let scale = points.iter().map(|p| p.abs().max_element()).fold(0.0, f32::max);
+    (16.0 * f32::EPSILON * scale).max(f32::MIN_POSITIVE.sqrt())
+}
+
 impl Blade {
+    /// The widest blade accepted, metres. f32 positions 10 km from the edge still resolve about
+    /// a millimetre; a wider blade is a typing slip (1e6 for 1e-6), not a blade.
+    pub const MAX_WIDTH: f32 = 1.0e4;
+
     /// A blade with edge `a`→`b`, direction point `d` and width `width`; its step Δs starts at
     /// half the width (valid in both modes).
     pub fn new(a: Vec3, b: Vec3, d: Vec3, width: f32) -> Result<Self, Error> {
@@ -95,19 +107,24 @@ impl Blade {
         finite(&format!("{path}.b"), b)?;
         finite(&format!("{path}.d"), d)?;
         positive(&format!("{path}.width"), width, "width in metres")?;
+        if width > Self::MAX_WIDTH {
+            return Err(Error::field(
+                format!("{path}.width"),
+                format!(
+                    "= {width} m is wider than any scene: a blade may be at most {} m wide; give it about the \
+                     body's size",
+                    Self::MAX_WIDTH
+                ),
+            ));
+        }
         let blade = Self { a, b, d, width, step: width / 2.0, advanced: 0.0 };
         blade.check_edge(path)?;
         blade.check_direction(path, d)?;
         Ok(blade)
     }
 
-    /// Scale below which two points count as one: relative to the blade's own size.
-    fn tolerance(&self) -> f32 {
-        1e-6 * (self.a.abs().max_element().max(self.b.abs().max_element()).max(self.width)).max(1.0)
-    }
-
     fn check_edge(&self, path: &str) -> Result<(), Error> {
-        if self.a.distance(self.b) <= self.tolerance() {
+        if self.a.distance(self.b) <= tolerance(&[self.a, self.b]) {
             return Err(Error::field(
                 format!("{path}.b"),
                 format!("equals A ({}): the cutting edge A→B needs two distinct points", self.a),
@@ -117,7 +134,7 @@ impl Blade {
     }
 
     fn check_direction(&self, path: &str, d: Vec3) -> Result<(), Error> {
-        if (d - foot(self.a, self.b, d)).length() <= self.tolerance() {
+        if (d - foot(self.a, self.b, d)).length() <= tolerance(&[self.a, self.b, d]) {
             return Err(Error::field(
                 format!("{path}.d"),
                 format!("{d} lies on the line AB, so it gives no direction; move it off the edge's line"),
@@ -190,6 +207,15 @@ impl Blade {
 
     /// Moves the blade Δs edge first (along −d) and returns what the move covers for `mode`.
     pub fn step(&mut self, mode: CutMode) -> Result<Region, Error> {
+        self.step_within(mode, None)
+    }
+
+    /// As [`Blade::step`], the region cut down to the part inside the box `bounds` (min, max
+    /// corner) where the particles are. The region is computed from the blade before the move,
+    /// whose coordinates are exact: after a step of 10⁸ m the moved edge's f32 coordinates are
+    /// 8 m apart, and a plane through them would miss the whole body. Trimmed to the box, the
+    /// region's origin lies next to the particles whatever Δs is, so no link is missed.
+    pub fn step_within(&mut self, mode: CutMode, bounds: Option<(Vec3, Vec3)>) -> Result<Region, Error> {
         if mode == CutMode::Discrete && self.step >= self.width {
             return Err(Error::field(
                 "blade.step",
@@ -201,12 +227,40 @@ impl Blade {
                 ),
             ));
         }
+        let before = *self;
         let shift = -self.direction() * self.step;
         self.a += shift;
         self.b += shift;
         self.d += shift;
         self.advanced = self.step;
-        Ok(self.region(mode))
+        // Along d from the edge before the move: the new edge is at −Δs, the blade's back at
+        // w − Δs, and what the step swept reaches back to the old back at w.
+        let along = before.direction();
+        let mut v = [-self.step, if mode == CutMode::Swept { before.width } else { before.width - self.step }];
+        if let Some((lo, hi)) = bounds.filter(|(lo, hi)| lo.is_finite() && hi.is_finite()) {
+            let corners = (0..8).map(|k| {
+                Vec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                )
+            });
+            let (near, far) = corners
+                .map(|c| (c - before.a).dot(along))
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(n, f), p| (n.min(p), f.max(p)));
+            let margin = 1e-3 * (hi - lo).max_element();
+            v[0] = v[0].max(near - margin);
+            v[1] = v[1].min(far + margin).max(v[0]);
+        }
+        let edge = before.b - before.a;
+        Ok(Region {
+            origin: before.a + along * v[0],
+            edge: edge.normalize(),
+            along,
+            normal: before.normal(),
+            length: edge.length(),
+            depth: v[1] - v[0],
+        })
     }
 
     /// Moves the blade Δs backwards (along +d) without cutting.

@@ -5,11 +5,16 @@
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// A scene file could not be read from disk.
-    #[error("cannot read scene file `{path}`: {source}")]
+    /// A file could not be read or written: which file, what was being done with it, what the
+    /// operating system said and what to do about it.
+    #[error("cannot {operation} `{path}`: {source}; {fix}")]
     Io {
+        /// What was being done: reading a scene, writing an image, ...
+        operation: IoOperation,
         /// The path that was asked for.
         path: String,
+        /// How to get past it (e.g. create the missing directory first).
+        fix: String,
         /// What the operating system said.
         #[source]
         source: std::io::Error,
@@ -105,6 +110,44 @@ impl ParseNameError {
     }
 }
 
+/// What was being done with a file when an [`Error::Io`] happened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum IoOperation {
+    /// Reading a scene file (TOML).
+    ReadScene,
+    /// Reading an app script.
+    ReadScript,
+    /// Reading a study's `study.json`.
+    ReadStudy,
+    /// Writing a PNG image (render, screenshot).
+    WriteImage,
+    /// Writing a JSON report.
+    WriteReport,
+    /// Writing the study's outputs (JSON, CSV, charts) or creating their directory.
+    WriteStudy,
+}
+
+impl IoOperation {
+    /// Whether the operation writes (so a missing directory is the file's parent, not the file).
+    pub fn writes(self) -> bool {
+        matches!(self, IoOperation::WriteImage | IoOperation::WriteReport | IoOperation::WriteStudy)
+    }
+}
+
+impl std::fmt::Display for IoOperation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            IoOperation::ReadScene => "read scene file",
+            IoOperation::ReadScript => "read script",
+            IoOperation::ReadStudy => "read study results",
+            IoOperation::WriteImage => "write image",
+            IoOperation::WriteReport => "write report",
+            IoOperation::WriteStudy => "write study output",
+        })
+    }
+}
+
 /// The error of a dependency (wgpu, winit) that an [`Error`] wraps.
 pub type Source = Box<dyn std::error::Error + Send + Sync + 'static>;
 
@@ -124,6 +167,34 @@ impl Error {
             cause = c.source();
         }
         text
+    }
+
+    /// [`Error::Io`] for `operation` on `path`, with the fix that the operating system's answer
+    /// calls for (a missing directory, a directory where a file was meant, no permission).
+    pub fn io(operation: IoOperation, path: &std::path::Path, source: std::io::Error) -> Self {
+        use std::io::ErrorKind;
+        let shown = path.display();
+        let parent = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.display().to_string(),
+            _ => ".".to_string(),
+        };
+        let fix = match (source.kind(), operation.writes()) {
+            (ErrorKind::NotFound, true) => {
+                format!("create the directory `{parent}` first, or name a file in a directory that exists")
+            }
+            (ErrorKind::NotFound, false) => {
+                "check the path (a relative path starts at the current directory)".to_string()
+            }
+            (ErrorKind::IsADirectory, true) => "name a file inside it".into(),
+            (ErrorKind::IsADirectory, false) => "name the file itself".into(),
+            (ErrorKind::NotADirectory | ErrorKind::AlreadyExists, _) => {
+                "a file is in the way: name a directory, or move the file".into()
+            }
+            (ErrorKind::PermissionDenied, true) => "name a path you may write to, or change its permissions".into(),
+            (ErrorKind::PermissionDenied, false) => "change the file's permissions".into(),
+            _ => "check the path".into(),
+        };
+        Error::Io { operation, path: shown.to_string(), fix, source }
     }
 
     /// [`Error::Gpu`] with nothing underneath.
@@ -162,10 +233,35 @@ mod tests {
     #[test]
     fn causes_follow_the_message_once() {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
-        let e = Error::Io { path: "a.toml".into(), source: io };
-        assert_eq!(e.with_causes(), "cannot read scene file `a.toml`: no such file");
+        let e = Error::io(IoOperation::ReadScene, std::path::Path::new("a.toml"), io);
+        assert_eq!(
+            e.with_causes(),
+            "cannot read scene file `a.toml`: no such file; check the path (a relative path starts at the \
+             current directory)"
+        );
         let wrapped =
             Error::NoAdapter { reason: "llvmpipe refused a device".into(), source: Some("out of memory".into()) };
         assert_eq!(wrapped.with_causes(), "no GPU adapter: llvmpipe refused a device: out of memory");
+    }
+}
+
+#[cfg(test)]
+mod io_tests {
+    use super::*;
+    use std::io::ErrorKind;
+    use std::path::Path;
+
+    /// Every output error used to say "cannot read scene file": the operation and the fix now
+    /// follow what was done and what the system said.
+    #[test]
+    fn io_errors_name_the_operation_and_the_fix() {
+        let e = Error::io(IoOperation::WriteImage, Path::new("no/dir/x.png"), ErrorKind::NotFound.into());
+        let text = e.to_string();
+        assert!(text.starts_with("cannot write image `no/dir/x.png`"), "{text}");
+        assert!(text.contains("create the directory `no/dir` first"), "{text}");
+        let e = Error::io(IoOperation::WriteReport, Path::new("out"), ErrorKind::IsADirectory.into());
+        assert!(e.to_string().contains("write report `out`") && e.to_string().contains("is a directory"), "{e}");
+        let e = Error::io(IoOperation::ReadScript, Path::new("s.txt"), ErrorKind::NotFound.into());
+        assert!(e.to_string().starts_with("cannot read script `s.txt`") && e.to_string().contains("check the path"));
     }
 }

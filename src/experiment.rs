@@ -44,6 +44,8 @@ pub struct ExperimentReport {
     pub cut: CutReport,
     /// Blade steps taken.
     pub blade_steps: u32,
+    /// Metres the blade's edge moved.
+    pub blade_travel: f32,
     /// One per piece, largest first.
     pub pieces: Vec<PieceReport>,
     /// Engine that ran it.
@@ -69,6 +71,7 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
     let before = sim.positions()?;
     let mut blade = e.blade;
     let (total, steps) = sweep_blade(&mut sim, &mut blade, e.mode, e.sweep)?;
+    let blade_travel = (e.blade.a() - blade.a()).dot(e.blade.direction());
     let at_cut = sim.pieces()?;
     sim.step((e.after / dt).round() as u64)?;
     let now = sim.positions()?;
@@ -87,11 +90,13 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
         })
         .collect();
     pieces.sort_by_key(|p| std::cmp::Reverse(p.particles));
-    Ok(ExperimentReport { cut: total, blade_steps: steps, pieces, simulation_seconds: sim.time() })
+    Ok(ExperimentReport { cut: total, blade_steps: steps, blade_travel, pieces, simulation_seconds: sim.time() })
 }
 
 /// Advances `blade` step by step for `sweep` metres, or until its edge has passed every particle
-/// (plus one spacing); returns the summed report and the number of steps.
+/// (plus one spacing); returns the summed report and the number of steps. The blade stops at
+/// that distance: where Δs does not divide it, the last step is the shorter rest (0.65 m in
+/// steps of 0.1 m is six steps of 0.1 and one of 0.05). The blade keeps its Δs.
 pub fn sweep_blade(
     sim: &mut Simulation,
     blade: &mut Blade,
@@ -101,19 +106,29 @@ pub fn sweep_blade(
     let d = blade.direction();
     let spacing = sim.scene().min_spacing();
     let through = sim.positions()?.iter().map(|x| (blade.a() - *x).dot(d)).fold(f32::MIN, f32::max) + spacing;
-    let sweep = sweep.unwrap_or(through.max(0.0));
+    let sweep = f64::from(sweep.unwrap_or(through.max(0.0)));
+    let full = blade.step_length();
     let mut total = CutReport::default();
-    let mut travelled = 0.0;
+    let mut travelled = 0.0f64;
     let mut steps = 0;
-    while travelled < sweep {
-        let r = sim.advance_blade(blade, mode)?;
-        total.particles_tested += r.particles_tested;
-        total.links_tested += r.links_tested;
-        total.links_cut += r.links_cut;
-        total.pieces = r.pieces;
-        travelled += blade.step_length();
-        steps += 1;
-    }
+    let mut advance = |blade: &mut Blade| -> Result<(), Error> {
+        // A rest below a millionth of the distance is rounding, not a step.
+        while sweep - travelled > 1e-6 * sweep {
+            let ds = (sweep - travelled).min(f64::from(full)) as f32;
+            blade.set_step(ds)?;
+            let r = sim.advance_blade(blade, mode)?;
+            total.particles_tested += r.particles_tested;
+            total.links_tested += r.links_tested;
+            total.links_cut += r.links_cut;
+            total.pieces = r.pieces;
+            travelled += f64::from(ds);
+            steps += 1;
+        }
+        Ok(())
+    };
+    let swept = advance(blade);
+    blade.set_step(full)?;
+    swept?;
     if steps == 0 {
         total.pieces = sim.pieces()?.len();
     }
@@ -154,6 +169,8 @@ pub struct ExperimentLine {
     pub pieces: usize,
     /// Blade steps taken.
     pub blade_steps: u32,
+    /// Metres the blade's edge moved.
+    pub blade_travel: f64,
     /// Simulated seconds at the end.
     pub simulated_seconds: f64,
     /// One per piece, largest first.
@@ -179,6 +196,7 @@ impl From<&ExperimentReport> for ExperimentLine {
             particles_tested: r.cut.particles_tested,
             pieces: r.cut.pieces,
             blade_steps: r.blade_steps,
+            blade_travel: r.blade_travel.into(),
             simulated_seconds: r.simulation_seconds,
             piece_reports: r
                 .pieces

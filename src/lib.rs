@@ -67,7 +67,7 @@ mod uniforms;
 pub use backend::Backend;
 pub use blade::{Blade, CutMode, Region};
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Resolution, Stiffness};
-pub use error::{Error, ParseNameError, Source};
+pub use error::{Error, IoOperation, ParseNameError, Source};
 pub use geometry::Ray;
 pub use lattice::{Lattice, Layout, Span};
 pub use params::{Integrator, MAX_BODIES, SimParams};

@@ -127,8 +127,8 @@ impl Scene {
     /// Reads, parses and validates a scene file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, Error> {
         let path = path.as_ref();
-        let text =
-            std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| Error::io(crate::error::IoOperation::ReadScene, path, source))?;
         Self::from_toml_str(&text)
     }
 

@@ -69,7 +69,7 @@ pub fn run(options: AppOptions) -> Result<(), Error> {
     event_loop.run_app(&mut app).map_err(|e| Error::no_display("running the event loop", e))?;
     if let (Some(path), Some(report)) = (&app.options.report, app.report()) {
         std::fs::write(path, report.to_string())
-            .map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+            .map_err(|source| Error::io(crate::error::IoOperation::WriteReport, path, source))?;
     }
     if let Some(sim) = &app.sim {
         let seconds = start.elapsed().as_secs_f64();

@@ -108,6 +108,68 @@ impl Default for BenchOptions {
     }
 }
 
+/// The budget a case may be given, seconds: at least a millisecond (a shorter one measures
+/// nothing but the clock), at most an hour.
+pub const SECONDS_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=3600.0;
+
+impl BenchOptions {
+    /// Checks every option against `base` before anything is measured, so that a bad size or
+    /// budget fails at once, not after minutes of other cases. Fields are named `bench.sizes`,
+    /// `bench.seconds`, `bench.backends`, `bench.collisions`.
+    pub fn validate(&self, base: &Scene) -> Result<(), Error> {
+        if !SECONDS_RANGE.contains(&self.seconds) {
+            return Err(Error::field(
+                "bench.seconds",
+                format!(
+                    "must be a number of seconds from {} to {} per case, got {:?}",
+                    SECONDS_RANGE.start(),
+                    SECONDS_RANGE.end(),
+                    self.seconds
+                ),
+            ));
+        }
+        if self.sizes.is_empty() {
+            return Err(Error::field("bench.sizes", "lists no size; give at least one, e.g. 8,16,32"));
+        }
+        if self.backends.is_empty() {
+            return Err(Error::field("bench.backends", "lists no engine; give cpu, gpu or auto"));
+        }
+        if self.collisions == Some(Collisions::Both) && self.measure != Measure::Steps {
+            return Err(Error::field(
+                "bench.collisions",
+                format!(
+                    "`both` compares whole steps with and without contacts; it does not combine with \
+                     measuring {} (use on or off there)",
+                    match self.measure {
+                        Measure::Cut => "blade steps",
+                        Measure::Pick => "picks",
+                        _ => "the passes of a step",
+                    }
+                ),
+            ));
+        }
+        for &n in &self.sizes {
+            // The scene's own checks refuse a lattice past the 32-bit index space or the host's
+            // memory; one past a single engine's limits is a `too_large` line when measured.
+            base.clone().with_cube_of(n).map_err(|e| size_error(n, e))?;
+        }
+        Ok(())
+    }
+}
+
+/// A size of [`BenchOptions::sizes`] that makes no scene, worded as that size.
+fn size_error(n: u32, e: Error) -> Error {
+    let why = match e {
+        Error::InvalidField { message, .. } if n == 0 => message,
+        Error::TooLarge { particles, message } => {
+            let limit = message.split(';').next().unwrap_or_default();
+            format!("{n}³ = {particles} particles are too many ({limit}); give a smaller size")
+        }
+        other => format!("{n} particles per side make no scene: {other}"),
+    };
+    Error::field("bench.sizes", format!("lists {n}: {why}"))
+}
+
 /// One line of `springcut bench`: `{"case": …, …}`, or for a [`StepCase`] the bare measurement.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "case", rename_all = "snake_case")]
@@ -147,6 +209,7 @@ pub struct TooLargeCase {
 /// Measures every integrator × size × engine of `options` on `base` (its first body replaced by
 /// cubes of each size) and hands each line to `emit` as soon as it is measured.
 pub fn run(base: &Scene, options: &BenchOptions, emit: &mut dyn FnMut(BenchLine)) -> Result<(), Error> {
+    options.validate(base)?;
     let mut base = base.clone();
     match options.collisions {
         Some(Collisions::On) => base.collision.enabled = true,

@@ -14,7 +14,8 @@ pub fn time_steps(sim: &mut Simulation, seconds: f64) -> Result<f64, Error> {
     let mut batch = 1u64;
     let mut steps = 0u64;
     let start = Instant::now();
-    while start.elapsed().as_secs_f64() < seconds {
+    // At least one batch, so that a tiny budget still measures something.
+    while steps == 0 || start.elapsed().as_secs_f64() < seconds {
         let t = Instant::now();
         sim.step(batch)?;
         steps += batch;

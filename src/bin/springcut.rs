@@ -1,6 +1,7 @@
 //! The `springcut` command line: run a scene headless, or benchmark the engines. It parses the
 //! arguments, calls the library and prints; the benchmarks are `springcut::bench`.
 
+use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::str::FromStr;
@@ -10,10 +11,29 @@ use clap::{Parser, Subcommand};
 use glam::Vec3;
 use springcut::bench::{BenchOptions, Collisions, HeadlessRun, Measure, engine_name};
 use springcut::experiment::{CutExperiment, ExperimentLine, ExperimentReport, run_cut_experiment};
-use springcut::{Backend, Blade, CutMode, Error, Integrator, Material, Scene};
+use springcut::{Backend, Blade, CutMode, Error, Integrator, IoOperation, Material, Scene};
+
+/// What each exit status means; `--help` prints it, the README's command table points here.
+const EXIT_STATUS: &str = "Exit status: 0 done; 2 bad input (an argument, a scene, or a file that cannot be \
+read or written; the message names it); 3 the simulation diverged (the message names the step and a \
+stable dt); 4 no GPU adapter, no display, or a GPU error.";
+
+/// The exit status of a failure (see [`EXIT_STATUS`]): one per kind, whichever command met it.
+fn exit_status(e: &Error) -> u8 {
+    match e {
+        Error::Diverged { .. } => 3,
+        Error::NoAdapter { .. } | Error::NoDisplay { .. } | Error::Gpu { .. } => 4,
+        _ => 2,
+    }
+}
 
 #[derive(Parser)]
-#[command(name = "springcut", version, about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade")]
+#[command(
+    name = "springcut",
+    version,
+    about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade",
+    after_help = EXIT_STATUS
+)]
 struct Cli {
     /// Without a command: the desktop app on `scenes/cut-demo.toml` (headless demo where no
     /// display is available).
@@ -28,10 +48,11 @@ enum Command {
         /// Scene file.
         #[arg(long, default_value = "scenes/cut-demo.toml")]
         scene: PathBuf,
-        /// Quit after this many frames.
+        /// Quit after this many frames (at least 1). Headless: simulate what that many frames
+        /// would (each the scene's substeps) instead of 2 s.
         #[arg(long)]
         frames: Option<u64>,
-        /// Save the last frame as a PNG (with --frames).
+        /// Save the last frame as a PNG (with --frames). Headless: the only picture written.
         #[arg(long)]
         screenshot: Option<PathBuf>,
         /// Scripted input (see `springcut::app::script`).
@@ -71,19 +92,19 @@ enum Command {
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         blade: Option<Vec<f32>>,
         /// Blade step Δs in metres (default: the scene's).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         step: Option<f32>,
         /// How far the blade advances, metres (default: until it has passed the body).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         sweep: Option<f32>,
         /// Swept (default) or discrete cutting.
         #[arg(long, default_value = "swept", value_parser = named::<CutMode>(CutMode::NAMES))]
         mode: CutMode,
         /// Seconds simulated before the cut.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
         settle: f64,
         /// Seconds simulated after the cut.
-        #[arg(long, default_value_t = 2.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 2.0)]
         after: f64,
         /// Prints one JSON line instead of the table.
         #[arg(long)]
@@ -150,13 +171,14 @@ enum Command {
         /// Measures every integrator.
         #[arg(long)]
         all_integrators: bool,
-        /// Wall-clock seconds to measure each case for.
-        #[arg(long, default_value_t = BenchOptions::default().seconds)]
+        /// Wall-clock seconds to measure each case for (0.001 to 3600).
+        #[arg(long, allow_negative_numbers = true, default_value_t = BenchOptions::default().seconds)]
         seconds: f64,
         /// JSON lines (the only output format; accepted for symmetry with `run`).
         #[arg(long)]
         json: bool,
         /// Measures one blade step instead (culled and brute force) on each size and engine.
+        /// `--cut`, `--pick` and `--profile` exclude each other.
         #[arg(long)]
         cut: bool,
         /// Measures one pick (a ray through the body's centre) instead.
@@ -185,9 +207,10 @@ struct SceneArgs {
     #[arg(long, value_parser = named::<Integrator>(Integrator::NAMES))]
     integrator: Option<Integrator>,
     /// Time step in seconds (default: the scene's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     dt: Option<f32>,
-    /// Replaces the body by an N×N×N-particle cube of the same spacing and material.
+    /// Replaces the body by an N×N×N-particle cube of the same spacing and material (a scene
+    /// of one body only).
     #[arg(long)]
     size: Option<u32>,
 }
@@ -206,10 +229,30 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("springcut: {}", as_flags(e).with_causes());
-            ExitCode::from(2)
+            let e = as_flags(e);
+            eprintln!("springcut: {}", without_source_locations(&e.with_causes()));
+            ExitCode::from(exit_status(&e))
         }
     }
+}
+
+/// `text` without the `os error at /path/to/winit/src/….rs:765: ` that winit puts before its
+/// message: a path on the machine that built the binary, of no use to whoever runs it.
+fn without_source_locations(text: &str) -> String {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(at) = rest.find("os error at ") {
+        let tail = &rest[at..];
+        match tail.find(".rs:").and_then(|rs| tail[rs..].find(": ").map(|colon| rs + colon + 2)) {
+            Some(skip) => {
+                out.push_str(&rest[..at]);
+                rest = &tail[skip..];
+            }
+            None => break,
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The library names the arguments of its functions; on the command line they are flags.
@@ -221,6 +264,10 @@ fn as_flags(e: Error) -> Error {
         "experiment.after" => Some("--after"),
         "experiment.sweep" => Some("--sweep"),
         "view.size" => Some("--width/--height"),
+        "bench.sizes" => Some("--sizes"),
+        "bench.seconds" => Some("--seconds"),
+        "bench.backends" => Some("--backends"),
+        "bench.collisions" => Some("--collisions"),
         _ => None,
     };
     match e {
@@ -242,10 +289,25 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
     });
     match command {
         Command::App { scene, frames, screenshot, script, size, report } => {
-            app(scene, frames, screenshot, script, size, report)
+            app(AppArgs { scene, frames, screenshot, script, size, report })
         }
         Command::Study { scene, out, quick, backends, replot } => {
+            if out.exists() && !out.is_dir() {
+                return Err(Error::io(IoOperation::WriteStudy, &out, ErrorKind::NotADirectory.into()));
+            }
             if replot {
+                let json = out.join("study.json");
+                if let Err(source) = std::fs::metadata(&json) {
+                    return Err(Error::Io {
+                        operation: IoOperation::ReadStudy,
+                        path: json.display().to_string(),
+                        fix: format!(
+                            "--replot redraws the charts of an earlier `springcut study --out {}`; run that first",
+                            out.display()
+                        ),
+                        source,
+                    });
+                }
                 replot_study(&out)
             } else {
                 study(&scene, &out, quick, backends)
@@ -302,15 +364,27 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             profile,
             collisions,
         } => {
-            let base = Scene::from_file(&scene)?;
             let measure = match (profile, pick, cut) {
-                (true, _, _) => Measure::Profile,
-                (_, true, _) => Measure::Pick,
-                (_, _, true) => Measure::Cut,
-                _ => Measure::Steps,
+                (false, false, false) => Measure::Steps,
+                (true, false, false) => Measure::Profile,
+                (false, true, false) => Measure::Pick,
+                (false, false, true) => Measure::Cut,
+                _ => {
+                    let given: Vec<&str> = [(cut, "--cut"), (pick, "--pick"), (profile, "--profile")]
+                        .into_iter()
+                        .filter_map(|(on, flag)| on.then_some(flag))
+                        .collect();
+                    return Err(invalid(
+                        given.join(" "),
+                        "each measure one thing instead of whole steps; give one of them per run",
+                    ));
+                }
             };
+            let base = Scene::from_file(&scene)?;
             let integrators = if all_integrators { Integrator::ALL.to_vec() } else { integrators };
             let options = BenchOptions { sizes, backends, integrators, seconds, measure, collisions };
+            // Every option is checked before the first measurement (`bench::run` does it too).
+            options.validate(&base)?;
             springcut::bench::run(&base, &options, &mut |line| {
                 println!("{}", serde_json::to_string(&line).expect("a bench line serialises"));
             })?;
@@ -327,16 +401,58 @@ fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
     if let Some(dt) = args.dt {
         scene.sim.dt = dt;
         scene.sim.auto_accuracy = None;
+        // The scene's check words a bad value; it came from the flag, not the file.
+        scene.validate().map_err(|e| match e {
+            Error::InvalidField { field, message } if field == "sim.dt" => invalid("--dt", message),
+            e => e,
+        })?;
     }
     if let Some(n) = args.size {
-        scene = scene.with_cube_of(n)?;
+        scene = one_body(scene, &args.scene)?.with_cube_of(n)?;
     }
     scene.validate()?;
     let backend = args.backend.unwrap_or(scene.backend);
     Ok((scene, backend))
 }
 
-/// `run`'s JSON line or human summary; exit status 3 where the run diverged.
+/// [`Error::InvalidField`] on a flag.
+fn invalid(field: impl Into<String>, message: impl Into<String>) -> Error {
+    Error::InvalidField { field: field.into(), message: message.into() }
+}
+
+/// The scene, where it has one body: `--size` replaces the body, and would drop any others.
+fn one_body(scene: Scene, path: &Path) -> Result<Scene, Error> {
+    match scene.bodies.len() {
+        1 => Ok(scene),
+        n => Err(invalid(
+            "--size",
+            format!(
+                "replaces the scene's body by a cube, but `{}` has {n} bodies and the others would be dropped; \
+                 leave --size out, or change the bodies' sizes in the scene file",
+                path.display()
+            ),
+        )),
+    }
+}
+
+/// Refuses, before any work, an output file that cannot be written: its directory must exist
+/// and the path must not be a directory. Nothing is created.
+fn writable(path: &Path, operation: IoOperation) -> Result<(), Error> {
+    if path.is_dir() {
+        return Err(Error::io(operation, path, ErrorKind::IsADirectory.into()));
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(Error::io(operation, path, ErrorKind::NotADirectory.into())),
+        Err(source) => Err(Error::io(operation, path, source)),
+    }
+}
+
+/// `run`'s JSON line or human summary; the exit status of a divergence where the run diverged.
 fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, Error> {
     let (sim, centroid, energy) = (&run.sim, run.centroid, run.energy);
     if json {
@@ -368,7 +484,7 @@ fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, E
     match &run.diverged {
         Some(e) => {
             eprintln!("springcut: {}", e.with_causes());
-            Ok(ExitCode::from(3))
+            Ok(ExitCode::from(exit_status(e)))
         }
         None => Ok(ExitCode::SUCCESS),
     }
@@ -379,8 +495,8 @@ fn print_cut(r: &ExperimentReport, json: bool) {
         println!("{}", serde_json::to_string(&ExperimentLine::from(r)).expect("a cut report serialises"));
     } else {
         println!(
-            "{} blade steps cut {} links ({} link tests on {} particles): {} pieces",
-            r.blade_steps, r.cut.links_cut, r.cut.links_tested, r.cut.particles_tested, r.cut.pieces
+            "{} blade steps ({:.4} m) cut {} links ({} link tests on {} particles): {} pieces",
+            r.blade_steps, r.blade_travel, r.cut.links_cut, r.cut.links_tested, r.cut.particles_tested, r.cut.pieces
         );
         println!("{:>6} {:>10} {:>16} {:>16}", "piece", "particles", "displacement m", "shape error m");
         for (n, p) in r.pieces.iter().enumerate() {
@@ -391,6 +507,7 @@ fn print_cut(r: &ExperimentReport, json: bool) {
 
 #[cfg(feature = "gpu")]
 fn render(path: &Path, steps: u64, cut: bool, size: [u32; 2], backend: Backend, out: &Path) -> Result<ExitCode, Error> {
+    writable(out, IoOperation::WriteImage)?;
     let scene = Scene::from_file(path)?;
     let mut sim = springcut::Simulation::new(&scene, backend)?;
     let mut blade = None;
@@ -405,8 +522,12 @@ fn render(path: &Path, steps: u64, cut: bool, size: [u32; 2], backend: Backend, 
     }
     sim.step(steps)?;
     let renderer = save_picture(&sim, size, blade, out)?;
+    let engine = match sim.gpu_context() {
+        Some(ctx) => format!("the GPU engine on {}", ctx.info.name),
+        None => "the CPU engine".to_string(),
+    };
     println!(
-        "wrote {} ({}×{}): {} particles, {} pieces, {:.3} s simulated on {}",
+        "wrote {} ({}×{}): {} particles, {} pieces, {:.3} s simulated on {engine}, drawn on {}",
         out.display(),
         size[0],
         size[1],
@@ -441,61 +562,131 @@ fn save_picture(
     Ok(renderer)
 }
 
-#[cfg(feature = "app")]
-fn app(
+/// What `app` was asked for; the headless demo honours all of it but the script.
+struct AppArgs {
     scene: PathBuf,
     frames: Option<u64>,
     screenshot: Option<PathBuf>,
     script: Option<PathBuf>,
     size: Option<u32>,
     report: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
-    let script = match script {
+}
+
+impl AppArgs {
+    /// Checks every flag and output path before a window opens or a step runs.
+    fn check(&self) -> Result<(), Error> {
+        if self.frames == Some(0) {
+            return Err(invalid(
+                "--frames",
+                "must be at least 1: the app quits after that many frames; leave it out to run until the window \
+                 is closed",
+            ));
+        }
+        if let Some(path) = &self.screenshot {
+            writable(path, IoOperation::WriteImage)?;
+        }
+        if let Some(path) = &self.report {
+            writable(path, IoOperation::WriteReport)?;
+        }
+        let scene = Scene::from_file(&self.scene)?;
+        if self.size.is_some() {
+            one_body(scene, &self.scene)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(feature = "app")]
+fn app(args: AppArgs) -> Result<ExitCode, Error> {
+    args.check()?;
+    let script = match &args.script {
         Some(path) => Some(springcut::app::script::Script::parse(
-            &std::fs::read_to_string(&path).map_err(|source| Error::Io { path: path.display().to_string(), source })?,
+            &std::fs::read_to_string(path).map_err(|source| Error::io(IoOperation::ReadScript, path, source))?,
         )?),
         None => None,
     };
-    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script, size, report };
+    let options = springcut::app::AppOptions {
+        scene: args.scene.clone(),
+        frames: args.frames,
+        screenshot: args.screenshot.clone(),
+        script,
+        size: args.size,
+        report: args.report.clone(),
+    };
     match springcut::app::run(options) {
         Ok(()) => Ok(ExitCode::SUCCESS),
+        Err(Error::NoDisplay { reason, source }) if args.script.is_some() => Err(Error::NoDisplay {
+            reason: format!("{reason}; --script drives the window and cannot run headless"),
+            source,
+        }),
         Err(e @ Error::NoDisplay { .. }) => {
-            println!("{}: running the demo headless instead", e.with_causes());
-            headless_demo(&scene)
+            println!("{}: running the demo headless instead", without_source_locations(&e.with_causes()));
+            headless_demo(&args)
         }
         Err(e) => Err(e),
     }
 }
 
 #[cfg(not(feature = "app"))]
-fn app(
-    scene: PathBuf,
-    _: Option<u64>,
-    _: Option<PathBuf>,
-    _: Option<PathBuf>,
-    _: Option<u32>,
-    _: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
+fn app(args: AppArgs) -> Result<ExitCode, Error> {
+    args.check()?;
+    if args.script.is_some() {
+        return Err(invalid("--script", "drives the app's window, and this springcut was built without the `app` feature"));
+    }
     println!("built without the `app` feature: running the demo headless");
-    headless_demo(&scene)
+    headless_demo(&args)
 }
 
-/// The demo without a window: cut with the scene's first blade, simulate 2 s, render a PNG.
+/// The demo without a window: cut with the scene's first blade, simulate 2 s (or what
+/// `--frames` frames would), and write the picture and the report only where they were asked
+/// for: no file the user did not name.
 #[cfg(feature = "gpu")]
-fn headless_demo(scene_path: &Path) -> Result<ExitCode, Error> {
+fn headless_demo(args: &AppArgs) -> Result<ExitCode, Error> {
     use springcut::Simulation;
-    let scene = Scene::from_file(scene_path)?;
+    let mut scene = Scene::from_file(&args.scene)?;
+    if let Some(n) = args.size {
+        scene = scene.with_cube_of(n)?;
+    }
     let mut sim = Simulation::new(&scene, Backend::Gpu).or_else(|_| Simulation::new(&scene, Backend::Cpu))?;
+    let start = sim.centroid()?;
     let mut blade = scene.blades.first().copied();
+    let mut cut = None;
     if let Some(b) = blade.as_mut() {
         let (report, steps) = springcut::experiment::sweep_blade(&mut sim, b, CutMode::Swept, None)?;
         println!("cut: {steps} blade steps broke {} links into {} pieces", report.links_cut, report.pieces);
+        cut = Some((report, steps));
     }
-    sim.step((2.0 / sim.sim_params().dt as f64) as u64)?;
-    let out = PathBuf::from("cut-demo.png");
-    save_picture(&sim, [1280, 800], blade, &out)?;
-    let path = std::fs::canonicalize(&out).unwrap_or(out);
-    println!("wrote {}", path.display());
+    let params = sim.sim_params();
+    let steps = match args.frames {
+        Some(frames) => frames.saturating_mul(u64::from(params.substeps.max(1))),
+        None => (2.0 / params.dt as f64) as u64,
+    };
+    sim.step(steps)?;
+    match &args.screenshot {
+        Some(out) => {
+            save_picture(&sim, [1280, 800], blade, out)?;
+            println!("wrote {}", out.display());
+        }
+        None => println!("no picture written (--screenshot FILE saves one)"),
+    }
+    if let Some(path) = &args.report {
+        let v = |p: Vec3| [p.x, p.y, p.z];
+        let report = serde_json::json!({
+            "headless": true,
+            "frames": args.frames,
+            "steps": steps,
+            "engine": sim.engine_choice().engine.name(),
+            "time": sim.time(),
+            "particles": sim.particle_count(),
+            "pieces": sim.piece_count(),
+            "centroid_start": v(start),
+            "centroid": v(sim.centroid()?),
+            "blade_steps": cut.as_ref().map(|c| c.1),
+            "links_cut": cut.as_ref().map(|c| c.0.links_cut),
+        });
+        std::fs::write(path, report.to_string()).map_err(|source| Error::io(IoOperation::WriteReport, path, source))?;
+        println!("wrote {}", path.display());
+    }
     for (n, p) in sim.pieces()?.iter().enumerate() {
         println!(
             "piece {n}: {} particles, centroid [{:.3}, {:.3}, {:.3}]",
@@ -514,7 +705,7 @@ fn render(_: &Path, _: u64, _: bool, _: [u32; 2], _: Backend, _: &Path) -> Resul
 }
 
 #[cfg(not(feature = "gpu"))]
-fn headless_demo(_: &Path) -> Result<ExitCode, Error> {
+fn headless_demo(_: &AppArgs) -> Result<ExitCode, Error> {
     Err(without("app", "gpu"))
 }
 

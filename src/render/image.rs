@@ -26,7 +26,7 @@ impl Image {
     /// Writes a PNG.
     pub fn save_png(&self, path: impl AsRef<Path>) -> Result<(), Error> {
         let path = path.as_ref();
-        let io = |e: std::io::Error| Error::Io { path: path.display().to_string(), source: e };
+        let io = |e: std::io::Error| Error::io(crate::error::IoOperation::WriteImage, path, e);
         let file = std::fs::File::create(path).map_err(io)?;
         let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
         encoder.set_color(png::ColorType::Rgba);

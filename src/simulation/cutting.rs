@@ -27,9 +27,11 @@ impl Simulation {
         self.cut_region(&blade.region(mode), false)
     }
 
-    /// Moves the blade one step Δs edge first and cuts what the move covers.
+    /// Moves the blade one step Δs edge first and cuts what the move covers (the part of it
+    /// inside the room, where every particle is: exact for any Δs, see [`Blade::step_within`]).
     pub fn advance_blade(&mut self, blade: &mut Blade, mode: CutMode) -> Result<CutReport, Error> {
-        let region = blade.step(mode)?;
+        let room = &self.scene.room;
+        let region = blade.step_within(mode, Some((room.min, room.max)))?;
         self.cut_region(&region, true)
     }
 

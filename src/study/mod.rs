@@ -116,15 +116,15 @@ impl Study {
     /// Reads a `study.json` written by [`Study::write`].
     pub fn read(dir: &Path) -> Result<Self, Error> {
         let path = dir.join("study.json");
-        let text =
-            std::fs::read_to_string(&path).map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(&path)
+            .map_err(|source| Error::io(crate::error::IoOperation::ReadStudy, &path, source))?;
         serde_json::from_str(&text).map_err(|e| Error::field("study.json", format!("{}: {e}", path.display())))
     }
 
     /// Writes `study.json` and `study.csv` (both sweeps, one table each, separated by a blank
     /// line) into `dir`.
     pub fn write(&self, dir: &Path) -> Result<(), Error> {
-        let io = |path: PathBuf| move |source| Error::Io { path: path.display().to_string(), source };
+        let io = |path: PathBuf| move |source| Error::io(crate::error::IoOperation::WriteStudy, &path, source);
         let json = serde_json::to_string_pretty(self).expect("plain data serialises");
         std::fs::write(dir.join("study.json"), json).map_err(io(dir.join("study.json")))?;
         let mut csv = String::from("integrator,dt,substeps,iterations,error,energy_drift,seconds,backend,adapter\n");
@@ -210,7 +210,7 @@ impl Plan {
 /// Runs both sweeps on `scene`, writing results into `out` as they come and the charts at
 /// the end.
 pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) -> Result<Study, Error> {
-    std::fs::create_dir_all(out).map_err(|source| Error::Io { path: out.display().to_string(), source })?;
+    std::fs::create_dir_all(out).map_err(|source| Error::io(crate::error::IoOperation::WriteStudy, out, source))?;
     let plan = Plan::of(options.quick);
     let size = scene.body().size.max_element().max(scene.body().spacing) as f64;
     let times: Vec<f64> = (1..=plan.samples).map(|s| plan.span * s as f64 / plan.samples as f64).collect();
