@@ -2,7 +2,8 @@
 
 mod common;
 
-use springcut::{Backend, BodyDesc, Error, Scene, Simulation};
+use glam::Vec3;
+use springcut::{Backend, Blade, BodyDesc, CutMode, Error, IoOperation, Scene, Simulation};
 
 const GOOD: &str = r#"
 [room]
@@ -161,7 +162,101 @@ fn collision_radius_must_be_positive_and_fit_the_room_and_the_lattice() {
 #[test]
 fn missing_scene_file_is_an_io_error_with_the_path() {
     let e = Scene::from_file("no/such/scene.toml").unwrap_err();
-    assert!(matches!(e, Error::Io { .. }) && e.to_string().contains("no/such/scene.toml"), "{e}");
+    assert!(matches!(e, Error::Io { operation: IoOperation::ReadScene, .. }), "{e}");
+    assert!(e.to_string().contains("no/such/scene.toml") && e.to_string().contains("check the path"), "{e}");
+}
+
+/// A PNG into a directory that does not exist was "cannot read scene file".
+#[cfg(feature = "gpu")]
+#[test]
+fn image_into_a_missing_directory_is_a_write_error_with_the_fix() {
+    let image = springcut::render::Image { width: 1, height: 1, rgba: vec![0; 4] };
+    let e = image.save_png("no/such/dir/x.png").unwrap_err();
+    assert!(matches!(e, Error::Io { operation: IoOperation::WriteImage, .. }), "{e}");
+    assert!(e.to_string().contains("create the directory `no/such/dir`"), "{e}");
+}
+
+/// Width 1e6 was reported as "D lies on the line AB" and 1e10 as "B equals A": the
+/// degeneracy tolerance grew with the width.
+#[test]
+fn absurd_blade_widths_have_their_own_message_and_big_coordinates_are_no_degeneracy() {
+    let (a, b, d) = (Vec3::new(1.4, 1.2, 1.4), Vec3::new(2.6, 1.2, 2.6), Vec3::new(2.0, 2.0, 2.0));
+    for width in [1e6, 1e10, f32::MAX] {
+        match Blade::new(a, b, d, width) {
+            Err(Error::InvalidField { field, message }) => {
+                assert_eq!(field, "blade.width");
+                assert!(message.contains("at most"), "{message}");
+            }
+            other => panic!("width {width}: {other:?}"),
+        }
+    }
+    assert!(Blade::new(a, b, d, Blade::MAX_WIDTH).is_ok());
+    // The tolerance follows the coordinates' own rounding: 1 km out, a 1 cm edge with D 1 cm
+    // off it is a blade (150 f32 steps long); at the origin, so is a 0.1 µm one (it used to be
+    // "B equals A"). Coincident points are not.
+    let far = Vec3::splat(1000.0);
+    assert!(Blade::new(far, far + Vec3::X * 1e-2, far + Vec3::Y * 1e-2, 0.1).is_ok());
+    assert!(Blade::new(Vec3::ZERO, Vec3::X * 1e-7, Vec3::Y * 1e-7, 1e-7).is_ok());
+    assert!(Blade::new(far, far, far + Vec3::Y, 0.1).is_err());
+    assert!(Blade::new(far, far + Vec3::X, far + Vec3::X * 3.0, 0.1).is_err(), "D on the line AB");
+}
+
+/// `cut --step 1e8` cut nothing on the demo: the moved blade's f32 coordinates were 8 m apart,
+/// so the swept plane missed the body. One step of any length cuts what small steps cut.
+#[test]
+fn a_blade_step_of_any_length_cuts_what_small_steps_cut() {
+    let scene = common::scene("cut-demo.toml");
+    let blade = scene.blades[0];
+    let mut fine = Simulation::new(&scene, Backend::Cpu).unwrap();
+    let (small, _) = springcut::experiment::sweep_blade(&mut fine, &mut blade.clone(), CutMode::Swept, None).unwrap();
+    assert_eq!(small.pieces, 2);
+    for step in [1e7, 1e8, 1e20] {
+        let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+        let mut b = blade;
+        b.set_step(step).unwrap();
+        let r = sim.advance_blade(&mut b, CutMode::Swept).unwrap();
+        assert_eq!(r.links_cut, small.links_cut, "Δs = {step}");
+        assert_eq!(r.pieces, 2, "Δs = {step}");
+    }
+}
+
+/// A 0.65 m sweep in steps of 0.1 m went to 0.7 m: the last step is the rest.
+#[test]
+fn a_sweep_stops_at_the_distance_asked() {
+    let scene = common::scene("cut-demo.toml");
+    let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+    let mut blade = scene.blades[0];
+    blade.set_step(0.1).unwrap();
+    let start = blade.a();
+    let (_, steps) = springcut::experiment::sweep_blade(&mut sim, &mut blade, CutMode::Swept, Some(0.65)).unwrap();
+    assert_eq!(steps, 7);
+    let travel = (start - blade.a()).dot(blade.direction());
+    assert!((travel - 0.65).abs() < 1e-5, "{travel}");
+    assert_eq!(blade.step_length(), 0.1, "the blade keeps its Δs");
+}
+
+/// `bench` refused a size only after seconds of measurements; options are checked first.
+#[test]
+fn bench_options_are_checked_before_anything_is_measured() {
+    use springcut::bench::{BenchOptions, run};
+    let base = common::scene("cube-drop.toml");
+    let field = |options: BenchOptions| {
+        let mut lines = 0;
+        let e = run(&base, &options, &mut |_| lines += 1).unwrap_err();
+        assert_eq!(lines, 0, "measured before refusing: {e}");
+        match e {
+            Error::InvalidField { field, .. } => field,
+            other => panic!("{other:?}"),
+        }
+    };
+    let cpu = || BenchOptions { backends: vec![Backend::Cpu], sizes: vec![4], seconds: 0.01, ..Default::default() };
+    assert_eq!(field(BenchOptions { sizes: vec![8, 0], ..cpu() }), "bench.sizes");
+    assert_eq!(field(BenchOptions { sizes: vec![8, 100_000], ..cpu() }), "bench.sizes");
+    assert_eq!(field(BenchOptions { sizes: vec![], ..cpu() }), "bench.sizes");
+    assert_eq!(field(BenchOptions { backends: vec![], ..cpu() }), "bench.backends");
+    for seconds in [f64::NAN, 0.0, -1.0, 1e-9, f64::INFINITY] {
+        assert_eq!(field(BenchOptions { seconds, ..cpu() }), "bench.seconds", "{seconds}");
+    }
 }
 
 #[test]

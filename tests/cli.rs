@@ -267,3 +267,254 @@ fn bench_lines_keep_their_fields() {
         assert_eq!(keys.join(","), fields, "{line}");
     }
 }
+
+/// As [`springcut`], in `dir`, without a display whatever the machine has (the app falls back
+/// to its headless demo).
+fn springcut_headless_in(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let runtime = std::env::temp_dir().join("springcut-cli-xdg");
+    std::fs::create_dir_all(&runtime).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
+        .args(args)
+        .current_dir(dir)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .env("XDG_RUNTIME_DIR", runtime)
+        .output()
+        .expect("springcut runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+/// A fresh, empty directory under the system's temporary one.
+fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("springcut-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn scene_path(name: &str) -> String {
+    format!("{}/scenes/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Every output path and input file used to fail with "cannot read scene file", some only
+/// after the work was done. Each names its operation, path and fix now, before any work: the
+/// commands below print nothing to stdout (a late check would print the cut or the frames).
+#[test]
+fn io_errors_name_the_operation_and_the_fix_before_any_work() {
+    let dir = fresh_dir("io");
+    let missing = dir.join("no/such/dir");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let (m, d, f) = (missing.to_str().unwrap(), dir.to_str().unwrap(), file.to_str().unwrap());
+    let png = format!("{m}/x.png");
+    let json = format!("{m}/r.json");
+    let cases: Vec<(Vec<&str>, String, &str)> = vec![
+        (
+            vec!["render", "--scene", "scenes/cut-demo.toml", "--backend", "cpu", "--cut", "--out", &png],
+            format!("cannot write image `{png}`"),
+            "create the directory",
+        ),
+        (
+            vec!["render", "--scene", "scenes/cut-demo.toml", "--backend", "cpu", "--cut", "--out", d],
+            format!("cannot write image `{d}`"),
+            "name a file inside it",
+        ),
+        (vec!["study", "--quick", "--out", f], format!("cannot write study output `{f}`"), "name a directory"),
+        (
+            vec!["study", "--replot", "--out", d],
+            format!("cannot read study results `{d}/study.json`"),
+            "run that first",
+        ),
+        (vec!["app", "--frames", "2", "--screenshot", &png], format!("cannot write image `{png}`"), "create the directory"),
+        (vec!["app", "--frames", "2", "--report", &json], format!("cannot write report `{json}`"), "create the directory"),
+        (vec!["app", "--frames", "2", "--script", &png], format!("cannot read script `{png}`"), "check the path"),
+    ];
+    for (args, what, fix) in cases {
+        let (code, out, err) = springcut_headless_in(std::path::Path::new(env!("CARGO_MANIFEST_DIR")), &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(&what) && err.contains(fix), "{args:?}: {err}");
+        assert!(!err.contains("scene file"), "{args:?}: {err}");
+        assert!(out.is_empty(), "{args:?} did work before refusing: {out}");
+    }
+}
+
+#[test]
+fn frames_zero_is_refused_naming_the_flag() {
+    let (code, out, err) = springcut_headless_in(std::path::Path::new(env!("CARGO_MANIFEST_DIR")), &["app", "--frames", "0"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("`--frames` must be at least 1"), "{err}");
+    assert!(out.is_empty(), "{out}");
+}
+
+/// Without a display the app used to ignore `--screenshot`, `--report` and `--size` and
+/// overwrite `./cut-demo.png` whatever the scene: it honours them now and writes nothing else.
+#[test]
+fn headless_app_honours_its_flags_and_writes_only_the_files_named() {
+    let dir = fresh_dir("headless");
+    let demo = scene_path("cut-demo.toml");
+    let (code, out, err) = springcut_headless_in(
+        &dir,
+        &["app", "--scene", &demo, "--frames", "2", "--size", "6", "--screenshot", "shot.png", "--report", "r.json"],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.contains(".cargo") && !out.contains(".rs:"), "a build path in the message: {out}");
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("r.json")).unwrap()).unwrap();
+    assert_eq!(report["particles"], 216, "--size 6: {report}");
+    assert_eq!(report["frames"], 2, "{report}");
+    let png = std::fs::read(dir.join("shot.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let mut files: Vec<String> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    files.sort();
+    assert_eq!(files, ["r.json", "shot.png"]);
+    // Nothing named, nothing written.
+    let (code, _, err) = springcut_headless_in(&dir, &["app", "--scene", &demo, "--frames", "1"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2, "a file nobody named appeared");
+}
+
+/// A copy of cut-demo whose fixed dt diverges within a few steps.
+fn diverging_scene() -> std::path::PathBuf {
+    let text = std::fs::read_to_string(scene_path("cut-demo.toml")).unwrap();
+    let text = text.replace("dt = \"auto\"", "dt = 5e-2").replace("accuracy = 0.1", "");
+    let path = fresh_dir("diverging").join("diverging.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Divergence exited 2 in `cut` and `render` but 3 in `run`: one status, whatever the command.
+#[test]
+fn divergence_exits_with_status_3_in_every_command() {
+    let scene = diverging_scene();
+    let scene = scene.to_str().unwrap();
+    let png = fresh_dir("diverging-png").join("x.png");
+    for args in [
+        vec!["run", "--scene", scene, "--steps", "200", "--backend", "cpu"],
+        vec!["cut", "--scene", scene, "--backend", "cpu", "--after", "5"],
+        vec!["render", "--scene", scene, "--backend", "cpu", "--steps", "200", "--out", png.to_str().unwrap()],
+    ] {
+        let (code, _, err) = springcut(&args);
+        assert_eq!(code, 3, "{args:?}: {err}");
+        assert!(err.contains("diverged"), "{args:?}: {err}");
+    }
+    let (_, help, _) = springcut(&["--help"]);
+    assert!(help.contains("Exit status") && help.contains("3 the simulation diverged"), "{help}");
+}
+
+/// `bench` used to measure for seconds before refusing a size, under `--size` and
+/// `body[0].spacing`; a bad budget ran with nulls or forever; combined modes ran only one.
+/// Every refusal comes before the first line now and names the bench flag.
+#[test]
+fn bench_refuses_bad_options_before_measuring_anything() {
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--sizes", "0"], "`--sizes` lists 0"),
+        (vec!["--sizes", "8,100000"], "`--sizes` lists 100000"),
+        (vec!["--seconds", "nan"], "`--seconds` must be a number of seconds from 0.001 to 3600"),
+        (vec!["--seconds", "0"], "`--seconds` must be"),
+        (vec!["--seconds", "-1"], "`--seconds` must be"),
+        (vec!["--seconds", "1e-9"], "`--seconds` must be"),
+        (vec!["--seconds", "inf"], "`--seconds` must be"),
+        (vec!["--cut", "--pick", "--profile"], "`--cut --pick --profile` each measure one thing"),
+        (vec!["--cut", "--collisions", "both"], "`--collisions` `both` compares whole steps"),
+    ];
+    for (flags, message) in cases {
+        let mut args = vec!["bench", "--backends", "cpu"];
+        for (flag, default) in [("--sizes", "4"), ("--seconds", "0.01")] {
+            if !flags.contains(&flag) {
+                args.extend([flag, default]);
+            }
+        }
+        args.extend(flags.iter().copied());
+        let (code, out, err) = springcut(&args);
+        assert_eq!(code, 2, "{flags:?}: {err}");
+        assert!(err.contains(message), "{flags:?}: {err}");
+        assert!(!err.contains("body[0]") && !err.contains("`--size`"), "{flags:?}: {err}");
+        assert!(out.is_empty(), "{flags:?} measured before refusing: {out}");
+    }
+}
+
+/// `--step 1e8` cut nothing (the moved blade's f32 coordinates were metres apart) and a
+/// `--sweep` that Δs does not divide overshot. The distance decides what is cut, not Δs.
+#[test]
+fn cut_stops_at_the_distance_asked_and_misses_nothing_at_any_step() {
+    let links = |args: &[&str]| {
+        let mut all = vec!["cut", "--scene", "scenes/cut-demo.toml", "--backend", "cpu", "--after", "0", "--json"];
+        all.extend_from_slice(args);
+        let (code, out, err) = springcut(&all);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        let v = json(&out);
+        (v["links_cut"].as_u64().unwrap(), v["blade_travel"].as_f64().unwrap(), v["pieces"].as_u64().unwrap())
+    };
+    // Through the body: the fine sweep's count, whatever the step.
+    let (fine, _, pieces) = links(&["--step", "0.05"]);
+    assert_eq!(pieces, 2);
+    for step in ["1e7", "1e8", "1e30"] {
+        assert_eq!(links(&["--step", step]).0, fine, "--step {step}");
+    }
+    // 0.45 m down from y = 1.2: the edge stops at 0.75, between the lattice planes 0.7 and 0.8.
+    let (want, travel, _) = links(&["--step", "0.05", "--sweep", "0.45"]);
+    assert!((travel - 0.45).abs() < 1e-5, "{travel}");
+    for step in ["0.3", "0.2", "1e8"] {
+        let (got, travel, _) = links(&["--step", step, "--sweep", "0.45"]);
+        assert!((travel - 0.45).abs() < 1e-5, "--step {step} went {travel} m");
+        assert_eq!(got, want, "--step {step}");
+    }
+}
+
+/// Width 1e6 was "D lies on the line AB", 1e10 "B equals A": the width is refused on its own.
+#[test]
+fn absurd_blade_widths_are_refused_with_their_own_message() {
+    for width in ["1e6", "1e10"] {
+        let blade = format!("1.4,1.2,1.4,2.6,1.2,2.6,2,2,2,{width}");
+        let (code, _, err) = springcut(&["cut", "--scene", "scenes/cut-demo.toml", "--backend", "cpu", "--blade", &blade]);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("`blade.width`") && err.contains("at most 10000 m"), "{width}: {err}");
+    }
+}
+
+/// `--dt -1` was "unexpected argument": the value reaches the scene's check, named as the flag.
+#[test]
+fn negative_numbers_reach_the_validation() {
+    let (code, _, err) = springcut(&["run", "--scene", "scenes/cube-drop.toml", "--backend", "cpu", "--dt", "-1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("`--dt` must be a positive time step"), "{err}");
+    let (code, _, err) = springcut(&["cut", "--scene", "scenes/cut-demo.toml", "--backend", "cpu", "--settle", "-1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("`--settle` must be"), "{err}");
+}
+
+/// `run --size` on a two-body scene silently dropped the second body.
+#[test]
+fn size_on_a_multi_body_scene_is_refused() {
+    let (code, out, err) =
+        springcut(&["run", "--scene", "scenes/two-bodies.toml", "--backend", "cpu", "--steps", "1", "--size", "5"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("`--size`") && err.contains("has 2 bodies"), "{err}");
+    assert!(out.is_empty(), "{out}");
+}
+
+/// `render --backend cpu` said "simulated on llvmpipe": it names the engine and the renderer.
+#[test]
+fn render_names_the_engine_that_simulated() {
+    let png = fresh_dir("render-cpu").join("x.png");
+    let (code, out, err) = springcut(&[
+        "render",
+        "--scene",
+        "scenes/cube-drop.toml",
+        "--backend",
+        "cpu",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("simulated on the CPU engine, drawn on"), "{out}");
+}
