@@ -330,8 +330,16 @@ fn io_errors_name_the_operation_and_the_fix_before_any_work() {
             format!("cannot read study results `{d}/study.json`"),
             "run that first",
         ),
-        (vec!["app", "--frames", "2", "--screenshot", &png], format!("cannot write image `{png}`"), "create the directory"),
-        (vec!["app", "--frames", "2", "--report", &json], format!("cannot write report `{json}`"), "create the directory"),
+        (
+            vec!["app", "--frames", "2", "--screenshot", &png],
+            format!("cannot write image `{png}`"),
+            "create the directory",
+        ),
+        (
+            vec!["app", "--frames", "2", "--report", &json],
+            format!("cannot write report `{json}`"),
+            "create the directory",
+        ),
         (vec!["app", "--frames", "2", "--script", &png], format!("cannot read script `{png}`"), "check the path"),
     ];
     for (args, what, fix) in cases {
@@ -345,7 +353,8 @@ fn io_errors_name_the_operation_and_the_fix_before_any_work() {
 
 #[test]
 fn frames_zero_is_refused_naming_the_flag() {
-    let (code, out, err) = springcut_headless_in(std::path::Path::new(env!("CARGO_MANIFEST_DIR")), &["app", "--frames", "0"]);
+    let (code, out, err) =
+        springcut_headless_in(std::path::Path::new(env!("CARGO_MANIFEST_DIR")), &["app", "--frames", "0"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("`--frames` must be at least 1"), "{err}");
     assert!(out.is_empty(), "{out}");
@@ -363,7 +372,8 @@ fn headless_app_honours_its_flags_and_writes_only_the_files_named() {
     );
     assert_eq!(code, 0, "{err}");
     assert!(!out.contains(".cargo") && !out.contains(".rs:"), "a build path in the message: {out}");
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("r.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("r.json")).unwrap()).unwrap();
     assert_eq!(report["particles"], 216, "--size 6: {report}");
     assert_eq!(report["frames"], 2, "{report}");
     let png = std::fs::read(dir.join("shot.png")).unwrap();
@@ -471,7 +481,8 @@ fn cut_stops_at_the_distance_asked_and_misses_nothing_at_any_step() {
 fn absurd_blade_widths_are_refused_with_their_own_message() {
     for width in ["1e6", "1e10"] {
         let blade = format!("1.4,1.2,1.4,2.6,1.2,2.6,2,2,2,{width}");
-        let (code, _, err) = springcut(&["cut", "--scene", "scenes/cut-demo.toml", "--backend", "cpu", "--blade", &blade]);
+        let (code, _, err) =
+            springcut(&["cut", "--scene", "scenes/cut-demo.toml", "--backend", "cpu", "--blade", &blade]);
         assert_eq!(code, 2, "{err}");
         assert!(err.contains("`blade.width`") && err.contains("at most 10000 m"), "{width}: {err}");
     }

@@ -44,6 +44,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// The desktop app. Where no display is available it runs the demo headless instead.
+    #[command(after_help = EXIT_STATUS)]
     App {
         /// Scene file.
         #[arg(long, default_value = "scenes/cut-demo.toml")]
@@ -66,6 +67,7 @@ enum Command {
         report: Option<PathBuf>,
     },
     /// Runs a scene headless and prints a summary.
+    #[command(after_help = EXIT_STATUS)]
     Run {
         #[command(flatten)]
         scene: SceneArgs,
@@ -78,6 +80,7 @@ enum Command {
     },
     /// The cut experiment: settle, sweep the scene's blade through the body, simulate on, and
     /// report each piece's displacement and shape error.
+    #[command(after_help = EXIT_STATUS)]
     Cut {
         /// Scene file with a `[[blade]]` (unless `--blade` is given).
         #[arg(long)]
@@ -111,6 +114,7 @@ enum Command {
         json: bool,
     },
     /// Renders a scene offscreen to a PNG with the app's renderer.
+    #[command(after_help = EXIT_STATUS)]
     Render {
         /// Scene file.
         #[arg(long)]
@@ -136,6 +140,7 @@ enum Command {
     },
     /// The integrator study: error against cost for every integrator, and the largest stable
     /// dt against stiffness; writes pareto.svg/.png, stability.svg/.png, study.json, study.csv.
+    #[command(after_help = EXIT_STATUS)]
     Study {
         /// Scene to study (its bodies must stay clear of the walls: the f64 reference has none).
         #[arg(long, default_value = "scenes/study-cube.toml")]
@@ -155,6 +160,7 @@ enum Command {
     },
     /// Measures particle-steps per second on cube-drop for several sizes and both engines;
     /// prints one JSON line per case.
+    #[command(after_help = EXIT_STATUS)]
     Bench {
         /// The scene to scale (default: scenes/cube-drop.toml).
         #[arg(long, default_value = "scenes/cube-drop.toml")]
@@ -631,7 +637,10 @@ fn app(args: AppArgs) -> Result<ExitCode, Error> {
 fn app(args: AppArgs) -> Result<ExitCode, Error> {
     args.check()?;
     if args.script.is_some() {
-        return Err(invalid("--script", "drives the app's window, and this springcut was built without the `app` feature"));
+        return Err(invalid(
+            "--script",
+            "drives the app's window, and this springcut was built without the `app` feature",
+        ));
     }
     println!("built without the `app` feature: running the demo headless");
     headless_demo(&args)
