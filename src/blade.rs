@@ -101,6 +101,28 @@ impl Blade {
         Ok(blade)
     }
 
+    /// A, B, D, width, step Δs and the last advance: what a snapshot keeps of a blade.
+    pub(crate) fn parts(&self) -> (Vec3, Vec3, Vec3, f32, f32, f32) {
+        (self.a, self.b, self.d, self.width, self.step, self.advanced)
+    }
+
+    /// The blade [`Blade::parts`] gave, checked as [`Blade::new_in`] and [`Blade::set_step`]
+    /// check.
+    pub(crate) fn from_parts(path: &str, parts: (Vec3, Vec3, Vec3, f32, f32, f32)) -> Result<Self, Error> {
+        let (a, b, d, width, step, advanced) = parts;
+        let mut blade = Self::new_in(path, a, b, d, width)?;
+        positive(&format!("{path}.step"), step, "step in metres")?;
+        if !(advanced.is_finite() && advanced >= 0.0) {
+            return Err(Error::field(
+                format!("{path}.advanced"),
+                format!("must be a finite length >= 0, got {advanced}"),
+            ));
+        }
+        blade.step = step;
+        blade.advanced = advanced;
+        Ok(blade)
+    }
+
     /// Scale below which two points count as one: relative to the blade's own size.
     fn tolerance(&self) -> f32 {
         1e-6 * (self.a.abs().max_element().max(self.b.abs().max_element()).max(self.width)).max(1.0)

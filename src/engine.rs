@@ -9,6 +9,7 @@ use crate::blade::Region;
 use crate::error::Error;
 use crate::geometry::Ray;
 use crate::report::{ContactReport, Hit, SolverReport};
+use crate::snapshot::EngineState;
 use crate::uniforms::{CutStats, ExternalForce};
 
 /// What a run of steps ended with.
@@ -82,6 +83,13 @@ pub(crate) trait Engine: Send + Sync {
     /// Seconds per call of each pass of a step, each run `repeats` times; leaves the state
     /// meaningless.
     fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error>;
+
+    /// Everything the next step reads, in the form both engines share (for a snapshot).
+    fn export_state(&self) -> Result<EngineState, Error>;
+
+    /// Replaces everything [`Engine::export_state`] gives (the caller checked that `state`
+    /// holds this engine's particle count); the user forces are set apart.
+    fn import_state(&mut self, state: &EngineState) -> Result<(), Error>;
 
     /// Bytes of engine memory per particle.
     fn bytes_per_particle(&self) -> u64;

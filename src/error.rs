@@ -84,6 +84,43 @@ pub enum Error {
         /// How many particles exist.
         count: u32,
     },
+    /// A snapshot file could not be written, or what was read is not a snapshot this build
+    /// can continue from (missing, empty, foreign, truncated, corrupted, another format
+    /// version, inconsistent).
+    #[error("snapshot `{path}`: {message}")]
+    Snapshot {
+        /// The file (or `<bytes>` for [`crate::Snapshot::from_bytes`]).
+        path: String,
+        /// Which way it is wrong.
+        fault: SnapshotFault,
+        /// What is wrong and how to fix it.
+        message: String,
+        /// What the operating system said, where it said something.
+        #[source]
+        source: Option<Source>,
+    },
+}
+
+/// Which way a snapshot file is wrong ([`Error::Snapshot`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SnapshotFault {
+    /// The file could not be opened or read.
+    Unreadable,
+    /// The file (or its temporary sibling) could not be written or renamed into place.
+    Unwritable,
+    /// The file holds no bytes.
+    Empty,
+    /// The file does not start with the snapshot magic bytes: another kind of file.
+    Foreign,
+    /// The file ends before its header or body does.
+    Truncated,
+    /// The body's checksum does not match: the bytes changed after writing.
+    Corrupted,
+    /// A format version this build does not read.
+    Version,
+    /// The body decodes but does not describe a simulation (lengths, indices, scene).
+    Inconsistent,
 }
 
 /// A name (of an engine, integrator, cut mode, face or material preset) that is not one of the
@@ -147,6 +184,11 @@ impl Error {
     #[cfg(feature = "app")]
     pub(crate) fn no_display(reason: impl Into<String>, source: impl Into<Source>) -> Self {
         Error::NoDisplay { reason: reason.into(), source: Some(source.into()) }
+    }
+
+    /// [`Error::Snapshot`] without an underlying cause.
+    pub(crate) fn snapshot(path: impl Into<String>, fault: SnapshotFault, message: impl Into<String>) -> Self {
+        Error::Snapshot { path: path.into(), fault, message: message.into(), source: None }
     }
 
     /// Shorthand for [`Error::InvalidField`].

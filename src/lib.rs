@@ -56,6 +56,7 @@ mod scene;
 mod shaders;
 pub mod shape;
 mod simulation;
+mod snapshot;
 mod stability;
 mod state;
 #[cfg(feature = "study")]
@@ -67,13 +68,14 @@ mod uniforms;
 pub use backend::Backend;
 pub use blade::{Blade, CutMode, Region};
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Resolution, Stiffness};
-pub use error::{Error, ParseNameError, Source};
+pub use error::{Error, ParseNameError, SnapshotFault, Source};
 pub use geometry::Ray;
 pub use lattice::{Lattice, Layout, Span};
 pub use params::{Integrator, MAX_BODIES, SimParams};
 pub use report::{AdapterInfo, ContactReport, CutReport, Energy, EngineChoice, EngineKind, Hit, Piece, SolverReport};
 pub use scene::{Collision, Forces, Room, Scene};
 pub use simulation::{Simulation, SimulationBuilder};
+pub use snapshot::Snapshot;
 pub use stability::Stability;
 
 /// The engine a simulation runs on; renamed.

@@ -29,6 +29,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("energy", 3),
     ("shape", 3),
     ("reference", 3),
+    ("snapshot", 3),
     // The engines, their interface and their kernels.
     ("engine", 4),
     ("passes", 4),

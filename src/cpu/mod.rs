@@ -37,6 +37,7 @@ use crate::lattice::Layout;
 use crate::params::Integrator;
 use crate::passes::{FORCES, Pass, Scheme, passes};
 use crate::report::{ContactReport, Hit, SolverReport};
+use crate::snapshot::EngineState;
 use crate::state::{State, flags};
 use crate::uniforms::{CutParams, CutStats, ExternalForce, KernelParams};
 
@@ -358,6 +359,45 @@ impl CpuEngine {
 }
 
 impl CpuEngine {
+    /// What the next step reads (see [`EngineState`]). The contact grid, the responses, the
+    /// start positions and the solvers' vectors are rebuilt by every step before use.
+    pub(crate) fn export_state(&self) -> EngineState {
+        let State { pos, vel, inv_mass: _, masks, flags } = &self.state;
+        EngineState {
+            pos: pos.clone(),
+            vel: vel.clone(),
+            masks: masks.clone(),
+            flags: flags.clone(),
+            labels: self.sleep_labels.clone(),
+            acc: self.acc.clone(),
+            reach: self.reach.clone(),
+            stale: self.stale,
+            reach_valid: self.reach_valid,
+            clock: self.clock,
+            asleep: self.asleep,
+            last_moved: self.last_moved,
+        }
+    }
+
+    /// Replaces what [`CpuEngine::export_state`] gives; the inverse masses stay (they follow
+    /// from the scene).
+    pub(crate) fn import_state(&mut self, s: &EngineState) {
+        let EngineState { pos, vel, masks, flags, labels, acc, reach, stale, reach_valid, clock, asleep, last_moved } =
+            s;
+        self.state.pos.clone_from(pos);
+        self.state.vel.clone_from(vel);
+        self.state.masks.clone_from(masks);
+        self.state.flags.clone_from(flags);
+        self.sleep_labels.clone_from(labels);
+        self.acc.clone_from(acc);
+        self.reach.clone_from(reach);
+        self.stale = *stale;
+        self.reach_valid = *reach_valid;
+        self.clock = *clock;
+        self.asleep = *asleep;
+        self.last_moved = *last_moved;
+    }
+
     /// Seconds per call of each pass of an explicit step, averaged over `repeats` real steps
     /// (the passes of `crate::passes` in their order, each timed on its own, under the names
     /// of [`profile_name`]).
@@ -474,6 +514,15 @@ impl Engine for CpuEngine {
 
     fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
         Ok(CpuEngine::profile(self, repeats))
+    }
+
+    fn export_state(&self) -> Result<EngineState, Error> {
+        Ok(CpuEngine::export_state(self))
+    }
+
+    fn import_state(&mut self, state: &EngineState) -> Result<(), Error> {
+        CpuEngine::import_state(self, state);
+        Ok(())
     }
 
     fn bytes_per_particle(&self) -> u64 {

@@ -15,6 +15,7 @@ use crate::error::Error;
 use crate::geometry::Ray;
 use crate::passes::Scheme;
 use crate::report::{ContactReport, Hit, SolverReport};
+use crate::snapshot::EngineState;
 use crate::state::{State, flags};
 use crate::uniforms::{
     CutParams, CutStats, ExternalForce, ForceRecord, KernelParams, MotionRecord, ParticleRecord, PickParams, StepStatus,
@@ -273,6 +274,62 @@ impl GpuEngine {
         self.stale = true;
     }
 
+    /// What the next step reads (see [`EngineState`]), read back from the particle, motion
+    /// and force records and the status; the topology from the host mirror.
+    fn export_state(&self) -> Result<EngineState, Error> {
+        let (device, q) = (&self.ctx.device, &self.ctx.queue);
+        let p: Vec<ParticleRecord> = read_back(device, q, &self.buffers.particles)?;
+        let m: Vec<MotionRecord> = read_back(device, q, &self.buffers.motions)?;
+        let f: Vec<ForceRecord> = read_back(device, q, &self.buffers.forces)?;
+        let status = read_back::<StepStatus>(device, q, &self.buffers.status)?[0];
+        let axes =
+            |get: &dyn Fn(usize, usize) -> f32| std::array::from_fn(|a| (0..p.len()).map(|i| get(i, a)).collect());
+        Ok(EngineState {
+            pos: axes(&|i, a| p[i].x[a]),
+            vel: axes(&|i, a| m[i].v[a]),
+            masks: self.host.masks.clone(),
+            flags: self.host.flags.clone(),
+            labels: f.iter().map(|r| r.label).collect(),
+            acc: axes(&|i, a| f[i].a[a]),
+            reach: m.iter().map(|r| r.reach).collect(),
+            stale: self.stale,
+            reach_valid: self.reach_valid,
+            clock: status.clock,
+            asleep: status.asleep,
+            last_moved: status.last_moved,
+        })
+    }
+
+    /// Uploads what [`GpuEngine::export_state`] gives; the inverse masses stay (they follow
+    /// from the scene), the watchdog starts healthy.
+    fn import_state(&mut self, s: &EngineState) {
+        let EngineState { pos, vel, masks, flags, labels, acc, reach, stale, reach_valid, clock, asleep, last_moved } =
+            s;
+        self.host.masks.clone_from(masks);
+        self.host.flags.clone_from(flags);
+        self.host.labels.clone_from(labels);
+        let h = &self.host;
+        let n = masks.len();
+        let particles: Vec<ParticleRecord> = (0..n)
+            .map(|i| ParticleRecord {
+                x: [pos[0][i], pos[1][i], pos[2][i]],
+                bits: crate::uniforms::topology_word(h.masks[i], h.flags[i], h.inv_mass[i] == 0.0),
+            })
+            .collect();
+        let motions: Vec<MotionRecord> =
+            (0..n).map(|i| MotionRecord { v: [vel[0][i], vel[1][i], vel[2][i]], reach: reach[i] }).collect();
+        let forces: Vec<ForceRecord> =
+            (0..n).map(|i| ForceRecord { a: [acc[0][i], acc[1][i], acc[2][i]], label: labels[i] }).collect();
+        let status = StepStatus { clock: *clock, asleep: *asleep, last_moved: *last_moved, ..StepStatus::HEALTHY };
+        let q = &self.ctx.queue;
+        q.write_buffer(&self.buffers.particles, 0, bytemuck::cast_slice(&particles));
+        q.write_buffer(&self.buffers.motions, 0, bytemuck::cast_slice(&motions));
+        q.write_buffer(&self.buffers.forces, 0, bytemuck::cast_slice(&forces));
+        q.write_buffer(&self.buffers.status, 0, bytemuck::bytes_of(&status));
+        self.stale = *stale;
+        self.reach_valid = *reach_valid;
+    }
+
     pub(crate) fn set_params(&mut self, params: KernelParams) {
         self.params = params;
         self.ctx.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
@@ -405,6 +462,15 @@ impl Engine for GpuEngine {
 
     fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
         GpuEngine::profile(self, repeats)
+    }
+
+    fn export_state(&self) -> Result<EngineState, Error> {
+        GpuEngine::export_state(self)
+    }
+
+    fn import_state(&mut self, state: &EngineState) -> Result<(), Error> {
+        GpuEngine::import_state(self, state);
+        Ok(())
     }
 
     fn bytes_per_particle(&self) -> u64 {

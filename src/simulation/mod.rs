@@ -6,6 +6,7 @@
 mod builder;
 mod cutting;
 mod diagnostics;
+mod snapshot;
 mod user_forces;
 
 pub use builder::SimulationBuilder;

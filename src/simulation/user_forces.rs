@@ -5,6 +5,7 @@ use glam::Vec3;
 
 use super::Simulation;
 use crate::error::Error;
+use crate::snapshot::UserForceEntry;
 use crate::uniforms::ExternalForce;
 
 /// The user forces on one particle.
@@ -61,8 +62,13 @@ impl Simulation {
     /// Wakes the bodies and gives the engine the merged list.
     pub(super) fn upload_external(&mut self) {
         self.wake();
-        let list: Vec<ExternalForce> = self
-            .external
+        let list = self.external_list();
+        self.engine.set_external_forces(&list);
+    }
+
+    /// The merged list the engine applies, in particle order.
+    pub(super) fn external_list(&self) -> Vec<ExternalForce> {
+        self.external
             .iter()
             .map(|(&index, f)| ExternalForce {
                 force: f.force.to_array(),
@@ -70,7 +76,23 @@ impl Simulation {
                 anchor: f.target.to_array(),
                 stiffness: f.stiffness,
             })
-            .collect();
-        self.engine.set_external_forces(&list);
+            .collect()
+    }
+}
+
+impl UserForce {
+    /// The entry a snapshot keeps for `particle`.
+    pub(super) fn to_entry(self, particle: u32) -> UserForceEntry {
+        UserForceEntry {
+            particle,
+            force: self.force.to_array(),
+            target: self.target.to_array(),
+            stiffness: self.stiffness,
+        }
+    }
+
+    /// The particle and its forces from a snapshot's entry.
+    pub(super) fn from_entry(e: &UserForceEntry) -> (u32, Self) {
+        (e.particle, Self { force: e.force.into(), target: e.target.into(), stiffness: e.stiffness })
     }
 }

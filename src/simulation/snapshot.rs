@@ -1,0 +1,109 @@
+//! Snapshots of a running simulation and simulations resumed from them: the facade's part
+//! (step count, verdict, user forces, pick radius, pieces, sleeping bins) and the engine's
+//! ([`crate::engine::Engine::export_state`]), so a resumed run continues bit for bit.
+
+use super::{Simulation, SimulationBuilder, UserForce};
+use crate::backend::Backend;
+use crate::error::Error;
+use crate::report::EngineKind;
+use crate::snapshot::Snapshot;
+use crate::state::State;
+use crate::uniforms::KernelParams;
+
+impl Simulation {
+    /// Everything needed to continue exactly from here (see [`Snapshot`]); on the GPU engine
+    /// this reads the state back. Its [`Snapshot::blades`] start empty.
+    pub fn snapshot(&self) -> Result<Snapshot, Error> {
+        // Every field named, so that a field added to the facade is a decision about snapshots.
+        let Simulation {
+            scene,
+            layout: _,
+            params: _,
+            engine,
+            choice: _,
+            steps,
+            diverged,
+            external,
+            pick_radius,
+            piece_count,
+            asleep,
+        } = self;
+        Ok(Snapshot {
+            blades: Vec::new(),
+            scene: scene.clone(),
+            steps: *steps,
+            diverged: *diverged,
+            pick_radius: *pick_radius,
+            piece_count: *piece_count,
+            asleep: *asleep,
+            user_forces: external.iter().map(|(&i, f)| f.to_entry(i)).collect(),
+            engine: engine.export_state()?,
+        })
+    }
+
+    /// A simulation that continues from `snapshot` on `backend` (as [`SimulationBuilder::resume`]).
+    pub fn from_snapshot(snapshot: &Snapshot, backend: Backend) -> Result<Self, Error> {
+        Self::builder().backend(backend).resume(snapshot)
+    }
+
+    /// Replaces the whole simulation — scene, particle count, state, clock, user forces — by
+    /// the one `snapshot` holds, on the engine (and device) this one runs on. On failure this
+    /// simulation stays as it was.
+    pub fn restore(&mut self, snapshot: &Snapshot) -> Result<(), Error> {
+        let options = match self.choice.engine {
+            EngineKind::Cpu => Self::builder().backend(Backend::Cpu),
+            EngineKind::Gpu => self.same_device(),
+        };
+        let mut restored = options.resume(snapshot)?;
+        restored.choice = self.choice.clone();
+        *self = restored;
+        Ok(())
+    }
+
+    /// A builder for this simulation's GPU device.
+    #[cfg(feature = "gpu")]
+    fn same_device(&self) -> SimulationBuilder {
+        match self.gpu_context() {
+            Some(ctx) => Self::builder().context(ctx.clone()),
+            None => Self::builder().backend(Backend::Gpu),
+        }
+    }
+
+    #[cfg(not(feature = "gpu"))]
+    fn same_device(&self) -> SimulationBuilder {
+        Self::builder().backend(Backend::Gpu)
+    }
+}
+
+impl SimulationBuilder {
+    /// Opens the engine this builder asks for on the state `snapshot` holds: the next step is
+    /// the one the snapshotted simulation would have taken. The scene comes from the snapshot
+    /// as it was (its dt is not chosen again).
+    pub fn resume(self, snapshot: &Snapshot) -> Result<Simulation, Error> {
+        snapshot.check("snapshot")?;
+        let scene = snapshot.scene.clone();
+        let layout = scene.layout()?;
+        crate::memory::check_host_memory(layout.len() as u64)?;
+        let params = KernelParams::new(&scene, &layout);
+        let s = &snapshot.engine;
+        let mut state = State::from_scene(&scene, &layout);
+        state.pos.clone_from(&s.pos);
+        state.vel.clone_from(&s.vel);
+        state.masks.clone_from(&s.masks);
+        state.flags.clone_from(&s.flags);
+        let (engine, choice) = self.open(&scene, &layout, params, state)?;
+        let mut sim = Simulation::from_parts(scene, layout, params, engine, choice);
+        sim.steps = snapshot.steps;
+        sim.diverged = snapshot.diverged;
+        sim.pick_radius = snapshot.pick_radius;
+        sim.piece_count = snapshot.piece_count;
+        sim.asleep = snapshot.asleep;
+        sim.external = snapshot.user_forces.iter().map(UserForce::from_entry).collect();
+        // The user forces first (the engines mark their forces stale on it), then the engine
+        // state, whose staleness is the snapshot's.
+        let list = sim.external_list();
+        sim.engine.set_external_forces(&list);
+        sim.engine.import_state(&snapshot.engine)?;
+        Ok(sim)
+    }
+}

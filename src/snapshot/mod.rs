@@ -1,0 +1,221 @@
+//! [`Snapshot`]: everything a simulation needs to continue exactly where it was — the scene,
+//! the state both engines step, the facade's clock and user forces — and the caller's blades.
+//! `record.rs` is its serde form, `file.rs` the file around it (magic, version, length,
+//! checksum; written atomically). What it holds and the guarantees per engine:
+//! `docs/snapshots.md`.
+
+mod file;
+mod record;
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+use crate::blade::Blade;
+use crate::error::{Error, SnapshotFault};
+use crate::scene::Scene;
+
+/// The state a simulation continues from, as taken by [`crate::Simulation::snapshot`] and
+/// restored by [`crate::Simulation::restore`] or [`crate::SimulationBuilder::resume`]; written
+/// to and read from files by [`Snapshot::write_to`] and [`Snapshot::read_from`].
+///
+/// ```
+/// use springcut::{Backend, Scene, Simulation};
+///
+/// let scene = Scene::from_toml_str("[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [1, 1, 1]")?;
+/// let mut sim = Simulation::new(&scene, Backend::Cpu)?;
+/// sim.step(10)?;
+/// let snapshot = sim.snapshot()?;
+/// sim.step(10)?;
+/// let mut again = Simulation::from_snapshot(&Snapshot::from_bytes(&snapshot.to_bytes()?)?, Backend::Cpu)?;
+/// again.step(10)?;
+/// assert_eq!(again.positions()?, sim.positions()?);
+/// # use springcut::Snapshot;
+/// # Ok::<(), springcut::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    /// Blades with their current positions and steps. The simulation neither reads nor moves
+    /// them: a caller that keeps blades (the app, the cut experiment) fills this before saving
+    /// and takes them back after loading. Empty in a fresh snapshot.
+    pub blades: Vec<Blade>,
+    pub(crate) scene: Scene,
+    pub(crate) steps: u64,
+    pub(crate) diverged: Option<(u64, u32)>,
+    pub(crate) pick_radius: f32,
+    pub(crate) piece_count: usize,
+    pub(crate) asleep: u32,
+    pub(crate) user_forces: Vec<UserForceEntry>,
+    pub(crate) engine: EngineState,
+}
+
+/// The user forces on one particle (`Simulation`'s per-particle entry), as a snapshot keeps
+/// them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(crate) struct UserForceEntry {
+    pub(crate) particle: u32,
+    pub(crate) force: [f32; 3],
+    pub(crate) target: [f32; 3],
+    pub(crate) stiffness: f32,
+}
+
+/// What an engine's next step reads, in the same form on both engines ([`crate::engine::Engine`]'s
+/// `export_state` / `import_state`): the particle state, the accelerations and reach the last
+/// step left (the next one integrates with them, and sleeping pieces keep theirs), the piece
+/// labels (which are also the sleep bins) and the sleep clock. XPBD's and implicit Euler's
+/// working vectors start from zero at every step, so nothing of theirs is kept.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct EngineState {
+    pub(crate) pos: [Vec<f32>; 3],
+    pub(crate) vel: [Vec<f32>; 3],
+    pub(crate) masks: Vec<u32>,
+    pub(crate) flags: Vec<u32>,
+    pub(crate) labels: Vec<u32>,
+    pub(crate) acc: [Vec<f32>; 3],
+    pub(crate) reach: Vec<f32>,
+    /// The accelerations no longer describe the state: the next step recomputes them first.
+    pub(crate) stale: bool,
+    /// The reach bounds the current links (the blade's culling may trust it).
+    pub(crate) reach_valid: bool,
+    /// The sleep clock: steps the engine counted, bins asleep in the last step, each bin's last
+    /// step with motion.
+    pub(crate) clock: u32,
+    pub(crate) asleep: u32,
+    pub(crate) last_moved: [u32; 32],
+}
+
+impl EngineState {
+    /// Particles it holds (the length every array must have).
+    pub(crate) fn len(&self) -> usize {
+        self.masks.len()
+    }
+
+    /// Whether every per-particle array has `n` entries.
+    pub(crate) fn has_len(&self, n: usize) -> bool {
+        let per_axis = |a: &[Vec<f32>; 3]| a.iter().all(|v| v.len() == n);
+        per_axis(&self.pos)
+            && per_axis(&self.vel)
+            && per_axis(&self.acc)
+            && self.masks.len() == n
+            && self.flags.len() == n
+            && self.labels.len() == n
+            && self.reach.len() == n
+    }
+}
+
+impl Snapshot {
+    /// The version of the file format this build writes; it reads this one (and will keep
+    /// reading the older ones when a later version adds fields).
+    pub const FORMAT_VERSION: u32 = file::FORMAT_VERSION;
+
+    /// The scene (with `dt = "auto"` resolved to the dt in use).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Steps taken when it was taken.
+    pub fn steps_taken(&self) -> u64 {
+        self.steps
+    }
+
+    /// Simulated time in seconds.
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.scene.sim.dt as f64
+    }
+
+    /// Number of particles.
+    pub fn particle_count(&self) -> usize {
+        self.engine.len()
+    }
+
+    /// Positions of every particle.
+    pub fn positions(&self) -> Vec<Vec3> {
+        let [x, y, z] = &self.engine.pos;
+        (0..self.particle_count()).map(|i| Vec3::new(x[i], y[i], z[i])).collect()
+    }
+
+    /// Velocities of every particle.
+    pub fn velocities(&self) -> Vec<Vec3> {
+        let [x, y, z] = &self.engine.vel;
+        (0..self.particle_count()).map(|i| Vec3::new(x[i], y[i], z[i])).collect()
+    }
+
+    /// The alive mask of every particle.
+    pub fn alive_masks(&self) -> &[u32] {
+        &self.engine.masks
+    }
+
+    /// The piece label of every particle.
+    pub fn labels(&self) -> &[u32] {
+        &self.engine.labels
+    }
+
+    /// Whether the simulation had diverged (it then refuses to step after a restore too).
+    pub fn diverged(&self) -> bool {
+        self.diverged.is_some()
+    }
+
+    /// The snapshot as the bytes of a snapshot file.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, Error> {
+        file::encode(self)
+    }
+
+    /// A snapshot from the bytes of a snapshot file; errors name the source `<bytes>`.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Snapshot, Error> {
+        file::decode(bytes, "<bytes>")
+    }
+
+    /// Writes the snapshot to `path` atomically: into a temporary file beside it, flushed,
+    /// then renamed over `path`, so a crash leaves either the old file or the new one.
+    pub fn write_to(&self, path: impl AsRef<std::path::Path>) -> Result<(), Error> {
+        file::write(self, path.as_ref())
+    }
+
+    /// Checks that [`Snapshot::write_to`] could write `path` (its directory exists, it is not
+    /// a directory), for callers that save after long work.
+    pub fn check_destination(path: impl AsRef<std::path::Path>) -> Result<(), Error> {
+        file::check_destination(path.as_ref())
+    }
+
+    /// Reads a snapshot file; a missing, empty, foreign, truncated, corrupted or
+    /// other-version file is an [`Error::Snapshot`] naming the path, the fault and the fix.
+    pub fn read_from(path: impl AsRef<std::path::Path>) -> Result<Snapshot, Error> {
+        file::read(path.as_ref())
+    }
+
+    /// Checks that the parts agree with each other and with the scene: the per-particle arrays
+    /// have the scene's particle count, indices are in range.
+    pub(crate) fn check(&self, origin: &str) -> Result<(), Error> {
+        let bad = |what: String| {
+            Error::snapshot(
+                origin,
+                SnapshotFault::Inconsistent,
+                format!(
+                    "{what}; the file was not written by springcut's snapshot writer or was edited; use another snapshot"
+                ),
+            )
+        };
+        self.scene.validate().map_err(|e| bad(format!("its scene is not valid ({e})")))?;
+        let layout = self.scene.layout().map_err(|e| bad(format!("its scene has no layout ({e})")))?;
+        let n = layout.len();
+        if !self.engine.has_len(n) {
+            return Err(bad(format!("its state does not hold {n} particles, as its scene does")));
+        }
+        let bodies = self.scene.bodies.len();
+        if let Some(i) = self.engine.flags.iter().position(|&f| crate::state::flags::body_of(f) >= bodies) {
+            return Err(bad(format!("particle {i} names a body that the scene ({bodies} bodies) does not have")));
+        }
+        if let Some(i) = self.engine.masks.iter().position(|&m| m & !crate::lattice::FULL_MASK != 0) {
+            return Err(bad(format!("particle {i}'s alive mask has bits beyond the 24 link slots")));
+        }
+        if let Some(i) = self.engine.labels.iter().position(|&l| l as usize >= n && l != u32::MAX) {
+            return Err(bad(format!("particle {i}'s piece label is not a particle index")));
+        }
+        if let Some(f) = self.user_forces.iter().find(|f| f.particle as usize >= n) {
+            return Err(bad(format!("a user force acts on particle {}, beyond the {n} particles", f.particle)));
+        }
+        if !(self.pick_radius.is_finite() && self.pick_radius > 0.0) {
+            return Err(bad(format!("its pick radius {} is not a positive length", self.pick_radius)));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,312 @@
+//! The serde form of a [`Snapshot`]: plain records mirroring the scene's types field for
+//! field, so the file format does not change when a scene type's serde form (its TOML) does.
+//! Each conversion destructures its type completely: a field added to a scene type fails to
+//! compile here until the snapshot carries it (and [`super::file::FORMAT_VERSION`] is raised).
+
+use serde::{Deserialize, Serialize};
+
+use super::{EngineState, Snapshot, UserForceEntry};
+use crate::backend::Backend;
+use crate::blade::Blade;
+use crate::body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
+use crate::error::{Error, SnapshotFault};
+use crate::params::SimParams;
+use crate::scene::{Collision, Forces, Room, Scene};
+
+/// The body of a snapshot file (format version 1).
+#[derive(Serialize, Deserialize)]
+pub(super) struct SnapshotRecord {
+    scene: SceneRecord,
+    blades: Vec<BladeRecord>,
+    steps: u64,
+    diverged: Option<(u64, u32)>,
+    pick_radius: f32,
+    piece_count: u64,
+    asleep: u32,
+    user_forces: Vec<UserForceEntry>,
+    engine: EngineState,
+}
+
+#[derive(Serialize, Deserialize)]
+struct SceneRecord {
+    room: [[f32; 3]; 2],
+    room_restitution: f32,
+    room_friction: f32,
+    gravity: [f32; 3],
+    wind: [f32; 3],
+    drag: f32,
+    collision_enabled: bool,
+    collision_radius: Option<f32>,
+    collision_restitution: f32,
+    collision_friction: f32,
+    sim: SimRecord,
+    backend: String,
+    bodies: Vec<BodyRecord>,
+    blades: Vec<BladeRecord>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct SimRecord {
+    dt: f32,
+    substeps: u32,
+    integrator: String,
+    iterations: u32,
+    tolerance: f32,
+    sleep_speed: f32,
+    sleep_after: f32,
+    auto_accuracy: Option<f32>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct BodyRecord {
+    name: String,
+    size: [f32; 3],
+    spacing: f32,
+    origin: [f32; 3],
+    /// (true, m): m per particle; (false, m): m in total.
+    mass_per_particle: bool,
+    mass: f32,
+    stiffness: [f32; 3],
+    damping: f32,
+    velocity: [f32; 3],
+    pinned: Vec<PinRecord>,
+}
+
+#[derive(Serialize, Deserialize)]
+enum PinRecord {
+    Particle([u32; 3]),
+    /// The face by its name (`-x`, `+x`, … as in scene files).
+    Face(String),
+}
+
+/// A blade: A, B, D, width, step Δs, the last advance.
+#[derive(Serialize, Deserialize)]
+struct BladeRecord {
+    a: [f32; 3],
+    b: [f32; 3],
+    d: [f32; 3],
+    width: f32,
+    step: f32,
+    advanced: f32,
+}
+
+impl SnapshotRecord {
+    pub(super) fn of(s: &Snapshot) -> Self {
+        let Snapshot { blades, scene, steps, diverged, pick_radius, piece_count, asleep, user_forces, engine } = s;
+        Self {
+            scene: SceneRecord::of(scene),
+            blades: blades.iter().map(BladeRecord::of).collect(),
+            steps: *steps,
+            diverged: *diverged,
+            pick_radius: *pick_radius,
+            piece_count: *piece_count as u64,
+            asleep: *asleep,
+            user_forces: user_forces.clone(),
+            engine: engine.clone(),
+        }
+    }
+
+    /// The snapshot, or an [`SnapshotFault::Inconsistent`] error naming `origin`.
+    pub(super) fn into_snapshot(self, origin: &str) -> Result<Snapshot, Error> {
+        let bad = |what: String| {
+            Error::snapshot(
+                origin,
+                SnapshotFault::Inconsistent,
+                format!("{what}; the file is damaged or was edited; use another snapshot"),
+            )
+        };
+        let Self { scene, blades, steps, diverged, pick_radius, piece_count, asleep, user_forces, engine } = self;
+        let scene = scene.into_scene().map_err(|e| bad(format!("its scene is not valid ({e})")))?;
+        let blades = blades
+            .into_iter()
+            .enumerate()
+            .map(|(i, b)| b.into_blade(&format!("blade[{i}]")))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| bad(format!("a blade is not valid ({e})")))?;
+        let snapshot = Snapshot {
+            blades,
+            scene,
+            steps,
+            diverged,
+            pick_radius,
+            piece_count: usize::try_from(piece_count).map_err(|_| bad(format!("{piece_count} pieces")))?,
+            asleep,
+            user_forces,
+            engine,
+        };
+        snapshot.check(origin)?;
+        Ok(snapshot)
+    }
+}
+
+impl SceneRecord {
+    fn of(s: &Scene) -> Self {
+        let Scene { room, forces, collision, sim, backend, bodies, blades } = s;
+        let Room { min, max, restitution: room_restitution, friction: room_friction } = *room;
+        let Forces { gravity, wind, drag } = *forces;
+        let Collision { enabled, radius, restitution, friction } = *collision;
+        let SimParams { dt, substeps, integrator, iterations, tolerance, sleep_speed, sleep_after, auto_accuracy } =
+            *sim;
+        Self {
+            room: [min.to_array(), max.to_array()],
+            room_restitution,
+            room_friction,
+            gravity: gravity.to_array(),
+            wind: wind.to_array(),
+            drag,
+            collision_enabled: enabled,
+            collision_radius: radius,
+            collision_restitution: restitution,
+            collision_friction: friction,
+            sim: SimRecord {
+                dt,
+                substeps,
+                integrator: integrator.name().to_string(),
+                iterations,
+                tolerance,
+                sleep_speed,
+                sleep_after,
+                auto_accuracy,
+            },
+            backend: backend_name(*backend).to_string(),
+            bodies: bodies.iter().map(BodyRecord::of).collect(),
+            blades: blades.iter().map(BladeRecord::of).collect(),
+        }
+    }
+
+    fn into_scene(self) -> Result<Scene, Error> {
+        let Self {
+            room,
+            room_restitution,
+            room_friction,
+            gravity,
+            wind,
+            drag,
+            collision_enabled,
+            collision_radius,
+            collision_restitution,
+            collision_friction,
+            sim,
+            backend,
+            bodies,
+            blades,
+        } = self;
+        let SimRecord { dt, substeps, integrator, iterations, tolerance, sleep_speed, sleep_after, auto_accuracy } =
+            sim;
+        let scene = Scene {
+            room: Room {
+                min: room[0].into(),
+                max: room[1].into(),
+                restitution: room_restitution,
+                friction: room_friction,
+            },
+            forces: Forces { gravity: gravity.into(), wind: wind.into(), drag },
+            collision: Collision {
+                enabled: collision_enabled,
+                radius: collision_radius,
+                restitution: collision_restitution,
+                friction: collision_friction,
+            },
+            sim: SimParams {
+                dt,
+                substeps,
+                integrator: integrator.parse()?,
+                iterations,
+                tolerance,
+                sleep_speed,
+                sleep_after,
+                auto_accuracy,
+            },
+            backend: backend.parse()?,
+            bodies: bodies.into_iter().map(BodyRecord::into_body).collect::<Result<_, _>>()?,
+            blades: blades
+                .into_iter()
+                .enumerate()
+                .map(|(i, b)| b.into_blade(&format!("blade[{i}]")))
+                .collect::<Result<_, _>>()?,
+        };
+        scene.validate()?;
+        Ok(scene)
+    }
+}
+
+fn backend_name(b: Backend) -> &'static str {
+    match b {
+        Backend::Gpu => "gpu",
+        Backend::Cpu => "cpu",
+        Backend::Auto => "auto",
+    }
+}
+
+fn face_name(f: Face) -> &'static str {
+    match f {
+        Face::MinX => "-x",
+        Face::MaxX => "+x",
+        Face::MinY => "-y",
+        Face::MaxY => "+y",
+        Face::MinZ => "-z",
+        Face::MaxZ => "+z",
+    }
+}
+
+impl BodyRecord {
+    fn of(b: &BodyDesc) -> Self {
+        let BodyDesc { name, size, spacing, origin, mass, material, velocity, pinned } = b;
+        let (mass_per_particle, mass) = match *mass {
+            Mass::PerParticle(m) => (true, m),
+            Mass::Total(m) => (false, m),
+        };
+        let Material { stiffness: Stiffness { structural, shear, bend }, damping } = *material;
+        Self {
+            name: name.clone(),
+            size: size.to_array(),
+            spacing: *spacing,
+            origin: origin.to_array(),
+            mass_per_particle,
+            mass,
+            stiffness: [structural, shear, bend],
+            damping,
+            velocity: velocity.to_array(),
+            pinned: pinned
+                .iter()
+                .map(|p| match *p {
+                    Pin::Particle(c) => PinRecord::Particle(c),
+                    Pin::Face(f) => PinRecord::Face(face_name(f).to_string()),
+                })
+                .collect(),
+        }
+    }
+
+    fn into_body(self) -> Result<BodyDesc, Error> {
+        let Self { name, size, spacing, origin, mass_per_particle, mass, stiffness, damping, velocity, pinned } = self;
+        let [structural, shear, bend] = stiffness;
+        Ok(BodyDesc {
+            name,
+            size: size.into(),
+            spacing,
+            origin: origin.into(),
+            mass: if mass_per_particle { Mass::PerParticle(mass) } else { Mass::Total(mass) },
+            material: Material::custom(Stiffness { structural, shear, bend }, damping),
+            velocity: velocity.into(),
+            pinned: pinned
+                .into_iter()
+                .map(|p| match p {
+                    PinRecord::Particle(c) => Ok(Pin::Particle(c)),
+                    PinRecord::Face(f) => Ok(Pin::Face(f.parse()?)),
+                })
+                .collect::<Result<_, Error>>()?,
+        })
+    }
+}
+
+impl BladeRecord {
+    fn of(b: &Blade) -> Self {
+        let (a, bb, d, width, step, advanced) = b.parts();
+        Self { a: a.to_array(), b: bb.to_array(), d: d.to_array(), width, step, advanced }
+    }
+
+    fn into_blade(self, path: &str) -> Result<Blade, Error> {
+        let Self { a, b, d, width, step, advanced } = self;
+        Blade::from_parts(path, (a.into(), b.into(), d.into(), width, step, advanced))
+    }
+}
