@@ -52,6 +52,13 @@ pub struct ExperimentReport {
 
 /// Runs the experiment on `scene`.
 pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) -> Result<ExperimentReport, Error> {
+    check(e)?;
+    let mut sim = Simulation::new(scene, backend)?;
+    Ok(run_cut_experiment_on(&mut sim, e)?.0)
+}
+
+/// Refuses settle, after and sweep values that mean nothing.
+fn check(e: &CutExperiment) -> Result<(), Error> {
     for (v, field) in [(e.settle, "experiment.settle"), (e.after, "experiment.after")] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(Error::field(field, format!("must be a finite number of seconds >= 0, got {v}")));
@@ -62,13 +69,20 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
     {
         return Err(Error::field("experiment.sweep", format!("must be a positive distance in metres, got {s}")));
     }
-    let mut sim = Simulation::new(scene, backend)?;
+    Ok(())
+}
+
+/// As [`run_cut_experiment`] on a simulation the caller built (one resumed from a
+/// [`crate::Snapshot`], say), continuing from its state; returns the blade where the sweep left
+/// it too.
+pub fn run_cut_experiment_on(sim: &mut Simulation, e: &CutExperiment) -> Result<(ExperimentReport, Blade), Error> {
+    check(e)?;
     // The simulation's own step: `dt = "auto"` chooses it for the body as built.
     let dt = sim.sim_params().dt as f64;
     sim.step((e.settle / dt).round() as u64)?;
     let before = sim.positions()?;
     let mut blade = e.blade;
-    let (total, steps) = sweep_blade(&mut sim, &mut blade, e.mode, e.sweep)?;
+    let (total, steps) = sweep_blade(sim, &mut blade, e.mode, e.sweep)?;
     let at_cut = sim.pieces()?;
     sim.step((e.after / dt).round() as u64)?;
     let now = sim.positions()?;
@@ -87,7 +101,7 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
         })
         .collect();
     pieces.sort_by_key(|p| std::cmp::Reverse(p.particles));
-    Ok(ExperimentReport { cut: total, blade_steps: steps, pieces, simulation_seconds: sim.time() })
+    Ok((ExperimentReport { cut: total, blade_steps: steps, pieces, simulation_seconds: sim.time() }, blade))
 }
 
 /// Advances `blade` step by step for `sweep` metres, or until its edge has passed every particle

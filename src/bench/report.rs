@@ -106,7 +106,12 @@ impl HeadlessRun {
     /// Builds the simulation of `scene` on `backend` and times `steps` steps of it. A divergence
     /// is a result (in [`HeadlessRun::diverged`]); any other error is returned.
     pub fn new(scene: &Scene, backend: Backend, steps: u64) -> Result<Self, Error> {
-        let mut sim = Simulation::new(scene, backend)?;
+        Self::of(Simulation::new(scene, backend)?, steps)
+    }
+
+    /// As [`HeadlessRun::new`] on a simulation the caller built (one resumed from a
+    /// [`crate::Snapshot`], say): times `steps` more steps of it.
+    pub fn of(mut sim: Simulation, steps: u64) -> Result<Self, Error> {
         let start = Instant::now();
         let outcome = sim.step(steps);
         let seconds = start.elapsed().as_secs_f64();

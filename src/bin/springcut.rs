@@ -9,8 +9,8 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
 use glam::Vec3;
 use springcut::bench::{BenchOptions, Collisions, HeadlessRun, Measure, engine_name};
-use springcut::experiment::{CutExperiment, ExperimentLine, ExperimentReport, run_cut_experiment};
-use springcut::{Backend, Blade, CutMode, Error, Integrator, Material, Scene};
+use springcut::experiment::{CutExperiment, ExperimentLine, ExperimentReport, run_cut_experiment_on};
+use springcut::{Backend, Blade, CutMode, Error, Integrator, Material, Scene, Simulation, Snapshot};
 
 #[derive(Parser)]
 #[command(name = "springcut", version, about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade")]
@@ -54,13 +54,28 @@ enum Command {
         /// Prints one JSON line instead of the human summary.
         #[arg(long)]
         json: bool,
+        /// Continues from a snapshot file instead of a scene (the snapshot holds its scene, so
+        /// --scene, --integrator, --dt and --size cannot be given with it).
+        #[arg(long, conflicts_with_all = ["scene", "integrator", "dt", "size"])]
+        resume: Option<PathBuf>,
+        /// Writes a snapshot of the end state to this file (checked before the run starts).
+        #[arg(long)]
+        save: Option<PathBuf>,
     },
     /// The cut experiment: settle, sweep the scene's blade through the body, simulate on, and
     /// report each piece's displacement and shape error.
     Cut {
         /// Scene file with a `[[blade]]` (unless `--blade` is given).
+        #[arg(long, required_unless_present = "resume")]
+        scene: Option<PathBuf>,
+        /// Continues from a snapshot file instead of a scene, with the snapshot's blade unless
+        /// --blade is given (--scene and --material cannot be given with it).
+        #[arg(long, conflicts_with_all = ["scene", "material"])]
+        resume: Option<PathBuf>,
+        /// Writes a snapshot of the end state, with the blade where the sweep left it, to this
+        /// file (checked before the experiment starts).
         #[arg(long)]
-        scene: PathBuf,
+        save: Option<PathBuf>,
         /// Replaces every body's material by a preset.
         #[arg(long, value_parser = named::<Material>(Material::PRESETS))]
         material: Option<Material>,
@@ -176,8 +191,8 @@ enum Command {
 #[derive(clap::Args)]
 struct SceneArgs {
     /// Scene file (TOML).
-    #[arg(long)]
-    scene: PathBuf,
+    #[arg(long, required_unless_present = "resume")]
+    scene: Option<PathBuf>,
     /// Engine (default: the scene's `[sim] backend`).
     #[arg(long, value_parser = named::<Backend>(Backend::NAMES))]
     backend: Option<Backend>,
@@ -251,15 +266,44 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 study(&scene, &out, quick, backends)
             }
         }
-        Command::Run { scene, steps, json } => {
-            let (scene, backend) = load(&scene)?;
-            print_run(&scene, &HeadlessRun::new(&scene, backend, steps)?, json)
+        Command::Run { scene, steps, json, resume, save } => {
+            if let Some(path) = &save {
+                Snapshot::check_destination(path)?;
+            }
+            let run = match &resume {
+                Some(path) => {
+                    let snapshot = Snapshot::read_from(path)?;
+                    let backend = scene.backend.unwrap_or(snapshot.scene().backend);
+                    HeadlessRun::of(Simulation::from_snapshot(&snapshot, backend)?, steps)?
+                }
+                None => {
+                    let (scene, backend) = load(&scene)?;
+                    HeadlessRun::new(&scene, backend, steps)?
+                }
+            };
+            if let Some(path) = &save {
+                save_snapshot(&run.sim, Vec::new(), path, run.diverged.is_some(), json)?;
+            }
+            print_run(&run.sim.scene().clone(), &run, json)
         }
-        Command::Cut { scene, material, backend, blade, step, sweep, mode, settle, after, json } => {
-            let mut scene = Scene::from_file(&scene)?;
+        Command::Cut { scene, resume, save, material, backend, blade, step, sweep, mode, settle, after, json } => {
+            if let Some(path) = &save {
+                Snapshot::check_destination(path)?;
+            }
+            // The simulation to cut: a scene's, or the one a snapshot continues.
+            let (scene, snapshot) = match (&resume, &scene) {
+                (Some(path), _) => {
+                    let snapshot = Snapshot::read_from(path)?;
+                    (snapshot.scene().clone(), Some(snapshot))
+                }
+                (None, Some(path)) => (Scene::from_file(path)?, None),
+                (None, None) => return Err(no_scene()),
+            };
+            let mut scene = scene;
             if let Some(material) = material {
                 scene.bodies.iter_mut().for_each(|b| b.material = material);
             }
+            let saved_blade = snapshot.as_ref().and_then(|s| s.blades.first().copied());
             let mut blade = match blade {
                 Some(v) if v.len() != 10 => {
                     return Err(Error::InvalidField {
@@ -273,16 +317,31 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                     Vec3::new(v[6], v[7], v[8]),
                     v[9],
                 )?,
-                None => *scene.blades.first().ok_or_else(|| Error::InvalidField {
-                    field: "blade".into(),
-                    message: "the scene has no [[blade]]; add one or pass --blade".into(),
-                })?,
+                None => match saved_blade.or_else(|| scene.blades.first().copied()) {
+                    Some(b) => b,
+                    None => {
+                        return Err(Error::InvalidField {
+                            field: "blade".into(),
+                            message: "neither the snapshot nor its scene has a blade, and the scene has no [[blade]]; \
+                                      add one or pass --blade"
+                                .into(),
+                        });
+                    }
+                },
             };
             if let Some(ds) = step {
                 blade.set_step(ds)?;
             }
             let experiment = CutExperiment { blade, mode, sweep, settle, after };
-            let report = run_cut_experiment(&scene, backend.unwrap_or(scene.backend), &experiment)?;
+            let backend = backend.unwrap_or(scene.backend);
+            let mut sim = match &snapshot {
+                Some(snapshot) => Simulation::from_snapshot(snapshot, backend)?,
+                None => Simulation::new(&scene, backend)?,
+            };
+            let (report, blade) = run_cut_experiment_on(&mut sim, &experiment)?;
+            if let Some(path) = &save {
+                save_snapshot(&sim, vec![blade], path, false, json)?;
+            }
             print_cut(&report, json);
             Ok(ExitCode::SUCCESS)
         }
@@ -319,8 +378,33 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
     }
 }
 
+/// Writes `sim`'s snapshot with `blades` to `path`, unless the run diverged (its state is then
+/// nothing to continue from, and an older snapshot there is kept).
+fn save_snapshot(sim: &Simulation, blades: Vec<Blade>, path: &Path, diverged: bool, json: bool) -> Result<(), Error> {
+    if diverged {
+        eprintln!(
+            "springcut: --save {} not written: the run diverged, so its state is not one to continue",
+            path.display()
+        );
+        return Ok(());
+    }
+    let mut snapshot = sim.snapshot()?;
+    snapshot.blades = blades;
+    snapshot.write_to(path)?;
+    if !json {
+        println!("snapshot   {} ({} steps, {:.3} s simulated)", path.display(), sim.steps_taken(), sim.time());
+    }
+    Ok(())
+}
+
+/// `--scene` missing (clap already refuses that unless `--resume` is given).
+fn no_scene() -> Error {
+    Error::InvalidField { field: "--scene".into(), message: "is required unless --resume is given".into() }
+}
+
 fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
-    let mut scene = Scene::from_file(&args.scene)?;
+    let path = args.scene.as_ref().ok_or_else(no_scene)?;
+    let mut scene = Scene::from_file(path)?;
     if let Some(i) = args.integrator {
         scene.sim.integrator = i;
     }
