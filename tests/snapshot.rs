@@ -51,23 +51,24 @@ struct Resumed {
     straight: Simulation,
 }
 
-/// `first` steps, a save to a file, a resume in a new simulation and `second` more steps equal
-/// `first + second` steps straight, bit for bit; `prepare` runs on the straight run before it
-/// steps.
+/// `first` steps, a save to a file and a resume in a new simulation, then `second` more
+/// steps, equal `first + second` steps in one call of a simulation that never stopped, bit for
+/// bit; `prepare` runs on both before they step.
 fn resumes_exactly(scene: &Scene, name: &str, first: u64, second: u64, prepare: impl Fn(&mut Simulation)) -> Resumed {
+    let mut saved = Simulation::new(scene, Backend::Cpu).unwrap();
+    prepare(&mut saved);
+    saved.step(first).unwrap();
+    let path = temp(&format!("{name}.snap"));
+    saved.snapshot().unwrap().write_to(&path).unwrap();
+
     let mut straight = Simulation::new(scene, Backend::Cpu).unwrap();
     prepare(&mut straight);
-    straight.step(first).unwrap();
-    let path = temp(&format!("{name}.snap"));
-    let saved = straight.snapshot().unwrap();
-    saved.write_to(&path).unwrap();
-    let at_save = Simulation::from_snapshot(&saved, Backend::Cpu).unwrap();
-    straight.step(second).unwrap();
+    straight.step(first + second).unwrap();
 
     let mut resumed = Simulation::from_snapshot(&Snapshot::read_from(&path).unwrap(), Backend::Cpu).unwrap();
     resumed.step(second).unwrap();
     assert_eq!(bits(&resumed), bits(&straight), "{name}: the resumed run differs from the straight one");
-    Resumed { at_save, straight }
+    Resumed { at_save: saved, straight }
 }
 
 #[test]
@@ -311,5 +312,241 @@ fn the_cpu_engine_gives_the_same_bits_whatever_the_thread_count() {
         assert_eq!(run_in_pool(2, integrator), one, "{integrator}: 2 threads differ from 1");
         assert_eq!(run_in_pool(4, integrator), one, "{integrator}: 4 threads differ from 1");
         assert_eq!(run_in_pool(4, integrator), one, "{integrator}: a second run differs");
+    }
+}
+
+/// The binary: `run`/`cut` with `--save` and `--resume`.
+#[cfg(feature = "cli")]
+mod cli {
+    use super::*;
+    use springcut::experiment::{CutExperiment, run_cut_experiment_on};
+    use std::process::Command;
+
+    fn springcut(args: &[&str]) -> (i32, String, String) {
+        let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("springcut runs");
+        let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+        (out.status.code().unwrap_or(-1), text(&out.stdout), text(&out.stderr))
+    }
+
+    fn path(name: &str) -> String {
+        temp(name).display().to_string()
+    }
+
+    fn json(line: &str) -> serde_json::Value {
+        serde_json::from_str(line.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {line}"))
+    }
+
+    #[test]
+    fn run_save_then_resume_equals_one_run() {
+        let (straight, half, resumed) = (path("cli-straight.snap"), path("cli-half.snap"), path("cli-resumed.snap"));
+        let scene = ["--scene", "scenes/cube-drop.toml", "--backend", "cpu"];
+        let (code, one, err) =
+            springcut(&[&["run"], &scene[..], &["--steps", "2000", "--json", "--save", &straight]].concat());
+        assert_eq!(code, 0, "{err}");
+        let (code, _, err) = springcut(&[&["run"], &scene[..], &["--steps", "1000", "--save", &half]].concat());
+        assert_eq!(code, 0, "{err}");
+        let (code, two, err) =
+            springcut(&["run", "--resume", &half, "--backend", "cpu", "--steps", "1000", "--json", "--save", &resumed]);
+        assert_eq!(code, 0, "{err}");
+        assert_eq!(std::fs::read(&resumed).unwrap(), std::fs::read(&straight).unwrap(), "the saved end states differ");
+        let (one, two) = (json(&one), json(&two));
+        for key in [
+            "particles",
+            "springs",
+            "centroid",
+            "kinetic_energy",
+            "elastic_energy",
+            "gravity_energy",
+            "resting",
+            "max_speed",
+            "contacts",
+            "max_penetration",
+        ] {
+            assert_eq!(one[key], two[key], "{key}");
+        }
+        assert_eq!(Snapshot::read_from(&resumed).unwrap().steps_taken(), 2000);
+    }
+
+    #[test]
+    fn resume_with_scene_is_refused() {
+        let half = path("cli-refused.snap");
+        let (code, _, err) = springcut(&["run", "--resume", &half, "--scene", "scenes/cube-drop.toml"]);
+        assert_eq!(code, 2);
+        assert!(err.contains("--resume") && err.contains("--scene"), "{err}");
+        let (code, _, err) = springcut(&["run", "--steps", "10"]);
+        assert_eq!(code, 2, "neither --scene nor --resume: {err}");
+    }
+
+    #[test]
+    fn save_into_a_missing_directory_is_refused_before_the_run() {
+        let bad = path("no-such-dir/end.snap");
+        // 10⁹ steps would run for hours: the refusal must come first.
+        let (code, out, err) = springcut(&[
+            "run",
+            "--scene",
+            "scenes/cube-drop.toml",
+            "--backend",
+            "cpu",
+            "--steps",
+            "1000000000",
+            "--save",
+            &bad,
+        ]);
+        assert_eq!(code, 2, "{out}{err}");
+        assert!(err.contains(&bad) && err.contains("does not exist"), "{err}");
+        assert!(out.is_empty(), "nothing ran: {out}");
+    }
+
+    #[test]
+    fn resume_from_a_foreign_file_names_it() {
+        let (code, _, err) = springcut(&["run", "--resume", "scenes/cube-drop.toml", "--steps", "10"]);
+        assert_eq!(code, 2);
+        assert!(err.contains("scenes/cube-drop.toml") && err.contains("not a springcut snapshot"), "{err}");
+    }
+
+    #[test]
+    fn cut_saves_its_blade_and_resumes_with_it() {
+        let (first, second) = (path("cli-cut-1.snap"), path("cli-cut-2.snap"));
+        let common = ["--backend", "cpu", "--json", "--after", "0.02"];
+        let (code, _, err) = springcut(
+            &[&["cut", "--scene", "scenes/cut-demo.toml", "--sweep", "0.3", "--save", &first], &common[..]].concat(),
+        );
+        assert_eq!(code, 0, "{err}");
+        let saved = Snapshot::read_from(&first).unwrap();
+        assert_eq!(saved.blades.len(), 1, "cut --save keeps the blade");
+        let (code, out, err) =
+            springcut(&[&["cut", "--resume", &first, "--sweep", "0.3", "--save", &second], &common[..]].concat());
+        assert_eq!(code, 0, "{err}");
+        assert!(
+            json(&out)["links_cut"].as_u64().unwrap() > 0,
+            "the second sweep cuts on from where the first stopped: {out}"
+        );
+
+        // The same continuation through the library, from the same file, is the same state.
+        let mut sim = Simulation::from_snapshot(&saved, Backend::Cpu).unwrap();
+        let experiment =
+            CutExperiment { blade: saved.blades[0], mode: CutMode::Swept, sweep: Some(0.3), settle: 0.0, after: 0.02 };
+        let (_, blade) = run_cut_experiment_on(&mut sim, &experiment).unwrap();
+        let mut expected = sim.snapshot().unwrap();
+        expected.blades = vec![blade];
+        assert_eq!(std::fs::read(&second).unwrap(), expected.to_bytes().unwrap());
+        assert_ne!(blade.a(), saved.blades[0].a(), "the blade moved on");
+    }
+}
+
+/// The GPU engine (lavapipe in CI): what it keeps exactly across a snapshot, and what only
+/// within a tolerance.
+#[cfg(feature = "gpu")]
+mod gpu {
+    use super::*;
+
+    fn gpu_sim(scene: &Scene, ctx: &springcut::gpu::context::GpuContext) -> Simulation {
+        Simulation::builder().context(ctx.clone()).build(scene).unwrap()
+    }
+
+    fn resume_on_gpu(snapshot: &Snapshot, ctx: &springcut::gpu::context::GpuContext) -> Simulation {
+        Simulation::builder().context(ctx.clone()).resume(snapshot).unwrap()
+    }
+
+    fn max_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
+        a.iter().zip(b).map(|(p, q)| p.distance(*q)).fold(0.0, f32::max)
+    }
+
+    /// `first` steps, a snapshot through bytes, a resume on a new GPU simulation and `second`
+    /// more steps; and `first + second` steps in one call of a simulation that never stopped.
+    /// Returns (resumed, straight).
+    fn resume_pair(
+        scene: &Scene,
+        ctx: &springcut::gpu::context::GpuContext,
+        first: u64,
+        second: u64,
+        prepare: impl Fn(&mut Simulation),
+    ) -> (Simulation, Simulation) {
+        let mut saved = gpu_sim(scene, ctx);
+        prepare(&mut saved);
+        saved.step(first).unwrap();
+        let snapshot = Snapshot::from_bytes(&saved.snapshot().unwrap().to_bytes().unwrap()).unwrap();
+        let mut straight = gpu_sim(scene, ctx);
+        prepare(&mut straight);
+        straight.step(first + second).unwrap();
+        let mut resumed = resume_on_gpu(&snapshot, ctx);
+        resumed.step(second).unwrap();
+        (resumed, straight)
+    }
+
+    fn cut(sim: &mut Simulation) {
+        let mut blade = sim.scene().blades[0];
+        sweep_blade(sim, &mut blade, CutMode::Swept, None).unwrap();
+        sim.set_drag(5, Vec3::new(2.5, 2.0, 2.5), 200.0).unwrap();
+    }
+
+    #[test]
+    fn gpu_resumes_bit_for_bit_without_contacts() {
+        let Some(ctx) = common::gpu() else { return };
+        let mut scene = common::scene("cube-drop.toml");
+        scene.collision.enabled = false;
+        // Through the landing (about step 640): walls, sleep clock and user forces cross the save.
+        let (resumed, straight) = resume_pair(&scene, &ctx, 600, 400, |sim| {
+            sim.set_external_force(3, Vec3::new(0.0, 0.0, 20.0)).unwrap();
+        });
+        assert_eq!(bits(&resumed), bits(&straight));
+    }
+
+    #[test]
+    fn gpu_with_contacts_resumes_within_a_tolerance_with_the_same_topology() {
+        let Some(ctx) = common::gpu() else { return };
+        let scene = common::scene("cut-demo.toml");
+        // The save falls while the cut pieces still touch (contacts in the first ~60 steps).
+        let (resumed, straight) = resume_pair(&scene, &ctx, 20, 200, cut);
+        let (a, b) = (bits(&resumed), bits(&straight));
+        assert_eq!(
+            (&a.masks, &a.labels, &a.selected, &a.active, a.steps),
+            (&b.masks, &b.labels, &b.selected, &b.active, b.steps)
+        );
+        let dx = max_distance(&resumed.positions().unwrap(), &straight.positions().unwrap());
+        let dv = max_distance(&resumed.velocities().unwrap(), &straight.velocities().unwrap());
+        eprintln!("GPU with contacts, resumed vs straight: {dx:e} m, {dv:e} m/s, bit-exact {}", a == b);
+        assert!(dx < 1e-5 && dv < 1e-3, "resumed vs straight: {dx:e} m, {dv:e} m/s");
+    }
+
+    #[test]
+    fn snapshots_move_between_the_engines() {
+        let Some(ctx) = common::gpu() else { return };
+        let scene = common::scene("cut-demo.toml");
+        let mut cpu = Simulation::new(&scene, Backend::Cpu).unwrap();
+        cut(&mut cpu);
+        cpu.step(20).unwrap();
+        let from_cpu = cpu.snapshot().unwrap();
+        let mut gpu = resume_on_gpu(&from_cpu, &ctx);
+        gpu.step(100).unwrap();
+        let mut back = Simulation::from_snapshot(&gpu.snapshot().unwrap(), Backend::Cpu).unwrap();
+        back.step(100).unwrap();
+        cpu.step(200).unwrap();
+        assert_eq!(back.alive_masks(), cpu.alive_masks());
+        assert_eq!(bits(&back).labels, bits(&cpu).labels);
+        assert_eq!(back.steps_taken(), cpu.steps_taken());
+        let dx = max_distance(&back.positions().unwrap(), &cpu.positions().unwrap());
+        assert!(dx < 1e-4, "CPU → GPU → CPU vs CPU: {dx:e} m");
+    }
+
+    #[test]
+    fn gpu_restore_keeps_the_device_and_continues_exactly() {
+        let Some(ctx) = common::gpu() else { return };
+        let mut scene = common::scene("cube-drop.toml").with_cube_of(6).unwrap();
+        scene.collision.enabled = false;
+        let mut sim = gpu_sim(&scene, &ctx);
+        sim.step(100).unwrap();
+        let snapshot = sim.snapshot().unwrap();
+        sim.step(100).unwrap();
+        let expected = bits(&sim);
+        sim.restore(&snapshot).unwrap();
+        assert_eq!(sim.engine_choice().engine, springcut::EngineKind::Gpu);
+        assert_eq!(sim.steps_taken(), 100);
+        sim.step(100).unwrap();
+        assert_eq!(bits(&sim), expected);
     }
 }

@@ -320,12 +320,12 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 None => match saved_blade.or_else(|| scene.blades.first().copied()) {
                     Some(b) => b,
                     None => {
-                        return Err(Error::InvalidField {
-                            field: "blade".into(),
-                            message: "neither the snapshot nor its scene has a blade, and the scene has no [[blade]]; \
-                                      add one or pass --blade"
-                                .into(),
-                        });
+                        let message = if snapshot.is_some() {
+                            "neither the snapshot nor its scene has a blade; pass --blade"
+                        } else {
+                            "the scene has no [[blade]]; add one or pass --blade"
+                        };
+                        return Err(Error::InvalidField { field: "blade".into(), message: message.into() });
                     }
                 },
             };

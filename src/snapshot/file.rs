@@ -49,7 +49,8 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
         return Err(fail(
             SnapshotFault::Foreign,
             format!(
-                "{}, not a springcut snapshot (which starts with the bytes 89 53 50 52 43 55 54 0A); name a file a snapshot save wrote",
+                "{}, not a springcut snapshot (which starts with the bytes 89 53 50 52 43 55 54 0A); name a \
+                 snapshot file, one written by a snapshot save",
                 describe(bytes)
             ),
         ));
