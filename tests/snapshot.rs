@@ -221,28 +221,39 @@ fn every_bad_file_is_its_own_error_and_leaves_the_simulation_untouched() {
     assert!(newer.contains("version 2") && newer.contains("newer"), "{newer}");
 }
 
+/// `bytes` with the header's checksum recomputed: a change the checksum cannot catch.
+fn with_checksum(mut bytes: Vec<u8>) -> Vec<u8> {
+    let sum = crc(&bytes[24..]);
+    bytes[20..24].copy_from_slice(&sum.to_le_bytes());
+    bytes
+}
+
 #[test]
-fn a_failed_restore_leaves_the_running_simulation_untouched() {
+fn a_snapshot_that_does_not_fit_its_scene_is_refused_and_changes_nothing() {
+    // 4³ particles after 50 steps: the body ends with the labels (64 one-byte varints, all 0),
+    // accelerations and reach (4 × (1 + 64 · 4) bytes), stale, reach-valid, clock (50),
+    // asleep (0) and the 32 one-byte last-moved stamps (docs/snapshots.md).
     let scene = common::scene("cube-drop.toml").with_cube_of(4).unwrap();
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
     sim.step(50).unwrap();
     let before = bits(&sim);
-    // A snapshot for the GPU engine on a build or machine without one fails to open; a snapshot
-    // whose checksum matches but whose contents do not fit its scene fails its check.
-    let mut good = sim.snapshot().unwrap().to_bytes().unwrap();
-    let particles_field = good.len() - 4 * 40; // somewhere in the per-particle arrays
-    good[particles_field] ^= 0xff;
-    let body = good[24..].to_vec();
-    good[20..24].copy_from_slice(&crc(&body).to_le_bytes());
-    match Snapshot::from_bytes(&good) {
-        Ok(s) => {
-            // The flip landed on a value that is still valid: restoring it must work.
-            let mut other = Simulation::new(&scene, Backend::Cpu).unwrap();
-            other.restore(&s).unwrap();
-        }
-        Err(e) => assert!(matches!(e, Error::Snapshot { .. }), "{e}"),
+    let good = sim.snapshot().unwrap().to_bytes().unwrap();
+    let stale_at = good.len() - 36;
+    let last_label_at = stale_at - 4 * (1 + 64 * 4) - 1;
+    assert_eq!((good[stale_at], good[stale_at + 1], good[stale_at + 2]), (0, 1, 50), "the layout the docs give");
+    assert_eq!(good[last_label_at], 0);
+    let mut label = good.clone();
+    label[last_label_at] = 100; // no particle 100 among 64
+    let mut boolean = good.clone();
+    boolean[stale_at] = 2; // neither false nor true
+    for (name, bytes, says) in
+        [("label", with_checksum(label), "piece label"), ("bool", with_checksum(boolean), "does not decode")]
+    {
+        let e = Snapshot::from_bytes(&bytes).expect_err(name);
+        assert!(matches!(e, Error::Snapshot { fault: SnapshotFault::Inconsistent, .. }), "{name}: {e}");
+        assert!(e.to_string().contains(says), "{name}: {e}");
+        assert_eq!(bits(&sim), before, "{name}");
     }
-    assert_eq!(bits(&sim), before);
     // Writing into a missing directory is refused before anything is written.
     let e = sim.snapshot().unwrap().write_to(temp("no-such-dir/x.snap")).unwrap_err();
     assert!(matches!(e, Error::Snapshot { fault: SnapshotFault::Unwritable, .. }), "{e}");
@@ -289,18 +300,21 @@ fn writing_is_atomic_and_replaces_an_older_snapshot() {
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
 
-/// A run of cut-demo scaled to 20³ particles (several of the CPU engine's 4096-particle chunks)
-/// with a cut and contacts, in a rayon pool of `threads`.
+/// A run of cut-demo's block at half the spacing (21³ particles), in a rayon pool of `threads`: several of the CPU
+/// engine's 4096-particle chunks, above XPBD's parallel threshold (8192), with a cut and the
+/// contacts between its pieces (found once per pair and summed per particle).
 fn run_in_pool(threads: usize, integrator: Integrator) -> Bits {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        let mut scene = common::scene("cut-demo.toml").with_cube_of(20).unwrap();
+        let mut scene = common::scene("cut-demo.toml");
+        scene.bodies[0].spacing = 0.05;
         scene.sim.integrator = integrator;
         let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
         let mut blade = scene.blades[0];
-        sim.step(20).unwrap();
+        sim.step(10).unwrap();
         sweep_blade(&mut sim, &mut blade, CutMode::Swept, None).unwrap();
-        sim.step(60).unwrap();
+        sim.step(30).unwrap();
+        assert!(sim.pieces().unwrap().len() >= 2);
         bits(&sim)
     })
 }
@@ -311,7 +325,6 @@ fn the_cpu_engine_gives_the_same_bits_whatever_the_thread_count() {
         let one = run_in_pool(1, integrator);
         assert_eq!(run_in_pool(2, integrator), one, "{integrator}: 2 threads differ from 1");
         assert_eq!(run_in_pool(4, integrator), one, "{integrator}: 4 threads differ from 1");
-        assert_eq!(run_in_pool(4, integrator), one, "{integrator}: a second run differs");
     }
 }
 

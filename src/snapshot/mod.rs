@@ -19,7 +19,7 @@ use crate::scene::Scene;
 /// to and read from files by [`Snapshot::write_to`] and [`Snapshot::read_from`].
 ///
 /// ```
-/// use springcut::{Backend, Scene, Simulation};
+/// use springcut::{Backend, Scene, Simulation, Snapshot};
 ///
 /// let scene = Scene::from_toml_str("[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [1, 1, 1]")?;
 /// let mut sim = Simulation::new(&scene, Backend::Cpu)?;
@@ -29,7 +29,6 @@ use crate::scene::Scene;
 /// let mut again = Simulation::from_snapshot(&Snapshot::from_bytes(&snapshot.to_bytes()?)?, Backend::Cpu)?;
 /// again.step(10)?;
 /// assert_eq!(again.positions()?, sim.positions()?);
-/// # use springcut::Snapshot;
 /// # Ok::<(), springcut::Error>(())
 /// ```
 #[derive(Debug, Clone)]
