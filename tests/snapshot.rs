@@ -230,7 +230,8 @@ fn with_checksum(mut bytes: Vec<u8>) -> Vec<u8> {
 
 #[test]
 fn a_snapshot_that_does_not_fit_its_scene_is_refused_and_changes_nothing() {
-    // 4³ particles after 50 steps: the body ends with the labels (64 one-byte varints, all 0),
+    // 4³ particles after 50 steps: the body ends with the flags and labels (64 one-byte varints
+    // each, after a one-byte length),
     // accelerations and reach (4 × (1 + 64 · 4) bytes), stale, reach-valid, clock (50),
     // asleep (0) and the 32 one-byte last-moved stamps (docs/snapshots.md).
     let scene = common::scene("cube-drop.toml").with_cube_of(4).unwrap();
@@ -246,9 +247,16 @@ fn a_snapshot_that_does_not_fit_its_scene_is_refused_and_changes_nothing() {
     label[last_label_at] = 100; // no particle 100 among 64
     let mut boolean = good.clone();
     boolean[stale_at] = 2; // neither false nor true
-    for (name, bytes, says) in
-        [("label", with_checksum(label), "piece label"), ("bool", with_checksum(boolean), "does not decode")]
-    {
+    // The flags (one byte each, 1: active in body 0) end just before the labels' length.
+    let last_flag_at = last_label_at - 64 - 1;
+    assert_eq!(good[last_flag_at], 1);
+    let mut body = good.clone();
+    body[last_flag_at] = 1 | 1 << 4; // active in body 1, which the scene does not have
+    for (name, bytes, says) in [
+        ("label", with_checksum(label), "piece label"),
+        ("bool", with_checksum(boolean), "does not decode"),
+        ("body", with_checksum(body), "another body"),
+    ] {
         let e = Snapshot::from_bytes(&bytes).expect_err(name);
         assert!(matches!(e, Error::Snapshot { fault: SnapshotFault::Inconsistent, .. }), "{name}: {e}");
         assert!(e.to_string().contains(says), "{name}: {e}");

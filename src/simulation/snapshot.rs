@@ -80,7 +80,7 @@ impl SimulationBuilder {
     /// the one the snapshotted simulation would have taken. The scene comes from the snapshot
     /// as it was (its dt is not chosen again).
     pub fn resume(self, snapshot: &Snapshot) -> Result<Simulation, Error> {
-        snapshot.check("snapshot")?;
+        snapshot.check("<snapshot in memory>")?;
         let scene = snapshot.scene.clone();
         let layout = scene.layout()?;
         crate::memory::check_host_memory(layout.len() as u64)?;

@@ -199,12 +199,17 @@ impl Snapshot {
         if !self.engine.has_len(n) {
             return Err(bad(format!("its state does not hold {n} particles, as its scene does")));
         }
-        let bodies = self.scene.bodies.len();
-        if let Some(i) = self.engine.flags.iter().position(|&f| crate::state::flags::body_of(f) >= bodies) {
-            return Err(bad(format!("particle {i} names a body that the scene ({bodies} bodies) does not have")));
+        // The kernels run without bounds checks and find a neighbour by the body index in the
+        // flags and the mask bits: both must be those of the particle's own lattice.
+        if let Some(i) = (0..n).find(|&i| crate::state::flags::body_of(self.engine.flags[i]) != layout.body_of(i)) {
+            return Err(bad(format!("particle {i}'s flags name another body than the one it belongs to")));
         }
-        if let Some(i) = self.engine.masks.iter().position(|&m| m & !crate::lattice::FULL_MASK != 0) {
-            return Err(bad(format!("particle {i}'s alive mask has bits beyond the 24 link slots")));
+        let full = layout.full_masks();
+        if let Some(i) = (0..n).find(|&i| self.engine.masks[i] & !full[i] != 0) {
+            return Err(bad(format!("particle {i}'s alive mask has links to neighbours outside its lattice")));
+        }
+        if self.piece_count > n {
+            return Err(bad(format!("it counts {} pieces among {n} particles", self.piece_count)));
         }
         if let Some(i) = self.engine.labels.iter().position(|&l| l as usize >= n && l != u32::MAX) {
             return Err(bad(format!("particle {i}'s piece label is not a particle index")));
