@@ -281,10 +281,11 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                     HeadlessRun::new(&scene, backend, steps)?
                 }
             };
+            let code = print_run(run.sim.scene(), &run, json)?;
             if let Some(path) = &save {
                 save_snapshot(&run.sim, Vec::new(), path, run.diverged.is_some(), json)?;
             }
-            print_run(&run.sim.scene().clone(), &run, json)
+            Ok(code)
         }
         Command::Cut { scene, resume, save, material, backend, blade, step, sweep, mode, settle, after, json } => {
             if let Some(path) = &save {
@@ -339,10 +340,10 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 None => Simulation::new(&scene, backend)?,
             };
             let (report, blade) = run_cut_experiment_on(&mut sim, &experiment)?;
+            print_cut(&report, json);
             if let Some(path) = &save {
                 save_snapshot(&sim, vec![blade], path, false, json)?;
             }
-            print_cut(&report, json);
             Ok(ExitCode::SUCCESS)
         }
         Command::Render { scene, steps, cut, width, height, backend, out } => {
