@@ -10,8 +10,8 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
 use glam::Vec3;
 use springcut::bench::{BenchOptions, Collisions, HeadlessRun, Measure, engine_name};
-use springcut::experiment::{CutExperiment, ExperimentLine, ExperimentReport, run_cut_experiment};
-use springcut::{Backend, Blade, CutMode, Error, Integrator, IoOperation, Material, Scene};
+use springcut::experiment::{CutExperiment, ExperimentLine, ExperimentReport, run_cut_experiment_on};
+use springcut::{Backend, Blade, CutMode, Error, Integrator, IoOperation, Material, Scene, Simulation, Snapshot};
 
 /// What each exit status means; `--help` prints it, the README's command table points here.
 const EXIT_STATUS: &str = "Exit status: 0 done; 2 bad input (an argument, a scene, or a file that cannot be \
@@ -77,14 +77,29 @@ enum Command {
         /// Prints one JSON line instead of the human summary.
         #[arg(long)]
         json: bool,
+        /// Continues from a snapshot file instead of a scene (the snapshot holds its scene, so
+        /// --scene, --integrator, --dt and --size cannot be given with it).
+        #[arg(long, conflicts_with_all = ["scene", "integrator", "dt", "size"])]
+        resume: Option<PathBuf>,
+        /// Writes a snapshot of the end state to this file (checked before the run starts).
+        #[arg(long)]
+        save: Option<PathBuf>,
     },
     /// The cut experiment: settle, sweep the scene's blade through the body, simulate on, and
     /// report each piece's displacement and shape error.
     #[command(after_help = EXIT_STATUS)]
     Cut {
         /// Scene file with a `[[blade]]` (unless `--blade` is given).
+        #[arg(long, required_unless_present = "resume")]
+        scene: Option<PathBuf>,
+        /// Continues from a snapshot file instead of a scene, with the snapshot's blade unless
+        /// --blade is given (--scene and --material cannot be given with it).
+        #[arg(long, conflicts_with_all = ["scene", "material"])]
+        resume: Option<PathBuf>,
+        /// Writes a snapshot of the end state, with the blade where the sweep left it, to this
+        /// file (checked before the experiment starts).
         #[arg(long)]
-        scene: PathBuf,
+        save: Option<PathBuf>,
         /// Replaces every body's material by a preset.
         #[arg(long, value_parser = named::<Material>(Material::PRESETS))]
         material: Option<Material>,
@@ -204,8 +219,8 @@ enum Command {
 #[derive(clap::Args)]
 struct SceneArgs {
     /// Scene file (TOML).
-    #[arg(long)]
-    scene: PathBuf,
+    #[arg(long, required_unless_present = "resume")]
+    scene: Option<PathBuf>,
     /// Engine (default: the scene's `[sim] backend`).
     #[arg(long, value_parser = named::<Backend>(Backend::NAMES))]
     backend: Option<Backend>,
@@ -319,15 +334,45 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 study(&scene, &out, quick, backends)
             }
         }
-        Command::Run { scene, steps, json } => {
-            let (scene, backend) = load(&scene)?;
-            print_run(&scene, &HeadlessRun::new(&scene, backend, steps)?, json)
+        Command::Run { scene, steps, json, resume, save } => {
+            if let Some(path) = &save {
+                Snapshot::check_destination(path)?;
+            }
+            let run = match &resume {
+                Some(path) => {
+                    let snapshot = Snapshot::read_from(path)?;
+                    let backend = scene.backend.unwrap_or(snapshot.scene().backend);
+                    HeadlessRun::of(Simulation::from_snapshot(&snapshot, backend)?, steps)?
+                }
+                None => {
+                    let (scene, backend) = load(&scene)?;
+                    HeadlessRun::new(&scene, backend, steps)?
+                }
+            };
+            let code = print_run(run.sim.scene(), &run, json)?;
+            if let Some(path) = &save {
+                save_snapshot(&run.sim, Vec::new(), path, run.diverged.is_some(), json)?;
+            }
+            Ok(code)
         }
-        Command::Cut { scene, material, backend, blade, step, sweep, mode, settle, after, json } => {
-            let mut scene = Scene::from_file(&scene)?;
+        Command::Cut { scene, resume, save, material, backend, blade, step, sweep, mode, settle, after, json } => {
+            if let Some(path) = &save {
+                Snapshot::check_destination(path)?;
+            }
+            // The simulation to cut: a scene's, or the one a snapshot continues.
+            let (scene, snapshot) = match (&resume, &scene) {
+                (Some(path), _) => {
+                    let snapshot = Snapshot::read_from(path)?;
+                    (snapshot.scene().clone(), Some(snapshot))
+                }
+                (None, Some(path)) => (Scene::from_file(path)?, None),
+                (None, None) => return Err(no_scene()),
+            };
+            let mut scene = scene;
             if let Some(material) = material {
                 scene.bodies.iter_mut().for_each(|b| b.material = material);
             }
+            let saved_blade = snapshot.as_ref().and_then(|s| s.blades.first().copied());
             let mut blade = match blade {
                 Some(v) if v.len() != 10 => {
                     return Err(Error::InvalidField {
@@ -341,17 +386,32 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                     Vec3::new(v[6], v[7], v[8]),
                     v[9],
                 )?,
-                None => *scene.blades.first().ok_or_else(|| Error::InvalidField {
-                    field: "blade".into(),
-                    message: "the scene has no [[blade]]; add one or pass --blade".into(),
-                })?,
+                None => match saved_blade.or_else(|| scene.blades.first().copied()) {
+                    Some(b) => b,
+                    None => {
+                        let message = if snapshot.is_some() {
+                            "neither the snapshot nor its scene has a blade; pass --blade"
+                        } else {
+                            "the scene has no [[blade]]; add one or pass --blade"
+                        };
+                        return Err(Error::InvalidField { field: "blade".into(), message: message.into() });
+                    }
+                },
             };
             if let Some(ds) = step {
                 blade.set_step(ds)?;
             }
             let experiment = CutExperiment { blade, mode, sweep, settle, after };
-            let report = run_cut_experiment(&scene, backend.unwrap_or(scene.backend), &experiment)?;
+            let backend = backend.unwrap_or(scene.backend);
+            let mut sim = match &snapshot {
+                Some(snapshot) => Simulation::from_snapshot(snapshot, backend)?,
+                None => Simulation::new(&scene, backend)?,
+            };
+            let (report, blade) = run_cut_experiment_on(&mut sim, &experiment)?;
             print_cut(&report, json);
+            if let Some(path) = &save {
+                save_snapshot(&sim, vec![blade], path, false, json)?;
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Render { scene, steps, cut, width, height, backend, out } => {
@@ -399,8 +459,33 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
     }
 }
 
+/// Writes `sim`'s snapshot with `blades` to `path`, unless the run diverged (its state is then
+/// nothing to continue from, and an older snapshot there is kept).
+fn save_snapshot(sim: &Simulation, blades: Vec<Blade>, path: &Path, diverged: bool, json: bool) -> Result<(), Error> {
+    if diverged {
+        eprintln!(
+            "springcut: --save {} not written: the run diverged, so its state is not one to continue",
+            path.display()
+        );
+        return Ok(());
+    }
+    let mut snapshot = sim.snapshot()?;
+    snapshot.blades = blades;
+    snapshot.write_to(path)?;
+    if !json {
+        println!("snapshot   {} ({} steps, {:.3} s simulated)", path.display(), sim.steps_taken(), sim.time());
+    }
+    Ok(())
+}
+
+/// `--scene` missing (clap already refuses that unless `--resume` is given).
+fn no_scene() -> Error {
+    Error::InvalidField { field: "--scene".into(), message: "is required unless --resume is given".into() }
+}
+
 fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
-    let mut scene = Scene::from_file(&args.scene)?;
+    let path = args.scene.as_ref().ok_or_else(no_scene)?;
+    let mut scene = Scene::from_file(path)?;
     if let Some(i) = args.integrator {
         scene.sim.integrator = i;
     }
@@ -414,7 +499,7 @@ fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
         })?;
     }
     if let Some(n) = args.size {
-        scene = one_body(scene, &args.scene)?.with_cube_of(n)?;
+        scene = one_body(scene, path)?.with_cube_of(n)?;
     }
     scene.validate()?;
     let backend = args.backend.unwrap_or(scene.backend);
