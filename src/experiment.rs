@@ -104,7 +104,10 @@ pub fn run_cut_experiment_on(sim: &mut Simulation, e: &CutExperiment) -> Result<
         })
         .collect();
     pieces.sort_by_key(|p| std::cmp::Reverse(p.particles));
-    Ok((ExperimentReport { cut: total, blade_steps: steps, blade_travel, pieces, simulation_seconds: sim.time() }, blade))
+    Ok((
+        ExperimentReport { cut: total, blade_steps: steps, blade_travel, pieces, simulation_seconds: sim.time() },
+        blade,
+    ))
 }
 
 /// Advances `blade` step by step for `sweep` metres, or until its edge has passed every particle
