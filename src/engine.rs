@@ -19,6 +19,9 @@ pub(crate) struct Stepped {
     pub(crate) diverged: Option<(u64, u32)>,
     /// The sleep bins asleep after the last step.
     pub(crate) asleep: u32,
+    /// Steps the engine computed (on the GPU: recorded): fewer than asked where every bin fell
+    /// asleep during the call, after which a step changes nothing.
+    pub(crate) ran: u64,
 }
 
 /// A simulation engine: steps, reads and edits the state it owns.

@@ -174,13 +174,18 @@ impl CpuEngine {
         self.reach_valid = true;
     }
 
-    /// Runs `n` steps; returns the index (0-based, within this call) of the first step whose
-    /// state the watchdog rejected, with its verdict.
+    /// Runs up to `n` steps; returns the steps computed and the index (0-based, within this
+    /// call) of the first step whose state the watchdog rejected, with its verdict.
     ///
     /// The accelerations a step integrates with were computed at the end of the previous step
     /// (or by a refresh after the state was changed), so they and the reach always describe the
     /// current state: the passes of `crate::passes`, as on the GPU.
-    pub(crate) fn step(&mut self, n: u64) -> Option<(u64, Verdict)> {
+    ///
+    /// A step in which every bin slept changed nothing but the clock and the contact report, and
+    /// so would every step after it until the host wakes a bin: the call ends there, as the
+    /// facade skips the calls after it (and the GPU engine records no step past it), so `n`
+    /// single steps and one `step(n)` leave the same state, clock included.
+    pub(crate) fn step(&mut self, n: u64) -> (u64, Option<(u64, Verdict)>) {
         if self.stale && n > 0 {
             self.refresh();
         }
@@ -202,10 +207,13 @@ impl CpuEngine {
             self.stale = false;
             self.reach_valid = true;
             if verdict != 0 {
-                return Some((s, verdict));
+                return (s + 1, Some((s, verdict)));
+            }
+            if self.asleep == u32::MAX {
+                return (s + 1, None);
             }
         }
-        None
+        (n, None)
     }
 
     /// One pass of a step of `scheme`, by the twins of its kernels; returns the watchdog's
@@ -390,8 +398,9 @@ impl CpuEngine {
 impl Engine for CpuEngine {
     fn step(&mut self, n: u64) -> Result<Stepped, Error> {
         let before = self.clock as u64;
-        let diverged = CpuEngine::step(self, n).map(|(s, kind)| (before + s + 1, kind));
-        Ok(Stepped { diverged, asleep: self.asleep })
+        let (ran, diverged) = CpuEngine::step(self, n);
+        let diverged = diverged.map(|(s, kind)| (before + s + 1, kind));
+        Ok(Stepped { diverged, asleep: self.asleep, ran })
     }
 
     fn wake(&mut self, steps: u64) {

@@ -43,6 +43,40 @@ pub(crate) struct GpuEngine {
     /// What the host keeps of the state: the topology (the device changes the masks only in a
     /// cut, which reads them back), the inverse masses for re-uploads, the last labelling.
     host: HostMirror,
+    /// The device's step status as last read or written, while nothing has changed it since
+    /// (for the sleeping path of `run_steps`).
+    status: Option<StepStatus>,
+}
+
+/// The step at which every sleep bin sleeps (`advance_clock`: a bin sleeps at the step `now`
+/// where `now - last_moved > quiet`) if no particle moves again; later motion only delays it.
+fn all_asleep_at(status: &StepStatus, quiet: u32) -> u64 {
+    status.last_moved.iter().map(|&t| t as u64).max().unwrap_or(0) + quiet as u64 + 1
+}
+
+/// Waits for submission `index` and reads the status it copied into `staging`; the work
+/// submitted after it keeps running.
+fn wait_for_status(
+    device: &wgpu::Device,
+    staging: &wgpu::Buffer,
+    index: wgpu::SubmissionIndex,
+) -> Result<StepStatus, Error> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    staging.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: None })
+        .map_err(|e| Error::gpu_because("waiting for the GPU", e))?;
+    rx.recv()
+        .map_err(|_| Error::gpu("reading the step status: the readback callback never ran"))?
+        .map_err(|e| Error::gpu_because("mapping the step status", e))?;
+    let status = {
+        let view = staging.get_mapped_range(..).map_err(|e| Error::gpu_because("reading the step status", e))?;
+        bytemuck::pod_read_unaligned(&view)
+    };
+    staging.unmap();
+    Ok(status)
 }
 
 /// The GPU engine's host copy of what only the host changes or last read back.
@@ -80,7 +114,8 @@ impl GpuEngine {
             inv_mass: state.inv_mass.clone(),
             labels: state.initial_labels(&params),
         };
-        Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false, host })
+        let status = Some(StepStatus::HEALTHY);
+        Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false, host, status })
     }
 
     /// What the next steps' dispatches depend on.
@@ -118,21 +153,75 @@ impl GpuEngine {
         Ok(counts)
     }
 
-    /// Runs `n` steps, then reads the watchdog and sleep status (the only readback).
-    fn run_steps(&mut self, n: u64) -> Result<StepStatus, Error> {
-        let mut left = n;
-        while left > 0 {
-            let steps = left.min(STEPS_PER_SUBMIT);
-            let mut encoder =
-                self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
-            let (k, g, b) = (&self.kernels, &self.groups, &self.buffers);
-            step::record_steps(&mut encoder, k, g, b, self.shape(), steps as u32, self.stale);
-            self.ctx.queue.submit([encoder.finish()]);
-            self.stale = false;
-            self.reach_valid = true;
-            left -= steps;
+    /// Runs up to `n` steps; returns the watchdog and sleep status after the last, and the steps
+    /// recorded.
+    ///
+    /// Without sleeping, the steps go out in batches and the status is read once at the end.
+    /// With sleeping, every batch ends by copying the status out, and the host reads it while
+    /// the next batch runs: a status says at which step every bin will sleep if nothing moves
+    /// again ([`all_asleep_at`]), and no batch is recorded past that step until a later status
+    /// moves it. The last step recorded is then the first in which every bin slept, where the
+    /// CPU engine stops too: the rest of the call costs nothing, and `step(n)` leaves the same
+    /// state and clock as `n` single steps (the facade skips every call after that one).
+    fn run_steps(&mut self, n: u64) -> Result<(StepStatus, u64), Error> {
+        if self.params.sleep_speed <= 0.0 {
+            let mut left = n;
+            while left > 0 {
+                let steps = left.min(STEPS_PER_SUBMIT);
+                self.submit_steps(steps, None);
+                left -= steps;
+            }
+            let status = read_back::<StepStatus>(&self.ctx.device, &self.ctx.queue, &self.buffers.status)?[0];
+            return Ok((status, n));
         }
-        Ok(read_back::<StepStatus>(&self.ctx.device, &self.ctx.queue, &self.buffers.status)?[0])
+        let quiet = self.params.sleep_steps;
+        let mut status = match self.status {
+            Some(s) => s,
+            None => read_back::<StepStatus>(&self.ctx.device, &self.ctx.queue, &self.buffers.status)?[0],
+        };
+        // Steps that may be recorded after `status`, and those recorded after it (in flight).
+        let mut horizon = all_asleep_at(&status, quiet).saturating_sub(status.clock as u64);
+        let (mut ahead, mut left) = (0u64, n);
+        let mut in_flight = std::collections::VecDeque::new();
+        loop {
+            let steps = left.min(STEPS_PER_SUBMIT).min(horizon.saturating_sub(ahead));
+            if steps > 0 {
+                let staging = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("step status"),
+                    size: std::mem::size_of::<StepStatus>() as u64,
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                let index = self.submit_steps(steps, Some(&staging));
+                in_flight.push_back((steps, staging, index));
+                (ahead, left) = (ahead + steps, left - steps);
+                if in_flight.len() < 2 && left > 0 {
+                    continue; // a second batch queued behind the first keeps the device busy
+                }
+            }
+            let Some((steps, staging, index)) = in_flight.pop_front() else { break };
+            status = wait_for_status(&self.ctx.device, &staging, index)?;
+            ahead -= steps;
+            horizon = all_asleep_at(&status, quiet).saturating_sub(status.clock as u64);
+        }
+        self.status = Some(status);
+        Ok((status, n - left))
+    }
+
+    /// Records `steps` steps (after the force passes when the state is stale), with the status
+    /// copied to `staging` at the end, and submits them.
+    fn submit_steps(&mut self, steps: u64, staging: Option<&wgpu::Buffer>) -> wgpu::SubmissionIndex {
+        let mut encoder =
+            self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
+        let (k, g, b) = (&self.kernels, &self.groups, &self.buffers);
+        step::record_steps(&mut encoder, k, g, b, self.shape(), steps as u32, self.stale);
+        if let Some(staging) = staging {
+            encoder.copy_buffer_to_buffer(&self.buffers.status, 0, staging, 0, staging.size());
+        }
+        self.stale = false;
+        self.reach_valid = true;
+        self.status = None;
+        self.ctx.queue.submit([encoder.finish()])
     }
 
     /// Brings accelerations and reach up to date with the current state.
@@ -270,6 +359,9 @@ impl GpuEngine {
         let stamps = [clock; 32];
         q.write_buffer(&self.buffers.status, asleep, bytemuck::bytes_of(&0u32));
         q.write_buffer(&self.buffers.status, asleep + 4, bytemuck::cast_slice(&stamps));
+        if let Some(s) = &mut self.status {
+            (s.clock, s.asleep, s.last_moved) = (clock, 0, stamps);
+        }
         self.stale = true;
     }
 
@@ -321,9 +413,9 @@ impl GpuEngine {
 
 impl Engine for GpuEngine {
     fn step(&mut self, n: u64) -> Result<Stepped, Error> {
-        let status = self.run_steps(n)?;
+        let (status, ran) = self.run_steps(n)?;
         let diverged = (status.first_bad_step != u32::MAX).then_some((status.first_bad_step as u64, status.bad_kind));
-        Ok(Stepped { diverged, asleep: status.asleep })
+        Ok(Stepped { diverged, asleep: status.asleep, ran })
     }
 
     fn wake(&mut self, steps: u64) {

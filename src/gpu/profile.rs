@@ -15,6 +15,7 @@ impl GpuEngine {
     /// `crate::passes`, each kernel under its own name), averaged over `repeats` steps, and the
     /// fixed cost of a submission ("submit + wait", already taken off the others).
     pub(crate) fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
+        self.status = None; // the timed passes run the sleep clock too
         let empty = (0..5).map(|_| self.time_pass(None)).collect::<Result<Vec<_>, _>>()?;
         let empty = empty.into_iter().fold(f64::INFINITY, f64::min);
         let shape = StepShape { scheme: self.shape().scheme.profiled(), ..self.shape() };

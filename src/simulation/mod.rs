@@ -66,6 +66,8 @@ pub struct Simulation {
     piece_count: usize,
     /// Sleep bins asleep after the last step.
     asleep: u32,
+    /// Steps the engine computed (see [`Simulation::steps_computed`]).
+    computed: u64,
 }
 
 impl Simulation {
@@ -109,6 +111,7 @@ impl Simulation {
             diverged: None,
             external: BTreeMap::new(),
             asleep: 0,
+            computed: 0,
         }
     }
 
@@ -134,6 +137,10 @@ impl Simulation {
     /// Advances `n` integration steps of `dt`. On the GPU all steps are recorded into as few
     /// submissions as possible and only the watchdog and sleep status (144 bytes) is read back.
     ///
+    /// Once every piece sleeps a step changes nothing, and the engines compute none: where the
+    /// last piece falls asleep during the call, the rest of it is free (only time passes), and
+    /// the state after `step(n)` equals that after `n` calls of `step(1)`, bit for bit.
+    ///
     /// Returns [`Error::Diverged`] once the state has gone non-finite or exploded; the state is
     /// then garbage and stays so (rebuild the simulation with a smaller dt).
     pub fn step(&mut self, n: u64) -> Result<(), Error> {
@@ -147,6 +154,7 @@ impl Simulation {
         }
         let stepped = self.engine.step(n)?;
         self.steps += n;
+        self.computed += stepped.ran;
         self.asleep = stepped.asleep;
         if let Some((step, kind)) = stepped.diverged {
             self.diverged = Some((step, kind));
@@ -354,6 +362,13 @@ impl Simulation {
     /// Steps taken so far.
     pub fn steps_taken(&self) -> u64 {
         self.steps
+    }
+
+    /// Steps the engine computed (on the GPU: recorded) so far: [`Simulation::steps_taken`]
+    /// less those taken while every piece slept, which cost nothing. The step in which the last
+    /// piece fell asleep counts.
+    pub fn steps_computed(&self) -> u64 {
+        self.computed
     }
 
     /// Simulated time in seconds.
