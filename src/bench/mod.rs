@@ -4,7 +4,8 @@
 //! [`run`] walks integrators × sizes × engines and hands every line to the caller as soon as it
 //! is measured (a size can take a minute); the caller prints it with `serde_json::to_string`.
 //! Each case is also a function of its own ([`step_case`], [`cut_cases`], [`pick_case`],
-//! [`profile_cases`], [`resting_case`], [`contacts_cases`]) for programs that want one number.
+//! [`profile_cases`], [`resting_case`], [`contacts_cases`]) for programs that want one number;
+//! [`soak_case`] is the long soak behind `springcut soak`.
 
 mod contacts;
 mod cut;
@@ -13,6 +14,7 @@ mod pick;
 mod profile;
 mod report;
 mod resting;
+mod soak;
 mod step;
 mod timing;
 
@@ -25,6 +27,7 @@ pub use pick::{PickCase, pick_case};
 pub use profile::{ProfileCase, profile_cases};
 pub use report::{HeadlessRun, RunReport, engine_name};
 pub use resting::{RestingCase, RestingTimes, resting_case};
+pub use soak::{ENERGY_TOLERANCE, SoakCase, SoakRun, soak_case, soak_table, standard_runs};
 pub use step::{StepCase, bench_scene, step_case};
 pub use timing::time_steps;
 
@@ -126,6 +129,8 @@ pub enum BenchLine {
     Profile(ProfileCase),
     /// Steps with contacts against steps without.
     Contacts(ContactsCase),
+    /// A long run checked for finite state, the room and energy growth.
+    Soak(SoakCase),
     /// A size that does not fit an engine: a finding, not a failure.
     TooLarge(TooLargeCase),
     /// Whole steps of one size, integrator and engine (the line has no `case`).

@@ -171,6 +171,24 @@ enum Command {
         #[arg(long, value_parser = named::<Collisions>(Collisions::NAMES))]
         collisions: Option<Collisions>,
     },
+    /// The long soak: cube-drop 2·10⁵ steps, two-bodies 5·10⁴, cut-demo cut and then 5·10⁴
+    /// steps, every step computed, on each engine; checks that the state stays finite, inside
+    /// the room and without energy growth. One JSON line per soak, then a table; exits 1 where a
+    /// check failed.
+    Soak {
+        /// Folder holding cube-drop.toml, two-bodies.toml and cut-demo.toml.
+        #[arg(long, default_value = "scenes")]
+        scenes: PathBuf,
+        /// Engines to soak.
+        #[arg(long, value_delimiter = ',', default_values = ["cpu", "gpu"], value_parser = named::<Backend>(Backend::NAMES))]
+        backends: Vec<Backend>,
+        /// Multiplies every soak's steps (1: the full soak).
+        #[arg(long, default_value_t = 1.0)]
+        scale: f64,
+        /// Steps between two checks.
+        #[arg(long, default_value_t = 100)]
+        sample_every: u64,
+    },
 }
 
 #[derive(clap::Args)]
@@ -316,7 +334,24 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             })?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Soak { scenes, backends, scale, sample_every } => soak(&scenes, &backends, scale, sample_every),
     }
+}
+
+/// `soak`: each soak's JSON line as it ends, then the table; exit status 1 where one failed.
+fn soak(scenes: &Path, backends: &[Backend], scale: f64, sample_every: u64) -> Result<ExitCode, Error> {
+    use springcut::bench::{BenchLine, soak_case, soak_table, standard_runs};
+    let runs = standard_runs(scale, |file| Scene::from_file(scenes.join(file)))?;
+    let mut cases = Vec::new();
+    for run in &runs {
+        for &backend in backends {
+            let case = soak_case(run, backend, sample_every)?;
+            println!("{}", serde_json::to_string(&BenchLine::Soak(case.clone())).expect("a soak line serialises"));
+            cases.push(case);
+        }
+    }
+    print!("{}", soak_table(&cases));
+    Ok(if cases.iter().all(|c| c.passed) { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
