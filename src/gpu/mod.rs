@@ -115,7 +115,18 @@ impl GpuEngine {
             labels: state.initial_labels(&params),
         };
         let status = Some(StepStatus::HEALTHY);
-        Ok(Self { ctx, kernels, buffers, groups, params, external_count: 0, stale: true, reach_valid: false, host, status })
+        Ok(Self {
+            ctx,
+            kernels,
+            buffers,
+            groups,
+            params,
+            external_count: 0,
+            stale: true,
+            reach_valid: false,
+            host,
+            status,
+        })
     }
 
     /// What the next steps' dispatches depend on.
