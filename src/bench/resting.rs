@@ -5,8 +5,9 @@
 //! calls says nothing about the engines. Each round therefore wakes the resting scene and times
 //! two calls: `step(q)`, the `q` quiet steps until it sleeps again (awake steps: the active
 //! cost), and `step(q + m)`, the same and then `m` steps at rest inside the same call. Their
-//! difference over `m` is the cost of a resting step; the two calls alternate, and each figure
-//! is the median over the rounds.
+//! difference over `m` is the cost of a resting step (`m` = 100 `q`: resting steps should be
+//! free, and the more of them, the less the noise of the awake part weighs); the two calls
+//! alternate, and each figure is the median over the rounds.
 
 use std::time::Instant;
 
@@ -88,7 +89,7 @@ pub fn resting_case(scene: &Scene, backend: Backend, seconds: f64) -> Result<Res
         sim.step(1)?;
     }
     let q = sim.steps_computed() - before;
-    let m = 10 * q;
+    let m = 100 * q;
     let mut call = |steps: u64| -> Result<f64, Error> {
         sim.wake();
         let start = Instant::now();
