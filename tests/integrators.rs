@@ -263,6 +263,9 @@ fn xpbd_stiffness_does_not_depend_on_the_iteration_count() {
                 substeps: 4,
                 integrator: Integrator::Xpbd,
                 iterations,
+                // Damped to rest, not frozen on the way: a scene that sleeps keeps the speeds
+                // (up to the sleep speed) it fell asleep with.
+                sleep_speed: 0.0,
                 ..SimParams::default()
             },
             ..Scene::new(body)
