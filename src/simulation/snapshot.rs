@@ -21,6 +21,8 @@ impl Simulation {
             params: _,
             engine,
             choice: _,
+            // Work this process did (a measurement), not state the next step reads.
+            computed: _,
             steps,
             diverged,
             external,
