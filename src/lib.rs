@@ -60,8 +60,6 @@ mod stability;
 mod state;
 #[cfg(feature = "study")]
 pub mod study;
-#[cfg(any(feature = "app", feature = "study"))]
-mod system_font;
 mod uniforms;
 
 pub use backend::Backend;

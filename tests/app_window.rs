@@ -158,18 +158,20 @@ fn three_clicks_place_the_blade_and_its_direction_point_can_be_moved() {
     assert!(vec3(&b["d"]).distance(vec3(&blade["d"])) > 0.05, "D did not move: {after}");
 }
 
-/// Bad values typed into the panels are shown as errors and the last good scene keeps running:
-/// zero spacing, a lattice too large for 32-bit indices, and a blade with A = B.
+/// Values that read as numbers but that the scene cannot take are shown as errors and the last
+/// good scene keeps running: a body the scene does not have, a lattice too large for 32-bit
+/// indices, and a blade with A = B. (Values no panel field takes, such as zero spacing, are
+/// refused when the script is read: `tests/app_script.rs`.)
 #[test]
 fn bad_panel_values_show_an_error_and_keep_the_scene_running() {
     if !have_display() {
         return;
     }
-    let script = "2 set spacing 0\n3 key r\n5 set spacing 0.0001\n6 key r\n8 set blade_b 1.4 1.2 1.4\n";
+    let script = "2 set body 3\n5 set spacing 0.0001\n6 key r\n8 set blade_b 1.4 1.2 1.4\n";
     let (report, _) = run_app("bad", script, 12);
     let errors = errors_seen(&report);
     assert_eq!(errors.len(), 3, "{errors:?}");
-    assert!(errors[0].contains("spacing") && errors[0].contains("positive"), "{}", errors[0]);
+    assert!(errors[0].contains("set body") && errors[0].contains("from 0 to 0"), "{}", errors[0]);
     assert!(errors[1].contains("too large") && errors[1].contains("spacing"), "{}", errors[1]);
     assert!(errors[2].contains("blade.b") && errors[2].contains("equals A"), "{}", errors[2]);
     assert_eq!(report["particles"], 1331, "the 11³ block still runs");

@@ -43,7 +43,6 @@ const LAYERS: &[(&str, u32)] = &[
     ("render", 6),
     ("study", 6),
     ("bench", 6),
-    ("system_font", 6),
     // The desktop app.
     ("app", 7),
 ];

@@ -4,6 +4,7 @@
 //! API, so the window adds no physics of its own.
 
 mod panels;
+mod record;
 pub mod script;
 
 use std::path::PathBuf;
@@ -24,6 +25,7 @@ use crate::interaction::{BladeEditor, BladePoint, Camera, Drag, click_point, cli
 use crate::render::{Renderer, View, default_camera};
 use crate::scene::Scene;
 use crate::simulation::Simulation;
+use record::Recorder;
 use script::{Action, Script};
 
 /// How to run the app.
@@ -39,8 +41,11 @@ pub struct AppOptions {
     pub script: Option<Script>,
     /// Replaces the body by an N×N×N cube (as `springcut run --size`).
     pub size: Option<u32>,
-    /// Write what the run ended with here (JSON: frames, time, selection, centroid at start and end, blade, every error shown, camera), for window tests.
+    /// Write what the run ended with here (JSON: frames, time, selection, centroid at start and end, blade, every error shown, camera, a hash of the state), for window tests.
     pub report: Option<PathBuf>,
+    /// Record the input (mouse, keys, panels, camera, window size) here as a script stamped with
+    /// simulation steps; `script` replays it.
+    pub record: Option<PathBuf>,
 }
 
 /// The tool the left mouse button uses.
@@ -64,7 +69,9 @@ pub fn run(options: AppOptions) -> Result<(), Error> {
     if let Some(n) = options.size {
         scene = scene.with_cube_of(n)?;
     }
+    let recorder = options.record.as_deref().map(Recorder::create).transpose()?;
     let mut app = App::new(scene, options);
+    app.recorder = recorder;
     let start = Instant::now();
     event_loop.run_app(&mut app).map_err(|e| Error::no_display("running the event loop", e))?;
     if let (Some(path), Some(report)) = (&app.options.report, app.report()) {
@@ -170,6 +177,165 @@ struct App {
     start_centroid: Option<glam::Vec3>,
     /// Every distinct error the panel showed, in order (for the report).
     errors_seen: Vec<String>,
+    /// `--record`: where the input goes as it happens.
+    recorder: Option<Recorder>,
+    /// The camera the recording last wrote (a camera line is written when it changes).
+    recorded_camera: Option<Camera>,
+}
+
+/// What the panels can change, compared before and after each frame's panel pass so that a
+/// recording gets the panel's edits as script lines.
+#[derive(Clone)]
+struct PanelState {
+    tool: Tool,
+    body: usize,
+    scene: Scene,
+    blade: Option<Blade>,
+    blade_width: f32,
+    blade_step: f32,
+    mode: CutMode,
+    continuous: bool,
+    blade_speed: f32,
+    drag_strength: f32,
+    backend: crate::Backend,
+    playing: bool,
+    single_step: bool,
+    rebuild: bool,
+    advance: i32,
+}
+
+impl PanelState {
+    fn of(ui: &Ui) -> Self {
+        Self {
+            tool: ui.tool,
+            body: ui.body,
+            scene: ui.scene.clone(),
+            blade: ui.blade,
+            blade_width: ui.blade_width,
+            blade_step: ui.blade_step,
+            mode: ui.mode,
+            continuous: ui.continuous,
+            blade_speed: ui.blade_speed,
+            drag_strength: ui.drag_strength,
+            backend: ui.backend,
+            playing: ui.playing,
+            single_step: ui.single_step,
+            rebuild: ui.rebuild,
+            advance: ui.advance,
+        }
+    }
+
+    /// The script lines that make `before` into `self`, in the order the app applies them:
+    /// body and simulation fields, engine, forces (each rebuilds), blade, then the buttons.
+    fn actions_since(&self, before: &PanelState) -> Vec<Action> {
+        let mut out = Vec::new();
+        let set =
+            |out: &mut Vec<Action>, name: &str, values: &[f32]| out.push(Action::Set(name.into(), values.to_vec()));
+        let v3 = |v: glam::Vec3| [v.x, v.y, v.z];
+        if self.tool != before.tool {
+            out.push(Action::Tool(self.tool));
+        }
+        if self.body != before.body {
+            set(&mut out, "body", &[self.body as f32]);
+        }
+        if let (Some(b), Some(a)) = (self.scene.bodies.get(self.body), before.scene.bodies.get(self.body)) {
+            if b.size != a.size {
+                set(&mut out, "size", &v3(b.size));
+            }
+            if b.spacing != a.spacing {
+                set(&mut out, "spacing", &[b.spacing]);
+            }
+            let (s, t) = (b.material.stiffness, a.material.stiffness);
+            if (s.structural, s.shear, s.bend) != (t.structural, t.shear, t.bend) {
+                set(&mut out, "stiffness", &[s.structural, s.shear, s.bend]);
+            }
+            if b.material.damping != a.material.damping {
+                set(&mut out, "damping", &[b.material.damping]);
+            }
+            if let (crate::body::Mass::PerParticle(m), crate::body::Mass::PerParticle(n)) = (b.mass, a.mass)
+                && m != n
+            {
+                set(&mut out, "mass", &[m]);
+            }
+        }
+        let (s, t) = (&self.scene.sim, &before.scene.sim);
+        if s.auto_accuracy != t.auto_accuracy {
+            set(&mut out, "accuracy", &[s.auto_accuracy.unwrap_or(0.0)]);
+        }
+        if s.dt != t.dt && s.auto_accuracy.is_none() {
+            set(&mut out, "dt", &[s.dt]);
+        }
+        if s.substeps != t.substeps {
+            set(&mut out, "substeps", &[s.substeps as f32]);
+        }
+        if s.iterations != t.iterations {
+            set(&mut out, "iterations", &[s.iterations as f32]);
+        }
+        if s.tolerance != t.tolerance {
+            set(&mut out, "tolerance", &[s.tolerance]);
+        }
+        if s.integrator != t.integrator {
+            out.push(Action::Integrator(s.integrator));
+        }
+        if self.backend != before.backend {
+            out.push(Action::Engine(self.backend));
+        }
+        let (f, g) = (&self.scene.forces, &before.scene.forces);
+        let forces = f.gravity != g.gravity || f.wind != g.wind || f.drag != g.drag;
+        if f.gravity != g.gravity {
+            set(&mut out, "gravity", &v3(f.gravity));
+        }
+        if f.wind != g.wind {
+            set(&mut out, "wind", &v3(f.wind));
+        }
+        if f.drag != g.drag {
+            set(&mut out, "drag", &[f.drag]);
+        }
+        if self.blade_step != before.blade_step {
+            set(&mut out, "blade_step", &[self.blade_step]);
+        }
+        match self.blade {
+            Some(b) if self.blade != before.blade => {
+                let mut values = Vec::with_capacity(10);
+                values.extend(v3(b.a()));
+                values.extend(v3(b.b()));
+                values.extend(v3(b.direction_point()));
+                values.push(b.width());
+                set(&mut out, "blade", &values);
+            }
+            _ if self.blade_width != before.blade_width => set(&mut out, "blade_width", &[self.blade_width]),
+            _ => {}
+        }
+        if self.mode != before.mode {
+            out.push(Action::Mode(self.mode));
+        }
+        if self.blade_speed != before.blade_speed {
+            set(&mut out, "blade_speed", &[self.blade_speed]);
+        }
+        if self.drag_strength != before.drag_strength {
+            set(&mut out, "drag_strength", &[self.drag_strength]);
+        }
+        let key = |out: &mut Vec<Action>, k: &str| out.push(Action::Key(k.into()));
+        if self.continuous != before.continuous {
+            key(&mut out, "v");
+        }
+        if self.playing != before.playing {
+            key(&mut out, "space");
+        }
+        if self.single_step && !before.single_step {
+            key(&mut out, "n");
+        }
+        for _ in before.advance..self.advance {
+            key(&mut out, "c");
+        }
+        for _ in self.advance..before.advance {
+            key(&mut out, "b");
+        }
+        if self.rebuild && !before.rebuild && !forces {
+            key(&mut out, "r");
+        }
+        out
+    }
 }
 
 impl Ui {
@@ -238,6 +404,8 @@ impl App {
             failure: None,
             start_centroid: None,
             errors_seen: Vec::new(),
+            recorder: None,
+            recorded_camera: None,
         }
     }
 
@@ -273,8 +441,9 @@ impl App {
         surface.configure(&ctx.device, &config);
         let renderer = Renderer::new(ctx.clone(), config.format);
         let depth = depth_view(&ctx.device, config.width, config.height);
+        // egui's own fonts (Ubuntu Light, Hack, emoji; the `default_fonts` feature) are compiled
+        // in: the UI looks up no system font.
         let egui = egui::Context::default();
-        install_system_font(&egui);
         let egui_state = egui_winit::State::new(egui.clone(), egui::ViewportId::ROOT, &window, None, None, None);
         let egui_renderer = egui_wgpu::Renderer::new(&ctx.device, config.format, egui_wgpu::RendererOptions::default());
         let sim = self.engine_options(&ctx).build(&self.ui.scene)?;
@@ -282,8 +451,49 @@ impl App {
         self.start_centroid = Some(sim.centroid()?);
         self.ui.stats.adapter = ctx.info.name.clone();
         self.sim = Some(sim);
+        let (width, height) = (config.width, config.height);
         self.gfx = Some(Gfx { window, surface, config, depth, renderer, egui, egui_state, egui_renderer });
+        self.recorded_camera = Some(self.camera);
+        self.record(Action::Window(width, height));
         Ok(())
+    }
+
+    /// The step the simulation is at (what a recorded line is stamped with).
+    fn step_stamp(&self) -> u64 {
+        self.sim.as_ref().map_or(0, Simulation::steps_taken)
+    }
+
+    /// Writes an action that runs at the start of the coming frame into the recording, after
+    /// the camera where it moved.
+    fn record(&mut self, action: Action) {
+        self.record_at(self.frame, action);
+    }
+
+    fn record_at(&mut self, frame: u64, action: Action) {
+        if self.recorder.is_none() {
+            return;
+        }
+        self.note_camera(frame);
+        let step = self.step_stamp();
+        if let Some(Err(e)) = self.recorder.as_mut().map(|r| r.write(frame, step, &action)) {
+            self.ui.error = Some(e.with_causes());
+            self.recorder = None;
+        }
+    }
+
+    /// Records the camera where it changed since the last camera line (orbit, pan, zoom, F).
+    fn note_camera(&mut self, frame: u64) {
+        if self.recorder.is_none() || self.recorded_camera == Some(self.camera) {
+            return;
+        }
+        self.recorded_camera = Some(self.camera);
+        let c = self.camera;
+        let action = Action::Camera([c.target.x, c.target.y, c.target.z, c.yaw, c.pitch, c.distance]);
+        let step = self.step_stamp();
+        if let Some(Err(e)) = self.recorder.as_mut().map(|r| r.write(frame, step, &action)) {
+            self.ui.error = Some(e.with_causes());
+            self.recorder = None;
+        }
     }
 
     /// The engine the Simulation panel asks for, on the renderer's device where it is the GPU
@@ -314,6 +524,7 @@ impl App {
     }
 
     fn left_press(&mut self, pixel: Vec2) {
+        self.record(Action::Press(pixel.x, pixel.y));
         let viewport = self.viewport();
         let (Some(sim), cam) = (self.sim.as_mut(), self.camera) else { return };
         let result = match self.ui.tool {
@@ -347,6 +558,7 @@ impl App {
     }
 
     fn mouse_moved(&mut self, pixel: Vec2) {
+        self.record(Action::Move(pixel.x, pixel.y));
         let delta = pixel - self.cursor;
         self.cursor = pixel;
         let viewport = self.viewport();
@@ -370,6 +582,7 @@ impl App {
     }
 
     fn left_release(&mut self) {
+        self.record(Action::Release);
         self.moving = None;
         if let (Some(drag), Some(sim)) = (self.drag.take(), self.sim.as_mut()) {
             let _ = drag.end(sim);
@@ -377,6 +590,9 @@ impl App {
     }
 
     fn key(&mut self, name: &str) {
+        if script::KEYS.contains(&name) {
+            self.record(Action::Key(name.to_string()));
+        }
         match name {
             "space" => self.ui.playing = !self.ui.playing,
             "n" => self.ui.single_step = true,
@@ -391,8 +607,8 @@ impl App {
             }
             "c" | "enter" => self.ui.advance += 1,
             "b" | "backspace" => self.ui.advance -= 1,
-            "+" | "=" => self.ui.blade_step *= 1.5,
-            "-" => self.ui.blade_step /= 1.5,
+            "+" | "=" => self.change_blade_step(self.ui.blade_step * 1.5),
+            "-" => self.change_blade_step(self.ui.blade_step / 1.5),
             "1" => self.ui.tool = Tool::Select,
             "2" => self.ui.tool = Tool::Drag,
             "3" => self.ui.tool = Tool::Blade,
@@ -419,23 +635,60 @@ impl App {
     }
 
     /// What entering `values` into the panel field `name` does (names: [`script::SETTINGS`]).
-    /// Body and simulation fields take effect on the next rebuild (R or the Rebuild button),
-    /// as in the panel; forces rebuild at once, blade fields re-make the blade.
+    /// The values are checked first ([`script::check_setting`]): a rejected one is shown as the
+    /// error and changes nothing. Body and simulation fields take effect on the next rebuild
+    /// (R or the Rebuild button), as in the panel; forces rebuild at once, blade fields re-make
+    /// the blade (a bad blade keeps the current one).
     fn set(&mut self, name: &str, values: &[f32]) {
+        if let Err(e) = script::check_setting(name, values) {
+            self.ui.error = Some(e.with_causes());
+            return;
+        }
+        if name == "body" && values[0] as usize >= self.ui.scene.bodies.len() {
+            let n = self.ui.scene.bodies.len();
+            self.ui.error = Some(format!("`set body` takes a body index from 0 to {}, got {}", n - 1, values[0]));
+            return;
+        }
+        if name == "mass" && !matches!(self.ui.scene.bodies[self.ui.body].mass, crate::body::Mass::PerParticle(_)) {
+            self.ui.error =
+                Some("`set mass` sets a mass per particle; this body's mass is given in total in its scene".into());
+            return;
+        }
+        self.record(Action::Set(name.to_string(), values.to_vec()));
         let v3 = || glam::Vec3::from_slice(values);
         let index = self.ui.body.min(self.ui.scene.bodies.len() - 1);
         let body = &mut self.ui.scene.bodies[index];
         match name {
+            "body" => self.ui.body = values[0] as usize,
             "size" => body.size = v3(),
             "spacing" => body.spacing = values[0],
+            "stiffness" => {
+                let s = &mut body.material.stiffness;
+                (s.structural, s.shear, s.bend) = (values[0], values[1], values[2]);
+            }
+            "damping" => body.material.damping = values[0],
+            "mass" => body.mass = crate::body::Mass::PerParticle(values[0]),
             "dt" => {
                 self.ui.scene.sim.dt = values[0];
                 self.ui.scene.sim.auto_accuracy = None;
             }
             "substeps" => self.ui.scene.sim.substeps = values[0] as u32,
-            "gravity" => {
-                self.ui.scene.forces.gravity = v3();
-                self.ui.rebuild = true;
+            "accuracy" => self.ui.scene.sim.auto_accuracy = (values[0] > 0.0).then_some(values[0]),
+            "iterations" => self.ui.scene.sim.iterations = values[0] as u32,
+            "tolerance" => self.ui.scene.sim.tolerance = values[0],
+            "gravity" | "wind" | "drag" => {
+                let f = &mut self.ui.scene.forces;
+                match name {
+                    "gravity" => f.gravity = v3(),
+                    "wind" => f.wind = v3(),
+                    _ => f.drag = values[0],
+                }
+                self.rebuild();
+            }
+            "blade" => {
+                self.ui.blade_width = values[9];
+                let p = |i: usize| glam::Vec3::from_slice(&values[i..i + 3]);
+                self.ui.edit_blade(p(0), p(3), p(6));
             }
             "blade_a" | "blade_b" | "blade_d" => {
                 let Some(b) = self.ui.blade else { return };
@@ -454,8 +707,17 @@ impl App {
                 }
             }
             "blade_step" => self.ui.blade_step = values[0],
+            "blade_speed" => self.ui.blade_speed = values[0],
             "drag_strength" => self.ui.drag_strength = values[0],
             _ => {}
+        }
+    }
+
+    /// Δs from the + and − keys, kept while it stays a valid step.
+    fn change_blade_step(&mut self, step: f32) {
+        match script::check_setting("blade_step", &[step]) {
+            Ok(()) => self.ui.blade_step = step,
+            Err(e) => self.ui.error = Some(e.with_causes()),
         }
     }
 
@@ -492,19 +754,28 @@ impl App {
             "camera": {"target": v(c.target), "yaw": c.yaw, "pitch": c.pitch, "distance": c.distance,
                        "fov_y": c.fov_y, "near": c.near, "far": c.far},
             "viewport": v(self.viewport().extend(0.0))[..2],
+            "steps": sim.steps_taken(),
+            "springs": sim.spring_count(),
+            "state_hash": sim.velocities().ok().map(|u| state_hash(&x, &u)),
         }))
     }
 
     fn replay_script(&mut self) {
         let frame = self.frame;
-        let actions: Vec<Action> = self
-            .options
-            .script
-            .as_ref()
-            .map(|s| s.events.iter().filter(|(f, _)| *f == frame).map(|(_, a)| a.clone()).collect())
-            .unwrap_or_default();
-        for action in actions {
-            match action {
+        let events: Vec<script::Event> =
+            self.options.script.as_ref().map(|s| s.at(frame).cloned().collect()).unwrap_or_default();
+        for event in events {
+            let now = self.step_stamp();
+            if let Some(step) = event.step
+                && step != now
+            {
+                self.ui.error = Some(format!(
+                    "script line {}: recorded before step {step} but replayed before step {now}: the replay has \
+                     drifted from the recording (another scene, engine, window size or build?)",
+                    event.line
+                ));
+            }
+            match event.action {
                 Action::Click(x, y) => {
                     self.cursor = Vec2::new(x, y);
                     self.left_press(self.cursor);
@@ -515,20 +786,39 @@ impl App {
                     self.left_press(self.cursor);
                     self.scripted_drag = Some((Vec2::new(x0, y0), Vec2::new(x1, y1), frame, frames));
                 }
+                Action::Press(x, y) => {
+                    self.cursor = Vec2::new(x, y);
+                    self.left_press(self.cursor);
+                }
+                Action::Move(x, y) => self.mouse_moved(Vec2::new(x, y)),
+                Action::Release => self.left_release(),
                 Action::Key(k) => self.key(&k),
                 Action::Set(name, values) => self.set(&name, &values),
                 Action::Engine(backend) => {
-                    self.ui.switch_engine |= self.ui.backend != backend;
-                    self.ui.backend = backend;
+                    self.record(Action::Engine(backend));
+                    if self.ui.backend != backend {
+                        self.ui.backend = backend;
+                        self.switch_engine();
+                    }
                 }
-                Action::Tool(t) => {
-                    let n = match t.as_str() {
-                        "drag" => "2",
-                        "blade" => "3",
-                        "cut" => "4",
-                        _ => "1",
-                    };
-                    self.key(n);
+                Action::Tool(t) => self.key(t.key()),
+                Action::Integrator(i) => {
+                    self.record(Action::Integrator(i));
+                    self.ui.scene.sim.integrator = i;
+                }
+                Action::Mode(m) => {
+                    self.record(Action::Mode(m));
+                    self.ui.mode = m;
+                }
+                Action::Camera([x, y, z, yaw, pitch, distance]) => {
+                    self.camera = Camera { target: glam::Vec3::new(x, y, z), yaw, pitch, distance, ..self.camera };
+                }
+                Action::Window(w, h) => {
+                    if let Some(gfx) = &self.gfx
+                        && (gfx.config.width, gfx.config.height) != (w, h)
+                    {
+                        let _ = gfx.window.request_inner_size(winit::dpi::PhysicalSize::new(w, h));
+                    }
                 }
             }
         }
@@ -542,9 +832,10 @@ impl App {
         }
     }
 
-    /// One frame: script, blade moves, physics, draw, UI.
-    fn frame(&mut self) -> Result<(), Error> {
-        self.replay_script();
+    /// Applies what the panel asked for that changes the running simulation (Reset or a
+    /// rebuild, an engine switch) right after the panel pass, so that it comes before any
+    /// input that arrives before the next frame, as a replay of the recording applies it.
+    fn apply_panel_requests(&mut self) {
         if self.ui.rebuild {
             self.ui.rebuild = false;
             self.rebuild();
@@ -553,6 +844,13 @@ impl App {
             self.ui.switch_engine = false;
             self.switch_engine();
         }
+    }
+
+    /// One frame: script, blade moves, physics, draw, UI.
+    fn frame(&mut self) -> Result<(), Error> {
+        self.note_camera(self.frame);
+        self.replay_script();
+        self.apply_panel_requests();
         let sim = self.sim.as_mut().expect("opened");
         if let Some(blade) = self.ui.blade.as_mut() {
             if (blade.step_length() - self.ui.blade_step).abs() > f32::EPSILON
@@ -609,7 +907,14 @@ impl App {
         {
             self.errors_seen.push(e.clone());
         }
-        self.draw()
+        let before = PanelState::of(&self.ui);
+        let drawn = self.draw();
+        let edits = PanelState::of(&self.ui).actions_since(&before);
+        for action in edits {
+            self.record_at(self.frame + 1, action);
+        }
+        self.apply_panel_requests();
+        drawn
     }
 
     fn draw(&mut self) -> Result<(), Error> {
@@ -694,21 +999,18 @@ impl App {
     }
 }
 
-/// egui 0.38's bundled fonts are not published for this version, so the UI uses a system font;
-/// without one its text shows as boxes (say so once).
-fn install_system_font(ctx: &egui::Context) {
-    let Some(bytes) = crate::system_font::system_font() else {
-        eprintln!("springcut: no system font found for the UI (install fonts-dejavu-core); text will show as boxes");
-        return;
-    };
-    let families = [egui::FontFamily::Proportional, egui::FontFamily::Monospace]
-        .into_iter()
-        .map(|family| egui::epaint::text::InsertFontFamily {
-            family,
-            priority: egui::epaint::text::FontPriority::Highest,
-        })
-        .collect();
-    ctx.add_font(egui::epaint::text::FontInsert::new("system", egui::FontData::from_static(bytes), families));
+/// FNV-1a over the bits of every position and velocity, as hex: two runs that end in the same
+/// state bit for bit have the same hash (what the replay test compares).
+fn state_hash(positions: &[glam::Vec3], velocities: &[glam::Vec3]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in positions.iter().chain(velocities) {
+        for c in [v.x, v.y, v.z] {
+            for byte in c.to_bits().to_le_bytes() {
+                h = (h ^ byte as u64).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+    format!("{h:016x}")
 }
 
 /// Draws egui's paint jobs over whatever `target` holds.
@@ -775,6 +1077,8 @@ impl ApplicationHandler for App {
                 gfx.config.height = size.height.max(1);
                 gfx.surface.configure(&gfx.renderer.context().device, &gfx.config);
                 gfx.depth = depth_view(&gfx.renderer.context().device, gfx.config.width, gfx.config.height);
+                let (w, h) = (gfx.config.width, gfx.config.height);
+                self.record(Action::Window(w, h));
             }
             WindowEvent::RedrawRequested => {
                 if let Err(e) = self.frame() {
@@ -791,6 +1095,13 @@ impl ApplicationHandler for App {
                 }
             }
             _ if consumed => {}
+            // While a script replays it is the input: the window's own pointer and keys would
+            // make the replay differ from what was recorded.
+            WindowEvent::CursorMoved { .. }
+            | WindowEvent::MouseInput { .. }
+            | WindowEvent::MouseWheel { .. }
+            | WindowEvent::KeyboardInput { .. }
+                if self.options.script.is_some() => {}
             WindowEvent::CursorMoved { position, .. } => {
                 self.mouse_moved(Vec2::new(position.x as f32, position.y as f32))
             }
@@ -827,6 +1138,39 @@ impl ApplicationHandler for App {
     fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
         if let Some(gfx) = &self.gfx {
             gfx.window.request_redraw();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Defect 13: the UI's text came from a system font (DejaVu) and showed as boxes on a
+    /// machine without one. egui's own fonts are compiled in (`default_fonts`), and no source
+    /// file looks for a font on the system any more.
+    #[test]
+    fn the_ui_text_needs_no_system_font() {
+        let fonts = egui::FontDefinitions::default();
+        for name in ["Ubuntu-Light", "Hack"] {
+            assert!(fonts.font_data.contains_key(name), "egui's {name} is not compiled in");
+        }
+        let first = |family| fonts.families.get(&family).and_then(|f| f.first()).cloned();
+        assert_eq!(first(egui::FontFamily::Proportional).as_deref(), Some("Ubuntu-Light"));
+        assert_eq!(first(egui::FontFamily::Monospace).as_deref(), Some("Hack"));
+        let mut dirs = vec![std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/src"))];
+        while let Some(dir) = dirs.pop() {
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    dirs.push(path);
+                } else if path.extension().is_some_and(|e| e == "rs") {
+                    let text = std::fs::read_to_string(&path).unwrap();
+                    // Split so that this file does not name them itself.
+                    for system in [["/usr/share/", "fonts"], ["Library/", "Fonts"], ["Windows", "\\Fonts"]] {
+                        let system = system.concat();
+                        assert!(!text.contains(&system), "{} looks for system fonts ({system})", path.display());
+                    }
+                }
+            }
         }
     }
 }

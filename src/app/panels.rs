@@ -4,6 +4,7 @@
 use egui::{Color32, DragValue, Ui as EguiUi};
 use glam::Vec3;
 
+use super::script::MAX_STEPS_PER_FRAME;
 use super::{Tool, Ui};
 use crate::blade::CutMode;
 use crate::body::Material;
@@ -127,12 +128,13 @@ fn body(p: &mut EguiUi, ui: &mut Ui) {
             }
         });
         let s = &mut b.material.stiffness;
-        p.add(DragValue::new(&mut s.structural).speed(100.0).prefix("structural "));
-        p.add(DragValue::new(&mut s.shear).speed(100.0).prefix("shear "));
-        p.add(DragValue::new(&mut s.bend).speed(100.0).prefix("bend "));
-        p.add(DragValue::new(&mut b.material.damping).speed(0.1).prefix("damping "));
+        // The same rules as a script's `set stiffness`, `damping`, `mass`: not negative, mass > 0.
+        p.add(DragValue::new(&mut s.structural).speed(100.0).range(0.0..=f32::MAX).prefix("structural "));
+        p.add(DragValue::new(&mut s.shear).speed(100.0).range(0.0..=f32::MAX).prefix("shear "));
+        p.add(DragValue::new(&mut s.bend).speed(100.0).range(0.0..=f32::MAX).prefix("bend "));
+        p.add(DragValue::new(&mut b.material.damping).speed(0.1).range(0.0..=f32::MAX).prefix("damping "));
         if let crate::body::Mass::PerParticle(m) = &mut b.mass {
-            p.add(DragValue::new(m).speed(0.01).prefix("mass/particle "));
+            p.add(DragValue::new(m).speed(0.01).range(1e-9..=f32::MAX).prefix("mass/particle "));
         }
         if p.button("Rebuild").clicked() {
             ui.rebuild = true;
@@ -169,14 +171,14 @@ fn simulation(p: &mut EguiUi, ui: &mut Ui) {
             p.label(format!("dt {:.2e} s × {} steps per frame", sim.dt, sim.substeps));
         } else {
             p.add(DragValue::new(&mut sim.dt).speed(1e-5).range(1e-6..=0.1).prefix("dt "));
-            p.add(DragValue::new(&mut sim.substeps).range(1..=1000).prefix("substeps "));
+            p.add(DragValue::new(&mut sim.substeps).range(1..=MAX_STEPS_PER_FRAME).prefix("substeps "));
         }
         match sim.integrator {
             Integrator::Xpbd => {
                 p.add(DragValue::new(&mut sim.iterations).range(1..=200).prefix("sweeps per step "));
             }
             Integrator::ImplicitEuler => {
-                p.add(DragValue::new(&mut sim.iterations).range(1..=1000).prefix("CG iterations ≤ "));
+                p.add(DragValue::new(&mut sim.iterations).range(1..=MAX_STEPS_PER_FRAME).prefix("CG iterations ≤ "));
                 p.add(DragValue::new(&mut sim.tolerance).speed(1e-5).range(1e-8..=0.5).prefix("tolerance "));
             }
             _ => {}

@@ -1,9 +1,24 @@
-//! Scripted input for window tests: one event per line, `FRAME ACTION ARGS`, e.g.
-//! `10 click 400 300`, `20 drag 400 300 480 300 30` (press, move over 30 frames, release),
-//! `5 key space`, `1 tool select`, `30 engine cpu` (the Simulation panel's engine), and `8 set spacing 0.0001` (what typing a value into a panel
-//! field does; see [`SETTINGS`]). `#` starts a comment.
+//! Scripted input: one event per line, `FRAME [@STEP] ACTION ARGS`, e.g. `10 click 400 300`,
+//! `20 drag 400 300 480 300 30` (press, move over 30 frames, release), `5 key space`,
+//! `1 tool select`, `30 engine cpu` (the Simulation panel's engine), and `8 set spacing 0.0001`
+//! (what typing a value into a panel field does; see [`SETTINGS`]). `#` starts a comment.
+//!
+//! `springcut app --record FILE` writes the same format (see `docs/app.md`): the pointer as
+//! `press`, `move` and `release`, the camera as `camera`, the window's size as `window`, and
+//! each line stamped `@STEP` with the simulation step it came before. Replaying such a file
+//! checks each stamp, so a replay that drifts from the recording says where.
+//!
+//! Every line is checked when the script is read: an unknown action, key, tool or setting,
+//! a missing or extra argument, or a value outside what the panel field takes is an error that
+//! names the line and lists what is accepted; [`check_setting`] is the same check the app
+//! applies to a value before it touches the running simulation.
 
+use std::fmt;
+
+use super::Tool;
+use crate::blade::CutMode;
 use crate::error::Error;
+use crate::params::Integrator;
 
 /// One scripted action.
 #[derive(Debug, Clone, PartialEq)]
@@ -12,82 +27,392 @@ pub enum Action {
     Click(f32, f32),
     /// Left-button drag from one pixel to another over a number of frames.
     Drag(f32, f32, f32, f32, u64),
-    /// A key by name (see `App::key`).
+    /// Left button pressed at a pixel (the cursor moves there first).
+    Press(f32, f32),
+    /// The cursor moves to a pixel.
+    Move(f32, f32),
+    /// Left button released.
+    Release,
+    /// A key by name (one of [`KEYS`]).
     Key(String),
-    /// Switch tool: select, drag, blade, cut.
-    Tool(String),
+    /// Switch tool.
+    Tool(Tool),
     /// Enter values into a panel field, by name (one of [`SETTINGS`]).
     Set(String, Vec<f32>),
     /// Pick the engine in the Simulation panel: `auto`, `gpu` or `cpu`.
     Engine(crate::Backend),
+    /// Pick the integrator in the Simulation panel (takes effect on Reset).
+    Integrator(Integrator),
+    /// Pick the blade's cut mode in the Blade panel.
+    Mode(CutMode),
+    /// Put the camera here: target x y z, yaw, pitch (radians), distance (m).
+    Camera([f32; 6]),
+    /// The window's inner size in pixels.
+    Window(u32, u32),
 }
 
-/// Panel fields a script can set, with how many numbers each takes.
-pub const SETTINGS: &[(&str, usize)] = &[
-    ("size", 3),
-    ("spacing", 1),
-    ("dt", 1),
-    ("substeps", 1),
-    ("gravity", 3),
-    ("blade_a", 3),
-    ("blade_b", 3),
-    ("blade_d", 3),
-    ("blade_width", 1),
-    ("blade_step", 1),
-    ("drag_strength", 1),
+/// One line of a script.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// The frame (counted from 0) at whose start the action runs.
+    pub frame: u64,
+    /// The simulation step the recording saw when the action ran (`@STEP`), if stamped.
+    pub step: Option<u64>,
+    /// Line number in the file, 1-based (0 for events made in code).
+    pub line: usize,
+    /// What happens.
+    pub action: Action,
+}
+
+/// Key names a script can press (what `App::key` handles).
+pub const KEYS: &[&str] = &[
+    "space",
+    "n",
+    "r",
+    "f",
+    "c",
+    "enter",
+    "b",
+    "backspace",
+    "+",
+    "=",
+    "-",
+    "1",
+    "2",
+    "3",
+    "4",
+    "h",
+    "f1",
+    "v",
+    "x",
+    "delete",
 ];
+
+/// The most integration steps (or solver iterations) per frame a panel or a script may ask
+/// for: beyond it one frame takes minutes and the window stops answering.
+pub const MAX_STEPS_PER_FRAME: u32 = 1000;
+
+/// What values a panel field takes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rule {
+    /// Any finite number.
+    Finite,
+    /// Finite and > 0.
+    Positive,
+    /// Finite and >= 0.
+    NonNegative,
+    /// A whole number in this range.
+    Count(u32, u32),
+    /// Finite, strictly between the two.
+    Between(f32, f32),
+    /// 0 (off) or a positive finite number.
+    OffOrPositive,
+}
+
+impl Rule {
+    fn accepts(self, v: f32) -> bool {
+        match self {
+            Rule::Finite => v.is_finite(),
+            Rule::Positive => v.is_finite() && v > 0.0,
+            Rule::NonNegative => v.is_finite() && v >= 0.0,
+            Rule::Count(lo, hi) => v.fract() == 0.0 && v >= lo as f32 && v <= hi as f32,
+            Rule::Between(lo, hi) => v.is_finite() && v > lo && v < hi,
+            Rule::OffOrPositive => v.is_finite() && v >= 0.0,
+        }
+    }
+
+    fn describe(self) -> String {
+        match self {
+            Rule::Finite => "finite numbers".into(),
+            Rule::Positive => "finite numbers > 0".into(),
+            Rule::NonNegative => "finite numbers >= 0".into(),
+            Rule::Count(lo, hi) => format!("a whole number from {lo} to {hi}"),
+            Rule::Between(lo, hi) => format!("a number strictly between {lo} and {hi}"),
+            Rule::OffOrPositive => "0 (off) or a finite number > 0".into(),
+        }
+    }
+}
+
+/// A panel field a script can set: its name, how many numbers it takes and what they may be.
+#[derive(Debug, Clone, Copy)]
+pub struct Setting {
+    /// The name after `set`.
+    pub name: &'static str,
+    /// How many numbers follow it.
+    pub count: usize,
+    /// What each number may be.
+    pub rule: Rule,
+    /// What the field is, for messages and the docs.
+    pub what: &'static str,
+}
+
+const fn setting(name: &'static str, count: usize, rule: Rule, what: &'static str) -> Setting {
+    Setting { name, count, rule, what }
+}
+
+/// Panel fields a script can set, with the rules a value must meet (the library's: finite,
+/// positive where a length or time, whole numbers for counts, steps per frame bounded).
+pub const SETTINGS: &[Setting] = &[
+    setting("body", 1, Rule::Count(0, crate::params::MAX_BODIES as u32 - 1), "the body the Body panel edits (0-based)"),
+    setting("size", 3, Rule::Positive, "the body's size in metres"),
+    setting("spacing", 1, Rule::Positive, "the body's particle spacing in metres"),
+    setting("stiffness", 3, Rule::NonNegative, "structural, shear and bend stiffness in N/m"),
+    setting("damping", 1, Rule::NonNegative, "link damping in N·s/m"),
+    setting("mass", 1, Rule::Positive, "mass per particle in kg"),
+    setting("dt", 1, Rule::Positive, "time step in seconds (turns dt from the physics off)"),
+    setting("substeps", 1, Rule::Count(1, MAX_STEPS_PER_FRAME), "integration steps per frame"),
+    setting("accuracy", 1, Rule::OffOrPositive, "dt from the physics: phase error per step in radians, 0 = off"),
+    setting("iterations", 1, Rule::Count(1, MAX_STEPS_PER_FRAME), "solver sweeps or CG iterations per step"),
+    setting("tolerance", 1, Rule::Between(0.0, 1.0), "implicit Euler's residual reduction"),
+    setting("gravity", 3, Rule::Finite, "gravity in m/s² (rebuilds at once)"),
+    setting("wind", 3, Rule::Finite, "wind in m/s (rebuilds at once)"),
+    setting("drag", 1, Rule::NonNegative, "air drag in 1/s (rebuilds at once)"),
+    setting("blade", 10, Rule::Finite, "the whole blade: A, B, D (3 numbers each) and the width"),
+    setting("blade_a", 3, Rule::Finite, "the blade's edge start A"),
+    setting("blade_b", 3, Rule::Finite, "the blade's edge end B"),
+    setting("blade_d", 3, Rule::Finite, "the blade's direction point D"),
+    setting("blade_width", 1, Rule::Positive, "the blade's width in metres"),
+    setting("blade_step", 1, Rule::Positive, "the blade's step Δs in metres"),
+    setting("blade_speed", 1, Rule::Positive, "the continuous blade's speed in m/s"),
+    setting("drag_strength", 1, Rule::NonNegative, "the Drag tool's spring in N/m"),
+];
+
+/// The setting called `name`, or an error listing the names.
+pub fn find_setting(name: &str) -> Result<&'static Setting, Error> {
+    SETTINGS.iter().find(|s| s.name == name).ok_or_else(|| {
+        let names: Vec<&str> = SETTINGS.iter().map(|s| s.name).collect();
+        Error::field("set", format!("has no field `{name}`; it sets one of {}", names.join(", ")))
+    })
+}
+
+/// Checks `values` for the panel field `name`: the number of values and each against the
+/// field's rule. The error names the field and what it takes.
+pub fn check_setting(name: &str, values: &[f32]) -> Result<(), Error> {
+    let s = find_setting(name)?;
+    if values.len() != s.count {
+        return Err(Error::field(
+            format!("set {name}"),
+            format!("takes {} number(s) ({}), got {}", s.count, s.what, values.len()),
+        ));
+    }
+    if let Some(v) = values.iter().find(|v| !s.rule.accepts(**v)) {
+        return Err(Error::field(format!("set {name}"), format!("takes {} ({}), got {v}", s.rule.describe(), s.what)));
+    }
+    if name == "blade" && values[9] <= 0.0 {
+        return Err(Error::field("set blade", format!("the width (10th number) must be > 0, got {}", values[9])));
+    }
+    Ok(())
+}
+
+impl Tool {
+    /// The names `tool` takes, in the order of keys 1–4.
+    pub const NAMES: &'static [&'static str] = &["select", "drag", "blade", "cut"];
+
+    /// The tool's name in scripts.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The key that picks it.
+    pub fn key(self) -> &'static str {
+        ["1", "2", "3", "4"][self as usize]
+    }
+}
+
+impl std::str::FromStr for Tool {
+    type Err = crate::ParseNameError;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        match name {
+            "select" => Ok(Tool::Select),
+            "drag" => Ok(Tool::Drag),
+            "blade" => Ok(Tool::Blade),
+            "cut" => Ok(Tool::Cut),
+            _ => Err(crate::ParseNameError::new("tool", name, Self::NAMES)),
+        }
+    }
+}
+
+fn backend_name(b: crate::Backend) -> &'static str {
+    match b {
+        crate::Backend::Gpu => "gpu",
+        crate::Backend::Cpu => "cpu",
+        crate::Backend::Auto => "auto",
+    }
+}
+
+fn mode_name(m: CutMode) -> &'static str {
+    match m {
+        CutMode::Swept => "swept",
+        CutMode::Discrete => "discrete",
+    }
+}
+
+/// Writes an action as a script line reads it back (numbers in Rust's shortest round-trip form,
+/// so a recorded value is replayed bit for bit).
+impl fmt::Display for Action {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Action::Click(x, y) => write!(f, "click {x:?} {y:?}"),
+            Action::Drag(x0, y0, x1, y1, n) => write!(f, "drag {x0:?} {y0:?} {x1:?} {y1:?} {n}"),
+            Action::Press(x, y) => write!(f, "press {x:?} {y:?}"),
+            Action::Move(x, y) => write!(f, "move {x:?} {y:?}"),
+            Action::Release => f.write_str("release"),
+            Action::Key(k) => write!(f, "key {k}"),
+            Action::Tool(t) => write!(f, "tool {}", t.name()),
+            Action::Set(name, values) => {
+                write!(f, "set {name}")?;
+                values.iter().try_for_each(|v| write!(f, " {v:?}"))
+            }
+            Action::Engine(b) => write!(f, "engine {}", backend_name(*b)),
+            Action::Integrator(i) => write!(f, "integrator {}", i.name()),
+            Action::Mode(m) => write!(f, "mode {}", mode_name(*m)),
+            Action::Camera(c) => {
+                f.write_str("camera")?;
+                c.iter().try_for_each(|v| write!(f, " {v:?}"))
+            }
+            Action::Window(w, h) => write!(f, "window {w} {h}"),
+        }
+    }
+}
+
+/// The actions a line may start with, for messages.
+const ACTIONS: &str = "click, drag, press, move, release, key, tool, set, engine, integrator, mode, camera or window";
 
 /// Actions by frame.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Script {
-    /// (frame, action), in file order.
-    pub events: Vec<(u64, Action)>,
+    /// The events in file order.
+    pub events: Vec<Event>,
 }
 
 impl Script {
-    /// Parses a script; errors name the line.
+    /// Parses a script; an error names the line, what is wrong and what is accepted.
     pub fn parse(text: &str) -> Result<Self, Error> {
         let mut events = Vec::new();
-        for (n, line) in text.lines().enumerate() {
-            let line = line.split('#').next().unwrap_or("").trim();
+        for (n, raw) in text.lines().enumerate() {
+            let line = raw.split('#').next().unwrap_or("").trim();
             if line.is_empty() {
                 continue;
             }
-            let bad = |why: &str| Error::InvalidField {
+            let event = parse_line(line).map_err(|why| Error::InvalidField {
                 field: format!("script line {}", n + 1),
                 message: format!("{why}: `{line}`"),
-            };
-            let words: Vec<&str> = line.split_whitespace().collect();
-            let frame: u64 = words[0].parse().map_err(|_| bad("starts with a frame number"))?;
-            let num = |i: usize| -> Result<f32, Error> {
-                words.get(i).and_then(|w| w.parse().ok()).ok_or_else(|| bad("needs numbers"))
-            };
-            let action = match words.get(1).copied() {
-                Some("click") => Action::Click(num(2)?, num(3)?),
-                Some("drag") => Action::Drag(num(2)?, num(3)?, num(4)?, num(5)?, num(6)?.max(1.0) as u64),
-                Some("key") => Action::Key(words.get(2).ok_or_else(|| bad("needs a key name"))?.to_string()),
-                Some("engine") => {
-                    let name = words.get(2).copied().unwrap_or("");
-                    Action::Engine(name.parse().map_err(|e: crate::ParseNameError| bad(&e.to_string()))?)
-                }
-                Some("tool") => Action::Tool(words.get(2).ok_or_else(|| bad("needs a tool name"))?.to_string()),
-                Some("set") => {
-                    let name = words.get(2).copied().unwrap_or("");
-                    let Some(&(_, count)) = SETTINGS.iter().find(|(n, _)| *n == name) else {
-                        let names: Vec<&str> = SETTINGS.iter().map(|(n, _)| *n).collect();
-                        return Err(bad(&format!("sets one of {}", names.join(", "))));
-                    };
-                    if words.len() != 3 + count {
-                        return Err(bad(&format!("`set {name}` takes {count} number(s)")));
-                    }
-                    Action::Set(name.to_string(), (3..3 + count).map(num).collect::<Result<_, _>>()?)
-                }
-                _ => return Err(bad("expects click, drag, key, tool, set or engine")),
-            };
-            events.push((frame, action));
+            })?;
+            events.push(Event { line: n + 1, ..event });
         }
         Ok(Self { events })
     }
+
+    /// The events that run at the start of `frame`, in file order.
+    pub fn at(&self, frame: u64) -> impl Iterator<Item = &Event> {
+        self.events.iter().filter(move |e| e.frame == frame)
+    }
+}
+
+/// One non-empty line without its comment; the error says what is wrong.
+fn parse_line(line: &str) -> Result<Event, String> {
+    let mut words: Vec<&str> = line.split_whitespace().collect();
+    let frame: u64 = words[0].parse().map_err(|_| "starts with a frame number (a whole number >= 0)".to_string())?;
+    words.remove(0);
+    let mut step = None;
+    if let Some(stamp) = words.first().and_then(|w| w.strip_prefix('@')) {
+        step = Some(stamp.parse::<u64>().map_err(|_| "`@STEP` takes a whole number of steps".to_string())?);
+        words.remove(0);
+    }
+    let Some((&name, args)) = words.split_first() else {
+        return Err(format!("needs an action after the frame: {ACTIONS}"));
+    };
+    let arity = |n: usize, usage: &str| -> Result<(), String> {
+        if args.len() == n { Ok(()) } else { Err(format!("`{name}` takes {usage}, got {} argument(s)", args.len())) }
+    };
+    let num = |i: usize| -> Result<f32, String> {
+        let w = args[i];
+        match w.parse::<f32>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(format!("argument {} of `{name}` must be a finite number, got `{w}`", i + 1)),
+        }
+    };
+    let whole = |i: usize, min: u64| -> Result<u64, String> {
+        match args[i].parse::<u64>() {
+            Ok(v) if v >= min => Ok(v),
+            _ => Err(format!("argument {} of `{name}` must be a whole number >= {min}, got `{}`", i + 1, args[i])),
+        }
+    };
+    let action = match name {
+        "click" => {
+            arity(2, "X Y (pixels)")?;
+            Action::Click(num(0)?, num(1)?)
+        }
+        "press" => {
+            arity(2, "X Y (pixels)")?;
+            Action::Press(num(0)?, num(1)?)
+        }
+        "move" => {
+            arity(2, "X Y (pixels)")?;
+            Action::Move(num(0)?, num(1)?)
+        }
+        "release" => {
+            arity(0, "no arguments")?;
+            Action::Release
+        }
+        "drag" => {
+            arity(5, "X0 Y0 X1 Y1 FRAMES")?;
+            Action::Drag(num(0)?, num(1)?, num(2)?, num(3)?, whole(4, 1)?)
+        }
+        "key" => {
+            arity(1, "a key name")?;
+            if !KEYS.contains(&args[0]) {
+                return Err(format!("unknown key `{}`; keys: {}", args[0], KEYS.join(" ")));
+            }
+            Action::Key(args[0].to_string())
+        }
+        "tool" => {
+            arity(1, format!("a tool: {}", Tool::NAMES.join(", ")).as_str())?;
+            Action::Tool(args[0].parse().map_err(|e: crate::ParseNameError| e.to_string())?)
+        }
+        "engine" => {
+            arity(1, format!("an engine: {}", crate::Backend::NAMES.join(", ")).as_str())?;
+            Action::Engine(args[0].parse().map_err(|e: crate::ParseNameError| e.to_string())?)
+        }
+        "integrator" => {
+            arity(1, format!("an integrator: {}", Integrator::NAMES.join(", ")).as_str())?;
+            Action::Integrator(args[0].parse().map_err(|e: crate::ParseNameError| e.to_string())?)
+        }
+        "mode" => {
+            arity(1, format!("a cut mode: {}", CutMode::NAMES.join(", ")).as_str())?;
+            Action::Mode(args[0].parse().map_err(|e: crate::ParseNameError| e.to_string())?)
+        }
+        "camera" => {
+            arity(6, "TARGET_X TARGET_Y TARGET_Z YAW PITCH DISTANCE")?;
+            let c = [num(0)?, num(1)?, num(2)?, num(3)?, num(4)?, num(5)?];
+            if c[5] <= 0.0 {
+                return Err(format!("the camera's distance (6th number) must be > 0, got {}", c[5]));
+            }
+            Action::Camera(c)
+        }
+        "window" => {
+            arity(2, "WIDTH HEIGHT (pixels)")?;
+            let (w, h) = (whole(0, 1)?, whole(1, 1)?);
+            let fit = |v: u64| u32::try_from(v).map_err(|_| format!("window size {v} does not fit 32 bits"));
+            Action::Window(fit(w)?, fit(h)?)
+        }
+        "set" => {
+            let Some((&field, values)) = args.split_first() else {
+                let names: Vec<&str> = SETTINGS.iter().map(|s| s.name).collect();
+                return Err(format!("`set` needs a field: {}", names.join(", ")));
+            };
+            let s = find_setting(field).map_err(|e| e.to_string())?;
+            let values: Vec<f32> = values
+                .iter()
+                .map(|w| w.parse::<f32>().map_err(|_| format!("`set {field}` takes numbers, got `{w}`")))
+                .collect::<Result<_, _>>()?;
+            check_setting(s.name, &values).map_err(|e| e.to_string())?;
+            Action::Set(field.to_string(), values)
+        }
+        _ => return Err(format!("unknown action `{name}`; a line is FRAME [@STEP] then {ACTIONS}")),
+    };
+    Ok(Event { frame, step, line: 0, action })
 }
 
 #[cfg(test)]
@@ -99,14 +424,78 @@ mod tests {
         let text = "# demo\n1 tool blade\n10 click 400 300\n20 drag 1 2 3 4 5\n30 key space\n31 set blade_a 1 2 3\n";
         let s = Script::parse(text).unwrap();
         assert_eq!(s.events.len(), 5);
-        assert_eq!(s.events[1], (10, Action::Click(400.0, 300.0)));
-        assert_eq!(s.events[2], (20, Action::Drag(1.0, 2.0, 3.0, 4.0, 5)));
-        assert_eq!(s.events[4], (31, Action::Set("blade_a".into(), vec![1.0, 2.0, 3.0])));
+        assert_eq!((s.events[1].frame, &s.events[1].action), (10, &Action::Click(400.0, 300.0)));
+        assert_eq!(s.events[1].line, 3);
+        assert_eq!(s.events[2].action, Action::Drag(1.0, 2.0, 3.0, 4.0, 5));
+        assert_eq!(s.events[4].action, Action::Set("blade_a".into(), vec![1.0, 2.0, 3.0]));
         let e = Script::parse("1 click 4\n").unwrap_err().to_string();
         assert!(e.contains("script line 1"), "{e}");
         let e = Script::parse("\n2 set colour 1\n").unwrap_err().to_string();
         assert!(e.contains("script line 2") && e.contains("spacing"), "{e}");
         let e = Script::parse("3 set size 1 2\n").unwrap_err().to_string();
         assert!(e.contains("takes 3"), "{e}");
+    }
+
+    /// Each line the app once took silently (defect 8): an unknown tool became Select, an
+    /// unknown key did nothing, extra words were dropped, and nan, a negative drag spring or a
+    /// billion substeps went into the panel.
+    #[test]
+    fn script_nonsense_is_an_error_naming_the_line_and_the_accepted_values() {
+        let cases: &[(&str, &[&str])] = &[
+            ("1 tool laser", &["tool", "laser", "select, drag, blade, cut"]),
+            ("1 key q", &["unknown key `q`", "space"]),
+            ("1 key space space", &["takes a key name", "2 argument"]),
+            ("1 click 1 2 3", &["takes X Y", "3 argument"]),
+            ("1 release now", &["no arguments"]),
+            ("1 set blade_step nan", &["set blade_step", "> 0", "NaN"]),
+            ("1 set drag_strength -1e6", &["set drag_strength", ">= 0", "-1000000"]),
+            ("1 set substeps 1e9", &["set substeps", "from 1 to 1000"]),
+            ("1 set substeps 2.5", &["whole number"]),
+            ("1 set spacing 0", &["set spacing", "> 0"]),
+            ("1 set gravity 0 inf 0", &["finite"]),
+            ("1 set dt", &["takes 1 number"]),
+            ("1 engine fast", &["gpu, cpu, auto"]),
+            ("1 drag 1 2 3 4 0", &["whole number >= 1"]),
+            ("1 camera 0 0 0 0 0 0", &["distance"]),
+            ("1 @x key c", &["@STEP"]),
+            ("x key c", &["frame number"]),
+            ("1 jump", &["unknown action `jump`", "click"]),
+        ];
+        for (line, expected) in cases {
+            let text = format!("# header\n{line}\n");
+            let e = Script::parse(&text).expect_err(line).to_string();
+            assert!(e.contains("script line 2"), "{line}: {e}");
+            for part in *expected {
+                assert!(e.contains(part), "{line}: `{part}` not in: {e}");
+            }
+        }
+    }
+
+    /// What the recorder writes reads back as the same actions, bit for bit.
+    #[test]
+    fn recorded_lines_read_back_bit_for_bit() {
+        let actions = vec![
+            Action::Press(640.123_5, 0.1),
+            Action::Move(1.0e-7, 799.5),
+            Action::Release,
+            Action::Key("space".into()),
+            Action::Tool(Tool::Blade),
+            Action::Set("blade".into(), vec![0.1, 0.2, 0.3, 1.1, 1.2, 1.3, 0.7, 0.8, 0.9, 0.2]),
+            Action::Set("gravity".into(), vec![0.0, -9.81, std::f32::consts::PI]),
+            Action::Engine(crate::Backend::Cpu),
+            Action::Integrator(Integrator::VelocityVerlet),
+            Action::Mode(CutMode::Discrete),
+            Action::Camera([1.0, 0.5, 1.0, 0.5, 0.3, 3.333_333_3]),
+            Action::Window(1280, 800),
+        ];
+        let text: String = actions.iter().enumerate().map(|(n, a)| format!("{n} @{} {a}\n", 10 * n)).collect();
+        let s = Script::parse(&text).unwrap();
+        for (n, (e, a)) in s.events.iter().zip(&actions).enumerate() {
+            assert_eq!((e.frame, e.step), (n as u64, Some(10 * n as u64)));
+            assert_eq!(&e.action, a, "line {}", n + 1);
+            if let (Action::Set(_, x), Action::Set(_, y)) = (&e.action, a) {
+                assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
+            }
+        }
     }
 }

@@ -43,6 +43,9 @@ enum Command {
         /// Writes the state the run ended in (JSON: selection, centroid, blade, errors, camera).
         #[arg(long)]
         report: Option<PathBuf>,
+        /// Records the input as a script stamped with simulation steps (replay it with --script).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Runs a scene headless and prints a summary.
     Run {
@@ -239,10 +242,11 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         script: None,
         size: None,
         report: None,
+        record: None,
     });
     match command {
-        Command::App { scene, frames, screenshot, script, size, report } => {
-            app(scene, frames, screenshot, script, size, report)
+        Command::App { scene, frames, screenshot, script, size, report, record } => {
+            app(scene, frames, screenshot, script, size, report, record)
         }
         Command::Study { scene, out, quick, backends, replot } => {
             if replot {
@@ -449,6 +453,7 @@ fn app(
     script: Option<PathBuf>,
     size: Option<u32>,
     report: Option<PathBuf>,
+    record: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     let script = match script {
         Some(path) => Some(springcut::app::script::Script::parse(
@@ -456,7 +461,7 @@ fn app(
         )?),
         None => None,
     };
-    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script, size, report };
+    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script, size, report, record };
     match springcut::app::run(options) {
         Ok(()) => Ok(ExitCode::SUCCESS),
         Err(e @ Error::NoDisplay { .. }) => {
@@ -474,6 +479,7 @@ fn app(
     _: Option<PathBuf>,
     _: Option<PathBuf>,
     _: Option<u32>,
+    _: Option<PathBuf>,
     _: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     println!("built without the `app` feature: running the demo headless");

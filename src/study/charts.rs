@@ -29,20 +29,20 @@ fn chart_error(what: &str, e: impl std::fmt::Display) -> Error {
     Error::field("study charts", format!("drawing the {what}: {e}"))
 }
 
-/// Registers the system font with plotters (it needs one to measure and draw text).
+/// The chart text's font: egui's Ubuntu Light, embedded in the binary by
+/// `epaint_default_fonts`, so a machine without any installed font still gets labelled charts
+/// (plotters' `ab_glyph` backend draws only fonts registered with it and never looks for one).
+pub(crate) const FONT_BYTES: &[u8] = epaint_default_fonts::UBUNTU_LIGHT;
+
+/// Registers [`FONT_BYTES`] with plotters under [`FONT`] (it needs one to measure and draw text).
 fn register_font() -> Result<(), Error> {
     static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    let ok = *DONE.get_or_init(|| {
-        crate::system_font::system_font()
-            .is_some_and(|bytes| plotters::style::register_font(FONT, FontStyle::Normal, bytes).is_ok())
-    });
-    if ok {
+    if *DONE.get_or_init(|| plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok()) {
         Ok(())
     } else {
         Err(Error::field(
             "study charts",
-            "no usable TrueType font found for the chart text (install fonts-dejavu-core); study.json and study.csv \
-             were written",
+            "the bundled chart font (Ubuntu Light) did not load; study.json and study.csv were written",
         ))
     }
 }
@@ -235,4 +235,32 @@ fn stability<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) ->
     }
     legend(&mut chart).map_err(err)?;
     area.present().map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Defect 13: the charts took their font from the system (DejaVu) and drew no text on a
+    /// machine without one. The font is now compiled in, and a caption drawn with it puts ink
+    /// where the caption is and nowhere else on a white bitmap.
+    #[test]
+    fn chart_text_needs_no_system_font() {
+        assert!(FONT_BYTES.len() > 10_000 && FONT_BYTES[..4] == [0, 1, 0, 0], "not a TrueType font");
+        register_font().unwrap();
+        let (w, h) = (320u32, 80u32);
+        let mut pixels = vec![0u8; (w * h * 3) as usize];
+        {
+            let area = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+            area.fill(&WHITE).unwrap();
+            area.draw_text("Largest stable dt", &(FONT, 28).into_font().color(&BLACK), (10, 10)).unwrap();
+            area.present().unwrap();
+        }
+        let dark = |x: u32, y: u32| pixels[((y * w + x) * 3) as usize] < 128;
+        let inked = |ys: std::ops::Range<u32>| {
+            ys.flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| dark(x, y)).count()
+        };
+        assert!(inked(10..40) > 200, "no text pixels where the caption is: {}", inked(10..40));
+        assert_eq!(inked(50..80), 0, "ink below the caption");
+    }
 }

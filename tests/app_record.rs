@@ -1,0 +1,150 @@
+//! `springcut app --record`: a session driven through the real window (Xvfb in CI) is recorded
+//! as a script stamped with simulation steps, and replaying the recording with `--script` on the
+//! CPU engine ends in the same state bit for bit. Skipped without a display unless
+//! `SPRINGCUT_REQUIRE_DISPLAY=1`.
+#![cfg(all(feature = "app", feature = "cli"))]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+
+fn have_display() -> bool {
+    if std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some() {
+        return true;
+    }
+    assert!(
+        std::env::var("SPRINGCUT_REQUIRE_DISPLAY").map_or(true, |v| v != "1"),
+        "SPRINGCUT_REQUIRE_DISPLAY=1 but no DISPLAY is set"
+    );
+    eprintln!("skipping the window test: no display");
+    false
+}
+
+fn dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("springcut-record-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs the app on cut-demo for `frames` frames with `extra` arguments; returns its report.
+fn run_app(dir: &Path, name: &str, frames: u32, extra: &[&std::ffi::OsStr]) -> Value {
+    let report = dir.join(format!("{name}.json"));
+    let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["app", "--scene", "scenes/cut-demo.toml", "--frames", &frames.to_string()])
+        .arg("--report")
+        .arg(&report)
+        .args(extra)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "app failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!stdout.contains("no display"), "the app fell back to headless: {stdout}");
+    serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap()
+}
+
+/// The session: the CPU engine, a selection click, a panel edit of Δs, three blade steps with
+/// the scene's blade (which split the block), a drag, then a new blade from three clicks and a
+/// panel edit of its width.
+const SESSION: &str = "1 engine cpu
+2 tool select
+3 click 640 400
+4 tool cut
+4 set blade_step 0.45
+5 key c
+6 key c
+7 key c
+9 tool drag
+9 set drag_strength 20000
+10 drag 640 400 900 400 8
+22 tool blade
+23 click 560 430
+24 click 760 390
+25 click 660 230
+26 set blade_width 0.3
+";
+
+#[test]
+fn replaying_a_recorded_session_ends_in_the_same_state_bit_for_bit() {
+    if !have_display() {
+        return;
+    }
+    let dir = dir("replay");
+    let (script, recording) = (dir.join("session.txt"), dir.join("recording.txt"));
+    std::fs::write(&script, SESSION).unwrap();
+    let live = run_app(
+        &dir,
+        "live",
+        34,
+        &["--script".as_ref(), script.as_os_str(), "--record".as_ref(), recording.as_os_str()],
+    );
+    let text = std::fs::read_to_string(&recording).unwrap();
+    // The recording is the app's input, each line stamped with the step it came before.
+    let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+    assert!(lines.iter().all(|l| l.split_whitespace().nth(1).is_some_and(|w| w.starts_with('@'))), "{text}");
+    // cut-demo steps 40 times a frame.
+    for expected in [
+        "0 @0 window 1280 800",
+        "1 @40 engine cpu",
+        "3 @120 press 640.0 400.0\n3 @120 release",
+        "4 @160 key 4\n4 @160 set blade_step 0.45",
+        "5 @200 key c",
+        "10 @400 press 640.0 400.0",
+        "move 900.0 400.0",
+        "set blade_width 0.3",
+    ] {
+        assert!(text.contains(expected), "`{expected}` not recorded:\n{text}");
+    }
+    assert_eq!(live["pieces"], 2, "the session cuts the block in two: {live}");
+    assert_eq!(live["engine"], "cpu");
+
+    let replay = run_app(&dir, "replay", 34, &["--script".as_ref(), recording.as_os_str()]);
+    assert!(replay["errors_seen"].as_array().unwrap().is_empty(), "{replay}");
+    for key in ["state_hash", "steps", "springs", "pieces", "selected", "blade", "centroid", "camera"] {
+        assert_eq!(replay[key], live[key], "{key} differs after the replay");
+    }
+    assert!(live["state_hash"].is_string());
+
+    // A replay that drifts from its recording says so, naming the line.
+    let drifted = text.replace("5 @200 key c", "5 @190 key c");
+    let drifted_path = dir.join("drifted.txt");
+    std::fs::write(&drifted_path, drifted).unwrap();
+    let off = run_app(&dir, "drifted", 20, &["--script".as_ref(), drifted_path.as_os_str()]);
+    let errors = off["errors_seen"].to_string();
+    assert!(errors.contains("script line 9: recorded before step 190 but replayed before step 200"), "{errors}");
+}
+
+/// The recording is written as it happens: a run killed before it ends leaves every line up to
+/// then, and what it left reads back as a script.
+#[test]
+fn a_recording_survives_the_app_being_killed() {
+    if !have_display() {
+        return;
+    }
+    let dir = dir("killed");
+    let (script, recording) = (dir.join("session.txt"), dir.join("recording.txt"));
+    std::fs::write(&script, "2 tool select\n3 click 640 400\n").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_springcut"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["app", "--scene", "scenes/cut-demo.toml", "--script"])
+        .arg(&script)
+        .arg("--record")
+        .arg(&recording)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut text = String::new();
+    for _ in 0..600 {
+        text = std::fs::read_to_string(&recording).unwrap_or_default();
+        if text.contains("release") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(text.contains("3 @120 press 640.0 400.0\n3 @120 release\n"), "{text}");
+    let again = std::fs::read_to_string(&recording).unwrap();
+    assert!(springcut::app::script::Script::parse(&again).is_ok(), "{again}");
+}
