@@ -32,6 +32,8 @@ fn run_app(dir: &Path, name: &str, frames: u32, extra: &[&std::ffi::OsStr]) -> V
     let report = dir.join(format!("{name}.json"));
     let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
+        // Its own state directory: the autosave and the crash marker stay out of $HOME.
+        .env("XDG_STATE_HOME", dir.join("state"))
         .args(["app", "--scene", "scenes/cut-demo.toml", "--frames", &frames.to_string()])
         .arg("--report")
         .arg(&report)
@@ -127,6 +129,7 @@ fn a_recording_survives_the_app_being_killed() {
     std::fs::write(&script, "2 tool select\n3 click 640 400\n").unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_springcut"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("XDG_STATE_HOME", dir.join("state"))
         .args(["app", "--scene", "scenes/cut-demo.toml", "--script"])
         .arg(&script)
         .arg("--record")

@@ -36,6 +36,8 @@ fn run_app_on(scene: &str, name: &str, script: &str, frames: u32) -> (Value, Pat
     std::fs::write(&script_path, script).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
+        // Its own state directory: the autosave and the crash marker stay out of $HOME.
+        .env("XDG_STATE_HOME", dir.join("state"))
         .args(["app", "--scene", scene, "--frames", &frames.to_string()])
         .arg("--script")
         .arg(&script_path)

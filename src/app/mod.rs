@@ -5,6 +5,7 @@
 
 mod panels;
 mod record;
+mod recovery;
 pub mod script;
 
 use std::path::PathBuf;
@@ -25,7 +26,9 @@ use crate::interaction::{BladeEditor, BladePoint, Camera, Drag, click_point, cli
 use crate::render::{Renderer, View, default_camera};
 use crate::scene::Scene;
 use crate::simulation::Simulation;
+use crate::snapshot::Snapshot;
 use record::Recorder;
+use recovery::Recovery;
 use script::{Action, Script};
 
 /// How to run the app.
@@ -74,6 +77,7 @@ pub fn run(options: AppOptions) -> Result<(), Error> {
     app.recorder = recorder;
     let start = Instant::now();
     event_loop.run_app(&mut app).map_err(|e| Error::no_display("running the event loop", e))?;
+    app.close();
     if let (Some(path), Some(report)) = (&app.options.report, app.report()) {
         std::fs::write(path, report.to_string())
             .map_err(|source| Error::Io { path: path.display().to_string(), source })?;
@@ -136,6 +140,17 @@ pub(crate) struct Ui {
     pub(crate) backend: crate::Backend,
     /// The panel changed `backend`: move the running simulation over.
     pub(crate) switch_engine: bool,
+    /// The Snapshot panel's path: where Save writes and Open reads.
+    pub(crate) snapshot_path: String,
+    /// The panel asked to save / open the snapshot at `snapshot_path`.
+    pub(crate) save_snapshot: bool,
+    pub(crate) open_snapshot: bool,
+    /// After a crash: the prompt offering the autosaved state, until answered.
+    pub(crate) recovery_prompt: Option<String>,
+    /// The prompt's answer (true: recover).
+    pub(crate) recovery_answer: Option<bool>,
+    /// What the last save, open or recovery did (shown under the error).
+    pub(crate) notice: Option<String>,
 }
 
 #[derive(Default, Clone)]
@@ -181,6 +196,35 @@ struct App {
     recorder: Option<Recorder>,
     /// The camera the recording last wrote (a camera line is written when it changes).
     recorded_camera: Option<Camera>,
+    /// Where autosaves go; `None` where there is no state directory.
+    recovery: Option<Recovery>,
+    /// The recovery file the last (crashed) session left, while the prompt is open: no
+    /// autosave overwrites it until it is answered.
+    recovery_offer: Option<PathBuf>,
+    last_autosave: Instant,
+    /// The scene the running simulation was built from (the panel's `ui.scene` may hold edits
+    /// not applied yet).
+    running_scene: Option<Scene>,
+    /// The last state that stepped without diverging, with the scene it ran with: what a
+    /// divergence goes back to.
+    last_good: Option<(Snapshot, Scene)>,
+    /// The step `last_good` was restored at last (a second divergence from it pauses).
+    restored_at: Option<u64>,
+    /// Ctrl (or Cmd) is held: S and O save and open.
+    ctrl: bool,
+}
+
+/// Frames between the in-memory snapshots a divergence goes back to.
+const LAST_GOOD_EVERY: u64 = 30;
+
+/// Seconds between autosaves (`SPRINGCUT_AUTOSAVE_SECONDS` overrides; tests set a small one).
+fn autosave_interval() -> std::time::Duration {
+    let seconds = std::env::var("SPRINGCUT_AUTOSAVE_SECONDS")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|v| v.is_finite() && *v >= 0.0)
+        .unwrap_or(30.0);
+    std::time::Duration::from_secs_f64(seconds)
 }
 
 /// What the panels can change, compared before and after each frame's panel pass so that a
@@ -202,6 +246,10 @@ struct PanelState {
     single_step: bool,
     rebuild: bool,
     advance: i32,
+    snapshot_path: String,
+    save_snapshot: bool,
+    open_snapshot: bool,
+    recovery_answer: Option<bool>,
 }
 
 impl PanelState {
@@ -222,6 +270,10 @@ impl PanelState {
             single_step: ui.single_step,
             rebuild: ui.rebuild,
             advance: ui.advance,
+            snapshot_path: ui.snapshot_path.clone(),
+            save_snapshot: ui.save_snapshot,
+            open_snapshot: ui.open_snapshot,
+            recovery_answer: ui.recovery_answer,
         }
     }
 
@@ -334,6 +386,18 @@ impl PanelState {
         if self.rebuild && !before.rebuild && !forces {
             key(&mut out, "r");
         }
+        if self.snapshot_path != before.snapshot_path && !self.snapshot_path.trim().is_empty() {
+            out.push(Action::Path(self.snapshot_path.trim().to_string()));
+        }
+        if self.save_snapshot && !before.save_snapshot {
+            key(&mut out, "ctrl+s");
+        }
+        if self.open_snapshot && !before.open_snapshot {
+            key(&mut out, "ctrl+o");
+        }
+        if let (Some(yes), None) = (self.recovery_answer, before.recovery_answer) {
+            out.push(Action::Recover(yes));
+        }
         out
     }
 }
@@ -383,6 +447,12 @@ impl App {
             body: 0,
             backend: crate::Backend::Auto,
             switch_engine: false,
+            snapshot_path: "springcut.snapshot".into(),
+            save_snapshot: false,
+            open_snapshot: false,
+            recovery_prompt: None,
+            recovery_answer: None,
+            notice: None,
         };
         Self {
             options,
@@ -406,6 +476,13 @@ impl App {
             errors_seen: Vec::new(),
             recorder: None,
             recorded_camera: None,
+            recovery: None,
+            recovery_offer: None,
+            last_autosave: Instant::now(),
+            running_scene: None,
+            last_good: None,
+            restored_at: None,
+            ctrl: false,
         }
     }
 
@@ -455,7 +532,170 @@ impl App {
         self.gfx = Some(Gfx { window, surface, config, depth, renderer, egui, egui_state, egui_renderer });
         self.recorded_camera = Some(self.camera);
         self.record(Action::Window(width, height));
+        self.running_scene = Some(self.ui.scene.clone());
+        self.keep_last_good();
+        if let Some(recovery) = Recovery::locate() {
+            if let Some(file) = recovery.after_crash() {
+                self.ui.recovery_prompt = Some(format!(
+                    "The last session ended without closing (a crash?). Recover the state it autosaved \
+                     to {}?",
+                    file.display()
+                ));
+                self.recovery_offer = Some(file);
+            }
+            match recovery.start() {
+                Ok(()) => self.recovery = Some(recovery),
+                Err(e) => self.ui.error = Some(e.with_causes()),
+            }
+        }
+        self.last_autosave = Instant::now();
         Ok(())
+    }
+
+    /// The running simulation as a snapshot with the blade the app holds (its position too).
+    fn snapshot(&self) -> Result<Snapshot, Error> {
+        let sim = self.sim.as_ref().ok_or_else(|| Error::field("snapshot", "no simulation is running"))?;
+        let mut snapshot = sim.snapshot()?;
+        snapshot.blades = self.ui.blade.into_iter().collect();
+        Ok(snapshot)
+    }
+
+    /// Saves the snapshot to the panel's path (Ctrl+S).
+    fn save_snapshot(&mut self) {
+        let path = PathBuf::from(self.ui.snapshot_path.trim());
+        match self.snapshot().and_then(|s| s.write_to(&path).map(|()| s)) {
+            Ok(s) => {
+                self.ui.notice =
+                    Some(format!("saved {} (step {}, t = {:.3} s)", path.display(), s.steps_taken(), s.time()));
+            }
+            Err(e) => self.ui.error = Some(e.with_causes()),
+        }
+    }
+
+    /// Opens the snapshot at the panel's path (Ctrl+O); a bad file changes nothing.
+    fn open_snapshot(&mut self) {
+        let path = PathBuf::from(self.ui.snapshot_path.trim());
+        match Snapshot::read_from(&path).and_then(|s| self.continue_from(&s).map(|()| s)) {
+            Ok(s) => {
+                self.ui.notice =
+                    Some(format!("opened {} (step {}, t = {:.3} s)", path.display(), s.steps_taken(), s.time()));
+                self.ui.error = None;
+            }
+            Err(e) => self.ui.error = Some(e.with_causes()),
+        }
+    }
+
+    /// Replaces the running simulation, the panel's scene and the blade by the snapshot's, on
+    /// the engine the app runs now. On failure nothing changes.
+    fn continue_from(&mut self, snapshot: &Snapshot) -> Result<(), Error> {
+        let sim = self.sim.as_mut().ok_or_else(|| Error::field("snapshot", "no simulation is running"))?;
+        sim.restore(snapshot)?;
+        self.ui.scene = snapshot.scene().clone();
+        self.ui.body = self.ui.body.min(self.ui.scene.bodies.len() - 1);
+        self.running_scene = Some(self.ui.scene.clone());
+        self.ui.blade = snapshot.blades.first().copied();
+        if let Some(b) = self.ui.blade {
+            self.ui.blade_width = b.width();
+            self.ui.blade_step = b.step_length();
+        }
+        self.drag = None;
+        self.moving = None;
+        self.editor = BladeEditor::new();
+        self.keep_last_good();
+        Ok(())
+    }
+
+    /// Answers the recovery prompt: `true` continues from the autosaved state.
+    fn answer_recovery(&mut self, recover: bool) {
+        self.ui.recovery_prompt = None;
+        self.ui.recovery_answer = None;
+        let Some(file) = self.recovery_offer.take() else { return };
+        if recover {
+            match Snapshot::read_from(&file).and_then(|s| self.continue_from(&s).map(|()| s)) {
+                Ok(s) => {
+                    self.ui.notice = Some(format!(
+                        "recovered step {} (t = {:.3} s) from {}",
+                        s.steps_taken(),
+                        s.time(),
+                        file.display()
+                    ))
+                }
+                Err(e) => self.ui.error = Some(e.with_causes()),
+            }
+        }
+        self.last_autosave = Instant::now();
+    }
+
+    /// Autosaves to the recovery file (not while the recovery prompt waits for its answer).
+    fn autosave(&mut self) {
+        if self.recovery_offer.is_some() {
+            return;
+        }
+        let Some(recovery) = &self.recovery else { return };
+        if let Err(e) = self.snapshot().and_then(|s| recovery.save(&s)) {
+            self.ui.error = Some(format!("autosave: {}", e.with_causes()));
+        }
+        self.last_autosave = Instant::now();
+    }
+
+    /// A clean exit: the last autosave, and the marker goes. With the recovery prompt still
+    /// unanswered neither happens, so the next start offers the crashed session's state again.
+    fn close(&mut self) {
+        if self.recovery_offer.is_some() {
+            return;
+        }
+        self.autosave();
+        if let Some(recovery) = &self.recovery {
+            recovery.finish();
+        }
+    }
+
+    /// Keeps the current state as the one a divergence goes back to.
+    fn keep_last_good(&mut self) {
+        let Some(scene) = self.running_scene.clone() else { return };
+        if let Ok(snapshot) = self.snapshot()
+            && !snapshot.diverged()
+        {
+            self.last_good = Some((snapshot, scene));
+        }
+    }
+
+    /// The step diverged (`error`): back to the last good state with the settings it ran with,
+    /// still playing, the error shown. A second divergence from the same state pauses.
+    fn recover_from_divergence(&mut self, error: Error) {
+        let Some((snapshot, scene)) = self.last_good.clone() else {
+            self.ui.error = Some(error.with_causes());
+            self.ui.playing = false;
+            return;
+        };
+        let again = self.restored_at == Some(snapshot.steps_taken());
+        match self.continue_from(&snapshot) {
+            Ok(()) => {
+                self.ui.scene = scene.clone();
+                self.running_scene = Some(scene);
+                self.restored_at = Some(snapshot.steps_taken());
+                let what = format!(
+                    "{}; went back to the last good state (step {}, t = {:.3} s) with the settings it ran with",
+                    error.with_causes(),
+                    snapshot.steps_taken(),
+                    snapshot.time()
+                );
+                self.ui.error = Some(if again {
+                    self.ui.playing = false;
+                    format!("{what}, and paused: it diverged again from there (lower dt or the drag strength)")
+                } else {
+                    what
+                });
+            }
+            Err(e) => {
+                self.ui.error = Some(format!(
+                    "{}; going back to the last good state failed: {}",
+                    error.with_causes(),
+                    e.with_causes()
+                ));
+                self.ui.playing = false;
+            }
+        }
     }
 
     /// The step the simulation is at (what a recorded line is stamped with).
@@ -515,7 +755,10 @@ impl App {
         let Some(gfx) = &self.gfx else { return };
         match self.engine_options(gfx.renderer.context()).build(&self.ui.scene) {
             Ok(sim) => {
+                // The state before the edit is what a divergence of the new settings goes back to.
+                self.keep_last_good();
                 self.sim = Some(sim);
+                self.running_scene = Some(self.ui.scene.clone());
                 self.ui.error = None;
             }
             // Bad input keeps the last good scene running.
@@ -616,6 +859,8 @@ impl App {
             "h" | "f1" => self.ui.help = !self.ui.help,
             "v" => self.ui.continuous = !self.ui.continuous,
             "x" | "delete" => self.remove_piece_under_cursor(),
+            "ctrl+s" => self.save_snapshot(),
+            "ctrl+o" => self.open_snapshot(),
             _ => {}
         }
     }
@@ -755,6 +1000,9 @@ impl App {
                        "fov_y": c.fov_y, "near": c.near, "far": c.far},
             "viewport": v(self.viewport().extend(0.0))[..2],
             "steps": sim.steps_taken(),
+            "dt": sim.sim_params().dt,
+            "notice": self.ui.notice,
+            "recovery_prompt": self.ui.recovery_prompt,
             "springs": sim.spring_count(),
             "state_hash": sim.velocities().ok().map(|u| state_hash(&x, &u)),
         }))
@@ -813,6 +1061,14 @@ impl App {
                 Action::Camera([x, y, z, yaw, pitch, distance]) => {
                     self.camera = Camera { target: glam::Vec3::new(x, y, z), yaw, pitch, distance, ..self.camera };
                 }
+                Action::Path(path) => {
+                    self.record(Action::Path(path.clone()));
+                    self.ui.snapshot_path = path;
+                }
+                Action::Recover(yes) => {
+                    self.record(Action::Recover(yes));
+                    self.answer_recovery(yes);
+                }
                 Action::Window(w, h) => {
                     if let Some(gfx) = &self.gfx
                         && (gfx.config.width, gfx.config.height) != (w, h)
@@ -843,6 +1099,15 @@ impl App {
         if self.ui.switch_engine {
             self.ui.switch_engine = false;
             self.switch_engine();
+        }
+        if std::mem::take(&mut self.ui.save_snapshot) {
+            self.save_snapshot();
+        }
+        if std::mem::take(&mut self.ui.open_snapshot) {
+            self.open_snapshot();
+        }
+        if let Some(yes) = self.ui.recovery_answer {
+            self.answer_recovery(yes);
         }
     }
 
@@ -882,16 +1147,29 @@ impl App {
         }
         self.ui.advance = 0;
         let t = Instant::now();
+        let mut failed = None;
         if self.ui.playing || self.ui.single_step {
             let steps = sim.sim_params().substeps as u64;
             if let Err(e) = sim.step(steps) {
-                self.ui.error = Some(e.with_causes());
-                self.ui.playing = false;
+                failed = Some(e);
             }
             self.ui.single_step = false;
             self.ui.stats.particle_steps =
                 sim.particle_count() as f64 * steps as f64 / t.elapsed().as_secs_f64().max(1e-9);
         }
+        match failed {
+            Some(e @ Error::Diverged { .. }) => self.recover_from_divergence(e),
+            Some(e) => {
+                self.ui.error = Some(e.with_causes());
+                self.ui.playing = false;
+            }
+            None if self.frame % LAST_GOOD_EVERY == LAST_GOOD_EVERY - 1 => self.keep_last_good(),
+            None => {}
+        }
+        if self.last_autosave.elapsed() >= autosave_interval() {
+            self.autosave();
+        }
+        let sim = self.sim.as_mut().expect("opened");
         self.ui.stats.sim_ms = t.elapsed().as_secs_f32() * 1e3;
         self.ui.stats.particles = sim.particle_count();
         self.ui.stats.springs = sim.spring_count();
@@ -1119,8 +1397,12 @@ impl ApplicationHandler for App {
                 };
                 self.camera.zoom(0.9f32.powf(lines));
             }
+            WindowEvent::ModifiersChanged(m) => {
+                self.ctrl = m.state().control_key() || m.state().super_key();
+            }
             WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
                 let name = match &event.logical_key {
+                    Key::Character(c) if self.ctrl => format!("ctrl+{}", c.to_lowercase()),
                     Key::Named(NamedKey::Space) => "space".to_string(),
                     Key::Named(NamedKey::Enter) => "enter".to_string(),
                     Key::Named(NamedKey::Backspace) => "backspace".to_string(),

@@ -17,11 +17,26 @@ pub(crate) fn show(root: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
             if let Some(e) = &ui.error {
                 p.colored_label(Color32::from_rgb(255, 110, 90), e);
             }
+            if let Some(prompt) = &ui.recovery_prompt {
+                p.colored_label(Color32::from_rgb(250, 200, 80), prompt);
+                p.horizontal(|h| {
+                    if h.button("Recover").clicked() {
+                        ui.recovery_answer = Some(true);
+                    }
+                    if h.button("Discard").clicked() {
+                        ui.recovery_answer = Some(false);
+                    }
+                });
+            }
+            if let Some(notice) = &ui.notice {
+                p.colored_label(Color32::from_rgb(120, 200, 120), notice);
+            }
             tools(p, ui, editor);
             body(p, ui);
             forces(p, ui);
             simulation(p, ui);
             blade(p, ui);
+            snapshot(p, ui);
             p.horizontal(|h| {
                 h.checkbox(&mut ui.springs, "springs");
                 h.checkbox(&mut ui.strain, "colour by strain");
@@ -47,6 +62,7 @@ const HELP: &[&str] = &[
     "+ / −: change Δs · V: continuous blade motion at the set speed",
     "X / Delete: remove the piece under the cursor",
     "Space: play/pause · N: single step · R: reset",
+    "Ctrl+S: save a snapshot · Ctrl+O: open it (path in the Snapshot panel)",
 ];
 
 fn vec3(p: &mut EguiUi, label: &str, v: &mut Vec3, speed: f64) -> bool {
@@ -243,6 +259,24 @@ fn blade(p: &mut EguiUi, ui: &mut Ui) {
                 ui.blade_step = b.step_length();
             }
         }
+    });
+}
+
+/// Save and open a snapshot (the whole simulation, the blade and its position) at a path.
+fn snapshot(p: &mut EguiUi, ui: &mut Ui) {
+    p.collapsing("Snapshot", |p| {
+        p.horizontal(|h| {
+            h.label("file");
+            h.text_edit_singleline(&mut ui.snapshot_path);
+        });
+        p.horizontal(|h| {
+            if h.button("Save (Ctrl+S)").clicked() {
+                ui.save_snapshot = true;
+            }
+            if h.button("Open (Ctrl+O)").clicked() {
+                ui.open_snapshot = true;
+            }
+        });
     });
 }
 

@@ -49,6 +49,11 @@ pub enum Action {
     Camera([f32; 6]),
     /// The window's inner size in pixels.
     Window(u32, u32),
+    /// The Snapshot panel's path field: where Save (Ctrl+S) writes and Open (Ctrl+O) reads.
+    Path(String),
+    /// The answer to the recovery prompt after a crash: `yes` restores the autosaved state,
+    /// `no` discards it.
+    Recover(bool),
 }
 
 /// One line of a script.
@@ -86,6 +91,8 @@ pub const KEYS: &[&str] = &[
     "v",
     "x",
     "delete",
+    "ctrl+s",
+    "ctrl+o",
 ];
 
 /// The most integration steps (or solver iterations) per frame a panel or a script may ask
@@ -272,12 +279,15 @@ impl fmt::Display for Action {
                 c.iter().try_for_each(|v| write!(f, " {v:?}"))
             }
             Action::Window(w, h) => write!(f, "window {w} {h}"),
+            Action::Path(p) => write!(f, "path {p}"),
+            Action::Recover(yes) => write!(f, "recover {}", if *yes { "yes" } else { "no" }),
         }
     }
 }
 
 /// The actions a line may start with, for messages.
-const ACTIONS: &str = "click, drag, press, move, release, key, tool, set, engine, integrator, mode, camera or window";
+const ACTIONS: &str =
+    "click, drag, press, move, release, key, tool, set, engine, integrator, mode, camera, window, path or recover";
 
 /// Actions by frame.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -397,6 +407,22 @@ fn parse_line(line: &str) -> Result<Event, String> {
             let fit = |v: u64| u32::try_from(v).map_err(|_| format!("window size {v} does not fit 32 bits"));
             Action::Window(fit(w)?, fit(h)?)
         }
+        "path" => {
+            // The rest of the line, spaces included.
+            let rest = line.split_once("path").map_or("", |(_, rest)| rest).trim();
+            if rest.is_empty() {
+                return Err("`path` takes a file path (the rest of the line)".into());
+            }
+            Action::Path(rest.to_string())
+        }
+        "recover" => {
+            arity(1, "yes or no")?;
+            match args[0] {
+                "yes" => Action::Recover(true),
+                "no" => Action::Recover(false),
+                w => return Err(format!("`recover` takes yes or no, got `{w}`")),
+            }
+        }
         "set" => {
             let Some((&field, values)) = args.split_first() else {
                 let names: Vec<&str> = SETTINGS.iter().map(|s| s.name).collect();
@@ -487,6 +513,9 @@ mod tests {
             Action::Mode(CutMode::Discrete),
             Action::Camera([1.0, 0.5, 1.0, 0.5, 0.3, 3.333_333_3]),
             Action::Window(1280, 800),
+            Action::Path("/tmp/a dir/s.snapshot".into()),
+            Action::Recover(true),
+            Action::Key("ctrl+s".into()),
         ];
         let text: String = actions.iter().enumerate().map(|(n, a)| format!("{n} @{} {a}\n", 10 * n)).collect();
         let s = Script::parse(&text).unwrap();
