@@ -672,7 +672,8 @@ impl App {
         match self.continue_from(&snapshot) {
             Ok(()) => {
                 self.ui.scene = scene.clone();
-                self.running_scene = Some(scene);
+                self.running_scene = Some(scene.clone());
+                self.last_good = Some((snapshot.clone(), scene));
                 self.restored_at = Some(snapshot.steps_taken());
                 let what = format!(
                     "{}; went back to the last good state (step {}, t = {:.3} s) with the settings it ran with",
