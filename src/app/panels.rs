@@ -4,6 +4,7 @@
 use egui::{Color32, DragValue, Ui as EguiUi};
 use glam::Vec3;
 
+use super::script::MAX_STEPS_PER_FRAME;
 use super::{Tool, Ui};
 use crate::blade::CutMode;
 use crate::body::Material;
@@ -16,11 +17,26 @@ pub(crate) fn show(root: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
             if let Some(e) = &ui.error {
                 p.colored_label(Color32::from_rgb(255, 110, 90), e);
             }
+            if let Some(prompt) = &ui.recovery_prompt {
+                p.colored_label(Color32::from_rgb(250, 200, 80), prompt);
+                p.horizontal(|h| {
+                    if h.button("Recover").clicked() {
+                        ui.recovery_answer = Some(true);
+                    }
+                    if h.button("Discard").clicked() {
+                        ui.recovery_answer = Some(false);
+                    }
+                });
+            }
+            if let Some(notice) = &ui.notice {
+                p.colored_label(Color32::from_rgb(120, 200, 120), notice);
+            }
             tools(p, ui, editor);
             body(p, ui);
             forces(p, ui);
             simulation(p, ui);
             blade(p, ui);
+            snapshot(p, ui);
             p.horizontal(|h| {
                 h.checkbox(&mut ui.springs, "springs");
                 h.checkbox(&mut ui.strain, "colour by strain");
@@ -46,6 +62,7 @@ const HELP: &[&str] = &[
     "+ / −: change Δs · V: continuous blade motion at the set speed",
     "X / Delete: remove the piece under the cursor",
     "Space: play/pause · N: single step · R: reset",
+    "Ctrl+S: save a snapshot · Ctrl+O: open it (path in the Snapshot panel)",
 ];
 
 fn vec3(p: &mut EguiUi, label: &str, v: &mut Vec3, speed: f64) -> bool {
@@ -127,12 +144,13 @@ fn body(p: &mut EguiUi, ui: &mut Ui) {
             }
         });
         let s = &mut b.material.stiffness;
-        p.add(DragValue::new(&mut s.structural).speed(100.0).prefix("structural "));
-        p.add(DragValue::new(&mut s.shear).speed(100.0).prefix("shear "));
-        p.add(DragValue::new(&mut s.bend).speed(100.0).prefix("bend "));
-        p.add(DragValue::new(&mut b.material.damping).speed(0.1).prefix("damping "));
+        // The same rules as a script's `set stiffness`, `damping`, `mass`: not negative, mass > 0.
+        p.add(DragValue::new(&mut s.structural).speed(100.0).range(0.0..=f32::MAX).prefix("structural "));
+        p.add(DragValue::new(&mut s.shear).speed(100.0).range(0.0..=f32::MAX).prefix("shear "));
+        p.add(DragValue::new(&mut s.bend).speed(100.0).range(0.0..=f32::MAX).prefix("bend "));
+        p.add(DragValue::new(&mut b.material.damping).speed(0.1).range(0.0..=f32::MAX).prefix("damping "));
         if let crate::body::Mass::PerParticle(m) = &mut b.mass {
-            p.add(DragValue::new(m).speed(0.01).prefix("mass/particle "));
+            p.add(DragValue::new(m).speed(0.01).range(1e-9..=f32::MAX).prefix("mass/particle "));
         }
         if p.button("Rebuild").clicked() {
             ui.rebuild = true;
@@ -169,14 +187,14 @@ fn simulation(p: &mut EguiUi, ui: &mut Ui) {
             p.label(format!("dt {:.2e} s × {} steps per frame", sim.dt, sim.substeps));
         } else {
             p.add(DragValue::new(&mut sim.dt).speed(1e-5).range(1e-6..=0.1).prefix("dt "));
-            p.add(DragValue::new(&mut sim.substeps).range(1..=1000).prefix("substeps "));
+            p.add(DragValue::new(&mut sim.substeps).range(1..=MAX_STEPS_PER_FRAME).prefix("substeps "));
         }
         match sim.integrator {
             Integrator::Xpbd => {
                 p.add(DragValue::new(&mut sim.iterations).range(1..=200).prefix("sweeps per step "));
             }
             Integrator::ImplicitEuler => {
-                p.add(DragValue::new(&mut sim.iterations).range(1..=1000).prefix("CG iterations ≤ "));
+                p.add(DragValue::new(&mut sim.iterations).range(1..=MAX_STEPS_PER_FRAME).prefix("CG iterations ≤ "));
                 p.add(DragValue::new(&mut sim.tolerance).speed(1e-5).range(1e-8..=0.5).prefix("tolerance "));
             }
             _ => {}
@@ -241,6 +259,24 @@ fn blade(p: &mut EguiUi, ui: &mut Ui) {
                 ui.blade_step = b.step_length();
             }
         }
+    });
+}
+
+/// Save and open a snapshot (the whole simulation, the blade and its position) at a path.
+fn snapshot(p: &mut EguiUi, ui: &mut Ui) {
+    p.collapsing("Snapshot", |p| {
+        p.horizontal(|h| {
+            h.label("file");
+            h.text_edit_singleline(&mut ui.snapshot_path);
+        });
+        p.horizontal(|h| {
+            if h.button("Save (Ctrl+S)").clicked() {
+                ui.save_snapshot = true;
+            }
+            if h.button("Open (Ctrl+O)").clicked() {
+                ui.open_snapshot = true;
+            }
+        });
     });
 }
 

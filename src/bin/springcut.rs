@@ -65,6 +65,9 @@ enum Command {
         /// Writes the state the run ended in (JSON: selection, centroid, blade, errors, camera).
         #[arg(long)]
         report: Option<PathBuf>,
+        /// Records the input as a script stamped with simulation steps (replay it with --script).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Runs a scene headless and prints a summary.
     #[command(after_help = EXIT_STATUS)]
@@ -325,10 +328,11 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         script: None,
         size: None,
         report: None,
+        record: None,
     });
     match command {
-        Command::App { scene, frames, screenshot, script, size, report } => {
-            app(AppArgs { scene, frames, screenshot, script, size, report })
+        Command::App { scene, frames, screenshot, script, size, report, record } => {
+            app(AppArgs { scene, frames, screenshot, script, size, report, record })
         }
         Command::Study { scene, out, quick, backends, replot } => {
             if out.exists() && !out.is_dir() {
@@ -696,6 +700,7 @@ struct AppArgs {
     script: Option<PathBuf>,
     size: Option<u32>,
     report: Option<PathBuf>,
+    record: Option<PathBuf>,
 }
 
 impl AppArgs {
@@ -738,13 +743,14 @@ fn app(args: AppArgs) -> Result<ExitCode, Error> {
         script,
         size: args.size,
         report: args.report.clone(),
+        record: args.record.clone(),
     };
     match springcut::app::run(options) {
         Ok(()) => Ok(ExitCode::SUCCESS),
-        Err(Error::NoDisplay { reason, source }) if args.script.is_some() => Err(Error::NoDisplay {
-            reason: format!("{reason}; --script drives the window and cannot run headless"),
-            source,
-        }),
+        Err(Error::NoDisplay { reason, source }) if args.script.is_some() || args.record.is_some() => {
+            let flag = if args.script.is_some() { "--script drives" } else { "--record records" };
+            Err(Error::NoDisplay { reason: format!("{reason}; {flag} the window and cannot run headless"), source })
+        }
         Err(e @ Error::NoDisplay { .. }) => {
             println!("{}: running the demo headless instead", without_source_locations(&e.with_causes()));
             headless_demo(&args)
