@@ -292,16 +292,17 @@ impl BodyDesc {
         }
         let longest = size.max_element() as f64;
         let first = ((longest / limit as f64).ceil() as u64).max(2);
-        let count = |p: f64| size.to_array().iter().map(|&e| (e as f64 / p).round() as u64 + 1).product::<u64>();
+        // In f64: a product of three u64 counts could overflow.
+        let count = |p: f64| size.to_array().iter().map(|&e| (e as f64 / p).round() + 1.0).product::<f64>();
         let mut k = first;
         loop {
             let p = longest / k as f64;
-            if count(p) > needs.max_particles {
+            if count(p) > needs.max_particles as f64 {
                 let p_needed = longest / first as f64;
                 return Err(Error::field(
                     format!("resolution.{feature}"),
                     format!(
-                        "needs a spacing of at most {p_needed:.4e} m ({} particles), over the budget of {}; \
+                        "needs a spacing of at most {p_needed:.4e} m ({:.0} particles), over the budget of {}; \
                          raise max_particles, coarsen the feature or shrink the body",
                         count(p_needed),
                         needs.max_particles
@@ -338,6 +339,7 @@ impl BodyDesc {
             ));
         }
         let mut dims = [0u32; 3];
+        let mut per_axis = [0.0f64; 3];
         for (axis, name) in ["x", "y", "z"].iter().enumerate() {
             let s = self.size[axis];
             let field = format!("{path}.size.{name}");
@@ -356,18 +358,28 @@ impl BodyDesc {
                     ),
                 ));
             }
-            if whole + 1.0 > u32::MAX as f64 {
-                return Err(Error::TooLarge {
-                    particles: u64::MAX,
-                    message: format!("`{field}` gives more than 2^32 particles per axis"),
-                });
-            }
-            dims[axis] = whole as u32 + 1;
+            per_axis[axis] = whole + 1.0;
         }
-        let total: u128 = dims.iter().map(|&d| d as u128).product();
-        if total > u32::MAX as u128 / 2 {
+        // Counted in f64: a count past 2^64 is said as such, never saturated.
+        let total: f64 = per_axis.iter().product();
+        let particles = if total < u64::MAX as f64 { total as u64 } else { u64::MAX };
+        if let Some(axis) = per_axis.iter().position(|&n| n > u32::MAX as f64) {
             return Err(Error::TooLarge {
-                particles: total.min(u64::MAX as u128) as u64,
+                particles,
+                message: format!(
+                    "`{path}.size.{}` gives {:.3e} particles along one axis, more than 2^32; increase `{path}.spacing` \
+                     or reduce `{path}.size`",
+                    ["x", "y", "z"][axis],
+                    per_axis[axis]
+                ),
+            });
+        }
+        for (d, n) in dims.iter_mut().zip(per_axis) {
+            *d = n as u32;
+        }
+        if total > (u32::MAX / 2) as f64 {
+            return Err(Error::TooLarge {
+                particles,
                 message: format!("particle indices are 32-bit; increase `{path}.spacing` or reduce `{path}.size`"),
             });
         }

@@ -27,7 +27,7 @@ pub enum Error {
         message: String,
     },
     /// The lattice does not fit the engine or the device.
-    #[error("lattice of {particles} particles is too large: {message}")]
+    #[error("lattice of {} particles is too large: {message}", particle_count_text(*.particles))]
     TooLarge {
         /// Particles the scene asked for.
         particles: u64,
@@ -35,13 +35,13 @@ pub enum Error {
         message: String,
     },
     /// The state became non-finite or exploded; the time step is too large for the stiffness.
-    #[error("simulation diverged at step {step} (dt = {dt:e} s): {reason}; try dt <= {suggested_dt:e} s")]
+    #[error("simulation diverged at step {step} (dt = {dt:e} s): {reason}{}", retry_advice(*.suggested_dt))]
     Diverged {
         /// The step (counted from the start of the simulation, 1-based) that first went wrong.
         step: u64,
         /// The time step in use.
         dt: f32,
-        /// A time step that the stability estimate says is safe.
+        /// A time step that the stability estimate says is safe; 0 when none an f32 holds is.
         suggested_dt: f32,
         /// What was seen: non-finite value or a speed above the limit.
         reason: String,
@@ -97,6 +97,18 @@ pub struct ParseNameError {
     pub got: String,
     /// The accepted names.
     pub expected: &'static [&'static str],
+}
+
+/// The end of [`Error::Diverged`]'s message: the step to try, or none where no step is stable
+/// (the reason then says what to change instead).
+fn retry_advice(suggested_dt: f32) -> String {
+    if suggested_dt > 0.0 { format!("; try dt <= {suggested_dt:e} s") } else { String::new() }
+}
+
+/// A particle count for a message: the number, or where it does not fit in 64 bits, the
+/// bound it is over (never a saturated 18446744073709551615).
+fn particle_count_text(particles: u64) -> String {
+    if particles == u64::MAX { "more than 1.8e19".to_string() } else { particles.to_string() }
 }
 
 impl ParseNameError {

@@ -176,6 +176,25 @@ impl SimParams {
 
     /// Simulated seconds per displayed frame that [`SimParams::auto`] fits whole steps into.
     pub const FRAME: f32 = 1.0 / 60.0;
+
+    /// A time step given in f64 seconds (a scene file, a command line) as the f32 the kernels
+    /// use, refused where f32 would change its meaning: a dt below the smallest normal f32
+    /// (1.2e-38 s) would round to 0 (or lose its precision) and one above f32's range to
+    /// infinity. `field` names the source in the error.
+    pub fn dt_from_seconds(field: &str, seconds: f64) -> Result<f32, crate::error::Error> {
+        let fits = seconds.is_finite() && seconds >= f32::MIN_POSITIVE as f64 && seconds <= f32::MAX as f64;
+        if !fits {
+            return Err(crate::error::Error::field(
+                field,
+                format!(
+                    "must be a positive time step in seconds between {:e} and {:e} (what an f32 holds), got {seconds:e}",
+                    f32::MIN_POSITIVE,
+                    f32::MAX
+                ),
+            ));
+        }
+        Ok(seconds as f32)
+    }
 }
 
 /// Most bodies one simulation holds: the body table lives in the uniform, and a particle's

@@ -11,7 +11,7 @@ use crate::body::{BodyDesc, Face, Mass, Material, Pin, Stiffness};
 use crate::error::Error;
 use crate::lattice::Layout;
 use crate::params::{Integrator, MAX_BODIES, SimParams};
-use crate::stability::Stability;
+use crate::stability::{Stability, f32_at_most};
 
 /// The axis-aligned box the bodies live in. Its walls respond with impulses: restitution on
 /// the normal velocity, Coulomb friction on the tangential.
@@ -32,6 +32,15 @@ impl Default for Room {
         Self { min: Vec3::ZERO, max: Vec3::splat(4.0), restitution: 0.5, friction: 0.0 }
     }
 }
+
+/// Largest gravity a scene accepts, m/s²: about 10⁵ g, beyond any centrifuge; past it a
+/// single step's velocity change leaves what f32 positions can follow.
+pub(crate) const MAX_GRAVITY: f32 = 1e6;
+/// Fastest wind a scene accepts, m/s: 30 times the speed of sound in air.
+pub(crate) const MAX_WIND: f32 = 1e4;
+
+/// Shortest quiet time before sleeping, s: three frames at 60 fps.
+pub(crate) const MIN_SLEEP_AFTER: f32 = 0.05;
 
 /// Body forces acting on every particle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -168,11 +177,25 @@ impl Scene {
             return Err(Error::field("room.friction", format!("must be finite and >= 0, got {}", r.friction)));
         }
         let f = &self.forces;
-        if !f.gravity.is_finite() {
-            return Err(Error::field("forces.gravity", format!("must be finite, got {}", f.gravity)));
+        let g = f.gravity.as_dvec3().length();
+        if !(f.gravity.is_finite() && g <= MAX_GRAVITY as f64) {
+            return Err(Error::field(
+                "forces.gravity",
+                format!(
+                    "must be finite and at most {MAX_GRAVITY:e} m/s² long (about 10⁵ g), got {} ({g:.3e} m/s²)",
+                    f.gravity
+                ),
+            ));
         }
-        if !f.wind.is_finite() {
-            return Err(Error::field("forces.wind", format!("must be finite, got {}", f.wind)));
+        let w = f.wind.as_dvec3().length();
+        if !(f.wind.is_finite() && w <= MAX_WIND as f64) {
+            return Err(Error::field(
+                "forces.wind",
+                format!(
+                    "must be finite and at most {MAX_WIND:e} m/s fast (30 × the speed of sound), got {} ({w:.3e} m/s)",
+                    f.wind
+                ),
+            ));
         }
         if !(f.drag.is_finite() && f.drag >= 0.0) {
             return Err(Error::field("forces.drag", format!("must be finite and >= 0 (1/s), got {}", f.drag)));
@@ -226,6 +249,27 @@ impl Scene {
         if !(s.sleep_after.is_finite() && s.sleep_after >= 0.0) {
             return Err(Error::field("sim.sleep_after", format!("must be >= 0 s, got {}", s.sleep_after)));
         }
+        if s.sleep_speed > 0.0 {
+            // A body accelerating from rest (or through the top of a throw) stays under the
+            // sleep speed for 2·sleep_speed/a: a quiet window shorter than twice that would put
+            // it to sleep in mid-air.
+            let a = f.gravity.as_dvec3().length() + (f.drag as f64) * f.wind.as_dvec3().length();
+            let by_forces = if a > 0.0 { 4.0 * s.sleep_speed as f64 / a } else { 0.0 };
+            let least = (MIN_SLEEP_AFTER as f64).max(by_forces);
+            if (s.sleep_after as f64) < least {
+                return Err(Error::field(
+                    "sim.sleep_after",
+                    format!(
+                        "{} s is too short to tell resting from falling: a body accelerating at {a:.3} m/s² stays under \
+                         sleep_speed = {} m/s for {:.3e} s; use at least {least:.3e} s (never under {MIN_SLEEP_AFTER} s), \
+                         or sleep_speed = 0 to turn sleeping off",
+                        s.sleep_after,
+                        s.sleep_speed,
+                        2.0 * s.sleep_speed as f64 / a.max(f64::MIN_POSITIVE)
+                    ),
+                ));
+            }
+        }
         if let Some(a) = s.auto_accuracy
             && !(a.is_finite() && a > 0.0)
         {
@@ -270,6 +314,24 @@ impl Scene {
                         body.origin, far, boxes[other].0, boxes[other].1
                     ),
                 ));
+            }
+            // Bodies start out of each other's reach: particles that start inside the contact
+            // distance would be pushed apart from rest, turning the overlap into motion.
+            if self.collision.enabled {
+                for (other, &(lo, hi)) in boxes.iter().enumerate() {
+                    let gap = (lo - far).max(body.origin - hi).max(Vec3::ZERO).length();
+                    let reach = self.collision.radius_of(body) + self.collision.radius_of(&self.bodies[other]);
+                    if gap < reach {
+                        return Err(Error::field(
+                            format!("{path}.origin"),
+                            format!(
+                                "puts {path} {gap:.3e} m from body[{other}], inside their contact distance of {reach} m \
+                                 (the sum of their collision radii): they would be pushed apart from rest; move them \
+                                 at least {reach} m apart or give a smaller collision.radius"
+                            ),
+                        ));
+                    }
+                }
             }
             // Unlinked lattice neighbours are at least a body diagonal, p·√3, apart: wider
             // spheres would make every intact body collide with itself at rest.
@@ -435,7 +497,7 @@ struct SimFile {
 #[derive(Deserialize)]
 #[serde(untagged)]
 enum DtFile {
-    Seconds(f32),
+    Seconds(f64),
     Word(String),
 }
 
@@ -443,7 +505,7 @@ impl Default for SimFile {
     fn default() -> Self {
         let s = SimParams::default();
         Self {
-            dt: DtFile::Seconds(s.dt),
+            dt: DtFile::Seconds(s.dt as f64),
             accuracy: None,
             substeps: None,
             integrator: s.integrator,
@@ -460,7 +522,7 @@ impl SimFile {
     fn params(&self) -> Result<SimParams, Error> {
         let defaults = SimParams::default();
         let (dt, auto_accuracy) = match (&self.dt, self.accuracy) {
-            (DtFile::Seconds(dt), None) => (*dt, None),
+            (DtFile::Seconds(dt), None) => (SimParams::dt_from_seconds("sim.dt", *dt)?, None),
             (DtFile::Seconds(_), Some(_)) => {
                 return Err(Error::field(
                     "sim.accuracy",
@@ -611,19 +673,21 @@ impl BodyFile {
 // those needs to know what a scene is.
 
 impl Stability {
-    /// Bounds for every body of `scene` at once: the fastest frequency and damping rate of
-    /// any body, and the smallest critical step (bodies share one dt).
+    /// Bounds for every body of `scene` at once, in the scene's air drag: the fastest
+    /// frequency and damping rate of any body, and the smallest critical step (bodies share
+    /// one dt).
     pub fn of_scene(scene: &Scene, integrator: Integrator) -> Self {
         scene
             .bodies
             .iter()
-            .map(|b| Self::of(b, integrator))
+            .map(|b| Self::with_drag(b, integrator, scene.forces.drag))
             .reduce(|a, b| Self {
                 omega_max: a.omega_max.max(b.omega_max),
                 gamma_max: a.gamma_max.max(b.gamma_max),
                 omega_estimate: a.omega_estimate.max(b.omega_estimate),
                 gamma_estimate: a.gamma_estimate.max(b.gamma_estimate),
                 critical_dt: a.critical_dt.min(b.critical_dt),
+                critical_seconds: a.critical_seconds.min(b.critical_seconds),
             })
             .unwrap_or(Self {
                 omega_max: 0.0,
@@ -631,43 +695,53 @@ impl Stability {
                 omega_estimate: 0.0,
                 gamma_estimate: 0.0,
                 critical_dt: f32::INFINITY,
+                critical_seconds: f64::INFINITY,
             })
     }
 }
 
 impl SimParams {
     /// A time step from the physics instead of a guess: the largest dt that is both under half
-    /// of the integrator's critical dt ([`crate::Stability`], for the scene's body) and keeps
-    /// the phase error per step of the body's fastest mode under `accuracy` radians (≈ θ²/2
-    /// for the first-order schemes, θ³/24 for velocity Verlet, θ = ω_max·dt); then rounded
-    /// down so that a whole number of steps makes one 1/60 s frame, which is `substeps`.
-    /// Fails when the integrator has no stable step for this body (seed Verlet or explicit
-    /// Euler without damping) or `accuracy` is not a positive number.
+    /// of the integrator's critical dt ([`crate::Stability`], for the scene's bodies and air
+    /// drag) and keeps the phase error per step of the body's fastest mode under `accuracy`
+    /// radians (≈ θ²/2 for the first-order schemes, θ³/24 for velocity Verlet, θ = ω_max·dt);
+    /// then rounded down so that a whole number of steps makes one 1/60 s frame, which is
+    /// `substeps`. Computed in f64. Fails when the integrator has no stable step for the
+    /// scene (seed Verlet or explicit Euler without damping), when the stable steps are too
+    /// small for one frame to hold them (more than `u32::MAX` substeps, or below what an f32
+    /// holds), or when `accuracy` is not a positive number.
     pub fn auto(scene: &Scene, integrator: Integrator, accuracy: f32) -> Result<Self, Error> {
         if !(accuracy.is_finite() && accuracy > 0.0) {
             return Err(Error::field("accuracy", format!("must be a positive phase error in radians, got {accuracy}")));
         }
         let stability = Stability::of_scene(scene, integrator);
-        if stability.critical_dt <= 0.0 {
+        if stability.critical_seconds <= 0.0 {
+            let reason = stability.no_step_reason(integrator).unwrap_or_default();
+            return Err(Error::field("sim.integrator", format!("has no stable time step for this scene: {reason}")));
+        }
+        let order = integrator.order() as f64;
+        let constant = if integrator.order() >= 2 { 24.0 } else { 2.0 };
+        let omega = stability.omega_estimate as f64;
+        let by_accuracy =
+            if omega > 0.0 { (accuracy as f64 * constant).powf(1.0 / (order + 1.0)) / omega } else { f64::INFINITY };
+        let frame = Self::FRAME as f64;
+        let dt = (0.5 * stability.critical_seconds).min(by_accuracy).min(frame);
+        let substeps = (frame / dt).ceil().max(1.0);
+        if substeps > u32::MAX as f64 || dt < f32::MIN_POSITIVE as f64 {
             return Err(Error::field(
-                "sim.integrator",
+                "sim.dt",
                 format!(
-                    "{integrator} has no stable time step for this body (it gains energy at any dt without damping); \
-                     give the material damping or use symplectic-euler or velocity-verlet"
+                    "\"auto\" needs dt <= {dt:.3e} s for {integrator} on this scene (fastest mode {omega:.3e} rad/s, \
+                     damping rate {:.3e} 1/s): {substeps:.3e} steps per 1/60 s frame, more than the {} one frame \
+                     holds; lower the stiffness, damping or drag, raise the mass, or use xpbd or implicit-euler",
+                    stability.gamma_estimate,
+                    u32::MAX
                 ),
             ));
         }
-        let order = integrator.order() as f32;
-        let constant = if integrator.order() >= 2 { 24.0 } else { 2.0 };
-        let by_accuracy = if stability.omega_estimate > 0.0 {
-            (accuracy * constant).powf(1.0 / (order + 1.0)) / stability.omega_estimate
-        } else {
-            f32::INFINITY
-        };
-        let dt = (0.5 * stability.critical_dt).min(by_accuracy).min(Self::FRAME);
-        let substeps = (Self::FRAME / dt).ceil().max(1.0) as u32;
+        let substeps = substeps as u32;
         Ok(Self {
-            dt: Self::FRAME / substeps as f32,
+            dt: f32_at_most(frame / substeps as f64),
             substeps,
             integrator,
             auto_accuracy: Some(accuracy),

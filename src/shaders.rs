@@ -174,6 +174,10 @@ pub(crate) mod tests {
             naga::Expression::Literal(naga::Literal::F32(v)) => assert_eq!(v, crate::cpu::CONTACT_CORRECTION),
             other => panic!("CONTACT_CORRECTION: {other:?}"),
         }
+        match value("CONTACT_PUSH_SPEED") {
+            naga::Expression::Literal(naga::Literal::F32(v)) => assert_eq!(v, crate::cpu::CONTACT_PUSH_SPEED),
+            other => panic!("CONTACT_PUSH_SPEED: {other:?}"),
+        }
     }
 
     #[test]

@@ -22,21 +22,28 @@ use crate::body::BodyDesc;
 use crate::lattice::{self, SLOTS};
 use crate::params::Integrator;
 
-/// The bounds for one body and one scheme.
+/// The bounds for one body and one scheme, computed in f64 (a stiffness of 1e19 N/m squares
+/// past what f32 holds) and rounded down to f32, so that a rounded bound is never above the
+/// exact one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stability {
     /// Upper bound on the highest angular frequency, rad/s.
     pub omega_max: f32,
-    /// Upper bound on the fastest damping rate, 1/s.
+    /// Upper bound on the fastest damping rate, 1/s: the links' dampers plus the air drag.
     pub gamma_max: f32,
     /// The highest angular frequency refined by power iteration on the body's linearised
     /// stiffness at rest (a Rayleigh quotient: at most the true value, within about a percent
     /// after the iterations run); the bound itself for bodies over 200 000 particles (`POWER_LIMIT`).
     pub omega_estimate: f32,
-    /// The fastest damping rate, refined the same way.
+    /// The fastest damping rate, refined the same way (drag included).
     pub gamma_estimate: f32,
-    /// Largest stable time step by the estimates; 0 when no step is stable.
+    /// Largest stable time step by the estimates, rounded down to f32; 0 when no step is
+    /// stable, or when the stable ones are all below the smallest normal f32
+    /// ([`Stability::critical_seconds`] tells them apart).
     pub critical_dt: f32,
+    /// The same limit in f64, unrounded: 0 only when no step at all is stable (seed Verlet or
+    /// explicit Euler without any damping); infinite when every step is.
+    pub critical_seconds: f64,
 }
 
 /// Largest body (particles) whose frequencies are refined by power iteration; each of its
@@ -47,12 +54,13 @@ pub(crate) const POWER_ITERATIONS: u32 = 60;
 
 /// The largest eigenvalue of the linearised link matrix Σ w·uuᵀ (weights per family) at rest,
 /// over the free particles (pins hold their neighbours' ends), by power iteration from the
-/// checkerboard pattern that the highest lattice modes resemble.
-fn power_max(body: &BodyDesc, l: &lattice::Lattice, weights: [f32; 3]) -> f32 {
-    use glam::{IVec3, Vec3};
+/// checkerboard pattern that the highest lattice modes resemble. In f64, the iterate
+/// normalised every round, so that no weight a scene accepts overflows.
+fn power_max(body: &BodyDesc, l: &lattice::Lattice, weights: [f64; 3]) -> f64 {
+    use glam::{DVec3, IVec3};
     let n = l.len();
     let free: Vec<bool> = (0..n).map(|i| !body.is_pinned(l, i)).collect();
-    let links: Vec<(usize, usize, f32, Vec3)> = (0..n)
+    let links: Vec<(usize, usize, f64, DVec3)> = (0..n)
         .flat_map(|i| {
             let c = l.coord(i);
             lattice::OFFSETS.iter().enumerate().step_by(2).filter_map(move |(k, o)| {
@@ -63,28 +71,28 @@ fn power_max(body: &BodyDesc, l: &lattice::Lattice, weights: [f32; 3]) -> f32 {
                         lattice::Family::Shear => 1,
                         lattice::Family::Bend => 2,
                     }];
-                    (i, l.index(c + o), w, o.as_vec3().normalize())
+                    (i, l.index(c + o), w, o.as_dvec3().normalize())
                 })
             })
         })
         .filter(|&(_, _, w, _)| w > 0.0)
         .collect();
-    let mut x: Vec<Vec3> = (0..n)
+    let mut x: Vec<DVec3> = (0..n)
         .map(|i| {
             let c = l.coord(i);
             let sign = if (c.x + c.y + c.z) % 2 == 0 { 1.0 } else { -1.0 };
-            let wobble = 1.0 + 0.1 * ((i * 7919) % 13) as f32 / 13.0;
-            if free[i] { Vec3::new(sign, -sign, sign) * wobble } else { Vec3::ZERO }
+            let wobble = 1.0 + 0.1 * ((i * 7919) % 13) as f64 / 13.0;
+            if free[i] { DVec3::new(sign, -sign, sign) * wobble } else { DVec3::ZERO }
         })
         .collect();
     let mut lambda = 0.0;
     for _ in 0..POWER_ITERATIONS {
-        let norm = x.iter().map(|v| v.length_squared()).sum::<f32>().sqrt();
-        if norm == 0.0 {
-            return 0.0;
+        let norm = x.iter().map(|v| v.length_squared()).sum::<f64>().sqrt();
+        if norm == 0.0 || !norm.is_finite() {
+            return lambda;
         }
         x.iter_mut().for_each(|v| *v /= norm);
-        let mut y = vec![Vec3::ZERO; n];
+        let mut y = vec![DVec3::ZERO; n];
         for &(i, j, w, u) in &links {
             let f = w * u.dot(x[i] - x[j]) * u;
             y[i] += f;
@@ -92,19 +100,19 @@ fn power_max(body: &BodyDesc, l: &lattice::Lattice, weights: [f32; 3]) -> f32 {
         }
         for (yi, &f) in y.iter_mut().zip(&free) {
             if !f {
-                *yi = Vec3::ZERO;
+                *yi = DVec3::ZERO;
             }
         }
-        lambda = x.iter().zip(&y).map(|(a, b)| a.dot(*b)).sum::<f32>();
+        lambda = x.iter().zip(&y).map(|(a, b)| a.dot(*b)).sum::<f64>().max(0.0);
         x = y;
     }
-    lambda.max(0.0)
+    lambda
 }
 
 /// Over the free particles: the largest Σ k of a particle's links, and the most links.
-fn best_connected(body: &BodyDesc, l: &lattice::Lattice) -> (f32, u32) {
+fn best_connected(body: &BodyDesc, l: &lattice::Lattice) -> (f64, u32) {
     let s = body.material.stiffness;
-    let (mut k_best, mut links_best) = (0.0f32, 0u32);
+    let (mut k_best, mut links_best) = (0.0f64, 0u32);
     for i in 0..l.len() {
         if body.is_pinned(l, i) {
             continue;
@@ -113,7 +121,7 @@ fn best_connected(body: &BodyDesc, l: &lattice::Lattice) -> (f32, u32) {
         let (mut k_sum, mut links) = (0.0, 0);
         for (k, o) in lattice::OFFSETS.iter().enumerate() {
             if l.contains(c + glam::IVec3::from_array(*o)) {
-                k_sum += s.of(lattice::family(k));
+                k_sum += s.of(lattice::family(k)) as f64;
                 links += 1;
             }
         }
@@ -126,54 +134,107 @@ fn best_connected(body: &BodyDesc, l: &lattice::Lattice) -> (f32, u32) {
     (k_best, links_best)
 }
 
-impl Stability {
-    /// Bounds for `body` stepped with `integrator`.
-    pub fn of(body: &BodyDesc, integrator: Integrator) -> Self {
-        let s = body.material.stiffness;
-        let c = body.material.damping;
-        let (m, k_sum, links) = match body.lattice() {
-            Ok(l) => {
-                let (k_sum, links) = best_connected(body, &l);
-                (body.particle_mass(&l), k_sum, links)
-            }
-            // No lattice (an invalid size): the interior of an unbounded one.
-            Err(_) => (1.0, (0..SLOTS).map(|k| s.of(lattice::family(k))).sum(), SLOTS as u32),
-        };
-        let omega_max = (2.0 * k_sum / m).sqrt();
-        let gamma_max = 2.0 * links as f32 * c / m;
-        let refined = body.lattice().ok().filter(|l| l.len() <= POWER_LIMIT).map(|l| {
-            let k = power_max(body, &l, [s.structural, s.shear, s.bend]);
-            let g = power_max(body, &l, [c; 3]);
-            ((k / m).sqrt().min(omega_max), (g / m).min(gamma_max))
-        });
-        let (omega_estimate, gamma_estimate) = refined.unwrap_or((omega_max, gamma_max));
-        let bound = (omega_max, gamma_max);
-        let (omega_max, gamma_max) = (omega_estimate, gamma_estimate);
-        let critical_dt = match integrator {
-            Integrator::SymplecticEuler | Integrator::VelocityVerlet => {
-                4.0 / (gamma_max + (gamma_max * gamma_max + 4.0 * omega_max * omega_max).sqrt())
-            }
-            // Only removes energy: no step is too large for stability (accuracy is another matter).
-            Integrator::Xpbd | Integrator::ImplicitEuler => f32::INFINITY,
-            Integrator::SeedVerlet | Integrator::ExplicitEuler => {
-                let k_max = s.structural.max(s.shear).max(s.bend);
-                // det = 1 − γdt + f·ω²dt²: f = ½ for seed Verlet, 1 for explicit Euler.
-                let ratio = if integrator == Integrator::SeedVerlet { 2.0 } else { 1.0 };
-                let by_ratio = if k_max > 0.0 { ratio * c / k_max } else { f32::INFINITY };
-                let by_rate = if gamma_max > 0.0 { 2.0 / gamma_max } else { f32::INFINITY };
-                let dt = by_ratio.min(by_rate);
-                if dt.is_finite() { dt } else { 0.0 }
-            }
-        };
-        Self { omega_max: bound.0, gamma_max: bound.1, omega_estimate, gamma_estimate, critical_dt }
-    }
+/// `x` as the largest f32 not above it (a bound rounded up could be unstable).
+pub(crate) fn f32_at_most(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) > x && f > 0.0 { f32::from_bits(f.to_bits() - 1) } else { f }
+}
+
+/// `x` as the smallest f32 not below it (for upper bounds on rates).
+fn f32_at_least(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x && f.is_finite() { f32::from_bits(f.to_bits() + 1) } else { f }
 }
 
 impl Stability {
+    /// Bounds for `body` stepped with `integrator`, without air drag.
+    pub fn of(body: &BodyDesc, integrator: Integrator) -> Self {
+        Self::with_drag(body, integrator, 0.0)
+    }
+
+    /// Bounds for `body` stepped with `integrator` in air of linear drag `drag` (1/s): the
+    /// drag's acceleration −drag·v adds `drag` to every mode's damping rate.
+    pub fn with_drag(body: &BodyDesc, integrator: Integrator, drag: f32) -> Self {
+        let s = body.material.stiffness;
+        let c = body.material.damping as f64;
+        let drag = drag.max(0.0) as f64;
+        let (m, k_sum, links) = match body.lattice() {
+            Ok(l) => {
+                let (k_sum, links) = best_connected(body, &l);
+                (body.particle_mass(&l) as f64, k_sum, links)
+            }
+            // No lattice (an invalid size): the interior of an unbounded one.
+            Err(_) => (1.0, (0..SLOTS).map(|k| s.of(lattice::family(k)) as f64).sum(), SLOTS as u32),
+        };
+        let omega_bound = (2.0 * k_sum / m).sqrt();
+        let gamma_bound = 2.0 * links as f64 * c / m;
+        let refined = body.lattice().ok().filter(|l| l.len() <= POWER_LIMIT).map(|l| {
+            let k = power_max(body, &l, [s.structural, s.shear, s.bend].map(f64::from));
+            let g = power_max(body, &l, [c; 3]);
+            ((k / m).sqrt().min(omega_bound), (g / m).min(gamma_bound))
+        });
+        let (omega, gamma_links) = refined.unwrap_or((omega_bound, gamma_bound));
+        let gamma = gamma_links + drag;
+        let critical = match integrator {
+            Integrator::SymplecticEuler | Integrator::VelocityVerlet => {
+                let d = gamma + (gamma * gamma + 4.0 * omega * omega).sqrt();
+                if d > 0.0 { 4.0 / d } else { f64::INFINITY }
+            }
+            // Only removes energy: no step is too large for stability (accuracy is another matter).
+            Integrator::Xpbd | Integrator::ImplicitEuler => f64::INFINITY,
+            Integrator::SeedVerlet | Integrator::ExplicitEuler => {
+                let k_max = s.structural.max(s.shear).max(s.bend) as f64;
+                // det = 1 − γdt + f·ω²dt²: f = ½ for seed Verlet, 1 for explicit Euler; per
+                // mode dt ≤ γ/(f·ω²) with γ = (c/k)·ω² + drag, least at the fastest mode.
+                let ratio = if integrator == Integrator::SeedVerlet { 2.0 } else { 1.0 };
+                let by_ratio = if k_max > 0.0 && omega > 0.0 {
+                    ratio * (c / k_max + drag / (omega * omega))
+                } else {
+                    f64::INFINITY
+                };
+                let by_rate = if gamma > 0.0 { 2.0 / gamma } else { f64::INFINITY };
+                by_ratio.min(by_rate)
+            }
+        };
+        let critical_dt = if critical.is_infinite() {
+            f32::INFINITY
+        } else {
+            let dt = f32_at_most(critical);
+            if dt < f32::MIN_POSITIVE { 0.0 } else { dt }
+        };
+        Self {
+            omega_max: f32_at_least(omega_bound),
+            gamma_max: f32_at_least(gamma_bound + drag),
+            omega_estimate: f32_at_least(omega),
+            gamma_estimate: f32_at_least(gamma),
+            critical_dt,
+            critical_seconds: critical,
+        }
+    }
+
     /// A time step safely under the limit (half of it), never above `current / 2` when the
-    /// current one failed.
+    /// current one failed; 0 when no time step an f32 holds is stable.
     pub fn suggested_dt(&self, current: f32) -> f32 {
-        if self.critical_dt > 0.0 { (0.5 * self.critical_dt).min(0.5 * current) } else { 0.5 * current }
+        let half = f32_at_most(0.5 * self.critical_seconds);
+        if half >= f32::MIN_POSITIVE { half.min(0.5 * current) } else { 0.0 }
+    }
+
+    /// Why no step is stable, as advice that names what to change (`None` when one is).
+    pub fn no_step_reason(&self, integrator: Integrator) -> Option<String> {
+        if self.critical_seconds == 0.0 {
+            Some(format!(
+                "{integrator} without damping gains energy at every dt; give the material damping (or the air drag) \
+                 or use symplectic-euler or velocity-verlet"
+            ))
+        } else if self.suggested_dt(f32::MAX) == 0.0 {
+            Some(format!(
+                "{integrator} is stable only below dt = {:.3e} s, less than the smallest time step an f32 holds; \
+                 lower the stiffness or damping, raise the mass, or use xpbd or implicit-euler",
+                self.critical_seconds
+            ))
+        } else {
+            None
+        }
     }
 }
 

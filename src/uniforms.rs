@@ -163,12 +163,19 @@ pub(crate) const CELL_PER_REACH: f32 = 2.02;
 /// Speed above which the watchdog calls the state exploded: a particle crossing a lattice
 /// cell per step has left the regime a mass-spring lattice can represent, and no honest motion
 /// in the room comes near ten times the speed of a fall from its ceiling plus wind and launch.
+/// Computed in f64 and capped at [`MAX_SPEED_LIMIT`], so that the kernels' test v·v > limit²
+/// never compares an overflowed speed² with an overflowed limit² (inf > inf is false).
 pub(crate) fn speed_limit(scene: &Scene) -> f32 {
-    let launch = scene.bodies.iter().map(|b| b.velocity.length()).fold(0.0, f32::max);
-    let fall = (2.0 * scene.forces.gravity.length() * (scene.room.max - scene.room.min).max_element()).sqrt();
-    let natural = 10.0 * (fall + scene.forces.wind.length() + launch) + 1.0;
-    (scene.min_spacing() / scene.sim.dt).max(natural)
+    let launch = scene.bodies.iter().map(|b| b.velocity.as_dvec3().length()).fold(0.0, f64::max);
+    let room = (scene.room.max - scene.room.min).as_dvec3().max_element();
+    let fall = (2.0 * scene.forces.gravity.as_dvec3().length() * room).sqrt();
+    let natural = 10.0 * (fall + scene.forces.wind.as_dvec3().length() + launch) + 1.0;
+    let cell = scene.min_spacing() as f64 / scene.sim.dt as f64;
+    cell.max(natural).min(MAX_SPEED_LIMIT as f64) as f32
 }
+
+/// The watchdog's largest speed limit, m/s: its square, 1e36, stays inside f32 (3.4e38).
+pub(crate) const MAX_SPEED_LIMIT: f32 = 1e18;
 
 /// Mirrors `struct ContactStats` in `shaders/common/params.wgsl`: the contacts of the last
 /// step on the GPU (the CPU engine keeps its own `cpu::ContactStats`, in f32).

@@ -148,3 +148,29 @@ fn auto_dt_is_stable_fits_the_frame_and_respects_the_accuracy() {
     assert!(e.contains("no stable time step") && e.contains("damping"), "{e}");
     assert!(SimParams::auto(&scene, Integrator::SymplecticEuler, f32::NAN).is_err());
 }
+
+/// Regression: an undamped scene gave seed Verlet and explicit Euler a critical dt of 0, which
+/// the accuracy sweep turned into ~1e20 steps per run: `study` hung with an empty study.json.
+/// Such runs are now skipped, and study.json, study.csv and the study itself say so.
+#[test]
+fn study_of_an_undamped_scene_skips_the_schemes_with_no_stable_step() {
+    let mut scene = common::scene("study-cube.toml");
+    scene.bodies[0].material.damping = 0.0;
+    scene.forces.drag = 0.0;
+    let out = std::env::temp_dir().join(format!("springcut-study-undamped-{}", std::process::id()));
+    let options = StudyOptions { backends: vec![Backend::Cpu], quick: true, progress: false };
+    let study = run_study(&scene, "undamped", &options, &out).unwrap();
+    for name in ["seed-verlet", "explicit-euler"] {
+        assert!(study.points.iter().all(|p| p.integrator != name), "{name} has accuracy points");
+        assert!(study.skipped.iter().any(|s| s.contains(name) && s.contains("damping")), "{:?}", study.skipped);
+    }
+    assert!(study.points.iter().any(|p| p.integrator == "symplectic-euler"));
+    let json = std::fs::read_to_string(out.join("study.json")).unwrap();
+    assert!(json.contains("\"skipped\"") && json.contains("seed-verlet: no run"), "study.json says nothing");
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    assert!(csv.contains("\nskipped\n"), "study.csv says nothing");
+    // JSON has no infinity: XPBD's unbounded prediction is written as the CSV writes it.
+    assert!(json.contains("\"predicted_dt\": \"inf\""), "infinite prediction written as null");
+    assert!(!json.contains("\"predicted_dt\": null"), "infinite prediction written as null");
+    std::fs::remove_dir_all(&out).ok();
+}

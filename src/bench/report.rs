@@ -23,8 +23,14 @@ pub struct RunReport {
     pub particles: usize,
     /// Springs in the scene.
     pub springs: usize,
-    /// Steps timed.
+    /// Steps done: those asked for, or up to and including the one that diverged.
     pub steps: u64,
+    /// Steps asked for.
+    pub steps_requested: u64,
+    /// The step (1-based, counted from the start) where the watchdog stopped the run.
+    pub diverged_at: Option<u64>,
+    /// What the watchdog saw then, with the advice (the error's message).
+    pub divergence: Option<String>,
     /// Time step, seconds.
     pub dt: f64,
     /// The integrator's kebab-case name.
@@ -35,8 +41,9 @@ pub struct RunReport {
     pub adapter: Option<String>,
     /// Wall-clock seconds of the steps.
     pub seconds: f64,
-    /// Particles × steps / seconds.
-    pub particle_steps_per_s: f64,
+    /// Particles × steps / seconds; `None` (null) for a run that diverged, whose time went
+    /// partly into steps of garbage.
+    pub particle_steps_per_s: Option<f64>,
     /// Mean position of the active particles, metres.
     pub centroid: [f64; 3],
     /// Joules.
@@ -45,7 +52,8 @@ pub struct RunReport {
     pub elastic_energy: f64,
     /// Joules.
     pub gravity_energy: f64,
-    /// Whether the run stayed finite, as the caller judged it.
+    /// Whether the run stayed finite: no divergence, and every position and velocity finite
+    /// (for the step cases, as the caller judged it).
     pub finite: bool,
     /// Whether every particle is asleep.
     pub resting: bool,
@@ -67,19 +75,23 @@ impl RunReport {
             particles: sim.particle_count(),
             springs: sim.spring_count(),
             steps,
+            steps_requested: steps,
+            diverged_at: None,
+            divergence: None,
             dt: params.dt.into(),
             integrator: params.integrator.name(),
             backend: engine_name(sim),
             adapter: sim.adapter_info().map(|a| a.name.clone()),
             seconds,
-            particle_steps_per_s: particle_steps_per_s(sim, steps, seconds),
+            particle_steps_per_s: Some(particle_steps_per_s(sim, steps, seconds)),
             centroid: sim.centroid()?.as_dvec3().to_array(),
             kinetic_energy: energy.kinetic,
             elastic_energy: energy.elastic,
             gravity_energy: energy.gravity,
             finite,
             resting: sim.is_resting(),
-            max_speed: sim.velocities()?.iter().map(|v| v.length()).fold(0.0f32, f32::max).into(),
+            // In f64: an f32 speed of components near 1e20 squares to infinity (written as null).
+            max_speed: sim.velocities()?.iter().map(|v| v.as_dvec3().length()).fold(0.0f64, f64::max),
             contacts: contacts.pairs,
             max_penetration: contacts.max_penetration.into(),
         })
@@ -90,8 +102,10 @@ impl RunReport {
 pub struct HeadlessRun {
     /// The simulation after the run.
     pub sim: Simulation,
-    /// Steps asked for.
+    /// Steps done: all of those asked for, or up to and including the one that diverged.
     pub steps: u64,
+    /// Steps asked for.
+    pub requested: u64,
     /// Wall-clock seconds they took.
     pub seconds: f64,
     /// The divergence that stopped the run early, if one did.
@@ -100,6 +114,8 @@ pub struct HeadlessRun {
     pub centroid: Vec3,
     /// Energies at the end.
     pub energy: Energy,
+    /// Whether every position and velocity is finite at the end.
+    all_finite: bool,
 }
 
 impl HeadlessRun {
@@ -116,22 +132,32 @@ impl HeadlessRun {
             Err(e) => return Err(e),
         };
         let (energy, centroid) = (sim.energy()?, sim.centroid()?);
-        Ok(Self { sim, steps, seconds, diverged, centroid, energy })
+        let finite = sim.positions()?.iter().chain(&sim.velocities()?).all(|v| v.is_finite());
+        let done = sim.steps_taken();
+        Ok(Self { sim, steps: done, requested: steps, seconds, diverged, centroid, energy, all_finite: finite })
     }
 
-    /// No divergence, and a finite centroid and energy.
+    /// No divergence, every position and velocity finite, and a finite centroid and energy.
     pub fn finite(&self) -> bool {
-        self.diverged.is_none() && self.centroid.is_finite() && self.energy.total().is_finite()
+        self.diverged.is_none() && self.all_finite && self.centroid.is_finite() && self.energy.total().is_finite()
     }
 
-    /// Particles × steps / wall-clock seconds.
-    pub fn particle_steps_per_s(&self) -> f64 {
-        particle_steps_per_s(&self.sim, self.steps, self.seconds)
+    /// Particles × steps / wall-clock seconds; `None` for a run that diverged (the time went
+    /// partly into steps of garbage, and no throughput is claimed for them).
+    pub fn particle_steps_per_s(&self) -> Option<f64> {
+        self.diverged.is_none().then(|| particle_steps_per_s(&self.sim, self.steps, self.seconds))
     }
 
     /// The JSON line of `springcut run --json`.
     pub fn report(&self) -> Result<RunReport, Error> {
-        RunReport::of(&self.sim, self.steps, self.seconds, self.finite())
+        let mut report = RunReport::of(&self.sim, self.steps, self.seconds, self.finite())?;
+        report.steps_requested = self.requested;
+        report.particle_steps_per_s = self.particle_steps_per_s();
+        if let Some(e @ Error::Diverged { step, .. }) = &self.diverged {
+            report.diverged_at = Some(*step);
+            report.divergence = Some(e.to_string());
+        }
+        Ok(report)
     }
 }
 

@@ -351,7 +351,13 @@ fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, E
             sim.sim_params().integrator,
             sim.time()
         );
-        println!("speed      {:.3} s wall, {:.2} M particle-steps/s", run.seconds, run.particle_steps_per_s() / 1e6);
+        match run.particle_steps_per_s() {
+            Some(rate) => println!("speed      {:.3} s wall, {:.2} M particle-steps/s", run.seconds, rate / 1e6),
+            None => println!(
+                "speed      {:.3} s wall (no throughput: diverged after {} of {} steps)",
+                run.seconds, run.steps, run.requested
+            ),
+        }
         println!("centroid   [{:.4}, {:.4}, {:.4}] m", centroid.x, centroid.y, centroid.z);
         if scene.collision.enabled {
             let c = sim.contacts()?;
@@ -540,6 +546,9 @@ fn study(scene_path: &Path, out: &Path, quick: bool, backends: Vec<Backend>) -> 
             "stability: {} k = {:.0} N/m, c = {}: measured {:.3e} s, predicted {:.3e} s",
             s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
         );
+    }
+    for why in &study.skipped {
+        println!("skipped: {why}");
     }
     for c in &study.cut_resolution {
         println!(

@@ -16,6 +16,14 @@ use crate::uniforms::KernelParams;
 /// resting contacts settle within a few steps instead of jittering.
 pub(crate) const CONTACT_CORRECTION: f32 = 0.5;
 
+/// Fastest a contact's overlap push may move a particle, m/s (`CONTACT_PUSH_SPEED` in WGSL):
+/// the push of one contact per step is at most this × dt. A push is a position change the
+/// springs behind the particle then answer, so an unbounded one turns a deep overlap into
+/// elastic and then kinetic energy (two bodies placed inside each other's reach blew apart with
+/// 649 J in 10 steps); bounded, it adds at most the energy of moving at this speed. Like the
+/// largest depenetration speed of rigid-body engines.
+pub(crate) const CONTACT_PUSH_SPEED: f32 = 0.1;
+
 /// The responses of a step, only of the particles in contact (nearly always few: a record per
 /// searcher would be written and read back by every step, and evict the spring pass's data).
 #[derive(Debug, Clone, Default)]
@@ -145,6 +153,7 @@ fn side(
     w_other: f32,
     e: f32,
     mu: f32,
+    max_push: f32,
 ) -> ([f32; 3], [f32; 3]) {
     let len = d2.sqrt();
     let inv = 1.0 / len;
@@ -167,7 +176,8 @@ fn side(
             }
         }
     }
-    (nrm.map(|c| (CONTACT_CORRECTION * overlap * w_self / w) * c), dv)
+    let push = (CONTACT_CORRECTION * overlap).min(max_push);
+    (nrm.map(|c| (push * w_self / w) * c), dv)
 }
 
 /// Searchers per parallel task.
@@ -194,6 +204,7 @@ pub(crate) fn collide_particles(
     let once = grid.all_free && sleep.asleep_bins == 0;
     let responds = |j: usize| s.inv_mass[j] > 0.0 && s.flags[j] & flags::ACTIVE != 0 && !sleep.asleep(j);
     let (reach_max, e, mu) = (p.contact_distance, p.contact_restitution, p.contact_friction);
+    let max_push = CONTACT_PUSH_SPEED * p.dt;
     let position = |j: usize| [s.pos[0][j], s.pos[1][j], s.pos[2][j]];
     let velocity = |j: usize| [s.vel[0][j], s.vel[1][j], s.vel[2][j]];
     let dt = p.dt;
@@ -246,7 +257,7 @@ pub(crate) fn collide_particles(
                         let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
                         let vj = velocity(j);
                         let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-                        let (ddx, ddv) = side(d, d2, reach, v, wi, wj, e, mu);
+                        let (ddx, ddv) = side(d, d2, reach, v, wi, wj, e, mu, max_push);
                         for a in 0..3 {
                             dx[a] += ddx[a];
                             dv[a] += ddv[a];
@@ -257,7 +268,7 @@ pub(crate) fn collide_particles(
                             // (exactly), the inverse masses swapped.
                             let wj_self = p.bodies[flags::body_of(s.flags[j])].inverse_mass;
                             let (jdx, jdv) =
-                                side(d.map(|c| -c), d2, reach, v.map(|c| -c), wj_self, s.inv_mass[i], e, mu);
+                                side(d.map(|c| -c), d2, reach, v.map(|c| -c), wj_self, s.inv_mass[i], e, mu, max_push);
                             sides.push(Response { particle: j as u32, count: 1, dx: jdx, dv: jdv });
                         }
                         if once || i < j || !responds(j) {

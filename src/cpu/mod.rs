@@ -16,9 +16,9 @@ mod xpbd;
 
 pub(crate) use label_pieces::NO_LABEL;
 
-#[cfg(test)]
-pub(crate) use collide_particles::CONTACT_CORRECTION;
 pub(crate) use collide_particles::ContactStats;
+#[cfg(test)]
+pub(crate) use collide_particles::{CONTACT_CORRECTION, CONTACT_PUSH_SPEED};
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 #[cfg(test)]
 pub(crate) use grid::AXIS_LINKS;

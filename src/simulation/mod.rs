@@ -146,12 +146,16 @@ impl Simulation {
             return Ok(());
         }
         let stepped = self.engine.step(n)?;
-        self.steps += n;
         self.asleep = stepped.asleep;
         if let Some((step, kind)) = stepped.diverged {
+            // The clock stops at the step that went wrong: the ones after it were not done
+            // (the CPU engine stops there; the GPU engine's later steps only carry garbage).
+            let done = if step > self.steps && step - self.steps <= n { step - self.steps } else { n };
+            self.steps += done;
             self.diverged = Some((step, kind));
             return Err(self.diverged_error(step, kind));
         }
+        self.steps += n;
         Ok(())
     }
 
@@ -164,13 +168,9 @@ impl Simulation {
             crate::cpu::EXPLODED => format!("a particle moved faster than {:.3e} m/s", self.params.speed_limit),
             _ => "the watchdog saw an invalid state".to_string(),
         };
-        let reason = if stability.critical_dt == 0.0 {
-            format!(
-                "{reason} ({} without damping gains energy at every dt; add damping or use symplectic-euler)",
-                sim.integrator
-            )
-        } else {
-            format!("{reason} (stability bound for {}: dt < {:.3e} s)", sim.integrator, stability.critical_dt)
+        let reason = match stability.no_step_reason(sim.integrator) {
+            Some(why) => format!("{reason} ({why})"),
+            None => format!("{reason} (stability bound for {}: dt < {:.3e} s)", sim.integrator, stability.critical_dt),
         };
         Error::Diverged { step, dt: sim.dt, suggested_dt: stability.suggested_dt(sim.dt), reason }
     }

@@ -65,8 +65,9 @@ pub struct StabilityPoint {
     /// Largest dt found stable (energy below 10× its start); 0 when none was; XPBD's search
     /// stops at 1 s.
     pub measured_dt: f64,
-    /// `Stability::critical_dt` (infinite, written as null, for XPBD and implicit Euler).
-    #[serde(deserialize_with = "infinite_if_null")]
+    /// `Stability::critical_seconds` (infinite for XPBD and implicit Euler, written `"inf"`
+    /// as the CSV writes it; JSON has no infinity).
+    #[serde(serialize_with = "write_infinite", deserialize_with = "read_infinite")]
     pub predicted_dt: f64,
 }
 
@@ -105,11 +106,37 @@ pub struct Study {
     /// Cut error against spacing (absent from studies written before it existed).
     #[serde(default)]
     pub cut_resolution: Vec<CutResolutionPoint>,
+    /// The runs left out and why: a point whose dt would take more than the study's step
+    /// budget ([`MAX_RUN_STEPS`], `QUICK_RUN_STEPS`), or a scheme with no stable step.
+    #[serde(default)]
+    pub skipped: Vec<String>,
 }
 
-/// JSON has no infinity: serde_json writes it as null, and this reads it back.
-fn infinite_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+/// Most steps one run of the full study may take; a point that needs more (a stiffness whose
+/// critical dt is 1e-16 s makes 1e16 steps of one second) is skipped and listed instead.
+pub const MAX_RUN_STEPS: u64 = 2_000_000;
+/// The same budget for `--quick`.
+const QUICK_RUN_STEPS: u64 = 200_000;
+
+/// JSON has no infinity (serde_json would write null): an infinite value is written as the
+/// string `"inf"`, the CSV's word for it.
+fn write_infinite<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_infinite() { s.serialize_str(if *v > 0.0 { "inf" } else { "-inf" }) } else { s.serialize_f64(*v) }
+}
+
+/// Reads what [`write_infinite`] wrote, and the null that studies before it wrote.
+fn read_infinite<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Value {
+        Number(f64),
+        Word(String),
+    }
+    match Option::<Value>::deserialize(d)? {
+        None => Ok(f64::INFINITY),
+        Some(Value::Number(v)) => Ok(v),
+        Some(Value::Word(w)) => w.parse::<f64>().map_err(|_| serde::de::Error::custom(format!("not a number: {w}"))),
+    }
 }
 
 impl Study {
@@ -150,6 +177,12 @@ impl Study {
                 s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
             );
         }
+        if !self.skipped.is_empty() {
+            csv += "\nskipped\n";
+            for why in &self.skipped {
+                csv += &format!("\"{}\"\n", why.replace('"', "'"));
+            }
+        }
         csv += "\nspacing,particles,pieces,mass_error,centroid_error,seconds\n";
         for c in &self.cut_resolution {
             csv += &format!(
@@ -173,6 +206,7 @@ struct Plan {
     xpbd_iterations: &'static [u32],
     cg_iterations: &'static [u32],
     cut_spacings: &'static [f32],
+    max_steps: u64,
 }
 
 impl Plan {
@@ -189,6 +223,7 @@ impl Plan {
                 xpbd_iterations: &[1, 4],
                 cg_iterations: &[20],
                 cut_spacings: &[0.25, 0.125],
+                max_steps: QUICK_RUN_STEPS,
             }
         } else {
             Plan {
@@ -202,6 +237,7 @@ impl Plan {
                 xpbd_iterations: &[1, 4, 16],
                 cg_iterations: &[5, 40],
                 cut_spacings: &[0.25, 0.125, 0.0625, 0.03125, 0.015625],
+                max_steps: MAX_RUN_STEPS,
             }
         }
     }
@@ -229,14 +265,31 @@ pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) 
         Integrator::ALL.iter().map(|&i| iterations(i).len()).sum::<usize>() * plan.rungs * options.backends.len();
     let bar = progress(options.progress, runs as u64, "accuracy");
     for integrator in Integrator::ALL {
-        let critical = Stability::of(scene.body(), integrator).critical_dt as f64;
+        let stability = Stability::with_drag(scene.body(), integrator, scene.forces.drag);
+        let critical = stability.critical_seconds;
+        if let Some(why) = stability.no_step_reason(integrator) {
+            study.skipped.push(format!("accuracy: {integrator}: no run ({why})"));
+            bar.inc((iterations(integrator).len() * plan.rungs * options.backends.len()) as u64);
+            continue;
+        }
         // The coarsest dt that divides the sample interval and sits under 90 % of the limit
         // (and under a frame, for XPBD, which has none).
         let largest = (0.9 * critical).min(sample).min(SimParams::FRAME as f64);
-        let first = (sample / largest).ceil().max(1.0) as u64;
+        let first = (sample / largest).ceil().max(1.0);
         for &iterations in iterations(integrator) {
             for rung in 0..plan.rungs {
-                let dt = sample / (first << rung) as f64;
+                let dt = sample / (first * (1u64 << rung) as f64);
+                let steps = plan.span / dt;
+                if !(steps <= plan.max_steps as f64) {
+                    study.skipped.push(format!(
+                        "accuracy: {integrator} dt = {dt:.3e} s (stability bound {critical:.3e} s): {steps:.3e} \
+                         steps, over the budget of {}",
+                        plan.max_steps
+                    ));
+                    study.write(out)?;
+                    bar.inc(options.backends.len() as u64);
+                    continue;
+                }
                 for &backend in &options.backends {
                     let point = accuracy_point(scene, integrator, iterations, dt, backend, &reference, size)?;
                     study.points.push(point);
@@ -260,8 +313,17 @@ pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) 
             s.shear *= stiffness as f32;
             s.bend *= stiffness as f32;
             body.material.damping = base.damping * damping as f32;
-            let predicted = Stability::of(&body, integrator).critical_dt as f64;
-            let measured = largest_stable_dt(scene, &body, integrator, predicted, &plan)?;
+            let predicted = Stability::with_drag(&body, integrator, scene.forces.drag).critical_seconds;
+            let Some(measured) = largest_stable_dt(scene, &body, integrator, predicted, &plan)? else {
+                study.skipped.push(format!(
+                    "stability: {integrator} k = {:e} N/m, c = {:e} N·s/m: the bisection's dt (predicted \
+                     {predicted:.3e} s) would take over the budget of {} steps",
+                    body.material.stiffness.structural, body.material.damping, plan.max_steps
+                ));
+                study.write(out)?;
+                bar.inc(1);
+                continue;
+            };
             study.stability.push(StabilityPoint {
                 integrator: integrator.name().into(),
                 stiffness: body.material.stiffness.structural as f64,
@@ -434,34 +496,38 @@ fn stable_at(scene: &Scene, body: &crate::body::BodyDesc, integrator: Integrator
     true
 }
 
-/// Bisection (on log dt) between a stable and an unstable dt around the prediction.
+/// Bisection (on log dt) between a stable and an unstable dt around the prediction; `None`
+/// when its smallest dt would take more than the plan's step budget.
 fn largest_stable_dt(
     scene: &Scene,
     body: &crate::body::BodyDesc,
     integrator: Integrator,
     predicted: f64,
     plan: &Plan,
-) -> Result<f64, Error> {
+) -> Result<Option<f64>, Error> {
     // No prediction (XPBD: unconditionally stable): start from a frame.
     let guess = if predicted > 0.0 && predicted.is_finite() { predicted } else { SimParams::FRAME as f64 };
     let stable = |dt: f64| stable_at(scene, body, integrator, dt, plan.stability_span);
     // A bracket that does not put the prediction itself on a bisection point.
     let (mut lo, mut hi) = (guess / 50.0, guess * 3.7);
+    if !(plan.stability_span as f64 / lo <= plan.max_steps as f64) || (lo as f32) < f32::MIN_POSITIVE {
+        return Ok(None);
+    }
     if !stable(lo) {
-        return Ok(0.0);
+        return Ok(Some(0.0));
     }
     while stable(hi) {
         lo = hi;
         hi *= 4.0;
         if hi > 1.0 {
-            return Ok(lo);
+            return Ok(Some(lo));
         }
     }
     for _ in 0..plan.bisections {
         let mid = (lo * hi).sqrt();
         if stable(mid) { lo = mid } else { hi = mid }
     }
-    Ok(lo)
+    Ok(Some(lo))
 }
 
 /// A progress bar, or a hidden one.
