@@ -27,7 +27,7 @@ fn respond(slot: u32) {
     let wi = params.bodies[body].inverse_mass;
     let e = params.contact_restitution;
     let mu = params.contact_friction;
-    let max_push = CONTACT_PUSH_SPEED * params.dt;
+    let dt = params.dt;
     let xi = particles[i].x;
     let vi = motions[i].v;
     let lo = grid_cell(xi - params.contact_distance);
@@ -107,7 +107,7 @@ fn respond(slot: u32) {
                 }
 
             }
-            dx += (min(CONTACT_CORRECTION * overlap, max_push) * wi / w) * n;
+            dx += (min(CONTACT_CORRECTION * overlap, CONTACT_PUSH_SPEED * dt) * wi / w) * n;
             count += 1u;
             // Each pair once: by the smaller index when both ends respond.
             if i < j || !responds(j, bits_j) {

@@ -212,6 +212,28 @@ fn a_body_dropped_with_the_shortest_sleep_after_reaches_the_floor() {
 }
 
 #[test]
+fn under_weak_gravity_a_falling_body_does_not_sleep_in_mid_air() {
+    // At 0.01 m/s² a body stays under the 0.02 m/s sleep speed for 2 s: the default 0.5 s of
+    // quiet put it to sleep in mid-air. That is refused now; the shortest accepted (8 s) lets
+    // it fall on both engines.
+    let mut scene = cube(Integrator::SymplecticEuler, 1e4, 1.0);
+    scene.forces.gravity = Vec3::new(0.0, -0.01, 0.0);
+    scene.sim.sleep_speed = SimParams::SLEEP_SPEED;
+    scene.sim.dt = 2e-3;
+    let err = scene.validate().unwrap_err().to_string();
+    assert!(err.contains("sim.sleep_after") && err.contains("8.000e0 s"), "{err}");
+    scene.sim.sleep_after = 8.0;
+    for mut sim in common::engines(&scene) {
+        let kind = sim.engine_choice().engine;
+        let start = sim.centroid().unwrap().y;
+        sim.step(2000).unwrap(); // 4 s: ½·g·t² = 8 cm
+        assert!(!sim.is_resting() && sim.sleeping_bins() == 0, "{kind:?}: asleep in mid-air");
+        let fallen = start - sim.centroid().unwrap().y;
+        assert!((fallen - 0.08).abs() < 0.01, "{kind:?}: fell {fallen} m, not 0.08");
+    }
+}
+
+#[test]
 fn bodies_placed_inside_each_others_contact_distance_are_refused() {
     // Before: accepted, and blown apart from rest (649 J after 10 steps).
     for gap in [1e-5, 0.05] {
@@ -230,34 +252,39 @@ fn bodies_placed_inside_each_others_contact_distance_are_refused() {
 
 #[test]
 fn bodies_pushed_into_overlap_from_rest_gain_only_a_bounded_energy() {
-    // Two cubes at rest, one contact distance apart, then moved 0.05 m into each other: the
-    // overlap push may not turn the overlap into motion. It moves a particle at most
-    // CONTACT_PUSH_SPEED (0.1 m/s) per contact, so the 128 kg pair ends with a few joules at
-    // most (before: 649 J from 1e-5 m overlap in 10 steps).
-    let a = BodyDesc::cuboid([0.3; 3], 0.1).unwrap().with_origin(Vec3::splat(1.0));
-    let b = a.clone().with_origin(Vec3::new(1.4, 1.0, 1.0));
-    let mut scene = Scene::new(a);
-    scene.bodies.push(b);
-    scene.forces.gravity = Vec3::ZERO;
-    scene.sim.sleep_speed = 0.0;
-    for mut sim in common::engines(&scene) {
-        let kind = sim.engine_choice().engine;
-        let second = sim.layout().spans()[1].range();
-        let x: Vec<Vec3> = sim
-            .positions()
-            .unwrap()
-            .iter()
-            .enumerate()
-            .map(|(i, p)| if second.contains(&i) { *p - Vec3::new(0.15, 0.0, 0.0) } else { *p })
-            .collect();
-        sim.set_positions(&x).unwrap();
-        let mut most = 0.0f64;
-        for _ in 0..40 {
-            sim.step(50).unwrap();
-            most = most.max(sim.energy().unwrap().kinetic);
+    // Two 0.3 m cubes (64 kg each) at rest, then moved as the issue placed them: 1e-5 m and
+    // 0.05 m apart, inside their 0.1 m contact distance. Before, the overlap push turned that
+    // into 649 J of kinetic energy in 10 steps. A push now moves a particle at most
+    // CONTACT_PUSH_SPEED (1 m/s) per contact and step, so the bodies come apart with no more
+    // kinetic energy than both moving at that speed: ½·128 kg·(1 m/s)² = 64 J.
+    let bound = 0.5 * 128.0 * 1.0;
+    for gap in [1e-5f32, 0.05] {
+        let a = BodyDesc::cuboid([0.3; 3], 0.1).unwrap().with_origin(Vec3::splat(1.0));
+        let b = a.clone().with_origin(Vec3::new(1.4, 1.0, 1.0));
+        let mut scene = Scene::new(a);
+        scene.bodies.push(b);
+        scene.forces.gravity = Vec3::ZERO;
+        scene.sim.sleep_speed = 0.0;
+        for mut sim in common::engines(&scene) {
+            let kind = sim.engine_choice().engine;
+            let second = sim.layout().spans()[1].range();
+            let shift = Vec3::new(0.1 - gap, 0.0, 0.0);
+            let x: Vec<Vec3> = sim
+                .positions()
+                .unwrap()
+                .iter()
+                .enumerate()
+                .map(|(i, p)| if second.contains(&i) { *p - shift } else { *p })
+                .collect();
+            sim.set_positions(&x).unwrap();
+            let mut most = 0.0f64;
+            for _ in 0..40 {
+                sim.step(50).unwrap();
+                most = most.max(sim.energy().unwrap().kinetic);
+            }
+            eprintln!("{kind:?}, gap {gap} m: most kinetic energy {most} J");
+            assert!(most < bound, "{kind:?}, gap {gap} m: the overlap became {most} J of kinetic energy");
         }
-        eprintln!("{kind:?}: most kinetic energy {most} J");
-        assert!(most < 5.0, "{kind:?}: the overlap became {most} J of kinetic energy");
     }
 }
 

@@ -38,5 +38,6 @@ const SCAN_BLOCK: u32 = 64u;
 // Fraction of a contact's overlap removed in one step (`CONTACT_CORRECTION` in Rust).
 const CONTACT_CORRECTION: f32 = 0.5;
 // Fastest a contact's overlap push may move a particle, m/s (`CONTACT_PUSH_SPEED` in Rust):
-// bounded, a deep overlap cannot become elastic and then kinetic energy.
-const CONTACT_PUSH_SPEED: f32 = 0.1;
+// a push per step is at most this × dt, so a deep overlap cannot become unbounded elastic and
+// then kinetic energy.
+const CONTACT_PUSH_SPEED: f32 = 1.0;

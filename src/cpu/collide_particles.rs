@@ -20,9 +20,11 @@ pub(crate) const CONTACT_CORRECTION: f32 = 0.5;
 /// the push of one contact per step is at most this × dt. A push is a position change the
 /// springs behind the particle then answer, so an unbounded one turns a deep overlap into
 /// elastic and then kinetic energy (two bodies placed inside each other's reach blew apart with
-/// 649 J in 10 steps); bounded, it adds at most the energy of moving at this speed. Like the
-/// largest depenetration speed of rigid-body engines.
-pub(crate) const CONTACT_PUSH_SPEED: f32 = 0.1;
+/// 649 J in 10 steps); bounded, the bodies separate at about this speed. Like the largest
+/// depenetration speed of rigid-body engines. (0.1 and 0.3 m/s let a rigid cube dropped on
+/// another sink by over a tenth of the spacing on impact; a push that may also match the
+/// approach speed fed back on the rebound its own push caused.)
+pub(crate) const CONTACT_PUSH_SPEED: f32 = 1.0;
 
 /// The responses of a step, only of the particles in contact (nearly always few: a record per
 /// searcher would be written and read back by every step, and evict the spring pass's data).
@@ -153,7 +155,7 @@ fn side(
     w_other: f32,
     e: f32,
     mu: f32,
-    max_push: f32,
+    dt: f32,
 ) -> ([f32; 3], [f32; 3]) {
     let len = d2.sqrt();
     let inv = 1.0 / len;
@@ -176,7 +178,7 @@ fn side(
             }
         }
     }
-    let push = (CONTACT_CORRECTION * overlap).min(max_push);
+    let push = (CONTACT_CORRECTION * overlap).min(CONTACT_PUSH_SPEED * dt);
     (nrm.map(|c| (push * w_self / w) * c), dv)
 }
 
@@ -204,7 +206,6 @@ pub(crate) fn collide_particles(
     let once = grid.all_free && sleep.asleep_bins == 0;
     let responds = |j: usize| s.inv_mass[j] > 0.0 && s.flags[j] & flags::ACTIVE != 0 && !sleep.asleep(j);
     let (reach_max, e, mu) = (p.contact_distance, p.contact_restitution, p.contact_friction);
-    let max_push = CONTACT_PUSH_SPEED * p.dt;
     let position = |j: usize| [s.pos[0][j], s.pos[1][j], s.pos[2][j]];
     let velocity = |j: usize| [s.vel[0][j], s.vel[1][j], s.vel[2][j]];
     let dt = p.dt;
@@ -257,7 +258,7 @@ pub(crate) fn collide_particles(
                         let wj = if sleeping { 0.0 } else { s.inv_mass[j] };
                         let vj = velocity(j);
                         let v = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-                        let (ddx, ddv) = side(d, d2, reach, v, wi, wj, e, mu, max_push);
+                        let (ddx, ddv) = side(d, d2, reach, v, wi, wj, e, mu, dt);
                         for a in 0..3 {
                             dx[a] += ddx[a];
                             dv[a] += ddv[a];
@@ -268,7 +269,7 @@ pub(crate) fn collide_particles(
                             // (exactly), the inverse masses swapped.
                             let wj_self = p.bodies[flags::body_of(s.flags[j])].inverse_mass;
                             let (jdx, jdv) =
-                                side(d.map(|c| -c), d2, reach, v.map(|c| -c), wj_self, s.inv_mass[i], e, mu, max_push);
+                                side(d.map(|c| -c), d2, reach, v.map(|c| -c), wj_self, s.inv_mass[i], e, mu, dt);
                             sides.push(Response { particle: j as u32, count: 1, dx: jdx, dv: jdv });
                         }
                         if once || i < j || !responds(j) {
