@@ -302,3 +302,16 @@ fn messages_never_show_a_saturated_count_or_a_dt_rounded_to_zero() {
     let err = Scene::from_toml_str(&text).unwrap_err().to_string();
     assert!(err.contains("sim.dt") && err.contains("1e-50"), "{err}");
 }
+
+#[cfg(feature = "cli")]
+#[test]
+fn run_with_dt_1e_50_names_the_value_given_not_zero() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cube-drop.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_springcut"))
+        .args(["run", "--scene", scene, "--backend", "cpu", "--steps", "1", "--dt", "1e-50"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--dt") && err.contains("1e-50"), "{err}");
+    assert!(!err.contains("got 0"), "{err}");
+}

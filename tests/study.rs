@@ -141,9 +141,11 @@ fn auto_dt_is_stable_fits_the_frame_and_respects_the_accuracy() {
         let mut sim = Simulation::new(&s, Backend::Cpu).unwrap();
         sim.step(60 * params.substeps as u64).unwrap(); // one simulated second, no divergence
     }
-    // Undamped, seed Verlet has no stable step: a clear error, not a tiny dt.
+    // Undamped, seed Verlet has no stable step: a clear error, not a tiny dt. (The air drag
+    // damps every mode too, and is part of the bound: without it as well.)
     let mut undamped = scene.clone();
     undamped.bodies[0].material.damping = 0.0;
+    undamped.forces.drag = 0.0;
     let e = SimParams::auto(&undamped, Integrator::SeedVerlet, 0.05).unwrap_err().to_string();
     assert!(e.contains("no stable time step") && e.contains("damping"), "{e}");
     assert!(SimParams::auto(&scene, Integrator::SymplecticEuler, f32::NAN).is_err());

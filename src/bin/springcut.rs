@@ -186,7 +186,7 @@ struct SceneArgs {
     integrator: Option<Integrator>,
     /// Time step in seconds (default: the scene's).
     #[arg(long)]
-    dt: Option<f32>,
+    dt: Option<f64>,
     /// Replaces the body by an N×N×N-particle cube of the same spacing and material.
     #[arg(long)]
     size: Option<u32>,
@@ -325,7 +325,8 @@ fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
         scene.sim.integrator = i;
     }
     if let Some(dt) = args.dt {
-        scene.sim.dt = dt;
+        // Read as f64 and checked: an f32 parse turned 1e-50 into 0 ("got 0").
+        scene.sim.dt = springcut::SimParams::dt_from_seconds("--dt", dt)?;
         scene.sim.auto_accuracy = None;
     }
     if let Some(n) = args.size {
