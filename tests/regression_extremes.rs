@@ -146,11 +146,12 @@ fn a_run_that_diverges_at_step_1_reports_one_step_and_no_throughput() {
     assert!((run.sim.time() - 5e-4).abs() < 1e-9, "{} s simulated", run.sim.time());
     assert_eq!(run.particle_steps_per_s(), None);
     let report = run.report().unwrap();
-    assert_eq!((report.steps, report.steps_requested, report.diverged_at), (1, 2000, Some(1)));
+    assert_eq!((report.steps, report.steps_requested), (1, 2000));
     assert!(!report.finite && report.particle_steps_per_s.is_none());
-    assert!(report.divergence.as_deref().is_some_and(|d| d.contains("faster than")), "{report:?}");
+    let diverged = report.diverged.as_ref().expect("the divergence is reported");
+    assert!(diverged.step == 1 && diverged.reason.contains("faster than"), "{diverged:?}");
     let json = serde_json::to_value(&report).unwrap();
-    assert!(json["particle_steps_per_s"].is_null() && json["diverged_at"] == 1, "{json}");
+    assert!(json["particle_steps_per_s"].is_null() && json["diverged"]["step"] == 1, "{json}");
 }
 
 #[test]

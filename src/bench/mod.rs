@@ -23,7 +23,7 @@ pub use cut::{CutAdvancingCase, CutCase, cut_cases};
 pub use memory::{MemoryCase, host_copy_bandwidth};
 pub use pick::{PickCase, pick_case};
 pub use profile::{ProfileCase, profile_cases};
-pub use report::{HeadlessRun, RunReport, engine_name};
+pub use report::{Divergence, HeadlessRun, RunReport, engine_name};
 pub use resting::{RestingCase, RestingTimes, resting_case};
 pub use step::{StepCase, bench_scene, step_case};
 pub use timing::time_steps;

@@ -27,10 +27,8 @@ pub struct RunReport {
     pub steps: u64,
     /// Steps asked for.
     pub steps_requested: u64,
-    /// The step (1-based, counted from the start) where the watchdog stopped the run.
-    pub diverged_at: Option<u64>,
-    /// What the watchdog saw then, with the advice (the error's message).
-    pub divergence: Option<String>,
+    /// Where and why the watchdog stopped the run; `None` (null) when it did not.
+    pub diverged: Option<Box<Divergence>>,
     /// Time step, seconds.
     pub dt: f64,
     /// The integrator's kebab-case name.
@@ -76,8 +74,7 @@ impl RunReport {
             springs: sim.spring_count(),
             steps,
             steps_requested: steps,
-            diverged_at: None,
-            divergence: None,
+            diverged: None,
             dt: params.dt.into(),
             integrator: params.integrator.name(),
             backend: engine_name(sim),
@@ -96,6 +93,15 @@ impl RunReport {
             max_penetration: contacts.max_penetration.into(),
         })
     }
+}
+
+/// Where a run diverged (boxed in [`RunReport`]: most runs do not).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Divergence {
+    /// The step (1-based, counted from the start) where the watchdog stopped the run.
+    pub step: u64,
+    /// What the watchdog saw then, with the advice (the error's message).
+    pub reason: String,
 }
 
 /// A scene stepped headless and timed (`springcut run`).
@@ -154,8 +160,7 @@ impl HeadlessRun {
         report.steps_requested = self.requested;
         report.particle_steps_per_s = self.particle_steps_per_s();
         if let Some(e @ Error::Diverged { step, .. }) = &self.diverged {
-            report.diverged_at = Some(*step);
-            report.divergence = Some(e.to_string());
+            report.diverged = Some(Box::new(Divergence { step: *step, reason: e.to_string() }));
         }
         Ok(report)
     }

@@ -280,7 +280,8 @@ pub fn run_study(scene: &Scene, name: &str, options: &StudyOptions, out: &Path) 
             for rung in 0..plan.rungs {
                 let dt = sample / (first * (1u64 << rung) as f64);
                 let steps = plan.span / dt;
-                if !(steps <= plan.max_steps as f64) {
+                // NaN-safe: a dt of 0 or NaN is over the budget too.
+                if steps.is_nan() || steps > plan.max_steps as f64 {
                     study.skipped.push(format!(
                         "accuracy: {integrator} dt = {dt:.3e} s (stability bound {critical:.3e} s): {steps:.3e} \
                          steps, over the budget of {}",
@@ -510,7 +511,8 @@ fn largest_stable_dt(
     let stable = |dt: f64| stable_at(scene, body, integrator, dt, plan.stability_span);
     // A bracket that does not put the prediction itself on a bisection point.
     let (mut lo, mut hi) = (guess / 50.0, guess * 3.7);
-    if !(plan.stability_span as f64 / lo <= plan.max_steps as f64) || (lo as f32) < f32::MIN_POSITIVE {
+    let steps = plan.stability_span as f64 / lo;
+    if steps.is_nan() || steps > plan.max_steps as f64 || (lo as f32) < f32::MIN_POSITIVE {
         return Ok(None);
     }
     if !stable(lo) {
