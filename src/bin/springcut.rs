@@ -250,7 +250,7 @@ struct SceneArgs {
     integrator: Option<Integrator>,
     /// Time step in seconds (default: the scene's).
     #[arg(long, allow_negative_numbers = true)]
-    dt: Option<f32>,
+    dt: Option<f64>,
     /// Replaces the body by an N×N×N-particle cube of the same spacing and material (a scene
     /// of one body only).
     #[arg(long)]
@@ -529,7 +529,8 @@ fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
         scene.sim.integrator = i;
     }
     if let Some(dt) = args.dt {
-        scene.sim.dt = dt;
+        // Read as f64 and checked: an f32 parse turned 1e-50 into 0 ("got 0").
+        scene.sim.dt = springcut::SimParams::dt_from_seconds("--dt", dt)?;
         scene.sim.auto_accuracy = None;
         // The scene's check words a bad value; it came from the flag, not the file.
         scene.validate().map_err(|e| match e {
@@ -597,7 +598,13 @@ fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, E
             sim.sim_params().integrator,
             sim.time()
         );
-        println!("speed      {:.3} s wall, {:.2} M particle-steps/s", run.seconds, run.particle_steps_per_s() / 1e6);
+        match run.particle_steps_per_s() {
+            Some(rate) => println!("speed      {:.3} s wall, {:.2} M particle-steps/s", run.seconds, rate / 1e6),
+            None => println!(
+                "speed      {:.3} s wall (no throughput: diverged after {} of {} steps)",
+                run.seconds, run.steps, run.requested
+            ),
+        }
         println!("centroid   [{:.4}, {:.4}, {:.4}] m", centroid.x, centroid.y, centroid.z);
         if scene.collision.enabled {
             let c = sim.contacts()?;
@@ -866,6 +873,9 @@ fn study(scene_path: &Path, out: &Path, quick: bool, backends: Vec<Backend>) -> 
             "stability: {} k = {:.0} N/m, c = {}: measured {:.3e} s, predicted {:.3e} s",
             s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
         );
+    }
+    for why in &study.skipped {
+        println!("skipped: {why}");
     }
     for c in &study.cut_resolution {
         println!(
