@@ -1,0 +1,153 @@
+//! Fuzzing and invariants (issue 17): mutated scene files, mutated app scripts and random
+//! sequences of API calls, each case one seed, each checked for panics, for errors that name
+//! what was wrong, and after every call for symmetric alive masks, piece labels equal to the
+//! components of the alive links, finite positions inside the room and no energy from nowhere.
+//!
+//! `cargo test --test fuzz` runs a small count. The large run is one command:
+//! `SPRINGCUT_FUZZ_CASES=100000 cargo test --release --test fuzz -- --ignored large_run`.
+//! A failure names its generator and seed; `SPRINGCUT_FUZZ_KIND=api SPRINGCUT_FUZZ_SEED=N
+//! cargo test --test fuzz -- --ignored replay --nocapture` runs that case alone with its panic.
+//! What is generated and checked, and the large run's figures: docs/reliability.md.
+
+#[path = "fuzz/api.rs"]
+mod api;
+mod common;
+#[path = "fuzz/invariants.rs"]
+mod invariants;
+#[path = "fuzz/rng.rs"]
+mod rng;
+#[path = "fuzz/scenes.rs"]
+mod scenes;
+#[path = "fuzz/scripts.rs"]
+mod scripts;
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Once;
+
+use springcut::{Backend, Simulation, SimulationBuilder};
+
+/// API calls per sequence.
+const CALLS: usize = 30;
+
+/// The generators, by the name a failure reports.
+fn case(kind: &str, seed: u64, engines: &[SimulationBuilder]) {
+    match kind {
+        "scene" => scenes::run(seed),
+        "script" => scripts::run(seed),
+        "api" => api::run(seed, engines, CALLS),
+        other => panic!("unknown fuzz kind {other}: scene, script or api"),
+    }
+}
+
+fn env(name: &str) -> Option<u64> {
+    std::env::var(name).ok().map(|v| v.parse().unwrap_or_else(|_| panic!("{name} must be a whole number, got {v}")))
+}
+
+fn cpu() -> Vec<SimulationBuilder> {
+    vec![Simulation::builder().backend(Backend::Cpu)]
+}
+
+thread_local! {
+    /// Inside a case, whose panic is caught and reported with its seed.
+    static IN_CASE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `count` cases of `kind` from seed `first` and fails listing every seed that panicked
+/// (each with its message); the panics themselves print nothing while the run goes on.
+fn run_cases(kind: &str, first: u64, count: u64, engines: &[SimulationBuilder]) {
+    static QUIET: Once = Once::new();
+    QUIET.call_once(|| {
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !IN_CASE.get() {
+                default(info);
+            }
+        }));
+    });
+    let mut failures = Vec::new();
+    for seed in first..first + count {
+        IN_CASE.set(true);
+        let outcome = catch_unwind(AssertUnwindSafe(|| case(kind, seed, engines)));
+        IN_CASE.set(false);
+        if let Err(payload) = outcome {
+            let message = payload
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default();
+            failures.push(format!("{kind} seed {seed}: {message}"));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {count} {kind} cases failed (replay one: SPRINGCUT_FUZZ_KIND={kind} SPRINGCUT_FUZZ_SEED=N cargo test --test fuzz -- --ignored replay --nocapture):\n{}",
+        failures.len(),
+        failures.iter().take(20).cloned().collect::<Vec<_>>().join("\n")
+    );
+}
+
+#[test]
+fn mutated_scene_files_load_or_name_the_field() {
+    run_cases("scene", 0, 400, &cpu());
+}
+
+#[test]
+fn mutated_app_scripts_parse_or_name_the_line() {
+    run_cases("script", 0, 3000, &cpu());
+}
+
+#[test]
+fn random_api_calls_keep_the_invariants_on_the_cpu_engine() {
+    run_cases("api", 0, 60, &cpu());
+}
+
+#[test]
+fn random_api_calls_keep_the_invariants_across_both_engines() {
+    let Some(ctx) = common::gpu() else { return };
+    // A handful: every switch onto the GPU engine builds its pipelines (seconds on lavapipe).
+    let engines = vec![Simulation::builder().context(ctx), Simulation::builder().backend(Backend::Cpu)];
+    run_cases("api", 1_000_000, 3, &engines);
+}
+
+/// The large run: `SPRINGCUT_FUZZ_CASES` cases (default 100 000), split 2 : 2 : 1 between scene
+/// files, scripts and API sequences, on the CPU engine.
+#[test]
+#[ignore = "the large run, one command (docs/reliability.md)"]
+fn large_run() {
+    let total = env("SPRINGCUT_FUZZ_CASES").unwrap_or(100_000);
+    let first = env("SPRINGCUT_FUZZ_SEED").unwrap_or(10_000_000);
+    let start = std::time::Instant::now();
+    let (scenes, scripts) = (total * 2 / 5, total * 2 / 5);
+    let api = total - scenes - scripts;
+    let handles: Vec<_> = [("scene", scenes), ("script", scripts), ("api", api)]
+        .into_iter()
+        .map(|(kind, count)| std::thread::spawn(move || catch_unwind(|| run_cases(kind, first, count, &cpu())).err()))
+        .collect();
+    let failed: Vec<String> = handles
+        .into_iter()
+        .filter_map(|h| h.join().unwrap())
+        .map(|p| p.downcast_ref::<String>().cloned().unwrap_or_default())
+        .collect();
+    eprintln!(
+        "fuzz large run: {scenes} scene files, {scripts} scripts, {api} API sequences of {CALLS} calls in {:.1} s, {} failed\n{}",
+        start.elapsed().as_secs_f64(),
+        failed.len(),
+        rng::tally::summary()
+    );
+    assert!(failed.is_empty(), "{}", failed.join("\n"));
+}
+
+/// One case by `SPRINGCUT_FUZZ_KIND` and `SPRINGCUT_FUZZ_SEED`, with its panic printed.
+#[test]
+#[ignore = "replays one failing case"]
+fn replay() {
+    let kind = std::env::var("SPRINGCUT_FUZZ_KIND").unwrap_or_else(|_| "api".into());
+    let seed = env("SPRINGCUT_FUZZ_SEED").expect("SPRINGCUT_FUZZ_SEED");
+    let engines = if std::env::var("SPRINGCUT_FUZZ_GPU").is_ok() {
+        let ctx = common::gpu().expect("a GPU device");
+        vec![Simulation::builder().context(ctx), Simulation::builder().backend(Backend::Cpu)]
+    } else {
+        cpu()
+    };
+    case(&kind, seed, &engines);
+}

@@ -1,0 +1,470 @@
+//! Random scenes of a few hundred particles and random sequences of calls on them (steps, cuts,
+//! blades, drags, forces, removals, wakes, state writes, selection, picking, engine switches),
+//! with the invariants checked after every call.
+
+use glam::Vec3;
+use springcut::{
+    Blade, BodyDesc, CutMode, Error, Face, Integrator, Mass, Material, Pin, Ray, Scene, Simulation, SimulationBuilder,
+    Stiffness,
+};
+
+use super::invariants::{check_state, names_one_of};
+use super::rng::{Rng, tally};
+
+/// What a generated scene lets the energy check assume.
+pub(crate) struct Generated {
+    pub(crate) scene: Scene,
+    /// No work is done on the bodies by the scene itself (no wind through drag, a scheme that
+    /// does not gain energy by construction) and they start at rest.
+    pub(crate) work_free: bool,
+}
+
+/// A scene of one to three small bodies in a room.
+pub(crate) fn scene(rng: &mut Rng) -> Generated {
+    let room_max = Vec3::new(rng.range(1.2, 3.0), rng.range(1.2, 3.0), rng.range(1.2, 3.0));
+    let n_bodies = 1 + rng.below(3) as usize;
+    let mut bodies = Vec::new();
+    let mut x = 0.05;
+    let mut at_rest = true;
+    let mut damped = true;
+    for b in 0..n_bodies {
+        let spacing = rng.range(0.05, 0.15);
+        let dims = [2 + rng.below(5), 2 + rng.below(5), 2 + rng.below(5)].map(|d| d as f32);
+        let size = [dims[0] - 1.0, dims[1] - 1.0, dims[2] - 1.0].map(|s| s * spacing);
+        let Ok(mut body) = BodyDesc::cuboid(size, spacing) else { continue };
+        // Bodies start more than a contact distance apart: closer ones blow apart (defect 1 of
+        // issue 17, being fixed); the merger re-enables gaps below 1.5 spacings with that fix.
+        let gap = 1.5 * 0.15;
+        if x + size[0] + gap > room_max.x {
+            break;
+        }
+        let y = rng.range(0.0, (room_max.y - size[1] - 0.01).max(0.0));
+        let z = rng.range(0.0, (room_max.z - size[2] - 0.01).max(0.0));
+        body = body.with_origin(Vec3::new(x, y, z)).with_name(format!("fuzz body {b}"));
+        x += size[0] + gap;
+        body.material = match rng.below(4) {
+            0 => Material::rigid(),
+            1 => Material::soft(),
+            2 => Material::very_soft(),
+            _ => {
+                let k = rng.range(100.0, 5e4);
+                Material::custom(
+                    Stiffness { structural: k, shear: k * rng.range(0.2, 1.0), bend: k * rng.range(0.0, 0.5) },
+                    rng.range(0.0, 20.0),
+                )
+            }
+        };
+        damped &= body.material.damping > 0.0;
+        body.mass =
+            if rng.chance(0.5) { Mass::PerParticle(rng.range(0.05, 2.0)) } else { Mass::Total(rng.range(1.0, 50.0)) };
+        if rng.chance(0.3) {
+            at_rest = false;
+            body.velocity = Vec3::new(rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), rng.range(-2.0, 2.0));
+        }
+        if rng.chance(0.2) {
+            let face = *rng.pick(&[Face::MinX, Face::MaxX, Face::MinY, Face::MaxY, Face::MinZ, Face::MaxZ]);
+            body = body.with_pin(Pin::Face(face));
+        }
+        bodies.push(body);
+    }
+    if bodies.is_empty() {
+        bodies.push(BodyDesc::cuboid([0.3, 0.3, 0.3], 0.1).unwrap().with_origin(Vec3::splat(0.3)));
+    }
+    let mut scene = Scene::new(bodies[0].clone());
+    scene.bodies = bodies;
+    scene.room.max = room_max;
+    scene.room.restitution = rng.range(0.0, 1.0);
+    scene.room.friction = rng.range(0.0, 1.0);
+    if rng.chance(0.5) {
+        scene.forces.gravity = Vec3::new(rng.range(-5.0, 5.0), rng.range(-20.0, 5.0), rng.range(-5.0, 5.0));
+    }
+    scene.forces.drag = if rng.chance(0.5) { 0.0 } else { rng.range(0.0, 2.0) };
+    let windy = rng.chance(0.2);
+    if windy {
+        scene.forces.wind = Vec3::new(rng.range(-5.0, 5.0), 0.0, rng.range(-5.0, 5.0));
+    }
+    scene.collision.enabled = rng.chance(0.8);
+    if rng.chance(0.3) {
+        let p = scene.min_spacing();
+        scene.collision.radius = Some(rng.range(0.3, 0.85) * p);
+    }
+    scene.collision.restitution = rng.range(0.0, 1.0);
+    scene.collision.friction = rng.range(0.0, 1.0);
+    let integrator = *rng.pick(&Integrator::ALL);
+    scene.sim.integrator = integrator;
+    scene.sim.iterations = 1 + rng.below(6) as u32;
+    if rng.chance(0.3) {
+        scene.sim.sleep_speed = 0.0;
+    } else {
+        // sleep_after = 0 freezes a falling body (defect 7 of issue 17, being fixed): not below 0.05 s.
+        scene.sim.sleep_after = rng.range(0.05, 1.0);
+    }
+    let fixed_dt = rng.chance(0.15);
+    if fixed_dt {
+        scene.sim.dt = rng.range(1e-4, 2e-3);
+    } else {
+        scene.sim.auto_accuracy = Some(rng.range(0.01, 0.3));
+    }
+    // Explicit Euler gains energy by construction, seed Verlet and explicit Euler without damping
+    // at any dt, XPBD's unconverged sweeps may raise the springs' stretch: documented, not checked.
+    let scheme_conserves = match integrator {
+        Integrator::SymplecticEuler | Integrator::VelocityVerlet | Integrator::ImplicitEuler => true,
+        Integrator::SeedVerlet => damped,
+        _ => false,
+    };
+    let wind_works = windy && scene.forces.drag > 0.0;
+    Generated { scene, work_free: scheme_conserves && !wind_works && at_rest && !fixed_dt }
+}
+
+/// The case's running state.
+struct Case {
+    sim: Simulation,
+    blade: Option<(Blade, CutMode)>,
+    /// Particles with a force or drag on them, as far as the calls know.
+    pushed: std::collections::BTreeSet<u32>,
+    /// The energy no state may exceed while no work is done; `None` once work was done.
+    baseline: Option<f64>,
+    /// The scene's dt is `auto` and nothing since may have outrun it.
+    stable_expected: bool,
+}
+
+/// A particle index: mostly a valid one, sometimes just past the end or far out.
+fn particle(rng: &mut Rng, n: usize) -> u32 {
+    match rng.below(10) {
+        0 => n as u32,
+        1 => u32::MAX,
+        _ => rng.below(n as u64) as u32,
+    }
+}
+
+fn vec3(rng: &mut Rng, lo: f32, hi: f32, p_weird: f64) -> Vec3 {
+    Vec3::new(rng.mostly(lo, hi, p_weird), rng.mostly(lo, hi, p_weird), rng.mostly(lo, hi, p_weird))
+}
+
+fn unit(rng: &mut Rng) -> Vec3 {
+    loop {
+        let v = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+        if v.length() > 0.1 && v.length() <= 1.0 {
+            return v.normalize();
+        }
+    }
+}
+
+/// A blade whose plane passes through the bodies' bounding box, moving along `u`; sometimes a
+/// bad one.
+fn blade(rng: &mut Rng, sim: &Simulation, before: bool) -> Result<Blade, Error> {
+    let x = sim.positions()?;
+    let (lo, hi) = x.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let c = lo + (hi - lo) * Vec3::new(rng.range(0.0, 1.0), rng.range(0.0, 1.0), rng.range(0.0, 1.0));
+    let u = unit(rng);
+    let e = u.any_orthonormal_vector();
+    let e = (e * rng.range(-1.0, 1.0) + u.cross(e) * rng.range(-1.0, 1.0)).normalize_or(e);
+    let reach = (hi - lo).length() + 0.1;
+    let c = if before { c - u * reach } else { c };
+    let width = rng.mostly(0.02, 0.3, 0.05);
+    let (mut a, mut b, mut d) = (c - e * reach, c + e * reach, c - u * width.abs().min(1.0));
+    match rng.below(20) {
+        0 => a = Vec3::new(f32::NAN, 0.0, 0.0),
+        1 => b = a,
+        2 => d = a + (b - a) * 0.5,
+        _ => {}
+    }
+    let mut blade = Blade::new(a, b, d, width)?;
+    blade.set_step(rng.mostly(0.005, 0.2, 0.05))?;
+    Ok(blade)
+}
+
+/// Runs one random sequence of calls. Panics (with what failed) on a broken invariant.
+///
+/// `engines` gives the builder of the engine to start on and those `switch_engine` moves
+/// between (the CPU engine alone, or it and a GPU device).
+pub(crate) fn run(seed: u64, engines: &[SimulationBuilder], calls: usize) {
+    let mut rng = Rng::new(seed);
+    let Generated { scene, work_free } = scene(&mut rng);
+    let sim = match engines[rng.below(engines.len() as u64) as usize].clone().build(&scene) {
+        Ok(sim) => sim,
+        Err(e) => {
+            // An auto dt for a scheme with no stable step: named as the integrator.
+            names_one_of(&e, &["sim.", "body", "collision", "room"]);
+            return;
+        }
+    };
+    check_state(&sim);
+    let baseline = if work_free { Some(sim.energy().unwrap().total()) } else { None };
+    let stable_expected = sim.scene().sim.auto_accuracy.is_some();
+    let mut case = Case { sim, blade: None, pushed: Default::default(), baseline, stable_expected };
+    let trace = std::env::var("SPRINGCUT_FUZZ_TRACE").is_ok();
+    if trace {
+        eprintln!("{scene:#?}");
+    }
+    for call in 0..calls {
+        if trace {
+            let e = case.sim.energy().unwrap();
+            eprintln!(
+                "call {call}: energy {} ({e:?}), steps {}, pieces {}",
+                e.total(),
+                case.sim.steps_taken(),
+                case.sim.piece_count()
+            );
+        }
+        tally::add(&tally::API_CALLS, 1);
+        match one_call(&mut rng, &mut case, engines) {
+            Ok(true) => {}
+            Ok(false) => return, // diverged: the state is garbage by contract
+            Err(what) => panic!("call {call}: {what}"),
+        }
+        check_state(&case.sim);
+        check_energy(&case);
+    }
+}
+
+/// Energy never grows while no work is done: above the start by at most the rounding of the
+/// heights (every particle's height is known to an f32 ulp) and of the f64 sums.
+fn check_energy(case: &Case) {
+    let Some(start) = case.baseline else { return };
+    tally::add(&tally::ENERGY_CHECKS, 1);
+    let e = case.sim.energy().unwrap();
+    let sim = &case.sim;
+    let g = sim.scene().forces.gravity.length() as f64;
+    let room = sim.scene().room.max.abs().max_element() as f64;
+    let mass: f64 = sim
+        .scene()
+        .bodies
+        .iter()
+        .zip(sim.layout().spans())
+        .map(|(b, s)| b.particle_mass(&s.lattice) as f64 * s.lattice.len() as f64)
+        .sum();
+    let rounding = 4.0 * mass * g * f32::EPSILON as f64 * room.max(1.0) + 1e-9 * start.abs();
+    assert!(
+        e.total() <= start + rounding,
+        "energy rose to {} J from {start} J with no work done (kinetic {}, gravity {}, elastic {})",
+        e.total(),
+        e.kinetic,
+        e.gravity,
+        e.elastic
+    );
+}
+
+/// One call with random arguments; `Ok(false)` when the simulation diverged, `Err` with the
+/// reason when an error was wrong.
+fn one_call(rng: &mut Rng, case: &mut Case, engines: &[SimulationBuilder]) -> Result<bool, String> {
+    let n = case.sim.particle_count();
+    let sim = &mut case.sim;
+    let op = rng.below(100);
+    if std::env::var("SPRINGCUT_FUZZ_TRACE").is_ok() {
+        eprintln!("  op {op}");
+    }
+    let result: Result<(), (Error, &[&str])> = match op {
+        0..25 => {
+            let steps = if rng.chance(0.05) { 0 } else { 1 + rng.below(30) };
+            match sim.step(steps) {
+                Err(e @ Error::Diverged { .. }) => {
+                    tally::add(&tally::API_DIVERGED, 1);
+                    // A dt from the physics holds for the scene's own forces; only the user's
+                    // drags and forces (and the overlap defect, see `cut_done`) may outrun it.
+                    if case.stable_expected {
+                        return Err(format!("auto dt diverged with no user force: {e}"));
+                    }
+                    assert!(e.to_string().contains("dt"), "{e}");
+                    return Ok(false);
+                }
+                r => r.map_err(|e| (e, &["step"][..])),
+            }
+        }
+        25..33 => {
+            let mode = if rng.chance(0.5) { CutMode::Swept } else { CutMode::Discrete };
+            match blade(rng, sim, false) {
+                Ok(b) => match sim.cut(&b, mode) {
+                    Ok(r) => Ok(cut_done(case, r.links_cut)),
+                    Err(e) => Err((e, &["blade"][..])),
+                },
+                Err(e) => Err((e, &["blade"][..])),
+            }
+        }
+        33..43 => {
+            if case.blade.is_none() || rng.chance(0.1) {
+                let mode = if rng.chance(0.5) { CutMode::Swept } else { CutMode::Discrete };
+                match blade(rng, sim, true) {
+                    Ok(b) => case.blade = Some((b, mode)),
+                    Err(e) => return check_error(&e, &["blade"]).map(|()| true),
+                }
+            }
+            let (b, mode) = case.blade.as_mut().unwrap();
+            match sim.advance_blade(b, *mode) {
+                Ok(r) => Ok(cut_done(case, r.links_cut)),
+                Err(e) => Err((e, &["blade"][..])),
+            }
+        }
+        43..51 => {
+            let i = particle(rng, n);
+            let target = vec3(rng, 0.0, 3.0, 0.03);
+            let k = if rng.chance(0.2) { 0.0 } else { rng.mostly(0.0, 2000.0, 0.05) };
+            let r = sim.set_drag(i, target, k);
+            if r.is_ok() {
+                case.baseline = None;
+                case.stable_expected = false;
+                case.pushed.insert(i);
+            }
+            r.map_err(|e| (e, &["particle", "drag target", "drag strength"][..]))
+        }
+        51..56 => {
+            let i = particle(rng, n);
+            let f = vec3(rng, -20.0, 20.0, 0.03);
+            let r = sim.set_external_force(i, f);
+            if r.is_ok() {
+                case.baseline = None;
+                case.stable_expected = false;
+                case.pushed.insert(i);
+            }
+            r.map_err(|e| (e, &["particle", "force"][..]))
+        }
+        56..60 => {
+            sim.clear_external_forces();
+            case.pushed.clear();
+            Ok(())
+        }
+        60..66 => {
+            let labels = sim.piece_labels().unwrap();
+            let label = if rng.chance(0.8) { labels[rng.below(n as u64) as usize] } else { rng.next_u64() as u32 };
+            let before = sim.energy().unwrap().total();
+            let r = sim.remove_piece(label);
+            if r.is_ok()
+                && let Some(start) = case.baseline.as_mut()
+            {
+                // Removing a piece takes its energy away, no more.
+                *start += sim.energy().unwrap().total() - before;
+            }
+            r.map(drop).map_err(|e| (e, &["piece"][..]))
+        }
+        66..69 => {
+            sim.wake();
+            Ok(())
+        }
+        69..73 => {
+            let mut x = sim.positions().unwrap();
+            let room = sim.scene().room;
+            let p = sim.scene().min_spacing();
+            let bad = rng.below(10);
+            for xi in x.iter_mut() {
+                *xi = (*xi + 0.2 * p * unit(rng) * rng.range(0.0, 1.0)).clamp(room.min, room.max);
+            }
+            if bad == 0 {
+                x.pop();
+            } else if bad == 1 {
+                let i = rng.below(n as u64) as usize;
+                x[i].y = rng.weird();
+                if x[i].is_finite() {
+                    x[i].y = f32::NAN;
+                }
+            }
+            let r = sim.set_positions(&x);
+            if r.is_ok() {
+                case.baseline = None;
+            }
+            r.map_err(|e| (e, &["positions"][..]))
+        }
+        73..77 => {
+            let mut v: Vec<Vec3> = (0..n).map(|_| vec3(rng, -1.0, 1.0, 0.0)).collect();
+            match rng.below(10) {
+                0 => v.push(Vec3::ZERO),
+                1 => v[0] = Vec3::splat(f32::INFINITY),
+                _ => {}
+            }
+            let r = sim.set_velocities(&v);
+            if r.is_ok() {
+                case.baseline = None;
+            }
+            r.map_err(|e| (e, &["velocities"][..]))
+        }
+        77..81 => sim.toggle_selected(particle(rng, n)).map(drop).map_err(|e| (e, &["particle"][..])),
+        81..86 => {
+            let origin = vec3(rng, -1.0, 4.0, 0.03);
+            let x = sim.positions().unwrap();
+            let towards = x[rng.below(n as u64) as usize];
+            let ray = if rng.chance(0.8) {
+                Ray::new(origin, towards - origin)
+            } else {
+                Ray::new(origin, vec3(rng, -1.0, 1.0, 0.2))
+            };
+            match sim.pick(&ray) {
+                Ok(Some(hit)) => {
+                    if hit.particle as usize >= n || !sim.is_active(hit.particle).unwrap() {
+                        return Err(format!("pick hit particle {} (of {n}) that is not active", hit.particle));
+                    }
+                    Ok(())
+                }
+                Ok(None) => Ok(()),
+                Err(e) => Err((e, &["ray", "pick"][..])),
+            }
+        }
+        86..88 => sim.set_pick_radius(rng.mostly(0.01, 0.2, 0.3)).map_err(|e| (e, &["pick_radius"][..])),
+        88..91 => {
+            let before = (
+                sim.positions().unwrap(),
+                sim.velocities().unwrap(),
+                sim.alive_masks().to_vec(),
+                sim.piece_labels().unwrap(),
+            );
+            let steps = sim.steps_taken();
+            let target = engines[rng.below(engines.len() as u64) as usize].clone();
+            let r = sim.switch_engine(target);
+            let after = (
+                sim.positions().unwrap(),
+                sim.velocities().unwrap(),
+                sim.alive_masks().to_vec(),
+                sim.piece_labels().unwrap(),
+            );
+            if r.is_ok() && (before != after || steps != sim.steps_taken()) {
+                return Err("switch_engine changed the state".into());
+            }
+            r.map_err(|e| (e, &["engine"][..]))
+        }
+        _ => {
+            let e = sim.energy().unwrap();
+            if !(e.total().is_finite()) {
+                return Err(format!("non-finite energy {e:?}"));
+            }
+            let _ =
+                (sim.centroid().unwrap(), sim.contacts().unwrap(), sim.contact_counts().unwrap(), sim.spring_count());
+            let pieces = sim.pieces().unwrap();
+            let members: usize = pieces.iter().map(|p| p.particles.len()).sum();
+            let active = (0..n as u32).filter(|&i| sim.is_active(i).unwrap()).count();
+            if pieces.len() != sim.piece_count() || members != active {
+                return Err(format!(
+                    "{} pieces with {members} particles, piece_count {} and {active} active",
+                    pieces.len(),
+                    sim.piece_count()
+                ));
+            }
+            Ok(())
+        }
+    };
+    if let Err((e, names)) = result {
+        tally::add(&tally::API_ERRORS, 1);
+        check_error(&e, names)?;
+    }
+    // Work from forces ends once none are left; the energy is then the new ceiling only if the
+    // bodies were at rest, which released drags do not leave them: the check stays off.
+    Ok(true)
+}
+
+/// Counts the links cut. A collision radius over half the spacing makes the particles on
+/// either side of a cut overlap at once, and the contact pushes them apart with energy from
+/// nowhere: the overlap defect (1 of issue 17, being fixed; "contacts must never add kinetic
+/// energy to bodies at rest"). Until that fix is merged the energy check stops after such a
+/// cut; the merger re-enables it by deleting the `overlapping` test here.
+fn cut_done(case: &mut Case, links_cut: u32) {
+    tally::add(&tally::LINKS_CUT, links_cut as u64);
+    let scene = case.sim.scene();
+    let c = &scene.collision;
+    let overlapping = c.enabled && scene.bodies.iter().any(|b| c.radius_of(b) > 0.5 * b.spacing);
+    if links_cut > 0 && overlapping {
+        case.baseline = None;
+        case.stable_expected = false;
+    }
+}
+
+fn check_error(e: &Error, names: &[&str]) -> Result<(), String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| names_one_of(e, names)))
+        .map_err(|_| format!("error does not name any of {names:?}: {}", e.with_causes()))
+}
