@@ -208,6 +208,16 @@ impl Scene {
         if s.iterations == 0 {
             return Err(Error::field("sim.iterations", "must be at least 1"));
         }
+        if s.iterations > MAX_ITERATIONS {
+            return Err(Error::field(
+                "sim.iterations",
+                format!(
+                    "{} is over the limit of {MAX_ITERATIONS} solver iterations per step (each step would run them all); \
+                     use a smaller dt or a few iterations",
+                    s.iterations
+                ),
+            ));
+        }
         if !(s.tolerance.is_finite() && s.tolerance > 0.0 && s.tolerance < 1.0) {
             return Err(Error::field(
                 "sim.tolerance",
@@ -321,6 +331,10 @@ impl Scene {
         Ok(self)
     }
 }
+
+/// Most XPBD sweeps or implicit-Euler CG iterations per step a scene may ask for: beyond it a
+/// step runs for minutes (four billion, a typo's worth, never ends).
+const MAX_ITERATIONS: u32 = 10_000;
 
 fn lattice_extent(body: &BodyDesc, lattice: &crate::lattice::Lattice) -> Vec3 {
     Vec3::new((lattice.dims[0] - 1) as f32, (lattice.dims[1] - 1) as f32, (lattice.dims[2] - 1) as f32) * body.spacing

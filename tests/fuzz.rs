@@ -151,3 +151,21 @@ fn replay() {
     };
     case(&kind, seed, &engines);
 }
+
+/// Found by the scene fuzzer: `iterations = 4000000000` was accepted, and with XPBD every step
+/// then ran four billion sweeps (a hang). A count past the limit is refused, naming the field.
+#[test]
+fn regression_billions_of_solver_iterations_are_refused_not_a_hang() {
+    for integrator in ["xpbd", "implicit-euler"] {
+        let text = format!(
+            "[sim]\nintegrator = \"{integrator}\"\niterations = 4000000000\n[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [1, 1, 1]\n"
+        );
+        match springcut::Scene::from_toml_str(&text) {
+            Err(springcut::Error::InvalidField { field, message }) => {
+                assert_eq!(field, "sim.iterations", "{message}");
+                assert!(message.contains("4000000000") && message.contains("10000"), "{message}");
+            }
+            other => panic!("{integrator}: expected a sim.iterations error, got {other:?}"),
+        }
+    }
+}

@@ -4,8 +4,8 @@
 
 use glam::Vec3;
 use springcut::{
-    Blade, BodyDesc, CutMode, Error, Face, Integrator, Mass, Material, Pin, Ray, Scene, Simulation, SimulationBuilder,
-    Stiffness,
+    Backend, Blade, BodyDesc, CutMode, EngineKind, Error, Face, Integrator, Mass, Material, Pin, Ray, Scene,
+    Simulation, SimulationBuilder, Snapshot, Stiffness,
 };
 
 use super::invariants::{check_state, names_one_of};
@@ -126,6 +126,112 @@ struct Case {
     baseline: Option<f64>,
     /// The scene's dt is `auto` and nothing since may have outrun it.
     stable_expected: bool,
+    /// A snapshot taken earlier, with the state it must restore and the checks' knowledge then.
+    saved: Option<Saved>,
+}
+
+struct Saved {
+    snapshot: Snapshot,
+    bits: Bits,
+    pushed: std::collections::BTreeSet<u32>,
+    baseline: Option<f64>,
+    stable_expected: bool,
+}
+
+/// A simulation's state as bits: what restoring must give back exactly.
+#[derive(Debug, PartialEq, Eq)]
+struct Bits {
+    positions: Vec<[u32; 3]>,
+    velocities: Vec<[u32; 3]>,
+    masks: Vec<u32>,
+    labels: Vec<u32>,
+    selected: Vec<u32>,
+    steps: u64,
+    pieces: usize,
+}
+
+fn bits(sim: &Simulation) -> Bits {
+    let b = |v: Vec<Vec3>| v.iter().map(|p| p.to_array().map(f32::to_bits)).collect();
+    Bits {
+        positions: b(sim.positions().unwrap()),
+        velocities: b(sim.velocities().unwrap()),
+        masks: sim.alive_masks().to_vec(),
+        labels: sim.piece_labels().unwrap(),
+        selected: sim.selected(),
+        steps: sim.steps_taken(),
+        pieces: sim.piece_count(),
+    }
+}
+
+/// Snapshot and restore: a snapshot survives its bytes, a damaged copy is an error naming the
+/// snapshot, restoring gives the saved state back bit for bit, and on the CPU engine a
+/// simulation resumed from a snapshot continues exactly as the original does.
+fn snapshot_call(rng: &mut Rng, case: &mut Case) -> Result<bool, String> {
+    let sim = &mut case.sim;
+    match rng.below(3) {
+        0 => {
+            let snapshot = sim.snapshot().map_err(|e| format!("snapshot failed: {}", e.with_causes()))?;
+            let bytes = snapshot.to_bytes().map_err(|e| format!("to_bytes failed: {}", e.with_causes()))?;
+            let mut damaged = bytes.clone();
+            if rng.chance(0.5) {
+                damaged.truncate(rng.below(bytes.len() as u64) as usize);
+            } else {
+                let i = rng.below(bytes.len() as u64) as usize;
+                damaged[i] ^= 1 << rng.below(8);
+            }
+            match Snapshot::from_bytes(&damaged) {
+                Ok(_) => {
+                    return Err(format!("a damaged snapshot ({} of {} bytes) was accepted", damaged.len(), bytes.len()));
+                }
+                Err(e) => check_error(&e, &["snapshot"])?,
+            }
+            let snapshot =
+                Snapshot::from_bytes(&bytes).map_err(|e| format!("its own bytes are refused: {}", e.with_causes()))?;
+            case.saved = Some(Saved {
+                snapshot,
+                bits: bits(sim),
+                pushed: case.pushed.clone(),
+                baseline: case.baseline,
+                stable_expected: case.stable_expected,
+            });
+        }
+        1 => {
+            let Some(saved) = &case.saved else { return Ok(true) };
+            sim.restore(&saved.snapshot).map_err(|e| format!("restore failed: {}", e.with_causes()))?;
+            let now = bits(sim);
+            if now != saved.bits {
+                return Err("restore did not give back the saved state bit for bit".into());
+            }
+            case.pushed = saved.pushed.clone();
+            case.baseline = saved.baseline;
+            case.stable_expected = saved.stable_expected;
+        }
+        _ => {
+            if sim.engine_choice().engine != EngineKind::Cpu {
+                return Ok(true);
+            }
+            let snapshot = sim.snapshot().map_err(|e| format!("snapshot failed: {}", e.with_causes()))?;
+            let mut resumed = Simulation::from_snapshot(&snapshot, Backend::Cpu)
+                .map_err(|e| format!("resume failed: {}", e.with_causes()))?;
+            let steps = 1 + rng.below(20);
+            let (a, b) = (sim.step(steps), resumed.step(steps));
+            match (a, b) {
+                (Ok(()), Ok(())) => {
+                    if bits(sim) != bits(&resumed) {
+                        return Err(format!("resumed from a snapshot, {steps} steps differ from the original's"));
+                    }
+                }
+                (Err(Error::Diverged { step: s1, .. }), Err(Error::Diverged { step: s2, .. })) if s1 == s2 => {
+                    if case.stable_expected {
+                        return Err("auto dt diverged with no user force".into());
+                    }
+                    return Ok(false);
+                }
+                (a, b) => return Err(format!("original and resumed simulations disagree: {a:?} / {b:?}")),
+            }
+        }
+    }
+    Ok(true)
 }
 
 /// A particle index: mostly a valid one, sometimes just past the end or far out.
@@ -192,7 +298,7 @@ pub(crate) fn run(seed: u64, engines: &[SimulationBuilder], calls: usize) {
     check_state(&sim);
     let baseline = if work_free { Some(sim.energy().unwrap().total()) } else { None };
     let stable_expected = sim.scene().sim.auto_accuracy.is_some();
-    let mut case = Case { sim, blade: None, pushed: Default::default(), baseline, stable_expected };
+    let mut case = Case { sim, blade: None, pushed: Default::default(), baseline, stable_expected, saved: None };
     let trace = std::env::var("SPRINGCUT_FUZZ_TRACE").is_ok();
     if trace {
         eprintln!("{scene:#?}");
@@ -398,6 +504,7 @@ fn one_call(rng: &mut Rng, case: &mut Case, engines: &[SimulationBuilder]) -> Re
             }
         }
         86..88 => sim.set_pick_radius(rng.mostly(0.01, 0.2, 0.3)).map_err(|e| (e, &["pick_radius"][..])),
+        91..95 => return snapshot_call(rng, case),
         88..91 => {
             let before = (
                 sim.positions().unwrap(),

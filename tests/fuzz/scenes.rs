@@ -169,11 +169,6 @@ fn simulate(scene: &Scene, expect: &[String]) {
     if particles > 3000 {
         return;
     }
-    // XPBD and implicit Euler run `iterations` sweeps per step: a mutated count of billions is
-    // accepted and hangs the step (a defect of its own, reported; see docs/reliability.md).
-    if scene.sim.iterations > 1000 {
-        return;
-    }
     let mut sim = match Simulation::new(scene, Backend::Cpu) {
         Ok(sim) => sim,
         Err(e) => {
