@@ -384,9 +384,23 @@ impl BodyDesc {
                 Err(Error::field(format!("{path}.{field}"), format!("must be {what}, got {v}")))
             }
         };
-        match self.mass {
-            Mass::PerParticle(m) => positive(m, "mass", "a positive mass in kg")?,
-            Mass::Total(m) => positive(m, "total_mass", "a positive mass in kg")?,
+        let field = match self.mass {
+            Mass::PerParticle(m) => positive(m, "mass", "a positive mass in kg").map(|()| "mass")?,
+            Mass::Total(m) => positive(m, "total_mass", "a positive mass in kg").map(|()| "total_mass")?,
+        };
+        // The kernels multiply by the inverse mass: it must be a normal f32, neither zero,
+        // infinite nor subnormal (whose sums and quotients lose all precision).
+        let m = self.particle_mass(&lattice);
+        if !(m.is_normal() && (1.0 / m).is_normal()) {
+            return Err(Error::field(
+                format!("{path}.{field}"),
+                format!(
+                    "gives {m:e} kg per particle, outside {:e} .. {:e} kg, where its inverse (what the kernels \
+                     multiply by) is a normal float; use a mass in that range",
+                    f32::MIN_POSITIVE,
+                    1.0 / f32::MIN_POSITIVE
+                ),
+            ));
         }
         let s = self.material.stiffness;
         for (v, name) in [(s.structural, "structural"), (s.shear, "shear"), (s.bend, "bend")] {

@@ -260,6 +260,21 @@ impl Scene {
         for (n, body) in self.bodies.iter().enumerate() {
             let path = format!("body[{n}]");
             let lattice = body.validate(&path)?;
+            // A spacing beyond the body's size passes as a one-particle lattice, but everything
+            // scaled by the spacing (the collision sphere of half of it, the pick radius, the cut
+            // plane's offset) would then dwarf the room.
+            let side = (r.max - r.min).min_element();
+            if body.spacing > side {
+                return Err(Error::field(
+                    format!("{path}.spacing"),
+                    format!(
+                        "{} m is wider than the room's smallest side ({side} m): no two particles fit along any \
+                         axis and the collision sphere (half the spacing) would fill the room; use a spacing that \
+                         divides the body's size",
+                        body.spacing
+                    ),
+                ));
+            }
             let far = body.origin + lattice_extent(body, &lattice);
             if body.origin.cmplt(r.min).any() || far.cmpgt(r.max).any() {
                 return Err(Error::field(

@@ -169,3 +169,39 @@ fn regression_billions_of_solver_iterations_are_refused_not_a_hang() {
         }
     }
 }
+
+/// Found by the scene fuzzer: a spacing far above the body's size (`spacing = 1e30` on a 0.3 m
+/// body) was accepted as a one-particle lattice whose default collision sphere, half the
+/// spacing, filled the room; beside another body the first step blew up (a particle at 234 m/s
+/// with dt = "auto"). The spacing is refused, naming the field.
+#[test]
+fn regression_a_spacing_wider_than_the_room_is_refused() {
+    let text = "[[body]]\nsize = [0.4, 0.4, 0.4]\nspacing = 0.1\norigin = [0.8, 0, 1.6]\n\
+                [[body]]\nsize = [0.3, 0.3, 0.3]\nspacing = 1e30\norigin = [2.2, 0.8, 1.4]\n";
+    match springcut::Scene::from_toml_str(text) {
+        Err(springcut::Error::InvalidField { field, message }) => {
+            assert_eq!(field, "body[1].spacing", "{message}");
+            assert!(message.contains("room"), "{message}");
+        }
+        other => panic!("expected a body[1].spacing error, got {other:?}"),
+    }
+}
+
+/// Found by the scene fuzzer: `mass = 3.4e38` (and `1e-45`) per particle was accepted, though
+/// its inverse, what every kernel multiplies by, is subnormal (or infinite); the cut-demo block
+/// with it went non-finite at step 13 under `dt = "auto"`. Such masses are refused, naming
+/// the field.
+#[test]
+fn regression_masses_whose_inverse_is_not_a_normal_float_are_refused() {
+    for (line, field) in [
+        ("mass = 3.4e38", "body[0].mass"),
+        ("mass = 1e-45", "body[0].mass"),
+        ("total_mass = 1e-43", "body[0].total_mass"),
+    ] {
+        let text = format!("[[body]]\nsize = [0.4, 0.4, 0.4]\nspacing = 0.1\norigin = [1.5, 0, 1.5]\n{line}\n");
+        match springcut::Scene::from_toml_str(&text) {
+            Err(springcut::Error::InvalidField { field: f, message }) => assert_eq!(f, field, "{line}: {message}"),
+            other => panic!("{line}: expected a {field} error, got {other:?}"),
+        }
+    }
+}

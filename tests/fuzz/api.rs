@@ -26,7 +26,6 @@ pub(crate) fn scene(rng: &mut Rng) -> Generated {
     let mut bodies = Vec::new();
     let mut x = 0.05;
     let mut at_rest = true;
-    let mut damped = true;
     for b in 0..n_bodies {
         let spacing = rng.range(0.05, 0.15);
         let dims = [2 + rng.below(5), 2 + rng.below(5), 2 + rng.below(5)].map(|d| d as f32);
@@ -54,7 +53,6 @@ pub(crate) fn scene(rng: &mut Rng) -> Generated {
                 )
             }
         };
-        damped &= body.material.damping > 0.0;
         body.mass =
             if rng.chance(0.5) { Mass::PerParticle(rng.range(0.05, 2.0)) } else { Mass::Total(rng.range(1.0, 50.0)) };
         if rng.chance(0.3) {
@@ -105,13 +103,11 @@ pub(crate) fn scene(rng: &mut Rng) -> Generated {
     } else {
         scene.sim.auto_accuracy = Some(rng.range(0.01, 0.3));
     }
-    // Explicit Euler gains energy by construction, seed Verlet and explicit Euler without damping
-    // at any dt, XPBD's unconverged sweeps may raise the springs' stretch: documented, not checked.
-    let scheme_conserves = match integrator {
-        Integrator::SymplecticEuler | Integrator::VelocityVerlet | Integrator::ImplicitEuler => true,
-        Integrator::SeedVerlet => damped,
-        _ => false,
-    };
+    // Explicit Euler, and seed Verlet whose velocity update is explicit Euler's, gain energy by
+    // construction (docs/physics.md: damping only outweighs it at some dt); XPBD's unconverged
+    // sweeps may raise the springs' stretch: documented, not checked.
+    let scheme_conserves =
+        matches!(integrator, Integrator::SymplecticEuler | Integrator::VelocityVerlet | Integrator::ImplicitEuler);
     let wind_works = windy && scene.forces.drag > 0.0;
     Generated { scene, work_free: scheme_conserves && !wind_works && at_rest && !fixed_dt }
 }
@@ -181,7 +177,11 @@ fn snapshot_call(rng: &mut Rng, case: &mut Case) -> Result<bool, String> {
             }
             match Snapshot::from_bytes(&damaged) {
                 Ok(_) => {
-                    return Err(format!("a damaged snapshot ({} of {} bytes) was accepted", damaged.len(), bytes.len()));
+                    return Err(format!(
+                        "a damaged snapshot ({} of {} bytes) was accepted",
+                        damaged.len(),
+                        bytes.len()
+                    ));
                 }
                 Err(e) => check_error(&e, &["snapshot"])?,
             }
@@ -360,6 +360,7 @@ fn one_call(rng: &mut Rng, case: &mut Case, engines: &[SimulationBuilder]) -> Re
     if std::env::var("SPRINGCUT_FUZZ_TRACE").is_ok() {
         eprintln!("  op {op}");
     }
+    let before = (bits(sim), sim.sleeping_bins());
     let result: Result<(), (Error, &[&str])> = match op {
         0..25 => {
             let steps = if rng.chance(0.05) { 0 } else { 1 + rng.below(30) };
@@ -549,6 +550,10 @@ fn one_call(rng: &mut Rng, case: &mut Case, engines: &[SimulationBuilder]) -> Re
     if let Err((e, names)) = result {
         tally::add(&tally::API_ERRORS, 1);
         check_error(&e, names)?;
+        // A bad argument leaves the simulation as it was, asleep or awake.
+        if (bits(&case.sim), case.sim.sleeping_bins()) != before {
+            return Err(format!("a refused call changed the simulation: {}", e.with_causes()));
+        }
     }
     // Work from forces ends once none are left; the energy is then the new ceiling only if the
     // bodies were at rest, which released drags do not leave them: the check stays off.
