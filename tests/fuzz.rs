@@ -4,7 +4,7 @@
 //! components of the alive links, finite positions inside the room and no energy from nowhere.
 //!
 //! `cargo test --test fuzz` runs a small count. The large run is one command:
-//! `SPRINGCUT_FUZZ_CASES=100000 cargo test --release --test fuzz -- --ignored large_run`.
+//! `SPRINGCUT_FUZZ_CASES=100000 cargo test --release --test fuzz -- --ignored --nocapture`.
 //! A failure names its generator and seed; `SPRINGCUT_FUZZ_KIND=api SPRINGCUT_FUZZ_SEED=N
 //! cargo test --test fuzz -- --ignored replay --nocapture` runs that case alone with its panic.
 //! What is generated and checked, and the large run's figures: docs/reliability.md.
@@ -88,17 +88,17 @@ fn run_cases(kind: &str, first: u64, count: u64, engines: &[SimulationBuilder]) 
 
 #[test]
 fn mutated_scene_files_load_or_name_the_field() {
-    run_cases("scene", 0, 400, &cpu());
+    run_cases("scene", 0, 1500, &cpu());
 }
 
 #[test]
 fn mutated_app_scripts_parse_or_name_the_line() {
-    run_cases("script", 0, 3000, &cpu());
+    run_cases("script", 0, 5000, &cpu());
 }
 
 #[test]
 fn random_api_calls_keep_the_invariants_on_the_cpu_engine() {
-    run_cases("api", 0, 60, &cpu());
+    run_cases("api", 0, 250, &cpu());
 }
 
 #[test]
@@ -106,7 +106,7 @@ fn random_api_calls_keep_the_invariants_across_both_engines() {
     let Some(ctx) = common::gpu() else { return };
     // A handful: every switch onto the GPU engine builds its pipelines (seconds on lavapipe).
     let engines = vec![Simulation::builder().context(ctx), Simulation::builder().backend(Backend::Cpu)];
-    run_cases("api", 1_000_000, 3, &engines);
+    run_cases("api", 1_000_000, 4, &engines);
 }
 
 /// The large run: `SPRINGCUT_FUZZ_CASES` cases (default 100 000), split 2 : 2 : 1 between scene
@@ -137,12 +137,17 @@ fn large_run() {
     assert!(failed.is_empty(), "{}", failed.join("\n"));
 }
 
-/// One case by `SPRINGCUT_FUZZ_KIND` and `SPRINGCUT_FUZZ_SEED`, with its panic printed.
+/// One case by `SPRINGCUT_FUZZ_KIND` and `SPRINGCUT_FUZZ_SEED`, with its panic printed
+/// (`SPRINGCUT_FUZZ_TRACE=1` also prints the scene or file and every call); nothing without a
+/// seed, so that `-- --ignored` runs the large run alone.
 #[test]
 #[ignore = "replays one failing case"]
 fn replay() {
     let kind = std::env::var("SPRINGCUT_FUZZ_KIND").unwrap_or_else(|_| "api".into());
-    let seed = env("SPRINGCUT_FUZZ_SEED").expect("SPRINGCUT_FUZZ_SEED");
+    let Some(seed) = env("SPRINGCUT_FUZZ_SEED") else {
+        eprintln!("replay: set SPRINGCUT_FUZZ_SEED (and SPRINGCUT_FUZZ_KIND) to run one case");
+        return;
+    };
     let engines = if std::env::var("SPRINGCUT_FUZZ_GPU").is_ok() {
         let ctx = common::gpu().expect("a GPU device");
         vec![Simulation::builder().context(ctx), Simulation::builder().backend(Backend::Cpu)]

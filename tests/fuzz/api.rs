@@ -382,7 +382,10 @@ fn one_call(rng: &mut Rng, case: &mut Case, engines: &[SimulationBuilder]) -> Re
             let mode = if rng.chance(0.5) { CutMode::Swept } else { CutMode::Discrete };
             match blade(rng, sim, false) {
                 Ok(b) => match sim.cut(&b, mode) {
-                    Ok(r) => Ok(cut_done(case, r.links_cut)),
+                    Ok(r) => {
+                        cut_done(case, r.links_cut);
+                        Ok(())
+                    }
                     Err(e) => Err((e, &["blade"][..])),
                 },
                 Err(e) => Err((e, &["blade"][..])),
@@ -398,7 +401,10 @@ fn one_call(rng: &mut Rng, case: &mut Case, engines: &[SimulationBuilder]) -> Re
             }
             let (b, mode) = case.blade.as_mut().unwrap();
             match sim.advance_blade(b, *mode) {
-                Ok(r) => Ok(cut_done(case, r.links_cut)),
+                Ok(r) => {
+                    cut_done(case, r.links_cut);
+                    Ok(())
+                }
                 Err(e) => Err((e, &["blade"][..])),
             }
         }
