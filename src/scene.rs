@@ -260,6 +260,16 @@ impl Scene {
         for (n, body) in self.bodies.iter().enumerate() {
             let path = format!("body[{n}]");
             let lattice = body.validate(&path)?;
+            let far = body.origin + lattice_extent(body, &lattice);
+            if body.origin.cmplt(r.min).any() || far.cmpgt(r.max).any() {
+                return Err(Error::field(
+                    format!("{path}.origin"),
+                    format!(
+                        "puts the body at {} .. {}, outside the room {} .. {}; move the origin or grow the room",
+                        body.origin, far, r.min, r.max
+                    ),
+                ));
+            }
             // A spacing beyond the body's size passes as a one-particle lattice, but everything
             // scaled by the spacing (the collision sphere of half of it, the pick radius, the cut
             // plane's offset) would then dwarf the room.
@@ -272,16 +282,6 @@ impl Scene {
                          axis and the collision sphere (half the spacing) would fill the room; use a spacing that \
                          divides the body's size",
                         body.spacing
-                    ),
-                ));
-            }
-            let far = body.origin + lattice_extent(body, &lattice);
-            if body.origin.cmplt(r.min).any() || far.cmpgt(r.max).any() {
-                return Err(Error::field(
-                    format!("{path}.origin"),
-                    format!(
-                        "puts the body at {} .. {}, outside the room {} .. {}; move the origin or grow the room",
-                        body.origin, far, r.min, r.max
                     ),
                 ));
             }
