@@ -210,3 +210,15 @@ fn regression_masses_whose_inverse_is_not_a_normal_float_are_refused() {
         }
     }
 }
+
+/// Found by the API fuzzer, not fixed: with implicit Euler, bodies that start at rest and fall
+/// sideways (gravity [-4.96, -3.99, -4.73]) into the wall x = 0 gain energy at every step
+/// they touch it, with no contact pairs and no work done: 3534.15 J at step 174, 3541.85 J at
+/// step 179, 9.4 J over the start by step 152 of the sequence (collisions off gives the same).
+/// The fuzzer leaves implicit Euler out of its energy check until this passes
+/// (`IMPLICIT_EULER_ENERGY` in `tests/fuzz/api.rs`); this replays the case with the check on.
+#[test]
+#[ignore = "defect found by the fuzzer: implicit Euler gains energy at a wall"]
+fn defect_implicit_euler_gains_energy_against_a_wall() {
+    api::run_checked(10_012_864, &cpu(), CALLS, true);
+}
