@@ -4,7 +4,7 @@
 //! components of the alive links, finite positions inside the room and no energy from nowhere.
 //!
 //! `cargo test --test fuzz` runs a small count. The large run is one command:
-//! `SPRINGCUT_FUZZ_CASES=100000 cargo test --release --test fuzz -- --ignored --nocapture`.
+//! `SPRINGCUT_FUZZ_CASES=100000 cargo test --release --test fuzz -- --ignored large_run --nocapture`.
 //! A failure names its generator and seed; `SPRINGCUT_FUZZ_KIND=api SPRINGCUT_FUZZ_SEED=N
 //! cargo test --test fuzz -- --ignored replay --nocapture` runs that case alone with its panic.
 //! What is generated and checked, and the large run's figures: docs/reliability.md.

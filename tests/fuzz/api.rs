@@ -389,7 +389,7 @@ fn one_call(rng: &mut Rng, case: &mut Case, engines: &[SimulationBuilder]) -> Re
                 Err(e @ Error::Diverged { .. }) => {
                     tally::add(&tally::API_DIVERGED, 1);
                     // A dt from the physics holds for the scene's own forces; only the user's
-                    // drags and forces (and the overlap defect, see `cut_done`) may outrun it.
+                    // drags and forces may outrun it (overlapping radii are excluded above).
                     if case.stable_expected {
                         return Err(format!("auto dt diverged with no user force: {e}"));
                     }
