@@ -61,14 +61,12 @@ mod stability;
 mod state;
 #[cfg(feature = "study")]
 pub mod study;
-#[cfg(any(feature = "app", feature = "study"))]
-mod system_font;
 mod uniforms;
 
 pub use backend::Backend;
 pub use blade::{Blade, CutMode, Region};
 pub use body::{BodyDesc, Face, Mass, Material, Pin, Resolution, Stiffness};
-pub use error::{Error, ParseNameError, SnapshotFault, Source};
+pub use error::{Error, IoOperation, ParseNameError, SnapshotFault, Source};
 pub use geometry::Ray;
 pub use lattice::{Lattice, Layout, Span};
 pub use params::{Integrator, MAX_BODIES, SimParams};

@@ -4,7 +4,8 @@
 //! [`run`] walks integrators × sizes × engines and hands every line to the caller as soon as it
 //! is measured (a size can take a minute); the caller prints it with `serde_json::to_string`.
 //! Each case is also a function of its own ([`step_case`], [`cut_cases`], [`pick_case`],
-//! [`profile_cases`], [`resting_case`], [`contacts_cases`]) for programs that want one number.
+//! [`profile_cases`], [`resting_case`], [`contacts_cases`]) for programs that want one number;
+//! [`soak_case`] is the long soak behind `springcut soak`.
 
 mod contacts;
 mod cut;
@@ -13,6 +14,7 @@ mod pick;
 mod profile;
 mod report;
 mod resting;
+mod soak;
 mod step;
 mod timing;
 
@@ -25,6 +27,7 @@ pub use pick::{PickCase, pick_case};
 pub use profile::{ProfileCase, profile_cases};
 pub use report::{HeadlessRun, RunReport, engine_name};
 pub use resting::{RestingCase, RestingTimes, resting_case};
+pub use soak::{ENERGY_TOLERANCE, SoakCase, SoakRun, soak_case, soak_table, standard_runs};
 pub use step::{StepCase, bench_scene, step_case};
 pub use timing::time_steps;
 
@@ -108,6 +111,68 @@ impl Default for BenchOptions {
     }
 }
 
+/// The budget a case may be given, seconds: at least a millisecond (a shorter one measures
+/// nothing but the clock), at most an hour.
+pub const SECONDS_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=3600.0;
+
+impl BenchOptions {
+    /// Checks every option against `base` before anything is measured, so that a bad size or
+    /// budget fails at once, not after minutes of other cases. Fields are named `bench.sizes`,
+    /// `bench.seconds`, `bench.backends`, `bench.collisions`.
+    pub fn validate(&self, base: &Scene) -> Result<(), Error> {
+        if !SECONDS_RANGE.contains(&self.seconds) {
+            return Err(Error::field(
+                "bench.seconds",
+                format!(
+                    "must be a number of seconds from {} to {} per case, got {:?}",
+                    SECONDS_RANGE.start(),
+                    SECONDS_RANGE.end(),
+                    self.seconds
+                ),
+            ));
+        }
+        if self.sizes.is_empty() {
+            return Err(Error::field("bench.sizes", "lists no size; give at least one, e.g. 8,16,32"));
+        }
+        if self.backends.is_empty() {
+            return Err(Error::field("bench.backends", "lists no engine; give cpu, gpu or auto"));
+        }
+        if self.collisions == Some(Collisions::Both) && self.measure != Measure::Steps {
+            return Err(Error::field(
+                "bench.collisions",
+                format!(
+                    "`both` compares whole steps with and without contacts; it does not combine with \
+                     measuring {} (use on or off there)",
+                    match self.measure {
+                        Measure::Cut => "blade steps",
+                        Measure::Pick => "picks",
+                        _ => "the passes of a step",
+                    }
+                ),
+            ));
+        }
+        for &n in &self.sizes {
+            // The scene's own checks refuse a lattice past the 32-bit index space or the host's
+            // memory; one past a single engine's limits is a `too_large` line when measured.
+            base.clone().with_cube_of(n).map_err(|e| size_error(n, e))?;
+        }
+        Ok(())
+    }
+}
+
+/// A size of [`BenchOptions::sizes`] that makes no scene, worded as that size.
+fn size_error(n: u32, e: Error) -> Error {
+    let why = match e {
+        Error::InvalidField { message, .. } if n == 0 => message,
+        Error::TooLarge { particles, message } => {
+            let limit = message.split(';').next().unwrap_or_default();
+            format!("{n}³ = {particles} particles are too many ({limit}); give a smaller size")
+        }
+        other => format!("{n} particles per side make no scene: {other}"),
+    };
+    Error::field("bench.sizes", format!("lists {n}: {why}"))
+}
+
 /// One line of `springcut bench`: `{"case": …, …}`, or for a [`StepCase`] the bare measurement.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "case", rename_all = "snake_case")]
@@ -126,6 +191,8 @@ pub enum BenchLine {
     Profile(ProfileCase),
     /// Steps with contacts against steps without.
     Contacts(ContactsCase),
+    /// A long run checked for finite state, the room and energy growth.
+    Soak(SoakCase),
     /// A size that does not fit an engine: a finding, not a failure.
     TooLarge(TooLargeCase),
     /// Whole steps of one size, integrator and engine (the line has no `case`).
@@ -147,6 +214,7 @@ pub struct TooLargeCase {
 /// Measures every integrator × size × engine of `options` on `base` (its first body replaced by
 /// cubes of each size) and hands each line to `emit` as soon as it is measured.
 pub fn run(base: &Scene, options: &BenchOptions, emit: &mut dyn FnMut(BenchLine)) -> Result<(), Error> {
+    options.validate(base)?;
     let mut base = base.clone();
     match options.collisions {
         Some(Collisions::On) => base.collision.enabled = true,

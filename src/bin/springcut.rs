@@ -1,6 +1,7 @@
 //! The `springcut` command line: run a scene headless, or benchmark the engines. It parses the
 //! arguments, calls the library and prints; the benchmarks are `springcut::bench`.
 
+use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::str::FromStr;
@@ -9,11 +10,30 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
 use glam::Vec3;
 use springcut::bench::{BenchOptions, Collisions, HeadlessRun, Measure, engine_name};
-use springcut::experiment::{CutExperiment, ExperimentLine, ExperimentReport, run_cut_experiment};
-use springcut::{Backend, Blade, CutMode, Error, Integrator, Material, Scene};
+use springcut::experiment::{CutExperiment, ExperimentLine, ExperimentReport, run_cut_experiment_on};
+use springcut::{Backend, Blade, CutMode, Error, Integrator, IoOperation, Material, Scene, Simulation, Snapshot};
+
+/// What each exit status means; `--help` prints it, the README's command table points here.
+const EXIT_STATUS: &str = "Exit status: 0 done; 2 bad input (an argument, a scene, or a file that cannot be \
+read or written; the message names it); 3 the simulation diverged (the message names the step and a \
+stable dt); 4 no GPU adapter, no display, or a GPU error.";
+
+/// The exit status of a failure (see [`EXIT_STATUS`]): one per kind, whichever command met it.
+fn exit_status(e: &Error) -> u8 {
+    match e {
+        Error::Diverged { .. } => 3,
+        Error::NoAdapter { .. } | Error::NoDisplay { .. } | Error::Gpu { .. } => 4,
+        _ => 2,
+    }
+}
 
 #[derive(Parser)]
-#[command(name = "springcut", version, about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade")]
+#[command(
+    name = "springcut",
+    version,
+    about = "Deformable mass-spring lattices on the GPU, cut with a virtual blade",
+    after_help = EXIT_STATUS
+)]
 struct Cli {
     /// Without a command: the desktop app on `scenes/cut-demo.toml` (headless demo where no
     /// display is available).
@@ -24,14 +44,16 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// The desktop app. Where no display is available it runs the demo headless instead.
+    #[command(after_help = EXIT_STATUS)]
     App {
         /// Scene file.
         #[arg(long, default_value = "scenes/cut-demo.toml")]
         scene: PathBuf,
-        /// Quit after this many frames.
+        /// Quit after this many frames (at least 1). Headless: simulate what that many frames
+        /// would (each the scene's substeps) instead of 2 s.
         #[arg(long)]
         frames: Option<u64>,
-        /// Save the last frame as a PNG (with --frames).
+        /// Save the last frame as a PNG (with --frames). Headless: the only picture written.
         #[arg(long)]
         screenshot: Option<PathBuf>,
         /// Scripted input (see `springcut::app::script`).
@@ -43,8 +65,12 @@ enum Command {
         /// Writes the state the run ended in (JSON: selection, centroid, blade, errors, camera).
         #[arg(long)]
         report: Option<PathBuf>,
+        /// Records the input as a script stamped with simulation steps (replay it with --script).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Runs a scene headless and prints a summary.
+    #[command(after_help = EXIT_STATUS)]
     Run {
         #[command(flatten)]
         scene: SceneArgs,
@@ -54,13 +80,29 @@ enum Command {
         /// Prints one JSON line instead of the human summary.
         #[arg(long)]
         json: bool,
+        /// Continues from a snapshot file instead of a scene (the snapshot holds its scene, so
+        /// --scene, --integrator, --dt and --size cannot be given with it).
+        #[arg(long, conflicts_with_all = ["scene", "integrator", "dt", "size"])]
+        resume: Option<PathBuf>,
+        /// Writes a snapshot of the end state to this file (checked before the run starts).
+        #[arg(long)]
+        save: Option<PathBuf>,
     },
     /// The cut experiment: settle, sweep the scene's blade through the body, simulate on, and
     /// report each piece's displacement and shape error.
+    #[command(after_help = EXIT_STATUS)]
     Cut {
         /// Scene file with a `[[blade]]` (unless `--blade` is given).
+        #[arg(long, required_unless_present = "resume")]
+        scene: Option<PathBuf>,
+        /// Continues from a snapshot file instead of a scene, with the snapshot's blade unless
+        /// --blade is given (--scene and --material cannot be given with it).
+        #[arg(long, conflicts_with_all = ["scene", "material"])]
+        resume: Option<PathBuf>,
+        /// Writes a snapshot of the end state, with the blade where the sweep left it, to this
+        /// file (checked before the experiment starts).
         #[arg(long)]
-        scene: PathBuf,
+        save: Option<PathBuf>,
         /// Replaces every body's material by a preset.
         #[arg(long, value_parser = named::<Material>(Material::PRESETS))]
         material: Option<Material>,
@@ -71,25 +113,26 @@ enum Command {
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         blade: Option<Vec<f32>>,
         /// Blade step Δs in metres (default: the scene's).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         step: Option<f32>,
         /// How far the blade advances, metres (default: until it has passed the body).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         sweep: Option<f32>,
         /// Swept (default) or discrete cutting.
         #[arg(long, default_value = "swept", value_parser = named::<CutMode>(CutMode::NAMES))]
         mode: CutMode,
         /// Seconds simulated before the cut.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
         settle: f64,
         /// Seconds simulated after the cut.
-        #[arg(long, default_value_t = 2.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 2.0)]
         after: f64,
         /// Prints one JSON line instead of the table.
         #[arg(long)]
         json: bool,
     },
     /// Renders a scene offscreen to a PNG with the app's renderer.
+    #[command(after_help = EXIT_STATUS)]
     Render {
         /// Scene file.
         #[arg(long)]
@@ -115,6 +158,7 @@ enum Command {
     },
     /// The integrator study: error against cost for every integrator, and the largest stable
     /// dt against stiffness; writes pareto.svg/.png, stability.svg/.png, study.json, study.csv.
+    #[command(after_help = EXIT_STATUS)]
     Study {
         /// Scene to study (its bodies must stay clear of the walls: the f64 reference has none).
         #[arg(long, default_value = "scenes/study-cube.toml")]
@@ -134,6 +178,7 @@ enum Command {
     },
     /// Measures particle-steps per second on cube-drop for several sizes and both engines;
     /// prints one JSON line per case.
+    #[command(after_help = EXIT_STATUS)]
     Bench {
         /// The scene to scale (default: scenes/cube-drop.toml).
         #[arg(long, default_value = "scenes/cube-drop.toml")]
@@ -150,13 +195,14 @@ enum Command {
         /// Measures every integrator.
         #[arg(long)]
         all_integrators: bool,
-        /// Wall-clock seconds to measure each case for.
-        #[arg(long, default_value_t = BenchOptions::default().seconds)]
+        /// Wall-clock seconds to measure each case for (0.001 to 3600).
+        #[arg(long, allow_negative_numbers = true, default_value_t = BenchOptions::default().seconds)]
         seconds: f64,
         /// JSON lines (the only output format; accepted for symmetry with `run`).
         #[arg(long)]
         json: bool,
         /// Measures one blade step instead (culled and brute force) on each size and engine.
+        /// `--cut`, `--pick` and `--profile` exclude each other.
         #[arg(long)]
         cut: bool,
         /// Measures one pick (a ray through the body's centre) instead.
@@ -171,13 +217,31 @@ enum Command {
         #[arg(long, value_parser = named::<Collisions>(Collisions::NAMES))]
         collisions: Option<Collisions>,
     },
+    /// The long soak: cube-drop 2·10⁵ steps, two-bodies 5·10⁴, cut-demo cut and then 5·10⁴
+    /// steps, every step computed, on each engine; checks that the state stays finite, inside
+    /// the room and without energy growth. One JSON line per soak, then a table; exits 1 where a
+    /// check failed.
+    Soak {
+        /// Folder holding cube-drop.toml, two-bodies.toml and cut-demo.toml.
+        #[arg(long, default_value = "scenes")]
+        scenes: PathBuf,
+        /// Engines to soak.
+        #[arg(long, value_delimiter = ',', default_values = ["cpu", "gpu"], value_parser = named::<Backend>(Backend::NAMES))]
+        backends: Vec<Backend>,
+        /// Multiplies every soak's steps (1: the full soak).
+        #[arg(long, default_value_t = 1.0)]
+        scale: f64,
+        /// Steps between two checks.
+        #[arg(long, default_value_t = 100)]
+        sample_every: u64,
+    },
 }
 
 #[derive(clap::Args)]
 struct SceneArgs {
     /// Scene file (TOML).
-    #[arg(long)]
-    scene: PathBuf,
+    #[arg(long, required_unless_present = "resume")]
+    scene: Option<PathBuf>,
     /// Engine (default: the scene's `[sim] backend`).
     #[arg(long, value_parser = named::<Backend>(Backend::NAMES))]
     backend: Option<Backend>,
@@ -185,9 +249,10 @@ struct SceneArgs {
     #[arg(long, value_parser = named::<Integrator>(Integrator::NAMES))]
     integrator: Option<Integrator>,
     /// Time step in seconds (default: the scene's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     dt: Option<f32>,
-    /// Replaces the body by an N×N×N-particle cube of the same spacing and material.
+    /// Replaces the body by an N×N×N-particle cube of the same spacing and material (a scene
+    /// of one body only).
     #[arg(long)]
     size: Option<u32>,
 }
@@ -206,10 +271,30 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("springcut: {}", as_flags(e).with_causes());
-            ExitCode::from(2)
+            let e = as_flags(e);
+            eprintln!("springcut: {}", without_source_locations(&e.with_causes()));
+            ExitCode::from(exit_status(&e))
         }
     }
+}
+
+/// `text` without the `os error at /path/to/winit/src/….rs:765: ` that winit puts before its
+/// message: a path on the machine that built the binary, of no use to whoever runs it.
+fn without_source_locations(text: &str) -> String {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(at) = rest.find("os error at ") {
+        let tail = &rest[at..];
+        match tail.find(".rs:").and_then(|rs| tail[rs..].find(": ").map(|colon| rs + colon + 2)) {
+            Some(skip) => {
+                out.push_str(&rest[..at]);
+                rest = &tail[skip..];
+            }
+            None => break,
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The library names the arguments of its functions; on the command line they are flags.
@@ -221,6 +306,10 @@ fn as_flags(e: Error) -> Error {
         "experiment.after" => Some("--after"),
         "experiment.sweep" => Some("--sweep"),
         "view.size" => Some("--width/--height"),
+        "bench.sizes" => Some("--sizes"),
+        "bench.seconds" => Some("--seconds"),
+        "bench.backends" => Some("--backends"),
+        "bench.collisions" => Some("--collisions"),
         _ => None,
     };
     match e {
@@ -239,27 +328,73 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         script: None,
         size: None,
         report: None,
+        record: None,
     });
     match command {
-        Command::App { scene, frames, screenshot, script, size, report } => {
-            app(scene, frames, screenshot, script, size, report)
+        Command::App { scene, frames, screenshot, script, size, report, record } => {
+            app(AppArgs { scene, frames, screenshot, script, size, report, record })
         }
         Command::Study { scene, out, quick, backends, replot } => {
+            if out.exists() && !out.is_dir() {
+                return Err(Error::io(IoOperation::WriteStudy, &out, ErrorKind::NotADirectory.into()));
+            }
             if replot {
+                let json = out.join("study.json");
+                if let Err(source) = std::fs::metadata(&json) {
+                    return Err(Error::Io {
+                        operation: IoOperation::ReadStudy,
+                        path: json.display().to_string(),
+                        fix: format!(
+                            "--replot redraws the charts of an earlier `springcut study --out {}`; run that first",
+                            out.display()
+                        ),
+                        source,
+                    });
+                }
                 replot_study(&out)
             } else {
                 study(&scene, &out, quick, backends)
             }
         }
-        Command::Run { scene, steps, json } => {
-            let (scene, backend) = load(&scene)?;
-            print_run(&scene, &HeadlessRun::new(&scene, backend, steps)?, json)
+        Command::Run { scene, steps, json, resume, save } => {
+            if let Some(path) = &save {
+                Snapshot::check_destination(path)?;
+            }
+            let run = match &resume {
+                Some(path) => {
+                    let snapshot = Snapshot::read_from(path)?;
+                    let backend = scene.backend.unwrap_or(snapshot.scene().backend);
+                    HeadlessRun::of(Simulation::from_snapshot(&snapshot, backend)?, steps)?
+                }
+                None => {
+                    let (scene, backend) = load(&scene)?;
+                    HeadlessRun::new(&scene, backend, steps)?
+                }
+            };
+            let code = print_run(run.sim.scene(), &run, json)?;
+            if let Some(path) = &save {
+                save_snapshot(&run.sim, Vec::new(), path, run.diverged.is_some(), json)?;
+            }
+            Ok(code)
         }
-        Command::Cut { scene, material, backend, blade, step, sweep, mode, settle, after, json } => {
-            let mut scene = Scene::from_file(&scene)?;
+        Command::Cut { scene, resume, save, material, backend, blade, step, sweep, mode, settle, after, json } => {
+            if let Some(path) = &save {
+                Snapshot::check_destination(path)?;
+            }
+            // The simulation to cut: a scene's, or the one a snapshot continues.
+            let (scene, snapshot) = match (&resume, &scene) {
+                (Some(path), _) => {
+                    let snapshot = Snapshot::read_from(path)?;
+                    (snapshot.scene().clone(), Some(snapshot))
+                }
+                (None, Some(path)) => (Scene::from_file(path)?, None),
+                (None, None) => return Err(no_scene()),
+            };
+            let mut scene = scene;
             if let Some(material) = material {
                 scene.bodies.iter_mut().for_each(|b| b.material = material);
             }
+            let saved_blade = snapshot.as_ref().and_then(|s| s.blades.first().copied());
             let mut blade = match blade {
                 Some(v) if v.len() != 10 => {
                     return Err(Error::InvalidField {
@@ -273,17 +408,32 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                     Vec3::new(v[6], v[7], v[8]),
                     v[9],
                 )?,
-                None => *scene.blades.first().ok_or_else(|| Error::InvalidField {
-                    field: "blade".into(),
-                    message: "the scene has no [[blade]]; add one or pass --blade".into(),
-                })?,
+                None => match saved_blade.or_else(|| scene.blades.first().copied()) {
+                    Some(b) => b,
+                    None => {
+                        let message = if snapshot.is_some() {
+                            "neither the snapshot nor its scene has a blade; pass --blade"
+                        } else {
+                            "the scene has no [[blade]]; add one or pass --blade"
+                        };
+                        return Err(Error::InvalidField { field: "blade".into(), message: message.into() });
+                    }
+                },
             };
             if let Some(ds) = step {
                 blade.set_step(ds)?;
             }
             let experiment = CutExperiment { blade, mode, sweep, settle, after };
-            let report = run_cut_experiment(&scene, backend.unwrap_or(scene.backend), &experiment)?;
+            let backend = backend.unwrap_or(scene.backend);
+            let mut sim = match &snapshot {
+                Some(snapshot) => Simulation::from_snapshot(snapshot, backend)?,
+                None => Simulation::new(&scene, backend)?,
+            };
+            let (report, blade) = run_cut_experiment_on(&mut sim, &experiment)?;
             print_cut(&report, json);
+            if let Some(path) = &save {
+                save_snapshot(&sim, vec![blade], path, false, json)?;
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Render { scene, steps, cut, width, height, backend, out } => {
@@ -302,41 +452,137 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             profile,
             collisions,
         } => {
-            let base = Scene::from_file(&scene)?;
             let measure = match (profile, pick, cut) {
-                (true, _, _) => Measure::Profile,
-                (_, true, _) => Measure::Pick,
-                (_, _, true) => Measure::Cut,
-                _ => Measure::Steps,
+                (false, false, false) => Measure::Steps,
+                (true, false, false) => Measure::Profile,
+                (false, true, false) => Measure::Pick,
+                (false, false, true) => Measure::Cut,
+                _ => {
+                    let given: Vec<&str> = [(cut, "--cut"), (pick, "--pick"), (profile, "--profile")]
+                        .into_iter()
+                        .filter_map(|(on, flag)| on.then_some(flag))
+                        .collect();
+                    return Err(invalid(
+                        given.join(" "),
+                        "each measure one thing instead of whole steps; give one of them per run",
+                    ));
+                }
             };
+            let base = Scene::from_file(&scene)?;
             let integrators = if all_integrators { Integrator::ALL.to_vec() } else { integrators };
             let options = BenchOptions { sizes, backends, integrators, seconds, measure, collisions };
+            // Every option is checked before the first measurement (`bench::run` does it too).
+            options.validate(&base)?;
             springcut::bench::run(&base, &options, &mut |line| {
                 println!("{}", serde_json::to_string(&line).expect("a bench line serialises"));
             })?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Soak { scenes, backends, scale, sample_every } => soak(&scenes, &backends, scale, sample_every),
     }
 }
 
+/// `soak`: each soak's JSON line as it ends, then the table; exit status 1 where one failed.
+fn soak(scenes: &Path, backends: &[Backend], scale: f64, sample_every: u64) -> Result<ExitCode, Error> {
+    use springcut::bench::{BenchLine, soak_case, soak_table, standard_runs};
+    let runs = standard_runs(scale, |file| Scene::from_file(scenes.join(file)))?;
+    let mut cases = Vec::new();
+    for run in &runs {
+        for &backend in backends {
+            let case = soak_case(run, backend, sample_every)?;
+            println!("{}", serde_json::to_string(&BenchLine::Soak(case.clone())).expect("a soak line serialises"));
+            cases.push(case);
+        }
+    }
+    print!("{}", soak_table(&cases));
+    Ok(if cases.iter().all(|c| c.passed) { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Writes `sim`'s snapshot with `blades` to `path`, unless the run diverged (its state is then
+/// nothing to continue from, and an older snapshot there is kept).
+fn save_snapshot(sim: &Simulation, blades: Vec<Blade>, path: &Path, diverged: bool, json: bool) -> Result<(), Error> {
+    if diverged {
+        eprintln!(
+            "springcut: --save {} not written: the run diverged, so its state is not one to continue",
+            path.display()
+        );
+        return Ok(());
+    }
+    let mut snapshot = sim.snapshot()?;
+    snapshot.blades = blades;
+    snapshot.write_to(path)?;
+    if !json {
+        println!("snapshot   {} ({} steps, {:.3} s simulated)", path.display(), sim.steps_taken(), sim.time());
+    }
+    Ok(())
+}
+
+/// `--scene` missing (clap already refuses that unless `--resume` is given).
+fn no_scene() -> Error {
+    Error::InvalidField { field: "--scene".into(), message: "is required unless --resume is given".into() }
+}
+
 fn load(args: &SceneArgs) -> Result<(Scene, Backend), Error> {
-    let mut scene = Scene::from_file(&args.scene)?;
+    let path = args.scene.as_ref().ok_or_else(no_scene)?;
+    let mut scene = Scene::from_file(path)?;
     if let Some(i) = args.integrator {
         scene.sim.integrator = i;
     }
     if let Some(dt) = args.dt {
         scene.sim.dt = dt;
         scene.sim.auto_accuracy = None;
+        // The scene's check words a bad value; it came from the flag, not the file.
+        scene.validate().map_err(|e| match e {
+            Error::InvalidField { field, message } if field == "sim.dt" => invalid("--dt", message),
+            e => e,
+        })?;
     }
     if let Some(n) = args.size {
-        scene = scene.with_cube_of(n)?;
+        scene = one_body(scene, path)?.with_cube_of(n)?;
     }
     scene.validate()?;
     let backend = args.backend.unwrap_or(scene.backend);
     Ok((scene, backend))
 }
 
-/// `run`'s JSON line or human summary; exit status 3 where the run diverged.
+/// [`Error::InvalidField`] on a flag.
+fn invalid(field: impl Into<String>, message: impl Into<String>) -> Error {
+    Error::InvalidField { field: field.into(), message: message.into() }
+}
+
+/// The scene, where it has one body: `--size` replaces the body, and would drop any others.
+fn one_body(scene: Scene, path: &Path) -> Result<Scene, Error> {
+    match scene.bodies.len() {
+        1 => Ok(scene),
+        n => Err(invalid(
+            "--size",
+            format!(
+                "replaces the scene's body by a cube, but `{}` has {n} bodies and the others would be dropped; \
+                 leave --size out, or change the bodies' sizes in the scene file",
+                path.display()
+            ),
+        )),
+    }
+}
+
+/// Refuses, before any work, an output file that cannot be written: its directory must exist
+/// and the path must not be a directory. Nothing is created.
+fn writable(path: &Path, operation: IoOperation) -> Result<(), Error> {
+    if path.is_dir() {
+        return Err(Error::io(operation, path, ErrorKind::IsADirectory.into()));
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(Error::io(operation, path, ErrorKind::NotADirectory.into())),
+        Err(source) => Err(Error::io(operation, path, source)),
+    }
+}
+
+/// `run`'s JSON line or human summary; the exit status of a divergence where the run diverged.
 fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, Error> {
     let (sim, centroid, energy) = (&run.sim, run.centroid, run.energy);
     if json {
@@ -368,7 +614,7 @@ fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, E
     match &run.diverged {
         Some(e) => {
             eprintln!("springcut: {}", e.with_causes());
-            Ok(ExitCode::from(3))
+            Ok(ExitCode::from(exit_status(e)))
         }
         None => Ok(ExitCode::SUCCESS),
     }
@@ -379,8 +625,8 @@ fn print_cut(r: &ExperimentReport, json: bool) {
         println!("{}", serde_json::to_string(&ExperimentLine::from(r)).expect("a cut report serialises"));
     } else {
         println!(
-            "{} blade steps cut {} links ({} link tests on {} particles): {} pieces",
-            r.blade_steps, r.cut.links_cut, r.cut.links_tested, r.cut.particles_tested, r.cut.pieces
+            "{} blade steps ({:.4} m) cut {} links ({} link tests on {} particles): {} pieces",
+            r.blade_steps, r.blade_travel, r.cut.links_cut, r.cut.links_tested, r.cut.particles_tested, r.cut.pieces
         );
         println!("{:>6} {:>10} {:>16} {:>16}", "piece", "particles", "displacement m", "shape error m");
         for (n, p) in r.pieces.iter().enumerate() {
@@ -391,6 +637,7 @@ fn print_cut(r: &ExperimentReport, json: bool) {
 
 #[cfg(feature = "gpu")]
 fn render(path: &Path, steps: u64, cut: bool, size: [u32; 2], backend: Backend, out: &Path) -> Result<ExitCode, Error> {
+    writable(out, IoOperation::WriteImage)?;
     let scene = Scene::from_file(path)?;
     let mut sim = springcut::Simulation::new(&scene, backend)?;
     let mut blade = None;
@@ -405,8 +652,12 @@ fn render(path: &Path, steps: u64, cut: bool, size: [u32; 2], backend: Backend, 
     }
     sim.step(steps)?;
     let renderer = save_picture(&sim, size, blade, out)?;
+    let engine = match sim.gpu_context() {
+        Some(ctx) => format!("the GPU engine on {}", ctx.info.name),
+        None => "the CPU engine".to_string(),
+    };
     println!(
-        "wrote {} ({}×{}): {} particles, {} pieces, {:.3} s simulated on {}",
+        "wrote {} ({}×{}): {} particles, {} pieces, {:.3} s simulated on {engine}, drawn on {}",
         out.display(),
         size[0],
         size[1],
@@ -441,61 +692,136 @@ fn save_picture(
     Ok(renderer)
 }
 
-#[cfg(feature = "app")]
-fn app(
+/// What `app` was asked for; the headless demo honours all of it but the script.
+struct AppArgs {
     scene: PathBuf,
     frames: Option<u64>,
     screenshot: Option<PathBuf>,
     script: Option<PathBuf>,
     size: Option<u32>,
     report: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
-    let script = match script {
+    record: Option<PathBuf>,
+}
+
+impl AppArgs {
+    /// Checks every flag and output path before a window opens or a step runs.
+    fn check(&self) -> Result<(), Error> {
+        if self.frames == Some(0) {
+            return Err(invalid(
+                "--frames",
+                "must be at least 1: the app quits after that many frames; leave it out to run until the window \
+                 is closed",
+            ));
+        }
+        if let Some(path) = &self.screenshot {
+            writable(path, IoOperation::WriteImage)?;
+        }
+        if let Some(path) = &self.report {
+            writable(path, IoOperation::WriteReport)?;
+        }
+        let scene = Scene::from_file(&self.scene)?;
+        if self.size.is_some() {
+            one_body(scene, &self.scene)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(feature = "app")]
+fn app(args: AppArgs) -> Result<ExitCode, Error> {
+    args.check()?;
+    let script = match &args.script {
         Some(path) => Some(springcut::app::script::Script::parse(
-            &std::fs::read_to_string(&path).map_err(|source| Error::Io { path: path.display().to_string(), source })?,
+            &std::fs::read_to_string(path).map_err(|source| Error::io(IoOperation::ReadScript, path, source))?,
         )?),
         None => None,
     };
-    let options = springcut::app::AppOptions { scene: scene.clone(), frames, screenshot, script, size, report };
+    let options = springcut::app::AppOptions {
+        scene: args.scene.clone(),
+        frames: args.frames,
+        screenshot: args.screenshot.clone(),
+        script,
+        size: args.size,
+        report: args.report.clone(),
+        record: args.record.clone(),
+    };
     match springcut::app::run(options) {
         Ok(()) => Ok(ExitCode::SUCCESS),
+        Err(Error::NoDisplay { reason, source }) if args.script.is_some() || args.record.is_some() => {
+            let flag = if args.script.is_some() { "--script drives" } else { "--record records" };
+            Err(Error::NoDisplay { reason: format!("{reason}; {flag} the window and cannot run headless"), source })
+        }
         Err(e @ Error::NoDisplay { .. }) => {
-            println!("{}: running the demo headless instead", e.with_causes());
-            headless_demo(&scene)
+            println!("{}: running the demo headless instead", without_source_locations(&e.with_causes()));
+            headless_demo(&args)
         }
         Err(e) => Err(e),
     }
 }
 
 #[cfg(not(feature = "app"))]
-fn app(
-    scene: PathBuf,
-    _: Option<u64>,
-    _: Option<PathBuf>,
-    _: Option<PathBuf>,
-    _: Option<u32>,
-    _: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
+fn app(args: AppArgs) -> Result<ExitCode, Error> {
+    args.check()?;
+    if args.script.is_some() {
+        return Err(invalid(
+            "--script",
+            "drives the app's window, and this springcut was built without the `app` feature",
+        ));
+    }
     println!("built without the `app` feature: running the demo headless");
-    headless_demo(&scene)
+    headless_demo(&args)
 }
 
-/// The demo without a window: cut with the scene's first blade, simulate 2 s, render a PNG.
+/// The demo without a window: cut with the scene's first blade, simulate 2 s (or what
+/// `--frames` frames would), and write the picture and the report only where they were asked
+/// for: no file the user did not name.
 #[cfg(feature = "gpu")]
-fn headless_demo(scene_path: &Path) -> Result<ExitCode, Error> {
+fn headless_demo(args: &AppArgs) -> Result<ExitCode, Error> {
     use springcut::Simulation;
-    let scene = Scene::from_file(scene_path)?;
+    let mut scene = Scene::from_file(&args.scene)?;
+    if let Some(n) = args.size {
+        scene = scene.with_cube_of(n)?;
+    }
     let mut sim = Simulation::new(&scene, Backend::Gpu).or_else(|_| Simulation::new(&scene, Backend::Cpu))?;
+    let start = sim.centroid()?;
     let mut blade = scene.blades.first().copied();
+    let mut cut = None;
     if let Some(b) = blade.as_mut() {
         let (report, steps) = springcut::experiment::sweep_blade(&mut sim, b, CutMode::Swept, None)?;
         println!("cut: {steps} blade steps broke {} links into {} pieces", report.links_cut, report.pieces);
+        cut = Some((report, steps));
     }
-    sim.step((2.0 / sim.sim_params().dt as f64) as u64)?;
-    let out = PathBuf::from("cut-demo.png");
-    save_picture(&sim, [1280, 800], blade, &out)?;
-    let path = std::fs::canonicalize(&out).unwrap_or(out);
-    println!("wrote {}", path.display());
+    let params = sim.sim_params();
+    let steps = match args.frames {
+        Some(frames) => frames.saturating_mul(u64::from(params.substeps.max(1))),
+        None => (2.0 / params.dt as f64) as u64,
+    };
+    sim.step(steps)?;
+    match &args.screenshot {
+        Some(out) => {
+            save_picture(&sim, [1280, 800], blade, out)?;
+            println!("wrote {}", out.display());
+        }
+        None => println!("no picture written (--screenshot FILE saves one)"),
+    }
+    if let Some(path) = &args.report {
+        let v = |p: Vec3| [p.x, p.y, p.z];
+        let report = serde_json::json!({
+            "headless": true,
+            "frames": args.frames,
+            "steps": steps,
+            "engine": sim.engine_choice().engine.name(),
+            "time": sim.time(),
+            "particles": sim.particle_count(),
+            "pieces": sim.piece_count(),
+            "centroid_start": v(start),
+            "centroid": v(sim.centroid()?),
+            "blade_steps": cut.as_ref().map(|c| c.1),
+            "links_cut": cut.as_ref().map(|c| c.0.links_cut),
+        });
+        std::fs::write(path, report.to_string()).map_err(|source| Error::io(IoOperation::WriteReport, path, source))?;
+        println!("wrote {}", path.display());
+    }
     for (n, p) in sim.pieces()?.iter().enumerate() {
         println!(
             "piece {n}: {} particles, centroid [{:.3}, {:.3}, {:.3}]",
@@ -514,7 +840,7 @@ fn render(_: &Path, _: u64, _: bool, _: [u32; 2], _: Backend, _: &Path) -> Resul
 }
 
 #[cfg(not(feature = "gpu"))]
-fn headless_demo(_: &Path) -> Result<ExitCode, Error> {
+fn headless_demo(_: &AppArgs) -> Result<ExitCode, Error> {
     Err(without("app", "gpu"))
 }
 

@@ -1,7 +1,10 @@
-//! App scripts: well-formed lines from the grammar of `Script::parse`, then mutated (words
+//! App scripts: well-formed lines from the grammar of `Script::parse`, the same with a non-finite
+//! number (refused), then mutated (words
 //! dropped, duplicated, replaced by weird tokens, lines truncated), parsed.
 
-use springcut::app::script::{Action, SETTINGS, Script};
+use springcut::app::Tool;
+use springcut::app::script::{Action, KEYS, Rule, SETTINGS, Script};
+use springcut::{Backend, CutMode, Integrator};
 
 use super::rng::{Rng, tally};
 
@@ -38,26 +41,67 @@ const WORDS: &[&str] = &[
     "\t",
 ];
 
-fn number(rng: &mut Rng) -> String {
-    if rng.chance(0.8) { format!("{}", rng.range(0.0, 1000.0)) } else { format!("{}", rng.weird()) }
+fn finite(rng: &mut Rng) -> String {
+    format!("{}", rng.range(0.0, 1000.0))
 }
 
-/// A line the grammar accepts, and whether it is one (a `#` comment is not an event).
-fn good_line(rng: &mut Rng) -> String {
+/// A value the rule accepts.
+fn accepted(rng: &mut Rng, rule: Rule) -> String {
+    match rule {
+        Rule::Finite => format!("{}", rng.range(-10.0, 10.0)),
+        Rule::Positive => format!("{}", rng.range(0.001, 10.0)),
+        Rule::NonNegative => format!("{}", rng.range(0.0, 10.0)),
+        Rule::Count(lo, hi) => format!("{}", lo as u64 + rng.below((hi - lo) as u64 + 1)),
+        Rule::Between(lo, hi) => format!("{}", lo + (hi - lo) * rng.range(0.01, 0.99)),
+        Rule::OffOrPositive => {
+            if rng.chance(0.3) {
+                "0".into()
+            } else {
+                format!("{}", rng.range(0.001, 1.0))
+            }
+        }
+    }
+}
+
+/// A line the grammar accepts, its action word, and the positions of its numeric arguments.
+fn good_line(rng: &mut Rng) -> (String, &'static str, Vec<usize>) {
     let frame = rng.below(1000);
-    let action = match rng.below(6) {
-        0 => format!("click {} {}", number(rng), number(rng)),
-        1 => format!("drag {} {} {} {} {}", number(rng), number(rng), number(rng), number(rng), number(rng)),
-        2 => format!("key {}", rng.pick(&["space", "r", "x", "Delete", "c"])),
-        3 => format!("tool {}", rng.pick(&["select", "drag", "blade", "cut"])),
-        4 => format!("engine {}", rng.pick(&["auto", "gpu", "cpu"])),
+    let stamp = if rng.chance(0.2) { format!(" @{}", rng.below(100_000)) } else { String::new() };
+    let (word, args, numeric): (&str, Vec<String>, Vec<usize>) = match rng.below(12) {
+        0 => ("click", vec![finite(rng), finite(rng)], vec![0, 1]),
+        1 => ("press", vec![finite(rng), finite(rng)], vec![0, 1]),
+        2 => ("move", vec![finite(rng), finite(rng)], vec![0, 1]),
+        3 => ("release", vec![], vec![]),
+        4 => (
+            "drag",
+            vec![finite(rng), finite(rng), finite(rng), finite(rng), format!("{}", 1 + rng.below(60))],
+            vec![0, 1, 2, 3, 4],
+        ),
+        5 => ("key", vec![rng.pick(KEYS).to_string()], vec![]),
+        6 => ("tool", vec![rng.pick(Tool::NAMES).to_string()], vec![]),
+        7 => ("engine", vec![rng.pick(Backend::NAMES).to_string()], vec![]),
+        8 => ("integrator", vec![rng.pick(Integrator::NAMES).to_string()], vec![]),
+        9 => ("mode", vec![rng.pick(CutMode::NAMES).to_string()], vec![]),
+        10 => {
+            let mut c: Vec<String> = (0..5).map(|_| finite(rng)).collect();
+            c.push(format!("{}", rng.range(0.1, 10.0)));
+            ("camera", c, vec![0, 1, 2, 3, 4, 5])
+        }
         _ => {
-            let (name, count) = *rng.pick(SETTINGS);
-            let values: Vec<String> = (0..count).map(|_| number(rng)).collect();
-            format!("set {name} {}", values.join(" "))
+            let setting = rng.pick(SETTINGS);
+            let mut args = vec![setting.name.to_string()];
+            args.extend((0..setting.count).map(|_| accepted(rng, setting.rule)));
+            if setting.name == "blade" {
+                // The whole blade: its width, the 10th number, is a positive length.
+                args[10] = accepted(rng, Rule::Positive);
+            }
+            ("set", args, (1..=setting.count).collect())
         }
     };
-    format!("{frame} {action}")
+    let line = format!("{frame}{stamp} {word}{}{}", if args.is_empty() { "" } else { " " }, args.join(" "));
+    // Numeric positions as word indices of the whole line.
+    let offset = 2 + usize::from(!stamp.is_empty());
+    (line, word, numeric.into_iter().map(|i| i + offset).collect())
 }
 
 fn mutate(rng: &mut Rng, line: &str) -> String {
@@ -87,35 +131,57 @@ fn mutate(rng: &mut Rng, line: &str) -> String {
     words.join(" ")
 }
 
-/// Parses a well-formed script (it must give one event per line, in order) and a mutated one
-/// (no panic; an error names a line that exists and is not blank).
+/// Parses a well-formed script (one event per line, in order, each its line's action and
+/// line number); the same script with a NaN, an infinity or 1e39 in one numeric argument (it
+/// must be refused, naming that line); and a mutated one (no panic; an error names a line that
+/// exists and is not blank).
 pub(crate) fn run(seed: u64) {
     let mut rng = Rng::new(seed);
-    let lines: Vec<String> = (0..1 + rng.below(12)).map(|_| good_line(&mut rng)).collect();
-    let text = lines.join("\n");
+    let lines: Vec<(String, &str, Vec<usize>)> = (0..1 + rng.below(12)).map(|_| good_line(&mut rng)).collect();
+    let text = lines.iter().map(|l| l.0.as_str()).collect::<Vec<_>>().join("\n");
     let script = Script::parse(&text).unwrap_or_else(|e| panic!("a well-formed script fails: {e}\n{text}"));
     assert_eq!(script.events.len(), lines.len(), "{text}");
-    for ((frame, action), line) in script.events.iter().zip(&lines) {
-        assert_eq!(frame.to_string(), line.split(' ').next().unwrap(), "{line}");
-        let word = line.split(' ').nth(1).unwrap();
-        let kind = match action {
+    for (n, (event, (line, word, _))) in script.events.iter().zip(&lines).enumerate() {
+        assert_eq!(event.frame.to_string(), line.split(' ').next().unwrap(), "{line}");
+        assert_eq!(event.line, n + 1, "{line}");
+        let kind = match &event.action {
             Action::Click(..) => "click",
+            Action::Press(..) => "press",
+            Action::Move(..) => "move",
+            Action::Release => "release",
             Action::Drag(..) => "drag",
             Action::Key(_) => "key",
             Action::Tool(_) => "tool",
             Action::Set(..) => "set",
             Action::Engine(_) => "engine",
+            Action::Integrator(_) => "integrator",
+            Action::Mode(_) => "mode",
+            Action::Camera(_) => "camera",
+            _ => "other",
         };
-        assert_eq!(kind, word, "{line}");
+        assert_eq!(kind, *word, "{line}");
     }
-    let mut mutated = lines.clone();
+    // A non-finite or overflowing number where a number belongs is refused, naming its line.
+    let with_numbers: Vec<usize> = (0..lines.len()).filter(|&i| !lines[i].2.is_empty()).collect();
+    if !with_numbers.is_empty() {
+        let i = *rng.pick(&with_numbers);
+        let mut words: Vec<String> = lines[i].0.split(' ').map(String::from).collect();
+        let at = *rng.pick(&lines[i].2);
+        words[at] = rng.pick(&["nan", "inf", "-inf", "1e39", "NaN"]).to_string();
+        let mut bad: Vec<String> = lines.iter().map(|l| l.0.clone()).collect();
+        bad[i] = words.join(" ");
+        let text = bad.join("\n");
+        match Script::parse(&text) {
+            Ok(_) => panic!("a script with `{}` on line {} was accepted", bad[i], i + 1),
+            Err(e) => assert!(e.to_string().contains(&format!("script line {}", i + 1)), "{e}"),
+        }
+    }
+    let mut mutated: Vec<String> = lines.iter().map(|l| l.0.clone()).collect();
     for _ in 0..1 + rng.below(3) {
         let i = rng.below(mutated.len() as u64) as usize;
         mutated[i] = mutate(&mut rng, &mutated[i]);
     }
     let text = mutated.join("\n");
-    // Unknown tools, nan values and extra words are accepted today (defect 8 of issue 17, being
-    // fixed): only the errors that come are checked, not which lines must give one.
     if let Err(e) = Script::parse(&text) {
         tally::add(&tally::SCRIPT_REJECTED, 1);
         let message = e.to_string();
