@@ -1,6 +1,6 @@
 //! App scripts: well-formed lines from the grammar of `Script::parse`, the same with a non-finite
-//! number (refused), then mutated (words
-//! dropped, duplicated, replaced by weird tokens, lines truncated), parsed.
+//! number (refused), then mutated (words dropped, duplicated, replaced by weird tokens, lines
+//! truncated), parsed.
 
 use springcut::app::Tool;
 use springcut::app::script::{Action, KEYS, Rule, SETTINGS, Script};
