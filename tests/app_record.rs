@@ -9,22 +9,11 @@ use std::process::Command;
 
 use serde_json::Value;
 
-fn have_display() -> bool {
-    if std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some() {
-        return true;
-    }
-    assert!(
-        std::env::var("SPRINGCUT_REQUIRE_DISPLAY").map_or(true, |v| v != "1"),
-        "SPRINGCUT_REQUIRE_DISPLAY=1 but no DISPLAY is set"
-    );
-    eprintln!("skipping the window test: no display");
-    false
-}
+mod window;
+use window::have_display;
 
 fn dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("springcut-record-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    window::fresh_dir("record", name)
 }
 
 /// Runs the app on cut-demo for `frames` frames with `extra` arguments; returns its report.

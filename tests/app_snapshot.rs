@@ -9,23 +9,11 @@ use std::process::Command;
 use serde_json::Value;
 use springcut::Snapshot;
 
-fn have_display() -> bool {
-    if std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some() {
-        return true;
-    }
-    assert!(
-        std::env::var("SPRINGCUT_REQUIRE_DISPLAY").map_or(true, |v| v != "1"),
-        "SPRINGCUT_REQUIRE_DISPLAY=1 but no DISPLAY is set"
-    );
-    eprintln!("skipping the window test: no display");
-    false
-}
+mod window;
+use window::have_display;
 
 fn dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("springcut-snap-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    window::fresh_dir("snap", name)
 }
 
 /// The app on cut-demo with its state directory in `dir`.

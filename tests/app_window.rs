@@ -10,17 +10,8 @@ use glam::{Vec2, Vec3};
 use serde_json::Value;
 use springcut::interaction::Camera;
 
-fn have_display() -> bool {
-    if std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some() {
-        return true;
-    }
-    assert!(
-        std::env::var("SPRINGCUT_REQUIRE_DISPLAY").map_or(true, |v| v != "1"),
-        "SPRINGCUT_REQUIRE_DISPLAY=1 but no DISPLAY is set"
-    );
-    eprintln!("skipping the window test: no display");
-    false
-}
+mod window;
+use window::have_display;
 
 /// Runs `springcut app` on cut-demo for `frames` frames with `script`; returns its report and
 /// the path of the screenshot.
