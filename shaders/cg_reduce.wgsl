@@ -1,7 +1,7 @@
 // Implicit Euler, CG: sums `dots` in one workgroup (thread t adds t, t + 256, … in order,
 // then a tree over the 256 partial sums; the CPU twin adds in exactly this order) and updates
-// the CG scalars for `reduction.stage`: 0 after the setup (r·r), 1 after Ap (p·Ap → α), 2 after the
-// update (r·r → β, convergence against `params.tolerance`, the tolerance).
+// the CG scalars for `reduction.stage`: 0 after the setup (r·z), 1 after Ap (p·Ap → α), 2 after the
+// update (r·z → β, convergence against `params.tolerance`, the tolerance).
 //
 // Index safety: the loop stays below the particle count, the length of `dots`; the shared
 // array is indexed by the local index (< 256) and `t + stride` with stride < 256 − t.

@@ -1,6 +1,6 @@
 // Implicit Euler, setup: the right-hand side b = dt·(f + dt·∂f/∂x·v) of the mass-weighted
-// system, with f = m·a from the force passes; the solve starts at Δv = 0, so r = p = b.
-// dots[i] = r·r for the first reduction. Pinned and inactive particles have b = 0.
+// system, with f = m·a from the force passes; the solve starts at Δv = 0, so r = b and
+// p = z = D⁻¹·r (`jacobi`). dots[i] = r·z for the first reduction. Pinned and inactive particles have b = 0.
 //
 // Index safety: `i` is checked against the particle count, the length of every per-particle
 // buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too.
@@ -49,7 +49,8 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         kv += implicit_link(vi - motions[j].v, u, g, params.bodies[body].stiffness[family], 0.0, 1.0);
     }
     let b = dt * (forces[i].a * (1.0 / params.bodies[body].inverse_mass) - dt * kv);
+    let z = b * jacobi(mask);
     r[i] = vec4(b, 0.0);
-    p[i] = vec4(b, 0.0);
-    dots[i] = b.x * b.x + b.y * b.y + b.z * b.z;
+    p[i] = vec4(z, 0.0);
+    dots[i] = b.x * z.x + b.y * z.y + b.z * z.z;
 }

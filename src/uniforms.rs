@@ -337,7 +337,7 @@ pub(crate) struct XpbdSweep {
 }
 
 /// Mirrors `struct CgReduction` in `shaders/common/params.wgsl`: the stage one `cg_reduce`
-/// dispatch finishes (0 setup, 1 p·Ap, 2 r·r).
+/// dispatch finishes (0 setup, 1 p·Ap, 2 r·z).
 #[cfg(feature = "gpu")]
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]

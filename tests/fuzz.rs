@@ -211,14 +211,14 @@ fn regression_masses_whose_inverse_is_not_a_normal_float_are_refused() {
     }
 }
 
-/// Found by the API fuzzer, not fixed: with implicit Euler, bodies that start at rest and fall
-/// sideways (gravity [-4.96, -3.99, -4.73]) into the wall x = 0 gain energy at every step
-/// they touch it, with no contact pairs and no work done: 3534.15 J at step 174, 3541.85 J at
-/// step 179, 9.4 J over the start by step 152 of the sequence (collisions off gives the same).
-/// The fuzzer leaves implicit Euler out of its energy check until this passes
-/// (`IMPLICIT_EULER_ENERGY` in `tests/fuzz/api.rs`); this replays the case with the check on.
+/// Found by the API fuzzer: with implicit Euler and one CG iteration, three bodies of unequal
+/// particle masses (0.63, 1.59, … kg) that start at rest and fall sideways (gravity [-4.96,
+/// -3.99, -4.73]) gained energy, about 2 J per step from step 175 when the lightest met the
+/// wall x = 0, 9.4 J over the start by step 180 (collisions and the wall impulse off gave the
+/// same). Plain CG scales every body's Δv by one step size α, more than its own for heavy
+/// particles; the Jacobi (mass) preconditioner gives each its own. The fuzzer's energy check
+/// covers implicit Euler again; this replays the case.
 #[test]
-#[ignore = "defect found by the fuzzer: implicit Euler gains energy at a wall"]
-fn defect_implicit_euler_gains_energy_against_a_wall() {
+fn regression_implicit_euler_with_few_iterations_gains_energy_on_bodies_of_unequal_masses() {
     api::run_checked(10_012_864, &cpu(), CALLS, true);
 }

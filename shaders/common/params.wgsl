@@ -254,8 +254,8 @@ struct CgReduction {
 
 // Implicit Euler's conjugate-gradient scalars (one per engine; see `cg_reduce.wgsl`).
 struct CgScalars {
-    rr: f32,          // r·r now
-    rr0: f32,         // r·r at the start of the step
+    rr: f32,          // r·z now (z = D⁻¹·r, the Jacobi-preconditioned residual; `jacobi`)
+    rr0: f32,         // r·z at the start of the step
     pap: f32,         // p·Ap
     alpha: f32,
     beta: f32,

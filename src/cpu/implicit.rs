@@ -79,6 +79,19 @@ fn free(s: &State, i: usize) -> bool {
     s.inv_mass[i] != 0.0 && s.flags[i] & flags::ACTIVE != 0
 }
 
+/// The Jacobi preconditioner's inverse diagonal: 1 / (m·(1 + dt·drag)), the mass part of the
+/// matrix (1 for pinned and inactive particles, whose rows are the identity). Without it, one
+/// CG step scales every body's Δv by one α, too much for heavy particles and too little for
+/// light ones, and a few iterations on bodies of unequal masses gain energy; with it, a rigid
+/// motion (gravity) is exact after the first (`jacobi` in `shaders/common/params.wgsl`).
+fn jacobi(p: &KernelParams, s: &State, i: usize) -> f32 {
+    if free(s, i) { s.inv_mass[i] / (1.0 + p.dt * p.drag) } else { 1.0 }
+}
+
+fn dot(a: Vec3, b: Vec3) -> f32 {
+    a.x * b.x + a.y * b.y + a.z * b.z
+}
+
 /// The sum of `dots` in the GPU's order.
 fn reduce(dots: &[f32]) -> f32 {
     let mut partial = [0.0f32; REDUCE];
@@ -101,8 +114,8 @@ fn reduce(dots: &[f32]) -> f32 {
     partial[0]
 }
 
-/// `implicit_rhs` and the first `cg_reduce`: b = dt·(m·a − dt·K·v), r = p = b, Δv = 0, and
-/// the CG scalars for r·r.
+/// `implicit_rhs` and the first `cg_reduce`: b = dt·(m·a − dt·K·v), r = b, p = z = D⁻¹·r
+/// (Jacobi), Δv = 0, and the CG scalars for r·z.
 pub(crate) fn implicit_rhs(p: &KernelParams, l: &Layout, state: &State, acc: &[Vec<f32>; 3], x: &mut Implicit) {
     let dt = p.dt;
     x.r.par_iter_mut().enumerate().for_each(|(i, b)| {
@@ -120,8 +133,8 @@ pub(crate) fn implicit_rhs(p: &KernelParams, l: &Layout, state: &State, acc: &[V
         *b = dt * (a * (1.0 / state.inv_mass[i]) - dt * kv);
     });
     x.dv.iter_mut().for_each(|v| *v = Vec3::ZERO);
-    x.p.copy_from_slice(&x.r);
-    x.dots.par_iter_mut().zip(&x.r).for_each(|(d, b)| *d = b.x * b.x + b.y * b.y + b.z * b.z);
+    x.p.par_iter_mut().enumerate().for_each(|(i, z)| *z = x.r[i] * jacobi(p, state, i));
+    x.dots.par_iter_mut().enumerate().for_each(|(i, d)| *d = dot(x.r[i], x.p[i]));
     let sum = reduce(&x.dots);
     x.cg = crate::uniforms::CgScalars { rr: sum, rr0: sum, done: (sum == 0.0) as u32, ..Default::default() };
 }
@@ -162,7 +175,7 @@ pub(crate) fn conjugate_gradient(p: &KernelParams, l: &Layout, state: &State, x:
             x.dv[i] += alpha * x.p[i];
             let ri = x.r[i] - alpha * x.ap[i];
             x.r[i] = ri;
-            x.dots[i] = ri.x * ri.x + ri.y * ri.y + ri.z * ri.z;
+            x.dots[i] = dot(ri, ri * jacobi(p, state, i));
         }
         let sum = reduce(&x.dots);
         x.cg.iterations += 1;
@@ -175,7 +188,7 @@ pub(crate) fn conjugate_gradient(p: &KernelParams, l: &Layout, state: &State, x:
         // Direction.
         let beta = x.cg.beta;
         for i in 0..state.len() {
-            x.p[i] = x.r[i] + beta * x.p[i];
+            x.p[i] = x.r[i] * jacobi(p, state, i) + beta * x.p[i];
         }
     }
 }

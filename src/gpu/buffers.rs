@@ -86,7 +86,7 @@ pub(crate) struct StateBuffers {
     pub(crate) cg_vectors: [wgpu::Buffer; 4],
     pub(crate) dots: wgpu::Buffer,
     pub(crate) cg: wgpu::Buffer,
-    /// Implicit Euler: the `CgReduction` uniform of each stage (0 setup, 1 p·Ap, 2 r·r).
+    /// Implicit Euler: the `CgReduction` uniform of each stage (0 setup, 1 p·Ap, 2 r·z).
     pub(crate) cg_reductions: Vec<wgpu::Buffer>,
     /// Contact grid (one element each while particles do not collide): each particle's rank in
     /// its bucket, the bucket starts (table + 1), the scan's block sums, the sorted particles.

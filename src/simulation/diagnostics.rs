@@ -24,7 +24,7 @@ impl Simulation {
     }
 
     /// Implicit Euler's last solve: CG iterations that changed the solution, and the residual
-    /// relative to the right-hand side (√(r·r / b·b)); `None` for the other integrators.
+    /// relative to the right-hand side in the Jacobi (mass) norm (√(r·M⁻¹r / b·M⁻¹b)); `None` for the other integrators.
     pub fn solver_report(&self) -> Result<Option<SolverReport>, Error> {
         self.engine.solver_report()
     }

@@ -288,10 +288,11 @@ pub(crate) fn run(seed: u64, engines: &[SimulationBuilder], calls: usize) {
     run_checked(seed, engines, calls, IMPLICIT_EULER_ENERGY);
 }
 
-/// Implicit Euler in the energy check: off while it gains energy at the walls (the defect
-/// `defect_implicit_euler_gains_energy_against_a_wall` in `tests/fuzz.rs` replays); turn on
-/// with its fix.
-const IMPLICIT_EULER_ENERGY: bool = false;
+/// Implicit Euler in the energy check: on since its CG is preconditioned (it gained energy
+/// with few iterations on bodies of unequal masses;
+/// `regression_implicit_euler_with_few_iterations_gains_energy_on_bodies_of_unequal_masses`
+/// in `tests/fuzz.rs` replays that case).
+const IMPLICIT_EULER_ENERGY: bool = true;
 
 /// As [`run`], with implicit Euler's energy checked or not.
 pub(crate) fn run_checked(seed: u64, engines: &[SimulationBuilder], calls: usize, implicit_energy: bool) {

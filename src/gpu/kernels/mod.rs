@@ -94,8 +94,8 @@ kernels! {
     }
     /// XPBD, 3 of 3.
     XpbdFinish = "xpbd_finish" { Params: Uniform, Particles: Read, Motions: ReadWrite, Prev: Read }
-    /// Implicit Euler: the right-hand side, r = p = b, Δv = 0.
-    ImplicitRhs = "implicit_rhs" + "slots" {
+    /// Implicit Euler: the right-hand side, r = b, p = z = D⁻¹·r (Jacobi), Δv = 0.
+    ImplicitRhs = "implicit_rhs" + "slots" + "jacobi" {
         Params: Uniform, Particles: Read, Motions: Read, Forces: Read, Dv: ReadWrite, R: ReadWrite, P: ReadWrite,
         Dots: ReadWrite,
     }
@@ -104,11 +104,12 @@ kernels! {
     /// Implicit Euler: one workgroup sums the dot products; one bind group per stage.
     CgReduce = "cg_reduce" { Params: Uniform, CgReductions: Uniform, Dots: Read, Cg: ReadWrite }
     /// Implicit Euler: Δv and r.
-    CgUpdate = "cg_update" {
-        Params: Uniform, Cg: Read, P: Read, Ap: Read, Dv: ReadWrite, R: ReadWrite, Dots: ReadWrite,
+    CgUpdate = "cg_update" + "jacobi" {
+        Params: Uniform, Particles: Read, Cg: Read, P: Read, Ap: Read, Dv: ReadWrite, R: ReadWrite,
+        Dots: ReadWrite,
     }
     /// Implicit Euler: the next direction.
-    CgDirection = "cg_direction" { Params: Uniform, Cg: Read, R: Read, P: ReadWrite }
+    CgDirection = "cg_direction" + "jacobi" { Params: Uniform, Particles: Read, Cg: Read, R: Read, P: ReadWrite }
     /// Implicit Euler: v += Δv, x += dt·v.
     ImplicitFinish = "implicit_finish" { Params: Uniform, Particles: ReadWrite, Motions: ReadWrite, Dv: Read }
     /// Walls, watchdog and grid entry for the solvers with their own kernels.
