@@ -103,7 +103,10 @@ fn replaying_a_recorded_session_ends_in_the_same_state_bit_for_bit() {
     std::fs::write(&drifted_path, drifted).unwrap();
     let off = run_app(&dir, "drifted", 20, &["--script".as_ref(), drifted_path.as_os_str()]);
     let errors = off["errors_seen"].to_string();
-    assert!(errors.contains("script line 9: recorded before step 190 but replayed before step 200"), "{errors}");
+    // The line's number in the recording (a window or camera line before it may shift it).
+    let line = text.lines().position(|l| l.trim() == "5 @200 key c").expect("the recording keys C at step 200") + 1;
+    let expected = format!("script line {line}: recorded before step 190 but replayed before step 200");
+    assert!(errors.contains(&expected), "{errors}");
 }
 
 /// The recording is written as it happens: a run killed before it ends leaves every line up to
