@@ -39,6 +39,11 @@ pub(crate) const MAX_GRAVITY: f32 = 1e6;
 /// Fastest wind a scene accepts, m/s: 30 times the speed of sound in air.
 pub(crate) const MAX_WIND: f32 = 1e4;
 
+/// Fastest a body may start, m/s: the wind's bound. Past it the watchdog's speed limit (ten
+/// times the launch) would leave f32 (it is capped at 1e18 m/s) and the first step would be
+/// called a divergence.
+pub(crate) const MAX_LAUNCH: f32 = MAX_WIND;
+
 /// Shortest quiet time before sleeping, s: three frames at 60 fps.
 pub(crate) const MIN_SLEEP_AFTER: f32 = 0.05;
 
@@ -270,9 +275,10 @@ impl Scene {
                 return Err(Error::field(
                     "sim.sleep_after",
                     format!(
-                        "{} s is too short to tell resting from falling: a body accelerating at {a:.3} m/s² stays under \
-                         sleep_speed = {} m/s for {:.3e} s; use at least {least:.3e} s (never under {MIN_SLEEP_AFTER} s), \
-                         or sleep_speed = 0 to turn sleeping off",
+                        "{} s is too short to tell resting from falling: a body accelerating at {a:.3e} m/s² \
+                         (forces.gravity, and forces.wind through forces.drag) stays under sleep_speed = {} m/s for \
+                         {:.3e} s; use at least {least:.3e} s (never under {MIN_SLEEP_AFTER} s), or sleep_speed = 0 \
+                         to turn sleeping off",
                         s.sleep_after,
                         s.sleep_speed,
                         2.0 * s.sleep_speed as f64 / a.max(f64::MIN_POSITIVE)
@@ -304,6 +310,17 @@ impl Scene {
         for (n, body) in self.bodies.iter().enumerate() {
             let path = format!("body[{n}]");
             let lattice = body.validate(&path)?;
+            let launch = body.velocity.as_dvec3().length();
+            if launch > MAX_LAUNCH as f64 {
+                return Err(Error::field(
+                    format!("{path}.velocity"),
+                    format!(
+                        "{} ({launch:.3e} m/s) is faster than the {MAX_LAUNCH:e} m/s a body may start at (30 × the \
+                         speed of sound); give a smaller velocity",
+                        body.velocity
+                    ),
+                ));
+            }
             let far = body.origin + lattice_extent(body, &lattice);
             if body.origin.cmplt(r.min).any() || far.cmpgt(r.max).any() {
                 return Err(Error::field(
@@ -757,12 +774,26 @@ impl SimParams {
         let dt = (0.5 * stability.critical_seconds).min(by_accuracy).min(frame);
         let substeps = (frame / dt).ceil().max(1.0);
         if substeps > u32::MAX as f64 || dt < f32::MIN_POSITIVE as f64 {
+            let others = if integrator == Integrator::Xpbd { "implicit-euler" } else { "xpbd or implicit-euler" };
+            // The body whose own bound is the tightest: the one to change.
+            let own_dt = |b: &BodyDesc| {
+                let s = Stability::with_drag(b, integrator, scene.forces.drag);
+                let w = s.omega_estimate as f64;
+                let by_accuracy =
+                    if w > 0.0 { (accuracy as f64 * constant).powf(1.0 / (order + 1.0)) / w } else { f64::INFINITY };
+                (0.5 * s.critical_seconds).min(by_accuracy)
+            };
+            let worst = (0..scene.bodies.len())
+                .map(|n| (n, own_dt(&scene.bodies[n])))
+                .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a })
+                .0;
             return Err(Error::field(
                 "sim.dt",
                 format!(
-                    "\"auto\" needs dt <= {dt:.3e} s for {integrator} on this scene (fastest mode {omega:.3e} rad/s, \
-                     damping rate {:.3e} 1/s): {substeps:.3e} steps per 1/60 s frame, more than the {} one frame \
-                     holds; lower the stiffness, damping or drag, raise the mass, or use xpbd or implicit-euler",
+                    "\"auto\" needs dt <= {dt:.3e} s for {integrator} on this scene (body[{worst}] sets it: fastest mode \
+                     {omega:.3e} rad/s, damping rate {:.3e} 1/s): {substeps:.3e} steps per 1/60 s frame, more than the \
+                     {} one frame holds; lower body[{worst}]'s stiffness or damping or the drag, raise its mass, or use \
+                     {others}",
                     stability.gamma_estimate,
                     u32::MAX
                 ),

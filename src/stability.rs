@@ -181,7 +181,16 @@ impl Stability {
                 if d > 0.0 { 4.0 / d } else { f64::INFINITY }
             }
             // Only removes energy: no step is too large for stability (accuracy is another matter).
-            Integrator::Xpbd | Integrator::ImplicitEuler => f64::INFINITY,
+            Integrator::ImplicitEuler => f64::INFINITY,
+            // The links are constraints, but the prediction applies the air drag explicitly,
+            // v·(1 − drag·dt): stable while drag·dt ≤ 2.
+            Integrator::Xpbd => {
+                if drag > 0.0 {
+                    2.0 / drag
+                } else {
+                    f64::INFINITY
+                }
+            }
             Integrator::SeedVerlet | Integrator::ExplicitEuler => {
                 let k_max = s.structural.max(s.shear).max(s.bend) as f64;
                 // det = 1 − γdt + f·ω²dt²: f = ½ for seed Verlet, 1 for explicit Euler; per
@@ -227,9 +236,10 @@ impl Stability {
                  or use symplectic-euler or velocity-verlet"
             ))
         } else if self.suggested_dt(f32::MAX) == 0.0 {
+            let others = if integrator == Integrator::Xpbd { "implicit-euler" } else { "xpbd or implicit-euler" };
             Some(format!(
                 "{integrator} is stable only below dt = {:.3e} s, less than the smallest time step an f32 holds; \
-                 lower the stiffness or damping, raise the mass, or use xpbd or implicit-euler",
+                 lower the stiffness, damping or drag, raise the mass, or use {others}",
                 self.critical_seconds
             ))
         } else {
@@ -252,6 +262,21 @@ mod tests {
         // seed Verlet's limit is 2c/k = 2·10/2e4, explicit Euler's c/k.
         assert!((Stability::of(&body, Integrator::SeedVerlet).critical_dt - 1e-3).abs() < 1e-9);
         assert!((Stability::of(&body, Integrator::ExplicitEuler).critical_dt - 5e-4).abs() < 1e-9);
+    }
+
+    /// Found by the API fuzzer (seed 87): XPBD with `drag = 1e30` reported "dt < inf s", and
+    /// `dt = "auto"` diverged at step 2, because its prediction applies the drag explicitly.
+    #[test]
+    fn xpbd_is_bounded_by_its_explicit_drag() {
+        let body = BodyDesc::cuboid([0.3, 0.1, 0.1], 0.1).unwrap();
+        assert_eq!(Stability::of(&body, Integrator::Xpbd).critical_dt, f32::INFINITY);
+        for drag in [1e3f32, 1e30] {
+            let s = Stability::with_drag(&body, Integrator::Xpbd, drag);
+            assert!((s.critical_seconds - 2.0 / drag as f64).abs() <= 1e-12 * s.critical_seconds, "{drag}");
+            assert!(s.suggested_dt(f32::MAX) as f64 * drag as f64 <= 1.0 + 1e-6, "{drag}");
+        }
+        // Implicit Euler takes the drag implicitly, 1/(1 + drag·dt): no bound.
+        assert_eq!(Stability::with_drag(&body, Integrator::ImplicitEuler, 1e30).critical_dt, f32::INFINITY);
     }
 
     #[test]

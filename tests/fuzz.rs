@@ -211,6 +211,78 @@ fn regression_masses_whose_inverse_is_not_a_normal_float_are_refused() {
     }
 }
 
+/// Found by the API fuzzer (seed 87): XPBD in air of `drag = 1e30` under `dt = "auto"` took
+/// dt = 5.6e-3 s (its bound said "dt < inf s": the drag, applied explicitly in XPBD's
+/// prediction, was left out) and went non-finite at step 2; `drag = 1e3` did the same. The
+/// bound is now 2/drag: 1e3 runs, 1e30 (1e28 steps a frame) is refused naming `sim.dt`.
+#[test]
+fn regression_xpbd_with_extreme_drag_runs_or_is_refused_under_auto_dt() {
+    let text = |drag: &str| {
+        format!(
+            "[forces]\ndrag = {drag}\n[sim]\nintegrator = \"xpbd\"\ndt = \"auto\"\n\
+             [[body]]\nsize = [0.3, 0.1, 0.1]\nspacing = 0.1\norigin = [0.5, 1, 1]\n"
+        )
+    };
+    let scene = springcut::Scene::from_toml_str(&text("1e3")).unwrap();
+    let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+    sim.step(30).unwrap();
+    assert!(sim.positions().unwrap().iter().all(|p| p.is_finite()));
+    let scene = springcut::Scene::from_toml_str(&text("1e30"));
+    match scene.and_then(|s| Simulation::new(&s, Backend::Cpu)) {
+        Err(springcut::Error::InvalidField { field, message }) => {
+            assert_eq!(field, "sim.dt", "{message}");
+            assert!(message.contains("use implicit-euler"), "{message}");
+        }
+        other => panic!("expected a sim.dt error, got {:?}", other.map(|_| ())),
+    }
+}
+
+/// Found by the scene fuzzer (seed 266): `gravity = [0, 1e-30, 0]` was refused as a
+/// `sim.sleep_after` that is too short, "accelerating at 0.000 m/s²", without naming the
+/// gravity that sets the bound. The message now names the forces and prints the acceleration.
+#[test]
+fn regression_a_sleep_after_error_names_the_forces_that_set_its_bound() {
+    let text = "[forces]\ngravity = [0, 1e-30, 0]\n[sim]\nsleep_after = 0.5\n\
+                [[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [1, 1, 1]\n";
+    match springcut::Scene::from_toml_str(text) {
+        Err(springcut::Error::InvalidField { field, message }) => {
+            assert_eq!(field, "sim.sleep_after", "{message}");
+            assert!(message.contains("forces.gravity") && message.contains("1.000e-30"), "{message}");
+        }
+        other => panic!("expected a sim.sleep_after error, got {other:?}"),
+    }
+}
+
+/// Found by the large scene run (seed 10000911): `velocity = [0, 0, 1e30]` was accepted; with
+/// velocities now watched, the first step was called a divergence of `dt = "auto"` (faster
+/// than 1e18 m/s). A launch over 1e4 m/s is refused, naming the body's velocity.
+#[test]
+fn regression_a_launch_faster_than_the_bound_is_refused() {
+    let text = "[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [1, 1, 1]\nvelocity = [0, 0, 1e30]\n";
+    match springcut::Scene::from_toml_str(text) {
+        Err(springcut::Error::InvalidField { field, message }) => {
+            assert_eq!(field, "body[0].velocity", "{message}");
+        }
+        other => panic!("expected a body[0].velocity error, got {other:?}"),
+    }
+}
+
+/// Found by the large scene run (seed 10024325): a `total_mass` so small that no auto dt fits a
+/// frame was refused as `sim.dt`, "raise the mass", without saying whose. It names the body.
+#[test]
+fn regression_an_auto_dt_too_small_names_the_body_that_sets_it() {
+    let text = "[sim]\ndt = \"auto\"\n[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [0.5, 1, 1]\n\
+                [[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [2, 1, 1]\ntotal_mass = 1e-30\n";
+    let scene = springcut::Scene::from_toml_str(text);
+    match scene.and_then(|s| Simulation::new(&s, Backend::Cpu)) {
+        Err(springcut::Error::InvalidField { field, message }) => {
+            assert_eq!(field, "sim.dt", "{message}");
+            assert!(message.contains("body[1] sets it"), "{message}");
+        }
+        other => panic!("expected a sim.dt error, got {:?}", other.map(|_| ())),
+    }
+}
+
 /// Found by the API fuzzer, not fixed: with implicit Euler, bodies that start at rest and fall
 /// sideways (gravity [-4.96, -3.99, -4.73]) into the wall x = 0 gain energy at every step
 /// they touch it, with no contact pairs and no work done: 3534.15 J at step 174, 3541.85 J at
@@ -220,5 +292,5 @@ fn regression_masses_whose_inverse_is_not_a_normal_float_are_refused() {
 #[test]
 #[ignore = "defect found by the fuzzer: implicit Euler gains energy at a wall"]
 fn defect_implicit_euler_gains_energy_against_a_wall() {
-    api::run_checked(10_012_864, &cpu(), CALLS, true);
+    api::run_checked(10_012_864, &cpu(), CALLS, true, false);
 }

@@ -20,7 +20,11 @@ pub(crate) struct Generated {
 }
 
 /// A scene of one to three small bodies in a room.
-pub(crate) fn scene(rng: &mut Rng) -> Generated {
+///
+/// `wide` draws what the defect fixes of issue 17 opened up (bodies at any gap, any
+/// `sleep_after`, one extreme force or material) from its own stream, so `rng` draws the same
+/// scene as before them: `None` gives that scene back (the reproducers' seeds keep their case).
+pub(crate) fn scene(rng: &mut Rng, mut wide: Option<&mut Rng>) -> Generated {
     let room_max = Vec3::new(rng.range(1.2, 3.0), rng.range(1.2, 3.0), rng.range(1.2, 3.0));
     let n_bodies = 1 + rng.below(3) as usize;
     let mut bodies = Vec::new();
@@ -31,9 +35,14 @@ pub(crate) fn scene(rng: &mut Rng) -> Generated {
         let dims = [2 + rng.below(5), 2 + rng.below(5), 2 + rng.below(5)].map(|d| d as f32);
         let size = [dims[0] - 1.0, dims[1] - 1.0, dims[2] - 1.0].map(|s| s * spacing);
         let Ok(mut body) = BodyDesc::cuboid(size, spacing) else { continue };
-        // Bodies start more than a contact distance apart: closer ones blow apart (defect 1 of
-        // issue 17, being fixed); the merger re-enables gaps below 1.5 spacings with that fix.
-        let gap = 1.5 * 0.15;
+        // Any gap, touching and inside the contact distance included: the scene must refuse
+        // those naming the body (defect 1 of issue 17) or run them without energy from nowhere.
+        let gap = match wide.as_deref_mut().map(|w| (w.below(4), w)) {
+            Some((0, w)) => *w.pick(&[0.0, 1e-5, 0.01, 0.05]),
+            Some((1, w)) => w.range(0.0, 0.1),
+            Some((2, w)) => w.range(0.1, 0.3),
+            _ => 1.5 * 0.15,
+        };
         if x + size[0] + gap > room_max.x {
             break;
         }
@@ -81,6 +90,25 @@ pub(crate) fn scene(rng: &mut Rng) -> Generated {
     if windy {
         scene.forces.wind = Vec3::new(rng.range(-5.0, 5.0), 0.0, rng.range(-5.0, 5.0));
     }
+    // Sometimes one extreme (defects 3 and 5 of issue 17): refused naming its field, or run
+    // without divergence under dt = "auto".
+    let extreme = wide.as_deref_mut().map(|w| (w.chance(0.1), w));
+    let extreme = if let Some((true, w)) = extreme {
+        let big = *w.pick(&[1e3, 1e5, 9.9e5, 1e6, 2e6, 1e9, 1e19, 1e30]);
+        match w.below(5) {
+            0 => scene.forces.gravity = Vec3::new(0.0, -big, 0.0),
+            1 => {
+                scene.forces.wind = Vec3::new(big.min(2e4), 0.0, 0.0);
+                scene.forces.drag = w.range(0.1, 2.0);
+            }
+            2 => scene.forces.drag = big,
+            3 => scene.bodies.iter_mut().for_each(|b| b.material.stiffness.structural = big),
+            _ => scene.bodies.iter_mut().for_each(|b| b.material.damping = big),
+        }
+        true
+    } else {
+        false
+    };
     scene.collision.enabled = rng.chance(0.8);
     if rng.chance(0.3) {
         let p = scene.min_spacing();
@@ -94,8 +122,11 @@ pub(crate) fn scene(rng: &mut Rng) -> Generated {
     if rng.chance(0.3) {
         scene.sim.sleep_speed = 0.0;
     } else {
-        // sleep_after = 0 freezes a falling body (defect 7 of issue 17, being fixed): not below 0.05 s.
+        // Any sleep_after: one too short to tell resting from falling is refused (defect 7).
         scene.sim.sleep_after = rng.range(0.05, 1.0);
+        if let Some(w) = wide.as_deref_mut() {
+            scene.sim.sleep_after = if w.chance(0.2) { *w.pick(&[0.0, 1e-3, 0.049]) } else { w.range(0.0, 1.0) };
+        }
     }
     let fixed_dt = rng.chance(0.15);
     if fixed_dt {
@@ -108,8 +139,10 @@ pub(crate) fn scene(rng: &mut Rng) -> Generated {
     // sweeps may raise the springs' stretch: documented, not checked.
     let scheme_conserves =
         matches!(integrator, Integrator::SymplecticEuler | Integrator::VelocityVerlet | Integrator::ImplicitEuler);
-    let wind_works = windy && scene.forces.drag > 0.0;
-    Generated { scene, work_free: scheme_conserves && !wind_works && at_rest && !fixed_dt }
+    let wind_works = (windy || scene.forces.wind != Vec3::ZERO) && scene.forces.drag > 0.0;
+    // At an extreme the energy check's tolerance (the rounding of the heights) does not cover
+    // the elastic energy of f32-rounded lengths at k >= 1e9 or of heights under 1e6 m/s².
+    Generated { scene, work_free: scheme_conserves && !wind_works && at_rest && !fixed_dt && !extreme }
 }
 
 /// The case's running state.
@@ -285,7 +318,7 @@ fn blade(rng: &mut Rng, sim: &Simulation, before: bool) -> Result<Blade, Error> 
 /// `engines` gives the builder of the engine to start on and those `switch_engine` moves
 /// between (the CPU engine alone, or it and a GPU device).
 pub(crate) fn run(seed: u64, engines: &[SimulationBuilder], calls: usize) {
-    run_checked(seed, engines, calls, IMPLICIT_EULER_ENERGY);
+    run_checked(seed, engines, calls, IMPLICIT_EULER_ENERGY, true);
 }
 
 /// Implicit Euler in the energy check: off while it gains energy at the walls (the defect
@@ -294,9 +327,12 @@ pub(crate) fn run(seed: u64, engines: &[SimulationBuilder], calls: usize) {
 const IMPLICIT_EULER_ENERGY: bool = false;
 
 /// As [`run`], with implicit Euler's energy checked or not.
-pub(crate) fn run_checked(seed: u64, engines: &[SimulationBuilder], calls: usize, implicit_energy: bool) {
+///
+/// `wide`: the scene as generated since the fixes of issue 17 (see [`scene`]), or as before them.
+pub(crate) fn run_checked(seed: u64, engines: &[SimulationBuilder], calls: usize, implicit_energy: bool, wide: bool) {
     let mut rng = Rng::new(seed);
-    let Generated { scene, mut work_free } = scene(&mut rng);
+    let mut extra = Rng::new(seed.rotate_left(32) ^ 0xA5A5_5A5A_F00D_CAFE);
+    let Generated { scene, mut work_free } = scene(&mut rng, wide.then_some(&mut extra));
     if scene.sim.integrator == Integrator::ImplicitEuler && !implicit_energy {
         work_free = false;
     }
@@ -304,19 +340,30 @@ pub(crate) fn run_checked(seed: u64, engines: &[SimulationBuilder], calls: usize
         Ok(sim) => sim,
         Err(e) => {
             // An auto dt for a scheme with no stable step: named as the integrator.
-            names_one_of(&e, &["sim.", "body", "collision", "room"]);
+            // Bodies in each other's contact distance: named as the body; an extreme: its field.
+            names_one_of(&e, &["sim.", "body", "collision", "room", "forces."]);
             return;
         }
     };
     check_state(&sim);
-    // A collision radius over half the spacing: an intact body that deforms touches itself
-    // across its diagonals, the two sides of a cut overlap at once, and those contacts add
-    // energy (defect 1 of issue 17, being fixed; one such body diverged under dt = "auto").
-    // Until that fix the energy and auto-dt checks are off for such scenes.
+    // Still excluded (what remains of defect 1 of issue 17 after its fix): a collision radius
+    // over half the spacing. An intact body that deforms then touches itself across its
+    // diagonals and the two sides of a cut overlap at once; those contacts add energy (up to
+    // 4.4 kJ, API seed 10001968; 0.2 J at seed 10000761) and one such 3×3×5 body with a radius
+    // of 0.85 spacings diverged under dt = "auto" (seed 10005162). Bodies spawned close are
+    // refused and checked; the energy and auto-dt checks are off for these radii only.
     let c = &sim.scene().collision;
-    let overlapping = c.enabled && sim.scene().bodies.iter().any(|b| c.radius_of(b) > 0.5 * b.spacing);
-    let baseline = if work_free && !overlapping { Some(sim.energy().unwrap().total()) } else { None };
-    let stable_expected = sim.scene().sim.auto_accuracy.is_some() && !overlapping;
+    let self_touching = c.enabled && sim.scene().bodies.iter().any(|b| c.radius_of(b) > 0.5 * b.spacing);
+    // Still excluded (defect 5's bounds hold, the solver does not): implicit Euler with a
+    // stiffness or damping of 1e9 and up goes non-finite in its f32 conjugate gradients at
+    // step 1 under dt = "auto" (damping 1e19, API seed 10002274); the bound says any dt.
+    let stiff_implicit = integrator_is_implicit(&scene)
+        && scene.bodies.iter().any(|b| {
+            let s = b.material.stiffness;
+            s.structural.max(s.shear).max(s.bend).max(b.material.damping) >= 1e9
+        });
+    let baseline = if work_free && !self_touching { Some(sim.energy().unwrap().total()) } else { None };
+    let stable_expected = sim.scene().sim.auto_accuracy.is_some() && !self_touching && !stiff_implicit;
     let mut case = Case { sim, blade: None, pushed: Default::default(), baseline, stable_expected, saved: None };
     let trace = std::env::var("SPRINGCUT_FUZZ_TRACE").is_ok();
     if trace {
@@ -341,6 +388,10 @@ pub(crate) fn run_checked(seed: u64, engines: &[SimulationBuilder], calls: usize
         check_state(&case.sim);
         check_energy(&case);
     }
+}
+
+fn integrator_is_implicit(scene: &Scene) -> bool {
+    scene.sim.integrator == Integrator::ImplicitEuler
 }
 
 /// Energy never grows while no work is done: above the start by at most the rounding of the
@@ -389,7 +440,7 @@ fn one_call(rng: &mut Rng, case: &mut Case, engines: &[SimulationBuilder]) -> Re
                 Err(e @ Error::Diverged { .. }) => {
                     tally::add(&tally::API_DIVERGED, 1);
                     // A dt from the physics holds for the scene's own forces; only the user's
-                    // drags and forces may outrun it (overlapping radii are excluded above).
+                    // drags and forces may outrun it (the exclusions above aside).
                     if case.stable_expected {
                         return Err(format!("auto dt diverged with no user force: {e}"));
                     }

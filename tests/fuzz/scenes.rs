@@ -167,22 +167,6 @@ fn check_error(e: &Error, expect: &[String]) {
     }
 }
 
-/// Scenes at which `dt = "auto"` is known not to hold yet, being fixed: gravity, or wind through
-/// drag, beyond what f32 velocities carry (defect 3 of issue 17); stiffness, damping or drag at
-/// the extremes, whose bounds overflow f32 (defect 5). The merger deletes this exclusion with
-/// those fixes.
-fn known_extreme(scene: &Scene) -> bool {
-    let f = &scene.forces;
-    let stiff = |b: &springcut::BodyDesc| {
-        let s = b.material.stiffness;
-        s.structural.max(s.shear).max(s.bend) >= 1e9 || b.material.damping >= 1e9
-    };
-    f.gravity.abs().max_element() >= 1e6
-        || f.drag >= 1e3
-        || f.wind.abs().max_element() * f.drag >= 1e6
-        || scene.bodies.iter().any(stiff)
-}
-
 fn simulate(scene: &Scene, expect: &[String]) {
     let particles: u64 = scene.bodies.iter().map(|b| b.particle_count().unwrap_or(u64::MAX)).sum();
     if particles > 3000 {
@@ -204,7 +188,7 @@ fn simulate(scene: &Scene, expect: &[String]) {
                 tally::add(&tally::SCENE_DIVERGED, 1);
                 assert!(e.to_string().contains("dt"), "{e}");
                 // A dt from the physics must hold for the scene's own forces.
-                assert!(scene.sim.auto_accuracy.is_none() || known_extreme(scene), "dt = \"auto\" diverged: {e}");
+                assert!(scene.sim.auto_accuracy.is_none(), "dt = \"auto\" diverged: {e}");
                 return;
             }
             Err(e) => panic!("step failed: {}", e.with_causes()),
