@@ -124,7 +124,7 @@ pub(crate) fn scene(rng: &mut Rng, mut wide: Option<&mut Rng>) -> Generated {
     } else {
         // Any sleep_after: one too short to tell resting from falling is refused (defect 7).
         scene.sim.sleep_after = rng.range(0.05, 1.0);
-        if let Some(w) = wide.as_deref_mut() {
+        if let Some(w) = wide {
             scene.sim.sleep_after = if w.chance(0.2) { *w.pick(&[0.0, 1e-3, 0.049]) } else { w.range(0.0, 1.0) };
         }
     }
