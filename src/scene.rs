@@ -39,11 +39,6 @@ pub(crate) const MAX_GRAVITY: f32 = 1e6;
 /// Fastest wind a scene accepts, m/s: 30 times the speed of sound in air.
 pub(crate) const MAX_WIND: f32 = 1e4;
 
-/// Fastest a body may start, m/s: the wind's bound. Past it the watchdog's speed limit (ten
-/// times the launch) would leave f32 (it is capped at 1e18 m/s) and the first step would be
-/// called a divergence.
-pub(crate) const MAX_LAUNCH: f32 = MAX_WIND;
-
 /// Shortest quiet time before sleeping, s: three frames at 60 fps.
 pub(crate) const MIN_SLEEP_AFTER: f32 = 0.05;
 
@@ -310,17 +305,6 @@ impl Scene {
         for (n, body) in self.bodies.iter().enumerate() {
             let path = format!("body[{n}]");
             let lattice = body.validate(&path)?;
-            let launch = body.velocity.as_dvec3().length();
-            if launch > MAX_LAUNCH as f64 {
-                return Err(Error::field(
-                    format!("{path}.velocity"),
-                    format!(
-                        "{} ({launch:.3e} m/s) is faster than the {MAX_LAUNCH:e} m/s a body may start at (30 × the \
-                         speed of sound); give a smaller velocity",
-                        body.velocity
-                    ),
-                ));
-            }
             let far = body.origin + lattice_extent(body, &lattice);
             if body.origin.cmplt(r.min).any() || far.cmpgt(r.max).any() {
                 return Err(Error::field(

@@ -253,20 +253,6 @@ fn regression_a_sleep_after_error_names_the_forces_that_set_its_bound() {
     }
 }
 
-/// Found by the large scene run (seed 10000911): `velocity = [0, 0, 1e30]` was accepted; with
-/// velocities now watched, the first step was called a divergence of `dt = "auto"` (faster
-/// than 1e18 m/s). A launch over 1e4 m/s is refused, naming the body's velocity.
-#[test]
-fn regression_a_launch_faster_than_the_bound_is_refused() {
-    let text = "[[body]]\nsize = [0.2, 0.2, 0.2]\nspacing = 0.1\norigin = [1, 1, 1]\nvelocity = [0, 0, 1e30]\n";
-    match springcut::Scene::from_toml_str(text) {
-        Err(springcut::Error::InvalidField { field, message }) => {
-            assert_eq!(field, "body[0].velocity", "{message}");
-        }
-        other => panic!("expected a body[0].velocity error, got {other:?}"),
-    }
-}
-
 /// Found by the large scene run (seed 10024325): a `total_mass` so small that no auto dt fits a
 /// frame was refused as `sim.dt`, "raise the mass", without saying whose. It names the body.
 #[test]

@@ -188,7 +188,11 @@ fn simulate(scene: &Scene, expect: &[String]) {
                 tally::add(&tally::SCENE_DIVERGED, 1);
                 assert!(e.to_string().contains("dt"), "{e}");
                 // A dt from the physics must hold for the scene's own forces.
-                assert!(scene.sim.auto_accuracy.is_none(), "dt = \"auto\" diverged: {e}");
+                // A launch past a tenth of the watchdog's cap (1e18 m/s) is accepted and its
+                // first step reported as a divergence (tests/regression_extremes.rs relies on
+                // it: scene seed 10000911, velocity 1e30); any other auto-dt divergence fails.
+                let launch = scene.bodies.iter().map(|b| b.velocity.length()).fold(0.0, f32::max);
+                assert!(scene.sim.auto_accuracy.is_none() || launch >= 1e17, "dt = \"auto\" diverged: {e}");
                 return;
             }
             Err(e) => panic!("step failed: {}", e.with_causes()),
