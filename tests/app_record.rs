@@ -19,20 +19,17 @@ fn dir(name: &str) -> PathBuf {
 /// Runs the app on cut-demo for `frames` frames with `extra` arguments; returns its report.
 fn run_app(dir: &Path, name: &str, frames: u32, extra: &[&std::ffi::OsStr]) -> Value {
     let report = dir.join(format!("{name}.json"));
-    let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        // Its own state directory: the autosave and the crash marker stay out of $HOME.
-        .env("XDG_STATE_HOME", dir.join("state"))
-        .args(["app", "--scene", "scenes/cut-demo.toml", "--frames", &frames.to_string()])
-        .arg("--report")
-        .arg(&report)
-        .args(extra)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "app failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(!stdout.contains("no display"), "the app fell back to headless: {stdout}");
-    serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap()
+    window::app_report(
+        Command::new(env!("CARGO_BIN_EXE_springcut"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            // Its own state directory: the autosave and the crash marker stay out of $HOME.
+            .env("XDG_STATE_HOME", dir.join("state"))
+            .args(["app", "--scene", "scenes/cut-demo.toml", "--frames", &frames.to_string()])
+            .arg("--report")
+            .arg(&report)
+            .args(extra),
+        &report,
+    )
 }
 
 /// The session: the CPU engine, a selection click, a panel edit of Δs, three blade steps with

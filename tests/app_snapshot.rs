@@ -31,17 +31,10 @@ fn app(dir: &Path) -> Command {
 fn run(dir: &Path, name: &str, script: &str, frames: u32) -> Value {
     let (report, script_path) = (dir.join(format!("{name}.json")), dir.join(format!("{name}.txt")));
     std::fs::write(&script_path, script).unwrap();
-    let out = app(dir)
-        .args(["--frames", &frames.to_string(), "--script"])
-        .arg(&script_path)
-        .arg("--report")
-        .arg(&report)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "app failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(!stdout.contains("no display"), "the app fell back to headless: {stdout}");
-    serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap()
+    window::app_report(
+        app(dir).args(["--frames", &frames.to_string(), "--script"]).arg(&script_path).arg("--report").arg(&report),
+        &report,
+    )
 }
 
 fn errors(report: &Value) -> Vec<String> {

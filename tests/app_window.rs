@@ -25,23 +25,20 @@ fn run_app_on(scene: &str, name: &str, script: &str, frames: u32) -> (Value, Pat
     std::fs::create_dir_all(&dir).unwrap();
     let (shot, report, script_path) = (dir.join("app.png"), dir.join("report.json"), dir.join("script.txt"));
     std::fs::write(&script_path, script).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_springcut"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        // Its own state directory: the autosave and the crash marker stay out of $HOME.
-        .env("XDG_STATE_HOME", dir.join("state"))
-        .args(["app", "--scene", scene, "--frames", &frames.to_string()])
-        .arg("--script")
-        .arg(&script_path)
-        .arg("--screenshot")
-        .arg(&shot)
-        .arg("--report")
-        .arg(&report)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "app failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(!stdout.contains("no display"), "the app fell back to headless: {stdout}");
-    let report = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let report = window::app_report(
+        Command::new(env!("CARGO_BIN_EXE_springcut"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            // Its own state directory: the autosave and the crash marker stay out of $HOME.
+            .env("XDG_STATE_HOME", dir.join("state"))
+            .args(["app", "--scene", scene, "--frames", &frames.to_string()])
+            .arg("--script")
+            .arg(&script_path)
+            .arg("--screenshot")
+            .arg(&shot)
+            .arg("--report")
+            .arg(&report),
+        &report,
+    );
     (report, shot)
 }
 

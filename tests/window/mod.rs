@@ -24,3 +24,13 @@ pub(crate) fn fresh_dir(suite: &str, name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// Runs an `app` command to its end in the window and reads the JSON report it wrote to
+/// `report`; fails if the app failed or fell back to the headless demo.
+pub(crate) fn app_report(command: &mut std::process::Command, report: &std::path::Path) -> serde_json::Value {
+    let out = command.output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "app failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!stdout.contains("no display"), "the app fell back to headless: {stdout}");
+    serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap()
+}
