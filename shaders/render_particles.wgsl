@@ -57,21 +57,14 @@ struct Impostor {
     @location(3) radius: f32,
 }
 
-// A well-spread colour per piece label (golden-ratio hues).
-fn piece_colour(label: u32) -> vec3<f32> {
-    let h = fract(f32(label % 4096u) * 0.618034 + 0.08);
-    let k = vec3(0.0, 2.0 / 3.0, 1.0 / 3.0);
-    let rgb = clamp(abs(fract(vec3(h) + k) * 6.0 - 3.0) - 1.0, vec3(0.0), vec3(1.0));
-    return mix(vec3(0.35), rgb, 0.65);
-}
-
 @vertex
 fn vs_particle(@builtin(vertex_index) v: u32) -> Impostor {
     var out: Impostor;
     let i = v / 6u;
     let corners = array<vec2<f32>, 6>(vec2(-1.0, -1.0), vec2(1.0, -1.0), vec2(1.0, 1.0), vec2(-1.0, -1.0), vec2(1.0, 1.0), vec2(-1.0, 1.0));
     let uv = corners[v % 6u];
-    if i >= arrayLength(&particles) || (particles[i].bits & FLAG_ACTIVE) == 0u {
+    let hidden = frame.only_selected == 1u && (particles[i].bits & FLAG_SELECTED) == 0u;
+    if i >= arrayLength(&particles) || (particles[i].bits & FLAG_ACTIVE) == 0u || hidden {
         out.clip = vec4(0.0, 0.0, 0.0, 1.0);
         return out;
     }

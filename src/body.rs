@@ -170,7 +170,7 @@ pub struct BodyDesc {
 
 /// What a mesh body was read and made into ([`BodyDesc::mesh_report`]), for the command line
 /// and the app to show.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MeshReport {
     /// The file (or the name given in code).
     pub name: String,

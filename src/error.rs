@@ -185,12 +185,17 @@ pub enum IoOperation {
     WriteReport,
     /// Writing the study's outputs (JSON, CSV, charts) or creating their directory.
     WriteStudy,
+    /// Writing exported pieces (OBJ, GLB) or creating their directory.
+    WriteExport,
 }
 
 impl IoOperation {
     /// Whether the operation writes (so a missing directory is the file's parent, not the file).
     pub fn writes(self) -> bool {
-        matches!(self, IoOperation::WriteImage | IoOperation::WriteReport | IoOperation::WriteStudy)
+        matches!(
+            self,
+            IoOperation::WriteImage | IoOperation::WriteReport | IoOperation::WriteStudy | IoOperation::WriteExport
+        )
     }
 }
 
@@ -204,6 +209,7 @@ impl std::fmt::Display for IoOperation {
             IoOperation::WriteImage => "write image",
             IoOperation::WriteReport => "write report",
             IoOperation::WriteStudy => "write study output",
+            IoOperation::WriteExport => "write exported pieces",
         })
     }
 }

@@ -33,9 +33,11 @@ pub(crate) use kernel;
 
 /// `shaders/render_particles.wgsl` (entry points `vs_particle`, `fs_particle`, `vs_spring`,
 /// `fs_spring`), after the prelude and `shaders/common/frame.wgsl`.
-pub(crate) const RENDER_PARTICLES: KernelSource = kernel!("render_particles", "frame");
+pub(crate) const RENDER_PARTICLES: KernelSource = kernel!("render_particles", "frame", "colours");
 /// `shaders/render_lines.wgsl` (entry points `vs_line`, `fs_line`).
 pub(crate) const RENDER_LINES: KernelSource = kernel!("render_lines", "frame");
+/// `shaders/render_surface.wgsl` (entry points `vs_surface`, `fs_surface`).
+pub(crate) const RENDER_SURFACE: KernelSource = kernel!("render_surface", "frame", "colours");
 
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
 #[cfg(test)]
@@ -53,9 +55,10 @@ pub(crate) mod tests {
 
     #[test]
     fn render_shaders_parse_and_validate() {
-        let cases: [(KernelSource, &[&str]); 2] = [
+        let cases: [(KernelSource, &[&str]); 3] = [
             (RENDER_PARTICLES, &["vs_particle", "fs_particle", "vs_spring", "fs_spring"]),
             (RENDER_LINES, &["vs_line", "fs_line"]),
+            (RENDER_SURFACE, &["vs_surface", "fs_surface"]),
         ];
         for (k, entries) in cases {
             let module = parse(k.source);

@@ -172,6 +172,30 @@ fn bad_panel_values_show_an_error_and_keep_the_scene_running() {
     assert_eq!(vec3(&report["blade"]["b"]), Vec3::new(2.6, 1.2, 2.6), "the last good blade stays");
 }
 
+/// The Body panel's Load (its script line, `FRAME mesh SCALE PATH`, is what the button records)
+/// makes the block the shipped sphere at the block's spacing and origin; a missing file then
+/// shows an error naming it and the ball keeps running; the demo's blade halves the ball.
+#[test]
+fn loading_a_mesh_in_the_body_panel_replaces_the_body_and_it_cuts() {
+    if !have_display() {
+        return;
+    }
+    let script = "2 mesh 0.4 meshes/sphere.obj\n4 mesh 1 meshes/no-such.obj\n\
+                  5 tool cut\n5 set blade_step 0.45\n6 key c\n7 key c\n8 key c\n";
+    let (report, _) = run_app("mesh", script, 14);
+    let ball = springcut::BodyDesc::from_mesh_file(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/sphere.obj"), 0.4, 0.1);
+    assert_eq!(report["particles"], ball.unwrap().particle_count().unwrap(), "{report}");
+    let errors = errors_seen(&report);
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert!(errors[0].contains("no-such.obj"), "{}", errors[0]);
+    assert_eq!(report["pieces"], 2, "the blade along the diagonal halves the ball: {report}");
+    let c = vec3(&report["centroid"]);
+    assert!(
+        (c.x - 1.9).abs() < 0.05 && (c.z - 1.9).abs() < 0.05 && c.y < 0.45,
+        "on the floor at the block's place: {c}"
+    );
+}
+
 /// After the demo cut, X over one piece removes it: one piece is left and it keeps running.
 #[test]
 fn x_removes_the_piece_under_the_cursor() {

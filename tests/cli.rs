@@ -49,6 +49,30 @@ fn run_json_has_every_field() {
     assert_eq!(v["particles"], 1000);
     assert_eq!(v["springs"], 9960);
     assert_eq!(v["finite"], true);
+    assert_eq!(v["meshes"], serde_json::json!([]), "a cuboid has no mesh report");
+}
+
+/// The shipped mesh scene end to end: the blade halves the ball (it stands centred on the
+/// blade's plane, between two lattice layers), and the JSON names what was read and made.
+#[test]
+fn cut_on_the_mesh_scene_halves_the_ball_and_reports_the_mesh() {
+    let args = ["--scene", "scenes/mesh-cut.toml", "--backend", "cpu", "--step", "0.1", "--after", "0.05", "--json"];
+    let (code, out, err) = springcut(&[&["cut"][..], &args].concat());
+    assert_eq!(code, 0, "{err}");
+    let v = json(&out);
+    let mesh = &v["meshes"][0];
+    assert!(mesh["name"].as_str().unwrap().ends_with("meshes/sphere.obj"), "the file read: {v}");
+    assert_eq!(mesh["summary"]["open_edges"], 0, "the shipped sphere is closed: {v}");
+    // The scaled unit sphere's volume, 4/3 π 0.4³ m³, less what its flat facets cut off.
+    let volume = mesh["summary"]["volume"].as_f64().unwrap();
+    let ball = 4.0 / 3.0 * std::f64::consts::PI * 0.4f64.powi(3);
+    assert!(volume < ball && volume > 0.98 * ball, "mesh volume {volume} m³ vs the ball's {ball} m³");
+    let particles = mesh["particles"].as_u64().unwrap();
+    assert_eq!(v["pieces"], 2, "{v}");
+    let halves: Vec<u64> =
+        v["piece_reports"].as_array().unwrap().iter().map(|r| r["particles"].as_u64().unwrap()).collect();
+    assert_eq!(halves, vec![particles / 2, particles / 2], "{v}");
+    assert!(v["links_cut"].as_u64().unwrap() > 0, "{v}");
 }
 
 #[test]

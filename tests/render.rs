@@ -19,15 +19,7 @@ fn gpu_sim(scene: &Scene) -> Option<Simulation> {
 
 fn render(sim: &Simulation, room: bool) -> (Image, View) {
     let mut renderer = Renderer::for_simulation(sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    let view = View {
-        camera: default_camera(sim).unwrap(),
-        size: SIZE,
-        room,
-        blade: None,
-        preview: Vec::new(),
-        springs: false,
-        strain: false,
-    };
+    let view = View { room, ..View::particles(default_camera(sim).unwrap(), SIZE) };
     (renderer.render_image(sim, &view).unwrap(), view)
 }
 
@@ -141,7 +133,7 @@ fn strain_colours_go_from_blue_at_rest_to_red_when_stretched() {
     let scene = common::scene("cube-drop.toml");
     let Some(mut sim) = gpu_sim(&scene) else { return };
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    let view = View { strain: true, room: false, ..View::new(default_camera(&sim).unwrap(), SIZE) };
+    let view = View { strain: true, room: false, ..View::particles(default_camera(&sim).unwrap(), SIZE) };
     let rest = mean_colour(&renderer.render_image(&sim, &view).unwrap());
     assert!(rest[2] > rest[0] && rest[2] > rest[1], "unstrained should be blue: {rest:?}");
     // Stretch the cube by 15 % about its centre: every link is 15 % long.
@@ -157,7 +149,7 @@ fn springs_show_between_the_particles() {
     let scene = common::scene("cube-drop.toml");
     let Some(sim) = gpu_sim(&scene) else { return };
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb).unwrap();
-    let plain = View { room: false, ..View::new(default_camera(&sim).unwrap(), SIZE) };
+    let plain = View { room: false, ..View::particles(default_camera(&sim).unwrap(), SIZE) };
     let with_springs = View { springs: true, ..plain.clone() };
     let a = renderer.render_image(&sim, &plain).unwrap();
     let b = renderer.render_image(&sim, &with_springs).unwrap();

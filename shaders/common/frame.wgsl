@@ -19,7 +19,7 @@ struct Frame {
     _pad0: f32,
     selected_colour: vec4<f32>,    // RGBA
     strain: u32,                   // colour by strain (1) or by piece (0)
-    _pad1: u32,
+    only_selected: u32,            // draw only the selected particles (1: surfaces instead)
     _pad2: u32,
     _pad3: u32,
     bodies: array<FrameBody, 16>,  // MAX_BODIES

@@ -133,6 +133,9 @@ pub(crate) struct Ui {
     pub(crate) help: bool,
     pub(crate) springs: bool,
     pub(crate) strain: bool,
+    /// Draw the surfaces (the default) and the particles as spheres.
+    pub(crate) surfaces: bool,
+    pub(crate) particles: bool,
     pub(crate) stats: Stats,
     pub(crate) advance: i32,
     /// The body the Body panel (and a script's `size`, `spacing`) edits.
@@ -472,6 +475,8 @@ impl App {
             help: false,
             springs: false,
             strain: false,
+            surfaces: true,
+            particles: false,
             stats: Stats::default(),
             advance: 0,
             body: 0,
@@ -1332,6 +1337,8 @@ impl App {
             preview,
             springs: self.ui.springs,
             strain: self.ui.strain,
+            surfaces: self.ui.surfaces,
+            particles: self.ui.particles,
         };
         gfx.renderer.draw(sim, &view, &target, &gfx.depth)?;
         self.last_view = Some(view);

@@ -38,6 +38,8 @@ pub(crate) fn show(root: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
             blade(p, ui);
             snapshot(p, ui);
             p.horizontal(|h| {
+                h.checkbox(&mut ui.surfaces, "surfaces");
+                h.checkbox(&mut ui.particles, "particles");
                 h.checkbox(&mut ui.springs, "springs");
                 h.checkbox(&mut ui.strain, "colour by strain");
             });

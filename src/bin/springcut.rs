@@ -444,7 +444,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 None => Simulation::new(&scene, backend)?,
             };
             let (report, blade) = run_cut_experiment_on(&mut sim, &experiment)?;
-            print_cut(&report, json);
+            print_cut(&report, sim.scene(), json)?;
             if let Some(path) = &save {
                 save_snapshot(&sim, vec![blade], path, false, json)?;
             }
@@ -646,11 +646,23 @@ fn print_meshes(scene: &Scene, out: Out) -> Result<(), Error> {
     Ok(())
 }
 
+/// `report` as one JSON line with `meshes` added: per mesh body what [`print_meshes`] prints
+/// (file, scale, the mesh's summary, particles, springs, spacing, N·p³), empty for cuboids.
+fn with_meshes(report: &impl serde::Serialize, scene: &Scene) -> Result<String, Error> {
+    let mut line = serde_json::to_value(report).expect("a report serialises");
+    let mut meshes = Vec::new();
+    for body in &scene.bodies {
+        meshes.extend(body.mesh_report()?);
+    }
+    line["meshes"] = serde_json::to_value(meshes).expect("a mesh report serialises");
+    Ok(line.to_string())
+}
+
 /// `run`'s JSON line or human summary; the exit status of a divergence where the run diverged.
 fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, Error> {
     let (sim, centroid, energy) = (&run.sim, run.centroid, run.energy);
     if json {
-        println!("{}", serde_json::to_string(&run.report()?).expect("a run report serialises"));
+        println!("{}", with_meshes(&run.report()?, scene)?);
     } else {
         println!("scene      {} particles, {} springs", sim.particle_count(), sim.spring_count());
         println!("engine     {} ({})", engine_name(sim), sim.engine_choice().reason);
@@ -690,9 +702,9 @@ fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<ExitCode, E
     }
 }
 
-fn print_cut(r: &ExperimentReport, json: bool) {
+fn print_cut(r: &ExperimentReport, scene: &Scene, json: bool) -> Result<(), Error> {
     if json {
-        println!("{}", serde_json::to_string(&ExperimentLine::from(r)).expect("a cut report serialises"));
+        println!("{}", with_meshes(&ExperimentLine::from(r), scene)?);
     } else {
         println!(
             "{} blade steps ({:.4} m) cut {} links ({} link tests on {} particles): {} pieces",
@@ -703,6 +715,7 @@ fn print_cut(r: &ExperimentReport, json: bool) {
             println!("{n:>6} {:>10} {:>16.5} {:>16.5}", p.particles, p.displacement, p.shape_error);
         }
     }
+    Ok(())
 }
 
 #[cfg(feature = "gpu")]
@@ -749,15 +762,7 @@ fn save_picture(
 ) -> Result<springcut::render::Renderer, Error> {
     use springcut::render::{Renderer, View, default_camera};
     let mut renderer = Renderer::for_simulation(sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
-    let view = View {
-        camera: default_camera(sim)?,
-        size,
-        room: true,
-        blade,
-        preview: Vec::new(),
-        springs: false,
-        strain: false,
-    };
+    let view = View { blade, ..View::new(default_camera(sim)?, size) };
     renderer.render_image(sim, &view)?.save_png(out)?;
     Ok(renderer)
 }

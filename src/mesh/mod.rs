@@ -206,7 +206,7 @@ impl TriMesh {
 /// What a mesh is made of ([`TriMesh::summary`]): its size, how much of it is open, whether
 /// its winding is consistent. An open mesh still voxelizes (the three-axis vote outvotes rays
 /// through a small hole); callers warn with [`MeshSummary::open_share`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct MeshSummary {
     /// Vertices as stored.
     pub vertices: usize,

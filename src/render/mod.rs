@@ -41,7 +41,8 @@ struct FrameUniform {
     selected_colour: [f32; 4],
     /// Colour by strain (1) or by piece (0).
     strain: u32,
-    _pad1: u32,
+    /// Draw only the selected particles (1: the surfaces are drawn instead of the spheres).
+    only_selected: u32,
     _pad2: u32,
     _pad3: u32,
     bodies: [FrameBody; crate::params::MAX_BODIES],
@@ -91,12 +92,31 @@ pub struct View {
     pub springs: bool,
     /// Colour particles by the strain of their links instead of by piece.
     pub strain: bool,
+    /// Draw the bodies' surfaces, lit (the default view).
+    pub surfaces: bool,
+    /// Draw every particle as a sphere (without it, only the selected ones are).
+    pub particles: bool,
 }
 
 impl View {
-    /// The body through `camera` at `size`, with the room and nothing else.
+    /// The bodies' surfaces through `camera` at `size`, with the room and nothing else.
     pub fn new(camera: Camera, size: [u32; 2]) -> Self {
-        Self { camera, size, room: true, blade: None, preview: Vec::new(), springs: false, strain: false }
+        Self {
+            camera,
+            size,
+            room: true,
+            blade: None,
+            preview: Vec::new(),
+            springs: false,
+            strain: false,
+            surfaces: true,
+            particles: false,
+        }
+    }
+
+    /// As [`View::new`], the particles drawn as spheres instead of the surfaces.
+    pub fn particles(camera: Camera, size: [u32; 2]) -> Self {
+        Self { surfaces: false, particles: true, ..Self::new(camera, size) }
     }
 }
 
@@ -106,6 +126,7 @@ pub struct Renderer {
     format: wgpu::TextureFormat,
     particles: wgpu::RenderPipeline,
     springs: wgpu::RenderPipeline,
+    surface: wgpu::RenderPipeline,
     particle_layout: wgpu::BindGroupLayout,
     lines: wgpu::RenderPipeline,
     triangles: wgpu::RenderPipeline,
@@ -115,6 +136,17 @@ pub struct Renderer {
     /// The segment table of the layout last drawn and each particle's row in it
     /// (`uniforms::segment_table`), with what identifies the layout.
     segments: Option<(LayoutKey, [wgpu::Buffer; 2])>,
+    /// The surfaces of the simulation last drawn, by its surface revision.
+    surfaces: Option<(u64, SurfaceBuffers)>,
+}
+
+/// The bodies' surfaces as the surface shader reads them: per drawn vertex its row of
+/// (particle, weight) entries and whether it is on a cut face; triangles as indices.
+struct SurfaceBuffers {
+    points: wgpu::Buffer,
+    entries: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
 }
 
 /// Per body, its particle count and segment count (`usize::MAX` for a full box): what tells a
@@ -166,6 +198,7 @@ impl Renderer {
             })
         };
         let (pm, lm) = (module(shaders::RENDER_PARTICLES), module(shaders::RENDER_LINES));
+        let sm = module(shaders::RENDER_SURFACE);
         let layout = |l: &wgpu::BindGroupLayout| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: None,
@@ -223,6 +256,28 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
+        let surface = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("surfaces"),
+            layout: Some(&layout(&particle_layout)),
+            vertex: wgpu::VertexState {
+                module: &sm,
+                entry_point: Some("vs_surface"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &sm,
+                entry_point: Some("fs_surface"),
+                compilation_options: Default::default(),
+                targets: &[target(None)],
+            }),
+            // Both sides: a source mesh's winding is not relied on.
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: Some(depth(true)),
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<LineVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -264,6 +319,7 @@ impl Renderer {
             format,
             particles,
             springs,
+            surface,
             particle_layout,
             lines,
             triangles,
@@ -271,6 +327,7 @@ impl Renderer {
             frame,
             host: None,
             segments: None,
+            surfaces: None,
         }
     }
 
@@ -302,6 +359,9 @@ impl Renderer {
             self.upload_host(sim)?;
         }
         self.upload_segments(sim);
+        if view.surfaces {
+            self.upload_surfaces(sim);
+        }
         let (device, queue) = (&self.ctx.device, &self.ctx.queue);
         let viewport = Vec2::new(view.size[0] as f32, view.size[1] as f32);
         let cam = &view.camera;
@@ -332,17 +392,20 @@ impl Renderer {
             light: light.to_array(),
             selected_colour: [SELECTED_COLOUR[0], SELECTED_COLOUR[1], SELECTED_COLOUR[2], 1.0],
             strain: view.strain as u32,
+            only_selected: !view.particles as u32,
             bodies,
             ..FrameUniform::zeroed()
         };
         queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
-        let bind = match own_buffers {
-            Some(buffers) => self.particle_bind(buffers),
+        let state = match own_buffers {
+            Some(buffers) => buffers,
             None => {
                 let h = self.host.as_ref().expect("uploaded above");
-                self.particle_bind([&h.particles, &h.forces])
+                [&h.particles, &h.forces]
             }
         };
+        let bind = self.particle_bind(state);
+        let surface = view.surfaces.then(|| self.surface_bind(state));
         let (lines, triangles) = overlay_geometry(&sim.scene().room, view);
         let line_buf = vertex_buffer(device, &lines);
         let tri_buf = vertex_buffer(device, &triangles);
@@ -374,6 +437,12 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
+            if let Some((surface_bind, buffers)) = &surface {
+                pass.set_pipeline(&self.surface);
+                pass.set_bind_group(0, surface_bind, &[]);
+                pass.set_index_buffer(buffers.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..buffers.index_count, 0, 0..1);
+            }
             pass.set_pipeline(&self.particles);
             pass.set_bind_group(0, &bind, &[]);
             pass.draw(0..sim.particle_count() as u32 * 6, 0..1);
@@ -456,6 +525,29 @@ impl Renderer {
         })
     }
 
+    /// `sim`'s surfaces, uploaded when they changed since they last were.
+    fn upload_surfaces(&mut self, sim: &Simulation) {
+        if self.surfaces.as_ref().is_none_or(|(revision, _)| *revision != sim.surface_revision()) {
+            self.surfaces = Some((sim.surface_revision(), surface_buffers(&self.ctx.device, sim.surfaces())));
+        }
+    }
+
+    /// The bind group of the surface shader over `state` and the uploaded surfaces.
+    fn surface_bind(&self, state: [&wgpu::Buffer; 2]) -> (wgpu::BindGroup, &SurfaceBuffers) {
+        let buffers = &self.surfaces.as_ref().expect("uploaded before binding").1;
+        let entries = [&self.frame, state[0], state[1], &buffers.points, &buffers.entries]
+            .iter()
+            .enumerate()
+            .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
+            .collect::<Vec<_>>();
+        let bind = self.ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("surfaces"),
+            layout: &self.particle_layout,
+            entries: &entries,
+        });
+        (bind, buffers)
+    }
+
     /// The segment table of `sim`'s layout, uploaded when the layout is not the one last drawn.
     fn upload_segments(&mut self, sim: &Simulation) {
         let key: LayoutKey = sim
@@ -509,6 +601,43 @@ impl Renderer {
             forces: make("host labels", bytemuck::cast_slice(&forces)),
         });
         Ok(())
+    }
+}
+
+/// Every surface as drawn vertices (a vertex on cut and uncut faces is drawn once for each, so
+/// cut faces get their own colour) and their triangles.
+fn surface_buffers(device: &wgpu::Device, surfaces: &[crate::surface::embedded::Surface]) -> SurfaceBuffers {
+    const CUT_FACE: u32 = 0x8000_0000;
+    let (mut points, mut entries, mut indices) = (Vec::<[u32; 2]>::new(), Vec::<[u32; 2]>::new(), Vec::<u32>::new());
+    for surface in surfaces {
+        let mut drawn = std::collections::HashMap::new();
+        for (t, &cut) in surface.triangles.iter().zip(&surface.cut) {
+            for &v in t {
+                let index = *drawn.entry((v, cut)).or_insert_with(|| {
+                    let start = entries.len() as u32;
+                    entries.extend(surface.bindings.of(v as usize).iter().map(|&(i, w)| [i, w.to_bits()]));
+                    points.push([start, entries.len() as u32 | if cut { CUT_FACE } else { 0 }]);
+                    points.len() as u32 - 1
+                });
+                indices.push(index);
+            }
+        }
+    }
+    let make = |label, bytes: &[u8], usage| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytes, usage })
+    };
+    let storage = wgpu::BufferUsages::STORAGE;
+    let or_one =
+        |v: &[[u32; 2]]| -> Vec<u8> { if v.is_empty() { vec![0; 8] } else { bytemuck::cast_slice(v).to_vec() } };
+    SurfaceBuffers {
+        points: make("surface points", &or_one(&points), storage),
+        entries: make("surface entries", &or_one(&entries), storage),
+        index_count: indices.len() as u32,
+        indices: make(
+            "surface indices",
+            bytemuck::cast_slice(if indices.is_empty() { &[0u32; 3] } else { &indices }),
+            wgpu::BufferUsages::INDEX,
+        ),
     }
 }
 
@@ -606,7 +735,7 @@ mod tests {
             _pad0,
             selected_colour,
             strain,
-            _pad1,
+            only_selected,
             _pad2,
             _pad3,
             bodies,

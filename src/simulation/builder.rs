@@ -55,8 +55,9 @@ impl SimulationBuilder {
         crate::memory::check_host_memory(layout.len() as u64)?;
         let params = KernelParams::new(&scene, &layout);
         let state = State::from_scene(&scene, &layout);
+        let surfaces = super::surfaces::surfaces_of(&scene, &layout, &state.positions())?;
         let (engine, choice) = self.open(&scene, &layout, params, state)?;
-        Ok(Simulation::from_parts(scene, layout, params, engine, choice))
+        Ok(Simulation::from_parts(scene, layout, params, engine, choice, surfaces))
     }
 
     /// Opens the engine this builder asks for on `state`.

@@ -7,6 +7,7 @@ mod builder;
 mod cutting;
 mod diagnostics;
 mod snapshot;
+mod surfaces;
 mod user_forces;
 
 pub use builder::SimulationBuilder;
@@ -69,6 +70,11 @@ pub struct Simulation {
     asleep: u32,
     /// Steps the engine computed (see [`Simulation::steps_computed`]).
     computed: u64,
+    /// Each body's embedded surface (drawn, cut and exported).
+    surfaces: Vec<crate::surface::embedded::Surface>,
+    /// Changes whenever `surfaces` do; unique across simulations (what tells a renderer its
+    /// uploaded copy is stale).
+    surface_revision: u64,
 }
 
 impl Simulation {
@@ -99,8 +105,11 @@ impl Simulation {
         params: KernelParams,
         engine: Box<dyn Engine>,
         choice: EngineChoice,
+        surfaces: Vec<crate::surface::embedded::Surface>,
     ) -> Self {
         Self {
+            surfaces,
+            surface_revision: surfaces::next_revision(),
             pick_radius: 0.5 * scene.min_spacing(),
             piece_count: scene.bodies.len(),
             scene,

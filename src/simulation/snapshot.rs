@@ -29,6 +29,9 @@ impl Simulation {
             pick_radius,
             piece_count,
             asleep,
+            // Not yet carried: rebuilt from the scene on resume.
+            surfaces: _,
+            surface_revision: _,
         } = self;
         Ok(Snapshot {
             blades: Vec::new(),
@@ -89,12 +92,14 @@ impl SimulationBuilder {
         let params = KernelParams::new(&scene, &layout);
         let s = &snapshot.engine;
         let mut state = State::from_scene(&scene, &layout);
+        // TODO(surfaces in snapshots): a cut surface is rebuilt uncut from the rest positions.
+        let surfaces = super::surfaces::surfaces_of(&scene, &layout, &state.positions())?;
         state.pos.clone_from(&s.pos);
         state.vel.clone_from(&s.vel);
         state.masks.clone_from(&s.masks);
         state.flags.clone_from(&s.flags);
         let (engine, choice) = self.open(&scene, &layout, params, state)?;
-        let mut sim = Simulation::from_parts(scene, layout, params, engine, choice);
+        let mut sim = Simulation::from_parts(scene, layout, params, engine, choice, surfaces);
         sim.steps = snapshot.steps;
         sim.diverged = snapshot.diverged;
         sim.pick_radius = snapshot.pick_radius;

@@ -1,0 +1,192 @@
+//! Pieces as meshes ([`PieceMesh`]) and their files: Wavefront OBJ (text, written here: a
+//! vertex, normal and face per line) and glTF 2.0 binary (the document built with the `gltf`
+//! crate's JSON types and its GLB container).
+
+use std::borrow::Cow;
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use glam::Vec3;
+
+use super::embedded::{Surface, vertex_normals};
+use crate::error::{Error, IoOperation};
+use crate::mesh::TriMesh;
+
+/// One piece's surface in its current shape, with normals: smooth over the body's surface,
+/// flat on cut faces (whose vertices are separate, so the crease between them stays sharp).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PieceMesh {
+    /// The body the piece came from.
+    pub body: usize,
+    /// Its piece label ([`crate::Simulation::piece_labels`]).
+    pub label: u32,
+    /// Vertices and triangles (outward).
+    pub mesh: TriMesh,
+    /// Unit normal per vertex.
+    pub normals: Vec<Vec3>,
+}
+
+/// The pieces of `surface` at particle positions `x` with piece labels `labels`, leaving out
+/// vertices of particles `active` says are gone (removed pieces).
+pub fn pieces_of(surface: &Surface, x: &[Vec3], labels: &[u32], active: impl Fn(u32) -> bool) -> Vec<PieceMesh> {
+    let whole = surface.mesh(x);
+    // Smooth normals from the body's own faces, flat ones on cut faces.
+    let uncut = TriMesh {
+        vertices: whole.vertices.clone(),
+        triangles: (whole.triangles.iter().zip(&surface.cut)).filter(|(_, c)| !**c).map(|(t, _)| *t).collect(),
+    };
+    let smooth = vertex_normals(&uncut);
+    // Per piece label: its mesh, normals, and each (surface vertex, on a cut face) pair's index.
+    type Building = (TriMesh, Vec<Vec3>, HashMap<(u32, bool), u32>);
+    let mut pieces: BTreeMap<u32, Building> = BTreeMap::new();
+    for (t, &cut) in whole.triangles.iter().zip(&surface.cut) {
+        let anchor = surface.anchor(t[0] as usize);
+        if !active(anchor) {
+            continue;
+        }
+        let [a, b, c] = t.map(|i| whole.vertices[i as usize]);
+        let flat = (b - a).cross(c - a).normalize_or_zero();
+        let (mesh, normals, index) = pieces
+            .entry(labels[anchor as usize])
+            .or_insert_with(|| (TriMesh { vertices: Vec::new(), triangles: Vec::new() }, Vec::new(), HashMap::new()));
+        let tri = t.map(|v| {
+            *index.entry((v, cut)).or_insert_with(|| {
+                mesh.vertices.push(whole.vertices[v as usize]);
+                normals.push(if cut { flat } else { smooth[v as usize] });
+                mesh.vertices.len() as u32 - 1
+            })
+        });
+        mesh.triangles.push(tri);
+    }
+    (pieces.into_iter())
+        .map(|(label, (mesh, normals, _))| PieceMesh { body: surface.body, label, mesh, normals })
+        .collect()
+}
+
+/// The piece as Wavefront OBJ text: `v`, `vn` and `f v//vn` lines (1-based), `comment` first.
+pub fn to_obj(piece: &PieceMesh, comment: &str) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    for line in comment.lines() {
+        let _ = writeln!(out, "# {line}");
+    }
+    for v in &piece.mesh.vertices {
+        let _ = writeln!(out, "v {} {} {}", v.x, v.y, v.z);
+    }
+    for n in &piece.normals {
+        let _ = writeln!(out, "vn {} {} {}", n.x, n.y, n.z);
+    }
+    for t in &piece.mesh.triangles {
+        let [a, b, c] = t.map(|i| i + 1);
+        let _ = writeln!(out, "f {a}//{a} {b}//{b} {c}//{c}");
+    }
+    out
+}
+
+/// The piece as a glTF 2.0 binary: one mesh of one indexed triangle primitive with positions
+/// and normals, in one node of one scene.
+pub fn to_glb(piece: &PieceMesh, name: &str) -> Vec<u8> {
+    use gltf::json::validation::Checked::Valid;
+    use gltf::json::validation::USize64;
+    use gltf::json::{self, accessor, buffer, mesh};
+    let positions: Vec<u8> = bytemuck::cast_slice(&piece.mesh.vertices).to_vec();
+    let normals: Vec<u8> = bytemuck::cast_slice(&piece.normals).to_vec();
+    let indices: Vec<u8> = bytemuck::cast_slice(&piece.mesh.triangles).to_vec();
+    let mut bin = Vec::new();
+    let mut root = json::Root::default();
+    let buffer = root.push(json::Buffer {
+        byte_length: USize64::from(positions.len() + normals.len() + indices.len()),
+        extensions: None,
+        extras: Default::default(),
+        name: None,
+        uri: None,
+    });
+    let mut view = |bytes: &[u8], target| {
+        let offset = bin.len();
+        bin.extend_from_slice(bytes);
+        root.push(buffer::View {
+            buffer,
+            byte_length: USize64::from(bytes.len()),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: None,
+            extensions: None,
+            extras: Default::default(),
+            name: None,
+            target: Some(Valid(target)),
+        })
+    };
+    let views = [
+        view(&positions, buffer::Target::ArrayBuffer),
+        view(&normals, buffer::Target::ArrayBuffer),
+        view(&indices, buffer::Target::ElementArrayBuffer),
+    ];
+    let (lo, hi) =
+        piece.mesh.vertices.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+    let mut accessor = |view, count: usize, component, type_, bounds: Option<(Vec3, Vec3)>| {
+        root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64::from(count),
+            component_type: Valid(accessor::GenericComponentType(component)),
+            extensions: None,
+            extras: Default::default(),
+            type_: Valid(type_),
+            min: bounds.map(|(lo, _)| json::Value::from(lo.to_array().to_vec())),
+            max: bounds.map(|(_, hi)| json::Value::from(hi.to_array().to_vec())),
+            name: None,
+            normalized: false,
+            sparse: None,
+        })
+    };
+    let n = piece.mesh.vertices.len();
+    let position =
+        accessor(views[0], n, accessor::ComponentType::F32, accessor::Type::Vec3, (n > 0).then_some((lo, hi)));
+    let normal = accessor(views[1], n, accessor::ComponentType::F32, accessor::Type::Vec3, None);
+    let index =
+        accessor(views[2], 3 * piece.mesh.triangles.len(), accessor::ComponentType::U32, accessor::Type::Scalar, None);
+    let primitive = mesh::Primitive {
+        attributes: BTreeMap::from([
+            (Valid(mesh::Semantic::Positions), position),
+            (Valid(mesh::Semantic::Normals), normal),
+        ]),
+        extensions: None,
+        extras: Default::default(),
+        indices: Some(index),
+        material: None,
+        mode: Valid(mesh::Mode::Triangles),
+        targets: None,
+    };
+    let mesh = root.push(json::Mesh {
+        extensions: None,
+        extras: Default::default(),
+        name: Some(name.to_string()),
+        primitives: vec![primitive],
+        weights: None,
+    });
+    let node = root.push(json::Node { mesh: Some(mesh), name: Some(name.to_string()), ..Default::default() });
+    root.push(json::Scene { extensions: None, extras: Default::default(), name: None, nodes: vec![node] });
+    let text = json::serialize::to_string(&root).expect("a glTF document serialises");
+    let glb = gltf::binary::Glb {
+        header: gltf::binary::Header { magic: *b"glTF", version: 2, length: 0 },
+        json: Cow::Owned(text.into_bytes()),
+        bin: Some(Cow::Owned(bin)),
+    };
+    glb.to_vec().expect("a GLB of in-memory buffers writes")
+}
+
+/// Writes `DIR/piece-<n>.obj` and `DIR/piece-<n>.glb` for each piece (n from 0 in the order
+/// given), creating `dir`; returns the paths written.
+pub fn write_pieces(dir: &Path, pieces: &[PieceMesh], comment: &str) -> Result<Vec<std::path::PathBuf>, Error> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(IoOperation::WriteExport, dir, e))?;
+    let mut written = Vec::new();
+    for (n, piece) in pieces.iter().enumerate() {
+        let name = format!("piece-{n}");
+        let obj = dir.join(format!("{name}.obj"));
+        let line = format!("{comment}\nbody {} piece label {}", piece.body, piece.label);
+        std::fs::write(&obj, to_obj(piece, &line)).map_err(|e| Error::io(IoOperation::WriteExport, &obj, e))?;
+        let glb = dir.join(format!("{name}.glb"));
+        std::fs::write(&glb, to_glb(piece, &name)).map_err(|e| Error::io(IoOperation::WriteExport, &glb, e))?;
+        written.extend([obj, glb]);
+    }
+    Ok(written)
+}
