@@ -52,6 +52,28 @@ fn run_json_has_every_field() {
     assert_eq!(v["meshes"], serde_json::json!([]), "a cuboid has no mesh report");
 }
 
+/// `run --export DIR` writes the body's surface as OBJ and GLB; a file in the way is refused
+/// before the run, naming it.
+#[test]
+fn run_export_writes_each_piece_as_obj_and_glb() {
+    let dir = std::env::temp_dir().join(format!("springcut-cli-export-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.to_str().unwrap();
+    let (code, stdout, err) =
+        springcut(&["run", "--scene", "scenes/cube-drop.toml", "--steps", "20", "--backend", "cpu", "--export", out]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("export     1 pieces"), "{stdout}");
+    let (models, _) = tobj::load_obj(dir.join("piece-0.obj"), &tobj::GPU_LOAD_OPTIONS).unwrap();
+    // A 10³ cube's six faces: 6 × 9² quads, two triangles each.
+    assert_eq!(models[0].mesh.indices.len(), 3 * 6 * 81 * 2);
+    let glb = gltf::Gltf::from_slice(&std::fs::read(dir.join("piece-0.glb")).unwrap()).unwrap();
+    assert_eq!(glb.meshes().count(), 1);
+    let file = dir.join("piece-0.obj");
+    let (code, _, err) = springcut(&["run", "--scene", "scenes/cube-drop.toml", "--export", file.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("write exported pieces") && err.contains("piece-0.obj"), "{err}");
+}
+
 /// The shipped mesh scene end to end: the blade halves the ball (it stands centred on the
 /// blade's plane, between two lattice layers), and the JSON names what was read and made.
 #[test]

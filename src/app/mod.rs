@@ -150,6 +150,9 @@ pub(crate) struct Ui {
     /// The panel asked to save / open the snapshot at `snapshot_path`.
     pub(crate) save_snapshot: bool,
     pub(crate) open_snapshot: bool,
+    /// The Snapshot panel's export directory, and its Export button (E).
+    pub(crate) export_dir: String,
+    pub(crate) export: bool,
     /// After a crash: the prompt offering the autosaved state, until answered.
     pub(crate) recovery_prompt: Option<String>,
     /// The prompt's answer (true: recover).
@@ -259,6 +262,7 @@ struct PanelState {
     snapshot_path: String,
     save_snapshot: bool,
     open_snapshot: bool,
+    export: bool,
     recovery_answer: Option<bool>,
     mesh_path: String,
     mesh_scale: f32,
@@ -285,6 +289,7 @@ impl PanelState {
             advance: ui.advance,
             snapshot_path: ui.snapshot_path.clone(),
             save_snapshot: ui.save_snapshot,
+            export: ui.export,
             open_snapshot: ui.open_snapshot,
             recovery_answer: ui.recovery_answer,
             mesh_path: ui.mesh_path.clone(),
@@ -428,6 +433,9 @@ impl PanelState {
         if self.open_snapshot && !before.open_snapshot {
             key(&mut out, "ctrl+o");
         }
+        if self.export && !before.export {
+            key(&mut out, "e");
+        }
         if let (Some(yes), None) = (self.recovery_answer, before.recovery_answer) {
             out.push(Action::Recover(yes));
         }
@@ -485,6 +493,8 @@ impl App {
             snapshot_path: "springcut.snapshot".into(),
             save_snapshot: false,
             open_snapshot: false,
+            export_dir: "springcut-export".into(),
+            export: false,
             recovery_prompt: None,
             recovery_answer: None,
             notice: None,
@@ -605,6 +615,19 @@ impl App {
             Ok(s) => {
                 self.ui.notice =
                     Some(format!("saved {} (step {}, t = {:.3} s)", path.display(), s.steps_taken(), s.time()));
+            }
+            Err(e) => self.ui.error = Some(e.with_causes()),
+        }
+    }
+
+    /// Writes every piece's surface into the panel's export directory (E): `piece-<n>.obj` and
+    /// `piece-<n>.glb`.
+    fn export_pieces(&mut self) {
+        let Some(sim) = self.sim.as_ref() else { return };
+        let dir = PathBuf::from(self.ui.export_dir.trim());
+        match sim.export_pieces(&dir) {
+            Ok(files) => {
+                self.ui.notice = Some(format!("exported {} pieces to {} (OBJ and GLB)", files.len() / 2, dir.display()))
             }
             Err(e) => self.ui.error = Some(e.with_causes()),
         }
@@ -928,6 +951,7 @@ impl App {
             "v" => self.ui.continuous = !self.ui.continuous,
             "x" | "delete" => self.remove_piece_under_cursor(),
             "ctrl+s" => self.save_snapshot(),
+            "e" => self.export_pieces(),
             "ctrl+o" => self.open_snapshot(),
             _ => {}
         }
@@ -1211,6 +1235,9 @@ impl App {
         }
         if std::mem::take(&mut self.ui.open_snapshot) {
             self.open_snapshot();
+        }
+        if std::mem::take(&mut self.ui.export) {
+            self.export_pieces();
         }
         if let Some(yes) = self.ui.recovery_answer {
             self.answer_recovery(yes);

@@ -65,6 +65,7 @@ const HELP: &[&str] = &[
     "X / Delete: remove the piece under the cursor",
     "Space: play/pause · N: single step · R: reset",
     "Ctrl+S: save a snapshot · Ctrl+O: open it (path in the Snapshot panel)",
+    "E: export every piece as OBJ and GLB (directory in the Snapshot panel)",
 ];
 
 fn vec3(p: &mut EguiUi, label: &str, v: &mut Vec3, speed: f64) -> bool {
@@ -360,6 +361,13 @@ fn snapshot(p: &mut EguiUi, ui: &mut Ui) {
             }
             if h.button("Open (Ctrl+O)").clicked() {
                 ui.open_snapshot = true;
+            }
+        });
+        p.horizontal(|h| {
+            h.label("export to");
+            h.text_edit_singleline(&mut ui.export_dir);
+            if h.button("Export pieces (E)").clicked() {
+                ui.export = true;
             }
         });
     });

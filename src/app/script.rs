@@ -98,6 +98,7 @@ pub const KEYS: &[&str] = &[
     "delete",
     "ctrl+s",
     "ctrl+o",
+    "e",
 ];
 
 /// The most integration steps (or solver iterations) per frame a panel or a script may ask

@@ -87,6 +87,9 @@ enum Command {
         /// Writes a snapshot of the end state to this file (checked before the run starts).
         #[arg(long)]
         save: Option<PathBuf>,
+        /// Writes each piece's surface at the end as DIR/piece-<n>.obj and DIR/piece-<n>.glb.
+        #[arg(long, value_name = "DIR")]
+        export: Option<PathBuf>,
     },
     /// The cut experiment: settle, sweep the scene's blade through the body, simulate on, and
     /// report each piece's displacement and shape error.
@@ -130,6 +133,9 @@ enum Command {
         /// Prints one JSON line instead of the table.
         #[arg(long)]
         json: bool,
+        /// Writes each piece's surface at the end as DIR/piece-<n>.obj and DIR/piece-<n>.glb.
+        #[arg(long, value_name = "DIR")]
+        export: Option<PathBuf>,
     },
     /// Renders a scene offscreen to a PNG with the app's renderer.
     #[command(after_help = EXIT_STATUS)]
@@ -365,9 +371,12 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 study(&scene, &out, quick, backends, &sweep)
             }
         }
-        Command::Run { scene, steps, json, resume, save } => {
+        Command::Run { scene, steps, json, resume, save, export } => {
             if let Some(path) = &save {
                 Snapshot::check_destination(path)?;
+            }
+            if let Some(dir) = &export {
+                export_destination(dir)?;
             }
             let run = match &resume {
                 Some(path) => {
@@ -387,11 +396,31 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             if let Some(path) = &save {
                 save_snapshot(&run.sim, Vec::new(), path, run.diverged.is_some(), json)?;
             }
+            if let Some(dir) = &export {
+                export_pieces(&run.sim, dir, run.diverged.is_some(), json)?;
+            }
             Ok(code)
         }
-        Command::Cut { scene, resume, save, material, backend, blade, step, sweep, mode, settle, after, json } => {
+        Command::Cut {
+            scene,
+            resume,
+            save,
+            material,
+            backend,
+            blade,
+            step,
+            sweep,
+            mode,
+            settle,
+            after,
+            json,
+            export,
+        } => {
             if let Some(path) = &save {
                 Snapshot::check_destination(path)?;
+            }
+            if let Some(dir) = &export {
+                export_destination(dir)?;
             }
             // The simulation to cut: a scene's, or the one a snapshot continues.
             let (scene, snapshot) = match (&resume, &scene) {
@@ -447,6 +476,9 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             print_cut(&report, sim.scene(), json)?;
             if let Some(path) = &save {
                 save_snapshot(&sim, vec![blade], path, false, json)?;
+            }
+            if let Some(dir) = &export {
+                export_pieces(&sim, dir, false, json)?;
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -519,6 +551,31 @@ fn soak(scenes: &Path, backends: &[Backend], scale: f64, sample_every: u64) -> R
 
 /// Writes `sim`'s snapshot with `blades` to `path`, unless the run diverged (its state is then
 /// nothing to continue from, and an older snapshot there is kept).
+/// Refuses an `--export` directory that is a file before any work is done (a missing one is
+/// made at the end).
+fn export_destination(dir: &Path) -> Result<(), Error> {
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => Err(Error::io(IoOperation::WriteExport, dir, ErrorKind::NotADirectory.into())),
+        _ => Ok(()),
+    }
+}
+
+/// `--export`: each piece's surface as OBJ and GLB; a diverged state is not written.
+fn export_pieces(sim: &Simulation, dir: &Path, diverged: bool, json: bool) -> Result<(), Error> {
+    if diverged {
+        eprintln!("springcut: --export {} not written: the run diverged", dir.display());
+        return Ok(());
+    }
+    let files = sim.export_pieces(dir)?;
+    let line = format!("export     {} pieces to {} (OBJ and GLB)", files.len() / 2, dir.display());
+    if json {
+        eprintln!("{line}")
+    } else {
+        println!("{line}")
+    }
+    Ok(())
+}
+
 fn save_snapshot(sim: &Simulation, blades: Vec<Blade>, path: &Path, diverged: bool, json: bool) -> Result<(), Error> {
     if diverged {
         eprintln!(
