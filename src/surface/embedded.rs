@@ -29,7 +29,9 @@ impl Surface {
     pub fn of_body(index: usize, body: &BodyDesc, grid: &Grid, x: &[Vec3]) -> Result<Self, Error> {
         let (vertices, triangles) = match &body.mesh {
             Some(shape) => {
-                let mut mesh = shape.mesh.placed(1.0, body.origin);
+                // Welded: an STL (or any unwelded export) repeats each vertex per triangle, and a
+                // cut needs the surface closed by index.
+                let mut mesh = shape.mesh.placed(1.0, body.origin).welded();
                 // Outward, so that volumes and normals come out positive and pointing out.
                 if mesh.signed_volume() < 0.0 {
                     mesh.triangles.iter_mut().for_each(|t| t.swap(1, 2));

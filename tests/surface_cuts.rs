@@ -1,0 +1,127 @@
+//! Cutting bodies' surfaces: a blade through a floating sphere or cube splits the surface on the
+//! blade's plane, caps both sides, and each piece's surface is closed with the volume of the
+//! source shape on its side (spherical caps and box slabs, computed here in closed form); the
+//! cut faces lie on the plane; crossing cuts and a cut of a piece keep every piece closed.
+
+mod common;
+
+use glam::Vec3;
+use springcut::mesh::TriMesh;
+use springcut::{Blade, BodyDesc, CutMode, Forces, Material, Scene, Simulation, Stiffness};
+
+/// Floating, undamped springs: the cut happens at rest, where "the source shape" is exact.
+fn floating(body: BodyDesc) -> Scene {
+    let body = body.with_material(Material::custom(Stiffness { structural: 2e4, shear: 2e4, bend: 1e4 }, 10.0));
+    let mut scene = Scene::new(body);
+    scene.forces = Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 };
+    scene
+}
+
+/// A blade lying in the plane y = `y`, as wide as the room: one discrete cut covers the body.
+fn horizontal_blade(y: f32) -> Blade {
+    Blade::new(Vec3::new(0.1, y, 0.1), Vec3::new(3.9, y, 0.1), Vec3::new(0.1, y, 3.9), 3.8).unwrap()
+}
+
+/// A vertical blade in the plane x = `x`.
+fn vertical_blade(x: f32) -> Blade {
+    Blade::new(Vec3::new(x, 0.05, 0.1), Vec3::new(x, 0.05, 3.9), Vec3::new(x, 2.9, 0.1), 2.9).unwrap()
+}
+
+/// Each piece's surface welded by position (the exported form duplicates crease vertices).
+fn pieces(sim: &Simulation) -> Vec<TriMesh> {
+    sim.piece_meshes().unwrap().into_iter().map(|p| p.mesh.welded()).collect()
+}
+
+fn assert_closed(pieces: &[TriMesh], what: &str) {
+    for (n, m) in pieces.iter().enumerate() {
+        let s = m.summary();
+        assert!(s.is_closed() && s.is_consistently_wound(), "{what}: piece {n} is not closed: {s:?}");
+    }
+}
+
+/// Volume of a ball of radius r on one side of a plane at distance h from its centre.
+fn cap_volume(r: f64, h: f64) -> f64 {
+    let d = r - h; // height of the cap beyond the plane
+    std::f64::consts::PI * d * d * (3.0 * r - d) / 3.0
+}
+
+#[test]
+fn a_cut_through_a_sphere_gives_two_closed_pieces_with_the_caps_volumes() {
+    let r = 0.4f32;
+    // A fine UV sphere: its volume is the ball's within 0.1 %.
+    let ball = TriMesh::uv_sphere(r, 64, 128);
+    let body = BodyDesc::from_mesh(&ball, "ball", 1.0, 0.05).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
+    let centre = Vec3::new(1.4, 1.4, 1.4);
+    // Between lattice layers, off the centre: 0.13 m above it.
+    let y = centre.y + 0.13;
+    for mut sim in common::engines(&floating(body)) {
+        let engine = sim.engine_choice().engine;
+        let report = sim.cut(&horizontal_blade(y), CutMode::Discrete).unwrap();
+        assert_eq!(report.pieces, 2, "{engine:?}");
+        let pieces = pieces(&sim);
+        assert_eq!(pieces.len(), 2, "{engine:?}");
+        assert_closed(&pieces, &format!("{engine:?}"));
+        let mut volumes: Vec<f64> = pieces.iter().map(|m| m.signed_volume()).collect();
+        volumes.sort_by(f64::total_cmp);
+        let small = cap_volume(r as f64, 0.13);
+        let large = 4.0 / 3.0 * std::f64::consts::PI * (r as f64).powi(3) - small;
+        for (got, want) in volumes.iter().zip([small, large]) {
+            assert!((got / want - 1.0).abs() < 0.01, "{engine:?}: a piece has {got} m³, its side of the ball {want} m³");
+        }
+        // The cut faces lie on the blade's plane (to float precision of the 0.8 m body).
+        let cut_faces = sim.surfaces()[0].cut.iter().filter(|&&c| c).count();
+        assert!(cut_faces > 20, "{engine:?}: {cut_faces} cut faces");
+        let x = sim.positions().unwrap();
+        let surface = &sim.surfaces()[0];
+        let mesh = surface.mesh(&x);
+        for (t, _) in surface.triangles.iter().zip(&surface.cut).filter(|(_, c)| **c) {
+            for &v in t {
+                let off = (mesh.vertices[v as usize].y - y).abs();
+                assert!(off < 1e-5 * 0.8, "{engine:?}: a cut-face vertex is {off} m off the plane");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_cut_through_a_cube_between_layers_gives_slabs_of_the_exact_volume() {
+    let body = BodyDesc::cuboid([0.5; 3], 0.1).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
+    // 0.137 m above the bottom face: between the layers at 0.1 and 0.2.
+    let y = 1.137;
+    for mut sim in common::engines(&floating(body)) {
+        let engine = sim.engine_choice().engine;
+        assert_eq!(sim.cut(&horizontal_blade(y), CutMode::Discrete).unwrap().pieces, 2, "{engine:?}");
+        let pieces = pieces(&sim);
+        assert_closed(&pieces, &format!("{engine:?}"));
+        let mut volumes: Vec<f64> = pieces.iter().map(|m| m.signed_volume()).collect();
+        volumes.sort_by(f64::total_cmp);
+        for (got, want) in volumes.iter().zip([0.137 * 0.25, 0.363 * 0.25]) {
+            assert!((got / want - 1.0).abs() < 1e-4, "{engine:?}: a slab has {got} m³, not {want} m³");
+        }
+    }
+}
+
+/// Two crossing cuts (a vertical one, then a horizontal one across both halves) leave four
+/// closed pieces that add up to the cube; cutting one of them again leaves five.
+#[test]
+fn crossing_cuts_and_a_cut_of_a_piece_keep_every_piece_closed() {
+    let body = BodyDesc::cuboid([0.5; 3], 0.1).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
+    for mut sim in common::engines(&floating(body)) {
+        let engine = sim.engine_choice().engine;
+        sim.cut(&vertical_blade(1.23), CutMode::Discrete).unwrap();
+        sim.cut(&horizontal_blade(1.27), CutMode::Discrete).unwrap();
+        let four = pieces(&sim);
+        assert_eq!(four.len(), 4, "{engine:?}");
+        assert_closed(&four, &format!("{engine:?}, two cuts"));
+        let total: f64 = four.iter().map(|m| m.signed_volume()).sum();
+        assert!((total - 0.125).abs() < 1e-6, "{engine:?}: the pieces add up to {total} m³");
+        // The piece x < 1.23, y < 1.27 is 0.23 × 0.27 × 0.5.
+        let corner = four.iter().map(|m| m.signed_volume()).fold(f64::INFINITY, f64::min);
+        assert!((corner - 0.23 * 0.27 * 0.5).abs() < 1e-6, "{engine:?}: {corner}");
+        // A cut of the two pieces beyond x = 1.23 (already cut twice) at x = 1.42.
+        sim.cut(&vertical_blade(1.42), CutMode::Discrete).unwrap();
+        let six = pieces(&sim);
+        assert_eq!(six.len(), 6, "{engine:?}");
+        assert_closed(&six, &format!("{engine:?}, three cuts"));
+    }
+}
