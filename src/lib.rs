@@ -63,6 +63,7 @@ mod stability;
 mod state;
 #[cfg(feature = "study")]
 pub mod study;
+pub mod surface;
 mod uniforms;
 
 pub use backend::Backend;

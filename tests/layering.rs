@@ -20,6 +20,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("material", 1),
     ("body", 1),
     ("mesh", 1),
+    ("surface", 1),
     ("blade", 1),
     ("params", 1),
     ("stability", 1),

@@ -1,0 +1,179 @@
+//! The cap: the plane's section of the solid, bounded by the intersection loops, triangulated
+//! in the plane's 2-D coordinates with earcut (Mapbox's ear clipping with hole bridging, the
+//! georust port).
+//!
+//! The cap must close the side it belongs to *by index*: every loop edge in exactly one cap
+//! triangle, every other cap edge in two opposite ones. Earcut leaves out points that coincide
+//! with or are collinear with their neighbours (common here: a vertex on the plane gives several
+//! plane points at its position; a square face crossed by the plane gives three collinear
+//! ones), so the points it skipped are put back as zero-area fans onto the next point it kept.
+//! Every group (an outer loop and its holes) is then checked; where the check fails (earcut
+//! gave up on a touching or self-crossing section) the group falls back to a fan per loop,
+//! which still closes the side and encloses the right volume (a planar cap's signed area is the
+//! loops' area whatever the fan), though its triangles may overlap.
+
+use crate::error::Error;
+use glam::{DVec2, DVec3};
+use std::collections::HashMap;
+
+/// Triangles covering the region bounded by `loops`, as indices into `points`. Each loop is a
+/// cycle of point indices run in the cap's direction: counter-clockwise seen from `normal` for
+/// an outer boundary, clockwise for a hole, so every triangle faces `normal` (zero-area ones
+/// aside) and its edges on a loop run the loop's way.
+pub(super) fn triangulate(loops: &[Vec<u32>], points: &[DVec3], normal: DVec3) -> Result<Vec<[u32; 3]>, Error> {
+    if let Some(l) = loops.iter().find(|l| l.len() < 3) {
+        return Err(Error::Mesh {
+            mesh: "surface".into(),
+            message: format!(
+                "meets the plane in a loop of {} points, which encloses nothing; the mesh has two triangles on the \
+                 same corners (remove one pair)",
+                l.len()
+            ),
+        });
+    }
+    let u = normal.any_orthonormal_vector();
+    let v = normal.cross(u);
+    let flat: Vec<DVec2> = points.iter().map(|p| DVec2::new(p.dot(u), p.dot(v))).collect();
+    let ring = |l: &[u32]| l.iter().map(|&i| flat[i as usize]).collect::<Vec<_>>();
+    let areas: Vec<f64> = loops.iter().map(|l| signed_area(&ring(l))).collect();
+
+    // Holes go to the smallest outer loop around them; a loop of no area, or a hole with no
+    // outer loop (rounding on a sliver), is a group of its own.
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut group_of_outer = HashMap::new();
+    for (l, &a) in areas.iter().enumerate() {
+        if a > 0.0 {
+            group_of_outer.insert(l, groups.len());
+        }
+        groups.push(vec![l]);
+    }
+    let mut merged = vec![false; loops.len()];
+    for (h, &a) in areas.iter().enumerate() {
+        if a >= 0.0 {
+            continue;
+        }
+        let hole = ring(&loops[h]);
+        let parent = (0..loops.len())
+            .filter(|&o| areas[o] > -a && inside_most(&hole, &ring(&loops[o])))
+            .min_by(|&x, &y| areas[x].total_cmp(&areas[y]));
+        if let Some(o) = parent {
+            groups[group_of_outer[&o]].push(h);
+            merged[h] = true;
+        }
+    }
+
+    let mut out = Vec::new();
+    let mut earcut = earcut::Earcut::<f64>::new();
+    for (g, group) in groups.iter().enumerate() {
+        if merged[groups[g][0]] {
+            continue; // a hole now triangulated with its outer loop
+        }
+        let group: Vec<&[u32]> = group.iter().map(|&l| loops[l].as_slice()).collect();
+        let mut triangles = if areas[groups[g][0]] > 0.0 { ear_cut(&mut earcut, &group, &flat) } else { Vec::new() };
+        if !closes(&triangles, &group) {
+            triangles = group.iter().flat_map(|l| fan(l)).collect();
+        }
+        out.extend(triangles);
+    }
+    Ok(out)
+}
+
+/// Earcut's triangles for one outer loop and its holes, turned to face the loops' way, with the
+/// points it skipped put back as fans.
+fn ear_cut(earcut: &mut earcut::Earcut<f64>, group: &[&[u32]], flat: &[DVec2]) -> Vec<[u32; 3]> {
+    let ids: Vec<u32> = group.iter().flat_map(|l| l.iter().copied()).collect();
+    let mut holes = Vec::new();
+    let mut start = 0;
+    for l in group {
+        if start > 0 {
+            holes.push(start as u32);
+        }
+        start += l.len();
+    }
+    let mut indices: Vec<u32> = Vec::new();
+    earcut.earcut(ids.iter().map(|&i| flat[i as usize].to_array()), &holes, &mut indices);
+    let mut triangles: Vec<[u32; 3]> =
+        indices.chunks_exact(3).map(|c| [ids[c[0] as usize], ids[c[1] as usize], ids[c[2] as usize]]).collect();
+    // Earcut winds all its triangles one way; turn them to the loops' way (outer loop positive).
+    let area: f64 = triangles.iter().map(|t| signed_area(&t.map(|i| flat[i as usize]))).sum();
+    if area < 0.0 {
+        triangles.iter_mut().for_each(|t| t.swap(1, 2));
+    }
+    // Points earcut skipped: between two kept points a … r of a loop, the skipped q₁ … q_k
+    // (on the segment a–r, or on a or r) close with the fan (qᵢ, qᵢ₊₁, r), q₀ = a, whose
+    // boundary is the loop's path a → q₁ → … → q_k → r plus r → a, which cancels earcut's a → r.
+    let kept: std::collections::HashSet<u32> = triangles.iter().flatten().copied().collect();
+    for l in group {
+        let Some(first) = l.iter().position(|i| kept.contains(i)) else { continue };
+        let n = l.len();
+        let mut chain = vec![l[first]];
+        for s in 1..=n {
+            let p = l[(first + s) % n];
+            if kept.contains(&p) {
+                for w in chain.windows(2) {
+                    triangles.push([w[0], w[1], p]);
+                }
+                chain.clear();
+            }
+            chain.push(p);
+        }
+    }
+    triangles
+}
+
+/// Whether `triangles` close the loops by index: every loop edge in one triangle, run the loop's
+/// way, and not the other way; every other edge once each way; no triangle repeats a corner.
+fn closes(triangles: &[[u32; 3]], group: &[&[u32]]) -> bool {
+    let mut count: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in triangles {
+        if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
+            return false;
+        }
+        for k in 0..3 {
+            *count.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    let mut boundary = HashMap::new();
+    for l in group {
+        for k in 0..l.len() {
+            boundary.insert((l[k], l[(k + 1) % l.len()]), ());
+        }
+    }
+    let get = |e: (u32, u32)| count.get(&e).copied().unwrap_or(0);
+    boundary.keys().all(|&(a, b)| get((a, b)) == 1 && get((b, a)) == 0)
+        && count.iter().all(|(&(a, b), &c)| {
+            boundary.contains_key(&(a, b)) || boundary.contains_key(&(b, a)) || (c == 1 && get((b, a)) == 1)
+        })
+}
+
+/// A loop's fan from its first point: closes it by index whatever its shape.
+fn fan(l: &[u32]) -> Vec<[u32; 3]> {
+    (1..l.len() - 1).map(|i| [l[0], l[i], l[i + 1]]).collect()
+}
+
+/// The shoelace area, positive counter-clockwise.
+fn signed_area(ring: &[DVec2]) -> f64 {
+    let n = ring.len();
+    (0..n).map(|i| ring[i].perp_dot(ring[(i + 1) % n])).sum::<f64>() * 0.5
+}
+
+/// Whether most of `inner`'s points are inside `outer` (even-odd rule); a majority, because
+/// loops may touch at a point where the plane passes through a vertex.
+fn inside_most(inner: &[DVec2], outer: &[DVec2]) -> bool {
+    let inside = inner.iter().filter(|&&p| contains(outer, p)).count();
+    2 * inside > inner.len()
+}
+
+/// Even-odd point-in-polygon test.
+fn contains(ring: &[DVec2], p: DVec2) -> bool {
+    let mut inside = false;
+    let mut j = ring.len() - 1;
+    for i in 0..ring.len() {
+        let (a, b) = (ring[i], ring[j]);
+        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
+            inside = !inside;
+        }
+        j = i;
+    }
+    inside
+}
