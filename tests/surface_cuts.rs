@@ -27,15 +27,30 @@ fn vertical_blade(x: f32) -> Blade {
     Blade::new(Vec3::new(x, 0.05, 0.1), Vec3::new(x, 0.05, 3.9), Vec3::new(x, 2.9, 0.1), 2.9).unwrap()
 }
 
-/// Each piece's surface welded by position (the exported form duplicates crease vertices).
+/// Each piece's surface as the simulation holds it (vertices shared by index), grouped by the
+/// piece label of each triangle's first vertex's heaviest particle.
 fn pieces(sim: &Simulation) -> Vec<TriMesh> {
-    sim.piece_meshes().unwrap().into_iter().map(|p| p.mesh.welded()).collect()
+    let (x, labels) = (sim.positions().unwrap(), sim.piece_labels().unwrap());
+    let mut by_label: std::collections::BTreeMap<u32, TriMesh> = Default::default();
+    for surface in sim.surfaces() {
+        let whole = surface.mesh(&x);
+        for t in &surface.triangles {
+            let label = labels[surface.anchor(t[0] as usize) as usize];
+            let piece = by_label
+                .entry(label)
+                .or_insert_with(|| TriMesh { vertices: whole.vertices.clone(), triangles: Vec::new() });
+            piece.triangles.push(*t);
+        }
+    }
+    by_label.into_values().collect()
 }
 
+/// Closed by index: every edge in exactly two triangles, run both ways.
 fn assert_closed(pieces: &[TriMesh], what: &str) {
     for (n, m) in pieces.iter().enumerate() {
-        let s = m.summary();
-        assert!(s.is_closed() && s.is_consistently_wound(), "{what}: piece {n} is not closed: {s:?}");
+        if let Err(e) = springcut::surface::check_closed(m, "piece") {
+            panic!("{what}: piece {n} is not closed: {e}");
+        }
     }
 }
 
@@ -66,7 +81,10 @@ fn a_cut_through_a_sphere_gives_two_closed_pieces_with_the_caps_volumes() {
         let small = cap_volume(r as f64, 0.13);
         let large = 4.0 / 3.0 * std::f64::consts::PI * (r as f64).powi(3) - small;
         for (got, want) in volumes.iter().zip([small, large]) {
-            assert!((got / want - 1.0).abs() < 0.01, "{engine:?}: a piece has {got} m³, its side of the ball {want} m³");
+            assert!(
+                (got / want - 1.0).abs() < 0.01,
+                "{engine:?}: a piece has {got} m³, its side of the ball {want} m³"
+            );
         }
         // The cut faces lie on the blade's plane (to float precision of the 0.8 m body).
         let cut_faces = sim.surfaces()[0].cut.iter().filter(|&&c| c).count();
@@ -115,9 +133,12 @@ fn crossing_cuts_and_a_cut_of_a_piece_keep_every_piece_closed() {
         assert_closed(&four, &format!("{engine:?}, two cuts"));
         let total: f64 = four.iter().map(|m| m.signed_volume()).sum();
         assert!((total - 0.125).abs() < 1e-6, "{engine:?}: the pieces add up to {total} m³");
-        // The piece x < 1.23, y < 1.27 is 0.23 × 0.27 × 0.5.
-        let corner = four.iter().map(|m| m.signed_volume()).fold(f64::INFINITY, f64::min);
-        assert!((corner - 0.23 * 0.27 * 0.5).abs() < 1e-6, "{engine:?}: {corner}");
+        // The smallest, x < 1.23 and y > 1.27, is 0.23 × 0.23 × 0.5; the largest 0.27 × 0.27 × 0.5.
+        let mut volumes: Vec<f64> = four.iter().map(|m| m.signed_volume()).collect();
+        volumes.sort_by(f64::total_cmp);
+        for (got, want) in volumes.iter().zip([0.23 * 0.23, 0.23 * 0.27, 0.23 * 0.27, 0.27 * 0.27]) {
+            assert!((got - want * 0.5).abs() < 1e-6, "{engine:?}: {volumes:?}");
+        }
         // A cut of the two pieces beyond x = 1.23 (already cut twice) at x = 1.42.
         sim.cut(&vertical_blade(1.42), CutMode::Discrete).unwrap();
         let six = pieces(&sim);

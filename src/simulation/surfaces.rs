@@ -7,15 +7,15 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use super::Simulation;
+use crate::blade::Region;
 use crate::error::Error;
 use crate::lattice::Layout;
 use crate::scene::Scene;
-use crate::blade::Region;
 use crate::surface::embed::{Bindings, Grid, bind};
 use crate::surface::embedded::Surface;
+use crate::surface::export::{PieceMesh, pieces_of, write_pieces};
 use crate::surface::plane::Plane;
 use crate::surface::split::{SidedMesh, VertexOrigin, split_by_plane};
-use crate::surface::export::{PieceMesh, pieces_of, write_pieces};
 
 /// A surface revision no simulation has had yet.
 pub(super) fn next_revision() -> u64 {
@@ -54,7 +54,8 @@ impl Simulation {
             }
             let span = &self.layout.spans()[n];
             let body = &self.scene.bodies[n];
-            let grid = Grid { lattice: &span.lattice, base: span.base, first: body.lattice_origin(), spacing: body.spacing };
+            let grid =
+                Grid { lattice: &span.lattice, base: span.base, first: body.lattice_origin(), spacing: body.spacing };
             let surface = &self.surfaces[n];
             let Ok(split) = split_by_plane(&surface.mesh(&x), &plane) else { continue };
             let flags = self.engine.flags();
@@ -164,7 +165,9 @@ fn rebind_side(
             .iter()
             .copied()
             .filter(|&j| on_side(j) && active(j))
-            .min_by(|&i, &j| x[i as usize].distance_squared(position).total_cmp(&x[j as usize].distance_squared(position)))
+            .min_by(|&i, &j| {
+                x[i as usize].distance_squared(position).total_cmp(&x[j as usize].distance_squared(position))
+            })
             .map(|j| labels[j as usize]);
         let keep = match (*origin, target) {
             (VertexOrigin::Source(i), Some(label)) => {
@@ -178,7 +181,10 @@ fn rebind_side(
             continue;
         }
         let around = grid.coord(near[0]);
-        let accept = |j: u32| active(j) && target.map_or(side * plane.signed_distance(x[j as usize]) as f32 >= 0.0, |l| labels[j as usize] == l);
+        let accept = |j: u32| {
+            active(j)
+                && target.map_or(side * plane.signed_distance(x[j as usize]) as f32 >= 0.0, |l| labels[j as usize] == l)
+        };
         let entries = bind(position, around, grid, x, accept).unwrap_or_else(|| {
             // No particle of its piece within two spacings (a sliver of the source mesh): the old
             // binding's heaviest particle on this side, else its heaviest.

@@ -11,6 +11,10 @@ use glam::{DMat4, DVec3, DVec4, IVec3, Vec3};
 
 use crate::lattice::Lattice;
 
+/// The widest block searched: (2·4 + 1)³ points. Wider blocks are tried only where the
+/// narrower ones cannot reproduce the vertex (their particles in one plane: a piece's rim).
+const MAX_REACH: i32 = 4;
+
 /// Weights below this are dropped (a position error of at most this times the block's size).
 const NEGLIGIBLE: f64 = 1e-7;
 
@@ -98,14 +102,15 @@ impl Grid<'_> {
 
 /// Binds a vertex at `v` to the particles around lattice point `around` that `accept` takes,
 /// at their positions `x` (the rest positions when a body is made, the current ones when a cut
-/// rebinds): those of the 3³ block, or of the 5³ block where the 3³ one cannot reproduce `v`
-/// (too few of its points are particles, or they lie in a plane). `None` when no particle is
-/// near; in a body one layer thick the weights reproduce `v`'s projection on the layer.
+/// rebinds): those of the 3³ block, or of the next wider block (up to 9³) where the narrower
+/// one cannot reproduce `v` (too few of its points are particles, or they lie in a plane, as at
+/// a cut piece's rim). `None` when no particle is near; in a piece one layer thick the weights
+/// reproduce `v`'s projection on the layer.
 pub fn bind(v: Vec3, around: IVec3, grid: &Grid, x: &[Vec3], accept: impl Fn(u32) -> bool) -> Option<Vec<(u32, f32)>> {
     let p = grid.spacing as f64;
     let vd = v.as_dvec3();
     let mut best: Option<(f64, Vec<(u32, f32)>)> = None;
-    for reach in 1..=2 {
+    for reach in 1..=MAX_REACH {
         let mut near = Vec::new();
         for dz in -reach..=reach {
             for dy in -reach..=reach {
