@@ -218,11 +218,11 @@ fn a_cube_cut_diagonally_halves_with_the_hexagon_and_rectangle_sections() {
     let cube = cube();
     assert!((cube.signed_volume() - 1.0).abs() < 1e-12 && cube.summary().is_closed());
     let centre = Vec3::splat(0.5);
-    // Across the main diagonal: a regular hexagon of side √2/2, area 3√3/8.
+    // Across the main diagonal: a regular hexagon of side √2/2, area (3√3/2)·½ = 3√3/4.
     let split = split_checked(&cube, &Plane::through(centre, Vec3::ONE));
     for side in [&split.below, &split.above] {
         assert!((volume(side) - 0.5).abs() < 1e-6);
-        assert!((cap_area(side) - 3.0 * 3f64.sqrt() / 8.0).abs() < 1e-6, "hexagon {}", cap_area(side));
+        assert!((cap_area(side) - 3.0 * 3f64.sqrt() / 4.0).abs() < 1e-6, "hexagon {}", cap_area(side));
     }
     // Through two opposite edges (four corners on the plane): a √2 × 1 rectangle.
     let split = split_checked(&cube, &Plane::through(centre, Vec3::new(1.0, 1.0, 0.0)));
@@ -248,12 +248,14 @@ fn a_torus_cut_across_its_axis_gives_two_rings_capped_by_annuli() {
         assert!((volume(side) / (torus.signed_volume() / 2.0) - 1.0).abs() < 1e-3);
         // Area within the polygons' 64-gon shortfall; an unfilled hole would add π·1.5².
         assert!((cap_area(side) / annulus - 1.0).abs() < 5e-3, "cap {} vs annulus {annulus}", cap_area(side));
-        // No cap face reaches into the hole.
+        // No cap face reaches into the hole: inside the outer 64-gon, outside the inner one
+        // (whose edges come as close as its apothem, where flat faces close skipped points).
+        let inner = (major - minor) * (PI as f32 / 64.0).cos();
         let m = &side.mesh;
         for (t, _) in m.triangles.iter().zip(&side.cap).filter(|(_, c)| **c) {
             let centroid = t.iter().map(|&i| m.vertices[i as usize]).sum::<Vec3>() / 3.0;
             let r = centroid.length();
-            assert!(r > major - minor - 1e-3 && r < major + minor + 1e-3, "cap face at radius {r}");
+            assert!(r > inner - 1e-4 && r < major + minor + 1e-4, "cap face at radius {r}");
         }
     }
 }

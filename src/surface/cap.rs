@@ -81,14 +81,33 @@ pub(super) fn triangulate(loops: &[Vec<u32>], points: &[DVec3], normal: DVec3) -
 /// Earcut's triangles for one outer loop and its holes, turned to face the loops' way, with the
 /// points it skipped put back as fans.
 fn ear_cut(earcut: &mut earcut::Earcut<f64>, group: &[&[u32]], flat: &[DVec2]) -> Vec<[u32; 3]> {
-    let ids: Vec<u32> = group.iter().flat_map(|l| l.iter().copied()).collect();
+    // Each loop without repeats of its previous point (a vertex on the plane puts several plane
+    // points at its position), which earcut would otherwise bridge to in either copy; a loop
+    // left with under three points encloses nothing and is closed by its own (flat) fan.
+    let mut ids: Vec<u32> = Vec::new();
     let mut holes = Vec::new();
-    let mut start = 0;
-    for l in group {
-        if start > 0 {
-            holes.push(start as u32);
+    let mut flat_fans = Vec::new();
+    for (k, l) in group.iter().enumerate() {
+        let mut ring: Vec<u32> = Vec::new();
+        for &p in l.iter() {
+            if ring.last().is_none_or(|&q| flat[q as usize] != flat[p as usize]) {
+                ring.push(p);
+            }
         }
-        start += l.len();
+        while ring.len() > 1 && flat[ring[0] as usize] == flat[*ring.last().unwrap() as usize] {
+            ring.pop();
+        }
+        if ring.len() < 3 {
+            if k == 0 {
+                return Vec::new(); // the outer loop is flat: the caller fans the group
+            }
+            flat_fans.extend(fan(l));
+            continue;
+        }
+        if k > 0 {
+            holes.push(ids.len() as u32);
+        }
+        ids.extend(ring);
     }
     let mut indices: Vec<u32> = Vec::new();
     earcut.earcut(ids.iter().map(|&i| flat[i as usize].to_array()), &holes, &mut indices);
@@ -118,6 +137,7 @@ fn ear_cut(earcut: &mut earcut::Earcut<f64>, group: &[&[u32]], flat: &[DVec2]) -
             chain.push(p);
         }
     }
+    triangles.extend(flat_fans);
     triangles
 }
 
