@@ -160,15 +160,23 @@ fn rebind_side(
             VertexOrigin::Edge { a, b, .. } => vec![a, b],
         };
         let near: Vec<u32> = sources.iter().flat_map(|&i| old.bindings.of(i as usize).iter().map(|e| e.0)).collect();
-        // The piece on this side: that of the nearest of those particles clearly on it.
-        let target = near
-            .iter()
-            .copied()
-            .filter(|&j| on_side(j) && active(j))
-            .min_by(|&i, &j| {
-                x[i as usize].distance_squared(position).total_cmp(&x[j as usize].distance_squared(position))
-            })
-            .map(|j| labels[j as usize]);
+        // The piece on this side: that of the nearest particle clearly on it, among those or,
+        // where none is (a vertex at a particle on the plane, which went to either piece), in
+        // the block of two spacings around them.
+        let nearest_on_side = |candidates: &mut dyn Iterator<Item = u32>| {
+            candidates
+                .filter(|&j| on_side(j) && active(j))
+                .min_by(|&i, &j| {
+                    x[i as usize].distance_squared(position).total_cmp(&x[j as usize].distance_squared(position))
+                })
+                .map(|j| labels[j as usize])
+        };
+        let target = nearest_on_side(&mut near.iter().copied()).or_else(|| {
+            let c = grid.coord(near[0]);
+            let block =
+                (-2..=2).flat_map(|z| (-2..=2).flat_map(move |y| (-2..=2).map(move |x| glam::IVec3::new(x, y, z))));
+            nearest_on_side(&mut block.filter_map(|d| grid.particle(c + d)))
+        });
         let keep = match (*origin, target) {
             (VertexOrigin::Source(i), Some(label)) => {
                 old.bindings.of(i as usize).iter().all(|&(j, _)| labels[j as usize] == label)
