@@ -218,7 +218,8 @@ fn every_bad_file_is_its_own_error_and_leaves_the_simulation_untouched() {
     let text = Snapshot::read_from(temp("bad-toml.snap")).unwrap_err().to_string();
     assert!(text.contains("scene file"), "{text}");
     let newer = Snapshot::read_from(temp("bad-wrong-version.snap")).unwrap_err().to_string();
-    assert!(newer.contains("version 2") && newer.contains("newer"), "{newer}");
+    let v = format!("version {}", Snapshot::FORMAT_VERSION + 1);
+    assert!(newer.contains(&v) && newer.contains("newer"), "{newer}");
 }
 
 /// `bytes` with the header's checksum recomputed: a change the checksum cannot catch.
@@ -230,7 +231,7 @@ fn with_checksum(mut bytes: Vec<u8>) -> Vec<u8> {
 
 #[test]
 fn a_snapshot_that_does_not_fit_its_scene_is_refused_and_changes_nothing() {
-    // 4³ particles after 50 steps: the body ends with the flags and labels (64 one-byte varints
+    // 4³ particles after 50 steps: the record ends with the flags and labels (64 one-byte varints
     // each, after a one-byte length),
     // accelerations and reach (4 × (1 + 64 · 4) bytes), stale, reach-valid, clock (50),
     // asleep (0) and the 32 one-byte last-moved stamps (docs/snapshots.md).
@@ -239,7 +240,12 @@ fn a_snapshot_that_does_not_fit_its_scene_is_refused_and_changes_nothing() {
     sim.step(50).unwrap();
     let before = bits(&sim);
     let good = sim.snapshot().unwrap().to_bytes().unwrap();
-    let stale_at = good.len() - 36;
+    // After the record (format 3) come the surfaces: per body (body, triangles, cut flags,
+    // binding rows, entries) in postcard's encoding, as docs/snapshots.md gives them.
+    let surfaces: Vec<_> = (sim.surfaces().iter())
+        .map(|s| (s.body as u64, &s.triangles, &s.cut, &s.bindings.offsets, &s.bindings.entries))
+        .collect();
+    let stale_at = good.len() - postcard::to_stdvec(&surfaces).unwrap().len() - 36;
     let last_label_at = stale_at - 4 * (1 + 64 * 4) - 1;
     assert_eq!((good[stale_at], good[stale_at + 1], good[stale_at + 2]), (0, 1, 50), "the layout the docs give");
     assert_eq!(good[last_label_at], 0);

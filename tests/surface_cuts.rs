@@ -146,3 +146,19 @@ fn crossing_cuts_and_a_cut_of_a_piece_keep_every_piece_closed() {
         assert_closed(&six, &format!("{engine:?}, three cuts"));
     }
 }
+
+/// A snapshot of a cut sphere brings its surfaces back as they were: the same triangles, cut
+/// faces and bindings, so the pieces look exactly as before.
+#[test]
+fn a_snapshot_carries_the_cut_surface() {
+    let body = BodyDesc::from_mesh(&TriMesh::uv_sphere(0.3, 16, 32), "ball", 1.0, 0.05).unwrap().with_origin(Vec3::ONE);
+    let mut sim = Simulation::new(&floating(body), springcut::Backend::Cpu).unwrap();
+    sim.cut(&horizontal_blade(1.37), CutMode::Discrete).unwrap();
+    sim.step(50).unwrap();
+    let bytes = sim.snapshot().unwrap().to_bytes().unwrap();
+    let back =
+        Simulation::from_snapshot(&springcut::Snapshot::from_bytes(&bytes).unwrap(), springcut::Backend::Cpu).unwrap();
+    assert!(sim.surfaces()[0].cut.iter().any(|&c| c), "the cut made cut faces");
+    assert_eq!(back.surfaces(), sim.surfaces());
+    assert_eq!(back.piece_meshes().unwrap(), sim.piece_meshes().unwrap());
+}

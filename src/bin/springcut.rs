@@ -161,6 +161,13 @@ enum Command {
         /// Output PNG.
         #[arg(long)]
         out: PathBuf,
+        /// Moves the pieces this far apart (m), each away from their common centre, just before
+        /// the picture: an exploded view that shows the cut faces.
+        #[arg(long, default_value_t = 0.0)]
+        explode: f32,
+        /// Draws every particle as a sphere instead of the surfaces.
+        #[arg(long)]
+        particles: bool,
     },
     /// The study: error against cost for every integrator, the largest stable dt against
     /// stiffness, the cut's and the elastic bodies' error against spacing; writes
@@ -482,8 +489,15 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Render { scene, steps, cut, width, height, backend, out } => {
-            render(&scene, steps, cut, [width, height], backend, &out)
+        Command::Render { scene, steps, cut, width, height, backend, out, explode, particles } => {
+            if !(explode.is_finite() && explode >= 0.0) {
+                return Err(Error::InvalidField {
+                    field: "--explode".into(),
+                    message: format!("must be a distance ≥ 0 in metres, got {explode}"),
+                });
+            }
+            let picture = Picture { steps, cut, size: [width, height], backend, explode, particles };
+            render(&scene, &picture, &out)
         }
         Command::Bench {
             scene,
@@ -776,7 +790,8 @@ fn print_cut(r: &ExperimentReport, scene: &Scene, json: bool) -> Result<(), Erro
 }
 
 #[cfg(feature = "gpu")]
-fn render(path: &Path, steps: u64, cut: bool, size: [u32; 2], backend: Backend, out: &Path) -> Result<ExitCode, Error> {
+fn render(path: &Path, picture: &Picture, out: &Path) -> Result<ExitCode, Error> {
+    let Picture { steps, cut, size, backend, explode, particles } = *picture;
     writable(out, IoOperation::WriteImage)?;
     let scene = Scene::from_file(path)?;
     let mut sim = springcut::Simulation::new(&scene, backend)?;
@@ -791,7 +806,10 @@ fn render(path: &Path, steps: u64, cut: bool, size: [u32; 2], backend: Backend, 
         blade = Some(b);
     }
     sim.step(steps)?;
-    let renderer = save_picture(&sim, size, blade, out)?;
+    if explode > 0.0 {
+        explode_pieces(&mut sim, explode)?;
+    }
+    let renderer = save_picture(&sim, size, blade, particles, out)?;
     let engine = match sim.gpu_context() {
         Some(ctx) => format!("the GPU engine on {}", ctx.info.name),
         None => "the CPU engine".to_string(),
@@ -809,17 +827,46 @@ fn render(path: &Path, steps: u64, cut: bool, size: [u32; 2], backend: Backend, 
     Ok(ExitCode::SUCCESS)
 }
 
+/// What `springcut render` draws: after how much simulation, how large, how.
+#[derive(Clone, Copy)]
+#[cfg_attr(not(feature = "gpu"), allow(dead_code))]
+struct Picture {
+    steps: u64,
+    cut: bool,
+    size: [u32; 2],
+    backend: Backend,
+    explode: f32,
+    particles: bool,
+}
+
+/// Moves each piece `distance` away from the pieces' common centre (horizontally).
+#[cfg(feature = "gpu")]
+fn explode_pieces(sim: &mut springcut::Simulation, distance: f32) -> Result<(), Error> {
+    let pieces = sim.pieces()?;
+    let centre = pieces.iter().map(|p| p.centroid).sum::<Vec3>() / pieces.len().max(1) as f32;
+    let mut x = sim.positions()?;
+    for piece in &pieces {
+        let away = (piece.centroid - centre) * Vec3::new(1.0, 0.0, 1.0);
+        let shift = away.normalize_or_zero() * distance;
+        piece.particles.iter().for_each(|&i| x[i as usize] += shift);
+    }
+    sim.set_positions(&x)
+}
+
 /// Renders `sim` as the app shows it (room on, no springs or strain) to the PNG `out`.
 #[cfg(feature = "gpu")]
 fn save_picture(
     sim: &springcut::Simulation,
     size: [u32; 2],
     blade: Option<Blade>,
+    particles: bool,
     out: &Path,
 ) -> Result<springcut::render::Renderer, Error> {
     use springcut::render::{Renderer, View, default_camera};
     let mut renderer = Renderer::for_simulation(sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
-    let view = View { blade, ..View::new(default_camera(sim)?, size) };
+    let camera = default_camera(sim)?;
+    let base = if particles { View::particles(camera, size) } else { View::new(camera, size) };
+    let view = View { blade, ..base };
     renderer.render_image(sim, &view)?.save_png(out)?;
     Ok(renderer)
 }
@@ -931,7 +978,7 @@ fn headless_demo(args: &AppArgs) -> Result<ExitCode, Error> {
     sim.step(steps)?;
     match &args.screenshot {
         Some(out) => {
-            save_picture(&sim, [1280, 800], blade, out)?;
+            save_picture(&sim, [1280, 800], blade, false, out)?;
             println!("wrote {}", out.display());
         }
         None => println!("no picture written (--screenshot FILE saves one)"),
@@ -967,7 +1014,7 @@ fn headless_demo(args: &AppArgs) -> Result<ExitCode, Error> {
 }
 
 #[cfg(not(feature = "gpu"))]
-fn render(_: &Path, _: u64, _: bool, _: [u32; 2], _: Backend, _: &Path) -> Result<ExitCode, Error> {
+fn render(_: &Path, _: &Picture, _: &Path) -> Result<ExitCode, Error> {
     Err(without("render", "gpu"))
 }
 

@@ -29,8 +29,8 @@ impl Simulation {
             pick_radius,
             piece_count,
             asleep,
-            // Not yet carried: rebuilt from the scene on resume.
-            surfaces: _,
+            surfaces,
+            // Which uploaded copy a renderer has: per process, not state.
             surface_revision: _,
         } = self;
         Ok(Snapshot {
@@ -43,6 +43,7 @@ impl Simulation {
             asleep: *asleep,
             user_forces: external.iter().map(|(&i, f)| f.to_entry(i)).collect(),
             engine: engine.export_state()?,
+            surfaces: surfaces.clone(),
         })
     }
 
@@ -92,8 +93,12 @@ impl SimulationBuilder {
         let params = KernelParams::new(&scene, &layout);
         let s = &snapshot.engine;
         let mut state = State::from_scene(&scene, &layout);
-        // TODO(surfaces in snapshots): a cut surface is rebuilt uncut from the rest positions.
-        let surfaces = super::surfaces::surfaces_of(&scene, &layout, &state.positions())?;
+        // A file of format 2 carries no surfaces: they are made anew, uncut, from the rest positions.
+        let surfaces = if snapshot.surfaces.is_empty() {
+            super::surfaces::surfaces_of(&scene, &layout, &state.positions())?
+        } else {
+            snapshot.surfaces.clone()
+        };
         state.pos.clone_from(&s.pos);
         state.vel.clone_from(&s.vel);
         state.masks.clone_from(&s.masks);

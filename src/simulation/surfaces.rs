@@ -99,8 +99,7 @@ impl Simulation {
     /// left out; ordered by body, then by piece label.
     pub fn piece_meshes(&self) -> Result<Vec<PieceMesh>, Error> {
         let (x, labels) = (self.positions()?, self.piece_labels()?);
-        let flags = self.particle_flags();
-        let active = |i: u32| flags[i as usize] & crate::state::flags::ACTIVE != 0;
+        let active = |i: u32| self.active(i as usize);
         Ok(self.surfaces.iter().flat_map(|s| pieces_of(s, &x, &labels, active)).collect())
     }
 

@@ -8,24 +8,29 @@ use std::io::Write;
 use std::path::Path;
 
 use super::Snapshot;
-use super::record::SnapshotRecord;
+use super::record::{SnapshotRecord, SurfaceRecord};
 use crate::error::{Error, SnapshotFault};
 
 /// The first eight bytes of every snapshot file. The high first byte catches a transfer that
 /// strips the eighth bit, the newline one that rewrites line ends (as PNG's signature does).
 pub(crate) const MAGIC: [u8; 8] = *b"\x89SPRCUT\n";
-/// The format version this build writes and reads: 2 since bodies carry a physical material
-/// (E, ν, ρ, η) or the lattice form, and a mass from the density (version 1 had spring
-/// constants and masses only).
-pub(crate) const FORMAT_VERSION: u32 = 2;
+/// The format version this build writes: 3 since the bodies' surfaces follow the record (cut
+/// faces and bindings). Version 2 (physical materials, no surfaces) still reads, its surfaces
+/// made anew from the scene; version 1 (spring constants and masses only) does not.
+pub(crate) const FORMAT_VERSION: u32 = 3;
+/// The oldest format version this build reads.
+const OLDEST_READ: u32 = 2;
 /// Magic, version (u32), body length (u64), CRC-32 of the body (u32); all little-endian.
 pub(crate) const HEADER_LEN: usize = 24;
 
 /// The bytes of a snapshot file.
 pub(super) fn encode(snapshot: &Snapshot) -> Result<Vec<u8>, Error> {
-    let body = postcard::to_stdvec(&SnapshotRecord::of(snapshot)).map_err(|e| {
+    let surfaces: Vec<SurfaceRecord> = snapshot.surfaces.iter().map(SurfaceRecord::of).collect();
+    let unwritable = |e: postcard::Error| {
         Error::snapshot("<bytes>", SnapshotFault::Unwritable, format!("the state could not be encoded ({e})"))
-    })?;
+    };
+    let mut body = postcard::to_stdvec(&SnapshotRecord::of(snapshot)).map_err(unwritable)?;
+    body.extend(postcard::to_stdvec(&surfaces).map_err(unwritable)?);
     let mut out = Vec::with_capacity(HEADER_LEN + body.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -69,7 +74,7 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
     let length = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
     let checksum = u32::from_le_bytes(bytes[20..24].try_into().expect("4 bytes"));
-    if version != FORMAT_VERSION {
+    if !(OLDEST_READ..=FORMAT_VERSION).contains(&version) {
         let why = if version > FORMAT_VERSION {
             "a newer springcut wrote it; open it with that version"
         } else {
@@ -78,7 +83,7 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
         return Err(fail(
             SnapshotFault::Version,
             format!(
-                "format version {version}, but this build (springcut {}) reads version {FORMAT_VERSION}: {why}",
+                "format version {version}, but this build (springcut {}) reads versions {OLDEST_READ} to {FORMAT_VERSION}: {why}",
                 env!("CARGO_PKG_VERSION")
             ),
         ));
@@ -120,13 +125,23 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
             format!("the body does not decode ({e}) although its checksum matches; use another snapshot"),
         )
     })?;
+    let (surfaces, rest): (Vec<SurfaceRecord>, _) = if version >= 3 {
+        postcard::take_from_bytes(rest).map_err(|e| {
+            fail(
+                SnapshotFault::Inconsistent,
+                format!("its surfaces do not decode ({e}) although its checksum matches; use another snapshot"),
+            )
+        })?
+    } else {
+        (Vec::new(), rest)
+    };
     if !rest.is_empty() {
         return Err(fail(
             SnapshotFault::Inconsistent,
             format!("{} bytes of the body are left after decoding; use another snapshot", rest.len()),
         ));
     }
-    record.into_snapshot(origin)
+    record.into_snapshot(surfaces.into_iter().map(SurfaceRecord::into_surface).collect(), origin)
 }
 
 /// A few words on what a file that is not a snapshot seems to be.
@@ -205,4 +220,35 @@ pub(super) fn read(path: &Path) -> Result<Snapshot, Error> {
         }
     })?;
     decode(&bytes, &shown)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Backend, BodyDesc, Scene, Simulation};
+
+    /// A version-2 body is a version-3 body without the surfaces after the record: it reads,
+    /// with no surfaces (the simulation makes them anew from the scene).
+    #[test]
+    fn a_version_2_file_reads_without_surfaces() {
+        let scene = Scene::new(BodyDesc::cuboid([0.2; 3], 0.1).unwrap());
+        let sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+        let mut snapshot = sim.snapshot().unwrap();
+        assert_eq!(snapshot.surfaces.len(), 1);
+        snapshot.surfaces.clear();
+        let bytes = encode(&snapshot).unwrap();
+        // An empty Vec is one byte, 0: drop it, and write the header of version 2.
+        let body = &bytes[HEADER_LEN..bytes.len() - 1];
+        assert_eq!(bytes.last(), Some(&0));
+        let mut old = Vec::new();
+        old.extend_from_slice(&MAGIC);
+        old.extend_from_slice(&2u32.to_le_bytes());
+        old.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        old.extend_from_slice(&crc32fast::hash(body).to_le_bytes());
+        old.extend_from_slice(body);
+        let read = decode(&old, "v2").unwrap();
+        assert!(read.surfaces.is_empty());
+        let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
+        assert_eq!(resumed.surfaces(), sim.surfaces(), "made anew from the scene");
+    }
 }

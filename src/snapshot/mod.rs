@@ -45,6 +45,9 @@ pub struct Snapshot {
     pub(crate) asleep: u32,
     pub(crate) user_forces: Vec<UserForceEntry>,
     pub(crate) engine: EngineState,
+    /// Each body's surface as it was (cut faces and bindings); empty in a file of format
+    /// version 2, whose surfaces are made anew, uncut, from the scene.
+    pub(crate) surfaces: Vec<crate::surface::embedded::Surface>,
 }
 
 /// The user forces on one particle (`Simulation`'s per-particle entry), as a snapshot keeps
@@ -219,6 +222,12 @@ impl Snapshot {
         }
         if !(self.pick_radius.is_finite() && self.pick_radius > 0.0) {
             return Err(bad(format!("its pick radius {} is not a positive length", self.pick_radius)));
+        }
+        if !self.surfaces.is_empty() && self.surfaces.len() != self.scene.bodies.len() {
+            return Err(bad(format!("it has {} surfaces for {} bodies", self.surfaces.len(), self.scene.bodies.len())));
+        }
+        for (b, s) in self.surfaces.iter().enumerate() {
+            s.check(n).map_err(|what| bad(format!("body {b}'s surface: {what}")))?;
         }
         Ok(())
     }

@@ -14,6 +14,8 @@ use crate::material::{Elastic, Material, Stiffness};
 use crate::mesh::TriMesh;
 use crate::params::SimParams;
 use crate::scene::{Collision, Forces, Room, Scene};
+use crate::surface::embed::Bindings;
+use crate::surface::embedded::Surface;
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -125,9 +127,51 @@ struct BladeRecord {
     advanced: f32,
 }
 
+/// A body's [`Surface`]: written after the [`SnapshotRecord`] (format version 3), so a
+/// version-2 body, which ends there, still reads.
+#[derive(Serialize, Deserialize)]
+pub(super) struct SurfaceRecord {
+    body: u64,
+    triangles: Vec<[u32; 3]>,
+    cut: Vec<bool>,
+    offsets: Vec<u32>,
+    entries: Vec<(u32, f32)>,
+}
+
+impl SurfaceRecord {
+    pub(super) fn of(s: &Surface) -> Self {
+        let Surface { body, triangles, cut, bindings } = s;
+        let Bindings { offsets, entries } = bindings;
+        Self {
+            body: *body as u64,
+            triangles: triangles.clone(),
+            cut: cut.clone(),
+            offsets: offsets.clone(),
+            entries: entries.clone(),
+        }
+    }
+
+    pub(super) fn into_surface(self) -> Surface {
+        let Self { body, triangles, cut, offsets, entries } = self;
+        Surface { body: body as usize, triangles, cut, bindings: Bindings { offsets, entries } }
+    }
+}
+
 impl SnapshotRecord {
+    /// The record of `s`, all but its surfaces ([`SurfaceRecord`]).
     pub(super) fn of(s: &Snapshot) -> Self {
-        let Snapshot { blades, scene, steps, diverged, pick_radius, piece_count, asleep, user_forces, engine } = s;
+        let Snapshot {
+            blades,
+            scene,
+            steps,
+            diverged,
+            pick_radius,
+            piece_count,
+            asleep,
+            user_forces,
+            engine,
+            surfaces: _,
+        } = s;
         Self {
             scene: SceneRecord::of(scene),
             blades: blades.iter().map(BladeRecord::of).collect(),
@@ -141,8 +185,8 @@ impl SnapshotRecord {
         }
     }
 
-    /// The snapshot, or an [`SnapshotFault::Inconsistent`] error naming `origin`.
-    pub(super) fn into_snapshot(self, origin: &str) -> Result<Snapshot, Error> {
+    /// The snapshot with `surfaces`, or an [`SnapshotFault::Inconsistent`] error naming `origin`.
+    pub(super) fn into_snapshot(self, surfaces: Vec<Surface>, origin: &str) -> Result<Snapshot, Error> {
         let bad = |what: String| {
             Error::snapshot(
                 origin,
@@ -168,6 +212,7 @@ impl SnapshotRecord {
             asleep,
             user_forces,
             engine,
+            surfaces,
         };
         snapshot.check(origin)?;
         Ok(snapshot)

@@ -56,6 +56,27 @@ impl Surface {
         Ok(Self { body: index, triangles, cut, bindings })
     }
 
+    /// Whether the parts agree (for a surface read from a file): every triangle's corners are
+    /// vertices, one cut flag per triangle, the binding rows in order, each non-empty, over
+    /// particles below `particles`, with finite weights. The message says what is wrong.
+    pub fn check(&self, particles: usize) -> Result<(), String> {
+        let b = &self.bindings;
+        let n = b.offsets.len().checked_sub(1).ok_or("no binding rows")?;
+        if b.offsets[0] != 0 || b.offsets.windows(2).any(|w| w[1] <= w[0]) || b.offsets[n] as usize != b.entries.len() {
+            return Err("its binding rows are not in order".into());
+        }
+        if let Some(&(i, w)) = b.entries.iter().find(|(i, w)| *i as usize >= particles || !w.is_finite()) {
+            return Err(format!("a vertex rides on particle {i} (weight {w}), beyond the {particles} particles"));
+        }
+        if self.cut.len() != self.triangles.len() {
+            return Err(format!("{} cut flags for {} triangles", self.cut.len(), self.triangles.len()));
+        }
+        if let Some(t) = self.triangles.iter().find(|t| t.iter().any(|&v| v as usize >= n)) {
+            return Err(format!("triangle {t:?} uses a vertex beyond its {n}"));
+        }
+        Ok(())
+    }
+
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
         self.bindings.len()
