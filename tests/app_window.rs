@@ -196,6 +196,29 @@ fn loading_a_mesh_in_the_body_panel_replaces_the_body_and_it_cuts() {
     );
 }
 
+/// After the demo cut, E exports both prisms into the export directory the script names: two
+/// OBJ and two GLB files, each prism closed with half the block's volume.
+#[test]
+fn e_exports_the_pieces_after_the_cut() {
+    if !have_display() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("springcut-app-export-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let cut = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scripts/select-and-cut.txt"));
+    let script = format!("{}10 export-dir {}\n11 key e\n", cut.unwrap(), dir.display());
+    let (report, _) = run_app("export", &script, 13);
+    assert!(errors_seen(&report).is_empty(), "{report}");
+    for n in 0..2 {
+        let (models, _) = tobj::load_obj(dir.join(format!("piece-{n}.obj")), &tobj::GPU_LOAD_OPTIONS).unwrap();
+        let m = &models[0].mesh;
+        let v = |i: u32| Vec3::from_slice(&m.positions[3 * i as usize..3 * i as usize + 3]);
+        let volume: f32 = m.indices.chunks(3).map(|t| v(t[0]).dot(v(t[1]).cross(v(t[2]))) / 6.0).sum();
+        assert!((volume - 0.5).abs() < 0.02, "prism {n} encloses {volume} m³, half the 1 m³ block");
+        assert!(dir.join(format!("piece-{n}.glb")).is_file());
+    }
+}
+
 /// After the demo cut, X over one piece removes it: one piece is left and it keeps running.
 #[test]
 fn x_removes_the_piece_under_the_cursor() {

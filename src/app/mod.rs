@@ -263,6 +263,7 @@ struct PanelState {
     save_snapshot: bool,
     open_snapshot: bool,
     export: bool,
+    export_dir: String,
     recovery_answer: Option<bool>,
     mesh_path: String,
     mesh_scale: f32,
@@ -290,6 +291,7 @@ impl PanelState {
             snapshot_path: ui.snapshot_path.clone(),
             save_snapshot: ui.save_snapshot,
             export: ui.export,
+            export_dir: ui.export_dir.clone(),
             open_snapshot: ui.open_snapshot,
             recovery_answer: ui.recovery_answer,
             mesh_path: ui.mesh_path.clone(),
@@ -432,6 +434,9 @@ impl PanelState {
         }
         if self.open_snapshot && !before.open_snapshot {
             key(&mut out, "ctrl+o");
+        }
+        if self.export_dir != before.export_dir && !self.export_dir.trim().is_empty() {
+            out.push(Action::ExportDir(self.export_dir.trim().to_string()));
         }
         if self.export && !before.export {
             key(&mut out, "e");
@@ -1185,6 +1190,10 @@ impl App {
                 }
                 Action::Camera([x, y, z, yaw, pitch, distance]) => {
                     self.camera = Camera { target: glam::Vec3::new(x, y, z), yaw, pitch, distance, ..self.camera };
+                }
+                Action::ExportDir(dir) => {
+                    self.record(Action::ExportDir(dir.clone()));
+                    self.ui.export_dir = dir;
                 }
                 Action::Path(path) => {
                     self.record(Action::Path(path.clone()));

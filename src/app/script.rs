@@ -59,6 +59,8 @@ pub enum Action {
     /// The Body panel's Load: the edited body becomes the mesh file (the path, the rest of the
     /// line) scaled by the number, at the body's spacing.
     Mesh(f32, String),
+    /// The Snapshot panel's export directory: where Export pieces (E) writes.
+    ExportDir(String),
 }
 
 /// One line of a script.
@@ -365,12 +367,13 @@ impl fmt::Display for Action {
             Action::Path(p) => write!(f, "path {p}"),
             Action::Recover(yes) => write!(f, "recover {}", if *yes { "yes" } else { "no" }),
             Action::Mesh(scale, path) => write!(f, "mesh {scale:?} {path}"),
+            Action::ExportDir(dir) => write!(f, "export-dir {dir}"),
         }
     }
 }
 
 /// The actions a line may start with, for messages.
-const ACTIONS: &str = "click, drag, press, move, release, key, tool, set, engine, integrator, mode, camera, window, path, recover or mesh";
+const ACTIONS: &str = "click, drag, press, move, release, key, tool, set, engine, integrator, mode, camera, window, path, recover, mesh or export-dir";
 
 /// Actions by frame.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -497,6 +500,13 @@ fn parse_line(line: &str) -> Result<Event, String> {
                 return Err("`path` takes a file path (the rest of the line)".into());
             }
             Action::Path(rest.to_string())
+        }
+        "export-dir" => {
+            let rest = line.split_once("export-dir").map_or("", |(_, rest)| rest).trim();
+            if rest.is_empty() {
+                return Err("`export-dir` takes a directory (the rest of the line)".into());
+            }
+            Action::ExportDir(rest.to_string())
         }
         "mesh" => {
             // The scale, then the rest of the line (spaces included) is the file.
@@ -647,6 +657,7 @@ mod tests {
             Action::Recover(true),
             Action::Key("ctrl+s".into()),
             Action::Mesh(0.123_456_79, "meshes/a blob.obj".into()),
+            Action::ExportDir("/tmp/an export".into()),
         ];
         let text: String = actions.iter().enumerate().map(|(n, a)| format!("{n} @{} {a}\n", 10 * n)).collect();
         let s = Script::parse(&text).unwrap();
