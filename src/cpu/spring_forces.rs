@@ -73,10 +73,48 @@ pub(crate) fn spring_forces(
             az.fill(0.0);
             reach.fill(0.0);
             let mut weights = Vec::new();
+            let mut neighbours = Vec::new();
             // Each body's share of the block, with its own offsets and constants: a full box's
             // share is one run, a mesh body's one per segment.
             for (b, (offsets, span)) in bodies.iter().enumerate() {
                 let body = &p.bodies[b];
+                // An unweighted mesh body's share in one pass per slot, its neighbours gathered
+                // (`gathered_links`): its segments are rows of a few particles, too short for a
+                // pass per segment and slot.
+                if let Some(sparse) = span.lattice.as_sparse().filter(|_| body.weighted == 0) {
+                    let (start, end) = (base.max(span.base), (base + len).min(span.base + span.lattice.len()));
+                    if start >= end {
+                        continue;
+                    }
+                    let rows = &sparse.segment_of()[start - span.base..end - span.base];
+                    let segments = sparse.segments();
+                    for k in 0..SLOTS {
+                        let family = lattice::family(k) as usize;
+                        neighbours.clear();
+                        neighbours.extend(rows.iter().enumerate().map(|(t, &row)| {
+                            // A dead slot's index only has to be in range: its lane is masked.
+                            let j = (start + t) as isize + segments[row as usize].offsets[k] as isize;
+                            j.clamp(0, n as isize - 1) as u32
+                        }));
+                        let run = Run {
+                            i0: start,
+                            j0: 0,
+                            len: end - start,
+                            bit: k as u32,
+                            rest: body.rest[family],
+                            stiffness: if xpbd { 0.0 } else { body.stiffness[family] },
+                            damping: if xpbd { 0.0 } else { body.damping[family] },
+                        };
+                        let (lo, hi) = (start - base, end - base);
+                        gathered_links(
+                            run,
+                            &neighbours,
+                            s,
+                            (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]),
+                        );
+                    }
+                    continue;
+                }
                 super::slots::runs(span, base..base + len, offsets, |run, offsets| {
                     let (start, end) = (run.start, run.end);
                     // The axis shares of the run's particles (weighted bodies only).
@@ -175,6 +213,41 @@ fn row_links<const WEIGHTED: bool>(
         let closing = (uj[t] - ui[t]) * ux + (vj[t] - vi[t]) * uy + (wj[t] - wi[t]) * uz;
         let f = r.stiffness * (length - r.rest) + r.damping * closing;
         let f = if WEIGHTED { f * weights[t] } else { f };
+        let f = if alive != 0 { f } else { 0.0 };
+        let l = if alive != 0 { length } else { 0.0 };
+        reach[t] = if l > reach[t] { l } else { reach[t] };
+        fx[t] += f * ux;
+        fy[t] += f * uy;
+        fz[t] += f * uz;
+    }
+}
+
+/// As [`row_links`] (unweighted) with each lane's neighbour read at `js[t]`, not `j0 + t`: a
+/// mesh body's rows, whose offsets change from segment to segment.
+#[inline(always)]
+fn gathered_links(
+    r: Run,
+    js: &[u32],
+    s: &State,
+    (fx, fy, fz, reach): (&mut [f32], &mut [f32], &mut [f32], &mut [f32]),
+) {
+    let n = r.len;
+    let js = &js[..n];
+    let (xi, yi, zi) = (&s.pos[0][r.i0..][..n], &s.pos[1][r.i0..][..n], &s.pos[2][r.i0..][..n]);
+    let (ui, vi, wi) = (&s.vel[0][r.i0..][..n], &s.vel[1][r.i0..][..n], &s.vel[2][r.i0..][..n]);
+    let [xs, ys, zs] = &s.pos;
+    let [us, vs, ws] = &s.vel;
+    let mi = &s.masks[r.i0..][..n];
+    let (fx, fy, fz, reach) = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut reach[..n]);
+    for t in 0..n {
+        let j = js[t] as usize;
+        let alive = (mi[t] >> r.bit) & 1;
+        let (dx, dy, dz) = (xs[j] - xi[t], ys[j] - yi[t], zs[j] - zi[t]);
+        let length = (dx * dx + dy * dy + dz * dz).sqrt();
+        let inv_length = if length > 0.0 { 1.0 / length } else { 0.0 };
+        let (ux, uy, uz) = (dx * inv_length, dy * inv_length, dz * inv_length);
+        let closing = (us[j] - ui[t]) * ux + (vs[j] - vi[t]) * uy + (ws[j] - wi[t]) * uz;
+        let f = r.stiffness * (length - r.rest) + r.damping * closing;
         let f = if alive != 0 { f } else { 0.0 };
         let l = if alive != 0 { length } else { 0.0 };
         reach[t] = if l > reach[t] { l } else { reach[t] };
