@@ -73,7 +73,7 @@ pub(crate) fn spring_forces(
             az.fill(0.0);
             reach.fill(0.0);
             let mut weights = Vec::new();
-            let mut neighbours = Vec::new();
+            let mut gathered = Gathered::default();
             // Each body's share of the block, with its own offsets and constants: a full box's
             // share is one run, a mesh body's one per segment.
             for (b, (offsets, span)) in bodies.iter().enumerate() {
@@ -86,32 +86,20 @@ pub(crate) fn spring_forces(
                     if start >= end {
                         continue;
                     }
-                    let rows = &sparse.segment_of()[start - span.base..end - span.base];
-                    let segments = sparse.segments();
+                    let (lo, hi) = (start - base, end - base);
+                    let own = Lanes::of(s, start, end - start);
+                    gathered.start(sparse, span.base, start..end);
                     for k in 0..SLOTS {
                         let family = lattice::family(k) as usize;
-                        neighbours.clear();
-                        neighbours.extend(rows.iter().enumerate().map(|(t, &row)| {
-                            // A dead slot's index only has to be in range: its lane is masked.
-                            let j = (start + t) as isize + segments[row as usize].offsets[k] as isize;
-                            j.clamp(0, n as isize - 1) as u32
-                        }));
-                        let run = Run {
-                            i0: start,
-                            j0: 0,
-                            len: end - start,
+                        gathered.fill(s, sparse, k);
+                        let constants = Constants {
                             bit: k as u32,
                             rest: body.rest[family],
                             stiffness: if xpbd { 0.0 } else { body.stiffness[family] },
                             damping: if xpbd { 0.0 } else { body.damping[family] },
                         };
-                        let (lo, hi) = (start - base, end - base);
-                        gathered_links(
-                            run,
-                            &neighbours,
-                            s,
-                            (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]),
-                        );
+                        let out = (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]);
+                        links::<false>(constants, &own, &gathered.lanes(), &s.masks[start..end], &[], out);
                     }
                     continue;
                 }
@@ -170,6 +158,109 @@ struct Run {
     damping: f32,
 }
 
+/// What one slot's links share: its bit and its family's constants.
+#[derive(Clone, Copy)]
+struct Constants {
+    bit: u32,
+    rest: f32,
+    stiffness: f32,
+    damping: f32,
+}
+
+/// Positions and velocities of a run of particles, one slice per component.
+struct Lanes<'a> {
+    x: [&'a [f32]; 3],
+    v: [&'a [f32]; 3],
+}
+
+impl<'a> Lanes<'a> {
+    /// Particles `i0..i0 + n` of `s`.
+    fn of(s: &'a State, i0: usize, n: usize) -> Self {
+        Lanes { x: s.pos.each_ref().map(|c| &c[i0..][..n]), v: s.vel.each_ref().map(|c| &c[i0..][..n]) }
+    }
+}
+
+/// A mesh body's slot-`k` neighbours of a run of particles copied into lane order: within a
+/// segment they are a straight run of memory (the segment's one offset), so each segment is
+/// one copy per component, and the links then run over straight runs as a box's do.
+#[derive(Default)]
+struct Gathered {
+    /// The run's pieces, one per segment it crosses: first particle, length, segment.
+    pieces: Vec<(usize, usize, u32)>,
+    x: [Vec<f32>; 3],
+    v: [Vec<f32>; 3],
+}
+
+impl Gathered {
+    /// Starts on the body's particles `range` (global indices; the body's first is `base`).
+    fn start(&mut self, sparse: &lattice::Sparse, base: usize, range: std::ops::Range<usize>) {
+        let (segments, segment_of) = (sparse.segments(), sparse.segment_of());
+        self.pieces.clear();
+        let mut i = range.start;
+        while i < range.end {
+            let row = segment_of[i - base];
+            let segment = &segments[row as usize];
+            let end = (base + (segment.first + segment.len) as usize).min(range.end);
+            self.pieces.push((i, end - i, row));
+            i = end;
+        }
+        for c in self.x.iter_mut().chain(self.v.iter_mut()) {
+            c.resize(range.len(), 0.0);
+        }
+    }
+
+    /// The slot-`k` neighbours of the run [`Gathered::start`] began. A dead slot's lane reads
+    /// whatever its index holds (its link is masked), clamped into the arrays.
+    fn fill(&mut self, s: &State, sparse: &lattice::Sparse, k: usize) {
+        let n = s.len() as isize;
+        let segments = sparse.segments();
+        let first = self.pieces.first().map_or(0, |p| p.0);
+        let [tx, ty, tz] = &mut self.x;
+        let [tu, tv, tw] = &mut self.v;
+        let ([xs, ys, zs], [us, vs, ws]) = (&s.pos, &s.vel);
+        for &(i, len, row) in &self.pieces {
+            let j = i as isize + segments[row as usize].offsets[k] as isize;
+            let o = i - first;
+            if j >= 0 && j + len as isize <= n {
+                // All six components in one loop: pieces are a few particles long, too short
+                // for six calls to a copy routine each (measured: 15 % of a torus's step in
+                // `memmove`).
+                let j = j as usize;
+                let (xs, ys, zs, us, vs, ws) = (
+                    &xs[j..][..len],
+                    &ys[j..][..len],
+                    &zs[j..][..len],
+                    &us[j..][..len],
+                    &vs[j..][..len],
+                    &ws[j..][..len],
+                );
+                let (tx, ty, tz) = (&mut tx[o..][..len], &mut ty[o..][..len], &mut tz[o..][..len]);
+                let (tu, tv, tw) = (&mut tu[o..][..len], &mut tv[o..][..len], &mut tw[o..][..len]);
+                #[allow(clippy::manual_memcpy)]
+                for t in 0..len {
+                    tx[t] = xs[t];
+                    ty[t] = ys[t];
+                    tz[t] = zs[t];
+                    tu[t] = us[t];
+                    tv[t] = vs[t];
+                    tw[t] = ws[t];
+                }
+            } else {
+                // At an end of the arrays: a dead lane's index only has to be in range.
+                for t in 0..len {
+                    let j = (j + t as isize).clamp(0, n - 1) as usize;
+                    (tx[o + t], ty[o + t], tz[o + t]) = (xs[j], ys[j], zs[j]);
+                    (tu[o + t], tv[o + t], tw[o + t]) = (us[j], vs[j], ws[j]);
+                }
+            }
+        }
+    }
+
+    fn lanes(&self) -> Lanes<'_> {
+        Lanes { x: self.x.each_ref().map(|c| &c[..]), v: self.v.each_ref().map(|c| &c[..]) }
+    }
+}
+
 /// Per axis, [`Lattice::axis_share`](crate::Lattice::axis_share) of each particle of
 /// `start..end` (one body's): 1 inside, 1/2 on a face layer (`axis_shares` in
 /// `shaders/common/mass.wgsl`).
@@ -194,60 +285,38 @@ fn row_links<const WEIGHTED: bool>(
     r: Run,
     weights: &[f32],
     s: &State,
+    out: (&mut [f32], &mut [f32], &mut [f32], &mut [f32]),
+) {
+    let constants = Constants { bit: r.bit, rest: r.rest, stiffness: r.stiffness, damping: r.damping };
+    let (own, other) = (Lanes::of(s, r.i0, r.len), Lanes::of(s, r.j0, r.len));
+    links::<WEIGHTED>(constants, &own, &other, &s.masks[r.i0..][..r.len], weights, out);
+}
+
+/// The links of one slot between lane `t` of `own` and lane `t` of `other`, alive where bit
+/// `c.bit` of `masks[t]` is set: forces added to the outputs, the reach raised to the length.
+#[inline(always)]
+fn links<const WEIGHTED: bool>(
+    c: Constants,
+    own: &Lanes<'_>,
+    other: &Lanes<'_>,
+    masks: &[u32],
+    weights: &[f32],
     (fx, fy, fz, reach): (&mut [f32], &mut [f32], &mut [f32], &mut [f32]),
 ) {
-    let n = r.len;
+    let n = masks.len();
     let weights = if WEIGHTED { &weights[..n] } else { weights };
-    let (xi, yi, zi) = (&s.pos[0][r.i0..][..n], &s.pos[1][r.i0..][..n], &s.pos[2][r.i0..][..n]);
-    let (xj, yj, zj) = (&s.pos[0][r.j0..][..n], &s.pos[1][r.j0..][..n], &s.pos[2][r.j0..][..n]);
-    let (ui, vi, wi) = (&s.vel[0][r.i0..][..n], &s.vel[1][r.i0..][..n], &s.vel[2][r.i0..][..n]);
-    let (uj, vj, wj) = (&s.vel[0][r.j0..][..n], &s.vel[1][r.j0..][..n], &s.vel[2][r.j0..][..n]);
-    let mi = &s.masks[r.i0..][..n];
+    let ([xi, yi, zi], [ui, vi, wi]) = (own.x.map(|c| &c[..n]), own.v.map(|c| &c[..n]));
+    let ([xj, yj, zj], [uj, vj, wj]) = (other.x.map(|c| &c[..n]), other.v.map(|c| &c[..n]));
     let (fx, fy, fz, reach) = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut reach[..n]);
     for t in 0..n {
-        let alive = (mi[t] >> r.bit) & 1;
+        let alive = (masks[t] >> c.bit) & 1;
         let (dx, dy, dz) = (xj[t] - xi[t], yj[t] - yi[t], zj[t] - zi[t]);
         let length = (dx * dx + dy * dy + dz * dz).sqrt();
         let inv_length = if length > 0.0 { 1.0 / length } else { 0.0 };
         let (ux, uy, uz) = (dx * inv_length, dy * inv_length, dz * inv_length);
         let closing = (uj[t] - ui[t]) * ux + (vj[t] - vi[t]) * uy + (wj[t] - wi[t]) * uz;
-        let f = r.stiffness * (length - r.rest) + r.damping * closing;
+        let f = c.stiffness * (length - c.rest) + c.damping * closing;
         let f = if WEIGHTED { f * weights[t] } else { f };
-        let f = if alive != 0 { f } else { 0.0 };
-        let l = if alive != 0 { length } else { 0.0 };
-        reach[t] = if l > reach[t] { l } else { reach[t] };
-        fx[t] += f * ux;
-        fy[t] += f * uy;
-        fz[t] += f * uz;
-    }
-}
-
-/// As [`row_links`] (unweighted) with each lane's neighbour read at `js[t]`, not `j0 + t`: a
-/// mesh body's rows, whose offsets change from segment to segment.
-#[inline(always)]
-fn gathered_links(
-    r: Run,
-    js: &[u32],
-    s: &State,
-    (fx, fy, fz, reach): (&mut [f32], &mut [f32], &mut [f32], &mut [f32]),
-) {
-    let n = r.len;
-    let js = &js[..n];
-    let (xi, yi, zi) = (&s.pos[0][r.i0..][..n], &s.pos[1][r.i0..][..n], &s.pos[2][r.i0..][..n]);
-    let (ui, vi, wi) = (&s.vel[0][r.i0..][..n], &s.vel[1][r.i0..][..n], &s.vel[2][r.i0..][..n]);
-    let [xs, ys, zs] = &s.pos;
-    let [us, vs, ws] = &s.vel;
-    let mi = &s.masks[r.i0..][..n];
-    let (fx, fy, fz, reach) = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut reach[..n]);
-    for t in 0..n {
-        let j = js[t] as usize;
-        let alive = (mi[t] >> r.bit) & 1;
-        let (dx, dy, dz) = (xs[j] - xi[t], ys[j] - yi[t], zs[j] - zi[t]);
-        let length = (dx * dx + dy * dy + dz * dz).sqrt();
-        let inv_length = if length > 0.0 { 1.0 / length } else { 0.0 };
-        let (ux, uy, uz) = (dx * inv_length, dy * inv_length, dz * inv_length);
-        let closing = (us[j] - ui[t]) * ux + (vs[j] - vi[t]) * uy + (ws[j] - wi[t]) * uz;
-        let f = r.stiffness * (length - r.rest) + r.damping * closing;
         let f = if alive != 0 { f } else { 0.0 };
         let l = if alive != 0 { length } else { 0.0 };
         reach[t] = if l > reach[t] { l } else { reach[t] };
