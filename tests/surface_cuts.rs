@@ -162,3 +162,61 @@ fn a_snapshot_carries_the_cut_surface() {
     assert_eq!(back.surfaces(), sim.surfaces());
     assert_eq!(back.piece_meshes().unwrap(), sim.piece_meshes().unwrap());
 }
+
+/// A blade stepped half way into a cube slits its surface as far as the blade went: still one
+/// closed piece, with slit faces on the blade's plane covering exactly the part of the section
+/// behind the blade's edge, each face's vertices riding on its own side's particles; stepped on
+/// through, two closed slabs of the exact volumes.
+#[test]
+fn a_partial_cut_shows_the_slit_as_far_as_the_blade_went_and_stays_closed() {
+    let body = BodyDesc::cuboid([0.5; 3], 0.1).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
+    let y = 1.27f32;
+    for mut sim in common::engines(&floating(body.clone())) {
+        let engine = sim.engine_choice().engine;
+        // Edge along x at z = 0.9, moving towards +z by 0.05 a step.
+        let mut blade =
+            Blade::new(Vec3::new(0.1, y, 0.9), Vec3::new(3.9, y, 0.9), Vec3::new(0.1, y, 0.5), 0.4).unwrap();
+        blade.set_step(0.05).unwrap();
+        for _ in 0..7 {
+            sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        }
+        let edge = blade.a().z; // 1.25: half way through z in [1, 1.5]
+        assert!((edge - 1.25).abs() < 1e-5, "{engine:?}: the edge is at z = {edge}");
+        assert_eq!(sim.piece_count(), 1, "{engine:?}: a partial cut separates nothing");
+        let whole = pieces(&sim);
+        assert_eq!(whole.len(), 1, "{engine:?}");
+        assert_closed(&whole, &format!("{engine:?}, half way"));
+        assert!((whole[0].signed_volume() - 0.125).abs() < 1e-6, "{engine:?}: a slit has no volume");
+        let (x, surface) = (sim.positions().unwrap(), &sim.surfaces()[0]);
+        let mesh = surface.mesh(&x);
+        let mut area = 0.0;
+        for (t, _) in surface.triangles.iter().zip(&surface.cut).filter(|(_, c)| **c) {
+            let [a, b, c] = t.map(|v| mesh.vertices[v as usize].as_dvec3());
+            area += (b - a).cross(c - a).length() / 2.0;
+            for &v in t {
+                let p = mesh.vertices[v as usize];
+                assert!((p.y - y).abs() < 1e-5 * 0.87, "{engine:?}: slit vertex {p} is off the plane");
+                assert!(p.z <= edge + 1e-5, "{engine:?}: slit vertex {p} is beyond the blade's edge");
+                // Short of the tip, a slit vertex rides on particles of one side only.
+                if p.z < edge - 0.01 && p.z > 1.0 + 1e-4 && p.x > 1.0 + 1e-4 && p.x < 1.5 - 1e-4 {
+                    let sides: Vec<bool> =
+                        surface.bindings.of(v as usize).iter().map(|&(j, _)| x[j as usize].y > y).collect();
+                    assert!(sides.iter().all(|&s| s == sides[0]), "{engine:?}: slit vertex {p} rides on both sides");
+                }
+            }
+        }
+        // Both faces of the slit: 2 × 0.5 (x) × 0.25 (z from the body's face to the edge).
+        assert!((area - 0.25).abs() < 1e-5, "{engine:?}: slit faces of {area} m², want 0.25");
+        for _ in 0..7 {
+            sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        }
+        assert_eq!(sim.piece_count(), 2, "{engine:?}: through, two pieces");
+        let two = pieces(&sim);
+        assert_closed(&two, &format!("{engine:?}, through"));
+        let mut volumes: Vec<f64> = two.iter().map(|m| m.signed_volume()).collect();
+        volumes.sort_by(f64::total_cmp);
+        for (got, want) in volumes.iter().zip([0.23 * 0.25, 0.27 * 0.25]) {
+            assert!((got - want).abs() < 1e-6, "{engine:?}: {volumes:?}");
+        }
+    }
+}

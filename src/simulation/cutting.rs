@@ -42,15 +42,12 @@ impl Simulation {
         // links to the other, and the halves stay joined through links tested at neither. The
         // decision plane therefore sits a hundredth of the spacing behind the blade, where no
         // particle of an axis- or diagonal-aligned lattice plane lies.
-        let decision = region.shifted_back(CUT_PLANE_OFFSET * self.scene.min_spacing());
-        let stats = self.engine.cut(&decision, culling)?;
+        let behind = CUT_PLANE_OFFSET * self.scene.min_spacing();
+        let stats = self.engine.cut(&region.shifted_back(behind), culling)?;
         if stats.links_cut > 0 {
-            let before = self.pieces_per_body(&self.piece_labels()?);
             self.wake();
             self.relabel()?;
-            if self.piece_count > before.iter().sum() {
-                self.split_surfaces(region, &before)?;
-            }
+            self.slit_surfaces(region, behind)?;
         }
         Ok(CutReport {
             particles_tested: stats.particles_tested,

@@ -75,6 +75,8 @@ pub struct Simulation {
     /// Changes whenever `surfaces` do; unique across simulations (what tells a renderer its
     /// uploaded copy is stale).
     surface_revision: u64,
+    /// Per body, the cut a blade may still continue (see `surfaces::OpenSlit`).
+    slits: Vec<Option<surfaces::OpenSlit>>,
 }
 
 impl Simulation {
@@ -108,6 +110,7 @@ impl Simulation {
         surfaces: Vec<crate::surface::embedded::Surface>,
     ) -> Self {
         Self {
+            slits: surfaces.iter().map(|_| None).collect(),
             surfaces,
             surface_revision: surfaces::next_revision(),
             pick_radius: 0.5 * scene.min_spacing(),

@@ -32,6 +32,9 @@ impl Simulation {
             surfaces,
             // Which uploaded copy a renderer has: per process, not state.
             surface_revision: _,
+            // A blade's cut in progress: a restored simulation's next cut starts a slit of its
+            // own on the surfaces as they are.
+            slits: _,
         } = self;
         Ok(Snapshot {
             blades: Vec::new(),

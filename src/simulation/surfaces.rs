@@ -15,7 +15,8 @@ use crate::surface::embed::{Bindings, Grid, bind};
 use crate::surface::embedded::Surface;
 use crate::surface::export::{PieceMesh, pieces_of, write_pieces};
 use crate::surface::plane::Plane;
-use crate::surface::split::{SidedMesh, VertexOrigin, split_by_plane};
+use crate::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane};
+use crate::surface::split::CAP;
 
 /// A surface revision no simulation has had yet.
 pub(super) fn next_revision() -> u64 {
@@ -34,54 +35,64 @@ pub(super) fn surfaces_of(scene: &Scene, layout: &Layout, x: &[Vec3]) -> Result<
         .collect()
 }
 
-/// Within this share of the spacing of the plane, a particle counts as on it: it tells neither
-/// side's piece.
-const ON_PLANE: f32 = 0.1;
+/// A cut that a blade may still continue: the body's surface before it, and the window of the
+/// plane the blade has swept so far. Each step slits `base` anew inside the grown window.
+#[derive(Debug, Clone)]
+pub(super) struct OpenSlit {
+    base: Surface,
+    window: Window,
+}
 
 impl Simulation {
-    /// After a cut that made new pieces: splits the surface of every body that gained a piece
-    /// on the cut's plane, caps both sides, and binds each side's vertices to the particles of
-    /// its own piece, at their positions now (so the cut faces lie on the plane exactly). A
-    /// surface that is not closed (an open source mesh) is left as it was.
-    pub(super) fn split_surfaces(&mut self, region: &Region, pieces_before: &[usize]) -> Result<(), Error> {
+    /// After a cut: slits each body's surface along the cut's plane as far as the blade has
+    /// swept (this step's rectangle joined to the earlier steps' of the same blade), and binds
+    /// each slit face's vertices to the particles of its own side, at their positions now (so
+    /// the cut faces lie on the plane). Where the cut went through, the pieces' surfaces are
+    /// closed and apart. A surface that is not closed (an open source mesh) is left as it was.
+    /// `behind` is how far behind the blade's plane the cut decided sides.
+    pub(super) fn slit_surfaces(&mut self, region: &Region, behind: f32) -> Result<(), Error> {
         let (x, labels) = (self.positions()?, self.piece_labels()?);
         let plane = Plane::through(region.origin, region.normal);
-        let after = self.pieces_per_body(&labels);
+        let window = Window::of_region(region);
+        let flags = self.engine.flags().to_vec();
+        let active = |j: u32| flags[j as usize] & crate::state::flags::ACTIVE != 0;
         let mut changed = false;
         for n in 0..self.surfaces.len() {
-            if after[n] <= pieces_before[n] {
+            // The blade's next step continues its slit; any other cut starts one on the surface
+            // as it is.
+            let (base, window) = match self.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (o, w))) {
+                Some((open, grown)) => (&open.base, grown),
+                None => (&self.surfaces[n], window),
+            };
+            let mesh = base.mesh(&x);
+            let distances = mesh.vertices.iter().map(|&v| plane.signed_distance(v));
+            let (lo, hi) = distances.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| (lo.min(d), hi.max(d)));
+            if !(lo < 0.0 && hi >= 0.0) {
                 continue;
             }
+            let got = slit_by_plane(&mesh, &plane, &window);
+            eprintln!(
+                "merge {} window {:?} ok {:?}",
+                self.slits[n].is_some(),
+                window.v,
+                got.as_ref().map(|s| s.is_some()).map_err(|e| e.to_string())
+            );
+            let Ok(Some(slit)) = got else { continue };
             let span = &self.layout.spans()[n];
             let body = &self.scene.bodies[n];
             let grid =
                 Grid { lattice: &span.lattice, base: span.base, first: body.lattice_origin(), spacing: body.spacing };
-            let surface = &self.surfaces[n];
-            let Ok(split) = split_by_plane(&surface.mesh(&x), &plane) else { continue };
-            let flags = self.engine.flags();
-            let active = |j: u32| flags[j as usize] & crate::state::flags::ACTIVE != 0;
-            let mut next = Surface { body: n, triangles: Vec::new(), cut: Vec::new(), bindings: Bindings::new() };
-            for (side, sided) in [(-1.0f32, &split.below), (1.0, &split.above)] {
-                rebind_side(surface, sided, side, &plane, &grid, &x, &labels, &active, &mut next);
-            }
+            let sides = Sides { plane, window, behind, x: &x };
+            let next = rebind_slit(base, &slit, &sides, &grid, &labels, &active);
+            let base = base.clone();
             self.surfaces[n] = next;
+            self.slits[n] = Some(OpenSlit { base, window });
             changed = true;
         }
         if changed {
             self.surface_revision = next_revision();
         }
         Ok(())
-    }
-
-    /// How many pieces each body's particles make up, from `labels`.
-    pub(super) fn pieces_per_body(&self, labels: &[u32]) -> Vec<usize> {
-        (self.layout.spans().iter())
-            .map(|span| {
-                let set: std::collections::BTreeSet<u32> =
-                    span.range().filter(|&i| self.active(i)).map(|i| labels[i]).collect();
-                set.len()
-            })
-            .collect()
     }
 
     /// Each body's surface: triangles and how each vertex rides on the particles.
@@ -112,92 +123,83 @@ impl Simulation {
     }
 }
 
-/// Appends one side of a split surface to `next`: its triangles (cut when they are cap faces
-/// or pieces of faces that already were), and per vertex a binding to the particles of the
-/// piece on its side: kept where the old binding already was, made anew from the positions now
-/// where it reached across the plane and for the new vertices on it.
-#[allow(clippy::too_many_arguments)]
-fn rebind_side(
+/// Which particles a vertex of a slit surface may ride on: none across the slit from it.
+struct Sides<'a> {
+    plane: Plane,
+    window: Window,
+    /// How far behind `plane` the cut decided which side a particle is on.
+    behind: f32,
+    x: &'a [Vec3],
+}
+
+impl Sides<'_> {
+    /// Whether particle `j` is across the slit from a vertex at `y` on `side`: on the other
+    /// side of the plane (as the cut decided it) with the segment between them through the
+    /// slit. A vertex on both sides (the slit's tip, where its edge meets the surface, or off
+    /// the slit) has nothing across.
+    fn across(&self, y: Vec3, side: Side, j: u32) -> bool {
+        let above = match side {
+            Side::Both => return false,
+            Side::Below => false,
+            Side::Above => true,
+        };
+        let xj = self.x[j as usize];
+        let dj = self.plane.signed_distance(xj);
+        if (dj + self.behind as f64 >= 0.0) == above {
+            return false;
+        }
+        let dy = self.plane.signed_distance(y);
+        let t = if dy == dj { 0.0 } else { (dy / (dy - dj)).clamp(0.0, 1.0) };
+        self.window.contains(y.as_dvec3() + (xj - y).as_dvec3() * t)
+    }
+}
+
+/// The slit surface `slit` of `old` with every vertex bound to particles not across the slit
+/// from it (and of the pieces its old particles on its side are in, by `labels`): an unmoved
+/// vertex keeps its binding where none of its particles is across, the others are bound anew
+/// from the positions now.
+fn rebind_slit(
     old: &Surface,
-    sided: &SidedMesh,
-    side: f32,
-    plane: &Plane,
+    slit: &Slit,
+    sides: &Sides,
     grid: &Grid,
-    x: &[Vec3],
     labels: &[u32],
     active: &impl Fn(u32) -> bool,
-    next: &mut Surface,
-) {
-    let offset = next.bindings.len() as u32;
-    let p = grid.spacing;
-    let on_side = |j: u32| side * plane.signed_distance(x[j as usize]) as f32 > ON_PLANE * p;
-    // Which old triangle each side triangle comes from: the one on the same input vertices.
-    let by_corners: std::collections::HashMap<[u32; 3], bool> = (old.triangles.iter().zip(&old.cut))
-        .map(|(t, &cut)| {
-            let mut k = *t;
-            k.sort_unstable();
-            (k, cut)
-        })
+) -> Surface {
+    let mut next =
+        Surface { body: old.body, triangles: slit.mesh.triangles.clone(), cut: Vec::new(), bindings: Bindings::new() };
+    next.cut = (slit.cap.iter().zip(&slit.parent))
+        .map(|(&cap, &parent)| cap || (parent != CAP && old.cut[parent as usize]))
         .collect();
-    let inputs = |v: u32| match sided.origins[v as usize] {
-        VertexOrigin::Source(i) => [i, i],
-        VertexOrigin::Edge { a, b, .. } => [a, b],
-    };
-    for (t, &cap) in sided.mesh.triangles.iter().zip(&sided.cap) {
-        let mut corners: Vec<u32> = t.iter().flat_map(|&v| inputs(v)).collect();
-        corners.sort_unstable();
-        corners.dedup();
-        let was_cut = <[u32; 3]>::try_from(corners).ok().and_then(|k| by_corners.get(&k).copied()).unwrap_or(false);
-        next.triangles.push(t.map(|v| v + offset));
-        next.cut.push(cap || was_cut);
-    }
-    for (v, origin) in sided.origins.iter().enumerate() {
-        let position = sided.mesh.vertices[v];
-        // The old vertices this one comes from, and their particles.
-        let sources = match *origin {
-            VertexOrigin::Source(i) => vec![i],
-            VertexOrigin::Edge { a, b, .. } => vec![a, b],
+    let x = sides.x;
+    for (&y, (&origin, &side)) in slit.mesh.vertices.iter().zip(slit.origins.iter().zip(&slit.side)) {
+        let sources = match origin {
+            SlitOrigin::Source(i) => [i, i],
+            SlitOrigin::Near(pair) => pair,
         };
-        let near: Vec<u32> = sources.iter().flat_map(|&i| old.bindings.of(i as usize).iter().map(|e| e.0)).collect();
-        // The piece on this side: that of the nearest particle clearly on it, among those or,
-        // where none is (a vertex at a particle on the plane, which went to either piece), in
-        // the block of two spacings around them.
-        let nearest_on_side = |candidates: &mut dyn Iterator<Item = u32>| {
-            candidates
-                .filter(|&j| on_side(j) && active(j))
-                .min_by(|&i, &j| {
-                    x[i as usize].distance_squared(position).total_cmp(&x[j as usize].distance_squared(position))
-                })
-                .map(|j| labels[j as usize])
-        };
-        let target = nearest_on_side(&mut near.iter().copied()).or_else(|| {
-            let c = grid.coord(near[0]);
-            let block =
-                (-2..=2).flat_map(|z| (-2..=2).flat_map(move |y| (-2..=2).map(move |x| glam::IVec3::new(x, y, z))));
-            nearest_on_side(&mut block.filter_map(|d| grid.particle(c + d)))
-        });
-        let keep = match (*origin, target) {
-            (VertexOrigin::Source(i), Some(label)) => {
-                old.bindings.of(i as usize).iter().all(|&(j, _)| labels[j as usize] == label)
-            }
-            _ => false,
-        };
-        if keep {
-            let VertexOrigin::Source(i) = *origin else { unreachable!() };
+        let across = |j: u32| sides.across(y, side, j);
+        if let SlitOrigin::Source(i) = origin
+            && !old.bindings.of(i as usize).iter().any(|&(j, _)| across(j))
+        {
             next.bindings.push(old.bindings.of(i as usize));
             continue;
         }
-        let around = grid.coord(near[0]);
-        let accept = |j: u32| {
-            active(j)
-                && target.map_or(side * plane.signed_distance(x[j as usize]) as f32 >= 0.0, |l| labels[j as usize] == l)
-        };
-        let entries = bind(position, around, grid, x, accept).unwrap_or_else(|| {
-            // No particle of its piece within two spacings (a sliver of the source mesh): the old
-            // binding's heaviest particle on this side, else its heaviest.
-            let j = near.iter().copied().find(|&j| on_side(j)).unwrap_or(near[0]);
+        let near: Vec<u32> = sources.iter().flat_map(|&i| old.bindings.of(i as usize).iter().map(|e| e.0)).collect();
+        // The pieces its old particles on its side belong to: earlier cuts that went through
+        // keep it off the pieces across them.
+        let mut pieces: Vec<u32> = near.iter().filter(|&&j| !across(j)).map(|&j| labels[j as usize]).collect();
+        pieces.sort_unstable();
+        pieces.dedup();
+        let accept = |j: u32| active(j) && !across(j) && (pieces.is_empty() || pieces.contains(&labels[j as usize]));
+        let entries = bind(y, grid.coord(near[0]), grid, x, accept).unwrap_or_else(|| {
+            // No particle on its side within two spacings (a sliver of the source mesh): the
+            // nearest of the old binding's on its side, else its heaviest.
+            let j = (near.iter().copied().filter(|&j| !across(j)))
+                .min_by(|&a, &b| x[a as usize].distance_squared(y).total_cmp(&x[b as usize].distance_squared(y)))
+                .unwrap_or(near[0]);
             vec![(j, 1.0)]
         });
         next.bindings.push(&entries);
     }
+    next
 }

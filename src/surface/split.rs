@@ -55,7 +55,12 @@ pub struct SidedMesh {
     pub origins: Vec<VertexOrigin>,
     /// Per triangle of `mesh`, whether it is a cap face (in the plane, facing out of the side).
     pub cap: Vec<bool>,
+    /// Per triangle of `mesh`, the input triangle it is (a part of); [`CAP`] for cap faces.
+    pub parent: Vec<u32>,
 }
+
+/// The [`SidedMesh::parent`] of a cap face: no input triangle.
+pub const CAP: u32 = u32::MAX;
 
 /// A mesh cut by a plane ([`split_by_plane`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -73,6 +78,7 @@ impl SidedMesh {
             mesh: TriMesh { vertices: Vec::new(), triangles: Vec::new() },
             origins: Vec::new(),
             cap: Vec::new(),
+            parent: Vec::new(),
         }
     }
 
@@ -103,6 +109,7 @@ impl SidedMesh {
             });
             out.mesh.triangles.push(tri);
             out.cap.push(self.cap[t]);
+            out.parent.push(self.parent[t]);
         }
         out
     }
@@ -113,6 +120,7 @@ impl SidedMesh {
             mesh: mesh.clone(),
             origins: (0..mesh.vertices.len() as u32).map(VertexOrigin::Source).collect(),
             cap: vec![false; mesh.triangles.len()],
+            parent: (0..mesh.triangles.len() as u32).collect(),
         }
     }
 }
@@ -195,13 +203,14 @@ pub fn split_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
     // Per plane point, the next one along the cap's boundary, run the way the below side's cap
     // runs it (the reverse of the below side's cut edge).
     let mut next: HashMap<u32, u32> = HashMap::new();
-    let mut pending: Vec<(usize, [Corner; 3])> = Vec::new();
-    for tri in &mesh.triangles {
+    let mut pending: Vec<(usize, u32, [Corner; 3])> = Vec::new();
+    for (parent, tri) in (0u32..).zip(&mesh.triangles) {
         let count = tri.iter().filter(|&&i| below[i as usize]).count();
         if count == 0 || count == 3 {
             let side = side_of(tri[0]);
             sides[side].mesh.triangles.push(tri.map(|i| source[i as usize]));
             sides[side].cap.push(false);
+            sides[side].parent.push(parent);
             continue;
         }
         // The corner alone on its side first (keeps the winding), then v, w.
@@ -214,9 +223,9 @@ pub fn split_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
         let (lone, v, w) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
         let (p_lv, p_wl) = (point(&mut sides, lone, v), point(&mut sides, w, lone));
         let (lone_side, other) = (side_of(lone), 1 - side_of(lone));
-        pending.push((lone_side, [Corner::Source(lone), Corner::Point(p_lv), Corner::Point(p_wl)]));
-        pending.push((other, [Corner::Point(p_lv), Corner::Source(v), Corner::Source(w)]));
-        pending.push((other, [Corner::Point(p_lv), Corner::Source(w), Corner::Point(p_wl)]));
+        pending.push((lone_side, parent, [Corner::Source(lone), Corner::Point(p_lv), Corner::Point(p_wl)]));
+        pending.push((other, parent, [Corner::Point(p_lv), Corner::Source(v), Corner::Source(w)]));
+        pending.push((other, parent, [Corner::Point(p_lv), Corner::Source(w), Corner::Point(p_wl)]));
         // An edge run below → above ends the cap's edge, one run above → below starts it.
         if lone_side == 0 {
             next.insert(p_wl, p_lv);
@@ -224,13 +233,14 @@ pub fn split_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
             next.insert(p_lv, p_wl);
         }
     }
-    for (side, corners) in pending {
+    for (side, parent, corners) in pending {
         let tri = corners.map(|c| match c {
             Corner::Source(i) => source[i as usize],
             Corner::Point(p) => on_side[p as usize][side],
         });
         sides[side].mesh.triangles.push(tri);
         sides[side].cap.push(false);
+        sides[side].parent.push(parent);
     }
 
     // The loops, each followed from its lowest-numbered point.
@@ -253,8 +263,10 @@ pub fn split_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
         let [below_side, above_side] = &mut sides;
         below_side.mesh.triangles.push(tri.map(|p| on_side[p as usize][0]));
         below_side.cap.push(true);
+        below_side.parent.push(CAP);
         above_side.mesh.triangles.push([tri[0], tri[2], tri[1]].map(|p| on_side[p as usize][1]));
         above_side.cap.push(true);
+        above_side.parent.push(CAP);
     }
 
     let [below_side, above_side] = sides;

@@ -1,0 +1,409 @@
+//! A cut as far as the blade went: a closed mesh slit along a plane inside a [`Window`] (the
+//! rectangle of the plane the blade has swept), open there and whole elsewhere.
+//!
+//! **How.** The mesh is split by the whole plane ([`split_by_plane`]), then the two sides are
+//! joined again outside the window: each cap face is clipped to the window (Sutherland–Hodgman
+//! against its four edge lines), the section's points outside it are welded back to one vertex,
+//! and the surface triangles along the section are subdivided where the window's edge crosses
+//! the section, so the slit ends on the surface exactly where the blade's edge is. Inside the
+//! body the window's edge is the slit's tip: both caps share its vertices, so the slit is a
+//! closed pocket open to the outside and every piece stays closed by index. A window that holds
+//! the whole section gives the plain split.
+//!
+//! **Points on the window's edge** count as inside it (the window is closed); a clip through a
+//! corner puts its crossing point there as a vertex of its own at the corner's position, as
+//! [`split_by_plane`] does on the plane: zero-area triangles, no gaps. Crossing points are keyed
+//! by what they lie on (an input edge and a window line, or two window lines) and computed from
+//! that alone, so neighbouring faces make the same vertex.
+//!
+//! Known gap: a section edge that enters and leaves the window between two of its own vertices
+//! (cutting off a window corner) runs twice between the same two vertices, so that edge is in
+//! four triangles; it needs a window corner inside the body next to its surface.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use super::plane::Plane;
+use super::split::{CAP, VertexOrigin, split_by_plane};
+use crate::error::Error;
+use crate::mesh::TriMesh;
+
+/// A rectangle of a plane: `origin + u·edge + v·along` with u ∈ [0, length], v ∈ [v.0, v.1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Window {
+    /// A corner on the blade's edge line.
+    pub origin: DVec3,
+    /// Unit vector along the blade's edge.
+    pub edge: DVec3,
+    /// Unit vector in the plane across the edge.
+    pub along: DVec3,
+    /// Extent along `edge`.
+    pub length: f64,
+    /// Extent along `along`: from, to.
+    pub v: (f64, f64),
+}
+
+impl Window {
+    /// The window of a blade's rectangle (a position or a step of it); its directions made
+    /// unit in f64 (a blade's f32 ones are unit to a rounding).
+    pub fn of_region(region: &crate::blade::Region) -> Window {
+        Window {
+            origin: region.origin.as_dvec3(),
+            edge: region.edge.as_dvec3().normalize(),
+            along: region.along.as_dvec3().normalize(),
+            length: region.length as f64,
+            v: (0.0, region.depth as f64),
+        }
+    }
+
+    /// The window holding both, when `other` continues this one: the same plane, edge line and
+    /// length, and an overlapping or touching extent across (what a blade's successive steps
+    /// sweep). `None` when it is another cut.
+    pub fn merged(&self, other: &Window) -> Option<Window> {
+        let scale = self.origin.abs().max_element().max(self.length).max(self.v.1 - self.v.0).max(1e-30);
+        let tolerance = 1e-5 * scale;
+        let d = other.origin - self.origin;
+        let normal = self.edge.cross(self.along);
+        let parallel = self.edge.dot(other.edge) > 1.0 - 1e-9 && self.along.dot(other.along) > 1.0 - 1e-9;
+        if !parallel || d.dot(normal).abs() > tolerance || d.dot(self.edge).abs() > tolerance {
+            return None;
+        }
+        if (other.length - self.length).abs() > tolerance {
+            return None;
+        }
+        let shift = d.dot(self.along);
+        let v = (other.v.0 + shift, other.v.1 + shift);
+        if v.0 > self.v.1 + tolerance || v.1 < self.v.0 - tolerance {
+            return None;
+        }
+        Some(Window { v: (self.v.0.min(v.0), self.v.1.max(v.1)), ..*self })
+    }
+
+    /// Per edge line, how far inside `p` is: u, length − u, v − v.0, v.1 − v (all ≥ 0 inside).
+    fn lines(&self, p: DVec3) -> [f64; 4] {
+        let r = p - self.origin;
+        let (u, v) = (r.dot(self.edge), r.dot(self.along));
+        [u, self.length - u, v - self.v.0, self.v.1 - v]
+    }
+
+    /// Whether `p` (a point of the plane) is in the window, its edge included.
+    pub fn contains(&self, p: DVec3) -> bool {
+        self.lines(p).iter().all(|&s| s >= 0.0)
+    }
+
+    /// The corner where edge lines `k` (0 or 1) and `m` (2 or 3) meet.
+    fn corner(&self, k: u8, m: u8) -> DVec3 {
+        let (a, b) = (k.min(m), k.max(m));
+        let u = if a == 0 { 0.0 } else { self.length };
+        let v = if b == 2 { self.v.0 } else { self.v.1 };
+        self.origin + self.edge * u + self.along * v
+    }
+}
+
+/// Which particles a slit surface's vertex may ride on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Those below the plane, near the slit (the vertex is on its lower face or below it).
+    Below,
+    /// Those above the plane, near the slit.
+    Above,
+    /// Any not across the slit from it (a vertex off the slit, or on its tip or its ends).
+    Both,
+}
+
+/// Where a slit surface's vertex comes from in the input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SlitOrigin {
+    /// Input vertex `0`, unmoved.
+    Source(u32),
+    /// A new point (on the plane) near input vertices `0`: the ends of the input edge it lies
+    /// on, or of one next to it.
+    Near([u32; 2]),
+}
+
+/// A mesh slit inside a window ([`slit_by_plane`]): closed and outward-wound by index.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Slit {
+    /// The slit surface.
+    pub mesh: TriMesh,
+    /// Per vertex: where it comes from.
+    pub origins: Vec<SlitOrigin>,
+    /// Per vertex: which side's particles it rides on.
+    pub side: Vec<Side>,
+    /// Per triangle: whether it is a cap face (a face of the slit, in the plane).
+    pub cap: Vec<bool>,
+    /// Per triangle: the input triangle it is (part of); [`CAP`] for cap faces.
+    pub parent: Vec<u32>,
+}
+
+/// A point of a cap being clipped: a plane point of the below side, or one the clip made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Point {
+    /// Below-side vertex `0`.
+    Input(u32),
+    /// Where window line `2` crosses the below side's edge `0`–`1` (lower index first).
+    OnEdge(u32, u32, u8),
+    /// Where window lines `0` and `1` meet (lower first).
+    Corner(u8, u8),
+}
+
+/// What a clipped polygon's edge runs along.
+#[derive(Debug, Clone, Copy)]
+enum Carrier {
+    /// The below side's edge between these vertices (lower index first).
+    Edge(u32, u32),
+    /// A window line.
+    Line(u8),
+}
+
+/// Slits `mesh` (closed, outward-wound by index, as for [`split_by_plane`]) along `plane` inside
+/// `window`; `None` when the plane misses the mesh or the window holds none of its section.
+pub fn slit_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window) -> Result<Option<Slit>, Error> {
+    let split = split_by_plane(mesh, plane)?;
+    let (below, above) = (&split.below, &split.above);
+    if below.is_empty() || above.is_empty() {
+        return Ok(None);
+    }
+    let key = |o: &VertexOrigin| match *o {
+        VertexOrigin::Edge { a, b, .. } => Some((a, b)),
+        VertexOrigin::Source(_) => None,
+    };
+    let position = |v: u32| below.mesh.vertices[v as usize].as_dvec3();
+    let inside: Vec<bool> = (0..below.mesh.vertices.len() as u32)
+        .map(|v| key(&below.origins[v as usize]).is_some() && window.contains(position(v)))
+        .collect();
+    let above_of: HashMap<(u32, u32), u32> =
+        (0u32..).zip(&above.origins).filter_map(|(v, o)| key(o).map(|k| (k, v))).collect();
+    let below_of: HashMap<(u32, u32), u32> =
+        (0u32..).zip(&below.origins).filter_map(|(v, o)| key(o).map(|k| (k, v))).collect();
+    let point_position = |p: Point| -> DVec3 {
+        match p {
+            Point::Input(v) => position(v),
+            Point::OnEdge(lo, hi, k) => {
+                let (a, b) = (position(lo), position(hi));
+                let (sa, sb) = (window.lines(a)[k as usize], window.lines(b)[k as usize]);
+                let t = if sa == sb { 0.5 } else { (sa / (sa - sb)).clamp(0.0, 1.0) };
+                a + (b - a) * t
+            }
+            Point::Corner(k, m) => window.corner(k, m),
+        }
+    };
+    // The caps' faces clipped to the window (polygons of at least three points).
+    let caps: Vec<[u32; 3]> =
+        (below.mesh.triangles.iter().zip(&below.cap)).filter(|(_, c)| **c).map(|(t, _)| *t).collect();
+    let polygons: Vec<(u32, Vec<Point>)> = (caps.iter())
+        .map(|tri| (tri[0], clip(tri, window, &point_position)))
+        .filter(|(_, polygon)| polygon.len() >= 3)
+        .collect();
+    if polygons.is_empty() {
+        return Ok(None);
+    }
+    let near = |o: &VertexOrigin| match *o {
+        VertexOrigin::Source(i) => SlitOrigin::Source(i),
+        VertexOrigin::Edge { a, b, .. } => SlitOrigin::Near([a, b]),
+    };
+
+    let mut out = Slit { mesh: TriMesh { vertices: Vec::new(), triangles: Vec::new() }, ..empty_slit() };
+    let push = |out: &mut Slit, p: glam::Vec3, origin: SlitOrigin, side: Side| {
+        out.mesh.vertices.push(p);
+        out.origins.push(origin);
+        out.side.push(side);
+        out.mesh.vertices.len() as u32 - 1
+    };
+    // Below's vertices, then above's except the plane points outside the window (welded to
+    // below's copy).
+    let below_out: Vec<u32> = (0..below.mesh.vertices.len())
+        .map(|v| {
+            let origin = &below.origins[v];
+            let side = if key(origin).is_some() && !inside[v] { Side::Both } else { Side::Below };
+            push(&mut out, below.mesh.vertices[v], near(origin), side)
+        })
+        .collect();
+    let above_out: Vec<u32> = (0..above.mesh.vertices.len())
+        .map(|v| {
+            let origin = &above.origins[v];
+            match key(origin).and_then(|k| below_of.get(&k)) {
+                Some(&b) if !inside[b as usize] => below_out[b as usize],
+                _ => push(&mut out, above.mesh.vertices[v], near(origin), Side::Above),
+            }
+        })
+        .collect();
+    for (side, index) in [(below, &below_out), (above, &above_out)] {
+        for ((t, &cap), &parent) in side.mesh.triangles.iter().zip(&side.cap).zip(&side.parent) {
+            if !cap {
+                out.mesh.triangles.push(t.map(|v| index[v as usize]));
+                out.cap.push(false);
+                out.parent.push(parent);
+            }
+        }
+    }
+
+    // The caps: below's as it faces, above's reversed on its own copies of the plane points
+    // inside the window; the points the clip made are shared.
+    let cap_edges: std::collections::HashSet<(u32, u32)> =
+        caps.iter().flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3]))).collect();
+    let up = |v: u32| {
+        key(&below.origins[v as usize])
+            .and_then(|k| above_of.get(&k))
+            .map_or(below_out[v as usize], |&a| above_out[a as usize])
+    };
+    let mut made: HashMap<Point, u32> = HashMap::new();
+    let mut on_edge: HashMap<(u32, u32), Vec<(f64, u32)>> = HashMap::new();
+    for (first, polygon) in &polygons {
+        let ids: Vec<[u32; 2]> = polygon
+            .iter()
+            .map(|&p| match p {
+                Point::Input(v) => [below_out[v as usize], up(v)],
+                _ => {
+                    let id = *made.entry(p).or_insert_with(|| {
+                        let x = point_position(p);
+                        let origin = match p {
+                            Point::OnEdge(lo, _, _) => near(&below.origins[lo as usize]),
+                            _ => near(&below.origins[*first as usize]),
+                        };
+                        let id = push(&mut out, x.as_vec3(), origin, Side::Both);
+                        if let Point::OnEdge(lo, hi, _) = p {
+                            let (a, b) = (position(lo), position(hi));
+                            on_edge.entry((lo, hi)).or_default().push(((x - a).dot(b - a), id));
+                        }
+                        id
+                    });
+                    [id, id]
+                }
+            })
+            .collect();
+        for k in 1..ids.len() - 1 {
+            out.mesh.triangles.push([ids[0][0], ids[k][0], ids[k + 1][0]]);
+            out.mesh.triangles.push([ids[0][1], ids[k + 1][1], ids[k][1]]);
+            out.cap.extend([true, true]);
+            out.parent.extend([CAP, CAP]);
+        }
+    }
+
+    // The section's edges the window's edge crosses: the surface faces on them take the
+    // crossing points, below's face and above's each in its own direction.
+    let mut faces: HashMap<(u32, u32), usize> = HashMap::new();
+    for (t, tri) in out.mesh.triangles.iter().enumerate() {
+        if !out.cap[t] {
+            for k in 0..3 {
+                faces.insert((tri[k], tri[(k + 1) % 3]), t);
+            }
+        }
+    }
+    for ((lo, hi), mut points) in on_edge {
+        // The cap runs each section edge opposite to the surface face on it.
+        let (i, j) = if cap_edges.contains(&(lo, hi)) && !cap_edges.contains(&(hi, lo)) {
+            (lo, hi)
+        } else if cap_edges.contains(&(hi, lo)) && !cap_edges.contains(&(lo, hi)) {
+            (hi, lo)
+        } else {
+            continue; // an edge inside the cap, not on the section's boundary
+        };
+        points.sort_by(|a, b| a.0.total_cmp(&b.0)); // from lo to hi
+        let mut ids: Vec<u32> = points.iter().map(|p| p.1).collect();
+        if i != lo {
+            ids.reverse(); // now from i to j
+        }
+        // Below's face runs j → i, above's i → j.
+        let reversed: Vec<u32> = ids.iter().rev().copied().collect();
+        subdivide(&mut out, &mut faces, below_out[j as usize], below_out[i as usize], &reversed);
+        subdivide(&mut out, &mut faces, up(i), up(j), &ids);
+    }
+    Ok(Some(compacted(out)))
+}
+
+fn empty_slit() -> Slit {
+    Slit {
+        mesh: TriMesh { vertices: Vec::new(), triangles: Vec::new() },
+        origins: Vec::new(),
+        side: Vec::new(),
+        cap: Vec::new(),
+        parent: Vec::new(),
+    }
+}
+
+/// The polygon of cap triangle `tri` inside the window, as points.
+fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) -> DVec3) -> Vec<Point> {
+    let sorted = |a: u32, b: u32| Carrier::Edge(a.min(b), a.max(b));
+    let mut polygon: Vec<(Point, Carrier)> =
+        (0..3).map(|k| (Point::Input(tri[k]), sorted(tri[k], tri[(k + 1) % 3]))).collect();
+    for line in 0..4u8 {
+        if polygon.is_empty() {
+            break;
+        }
+        let s: Vec<f64> = polygon.iter().map(|&(p, _)| window.lines(position(p))[line as usize]).collect();
+        let crossing = |c: Carrier| match c {
+            Carrier::Edge(lo, hi) => Point::OnEdge(lo, hi, line),
+            Carrier::Line(m) => Point::Corner(m.min(line), m.max(line)),
+        };
+        let mut next = Vec::with_capacity(polygon.len() + 1);
+        for e in 0..polygon.len() {
+            let (p, carrier) = polygon[e];
+            let (sp, sq) = (s[e], s[(e + 1) % polygon.len()]);
+            if sp >= 0.0 {
+                next.push((p, carrier));
+                if sq < 0.0 {
+                    next.push((crossing(carrier), Carrier::Line(line)));
+                }
+            } else if sq >= 0.0 {
+                next.push((crossing(carrier), carrier));
+            }
+        }
+        polygon = next;
+    }
+    let mut points: Vec<Point> = polygon.into_iter().map(|(p, _)| p).collect();
+    points.dedup();
+    while points.len() > 1 && points.first() == points.last() {
+        points.pop();
+    }
+    points
+}
+
+/// Replaces the face with directed edge `a` → `b` by a fan from its third corner through
+/// `points` (ordered from `a` to `b`).
+fn subdivide(out: &mut Slit, faces: &mut HashMap<(u32, u32), usize>, a: u32, b: u32, points: &[u32]) {
+    let Some(&t) = faces.get(&(a, b)) else { return };
+    let tri = out.mesh.triangles[t];
+    let r = (0..3).find(|&r| tri[r] == a && tri[(r + 1) % 3] == b).expect("the face has the edge");
+    let w = tri[(r + 2) % 3];
+    let chain: Vec<u32> = std::iter::once(a).chain(points.iter().copied()).chain(std::iter::once(b)).collect();
+    let parent = out.parent[t];
+    faces.remove(&(a, b));
+    for (k, pair) in chain.windows(2).enumerate() {
+        let face = [pair[0], pair[1], w];
+        let index = if k == 0 {
+            out.mesh.triangles[t] = face;
+            t
+        } else {
+            out.mesh.triangles.push(face);
+            out.cap.push(false);
+            out.parent.push(parent);
+            out.mesh.triangles.len() - 1
+        };
+        for e in 0..3 {
+            faces.insert((face[e], face[(e + 1) % 3]), index);
+        }
+    }
+}
+
+/// `slit` with only the vertices its triangles use, in their order.
+fn compacted(slit: Slit) -> Slit {
+    let mut index = vec![u32::MAX; slit.mesh.vertices.len()];
+    let mut out = empty_slit();
+    for t in &slit.mesh.triangles {
+        let tri = t.map(|v| {
+            if index[v as usize] == u32::MAX {
+                index[v as usize] = out.mesh.vertices.len() as u32;
+                out.mesh.vertices.push(slit.mesh.vertices[v as usize]);
+                out.origins.push(slit.origins[v as usize]);
+                out.side.push(slit.side[v as usize]);
+            }
+            index[v as usize]
+        });
+        out.mesh.triangles.push(tri);
+    }
+    out.cap = slit.cap;
+    out.parent = slit.parent;
+    out
+}
