@@ -91,7 +91,6 @@ pub(crate) fn spring_forces(
                     gathered.start(sparse, span.base, start..end);
                     for k in 0..SLOTS {
                         let family = lattice::family(k) as usize;
-                        gathered.fill(s, sparse, k);
                         let constants = Constants {
                             bit: k as u32,
                             rest: body.rest[family],
@@ -99,7 +98,16 @@ pub(crate) fn spring_forces(
                             damping: if xpbd { 0.0 } else { body.damping[family] },
                         };
                         let out = (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]);
-                        links::<false>(constants, &own, &gathered.lanes(), &s.masks[start..end], &[], out);
+                        let masks = &s.masks[start..end];
+                        match gathered.along_rows(sparse, k, n) {
+                            Some(dx) => {
+                                links::<false>(constants, &own, &Lanes::of(s, dx, end - start), masks, &[], out)
+                            }
+                            None => {
+                                gathered.fill(s, sparse, k);
+                                links::<false>(constants, &own, &gathered.lanes(), masks, &[], out);
+                            }
+                        }
                     }
                     continue;
                 }
@@ -254,6 +262,21 @@ impl Gathered {
                 }
             }
         }
+    }
+
+    /// Where slot `k`'s neighbours of the whole run start when they are one straight run
+    /// already: a slot along x (a row's own neighbours, `i + dx` wherever the link exists,
+    /// since a link's midpoint is inside the shape too) whose every piece has that offset or
+    /// none, and whose run stays inside the `n` particles. No copy is then needed.
+    fn along_rows(&self, sparse: &lattice::Sparse, k: usize, n: usize) -> Option<usize> {
+        let [dx, 0, 0] = lattice::OFFSETS[k] else { return None };
+        let segments = sparse.segments();
+        let along = |&(_, _, row): &(usize, usize, u32)| {
+            matches!(segments[row as usize].offsets[k], 0) || segments[row as usize].offsets[k] == dx
+        };
+        let (first, last) = (self.pieces.first()?, self.pieces.last()?);
+        let (from, to) = (first.0 as isize + dx as isize, (last.0 + last.1) as isize + dx as isize);
+        (from >= 0 && to <= n as isize && self.pieces.iter().all(along)).then_some(from as usize)
     }
 
     fn lanes(&self) -> Lanes<'_> {
