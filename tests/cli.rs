@@ -332,7 +332,10 @@ fn bench_lines_keep_their_fields() {
     }
     for (case, fields) in [
         ("cut", "adapter,backend,case,culling,links_tested,particles,particles_tested,repeats,seconds_per_blade_step"),
-        ("cut_advancing", "backend,case,culling_speedup,links_cut,particles,pieces,seconds_per_blade_step"),
+        (
+            "cut_advancing",
+            "backend,case,culling_speedup,links_cut,particles,pieces,seconds_per_blade_step,surface_seconds_per_blade_step,surface_to_cut",
+        ),
         ("pick", "adapter,backend,case,hit,particles,repeats,seconds_per_pick"),
         ("profile", "backend,case,kernel,particles,share,us"),
         ("contacts", "backend,case,contacts,integrator,interleaved_ratio_to_without,particles,ratio_to_without"),

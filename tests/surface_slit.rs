@@ -155,6 +155,8 @@ fn a_sphere_slit_part_way_has_faces_the_area_of_the_disc_segment_the_blade_passe
         let (plane, window) = horizontal(0.0, reach);
         let slit = slit_checked(&sphere, &plane, &window);
         assert_eq!(components(&slit.mesh).len(), 1);
+        // The same every time (no hashing order leaks out: a snapshot holds it).
+        assert_eq!(slit_by_plane(&sphere, &plane, &window).unwrap().as_ref(), Some(&slit));
         let segment = PI / 2.0 + reach * (1.0 - reach * reach).sqrt() + reach.asin();
         let area = cap_area(&slit) / 2.0;
         assert!((area / segment - 1.0).abs() < 2e-3, "reach {reach}: each face {area}, the segment {segment}");

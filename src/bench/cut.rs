@@ -33,27 +33,36 @@ pub struct CutCase {
     pub repeats: u32,
 }
 
-/// `{"case": "cut_advancing", …}`: one blade step that breaks links and relabels the pieces.
+/// `{"case": "cut_advancing", …}`: blade steps that break links, relabel the pieces and slit
+/// the surfaces (means over `ADVANCING_STEPS`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CutAdvancingCase {
     /// Particles in the scene.
     pub particles: usize,
     /// [`engine_name`].
     pub backend: &'static str,
-    /// Seconds of the step.
+    /// Seconds of a step, the surface update included.
     pub seconds_per_blade_step: f64,
-    /// Links it broke.
+    /// Of which the surfaces' update (the slit along the blade's plane, the new bindings).
+    pub surface_seconds_per_blade_step: f64,
+    /// The surface update's time over the rest of the step's (the cut itself).
+    pub surface_to_cut: f64,
+    /// Links they broke.
     pub links_cut: u32,
-    /// Pieces after it.
+    /// Pieces after them.
     pub pieces: usize,
     /// Seconds per brute-force cut over seconds per culled cut.
     pub culling_speedup: f64,
 }
 
+/// Blade steps the advancing case measures.
+pub(super) const ADVANCING_STEPS: u32 = 5;
+
 /// Time per blade step with and without culling, for the [`benchmark_blade`]: after a first step
 /// into the body, the same position is cut again and again for about `seconds / 2` each (no
 /// links left to break there, so no relabelling), which times exactly the link tests that
-/// culling saves; then one advancing step that breaks links and relabels. Each of the three
+/// culling saves; then `ADVANCING_STEPS` advancing steps that break links, relabel and slit the
+/// surfaces. Each of the three
 /// lines goes to `emit` as soon as it is measured.
 pub fn cut_cases(scene: &Scene, backend: Backend, seconds: f64, emit: &mut dyn FnMut(BenchLine)) -> Result<(), Error> {
     let mut sim = Simulation::new(scene, backend)?;
@@ -88,14 +97,23 @@ pub fn cut_cases(scene: &Scene, backend: Backend, seconds: f64, emit: &mut dyn F
             repeats: n,
         }));
     }
-    let start = Instant::now();
-    let r = sim.advance_blade(&mut blade, CutMode::Swept)?;
+    let (mut total, mut surface, mut links_cut, mut pieces) = (0.0, 0.0, 0, 0);
+    for _ in 0..ADVANCING_STEPS {
+        let start = Instant::now();
+        let r = sim.advance_blade(&mut blade, CutMode::Swept)?;
+        total += start.elapsed().as_secs_f64();
+        surface += sim.last_surface_update().as_secs_f64();
+        (links_cut, pieces) = (links_cut + r.links_cut, r.pieces);
+    }
+    let steps = ADVANCING_STEPS as f64;
     emit(BenchLine::CutAdvancing(CutAdvancingCase {
         particles: sim.particle_count(),
         backend: engine_name(&sim),
-        seconds_per_blade_step: start.elapsed().as_secs_f64(),
-        links_cut: r.links_cut,
-        pieces: r.pieces,
+        seconds_per_blade_step: total / steps,
+        surface_seconds_per_blade_step: surface / steps,
+        surface_to_cut: surface / (total - surface),
+        links_cut,
+        pieces,
         culling_speedup: per_step[1] / per_step[0],
     }));
     Ok(())

@@ -47,7 +47,9 @@ impl Simulation {
         if stats.links_cut > 0 {
             self.wake();
             self.relabel()?;
+            let started = std::time::Instant::now();
             self.slit_surfaces(region, behind)?;
+            self.surface_update = started.elapsed();
         }
         Ok(CutReport {
             particles_tested: stats.particles_tested,
@@ -55,6 +57,12 @@ impl Simulation {
             links_cut: stats.links_cut,
             pieces: self.piece_count,
         })
+    }
+
+    /// How long the last cut that broke links took to update the surfaces (slit them and bind
+    /// the new vertices): what a cut costs beyond its links, measured for `springcut bench --cut`.
+    pub fn last_surface_update(&self) -> std::time::Duration {
+        self.surface_update
     }
 
     /// Labels the pieces after the topology changed and counts them.

@@ -77,6 +77,8 @@ pub struct Simulation {
     surface_revision: u64,
     /// Per body, the cut a blade may still continue (see `surfaces::OpenSlit`).
     slits: Vec<Option<surfaces::OpenSlit>>,
+    /// How long the last cut's surface update took (a measurement, not state).
+    surface_update: std::time::Duration,
 }
 
 impl Simulation {
@@ -111,6 +113,7 @@ impl Simulation {
     ) -> Self {
         Self {
             slits: surfaces.iter().map(|_| None).collect(),
+            surface_update: std::time::Duration::ZERO,
             surfaces,
             surface_revision: surfaces::next_revision(),
             pick_radius: 0.5 * scene.min_spacing(),

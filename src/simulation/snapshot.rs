@@ -35,6 +35,8 @@ impl Simulation {
             // A blade's cut in progress: a restored simulation's next cut starts a slit of its
             // own on the surfaces as they are.
             slits: _,
+            // A measurement.
+            surface_update: _,
         } = self;
         Ok(Snapshot {
             blades: Vec::new(),

@@ -15,7 +15,7 @@ use crate::surface::embed::{Bindings, Grid, bind};
 use crate::surface::embedded::Surface;
 use crate::surface::export::{PieceMesh, pieces_of, write_pieces};
 use crate::surface::plane::Plane;
-use crate::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane};
+use crate::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane, slit_by_plane_of_checked};
 use crate::surface::split::CAP;
 
 /// A surface revision no simulation has had yet.
@@ -60,24 +60,24 @@ impl Simulation {
         for n in 0..self.surfaces.len() {
             // The blade's next step continues its slit; any other cut starts one on the surface
             // as it is.
-            let (base, window) = match self.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (o, w))) {
-                Some((open, grown)) => (&open.base, grown),
-                None => (&self.surfaces[n], window),
-            };
+            let (base, window, again) =
+                match self.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (o, w))) {
+                    Some((open, grown)) => (&open.base, grown, true),
+                    None => (&self.surfaces[n], window, false),
+                };
             let mesh = base.mesh(&x);
             let distances = mesh.vertices.iter().map(|&v| plane.signed_distance(v));
             let (lo, hi) = distances.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| (lo.min(d), hi.max(d)));
             if !(lo < 0.0 && hi >= 0.0) {
                 continue;
             }
-            let got = slit_by_plane(&mesh, &plane, &window);
-            eprintln!(
-                "merge {} window {:?} ok {:?}",
-                self.slits[n].is_some(),
-                window.v,
-                got.as_ref().map(|s| s.is_some()).map_err(|e| e.to_string())
-            );
-            let Ok(Some(slit)) = got else { continue };
+            // The base passed the closedness check on the blade's first step.
+            let slit = if again {
+                slit_by_plane_of_checked(&mesh, &plane, &window)
+            } else {
+                slit_by_plane(&mesh, &plane, &window)
+            };
+            let Ok(Some(slit)) = slit else { continue };
             let span = &self.layout.spans()[n];
             let body = &self.scene.bodies[n];
             let grid =

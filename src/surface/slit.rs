@@ -12,7 +12,7 @@
 //!
 //! **Points on the window's edge** count as inside it (the window is closed); a clip through a
 //! corner puts its crossing point there as a vertex of its own at the corner's position, as
-//! [`split_by_plane`] does on the plane: zero-area triangles, no gaps. Crossing points are keyed
+//! `split_by_plane` does on the plane: zero-area triangles, no gaps. Crossing points are keyed
 //! by what they lie on (an input edge and a window line, or two window lines) and computed from
 //! that alone, so neighbouring faces make the same vertex.
 //!
@@ -25,7 +25,7 @@ use std::collections::HashMap;
 use glam::DVec3;
 
 use super::plane::Plane;
-use super::split::{CAP, VertexOrigin, split_by_plane};
+use super::split::{CAP, VertexOrigin, split};
 use crate::error::Error;
 use crate::mesh::TriMesh;
 
@@ -157,10 +157,21 @@ enum Carrier {
     Line(u8),
 }
 
-/// Slits `mesh` (closed, outward-wound by index, as for [`split_by_plane`]) along `plane` inside
+/// Slits `mesh` (closed, outward-wound by index, as for [`split_by_plane`](super::split_by_plane)) along `plane` inside
 /// `window`; `None` when the plane misses the mesh or the window holds none of its section.
 pub fn slit_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window) -> Result<Option<Slit>, Error> {
-    let split = split_by_plane(mesh, plane)?;
+    slit(mesh, plane, window, true)
+}
+
+/// [`slit_by_plane`] of a mesh known to be closed and outward-wound by index (one that passed
+/// before: the surface a blade's earlier steps slit), without checking it again: the check
+/// sorts every edge, the largest part of a step's surface update on a big mesh.
+pub fn slit_by_plane_of_checked(mesh: &TriMesh, plane: &Plane, window: &Window) -> Result<Option<Slit>, Error> {
+    slit(mesh, plane, window, false)
+}
+
+fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, check: bool) -> Result<Option<Slit>, Error> {
+    let split = split(mesh, plane, check)?;
     let (below, above) = (&split.below, &split.above);
     if below.is_empty() || above.is_empty() {
         return Ok(None);
@@ -283,14 +294,19 @@ pub fn slit_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window) -> Result<O
 
     // The section's edges the window's edge crosses: the surface faces on them take the
     // crossing points, below's face and above's each in its own direction.
+    // Only faces with two corners on the plane can hold a section edge.
+    let on_plane: Vec<bool> = (out.origins.iter()).map(|o| matches!(o, SlitOrigin::Near(_))).collect();
     let mut faces: HashMap<(u32, u32), usize> = HashMap::new();
     for (t, tri) in out.mesh.triangles.iter().enumerate() {
-        if !out.cap[t] {
+        if !out.cap[t] && tri.iter().filter(|&&v| on_plane[v as usize]).count() >= 2 {
             for k in 0..3 {
                 faces.insert((tri[k], tri[(k + 1) % 3]), t);
             }
         }
     }
+    // In edge order, so the output does not depend on hashing (a snapshot holds it).
+    let mut on_edge: Vec<((u32, u32), Vec<(f64, u32)>)> = on_edge.into_iter().collect();
+    on_edge.sort_unstable_by_key(|(edge, _)| *edge);
     for ((lo, hi), mut points) in on_edge {
         // The cap runs each section edge opposite to the surface face on it.
         let (i, j) = if cap_edges.contains(&(lo, hi)) && !cap_edges.contains(&(hi, lo)) {

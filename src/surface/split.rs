@@ -137,12 +137,20 @@ impl SidedMesh {
 /// vertex or one that is not closed, manifold and consistently wound ([`Error::Mesh`], naming
 /// the first offending triangle or edge).
 pub fn split_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
+    split(mesh, plane, true)
+}
+
+/// [`split_by_plane`], skipping the closedness check when `check` is false (a mesh that passed
+/// it before: a blade's next step slits the same surface again).
+pub(super) fn split(mesh: &TriMesh, plane: &Plane, check: bool) -> Result<Split, Error> {
     const WHAT: &str = "surface";
     plane.check()?;
     if mesh.triangles.is_empty() {
         return Err(Error::Mesh { mesh: WHAT.into(), message: "has no triangles; there is nothing to split".into() });
     }
-    check_closed(mesh, WHAT)?;
+    if check {
+        check_closed(mesh, WHAT)?;
+    }
     let used = {
         let mut used = vec![false; mesh.vertices.len()];
         mesh.triangles.iter().flatten().for_each(|&i| used[i as usize] = true);

@@ -24,6 +24,24 @@ pub fn check_closed(mesh: &TriMesh, what: &str) -> Result<(), Error> {
             return bad(format!("triangle {t} {tri:?} repeats a corner; remove it (it encloses nothing)"));
         }
     }
+    // The common case, fast: every directed edge once and its reverse too (sorted lists, no
+    // hashing: a cut checks the whole surface at every blade step). Otherwise the first bad
+    // edge is found below.
+    let key = |a: u32, b: u32| (a as u64) << 32 | b as u64;
+    let mut forward: Vec<u64> = Vec::with_capacity(mesh.triangles.len() * 3);
+    let mut backward: Vec<u64> = Vec::with_capacity(mesh.triangles.len() * 3);
+    for tri in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            forward.push(key(a, b));
+            backward.push(key(b, a));
+        }
+    }
+    forward.sort_unstable();
+    backward.sort_unstable();
+    if forward == backward && forward.windows(2).all(|w| w[0] != w[1]) {
+        return Ok(());
+    }
     // Per undirected edge: triangles using it, and how many run it lo → hi.
     let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::with_capacity(mesh.triangles.len() * 3 / 2);
     for tri in &mesh.triangles {
@@ -82,15 +100,16 @@ pub fn components(mesh: &TriMesh) -> Vec<Vec<usize>> {
             parent[s as usize] = r;
         }
     }
-    let mut slot: HashMap<u32, usize> = HashMap::new();
+    // Each root's component, by vertex index (no hashing: this runs on every cut).
+    let mut slot = vec![usize::MAX; mesh.vertices.len()];
     let mut out: Vec<Vec<usize>> = Vec::new();
     for (t, tri) in mesh.triangles.iter().enumerate() {
-        let r = root(&mut parent, tri[0]);
-        let c = *slot.entry(r).or_insert_with(|| {
+        let r = root(&mut parent, tri[0]) as usize;
+        if slot[r] == usize::MAX {
+            slot[r] = out.len();
             out.push(Vec::new());
-            out.len() - 1
-        });
-        out[c].push(t);
+        }
+        out[slot[r]].push(t);
     }
     out
 }
