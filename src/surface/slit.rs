@@ -305,7 +305,7 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, check: bool) -> Result<O
         }
     }
     // In edge order, so the output does not depend on hashing (a snapshot holds it).
-    let mut on_edge: Vec<((u32, u32), Vec<(f64, u32)>)> = on_edge.into_iter().collect();
+    let mut on_edge: Vec<_> = on_edge.into_iter().collect();
     on_edge.sort_unstable_by_key(|(edge, _)| *edge);
     for ((lo, hi), mut points) in on_edge {
         // The cap runs each section edge opposite to the surface face on it.
