@@ -1,6 +1,6 @@
-// Bodies' embedded surfaces, lit: each vertex is the weighted sum of the particles it rides on
-// (`Bindings::position` on the CPU), read straight from the simulation's storage buffers, so
-// the surface follows the lattice with no readback. Normals are the triangle's own, recomputed
+// Bodies' embedded surfaces, lit: each vertex is the weighted sum of the particles it rides on,
+// computed from the simulation's storage buffers once per point by `surface_positions.wgsl`
+// just before, so the surface follows the lattice with no readback. Normals are the triangle's own, recomputed
 // every frame from the screen-space derivatives of the position (flat shading). Coloured by the
 // piece of the vertex's heaviest particle; cut faces lighter. A vertex of a removed piece
 // collapses to nothing.
@@ -12,7 +12,7 @@
 // Per drawn vertex: its first and one-past-last entry, the top bit of the second set on a cut face.
 @group(0) @binding(3) var<storage, read> points: array<vec2<u32>>;
 // (particle, weight as f32 bits), heaviest first within a vertex.
-@group(0) @binding(4) var<storage, read> entries: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> positions: array<vec4<f32>>;
 
 const CUT_FACE: u32 = 0x80000000u;
 
@@ -27,15 +27,12 @@ fn vs_surface(@builtin(vertex_index) v: u32) -> Shaded {
     var out: Shaded;
     out.clip = vec4(0.0, 0.0, 0.0, 1.0);
     let row = points[v];
-    let end = row.y & ~CUT_FACE;
-    let anchor = entries[row.x].x;
+    let position = positions[v];
+    let anchor = bitcast<u32>(position.w);
     if (particles[anchor].bits & FLAG_ACTIVE) == 0u {
         return out;
     }
-    var x = vec3(0.0);
-    for (var e = row.x; e < end; e++) {
-        x += particles[entries[e].x].x * bitcast<f32>(entries[e].y);
-    }
+    let x = position.xyz;
     let eye = (frame.view * vec4(x, 1.0)).xyz;
     out.clip = frame.projection * vec4(eye, 1.0);
     out.eye = eye;

@@ -36,6 +36,9 @@ pub(crate) use kernel;
 pub(crate) const RENDER_PARTICLES: KernelSource = kernel!("render_particles", "frame", "colours");
 /// `shaders/render_lines.wgsl` (entry points `vs_line`, `fs_line`).
 pub(crate) const RENDER_LINES: KernelSource = kernel!("render_lines", "frame");
+/// `shaders/surface_positions.wgsl` (compute entry point `surface_positions`): the surfaces'
+/// points before they are drawn.
+pub(crate) const SURFACE_POSITIONS: KernelSource = kernel!("surface_positions");
 /// `shaders/render_surface.wgsl` (entry points `vs_surface`, `fs_surface`).
 pub(crate) const RENDER_SURFACE: KernelSource = kernel!("render_surface", "frame", "colours");
 
@@ -55,10 +58,11 @@ pub(crate) mod tests {
 
     #[test]
     fn render_shaders_parse_and_validate() {
-        let cases: [(KernelSource, &[&str]); 3] = [
+        let cases: [(KernelSource, &[&str]); 4] = [
             (RENDER_PARTICLES, &["vs_particle", "fs_particle", "vs_spring", "fs_spring"]),
             (RENDER_LINES, &["vs_line", "fs_line"]),
             (RENDER_SURFACE, &["vs_surface", "fs_surface"]),
+            (SURFACE_POSITIONS, &["surface_positions"]),
         ];
         for (k, entries) in cases {
             let module = parse(k.source);

@@ -330,6 +330,10 @@ fn bench_lines_keep_their_fields() {
         assert_eq!(code, 0, "{mode}: {err}");
         lines.extend(out.lines().map(json));
     }
+    // The frame is drawn on the GPU engine's device only.
+    let (code, out, err) = springcut(&["bench", "--sizes", "4", "--backends", "gpu", "--seconds", "0.05", "--frame"]);
+    assert_eq!(code, 0, "--frame: {err}");
+    lines.extend(out.lines().map(json));
     for (case, fields) in [
         ("cut", "adapter,backend,case,culling,links_tested,particles,particles_tested,repeats,seconds_per_blade_step"),
         (
@@ -339,6 +343,10 @@ fn bench_lines_keep_their_fields() {
         ("pick", "adapter,backend,case,hit,particles,repeats,seconds_per_pick"),
         ("profile", "backend,case,kernel,particles,share,us"),
         ("contacts", "backend,case,contacts,integrator,interleaved_ratio_to_without,particles,ratio_to_without"),
+        (
+            "frame",
+            "adapter,case,ms_with_particles,ms_with_surface,ms_without_bodies,particles,rounds,substeps,surface_share,triangles",
+        ),
     ] {
         let line = lines.iter().find(|v| v["case"] == case).unwrap_or_else(|| panic!("no {case} line"));
         let mut keys: Vec<&str> = line.as_object().expect("an object").keys().map(String::as_str).collect();

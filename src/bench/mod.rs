@@ -9,6 +9,8 @@
 
 mod contacts;
 mod cut;
+#[cfg(feature = "gpu")]
+mod frame;
 mod memory;
 mod pick;
 mod profile;
@@ -23,6 +25,8 @@ use serde::Serialize;
 
 pub use contacts::{ContactsCase, contacts_cases, interleaved_ratio};
 pub use cut::{CutAdvancingCase, CutCase, cut_cases};
+#[cfg(feature = "gpu")]
+pub use frame::{FrameCase, SURFACE_TRIANGLES, frame_case};
 pub use memory::{MemoryCase, host_copy_bandwidth};
 pub use pick::{PickCase, pick_case};
 pub use profile::{ProfileCase, profile_cases};
@@ -54,6 +58,10 @@ pub enum Measure {
     /// Mesh bodies (a sphere and a torus `size` spacings across) against cubes of as many
     /// particles, per particle-step and per particle in memory ([`shape_cases`]).
     Shapes,
+    /// A frame as the app draws it, with a mesh body's surface of about 100 k triangles, with
+    /// no body drawn and with particles as spheres (GPU engine only; `frame_case`).
+    #[cfg(feature = "gpu")]
+    Frame,
 }
 
 /// Particle contacts in the cases of a [`run`], against what the scene says.
@@ -152,6 +160,8 @@ impl BenchOptions {
                         Measure::Cut => "blade steps",
                         Measure::Shapes => "mesh bodies against cubes",
                         Measure::Pick => "picks",
+                        #[cfg(feature = "gpu")]
+                        Measure::Frame => "frames",
                         _ => "the passes of a step",
                     }
                 ),
@@ -197,6 +207,9 @@ pub enum BenchLine {
     Profile(ProfileCase),
     /// A mesh body against a cube of as many particles.
     Shape(ShapeCase),
+    /// A frame with and without the surfaces drawn.
+    #[cfg(feature = "gpu")]
+    Frame(FrameCase),
     /// Steps with contacts against steps without.
     Contacts(ContactsCase),
     /// A long run checked for finite state, the room and energy growth.
@@ -252,6 +265,11 @@ pub fn run(base: &Scene, options: &BenchOptions, emit: &mut dyn FnMut(BenchLine)
                     Measure::Shapes => shape_cases(&base, n, backend, seconds)
                         .map(|cases| cases.into_iter().for_each(|c| emit(BenchLine::Shape(c)))),
                     Measure::Cut => cut_cases(&scene, backend, seconds, emit),
+                    // Drawn on the GPU engine's own device; once per size.
+                    #[cfg(feature = "gpu")]
+                    Measure::Frame if backend == Backend::Cpu => Ok(()),
+                    #[cfg(feature = "gpu")]
+                    Measure::Frame => frame_case(&base, n, seconds).map(|c| emit(BenchLine::Frame(c))),
                     Measure::Steps if options.collisions == Some(Collisions::Both) => {
                         contacts_cases(&scene, backend, seconds, emit)
                     }

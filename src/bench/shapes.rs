@@ -94,7 +94,7 @@ pub fn shape_cases(base: &Scene, n: u32, backend: Backend, seconds: f64) -> Resu
 
 /// `base` with its body replaced by `mesh` at the body's spacing and material, placed where a
 /// cube of `n` would be.
-fn mesh_scene(base: &Scene, mesh: &TriMesh, name: &str, n: u32) -> Result<Scene, Error> {
+pub(super) fn mesh_scene(base: &Scene, mesh: &TriMesh, name: &str, n: u32) -> Result<Scene, Error> {
     let mut scene = base.clone().with_cube_of(n + 1)?;
     let cube = scene.body().clone();
     let body = BodyDesc::from_mesh(mesh, name, 1.0, cube.spacing)?;

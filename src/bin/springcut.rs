@@ -220,7 +220,7 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Measures one blade step instead (culled and brute force) on each size and engine.
-        /// `--cut`, `--pick`, `--profile` and `--shapes` exclude each other.
+        /// `--cut`, `--pick`, `--profile`, `--shapes` and `--frame` exclude each other.
         #[arg(long)]
         cut: bool,
         /// Measures one pick (a ray through the body's centre) instead.
@@ -234,6 +234,11 @@ enum Command {
         /// against cubes of as many particles (time per particle-step, bytes per particle).
         #[arg(long)]
         shapes: bool,
+        /// Measures the app's frame instead (its substeps, then the picture, 1280×800, GPU
+        /// engine): with a mesh sphere of each size's spacings across drawn as a surface of
+        /// 100 k triangles, with no body drawn, and with particles as spheres.
+        #[arg(long)]
+        frame: bool,
         /// Particle contacts: as the scene says (default), on, off, or both (each case twice,
         /// then a `{"case": "contacts", "ratio_to_without": ...}` line).
         #[arg(long, value_parser = named::<Collisions>(Collisions::NAMES))]
@@ -511,20 +516,28 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             pick,
             profile,
             shapes,
+            frame,
             collisions,
         } => {
-            let measure = match (profile, pick, cut, shapes) {
-                (false, false, false, false) => Measure::Steps,
-                (true, false, false, false) => Measure::Profile,
-                (false, true, false, false) => Measure::Pick,
-                (false, false, true, false) => Measure::Cut,
-                (false, false, false, true) => Measure::Shapes,
+            let measure = match (profile, pick, cut, shapes, frame) {
+                (false, false, false, false, false) => Measure::Steps,
+                (true, false, false, false, false) => Measure::Profile,
+                (false, true, false, false, false) => Measure::Pick,
+                (false, false, true, false, false) => Measure::Cut,
+                (false, false, false, true, false) => Measure::Shapes,
+                #[cfg(feature = "gpu")]
+                (false, false, false, false, true) => Measure::Frame,
                 _ => {
-                    let given: Vec<&str> =
-                        [(cut, "--cut"), (pick, "--pick"), (profile, "--profile"), (shapes, "--shapes")]
-                            .into_iter()
-                            .filter_map(|(on, flag)| on.then_some(flag))
-                            .collect();
+                    let given: Vec<&str> = [
+                        (cut, "--cut"),
+                        (pick, "--pick"),
+                        (profile, "--profile"),
+                        (shapes, "--shapes"),
+                        (frame, "--frame"),
+                    ]
+                    .into_iter()
+                    .filter_map(|(on, flag)| on.then_some(flag))
+                    .collect();
                     return Err(invalid(
                         given.join(" "),
                         "each measure one thing instead of whole steps; give one of them per run",

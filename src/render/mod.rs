@@ -98,6 +98,15 @@ pub struct View {
     pub particles: bool,
 }
 
+/// Offscreen targets for [`Renderer::draw`] ([`Renderer::offscreen`]).
+#[derive(Debug)]
+pub struct Offscreen {
+    /// The picture.
+    pub colour: wgpu::Texture,
+    /// Its depth buffer.
+    pub depth: wgpu::Texture,
+}
+
 impl View {
     /// The bodies' surfaces through `camera` at `size`, with the room and nothing else.
     pub fn new(camera: Camera, size: [u32; 2]) -> Self {
@@ -127,6 +136,10 @@ pub struct Renderer {
     particles: wgpu::RenderPipeline,
     springs: wgpu::RenderPipeline,
     surface: wgpu::RenderPipeline,
+    /// As `surface`, back faces culled: for surfaces that are all closed.
+    closed_surface: wgpu::RenderPipeline,
+    /// The surfaces' points, computed before they are drawn (`surface_positions.wgsl`).
+    surface_positions: wgpu::ComputePipeline,
     particle_layout: wgpu::BindGroupLayout,
     lines: wgpu::RenderPipeline,
     triangles: wgpu::RenderPipeline,
@@ -144,7 +157,13 @@ pub struct Renderer {
 /// (particle, weight) entries and whether it is on a cut face; triangles as indices.
 struct SurfaceBuffers {
     points: wgpu::Buffer,
+    point_count: u32,
     entries: wgpu::Buffer,
+    /// Each point's position and anchor, written every frame.
+    positions: wgpu::Buffer,
+    /// Whether every surface is closed and consistently wound by index (then outward, as
+    /// `Surface::of_body` and the cuts make them): back faces can be culled.
+    closed: bool,
     indices: wgpu::Buffer,
     index_count: u32,
 }
@@ -256,26 +275,39 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
-        let surface = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("surfaces"),
-            layout: Some(&layout(&particle_layout)),
-            vertex: wgpu::VertexState {
-                module: &sm,
-                entry_point: Some("vs_surface"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &sm,
-                entry_point: Some("fs_surface"),
-                compilation_options: Default::default(),
-                targets: &[target(None)],
-            }),
-            // Both sides: a source mesh's winding is not relied on.
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: Some(depth(true)),
-            multisample: Default::default(),
-            multiview_mask: None,
+        let surface_pipeline = |cull_mode| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("surfaces"),
+                layout: Some(&layout(&particle_layout)),
+                vertex: wgpu::VertexState {
+                    module: &sm,
+                    entry_point: Some("vs_surface"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &sm,
+                    entry_point: Some("fs_surface"),
+                    compilation_options: Default::default(),
+                    targets: &[target(None)],
+                }),
+                primitive: wgpu::PrimitiveState { cull_mode, ..Default::default() },
+                depth_stencil: Some(depth(true)),
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        // Closed surfaces are wound outward, so their back faces are never seen; an open one's
+        // winding is not relied on, both sides drawn.
+        let (surface, closed_surface) = (surface_pipeline(None), surface_pipeline(Some(wgpu::Face::Back)));
+        let positions_module = module(shaders::SURFACE_POSITIONS);
+        let surface_positions = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("surface positions"),
+            layout: None,
+            module: &positions_module,
+            entry_point: Some("surface_positions"),
+            compilation_options: Default::default(),
             cache: None,
         });
         let vertex_layout = wgpu::VertexBufferLayout {
@@ -320,6 +352,8 @@ impl Renderer {
             particles,
             springs,
             surface,
+            closed_surface,
+            surface_positions,
             particle_layout,
             lines,
             triangles,
@@ -415,6 +449,24 @@ impl Renderer {
             entries: &[wgpu::BindGroupEntry { binding: 0, resource: self.frame.as_entire_binding() }],
         });
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        if let Some((_, buffers)) = &surface {
+            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("surface positions"),
+                layout: &self.surface_positions.get_bind_group_layout(0),
+                entries: &[state[0], &buffers.points, &buffers.entries, &buffers.positions]
+                    .iter()
+                    .enumerate()
+                    .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
+                    .collect::<Vec<_>>(),
+            });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("surface positions"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.surface_positions);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(buffers.point_count.div_ceil(64), 1, 1);
+        }
         {
             let [r, g, b] = BACKGROUND;
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -438,7 +490,7 @@ impl Renderer {
                 multiview_mask: None,
             });
             if let Some((surface_bind, buffers)) = &surface {
-                pass.set_pipeline(&self.surface);
+                pass.set_pipeline(if buffers.closed { &self.closed_surface } else { &self.surface });
                 pass.set_bind_group(0, surface_bind, &[]);
                 pass.set_index_buffer(buffers.indices.slice(..), wgpu::IndexFormat::Uint32);
                 pass.draw_indexed(0..buffers.index_count, 0, 0..1);
@@ -483,9 +535,24 @@ impl Renderer {
         if w == 0 || h == 0 || w > 8192 || h > 8192 {
             return Err(Error::field("view.size", format!("must be 1..=8192 pixels, got {w}×{h}")));
         }
-        let device = &self.ctx.device;
+        let targets = self.offscreen([w, h]);
+        let (target, depth) =
+            (targets.colour.create_view(&Default::default()), targets.depth.create_view(&Default::default()));
+        self.draw(sim, view, &target, &depth)?;
+        overlay(&self.ctx, &target);
+        let mut img = image::read_texture(&self.ctx, &targets.colour, w, h)?;
+        if matches!(self.format, wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb) {
+            // Window surfaces are often BGRA; images are RGBA.
+            img.rgba.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
+        }
+        Ok(img)
+    }
+
+    /// A colour texture (the renderer's format, readable back) and a depth texture of `size`
+    /// to [`Renderer::draw`] into offscreen; `size` must be 1..=8192 each way.
+    pub fn offscreen(&self, [w, h]: [u32; 2]) -> Offscreen {
         let texture = |format, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
+            self.ctx.device.create_texture(&wgpu::TextureDescriptor {
                 label: None,
                 size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
                 mip_level_count: 1,
@@ -496,17 +563,10 @@ impl Renderer {
                 view_formats: &[],
             })
         };
-        let colour = texture(self.format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
-        let depth = texture(DEPTH, wgpu::TextureUsages::RENDER_ATTACHMENT);
-        let target = colour.create_view(&Default::default());
-        self.draw(sim, view, &target, &depth.create_view(&Default::default()))?;
-        overlay(&self.ctx, &target);
-        let mut img = image::read_texture(&self.ctx, &colour, w, h)?;
-        if matches!(self.format, wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb) {
-            // Window surfaces are often BGRA; images are RGBA.
-            img.rgba.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
+        Offscreen {
+            colour: texture(self.format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC),
+            depth: texture(DEPTH, wgpu::TextureUsages::RENDER_ATTACHMENT),
         }
-        Ok(img)
     }
 
     /// Over the particle records (position, mask and flags) and the acceleration records
@@ -535,7 +595,7 @@ impl Renderer {
     /// The bind group of the surface shader over `state` and the uploaded surfaces.
     fn surface_bind(&self, state: [&wgpu::Buffer; 2]) -> (wgpu::BindGroup, &SurfaceBuffers) {
         let buffers = &self.surfaces.as_ref().expect("uploaded before binding").1;
-        let entries = [&self.frame, state[0], state[1], &buffers.points, &buffers.entries]
+        let entries = [&self.frame, state[0], state[1], &buffers.points, &buffers.positions]
             .iter()
             .enumerate()
             .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
@@ -631,7 +691,21 @@ fn surface_buffers(device: &wgpu::Device, surfaces: &[crate::surface::embedded::
         |v: &[[u32; 2]]| -> Vec<u8> { if v.is_empty() { vec![0; 8] } else { bytemuck::cast_slice(v).to_vec() } };
     SurfaceBuffers {
         points: make("surface points", &or_one(&points), storage),
+        point_count: points.len() as u32,
+        closed: surfaces.iter().all(|s| {
+            let mesh = crate::mesh::TriMesh {
+                vertices: vec![glam::Vec3::ZERO; s.bindings.len()],
+                triangles: s.triangles.clone(),
+            };
+            crate::surface::check_closed(&mesh, "surface").is_ok()
+        }),
         entries: make("surface entries", &or_one(&entries), storage),
+        positions: device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("surface positions"),
+            size: 16 * points.len().max(1) as u64,
+            usage: storage,
+            mapped_at_creation: false,
+        }),
         index_count: indices.len() as u32,
         indices: make(
             "surface indices",

@@ -1,0 +1,103 @@
+//! What the surfaces add to a frame: the app's frame (the scene's substeps on the GPU engine,
+//! then the picture, drawn on the same device) offscreen, with a mesh body's surface of about
+//! [`SURFACE_TRIANGLES`] triangles drawn, with no body drawn, and with the particles as spheres.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::shapes::mesh_scene;
+use crate::error::Error;
+use crate::mesh::TriMesh;
+use crate::render::{Renderer, View, default_camera};
+use crate::scene::Scene;
+use crate::{Backend, Simulation};
+
+/// The surface's size: the 100 k triangles.
+pub const SURFACE_TRIANGLES: u32 = 100_000;
+
+/// The picture's size: the app's default window.
+const SIZE: [u32; 2] = [1280, 800];
+
+/// Rounds of the three views alternating: drift moves them alike.
+const ROUNDS: usize = 5;
+
+/// `{"case": "frame", …}`: a frame's time with and without the surfaces drawn.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrameCase {
+    /// The GPU adapter.
+    pub adapter: String,
+    /// Particles of the body (a sphere `n` spacings across).
+    pub particles: usize,
+    /// Triangles of its surface.
+    pub triangles: usize,
+    /// Simulation steps per frame (the scene's substeps).
+    pub substeps: u32,
+    /// Milliseconds per frame drawing no body (the room only): the simulation's share.
+    pub ms_without_bodies: f64,
+    /// Milliseconds per frame drawing the surface (the app's default view).
+    pub ms_with_surface: f64,
+    /// Milliseconds per frame drawing each particle as a sphere instead.
+    pub ms_with_particles: f64,
+    /// What drawing the surface adds to a frame: `ms_with_surface / ms_without_bodies − 1`.
+    pub surface_share: f64,
+    /// Rounds of the three views, alternating; the times are medians.
+    pub rounds: usize,
+}
+
+/// The frame case for a sphere `n` spacings across of `base`'s first body's material and
+/// spacing, its surface a UV sphere of about [`SURFACE_TRIANGLES`] triangles; `seconds` in all.
+pub fn frame_case(base: &Scene, n: u32, seconds: f64) -> Result<FrameCase, Error> {
+    let p = base.body().spacing;
+    // A UV sphere of r rings has 2r × 2r triangles (quads of two on 2r segments).
+    let rings = ((SURFACE_TRIANGLES as f64 / 4.0).sqrt()).round() as u32;
+    let mesh = TriMesh::uv_sphere(n as f32 * p / 2.0, rings, 2 * rings);
+    let scene = mesh_scene(base, &mesh, "sphere", n)?;
+    let mut sim = Simulation::new(&scene, Backend::Gpu)?;
+    let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
+    let camera = default_camera(&sim)?;
+    let surface = View::new(camera, SIZE);
+    let views = [View { surfaces: false, ..surface.clone() }, surface.clone(), View::particles(camera, SIZE)];
+    let targets = renderer.offscreen(SIZE);
+    let (colour, depth) =
+        (targets.colour.create_view(&Default::default()), targets.depth.create_view(&Default::default()));
+    let substeps = scene.sim.substeps.max(1);
+    let frame = |sim: &mut Simulation, renderer: &mut Renderer, view: &View| -> Result<(), Error> {
+        sim.step(substeps as u64)?;
+        renderer.draw(sim, view, &colour, &depth)?;
+        let device = &renderer.context().device;
+        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::gpu_because("waiting for the frame", e))?;
+        Ok(())
+    };
+    // Warm-up: pipelines, the surface's upload.
+    for view in &views {
+        frame(&mut sim, &mut renderer, view)?;
+    }
+    let mut times = [Vec::new(), Vec::new(), Vec::new()];
+    let budget = seconds / (3 * ROUNDS) as f64;
+    for _ in 0..ROUNDS {
+        for (view, t) in views.iter().zip(&mut times) {
+            let (start, mut frames) = (Instant::now(), 0u32);
+            while frames < 2 || start.elapsed().as_secs_f64() < budget {
+                frame(&mut sim, &mut renderer, view)?;
+                frames += 1;
+            }
+            t.push(start.elapsed().as_secs_f64() * 1e3 / frames as f64);
+        }
+    }
+    let [bare, with_surface, with_particles] = times.map(|mut t| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    });
+    Ok(FrameCase {
+        adapter: sim.adapter_info().map(|a| a.name.clone()).unwrap_or_default(),
+        particles: sim.particle_count(),
+        triangles: sim.surfaces().iter().map(|s| s.triangles.len()).sum(),
+        substeps,
+        ms_without_bodies: bare,
+        ms_with_surface: with_surface,
+        ms_with_particles: with_particles,
+        surface_share: with_surface / bare - 1.0,
+        rounds: ROUNDS,
+    })
+}
