@@ -45,6 +45,8 @@ fn quick_study_writes_both_charts_and_consistent_results() {
         assert_eq!(c.pieces, 2);
         assert!((c.mass_error - 1.0 / (2.0 * n)).abs() < 1e-12, "p = {}: {} vs 1/(2n)", c.spacing, c.mass_error);
         assert!(c.centroid_error < c.spacing, "p = {}: centroid off by {}", c.spacing, c.centroid_error);
+        // The surfaces' volumes are the exact halves whatever the spacing (the 1 %).
+        assert!(c.surface_volume_error < 0.01, "p = {}: surface volume off by {}", c.spacing, c.surface_volume_error);
     }
     assert!(back.cut_resolution[1].centroid_error < 0.6 * back.cut_resolution[0].centroid_error, "first order");
     assert!(back.stability.iter().any(|s| s.predicted_dt.is_infinite()), "XPBD's unbounded limit survives JSON");

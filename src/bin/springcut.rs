@@ -1086,8 +1086,9 @@ fn study(
     }
     for c in &study.cut_resolution {
         println!(
-            "cut: p = {} m ({} particles): {} pieces, mass error {:.2e}, centroid error {:.2e} m, {:.3} s",
-            c.spacing, c.particles, c.pieces, c.mass_error, c.centroid_error, c.seconds
+            "cut: p = {} m ({} particles): {} pieces, mass error {:.2e}, centroid error {:.2e} m, surface volume error \
+             {:.2e}, {:.3} s",
+            c.spacing, c.particles, c.pieces, c.mass_error, c.centroid_error, c.surface_volume_error, c.seconds
         );
     }
     for e in &study.elasticity {

@@ -88,6 +88,11 @@ pub struct CutResolutionPoint {
     pub mass_error: f64,
     /// Largest distance of a piece's centroid from its prism's, over the block's size.
     pub centroid_error: f64,
+    /// Largest |volume enclosed by a piece's surface / half the uncut surface's − 1| at rest:
+    /// the embedded surface's cut faces lie on the blade's plane, so this does not follow the
+    /// lattice (absent in studies written before it: 0 read).
+    #[serde(default)]
+    pub surface_volume_error: f64,
     /// Wall-clock seconds of the whole cut (every blade step and the labelling).
     pub seconds: f64,
 }
@@ -189,11 +194,11 @@ impl Study {
                 csv += &format!("\"{}\"\n", why.replace('"', "'"));
             }
         }
-        csv += "\nspacing,particles,pieces,mass_error,centroid_error,seconds\n";
+        csv += "\nspacing,particles,pieces,mass_error,centroid_error,surface_volume_error,seconds\n";
         for c in &self.cut_resolution {
             csv += &format!(
-                "{:e},{},{},{:e},{:e},{:e}\n",
-                c.spacing, c.particles, c.pieces, c.mass_error, c.centroid_error, c.seconds
+                "{:e},{},{},{:e},{:e},{:e},{:e}\n",
+                c.spacing, c.particles, c.pieces, c.mass_error, c.centroid_error, c.surface_volume_error, c.seconds
             );
         }
         csv += "\ncase,quantity,poisson_ratio,across,spacing,particles,measured,analytic,error,steps,settled,backend,seconds\n";
@@ -520,9 +525,13 @@ pub fn cut_resolution_point(spacing: f32) -> Result<CutResolutionPoint, Error> {
     let mut blade =
         crate::blade::Blade::new(Vec3::new(1.4, 1.2, 1.4), Vec3::new(2.6, 1.2, 2.6), Vec3::new(2.0, 2.0, 2.0), 0.2)?;
     blade.set_step(0.05)?;
+    let whole: f64 = sim.piece_meshes()?.iter().map(|p| p.mesh.signed_volume()).sum();
     let start = Instant::now();
     let (report, _) = crate::experiment::sweep_blade(&mut sim, &mut blade, crate::blade::CutMode::Swept, None)?;
     let seconds = start.elapsed().as_secs_f64();
+    // The plane through the block's centre halves its surface's volume exactly.
+    let surface_volume_error =
+        (sim.piece_meshes()?.iter()).map(|p| (p.mesh.signed_volume() / (whole / 2.0) - 1.0).abs()).fold(0.0, f64::max);
     let pieces = sim.pieces()?;
     let n = sim.particle_count() as f64;
     let o = origin.as_dvec3();
@@ -540,6 +549,7 @@ pub fn cut_resolution_point(spacing: f32) -> Result<CutResolutionPoint, Error> {
         pieces: report.pieces.max(pieces.len()),
         mass_error,
         centroid_error,
+        surface_volume_error,
         seconds,
     })
 }
