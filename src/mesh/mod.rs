@@ -146,6 +146,22 @@ impl TriMesh {
             .sum()
     }
 
+    /// The unit cube [0, 1]³: 12 outward triangles on its 8 corners, closed by index.
+    pub fn unit_cube() -> TriMesh {
+        let corner = |i: u32| Vec3::new((i & 1) as f32, (i >> 1 & 1) as f32, (i >> 2 & 1) as f32);
+        // Each face's four corners in cyclic order, turned outward by its normal's sign.
+        let faces = [[0, 2, 6, 4], [1, 3, 7, 5], [0, 1, 5, 4], [2, 3, 7, 6], [0, 1, 3, 2], [4, 5, 7, 6]];
+        let mut triangles = Vec::new();
+        for f in faces {
+            let [a, b, c, d] = f.map(corner);
+            let outward = (a + b + c + d) / 4.0 - Vec3::splat(0.5);
+            let q = if (b - a).cross(c - a).dot(outward) > 0.0 { f } else { [f[3], f[2], f[1], f[0]] };
+            triangles.push([q[0], q[1], q[2]]);
+            triangles.push([q[0], q[2], q[3]]);
+        }
+        TriMesh { vertices: (0..8).map(corner).collect(), triangles }
+    }
+
     /// A UV sphere of radius `r` centred on the origin, `rings` ≥ 2 latitude bands and
     /// `segments` ≥ 3 longitudes, closed and outward-wound.
     pub fn uv_sphere(r: f32, rings: u32, segments: u32) -> TriMesh {
