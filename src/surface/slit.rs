@@ -1,8 +1,8 @@
 //! A cut as far as the blade went: a closed mesh slit along a plane inside a [`Window`] (the
 //! rectangle of the plane the blade has swept), open there and whole elsewhere.
 //!
-//! **How.** The mesh is split by the whole plane ([`split_by_plane`]), then the two sides are
-//! joined again outside the window: each cap face is clipped to the window (Sutherland–Hodgman
+//! **How.** The mesh is split by the whole plane ([`split_by_plane`](super::split_by_plane)),
+//! then the two sides are joined again outside the window: each cap face is clipped to the window (Sutherland–Hodgman
 //! against its four edge lines), the section's points outside it are welded back to one vertex,
 //! and the surface triangles along the section are subdivided where the window's edge crosses
 //! the section, so the slit ends on the surface exactly where the blade's edge is. Inside the
@@ -157,8 +157,9 @@ enum Carrier {
     Line(u8),
 }
 
-/// Slits `mesh` (closed, outward-wound by index, as for [`split_by_plane`](super::split_by_plane)) along `plane` inside
-/// `window`; `None` when the plane misses the mesh or the window holds none of its section.
+/// Slits `mesh` (closed, outward-wound by index, as for
+/// [`split_by_plane`](super::split_by_plane)) along `plane` inside `window`; `None` when the
+/// plane misses the mesh or the window holds none of its section.
 pub fn slit_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window) -> Result<Option<Slit>, Error> {
     slit(mesh, plane, window, true)
 }
