@@ -124,3 +124,35 @@ impl SimulationBuilder {
         Ok(sim)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::{Backend, BodyDesc, Scene, Simulation, Snapshot};
+
+    /// A version-2 file is a version-3 one without the surfaces after the record: it reads,
+    /// with no surfaces, and the simulation makes them anew from the scene.
+    #[test]
+    fn a_version_2_file_reads_without_surfaces() {
+        let scene = Scene::new(BodyDesc::cuboid([0.2; 3], 0.1).unwrap());
+        let sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+        let mut snapshot = sim.snapshot().unwrap();
+        assert_eq!(snapshot.surfaces.len(), 1);
+        snapshot.surfaces.clear();
+        let bytes = snapshot.to_bytes().unwrap();
+        // The header (docs/snapshots.md): 8 bytes of magic, the version (u32), the body's length
+        // (u64) and its CRC-32. An empty Vec of surfaces is one byte, 0: drop it, and write the
+        // header of version 2.
+        const HEADER: usize = 24;
+        let body = &bytes[HEADER..bytes.len() - 1];
+        assert_eq!(bytes.last(), Some(&0));
+        let mut old = bytes[..8].to_vec();
+        old.extend_from_slice(&2u32.to_le_bytes());
+        old.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        old.extend_from_slice(&crc32fast::hash(body).to_le_bytes());
+        old.extend_from_slice(body);
+        let read = Snapshot::from_bytes(&old).unwrap();
+        assert!(read.surfaces.is_empty());
+        let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
+        assert_eq!(resumed.surfaces(), sim.surfaces(), "made anew from the scene");
+    }
+}

@@ -221,34 +221,3 @@ pub(super) fn read(path: &Path) -> Result<Snapshot, Error> {
     })?;
     decode(&bytes, &shown)
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::{Backend, BodyDesc, Scene, Simulation};
-
-    /// A version-2 body is a version-3 body without the surfaces after the record: it reads,
-    /// with no surfaces (the simulation makes them anew from the scene).
-    #[test]
-    fn a_version_2_file_reads_without_surfaces() {
-        let scene = Scene::new(BodyDesc::cuboid([0.2; 3], 0.1).unwrap());
-        let sim = Simulation::new(&scene, Backend::Cpu).unwrap();
-        let mut snapshot = sim.snapshot().unwrap();
-        assert_eq!(snapshot.surfaces.len(), 1);
-        snapshot.surfaces.clear();
-        let bytes = encode(&snapshot).unwrap();
-        // An empty Vec is one byte, 0: drop it, and write the header of version 2.
-        let body = &bytes[HEADER_LEN..bytes.len() - 1];
-        assert_eq!(bytes.last(), Some(&0));
-        let mut old = Vec::new();
-        old.extend_from_slice(&MAGIC);
-        old.extend_from_slice(&2u32.to_le_bytes());
-        old.extend_from_slice(&(body.len() as u64).to_le_bytes());
-        old.extend_from_slice(&crc32fast::hash(body).to_le_bytes());
-        old.extend_from_slice(body);
-        let read = decode(&old, "v2").unwrap();
-        assert!(read.surfaces.is_empty());
-        let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
-        assert_eq!(resumed.surfaces(), sim.surfaces(), "made anew from the scene");
-    }
-}
