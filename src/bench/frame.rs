@@ -19,7 +19,7 @@ pub const SURFACE_TRIANGLES: u32 = 100_000;
 /// The picture's size: the app's default window.
 const SIZE: [u32; 2] = [1280, 800];
 
-/// Rounds of the three views alternating: drift moves them alike.
+/// At least this many frames of each view (five rounds of three).
 const ROUNDS: usize = 5;
 
 /// `{"case": "frame", …}`: a frame's time with and without the surfaces drawn.
@@ -41,7 +41,7 @@ pub struct FrameCase {
     pub ms_with_particles: f64,
     /// What drawing the surface adds to a frame: `ms_with_surface / ms_without_bodies − 1`.
     pub surface_share: f64,
-    /// Rounds of the three views, alternating; the times are medians.
+    /// Frames of each view, the three in turn; the times are medians.
     pub rounds: usize,
 }
 
@@ -73,18 +73,19 @@ pub fn frame_case(base: &Scene, n: u32, seconds: f64) -> Result<FrameCase, Error
     for view in &views {
         frame(&mut sim, &mut renderer, view)?;
     }
+    // The three views frame by frame in turn, each frame timed: lavapipe's speed drifts over
+    // seconds (rounds of whole seconds per view read 4–31 % for the same build), one frame's
+    // neighbours share its drift.
     let mut times = [Vec::new(), Vec::new(), Vec::new()];
-    let budget = seconds / (3 * ROUNDS) as f64;
-    for _ in 0..ROUNDS {
+    let start = Instant::now();
+    while times[0].len() < 3 * ROUNDS || start.elapsed().as_secs_f64() < seconds {
         for (view, t) in views.iter().zip(&mut times) {
-            let (start, mut frames) = (Instant::now(), 0u32);
-            while frames < 2 || start.elapsed().as_secs_f64() < budget {
-                frame(&mut sim, &mut renderer, view)?;
-                frames += 1;
-            }
-            t.push(start.elapsed().as_secs_f64() * 1e3 / frames as f64);
+            let begun = Instant::now();
+            frame(&mut sim, &mut renderer, view)?;
+            t.push(begun.elapsed().as_secs_f64() * 1e3);
         }
     }
+    let rounds = times[0].len();
     let [bare, with_surface, with_particles] = times.map(|mut t| {
         t.sort_by(f64::total_cmp);
         t[t.len() / 2]
@@ -98,6 +99,6 @@ pub fn frame_case(base: &Scene, n: u32, seconds: f64) -> Result<FrameCase, Error
         ms_with_surface: with_surface,
         ms_with_particles: with_particles,
         surface_share: with_surface / bare - 1.0,
-        rounds: ROUNDS,
+        rounds,
     })
 }
