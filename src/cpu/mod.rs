@@ -110,6 +110,8 @@ pub(crate) struct CpuEngine {
     integrator: Integrator,
     state: State,
     acc: spring_forces::Accelerations,
+    /// How the spring pass walks the mesh bodies, planned from the layout.
+    springs: spring_forces::Plan,
     /// Longest alive link per particle, for the blade's culling.
     reach: Vec<f32>,
     /// The accelerations no longer describe the state (it was set or cut).
@@ -145,12 +147,14 @@ impl CpuEngine {
     pub(crate) fn new(layout: Layout, params: KernelParams, integrator: Integrator, state: State) -> Self {
         let n = state.len();
         let sleep_labels = state.initial_labels(&params);
+        let springs = spring_forces::Plan::new(&layout);
         Self {
             layout,
             params,
             integrator,
             state,
             acc: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            springs,
             reach: vec![0.0; n],
             stale: true,
             reach_valid: false,
@@ -276,7 +280,15 @@ impl CpuEngine {
             }
             Pass::ApplyContacts => collide_particles::apply_contacts(p, &mut self.state, &self.contacts),
             Pass::SpringForces => {
-                spring_forces::spring_forces(p, sleep, layout, &self.state, &mut self.acc, &mut self.reach);
+                spring_forces::spring_forces(
+                    p,
+                    sleep,
+                    layout,
+                    &self.springs,
+                    &self.state,
+                    &mut self.acc,
+                    &mut self.reach,
+                );
             }
             Pass::VolumeForces => {
                 if p.volume() {
@@ -321,8 +333,8 @@ impl CpuEngine {
         // summed, a step's scratch that this leaves out) and the start positions (12).
         let contacts = if self.params.contacts() { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
         let volume = if self.params.volume() { volume_forces::BYTES_PER_PARTICLE } else { 0 };
-        // Mesh bodies: the lattice's segment table and each particle's segment number, spread
-        // over every particle (rounded up).
+        // Mesh bodies: the lattice's segment table, each particle's segment number and the
+        // spring pass's plan, spread over every particle (rounded up).
         let n = self.state.len().max(1) as u64;
         let segments: u64 = self
             .layout
@@ -330,7 +342,8 @@ impl CpuEngine {
             .iter()
             .filter_map(|s| s.lattice.as_sparse())
             .map(|s| std::mem::size_of_val(s.segments()) as u64 + std::mem::size_of_val(s.segment_of()) as u64)
-            .sum();
+            .sum::<u64>()
+            + self.springs.bytes() as u64;
         36 + 20
             + segments.div_ceil(n)
             + contacts

@@ -11,6 +11,10 @@
 //! Each particle still adds its slots in the order 0..24, the order of the GPU loop, so both
 //! sum the same terms in the same order.
 //!
+//! A mesh body's neighbours sit at one offset only within a segment, so its slots follow a
+//! [`Plan`] made once per engine: per block and slot, in place when one offset serves the whole
+//! share, else copied run by run into lane order first, then the same link loop.
+//!
 //! A weighted body (an elastic material) scales each link's force by its share of the cells it
 //! borders ([`Lattice::link_weight`](crate::Lattice::link_weight), `link_weight` in
 //! `shaders/common/mass.wgsl`): a power of two, so the product is exact, and an unweighted body
@@ -31,11 +35,12 @@ pub(crate) type Accelerations = [Vec<f32>; 3];
 /// outputs stay in the L1 and L2 caches.
 const BLOCK: usize = 1024;
 
-/// Returns the longest alive link of any body.
+/// Returns the longest alive link of any body. `plan` is [`Plan::new`] of `layout`.
 pub(crate) fn spring_forces(
     p: &KernelParams,
     sleep: Sleep<'_>,
     layout: &Layout,
+    plan: &Plan,
     s: &State,
     acc: &mut Accelerations,
     reach: &mut [f32],
@@ -75,20 +80,16 @@ pub(crate) fn spring_forces(
             let mut weights = Vec::new();
             let mut gathered = Gathered::default();
             // Each body's share of the block, with its own offsets and constants: a full box's
-            // share is one run, a mesh body's one per segment.
+            // share is one run, a mesh body's is planned slot by slot (`Plan`).
             for (b, (offsets, span)) in bodies.iter().enumerate() {
                 let body = &p.bodies[b];
-                // An unweighted mesh body's share in one pass per slot, its neighbours gathered
-                // (`gathered_links`): its segments are rows of a few particles, too short for a
-                // pass per segment and slot.
-                if let Some(sparse) = span.lattice.as_sparse().filter(|_| body.weighted == 0) {
-                    let (start, end) = (base.max(span.base), (base + len).min(span.base + span.lattice.len()));
-                    if start >= end {
-                        continue;
-                    }
+                if span.lattice.as_sparse().is_some() {
+                    debug_assert_eq!(body.weighted, 0, "mesh bodies are unweighted (`BodyDesc::constants`)");
+                    let Some(share) = plan.blocks[block].iter().find(|share| share.body == b) else { continue };
+                    let (start, end) = (share.range.start, share.range.end);
                     let (lo, hi) = (start - base, end - base);
                     let own = Lanes::of(s, start, end - start);
-                    gathered.start(sparse, span.base, start..end);
+                    gathered.start(end - start);
                     for k in 0..SLOTS {
                         let family = lattice::family(k) as usize;
                         let constants = Constants {
@@ -99,12 +100,14 @@ pub(crate) fn spring_forces(
                         };
                         let out = (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]);
                         let masks = &s.masks[start..end];
-                        match gathered.along_rows(sparse, k, n) {
-                            Some(dx) => {
-                                links::<false>(constants, &own, &Lanes::of(s, dx, end - start), masks, &[], out)
+                        match share.slots[k] {
+                            SlotPlan::Dead => {}
+                            SlotPlan::Straight(o) => {
+                                let other = Lanes::of(s, (start as isize + o as isize) as usize, end - start);
+                                links::<false>(constants, &own, &other, masks, &[], out);
                             }
-                            None => {
-                                gathered.fill(s, sparse, k);
+                            SlotPlan::Runs(ref runs) => {
+                                gathered.fill(s, start, &share.runs[runs.clone()]);
                                 links::<false>(constants, &own, &gathered.lanes(), masks, &[], out);
                             }
                         }
@@ -188,99 +191,180 @@ impl<'a> Lanes<'a> {
     }
 }
 
-/// A mesh body's slot-`k` neighbours of a run of particles copied into lane order: within a
-/// segment they are a straight run of memory (the segment's one offset), so each segment is
-/// one copy per component, and the links then run over straight runs as a box's do.
+/// How the CPU spring pass walks the mesh bodies: per block, each mesh body's share and, per
+/// slot, where its neighbours lie. Inside a segment slot `k`'s neighbours are one straight run
+/// of memory; consecutive segments with the same offset make one longer run. Planned once per
+/// engine (the lattice never changes; cuts only clear mask bits), since walking the segments
+/// every step cost as much as the copies themselves on a small torus.
+#[derive(Debug, Default)]
+pub(crate) struct Plan {
+    /// Per block of [`BLOCK`] particles, the mesh bodies' shares of it.
+    blocks: Vec<Vec<Share>>,
+}
+
+/// One mesh body's particles in one block.
+#[derive(Debug)]
+struct Share {
+    body: usize,
+    /// Global indices.
+    range: std::ops::Range<usize>,
+    slots: [SlotPlan; SLOTS],
+    /// The runs of the slots that have them, each slot's a consecutive range.
+    runs: Vec<NeighbourRun>,
+}
+
+/// Where one slot's neighbours of a share lie.
+#[derive(Debug, Clone, Default)]
+enum SlotPlan {
+    /// No particle of the share has a neighbour in the slot.
+    #[default]
+    Dead,
+    /// At one offset for the whole share (within the arrays): the links read them in place.
+    Straight(i32),
+    /// In these runs of the share's `runs`: copied into lane order first.
+    Runs(std::ops::Range<usize>),
+}
+
+/// Lanes `lane .. lane + len` of a share have their neighbours at `offset`.
+#[derive(Debug, Clone, Copy)]
+struct NeighbourRun {
+    lane: u16,
+    len: u16,
+    offset: i32,
+}
+
+impl Plan {
+    pub(crate) fn new(layout: &Layout) -> Self {
+        let n = layout.len();
+        let mut blocks: Vec<Vec<Share>> = (0..n.div_ceil(BLOCK)).map(|_| Vec::new()).collect();
+        for (body, span) in layout.spans().iter().enumerate() {
+            let Some(sparse) = span.lattice.as_sparse() else { continue };
+            let range = span.range();
+            for (block, shares) in blocks.iter_mut().enumerate() {
+                let (start, end) = (range.start.max(block * BLOCK), range.end.min((block + 1) * BLOCK));
+                if start < end {
+                    shares.push(Share::new(sparse, span.base, body, start..end, n));
+                }
+            }
+        }
+        Plan { blocks }
+    }
+
+    /// Host bytes the plan holds.
+    pub(crate) fn bytes(&self) -> usize {
+        let share = |s: &Share| std::mem::size_of::<Share>() + std::mem::size_of_val(&s.runs[..]);
+        self.blocks.iter().flatten().map(share).sum()
+    }
+}
+
+impl Share {
+    /// The plan of the particles `range` (global indices) of the mesh body `body`, whose first
+    /// particle is `base`, among `n` particles in all.
+    fn new(sparse: &lattice::Sparse, base: usize, body: usize, range: std::ops::Range<usize>, n: usize) -> Self {
+        let (segments, segment_of) = (sparse.segments(), sparse.segment_of());
+        // The share's pieces, one per segment it crosses: first lane, length, offsets.
+        let mut pieces = Vec::new();
+        let mut i = range.start;
+        while i < range.end {
+            let segment = &segments[segment_of[i - base] as usize];
+            let end = (base + (segment.first + segment.len) as usize).min(range.end);
+            pieces.push((i - range.start, end - i, &segment.offsets));
+            i = end;
+        }
+        let mut runs: Vec<NeighbourRun> = Vec::new();
+        let slots = std::array::from_fn(|k| {
+            let first = runs.len();
+            for &(lane, len, offsets) in &pieces {
+                let offset = offsets[k];
+                if offset == 0 {
+                    continue;
+                }
+                match runs[first..].last_mut() {
+                    Some(last) if last.offset == offset && last.lane as usize + last.len as usize == lane => {
+                        last.len += len as u16
+                    }
+                    _ => runs.push(NeighbourRun { lane: lane as u16, len: len as u16, offset }),
+                }
+            }
+            let mine = &runs[first..];
+            let (start, end) = (range.start as isize, range.end as isize);
+            match mine {
+                [] => SlotPlan::Dead,
+                // One offset wherever there is a neighbour: the lanes without one are dead, and
+                // reading them in place only needs the whole run inside the arrays.
+                [one, rest @ ..]
+                    if rest.iter().all(|r| r.offset == one.offset)
+                        && start + one.offset as isize >= 0
+                        && end + one.offset as isize <= n as isize =>
+                {
+                    let offset = one.offset;
+                    runs.truncate(first);
+                    SlotPlan::Straight(offset)
+                }
+                _ => SlotPlan::Runs(first..runs.len()),
+            }
+        });
+        Share { body, range, slots, runs }
+    }
+}
+
+/// Lanes a neighbour copy moves at once (two SSE registers).
+const CHUNK: usize = 8;
+
+/// A mesh body's slot-`k` neighbours of a share copied into lane order, run by run, so that
+/// the links then read straight runs as a box's do.
 #[derive(Default)]
 struct Gathered {
-    /// The run's pieces, one per segment it crosses: first particle, length, segment.
-    pieces: Vec<(usize, usize, u32)>,
     x: [Vec<f32>; 3],
     v: [Vec<f32>; 3],
+    /// Lanes in use.
+    len: usize,
 }
 
 impl Gathered {
-    /// Starts on the body's particles `range` (global indices; the body's first is `base`).
-    fn start(&mut self, sparse: &lattice::Sparse, base: usize, range: std::ops::Range<usize>) {
-        let (segments, segment_of) = (sparse.segments(), sparse.segment_of());
-        self.pieces.clear();
-        let mut i = range.start;
-        while i < range.end {
-            let row = segment_of[i - base];
-            let segment = &segments[row as usize];
-            let end = (base + (segment.first + segment.len) as usize).min(range.end);
-            self.pieces.push((i, end - i, row));
-            i = end;
-        }
+    /// Starts on a share of `len` particles.
+    fn start(&mut self, len: usize) {
+        self.len = len;
         for c in self.x.iter_mut().chain(self.v.iter_mut()) {
-            c.resize(range.len(), 0.0);
+            c.resize(len + CHUNK, 0.0);
         }
     }
 
-    /// The slot-`k` neighbours of the run [`Gathered::start`] began. A dead slot's lane reads
-    /// whatever its index holds (its link is masked), clamped into the arrays.
-    fn fill(&mut self, s: &State, sparse: &lattice::Sparse, k: usize) {
+    /// The neighbours of `runs` of the share whose first particle is `first`, each run in
+    /// whole chunks of [`CHUNK`] lanes (fixed-size moves instead of a loop of a few scalar
+    /// ones: a chunk running past its run writes lanes a later run overwrites, runs coming in
+    /// lane order, and the buffers have a chunk of room at the end). Lanes no run covers keep
+    /// what they held: their links are dead, and a dead lane only has to hold finite values.
+    fn fill(&mut self, s: &State, first: usize, runs: &[NeighbourRun]) {
         let n = s.len() as isize;
-        let segments = sparse.segments();
-        let first = self.pieces.first().map_or(0, |p| p.0);
-        let [tx, ty, tz] = &mut self.x;
-        let [tu, tv, tw] = &mut self.v;
         let ([xs, ys, zs], [us, vs, ws]) = (&s.pos, &s.vel);
-        for &(i, len, row) in &self.pieces {
-            let j = i as isize + segments[row as usize].offsets[k] as isize;
-            let o = i - first;
-            if j >= 0 && j + len as isize <= n {
-                // All six components in one loop: pieces are a few particles long, too short
-                // for six calls to a copy routine each (measured: 15 % of a torus's step in
-                // `memmove`).
+        for run in runs {
+            let (t, len) = (run.lane as usize, run.len as usize);
+            let j = (first + t) as isize + run.offset as isize;
+            let chunked = len.next_multiple_of(CHUNK);
+            let pairs = self.x.iter_mut().chain(self.v.iter_mut()).zip([xs, ys, zs, us, vs, ws]);
+            if j >= 0 && j + chunked as isize <= n {
                 let j = j as usize;
-                let (xs, ys, zs, us, vs, ws) = (
-                    &xs[j..][..len],
-                    &ys[j..][..len],
-                    &zs[j..][..len],
-                    &us[j..][..len],
-                    &vs[j..][..len],
-                    &ws[j..][..len],
-                );
-                let (tx, ty, tz) = (&mut tx[o..][..len], &mut ty[o..][..len], &mut tz[o..][..len]);
-                let (tu, tv, tw) = (&mut tu[o..][..len], &mut tv[o..][..len], &mut tw[o..][..len]);
-                #[allow(clippy::manual_memcpy)]
-                for t in 0..len {
-                    tx[t] = xs[t];
-                    ty[t] = ys[t];
-                    tz[t] = zs[t];
-                    tu[t] = us[t];
-                    tv[t] = vs[t];
-                    tw[t] = ws[t];
+                for (to, from) in pairs {
+                    let (to, from) = (&mut to[t..][..chunked], &from[j..][..chunked]);
+                    for (to, from) in to.chunks_exact_mut(CHUNK).zip(from.chunks_exact(CHUNK)) {
+                        to.copy_from_slice(from);
+                    }
                 }
             } else {
                 // At an end of the arrays: a dead lane's index only has to be in range.
-                for t in 0..len {
-                    let j = (j + t as isize).clamp(0, n - 1) as usize;
-                    (tx[o + t], ty[o + t], tz[o + t]) = (xs[j], ys[j], zs[j]);
-                    (tu[o + t], tv[o + t], tw[o + t]) = (us[j], vs[j], ws[j]);
+                for (to, from) in pairs {
+                    for (u, to) in to[t..][..len].iter_mut().enumerate() {
+                        *to = from[(j + u as isize).clamp(0, n - 1) as usize];
+                    }
                 }
             }
         }
     }
 
-    /// Where slot `k`'s neighbours of the whole run start when they are one straight run
-    /// already: a slot along x (a row's own neighbours, `i + dx` wherever the link exists,
-    /// since a link's midpoint is inside the shape too) whose every piece has that offset or
-    /// none, and whose run stays inside the `n` particles. No copy is then needed.
-    fn along_rows(&self, sparse: &lattice::Sparse, k: usize, n: usize) -> Option<usize> {
-        let [dx, 0, 0] = lattice::OFFSETS[k] else { return None };
-        let segments = sparse.segments();
-        let along = |&(_, _, row): &(usize, usize, u32)| {
-            matches!(segments[row as usize].offsets[k], 0) || segments[row as usize].offsets[k] == dx
-        };
-        let (first, last) = (self.pieces.first()?, self.pieces.last()?);
-        let (from, to) = (first.0 as isize + dx as isize, (last.0 + last.1) as isize + dx as isize);
-        (from >= 0 && to <= n as isize && self.pieces.iter().all(along)).then_some(from as usize)
-    }
-
     fn lanes(&self) -> Lanes<'_> {
-        Lanes { x: self.x.each_ref().map(|c| &c[..]), v: self.v.each_ref().map(|c| &c[..]) }
+        let n = self.len;
+        Lanes { x: self.x.each_ref().map(|c| &c[..n]), v: self.v.each_ref().map(|c| &c[..n]) }
     }
 }
 
@@ -376,5 +460,55 @@ fn finish_block(
         ax[t] = a[0];
         ay[t] = a[1];
         az[t] = a[2];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::BodyDesc;
+    use crate::mesh::TriMesh;
+
+    /// A cuboid and two tori laid out one after the other (so shares start and end inside
+    /// blocks): for every mesh-body particle and slot, the plan reads the neighbour at the
+    /// offset its segment gives where it has one, in exactly one run or in place, and a lane
+    /// without one is in no run.
+    #[test]
+    fn the_plan_reads_each_neighbour_where_its_segment_says() {
+        let p = 0.02;
+        let ring = BodyDesc::from_mesh(&TriMesh::torus(10.0 * p, 4.0 * p, 64, 24), "torus", 1.0, p)
+            .and_then(|b| b.lattice())
+            .unwrap();
+        let layout = Layout::new([lattice::Lattice::cuboid([7, 5, 3]), ring.clone(), ring]);
+        let plan = Plan::new(&layout);
+        let (mut straight, mut copied) = (0, 0);
+        for (b, span) in layout.spans().iter().enumerate() {
+            let Some(sparse) = span.lattice.as_sparse() else { continue };
+            for i in span.range() {
+                let share = plan.blocks[i / BLOCK].iter().find(|s| s.body == b).expect("a share");
+                let lane = i - share.range.start;
+                let want = sparse.segments()[sparse.segment_of()[i - span.base] as usize].offsets;
+                for (k, &want) in want.iter().enumerate() {
+                    match &share.slots[k] {
+                        SlotPlan::Dead => assert_eq!(want, 0, "particle {i}, slot {k}"),
+                        &SlotPlan::Straight(o) => {
+                            assert!(want == 0 || want == o, "particle {i}, slot {k}: {o} for {want}");
+                            straight += 1;
+                        }
+                        SlotPlan::Runs(runs) => {
+                            let covering: Vec<i32> = share.runs[runs.clone()]
+                                .iter()
+                                .filter(|r| (r.lane as usize..(r.lane + r.len) as usize).contains(&lane))
+                                .map(|r| r.offset)
+                                .collect();
+                            let expected = if want == 0 { vec![] } else { vec![want] };
+                            assert_eq!(covering, expected, "particle {i}, slot {k}");
+                            copied += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(straight > 0 && copied > 0, "both kinds of slot occur ({straight} in place, {copied} copied)");
     }
 }
