@@ -60,11 +60,11 @@ impl Simulation {
         for n in 0..self.surfaces.len() {
             // The blade's next step continues its slit; any other cut starts one on the surface
             // as it is.
-            let (base, window, again) =
-                match self.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (o, w))) {
-                    Some((open, grown)) => (&open.base, grown, true),
-                    None => (&self.surfaces[n], window, false),
-                };
+            let grown = self.slits[n].as_ref().and_then(|o| o.window.merged(&window));
+            let (base, window) = match (&self.slits[n], grown) {
+                (Some(open), Some(grown)) => (&open.base, grown),
+                _ => (&self.surfaces[n], window),
+            };
             let mesh = base.mesh(&x);
             let distances = mesh.vertices.iter().map(|&v| plane.signed_distance(v));
             let (lo, hi) = distances.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| (lo.min(d), hi.max(d)));
@@ -72,7 +72,7 @@ impl Simulation {
                 continue;
             }
             // The base passed the closedness check on the blade's first step.
-            let slit = if again {
+            let slit = if grown.is_some() {
                 slit_by_plane_of_checked(&mesh, &plane, &window)
             } else {
                 slit_by_plane(&mesh, &plane, &window)
@@ -84,8 +84,15 @@ impl Simulation {
                 Grid { lattice: &span.lattice, base: span.base, first: body.lattice_origin(), spacing: body.spacing };
             let sides = Sides { plane, window, behind, x: &x };
             let next = rebind_slit(base, &slit, &sides, &grid, &labels, &active);
-            let base = base.clone();
-            self.surfaces[n] = next;
+            // The base moves into the open slit (bindings and all: 720 k entries on a
+            // 100 k-triangle sphere, no copy).
+            let base = match self.slits[n].take().filter(|_| grown.is_some()) {
+                Some(open) => {
+                    self.surfaces[n] = next;
+                    open.base
+                }
+                None => std::mem::replace(&mut self.surfaces[n], next),
+            };
             self.slits[n] = Some(OpenSlit { base, window });
             changed = true;
         }
