@@ -220,3 +220,61 @@ fn a_partial_cut_shows_the_slit_as_far_as_the_blade_went_and_stays_closed() {
         }
     }
 }
+
+/// Area of the part of `mesh` where `normal · x < offset` (`below`) or ≥ it: each triangle
+/// clipped to the half-space.
+fn area_on_side(mesh: &TriMesh, y: f32, below: bool) -> f64 {
+    let mut total = 0.0;
+    for t in &mesh.triangles {
+        let corners: Vec<glam::DVec3> = t.iter().map(|&v| mesh.vertices[v as usize].as_dvec3()).collect();
+        let s = |p: glam::DVec3| if below { y as f64 - p.y } else { p.y - y as f64 };
+        let mut polygon = Vec::new();
+        for k in 0..3 {
+            let (p, q) = (corners[k], corners[(k + 1) % 3]);
+            let (sp, sq) = (s(p), s(q));
+            if sp >= 0.0 {
+                polygon.push(p);
+            }
+            if (sp >= 0.0) != (sq >= 0.0) {
+                polygon.push(p + (q - p) * (sp / (sp - sq)));
+            }
+        }
+        for k in 1..polygon.len().saturating_sub(1) {
+            total += (polygon[k] - polygon[0]).cross(polygon[k + 1] - polygon[0]).length() / 2.0;
+        }
+    }
+    total
+}
+
+/// An open sphere (a hole at its top, as a scan might have) cut through: its surface is split
+/// on the plane with no cut faces, each piece's surface lies on its own side with the source
+/// surface's area there (clipped here triangle by triangle), and the points on the plane are
+/// on it.
+#[test]
+fn a_cut_through_an_open_mesh_body_splits_its_surface_on_the_plane() {
+    let r = 0.4f32;
+    let mut ball = TriMesh::uv_sphere(r, 32, 64);
+    let top = ball.vertices.iter().map(|v| v.y).fold(f32::MIN, f32::max);
+    ball.triangles.retain(|t| t.iter().all(|&v| ball.vertices[v as usize].y < top - 0.05 * r));
+    let body = BodyDesc::from_mesh(&ball, "open ball", 1.0, 0.05).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
+    let y = 1.4 + 0.13;
+    for mut sim in common::engines(&floating(body)) {
+        let engine = sim.engine_choice().engine;
+        let source = sim.surfaces()[0].mesh(&sim.positions().unwrap());
+        assert!(springcut::surface::check_closed(&source, "source").is_err(), "the test's mesh is open");
+        let report = sim.cut(&horizontal_blade(y), CutMode::Discrete).unwrap();
+        assert_eq!(report.pieces, 2, "{engine:?}");
+        assert!(!sim.surfaces()[0].cut.contains(&true), "{engine:?}: an open surface gets no cut faces");
+        let mut pieces = pieces(&sim);
+        assert_eq!(pieces.len(), 2, "{engine:?}");
+        pieces.sort_by(|a, b| a.bounds().0.y.total_cmp(&b.bounds().0.y));
+        for (piece, below) in pieces.iter().zip([true, false]) {
+            let used: Vec<Vec3> = piece.triangles.iter().flatten().map(|&v| piece.vertices[v as usize]).collect();
+            let off = used.iter().map(|v| if below { v.y - y } else { y - v.y }).fold(f32::MIN, f32::max);
+            assert!(off < 1e-5 * 2.0 * r, "{engine:?}: a vertex is {off} m across the plane");
+            let want = area_on_side(&source, y, below);
+            let got = area_on_side(piece, y, below);
+            assert!((got / want - 1.0).abs() < 1e-4, "{engine:?}: piece area {got} vs {want}");
+        }
+    }
+}

@@ -6,7 +6,7 @@
 
 use glam::{DVec3, Vec3};
 use springcut::mesh::TriMesh;
-use springcut::surface::slit::{Side, Slit, Window, slit_by_plane};
+use springcut::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane, slit_open_by_plane};
 use springcut::surface::{Plane, check_closed, components, split_by_plane};
 use std::f64::consts::PI;
 
@@ -194,4 +194,82 @@ fn a_blades_steps_merge_into_one_window_and_other_cuts_do_not() {
     assert!(first.merged(&higher).is_none(), "a parallel plane is another cut");
     let apart = Window { origin: first.origin + DVec3::Y * 3.0, ..step };
     assert!(first.merged(&apart).is_none(), "a window that does not touch is another cut");
+}
+
+/// An open sheet: the square x, z in [0, 1] at y = 0.3, `n` × `n` quads of two triangles, every
+/// other triangle wound the other way (an open mesh need not be consistently wound).
+fn sheet(n: u32) -> TriMesh {
+    let at = |i: u32, k: u32| Vec3::new(i as f32 / n as f32, 0.3, k as f32 / n as f32);
+    let vertices = (0..=n).flat_map(|k| (0..=n).map(move |i| at(i, k))).collect();
+    let id = |i: u32, k: u32| k * (n + 1) + i;
+    let mut triangles = Vec::new();
+    for k in 0..n {
+        for i in 0..n {
+            triangles.push([id(i, k), id(i + 1, k), id(i + 1, k + 1)]);
+            triangles.push([id(i, k), id(i, k + 1), id(i + 1, k + 1)]); // the other way round
+        }
+    }
+    TriMesh { vertices, triangles }
+}
+
+fn area(mesh: &TriMesh, triangles: impl Iterator<Item = [u32; 3]>) -> f64 {
+    let x = |v: u32| mesh.vertices[v as usize].as_dvec3();
+    triangles.map(|[a, b, c]| (x(b) - x(a)).cross(x(c) - x(a)).length() / 2.0).sum()
+}
+
+/// The sheet slit along z = 0.45 by a blade along y that came in from −x as far as x = `reach`:
+/// no cut faces (an open sheet has no inside), the area kept, every new vertex on the plane, the
+/// slit's two lips (edges in one triangle, on the plane) each exactly as long as the blade went
+/// across the sheet, every triangle's vertices riding on its own side, and the pieces by index.
+fn slit_sheet(reach: f64) -> (Slit, Vec<f64>) {
+    let mesh = sheet(7);
+    let plane = Plane::through(Vec3::new(0.0, 0.0, 0.45), Vec3::Z);
+    let window = Window {
+        origin: DVec3::new(-2.0, -2.0, 0.45),
+        edge: DVec3::Y,
+        along: DVec3::X,
+        length: 4.0,
+        v: (0.0, reach + 2.0),
+    };
+    assert!(slit_by_plane(&mesh, &plane, &window).is_err(), "the closed slit refuses an open mesh");
+    let slit = slit_open_by_plane(&mesh, &plane, &window).unwrap().expect("the window meets the section");
+    let m = &slit.mesh;
+    assert!(!slit.cap.contains(&true), "an open mesh gets no cut faces");
+    let whole = area(&mesh, mesh.triangles.iter().copied());
+    assert!((area(m, m.triangles.iter().copied()) - whole).abs() < 1e-6, "the area changed");
+    for (v, (x, origin)) in m.vertices.iter().zip(&slit.origins).enumerate() {
+        if matches!(origin, SlitOrigin::Near(_)) {
+            assert!((x.z - 0.45).abs() < 1e-6, "new vertex {v} at {x} is off the plane");
+        }
+    }
+    let mut count = std::collections::HashMap::new();
+    for t in &m.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let lips: f64 = (count.iter())
+        .filter(|&(&(a, b), &c)| c == 1 && [a, b].iter().all(|&v| (m.vertices[v as usize].z - 0.45).abs() < 1e-6))
+        .map(|(&(a, b), _)| m.vertices[a as usize].distance(m.vertices[b as usize]) as f64)
+        .sum();
+    let across = reach.min(1.0);
+    assert!((lips - 2.0 * across).abs() < 1e-5, "the lips are {lips} long, not 2 × {across}");
+    for t in &m.triangles {
+        let below = t.iter().map(|&v| m.vertices[v as usize].z).sum::<f32>() / 3.0 < 0.45;
+        let wrong = if below { Side::Above } else { Side::Below };
+        assert!(t.iter().all(|&v| slit.side[v as usize] != wrong), "triangle {t:?} rides on the other side");
+    }
+    let mut pieces: Vec<f64> = components(m).iter().map(|p| area(m, p.iter().map(|&t| m.triangles[t]))).collect();
+    pieces.sort_by(f64::total_cmp);
+    (slit, pieces)
+}
+
+#[test]
+fn an_open_sheet_is_slit_as_far_as_the_blade_went_and_in_two_when_it_went_through() {
+    let (_, partial) = slit_sheet(0.6);
+    assert_eq!(partial.len(), 1, "slit part way, the sheet is still one piece");
+    let (_, through) = slit_sheet(3.0);
+    assert_eq!(through.len(), 2, "slit all the way, two pieces");
+    assert!((through[0] - 0.45).abs() < 1e-6 && (through[1] - 0.55).abs() < 1e-6, "{through:?}");
 }

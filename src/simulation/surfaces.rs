@@ -11,11 +11,12 @@ use crate::blade::Region;
 use crate::error::Error;
 use crate::lattice::Layout;
 use crate::scene::Scene;
+use crate::surface::check_closed;
 use crate::surface::embed::{Bindings, Grid, bind};
 use crate::surface::embedded::Surface;
 use crate::surface::export::{PieceMesh, pieces_of, write_pieces};
 use crate::surface::plane::Plane;
-use crate::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane, slit_by_plane_of_checked};
+use crate::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane_of_checked, slit_open_by_plane};
 use crate::surface::split::CAP;
 
 /// A surface revision no simulation has had yet.
@@ -41,6 +42,8 @@ pub(super) fn surfaces_of(scene: &Scene, layout: &Layout, x: &[Vec3]) -> Result<
 pub(super) struct OpenSlit {
     base: Surface,
     window: Window,
+    /// Whether `base` is closed (the slit has cut faces) or open (its triangles are split).
+    closed: bool,
 }
 
 impl Simulation {
@@ -48,7 +51,8 @@ impl Simulation {
     /// swept (this step's rectangle joined to the earlier steps' of the same blade), and binds
     /// each slit face's vertices to the particles of its own side, at their positions now (so
     /// the cut faces lie on the plane). Where the cut went through, the pieces' surfaces are
-    /// closed and apart. A surface that is not closed (an open source mesh) is left as it was.
+    /// closed and apart. A surface that is not closed (an open source mesh) has the triangles
+    /// the blade crossed split on the plane, each side's bound to its own side, no cut faces.
     /// `behind` is how far behind the blade's plane the cut decided sides.
     pub(super) fn slit_surfaces(&mut self, region: &Region, behind: f32) -> Result<(), Error> {
         let (x, labels) = (self.positions()?, self.piece_labels()?);
@@ -60,9 +64,9 @@ impl Simulation {
         for n in 0..self.surfaces.len() {
             // The blade's next step continues its slit; any other cut starts one on the surface
             // as it is.
-            let grown = self.slits[n].as_ref().and_then(|o| o.window.merged(&window));
+            let grown = self.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (w, o.closed)));
             let (base, window) = match (&self.slits[n], grown) {
-                (Some(open), Some(grown)) => (&open.base, grown),
+                (Some(open), Some((grown, _))) => (&open.base, grown),
                 _ => (&self.surfaces[n], window),
             };
             let mesh = base.mesh(&x);
@@ -71,11 +75,13 @@ impl Simulation {
             if !(lo < 0.0 && hi >= 0.0) {
                 continue;
             }
-            // The base passed the closedness check on the blade's first step.
-            let slit = if grown.is_some() {
+            // Closed surfaces get cut faces, open ones (an open source mesh) only their
+            // triangles split; the check is made on a blade's first step.
+            let closed = grown.map_or_else(|| check_closed(&mesh, "surface").is_ok(), |(_, closed)| closed);
+            let slit = if closed {
                 slit_by_plane_of_checked(&mesh, &plane, &window)
             } else {
-                slit_by_plane(&mesh, &plane, &window)
+                slit_open_by_plane(&mesh, &plane, &window)
             };
             let Ok(Some(slit)) = slit else { continue };
             let span = &self.layout.spans()[n];
@@ -93,7 +99,7 @@ impl Simulation {
                 }
                 None => std::mem::replace(&mut self.surfaces[n], next),
             };
-            self.slits[n] = Some(OpenSlit { base, window });
+            self.slits[n] = Some(OpenSlit { base, window, closed });
             changed = true;
         }
         if changed {

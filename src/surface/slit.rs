@@ -16,6 +16,10 @@
 //! by what they lie on (an input edge and a window line, or two window lines) and computed from
 //! that alone, so neighbouring faces make the same vertex.
 //!
+//! **Open meshes** ([`slit_open_by_plane`]) have no caps: the split's triangles, the plane
+//! points welded outside the window, and the section edges the window's edge crosses
+//! subdivided at the crossing points, found here from the section's edges.
+//!
 //! Known gap: a section edge that enters and leaves the window between two of its own vertices
 //! (cutting off a window corner) runs twice between the same two vertices, so that edge is in
 //! four triangles; it needs a window corner inside the body next to its surface.
@@ -25,7 +29,7 @@ use std::collections::HashMap;
 use glam::DVec3;
 
 use super::plane::Plane;
-use super::split::{CAP, VertexOrigin, split};
+use super::split::{CAP, Mode, VertexOrigin, split};
 use crate::error::Error;
 use crate::mesh::TriMesh;
 
@@ -122,7 +126,8 @@ pub enum SlitOrigin {
     Near([u32; 2]),
 }
 
-/// A mesh slit inside a window ([`slit_by_plane`]): closed and outward-wound by index.
+/// A mesh slit inside a window ([`slit_by_plane`]: closed and outward-wound by index, as its
+/// input; [`slit_open_by_plane`]: as closed as its input was).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Slit {
     /// The slit surface.
@@ -161,18 +166,27 @@ enum Carrier {
 /// [`split_by_plane`](super::split_by_plane)) along `plane` inside `window`; `None` when the
 /// plane misses the mesh or the window holds none of its section.
 pub fn slit_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window) -> Result<Option<Slit>, Error> {
-    slit(mesh, plane, window, true)
+    slit(mesh, plane, window, Mode::Checked)
 }
 
 /// [`slit_by_plane`] of a mesh known to be closed and outward-wound by index (one that passed
 /// before: the surface a blade's earlier steps slit), without checking it again: the check
 /// sorts every edge, the largest part of a step's surface update on a big mesh.
 pub fn slit_by_plane_of_checked(mesh: &TriMesh, plane: &Plane, window: &Window) -> Result<Option<Slit>, Error> {
-    slit(mesh, plane, window, false)
+    slit(mesh, plane, window, Mode::Trusted)
 }
 
-fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, check: bool) -> Result<Option<Slit>, Error> {
-    let split = split(mesh, plane, check)?;
+/// A mesh that need not be closed (an open source mesh) slit along `plane` inside `window`:
+/// the triangles the window's part of the plane crosses are split on it and the two sides'
+/// copies of the points on it kept apart, with no cap faces (there is no inside to close);
+/// outside the window the sides are joined as in [`slit_by_plane`]. `None` when the plane
+/// misses the mesh or the window holds none of its section.
+pub fn slit_open_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window) -> Result<Option<Slit>, Error> {
+    slit(mesh, plane, window, Mode::Open)
+}
+
+fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Option<Slit>, Error> {
+    let split = split(mesh, plane, mode)?;
     let (below, above) = (&split.below, &split.above);
     if below.is_empty() || above.is_empty() {
         return Ok(None);
@@ -208,7 +222,8 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, check: bool) -> Result<O
         .map(|tri| (tri[0], clip(tri, window, &point_position)))
         .filter(|(_, polygon)| polygon.len() >= 3)
         .collect();
-    if polygons.is_empty() {
+    let open = mode == Mode::Open;
+    if if open { !inside.contains(&true) } else { polygons.is_empty() } {
         return Ok(None);
     }
     let near = |o: &VertexOrigin| match *o {
@@ -293,6 +308,34 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, check: bool) -> Result<O
         }
     }
 
+    if open {
+        // No caps to clip: the points where the window's edge crosses the section's edges
+        // (below's edges between two plane points) are made here.
+        let scale = 1e-9 * (window.length + (window.v.1 - window.v.0));
+        let mut edges: Vec<(u32, u32)> = (below.mesh.triangles.iter())
+            .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
+            .filter(|&(a, b)| key(&below.origins[a as usize]).is_some() && key(&below.origins[b as usize]).is_some())
+            .map(|(a, b)| (a.min(b), a.max(b)))
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
+        for (lo, hi) in edges {
+            let (a, b) = (position(lo), position(hi));
+            for k in 0..4u8 {
+                let (sa, sb) = (window.lines(a)[k as usize], window.lines(b)[k as usize]);
+                if (sa < 0.0) == (sb < 0.0) {
+                    continue;
+                }
+                let x = point_position(Point::OnEdge(lo, hi, k));
+                let lines = window.lines(x);
+                if (0..4).any(|m| m != k as usize && lines[m] < -scale) {
+                    continue; // crosses the line outside the window
+                }
+                let id = push(&mut out, x.as_vec3(), near(&below.origins[lo as usize]), Side::Both);
+                on_edge.entry((lo, hi)).or_default().push(((x - a).dot(b - a), id));
+            }
+        }
+    }
     // The section's edges the window's edge crosses: the surface faces on them take the
     // crossing points, below's face and above's each in its own direction.
     // Only faces with two corners on the plane can hold a section edge.
@@ -309,6 +352,15 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, check: bool) -> Result<O
     let mut on_edge: Vec<_> = on_edge.into_iter().collect();
     on_edge.sort_unstable_by_key(|(edge, _)| *edge);
     for ((lo, hi), mut points) in on_edge {
+        if open {
+            // Each side's face on the edge, whichever way it runs it (an open mesh need not
+            // be consistently wound).
+            points.sort_by(|a, b| a.0.total_cmp(&b.0)); // from lo to hi
+            let ids: Vec<u32> = points.iter().map(|p| p.1).collect();
+            subdivide_either(&mut out, &mut faces, below_out[lo as usize], below_out[hi as usize], &ids);
+            subdivide_either(&mut out, &mut faces, up(lo), up(hi), &ids);
+            continue;
+        }
         // The cap runs each section edge opposite to the surface face on it.
         let (i, j) = if cap_edges.contains(&(lo, hi)) && !cap_edges.contains(&(hi, lo)) {
             (lo, hi)
@@ -401,6 +453,16 @@ fn subdivide(out: &mut Slit, faces: &mut HashMap<(u32, u32), usize>, a: u32, b: 
         for e in 0..3 {
             faces.insert((face[e], face[(e + 1) % 3]), index);
         }
+    }
+}
+
+/// [`subdivide`] of the face with edge `a` → `b`, or else of the one with `b` → `a`.
+fn subdivide_either(out: &mut Slit, faces: &mut HashMap<(u32, u32), usize>, a: u32, b: u32, points: &[u32]) {
+    if faces.contains_key(&(a, b)) {
+        subdivide(out, faces, a, b, points);
+    } else {
+        let reversed: Vec<u32> = points.iter().rev().copied().collect();
+        subdivide(out, faces, b, a, &reversed);
     }
 }
 

@@ -137,18 +137,36 @@ impl SidedMesh {
 /// vertex or one that is not closed, manifold and consistently wound ([`Error::Mesh`], naming
 /// the first offending triangle or edge).
 pub fn split_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
-    split(mesh, plane, true)
+    split(mesh, plane, Mode::Checked)
 }
 
-/// [`split_by_plane`], skipping the closedness check when `check` is false (a mesh that passed
-/// it before: a blade's next step slits the same surface again).
-pub(super) fn split(mesh: &TriMesh, plane: &Plane, check: bool) -> Result<Split, Error> {
+/// A mesh that need not be closed (an open source mesh: a sheet, a scan with holes) cut by
+/// `plane`: the triangles on each side, those crossing it cut to it, and no cap faces. The
+/// errors of [`split_by_plane`] but closedness.
+pub fn split_open_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
+    split(mesh, plane, Mode::Open)
+}
+
+/// What a split may assume of its input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Mode {
+    /// Closed and outward-wound, checked here: capped sides.
+    Checked,
+    /// Closed and outward-wound, checked before (a blade's next step slits the same surface
+    /// again): capped sides.
+    Trusted,
+    /// Anything: uncapped sides.
+    Open,
+}
+
+/// [`split_by_plane`] or [`split_open_by_plane`] by `mode`.
+pub(super) fn split(mesh: &TriMesh, plane: &Plane, mode: Mode) -> Result<Split, Error> {
     const WHAT: &str = "surface";
     plane.check()?;
     if mesh.triangles.is_empty() {
         return Err(Error::Mesh { mesh: WHAT.into(), message: "has no triangles; there is nothing to split".into() });
     }
-    if check {
+    if mode == Mode::Checked {
         check_closed(mesh, WHAT)?;
     }
     let used = {
@@ -251,6 +269,10 @@ pub(super) fn split(mesh: &TriMesh, plane: &Plane, check: bool) -> Result<Split,
         sides[side].parent.push(parent);
     }
 
+    if mode == Mode::Open {
+        let [below, above] = sides;
+        return Ok(Split { below, above });
+    }
     // The loops, each followed from its lowest-numbered point.
     let mut loops = Vec::new();
     let mut seen = vec![false; on_side.len()];
