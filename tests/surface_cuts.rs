@@ -163,6 +163,31 @@ fn a_snapshot_carries_the_cut_surface() {
     assert_eq!(back.piece_meshes().unwrap(), sim.piece_meshes().unwrap());
 }
 
+/// A snapshot taken part way through a blade's cut holds the slit in progress: the blade
+/// stepped on after a restore continues the same slit, and the surfaces end exactly as those of
+/// the simulation that was never interrupted.
+#[test]
+fn a_blade_continues_its_slit_after_a_restore() {
+    let body = BodyDesc::cuboid([0.5; 3], 0.1).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
+    let mut sim = Simulation::new(&floating(body), springcut::Backend::Cpu).unwrap();
+    let mut blade =
+        Blade::new(Vec3::new(0.1, 1.27, 0.9), Vec3::new(3.9, 1.27, 0.9), Vec3::new(0.1, 1.27, 0.5), 0.4).unwrap();
+    blade.set_step(0.05).unwrap();
+    for _ in 0..4 {
+        sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+    }
+    let bytes = sim.snapshot().unwrap().to_bytes().unwrap();
+    let mut back =
+        Simulation::from_snapshot(&springcut::Snapshot::from_bytes(&bytes).unwrap(), springcut::Backend::Cpu).unwrap();
+    let mut again = blade;
+    for _ in 0..3 {
+        sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        back.advance_blade(&mut again, CutMode::Swept).unwrap();
+    }
+    assert!(back.surfaces() == sim.surfaces(), "the restored blade's slit differs from the uninterrupted one");
+    assert_closed(&pieces(&back), "restored, half way");
+}
+
 /// A blade stepped half way into a cube slits its surface as far as the blade went: still one
 /// closed piece, with slit faces on the blade's plane covering exactly the part of the section
 /// behind the blade's edge, each face's vertices riding on its own side's particles; stepped on

@@ -76,7 +76,7 @@ pub struct Simulation {
     /// uploaded copy is stale).
     surface_revision: u64,
     /// Per body, the cut a blade may still continue (see `surfaces::OpenSlit`).
-    slits: Vec<Option<surfaces::OpenSlit>>,
+    slits: Vec<Option<crate::surface::slit::OpenSlit>>,
     /// How long the last cut's surface update took (a measurement, not state).
     surface_update: std::time::Duration,
 }

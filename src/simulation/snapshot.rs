@@ -32,9 +32,7 @@ impl Simulation {
             surfaces,
             // Which uploaded copy a renderer has: per process, not state.
             surface_revision: _,
-            // A blade's cut in progress: a restored simulation's next cut starts a slit of its
-            // own on the surfaces as they are.
-            slits: _,
+            slits,
             // A measurement.
             surface_update: _,
         } = self;
@@ -49,6 +47,7 @@ impl Simulation {
             user_forces: external.iter().map(|(&i, f)| f.to_entry(i)).collect(),
             engine: engine.export_state()?,
             surfaces: surfaces.clone(),
+            slits: slits.clone(),
         })
     }
 
@@ -115,6 +114,10 @@ impl SimulationBuilder {
         sim.pick_radius = snapshot.pick_radius;
         sim.piece_count = snapshot.piece_count;
         sim.asleep = snapshot.asleep;
+        // A file of format 3 or older carries no slit in progress.
+        if !snapshot.slits.is_empty() {
+            sim.slits.clone_from(&snapshot.slits);
+        }
         sim.external = snapshot.user_forces.iter().map(UserForce::from_entry).collect();
         // The user forces first (the engines mark their forces stale on it), then the engine
         // state, whose staleness is the snapshot's.
@@ -129,30 +132,51 @@ impl SimulationBuilder {
 mod tests {
     use crate::{Backend, BodyDesc, Scene, Simulation, Snapshot};
 
-    /// A version-2 file is a version-3 one without the surfaces after the record: it reads,
-    /// with no surfaces, and the simulation makes them anew from the scene.
+    /// `snapshot`'s file as a file of `version` written it: without the last `drop` bytes (the
+    /// parts that version lacks, each an empty `Vec`: one byte, 0).
+    fn older(snapshot: &Snapshot, drop: usize, version: u32) -> Vec<u8> {
+        let bytes = snapshot.to_bytes().unwrap();
+        // The header (docs/snapshots.md): 8 bytes of magic, the version (u32), the body's length
+        // (u64) and its CRC-32.
+        const HEADER: usize = 24;
+        let body = &bytes[HEADER..bytes.len() - drop];
+        assert!(bytes[bytes.len() - drop..].iter().all(|&b| b == 0), "the dropped parts are empty");
+        let mut old = bytes[..8].to_vec();
+        old.extend_from_slice(&version.to_le_bytes());
+        old.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        old.extend_from_slice(&crc32fast::hash(body).to_le_bytes());
+        old.extend_from_slice(body);
+        old
+    }
+
+    /// A version-2 file is a version-4 one without the surfaces and slits after the record: it
+    /// reads, with no surfaces, and the simulation makes them anew from the scene.
     #[test]
     fn a_version_2_file_reads_without_surfaces() {
         let scene = Scene::new(BodyDesc::cuboid([0.2; 3], 0.1).unwrap());
         let sim = Simulation::new(&scene, Backend::Cpu).unwrap();
         let mut snapshot = sim.snapshot().unwrap();
-        assert_eq!(snapshot.surfaces.len(), 1);
+        assert_eq!((snapshot.surfaces.len(), snapshot.slits.len()), (1, 1));
         snapshot.surfaces.clear();
-        let bytes = snapshot.to_bytes().unwrap();
-        // The header (docs/snapshots.md): 8 bytes of magic, the version (u32), the body's length
-        // (u64) and its CRC-32. An empty Vec of surfaces is one byte, 0: drop it, and write the
-        // header of version 2.
-        const HEADER: usize = 24;
-        let body = &bytes[HEADER..bytes.len() - 1];
-        assert_eq!(bytes.last(), Some(&0));
-        let mut old = bytes[..8].to_vec();
-        old.extend_from_slice(&2u32.to_le_bytes());
-        old.extend_from_slice(&(body.len() as u64).to_le_bytes());
-        old.extend_from_slice(&crc32fast::hash(body).to_le_bytes());
-        old.extend_from_slice(body);
-        let read = Snapshot::from_bytes(&old).unwrap();
+        snapshot.slits.clear();
+        let read = Snapshot::from_bytes(&older(&snapshot, 2, 2)).unwrap();
         assert!(read.surfaces.is_empty());
         let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
         assert_eq!(resumed.surfaces(), sim.surfaces(), "made anew from the scene");
+    }
+
+    /// A version-3 file is a version-4 one without the slits in progress: it reads, with its
+    /// surfaces and no slit.
+    #[test]
+    fn a_version_3_file_reads_without_slits() {
+        let scene = Scene::new(BodyDesc::cuboid([0.2; 3], 0.1).unwrap());
+        let sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+        let mut snapshot = sim.snapshot().unwrap();
+        snapshot.slits.clear();
+        let read = Snapshot::from_bytes(&older(&snapshot, 1, 3)).unwrap();
+        assert!(read.slits.is_empty());
+        assert_eq!(read.surfaces, snapshot.surfaces);
+        let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
+        assert_eq!(resumed.slits, vec![None]);
     }
 }

@@ -16,7 +16,7 @@ use crate::surface::embed::{Bindings, Grid, bind};
 use crate::surface::embedded::Surface;
 use crate::surface::export::{PieceMesh, pieces_of, write_pieces};
 use crate::surface::plane::Plane;
-use crate::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane_of_checked, slit_open_by_plane};
+use crate::surface::slit::{OpenSlit, Side, Slit, SlitOrigin, Window, slit_by_plane_of_checked, slit_open_by_plane};
 use crate::surface::split::CAP;
 
 /// A surface revision no simulation has had yet.
@@ -34,16 +34,6 @@ pub(super) fn surfaces_of(scene: &Scene, layout: &Layout, x: &[Vec3]) -> Result<
             Surface::of_body(n, body, &grid, x)
         })
         .collect()
-}
-
-/// A cut that a blade may still continue: the body's surface before it, and the window of the
-/// plane the blade has swept so far. Each step slits `base` anew inside the grown window.
-#[derive(Debug, Clone)]
-pub(super) struct OpenSlit {
-    base: Surface,
-    window: Window,
-    /// Whether `base` is closed (the slit has cut faces) or open (its triangles are split).
-    closed: bool,
 }
 
 impl Simulation {

@@ -48,6 +48,9 @@ pub struct Snapshot {
     /// Each body's surface as it was (cut faces and bindings); empty in a file of format
     /// version 2, whose surfaces are made anew, uncut, from the scene.
     pub(crate) surfaces: Vec<crate::surface::embedded::Surface>,
+    /// Each body's slit in progress (a blade's cut it may continue), if any; empty in a file
+    /// of format version 3 or older, whose blades start slits of their own.
+    pub(crate) slits: Vec<Option<crate::surface::slit::OpenSlit>>,
 }
 
 /// The user forces on one particle (`Simulation`'s per-particle entry), as a snapshot keeps
@@ -228,6 +231,14 @@ impl Snapshot {
         }
         for (b, s) in self.surfaces.iter().enumerate() {
             s.check(n).map_err(|what| bad(format!("body {b}'s surface: {what}")))?;
+        }
+        if !self.slits.is_empty() && self.slits.len() != self.scene.bodies.len() {
+            return Err(bad(format!("it has {} slits for {} bodies", self.slits.len(), self.scene.bodies.len())));
+        }
+        for (b, slit) in self.slits.iter().enumerate() {
+            if let Some(slit) = slit {
+                slit.base.check(n).map_err(|what| bad(format!("body {b}'s slit in progress: {what}")))?;
+            }
         }
         Ok(())
     }

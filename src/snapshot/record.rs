@@ -16,6 +16,7 @@ use crate::params::SimParams;
 use crate::scene::{Collision, Forces, Room, Scene};
 use crate::surface::embed::Bindings;
 use crate::surface::embedded::Surface;
+use crate::surface::slit::{OpenSlit, Window};
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -157,6 +158,40 @@ impl SurfaceRecord {
     }
 }
 
+/// A body's slit in progress ([`OpenSlit`]): written after the surfaces (format version 4).
+#[derive(Serialize, Deserialize)]
+pub(super) struct SlitRecord {
+    base: SurfaceRecord,
+    origin: [f64; 3],
+    edge: [f64; 3],
+    along: [f64; 3],
+    length: f64,
+    v: (f64, f64),
+    closed: bool,
+}
+
+impl SlitRecord {
+    pub(super) fn of(s: &OpenSlit) -> Self {
+        let OpenSlit { base, window, closed } = s;
+        let Window { origin, edge, along, length, v } = *window;
+        Self {
+            base: SurfaceRecord::of(base),
+            origin: origin.to_array(),
+            edge: edge.to_array(),
+            along: along.to_array(),
+            length,
+            v,
+            closed: *closed,
+        }
+    }
+
+    pub(super) fn into_slit(self) -> OpenSlit {
+        let Self { base, origin, edge, along, length, v, closed } = self;
+        let [origin, edge, along] = [origin, edge, along].map(glam::DVec3::from_array);
+        OpenSlit { base: base.into_surface(), window: Window { origin, edge, along, length, v }, closed }
+    }
+}
+
 impl SnapshotRecord {
     /// The record of `s`, all but its surfaces ([`SurfaceRecord`]).
     pub(super) fn of(s: &Snapshot) -> Self {
@@ -171,6 +206,7 @@ impl SnapshotRecord {
             user_forces,
             engine,
             surfaces: _,
+            slits: _,
         } = s;
         Self {
             scene: SceneRecord::of(scene),
@@ -185,8 +221,14 @@ impl SnapshotRecord {
         }
     }
 
-    /// The snapshot with `surfaces`, or an [`SnapshotFault::Inconsistent`] error naming `origin`.
-    pub(super) fn into_snapshot(self, surfaces: Vec<Surface>, origin: &str) -> Result<Snapshot, Error> {
+    /// The snapshot with `surfaces` and `slits`, or an [`SnapshotFault::Inconsistent`] error
+    /// naming `origin`.
+    pub(super) fn into_snapshot(
+        self,
+        surfaces: Vec<Surface>,
+        slits: Vec<Option<OpenSlit>>,
+        origin: &str,
+    ) -> Result<Snapshot, Error> {
         let bad = |what: String| {
             Error::snapshot(
                 origin,
@@ -213,6 +255,7 @@ impl SnapshotRecord {
             user_forces,
             engine,
             surfaces,
+            slits,
         };
         snapshot.check(origin)?;
         Ok(snapshot)

@@ -105,6 +105,19 @@ impl Window {
     }
 }
 
+/// A cut that a blade may still continue: the body's surface before it, and the window of the
+/// plane the blade has swept so far. Each of the blade's steps slits `base` anew inside the
+/// grown window. A snapshot keeps it, so a restored blade continues its slit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenSlit {
+    /// The surface before the blade's first step.
+    pub base: super::embedded::Surface,
+    /// What the blade has swept so far.
+    pub window: Window,
+    /// Whether `base` is closed (the slit has cut faces) or open (its triangles are split).
+    pub closed: bool,
+}
+
 /// Which particles a slit surface's vertex may ride on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Side {
