@@ -188,6 +188,37 @@ fn a_blade_continues_its_slit_after_a_restore() {
     assert_closed(&pieces(&back), "restored, half way");
 }
 
+/// A scalpel: a blade narrower than the cube stabbed in step by step, its corners inside the
+/// body within a triangle of its surface on the first steps. The surface stays one closed
+/// piece at every step, the slit's faces exactly the blade's width times its depth in the body.
+#[test]
+fn a_narrow_blade_stabbed_in_keeps_the_surface_closed_at_every_step() {
+    let body = BodyDesc::cuboid([0.5; 3], 0.1).unwrap().with_origin(Vec3::new(1.0, 1.0, 1.0));
+    let y = 1.27f32;
+    let mut sim = Simulation::new(&floating(body), springcut::Backend::Cpu).unwrap();
+    // Edge along x from 1.13 to 1.33, at z = 0.97 (outside), moving towards +z.
+    let mut blade =
+        Blade::new(Vec3::new(1.13, y, 0.97), Vec3::new(1.33, y, 0.97), Vec3::new(1.13, y, 0.5), 0.3).unwrap();
+    blade.set_step(0.04).unwrap();
+    for step in 1..=6 {
+        sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        let whole = pieces(&sim);
+        assert_eq!(whole.len(), 1, "step {step}");
+        assert_closed(&whole, &format!("step {step}"));
+        let (x, surface) = (sim.positions().unwrap(), &sim.surfaces()[0]);
+        let mesh = surface.mesh(&x);
+        let area: f64 = (surface.triangles.iter().zip(&surface.cut))
+            .filter(|(_, c)| **c)
+            .map(|(t, _)| {
+                let [a, b, c] = t.map(|v| mesh.vertices[v as usize].as_dvec3());
+                (b - a).cross(c - a).length() / 2.0
+            })
+            .sum();
+        let depth = (blade.a().z as f64 - 1.0).max(0.0);
+        assert!((area - 2.0 * 0.2 * depth).abs() < 1e-5, "step {step}: slit faces of {area} m², depth {depth}");
+    }
+}
+
 /// A blade stepped half way into a cube slits its surface as far as the blade went: still one
 /// closed piece, with slit faces on the blade's plane covering exactly the part of the section
 /// behind the blade's edge, each face's vertices riding on its own side's particles; stepped on

@@ -217,11 +217,11 @@ fn area(mesh: &TriMesh, triangles: impl Iterator<Item = [u32; 3]>) -> f64 {
     triangles.map(|[a, b, c]| (x(b) - x(a)).cross(x(c) - x(a)).length() / 2.0).sum()
 }
 
-/// The sheet slit along z = 0.45 by a blade along y that came in from −x as far as x = `reach`:
+/// The sheet slit along z = 0.45 by a blade along y whose window spans x in `from` .. `to`:
 /// no cut faces (an open sheet has no inside), the area kept, every new vertex on the plane, the
 /// slit's two lips (edges in one triangle, on the plane) each exactly as long as the blade went
 /// across the sheet, every triangle's vertices riding on its own side, and the pieces by index.
-fn slit_sheet(reach: f64) -> (Slit, Vec<f64>) {
+fn slit_sheet(from: f64, to: f64) -> (Slit, Vec<f64>) {
     let mesh = sheet(7);
     let plane = Plane::through(Vec3::new(0.0, 0.0, 0.45), Vec3::Z);
     let window = Window {
@@ -229,7 +229,7 @@ fn slit_sheet(reach: f64) -> (Slit, Vec<f64>) {
         edge: DVec3::Y,
         along: DVec3::X,
         length: 4.0,
-        v: (0.0, reach + 2.0),
+        v: (from + 2.0, to + 2.0),
     };
     assert!(slit_by_plane(&mesh, &plane, &window).is_err(), "the closed slit refuses an open mesh");
     let slit = slit_open_by_plane(&mesh, &plane, &window).unwrap().expect("the window meets the section");
@@ -253,7 +253,7 @@ fn slit_sheet(reach: f64) -> (Slit, Vec<f64>) {
         .filter(|&(&(a, b), &c)| c == 1 && [a, b].iter().all(|&v| (m.vertices[v as usize].z - 0.45).abs() < 1e-6))
         .map(|(&(a, b), _)| m.vertices[a as usize].distance(m.vertices[b as usize]) as f64)
         .sum();
-    let across = reach.min(1.0);
+    let across = to.min(1.0) - from.max(0.0);
     assert!((lips - 2.0 * across).abs() < 1e-5, "the lips are {lips} long, not 2 × {across}");
     for t in &m.triangles {
         let below = t.iter().map(|&v| m.vertices[v as usize].z).sum::<f32>() / 3.0 < 0.45;
@@ -267,9 +267,28 @@ fn slit_sheet(reach: f64) -> (Slit, Vec<f64>) {
 
 #[test]
 fn an_open_sheet_is_slit_as_far_as_the_blade_went_and_in_two_when_it_went_through() {
-    let (_, partial) = slit_sheet(0.6);
+    let (_, partial) = slit_sheet(-2.0, 0.6);
     assert_eq!(partial.len(), 1, "slit part way, the sheet is still one piece");
-    let (_, through) = slit_sheet(3.0);
+    // A stab narrower than one triangle (the section has points at x = 0.021 and 0.143).
+    let (_, stab) = slit_sheet(0.05, 0.08);
+    assert_eq!(stab.len(), 1, "a stab leaves one piece");
+    let (_, through) = slit_sheet(-2.0, 3.0);
     assert_eq!(through.len(), 2, "slit all the way, two pieces");
     assert!((through[0] - 0.45).abs() < 1e-6 && (through[1] - 0.55).abs() < 1e-6, "{through:?}");
+}
+
+/// A blade narrower than a triangle of the surface, stabbed in: its window's two side lines
+/// cross one section edge of the cube (the face y = 0 has no vertex between x = 0 and 0.5 at
+/// z = 0.5), so that edge enters and leaves the window between its ends. The slit still closes
+/// (each lip gets its own vertex between the crossings) and its faces are the window's part of
+/// the section exactly: 2 × 0.2 × 0.3 m².
+#[test]
+fn a_blade_narrower_than_a_triangle_slits_the_cube_closed() {
+    let plane = Plane::through(Vec3::new(0.0, 0.0, 0.5), Vec3::Z);
+    let window =
+        Window { origin: DVec3::new(0.2, -1.0, 0.5), edge: DVec3::X, along: DVec3::Y, length: 0.2, v: (0.0, 1.3) };
+    let slit = slit_checked(&cube(), &plane, &window);
+    let area = cap_area(&slit);
+    assert!((area - 2.0 * 0.2 * 0.3).abs() < 1e-6, "slit faces of {area} m²");
+    assert_eq!(components(&slit.mesh).len(), 1);
 }

@@ -20,9 +20,9 @@
 //! points welded outside the window, and the section edges the window's edge crosses
 //! subdivided at the crossing points, found here from the section's edges.
 //!
-//! Known gap: a section edge that enters and leaves the window between two of its own vertices
-//! (cutting off a window corner) runs twice between the same two vertices, so that edge is in
-//! four triangles; it needs a window corner inside the body next to its surface.
+//! **An edge that enters and leaves the window** between its ends (a blade narrower than a
+//! triangle, or a window corner cutting one off) gets a vertex in the middle of its part inside,
+//! one copy per side, so the slit's two lips along it are two edges.
 
 use std::collections::HashMap;
 
@@ -89,6 +89,23 @@ impl Window {
         let r = p - self.origin;
         let (u, v) = (r.dot(self.edge), r.dot(self.along));
         [u, self.length - u, v - self.v.0, self.v.1 - v]
+    }
+
+    /// The part of segment `a`–`b` (in the plane) inside the window, as parameters `t` of
+    /// `a + t·(b − a)` from, to; empty (from > to) where it misses.
+    fn span(&self, a: DVec3, b: DVec3) -> (f64, f64) {
+        let (sa, sb) = (self.lines(a), self.lines(b));
+        (0..4).fold((0.0f64, 1.0f64), |(t0, t1), k| {
+            let (p, q) = (sa[k], sb[k]);
+            if p >= 0.0 && q >= 0.0 {
+                (t0, t1)
+            } else if p < 0.0 && q < 0.0 {
+                (1.0, 0.0)
+            } else {
+                let t = p / (p - q);
+                if p < 0.0 { (t0.max(t), t1) } else { (t0, t1.min(t)) }
+            }
+        })
     }
 
     /// Whether `p` (a point of the plane) is in the window, its edge included.
@@ -164,7 +181,15 @@ enum Point {
     OnEdge(u32, u32, u8),
     /// Where window lines `0` and `1` meet (lower first).
     Corner(u8, u8),
+    /// The middle of the part of the below side's edge `0`–`1` inside the window, where the
+    /// edge enters and leaves it between its ends: each side has its own copy, so the slit's
+    /// two lips along the edge are two edges.
+    Mid(u32, u32),
 }
+
+/// A point on an edge of the below side: where along it (from its lower-numbered end), and its
+/// vertex on each side.
+type EdgePoint = (f64, [u32; 2]);
 
 /// What a clipped polygon's edge runs along.
 #[derive(Debug, Clone, Copy)]
@@ -226,6 +251,11 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
                 a + (b - a) * t
             }
             Point::Corner(k, m) => window.corner(k, m),
+            Point::Mid(lo, hi) => {
+                let (a, b) = (position(lo), position(hi));
+                let (t0, t1) = window.span(a, b);
+                a + (b - a) * ((t0 + t1) / 2.0)
+            }
         }
     };
     // The caps' faces clipped to the window (polygons of at least three points).
@@ -236,7 +266,7 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
         .filter(|(_, polygon)| polygon.len() >= 3)
         .collect();
     let open = mode == Mode::Open;
-    if if open { !inside.contains(&true) } else { polygons.is_empty() } {
+    if !open && polygons.is_empty() {
         return Ok(None);
     }
     let near = |o: &VertexOrigin| match *o {
@@ -288,31 +318,39 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
             .and_then(|k| above_of.get(&k))
             .map_or(below_out[v as usize], |&a| above_out[a as usize])
     };
-    let mut made: HashMap<Point, u32> = HashMap::new();
-    let mut on_edge: HashMap<(u32, u32), Vec<(f64, u32)>> = HashMap::new();
+    // Per point the clip made, its vertex on each side (one shared but for a `Mid`); per edge
+    // of the below side, the points on it with where along it.
+    let mut made: HashMap<Point, [u32; 2]> = HashMap::new();
+    let mut on_edge: HashMap<(u32, u32), Vec<EdgePoint>> = HashMap::new();
     for (first, polygon) in &polygons {
-        let ids: Vec<[u32; 2]> = polygon
+        let mut ids: Vec<[u32; 2]> = polygon
             .iter()
             .map(|&p| match p {
                 Point::Input(v) => [below_out[v as usize], up(v)],
-                _ => {
-                    let id = *made.entry(p).or_insert_with(|| {
-                        let x = point_position(p);
-                        let origin = match p {
-                            Point::OnEdge(lo, _, _) => near(&below.origins[lo as usize]),
-                            _ => near(&below.origins[*first as usize]),
-                        };
-                        let id = push(&mut out, x.as_vec3(), origin, Side::Both);
-                        if let Point::OnEdge(lo, hi, _) = p {
-                            let (a, b) = (position(lo), position(hi));
-                            on_edge.entry((lo, hi)).or_default().push(((x - a).dot(b - a), id));
+                _ => *made.entry(p).or_insert_with(|| {
+                    let x = point_position(p);
+                    let origin = match p {
+                        Point::OnEdge(lo, _, _) | Point::Mid(lo, _) => near(&below.origins[lo as usize]),
+                        _ => near(&below.origins[*first as usize]),
+                    };
+                    let ids = match p {
+                        Point::Mid(..) => {
+                            [Side::Below, Side::Above].map(|side| push(&mut out, x.as_vec3(), origin, side))
                         }
-                        id
-                    });
-                    [id, id]
-                }
+                        _ => [push(&mut out, x.as_vec3(), origin, Side::Both); 2],
+                    };
+                    if let Point::OnEdge(lo, hi, _) | Point::Mid(lo, hi) = p {
+                        let (a, b) = (position(lo), position(hi));
+                        on_edge.entry((lo, hi)).or_default().push(((x - a).dot(b - a), ids));
+                    }
+                    ids
+                }),
             })
             .collect();
+        // A fan from a point with a copy per side where there is one: a diagonal between two
+        // shared points (on the slit's tip) would be an edge of both faces of the slit.
+        let apex = ids.iter().position(|id| id[0] != id[1]).unwrap_or(0);
+        ids.rotate_left(apex);
         for k in 1..ids.len() - 1 {
             out.mesh.triangles.push([ids[0][0], ids[k][0], ids[k + 1][0]]);
             out.mesh.triangles.push([ids[0][1], ids[k + 1][1], ids[k][1]]);
@@ -334,6 +372,8 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
         edges.dedup();
         for (lo, hi) in edges {
             let (a, b) = (position(lo), position(hi));
+            let origin = near(&below.origins[lo as usize]);
+            let mut crossings = 0;
             for k in 0..4u8 {
                 let (sa, sb) = (window.lines(a)[k as usize], window.lines(b)[k as usize]);
                 if (sa < 0.0) == (sb < 0.0) {
@@ -344,9 +384,19 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
                 if (0..4).any(|m| m != k as usize && lines[m] < -scale) {
                     continue; // crosses the line outside the window
                 }
-                let id = push(&mut out, x.as_vec3(), near(&below.origins[lo as usize]), Side::Both);
-                on_edge.entry((lo, hi)).or_default().push(((x - a).dot(b - a), id));
+                let id = push(&mut out, x.as_vec3(), origin, Side::Both);
+                on_edge.entry((lo, hi)).or_default().push(((x - a).dot(b - a), [id; 2]));
+                crossings += 1;
             }
+            if crossings == 2 {
+                // In and out between its ends: the part inside gets a vertex per side.
+                let x = point_position(Point::Mid(lo, hi));
+                let ids = [Side::Below, Side::Above].map(|side| push(&mut out, x.as_vec3(), origin, side));
+                on_edge.entry((lo, hi)).or_default().push(((x - a).dot(b - a), ids));
+            }
+        }
+        if !inside.contains(&true) && on_edge.is_empty() {
+            return Ok(None);
         }
     }
     // The section's edges the window's edge crosses: the surface faces on them take the
@@ -354,10 +404,20 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
     // Only faces with two corners on the plane can hold a section edge.
     let on_plane: Vec<bool> = (out.origins.iter()).map(|o| matches!(o, SlitOrigin::Near(_))).collect();
     let mut faces: HashMap<(u32, u32), usize> = HashMap::new();
+    // An open mesh's by undirected edge and side (below's triangles come first): it need not
+    // be consistently wound, so both sides' faces on an edge outside the window may run it the
+    // same way.
+    let mut sided: HashMap<((u32, u32), bool), usize> = HashMap::new();
+    let below_faces = below.mesh.triangles.len();
     for (t, tri) in out.mesh.triangles.iter().enumerate() {
         if !out.cap[t] && tri.iter().filter(|&&v| on_plane[v as usize]).count() >= 2 {
             for k in 0..3 {
-                faces.insert((tri[k], tri[(k + 1) % 3]), t);
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                if open {
+                    sided.insert(((a.min(b), a.max(b)), t < below_faces), t);
+                } else {
+                    faces.insert((a, b), t);
+                }
             }
         }
     }
@@ -369,9 +429,9 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
             // Each side's face on the edge, whichever way it runs it (an open mesh need not
             // be consistently wound).
             points.sort_by(|a, b| a.0.total_cmp(&b.0)); // from lo to hi
-            let ids: Vec<u32> = points.iter().map(|p| p.1).collect();
-            subdivide_either(&mut out, &mut faces, below_out[lo as usize], below_out[hi as usize], &ids);
-            subdivide_either(&mut out, &mut faces, up(lo), up(hi), &ids);
+            let [below_ids, above_ids] = [0, 1].map(|side| points.iter().map(|p| p.1[side]).collect::<Vec<u32>>());
+            subdivide_sided(&mut out, &mut sided, true, below_out[lo as usize], below_out[hi as usize], &below_ids);
+            subdivide_sided(&mut out, &mut sided, false, up(lo), up(hi), &above_ids);
             continue;
         }
         // The cap runs each section edge opposite to the surface face on it.
@@ -383,12 +443,12 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
             continue; // an edge inside the cap, not on the section's boundary
         };
         points.sort_by(|a, b| a.0.total_cmp(&b.0)); // from lo to hi
-        let mut ids: Vec<u32> = points.iter().map(|p| p.1).collect();
         if i != lo {
-            ids.reverse(); // now from i to j
+            points.reverse(); // now from i to j
         }
         // Below's face runs j → i, above's i → j.
-        let reversed: Vec<u32> = ids.iter().rev().copied().collect();
+        let reversed: Vec<u32> = points.iter().rev().map(|p| p.1[0]).collect();
+        let ids: Vec<u32> = points.iter().map(|p| p.1[1]).collect();
         subdivide(&mut out, &mut faces, below_out[j as usize], below_out[i as usize], &reversed);
         subdivide(&mut out, &mut faces, up(i), up(j), &ids);
     }
@@ -439,19 +499,65 @@ fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) -> DVec3) -> 
     while points.len() > 1 && points.first() == points.last() {
         points.pop();
     }
-    points
+    // Between the two points where an edge enters and leaves the window, its middle.
+    let n = points.len();
+    let mut out = Vec::with_capacity(n + 1);
+    for k in 0..n {
+        out.push(points[k]);
+        if let (Point::OnEdge(lo, hi, _), Point::OnEdge(lo2, hi2, _)) = (points[k], points[(k + 1) % n])
+            && (lo, hi) == (lo2, hi2)
+        {
+            out.push(Point::Mid(lo, hi));
+        }
+    }
+    out
 }
 
 /// Replaces the face with directed edge `a` → `b` by a fan from its third corner through
 /// `points` (ordered from `a` to `b`).
 fn subdivide(out: &mut Slit, faces: &mut HashMap<(u32, u32), usize>, a: u32, b: u32, points: &[u32]) {
     let Some(&t) = faces.get(&(a, b)) else { return };
+    faces.remove(&(a, b));
+    for (index, face) in fan(out, t, a, b, points) {
+        for e in 0..3 {
+            faces.insert((face[e], face[(e + 1) % 3]), index);
+        }
+    }
+}
+
+/// [`subdivide`] of the face on edge `a`–`b` (either way round) of the side `below` says, in a
+/// map by undirected edge and side.
+fn subdivide_sided(
+    out: &mut Slit,
+    faces: &mut HashMap<((u32, u32), bool), usize>,
+    below: bool,
+    a: u32,
+    b: u32,
+    points: &[u32],
+) {
+    let undirected = |a: u32, b: u32| (a.min(b), a.max(b));
+    let Some(&t) = faces.get(&(undirected(a, b), below)) else { return };
+    faces.remove(&(undirected(a, b), below));
+    let tri = out.mesh.triangles[t];
+    let reversed: Vec<u32> = points.iter().rev().copied().collect();
+    let forward = (0..3).any(|r| tri[r] == a && tri[(r + 1) % 3] == b);
+    let (a, b, points) = if forward { (a, b, points) } else { (b, a, &reversed[..]) };
+    for (index, face) in fan(out, t, a, b, points) {
+        for e in 0..3 {
+            faces.insert((undirected(face[e], face[(e + 1) % 3]), below), index);
+        }
+    }
+}
+
+/// Face `t` (with directed edge `a` → `b`) replaced by a fan from its third corner through
+/// `points` (from `a` to `b`): the faces made, the first in `t`'s place.
+fn fan(out: &mut Slit, t: usize, a: u32, b: u32, points: &[u32]) -> Vec<(usize, [u32; 3])> {
     let tri = out.mesh.triangles[t];
     let r = (0..3).find(|&r| tri[r] == a && tri[(r + 1) % 3] == b).expect("the face has the edge");
     let w = tri[(r + 2) % 3];
     let chain: Vec<u32> = std::iter::once(a).chain(points.iter().copied()).chain(std::iter::once(b)).collect();
     let parent = out.parent[t];
-    faces.remove(&(a, b));
+    let mut made = Vec::new();
     for (k, pair) in chain.windows(2).enumerate() {
         let face = [pair[0], pair[1], w];
         let index = if k == 0 {
@@ -463,20 +569,9 @@ fn subdivide(out: &mut Slit, faces: &mut HashMap<(u32, u32), usize>, a: u32, b: 
             out.parent.push(parent);
             out.mesh.triangles.len() - 1
         };
-        for e in 0..3 {
-            faces.insert((face[e], face[(e + 1) % 3]), index);
-        }
+        made.push((index, face));
     }
-}
-
-/// [`subdivide`] of the face with edge `a` → `b`, or else of the one with `b` → `a`.
-fn subdivide_either(out: &mut Slit, faces: &mut HashMap<(u32, u32), usize>, a: u32, b: u32, points: &[u32]) {
-    if faces.contains_key(&(a, b)) {
-        subdivide(out, faces, a, b, points);
-    } else {
-        let reversed: Vec<u32> = points.iter().rev().copied().collect();
-        subdivide(out, faces, b, a, &reversed);
-    }
+    made
 }
 
 /// `slit` with only the vertices its triangles use, in their order.
