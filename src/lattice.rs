@@ -126,6 +126,10 @@ pub struct Sparse {
     segments: Vec<Segment>,
     segment_of: Vec<u32>,
     masks: Vec<u32>,
+    /// Per row (y, z) of the box, `rows[z·ny + y]`, its first segment; one more at the end: a
+    /// point's segment is found among its row's few (surface binding looks up thousands).
+    rows: Vec<u32>,
+    dims: [u32; 3],
 }
 
 impl Sparse {
@@ -173,8 +177,15 @@ impl Sparse {
             }
             segment_of.push(segments.len() as u32 - 1);
         }
-        let _ = dims;
-        Self { segments, segment_of, masks }
+        let row_count = dims[1] as usize * dims[2] as usize;
+        let row = |c: IVec3| c.z as usize * dims[1] as usize + c.y as usize;
+        let rows = (0..=row_count).map(|r| segments.partition_point(|s| row(s.start) < r) as u32).collect();
+        Self { segments, segment_of, masks, rows, dims }
+    }
+
+    /// Bytes of the row table.
+    pub fn rows_bytes(&self) -> usize {
+        std::mem::size_of_val(&self.rows[..])
     }
 
     /// The segments, in index order.
@@ -202,11 +213,14 @@ impl Sparse {
     }
 
     fn find(&self, c: IVec3) -> Option<usize> {
-        let key = |p: IVec3| (p.z, p.y, p.x);
-        let after = self.segments.partition_point(|s| key(s.start) <= key(c));
-        let s = self.segments[..after].last()?;
-        (s.start.y == c.y && s.start.z == c.z && c.x < s.start.x + s.len as i32)
-            .then(|| s.first as usize + (c.x - s.start.x) as usize)
+        let [_, ny, nz] = self.dims.map(|d| d as i32);
+        if c.y < 0 || c.y >= ny || c.z < 0 || c.z >= nz {
+            return None;
+        }
+        let r = (c.z * ny + c.y) as usize;
+        let row = &self.segments[self.rows[r] as usize..self.rows[r + 1] as usize];
+        let s = row.iter().find(|s| c.x >= s.start.x && c.x < s.start.x + s.len as i32)?;
+        Some(s.first as usize + (c.x - s.start.x) as usize)
     }
 }
 

@@ -333,15 +333,17 @@ impl CpuEngine {
         // summed, a step's scratch that this leaves out) and the start positions (12).
         let contacts = if self.params.contacts() { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
         let volume = if self.params.volume() { volume_forces::BYTES_PER_PARTICLE } else { 0 };
-        // Mesh bodies: the lattice's segment table, each particle's segment number and the
-        // spring pass's plan, spread over every particle (rounded up).
+        // Mesh bodies: the lattice's segment and row tables, each particle's segment number and
+        // the spring pass's plan, spread over every particle (rounded up).
         let n = self.state.len().max(1) as u64;
         let segments: u64 = self
             .layout
             .spans()
             .iter()
             .filter_map(|s| s.lattice.as_sparse())
-            .map(|s| std::mem::size_of_val(s.segments()) as u64 + std::mem::size_of_val(s.segment_of()) as u64)
+            .map(|s| {
+                (std::mem::size_of_val(s.segments()) + std::mem::size_of_val(s.segment_of()) + s.rows_bytes()) as u64
+            })
             .sum::<u64>()
             + self.springs.bytes() as u64;
         36 + 20

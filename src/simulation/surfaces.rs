@@ -184,7 +184,7 @@ fn rebind_slit(
         if let SlitOrigin::Source(i) = origin
             && !old.bindings.of(i as usize).iter().any(|&(j, _)| across(j))
         {
-            next.bindings.push(old.bindings.of(i as usize));
+            next.bindings.push_ordered(old.bindings.of(i as usize));
             continue;
         }
         let near: Vec<u32> = sources.iter().flat_map(|&i| old.bindings.of(i as usize).iter().map(|e| e.0)).collect();

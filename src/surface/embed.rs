@@ -59,6 +59,13 @@ impl Bindings {
         self.offsets.push(self.entries.len() as u32);
     }
 
+    /// Appends a vertex bound to `entries` already heaviest first (another binding's row).
+    pub fn push_ordered(&mut self, entries: &[(u32, f32)]) {
+        debug_assert!(entries.windows(2).all(|w| w[0].1 >= w[1].1), "heaviest first");
+        self.entries.extend_from_slice(entries);
+        self.offsets.push(self.entries.len() as u32);
+    }
+
     /// Vertex `v`'s position among particle positions `x` (summed in f64).
     pub fn position(&self, v: usize, x: &[Vec3]) -> Vec3 {
         self.of(v).iter().map(|&(i, w)| x[i as usize].as_dvec3() * w as f64).sum::<DVec3>().as_vec3()
