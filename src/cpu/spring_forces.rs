@@ -238,12 +238,14 @@ impl Plan {
         let n = layout.len();
         let mut blocks: Vec<Vec<Share>> = (0..n.div_ceil(BLOCK)).map(|_| Vec::new()).collect();
         for (body, span) in layout.spans().iter().enumerate() {
-            let Some(sparse) = span.lattice.as_sparse() else { continue };
+            if span.lattice.as_sparse().is_none() {
+                continue;
+            }
             let range = span.range();
             for (block, shares) in blocks.iter_mut().enumerate() {
                 let (start, end) = (range.start.max(block * BLOCK), range.end.min((block + 1) * BLOCK));
                 if start < end {
-                    shares.push(Share::new(sparse, span.base, body, start..end, n));
+                    shares.push(Share::new(span, body, start..end, n));
                 }
             }
         }
@@ -258,23 +260,18 @@ impl Plan {
 }
 
 impl Share {
-    /// The plan of the particles `range` (global indices) of the mesh body `body`, whose first
-    /// particle is `base`, among `n` particles in all.
-    fn new(sparse: &lattice::Sparse, base: usize, body: usize, range: std::ops::Range<usize>, n: usize) -> Self {
-        let (segments, segment_of) = (sparse.segments(), sparse.segment_of());
+    /// The plan of the particles `range` (global indices) of mesh body `body` (`span`), among
+    /// `n` particles in all; its segments' shares of `range` from [`super::slots::runs`].
+    fn new(span: &lattice::Span, body: usize, range: std::ops::Range<usize>, n: usize) -> Self {
         // The share's pieces, one per segment it crosses: first lane, length, offsets.
         let mut pieces = Vec::new();
-        let mut i = range.start;
-        while i < range.end {
-            let segment = &segments[segment_of[i - base] as usize];
-            let end = (base + (segment.first + segment.len) as usize).min(range.end);
-            pieces.push((i - range.start, end - i, &segment.offsets));
-            i = end;
-        }
+        super::slots::runs(span, range.clone(), &[0; SLOTS], |run, offsets| {
+            pieces.push((run.start - range.start, run.len(), offsets.map(|o| o as i32)));
+        });
         let mut runs: Vec<NeighbourRun> = Vec::new();
         let slots = std::array::from_fn(|k| {
             let first = runs.len();
-            for &(lane, len, offsets) in &pieces {
+            for &(lane, len, ref offsets) in &pieces {
                 let offset = offsets[k];
                 if offset == 0 {
                     continue;
