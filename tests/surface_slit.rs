@@ -238,7 +238,7 @@ fn slit_sheet(from: f64, to: f64) -> (Slit, Vec<f64>) {
     let whole = area(&mesh, mesh.triangles.iter().copied());
     assert!((area(m, m.triangles.iter().copied()) - whole).abs() < 1e-6, "the area changed");
     for (v, (x, origin)) in m.vertices.iter().zip(&slit.origins).enumerate() {
-        if matches!(origin, SlitOrigin::Near(_)) {
+        if !matches!(origin, SlitOrigin::Source(_)) {
             assert!((x.z - 0.45).abs() < 1e-6, "new vertex {v} at {x} is off the plane");
         }
     }

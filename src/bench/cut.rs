@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::BenchLine;
 use super::report::engine_name;
+use super::shapes::surface_sphere_scene;
 use crate::blade::CutMode;
 use crate::error::Error;
 use crate::experiment::benchmark_blade;
@@ -55,8 +56,34 @@ pub struct CutAdvancingCase {
     pub culling_speedup: f64,
 }
 
+/// `{"case": "cut_surface", …}`: the benchmark blade stepped into a mesh sphere with a
+/// [`SURFACE_TRIANGLES`](super::SURFACE_TRIANGLES)-triangle surface ([`cut_surface_case`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CutSurfaceCase {
+    /// Particles in the scene.
+    pub particles: usize,
+    /// Triangles of the sphere's surface before the cut.
+    pub triangles: usize,
+    /// [`engine_name`].
+    pub backend: &'static str,
+    /// Blade steps timed.
+    pub steps: u32,
+    /// Mean seconds of a step, the surface update included.
+    pub seconds_per_blade_step: f64,
+    /// Of which the surface's update.
+    pub surface_seconds_per_blade_step: f64,
+    /// The surface update's time over the rest of the steps' (the cut itself).
+    pub surface_to_cut: f64,
+    /// Triangles of the surface after the last step.
+    pub triangles_after: usize,
+}
+
 /// Blade steps the advancing case measures.
 pub(super) const ADVANCING_STEPS: u32 = 5;
+
+/// Blade steps the surface case measures: half a spacing each, so 16 spacings into the sphere,
+/// about half way through one 32 spacings across.
+const SURFACE_STEPS: u32 = 32;
 
 /// Time per blade step with and without culling, for the [`benchmark_blade`]: after a first step
 /// into the body, the same position is cut again and again for about `seconds / 2` each (no
@@ -117,4 +144,33 @@ pub fn cut_cases(scene: &Scene, backend: Backend, seconds: f64, emit: &mut dyn F
         culling_speedup: per_step[1] / per_step[0],
     }));
     Ok(())
+}
+
+/// The cost of a cut's surface update on a big surface: the [`benchmark_blade`] stepped
+/// `SURFACE_STEPS` times into [`surface_sphere_scene`]`(base, n)`, each step's surface update
+/// ([`Simulation::last_surface_update`]) against the rest of it.
+pub fn cut_surface_case(base: &Scene, n: u32, backend: Backend) -> Result<CutSurfaceCase, Error> {
+    let scene = surface_sphere_scene(base, n)?;
+    let mut sim = Simulation::new(&scene, backend)?;
+    sim.step(2)?;
+    let triangles = sim.surfaces().iter().map(|s| s.triangles.len()).sum();
+    let mut blade = benchmark_blade(&scene)?;
+    let (mut total, mut surface) = (0.0, 0.0);
+    for _ in 0..SURFACE_STEPS {
+        let start = Instant::now();
+        sim.advance_blade(&mut blade, CutMode::Swept)?;
+        total += start.elapsed().as_secs_f64();
+        surface += sim.last_surface_update().as_secs_f64();
+    }
+    let steps = SURFACE_STEPS as f64;
+    Ok(CutSurfaceCase {
+        particles: sim.particle_count(),
+        triangles,
+        backend: engine_name(&sim),
+        steps: SURFACE_STEPS,
+        seconds_per_blade_step: total / steps,
+        surface_seconds_per_blade_step: surface / steps,
+        surface_to_cut: surface / (total - surface),
+        triangles_after: sim.surfaces().iter().map(|s| s.triangles.len()).sum(),
+    })
 }

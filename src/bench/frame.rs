@@ -1,20 +1,16 @@
 //! What the surfaces add to a frame: the app's frame (the scene's substeps on the GPU engine,
 //! then the picture, drawn on the same device) offscreen, with a mesh body's surface of about
-//! [`SURFACE_TRIANGLES`] triangles drawn, with no body drawn, and with the particles as spheres.
+//! [`SURFACE_TRIANGLES`](super::SURFACE_TRIANGLES) triangles drawn, with no body drawn, and with the particles as spheres.
 
 use std::time::Instant;
 
 use serde::Serialize;
 
-use super::shapes::mesh_scene;
+use super::shapes::surface_sphere_scene;
 use crate::error::Error;
-use crate::mesh::TriMesh;
 use crate::render::{Renderer, View, default_camera};
 use crate::scene::Scene;
 use crate::{Backend, Simulation};
-
-/// The surface's size: the 100 k triangles.
-pub const SURFACE_TRIANGLES: u32 = 100_000;
 
 /// The picture's size: the app's default window.
 const SIZE: [u32; 2] = [1280, 800];
@@ -45,14 +41,9 @@ pub struct FrameCase {
     pub rounds: usize,
 }
 
-/// The frame case for a sphere `n` spacings across of `base`'s first body's material and
-/// spacing, its surface a UV sphere of about [`SURFACE_TRIANGLES`] triangles; `seconds` in all.
+/// The frame case for [`surface_sphere_scene`]`(base, n)`; `seconds` in all.
 pub fn frame_case(base: &Scene, n: u32, seconds: f64) -> Result<FrameCase, Error> {
-    let p = base.body().spacing;
-    // A UV sphere of r rings has 2r × 2r triangles (quads of two on 2r segments).
-    let rings = ((SURFACE_TRIANGLES as f64 / 4.0).sqrt()).round() as u32;
-    let mesh = TriMesh::uv_sphere(n as f32 * p / 2.0, rings, 2 * rings);
-    let scene = mesh_scene(base, &mesh, "sphere", n)?;
+    let scene = surface_sphere_scene(base, n)?;
     let mut sim = Simulation::new(&scene, Backend::Gpu)?;
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
     let camera = default_camera(&sim)?;

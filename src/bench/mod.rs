@@ -24,15 +24,15 @@ mod timing;
 use serde::Serialize;
 
 pub use contacts::{ContactsCase, contacts_cases, interleaved_ratio};
-pub use cut::{CutAdvancingCase, CutCase, cut_cases};
+pub use cut::{CutAdvancingCase, CutCase, CutSurfaceCase, cut_cases, cut_surface_case};
 #[cfg(feature = "gpu")]
-pub use frame::{FrameCase, SURFACE_TRIANGLES, frame_case};
+pub use frame::{FrameCase, frame_case};
 pub use memory::{MemoryCase, host_copy_bandwidth};
 pub use pick::{PickCase, pick_case};
 pub use profile::{ProfileCase, profile_cases};
 pub use report::{Divergence, HeadlessRun, RunReport, engine_name};
 pub use resting::{RestingCase, RestingTimes, resting_case};
-pub use shapes::{ShapeCase, shape_cases};
+pub use shapes::{SURFACE_TRIANGLES, ShapeCase, shape_cases, surface_sphere_scene};
 pub use soak::{ENERGY_TOLERANCE, SoakCase, SoakRun, soak_case, soak_table, standard_runs};
 pub use step::{StepCase, bench_scene, step_case};
 pub use timing::time_steps;
@@ -201,6 +201,8 @@ pub enum BenchLine {
     Cut(CutCase),
     /// One blade step that breaks links.
     CutAdvancing(CutAdvancingCase),
+    /// Blade steps into a mesh body with a big surface.
+    CutSurface(CutSurfaceCase),
     /// Repeated picks.
     Pick(PickCase),
     /// One kernel or pass of a step.
@@ -264,7 +266,8 @@ pub fn run(base: &Scene, options: &BenchOptions, emit: &mut dyn FnMut(BenchLine)
                     Measure::Pick => pick_case(&scene, backend, seconds).map(|c| emit(BenchLine::Pick(c))),
                     Measure::Shapes => shape_cases(&base, n, backend, seconds)
                         .map(|cases| cases.into_iter().for_each(|c| emit(BenchLine::Shape(c)))),
-                    Measure::Cut => cut_cases(&scene, backend, seconds, emit),
+                    Measure::Cut => cut_cases(&scene, backend, seconds, emit)
+                        .and_then(|()| cut_surface_case(&base, n, backend).map(|c| emit(BenchLine::CutSurface(c)))),
                     // Drawn on the GPU engine's own device; once per size.
                     #[cfg(feature = "gpu")]
                     Measure::Frame if backend == Backend::Cpu => Ok(()),

@@ -94,6 +94,19 @@ pub fn shape_cases(base: &Scene, n: u32, backend: Backend, seconds: f64) -> Resu
 
 /// `base` with its body replaced by `mesh` at the body's spacing and material, placed where a
 /// cube of `n` would be.
+/// The surface benchmarks' size: the 100 k triangles.
+pub const SURFACE_TRIANGLES: u32 = 100_000;
+
+/// A sphere `n` spacings across of `base`'s first body's material and spacing, its surface a UV
+/// sphere of about [`SURFACE_TRIANGLES`] triangles: the body the surface benchmarks draw and cut.
+pub fn surface_sphere_scene(base: &Scene, n: u32) -> Result<Scene, Error> {
+    let p = base.body().spacing;
+    // A UV sphere of r rings has 2r × 2r triangles (quads of two on 2r segments).
+    let rings = ((SURFACE_TRIANGLES as f64 / 4.0).sqrt()).round() as u32;
+    let mesh = TriMesh::uv_sphere(n as f32 * p / 2.0, rings, 2 * rings);
+    mesh_scene(base, &mesh, "sphere", n)
+}
+
 pub(super) fn mesh_scene(base: &Scene, mesh: &TriMesh, name: &str, n: u32) -> Result<Scene, Error> {
     let mut scene = base.clone().with_cube_of(n + 1)?;
     let cube = scene.body().clone();

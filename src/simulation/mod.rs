@@ -77,6 +77,9 @@ pub struct Simulation {
     surface_revision: u64,
     /// Per body, the cut a blade may still continue (see `surfaces::OpenSlit`).
     slits: Vec<Option<crate::surface::slit::OpenSlit>>,
+    /// Per body, whether its surface is closed (a cut keeps it so, or open): found once, as
+    /// the check sorts every edge.
+    closed: Vec<bool>,
     /// How long the last cut's surface update took (a measurement, not state).
     surface_update: std::time::Duration,
 }
@@ -113,6 +116,7 @@ impl Simulation {
     ) -> Self {
         Self {
             slits: surfaces.iter().map(|_| None).collect(),
+            closed: surfaces.iter().map(surfaces::is_closed).collect(),
             surface_update: std::time::Duration::ZERO,
             surfaces,
             surface_revision: surfaces::next_revision(),

@@ -33,6 +33,8 @@ impl Simulation {
             // Which uploaded copy a renderer has: per process, not state.
             surface_revision: _,
             slits,
+            // Found from the surfaces.
+            closed: _,
             // A measurement.
             surface_update: _,
         } = self;
@@ -132,15 +134,16 @@ impl SimulationBuilder {
 mod tests {
     use crate::{Backend, BodyDesc, Scene, Simulation, Snapshot};
 
-    /// `snapshot`'s file as a file of `version` written it: without the last `drop` bytes (the
-    /// parts that version lacks, each an empty `Vec`: one byte, 0).
-    fn older(snapshot: &Snapshot, drop: usize, version: u32) -> Vec<u8> {
+    /// `snapshot`'s file as a file of `version` written it: without the last bytes, `dropped`
+    /// (the parts that version lacks: an empty `Vec` is one byte, 0; a `Vec` of one `None` two,
+    /// 1 and 0).
+    fn older(snapshot: &Snapshot, dropped: &[u8], version: u32) -> Vec<u8> {
         let bytes = snapshot.to_bytes().unwrap();
         // The header (docs/snapshots.md): 8 bytes of magic, the version (u32), the body's length
         // (u64) and its CRC-32.
         const HEADER: usize = 24;
-        let body = &bytes[HEADER..bytes.len() - drop];
-        assert!(bytes[bytes.len() - drop..].iter().all(|&b| b == 0), "the dropped parts are empty");
+        let body = &bytes[HEADER..bytes.len() - dropped.len()];
+        assert_eq!(&bytes[bytes.len() - dropped.len()..], dropped, "the dropped parts");
         let mut old = bytes[..8].to_vec();
         old.extend_from_slice(&version.to_le_bytes());
         old.extend_from_slice(&(body.len() as u64).to_le_bytes());
@@ -149,8 +152,8 @@ mod tests {
         old
     }
 
-    /// A version-2 file is a version-4 one without the surfaces and slits after the record: it
-    /// reads, with no surfaces, and the simulation makes them anew from the scene.
+    /// A version-2 file is a version-5 one without the surfaces, slits and their points after
+    /// the record: it reads, with no surfaces, and the simulation makes them anew from the scene.
     #[test]
     fn a_version_2_file_reads_without_surfaces() {
         let scene = Scene::new(BodyDesc::cuboid([0.2; 3], 0.1).unwrap());
@@ -159,24 +162,60 @@ mod tests {
         assert_eq!((snapshot.surfaces.len(), snapshot.slits.len()), (1, 1));
         snapshot.surfaces.clear();
         snapshot.slits.clear();
-        let read = Snapshot::from_bytes(&older(&snapshot, 2, 2)).unwrap();
+        let read = Snapshot::from_bytes(&older(&snapshot, &[0, 0, 0], 2)).unwrap();
         assert!(read.surfaces.is_empty());
         let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
         assert_eq!(resumed.surfaces(), sim.surfaces(), "made anew from the scene");
     }
 
-    /// A version-3 file is a version-4 one without the slits in progress: it reads, with its
-    /// surfaces and no slit.
+    /// A version-3 file is a version-5 one without the slits in progress and their points: it
+    /// reads, with its surfaces and no slit.
     #[test]
     fn a_version_3_file_reads_without_slits() {
         let scene = Scene::new(BodyDesc::cuboid([0.2; 3], 0.1).unwrap());
         let sim = Simulation::new(&scene, Backend::Cpu).unwrap();
         let mut snapshot = sim.snapshot().unwrap();
         snapshot.slits.clear();
-        let read = Snapshot::from_bytes(&older(&snapshot, 1, 3)).unwrap();
+        let read = Snapshot::from_bytes(&older(&snapshot, &[0, 0], 3)).unwrap();
         assert!(read.slits.is_empty());
         assert_eq!(read.surfaces, snapshot.surfaces);
         let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
         assert_eq!(resumed.slits, vec![None]);
+    }
+
+    /// A version-4 file is a version-5 one without the slits' new points: it reads with its
+    /// slit in progress, which the blade continues, binding the slit's points anew, to the same
+    /// closed surface (by position) as an uninterrupted blade.
+    #[test]
+    fn a_version_4_file_reads_and_its_blade_continues_the_slit() {
+        use crate::blade::{Blade, CutMode};
+        use glam::Vec3;
+        let body = BodyDesc::cuboid([0.5; 3], 0.1).unwrap().with_origin(Vec3::ONE);
+        let mut scene = Scene::new(body);
+        scene.forces.gravity = Vec3::ZERO;
+        let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+        let mut blade =
+            Blade::new(Vec3::new(0.1, 1.27, 0.9), Vec3::new(3.9, 1.27, 0.9), Vec3::new(0.1, 1.27, 0.5), 0.4).unwrap();
+        blade.set_step(0.05).unwrap();
+        for _ in 0..4 {
+            sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        }
+        let mut snapshot = sim.snapshot().unwrap();
+        assert!(snapshot.slits[0].as_ref().is_some_and(|s| s.points.is_some()), "a slit in progress");
+        snapshot.slits[0].as_mut().unwrap().points = None; // written as one `None`: two bytes
+        let read = Snapshot::from_bytes(&older(&snapshot, &[1, 0], 4)).unwrap();
+        assert_eq!(read.slits, snapshot.slits);
+        let mut back = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
+        let mut again = blade;
+        for _ in 0..3 {
+            sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+            back.advance_blade(&mut again, CutMode::Swept).unwrap();
+        }
+        let (x, y) = (sim.positions().unwrap(), back.positions().unwrap());
+        let (a, b) = (sim.surfaces()[0].mesh(&x), back.surfaces()[0].mesh(&y));
+        assert_eq!(a.triangles, b.triangles);
+        let far = a.vertices.iter().zip(&b.vertices).map(|(p, q)| p.distance(*q)).fold(0.0f32, f32::max);
+        assert!(far < 1e-5, "a vertex is {far} m from where the uninterrupted blade put it");
+        crate::surface::check_closed(&b, "restored surface").unwrap();
     }
 }

@@ -2,14 +2,16 @@
 //! positions, read as each piece's mesh in its current shape ([`Simulation::piece_meshes`]) and
 //! written as files ([`Simulation::export_pieces`]).
 
+use rustc_hash::FxHashMap as HashMap;
 use std::path::{Path, PathBuf};
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 use super::Simulation;
 use crate::blade::Region;
 use crate::error::Error;
 use crate::lattice::Layout;
+use crate::mesh::TriMesh;
 use crate::scene::Scene;
 use crate::surface::check_closed;
 use crate::surface::embed::{Bindings, Grid, bind};
@@ -18,6 +20,12 @@ use crate::surface::export::{PieceMesh, pieces_of, write_pieces};
 use crate::surface::plane::Plane;
 use crate::surface::slit::{OpenSlit, Side, Slit, SlitOrigin, Window, slit_by_plane_of_checked, slit_open_by_plane};
 use crate::surface::split::CAP;
+
+/// Whether `surface` is closed by index (every edge in two triangles, run both ways).
+pub(super) fn is_closed(surface: &Surface) -> bool {
+    let mesh = TriMesh { vertices: vec![Vec3::ZERO; surface.vertex_count()], triangles: surface.triangles.clone() };
+    check_closed(&mesh, "surface").is_ok()
+}
 
 /// A surface revision no simulation has had yet.
 pub(super) fn next_revision() -> u64 {
@@ -55,9 +63,14 @@ impl Simulation {
             // The blade's next step continues its slit; any other cut starts one on the surface
             // as it is.
             let grown = self.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (w, o.closed)));
-            let (base, window) = match (&self.slits[n], grown) {
-                (Some(open), Some((grown, _))) => (&open.base, grown),
-                _ => (&self.surfaces[n], window),
+            // The blade's last step's surface, where it numbers the base's vertices as the base.
+            let (base, window, previous) = match (&self.slits[n], grown) {
+                (Some(open), Some((grown, _))) => {
+                    let last =
+                        open.points.as_deref().map(|points| Previous::new(&self.surfaces[n], &open.base, points));
+                    (&open.base, grown, last)
+                }
+                _ => (&self.surfaces[n], window, None),
             };
             let mesh = base.mesh(&x);
             let distances = mesh.vertices.iter().map(|&v| plane.signed_distance(v));
@@ -66,8 +79,8 @@ impl Simulation {
                 continue;
             }
             // Closed surfaces get cut faces, open ones (an open source mesh) only their
-            // triangles split; the check is made on a blade's first step.
-            let closed = grown.map_or_else(|| check_closed(&mesh, "surface").is_ok(), |(_, closed)| closed);
+            // triangles split.
+            let closed = grown.map_or(self.closed[n], |(_, closed)| closed);
             let slit = if closed {
                 slit_by_plane_of_checked(&mesh, &plane, &window)
             } else {
@@ -78,8 +91,11 @@ impl Simulation {
             let body = &self.scene.bodies[n];
             let grid =
                 Grid { lattice: &span.lattice, base: span.base, first: body.lattice_origin(), spacing: body.spacing };
-            let sides = Sides { plane, window, behind, x: &x };
-            let next = rebind_slit(base, &slit, &sides, &grid, &labels, &active);
+            let sides = Sides::new(plane, window, behind, &x);
+            let (cut, bindings) = rebind_slit(base, previous.as_ref(), &slit, &sides, &grid, &labels, &active);
+            let points =
+                (slit.origins.iter().zip(&slit.side)).skip(base.vertex_count()).map(|(&o, &s)| (o, s)).collect();
+            let next = Surface { body: base.body, triangles: slit.mesh.triangles, cut, bindings };
             // The base moves into the open slit (bindings and all: 720 k entries on a
             // 100 k-triangle sphere, no copy).
             let base = match self.slits[n].take().filter(|_| grown.is_some()) {
@@ -89,7 +105,7 @@ impl Simulation {
                 }
                 None => std::mem::replace(&mut self.surfaces[n], next),
             };
-            self.slits[n] = Some(OpenSlit { base, window, closed });
+            self.slits[n] = Some(OpenSlit { base, window, closed, points: Some(points) });
             changed = true;
         }
         if changed {
@@ -130,79 +146,266 @@ impl Simulation {
 struct Sides<'a> {
     plane: Plane,
     window: Window,
-    /// How far behind `plane` the cut decided which side a particle is on.
-    behind: f32,
     x: &'a [Vec3],
+    /// Per particle: its distance from the plane, and its [`Sides::code`].
+    distance: Vec<f64>,
+    code: Vec<u8>,
 }
 
-impl Sides<'_> {
+/// The bit of [`Sides::code`] saying that the cut (deciding sides a little behind the plane)
+/// put the particle above.
+const ABOVE: u8 = 1 << 4;
+
+impl<'a> Sides<'a> {
+    /// The sides of `plane` inside `window` for particles at `x`, where the cut decided sides
+    /// `behind` the plane.
+    fn new(plane: Plane, window: Window, behind: f32, x: &'a [Vec3]) -> Self {
+        let distance: Vec<f64> = x.iter().map(|&p| plane.signed_distance(p)).collect();
+        let mut sides = Sides { plane, window, x, distance, code: Vec::new() };
+        sides.code = (x.iter().zip(&sides.distance))
+            .map(|(&p, &d)| sides.outside(p) | if d + behind as f64 >= 0.0 { ABOVE } else { 0 })
+            .collect();
+        sides
+    }
+
+    /// Which of the window's four edge lines `p` (projected on the plane) is outside, a bit
+    /// each: a segment with both ends outside the same line crosses the plane outside the
+    /// window (the lines' distances are affine along it).
+    fn outside(&self, p: Vec3) -> u8 {
+        let lines = self.window.lines(p.as_dvec3());
+        (0..4).filter(|&k| lines[k] < 0.0).fold(0, |code, k| code | 1 << k)
+    }
+
     /// Whether particle `j` is across the slit from a vertex at `y` on `side`: on the other
     /// side of the plane (as the cut decided it) with the segment between them through the
     /// slit. A vertex on both sides (the slit's tip, where its edge meets the surface, or off
     /// the slit) has nothing across.
     fn across(&self, y: Vec3, side: Side, j: u32) -> bool {
-        let above = match side {
+        self.any_across(y, side, &[(j, 1.0)])
+    }
+
+    /// Whether any particle of `binding` is [across](Sides::across) from `y` on `side`: the
+    /// test every vertex of a slit surface makes, the sides compared first and segments
+    /// plainly outside the window passed over.
+    #[inline]
+    fn any_across(&self, y: Vec3, side: Side, binding: &[(u32, f32)]) -> bool {
+        let opposite = match side {
             Side::Both => return false,
-            Side::Below => false,
-            Side::Above => true,
+            Side::Below => ABOVE,
+            Side::Above => 0,
         };
-        let xj = self.x[j as usize];
-        let dj = self.plane.signed_distance(xj);
-        if (dj + self.behind as f64 >= 0.0) == above {
-            return false;
-        }
+        let mut out_y = None;
+        binding.iter().any(|&(j, _)| {
+            let code = self.code[j as usize];
+            code & ABOVE == opposite && code & *out_y.get_or_insert_with(|| self.outside(y)) == 0 && self.through(y, j)
+        })
+    }
+
+    /// Whether the segment from `y` to particle `j` passes through the window.
+    fn through(&self, y: Vec3, j: u32) -> bool {
+        let (xj, dj) = (self.x[j as usize], self.distance[j as usize]);
         let dy = self.plane.signed_distance(y);
         let t = if dy == dj { 0.0 } else { (dy / (dy - dj)).clamp(0.0, 1.0) };
         self.window.contains(y.as_dvec3() + (xj - y).as_dvec3() * t)
     }
 }
 
+/// The surface a blade's last step left: its vertices after the base's found by where they
+/// come from and their side.
+struct Previous<'a> {
+    surface: &'a Surface,
+    /// The vertex of each new point, by origin and side (`None` where two share them: a window
+    /// corner may have the origin of a point on the section).
+    points: HashMap<(SlitOrigin, Side), Option<u32>>,
+}
+
+impl<'a> Previous<'a> {
+    /// `surface`, whose vertices are `base`'s and then `points`.
+    fn new(surface: &'a Surface, base: &Surface, points: &[(SlitOrigin, Side)]) -> Self {
+        let mut by_origin = HashMap::with_capacity_and_hasher(points.len(), Default::default());
+        for (v, &point) in (base.vertex_count() as u32..).zip(points) {
+            by_origin.entry(point).and_modify(|shared| *shared = None).or_insert(Some(v));
+        }
+        Previous { surface, points: by_origin }
+    }
+
+    /// The binding the vertex from `origin` on `side` had.
+    fn binding(&self, origin: SlitOrigin, side: Side) -> Option<&'a [(u32, f32)]> {
+        let v = match origin {
+            SlitOrigin::Source(i) => Some(i),
+            _ => self.points.get(&(origin, side)).copied().flatten(),
+        };
+        v.map(|v| self.surface.bindings.of(v as usize))
+    }
+}
+
 /// The slit surface `slit` of `old` with every vertex bound to particles not across the slit
-/// from it (and of the pieces its old particles on its side are in, by `labels`): an unmoved
-/// vertex keeps its binding where none of its particles is across, the others are bound anew
-/// from the positions now.
+/// from it (and of the pieces its old particles on its side are in, by `labels`): a vertex
+/// keeps its binding from `previous` (the blade's last step's surface) or, unmoved, from `old`,
+/// where none of its particles is across; a point with nothing across is blended from the
+/// vertices it lies between; the others are bound anew from the positions now. In parallel.
+/// Returns the slit surface's cut flags and bindings.
 fn rebind_slit(
     old: &Surface,
+    previous: Option<&Previous>,
     slit: &Slit,
     sides: &Sides,
     grid: &Grid,
     labels: &[u32],
-    active: &impl Fn(u32) -> bool,
-) -> Surface {
-    let mut next =
-        Surface { body: old.body, triangles: slit.mesh.triangles.clone(), cut: Vec::new(), bindings: Bindings::new() };
-    next.cut = (slit.cap.iter().zip(&slit.parent))
+    active: &(impl Fn(u32) -> bool + Sync),
+) -> (Vec<bool>, Bindings) {
+    use rayon::prelude::*;
+    let cut = (slit.cap.iter().zip(&slit.parent))
         .map(|(&cap, &parent)| cap || (parent != CAP && old.cut[parent as usize]))
         .collect();
-    let x = sides.x;
-    for (&y, (&origin, &side)) in slit.mesh.vertices.iter().zip(slit.origins.iter().zip(&slit.side)) {
+    let rebind = Rebind { old, previous, slit, sides, grid, labels, active };
+    let rows: Vec<Row> =
+        (0..slit.mesh.vertices.len()).into_par_iter().with_min_len(1024).map(|v| rebind.vertex(v)).collect();
+    let mut bindings = Bindings::new();
+    bindings.offsets.reserve(rows.len());
+    bindings.entries.reserve(old.bindings.entries.len() + 16 * (rows.len() - old.bindings.len()));
+    for row in &rows {
+        match row {
+            Row::Kept(entries) => bindings.push_ordered(entries),
+            Row::New(entries) => bindings.push(entries),
+        }
+    }
+    (cut, bindings)
+}
+
+/// A slit surface vertex's binding: one it had, or a new one.
+enum Row<'a> {
+    Kept(&'a [(u32, f32)]),
+    New(Vec<(u32, f32)>),
+}
+
+/// What [`rebind_slit`] binds each vertex from.
+struct Rebind<'a, A> {
+    old: &'a Surface,
+    previous: Option<&'a Previous<'a>>,
+    slit: &'a Slit,
+    sides: &'a Sides<'a>,
+    grid: &'a Grid<'a>,
+    labels: &'a [u32],
+    active: &'a A,
+}
+
+impl<'a, A: Fn(u32) -> bool> Rebind<'a, A> {
+    /// Vertex `v`'s binding.
+    fn vertex(&self, v: usize) -> Row<'a> {
+        let Rebind { old, previous, slit, sides, grid, labels, active } = *self;
+        let (y, origin, side) = (slit.mesh.vertices[v], slit.origins[v], slit.side[v]);
         let sources = match origin {
             SlitOrigin::Source(i) => [i, i],
-            SlitOrigin::Near(pair) => pair,
+            SlitOrigin::Near(pair) | SlitOrigin::OnSection([pair, _]) => pair,
         };
         let across = |j: u32| sides.across(y, side, j);
-        if let SlitOrigin::Source(i) = origin
-            && !old.bindings.of(i as usize).iter().any(|&(j, _)| across(j))
-        {
-            next.bindings.push_ordered(old.bindings.of(i as usize));
-            continue;
+        let last = previous.and_then(|p| p.binding(origin, side));
+        let unmoved = match origin {
+            SlitOrigin::Source(i) => Some(old.bindings.of(i as usize)),
+            _ => None,
+        };
+        let mut kept = [last, unmoved].into_iter().flatten();
+        if let Some(kept) = kept.find(|&b| !sides.any_across(y, side, b)) {
+            return Row::Kept(kept);
         }
+        // A point of the section with nothing across (ahead of the blade, or on the slit's tip)
+        // rides on the vertices it lies between as it lies between them: exact, and no search.
+        if side == Side::Both {
+            let vertex = |v: u32| Blend::vertex(v, slit.mesh.vertices[v as usize]);
+            let crossing = |[a, b]: [u32; 2]| Blend::crossing(vertex(a), vertex(b), &sides.plane);
+            let ends = match origin {
+                SlitOrigin::Source(_) => None,
+                SlitOrigin::Near([a, b]) => Some([Some(vertex(a)), Some(vertex(b))]),
+                SlitOrigin::OnSection(edges) => Some(edges.map(crossing)),
+            };
+            let blend = ends.and_then(|[p, q]| Blend::through(&p, &q, y, 1e-4 * grid.spacing as f64));
+            if let Some(entries) = blend.map(|b| b.weights(&old.bindings)).filter(|e| e.iter().all(|&(j, _)| active(j)))
+            {
+                return Row::New(entries);
+            }
+        }
+        let x = sides.x;
         let near: Vec<u32> = sources.iter().flat_map(|&i| old.bindings.of(i as usize).iter().map(|e| e.0)).collect();
-        // The pieces its old particles on its side belong to: earlier cuts that went through
-        // keep it off the pieces across them.
+        // The pieces its old particles on its side belong to: earlier cuts that went through keep
+        // it off the pieces across them.
         let mut pieces: Vec<u32> = near.iter().filter(|&&j| !across(j)).map(|&j| labels[j as usize]).collect();
         pieces.sort_unstable();
         pieces.dedup();
         let accept = |j: u32| active(j) && !across(j) && (pieces.is_empty() || pieces.contains(&labels[j as usize]));
-        let entries = bind(y, grid.coord(near[0]), grid, x, accept).unwrap_or_else(|| {
+        Row::New(bind(y, grid.coord(near[0]), grid, x, accept).unwrap_or_else(|| {
             // No particle on its side within two spacings (a sliver of the source mesh): the
             // nearest of the old binding's on its side, else its heaviest.
             let j = (near.iter().copied().filter(|&j| !across(j)))
                 .min_by(|&a, &b| x[a as usize].distance_squared(y).total_cmp(&x[b as usize].distance_squared(y)))
                 .unwrap_or(near[0]);
             vec![(j, 1.0)]
-        });
-        next.bindings.push(&entries);
+        }))
     }
-    next
+}
+
+/// A point of a slit surface as a blend of up to four of its vertices: where it is (by the
+/// bindings before the slit) and each vertex's part.
+#[derive(Clone, Copy)]
+struct Blend {
+    at: DVec3,
+    parts: [(u32, f64); 4],
+    len: usize,
+}
+
+impl Blend {
+    /// Vertex `v`, at `at`.
+    fn vertex(v: u32, at: Vec3) -> Blend {
+        Blend { at: at.as_dvec3(), parts: [(v, 1.0); 4], len: 1 }
+    }
+
+    /// `a + t (b − a)`: `None` where that takes more than four vertices.
+    fn mix(a: &Blend, b: &Blend, t: f64) -> Option<Blend> {
+        if a.len + b.len > 4 {
+            return None;
+        }
+        let mut out = Blend { at: a.at + (b.at - a.at) * t, ..*a };
+        for k in 0..a.len {
+            out.parts[k].1 = a.parts[k].1 * (1.0 - t);
+        }
+        for k in 0..b.len {
+            out.parts[a.len + k] = (b.parts[k].0, b.parts[k].1 * t);
+        }
+        out.len = a.len + b.len;
+        Some(out)
+    }
+
+    /// Where `plane` crosses the segment a–b.
+    fn crossing(a: Blend, b: Blend, plane: &Plane) -> Option<Blend> {
+        let (da, db) = (plane.signed_distance(a.at.as_vec3()), plane.signed_distance(b.at.as_vec3()));
+        let t = if da == db { 0.0 } else { (da / (da - db)).clamp(0.0, 1.0) };
+        Blend::mix(&a, &b, t)
+    }
+
+    /// `y` as the point of segment a–b it lies on; `None` where it is farther than `tolerance`
+    /// from it.
+    fn through(a: &Option<Blend>, b: &Option<Blend>, y: Vec3, tolerance: f64) -> Option<Blend> {
+        let (a, b) = (a.as_ref()?, b.as_ref()?);
+        let (ab, y) = (b.at - a.at, y.as_dvec3());
+        let t =
+            if ab.length_squared() > 0.0 { ((y - a.at).dot(ab) / ab.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+        Blend::mix(a, b, t).filter(|blend| blend.at.distance(y) <= tolerance)
+    }
+
+    /// The weights on particles: the vertices' bindings (by `bindings`) blended, each particle
+    /// once.
+    fn weights(&self, bindings: &Bindings) -> Vec<(u32, f32)> {
+        let mut weights: Vec<(u32, f64)> = (self.parts[..self.len].iter())
+            .flat_map(|&(v, part)| bindings.of(v as usize).iter().map(move |&(j, w)| (j, w as f64 * part)))
+            .collect();
+        weights.sort_by_key(|e| e.0);
+        weights.dedup_by(|later, first| {
+            let same = later.0 == first.0;
+            if same {
+                first.1 += later.1;
+            }
+            same
+        });
+        weights.into_iter().filter(|e| e.1 != 0.0).map(|(j, w)| (j, w as f32)).collect()
+    }
 }

@@ -8,17 +8,19 @@ use std::io::Write;
 use std::path::Path;
 
 use super::Snapshot;
-use super::record::{SlitRecord, SnapshotRecord, SurfaceRecord};
+use super::record::{PointRecord, SlitRecord, SnapshotRecord, SurfaceRecord};
 use crate::error::{Error, SnapshotFault};
 
 /// The first eight bytes of every snapshot file. The high first byte catches a transfer that
 /// strips the eighth bit, the newline one that rewrites line ends (as PNG's signature does).
 pub(crate) const MAGIC: [u8; 8] = *b"\x89SPRCUT\n";
-/// The format version this build writes: 4 since the slits in progress follow the surfaces,
-/// which (since 3) follow the record (cut faces and bindings). Version 3 still reads, with no
-/// slit in progress; version 2 (physical materials, no surfaces) too, its surfaces made anew
-/// from the scene; version 1 (spring constants and masses only) does not.
-pub(crate) const FORMAT_VERSION: u32 = 4;
+/// The format version this build writes: 5 since the slits' new points follow the slits in
+/// progress (which since 4 follow the surfaces, which since 3 follow the record). Version 4
+/// still reads, its blades' next steps binding the slit's vertices afresh; version 3 with no
+/// slit in progress; version 2
+/// (physical materials, no surfaces) too, its surfaces made anew from the scene; version 1
+/// (spring constants and masses only) does not.
+pub(crate) const FORMAT_VERSION: u32 = 5;
 /// The oldest format version this build reads.
 const OLDEST_READ: u32 = 2;
 /// Magic, version (u32), body length (u64), CRC-32 of the body (u32); all little-endian.
@@ -34,6 +36,10 @@ pub(super) fn encode(snapshot: &Snapshot) -> Result<Vec<u8>, Error> {
     body.extend(postcard::to_stdvec(&surfaces).map_err(unwritable)?);
     let slits: Vec<Option<SlitRecord>> = snapshot.slits.iter().map(|s| s.as_ref().map(SlitRecord::of)).collect();
     body.extend(postcard::to_stdvec(&slits).map_err(unwritable)?);
+    let points: Vec<Option<Vec<PointRecord>>> = (snapshot.slits.iter())
+        .map(|s| s.as_ref().and_then(|s| s.points.as_ref()).map(|p| p.iter().map(PointRecord::of).collect()))
+        .collect();
+    body.extend(postcard::to_stdvec(&points).map_err(unwritable)?);
     let mut out = Vec::with_capacity(HEADER_LEN + body.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -150,6 +156,18 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
     } else {
         (Vec::new(), rest)
     };
+    let (mut points, rest): (Vec<Option<Vec<PointRecord>>>, _) = if version >= 5 {
+        postcard::take_from_bytes(rest).map_err(|e| {
+            fail(
+                SnapshotFault::Inconsistent,
+                format!(
+                    "its slits' new points do not decode ({e}) although its checksum matches; use another snapshot"
+                ),
+            )
+        })?
+    } else {
+        (Vec::new(), rest)
+    };
     if !rest.is_empty() {
         return Err(fail(
             SnapshotFault::Inconsistent,
@@ -157,7 +175,8 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
         ));
     }
     let surfaces = surfaces.into_iter().map(SurfaceRecord::into_surface).collect();
-    let slits = slits.into_iter().map(|s| s.map(SlitRecord::into_slit)).collect();
+    points.resize_with(slits.len(), || None);
+    let slits = slits.into_iter().zip(points).map(|(s, p)| s.map(|s| s.into_slit(p))).collect();
     record.into_snapshot(surfaces, slits, origin)
 }
 

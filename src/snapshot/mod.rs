@@ -238,8 +238,35 @@ impl Snapshot {
         for (b, slit) in self.slits.iter().enumerate() {
             if let Some(slit) = slit {
                 slit.base.check(n).map_err(|what| bad(format!("body {b}'s slit in progress: {what}")))?;
+                if let Some(points) = &slit.points {
+                    check_points(points, slit.base.vertex_count(), self.surfaces.get(b).map(|s| s.vertex_count()))
+                        .map_err(|what| bad(format!("body {b}'s slit in progress: {what}")))?;
+                }
             }
         }
         Ok(())
+    }
+}
+
+/// Whether a slit's new points fit its base of `base` vertices and the surface of `surface`
+/// vertices after them (that many more): the message says what does not.
+fn check_points(
+    points: &[(crate::surface::slit::SlitOrigin, crate::surface::slit::Side)],
+    base: usize,
+    surface: Option<usize>,
+) -> Result<(), String> {
+    use crate::surface::slit::SlitOrigin;
+    let Some(surface) = surface else { return Err("its new points have no surface".into()) };
+    if surface != base + points.len() {
+        return Err(format!("{} new points after {base} vertices, but its surface has {surface}", points.len()));
+    }
+    let vertices = |o: SlitOrigin| match o {
+        SlitOrigin::Source(i) => vec![i],
+        SlitOrigin::Near(pair) => pair.to_vec(),
+        SlitOrigin::OnSection(edges) => edges.concat(),
+    };
+    match points.iter().flat_map(|p| vertices(p.0)).find(|&v| v as usize >= base) {
+        Some(v) => Err(format!("a new point comes from vertex {v}, beyond the {base} before the slit")),
+        None => Ok(()),
     }
 }

@@ -16,7 +16,7 @@ use crate::params::SimParams;
 use crate::scene::{Collision, Forces, Room, Scene};
 use crate::surface::embed::Bindings;
 use crate::surface::embedded::Surface;
-use crate::surface::slit::{OpenSlit, Window};
+use crate::surface::slit::{OpenSlit, Side, SlitOrigin, Window};
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -172,7 +172,7 @@ pub(super) struct SlitRecord {
 
 impl SlitRecord {
     pub(super) fn of(s: &OpenSlit) -> Self {
-        let OpenSlit { base, window, closed } = s;
+        let OpenSlit { base, window, closed, points: _ } = s;
         let Window { origin, edge, along, length, v } = *window;
         Self {
             base: SurfaceRecord::of(base),
@@ -185,10 +185,56 @@ impl SlitRecord {
         }
     }
 
-    pub(super) fn into_slit(self) -> OpenSlit {
+    /// The slit, with `points` (format version 5; `None` before).
+    pub(super) fn into_slit(self, points: Option<Vec<PointRecord>>) -> OpenSlit {
         let Self { base, origin, edge, along, length, v, closed } = self;
         let [origin, edge, along] = [origin, edge, along].map(glam::DVec3::from_array);
-        OpenSlit { base: base.into_surface(), window: Window { origin, edge, along, length, v }, closed }
+        let window = Window { origin, edge, along, length, v };
+        let points = points.map(|p| p.into_iter().map(PointRecord::into_point).collect());
+        OpenSlit { base: base.into_surface(), window, closed, points }
+    }
+}
+
+/// A new point of a slit surface ([`OpenSlit::points`]): written after the slits (format
+/// version 5) as its origin's kind (0 an input vertex, 1 near an edge, 2 on the section), its
+/// vertices, and its side (0 below, 1 above, 2 both).
+#[derive(Serialize, Deserialize)]
+pub(super) struct PointRecord {
+    kind: u8,
+    vertices: [u32; 4],
+    side: u8,
+}
+
+impl PointRecord {
+    pub(super) fn of(&(origin, side): &(SlitOrigin, Side)) -> Self {
+        let (kind, vertices) = match origin {
+            SlitOrigin::Source(i) => (0, [i, 0, 0, 0]),
+            SlitOrigin::Near([a, b]) => (1, [a, b, 0, 0]),
+            SlitOrigin::OnSection([[a, b], [c, d]]) => (2, [a, b, c, d]),
+        };
+        let side = match side {
+            Side::Below => 0,
+            Side::Above => 1,
+            Side::Both => 2,
+        };
+        Self { kind, vertices, side }
+    }
+
+    /// The point; an unknown kind or side reads as the last one (the snapshot's check then
+    /// finds the vertices out of range or the binding kept only where it is valid).
+    fn into_point(self) -> (SlitOrigin, Side) {
+        let Self { kind, vertices: [a, b, c, d], side } = self;
+        let origin = match kind {
+            0 => SlitOrigin::Source(a),
+            1 => SlitOrigin::Near([a, b]),
+            _ => SlitOrigin::OnSection([[a, b], [c, d]]),
+        };
+        let side = match side {
+            0 => Side::Below,
+            1 => Side::Above,
+            _ => Side::Both,
+        };
+        (origin, side)
     }
 }
 

@@ -14,7 +14,7 @@
 
 use crate::error::Error;
 use glam::{DVec2, DVec3};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// Triangles covering the region bounded by `loops`, as indices into `points`. Each loop is a
 /// cycle of point indices run in the cap's direction: counter-clockwise seen from `normal` for
@@ -40,7 +40,7 @@ pub(super) fn triangulate(loops: &[Vec<u32>], points: &[DVec3], normal: DVec3) -
     // Holes go to the smallest outer loop around them; a loop of no area, or a hole with no
     // outer loop (rounding on a sliver), is a group of its own.
     let mut groups: Vec<Vec<usize>> = Vec::new();
-    let mut group_of_outer = HashMap::new();
+    let mut group_of_outer = HashMap::default();
     for (l, &a) in areas.iter().enumerate() {
         if a > 0.0 {
             group_of_outer.insert(l, groups.len());
@@ -121,7 +121,7 @@ fn ear_cut(earcut: &mut earcut::Earcut<f64>, group: &[&[u32]], flat: &[DVec2]) -
     // Points earcut skipped: between two kept points a … r of a loop, the skipped q₁ … q_k
     // (on the segment a–r, or on a or r) close with the fan (qᵢ, qᵢ₊₁, r), q₀ = a, whose
     // boundary is the loop's path a → q₁ → … → q_k → r plus r → a, which cancels earcut's a → r.
-    let kept: std::collections::HashSet<u32> = triangles.iter().flatten().copied().collect();
+    let kept: rustc_hash::FxHashSet<u32> = triangles.iter().flatten().copied().collect();
     for l in group {
         let Some(first) = l.iter().position(|i| kept.contains(i)) else { continue };
         let n = l.len();
@@ -144,7 +144,7 @@ fn ear_cut(earcut: &mut earcut::Earcut<f64>, group: &[&[u32]], flat: &[DVec2]) -
 /// Whether `triangles` close the loops by index: every loop edge in one triangle, run the loop's
 /// way, and not the other way; every other edge once each way; no triangle repeats a corner.
 fn closes(triangles: &[[u32; 3]], group: &[&[u32]]) -> bool {
-    let mut count: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut count: HashMap<(u32, u32), u32> = HashMap::default();
     for t in triangles {
         if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
             return false;
@@ -153,7 +153,7 @@ fn closes(triangles: &[[u32; 3]], group: &[&[u32]]) -> bool {
             *count.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
         }
     }
-    let mut boundary = HashMap::new();
+    let mut boundary = HashMap::default();
     for l in group {
         for k in 0..l.len() {
             boundary.insert((l[k], l[(k + 1) % l.len()]), ());

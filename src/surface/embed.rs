@@ -71,9 +71,11 @@ impl Bindings {
         self.of(v).iter().map(|&(i, w)| x[i as usize].as_dvec3() * w as f64).sum::<DVec3>().as_vec3()
     }
 
-    /// Every vertex's position among particle positions `x`.
+    /// Every vertex's position among particle positions `x` (in parallel: a cut evaluates
+    /// the whole surface at each blade step).
     pub fn positions(&self, x: &[Vec3]) -> Vec<Vec3> {
-        (0..self.len()).map(|v| self.position(v, x)).collect()
+        use rayon::prelude::*;
+        (0..self.len()).into_par_iter().with_min_len(4096).map(|v| self.position(v, x)).collect()
     }
 }
 

@@ -24,12 +24,13 @@
 //! triangle, or a window corner cutting one off) gets a vertex in the middle of its part inside,
 //! one copy per side, so the slit's two lips along it are two edges.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use glam::DVec3;
 
 use super::plane::Plane;
 use super::split::{CAP, Mode, VertexOrigin, split};
+use super::topology::check_closed;
 use crate::error::Error;
 use crate::mesh::TriMesh;
 
@@ -85,7 +86,8 @@ impl Window {
     }
 
     /// Per edge line, how far inside `p` is: u, length − u, v − v.0, v.1 − v (all ≥ 0 inside).
-    fn lines(&self, p: DVec3) -> [f64; 4] {
+    /// Of a point off the plane, those of its projection on it.
+    pub(crate) fn lines(&self, p: DVec3) -> [f64; 4] {
         let r = p - self.origin;
         let (u, v) = (r.dot(self.edge), r.dot(self.along));
         [u, self.length - u, v - self.v.0, self.v.1 - v]
@@ -133,10 +135,14 @@ pub struct OpenSlit {
     pub window: Window,
     /// Whether `base` is closed (the slit has cut faces) or open (its triangles are split).
     pub closed: bool,
+    /// Where the body's surface's vertices come from, where known (a slit's, from snapshot
+    /// format 5 on): its first vertices are `base`'s in their order, then these new points, so
+    /// the blade's next step can keep each one's binding from this one.
+    pub points: Option<Vec<(SlitOrigin, Side)>>,
 }
 
 /// Which particles a slit surface's vertex may ride on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Side {
     /// Those below the plane, near the slit (the vertex is on its lower face or below it).
     Below,
@@ -147,13 +153,27 @@ pub enum Side {
 }
 
 /// Where a slit surface's vertex comes from in the input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SlitOrigin {
     /// Input vertex `0`, unmoved.
     Source(u32),
     /// A new point (on the plane) near input vertices `0`: the ends of the input edge it lies
     /// on, or of one next to it.
     Near([u32; 2]),
+    /// A point the window's edge made on the section, between the plane's crossings of input
+    /// edges `0` and `1` (each by its ends).
+    OnSection([[u32; 2]; 2]),
+}
+
+impl SlitOrigin {
+    /// The same origin with every input vertex `i` renamed `f(i)`.
+    fn renamed(self, f: impl Fn(u32) -> u32) -> SlitOrigin {
+        match self {
+            SlitOrigin::Source(i) => SlitOrigin::Source(f(i)),
+            SlitOrigin::Near(pair) => SlitOrigin::Near(pair.map(f)),
+            SlitOrigin::OnSection(edges) => SlitOrigin::OnSection(edges.map(|e| e.map(&f))),
+        }
+    }
 }
 
 /// A mesh slit inside a window ([`slit_by_plane`]: closed and outward-wound by index, as its
@@ -223,7 +243,103 @@ pub fn slit_open_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window) -> Res
     slit(mesh, plane, window, Mode::Open)
 }
 
+/// [`slit_whole`] made local: only the triangles the plane crosses or touches are slit (the
+/// rest of the mesh keeps its triangles), and the output numbers the input's vertices as the
+/// input does, the new points after them ([`onto_input`]). The touching ones (a corner exactly
+/// on the plane) come along so that a component lying in the plane is seen whole and left out
+/// as the whole split leaves it. An input that is not finite is slit whole (for its error).
 fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Option<Slit>, Error> {
+    let distance: Vec<f64> = mesh.vertices.iter().map(|&v| plane.signed_distance(v)).collect();
+    let whole = || -> Result<Option<Slit>, Error> {
+        let vertices: Vec<u32> = (0..mesh.vertices.len() as u32).collect();
+        let triangles: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
+        let slit = slit_whole(mesh, plane, window, mode)?;
+        Ok(slit.map(|s| onto_input(s, mesh, &distance, &vertices, &[], &triangles)))
+    };
+    if plane.check().is_err()
+        || mesh.triangles.is_empty()
+        || distance.iter().any(|&d| !d.is_finite())
+        || mesh.triangles.iter().flatten().any(|&v| v as usize >= mesh.vertices.len())
+    {
+        return whole(); // its errors
+    }
+    if mode == Mode::Checked {
+        check_closed(mesh, "surface")?;
+    }
+    let below = |v: u32| distance[v as usize] < 0.0;
+    let (crossing, kept): (Vec<u32>, Vec<u32>) = (0..mesh.triangles.len() as u32).partition(|&t| {
+        let tri = mesh.triangles[t as usize];
+        let n = tri.iter().filter(|&&v| below(v)).count();
+        n == 1 || n == 2 || tri.iter().any(|&v| distance[v as usize] == 0.0)
+    });
+    if crossing.is_empty() {
+        return Ok(None); // the plane misses it (or passes between its components)
+    }
+    // Those triangles on their own, vertices numbered in first use.
+    let mut local_of = vec![u32::MAX; mesh.vertices.len()];
+    let mut to_input = Vec::new();
+    let mut near = TriMesh { vertices: Vec::new(), triangles: Vec::with_capacity(crossing.len()) };
+    for &t in &crossing {
+        let tri = mesh.triangles[t as usize].map(|v| {
+            if local_of[v as usize] == u32::MAX {
+                local_of[v as usize] = to_input.len() as u32;
+                to_input.push(v);
+                near.vertices.push(mesh.vertices[v as usize]);
+            }
+            local_of[v as usize]
+        });
+        near.triangles.push(tri);
+    }
+    // The crossed triangles close the same section loops the whole mesh has; a component in the
+    // plane has all its triangles here.
+    let mode = if mode == Mode::Open { Mode::Open } else { Mode::Trusted };
+    let slit = slit_whole(&near, plane, window, mode)?;
+    Ok(slit.map(|s| onto_input(s, mesh, &distance, &to_input, &kept, &crossing)))
+}
+
+/// The slit `local` of some of `mesh`'s triangles (their vertices `to_input`, the triangles
+/// `parents`) with `mesh`'s triangles `kept` added unchanged: `mesh`'s vertices numbered as in
+/// `mesh` (one left unused keeps its place), the new points after them in `local`'s order. A
+/// vertex `local` does not have rides on the particles of its side of the plane (`distance`).
+fn onto_input(local: Slit, mesh: &TriMesh, distance: &[f64], to_input: &[u32], kept: &[u32], parents: &[u32]) -> Slit {
+    let n = mesh.vertices.len();
+    let mut out = Slit {
+        mesh: TriMesh { vertices: mesh.vertices.clone(), triangles: Vec::with_capacity(kept.len() + local.cap.len()) },
+        origins: (0..n as u32).map(SlitOrigin::Source).collect(),
+        side: distance.iter().map(|&d| if d < 0.0 { Side::Below } else { Side::Above }).collect(),
+        cap: Vec::with_capacity(kept.len() + local.cap.len()),
+        parent: Vec::with_capacity(kept.len() + local.cap.len()),
+    };
+    let index: Vec<u32> = (local.mesh.vertices.iter().zip(&local.origins).zip(&local.side))
+        .map(|((&p, &origin), &side)| match origin {
+            SlitOrigin::Source(i) => {
+                let v = to_input[i as usize];
+                out.side[v as usize] = side;
+                v
+            }
+            new => {
+                out.mesh.vertices.push(p);
+                out.origins.push(new.renamed(|i| to_input[i as usize]));
+                out.side.push(side);
+                out.mesh.vertices.len() as u32 - 1
+            }
+        })
+        .collect();
+    for &t in kept {
+        out.mesh.triangles.push(mesh.triangles[t as usize]);
+        out.cap.push(false);
+        out.parent.push(t);
+    }
+    for ((t, cap), parent) in local.mesh.triangles.iter().zip(local.cap).zip(local.parent) {
+        out.mesh.triangles.push(t.map(|v| index[v as usize]));
+        out.cap.push(cap);
+        out.parent.push(if parent == CAP { CAP } else { parents[parent as usize] });
+    }
+    out
+}
+
+/// The slit of the whole mesh, every triangle split and every vertex renumbered.
+fn slit_whole(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Option<Slit>, Error> {
     let split = split(mesh, plane, mode)?;
     let (below, above) = (&split.below, &split.above);
     if below.is_empty() || above.is_empty() {
@@ -273,6 +389,11 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
         VertexOrigin::Source(i) => SlitOrigin::Source(i),
         VertexOrigin::Edge { a, b, .. } => SlitOrigin::Near([a, b]),
     };
+    // A point on the below side's section edge lo–hi.
+    let on_section = |lo: u32, hi: u32| match (key(&below.origins[lo as usize]), key(&below.origins[hi as usize])) {
+        (Some((a, b)), Some((c, d))) => SlitOrigin::OnSection([[a, b], [c, d]]),
+        _ => near(&below.origins[lo as usize]),
+    };
 
     let mut out = Slit { mesh: TriMesh { vertices: Vec::new(), triangles: Vec::new() }, ..empty_slit() };
     let push = |out: &mut Slit, p: glam::Vec3, origin: SlitOrigin, side: Side| {
@@ -311,7 +432,7 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
 
     // The caps: below's as it faces, above's reversed on its own copies of the plane points
     // inside the window; the points the clip made are shared.
-    let cap_edges: std::collections::HashSet<(u32, u32)> =
+    let cap_edges: rustc_hash::FxHashSet<(u32, u32)> =
         caps.iter().flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3]))).collect();
     let up = |v: u32| {
         key(&below.origins[v as usize])
@@ -320,8 +441,8 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
     };
     // Per point the clip made, its vertex on each side (one shared but for a `Mid`); per edge
     // of the below side, the points on it with where along it.
-    let mut made: HashMap<Point, [u32; 2]> = HashMap::new();
-    let mut on_edge: HashMap<(u32, u32), Vec<EdgePoint>> = HashMap::new();
+    let mut made: HashMap<Point, [u32; 2]> = HashMap::default();
+    let mut on_edge: HashMap<(u32, u32), Vec<EdgePoint>> = HashMap::default();
     for (first, polygon) in &polygons {
         let mut ids: Vec<[u32; 2]> = polygon
             .iter()
@@ -330,7 +451,7 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
                 _ => *made.entry(p).or_insert_with(|| {
                     let x = point_position(p);
                     let origin = match p {
-                        Point::OnEdge(lo, _, _) | Point::Mid(lo, _) => near(&below.origins[lo as usize]),
+                        Point::OnEdge(lo, hi, _) | Point::Mid(lo, hi) => on_section(lo, hi),
                         _ => near(&below.origins[*first as usize]),
                     };
                     let ids = match p {
@@ -372,7 +493,7 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
         edges.dedup();
         for (lo, hi) in edges {
             let (a, b) = (position(lo), position(hi));
-            let origin = near(&below.origins[lo as usize]);
+            let origin = on_section(lo, hi);
             let mut crossings = 0;
             for k in 0..4u8 {
                 let (sa, sb) = (window.lines(a)[k as usize], window.lines(b)[k as usize]);
@@ -402,12 +523,12 @@ fn slit(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Result<Op
     // The section's edges the window's edge crosses: the surface faces on them take the
     // crossing points, below's face and above's each in its own direction.
     // Only faces with two corners on the plane can hold a section edge.
-    let on_plane: Vec<bool> = (out.origins.iter()).map(|o| matches!(o, SlitOrigin::Near(_))).collect();
-    let mut faces: HashMap<(u32, u32), usize> = HashMap::new();
+    let on_plane: Vec<bool> = (out.origins.iter()).map(|o| !matches!(o, SlitOrigin::Source(_))).collect();
+    let mut faces: HashMap<(u32, u32), usize> = HashMap::default();
     // An open mesh's by undirected edge and side (below's triangles come first): it need not
     // be consistently wound, so both sides' faces on an edge outside the window may run it the
     // same way.
-    let mut sided: HashMap<((u32, u32), bool), usize> = HashMap::new();
+    let mut sided: HashMap<((u32, u32), bool), usize> = HashMap::default();
     let below_faces = below.mesh.triangles.len();
     for (t, tri) in out.mesh.triangles.iter().enumerate() {
         if !out.cap[t] && tri.iter().filter(|&&v| on_plane[v as usize]).count() >= 2 {
@@ -593,4 +714,80 @@ fn compacted(slit: Slit) -> Slit {
     out.cap = slit.cap;
     out.parent = slit.parent;
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    /// A triangle by its corners (position bits, side, origin), whether a cap, and its parent.
+    type Described = (Vec<([u32; 3], Side, SlitOrigin)>, bool, u32);
+
+    /// Every triangle of `slit` by what its corners are (position, side, origin) and whether it
+    /// is a cap face from which input triangle, starting at its least corner; sorted. Two slits
+    /// with equal lists are the same surface whatever the numbering of their new points.
+    fn described(slit: &Slit) -> Vec<Described> {
+        let corner = |v: u32| {
+            let v = v as usize;
+            (slit.mesh.vertices[v].to_array().map(f32::to_bits), slit.side[v], slit.origins[v])
+        };
+        let key = |c: &([u32; 3], Side, SlitOrigin)| (c.0, format!("{:?}{:?}", c.1, c.2));
+        let mut out: Vec<_> = (slit.mesh.triangles.iter().zip(&slit.cap).zip(&slit.parent))
+            .map(|((t, &cap), &parent)| {
+                let mut corners: Vec<_> = t.iter().map(|&v| corner(v)).collect();
+                let least = (0..3).min_by_key(|&k| key(&corners[k])).unwrap();
+                corners.rotate_left(least);
+                (corners, cap, parent)
+            })
+            .collect();
+        out.sort_by(|a, b| format!("{a:?}").cmp(&format!("{b:?}")));
+        out
+    }
+
+    #[test]
+    fn slitting_only_the_crossed_triangles_gives_the_whole_meshs_slit() {
+        let sphere = TriMesh::uv_sphere(1.0, 24, 48);
+        let torus = TriMesh::torus(1.0, 0.4, 32, 16);
+        let cube = TriMesh::unit_cube();
+        // A plane through no vertex, and one through the sphere's seam and the torus's outer
+        // and inner rings (vertices exactly on it).
+        let planes = [
+            Plane::through(Vec3::new(0.013, 0.0, 0.021), Vec3::new(0.1, 0.2, 1.0).normalize()),
+            Plane::through(Vec3::ZERO, Vec3::Z),
+        ];
+        for (mesh, plane) in [&sphere, &torus].into_iter().flat_map(|m| planes.iter().map(move |p| (m, p))) {
+            let normal = plane.normal.as_dvec3();
+            let edge = normal.any_orthonormal_vector();
+            let along = normal.cross(edge);
+            let origin = plane.normal.as_dvec3() * plane.offset as f64 - edge * 0.3 - along * 2.0;
+            // A narrow blade part way in, and one through everything.
+            for (length, reach) in [(0.6, 1.7), (4.0, 4.0)] {
+                let window =
+                    Window { origin: origin - edge * (length / 2.0 - 0.3), edge, along, length, v: (0.0, reach) };
+                for mode in [Mode::Trusted, Mode::Open] {
+                    let local = slit(mesh, plane, &window, mode).unwrap().expect("the window meets the mesh");
+                    let whole = slit_whole(mesh, plane, &window, mode).unwrap().unwrap();
+                    // The whole slit numbered as the input: the same triangles, corners and sides.
+                    let distance: Vec<f64> = mesh.vertices.iter().map(|&v| plane.signed_distance(v)).collect();
+                    let vertices: Vec<u32> = (0..mesh.vertices.len() as u32).collect();
+                    let triangles: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
+                    let whole = onto_input(whole, mesh, &distance, &vertices, &[], &triangles);
+                    assert_eq!(local.mesh.vertices.len(), whole.mesh.vertices.len());
+                    assert_eq!(described(&local), described(&whole), "{mode:?}, window {length} × {reach}");
+                    // The input's vertices keep their numbers.
+                    assert_eq!(local.mesh.vertices[..mesh.vertices.len()], mesh.vertices[..]);
+                    if mode == Mode::Trusted {
+                        check_closed(&local.mesh, "slit").unwrap();
+                    }
+                }
+            }
+        }
+        // A plane along a face of the cube touches it: no slit either way.
+        let top = Plane::through(Vec3::new(0.0, 0.0, 1.0), Vec3::Z);
+        let window =
+            Window { origin: DVec3::new(-1.0, -1.0, 1.0), edge: DVec3::X, along: DVec3::Y, length: 2.0, v: (0.0, 2.0) };
+        assert!(slit_whole(&cube, &top, &window, Mode::Trusted).unwrap().is_none());
+        assert!(slit(&cube, &top, &window, Mode::Trusted).unwrap().is_none());
+    }
 }

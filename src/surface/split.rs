@@ -23,7 +23,7 @@ use super::topology::{check_closed, components};
 use crate::error::Error;
 use crate::mesh::TriMesh;
 use glam::DVec3;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// Where a vertex of a split's output comes from, in the split's input.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -205,7 +205,7 @@ pub(super) fn split(mesh: &TriMesh, plane: &Plane, mode: Mode) -> Result<Split, 
     }
     // Plane points, one per crossed edge (keyed by its below end, above end), with their index
     // on each side and their position in f64 for the cap's triangulation.
-    let mut point_of: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut point_of: HashMap<(u32, u32), u32> = HashMap::default();
     let mut on_side: Vec<[u32; 2]> = Vec::new();
     let mut positions: Vec<DVec3> = Vec::new();
     let mut point = |sides: &mut [SidedMesh; 2], x: u32, y: u32| -> u32 {
@@ -228,7 +228,7 @@ pub(super) fn split(mesh: &TriMesh, plane: &Plane, mode: Mode) -> Result<Split, 
     };
     // Per plane point, the next one along the cap's boundary, run the way the below side's cap
     // runs it (the reverse of the below side's cut edge).
-    let mut next: HashMap<u32, u32> = HashMap::new();
+    let mut next: HashMap<u32, u32> = HashMap::default();
     let mut pending: Vec<(usize, u32, [Corner; 3])> = Vec::new();
     for (parent, tri) in (0u32..).zip(&mesh.triangles) {
         let count = tri.iter().filter(|&&i| below[i as usize]).count();

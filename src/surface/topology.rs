@@ -3,7 +3,7 @@
 
 use crate::error::Error;
 use crate::mesh::TriMesh;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// Checks, by vertex index (not position), that every edge is in exactly two triangles which run
 /// it in opposite directions, that every index is in range and that no triangle repeats a corner.
@@ -43,7 +43,8 @@ pub fn check_closed(mesh: &TriMesh, what: &str) -> Result<(), Error> {
         return Ok(());
     }
     // Per undirected edge: triangles using it, and how many run it lo → hi.
-    let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::with_capacity(mesh.triangles.len() * 3 / 2);
+    let mut edges: HashMap<(u32, u32), (u32, u32)> =
+        HashMap::with_capacity_and_hasher(mesh.triangles.len() * 3 / 2, Default::default());
     for tri in &mesh.triangles {
         for k in 0..3 {
             let (a, b) = (tri[k], tri[(k + 1) % 3]);
