@@ -340,6 +340,10 @@ fn bench_lines_keep_their_fields() {
             "cut_advancing",
             "backend,case,culling_speedup,links_cut,particles,pieces,seconds_per_blade_step,surface_seconds_per_blade_step,surface_to_cut",
         ),
+        (
+            "cut_surface",
+            "backend,case,particles,seconds_per_blade_step,steps,surface_seconds_per_blade_step,surface_to_cut,triangles,triangles_after",
+        ),
         ("pick", "adapter,backend,case,hit,particles,repeats,seconds_per_pick"),
         ("profile", "backend,case,kernel,particles,share,us"),
         ("contacts", "backend,case,contacts,integrator,interleaved_ratio_to_without,particles,ratio_to_without"),
