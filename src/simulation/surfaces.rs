@@ -300,7 +300,14 @@ impl<'a, A: Fn(u32) -> bool> Rebind<'a, A> {
             SlitOrigin::Near(pair) | SlitOrigin::OnSection([pair, _]) => pair,
         };
         let across = |j: u32| sides.across(y, side, j);
-        let last = previous.and_then(|p| p.binding(origin, side));
+        // A new point keeps its last binding only where that still puts it here: a point on the
+        // window's advancing edge keeps its origin but moves with it.
+        let tolerance = 1e-4 * grid.spacing as f64;
+        let here = |b: &&[(u32, f32)]| {
+            let at: DVec3 = b.iter().map(|&(j, w)| sides.x[j as usize].as_dvec3() * w as f64).sum();
+            matches!(origin, SlitOrigin::Source(_)) || at.distance(y.as_dvec3()) <= tolerance
+        };
+        let last = previous.and_then(|p| p.binding(origin, side)).filter(here);
         let unmoved = match origin {
             SlitOrigin::Source(i) => Some(old.bindings.of(i as usize)),
             _ => None,
@@ -319,7 +326,7 @@ impl<'a, A: Fn(u32) -> bool> Rebind<'a, A> {
                 SlitOrigin::Near([a, b]) => Some([Some(vertex(a)), Some(vertex(b))]),
                 SlitOrigin::OnSection(edges) => Some(edges.map(crossing)),
             };
-            let blend = ends.and_then(|[p, q]| Blend::through(&p, &q, y, 1e-4 * grid.spacing as f64));
+            let blend = ends.and_then(|[p, q]| Blend::through(&p, &q, y, tolerance));
             if let Some(entries) = blend.map(|b| b.weights(&old.bindings)).filter(|e| e.iter().all(|&(j, _)| active(j)))
             {
                 return Row::New(entries);

@@ -134,40 +134,9 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
             format!("the body does not decode ({e}) although its checksum matches; use another snapshot"),
         )
     })?;
-    let (surfaces, rest): (Vec<SurfaceRecord>, _) = if version >= 3 {
-        postcard::take_from_bytes(rest).map_err(|e| {
-            fail(
-                SnapshotFault::Inconsistent,
-                format!("its surfaces do not decode ({e}) although its checksum matches; use another snapshot"),
-            )
-        })?
-    } else {
-        (Vec::new(), rest)
-    };
-    let (slits, rest): (Vec<Option<SlitRecord>>, _) = if version >= 4 {
-        postcard::take_from_bytes(rest).map_err(|e| {
-            fail(
-                SnapshotFault::Inconsistent,
-                format!(
-                    "its slits in progress do not decode ({e}) although its checksum matches; use another snapshot"
-                ),
-            )
-        })?
-    } else {
-        (Vec::new(), rest)
-    };
-    let (mut points, rest): (Vec<Option<Vec<PointRecord>>>, _) = if version >= 5 {
-        postcard::take_from_bytes(rest).map_err(|e| {
-            fail(
-                SnapshotFault::Inconsistent,
-                format!(
-                    "its slits' new points do not decode ({e}) although its checksum matches; use another snapshot"
-                ),
-            )
-        })?
-    } else {
-        (Vec::new(), rest)
-    };
+    let (surfaces, rest): (Vec<SurfaceRecord>, _) = part(rest, (version, 3), "surfaces", &fail)?;
+    let (slits, rest): (Vec<Option<SlitRecord>>, _) = part(rest, (version, 4), "slits in progress", &fail)?;
+    let (mut points, rest): (Vec<Option<Vec<PointRecord>>>, _) = part(rest, (version, 5), "slits' new points", &fail)?;
     if !rest.is_empty() {
         return Err(fail(
             SnapshotFault::Inconsistent,
@@ -178,6 +147,23 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
     points.resize_with(slits.len(), || None);
     let slits = slits.into_iter().zip(points).map(|(s, p)| s.map(|s| s.into_slit(p))).collect();
     record.into_snapshot(surfaces, slits, origin)
+}
+
+/// A part a later version appended after the record (`since` that version, so empty in a file
+/// of an older `version`) and the bytes after it; `what` names it in the error.
+fn part<'a, T: serde::de::DeserializeOwned>(
+    rest: &'a [u8],
+    (version, since): (u32, u32),
+    what: &str,
+    fail: &impl Fn(SnapshotFault, String) -> Error,
+) -> Result<(Vec<T>, &'a [u8]), Error> {
+    if version < since {
+        return Ok((Vec::new(), rest));
+    }
+    postcard::take_from_bytes(rest).map_err(|e| {
+        let why = format!("its {what} do not decode ({e}) although its checksum matches; use another snapshot");
+        fail(SnapshotFault::Inconsistent, why)
+    })
 }
 
 /// A few words on what a file that is not a snapshot seems to be.
