@@ -218,4 +218,44 @@ mod tests {
         assert!(far < 1e-5, "a vertex is {far} m from where the uninterrupted blade put it");
         crate::surface::check_closed(&b, "restored surface").unwrap();
     }
+
+    /// What a blade's step keeps from the one before (bindings of vertices and of new points,
+    /// found by where they come from) puts every vertex where binding it afresh would: a blade
+    /// narrower than a mesh sphere stabbed in step by step (window corners and the slit's tip
+    /// inside the body, moving with the blade), each step against a copy that forgot the
+    /// slit's points (a version-4 restore) and so binds them anew.
+    #[test]
+    fn a_blades_kept_bindings_put_the_surface_where_fresh_ones_do() {
+        use crate::blade::{Blade, CutMode};
+        use crate::mesh::TriMesh;
+        use glam::Vec3;
+        let p = 0.05;
+        let sphere = TriMesh::uv_sphere(0.4, 24, 48);
+        let body = BodyDesc::from_mesh(&sphere, "sphere", 1.0, p).unwrap().with_origin(Vec3::splat(1.0));
+        let mut scene = Scene::new(body);
+        scene.forces.gravity = Vec3::ZERO;
+        let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
+        let (min, max) = sim.surfaces()[0].mesh(&sim.positions().unwrap()).bounds();
+        let centre = (min + max) / 2.0;
+        // Edge along x, 0.2 m wide, entering from +z and moving towards −z, off the centre.
+        let (a, b) = (centre + Vec3::new(-0.1, 0.013, 0.45), centre + Vec3::new(0.1, 0.013, 0.45));
+        let mut blade = Blade::new(a, b, a + Vec3::Z, 0.3).unwrap();
+        blade.set_step(0.07).unwrap();
+        for step in 1..=8 {
+            let mut snapshot = sim.snapshot().unwrap();
+            snapshot.slits.iter_mut().flatten().for_each(|s| s.points = None);
+            let mut fresh = Simulation::from_snapshot(&snapshot, Backend::Cpu).unwrap();
+            let mut again = blade;
+            let cut = sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+            fresh.advance_blade(&mut again, CutMode::Swept).unwrap();
+            assert!(step < 3 || cut.links_cut > 0, "step {step} is inside the sphere");
+            let x = sim.positions().unwrap();
+            let (kept, anew) = (sim.surfaces()[0].mesh(&x), fresh.surfaces()[0].mesh(&x));
+            assert_eq!(kept.triangles, anew.triangles, "step {step}");
+            let far = kept.vertices.iter().zip(&anew.vertices).map(|(p, q)| p.distance(*q)).fold(0.0f32, f32::max);
+            assert!(far < 1e-4 * p, "step {step}: a vertex is {far} m from where a fresh binding puts it");
+            crate::surface::check_closed(&kept, "kept").unwrap();
+        }
+        assert!(sim.surfaces()[0].cut.contains(&true), "the slit has faces");
+    }
 }

@@ -297,15 +297,16 @@ impl<'a, A: Fn(u32) -> bool> Rebind<'a, A> {
         let (y, origin, side) = (slit.mesh.vertices[v], slit.origins[v], slit.side[v]);
         let sources = match origin {
             SlitOrigin::Source(i) => [i, i],
-            SlitOrigin::Near(pair) | SlitOrigin::OnSection([pair, _]) => pair,
+            SlitOrigin::Near(pair) | SlitOrigin::OnSection([pair, _]) | SlitOrigin::Corner(pair) => pair,
         };
         let across = |j: u32| sides.across(y, side, j);
-        // A new point keeps its last binding only where that still puts it here: a point on the
-        // window's advancing edge keeps its origin but moves with it.
+        // A vertex or a point where an input edge crosses the plane stays where it is; a point
+        // the window made (on its edge, at its corner) keeps its last binding only where that
+        // still puts it here, as one on the window's advancing edge moves with it.
         let tolerance = 1e-4 * grid.spacing as f64;
         let here = |b: &&[(u32, f32)]| {
-            let at: DVec3 = b.iter().map(|&(j, w)| sides.x[j as usize].as_dvec3() * w as f64).sum();
-            matches!(origin, SlitOrigin::Source(_)) || at.distance(y.as_dvec3()) <= tolerance
+            let at = || b.iter().map(|&(j, w)| sides.x[j as usize].as_dvec3() * w as f64).sum::<DVec3>();
+            matches!(origin, SlitOrigin::Source(_) | SlitOrigin::Near(_)) || at().distance(y.as_dvec3()) <= tolerance
         };
         let last = previous.and_then(|p| p.binding(origin, side)).filter(here);
         let unmoved = match origin {
@@ -322,7 +323,7 @@ impl<'a, A: Fn(u32) -> bool> Rebind<'a, A> {
             let vertex = |v: u32| Blend::vertex(v, slit.mesh.vertices[v as usize]);
             let crossing = |[a, b]: [u32; 2]| Blend::crossing(vertex(a), vertex(b), &sides.plane);
             let ends = match origin {
-                SlitOrigin::Source(_) => None,
+                SlitOrigin::Source(_) | SlitOrigin::Corner(_) => None,
                 SlitOrigin::Near([a, b]) => Some([Some(vertex(a)), Some(vertex(b))]),
                 SlitOrigin::OnSection(edges) => Some(edges.map(crossing)),
             };

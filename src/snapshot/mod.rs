@@ -262,7 +262,7 @@ fn check_points(
     }
     let vertices = |o: SlitOrigin| match o {
         SlitOrigin::Source(i) => vec![i],
-        SlitOrigin::Near(pair) => pair.to_vec(),
+        SlitOrigin::Near(pair) | SlitOrigin::Corner(pair) => pair.to_vec(),
         SlitOrigin::OnSection(edges) => edges.concat(),
     };
     match points.iter().flat_map(|p| vertices(p.0)).find(|&v| v as usize >= base) {

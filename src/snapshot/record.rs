@@ -196,8 +196,8 @@ impl SlitRecord {
 }
 
 /// A new point of a slit surface ([`OpenSlit::points`]): written after the slits (format
-/// version 5) as its origin's kind (0 an input vertex, 1 near an edge, 2 on the section), its
-/// vertices, and its side (0 below, 1 above, 2 both).
+/// version 5) as its origin's kind (0 an input vertex, 1 near an edge, 2 on the section, 3 a
+/// window corner), its vertices, and its side (0 below, 1 above, 2 both).
 #[derive(Serialize, Deserialize)]
 pub(super) struct PointRecord {
     kind: u8,
@@ -211,6 +211,7 @@ impl PointRecord {
             SlitOrigin::Source(i) => (0, [i, 0, 0, 0]),
             SlitOrigin::Near([a, b]) => (1, [a, b, 0, 0]),
             SlitOrigin::OnSection([[a, b], [c, d]]) => (2, [a, b, c, d]),
+            SlitOrigin::Corner([a, b]) => (3, [a, b, 0, 0]),
         };
         let side = match side {
             Side::Below => 0,
@@ -227,7 +228,8 @@ impl PointRecord {
         let origin = match kind {
             0 => SlitOrigin::Source(a),
             1 => SlitOrigin::Near([a, b]),
-            _ => SlitOrigin::OnSection([[a, b], [c, d]]),
+            2 => SlitOrigin::OnSection([[a, b], [c, d]]),
+            _ => SlitOrigin::Corner([a, b]),
         };
         let side = match side {
             0 => Side::Below,

@@ -163,6 +163,8 @@ pub enum SlitOrigin {
     /// A point the window's edge made on the section, between the plane's crossings of input
     /// edges `0` and `1` (each by its ends).
     OnSection([[u32; 2]; 2]),
+    /// A corner of the window inside the section, near input vertices `0` (as `Near`).
+    Corner([u32; 2]),
 }
 
 impl SlitOrigin {
@@ -172,6 +174,7 @@ impl SlitOrigin {
             SlitOrigin::Source(i) => SlitOrigin::Source(f(i)),
             SlitOrigin::Near(pair) => SlitOrigin::Near(pair.map(f)),
             SlitOrigin::OnSection(edges) => SlitOrigin::OnSection(edges.map(|e| e.map(&f))),
+            SlitOrigin::Corner(pair) => SlitOrigin::Corner(pair.map(f)),
         }
     }
 }
@@ -452,7 +455,10 @@ fn slit_whole(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Mode) -> Res
                     let x = point_position(p);
                     let origin = match p {
                         Point::OnEdge(lo, hi, _) | Point::Mid(lo, hi) => on_section(lo, hi),
-                        _ => near(&below.origins[*first as usize]),
+                        _ => match near(&below.origins[*first as usize]) {
+                            SlitOrigin::Near(pair) => SlitOrigin::Corner(pair),
+                            other => other,
+                        },
                     };
                     let ids = match p {
                         Point::Mid(..) => {
@@ -588,6 +594,12 @@ fn empty_slit() -> Slit {
 
 /// The polygon of cap triangle `tri` inside the window, as points.
 fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) -> DVec3) -> Vec<Point> {
+    // Most of a section lies outside a blade's window: a triangle with every corner outside
+    // one edge line has nothing inside.
+    let corners = tri.map(|v| window.lines(position(Point::Input(v))));
+    if (0..4).any(|k| corners.iter().all(|l| l[k] < 0.0)) {
+        return Vec::new();
+    }
     let sorted = |a: u32, b: u32| Carrier::Edge(a.min(b), a.max(b));
     let mut polygon: Vec<(Point, Carrier)> =
         (0..3).map(|k| (Point::Input(tri[k]), sorted(tri[k], tri[(k + 1) % 3]))).collect();
