@@ -38,9 +38,12 @@ pub(crate) const RENDER_PARTICLES: KernelSource = kernel!("render_particles", "f
 pub(crate) const RENDER_LINES: KernelSource = kernel!("render_lines", "frame");
 /// `shaders/surface_positions.wgsl` (compute entry point `surface_positions`): the surfaces'
 /// points before they are drawn.
-pub(crate) const SURFACE_POSITIONS: KernelSource = kernel!("surface_positions");
+pub(crate) const SURFACE_POSITIONS: KernelSource = kernel!("surface_positions", "surface");
+/// `shaders/surface_normals.wgsl` (compute entry point `surface_normals`): the placed points'
+/// normals over their fans (`surface::shading`).
+pub(crate) const SURFACE_NORMALS: KernelSource = kernel!("surface_normals", "surface");
 /// `shaders/render_surface.wgsl` (entry points `vs_surface`, `fs_surface`).
-pub(crate) const RENDER_SURFACE: KernelSource = kernel!("render_surface", "frame", "colours");
+pub(crate) const RENDER_SURFACE: KernelSource = kernel!("render_surface", "frame", "colours", "surface");
 
 /// Only the shared prelude (the structs the Rust mirrors are checked against).
 #[cfg(test)]
@@ -58,11 +61,12 @@ pub(crate) mod tests {
 
     #[test]
     fn render_shaders_parse_and_validate() {
-        let cases: [(KernelSource, &[&str]); 4] = [
+        let cases: [(KernelSource, &[&str]); 5] = [
             (RENDER_PARTICLES, &["vs_particle", "fs_particle", "vs_spring", "fs_spring"]),
             (RENDER_LINES, &["vs_line", "fs_line"]),
             (RENDER_SURFACE, &["vs_surface", "fs_surface"]),
             (SURFACE_POSITIONS, &["surface_positions"]),
+            (SURFACE_NORMALS, &["surface_normals"]),
         ];
         for (k, entries) in cases {
             let module = parse(k.source);

@@ -349,7 +349,7 @@ fn bench_lines_keep_their_fields() {
         ("contacts", "backend,case,contacts,integrator,interleaved_ratio_to_without,particles,ratio_to_without"),
         (
             "frame",
-            "adapter,case,ms_with_particles,ms_with_surface,ms_without_bodies,particles,rounds,substeps,surface_share,triangles",
+            "adapter,case,ms_with_particles,ms_with_smooth,ms_with_surface,ms_without_bodies,particles,rounds,smooth_share,substeps,surface_share,triangles",
         ),
     ] {
         let line = lines.iter().find(|v| v["case"] == case).unwrap_or_else(|| panic!("no {case} line"));

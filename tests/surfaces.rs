@@ -124,3 +124,66 @@ fn surfaces_are_drawn_lit() {
         renderer.render_image(&sim, &View { room: false, ..View::particles(view.camera, [240, 180]) }).unwrap();
     assert_ne!(spheres.rgba, img.rgba);
 }
+
+/// Shaded smoothly, the drawn surface has creases where the shape has, and the GPU computes
+/// what its CPU twin does: after a horizontal cut through the ball and the cube, on both engines, every drawn
+/// point sits where the surface's vertex is and has the normal `Shading::normals` gives at the
+/// drawn points; the ball's normals are radial (within its facets' angle), a cube face's are the
+/// face's, a cut face's the blade plane's.
+#[test]
+fn surfaces_are_drawn_smooth_with_creases_and_the_cpu_twins_normals() {
+    use springcut::surface::shading::Shading;
+    let Some(ctx) = common::gpu() else { return };
+    let blade =
+        springcut::Blade::new(Vec3::new(0.1, 1.13, 0.1), Vec3::new(3.9, 1.13, 0.1), Vec3::new(0.1, 1.13, 3.9), 3.8)
+            .unwrap();
+    let cpu = springcut::Simulation::new(&scene(), springcut::Backend::Cpu).unwrap();
+    let gpu = springcut::Simulation::builder().context(ctx.clone()).build(&scene()).unwrap();
+    for mut sim in [cpu, gpu] {
+        let engine = sim.engine_choice().engine;
+        sim.cut(&blade, springcut::CutMode::Discrete).unwrap();
+        let mut renderer = Renderer::new(ctx.clone(), wgpu::TextureFormat::Rgba8UnormSrgb);
+        let view = View { room: false, smooth: true, ..View::new(default_camera(&sim).unwrap(), [64, 48]) };
+        renderer.render_image(&sim, &view).unwrap();
+        let drawn = renderer.drawn_surface_points().unwrap();
+        let x = sim.positions().unwrap();
+        let mut first = 0;
+        for (n, surface) in sim.surfaces().iter().enumerate() {
+            let mesh = surface.mesh(&x);
+            let shading = Shading::of(&mesh, &surface.cut);
+            let at = shading.positions(&mesh);
+            let normals = shading.normals(&at);
+            // Which of the shaded vertices are on cut faces.
+            let mut cut = vec![false; at.len()];
+            for (c, &k) in shading.corners.iter().zip(&surface.cut) {
+                c.iter().for_each(|&s| cut[s as usize] = k);
+            }
+            for ((p, normal), cut) in at.iter().zip(&normals).zip(cut) {
+                let what = format!("{engine:?}: body {n}'s normal {normal} at {p}");
+                if cut {
+                    // Flat on the blade's plane, facing down on the upper piece, up on the lower.
+                    assert!((p.y - 1.13).abs() < 1e-5 && normal.y.abs() > 1.0 - 1e-6, "{what} on a cut face");
+                } else if n == 0 {
+                    let radial = (*p - Vec3::splat(1.2)).normalize();
+                    assert!(normal.dot(radial) > 0.98, "{what}: not radial");
+                } else {
+                    // A face's normal: an axis, on the face that axis points out of.
+                    let axis = normal.abs().max_position();
+                    let d = *p - Vec3::new(2.15, 1.15, 1.15);
+                    let on_face = (d[axis] - 0.15 * normal[axis].signum()).abs() < 1e-5;
+                    assert!(normal[axis].abs() > 1.0 - 1e-6 && on_face, "{what}: not the face's");
+                }
+            }
+            // The kernel against its twin on the same points (a thin cap triangle turns a
+            // rounding difference in its corners into a larger one in its normal).
+            let here = &drawn[first..first + at.len()];
+            first += at.len();
+            let drawn_at: Vec<Vec3> = here.iter().map(|[p, _]| *p).collect();
+            for (([p, n], q), m) in here.iter().zip(&at).zip(shading.normals(&drawn_at)) {
+                assert!(p.distance(*q) < 1e-5, "{engine:?}: drawn at {p}, the surface's vertex at {q}");
+                assert!(n.distance(m) < 1e-5, "{engine:?}: drawn normal {n}, the CPU twin's {m}");
+            }
+        }
+        assert_eq!(drawn.len(), first, "{engine:?}: drawn points");
+    }
+}

@@ -20,7 +20,7 @@ struct Frame {
     selected_colour: vec4<f32>,    // RGBA
     strain: u32,                   // colour by strain (1) or by piece (0)
     only_selected: u32,            // draw only the selected particles (1: surfaces instead)
-    _pad2: u32,
+    smooth_shading: u32,           // shade surfaces smoothly (1) or each triangle flat (0)
     _pad3: u32,
     bodies: array<FrameBody, 16>,  // MAX_BODIES
 }

@@ -136,6 +136,8 @@ pub(crate) struct Ui {
     /// Draw the surfaces (the default) and the particles as spheres.
     pub(crate) surfaces: bool,
     pub(crate) particles: bool,
+    /// Shade the surfaces smoothly instead of triangle by triangle.
+    pub(crate) smooth: bool,
     pub(crate) stats: Stats,
     pub(crate) advance: i32,
     /// The body the Body panel (and a script's `size`, `spacing`) edits.
@@ -490,6 +492,7 @@ impl App {
             strain: false,
             surfaces: true,
             particles: false,
+            smooth: false,
             stats: Stats::default(),
             advance: 0,
             body: 0,
@@ -1375,6 +1378,7 @@ impl App {
             strain: self.ui.strain,
             surfaces: self.ui.surfaces,
             particles: self.ui.particles,
+            smooth: self.ui.smooth,
         };
         gfx.renderer.draw(sim, &view, &target, &gfx.depth)?;
         self.last_view = Some(view);

@@ -40,6 +40,7 @@ pub(crate) fn show(root: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
             p.horizontal(|h| {
                 h.checkbox(&mut ui.surfaces, "surfaces");
                 h.checkbox(&mut ui.particles, "particles");
+                h.checkbox(&mut ui.smooth, "smooth");
                 h.checkbox(&mut ui.springs, "springs");
                 h.checkbox(&mut ui.strain, "colour by strain");
             });

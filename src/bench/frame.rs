@@ -1,6 +1,7 @@
 //! What the surfaces add to a frame: the app's frame (the scene's substeps on the GPU engine,
 //! then the picture, drawn on the same device) offscreen, with a mesh body's surface of about
-//! [`SURFACE_TRIANGLES`](super::SURFACE_TRIANGLES) triangles drawn, with no body drawn, and with the particles as spheres.
+//! [`SURFACE_TRIANGLES`](super::SURFACE_TRIANGLES) triangles drawn (flat, and smooth), with no
+//! body drawn, and with the particles as spheres.
 
 use std::time::Instant;
 
@@ -15,7 +16,7 @@ use crate::{Backend, Simulation};
 /// The picture's size: the app's default window.
 const SIZE: [u32; 2] = [1280, 800];
 
-/// At least this many frames of each view (five rounds of three).
+/// At least this many frames of each view (five rounds of four).
 const ROUNDS: usize = 5;
 
 /// `{"case": "frame", …}`: a frame's time with and without the surfaces drawn.
@@ -31,13 +32,17 @@ pub struct FrameCase {
     pub substeps: u32,
     /// Milliseconds per frame drawing no body (the room only): the simulation's share.
     pub ms_without_bodies: f64,
-    /// Milliseconds per frame drawing the surface (the app's default view).
+    /// Milliseconds per frame drawing the surface (the app's default view: flat shading).
     pub ms_with_surface: f64,
+    /// Milliseconds per frame drawing the surface shaded smoothly (`View::smooth`).
+    pub ms_with_smooth: f64,
     /// Milliseconds per frame drawing each particle as a sphere instead.
     pub ms_with_particles: f64,
     /// What drawing the surface adds to a frame: `ms_with_surface / ms_without_bodies − 1`.
     pub surface_share: f64,
-    /// Frames of each view, the three in turn; the times are medians.
+    /// The same shaded smoothly: `ms_with_smooth / ms_without_bodies − 1`.
+    pub smooth_share: f64,
+    /// Frames of each view, the four in turn; the times are medians.
     pub rounds: usize,
 }
 
@@ -48,7 +53,12 @@ pub fn frame_case(base: &Scene, n: u32, seconds: f64) -> Result<FrameCase, Error
     let mut renderer = Renderer::for_simulation(&sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
     let camera = default_camera(&sim)?;
     let surface = View::new(camera, SIZE);
-    let views = [View { surfaces: false, ..surface.clone() }, surface.clone(), View::particles(camera, SIZE)];
+    let views = [
+        View { surfaces: false, ..surface.clone() },
+        surface.clone(),
+        View::particles(camera, SIZE),
+        View { smooth: true, ..surface.clone() },
+    ];
     let targets = renderer.offscreen(SIZE);
     let (colour, depth) =
         (targets.colour.create_view(&Default::default()), targets.depth.create_view(&Default::default()));
@@ -64,10 +74,10 @@ pub fn frame_case(base: &Scene, n: u32, seconds: f64) -> Result<FrameCase, Error
     for view in &views {
         frame(&mut sim, &mut renderer, view)?;
     }
-    // The three views frame by frame in turn, each frame timed: lavapipe's speed drifts over
+    // The four views frame by frame in turn, each frame timed: lavapipe's speed drifts over
     // seconds (rounds of whole seconds per view read 4–31 % for the same build), one frame's
     // neighbours share its drift.
-    let mut times = [Vec::new(), Vec::new(), Vec::new()];
+    let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
     let start = Instant::now();
     while times[0].len() < 3 * ROUNDS || start.elapsed().as_secs_f64() < seconds {
         for (view, t) in views.iter().zip(&mut times) {
@@ -77,7 +87,7 @@ pub fn frame_case(base: &Scene, n: u32, seconds: f64) -> Result<FrameCase, Error
         }
     }
     let rounds = times[0].len();
-    let [bare, with_surface, with_particles] = times.map(|mut t| {
+    let [bare, with_surface, with_particles, with_smooth] = times.map(|mut t| {
         t.sort_by(f64::total_cmp);
         t[t.len() / 2]
     });
@@ -89,7 +99,9 @@ pub fn frame_case(base: &Scene, n: u32, seconds: f64) -> Result<FrameCase, Error
         ms_without_bodies: bare,
         ms_with_surface: with_surface,
         ms_with_particles: with_particles,
+        ms_with_smooth: with_smooth,
         surface_share: with_surface / bare - 1.0,
+        smooth_share: with_smooth / bare - 1.0,
         rounds,
     })
 }

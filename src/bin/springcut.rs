@@ -168,6 +168,9 @@ enum Command {
         /// Draws every particle as a sphere instead of the surfaces.
         #[arg(long)]
         particles: bool,
+        /// Shades the surfaces smoothly (with creases) instead of each triangle flat.
+        #[arg(long)]
+        smooth: bool,
     },
     /// The study: error against cost for every integrator, the largest stable dt against
     /// stiffness, the cut's and the elastic bodies' error against spacing; writes
@@ -494,14 +497,14 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Render { scene, steps, cut, width, height, backend, out, explode, particles } => {
+        Command::Render { scene, steps, cut, width, height, backend, out, explode, particles, smooth } => {
             if !(explode.is_finite() && explode >= 0.0) {
                 return Err(Error::InvalidField {
                     field: "--explode".into(),
                     message: format!("must be a distance ≥ 0 in metres, got {explode}"),
                 });
             }
-            let picture = Picture { steps, cut, size: [width, height], backend, explode, particles };
+            let picture = Picture { steps, cut, size: [width, height], backend, explode, particles, smooth };
             render(&scene, &picture, &out)
         }
         Command::Bench {
@@ -804,7 +807,7 @@ fn print_cut(r: &ExperimentReport, scene: &Scene, json: bool) -> Result<(), Erro
 
 #[cfg(feature = "gpu")]
 fn render(path: &Path, picture: &Picture, out: &Path) -> Result<ExitCode, Error> {
-    let Picture { steps, cut, size, backend, explode, particles } = *picture;
+    let Picture { steps, cut, size, backend, explode, particles, smooth } = *picture;
     writable(out, IoOperation::WriteImage)?;
     let scene = Scene::from_file(path)?;
     let mut sim = springcut::Simulation::new(&scene, backend)?;
@@ -822,7 +825,7 @@ fn render(path: &Path, picture: &Picture, out: &Path) -> Result<ExitCode, Error>
     if explode > 0.0 {
         explode_pieces(&mut sim, explode)?;
     }
-    let renderer = save_picture(&sim, size, blade, particles, out)?;
+    let renderer = save_picture(&sim, size, blade, [particles, smooth], out)?;
     let engine = match sim.gpu_context() {
         Some(ctx) => format!("the GPU engine on {}", ctx.info.name),
         None => "the CPU engine".to_string(),
@@ -850,6 +853,7 @@ struct Picture {
     backend: Backend,
     explode: f32,
     particles: bool,
+    smooth: bool,
 }
 
 /// Moves each piece `distance` away from the pieces' common centre (horizontally).
@@ -866,20 +870,21 @@ fn explode_pieces(sim: &mut springcut::Simulation, distance: f32) -> Result<(), 
     sim.set_positions(&x)
 }
 
-/// Renders `sim` as the app shows it (room on, no springs or strain) to the PNG `out`.
+/// Renders `sim` as the app shows it (room on, no springs or strain) to the PNG `out`: the
+/// particles as spheres or the surfaces, smooth or flat.
 #[cfg(feature = "gpu")]
 fn save_picture(
     sim: &springcut::Simulation,
     size: [u32; 2],
     blade: Option<Blade>,
-    particles: bool,
+    [particles, smooth]: [bool; 2],
     out: &Path,
 ) -> Result<springcut::render::Renderer, Error> {
     use springcut::render::{Renderer, View, default_camera};
     let mut renderer = Renderer::for_simulation(sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
     let camera = default_camera(sim)?;
     let base = if particles { View::particles(camera, size) } else { View::new(camera, size) };
-    let view = View { blade, ..base };
+    let view = View { blade, smooth, ..base };
     renderer.render_image(sim, &view)?.save_png(out)?;
     Ok(renderer)
 }
@@ -991,7 +996,7 @@ fn headless_demo(args: &AppArgs) -> Result<ExitCode, Error> {
     sim.step(steps)?;
     match &args.screenshot {
         Some(out) => {
-            save_picture(&sim, [1280, 800], blade, false, out)?;
+            save_picture(&sim, [1280, 800], blade, [false, false], out)?;
             println!("wrote {}", out.display());
         }
         None => println!("no picture written (--screenshot FILE saves one)"),

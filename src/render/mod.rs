@@ -43,7 +43,8 @@ struct FrameUniform {
     strain: u32,
     /// Draw only the selected particles (1: the surfaces are drawn instead of the spheres).
     only_selected: u32,
-    _pad2: u32,
+    /// Shade the surfaces smoothly (1) or each triangle flat (0).
+    smooth_shading: u32,
     _pad3: u32,
     bodies: [FrameBody; crate::params::MAX_BODIES],
 }
@@ -96,6 +97,9 @@ pub struct View {
     pub surfaces: bool,
     /// Draw every particle as a sphere (without it, only the selected ones are).
     pub particles: bool,
+    /// Shade the surfaces smoothly, with creases (`surface::shading`), instead of each triangle
+    /// by its own normal; costs a normals pass per frame (docs/performance.md#surfaces).
+    pub smooth: bool,
 }
 
 /// Offscreen targets for [`Renderer::draw`] ([`Renderer::offscreen`]).
@@ -120,6 +124,7 @@ impl View {
             strain: false,
             surfaces: true,
             particles: false,
+            smooth: false,
         }
     }
 
@@ -140,7 +145,10 @@ pub struct Renderer {
     closed_surface: wgpu::RenderPipeline,
     /// The surfaces' points, computed before they are drawn (`surface_positions.wgsl`).
     surface_positions: wgpu::ComputePipeline,
+    /// Their normals, right after (`surface_normals.wgsl`).
+    surface_normals: wgpu::ComputePipeline,
     particle_layout: wgpu::BindGroupLayout,
+    surface_layout: wgpu::BindGroupLayout,
     lines: wgpu::RenderPipeline,
     triangles: wgpu::RenderPipeline,
     line_layout: wgpu::BindGroupLayout,
@@ -159,8 +167,14 @@ struct SurfaceBuffers {
     points: wgpu::Buffer,
     point_count: u32,
     entries: wgpu::Buffer,
-    /// Each point's position and anchor, written every frame.
+    /// Each point's position, piece and flags (`SurfacePoint` in `shaders/common/surface.wgsl`),
+    /// written every frame.
     positions: wgpu::Buffer,
+    /// Each point's unit normal, written every frame after the positions.
+    normals: wgpu::Buffer,
+    /// Per point its first entry in `fan`, one more for the end (`surface::shading::Fans`).
+    rows: wgpu::Buffer,
+    fan: wgpu::Buffer,
     /// Whether every surface is closed and consistently wound by index (then outward, as
     /// `Surface::of_body` and the cuts make them): back faces can be culled.
     closed: bool,
@@ -205,6 +219,10 @@ impl Renderer {
         let particle_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render particles"),
             entries: &[uniform, storage(1), storage(2), storage(3), storage(4)],
+        });
+        let surface_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("render surfaces"),
+            entries: &[uniform, storage(1), storage(2)],
         });
         let line_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("render lines"),
@@ -275,10 +293,10 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
-        let surface_pipeline = |cull_mode| {
+        let surface_pipeline = |cull_mode: Option<wgpu::Face>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("surfaces"),
-                layout: Some(&layout(&particle_layout)),
+                layout: Some(&layout(&surface_layout)),
                 vertex: wgpu::VertexState {
                     module: &sm,
                     entry_point: Some("vs_surface"),
@@ -288,7 +306,10 @@ impl Renderer {
                 fragment: Some(wgpu::FragmentState {
                     module: &sm,
                     entry_point: Some("fs_surface"),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &[("TWO_SIDED", cull_mode.is_none() as u32 as f64)],
+                        ..Default::default()
+                    },
                     targets: &[target(None)],
                 }),
                 primitive: wgpu::PrimitiveState { cull_mode, ..Default::default() },
@@ -301,15 +322,18 @@ impl Renderer {
         // Closed surfaces are wound outward, so their back faces are never seen; an open one's
         // winding is not relied on, both sides drawn.
         let (surface, closed_surface) = (surface_pipeline(None), surface_pipeline(Some(wgpu::Face::Back)));
-        let positions_module = module(shaders::SURFACE_POSITIONS);
-        let surface_positions = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("surface positions"),
-            layout: None,
-            module: &positions_module,
-            entry_point: Some("surface_positions"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let compute = |k: shaders::KernelSource| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(k.name),
+                layout: None,
+                module: &module(k),
+                entry_point: Some(k.name),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let (surface_positions, surface_normals) =
+            (compute(shaders::SURFACE_POSITIONS), compute(shaders::SURFACE_NORMALS));
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<LineVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -354,7 +378,9 @@ impl Renderer {
             surface,
             closed_surface,
             surface_positions,
+            surface_normals,
             particle_layout,
+            surface_layout,
             lines,
             triangles,
             line_layout,
@@ -394,7 +420,7 @@ impl Renderer {
         }
         self.upload_segments(sim);
         if view.surfaces {
-            self.upload_surfaces(sim);
+            self.upload_surfaces(sim)?;
         }
         let (device, queue) = (&self.ctx.device, &self.ctx.queue);
         let viewport = Vec2::new(view.size[0] as f32, view.size[1] as f32);
@@ -427,6 +453,7 @@ impl Renderer {
             selected_colour: [SELECTED_COLOUR[0], SELECTED_COLOUR[1], SELECTED_COLOUR[2], 1.0],
             strain: view.strain as u32,
             only_selected: !view.particles as u32,
+            smooth_shading: view.smooth as u32,
             bodies,
             ..FrameUniform::zeroed()
         };
@@ -439,7 +466,7 @@ impl Renderer {
             }
         };
         let bind = self.particle_bind(state);
-        let surface = view.surfaces.then(|| self.surface_bind(state));
+        let surface = view.surfaces.then(|| self.surface_bind());
         let (lines, triangles) = overlay_geometry(&sim.scene().room, view);
         let line_buf = vertex_buffer(device, &lines);
         let tri_buf = vertex_buffer(device, &triangles);
@@ -453,7 +480,7 @@ impl Renderer {
             let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("surface positions"),
                 layout: &self.surface_positions.get_bind_group_layout(0),
-                entries: &[state[0], &buffers.points, &buffers.entries, &buffers.positions]
+                entries: &[state[0], &buffers.points, &buffers.entries, &buffers.positions, state[1]]
                     .iter()
                     .enumerate()
                     .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
@@ -465,7 +492,25 @@ impl Renderer {
             });
             pass.set_pipeline(&self.surface_positions);
             pass.set_bind_group(0, &bind, &[]);
-            pass.dispatch_workgroups(buffers.point_count.div_ceil(64), 1, 1);
+            pass.dispatch_workgroups(buffers.point_count.div_ceil(256), 1, 1);
+        }
+        if let Some((_, buffers)) = surface.as_ref().filter(|_| view.smooth) {
+            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("surface normals"),
+                layout: &self.surface_normals.get_bind_group_layout(0),
+                entries: &[&buffers.positions, &buffers.rows, &buffers.fan, &buffers.normals]
+                    .iter()
+                    .enumerate()
+                    .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
+                    .collect::<Vec<_>>(),
+            });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("surface normals"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.surface_normals);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(buffers.point_count.div_ceil(256), 1, 1);
         }
         {
             let [r, g, b] = BACKGROUND;
@@ -516,6 +561,19 @@ impl Renderer {
         }
         queue.submit([encoder.finish()]);
         Ok(())
+    }
+
+    /// The surface points the last frame with surfaces drew, read back: each point's position
+    /// and unit normal (zero where it has none), surface after surface, each in the order of
+    /// its [`crate::surface::shading::Shading`]. Empty before such a frame. For checking the
+    /// GPU's surface against its CPU twin.
+    pub fn drawn_surface_points(&self) -> Result<Vec<[Vec3; 2]>, Error> {
+        let Some((_, buffers)) = &self.surfaces else { return Ok(Vec::new()) };
+        let (device, queue) = (&self.ctx.device, &self.ctx.queue);
+        let n = buffers.point_count as usize;
+        let read = |b| crate::gpu::buffers::read_back::<[f32; 4]>(device, queue, b);
+        let (x, normals) = (read(&buffers.positions)?, read(&buffers.normals)?);
+        Ok((x.iter().zip(&normals).take(n)).map(|(p, q)| [p, q].map(|v| Vec3::from_slice(&v[..3]))).collect())
     }
 
     /// Renders one frame offscreen and reads it back.
@@ -585,24 +643,28 @@ impl Renderer {
         })
     }
 
-    /// `sim`'s surfaces, uploaded when they changed since they last were.
-    fn upload_surfaces(&mut self, sim: &Simulation) {
+    /// The surfaces' buffers, made anew when the surfaces changed (a cut, a restore): shading
+    /// groups from their shape now (one readback on the GPU engine), per drawn point its
+    /// binding row and fan.
+    fn upload_surfaces(&mut self, sim: &Simulation) -> Result<(), Error> {
         if self.surfaces.as_ref().is_none_or(|(revision, _)| *revision != sim.surface_revision()) {
-            self.surfaces = Some((sim.surface_revision(), surface_buffers(&self.ctx.device, sim.surfaces())));
+            let x = sim.positions()?;
+            self.surfaces = Some((sim.surface_revision(), surface_buffers(&self.ctx.device, sim.surfaces(), &x)));
         }
+        Ok(())
     }
 
-    /// The bind group of the surface shader over `state` and the uploaded surfaces.
-    fn surface_bind(&self, state: [&wgpu::Buffer; 2]) -> (wgpu::BindGroup, &SurfaceBuffers) {
+    /// The bind group of the surface shader over the uploaded surfaces' points.
+    fn surface_bind(&self) -> (wgpu::BindGroup, &SurfaceBuffers) {
         let buffers = &self.surfaces.as_ref().expect("uploaded before binding").1;
-        let entries = [&self.frame, state[0], state[1], &buffers.points, &buffers.positions]
+        let entries = [&self.frame, &buffers.positions, &buffers.normals]
             .iter()
             .enumerate()
             .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
             .collect::<Vec<_>>();
         let bind = self.ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("surfaces"),
-            layout: &self.particle_layout,
+            layout: &self.surface_layout,
             entries: &entries,
         });
         (bind, buffers)
@@ -664,31 +726,52 @@ impl Renderer {
     }
 }
 
-/// Every surface as drawn vertices (a vertex on cut and uncut faces is drawn once for each, so
-/// cut faces get their own colour) and their triangles.
-fn surface_buffers(device: &wgpu::Device, surfaces: &[crate::surface::embedded::Surface]) -> SurfaceBuffers {
+/// Every surface as drawn vertices (its shaded vertices: a vertex is drawn once per shading
+/// group it is in, so creases and cut faces' rims stay sharp and cut faces get their own
+/// colour), their fans and their triangles, at particle positions `x`.
+fn surface_buffers(
+    device: &wgpu::Device,
+    surfaces: &[crate::surface::embedded::Surface],
+    x: &[Vec3],
+) -> SurfaceBuffers {
+    use crate::surface::shading::{ARC_START, Shading};
     const CUT_FACE: u32 = 0x8000_0000;
     let (mut points, mut entries, mut indices) = (Vec::<[u32; 2]>::new(), Vec::<[u32; 2]>::new(), Vec::<u32>::new());
+    let (mut rows, mut fan) = (Vec::<u32>::new(), Vec::<u32>::new());
     for surface in surfaces {
-        let mut drawn = std::collections::HashMap::new();
-        for (t, &cut) in surface.triangles.iter().zip(&surface.cut) {
-            for &v in t {
-                let index = *drawn.entry((v, cut)).or_insert_with(|| {
-                    let start = entries.len() as u32;
-                    entries.extend(surface.bindings.of(v as usize).iter().map(|&(i, w)| [i, w.to_bits()]));
-                    points.push([start, entries.len() as u32 | if cut { CUT_FACE } else { 0 }]);
-                    points.len() as u32 - 1
-                });
-                indices.push(index);
-            }
+        let shading = Shading::of(&surface.mesh(x), &surface.cut);
+        let first = points.len() as u32;
+        // A shaded vertex is in cut faces only or in uncut ones only.
+        let mut cut = vec![false; shading.vertex.len()];
+        for (corners, &c) in shading.corners.iter().zip(&surface.cut) {
+            corners.iter().for_each(|&s| cut[s as usize] = c);
         }
+        for (&v, &c) in shading.vertex.iter().zip(&cut) {
+            let start = entries.len() as u32;
+            entries.extend(surface.bindings.of(v as usize).iter().map(|&(i, w)| [i, w.to_bits()]));
+            points.push([start, entries.len() as u32 | if c { CUT_FACE } else { 0 }]);
+        }
+        let (f, base) = (&shading.fans, fan.len() as u32);
+        rows.extend(f.rows[..f.rows.len() - 1].iter().map(|r| r + base));
+        fan.extend(f.entries.iter().map(|e| (e & ARC_START) | ((e & !ARC_START) + first)));
+        indices.extend(shading.corners.iter().flatten().map(|s| s + first));
     }
+    rows.push(fan.len() as u32);
     let make = |label, bytes: &[u8], usage| {
         device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytes, usage })
     };
     let storage = wgpu::BufferUsages::STORAGE;
     let or_one =
         |v: &[[u32; 2]]| -> Vec<u8> { if v.is_empty() { vec![0; 8] } else { bytemuck::cast_slice(v).to_vec() } };
+    let per_point = |label| {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: 16 * points.len().max(1) as u64,
+            // Read back only by `Renderer::drawn_surface_points`.
+            usage: storage | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        })
+    };
     SurfaceBuffers {
         points: make("surface points", &or_one(&points), storage),
         point_count: points.len() as u32,
@@ -700,12 +783,10 @@ fn surface_buffers(device: &wgpu::Device, surfaces: &[crate::surface::embedded::
             crate::surface::check_closed(&mesh, "surface").is_ok()
         }),
         entries: make("surface entries", &or_one(&entries), storage),
-        positions: device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("surface positions"),
-            size: 16 * points.len().max(1) as u64,
-            usage: storage,
-            mapped_at_creation: false,
-        }),
+        positions: per_point("surface positions"),
+        normals: per_point("surface normals"),
+        rows: make("surface fan rows", bytemuck::cast_slice(&rows), storage),
+        fan: make("surface fans", bytemuck::cast_slice(if fan.is_empty() { &[0u32] } else { &fan }), storage),
         index_count: indices.len() as u32,
         indices: make(
             "surface indices",
@@ -810,7 +891,7 @@ mod tests {
             selected_colour,
             strain,
             only_selected,
-            _pad2,
+            smooth_shading,
             _pad3,
             bodies,
         });

@@ -2,7 +2,7 @@
 //! the mesh's own resolution), for a cuboid its six faces through the outer particles; every
 //! vertex bound to the particles around it ([`super::embed`]), so the surface follows the body.
 
-use glam::{DVec3, IVec3, Vec3};
+use glam::{IVec3, Vec3};
 
 use super::embed::{Bindings, Grid, bind};
 use crate::body::BodyDesc;
@@ -91,19 +91,6 @@ impl Surface {
     pub fn anchor(&self, v: usize) -> u32 {
         self.bindings.of(v)[0].0
     }
-}
-
-/// Area-weighted vertex normals of `mesh` (unit; zero where no triangle has area).
-pub fn vertex_normals(mesh: &TriMesh) -> Vec<Vec3> {
-    let mut n = vec![DVec3::ZERO; mesh.vertices.len()];
-    for t in &mesh.triangles {
-        let [a, b, c] = t.map(|i| mesh.vertices[i as usize].as_dvec3());
-        let face = (b - a).cross(c - a);
-        for &i in t {
-            n[i as usize] += face;
-        }
-    }
-    n.into_iter().map(|v| v.normalize_or_zero().as_vec3()).collect()
 }
 
 /// A cuboid's six faces through its outer particles: the boundary points of the lattice box as

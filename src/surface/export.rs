@@ -8,12 +8,14 @@ use std::path::Path;
 
 use glam::Vec3;
 
-use super::embedded::{Surface, vertex_normals};
+use super::embedded::Surface;
+use super::shading::Shading;
 use crate::error::{Error, IoOperation};
 use crate::mesh::TriMesh;
 
-/// One piece's surface in its current shape, with normals: smooth over the body's surface,
-/// flat on cut faces (whose vertices are separate, so the crease between them stays sharp).
+/// One piece's surface in its current shape, with normals: smooth where the faces join
+/// smoothly, sharp at creases and at cut faces' rims (their vertices are separate there;
+/// [`Shading`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PieceMesh {
     /// The body the piece came from.
@@ -27,32 +29,32 @@ pub struct PieceMesh {
 }
 
 /// The pieces of `surface` at particle positions `x` with piece labels `labels`, leaving out
-/// vertices of particles `active` says are gone (removed pieces).
+/// vertices of particles `active` says are gone (removed pieces). Normals as drawn: per shaded
+/// vertex, over its fan.
 pub fn pieces_of(surface: &Surface, x: &[Vec3], labels: &[u32], active: impl Fn(u32) -> bool) -> Vec<PieceMesh> {
     let whole = surface.mesh(x);
-    // Smooth normals from the body's own faces, flat ones on cut faces.
-    let uncut = TriMesh {
-        vertices: whole.vertices.clone(),
-        triangles: (whole.triangles.iter().zip(&surface.cut)).filter(|(_, c)| !**c).map(|(t, _)| *t).collect(),
-    };
-    let smooth = vertex_normals(&uncut);
-    // Per piece label: its mesh, normals, and each (surface vertex, on a cut face) pair's index.
-    type Building = (TriMesh, Vec<Vec3>, HashMap<(u32, bool), u32>);
+    let shading = Shading::of(&whole, &surface.cut);
+    let normals = shading.normals(&shading.positions(&whole));
+    // Per piece label: its mesh, normals, and each shaded vertex's index in it.
+    type Building = (TriMesh, Vec<Vec3>, HashMap<u32, u32>);
     let mut pieces: BTreeMap<u32, Building> = BTreeMap::new();
-    for (t, &cut) in whole.triangles.iter().zip(&surface.cut) {
+    for (t, corners) in whole.triangles.iter().zip(&shading.corners) {
         let anchor = surface.anchor(t[0] as usize);
         if !active(anchor) {
             continue;
         }
         let [a, b, c] = t.map(|i| whole.vertices[i as usize]);
-        let flat = (b - a).cross(c - a).normalize_or_zero();
-        let (mesh, normals, index) = pieces
+        // A sliver's corners may have no normal of their own: its face's, or any.
+        let flat = (b - a).cross(c - a).try_normalize().unwrap_or(Vec3::Z);
+        let (mesh, piece_normals, index) = pieces
             .entry(labels[anchor as usize])
             .or_insert_with(|| (TriMesh { vertices: Vec::new(), triangles: Vec::new() }, Vec::new(), HashMap::new()));
-        let tri = t.map(|v| {
-            *index.entry((v, cut)).or_insert_with(|| {
-                mesh.vertices.push(whole.vertices[v as usize]);
-                normals.push(if cut { flat } else { smooth[v as usize] });
+        let tri = std::array::from_fn(|k| {
+            let s = corners[k];
+            *index.entry(s).or_insert_with(|| {
+                mesh.vertices.push(whole.vertices[t[k] as usize]);
+                let n = normals[s as usize];
+                piece_normals.push(if n == Vec3::ZERO { flat } else { n });
                 mesh.vertices.len() as u32 - 1
             })
         });

@@ -11,6 +11,7 @@ pub mod embed;
 pub mod embedded;
 pub mod export;
 pub mod plane;
+pub mod shading;
 pub mod slit;
 pub mod split;
 mod topology;
