@@ -164,6 +164,9 @@ pub struct Renderer {
 /// The bodies' surfaces as the surface shader reads them: per drawn vertex its row of
 /// (particle, weight) entries and whether it is on a cut face; triangles as indices.
 struct SurfaceBuffers {
+    /// Whether the points are shaded vertices with fans (smooth shading), not only split at
+    /// cut faces' rims.
+    smooth: bool,
     points: wgpu::Buffer,
     point_count: u32,
     entries: wgpu::Buffer,
@@ -420,7 +423,7 @@ impl Renderer {
         }
         self.upload_segments(sim);
         if view.surfaces {
-            self.upload_surfaces(sim)?;
+            self.upload_surfaces(sim, view.smooth)?;
         }
         let (device, queue) = (&self.ctx.device, &self.ctx.queue);
         let viewport = Vec2::new(view.size[0] as f32, view.size[1] as f32);
@@ -643,13 +646,16 @@ impl Renderer {
         })
     }
 
-    /// The surfaces' buffers, made anew when the surfaces changed (a cut, a restore): shading
-    /// groups from their shape now (one readback on the GPU engine), per drawn point its
-    /// binding row and fan.
-    fn upload_surfaces(&mut self, sim: &Simulation) -> Result<(), Error> {
-        if self.surfaces.as_ref().is_none_or(|(revision, _)| *revision != sim.surface_revision()) {
-            let x = sim.positions()?;
-            self.surfaces = Some((sim.surface_revision(), surface_buffers(&self.ctx.device, sim.surfaces(), &x)));
+    /// The surfaces' buffers, made anew when the surfaces changed (a cut, a restore) or the
+    /// view turned smooth: per drawn point its binding row, and for the smooth view its fan,
+    /// the shading groups decided at the surfaces' shape now (one readback on the GPU engine).
+    fn upload_surfaces(&mut self, sim: &Simulation, smooth: bool) -> Result<(), Error> {
+        let stale =
+            |(revision, b): &(u64, SurfaceBuffers)| *revision != sim.surface_revision() || (smooth && !b.smooth);
+        if self.surfaces.as_ref().is_none_or(stale) {
+            let x = if smooth { Some(sim.positions()?) } else { None };
+            let buffers = surface_buffers(&self.ctx.device, sim.surfaces(), sim.surfaces_closed(), x.as_deref());
+            self.surfaces = Some((sim.surface_revision(), buffers));
         }
         Ok(())
     }
@@ -726,35 +732,49 @@ impl Renderer {
     }
 }
 
-/// Every surface as drawn vertices (its shaded vertices: a vertex is drawn once per shading
-/// group it is in, so creases and cut faces' rims stay sharp and cut faces get their own
-/// colour), their fans and their triangles, at particle positions `x`.
+/// Every surface as drawn vertices and their triangles: with particle positions `x`, for smooth
+/// shading, its shaded vertices (a vertex drawn once per shading group it is in, so creases and
+/// cut faces' rims stay sharp) and their fans; without, for flat shading, a vertex drawn once
+/// for its cut faces and once for the others. Either way cut faces get their own colour.
+/// `closed`: whether every surface is closed by index (back faces can be culled).
 fn surface_buffers(
     device: &wgpu::Device,
     surfaces: &[crate::surface::embedded::Surface],
-    x: &[Vec3],
+    closed: bool,
+    x: Option<&[Vec3]>,
 ) -> SurfaceBuffers {
-    use crate::surface::shading::{ARC_START, Shading};
+    use crate::surface::shading::{ARC_START, Fans, Shading, split_at_cut_rims};
     const CUT_FACE: u32 = 0x8000_0000;
     let (mut points, mut entries, mut indices) = (Vec::<[u32; 2]>::new(), Vec::<[u32; 2]>::new(), Vec::<u32>::new());
     let (mut rows, mut fan) = (Vec::<u32>::new(), Vec::<u32>::new());
     for surface in surfaces {
-        let shading = Shading::of(&surface.mesh(x), &surface.cut);
+        let (corners, vertex, fans) = match x {
+            Some(x) => {
+                let Shading { corners, vertex, fans } = Shading::of(&surface.mesh(x), &surface.cut);
+                (corners, vertex, fans)
+            }
+            None => {
+                let (corners, vertex) = split_at_cut_rims(&surface.triangles, &surface.cut, surface.vertex_count());
+                (corners, vertex, Fans::default())
+            }
+        };
         let first = points.len() as u32;
-        // A shaded vertex is in cut faces only or in uncut ones only.
-        let mut cut = vec![false; shading.vertex.len()];
-        for (corners, &c) in shading.corners.iter().zip(&surface.cut) {
+        // A drawn vertex is in cut faces only or in uncut ones only.
+        let mut cut = vec![false; vertex.len()];
+        for (corners, &c) in corners.iter().zip(&surface.cut) {
             corners.iter().for_each(|&s| cut[s as usize] = c);
         }
-        for (&v, &c) in shading.vertex.iter().zip(&cut) {
+        for (&v, &c) in vertex.iter().zip(&cut) {
             let start = entries.len() as u32;
             entries.extend(surface.bindings.of(v as usize).iter().map(|&(i, w)| [i, w.to_bits()]));
             points.push([start, entries.len() as u32 | if c { CUT_FACE } else { 0 }]);
         }
-        let (f, base) = (&shading.fans, fan.len() as u32);
-        rows.extend(f.rows[..f.rows.len() - 1].iter().map(|r| r + base));
-        fan.extend(f.entries.iter().map(|e| (e & ARC_START) | ((e & !ARC_START) + first)));
-        indices.extend(shading.corners.iter().flatten().map(|s| s + first));
+        if x.is_some() {
+            let base = fan.len() as u32;
+            rows.extend(fans.rows[..fans.rows.len() - 1].iter().map(|r| r + base));
+            fan.extend(fans.entries.iter().map(|e| (e & ARC_START) | ((e & !ARC_START) + first)));
+        }
+        indices.extend(corners.iter().flatten().map(|s| s + first));
     }
     rows.push(fan.len() as u32);
     let make = |label, bytes: &[u8], usage| {
@@ -773,15 +793,10 @@ fn surface_buffers(
         })
     };
     SurfaceBuffers {
+        smooth: x.is_some(),
         points: make("surface points", &or_one(&points), storage),
         point_count: points.len() as u32,
-        closed: surfaces.iter().all(|s| {
-            let mesh = crate::mesh::TriMesh {
-                vertices: vec![glam::Vec3::ZERO; s.bindings.len()],
-                triangles: s.triangles.clone(),
-            };
-            crate::surface::check_closed(&mesh, "surface").is_ok()
-        }),
+        closed,
         entries: make("surface entries", &or_one(&entries), storage),
         positions: per_point("surface positions"),
         normals: per_point("surface normals"),

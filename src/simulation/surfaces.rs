@@ -119,6 +119,13 @@ impl Simulation {
         &self.surfaces
     }
 
+    /// Whether every body's surface is closed by index: each is as made (a cuboid's faces, a
+    /// closed source mesh) and cuts keep it so.
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
+    pub(crate) fn surfaces_closed(&self) -> bool {
+        self.closed.iter().all(|&c| c)
+    }
+
     /// Changes whenever [`Simulation::surfaces`] do (a cut, a restore); no two simulations
     /// share one.
     pub fn surface_revision(&self) -> u64 {

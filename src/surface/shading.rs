@@ -65,6 +65,28 @@ impl Groups {
     }
 }
 
+/// The drawn vertices flat shading needs: per triangle corner its drawn vertex, and per drawn
+/// vertex its mesh vertex, a vertex split only where it is on cut and uncut faces (so cut faces
+/// get their own colour). Linear in the corners, no sorting: what the renderer uploads at every
+/// blade step unless the view is smooth.
+pub fn split_at_cut_rims(triangles: &[[u32; 3]], cut: &[bool], vertex_count: usize) -> (Vec<[u32; 3]>, Vec<u32>) {
+    let mut number = vec![[u32::MAX; 2]; vertex_count];
+    let mut vertex = Vec::with_capacity(vertex_count);
+    let corners = (triangles.iter().zip(cut))
+        .map(|(t, &c)| {
+            t.map(|v| {
+                let slot = &mut number[v as usize][c as usize];
+                if *slot == u32::MAX {
+                    *slot = vertex.len() as u32;
+                    vertex.push(v);
+                }
+                *slot
+            })
+        })
+        .collect();
+    (corners, vertex)
+}
+
 impl Shading {
     /// The shading of `mesh`, whose triangles `cut` marks as cut faces.
     pub fn of(mesh: &TriMesh, cut: &[bool]) -> Shading {
@@ -247,6 +269,22 @@ mod tests {
             let face = (b - a).cross(d - a).normalize();
             for &s in c {
                 assert!((normals[s as usize] - face).length() < 1e-6, "{} on a face {face}", normals[s as usize]);
+            }
+        }
+    }
+
+    #[test]
+    fn flat_shading_splits_vertices_only_at_cut_faces_rims() {
+        let mesh = TriMesh::unit_cube();
+        let cut: Vec<bool> = (0..12).map(|t| t < 2).collect();
+        let (corners, vertex) = split_at_cut_rims(&mesh.triangles, &cut, 8);
+        // The cut face's four corners are drawn twice.
+        assert_eq!(vertex.len(), 12);
+        for ((t, c), &k) in mesh.triangles.iter().zip(&corners).zip(&cut) {
+            assert_eq!(c.map(|s| vertex[s as usize]), *t);
+            for (d, &l) in corners.iter().zip(&cut) {
+                // A drawn vertex is in cut faces only or in uncut ones only.
+                assert!(k == l || c.iter().all(|s| !d.contains(s)));
             }
         }
     }
