@@ -480,40 +480,12 @@ impl Renderer {
         });
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         if let Some((_, buffers)) = &surface {
-            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("surface positions"),
-                layout: &self.surface_positions.get_bind_group_layout(0),
-                entries: &[state[0], &buffers.points, &buffers.entries, &buffers.positions, state[1]]
-                    .iter()
-                    .enumerate()
-                    .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
-                    .collect::<Vec<_>>(),
-            });
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("surface positions"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(&self.surface_positions);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.dispatch_workgroups(buffers.point_count.div_ceil(256), 1, 1);
-        }
-        if let Some((_, buffers)) = surface.as_ref().filter(|_| view.smooth) {
-            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("surface normals"),
-                layout: &self.surface_normals.get_bind_group_layout(0),
-                entries: &[&buffers.positions, &buffers.rows, &buffers.fan, &buffers.normals]
-                    .iter()
-                    .enumerate()
-                    .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
-                    .collect::<Vec<_>>(),
-            });
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("surface normals"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(&self.surface_normals);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.dispatch_workgroups(buffers.point_count.div_ceil(256), 1, 1);
+            let positions = [state[0], &buffers.points, &buffers.entries, &buffers.positions, state[1]];
+            per_point(device, &mut encoder, &self.surface_positions, &positions, buffers.point_count);
+            if view.smooth {
+                let normals = [&buffers.positions, &buffers.rows, &buffers.fan, &buffers.normals];
+                per_point(device, &mut encoder, &self.surface_normals, &normals, buffers.point_count);
+            }
         }
         {
             let [r, g, b] = BACKGROUND;
@@ -809,6 +781,26 @@ fn surface_buffers(
             wgpu::BufferUsages::INDEX,
         ),
     }
+}
+
+/// Records a compute pass of `pipeline` over `buffers` (bound in order), one invocation per
+/// surface point (workgroups of 256, as `surface_positions.wgsl` and `surface_normals.wgsl`).
+fn per_point(
+    device: &wgpu::Device,
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::ComputePipeline,
+    buffers: &[&wgpu::Buffer],
+    points: u32,
+) {
+    let entries: Vec<_> = (buffers.iter().enumerate())
+        .map(|(n, b)| wgpu::BindGroupEntry { binding: n as u32, resource: b.as_entire_binding() })
+        .collect();
+    let layout = pipeline.get_bind_group_layout(0);
+    let bind = device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &layout, entries: &entries });
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, &bind, &[]);
+    pass.dispatch_workgroups(points.div_ceil(256), 1, 1);
 }
 
 fn vertex_buffer(device: &wgpu::Device, v: &[LineVertex]) -> wgpu::Buffer {
