@@ -75,11 +75,14 @@ fn run_export_writes_each_piece_as_obj_and_glb() {
 }
 
 /// The shipped mesh scene end to end: the blade halves the ball (it stands centred on the
-/// blade's plane, between two lattice layers), and the JSON names what was read and made.
+/// blade's plane, between two lattice layers), the JSON names what was read and made, and
+/// `--export` writes the two halves, each enclosing about half the ball (read back by `tobj`).
 #[test]
 fn cut_on_the_mesh_scene_halves_the_ball_and_reports_the_mesh() {
+    let dir = std::env::temp_dir().join(format!("springcut-cli-cut-export-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     let args = ["--scene", "scenes/mesh-cut.toml", "--backend", "cpu", "--step", "0.1", "--after", "0.05", "--json"];
-    let (code, out, err) = springcut(&[&["cut"][..], &args].concat());
+    let (code, out, err) = springcut(&[&["cut"][..], &args, &["--export", dir.to_str().unwrap()]].concat());
     assert_eq!(code, 0, "{err}");
     let v = json(&out);
     let mesh = &v["meshes"][0];
@@ -95,6 +98,16 @@ fn cut_on_the_mesh_scene_halves_the_ball_and_reports_the_mesh() {
         v["piece_reports"].as_array().unwrap().iter().map(|r| r["particles"].as_u64().unwrap()).collect();
     assert_eq!(halves, vec![particles / 2, particles / 2], "{v}");
     assert!(v["links_cut"].as_u64().unwrap() > 0, "{v}");
+    for n in 0..2 {
+        let (models, _) = tobj::load_obj(dir.join(format!("piece-{n}.obj")), &tobj::GPU_LOAD_OPTIONS).unwrap();
+        let m = &models[0].mesh;
+        let at = |i: u32| glam::DVec3::from_array(std::array::from_fn(|k| m.positions[3 * i as usize + k] as f64));
+        let enclosed: f64 = m.indices.chunks(3).map(|t| at(t[0]).dot(at(t[1]).cross(at(t[2])))).sum::<f64>() / 6.0;
+        // Half the mesh's volume, less what 0.05 s of falling apart deforms.
+        assert!((enclosed / (volume / 2.0) - 1.0).abs() < 0.05, "piece {n} encloses {enclosed} m³ of {volume} m³");
+        assert!(dir.join(format!("piece-{n}.glb")).is_file());
+    }
+    assert!(!dir.join("piece-2.obj").exists(), "two pieces only");
 }
 
 #[test]
