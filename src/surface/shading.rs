@@ -177,7 +177,8 @@ fn fans_of(corners: &[[u32; 3]], count: usize) -> Fans {
     let mut rows = Vec::with_capacity(count + 1);
     let mut entries = Vec::with_capacity(far.len() + count);
     let mut start = 0;
-    let mut used = Vec::new();
+    // Reused for every shaded vertex: which of its pairs are chained, and where they end.
+    let (mut used, mut ends) = (Vec::new(), Vec::<u32>::new());
     for s in 0..count as u32 {
         rows.push(entries.len() as u32);
         let end = start + far[start..].partition_point(|f| f.0 == s);
@@ -190,11 +191,9 @@ fn fans_of(corners: &[[u32; 3]], count: usize) -> Fans {
             let from = pairs.partition_point(|f| f.1 < a);
             (from..pairs.len()).take_while(|&i| pairs[i].1 == a).find(|&i| !used[i])
         };
-        let ends: Vec<u32> = {
-            let mut b: Vec<u32> = pairs.iter().map(|f| f.2).collect();
-            b.sort_unstable();
-            b
-        };
+        ends.clear();
+        ends.extend(pairs.iter().map(|f| f.2));
+        ends.sort_unstable();
         let mut left = pairs.len();
         while left > 0 {
             // An open arc starts at a corner no triangle ends at; what is left is closed.
