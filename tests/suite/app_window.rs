@@ -144,7 +144,7 @@ fn three_clicks_place_the_blade_and_its_direction_point_can_be_moved() {
 /// Values that read as numbers but that the scene cannot take are shown as errors and the last
 /// good scene keeps running: a body the scene does not have, a lattice too large for 32-bit
 /// indices, and a blade with A = B. (Values no panel field takes, such as zero spacing, are
-/// refused when the script is read: `tests/app_script.rs`.)
+/// refused when the script is read: `tests/suite/app_script.rs`.)
 #[test]
 fn bad_panel_values_show_an_error_and_keep_the_scene_running() {
     require_display!();

@@ -3,10 +3,10 @@
 //! what was wrong, and after every call for symmetric alive masks, piece labels equal to the
 //! components of the alive links, finite positions inside the room and no energy from nowhere.
 //!
-//! `cargo test --test fuzz` runs a small count. The large run is one command:
-//! `SPRINGCUT_FUZZ_CASES=100000 cargo test --release --test fuzz -- --ignored large_run --nocapture`.
+//! `cargo test --test suite fuzz::` runs a small count. The large run is one command:
+//! `SPRINGCUT_FUZZ_CASES=100000 cargo test --release --test suite -- --ignored fuzz::large_run --nocapture`.
 //! A failure names its generator and seed; `SPRINGCUT_FUZZ_KIND=api SPRINGCUT_FUZZ_SEED=N
-//! cargo test --test fuzz -- --ignored replay --nocapture` runs that case alone with its panic.
+//! cargo test --test suite -- --ignored fuzz::replay --nocapture` runs that case alone with its panic.
 //! What is generated and checked, and the large run's figures: docs/reliability.md.
 
 mod api;
@@ -75,7 +75,7 @@ fn run_cases(kind: &str, first: u64, count: u64, engines: &[SimulationBuilder]) 
     }
     assert!(
         failures.is_empty(),
-        "{} of {count} {kind} cases failed (replay one: SPRINGCUT_FUZZ_KIND={kind} SPRINGCUT_FUZZ_SEED=N cargo test --test fuzz -- --ignored replay --nocapture):\n{}",
+        "{} of {count} {kind} cases failed (replay one: SPRINGCUT_FUZZ_KIND={kind} SPRINGCUT_FUZZ_SEED=N cargo test --test suite -- --ignored fuzz::replay --nocapture):\n{}",
         failures.len(),
         failures.iter().take(20).cloned().collect::<Vec<_>>().join("\n")
     );

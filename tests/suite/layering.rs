@@ -55,7 +55,7 @@ fn layer(module: &str) -> u32 {
     LAYERS
         .iter()
         .find(|(m, _)| *m == module)
-        .unwrap_or_else(|| panic!("module `{module}` has no layer in tests/layering.rs; add it"))
+        .unwrap_or_else(|| panic!("module `{module}` has no layer in tests/suite/layering.rs; add it"))
         .1
 }
 

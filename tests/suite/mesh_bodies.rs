@@ -38,7 +38,7 @@ fn max_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
     a.iter().zip(b).map(|(p, q)| p.distance(*q)).fold(0.0, f32::max)
 }
 
-/// The tolerance of `tests/gpu_vs_cpu.rs` (its cube drop over 2000 steps).
+/// The tolerance of `tests/suite/gpu_vs_cpu.rs` (its cube drop over 2000 steps).
 const AGREE: f32 = 1e-4;
 
 /// A sphere and a torus dropped towards the floor, spinning (so every link works), with the

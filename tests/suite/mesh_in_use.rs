@@ -1,6 +1,6 @@
 //! What a user does with a mesh body besides stepping it: dragging it, removing a cut piece,
 //! drawing it (strain colours, spring lines) and running the shipped mesh scene from the
-//! command line. The engines are checked against each other in `tests/mesh_bodies.rs`.
+//! command line. The engines are checked against each other in `tests/suite/mesh_bodies.rs`.
 
 use crate::common;
 

@@ -27,7 +27,7 @@ fn invalid_field(result: Result<impl std::fmt::Debug, Error>) -> (String, String
 fn scene_dir(name: &str, mesh: &TriMesh) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("springcut-mesh-scenes-{}-{name}", std::process::id()));
     std::fs::create_dir_all(dir.join("meshes")).unwrap();
-    let mut obj = String::from("# written by tests/mesh_scenes.rs\n");
+    let mut obj = String::from("# written by tests/suite/mesh_scenes.rs\n");
     for v in &mesh.vertices {
         obj += &format!("v {} {} {}\n", v.x, v.y, v.z);
     }

@@ -164,7 +164,7 @@ fn dropped_cube_stays_in_the_room_and_never_gains_energy() {
     // fall gains energy (½·m·g²·dt per second); that is the method, documented on it. Not
     // XPBD: with one unconverged sweep per step the springs' stretch (and so the elastic
     // energy counted here) can rise a little as the cube lands (1.4 J of 9.3 kJ); it is
-    // bounded, see `tests/integrators.rs`.
+    // bounded, see `tests/suite/integrators.rs`.
     let checked = [Integrator::SeedVerlet, Integrator::SymplecticEuler, Integrator::VelocityVerlet];
     for integrator in checked {
         let scene = cube_drop(integrator);

@@ -367,7 +367,7 @@ pub(crate) fn run(seed: u64, engines: &[SimulationBuilder], calls: usize) {
 /// Implicit Euler in the energy check: on since its CG is preconditioned (it gained energy
 /// with few iterations on bodies of unequal masses;
 /// `regression_implicit_euler_with_few_iterations_gains_energy_on_bodies_of_unequal_masses`
-/// in `tests/fuzz.rs` replays that case).
+/// in `tests/suite/fuzz.rs` replays that case).
 const IMPLICIT_EULER_ENERGY: bool = true;
 
 /// As [`run`], with implicit Euler's energy checked or not.
