@@ -72,7 +72,7 @@ pub use body::{BodyDesc, Face, Mass, MeshReport, MeshShape, Pin, Resolution};
 pub use error::{Error, IoOperation, ParseNameError, SnapshotFault, Source};
 pub use geometry::Ray;
 pub use lattice::{Lattice, Layout, Span};
-pub use material::{Elastic, LatticeConstants, Material, Stiffness};
+pub use material::{Elastic, LatticeConstants, LatticeForm, Material, Stiffness};
 pub use params::{Integrator, MAX_BODIES, SimParams};
 pub use report::{AdapterInfo, ContactReport, CutReport, Energy, EngineChoice, EngineKind, Hit, Piece, SolverReport};
 pub use scene::{Collision, Forces, Room, Scene};

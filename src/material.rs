@@ -143,6 +143,10 @@ pub enum Material {
 /// Density of the presets, kg/m³ (water, and most soft tissue within a few percent).
 const PRESET_DENSITY: f32 = 1000.0;
 
+/// The [`Material::soft`] preset, also what [`LatticeForm::elastic_form`] falls back on.
+const SOFT: Elastic =
+    Elastic { youngs_modulus: 5.0e5, poisson_ratio: 0.25, density: PRESET_DENSITY, viscosity: 1000.0 };
+
 impl Material {
     /// Stiff enough that cut pieces keep shape and position: E = 10 MPa (at 2.5 MPa the halves
     /// of the cut demo slid 21 and 28 mm apart on release; at 10 MPa 2.4 and 2.8 mm), the same
@@ -155,7 +159,7 @@ impl Material {
     /// mode at τω²/2, its slowest ones least) the dropped cube-drop cube still rang at 0.06 J
     /// after 30 s and never fell asleep; at 2 ms it sleeps within 10 s.
     pub const fn soft() -> Self {
-        Self::elastic(5.0e5, 0.25, PRESET_DENSITY).with_viscosity(1000.0)
+        Self::Elastic(SOFT)
     }
 
     /// Slumps under its own weight: E = 25 kPa.
@@ -288,6 +292,67 @@ pub struct LatticeConstants {
     pub weighted: bool,
 }
 
+/// A material in the lattice form as the physical one reads at a spacing: the spring constants,
+/// one damping and the mass per particle. The two forms do not say the same things, so a switch
+/// keeps what the other form can say: [`Elastic::lattice_form`] loses the volume term (ν above
+/// 1/4) and the boundary weights, [`LatticeForm::elastic_form`] reads the springs isotropically
+/// (ν = 1/4, their own).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatticeForm {
+    /// Per-family stiffness in N/m.
+    pub stiffness: Stiffness,
+    /// Axial damping in N·s/m, the same for all families.
+    pub damping: f32,
+    /// Mass of one particle in kg; `None` where the body's mass is not given per particle (a
+    /// total mass), so that the elastic form cannot read a density from it.
+    pub particle_mass: Option<f32>,
+}
+
+impl Elastic {
+    /// The lattice form at spacing `p`: the spring constants of an interior link, one damping
+    /// (the shear family's, k_shear·η/E) and ρ·p³ per particle.
+    pub fn lattice_form(&self, p: f32) -> LatticeForm {
+        let c = Material::Elastic(*self).constants(p, 0.0);
+        let k = |f: Family| c.stiffness[f as usize] as f32;
+        LatticeForm {
+            stiffness: Stiffness { structural: k(Family::Structural), shear: k(Family::Shear), bend: k(Family::Bend) },
+            damping: c.damping[Family::Shear as usize] as f32,
+            particle_mass: Some(c.particle_mass as f32),
+        }
+    }
+}
+
+impl LatticeForm {
+    /// The lattice material itself.
+    pub fn material(&self) -> Material {
+        Material::custom(self.stiffness, self.damping)
+    }
+
+    /// The physical form at spacing `p`: the shear springs read as μ = k_shear / p (exact for
+    /// the isotropic lattice, where C₄₄ = k_shear / p), so E = 2.5·μ at ν = 1/4; ρ = the
+    /// particle mass / p³ and η = E × the damping / k_shear. What cannot be read so (no shear
+    /// springs, no mass per particle) comes from the [`Material::soft`] preset.
+    pub fn elastic_form(&self, p: f32) -> Elastic {
+        let mut e = SOFT;
+        let usable = |v: f32| v.is_finite() && v > 0.0;
+        let mu = self.stiffness.shear / p;
+        if usable(mu) && usable(2.5 * mu) {
+            e.youngs_modulus = 2.5 * mu;
+            e.poisson_ratio = 0.25;
+            let eta = e.youngs_modulus * self.damping / self.stiffness.shear;
+            if eta.is_finite() && eta >= 0.0 {
+                e.viscosity = eta;
+            }
+        }
+        if let Some(m) = self.particle_mass
+            && usable(m / (p * p * p))
+        {
+            e.density = m / (p * p * p);
+        }
+        e
+    }
+}
+
 impl std::str::FromStr for Material {
     type Err = crate::error::ParseNameError;
 
@@ -387,6 +452,28 @@ mod tests {
         assert!(c.volume_stiffness > 0.0 && c.weighted);
         // A ν = 1/4 preset has none.
         assert_eq!(Material::rigid().constants(0.01, 0.0).volume_stiffness, 0.0);
+    }
+
+    /// E = 2.5 MPa, ν = 1/4: μ = 1 MPa, so at p = 0.05 m k_shear = μp = 5e4 N/m; the elastic
+    /// form reads E, ρ and η back; springs without shear and no particle mass read as `soft`.
+    #[test]
+    fn the_lattice_form_reads_back_as_the_elastic_material() {
+        let e = *Material::elastic(2.5e6, 0.25, 1000.0).with_viscosity(1e3).as_elastic().unwrap();
+        let form = e.lattice_form(0.05);
+        let s = form.stiffness;
+        assert_eq!((s.structural, s.shear, s.bend), (2.5e4, 5.0e4, 6.25e3));
+        assert!((form.damping - 5.0e4 * 4.0e-4).abs() < 1e-3, "{}", form.damping);
+        assert_eq!(form.particle_mass, Some(1000.0 * 0.05f32.powi(3)));
+        let back = form.elastic_form(0.05);
+        let close = |x: f32, y: f32| (x - y).abs() <= 1e-5 * y.abs();
+        assert!(close(back.youngs_modulus, e.youngs_modulus) && close(back.density, e.density), "{back:?}");
+        assert!(close(back.viscosity, e.viscosity) && back.poisson_ratio == 0.25, "{back:?}");
+        let odd = LatticeForm {
+            stiffness: Stiffness { structural: 1e4, shear: 0.0, bend: 0.0 },
+            damping: 5.0,
+            particle_mass: None,
+        };
+        assert_eq!(Material::Elastic(odd.elastic_form(0.05)), Material::soft());
     }
 
     #[test]

@@ -1,17 +1,24 @@
-//! The egui panels: tools, body, forces, simulation, blade, stats, help. They edit the app's
-//! `Ui` state; the app applies it (rebuilding the simulation, moving the blade).
+//! The egui panels: tools, body, forces, simulation, blade, snapshot, stats, help. They read the
+//! app's [`Ui`] and return what the user did as [`Action`]s, which the app applies (and records)
+//! after the panel pass; only their own widgets' [`Fields`] (display switches, text being
+//! typed) change in place.
 
 use egui::{Color32, DragValue, Ui as EguiUi};
 use glam::Vec3;
 
-use super::script::{self, MAX_STEPS_PER_FRAME, Rule};
-use super::{Tool, Ui};
+use super::actions::{
+    Action, ELASTIC_PARTS, Key, MAX_STEPS_PER_FRAME, Rule, Setting, Tool, elastic_body, lattice_body,
+};
+use super::state::{Fields, Ui};
 use crate::blade::CutMode;
-use crate::interaction::BladeEditor;
+use crate::body::{BodyDesc, Mass};
+use crate::interaction::{BladeEditor, BladePoint};
 use crate::material::Material;
 use crate::params::Integrator;
 
-pub(crate) fn show(root: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
+/// Shows the panels; returns the actions their widgets made this pass, in order.
+pub(crate) fn show(root: &mut EguiUi, ui: &Ui, fields: &mut Fields, editor: &BladeEditor) -> Vec<Action> {
+    let mut out = Vec::new();
     egui::Panel::left("controls").default_size(300.0).show(root, |p| {
         egui::ScrollArea::vertical().show(p, |p| {
             if let Some(e) = &ui.error {
@@ -21,40 +28,41 @@ pub(crate) fn show(root: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
                 p.colored_label(Color32::from_rgb(250, 200, 80), prompt);
                 p.horizontal(|h| {
                     if h.button("Recover").clicked() {
-                        ui.recovery_answer = Some(true);
+                        out.push(Action::Recover(true));
                     }
                     if h.button("Discard").clicked() {
-                        ui.recovery_answer = Some(false);
+                        out.push(Action::Recover(false));
                     }
                 });
             }
             if let Some(notice) = &ui.notice {
                 p.colored_label(Color32::from_rgb(120, 200, 120), notice);
             }
-            tools(p, ui, editor);
-            body(p, ui);
-            forces(p, ui);
-            simulation(p, ui);
-            blade(p, ui);
-            snapshot(p, ui);
+            tools(p, ui, editor, &mut out);
+            body(p, ui, fields, &mut out);
+            forces(p, ui, &mut out);
+            simulation(p, ui, &mut out);
+            blade(p, ui, &mut out);
+            snapshot(p, fields, &mut out);
             p.horizontal(|h| {
-                h.checkbox(&mut ui.surfaces, "surfaces");
-                h.checkbox(&mut ui.particles, "particles");
-                h.checkbox(&mut ui.smooth, "smooth");
-                h.checkbox(&mut ui.springs, "springs");
-                h.checkbox(&mut ui.strain, "colour by strain");
+                h.checkbox(&mut fields.surfaces, "surfaces");
+                h.checkbox(&mut fields.particles, "particles");
+                h.checkbox(&mut fields.smooth, "smooth");
+                h.checkbox(&mut fields.springs, "springs");
+                h.checkbox(&mut fields.strain, "colour by strain");
             });
             stats(p, ui);
-            p.checkbox(&mut ui.help, "Help (H)");
+            p.checkbox(&mut fields.help, "Help (H)");
         });
     });
-    if ui.help {
+    if fields.help {
         egui::Window::new("Keys and mouse").show(root.ctx(), |w| {
             for line in HELP {
                 w.label(*line);
             }
         });
     }
+    out
 }
 
 const HELP: &[&str] = &[
@@ -69,57 +77,74 @@ const HELP: &[&str] = &[
     "E: export every piece as OBJ and GLB (directory in the Snapshot panel)",
 ];
 
-fn vec3(p: &mut EguiUi, label: &str, v: &mut Vec3, speed: f64) -> bool {
+/// Three drag fields; the vector when one changed.
+fn vec3(p: &mut EguiUi, label: &str, v: Vec3, speed: f64) -> Option<Vec3> {
+    let mut v = v;
     p.horizontal(|h| {
         h.label(label);
         let mut changed = false;
         for c in [&mut v.x, &mut v.y, &mut v.z] {
             changed |= h.add(DragValue::new(c).speed(speed)).changed();
         }
-        changed
+        changed.then_some(v)
     })
     .inner
 }
 
-fn tools(p: &mut EguiUi, ui: &mut Ui, editor: &BladeEditor) {
+/// A drag field over a copy of `value`; the value when it changed.
+fn drag<T: egui::emath::Numeric>(
+    p: &mut EguiUi,
+    value: T,
+    field: impl FnOnce(DragValue<'_>) -> DragValue<'_>,
+) -> Option<T> {
+    let mut v = value;
+    p.add(field(DragValue::new(&mut v))).changed().then_some(v)
+}
+
+fn set(out: &mut Vec<Action>, setting: Setting, values: &[f32]) {
+    out.push(Action::Set(setting, values.to_vec()));
+}
+
+fn tools(p: &mut EguiUi, ui: &Ui, editor: &BladeEditor, out: &mut Vec<Action>) {
     p.heading("Tool");
     p.horizontal(|h| {
-        h.radio_value(&mut ui.tool, Tool::Select, "Select");
-        h.radio_value(&mut ui.tool, Tool::Drag, "Drag");
-        h.radio_value(&mut ui.tool, Tool::Blade, "Blade");
-        h.radio_value(&mut ui.tool, Tool::Cut, "Cut");
+        for (tool, label) in Tool::ALL.into_iter().zip(["Select", "Drag", "Blade", "Cut"]) {
+            if h.radio(ui.tool == tool, label).clicked() && ui.tool != tool {
+                out.push(Action::Tool(tool));
+            }
+        }
     });
-    if ui.tool == Tool::Drag {
-        p.add(DragValue::new(&mut ui.drag_strength).range(1.0..=1e5).prefix("strength ").suffix(" N/m"));
+    if ui.tool == Tool::Drag
+        && let Some(k) = drag(p, ui.drag_strength, |d| d.range(1.0..=1e5).prefix("strength ").suffix(" N/m"))
+    {
+        set(out, Setting::DragStrength, &[k]);
     }
     if ui.tool == Tool::Blade {
         let next = match editor.next() {
-            Some(crate::interaction::BladePoint::A) | None => "click the edge start A",
-            Some(crate::interaction::BladePoint::B) => "click the edge end B",
-            Some(crate::interaction::BladePoint::D) => "click the direction point D",
+            Some(BladePoint::A) | None => "click the edge start A",
+            Some(BladePoint::B) => "click the edge end B",
+            Some(BladePoint::D) => "click the direction point D",
         };
         p.label(next);
     }
 }
 
-fn body(p: &mut EguiUi, ui: &mut Ui) {
+fn body(p: &mut EguiUi, ui: &Ui, fields: &mut Fields, out: &mut Vec<Action>) {
     p.collapsing("Body", |p| {
         let rate = ui.stats.particle_steps;
         let count = ui.scene.bodies.len();
-        ui.body = ui.body.min(count - 1);
+        let index = ui.body.min(count - 1);
         if count > 1 {
-            let name = |n: usize, scene: &crate::Scene| format!("{} ({})", n + 1, scene.bodies[n].name);
-            egui::ComboBox::from_label(format!("of {count} bodies")).selected_text(name(ui.body, &ui.scene)).show_ui(
-                p,
-                |c| {
-                    for n in 0..count {
-                        let text = name(n, &ui.scene);
-                        c.selectable_value(&mut ui.body, n, text);
+            let name = |n: usize| format!("{} ({})", n + 1, ui.scene.bodies[n].name);
+            egui::ComboBox::from_label(format!("of {count} bodies")).selected_text(name(index)).show_ui(p, |c| {
+                for n in 0..count {
+                    if c.selectable_label(n == index, name(n)).clicked() && n != index {
+                        set(out, Setting::Body, &[n as f32]);
                     }
-                },
-            );
+                }
+            });
         }
-        let b = &mut ui.scene.bodies[ui.body];
+        let b = &ui.scene.bodies[index];
         match &b.mesh {
             // A mesh body's size is its scaled mesh's bounding box: shown, changed by loading again.
             Some(shape) => {
@@ -127,23 +152,28 @@ fn body(p: &mut EguiUi, ui: &mut Ui) {
                 p.label(format!("size {:.4} × {:.4} × {:.4} m", b.size.x, b.size.y, b.size.z));
             }
             None => {
-                vec3(p, "size", &mut b.size, 0.01);
+                if let Some(size) = vec3(p, "size", b.size, 0.01) {
+                    set(out, Setting::Size, &size.to_array());
+                }
             }
         }
-        p.add(DragValue::new(&mut b.spacing).speed(0.001).range(0.001..=10.0).prefix("spacing "));
+        if let Some(s) = drag(p, b.spacing, |d| d.speed(0.001).range(0.001..=10.0).prefix("spacing ")) {
+            set(out, Setting::Spacing, &[s]);
+        }
         // Load a mesh file into this body (its place, material and pins kept); errors show above
         // and leave the running simulation alone.
         p.horizontal(|h| {
             h.label("mesh file");
-            h.text_edit_singleline(&mut ui.mesh_path);
+            h.text_edit_singleline(&mut fields.mesh_path);
         });
         p.horizontal(|h| {
-            h.add(DragValue::new(&mut ui.mesh_scale).speed(0.01).range(1e-6..=1e6).prefix("scale "));
-            if h.button("Load").clicked() && !ui.mesh_path.trim().is_empty() {
-                ui.load_mesh = true;
+            h.add(DragValue::new(&mut fields.mesh_scale).speed(0.01).range(1e-6..=1e6).prefix("scale "));
+            let path = fields.mesh_path.trim();
+            if h.button("Load").clicked() && !path.is_empty() {
+                out.push(Action::Mesh(fields.mesh_scale, path.to_string()));
             }
         });
-        if let Ok(Some(r)) = ui.scene.bodies[ui.body].mesh_report() {
+        if let Ok(Some(r)) = b.mesh_report() {
             p.label(r.summary.to_string());
             p.label(format!("voxels N·p³ {:.4e} m³", r.voxel_volume));
         }
@@ -162,74 +192,102 @@ fn body(p: &mut EguiUi, ui: &mut Ui) {
                 p.colored_label(Color32::from_rgb(255, 110, 90), e.to_string());
             }
         }
-        material(p, &mut ui.scene.bodies[ui.body]);
+        material(p, b, out);
         if p.button("Rebuild").clicked() {
-            ui.rebuild = true;
+            out.push(Action::Key(Key::R));
         }
     });
 }
 
+/// The lines that make the body's material `after`'s, as a replay applies them: a physical
+/// material as `set elastic E ν ρ η`; the lattice form as `set stiffness`, `set damping` and,
+/// with a mass per particle, `set mass`.
+fn material_actions(after: &BodyDesc, out: &mut Vec<Action>) {
+    match after.material {
+        Material::Elastic(e) => {
+            set(out, Setting::Elastic, &[e.youngs_modulus, e.poisson_ratio, e.density, e.viscosity]);
+        }
+        Material::Lattice { stiffness: s, damping } => {
+            set(out, Setting::Stiffness, &[s.structural, s.shear, s.bend]);
+            set(out, Setting::Damping, &[damping]);
+            if let Mass::PerParticle(m) = after.mass {
+                set(out, Setting::Mass, &[m]);
+            }
+        }
+    }
+}
+
 /// The body's material: a preset (any of [`Material::PRESETS`]), the form (physical or lattice)
-/// and its fields, each within the rule `set` applies to it ([`script::SETTINGS`]).
-fn material(p: &mut EguiUi, b: &mut crate::BodyDesc) {
+/// and its fields, each within the rule its setting has ([`Setting::spec`]).
+fn material(p: &mut EguiUi, b: &BodyDesc, out: &mut Vec<Action>) {
     p.horizontal_wrapped(|h| {
         h.label("preset");
         for &name in Material::PRESETS {
             if let Some(m) = Material::preset(name)
                 && h.selectable_label(b.material == m, name).clicked()
+                && b.material != m
             {
-                *b = b.clone().with_material(m);
+                material_actions(&b.clone().with_material(m), out);
             }
         }
     });
     p.horizontal(|h| {
         let elastic = matches!(b.material, Material::Elastic(_));
         if h.radio(elastic, "physical (E, ν, ρ, η)").clicked() && !elastic {
-            *b = super::material::elastic_form(b);
+            material_actions(&elastic_body(b), out);
         }
         if h.radio(!elastic, "lattice (springs, mass)").clicked() && elastic {
-            *b = super::material::lattice_form(b);
+            material_actions(&lattice_body(b), out);
         }
     });
     let spacing = b.spacing;
-    match &mut b.material {
+    match b.material {
         Material::Lattice { stiffness: s, damping } => {
-            let rule = |name| script::find_setting(name).map_or(Rule::NonNegative, |s| s.rule);
-            let (k, c) = (range(rule("stiffness")), range(rule("damping")));
-            for (label, v) in [("structural ", &mut s.structural), ("shear ", &mut s.shear), ("bend ", &mut s.bend)] {
-                p.add(DragValue::new(v).speed(100.0).range(k.clone()).prefix(label).suffix(" N/m"));
+            let (k, c) = (range(Setting::Stiffness.spec().rule), range(Setting::Damping.spec().rule));
+            let mut springs = [s.structural, s.shear, s.bend];
+            let mut changed = false;
+            for (label, v) in ["structural ", "shear ", "bend "].into_iter().zip(springs.iter_mut()) {
+                changed |=
+                    p.add(DragValue::new(v).speed(100.0).range(k.clone()).prefix(label).suffix(" N/m")).changed();
             }
-            p.add(DragValue::new(damping).speed(0.1).range(c).prefix("damping ").suffix(" N·s/m"));
+            if changed {
+                set(out, Setting::Stiffness, &springs);
+            }
+            if let Some(c) = drag(p, damping, |d| d.speed(0.1).range(c).prefix("damping ").suffix(" N·s/m")) {
+                set(out, Setting::Damping, &[c]);
+            }
         }
         Material::Elastic(e) => {
-            let fields = [
-                ("E ", &mut e.youngs_modulus),
-                ("ν ", &mut e.poisson_ratio),
-                ("ρ ", &mut e.density),
-                ("η ", &mut e.viscosity),
-            ];
-            for ((label, v), part) in fields.into_iter().zip(script::ELASTIC_PARTS) {
+            let mut values = [e.youngs_modulus, e.poisson_ratio, e.density, e.viscosity];
+            let mut changed = false;
+            for ((label, v), part) in ["E ", "ν ", "ρ ", "η "].into_iter().zip(values.iter_mut()).zip(ELASTIC_PARTS)
+            {
                 // A step of 1 % of the value: E spans kPa to GPa.
                 let speed = if part.name == "poisson_ratio" { 0.005 } else { (*v as f64 * 0.01).max(1e-3) };
                 let unit = if part.unit.is_empty() { String::new() } else { format!(" {}", part.unit) };
-                p.add(DragValue::new(v).speed(speed).range(range(part.rule)).prefix(label).suffix(unit))
-                    .on_hover_text(part.name);
+                changed |= p
+                    .add(DragValue::new(v).speed(speed).range(range(part.rule)).prefix(label).suffix(unit))
+                    .on_hover_text(part.name)
+                    .changed();
             }
+            if changed {
+                set(out, Setting::Elastic, &values);
+            }
+            // A mesh body's volume is its voxels' (N·p³), a cuboid's its box.
+            let volume = match b.voxelization() {
+                Ok(Some(v)) => v.voxel_volume,
+                _ => b.size.x as f64 * b.size.y as f64 * b.size.z as f64,
+            };
+            let k = b.material.constants(spacing, 0.0).stiffness;
+            p.label(format!("mass {:.4} kg (ρ × volume)", e.density as f64 * volume));
+            p.label(format!("springs at p = {spacing} m: {:.3e} / {:.3e} / {:.3e} N/m", k[0], k[1], k[2]));
         }
     }
-    if let Material::Elastic(e) = &b.material {
-        // A mesh body's volume is its voxels' (N·p³), a cuboid's its box.
-        let volume = match b.voxelization() {
-            Ok(Some(v)) => v.voxel_volume,
-            _ => b.size.x as f64 * b.size.y as f64 * b.size.z as f64,
-        };
-        let k = b.material.constants(spacing, 0.0).stiffness;
-        p.label(format!("mass {:.4} kg (ρ × volume)", e.density as f64 * volume));
-        p.label(format!("springs at p = {spacing} m: {:.3e} / {:.3e} / {:.3e} N/m", k[0], k[1], k[2]));
-    }
-    if let crate::body::Mass::PerParticle(m) = &mut b.mass {
-        let rule = script::find_setting("mass").map_or(Rule::Positive, |s| s.rule);
-        p.add(DragValue::new(m).speed(0.01).range(range(rule)).prefix("mass/particle ").suffix(" kg"));
+    if let Mass::PerParticle(m) = b.mass {
+        let rule = range(Setting::Mass.spec().rule);
+        if let Some(m) = drag(p, m, |d| d.speed(0.01).range(rule).prefix("mass/particle ").suffix(" kg")) {
+            set(out, Setting::Mass, &[m]);
+        }
     }
 }
 
@@ -245,130 +303,178 @@ fn range(rule: Rule) -> std::ops::RangeInclusive<f32> {
     }
 }
 
-fn forces(p: &mut EguiUi, ui: &mut Ui) {
+fn forces(p: &mut EguiUi, ui: &Ui, out: &mut Vec<Action>) {
     p.collapsing("Forces", |p| {
-        let f = &mut ui.scene.forces;
-        let mut changed = vec3(p, "gravity", &mut f.gravity, 0.1);
-        changed |= vec3(p, "wind", &mut f.wind, 0.1);
-        changed |= p.add(DragValue::new(&mut f.drag).speed(0.01).range(0.0..=100.0).prefix("drag ")).changed();
-        if changed {
-            ui.rebuild = true;
+        let f = &ui.scene.forces;
+        if let Some(g) = vec3(p, "gravity", f.gravity, 0.1) {
+            set(out, Setting::Gravity, &g.to_array());
+        }
+        if let Some(w) = vec3(p, "wind", f.wind, 0.1) {
+            set(out, Setting::Wind, &w.to_array());
+        }
+        if let Some(d) = drag(p, f.drag, |d| d.speed(0.01).range(0.0..=100.0).prefix("drag ")) {
+            set(out, Setting::Drag, &[d]);
         }
     });
 }
 
-fn simulation(p: &mut EguiUi, ui: &mut Ui) {
+fn simulation(p: &mut EguiUi, ui: &Ui, out: &mut Vec<Action>) {
     p.collapsing("Simulation", |p| {
-        let sim = &mut ui.scene.sim;
+        let sim = &ui.scene.sim;
         egui::ComboBox::from_label("integrator").selected_text(sim.integrator.name()).show_ui(p, |c| {
             for i in Integrator::ALL {
-                c.selectable_value(&mut sim.integrator, i, i.name());
+                if c.selectable_label(sim.integrator == i, i.name()).clicked() && sim.integrator != i {
+                    out.push(Action::Integrator(i));
+                }
             }
         });
         let mut auto = sim.auto_accuracy.is_some();
         if p.checkbox(&mut auto, "dt from the physics").changed() {
-            sim.auto_accuracy = auto.then_some(crate::params::SimParams::AUTO_ACCURACY);
+            let accuracy = if auto { crate::params::SimParams::AUTO_ACCURACY } else { 0.0 };
+            set(out, Setting::Accuracy, &[accuracy]);
         }
-        if let Some(accuracy) = sim.auto_accuracy.as_mut() {
-            p.add(DragValue::new(accuracy).speed(1e-3).range(1e-4..=0.5).prefix("phase error per step (rad) "));
+        if let Some(accuracy) = sim.auto_accuracy {
+            if let Some(a) =
+                drag(p, accuracy, |d| d.speed(1e-3).range(1e-4..=0.5).prefix("phase error per step (rad) "))
+            {
+                set(out, Setting::Accuracy, &[a]);
+            }
             p.label(format!("dt {:.2e} s × {} steps per frame", sim.dt, sim.substeps));
         } else {
-            p.add(DragValue::new(&mut sim.dt).speed(1e-5).range(1e-6..=0.1).prefix("dt "));
-            p.add(DragValue::new(&mut sim.substeps).range(1..=MAX_STEPS_PER_FRAME).prefix("substeps "));
-        }
-        match sim.integrator {
-            Integrator::Xpbd => {
-                p.add(DragValue::new(&mut sim.iterations).range(1..=200).prefix("sweeps per step "));
+            if let Some(dt) = drag(p, sim.dt, |d| d.speed(1e-5).range(1e-6..=0.1).prefix("dt ")) {
+                set(out, Setting::Dt, &[dt]);
             }
+            if let Some(n) = drag(p, sim.substeps, |d| d.range(1..=MAX_STEPS_PER_FRAME).prefix("substeps ")) {
+                set(out, Setting::Substeps, &[n as f32]);
+            }
+        }
+        let iterations = |p: &mut EguiUi, most: u32, prefix: &str, out: &mut Vec<Action>| {
+            if let Some(n) = drag(p, sim.iterations, |d| d.range(1..=most).prefix(prefix)) {
+                set(out, Setting::Iterations, &[n as f32]);
+            }
+        };
+        match sim.integrator {
+            Integrator::Xpbd => iterations(p, 200, "sweeps per step ", out),
             Integrator::ImplicitEuler => {
-                p.add(DragValue::new(&mut sim.iterations).range(1..=MAX_STEPS_PER_FRAME).prefix("CG iterations ≤ "));
-                p.add(DragValue::new(&mut sim.tolerance).speed(1e-5).range(1e-8..=0.5).prefix("tolerance "));
+                iterations(p, MAX_STEPS_PER_FRAME, "CG iterations ≤ ", out);
+                if let Some(t) = drag(p, sim.tolerance, |d| d.speed(1e-5).range(1e-8..=0.5).prefix("tolerance ")) {
+                    set(out, Setting::Tolerance, &[t]);
+                }
             }
             _ => {}
         }
         p.label("(integrator, dt, substeps and solver take effect on Reset)");
-        let before = ui.backend;
         egui::ComboBox::from_label("engine").selected_text(backend_label(ui.backend)).show_ui(p, |c| {
             for b in [crate::Backend::Auto, crate::Backend::Gpu, crate::Backend::Cpu] {
-                c.selectable_value(&mut ui.backend, b, backend_label(b));
+                if c.selectable_label(ui.backend == b, backend_label(b)).clicked() && ui.backend != b {
+                    out.push(Action::Engine(b));
+                }
             }
         });
-        ui.switch_engine |= ui.backend != before;
         p.label(&ui.stats.engine);
         p.horizontal(|h| {
             if h.button(if ui.playing { "Pause" } else { "Play" }).clicked() {
-                ui.playing = !ui.playing;
+                out.push(Action::Key(Key::Space));
             }
             if h.button("Step").clicked() {
-                ui.single_step = true;
+                out.push(Action::Key(Key::N));
             }
             if h.button("Reset").clicked() {
-                ui.rebuild = true;
+                out.push(Action::Key(Key::R));
             }
         });
     });
 }
 
-fn blade(p: &mut EguiUi, ui: &mut Ui) {
+/// The whole blade as `set blade` takes it: A, B, D and the width.
+fn blade_values(a: Vec3, b: Vec3, d: Vec3, width: f32) -> Vec<f32> {
+    [a.to_array(), b.to_array(), d.to_array()].concat().into_iter().chain([width]).collect()
+}
+
+fn blade(p: &mut EguiUi, ui: &Ui, out: &mut Vec<Action>) {
     p.collapsing("Blade", |p| {
         if let Some(b) = ui.blade {
-            let (mut a, mut bb, mut d) = (b.a(), b.b(), b.direction_point());
-            let mut changed = vec3(p, "A", &mut a, 0.01);
-            changed |= vec3(p, "B", &mut bb, 0.01);
-            changed |= vec3(p, "D", &mut d, 0.01);
-            changed |=
-                p.add(DragValue::new(&mut ui.blade_width).speed(0.005).range(0.001..=10.0).prefix("width ")).changed();
-            if changed {
-                ui.edit_blade(a, bb, d);
+            let a = vec3(p, "A", b.a(), 0.01);
+            let bb = vec3(p, "B", b.b(), 0.01);
+            let d = vec3(p, "D", b.direction_point(), 0.01);
+            let width = drag(p, ui.blade_width, |d| d.speed(0.005).range(0.001..=10.0).prefix("width "));
+            if a.is_some() || bb.is_some() || d.is_some() || width.is_some() {
+                let values = blade_values(
+                    a.unwrap_or(b.a()),
+                    bb.unwrap_or(b.b()),
+                    d.unwrap_or(b.direction_point()),
+                    width.unwrap_or(ui.blade_width),
+                );
+                set(out, Setting::Blade, &values);
             }
         } else {
             p.label("no blade: use the Blade tool (3) or a predefined one");
         }
-        p.add(DragValue::new(&mut ui.blade_step).speed(0.001).range(0.0001..=10.0).prefix("Δs "));
+        if let Some(s) = drag(p, ui.blade_step, |d| d.speed(0.001).range(0.0001..=10.0).prefix("Δs ")) {
+            set(out, Setting::BladeStep, &[s]);
+        }
         p.horizontal(|h| {
-            h.radio_value(&mut ui.mode, CutMode::Swept, "swept");
-            h.radio_value(&mut ui.mode, CutMode::Discrete, "discrete");
+            for (mode, label) in [(CutMode::Swept, "swept"), (CutMode::Discrete, "discrete")] {
+                if h.radio(ui.mode == mode, label).clicked() && ui.mode != mode {
+                    out.push(Action::Mode(mode));
+                }
+            }
         });
         p.horizontal(|h| {
             if h.button("Advance (C)").clicked() {
-                ui.advance += 1;
+                out.push(Action::Key(Key::C));
             }
             if h.button("Back up (B)").clicked() {
-                ui.advance -= 1;
+                out.push(Action::Key(Key::B));
             }
-            h.checkbox(&mut ui.continuous, "continuous at");
-            h.add(DragValue::new(&mut ui.blade_speed).speed(0.01).range(0.001..=100.0).suffix(" m/s"));
+            let mut continuous = ui.continuous;
+            if h.checkbox(&mut continuous, "continuous at").changed() {
+                out.push(Action::Key(Key::V));
+            }
+            if let Some(v) = drag(h, ui.blade_speed, |d| d.speed(0.01).range(0.001..=100.0).suffix(" m/s")) {
+                set(out, Setting::BladeSpeed, &[v]);
+            }
         });
-        for (n, b) in ui.scene.blades.clone().iter().enumerate() {
+        for (n, b) in ui.scene.blades.iter().enumerate() {
             if p.button(format!("predefined blade {n}")).clicked() {
-                ui.blade = Some(*b);
-                ui.blade_width = b.width();
-                ui.blade_step = b.step_length();
+                // Δs first: the blade takes the step set when it is made.
+                if b.step_length() != ui.blade_step {
+                    set(out, Setting::BladeStep, &[b.step_length()]);
+                }
+                if ui.blade != Some(*b) {
+                    set(out, Setting::Blade, &blade_values(b.a(), b.b(), b.direction_point(), b.width()));
+                } else if b.width() != ui.blade_width {
+                    set(out, Setting::BladeWidth, &[b.width()]);
+                }
             }
         }
     });
 }
 
 /// Save and open a snapshot (the whole simulation, the blade and its position) at a path.
-fn snapshot(p: &mut EguiUi, ui: &mut Ui) {
+fn snapshot(p: &mut EguiUi, fields: &mut Fields, out: &mut Vec<Action>) {
     p.collapsing("Snapshot", |p| {
         p.horizontal(|h| {
             h.label("file");
-            h.text_edit_singleline(&mut ui.snapshot_path);
+            if h.text_edit_singleline(&mut fields.snapshot_path).changed() && !fields.snapshot_path.trim().is_empty() {
+                out.push(Action::Path(fields.snapshot_path.trim().to_string()));
+            }
         });
         p.horizontal(|h| {
             if h.button("Save (Ctrl+S)").clicked() {
-                ui.save_snapshot = true;
+                out.push(Action::Key(Key::CtrlS));
             }
             if h.button("Open (Ctrl+O)").clicked() {
-                ui.open_snapshot = true;
+                out.push(Action::Key(Key::CtrlO));
             }
         });
         p.horizontal(|h| {
             h.label("export to");
-            h.text_edit_singleline(&mut ui.export_dir);
+            if h.text_edit_singleline(&mut fields.export_dir).changed() && !fields.export_dir.trim().is_empty() {
+                out.push(Action::ExportDir(fields.export_dir.trim().to_string()));
+            }
             if h.button("Export pieces (E)").clicked() {
-                ui.export = true;
+                out.push(Action::Key(Key::E));
             }
         });
     });

@@ -3,14 +3,17 @@
 //! came before. Each line is written to the file at once (no buffer of ours), so a crash keeps
 //! everything up to the last event.
 //!
-//! What is recorded is what the app's handlers received, whatever sent it: the mouse and the
-//! keyboard, a replayed script, and the panels (compared before and after each frame's panel
-//! pass and written as `set`, `tool`, `engine`, `integrator`, `mode` and `key` lines).
+//! What is recorded is every action `App::apply` takes, whatever made it: the mouse and the
+//! keyboard, a replayed script and the panels; a refused one is not. The camera is written as a
+//! `camera` line whenever it has moved (orbit, pan, zoom, F, a script's `camera`), before the
+//! next line or at the start of the next frame, and the window's size as a `window` line when
+//! it changes.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use super::script::Action;
+use super::App;
+use super::actions::Action;
 use crate::error::Error;
 
 /// The open recording.
@@ -44,5 +47,40 @@ impl Recorder {
         self.file.write_all(line.as_bytes()).map_err(|e| {
             Error::field("--record", format!("cannot write `{}`: {e}; the recording stops here", self.path.display()))
         })
+    }
+}
+
+impl App {
+    /// The step the simulation is at (what a recorded line is stamped with).
+    pub(crate) fn step_stamp(&self) -> u64 {
+        self.sim.as_ref().map_or(0, crate::simulation::Simulation::steps_taken)
+    }
+
+    /// Writes `action`, which runs at the start of frame `self.frame`, into the recording, after
+    /// the camera where it moved.
+    pub(crate) fn record(&mut self, action: &Action) {
+        if self.recorder.is_none() {
+            return;
+        }
+        self.note_camera();
+        self.write(action);
+    }
+
+    /// Records the camera where it changed since the last camera line.
+    pub(crate) fn note_camera(&mut self) {
+        if self.recorder.is_none() || self.recorded_camera == Some(self.camera) {
+            return;
+        }
+        self.recorded_camera = Some(self.camera);
+        let c = self.camera;
+        self.write(&Action::Camera([c.target.x, c.target.y, c.target.z, c.yaw, c.pitch, c.distance]));
+    }
+
+    fn write(&mut self, action: &Action) {
+        let (frame, step) = (self.frame, self.step_stamp());
+        if let Some(Err(e)) = self.recorder.as_mut().map(|r| r.write(frame, step, action)) {
+            self.ui.error = Some(e.with_causes());
+            self.recorder = None;
+        }
     }
 }

@@ -3,11 +3,29 @@
 //! interval and when it closes, and keeps a marker `running` beside it (with its process id)
 //! while it runs. A marker left behind by a process that is gone means the last session ended
 //! without closing — a crash — and the next start offers its autosaved state.
+//!
+//! Divergence recovery lives here too: the app keeps the last state that stepped without
+//! diverging in memory and goes back to it, with the settings it ran with, when a step diverges.
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
+use super::App;
 use crate::error::Error;
 use crate::snapshot::Snapshot;
+
+/// Frames between the in-memory snapshots a divergence goes back to.
+pub(crate) const LAST_GOOD_EVERY: u64 = 30;
+
+/// Seconds between autosaves (`SPRINGCUT_AUTOSAVE_SECONDS` overrides; tests set a small one).
+pub(crate) fn autosave_interval() -> Duration {
+    let seconds = std::env::var("SPRINGCUT_AUTOSAVE_SECONDS")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|v| v.is_finite() && *v >= 0.0)
+        .unwrap_or(30.0);
+    Duration::from_secs_f64(seconds)
+}
 
 /// Where the recovery file and the marker live.
 pub(crate) struct Recovery {
@@ -67,5 +85,120 @@ impl Recovery {
     /// A clean exit: the marker goes, the recovery file stays (the state the session closed with).
     pub(crate) fn finish(&self) {
         let _ = std::fs::remove_file(self.marker());
+    }
+}
+
+impl App {
+    /// At start: offers the crashed session's autosave (the prompt) and marks this session as
+    /// running. Without a state directory there is no autosave.
+    pub(crate) fn start_recovery(&mut self) {
+        if let Some(recovery) = Recovery::locate() {
+            if let Some(file) = recovery.after_crash() {
+                self.ui.recovery_prompt = Some(format!(
+                    "The last session ended without closing (a crash?). Recover the state it autosaved \
+                     to {}?",
+                    file.display()
+                ));
+                self.recovery_offer = Some(file);
+            }
+            match recovery.start() {
+                Ok(()) => self.recovery = Some(recovery),
+                Err(e) => self.ui.error = Some(e.with_causes()),
+            }
+        }
+        self.last_autosave = Instant::now();
+    }
+
+    /// Answers the recovery prompt: `true` continues from the autosaved state.
+    pub(crate) fn answer_recovery(&mut self, recover: bool) {
+        self.ui.recovery_prompt = None;
+        let Some(file) = self.recovery_offer.take() else { return };
+        if recover {
+            match Snapshot::read_from(&file).and_then(|s| self.continue_from(&s).map(|()| s)) {
+                Ok(s) => {
+                    self.ui.notice = Some(format!(
+                        "recovered step {} (t = {:.3} s) from {}",
+                        s.steps_taken(),
+                        s.time(),
+                        file.display()
+                    ))
+                }
+                Err(e) => self.ui.error = Some(e.with_causes()),
+            }
+        }
+        self.last_autosave = Instant::now();
+    }
+
+    /// Autosaves to the recovery file (not while the recovery prompt waits for its answer).
+    pub(crate) fn autosave(&mut self) {
+        if self.recovery_offer.is_some() {
+            return;
+        }
+        let Some(recovery) = &self.recovery else { return };
+        if let Err(e) = self.snapshot().and_then(|s| recovery.save(&s)) {
+            self.ui.error = Some(format!("autosave: {}", e.with_causes()));
+        }
+        self.last_autosave = Instant::now();
+    }
+
+    /// A clean exit: the last autosave, and the marker goes. With the recovery prompt still
+    /// unanswered neither happens, so the next start offers the crashed session's state again.
+    pub(crate) fn close(&mut self) {
+        if self.recovery_offer.is_some() {
+            return;
+        }
+        self.autosave();
+        if let Some(recovery) = &self.recovery {
+            recovery.finish();
+        }
+    }
+
+    /// Keeps the current state as the one a divergence goes back to.
+    pub(crate) fn keep_last_good(&mut self) {
+        let Some(scene) = self.running_scene.clone() else { return };
+        if let Ok(snapshot) = self.snapshot()
+            && !snapshot.diverged()
+        {
+            self.last_good = Some((snapshot, scene));
+        }
+    }
+
+    /// The step diverged (`error`): back to the last good state with the settings it ran with,
+    /// still playing, the error shown. A second divergence from the same state pauses.
+    pub(crate) fn recover_from_divergence(&mut self, error: Error) {
+        let Some((snapshot, scene)) = self.last_good.clone() else {
+            self.ui.error = Some(error.with_causes());
+            self.ui.playing = false;
+            return;
+        };
+        let again = self.restored_at == Some(snapshot.steps_taken());
+        match self.continue_from(&snapshot) {
+            Ok(()) => {
+                self.ui.scene = scene.clone();
+                self.running_scene = Some(scene.clone());
+                self.last_good = Some((snapshot.clone(), scene));
+                self.restored_at = Some(snapshot.steps_taken());
+                let what = format!(
+                    "{}; went back to the last good state (step {}, t = {:.3} s) with the settings it ran with",
+                    error.with_causes(),
+                    snapshot.steps_taken(),
+                    snapshot.time()
+                );
+                self.ui.error = Some(if again {
+                    self.ui.playing = false;
+                    format!("{what}, and paused: it diverged again from there (lower dt or the drag strength)")
+                } else {
+                    what
+                });
+            }
+            Err(e) => {
+                self.ui.error = Some(format!(
+                    "{}; going back to the last good state failed: {}",
+                    error.with_causes(),
+                    e.with_causes()
+                ));
+                self.ui.playing = false;
+            }
+        }
     }
 }

@@ -1,7 +1,7 @@
 //! Scripted input: one event per line, `FRAME [@STEP] ACTION ARGS`, e.g. `10 click 400 300`,
 //! `20 drag 400 300 480 300 30` (press, move over 30 frames, release), `5 key space`,
 //! `1 tool select`, `30 engine cpu` (the Simulation panel's engine), `8 set spacing 0.0001`
-//! (what typing a value into a panel field does; see [`SETTINGS`]) and `9 set elastic 2e6 0.45
+//! (what typing a value into a panel field does; see [`Setting`]) and `9 set elastic 2e6 0.45
 //! 1100 40` (the body's physical material: E, ν, ρ, η) and `3 mesh 0.5 meshes/blob.obj` (the
 //! Body panel's Load: the mesh file at that scale). `#` starts a comment.
 //!
@@ -12,56 +12,15 @@
 //!
 //! Every line is checked when the script is read: an unknown action, key, tool or setting,
 //! a missing or extra argument, or a value outside what the panel field takes is an error that
-//! names the line and lists what is accepted; [`check_setting`] is the same check the app
+//! names the line and lists what is accepted; [`Setting::check`] is the same check the app
 //! applies to a value before it touches the running simulation.
 
 use std::fmt;
 
-use super::Tool;
+use super::actions::{Action, Key, Setting, Tool};
 use crate::blade::CutMode;
 use crate::error::Error;
 use crate::params::Integrator;
-
-/// One scripted action.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Action {
-    /// Left click at a pixel.
-    Click(f32, f32),
-    /// Left-button drag from one pixel to another over a number of frames.
-    Drag(f32, f32, f32, f32, u64),
-    /// Left button pressed at a pixel (the cursor moves there first).
-    Press(f32, f32),
-    /// The cursor moves to a pixel.
-    Move(f32, f32),
-    /// Left button released.
-    Release,
-    /// A key by name (one of [`KEYS`]).
-    Key(String),
-    /// Switch tool.
-    Tool(Tool),
-    /// Enter values into a panel field, by name (one of [`SETTINGS`]).
-    Set(String, Vec<f32>),
-    /// Pick the engine in the Simulation panel: `auto`, `gpu` or `cpu`.
-    Engine(crate::Backend),
-    /// Pick the integrator in the Simulation panel (takes effect on Reset).
-    Integrator(Integrator),
-    /// Pick the blade's cut mode in the Blade panel.
-    Mode(CutMode),
-    /// Put the camera here: target x y z, yaw, pitch (radians), distance (m).
-    Camera([f32; 6]),
-    /// The window's inner size in pixels.
-    Window(u32, u32),
-    /// The Snapshot panel's path field: where Save (Ctrl+S) writes and Open (Ctrl+O) reads.
-    Path(String),
-    /// The answer to the recovery prompt after a crash: `yes` restores the autosaved state,
-    /// `no` discards it.
-    Recover(bool),
-    /// The Body panel's Load: the edited body becomes the mesh file (the path, the rest of the
-    /// line) scaled by the number, at the body's spacing.
-    Mesh(f32, String),
-    /// The Snapshot panel's export directory: where Export pieces (E) writes.
-    ExportDir(String),
-}
 
 /// One line of a script.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,268 +35,10 @@ pub struct Event {
     pub action: Action,
 }
 
-/// Key names a script can press (what `App::key` handles).
-pub const KEYS: &[&str] = &[
-    "space",
-    "n",
-    "r",
-    "f",
-    "c",
-    "enter",
-    "b",
-    "backspace",
-    "+",
-    "=",
-    "-",
-    "1",
-    "2",
-    "3",
-    "4",
-    "h",
-    "f1",
-    "v",
-    "x",
-    "delete",
-    "ctrl+s",
-    "ctrl+o",
-    "e",
-];
-
-/// The most integration steps (or solver iterations) per frame a panel or a script may ask
-/// for: beyond it one frame takes minutes and the window stops answering.
-pub const MAX_STEPS_PER_FRAME: u32 = 1000;
-
-/// What values a panel field takes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Rule {
-    /// Any finite number.
-    Finite,
-    /// Finite and > 0.
-    Positive,
-    /// Finite and >= 0.
-    NonNegative,
-    /// A whole number in this range.
-    Count(u32, u32),
-    /// Finite, strictly between the two.
-    Between(f32, f32),
-    /// Finite, from the first to the second, both included.
-    Within(f32, f32),
-    /// 0 (off) or a positive finite number.
-    OffOrPositive,
-}
-
-impl Rule {
-    fn accepts(self, v: f32) -> bool {
-        match self {
-            Rule::Finite => v.is_finite(),
-            Rule::Positive => v.is_finite() && v > 0.0,
-            Rule::NonNegative => v.is_finite() && v >= 0.0,
-            Rule::Count(lo, hi) => v.fract() == 0.0 && v >= lo as f32 && v <= hi as f32,
-            Rule::Between(lo, hi) => v.is_finite() && v > lo && v < hi,
-            Rule::Within(lo, hi) => v.is_finite() && v >= lo && v <= hi,
-            Rule::OffOrPositive => v.is_finite() && v >= 0.0,
-        }
-    }
-
-    fn describe(self) -> String {
-        match self {
-            Rule::Finite => "finite numbers".into(),
-            Rule::Positive => "finite numbers > 0".into(),
-            Rule::NonNegative => "finite numbers >= 0".into(),
-            Rule::Count(lo, hi) => format!("a whole number from {lo} to {hi}"),
-            Rule::Between(lo, hi) => format!("a number strictly between {lo} and {hi}"),
-            Rule::Within(lo, hi) => format!("a number from {lo} to {hi}"),
-            Rule::OffOrPositive => "0 (off) or a finite number > 0".into(),
-        }
-    }
-}
-
-/// A panel field a script can set: its name, how many numbers it takes and what they may be.
-#[derive(Debug, Clone, Copy)]
-pub struct Setting {
-    /// The name after `set`.
-    pub name: &'static str,
-    /// How many numbers follow it.
-    pub count: usize,
-    /// What each number may be (when `parts` is empty).
-    pub rule: Rule,
-    /// What the field is, for messages and the docs.
-    pub what: &'static str,
-    /// For a field whose numbers differ in kind (`elastic`: E, ν, ρ, η), each number's name,
-    /// unit and rule, in order; empty when every number meets `rule`.
-    pub parts: &'static [Part],
-}
-
-/// One number of a [`Setting`] whose numbers each have their own rule.
-#[derive(Debug, Clone, Copy)]
-pub struct Part {
-    /// The number's name, as the scene file calls it (`poisson_ratio`).
-    pub name: &'static str,
-    /// Its unit, for messages and the panel ("" for none).
-    pub unit: &'static str,
-    /// What it may be.
-    pub rule: Rule,
-}
-
-impl Setting {
-    /// The rule number `i` (0-based) must meet, and its name if it has one.
-    pub fn rule_of(&self, i: usize) -> (Rule, Option<&'static Part>) {
-        match self.parts.get(i) {
-            Some(part) => (part.rule, Some(part)),
-            None => (self.rule, None),
-        }
-    }
-}
-
-const fn setting(name: &'static str, count: usize, rule: Rule, what: &'static str) -> Setting {
-    Setting { name, count, rule, what, parts: &[] }
-}
-
-/// The numbers of `set elastic`, in order: the body's physical material (the scene file's field
-/// names; ν's range is the one [`Elastic::POISSON_RANGE`](crate::material::Elastic::POISSON_RANGE)
-/// supports).
-pub const ELASTIC_PARTS: &[Part] = &[
-    Part { name: "youngs_modulus", unit: "Pa", rule: Rule::Positive },
-    Part {
-        name: "poisson_ratio",
-        unit: "",
-        rule: Rule::Within(
-            *crate::material::Elastic::POISSON_RANGE.start(),
-            *crate::material::Elastic::POISSON_RANGE.end(),
-        ),
-    },
-    Part { name: "density", unit: "kg/m³", rule: Rule::Positive },
-    Part { name: "viscosity", unit: "Pa·s", rule: Rule::NonNegative },
-];
-
-/// Panel fields a script can set, with the rules a value must meet (the library's: finite,
-/// positive where a length or time, whole numbers for counts, steps per frame bounded).
-pub const SETTINGS: &[Setting] = &[
-    setting("body", 1, Rule::Count(0, crate::params::MAX_BODIES as u32 - 1), "the body the Body panel edits (0-based)"),
-    setting("size", 3, Rule::Positive, "the body's size in metres"),
-    setting("spacing", 1, Rule::Positive, "the body's particle spacing in metres"),
-    setting(
-        "stiffness",
-        3,
-        Rule::NonNegative,
-        "the lattice form: structural, shear and bend stiffness in N/m (an elastic body switches to it)",
-    ),
-    setting(
-        "damping",
-        1,
-        Rule::NonNegative,
-        "the lattice form: link damping in N·s/m (an elastic body switches to it)",
-    ),
-    Setting {
-        name: "elastic",
-        count: ELASTIC_PARTS.len(),
-        rule: Rule::Finite,
-        what: "the physical material: Young's modulus E in Pa, Poisson's ratio ν, density ρ in kg/m³, viscosity η in Pa·s",
-        parts: ELASTIC_PARTS,
-    },
-    setting("mass", 1, Rule::Positive, "mass per particle in kg (the lattice form)"),
-    setting("dt", 1, Rule::Positive, "time step in seconds (turns dt from the physics off)"),
-    setting("substeps", 1, Rule::Count(1, MAX_STEPS_PER_FRAME), "integration steps per frame"),
-    setting("accuracy", 1, Rule::OffOrPositive, "dt from the physics: phase error per step in radians, 0 = off"),
-    setting("iterations", 1, Rule::Count(1, MAX_STEPS_PER_FRAME), "solver sweeps or CG iterations per step"),
-    setting("tolerance", 1, Rule::Between(0.0, 1.0), "implicit Euler's residual reduction"),
-    setting("gravity", 3, Rule::Finite, "gravity in m/s² (rebuilds at once)"),
-    setting("wind", 3, Rule::Finite, "wind in m/s (rebuilds at once)"),
-    setting("drag", 1, Rule::NonNegative, "air drag in 1/s (rebuilds at once)"),
-    setting("blade", 10, Rule::Finite, "the whole blade: A, B, D (3 numbers each) and the width"),
-    setting("blade_a", 3, Rule::Finite, "the blade's edge start A"),
-    setting("blade_b", 3, Rule::Finite, "the blade's edge end B"),
-    setting("blade_d", 3, Rule::Finite, "the blade's direction point D"),
-    setting("blade_width", 1, Rule::Positive, "the blade's width in metres"),
-    setting("blade_step", 1, Rule::Positive, "the blade's step Δs in metres"),
-    setting("blade_speed", 1, Rule::Positive, "the continuous blade's speed in m/s"),
-    setting("drag_strength", 1, Rule::NonNegative, "the Drag tool's spring in N/m"),
-];
-
-/// The setting called `name`, or an error listing the names.
-pub fn find_setting(name: &str) -> Result<&'static Setting, Error> {
-    SETTINGS.iter().find(|s| s.name == name).ok_or_else(|| {
-        let names: Vec<&str> = SETTINGS.iter().map(|s| s.name).collect();
-        Error::field("set", format!("has no field `{name}`; it sets one of {}", names.join(", ")))
-    })
-}
-
-/// Checks `values` for the panel field `name`: the number of values and each against the
-/// field's rule. The error names the field and what it takes.
-pub fn check_setting(name: &str, values: &[f32]) -> Result<(), Error> {
-    let s = find_setting(name)?;
-    if values.len() != s.count {
-        return Err(Error::field(
-            format!("set {name}"),
-            format!("takes {} number(s) ({}), got {}", s.count, s.what, values.len()),
-        ));
-    }
-    for (i, &v) in values.iter().enumerate() {
-        match s.rule_of(i) {
-            (rule, _) if rule.accepts(v) => {}
-            (rule, Some(part)) => {
-                let unit = if part.unit.is_empty() { String::new() } else { format!(" in {}", part.unit) };
-                return Err(Error::field(
-                    format!("set {name}"),
-                    format!("{} (number {}) takes {}{unit}, got {v}", part.name, i + 1, rule.describe()),
-                ));
-            }
-            (rule, None) => {
-                return Err(Error::field(
-                    format!("set {name}"),
-                    format!("takes {} ({}), got {v}", rule.describe(), s.what),
-                ));
-            }
-        }
-    }
-    if name == "blade" && values[9] <= 0.0 {
-        return Err(Error::field("set blade", format!("the width (10th number) must be > 0, got {}", values[9])));
-    }
-    Ok(())
-}
-
-impl Tool {
-    /// The names `tool` takes, in the order of keys 1–4.
-    pub const NAMES: &'static [&'static str] = &["select", "drag", "blade", "cut"];
-
-    /// The tool's name in scripts.
-    pub fn name(self) -> &'static str {
-        Self::NAMES[self as usize]
-    }
-
-    /// The key that picks it.
-    pub fn key(self) -> &'static str {
-        ["1", "2", "3", "4"][self as usize]
-    }
-}
-
-impl std::str::FromStr for Tool {
-    type Err = crate::ParseNameError;
-
-    fn from_str(name: &str) -> Result<Self, Self::Err> {
-        match name {
-            "select" => Ok(Tool::Select),
-            "drag" => Ok(Tool::Drag),
-            "blade" => Ok(Tool::Blade),
-            "cut" => Ok(Tool::Cut),
-            _ => Err(crate::ParseNameError::new("tool", name, Self::NAMES)),
-        }
-    }
-}
-
-fn backend_name(b: crate::Backend) -> &'static str {
-    match b {
-        crate::Backend::Gpu => "gpu",
-        crate::Backend::Cpu => "cpu",
-        crate::Backend::Auto => "auto",
-    }
-}
-
-fn mode_name(m: CutMode) -> &'static str {
-    match m {
-        CutMode::Swept => "swept",
-        CutMode::Discrete => "discrete",
-    }
+/// The name among the library's `names` that parses back to `value` (each name spelled once,
+/// where the library parses it).
+fn name_of<T: std::str::FromStr + PartialEq>(names: &'static [&'static str], value: T) -> &'static str {
+    names.iter().copied().find(|n| n.parse::<T>().ok().as_ref() == Some(&value)).unwrap_or_default()
 }
 
 /// Writes an action as a script line reads it back (numbers in Rust's shortest round-trip form,
@@ -350,15 +51,15 @@ impl fmt::Display for Action {
             Action::Press(x, y) => write!(f, "press {x:?} {y:?}"),
             Action::Move(x, y) => write!(f, "move {x:?} {y:?}"),
             Action::Release => f.write_str("release"),
-            Action::Key(k) => write!(f, "key {k}"),
+            Action::Key(k) => write!(f, "key {}", k.name()),
             Action::Tool(t) => write!(f, "tool {}", t.name()),
-            Action::Set(name, values) => {
-                write!(f, "set {name}")?;
+            Action::Set(setting, values) => {
+                write!(f, "set {}", setting.name())?;
                 values.iter().try_for_each(|v| write!(f, " {v:?}"))
             }
-            Action::Engine(b) => write!(f, "engine {}", backend_name(*b)),
+            Action::Engine(b) => write!(f, "engine {}", name_of(crate::Backend::NAMES, *b)),
             Action::Integrator(i) => write!(f, "integrator {}", i.name()),
-            Action::Mode(m) => write!(f, "mode {}", mode_name(*m)),
+            Action::Mode(m) => write!(f, "mode {}", name_of(CutMode::NAMES, *m)),
             Action::Camera(c) => {
                 f.write_str("camera")?;
                 c.iter().try_for_each(|v| write!(f, " {v:?}"))
@@ -458,10 +159,11 @@ fn parse_line(line: &str) -> Result<Event, String> {
         }
         "key" => {
             arity(1, "a key name")?;
-            if !KEYS.contains(&args[0]) {
-                return Err(format!("unknown key `{}`; keys: {}", args[0], KEYS.join(" ")));
-            }
-            Action::Key(args[0].to_string())
+            let Some(key) = Key::named(args[0]) else {
+                let names: Vec<&str> = Key::ALL.iter().map(|k| k.name()).collect();
+                return Err(format!("unknown key `{}`; keys: {}", args[0], names.join(" ")));
+            };
+            Action::Key(key)
         }
         "tool" => {
             arity(1, format!("a tool: {}", Tool::NAMES.join(", ")).as_str())?;
@@ -534,16 +236,15 @@ fn parse_line(line: &str) -> Result<Event, String> {
         }
         "set" => {
             let Some((&field, values)) = args.split_first() else {
-                let names: Vec<&str> = SETTINGS.iter().map(|s| s.name).collect();
-                return Err(format!("`set` needs a field: {}", names.join(", ")));
+                return Err(format!("`set` needs a field: {}", Setting::names()));
             };
-            let s = find_setting(field).map_err(|e| e.to_string())?;
+            let setting: Setting = field.parse().map_err(|e: Error| e.to_string())?;
             let values: Vec<f32> = values
                 .iter()
                 .map(|w| w.parse::<f32>().map_err(|_| format!("`set {field}` takes numbers, got `{w}`")))
                 .collect::<Result<_, _>>()?;
-            check_setting(s.name, &values).map_err(|e| e.to_string())?;
-            Action::Set(field.to_string(), values)
+            setting.check(&values).map_err(|e| e.to_string())?;
+            Action::Set(setting, values)
         }
         _ => return Err(format!("unknown action `{name}`; a line is FRAME [@STEP] then {ACTIONS}")),
     };
@@ -562,7 +263,7 @@ mod tests {
         assert_eq!((s.events[1].frame, &s.events[1].action), (10, &Action::Click(400.0, 300.0)));
         assert_eq!(s.events[1].line, 3);
         assert_eq!(s.events[2].action, Action::Drag(1.0, 2.0, 3.0, 4.0, 5));
-        assert_eq!(s.events[4].action, Action::Set("blade_a".into(), vec![1.0, 2.0, 3.0]));
+        assert_eq!(s.events[4].action, Action::Set(Setting::BladeA, vec![1.0, 2.0, 3.0]));
         let e = Script::parse("1 click 4\n").unwrap_err().to_string();
         assert!(e.contains("script line 1"), "{e}");
         let e = Script::parse("\n2 set colour 1\n").unwrap_err().to_string();
@@ -614,7 +315,7 @@ mod tests {
     #[test]
     fn set_elastic_checks_each_number_and_names_it() {
         let ok = Script::parse("1 set elastic 2e6 0.45 1100 40\n2 set elastic 5e5 0.25 1000 0\n").unwrap();
-        assert_eq!(ok.events[0].action, Action::Set("elastic".into(), vec![2e6, 0.45, 1100.0, 40.0]));
+        assert_eq!(ok.events[0].action, Action::Set(Setting::Elastic, vec![2e6, 0.45, 1100.0, 40.0]));
         let cases: &[(&str, &[&str])] = &[
             ("1 set elastic 0 0.3 1000 0", &["youngs_modulus", "number 1", "> 0", "Pa"]),
             ("1 set elastic 1e5 0.5 1000 0", &["poisson_ratio", "number 2", "from 0.25 to 0.45", "0.5"]),
@@ -632,8 +333,8 @@ mod tests {
             }
         }
         // The same check the app applies to a panel value.
-        assert!(check_setting("elastic", &[1e5, 0.46, 1000.0, 0.0]).is_err());
-        assert!(check_setting("elastic", &[1e5, 0.45, 1000.0, 0.0]).is_ok());
+        assert!(Setting::Elastic.check(&[1e5, 0.46, 1000.0, 0.0]).is_err());
+        assert!(Setting::Elastic.check(&[1e5, 0.45, 1000.0, 0.0]).is_ok());
     }
 
     /// What the recorder writes reads back as the same actions, bit for bit.
@@ -643,11 +344,11 @@ mod tests {
             Action::Press(640.123_5, 0.1),
             Action::Move(1.0e-7, 799.5),
             Action::Release,
-            Action::Key("space".into()),
+            Action::Key(Key::Space),
             Action::Tool(Tool::Blade),
-            Action::Set("blade".into(), vec![0.1, 0.2, 0.3, 1.1, 1.2, 1.3, 0.7, 0.8, 0.9, 0.2]),
-            Action::Set("gravity".into(), vec![0.0, -9.81, std::f32::consts::PI]),
-            Action::Set("elastic".into(), vec![1.234_567e6, 0.45, 1070.3, 0.1]),
+            Action::Set(Setting::Blade, vec![0.1, 0.2, 0.3, 1.1, 1.2, 1.3, 0.7, 0.8, 0.9, 0.2]),
+            Action::Set(Setting::Gravity, vec![0.0, -9.81, std::f32::consts::PI]),
+            Action::Set(Setting::Elastic, vec![1.234_567e6, 0.45, 1070.3, 0.1]),
             Action::Engine(crate::Backend::Cpu),
             Action::Integrator(Integrator::VelocityVerlet),
             Action::Mode(CutMode::Discrete),
@@ -655,7 +356,7 @@ mod tests {
             Action::Window(1280, 800),
             Action::Path("/tmp/a dir/s.snapshot".into()),
             Action::Recover(true),
-            Action::Key("ctrl+s".into()),
+            Action::Key(Key::CtrlS),
             Action::Mesh(0.123_456_79, "meshes/a blob.obj".into()),
             Action::ExportDir("/tmp/an export".into()),
         ];

@@ -9,12 +9,12 @@ use super::invariants::{check_state, names_one_of};
 use super::rng::{Rng, tally};
 
 const SHIPPED: &[(&str, &str)] = &[
-    ("cube-drop", include_str!("../../scenes/cube-drop.toml")),
-    ("cut-demo", include_str!("../../scenes/cut-demo.toml")),
-    ("study-cube", include_str!("../../scenes/study-cube.toml")),
-    ("two-bodies", include_str!("../../scenes/two-bodies.toml")),
+    ("cube-drop", include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cube-drop.toml"))),
+    ("cut-demo", include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml"))),
+    ("study-cube", include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/study-cube.toml"))),
+    ("two-bodies", include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/two-bodies.toml"))),
     // The physical form: E, ν, ρ, η mutated like any other field.
-    ("silicone-beam", include_str!("../../scenes/silicone-beam.toml")),
+    ("silicone-beam", include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/silicone-beam.toml"))),
 ];
 
 /// A path into the TOML tree: table keys and array indices.
@@ -191,7 +191,7 @@ fn simulate(scene: &Scene, expect: &[String]) {
                 assert!(e.to_string().contains("dt"), "{e}");
                 // A dt from the physics must hold for the scene's own forces.
                 // A launch past a tenth of the watchdog's cap (1e18 m/s) is accepted and its
-                // first step reported as a divergence (tests/regression_extremes.rs relies on
+                // first step reported as a divergence (tests/suite/regression_extremes.rs relies on
                 // it: scene seed 10000911, velocity 1e30); any other auto-dt divergence fails.
                 let launch = scene.bodies.iter().map(|b| b.velocity.length()).fold(0.0, f32::max);
                 assert!(scene.sim.auto_accuracy.is_none() || launch >= 1e17, "dt = \"auto\" diverged: {e}");

@@ -2,8 +2,8 @@
 //! number (refused), then mutated (words dropped, duplicated, replaced by weird tokens, lines
 //! truncated), parsed.
 
-use springcut::app::Tool;
-use springcut::app::script::{Action, KEYS, Rule, SETTINGS, Script};
+use springcut::app::script::Script;
+use springcut::app::{Action, Key, Rule, Setting, Tool};
 use springcut::{Backend, CutMode, Integrator};
 
 use super::rng::{Rng, tally};
@@ -78,7 +78,7 @@ fn good_line(rng: &mut Rng) -> (String, &'static str, Vec<usize>) {
             vec![finite(rng), finite(rng), finite(rng), finite(rng), format!("{}", 1 + rng.below(60))],
             vec![0, 1, 2, 3, 4],
         ),
-        5 => ("key", vec![rng.pick(KEYS).to_string()], vec![]),
+        5 => ("key", vec![rng.pick(Key::ALL).name().to_string()], vec![]),
         6 => ("tool", vec![rng.pick(Tool::NAMES).to_string()], vec![]),
         7 => ("engine", vec![rng.pick(Backend::NAMES).to_string()], vec![]),
         8 => ("integrator", vec![rng.pick(Integrator::NAMES).to_string()], vec![]),
@@ -89,14 +89,14 @@ fn good_line(rng: &mut Rng) -> (String, &'static str, Vec<usize>) {
             ("camera", c, vec![0, 1, 2, 3, 4, 5])
         }
         _ => {
-            let setting = rng.pick(SETTINGS);
-            let mut args = vec![setting.name.to_string()];
-            args.extend((0..setting.count).map(|i| accepted(rng, setting.rule_of(i).0)));
-            if setting.name == "blade" {
+            let setting = rng.pick(Setting::ALL);
+            let mut args = vec![setting.name().to_string()];
+            args.extend((0..setting.count()).map(|i| accepted(rng, setting.rule_of(i).0)));
+            if setting.name() == "blade" {
                 // The whole blade: its width, the 10th number, is a positive length.
                 args[10] = accepted(rng, Rule::Positive);
             }
-            ("set", args, (1..=setting.count).collect())
+            ("set", args, (1..=setting.count()).collect())
         }
     };
     let line = format!("{frame}{stamp} {word}{}{}", if args.is_empty() { "" } else { " " }, args.join(" "));
@@ -202,11 +202,11 @@ pub(crate) fn run(seed: u64) {
 /// A `set elastic E ν ρ η` line with one number out of its range (E or ρ ≤ 0, ν outside
 /// [0.25, 0.45], η < 0) is refused, the error naming that number's field; in range it parses.
 fn elastic_line_refused(rng: &mut Rng) {
-    let setting = SETTINGS.iter().find(|s| s.name == "elastic").expect("`set elastic` is a setting");
-    let mut values: Vec<String> = (0..setting.count).map(|i| accepted(rng, setting.rule_of(i).0)).collect();
+    let setting = Setting::ALL.iter().find(|s| s.name() == "elastic").expect("`set elastic` is a setting");
+    let mut values: Vec<String> = (0..setting.count()).map(|i| accepted(rng, setting.rule_of(i).0)).collect();
     let good = format!("1 set elastic {}", values.join(" "));
     Script::parse(&good).unwrap_or_else(|e| panic!("`{good}` is refused: {e}"));
-    let i = rng.below(setting.count as u64) as usize;
+    let i = rng.below(setting.count() as u64) as usize;
     let (_, part) = setting.rule_of(i);
     let part = part.expect("each number of `set elastic` is named");
     values[i] = match part.name {
