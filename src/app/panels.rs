@@ -501,3 +501,81 @@ fn stats(p: &mut EguiUi, ui: &Ui) {
         p.label(format!("adapter: {}", s.adapter));
     });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::{App, AppOptions};
+
+    /// The panels make actions only from input: frames without any make none, so a recording
+    /// holds what the user did and nothing every frame.
+    #[test]
+    fn the_panels_make_no_action_without_input() {
+        let scene = crate::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
+        let mut app = App::new(scene, AppOptions::default());
+        app.fields.help = true;
+        let ctx = egui::Context::default();
+        for _ in 0..3 {
+            let mut actions = Vec::new();
+            let (ui, fields, editor) = (&app.ui, &mut app.fields, &app.editor);
+            let output = ctx.run_ui(egui::RawInput::default(), |root| actions.extend(show(root, ui, fields, editor)));
+            output.drop_without_applying_deltas();
+            assert!(actions.is_empty(), "{actions:?}");
+        }
+    }
+
+    /// Where the text `label` is drawn, from one pass's shapes.
+    fn text_at(shapes: &[egui::epaint::ClippedShape], label: &str) -> Option<egui::Pos2> {
+        fn find(shape: &egui::Shape, label: &str) -> Option<egui::Pos2> {
+            match shape {
+                egui::Shape::Text(t) if t.galley.text() == label => Some(t.pos + t.galley.rect.center().to_vec2()),
+                egui::Shape::Vec(v) => v.iter().find_map(|s| find(s, label)),
+                _ => None,
+            }
+        }
+        shapes.iter().find_map(|c| find(&c.shape, label))
+    }
+
+    /// A click on a panel's widget is its one action (the Cut tool's radio button `tool cut`,
+    /// Pause `key space`, Reset `key r`); a click on a display switch or a panel's header
+    /// changes what is shown and makes none.
+    #[test]
+    fn a_click_on_a_panel_widget_makes_its_action() {
+        let scene = crate::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
+        let mut app = App::new(scene, AppOptions::default());
+        let ctx = egui::Context::default();
+        let pass = |app: &mut App, events: Vec<egui::Event>| {
+            let mut actions = Vec::new();
+            let (ui, fields, editor) = (&app.ui, &mut app.fields, &app.editor);
+            let input = egui::RawInput { events, ..Default::default() };
+            let output = ctx.run_ui(input, |root| actions.extend(show(root, ui, fields, editor)));
+            let shapes = output.shapes.clone();
+            output.drop_without_applying_deltas();
+            (actions, shapes)
+        };
+        let click = |at: egui::Pos2, pressed: bool| {
+            let button = egui::PointerButton::Primary;
+            vec![
+                egui::Event::PointerMoved(at),
+                egui::Event::PointerButton { pos: at, button, pressed, modifiers: Default::default() },
+            ]
+        };
+        let steps = [
+            ("Cut", vec![Action::Tool(Tool::Cut)]),
+            ("springs", vec![]),
+            // Opens the Simulation panel: its buttons are keys.
+            ("Simulation", vec![]),
+            ("Pause", vec![Action::Key(Key::Space)]),
+            ("Reset", vec![Action::Key(Key::R)]),
+        ];
+        for (label, expected) in steps {
+            // A few passes first: an opening panel animates.
+            let shapes = (0..10).map(|_| pass(&mut app, Vec::new()).1).last().unwrap();
+            let at = text_at(&shapes, label).unwrap_or_else(|| panic!("no `{label}` drawn"));
+            let mut actions = pass(&mut app, click(at, true)).0;
+            actions.extend(pass(&mut app, click(at, false)).0);
+            assert_eq!(actions, expected, "{label}");
+        }
+        assert!(app.fields.springs, "the springs switch is on");
+    }
+}

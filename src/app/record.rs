@@ -84,3 +84,37 @@ impl App {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::actions::{Key, Setting, Tool};
+    use crate::app::{App, AppOptions};
+
+    /// One path: the actions `apply` takes are the recording's lines, stamped with the frame they
+    /// count for; a value the scene refuses changes nothing and is not recorded.
+    #[test]
+    fn the_recorder_writes_what_apply_takes_and_not_what_it_refuses() {
+        let dir = std::env::temp_dir().join(format!("springcut-record-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("recording.txt");
+        let scene = crate::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
+        let mut app = App::new(scene, AppOptions::default());
+        app.recorder = Some(Recorder::create(&path).unwrap());
+        app.recorded_camera = Some(app.camera);
+        app.apply(Action::Key(Key::Space));
+        app.apply(Action::Tool(Tool::Cut));
+        app.apply(Action::Set(Setting::BladeStep, vec![0.45]));
+        // cut-demo's block weighs its density × its volume: no mass per particle to set.
+        app.apply(Action::Set(Setting::Mass, vec![2.0]));
+        app.frame = 3;
+        app.apply(Action::Key(Key::C));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+        assert_eq!(lines, ["0 @0 key space", "0 @0 tool cut", "0 @0 set blade_step 0.45", "3 @0 key c"], "{text}");
+        assert!(!app.ui.playing && app.ui.tool == Tool::Cut && app.ui.blade_step == 0.45 && app.ui.advance == 1);
+        let error = app.ui.error.clone().unwrap_or_default();
+        assert!(error.contains("set mass") && error.contains("density"), "{error}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
