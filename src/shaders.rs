@@ -1,7 +1,8 @@
 //! WGSL sources. WGSL has no `#include`, so each kernel is compiled as the shared prelude
 //! (`shaders/common/*.wgsl`) followed by its own file: `kernel!` puts them together. The
 //! compute kernels are declared, source and bindings, in `src/gpu/kernels/mod.rs`; the render
-//! shaders here. The tests compare the prelude's structs with their Rust mirrors.
+//! shaders here, their pipelines and bindings in `src/render/pipelines.rs`. The tests compare
+//! the prelude's structs with their Rust mirrors.
 
 /// One shader: its name (a compute kernel's entry point, and its file name) and full source.
 #[derive(Debug, Clone, Copy)]
@@ -59,6 +60,16 @@ pub(crate) mod tests {
         naga::front::wgsl::parse_str(source).unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)))
     }
 
+    /// The module of `shader`, validated, and naga's analysis of it (which entry point uses
+    /// which global).
+    pub(crate) fn validated(shader: KernelSource) -> (naga::Module, naga::valid::ModuleInfo) {
+        let module = parse(shader.source);
+        let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}: {}", shader.name, e.emit_to_string(shader.source)));
+        (module, info)
+    }
+
     #[test]
     fn render_shaders_parse_and_validate() {
         let cases: [(KernelSource, &[&str]); 5] = [
@@ -69,14 +80,40 @@ pub(crate) mod tests {
             (SURFACE_NORMALS, &["surface_normals"]),
         ];
         for (k, entries) in cases {
-            let module = parse(k.source);
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-                .validate(&module)
-                .unwrap_or_else(|e| panic!("{}: {}", k.name, e.emit_to_string(k.source)));
+            let (module, _) = validated(k);
             for e in entries {
                 assert!(module.entry_points.iter().any(|p| p.name == *e), "{} lacks {e}", k.name);
             }
         }
+    }
+
+    /// The bound globals of `module` (`what`, for messages), by binding: each one's binding,
+    /// name and access. Every one must be in group 0.
+    pub(crate) fn bound_globals<'m>(
+        module: &'m naga::Module,
+        what: &str,
+    ) -> Vec<(u32, &'m str, crate::gpu::kernels::Access)> {
+        use crate::gpu::kernels::Access;
+        let mut globals: Vec<(u32, &str, Access)> = module
+            .global_variables
+            .iter()
+            .filter_map(|(_, g)| {
+                let binding = g.binding.as_ref()?;
+                let name = g.name.as_deref().expect("a named binding");
+                assert_eq!(binding.group, 0, "{what}: {name} is not in group 0");
+                let access = match g.space {
+                    naga::AddressSpace::Uniform => Access::Uniform,
+                    naga::AddressSpace::Storage { access } if access.contains(naga::StorageAccess::STORE) => {
+                        Access::ReadWrite
+                    }
+                    naga::AddressSpace::Storage { .. } => Access::Read,
+                    other => panic!("{what}: {name} in {other:?}"),
+                };
+                Some((binding.binding, name, access))
+            })
+            .collect();
+        globals.sort_by_key(|&(binding, _, _)| binding);
+        globals
     }
 
     /// Each member's (name, offset) and the size of the struct `name` in `source`, from naga's

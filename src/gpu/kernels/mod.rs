@@ -26,6 +26,27 @@ pub(crate) enum Access {
     ReadWrite,
 }
 
+impl Access {
+    /// The bind group layout entry of buffer binding `binding` used this way, seen by the
+    /// stages `visibility` (the renderer's pipelines are declared with the same accesses).
+    pub(crate) fn layout_entry(self, binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+        wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility,
+            ty: wgpu::BindingType::Buffer {
+                ty: match self {
+                    Access::Uniform => wgpu::BufferBindingType::Uniform,
+                    Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                    Access::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }
+    }
+}
+
 /// `kernels! { Name = "file" + "common" ... { Buffer: Access, ... } ... }`: the [`Kernel`] enum
 /// with one variant per entry, its source and its bindings in binding order.
 macro_rules! kernels {
@@ -197,24 +218,9 @@ impl ComputeKernel {
             // this out. The checked build runs the same tests.
             unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
         };
-        let entries: Vec<wgpu::BindGroupLayoutEntry> = id
-            .bindings()
-            .iter()
-            .enumerate()
-            .map(|(n, (_, access))| wgpu::BindGroupLayoutEntry {
-                binding: n as u32,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty: match access {
-                        Access::Uniform => wgpu::BufferBindingType::Uniform,
-                        Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
-                        Access::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
-                    },
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            })
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = (0u32..)
+            .zip(id.bindings())
+            .map(|(n, &(_, access))| access.layout_entry(n, wgpu::ShaderStages::COMPUTE))
             .collect();
         let layout = device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(kernel.name), entries: &entries });
@@ -318,7 +324,7 @@ impl BindGroups {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::shaders::tests::parse;
+    use crate::shaders::tests::{bound_globals, parse};
 
     #[test]
     fn every_kernel_parses_and_validates() {
@@ -383,25 +389,7 @@ mod tests {
     fn binding_tables_match_the_wgsl() {
         for &k in Kernel::ALL {
             let module = parse(k.source().source);
-            let mut globals: Vec<(u32, &str, Access)> = module
-                .global_variables
-                .iter()
-                .filter_map(|(_, g)| {
-                    let binding = g.binding.as_ref()?;
-                    let name = g.name.as_deref().expect("a named binding");
-                    assert_eq!(binding.group, 0, "{}: {name} is not in group 0", k.name());
-                    let access = match g.space {
-                        naga::AddressSpace::Uniform => Access::Uniform,
-                        naga::AddressSpace::Storage { access } if access.contains(naga::StorageAccess::STORE) => {
-                            Access::ReadWrite
-                        }
-                        naga::AddressSpace::Storage { .. } => Access::Read,
-                        other => panic!("{}: {name} in {other:?}", k.name()),
-                    };
-                    Some((binding.binding, name, access))
-                })
-                .collect();
-            globals.sort_by_key(|&(binding, _, _)| binding);
+            let globals = bound_globals(&module, k.name());
             let table = k.bindings();
             let wgsl: Vec<u32> = globals.iter().map(|g| g.0).collect();
             assert_eq!(
