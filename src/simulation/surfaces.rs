@@ -18,8 +18,8 @@ use crate::surface::embed::{Bindings, Grid, bind};
 use crate::surface::embedded::Surface;
 use crate::surface::export::{PieceMesh, pieces_of, write_pieces};
 use crate::surface::plane::Plane;
-use crate::surface::slit::{OpenSlit, Side, Slit, SlitOrigin, Window, slit_by_plane_of_checked, slit_open_by_plane};
-use crate::surface::split::CAP;
+use crate::surface::slit::{OpenSlit, Side, Slit, SlitOrigin, Window, slit_by_plane};
+use crate::surface::split::{CAP, SplitMode};
 
 /// Whether `surface` is closed by index (every edge in two triangles, run both ways).
 pub(super) fn is_closed(surface: &Surface) -> bool {
@@ -81,11 +81,8 @@ impl Simulation {
             // Closed surfaces get cut faces, open ones (an open source mesh) only their
             // triangles split.
             let closed = grown.map_or(self.closed[n], |(_, closed)| closed);
-            let slit = if closed {
-                slit_by_plane_of_checked(&mesh, &plane, &window)
-            } else {
-                slit_open_by_plane(&mesh, &plane, &window)
-            };
+            let mode = if closed { SplitMode::KnownClosed } else { SplitMode::Open };
+            let slit = slit_by_plane(&mesh, &plane, &window, mode);
             let Ok(Some(slit)) = slit else { continue };
             let span = &self.layout.spans()[n];
             let body = &self.scene.bodies[n];

@@ -17,5 +17,5 @@ pub mod split;
 mod topology;
 
 pub use plane::Plane;
-pub use split::{SidedMesh, Split, VertexOrigin, split_by_plane, split_open_by_plane};
+pub use split::{SidedMesh, Split, SplitMode, VertexOrigin, split_by_plane};
 pub use topology::{check_closed, components};

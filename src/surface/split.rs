@@ -125,48 +125,41 @@ impl SidedMesh {
     }
 }
 
-/// Cuts `mesh` by `plane` into its part below and its part above, each closed with cap faces
-/// on the plane.
-///
-/// `mesh` must be closed and consistently wound *by vertex index* (every edge in exactly two
-/// triangles, run once each way; weld a file's mesh with [`TriMesh::welded`] first) and wound
-/// outward; a split's output is, so it can be split again. A plane that misses the mesh (or
-/// only touches it) gives one side the mesh unchanged and the other side empty.
-///
-/// Errors: an invalid plane ([`Error::InvalidField`]); a mesh with no triangles, a non-finite
-/// vertex or one that is not closed, manifold and consistently wound ([`Error::Mesh`], naming
-/// the first offending triangle or edge).
-pub fn split_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
-    split(mesh, plane, Mode::Checked)
-}
-
-/// A mesh that need not be closed (an open source mesh: a sheet, a scan with holes) cut by
-/// `plane`: the triangles on each side, those crossing it cut to it, and no cap faces. The
-/// errors of [`split_by_plane`] but closedness.
-pub fn split_open_by_plane(mesh: &TriMesh, plane: &Plane) -> Result<Split, Error> {
-    split(mesh, plane, Mode::Open)
-}
-
-/// What a split may assume of its input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Mode {
-    /// Closed and outward-wound, checked here: capped sides.
-    Checked,
-    /// Closed and outward-wound, checked before (a blade's next step slits the same surface
-    /// again): capped sides.
-    Trusted,
-    /// Anything: uncapped sides.
+/// What a split or a slit ([`super::slit::slit_by_plane`]) may assume of its input mesh, and so
+/// what it makes of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SplitMode {
+    /// Closed, manifold and consistently wound *by vertex index* (every edge in exactly two
+    /// triangles, run once each way; weld a file's mesh with [`TriMesh::welded`] first) and wound
+    /// outward, checked here: the sides are capped on the plane.
+    #[default]
+    Closed,
+    /// As `Closed`, known to be so and not checked again (a mesh that passed before: the
+    /// surface a blade's earlier steps slit); the check sorts every edge, the largest part of a
+    /// step's surface update on a big mesh.
+    KnownClosed,
+    /// Anything (an open source mesh: a sheet, a scan with holes): the triangles on each side,
+    /// those crossing the plane cut to it, and no cap faces.
     Open,
 }
 
-/// [`split_by_plane`] or [`split_open_by_plane`] by `mode`.
-pub(super) fn split(mesh: &TriMesh, plane: &Plane, mode: Mode) -> Result<Split, Error> {
+/// Cuts `mesh` by `plane` into its part below and its part above; for a closed `mode`, each
+/// closed with cap faces on the plane.
+///
+/// A split's output is closed and outward-wound where its input is, so it can be split again.
+/// A plane that misses the mesh (or only touches it) gives one side the mesh unchanged and the
+/// other side empty.
+///
+/// Errors: an invalid plane ([`Error::InvalidField`]); a mesh with no triangles, a non-finite
+/// vertex or, for [`SplitMode::Closed`], one that is not closed, manifold and consistently wound
+/// ([`Error::Mesh`], naming the first offending triangle or edge).
+pub fn split_by_plane(mesh: &TriMesh, plane: &Plane, mode: SplitMode) -> Result<Split, Error> {
     const WHAT: &str = "surface";
     plane.check()?;
     if mesh.triangles.is_empty() {
         return Err(Error::Mesh { mesh: WHAT.into(), message: "has no triangles; there is nothing to split".into() });
     }
-    if mode == Mode::Checked {
+    if mode == SplitMode::Closed {
         check_closed(mesh, WHAT)?;
     }
     let used = {
@@ -269,7 +262,7 @@ pub(super) fn split(mesh: &TriMesh, plane: &Plane, mode: Mode) -> Result<Split, 
         sides[side].parent.push(parent);
     }
 
-    if mode == Mode::Open {
+    if mode == SplitMode::Open {
         let [below, above] = sides;
         return Ok(Split { below, above });
     }

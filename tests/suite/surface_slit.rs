@@ -6,8 +6,8 @@
 
 use glam::{DVec3, Vec3};
 use springcut::mesh::TriMesh;
-use springcut::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane, slit_open_by_plane};
-use springcut::surface::{Plane, check_closed, components, split_by_plane};
+use springcut::surface::slit::{Side, Slit, SlitOrigin, Window, slit_by_plane};
+use springcut::surface::{Plane, SplitMode, check_closed, components, split_by_plane};
 use std::f64::consts::PI;
 
 /// The unit cube [0, 1]³.
@@ -32,7 +32,7 @@ fn horizontal(height: f32, reach: f64) -> (Plane, Window) {
 /// The slit, checked for what every slit must be: closed and outward by index, the volume of
 /// the input, every cap face on the plane and inside the window (its edge included).
 fn slit_checked(mesh: &TriMesh, plane: &Plane, window: &Window) -> Slit {
-    let slit = slit_by_plane(mesh, plane, window).unwrap().expect("the window meets the section");
+    let slit = slit_by_plane(mesh, plane, window, SplitMode::Closed).unwrap().expect("the window meets the section");
     check_closed(&slit.mesh, "slit").unwrap();
     let (whole, got) = (mesh.signed_volume(), slit.mesh.signed_volume());
     assert!((got / whole - 1.0).abs() < 1e-6, "a slit changed the volume: {got} vs {whole}");
@@ -117,7 +117,7 @@ fn a_window_over_the_whole_section_is_the_plain_split() {
     let sphere = TriMesh::uv_sphere(1.0, 16, 32);
     let (plane, window) = horizontal(0.3, 5.0);
     let slit = slit_checked(&sphere, &plane, &window);
-    let split = split_by_plane(&sphere, &plane).unwrap();
+    let split = split_by_plane(&sphere, &plane, SplitMode::Closed).unwrap();
     let parts = components(&slit.mesh);
     assert_eq!(parts.len(), 2, "a cut through the whole body leaves two pieces");
     let mut volumes: Vec<f64> = parts
@@ -146,7 +146,7 @@ fn a_sphere_slit_part_way_has_faces_the_area_of_the_disc_segment_the_blade_passe
         let slit = slit_checked(&sphere, &plane, &window);
         assert_eq!(components(&slit.mesh).len(), 1);
         // The same every time (no hashing order leaks out: a snapshot holds it).
-        assert_eq!(slit_by_plane(&sphere, &plane, &window).unwrap().as_ref(), Some(&slit));
+        assert_eq!(slit_by_plane(&sphere, &plane, &window, SplitMode::Closed).unwrap().as_ref(), Some(&slit));
         let segment = PI / 2.0 + reach * (1.0 - reach * reach).sqrt() + reach.asin();
         let area = cap_area(&slit) / 2.0;
         assert!((area / segment - 1.0).abs() < 2e-3, "reach {reach}: each face {area}, the segment {segment}");
@@ -160,7 +160,7 @@ fn a_deeper_slit_and_a_crossing_cut_of_a_slit_body_stay_closed() {
     let slit = slit_checked(&sphere, &plane, &window);
     // A cut across the first one, through everything: closed pieces, the volume kept.
     let across = Plane::through(Vec3::new(0.25, 0.0, 0.0), Vec3::X);
-    let split = split_by_plane(&slit.mesh, &across).unwrap();
+    let split = split_by_plane(&slit.mesh, &across, SplitMode::Closed).unwrap();
     for side in [&split.below, &split.above] {
         check_closed(&side.mesh, "side").unwrap();
     }
@@ -176,9 +176,9 @@ fn a_deeper_slit_and_a_crossing_cut_of_a_slit_body_stay_closed() {
 fn a_window_missing_the_section_changes_nothing() {
     let (plane, mut window) = horizontal(0.5, -1.0);
     window.v = (0.0, 0.5); // y from −2 to −1.5: short of the cube
-    assert!(slit_by_plane(&cube(), &plane, &window).unwrap().is_none());
+    assert!(slit_by_plane(&cube(), &plane, &window, SplitMode::Closed).unwrap().is_none());
     let above = Plane::through(Vec3::new(0.0, 0.0, 3.0), Vec3::Z);
-    assert!(slit_by_plane(&cube(), &above, &horizontal(3.0, 1.0).1).unwrap().is_none());
+    assert!(slit_by_plane(&cube(), &above, &horizontal(3.0, 1.0).1, SplitMode::Closed).unwrap().is_none());
 }
 
 #[test]
@@ -231,8 +231,8 @@ fn slit_sheet(from: f64, to: f64) -> (Slit, Vec<f64>) {
         length: 4.0,
         v: (from + 2.0, to + 2.0),
     };
-    assert!(slit_by_plane(&mesh, &plane, &window).is_err(), "the closed slit refuses an open mesh");
-    let slit = slit_open_by_plane(&mesh, &plane, &window).unwrap().expect("the window meets the section");
+    assert!(slit_by_plane(&mesh, &plane, &window, SplitMode::Closed).is_err(), "the closed slit refuses an open mesh");
+    let slit = slit_by_plane(&mesh, &plane, &window, SplitMode::Open).unwrap().expect("the window meets the section");
     let m = &slit.mesh;
     assert!(!slit.cap.contains(&true), "an open mesh gets no cut faces");
     let whole = area(&mesh, mesh.triangles.iter().copied());

@@ -6,7 +6,7 @@
 
 use glam::{DVec3, Vec3};
 use springcut::mesh::TriMesh;
-use springcut::surface::{Plane, SidedMesh, Split, VertexOrigin, check_closed, split_by_plane};
+use springcut::surface::{Plane, SidedMesh, Split, SplitMode, VertexOrigin, check_closed, split_by_plane};
 use std::f64::consts::PI;
 
 /// The unit cube [0, 1]³.
@@ -106,7 +106,7 @@ fn check_side(side: &SidedMesh, input: &TriMesh, plane: &Plane, below: bool) {
 /// Splits, checks both sides and the volumes against the whole and the reference; returns the
 /// split.
 fn split_checked(mesh: &TriMesh, plane: &Plane) -> Split {
-    let split = split_by_plane(mesh, plane).unwrap();
+    let split = split_by_plane(mesh, plane, SplitMode::Closed).unwrap();
     check_side(&split.below, mesh, plane, true);
     check_side(&split.above, mesh, plane, false);
     let whole = mesh.signed_volume();
@@ -185,17 +185,19 @@ fn a_fine_spheres_cap_has_the_analytic_spherical_cap_volume() {
 #[test]
 fn a_plane_missing_or_touching_the_mesh_leaves_it_whole_on_one_side() {
     let sphere = TriMesh::uv_sphere(1.0, 8, 12);
-    let split = split_by_plane(&sphere, &Plane::through(Vec3::new(0.0, 2.0, 0.0), Vec3::Y)).unwrap();
+    let split = split_by_plane(&sphere, &Plane::through(Vec3::new(0.0, 2.0, 0.0), Vec3::Y), SplitMode::Closed).unwrap();
     assert!(split.above.is_empty() && split.below.mesh == sphere);
     assert!(split.below.origins.iter().enumerate().all(|(i, o)| *o == VertexOrigin::Source(i as u32)));
-    let split = split_by_plane(&sphere, &Plane::through(Vec3::new(0.0, -2.0, 0.0), Vec3::Y)).unwrap();
+    let split =
+        split_by_plane(&sphere, &Plane::through(Vec3::new(0.0, -2.0, 0.0), Vec3::Y), SplitMode::Closed).unwrap();
     assert!(split.below.is_empty() && split.above.mesh == sphere && !split.above.cap.contains(&true));
     // Touching the top pole only: the part above is flat (left out); below is all of it.
     let split = split_checked(&sphere, &Plane::through(Vec3::new(0.0, 1.0, 0.0), Vec3::Y));
     assert!(split.above.is_empty());
     assert!((volume(&split.below) / sphere.signed_volume() - 1.0).abs() < 1e-12);
     // Touching the bottom pole: it counts as above, so nothing is below.
-    let split = split_by_plane(&sphere, &Plane::through(Vec3::new(0.0, -1.0, 0.0), Vec3::Y)).unwrap();
+    let split =
+        split_by_plane(&sphere, &Plane::through(Vec3::new(0.0, -1.0, 0.0), Vec3::Y), SplitMode::Closed).unwrap();
     assert!(split.below.is_empty() && split.above.mesh == sphere);
     // A cube face lying in the plane: the whole cube is on one side.
     let split = split_checked(&cube(), &Plane::through(Vec3::new(0.0, 0.0, 1.0), Vec3::Z));
@@ -320,22 +322,23 @@ fn an_open_or_flipped_mesh_or_a_bad_plane_is_an_error_naming_the_fault() {
     let plane = Plane::through(Vec3::ZERO, Vec3::Y);
     let mut open = TriMesh::torus(2.0, 0.5, 16, 8);
     open.triangles.remove(5);
-    let e = split_by_plane(&open, &plane).unwrap_err().to_string();
+    let e = split_by_plane(&open, &plane, SplitMode::Closed).unwrap_err().to_string();
     assert!(e.contains("not closed") && e.contains("edge") && e.contains("weld"), "{e}");
     let mut flipped = TriMesh::uv_sphere(1.0, 8, 12);
     flipped.triangles[7].swap(0, 1);
-    let e = split_by_plane(&flipped, &plane).unwrap_err().to_string();
+    let e = split_by_plane(&flipped, &plane, SplitMode::Closed).unwrap_err().to_string();
     assert!(e.contains("consistently wound"), "{e}");
     let sphere = TriMesh::uv_sphere(1.0, 8, 12);
-    let e = split_by_plane(&sphere, &Plane::through(Vec3::ZERO, Vec3::ZERO)).unwrap_err().to_string();
+    let e =
+        split_by_plane(&sphere, &Plane::through(Vec3::ZERO, Vec3::ZERO), SplitMode::Closed).unwrap_err().to_string();
     assert!(e.contains("plane") && e.contains("length"), "{e}");
     let empty = TriMesh { vertices: vec![], triangles: vec![] };
-    assert!(split_by_plane(&empty, &plane).unwrap_err().to_string().contains("no triangles"));
+    assert!(split_by_plane(&empty, &plane, SplitMode::Closed).unwrap_err().to_string().contains("no triangles"));
     // An unwelded sphere (each triangle its own corners) is open by index.
     let loose = TriMesh {
         vertices: sphere.triangles.iter().flat_map(|t| t.map(|i| sphere.vertices[i as usize])).collect(),
         triangles: (0..sphere.triangles.len() as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect(),
     };
-    assert!(split_by_plane(&loose, &plane).unwrap_err().to_string().contains("not closed"));
-    assert!(split_by_plane(&loose.welded(), &plane).is_ok());
+    assert!(split_by_plane(&loose, &plane, SplitMode::Closed).unwrap_err().to_string().contains("not closed"));
+    assert!(split_by_plane(&loose.welded(), &plane, SplitMode::Closed).is_ok());
 }

@@ -1,0 +1,84 @@
+//! A cap face clipped to the window (Sutherland–Hodgman against its four edge lines), its
+//! points keyed by what they lie on so that neighbouring faces make the same vertex.
+
+use glam::DVec3;
+
+use super::Window;
+
+/// A point of a cap being clipped: a plane point of the below side, or one the clip made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(super) enum Point {
+    /// Below-side vertex `0`.
+    Input(u32),
+    /// Where window line `2` crosses the below side's edge `0`–`1` (lower index first).
+    OnEdge(u32, u32, u8),
+    /// Where window lines `0` and `1` meet (lower first).
+    Corner(u8, u8),
+    /// The middle of the part of the below side's edge `0`–`1` inside the window, where the
+    /// edge enters and leaves it between its ends: each side has its own copy, so the slit's
+    /// two lips along the edge are two edges.
+    Mid(u32, u32),
+}
+
+/// What a clipped polygon's edge runs along.
+#[derive(Debug, Clone, Copy)]
+enum Carrier {
+    /// The below side's edge between these vertices (lower index first).
+    Edge(u32, u32),
+    /// A window line.
+    Line(u8),
+}
+
+/// The polygon of cap triangle `tri` inside the window, as points.
+pub(super) fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) -> DVec3) -> Vec<Point> {
+    // Most of a section lies outside a blade's window: a triangle with every corner outside
+    // one edge line has nothing inside.
+    let corners = tri.map(|v| window.lines(position(Point::Input(v))));
+    if (0..4).any(|k| corners.iter().all(|l| l[k] < 0.0)) {
+        return Vec::new();
+    }
+    let sorted = |a: u32, b: u32| Carrier::Edge(a.min(b), a.max(b));
+    let mut polygon: Vec<(Point, Carrier)> =
+        (0..3).map(|k| (Point::Input(tri[k]), sorted(tri[k], tri[(k + 1) % 3]))).collect();
+    for line in 0..4u8 {
+        if polygon.is_empty() {
+            break;
+        }
+        let s: Vec<f64> = polygon.iter().map(|&(p, _)| window.lines(position(p))[line as usize]).collect();
+        let crossing = |c: Carrier| match c {
+            Carrier::Edge(lo, hi) => Point::OnEdge(lo, hi, line),
+            Carrier::Line(m) => Point::Corner(m.min(line), m.max(line)),
+        };
+        let mut next = Vec::with_capacity(polygon.len() + 1);
+        for e in 0..polygon.len() {
+            let (p, carrier) = polygon[e];
+            let (sp, sq) = (s[e], s[(e + 1) % polygon.len()]);
+            if sp >= 0.0 {
+                next.push((p, carrier));
+                if sq < 0.0 {
+                    next.push((crossing(carrier), Carrier::Line(line)));
+                }
+            } else if sq >= 0.0 {
+                next.push((crossing(carrier), carrier));
+            }
+        }
+        polygon = next;
+    }
+    let mut points: Vec<Point> = polygon.into_iter().map(|(p, _)| p).collect();
+    points.dedup();
+    while points.len() > 1 && points.first() == points.last() {
+        points.pop();
+    }
+    // Between the two points where an edge enters and leaves the window, its middle.
+    let n = points.len();
+    let mut out = Vec::with_capacity(n + 1);
+    for k in 0..n {
+        out.push(points[k]);
+        if let (Point::OnEdge(lo, hi, _), Point::OnEdge(lo2, hi2, _)) = (points[k], points[(k + 1) % n])
+            && (lo, hi) == (lo2, hi2)
+        {
+            out.push(Point::Mid(lo, hi));
+        }
+    }
+    out
+}
