@@ -3,6 +3,11 @@
 //! the GPU engine's storage buffers directly (no per-frame readback); for the CPU engine it
 //! uploads the host state. Offscreen rendering to an image is built in; the app draws into its
 //! window's surface with the same code.
+//!
+//! By job: `pipelines` declares every pipeline once (shader, entry points, bindings, fixed
+//! state) and makes them, their layouts and bind groups; `uploads` owns the renderer's buffers
+//! (segment table, host state, surfaces); `frame` records a frame; `overlay` makes the room's
+//! and the blade's lines; `image` reads a picture back.
 
 mod frame;
 mod image;
@@ -85,8 +90,8 @@ impl View {
     }
 }
 
-/// The pipelines of [`pipelines`]'s table and the per-frame uniform; owns buffers only for
-/// CPU-engine simulations, and the segment table and surfaces it draws.
+/// The pipelines of the renderer's table (`src/render/pipelines.rs`) and the per-frame uniform;
+/// owns buffers only for CPU-engine simulations, and the segment table and surfaces it draws.
 pub struct Renderer {
     ctx: GpuContext,
     format: wgpu::TextureFormat,
