@@ -143,8 +143,9 @@ pub struct SimParams {
     /// Seconds of quiet before a piece falls asleep.
     pub sleep_after: f32,
     /// `Some(accuracy)`: `dt` and `substeps` are not the user's but chosen from the physics by
-    /// [`SimParams::auto`] with this accuracy, again whenever a simulation is built (so a
-    /// stiffer material or finer spacing gets a smaller step). Scene files say `dt = "auto"`.
+    /// [`Scene::auto_params`](crate::Scene::auto_params) with this accuracy, again whenever a
+    /// simulation is built (so a stiffer material or finer spacing gets a smaller step). Scene
+    /// files say `dt = "auto"`.
     pub auto_accuracy: Option<f32>,
 }
 
@@ -174,7 +175,8 @@ impl SimParams {
     /// in the fastest mode (the study's charts show the error this costs).
     pub const AUTO_ACCURACY: f32 = 0.05;
 
-    /// Simulated seconds per displayed frame that [`SimParams::auto`] fits whole steps into.
+    /// Simulated seconds per displayed frame that [`Scene::auto_params`](crate::Scene::auto_params)
+    /// fits whole steps into.
     pub const FRAME: f32 = 1.0 / 60.0;
 
     /// A time step given in f64 seconds (a scene file, a command line) as the f32 the kernels

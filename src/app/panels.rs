@@ -152,7 +152,7 @@ fn body(p: &mut EguiUi, ui: &mut Ui) {
             Ok(n) => {
                 p.label(format!("{n} particles"));
                 // What a Rebuild would cost, at the speed the engine shows now.
-                let substeps = ui.scene.sim.resolved(&ui.scene).map_or(ui.scene.sim.substeps, |s| s.substeps);
+                let substeps = ui.scene.resolved_params().map_or(ui.scene.sim.substeps, |s| s.substeps);
                 if rate > 0.0 {
                     let ms = n as f64 * substeps as f64 / rate * 1e3;
                     p.label(format!("≈ {ms:.1} ms of simulation per frame ({substeps} steps) at the current speed"));

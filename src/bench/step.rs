@@ -8,7 +8,6 @@ use super::timing::time_steps;
 use crate::error::Error;
 use crate::params::SimParams;
 use crate::scene::Scene;
-use crate::stability::Stability;
 use crate::{Backend, Simulation};
 
 /// A line with no `case`: [`RunReport`]'s fields, then what a step costs in memory.
@@ -37,7 +36,7 @@ pub fn bench_scene(scene: &Scene) -> Scene {
     scene.sim.sleep_speed = 0.0;
     // A method the scene's dt is too long for gets a step from the physics (the cost of a
     // step barely depends on its length).
-    let critical = Stability::of_scene(&scene, scene.sim.integrator).critical_dt;
+    let critical = scene.stability(scene.sim.integrator).critical_dt;
     if scene.sim.dt >= critical {
         scene.sim.auto_accuracy = Some(SimParams::AUTO_ACCURACY);
     }

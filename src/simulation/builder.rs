@@ -50,7 +50,7 @@ impl SimulationBuilder {
     pub fn build(self, scene: &Scene) -> Result<Simulation, Error> {
         scene.validate()?;
         // `dt = "auto"` follows the body it is built for.
-        let scene = Scene { sim: scene.sim.resolved(scene)?, ..scene.clone() };
+        let scene = Scene { sim: scene.resolved_params()?, ..scene.clone() };
         let layout = scene.layout()?;
         crate::memory::check_host_memory(layout.len() as u64)?;
         let params = KernelParams::new(&scene, &layout);

@@ -24,7 +24,6 @@ use crate::lattice::Layout;
 use crate::params::SimParams;
 use crate::report::{AdapterInfo, EngineChoice, Hit};
 use crate::scene::Scene;
-use crate::stability::Stability;
 use crate::state::{State, flags};
 use crate::uniforms::KernelParams;
 use user_forces::UserForce;
@@ -190,7 +189,7 @@ impl Simulation {
     /// The error for a state the watchdog rejected at `step`, with a dt that would be stable.
     fn diverged_error(&self, step: u64, kind: u32) -> Error {
         let sim = &self.scene.sim;
-        let stability = Stability::of_scene(&self.scene, sim.integrator);
+        let stability = self.scene.stability(sim.integrator);
         let reason = match kind {
             crate::cpu::NON_FINITE => "a position or velocity became non-finite".to_string(),
             crate::cpu::EXPLODED => format!("a particle moved faster than {:.3e} m/s", self.params.speed_limit),

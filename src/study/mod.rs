@@ -5,20 +5,27 @@
 //! written as they are measured (`study.json`, `study.csv`), so an interrupted study leaves
 //! what it finished; charts come from [`charts`]. [`run_sweeps`] runs some of the sweeps only.
 
-pub mod charts;
-pub mod elasticity;
+//!
+//! The records are here with the plan of a study and the order of its sweeps; `files.rs` reads
+//! and writes them, `accuracy.rs`, `stable_dt.rs` and `cut_resolution.rs` run the sweeps of
+//! their names, [`elasticity`] its cases.
 
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+mod accuracy;
+pub mod charts;
+mod cut_resolution;
+pub mod elasticity;
+mod files;
+mod stable_dt;
+
+pub use cut_resolution::cut_resolution_point;
+
+use std::path::Path;
 
 use serde::{Deserialize, Deserializer, Serialize};
 
+use crate::Backend;
 use crate::error::Error;
-use crate::params::{Integrator, SimParams};
-use crate::reference::{Reference, Trajectory};
 use crate::scene::Scene;
-use crate::stability::Stability;
-use crate::{Backend, Simulation};
 
 /// What to sweep.
 #[derive(Debug, Clone)]
@@ -147,80 +154,6 @@ fn read_infinite<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         None => Ok(f64::INFINITY),
         Some(Value::Number(v)) => Ok(v),
         Some(Value::Word(w)) => w.parse::<f64>().map_err(|_| serde::de::Error::custom(format!("not a number: {w}"))),
-    }
-}
-
-impl Study {
-    /// Reads a `study.json` written by [`Study::write`].
-    pub fn read(dir: &Path) -> Result<Self, Error> {
-        let path = dir.join("study.json");
-        let text = std::fs::read_to_string(&path)
-            .map_err(|source| Error::io(crate::error::IoOperation::ReadStudy, &path, source))?;
-        serde_json::from_str(&text).map_err(|e| Error::field("study.json", format!("{}: {e}", path.display())))
-    }
-
-    /// Writes `study.json` and `study.csv` (both sweeps, one table each, separated by a blank
-    /// line) into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<(), Error> {
-        let io = |path: PathBuf| move |source| Error::io(crate::error::IoOperation::WriteStudy, &path, source);
-        let json = serde_json::to_string_pretty(self).expect("plain data serialises");
-        std::fs::write(dir.join("study.json"), json).map_err(io(dir.join("study.json")))?;
-        let mut csv = String::from("integrator,dt,substeps,iterations,error,energy_drift,seconds,backend,adapter\n");
-        let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:e}"));
-        for p in &self.points {
-            csv += &format!(
-                "{},{:e},{},{},{},{},{:e},{},{}\n",
-                p.integrator,
-                p.dt,
-                p.substeps,
-                p.iterations,
-                opt(p.error),
-                opt(p.energy_drift),
-                p.seconds,
-                p.backend,
-                p.adapter.clone().unwrap_or_default().replace(',', ";")
-            );
-        }
-        csv += "\nintegrator,stiffness,damping,measured_dt,predicted_dt\n";
-        for s in &self.stability {
-            csv += &format!(
-                "{},{:e},{:e},{:e},{:e}\n",
-                s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
-            );
-        }
-        if !self.skipped.is_empty() {
-            csv += "\nskipped\n";
-            for why in &self.skipped {
-                csv += &format!("\"{}\"\n", why.replace('"', "'"));
-            }
-        }
-        csv += "\nspacing,particles,pieces,mass_error,centroid_error,surface_volume_error,seconds\n";
-        for c in &self.cut_resolution {
-            csv += &format!(
-                "{:e},{},{},{:e},{:e},{:e},{:e}\n",
-                c.spacing, c.particles, c.pieces, c.mass_error, c.centroid_error, c.surface_volume_error, c.seconds
-            );
-        }
-        csv += "\ncase,quantity,poisson_ratio,across,spacing,particles,measured,analytic,error,steps,settled,backend,seconds\n";
-        for e in &self.elasticity {
-            csv += &format!(
-                "{},{},{},{},{:e},{},{:e},{:e},{:e},{},{},{},{:e}\n",
-                e.case,
-                e.quantity,
-                e.poisson_ratio,
-                e.across,
-                e.spacing,
-                e.particles,
-                e.measured,
-                e.analytic,
-                e.error,
-                e.steps,
-                e.settled,
-                e.backend,
-                e.seconds
-            );
-        }
-        std::fs::write(dir.join("study.csv"), csv).map_err(io(dir.join("study.csv")))
     }
 }
 
@@ -361,10 +294,10 @@ pub fn run_sweeps(
     }
     study.write(out)?;
     if sweeps.contains(&Sweep::Accuracy) {
-        accuracy_sweep(scene, options, &plan, &mut study, out)?;
+        accuracy::sweep(scene, options, &plan, &mut study, out)?;
     }
     if sweeps.contains(&Sweep::Stability) {
-        stability_sweep(scene, options, &plan, &mut study, out)?;
+        stable_dt::sweep(scene, options, &plan, &mut study, out)?;
     }
     if sweeps.contains(&Sweep::CutResolution) {
         let bar = progress(options.progress, plan.cut_spacings.len() as u64, "cut resolution");
@@ -405,300 +338,6 @@ fn elasticity_sweep(options: &StudyOptions, plan: &Plan, study: &mut Study, out:
     }
     bar.finish();
     Ok(())
-}
-
-/// The dt sweep of every integrator against the converged f64 reference.
-fn accuracy_sweep(
-    scene: &Scene,
-    options: &StudyOptions,
-    plan: &Plan,
-    study: &mut Study,
-    out: &Path,
-) -> Result<(), Error> {
-    let size = scene.body().size.max_element().max(scene.body().spacing) as f64;
-    let times: Vec<f64> = (1..=plan.samples).map(|s| plan.span * s as f64 / plan.samples as f64).collect();
-    let reference = Reference::new(scene)?.converged(1e-4, &times, size, 6)?;
-    study.reference_dt = reference.dt;
-    study.write(out)?;
-
-    let sample = plan.span / plan.samples as f64;
-    let iterations = |i: Integrator| match i {
-        Integrator::Xpbd => plan.xpbd_iterations,
-        Integrator::ImplicitEuler => plan.cg_iterations,
-        _ => &[1][..],
-    };
-    let runs: usize =
-        Integrator::ALL.iter().map(|&i| iterations(i).len()).sum::<usize>() * plan.rungs * options.backends.len();
-    let bar = progress(options.progress, runs as u64, "accuracy");
-    for integrator in Integrator::ALL {
-        let stability = Stability::with_drag(scene.body(), integrator, scene.forces.drag);
-        let critical = stability.critical_seconds;
-        if let Some(why) = stability.no_step_reason(integrator) {
-            study.skipped.push(format!("accuracy: {integrator}: no run ({why})"));
-            bar.inc((iterations(integrator).len() * plan.rungs * options.backends.len()) as u64);
-            continue;
-        }
-        // The coarsest dt that divides the sample interval and sits under 90 % of the limit
-        // (and under a frame, for XPBD, which has none).
-        let largest = (0.9 * critical).min(sample).min(SimParams::FRAME as f64);
-        let first = (sample / largest).ceil().max(1.0);
-        for &iterations in iterations(integrator) {
-            for rung in 0..plan.rungs {
-                let dt = sample / (first * (1u64 << rung) as f64);
-                let steps = plan.span / dt;
-                // NaN-safe: a dt of 0 or NaN is over the budget too.
-                if steps.is_nan() || steps > plan.max_steps as f64 {
-                    study.skipped.push(format!(
-                        "accuracy: {integrator} dt = {dt:.3e} s (stability bound {critical:.3e} s): {steps:.3e} \
-                         steps, over the budget of {}",
-                        plan.max_steps
-                    ));
-                    study.write(out)?;
-                    bar.inc(options.backends.len() as u64);
-                    continue;
-                }
-                for &backend in &options.backends {
-                    let point = accuracy_point(scene, integrator, iterations, dt, backend, &reference, size)?;
-                    study.points.push(point);
-                    study.write(out)?;
-                    bar.inc(1);
-                }
-            }
-        }
-    }
-    bar.finish();
-    Ok(())
-}
-
-/// The largest stable dt of every integrator against stiffness and damping, by bisection.
-fn stability_sweep(
-    scene: &Scene,
-    options: &StudyOptions,
-    plan: &Plan,
-    study: &mut Study,
-    out: &Path,
-) -> Result<(), Error> {
-    let cases = plan.stiffness_factors.len() + plan.damping_factors.len();
-    let bar = progress(options.progress, (Integrator::ALL.len() * cases) as u64, "stability");
-    let base = scene.body().material;
-    let sweeps = plan.stiffness_factors.iter().map(|&f| (f, 1.0)).chain(plan.damping_factors.iter().map(|&f| (1.0, f)));
-    for (stiffness, damping) in sweeps {
-        for integrator in Integrator::ALL {
-            let mut body = scene.body().clone();
-            body.material = base.scaled(stiffness as f32, damping as f32);
-            let constants = body.constants(&body.lattice()?);
-            let predicted = Stability::with_drag(&body, integrator, scene.forces.drag).critical_seconds;
-            let Some(measured) = largest_stable_dt(scene, &body, integrator, predicted, plan)? else {
-                study.skipped.push(format!(
-                    "stability: {integrator} k = {:e} N/m, c = {:e} N·s/m: the bisection's dt (predicted \
-                     {predicted:.3e} s) would take over the budget of {} steps",
-                    constants.stiffness[0], constants.damping[0], plan.max_steps
-                ));
-                study.write(out)?;
-                bar.inc(1);
-                continue;
-            };
-            study.stability.push(StabilityPoint {
-                integrator: integrator.name().into(),
-                stiffness: constants.stiffness[0],
-                damping: constants.damping[0],
-                measured_dt: measured,
-                predicted_dt: predicted,
-            });
-            study.write(out)?;
-            bar.inc(1);
-        }
-    }
-    bar.finish();
-    Ok(())
-}
-
-/// Cuts cut-demo's block (its blade, swept down through it) at `spacing` and compares the
-/// pieces with the exact prisms. Geometry only: no gravity, no steps between blade steps.
-pub fn cut_resolution_point(spacing: f32) -> Result<CutResolutionPoint, Error> {
-    use glam::{DVec3, Vec3};
-    let origin = Vec3::new(1.5, 0.0, 1.5);
-    let body = crate::body::BodyDesc::cuboid([1.0; 3], spacing)?.with_origin(origin);
-    let mut scene = Scene::new(body);
-    scene.forces.gravity = Vec3::ZERO;
-    let mut sim = Simulation::new(&scene, Backend::Cpu)?;
-    let mut blade =
-        crate::blade::Blade::new(Vec3::new(1.4, 1.2, 1.4), Vec3::new(2.6, 1.2, 2.6), Vec3::new(2.0, 2.0, 2.0), 0.2)?;
-    blade.set_step(0.05)?;
-    let whole: f64 = sim.piece_meshes()?.iter().map(|p| p.mesh.signed_volume()).sum();
-    let start = Instant::now();
-    let (report, _) = crate::experiment::sweep_blade(&mut sim, &mut blade, crate::blade::CutMode::Swept, None)?;
-    let seconds = start.elapsed().as_secs_f64();
-    // The plane through the block's centre halves its surface's volume exactly.
-    let surface_volume_error =
-        (sim.piece_meshes()?.iter()).map(|p| (p.mesh.signed_volume() / (whole / 2.0) - 1.0).abs()).fold(0.0, f64::max);
-    let pieces = sim.pieces()?;
-    let n = sim.particle_count() as f64;
-    let o = origin.as_dvec3();
-    let prisms = [o + DVec3::new(2.0 / 3.0, 0.5, 1.0 / 3.0), o + DVec3::new(1.0 / 3.0, 0.5, 2.0 / 3.0)];
-    let (mut mass_error, mut centroid_error) = (0.0f64, 0.0f64);
-    for piece in &pieces {
-        mass_error = mass_error.max((piece.particles.len() as f64 / n - 0.5).abs());
-        let c = piece.centroid.as_dvec3();
-        let nearest = prisms.iter().map(|p| (c - *p).length()).fold(f64::INFINITY, f64::min);
-        centroid_error = centroid_error.max(nearest);
-    }
-    Ok(CutResolutionPoint {
-        spacing: spacing as f64,
-        particles: sim.particle_count(),
-        pieces: report.pieces.max(pieces.len()),
-        mass_error,
-        centroid_error,
-        surface_volume_error,
-        seconds,
-    })
-}
-
-fn accuracy_point(
-    scene: &Scene,
-    integrator: Integrator,
-    iterations: u32,
-    dt: f64,
-    backend: Backend,
-    reference: &Trajectory,
-    size: f64,
-) -> Result<Point, Error> {
-    let mut scene = scene.clone();
-    scene.sim = SimParams {
-        dt: dt as f32,
-        substeps: ((1.0 / 60.0) / dt).round().max(1.0) as u32,
-        integrator,
-        iterations,
-        // Accuracy is measured on the motion itself: nothing may freeze.
-        sleep_speed: 0.0,
-        ..SimParams::default()
-    };
-    // Warm the engine up (thread pool, pipelines) on a throwaway copy before timing.
-    Simulation::new(&scene, backend)?.step(8).ok();
-    let mut sim = Simulation::new(&scene, backend)?;
-    let start_energy = sim.energy()?.total();
-    let exchanged = reference.energy.iter().map(|e| (e - reference.energy0).abs()).fold(0.0, f64::max);
-    let mut elapsed = 0.0;
-    let (mut error, mut drift) = (Some(0.0f64), Some(0.0f64));
-    let mut done = 0u64;
-    for (s, &t) in reference.times.iter().enumerate() {
-        let target = (t / dt).round() as u64;
-        let start = Instant::now();
-        let stepped = sim.step(target - done);
-        elapsed += start.elapsed().as_secs_f64();
-        done = target;
-        if stepped.is_err() {
-            (error, drift) = (None, None);
-            break;
-        }
-        let x = sim.positions()?;
-        let rms = (x.iter().zip(&reference.positions[s]).map(|(p, q)| p.as_dvec3().distance_squared(*q)).sum::<f64>()
-            / x.len() as f64)
-            .sqrt();
-        error = error.map(|e| e.max(rms / size));
-        // Energies as changes since the start, so that constant terms (pinned particles'
-        // height) cancel whatever convention each side uses.
-        let change = sim.energy()?.total() - start_energy;
-        let reference_change = reference.energy[s] - reference.energy0;
-        drift = drift.map(|d| d.max((change - reference_change).abs() / exchanged.max(f64::MIN_POSITIVE)));
-    }
-    let simulated = done as f64 * dt;
-    Ok(Point {
-        integrator: integrator.name().into(),
-        dt,
-        substeps: scene.sim.substeps,
-        iterations,
-        error,
-        energy_drift: drift,
-        seconds: elapsed / simulated.max(f64::MIN_POSITIVE),
-        backend: format!("{:?}", sim.engine_choice().engine).to_lowercase(),
-        adapter: match sim.engine_choice().engine {
-            crate::EngineKind::Gpu => sim.engine_choice().adapter.as_ref().map(|a| a.name.clone()),
-            crate::EngineKind::Cpu => None,
-        },
-    })
-}
-
-/// The scene's body with `body`'s material, gravity off, every particle displaced by up to 2 %
-/// of the spacing (a fixed pseudo-random pattern, so that every mode, the fastest included,
-/// starts excited) and let go (the pins, if any, hold): stable at dt when the watchdog stays
-/// quiet and kinetic plus elastic energy stays below 10× its start over the plan's span.
-/// Without the jitter a smooth initial shape leaves the fastest modes at rounding level, and a
-/// slowly unstable dt takes longer than any span to show.
-fn stable_at(scene: &Scene, body: &crate::body::BodyDesc, integrator: Integrator, dt: f64, span: f32) -> bool {
-    let mut scene = scene.clone();
-    scene.bodies = vec![body.clone()];
-    scene.forces.gravity = glam::Vec3::ZERO;
-    let iterations = if integrator == Integrator::ImplicitEuler { 40 } else { 4 };
-    scene.sim =
-        SimParams { dt: dt as f32, substeps: 1, integrator, iterations, sleep_speed: 0.0, ..SimParams::default() };
-    let Ok(mut sim) = Simulation::new(&scene, Backend::Cpu) else { return false };
-    let p = body.spacing;
-    let jitter = |i: usize, axis: usize| {
-        let h = (i as u64 * 3 + axis as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
-        (h as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * 0.02 * p
-    };
-    let Ok(positions) = sim.positions() else { return false };
-    let jittered: Vec<glam::Vec3> = positions
-        .iter()
-        .enumerate()
-        .map(|(i, x)| *x + glam::Vec3::new(jitter(i, 0), jitter(i, 1), jitter(i, 2)))
-        .collect();
-    if sim.set_positions(&jittered).is_err() {
-        return false;
-    }
-    // A readback that fails counts as unstable.
-    let mechanical = |sim: &Simulation| sim.energy().map_or(f64::INFINITY, |e| e.kinetic + e.elastic);
-    let start = mechanical(&sim);
-    let steps = ((span as f64 / dt).ceil() as u64).max(10);
-    let chunk = (steps / 20).max(1);
-    let mut done = 0;
-    while done < steps {
-        if sim.step(chunk).is_err() {
-            return false;
-        }
-        let e = mechanical(&sim);
-        if !e.is_finite() || e > 10.0 * start {
-            return false;
-        }
-        done += chunk;
-    }
-    true
-}
-
-/// Bisection (on log dt) between a stable and an unstable dt around the prediction; `None`
-/// when its smallest dt would take more than the plan's step budget.
-fn largest_stable_dt(
-    scene: &Scene,
-    body: &crate::body::BodyDesc,
-    integrator: Integrator,
-    predicted: f64,
-    plan: &Plan,
-) -> Result<Option<f64>, Error> {
-    // No prediction (XPBD: unconditionally stable): start from a frame.
-    let guess = if predicted > 0.0 && predicted.is_finite() { predicted } else { SimParams::FRAME as f64 };
-    let stable = |dt: f64| stable_at(scene, body, integrator, dt, plan.stability_span);
-    // A bracket that does not put the prediction itself on a bisection point.
-    let (mut lo, mut hi) = (guess / 50.0, guess * 3.7);
-    let steps = plan.stability_span as f64 / lo;
-    if steps.is_nan() || steps > plan.max_steps as f64 || (lo as f32) < f32::MIN_POSITIVE {
-        return Ok(None);
-    }
-    if !stable(lo) {
-        return Ok(Some(0.0));
-    }
-    while stable(hi) {
-        lo = hi;
-        hi *= 4.0;
-        if hi > 1.0 {
-            return Ok(Some(lo));
-        }
-    }
-    for _ in 0..plan.bisections {
-        let mid = (lo * hi).sqrt();
-        if stable(mid) { lo = mid } else { hi = mid }
-    }
-    Ok(Some(lo))
 }
 
 /// A progress bar, or a hidden one.

@@ -20,7 +20,7 @@ fn pair(integrator: Integrator) -> Scene {
     // Explicit schemes at half the tighter bound of the two bodies; XPBD and implicit Euler at
     // the large steps they are for (at 1e-4 s a float32 position-based step cannot resolve a
     // fall: its velocity is a difference of positions, quantised to an ulp per step).
-    let bound = springcut::Stability::of_scene(&scene, integrator).critical_dt;
+    let bound = scene.stability(integrator).critical_dt;
     scene.sim.dt = if bound.is_finite() { 0.5 * bound } else { 1.0 / 600.0 };
     scene.sim.sleep_speed = 0.0;
     scene.bodies[1].velocity = Vec3::new(-0.3, 0.0, 0.2);
@@ -51,7 +51,7 @@ fn shipped_scene_lays_out_two_bodies() {
     // dt = "auto" follows the more demanding body: the pair gets the shorter of their steps.
     let own = |b| {
         let one = alone(&scene, b);
-        one.sim.resolved(&one).unwrap().dt
+        one.resolved_params().unwrap().dt
     };
     assert_eq!(scene.sim.dt, own(0).min(own(1)));
     assert_ne!(own(0), own(1), "the bodies ask for different steps");

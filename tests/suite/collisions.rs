@@ -77,7 +77,7 @@ fn a_cube_dropped_onto_another_stacks_and_comes_to_rest() {
     scene.room.friction = 0.5;
     scene.sim = SimParams { integrator: Integrator::SymplecticEuler, ..SimParams::default() };
     scene.sim.auto_accuracy = Some(0.1);
-    let scene = Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene };
+    let scene = Scene { sim: scene.resolved_params().unwrap(), ..scene };
     let p = 0.1;
     for mut sim in common::engines(&scene) {
         let engine = sim.engine_choice().engine;
@@ -122,7 +122,7 @@ fn a_cube_thrown_at_another_bounces_with_the_contact_restitution() {
     scene.collision.friction = 0.0;
     scene.sim = SimParams { integrator: Integrator::SymplecticEuler, sleep_speed: 0.0, ..SimParams::default() };
     scene.sim.auto_accuracy = Some(0.1);
-    let scene = Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene };
+    let scene = Scene { sim: scene.resolved_params().unwrap(), ..scene };
     for mut sim in common::engines(&scene) {
         let engine = sim.engine_choice().engine;
         let spans = [sim.layout().spans()[0].range(), sim.layout().spans()[1].range()];
@@ -252,7 +252,7 @@ fn a_soft_slab_draped_over_a_pinned_bar_passes_through_nothing() {
     scene.bodies.push(slab);
     scene.room.max = Vec3::new(3.0, 2.0, 3.0);
     scene.sim = SimParams { integrator: Integrator::SymplecticEuler, auto_accuracy: Some(0.1), ..SimParams::default() };
-    let scene = Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene };
+    let scene = Scene { sim: scene.resolved_params().unwrap(), ..scene };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
     let layout = sim.layout().clone();
     let masks = sim.alive_masks().to_vec();
@@ -298,7 +298,7 @@ fn a_sleeping_cube_wakes_when_another_lands_on_it() {
         sleep_after: 0.2,
         ..SimParams::default()
     };
-    let scene = Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene };
+    let scene = Scene { sim: scene.resolved_params().unwrap(), ..scene };
     let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
     let frame = scene.sim.substeps as u64;
     let lower = sim.layout().spans()[0].range();
@@ -337,7 +337,7 @@ fn cubes_stack_with_every_integrator() {
         let mut scene = Scene::new(cube(0.0));
         scene.bodies.push(cube(0.9));
         scene.sim = SimParams { integrator, auto_accuracy: Some(0.1), iterations: 8, ..SimParams::default() };
-        let scene = Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene };
+        let scene = Scene { sim: scene.resolved_params().unwrap(), ..scene };
         let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
         let (lower, upper) = (sim.layout().spans()[0].range(), sim.layout().spans()[1].range());
         let mut deepest = 0.0f32;

@@ -146,7 +146,7 @@ fn dt_auto_is_chosen_from_the_physics_and_follows_the_material() {
         )
     };
     let soft = Scene::from_toml_str(&text("soft")).unwrap();
-    let expected = SimParams::auto(&soft, soft.sim.integrator, 0.02).unwrap();
+    let expected = soft.auto_params(soft.sim.integrator, 0.02).unwrap();
     assert_eq!((soft.sim.dt, soft.sim.substeps), (expected.dt, expected.substeps));
     assert!((soft.sim.dt * soft.sim.substeps as f32 - SimParams::FRAME).abs() < 1e-6, "whole frames");
     let rigid = Scene::from_toml_str(&text("rigid")).unwrap();

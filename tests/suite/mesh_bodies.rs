@@ -31,7 +31,7 @@ fn scene_of(body: BodyDesc, integrator: Integrator) -> Scene {
     let mut scene = Scene::new(body);
     scene.sim = SimParams { integrator, ..SimParams::default() };
     scene.sim.auto_accuracy = Some(0.1);
-    Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene }
+    Scene { sim: scene.resolved_params().unwrap(), ..scene }
 }
 
 fn max_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
@@ -148,7 +148,7 @@ fn a_mesh_body_and_a_cuboid_collide_and_keep_to_themselves() {
     scene.collision.friction = 0.0;
     scene.sim = SimParams { integrator: Integrator::SymplecticEuler, sleep_speed: 0.0, ..SimParams::default() };
     scene.sim.auto_accuracy = Some(0.1);
-    let scene = Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene };
+    let scene = Scene { sim: scene.resolved_params().unwrap(), ..scene };
     for mut sim in common::engines(&scene) {
         let engine = sim.engine_choice().engine;
         let spans = [sim.layout().spans()[0].range(), sim.layout().spans()[1].range()];

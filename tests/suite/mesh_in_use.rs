@@ -20,7 +20,7 @@ fn floating(body: BodyDesc) -> Scene {
     scene.forces = Forces { gravity: Vec3::ZERO, wind: Vec3::ZERO, drag: 0.0 };
     scene.sim = SimParams { integrator: Integrator::SymplecticEuler, sleep_speed: 0.0, ..SimParams::default() };
     scene.sim.auto_accuracy = Some(0.1);
-    Scene { sim: scene.sim.resolved(&scene).unwrap(), ..scene }
+    Scene { sim: scene.resolved_params().unwrap(), ..scene }
 }
 
 /// A sphere of radius 4p centred at (1.2, 1.2, 1.2).

@@ -199,7 +199,7 @@ fn dt_auto_and_the_stability_bound_hold_for_a_mesh_body() {
     assert!((s.omega_max / c.omega_max - 1.0).abs() < 1e-6, "sphere {} cube {}", s.omega_max, c.omega_max);
     assert!(s.omega_estimate > 0.0 && s.omega_estimate <= s.omega_max * 1.000_001);
     let scene = Scene::new(sphere);
-    let auto = SimParams::auto(&scene, Integrator::SymplecticEuler, SimParams::AUTO_ACCURACY).unwrap();
+    let auto = scene.auto_params(Integrator::SymplecticEuler, SimParams::AUTO_ACCURACY).unwrap();
     assert!(auto.dt > 0.0 && (auto.dt as f64) < 0.5 * s.critical_seconds + 1e-12, "dt {}", auto.dt);
 }
 

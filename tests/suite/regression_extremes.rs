@@ -68,13 +68,13 @@ fn stability_bound_at_stiffness_1e19_does_not_overflow_f32() {
     // And what auto picks runs (the stiffness in f32 is at its limit: the test uses 1e12, where
     // f32 rounding does not yet heat the lattice, for the energy; see docs/physics.md).
     let scene = cube(Integrator::SymplecticEuler, 1e19, 1.0);
-    let auto = SimParams::auto(&scene, Integrator::SymplecticEuler, 0.05).unwrap();
+    let auto = scene.auto_params(Integrator::SymplecticEuler, 0.05).unwrap();
     assert!(auto.dt <= 0.5 * s.critical_dt, "auto {} over half the limit {}", auto.dt, s.critical_dt);
     let mut stiff = scene.clone();
     stiff.sim = auto;
     Simulation::new(&stiff, Backend::Cpu).unwrap().step(200).expect("the auto dt diverged at 1e19 N/m");
     let scene = cube(Integrator::SymplecticEuler, 1e12, 1.0);
-    let auto = SimParams::auto(&scene, Integrator::SymplecticEuler, 0.05).unwrap();
+    let auto = scene.auto_params(Integrator::SymplecticEuler, 0.05).unwrap();
     runs_stably(scene, auto.dt, "k = 1e12, auto");
 }
 
@@ -83,14 +83,14 @@ fn auto_dt_with_drag_1e6_includes_the_drag_and_runs() {
     // Before: the drag was left out of the bound, and the dt it suggested diverged.
     let mut scene = cube(Integrator::SymplecticEuler, 1e4, 1.0);
     scene.forces.drag = 1e6;
-    let auto = SimParams::auto(&scene, Integrator::SymplecticEuler, 0.05).unwrap();
+    let auto = scene.auto_params(Integrator::SymplecticEuler, 0.05).unwrap();
     // γ = 1e6 1/s dominates: dt ≤ 2/γ.
     assert!(auto.dt <= 2e-6, "auto dt {} ignores the drag", auto.dt);
     runs_stably(scene.clone(), auto.dt, "drag 1e6, auto");
     for integrator in [Integrator::SeedVerlet, Integrator::ExplicitEuler] {
         let mut scene = scene.clone();
         scene.sim.integrator = integrator;
-        let auto = SimParams::auto(&scene, integrator, 0.05).unwrap();
+        let auto = scene.auto_params(integrator, 0.05).unwrap();
         runs_stably(scene, auto.dt, &format!("{integrator}, drag 1e6, auto"));
     }
 }
@@ -99,9 +99,9 @@ fn auto_dt_with_drag_1e6_includes_the_drag_and_runs() {
 fn damping_1e30_gives_a_bound_below_1e30_s_and_auto_refuses_it() {
     // Before: "dt < 1e26 s". γ_max ~ 1e31 1/s: dt ≤ 2/γ ~ 1e-31 s.
     let scene = cube(Integrator::SymplecticEuler, 1e4, 1e30);
-    let s = Stability::of_scene(&scene, Integrator::SymplecticEuler);
+    let s = scene.stability(Integrator::SymplecticEuler);
     assert!(s.critical_seconds < 1e-30 && s.critical_seconds > 0.0, "{s:?}");
-    let err = SimParams::auto(&scene, Integrator::SymplecticEuler, 0.05).unwrap_err();
+    let err = scene.auto_params(Integrator::SymplecticEuler, 0.05).unwrap_err();
     assert!(matches!(&err, Error::InvalidField { field, .. } if field == "sim.dt"), "{err}");
     assert!(err.to_string().contains("steps per 1/60 s frame"), "{err}");
 }
@@ -110,14 +110,14 @@ fn damping_1e30_gives_a_bound_below_1e30_s_and_auto_refuses_it() {
 fn seed_verlet_auto_dt_at_stiffness_1e30_is_refused_not_picked_above_its_limit() {
     // Before: substeps saturated u32 and dt came out at 3.9e-12 s, over the 2e-30 s limit.
     let scene = cube(Integrator::SeedVerlet, 1e30, 1.0);
-    let err = SimParams::auto(&scene, Integrator::SeedVerlet, 0.05).unwrap_err();
+    let err = scene.auto_params(Integrator::SeedVerlet, 0.05).unwrap_err();
     assert!(err.to_string().contains("sim.dt") && err.to_string().contains("4294967295"), "{err}");
     // A fixed dt diverges, and what the error suggests is under the limit, or nothing.
     let mut fixed = scene.clone();
     fixed.sim.dt = 5e-4;
     let err = Simulation::new(&fixed, Backend::Cpu).unwrap().step(10).unwrap_err();
     let Error::Diverged { suggested_dt, .. } = err else { panic!("{err}") };
-    let limit = Stability::of_scene(&fixed, Integrator::SeedVerlet).critical_seconds;
+    let limit = fixed.stability(Integrator::SeedVerlet).critical_seconds;
     assert!((suggested_dt as f64) <= 0.5 * limit, "suggested {suggested_dt} over the limit {limit}");
 }
 
@@ -127,12 +127,12 @@ fn auto_dt_is_accepted_for_a_body_with_no_stiffness_and_no_damping() {
     // springs, which a fixed dt runs: free particles are integrated exactly.
     let mut scene = cube(Integrator::SeedVerlet, 0.0, 0.0);
     scene.forces.gravity = Vec3::new(0.0, -9.81, 0.0);
-    let auto = SimParams::auto(&scene, Integrator::SeedVerlet, 0.05).unwrap();
+    let auto = scene.auto_params(Integrator::SeedVerlet, 0.05).unwrap();
     assert_eq!(auto.substeps, 1, "no springs: one step per frame");
     scene.sim = auto;
     Simulation::new(&scene, Backend::Cpu).unwrap().step(30).unwrap();
     // With springs and still no damping there is no stable step, and the error says why.
-    let err = SimParams::auto(&cube(Integrator::SeedVerlet, 1e4, 0.0), Integrator::SeedVerlet, 0.05).unwrap_err();
+    let err = cube(Integrator::SeedVerlet, 1e4, 0.0).auto_params(Integrator::SeedVerlet, 0.05).unwrap_err();
     assert!(err.to_string().contains("without damping"), "{err}");
 }
 

@@ -2,7 +2,7 @@
 //! results that say what the theory says: smaller dt, smaller error; velocity Verlet more
 //! accurate than the first-order schemes at the same dt; measured stability limits at or just
 //! above the predicted ones for the leapfrog schemes. Also the f64 reference and
-//! `SimParams::auto`.
+//! `Scene::auto_params`.
 #![cfg(feature = "study")]
 
 use crate::common;
@@ -150,11 +150,11 @@ fn the_f64_reference_converges_and_the_engine_follows_it() {
 fn auto_dt_is_stable_fits_the_frame_and_respects_the_accuracy() {
     let scene = common::scene("cut-demo.toml");
     for integrator in [Integrator::SymplecticEuler, Integrator::VelocityVerlet, Integrator::SeedVerlet] {
-        let params = SimParams::auto(&scene, integrator, 0.05).unwrap();
+        let params = scene.auto_params(integrator, 0.05).unwrap();
         let limit = Stability::of(scene.body(), integrator).critical_dt;
         assert!(params.dt <= 0.5 * limit, "{integrator}: {} vs limit {limit}", params.dt);
         assert!((params.dt * params.substeps as f32 - SimParams::FRAME).abs() < 1e-6, "{integrator}: whole frames");
-        let tighter = SimParams::auto(&scene, integrator, 0.005).unwrap();
+        let tighter = scene.auto_params(integrator, 0.005).unwrap();
         assert!(tighter.dt <= params.dt, "{integrator}: a tighter accuracy never takes a larger step");
         let mut s = scene.clone();
         s.sim = params;
@@ -166,9 +166,9 @@ fn auto_dt_is_stable_fits_the_frame_and_respects_the_accuracy() {
     let mut undamped = scene.clone();
     undamped.bodies[0].material = undamped.bodies[0].material.scaled(1.0, 0.0);
     undamped.forces.drag = 0.0;
-    let e = SimParams::auto(&undamped, Integrator::SeedVerlet, 0.05).unwrap_err().to_string();
+    let e = undamped.auto_params(Integrator::SeedVerlet, 0.05).unwrap_err().to_string();
     assert!(e.contains("no stable time step") && e.contains("damping"), "{e}");
-    assert!(SimParams::auto(&scene, Integrator::SymplecticEuler, f32::NAN).is_err());
+    assert!(scene.auto_params(Integrator::SymplecticEuler, f32::NAN).is_err());
 }
 
 /// Regression: an undamped scene gave seed Verlet and explicit Euler a critical dt of 0, which

@@ -39,5 +39,5 @@ pub(crate) fn app_report(command: &mut std::process::Command, report: &std::path
 /// tests' step stamps are multiples of.
 pub(crate) fn cut_demo_steps_per_frame() -> u64 {
     let scene = springcut::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
-    scene.sim.resolved(&scene).unwrap().substeps as u64
+    scene.resolved_params().unwrap().substeps as u64
 }
