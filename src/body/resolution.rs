@@ -55,12 +55,12 @@ impl BodyDesc {
     /// Without features, the coarsest spacing whose lattice has at least two cells on the longest
     /// extent. Fails, naming the feature, when the budget cannot resolve it.
     ///
-    /// For a physical material ([`Material::Elastic`]) the spacing changes only the resolution:
-    /// the springs, volume term and masses are derived at it, so the body keeps its mass (ρ × its
-    /// volume) and, to the discretisation error, its stiffness (`tests/spacing.rs`: a hanging
-    /// bar at p and p/2 sags the same within 5 %). In the lattice form the spring constants and
-    /// particle mass stay as given, so a finer spacing is a different body: stiffer, and heavier
-    /// unless its mass is a total.
+    /// For a physical material ([`Material::Elastic`](crate::Material::Elastic)) the spacing
+    /// changes only the resolution: the springs, volume term and masses are derived at it, so the
+    /// body keeps its mass (ρ × its volume) and, to the discretisation error, its stiffness
+    /// (`tests/spacing.rs`: a hanging bar at p and p/2 sags the same within 5 %). In the lattice
+    /// form the spring constants and particle mass stay as given, so a finer spacing is a
+    /// different body: stiffer, and heavier unless its mass is a total.
     pub fn spacing_for(&self, needs: &Resolution) -> Result<f32, Error> {
         let (limit, feature) = needs.finest()?;
         let size = self.size;

@@ -4,7 +4,6 @@
 //! elastic bodies of [`elasticity`] approach linear elasticity as the spacing falls. Results are
 //! written as they are measured (`study.json`, `study.csv`), so an interrupted study leaves
 //! what it finished; charts come from [`charts`]. [`run_sweeps`] runs some of the sweeps only.
-
 //!
 //! The records are here with the plan of a study and the order of its sweeps; `files.rs` reads
 //! and writes them, `accuracy.rs`, `stable_dt.rs` and `cut_resolution.rs` run the sweeps of
