@@ -8,6 +8,7 @@ use crate::error::ParseNameError;
 /// Which engine to run on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Backend {
     /// The wgpu engine on any adapter, software ones included.
     Gpu,

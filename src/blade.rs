@@ -12,14 +12,16 @@ use glam::Vec3;
 use crate::error::Error;
 
 /// How a blade step decides which links it breaks.
+/// (The default first: the order `springcut cut --help` lists them in.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum CutMode {
-    /// The original paper's rule: only the rectangle at the new position is tested. Misses links between
-    /// consecutive positions unless 0 < Δs < w, so larger steps are refused.
-    Discrete,
     /// The rectangle swept since the previous position: nothing is missed for any Δs > 0.
     #[default]
     Swept,
+    /// The original paper's rule: only the rectangle at the new position is tested. Misses links between
+    /// consecutive positions unless 0 < Δs < w, so larger steps are refused.
+    Discrete,
 }
 
 impl CutMode {

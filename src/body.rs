@@ -696,6 +696,35 @@ impl BodyDesc {
     }
 }
 
+impl MeshReport {
+    /// What `springcut` prints of body `body`: what was read (file, scale, the mesh's summary)
+    /// and what was made (particles, springs, N·p³ against the mesh's volume), one line each.
+    pub fn lines(&self, body: usize) -> [String; 2] {
+        [
+            format!("mesh       body[{body}] `{}` × {}: {}", self.name, self.scale, self.summary),
+            format!(
+                "voxels     body[{body}] {} particles, {} springs at p = {} m: N·p³ = {:.6} m³, {:+.2} % of the mesh's",
+                self.particles,
+                self.springs,
+                self.spacing,
+                self.voxel_volume,
+                100.0 * (self.voxel_volume / self.summary.volume - 1.0)
+            ),
+        ]
+    }
+
+    /// Where the mesh is open, why its voxels are a guess near the holes and what to do.
+    pub fn open_warning(&self) -> Option<String> {
+        (!self.is_closed()).then(|| {
+            format!(
+                "mesh `{}` is not closed ({} of {} edges open, {} non-manifold): each point's inside is a vote of \
+                 three rays, so near the holes it is a guess; close the mesh in a modelling tool",
+                self.name, self.summary.open_edges, self.summary.edges, self.summary.non_manifold_edges
+            )
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

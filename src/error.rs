@@ -214,6 +214,109 @@ impl std::fmt::Display for IoOperation {
     }
 }
 
+impl IoOperation {
+    /// Refuses, before any work, a file this operation could not write at `path`: its directory
+    /// must exist and `path` must not be a directory. Nothing is created.
+    pub fn check_destination(self, path: &std::path::Path) -> Result<(), Error> {
+        match unwritable(path) {
+            Some(source) => Err(Error::io(self, path, source)),
+            None => Ok(()),
+        }
+    }
+
+    /// Refuses, before any work, a directory to write into where a file is in the way (a
+    /// missing directory is made when the files are written).
+    pub fn check_directory(self, dir: &std::path::Path) -> Result<(), Error> {
+        match std::fs::metadata(dir) {
+            Ok(m) if !m.is_dir() => Err(Error::io(self, dir, std::io::ErrorKind::NotADirectory.into())),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Why a file could not be written at `path` (it is a directory, or its directory is missing or
+/// a file), or `None` where it could: the check behind [`IoOperation::check_destination`] and
+/// [`crate::Snapshot::check_destination`].
+pub(crate) fn unwritable(path: &std::path::Path) -> Option<std::io::Error> {
+    use std::io::ErrorKind;
+    if path.is_dir() {
+        return Some(ErrorKind::IsADirectory.into());
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => None,
+        Ok(_) => Some(ErrorKind::NotADirectory.into()),
+        Err(source) => Some(source),
+    }
+}
+
+/// An argument of a library function (not a scene field) that an [`Error::InvalidField`] can
+/// name: typed, so that a caller with its own names for them (the command line's flags) maps
+/// them with a `match` ([`Error::argument`]). [`Argument::field`] is the `field` the error holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Argument {
+    /// [`crate::Scene::with_cube_of`]'s particles per side.
+    CubeSize,
+    /// The cut experiment's seconds before the cut.
+    ExperimentSettle,
+    /// The cut experiment's seconds after the cut.
+    ExperimentAfter,
+    /// The cut experiment's sweep distance.
+    ExperimentSweep,
+    /// A picture's size in pixels.
+    ViewSize,
+    /// The bench's cube sizes.
+    BenchSizes,
+    /// The bench's seconds per case.
+    BenchSeconds,
+    /// The bench's engines.
+    BenchBackends,
+    /// The bench's particle contacts.
+    BenchCollisions,
+    /// What the bench measures.
+    BenchMeasure,
+    /// The headless demo's picture.
+    DemoScreenshot,
+}
+
+impl Argument {
+    /// Every argument.
+    pub const ALL: [Argument; 11] = [
+        Argument::CubeSize,
+        Argument::ExperimentSettle,
+        Argument::ExperimentAfter,
+        Argument::ExperimentSweep,
+        Argument::ViewSize,
+        Argument::BenchSizes,
+        Argument::BenchSeconds,
+        Argument::BenchBackends,
+        Argument::BenchCollisions,
+        Argument::BenchMeasure,
+        Argument::DemoScreenshot,
+    ];
+
+    /// The `field` of the [`Error::InvalidField`] that names it.
+    pub fn field(self) -> &'static str {
+        match self {
+            Argument::CubeSize => "size",
+            Argument::ExperimentSettle => "experiment.settle",
+            Argument::ExperimentAfter => "experiment.after",
+            Argument::ExperimentSweep => "experiment.sweep",
+            Argument::ViewSize => "view.size",
+            Argument::BenchSizes => "bench.sizes",
+            Argument::BenchSeconds => "bench.seconds",
+            Argument::BenchBackends => "bench.backends",
+            Argument::BenchCollisions => "bench.collisions",
+            Argument::BenchMeasure => "bench.measure",
+            Argument::DemoScreenshot => "demo.screenshot",
+        }
+    }
+}
+
 /// The error of a dependency (wgpu, winit) that an [`Error`] wraps.
 pub type Source = Box<dyn std::error::Error + Send + Sync + 'static>;
 
@@ -261,6 +364,20 @@ impl Error {
             _ => "check the path".into(),
         };
         Error::Io { operation, path: shown.to_string(), fix, source }
+    }
+
+    /// The argument an [`Error::InvalidField`] names, where it names one ([`Argument`]) rather
+    /// than a field of a scene.
+    pub fn argument(&self) -> Option<Argument> {
+        match self {
+            Error::InvalidField { field, .. } => Argument::ALL.into_iter().find(|a| a.field() == field),
+            _ => None,
+        }
+    }
+
+    /// [`Error::InvalidField`] on `argument`.
+    pub(crate) fn on(argument: Argument, message: impl Into<String>) -> Self {
+        Error::field(argument.field(), message)
     }
 
     /// [`Error::Gpu`] with nothing underneath.

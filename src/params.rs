@@ -9,6 +9,7 @@ use serde::Deserialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 #[non_exhaustive]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Integrator {
     /// The scheme of the original paper's engine (hence `seed-verlet`): x ← x + v·dt + ½a·dt²,
     /// v ← v + a·dt, with `a` taken from the state at the start of the step for both updates.

@@ -38,12 +38,13 @@ pub use step::{StepCase, bench_scene, step_case};
 pub use timing::time_steps;
 
 use crate::Backend;
-use crate::error::{Error, ParseNameError};
+use crate::error::{Argument, Error, ParseNameError};
 use crate::params::Integrator;
 use crate::scene::Scene;
 
-/// What each case of a [`run`] measures.
+/// What each case of a [`run`] measures (`springcut bench --measure`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Measure {
     /// Particle-steps per second of whole steps ([`step_case`]); the run starts with the
     /// [`MemoryCase`] and a [`RestingCase`] per engine.
@@ -59,13 +60,14 @@ pub enum Measure {
     /// particles, per particle-step and per particle in memory ([`shape_cases`]).
     Shapes,
     /// A frame as the app draws it, with a mesh body's surface of about 100 k triangles, with
-    /// no body drawn and with particles as spheres (GPU engine only; `frame_case`).
-    #[cfg(feature = "gpu")]
+    /// no body drawn and with particles as spheres (GPU engine only, `frame_case`; refused
+    /// by a build without the `gpu` feature).
     Frame,
 }
 
 /// Particle contacts in the cases of a [`run`], against what the scene says.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Collisions {
     /// Contacts on.
     On,
@@ -130,12 +132,19 @@ pub const SECONDS_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=3600.0;
 
 impl BenchOptions {
     /// Checks every option against `base` before anything is measured, so that a bad size or
-    /// budget fails at once, not after minutes of other cases. Fields are named `bench.sizes`,
-    /// `bench.seconds`, `bench.backends`, `bench.collisions`.
+    /// budget fails at once, not after minutes of other cases. Fields are named by the
+    /// [`Argument`]s `Bench*` (`bench.sizes`, `bench.seconds`, ...).
     pub fn validate(&self, base: &Scene) -> Result<(), Error> {
+        #[cfg(not(feature = "gpu"))]
+        if self.measure == Measure::Frame {
+            return Err(Error::on(
+                Argument::BenchMeasure,
+                "`frame` is drawn by the GPU renderer, and this springcut was built without the `gpu` feature",
+            ));
+        }
         if !SECONDS_RANGE.contains(&self.seconds) {
-            return Err(Error::field(
-                "bench.seconds",
+            return Err(Error::on(
+                Argument::BenchSeconds,
                 format!(
                     "must be a number of seconds from {} to {} per case, got {:?}",
                     SECONDS_RANGE.start(),
@@ -145,14 +154,14 @@ impl BenchOptions {
             ));
         }
         if self.sizes.is_empty() {
-            return Err(Error::field("bench.sizes", "lists no size; give at least one, e.g. 8,16,32"));
+            return Err(Error::on(Argument::BenchSizes, "lists no size; give at least one, e.g. 8,16,32"));
         }
         if self.backends.is_empty() {
-            return Err(Error::field("bench.backends", "lists no engine; give cpu, gpu or auto"));
+            return Err(Error::on(Argument::BenchBackends, "lists no engine; give cpu, gpu or auto"));
         }
         if self.collisions == Some(Collisions::Both) && self.measure != Measure::Steps {
-            return Err(Error::field(
-                "bench.collisions",
+            return Err(Error::on(
+                Argument::BenchCollisions,
                 format!(
                     "`both` compares whole steps with and without contacts; it does not combine with \
                      measuring {} (use on or off there)",
@@ -160,7 +169,6 @@ impl BenchOptions {
                         Measure::Cut => "blade steps",
                         Measure::Shapes => "mesh bodies against cubes",
                         Measure::Pick => "picks",
-                        #[cfg(feature = "gpu")]
                         Measure::Frame => "frames",
                         _ => "the passes of a step",
                     }
@@ -186,7 +194,7 @@ fn size_error(n: u32, e: Error) -> Error {
         }
         other => format!("{n} particles per side make no scene: {other}"),
     };
-    Error::field("bench.sizes", format!("lists {n}: {why}"))
+    Error::on(Argument::BenchSizes, format!("lists {n}: {why}"))
 }
 
 /// One line of `springcut bench`: `{"case": …, …}`, or for a [`StepCase`] the bare measurement.
@@ -273,6 +281,9 @@ pub fn run(base: &Scene, options: &BenchOptions, emit: &mut dyn FnMut(BenchLine)
                     Measure::Frame if backend == Backend::Cpu => Ok(()),
                     #[cfg(feature = "gpu")]
                     Measure::Frame => frame_case(&base, n, seconds).map(|c| emit(BenchLine::Frame(c))),
+                    // Refused by `validate`.
+                    #[cfg(not(feature = "gpu"))]
+                    Measure::Frame => Ok(()),
                     Measure::Steps if options.collisions == Some(Collisions::Both) => {
                         contacts_cases(&scene, backend, seconds, emit)
                     }

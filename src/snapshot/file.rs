@@ -183,20 +183,20 @@ fn describe(bytes: &[u8]) -> String {
 pub(crate) fn check_destination(path: &Path) -> Result<(), Error> {
     let shown = path.display().to_string();
     let fail = |message: String| Error::snapshot(&shown, SnapshotFault::Unwritable, message);
-    if path.is_dir() {
-        return Err(fail("is a directory; name a file to write the snapshot to".into()));
-    }
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    if !dir.is_dir() {
-        return Err(fail(format!(
+    match crate::error::unwritable(path) {
+        None => Ok(()),
+        Some(e) if e.kind() == std::io::ErrorKind::IsADirectory => {
+            Err(fail("is a directory; name a file to write the snapshot to".into()))
+        }
+        Some(_) => Err(fail(format!(
             "cannot be written: the directory `{}` does not exist; create it or save elsewhere",
             dir.display()
-        )));
+        ))),
     }
-    Ok(())
 }
 
 /// Writes atomically: a temporary file beside `path`, flushed to disk, renamed over `path`.

@@ -226,6 +226,7 @@ impl Study {
 
 /// One of the study's sweeps, for [`run_sweeps`] (`springcut study --sweep NAME`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Sweep {
     /// Error against cost for every integrator (needs the f64 reference).
     Accuracy,

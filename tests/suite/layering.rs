@@ -47,6 +47,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("render", 6),
     ("study", 6),
     ("bench", 6),
+    ("demo", 6),
     // The desktop app.
     ("app", 7),
 ];
