@@ -22,12 +22,6 @@ pub enum Backend {
 impl Backend {
     /// The names [`Backend::from_str`](std::str::FromStr) accepts.
     pub const NAMES: &'static [&'static str] = &["gpu", "cpu", "auto"];
-
-    /// Parses `gpu`, `cpu` or `auto`.
-    #[deprecated(since = "0.2.0", note = "use `str::parse::<Backend>()`")]
-    pub fn from_name(name: &str) -> Option<Self> {
-        name.parse().ok()
-    }
 }
 
 impl std::str::FromStr for Backend {

@@ -41,12 +41,6 @@ pub enum Face {
 impl Face {
     /// The scene-file names [`Face::from_str`](std::str::FromStr) accepts.
     pub const NAMES: &'static [&'static str] = &["top", "bottom", "-x", "+x", "-y", "+y", "-z", "+z"];
-
-    /// A face by its scene-file name: `top`, `bottom`, `-x`, `+x`, `-y`, `+y`, `-z`, `+z`.
-    #[deprecated(since = "0.2.0", note = "use `str::parse::<Face>()`")]
-    pub fn from_name(name: &str) -> Option<Self> {
-        name.parse().ok()
-    }
 }
 
 impl std::str::FromStr for Face {

@@ -79,7 +79,3 @@ pub use scene::{Collision, Forces, Room, Scene};
 pub use simulation::{Simulation, SimulationBuilder};
 pub use snapshot::Snapshot;
 pub use stability::Stability;
-
-/// The engine a simulation runs on; renamed.
-#[deprecated(since = "0.2.0", note = "renamed `EngineKind`")]
-pub type Engine = EngineKind;

@@ -85,24 +85,6 @@ impl Integrator {
     /// The kebab-case names, in the order of [`Integrator::ALL`].
     pub const NAMES: &'static [&'static str] =
         &["seed-verlet", "symplectic-euler", "explicit-euler", "velocity-verlet", "xpbd", "implicit-euler"];
-
-    /// Parses a kebab-case name.
-    #[deprecated(since = "0.2.0", note = "use `str::parse::<Integrator>()`")]
-    pub fn from_name(name: &str) -> Option<Self> {
-        name.parse().ok()
-    }
-
-    /// The code the kernels switch on (`INTEGRATOR_*` in `shaders/common/params.wgsl`).
-    pub(crate) fn code(self) -> u32 {
-        match self {
-            Integrator::SeedVerlet => 0,
-            Integrator::SymplecticEuler => 1,
-            Integrator::ExplicitEuler => 2,
-            Integrator::VelocityVerlet => 3,
-            Integrator::Xpbd => 4,
-            Integrator::ImplicitEuler => 5,
-        }
-    }
 }
 
 impl std::str::FromStr for Integrator {

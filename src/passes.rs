@@ -11,7 +11,6 @@
 //! the current state; after the host changed the state, [`FORCES`] alone brings them up to date.
 
 use crate::params::Integrator;
-use crate::uniforms::KernelParams;
 
 /// How a step moves the particles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,14 +24,23 @@ pub(crate) enum Scheme {
 }
 
 impl Scheme {
-    /// The scheme of the integrator `params` names.
-    pub(crate) fn of(params: &KernelParams) -> Self {
-        let iterations = params.iterations.max(1);
-        match params.integrator {
-            c if c == Integrator::Xpbd.code() => Scheme::Xpbd { iterations },
-            c if c == Integrator::ImplicitEuler.code() => Scheme::Implicit { iterations },
-            c => Scheme::Explicit { kick: c == Integrator::VelocityVerlet.code() },
+    /// The scheme of `integrator`, with `iterations` (at least one) for the solvers.
+    pub(crate) fn of(integrator: Integrator, iterations: u32) -> Self {
+        let iterations = iterations.max(1);
+        match integrator {
+            Integrator::Xpbd => Scheme::Xpbd { iterations },
+            Integrator::ImplicitEuler => Scheme::Implicit { iterations },
+            Integrator::VelocityVerlet => Scheme::Explicit { kick: true },
+            Integrator::SeedVerlet | Integrator::SymplecticEuler | Integrator::ExplicitEuler => {
+                Scheme::Explicit { kick: false }
+            }
         }
+    }
+
+    /// Whether the scheme solves every particle together (XPBD, implicit Euler), so that its
+    /// pieces may only sleep all at once.
+    pub(crate) fn couples_everything(self) -> bool {
+        !matches!(self, Scheme::Explicit { .. })
     }
 
     /// XPBD's sweeps or implicit Euler's most CG iterations per step (1 for the others).

@@ -9,7 +9,7 @@
 use bytemuck::Zeroable;
 
 use crate::lattice::{self, Layout};
-use crate::params::MAX_BODIES;
+use crate::params::{Integrator, MAX_BODIES};
 use crate::scene::Scene;
 
 /// Mirrors `struct BodyParams` in `shaders/common/params.wgsl`: one body's lattice and
@@ -116,7 +116,8 @@ pub(crate) struct KernelParams {
     pub room_max: [f32; 3],
     /// Friction coefficient of the room's walls.
     pub wall_friction: f32,
-    /// [`crate::Integrator::code`] (`INTEGRATOR_*` in WGSL).
+    /// The integrator's code ([`integrator_code`], `INTEGRATOR_*` in WGSL); the host matches
+    /// on the typed [`Integrator`] and nothing decodes this.
     pub integrator: u32,
     /// Entries of the external-force list.
     pub external_force_count: u32,
@@ -195,7 +196,7 @@ impl KernelParams {
             wall_restitution: r.restitution,
             room_max: r.max.to_array(),
             wall_friction: r.friction,
-            integrator: sim.integrator.code(),
+            integrator: integrator_code(sim.integrator),
             external_force_count: 0,
             iterations: sim.iterations,
             speed_limit: speed_limit(scene),
@@ -222,6 +223,19 @@ impl KernelParams {
     /// Whether a body has a volume term (`volume_forces` runs).
     pub(crate) fn volume(&self) -> bool {
         self.volume_on == 1
+    }
+}
+
+/// The code the kernels switch on for `integrator` (`INTEGRATOR_*` in
+/// `shaders/common/params.wgsl`): where the integrator crosses into the uniform, and only there.
+fn integrator_code(integrator: Integrator) -> u32 {
+    match integrator {
+        Integrator::SeedVerlet => 0,
+        Integrator::SymplecticEuler => 1,
+        Integrator::ExplicitEuler => 2,
+        Integrator::VelocityVerlet => 3,
+        Integrator::Xpbd => 4,
+        Integrator::ImplicitEuler => 5,
     }
 }
 
@@ -499,5 +513,15 @@ mod tests {
         assert_eq!(grid_table_size(32768, 32768), 32768);
         assert_eq!(grid_table_size(40000, 9000), 32768);
         assert_eq!(grid_table_size(1 << 18, 6 * 64 * 64), 65536);
+    }
+
+    #[test]
+    fn each_integrator_code_is_its_wgsl_constant() {
+        let wgsl = include_str!("../shaders/common/params.wgsl");
+        for integrator in Integrator::ALL {
+            let name = format!("INTEGRATOR_{}", integrator.name().to_uppercase().replace('-', "_"));
+            let line = format!("const {name}: u32 = {}u;", integrator_code(integrator));
+            assert!(wgsl.contains(&line), "{line} in shaders/common/params.wgsl");
+        }
     }
 }

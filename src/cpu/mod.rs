@@ -4,6 +4,7 @@
 mod collide_particles;
 mod collide_walls;
 mod cut_links;
+mod diagnostics;
 mod external_forces;
 mod grid;
 mod implicit;
@@ -32,13 +33,13 @@ use rayon::prelude::*;
 use glam::Vec3;
 
 use crate::blade::Region;
-use crate::engine::{Engine, Stepped};
+use crate::engine::{Engine, Freshness, SleepClock, Stepped, recorded};
 use crate::error::Error;
 use crate::geometry::Ray;
 use crate::lattice::Layout;
 use crate::params::Integrator;
 use crate::passes::{FORCES, Pass, Scheme, passes};
-use crate::report::{ContactReport, Hit, SolverReport};
+use crate::report::Hit;
 use crate::snapshot::EngineState;
 use crate::state::{State, flags};
 use crate::uniforms::{CutParams, CutStats, ExternalForce, KernelParams};
@@ -108,17 +109,16 @@ pub(crate) struct CpuEngine {
     layout: Layout,
     params: KernelParams,
     integrator: Integrator,
+    /// The passes `integrator` steps by.
+    scheme: Scheme,
     state: State,
     acc: spring_forces::Accelerations,
     /// How the spring pass walks the mesh bodies, planned from the layout.
     springs: spring_forces::Plan,
     /// Longest alive link per particle, for the blade's culling.
     reach: Vec<f32>,
-    /// The accelerations no longer describe the state (it was set or cut).
-    stale: bool,
-    /// The reach bounds the current links (false once positions were set from outside; a cut
-    /// only removes links, so the reach stays a valid bound).
-    reach_valid: bool,
+    /// Whether the accelerations and the reach describe the state.
+    fresh: Freshness,
     external: Vec<ExternalForce>,
     /// XPBD's working state, when the integrator is XPBD.
     xpbd: Option<xpbd::Xpbd>,
@@ -126,11 +126,8 @@ pub(crate) struct CpuEngine {
     implicit: Option<implicit::Implicit>,
     /// Piece labels as of the last labelling (zeros before any: one piece), for the sleep bins.
     sleep_labels: Vec<u32>,
-    /// The sleep clock, `shaders/advance_clock.wgsl`'s twin: steps counted, bins asleep this
-    /// step, and each bin's last step with motion.
-    clock: u32,
-    asleep: u32,
-    last_moved: [u32; 32],
+    /// The sleep clock, `shaders/advance_clock.wgsl`'s twin.
+    sleep_clock: SleepClock,
     /// The contact grid and responses, when particles collide.
     grid: grid::Grid,
     contacts: collide_particles::Contacts,
@@ -152,19 +149,17 @@ impl CpuEngine {
             layout,
             params,
             integrator,
+            scheme: Scheme::of(integrator, params.iterations),
             state,
             acc: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             springs,
             reach: vec![0.0; n],
-            stale: true,
-            reach_valid: false,
+            fresh: Freshness::NEW,
             external: Vec::new(),
             xpbd: (integrator == Integrator::Xpbd).then(|| xpbd::Xpbd::new(n)),
             implicit: (integrator == Integrator::ImplicitEuler).then(|| implicit::Implicit::new(n)),
             sleep_labels,
-            clock: 0,
-            asleep: 0,
-            last_moved: [0; 32],
+            sleep_clock: SleepClock::NEW,
             grid: grid::Grid::default(),
             start: Vec::new(),
             contacts: collide_particles::Contacts::default(),
@@ -176,54 +171,10 @@ impl CpuEngine {
     /// Accelerations (springs, body forces, then user forces) and reach of the current state:
     /// the end-of-step passes.
     fn refresh(&mut self) {
-        let scheme = Scheme::of(&self.params);
         for pass in FORCES {
-            self.run(scheme, pass);
+            self.run(self.scheme, pass);
         }
-        self.stale = false;
-        self.reach_valid = true;
-    }
-
-    /// Runs up to `n` steps; returns the steps computed and the index (0-based, within this
-    /// call) of the first step whose state the watchdog rejected, with its verdict.
-    ///
-    /// The accelerations a step integrates with were computed at the end of the previous step
-    /// (or by a refresh after the state was changed), so they and the reach always describe the
-    /// current state: the passes of `crate::passes`, as on the GPU.
-    ///
-    /// A step in which every bin slept changed nothing but the clock and the contact report, and
-    /// so would every step after it until the host wakes a bin: the call ends there, as the
-    /// facade skips the calls after it (and the GPU engine records no step past it), so `n`
-    /// single steps and one `step(n)` leave the same state, clock included.
-    pub(crate) fn step(&mut self, n: u64) -> (u64, Option<(u64, Verdict)>) {
-        if self.stale && n > 0 {
-            self.refresh();
-        }
-        let scheme = Scheme::of(&self.params);
-        let step = passes(scheme, self.params.contacts());
-        for s in 0..n {
-            let (mut verdict, mut moving) = (0, 0);
-            for pass in step.clone() {
-                let (v, m) = self.run(scheme, pass);
-                verdict = verdict.max(v);
-                moving |= m;
-            }
-            // The bins that moved (or whose sleepers were hit) stay awake for the next steps.
-            for b in 0..32 {
-                if moving & (1 << b) != 0 {
-                    self.last_moved[b] = self.clock;
-                }
-            }
-            self.stale = false;
-            self.reach_valid = true;
-            if verdict != 0 {
-                return (s + 1, Some((s, verdict)));
-            }
-            if self.asleep == u32::MAX {
-                return (s + 1, None);
-            }
-        }
-        (n, None)
+        self.fresh.refreshed();
     }
 
     /// One pass of a step of `scheme`, by the twins of its kernels; returns the watchdog's
@@ -231,11 +182,13 @@ impl CpuEngine {
     /// hit).
     fn run(&mut self, scheme: Scheme, pass: Pass) -> (Verdict, u32) {
         let (p, layout) = (&self.params, &self.layout);
-        let sleep = Sleep::new(p, self.asleep, &self.sleep_labels);
+        let sleep = Sleep::new(p, self.sleep_clock.asleep, &self.sleep_labels);
         const XPBD: &str = "XPBD passes run with the XPBD integrator";
         const IMPLICIT: &str = "implicit Euler's passes run with implicit Euler";
         match pass {
-            Pass::AdvanceClock => self.advance_clock(),
+            Pass::AdvanceClock => {
+                self.sleep_clock.advance(p.sleep_speed, p.sleep_steps, self.scheme.couples_everything())
+            }
             Pass::Integrate => {
                 Self::remember_surface(p, &self.state, &mut self.start);
                 // Walls and watchdog included.
@@ -282,6 +235,7 @@ impl CpuEngine {
             Pass::SpringForces => {
                 spring_forces::spring_forces(
                     p,
+                    scheme,
                     sleep,
                     layout,
                     &self.springs,
@@ -313,188 +267,46 @@ impl CpuEngine {
             }
         }
     }
-
-    /// Contacts per particle in the last step.
-    pub(crate) fn contact_counts(&self) -> Vec<u32> {
-        let mut counts = vec![0; self.state.len()];
-        for r in &self.contacts.responses {
-            counts[r.particle as usize] = r.count;
-        }
-        counts
-    }
-
-    /// Bytes of memory per particle: positions, velocities, accelerations (3 × 12), inverse
-    /// mass, mask, flags, reach and sleep label (5 × 4); with contacts at most 76 more (grid,
-    /// sorted points, responses, start positions); XPBD adds start positions and 12 multipliers (60), implicit
-    /// Euler four vectors and a dot-product term (52); a volume term its cell terms (44).
-    pub(crate) fn bytes_per_particle(&self) -> u64 {
-        // At most: the grid (16), the sorted points (16), the responses (32, if every surface
-        // particle touched something; pairs found once add one side per pair until they are
-        // summed, a step's scratch that this leaves out) and the start positions (12).
-        let contacts = if self.params.contacts() { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
-        let volume = if self.params.volume() { volume_forces::BYTES_PER_PARTICLE } else { 0 };
-        // Mesh bodies: the lattice's segment and row tables, each particle's segment number and
-        // the spring pass's plan, spread over every particle (rounded up).
-        let n = self.state.len().max(1) as u64;
-        let segments: u64 = self
-            .layout
-            .spans()
-            .iter()
-            .filter_map(|s| s.lattice.as_sparse())
-            .map(|s| {
-                (std::mem::size_of_val(s.segments()) + std::mem::size_of_val(s.segment_of()) + s.rows_bytes()) as u64
-            })
-            .sum::<u64>()
-            + self.springs.bytes() as u64;
-        36 + 20
-            + segments.div_ceil(n)
-            + contacts
-            + volume
-            + match self.integrator {
-                Integrator::Xpbd => 12 + 48,
-                Integrator::ImplicitEuler => 4 * 12 + 4,
-                _ => 0,
-            }
-    }
-
-    /// Bytes a step must move per particle at the least (see `GpuEngine::traffic_per_particle`):
-    /// `integrate` reads x, v, a, inverse mass and flags (44) and writes x, v (24);
-    /// `spring_forces` reads x, v, mask, inverse mass and flags (36) and writes a and reach (16);
-    /// velocity Verlet's kick reads v, a, inverse mass, flags (32) and writes v (12);
-    /// `volume_forces`, when a body has a volume term, reads x, v, a, mask, inverse mass and
-    /// flags (48) and writes a (12).
-    pub(crate) fn traffic_per_particle(&self) -> Option<u64> {
-        let volume = if self.params.volume() { 48 + 12 } else { 0 };
-        match self.integrator {
-            Integrator::Xpbd | Integrator::ImplicitEuler => None,
-            Integrator::VelocityVerlet => Some(44 + 24 + 36 + 16 + 32 + 12 + volume),
-            _ => Some(44 + 24 + 36 + 16 + volume),
-        }
-    }
-
-    /// `shaders/advance_clock.wgsl`: counts the step and decides which bins sleep during it.
-    fn advance_clock(&mut self) {
-        self.clock += 1;
-        let (speed, quiet) = (self.params.sleep_speed, self.params.sleep_steps);
-        let mut asleep = 0u32;
-        if speed > 0.0 {
-            for b in 0..32 {
-                if self.clock - self.last_moved[b] > quiet {
-                    asleep |= 1 << b;
-                }
-            }
-            let whole = matches!(self.integrator, Integrator::Xpbd | Integrator::ImplicitEuler);
-            if whole && asleep != u32::MAX {
-                asleep = 0;
-            }
-        }
-        self.asleep = asleep;
-    }
-
-    /// Wakes every bin as of step `steps` (see `GpuEngine::wake`).
-    pub(crate) fn wake(&mut self, steps: u64) {
-        self.clock = steps as u32;
-        self.asleep = 0;
-        self.last_moved = [self.clock; 32];
-        self.stale = true;
-    }
-
-    /// Breaks the links crossing `region`; marks the forces stale when any broke.
-    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> CutStats {
-        if !self.reach_valid {
-            // The reach must bound the current links for the culling to be exact.
-            self.refresh();
-        }
-        let params = CutParams::new(region, culling);
-        let stats = cut_links::cut_links(&self.layout, region, &params, &mut self.state, &self.reach);
-        if stats.links_cut > 0 {
-            self.stale = true;
-        }
-        stats
-    }
-}
-
-impl CpuEngine {
-    /// What the next step reads (see [`EngineState`]). The contact grid, the responses, the
-    /// start positions and the solvers' vectors are rebuilt by every step before use.
-    pub(crate) fn export_state(&self) -> EngineState {
-        let State { pos, vel, inv_mass: _, masks, flags } = &self.state;
-        EngineState {
-            pos: pos.clone(),
-            vel: vel.clone(),
-            masks: masks.clone(),
-            flags: flags.clone(),
-            labels: self.sleep_labels.clone(),
-            acc: self.acc.clone(),
-            reach: self.reach.clone(),
-            stale: self.stale,
-            reach_valid: self.reach_valid,
-            clock: self.clock,
-            asleep: self.asleep,
-            last_moved: self.last_moved,
-        }
-    }
-
-    /// Replaces what [`CpuEngine::export_state`] gives; the inverse masses stay (they follow
-    /// from the scene).
-    pub(crate) fn import_state(&mut self, s: &EngineState) {
-        let EngineState { pos, vel, masks, flags, labels, acc, reach, stale, reach_valid, clock, asleep, last_moved } =
-            s;
-        self.state.pos.clone_from(pos);
-        self.state.vel.clone_from(vel);
-        self.state.masks.clone_from(masks);
-        self.state.flags.clone_from(flags);
-        self.sleep_labels.clone_from(labels);
-        self.acc.clone_from(acc);
-        self.reach.clone_from(reach);
-        self.stale = *stale;
-        self.reach_valid = *reach_valid;
-        self.clock = *clock;
-        self.asleep = *asleep;
-        self.last_moved = *last_moved;
-    }
-
-    /// Seconds per call of each pass of an explicit step, averaged over `repeats` real steps
-    /// (the passes of `crate::passes` in their order, each timed on its own, under the names
-    /// of [`profile_name`]).
-    pub(crate) fn profile(&mut self, repeats: u32) -> Vec<(&'static str, f64)> {
-        self.refresh();
-        let scheme = Scheme::of(&self.params).profiled();
-        let timed: Vec<(Pass, &'static str)> = passes(scheme, self.params.contacts())
-            .filter(|&pass| pass != Pass::VolumeForces || self.params.volume())
-            .filter_map(|pass| Some((pass, profile_name(pass)?)))
-            .collect();
-        let mut out: Vec<(&'static str, f64)> = Vec::new();
-        for &(_, name) in &timed {
-            if !out.iter().any(|&(n, _)| n == name) {
-                out.push((name, 0.0));
-            }
-        }
-        for _ in 0..repeats {
-            for &(pass, name) in &timed {
-                let t = std::time::Instant::now();
-                self.run(scheme, pass);
-                let elapsed = t.elapsed().as_secs_f64();
-                out.iter_mut().find(|(n, _)| *n == name).expect("listed above").1 += elapsed;
-            }
-        }
-        for (_, t) in &mut out {
-            *t /= repeats as f64;
-        }
-        out
-    }
 }
 
 impl Engine for CpuEngine {
+    /// Runs up to `n` steps, stopping at the first whose state the watchdog rejected.
+    ///
+    /// The accelerations a step integrates with were computed at the end of the previous step
+    /// (or by a refresh after the state was changed), so they and the reach always describe the
+    /// current state: the passes of `crate::passes`, as on the GPU.
+    ///
+    /// A step in which every bin slept changed nothing but the clock and the contact report, and
+    /// so would every step after it until the host wakes a bin: the call ends there, as the
+    /// facade skips the calls after it (and the GPU engine records no step past it), so `n`
+    /// single steps and one `step(n)` leave the same state, clock included.
     fn step(&mut self, n: u64) -> Result<Stepped, Error> {
-        let before = self.clock as u64;
-        let (ran, diverged) = CpuEngine::step(self, n);
-        let diverged = diverged.map(|(s, kind)| (before + s + 1, kind));
-        Ok(Stepped { diverged, asleep: self.asleep, ran })
+        if self.fresh.stale() && n > 0 {
+            self.refresh();
+        }
+        let before = self.sleep_clock.clock as u64;
+        let step = passes(self.scheme, self.params.contacts());
+        for s in 0..n {
+            let (mut verdict, mut moving) = (0, 0);
+            for pass in step.clone() {
+                let (v, m) = self.run(self.scheme, pass);
+                verdict = verdict.max(v);
+                moving |= m;
+            }
+            // The bins that moved (or whose sleepers were hit) stay awake for the next steps.
+            self.sleep_clock.moved(moving);
+            self.fresh.refreshed();
+            let diverged = (verdict != 0).then_some((before + s + 1, verdict));
+            if diverged.is_some() || self.sleep_clock.all_asleep() {
+                return Ok(Stepped { diverged, asleep: self.sleep_clock.asleep, ran: s + 1 });
+            }
+        }
+        Ok(Stepped { diverged: None, asleep: self.sleep_clock.asleep, ran: n })
     }
 
     fn wake(&mut self, steps: u64) {
-        CpuEngine::wake(self, steps);
+        self.sleep_clock = SleepClock::woken(steps);
+        self.fresh.forces_changed();
     }
 
     fn positions(&self) -> Result<Vec<Vec3>, Error> {
@@ -508,8 +320,7 @@ impl Engine for CpuEngine {
     fn set_motion(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), Error> {
         self.state.set_positions(positions);
         self.state.set_velocities(velocities);
-        self.stale = true;
-        self.reach_valid = false;
+        self.fresh.state_replaced();
         Ok(())
     }
 
@@ -530,13 +341,53 @@ impl Engine for CpuEngine {
             self.state.flags[i] &= !flags::ACTIVE;
             self.state.masks[i] = 0;
         }
-        self.stale = true;
-        self.reach_valid = false;
+        self.fresh.state_replaced();
         Ok(())
     }
 
+    /// What the next step reads (see [`EngineState`]). The contact grid, the responses, the
+    /// start positions and the solvers' vectors are rebuilt by every step before use.
+    fn export_state(&self) -> Result<EngineState, Error> {
+        let State { pos, vel, inv_mass: _, masks, flags } = &self.state;
+        Ok(EngineState {
+            pos: pos.clone(),
+            vel: vel.clone(),
+            masks: masks.clone(),
+            flags: flags.clone(),
+            labels: self.sleep_labels.clone(),
+            acc: self.acc.clone(),
+            reach: self.reach.clone(),
+            ..recorded(self.fresh, self.sleep_clock)
+        })
+    }
+
+    /// Replaces what [`Engine::export_state`] gives; the inverse masses stay (they follow from
+    /// the scene).
+    fn import_state(&mut self, s: &EngineState) -> Result<(), Error> {
+        self.state.pos.clone_from(&s.pos);
+        self.state.vel.clone_from(&s.vel);
+        self.state.masks.clone_from(&s.masks);
+        self.state.flags.clone_from(&s.flags);
+        self.sleep_labels.clone_from(&s.labels);
+        self.acc.clone_from(&s.acc);
+        self.reach.clone_from(&s.reach);
+        self.fresh = Freshness::of(s);
+        self.sleep_clock = SleepClock::of(s);
+        Ok(())
+    }
+
+    /// Breaks the links crossing `region`; marks the forces stale when any broke.
     fn cut(&mut self, region: &Region, culling: bool) -> Result<CutStats, Error> {
-        Ok(CpuEngine::cut(self, region, culling))
+        if !self.fresh.reach_valid() {
+            // The reach must bound the current links for the culling to be exact.
+            self.refresh();
+        }
+        let params = CutParams::new(region, culling);
+        let stats = cut_links::cut_links(&self.layout, region, &params, &mut self.state, &self.reach);
+        if stats.links_cut > 0 {
+            self.fresh.forces_changed();
+        }
+        Ok(stats)
     }
 
     fn label_pieces(&mut self) -> Result<(), Error> {
@@ -550,68 +401,11 @@ impl Engine for CpuEngine {
 
     fn set_external_forces(&mut self, forces: &[ExternalForce]) {
         self.external = forces.to_vec();
-        self.stale = true; // the next step's accelerations include the user forces
+        self.fresh.forces_changed(); // the next step's accelerations include the user forces
     }
 
     fn pick(&self, ray: &Ray, radius: f32) -> Result<Option<Hit>, Error> {
         let found = pick_nearest::pick_nearest(&self.state, ray, radius);
         Ok(found.map(|(particle, distance)| Hit { particle, distance }))
     }
-
-    fn contacts(&self) -> Result<ContactReport, Error> {
-        let s = self.contact_stats;
-        Ok(ContactReport { pairs: s.pairs, max_penetration: s.max_penetration })
-    }
-
-    fn contact_counts(&self) -> Result<Vec<u32>, Error> {
-        Ok(CpuEngine::contact_counts(self))
-    }
-
-    fn solver_report(&self) -> Result<Option<SolverReport>, Error> {
-        Ok(self.implicit.as_ref().map(|x| SolverReport::from_cg(x.cg.iterations, x.cg.rr, x.cg.rr0)))
-    }
-
-    fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
-        Ok(CpuEngine::profile(self, repeats))
-    }
-
-    fn export_state(&self) -> Result<EngineState, Error> {
-        Ok(CpuEngine::export_state(self))
-    }
-
-    fn import_state(&mut self, state: &EngineState) -> Result<(), Error> {
-        CpuEngine::import_state(self, state);
-        Ok(())
-    }
-
-    fn bytes_per_particle(&self) -> u64 {
-        CpuEngine::bytes_per_particle(self)
-    }
-
-    fn traffic_per_particle_step(&self) -> Option<u64> {
-        self.traffic_per_particle()
-    }
-}
-
-/// The name the CPU profile times a pass under: its kernel's, except that the grid's build is
-/// "grid", the contacts applied count with "collide_particles" and the user forces with
-/// "spring_forces" (one group each, as the CPU profile always reported them); `None` for the
-/// sleep clock, which is bookkeeping of 32 bins and not timed.
-fn profile_name(pass: Pass) -> Option<&'static str> {
-    Some(match pass {
-        Pass::AdvanceClock => return None,
-        Pass::Integrate => "integrate",
-        Pass::XpbdPredict => "xpbd_predict",
-        Pass::XpbdProject => "xpbd_project",
-        Pass::XpbdFinish => "xpbd_finish",
-        Pass::ImplicitRhs => "implicit_rhs",
-        Pass::ConjugateGradient => "conjugate_gradient",
-        Pass::ImplicitFinish => "implicit_finish",
-        Pass::CollideWalls => "collide_walls",
-        Pass::BuildGrid => "grid",
-        Pass::CollideParticles | Pass::ApplyContacts => "collide_particles",
-        Pass::SpringForces | Pass::ExternalForces => "spring_forces",
-        Pass::VolumeForces => "volume_forces",
-        Pass::Kick => "kick",
-    })
 }

@@ -23,6 +23,7 @@
 use rayon::prelude::*;
 
 use crate::lattice::{self, Layout, SLOTS};
+use crate::passes::Scheme;
 use crate::state::{State, flags};
 use crate::uniforms::KernelParams;
 
@@ -35,9 +36,12 @@ pub(crate) type Accelerations = [Vec<f32>; 3];
 /// outputs stay in the L1 and L2 caches.
 const BLOCK: usize = 1024;
 
-/// Returns the longest alive link of any body. `plan` is [`Plan::new`] of `layout`.
+/// Returns the longest alive link of any body. `plan` is [`Plan::new`] of `layout`; `scheme` says
+/// whether the springs are forces here or XPBD's constraints.
+#[expect(clippy::too_many_arguments, reason = "a kernel's twin takes what its bindings hold, one argument each")]
 pub(crate) fn spring_forces(
     p: &KernelParams,
+    scheme: Scheme,
     sleep: Sleep<'_>,
     layout: &Layout,
     plan: &Plan,
@@ -49,7 +53,7 @@ pub(crate) fn spring_forces(
     let bodies: Vec<([isize; SLOTS], &lattice::Span)> =
         layout.spans().iter().map(|b| (std::array::from_fn(|k| b.lattice.index_offset(k)), b)).collect();
     // XPBD enforces the springs as constraints: here only the reach and body forces.
-    let xpbd = p.integrator == crate::params::Integrator::Xpbd.code();
+    let xpbd = matches!(scheme, Scheme::Xpbd { .. });
     let [ax, ay, az] = acc;
     ax.par_chunks_mut(BLOCK)
         .zip(ay.par_chunks_mut(BLOCK))

@@ -6,6 +6,7 @@ use wgpu::util::DeviceExt;
 use crate::error::Error;
 use bytemuck::Zeroable;
 
+use crate::passes::Scheme;
 use crate::state::State;
 use crate::uniforms::{
     CgReduction, CgScalars, ContactStats, CutParams, CutStats, ExternalForce, ForceRecord, IndirectDispatch,
@@ -171,13 +172,14 @@ impl StateBuffers {
     pub(crate) fn new(
         device: &wgpu::Device,
         params: &KernelParams,
+        scheme: Scheme,
         state: &State,
         (segment_table, rows): (&[SegmentRecord], &[u32]),
     ) -> Result<Self, Error> {
         let n = state.len() as u64;
         check_fits(device, n)?;
-        let xpbd = params.integrator == crate::params::Integrator::Xpbd.code();
-        let implicit = params.integrator == crate::params::Integrator::ImplicitEuler.code();
+        let xpbd = matches!(scheme, Scheme::Xpbd { .. });
+        let implicit = matches!(scheme, Scheme::Implicit { .. });
         let init = |label: &str, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };

@@ -1,21 +1,22 @@
 //! The wgpu compute engine: struct-of-arrays buffers, one pipeline per WGSL kernel, `n` steps
-//! per submit and no readback unless asked.
+//! per submit and no readback unless asked. Its measurements are in `diagnostics.rs`.
 
 pub(crate) mod buffers;
 pub mod context;
+mod diagnostics;
 pub(crate) mod kernels;
-mod profile;
 pub(crate) mod step;
 
 use glam::Vec3;
 
 use crate::blade::Region;
-use crate::engine::{Engine, GpuView, Stepped};
+use crate::engine::{Engine, Freshness, GpuView, SleepClock, Stepped, recorded};
 use crate::error::Error;
 use crate::geometry::Ray;
 use crate::lattice::Layout;
+use crate::params::Integrator;
 use crate::passes::Scheme;
-use crate::report::{ContactReport, Hit, SolverReport};
+use crate::report::Hit;
 use crate::snapshot::EngineState;
 use crate::state::{State, flags};
 use crate::uniforms::{
@@ -37,11 +38,11 @@ pub(crate) struct GpuEngine {
     buffers: StateBuffers,
     groups: BindGroups,
     params: KernelParams,
+    /// The passes the integrator steps by.
+    scheme: Scheme,
     external_count: u32,
-    /// The accelerations no longer describe the state (set from the host, or cut).
-    stale: bool,
-    /// The reach bounds the current links (false once the host set positions).
-    reach_valid: bool,
+    /// Whether the accelerations and the reach on the device describe the state.
+    fresh: Freshness,
     /// What the host keeps of the state: the topology (the device changes the masks only in a
     /// cut, which reads them back), the inverse masses for re-uploads, the last labelling.
     host: HostMirror,
@@ -50,10 +51,9 @@ pub(crate) struct GpuEngine {
     status: Option<StepStatus>,
 }
 
-/// The step at which every sleep bin sleeps (`advance_clock`: a bin sleeps at the step `now`
-/// where `now - last_moved > quiet`) if no particle moves again; later motion only delays it.
-fn all_asleep_at(status: &StepStatus, quiet: u32) -> u64 {
-    status.last_moved.iter().map(|&t| t as u64).max().unwrap_or(0) + quiet as u64 + 1
+/// The sleep clock of a step status (the device keeps it there, with the watchdog's findings).
+fn sleep_clock(status: &StepStatus) -> SleepClock {
+    SleepClock { clock: status.clock, asleep: status.asleep, last_moved: status.last_moved }
 }
 
 /// Waits for submission `index` and reads the status it copied into `staging`; the work
@@ -96,6 +96,7 @@ impl GpuEngine {
         ctx: GpuContext,
         layout: &Layout,
         params: KernelParams,
+        integrator: Integrator,
         state: &State,
         checked: bool,
     ) -> Result<Self, Error> {
@@ -103,7 +104,8 @@ impl GpuEngine {
         let invalid = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let (table, rows) = crate::uniforms::segment_table(layout);
-        let buffers = StateBuffers::new(device, &params, state, (&table, &rows))?;
+        let scheme = Scheme::of(integrator, params.iterations);
+        let buffers = StateBuffers::new(device, &params, scheme, state, (&table, &rows))?;
         let kernels = Kernels::new(device, checked);
         let groups = BindGroups::new(device, &kernels, &buffers);
         let oom = pollster::block_on(oom.pop());
@@ -130,9 +132,9 @@ impl GpuEngine {
             buffers,
             groups,
             params,
+            scheme,
             external_count: 0,
-            stale: true,
-            reach_valid: false,
+            fresh: Freshness::NEW,
             host,
             status,
         })
@@ -141,37 +143,16 @@ impl GpuEngine {
     /// What the next steps' dispatches depend on.
     fn shape(&self) -> step::StepShape {
         step::StepShape {
-            scheme: Scheme::of(&self.params),
-            contacts: self.contacts(),
+            scheme: self.scheme,
+            contacts: self.contact_grid(),
             external_forces: self.external_count,
             volume: self.params.volume(),
         }
     }
 
     /// The contact grid's table size when particles collide.
-    fn contacts(&self) -> Option<u32> {
+    fn contact_grid(&self) -> Option<u32> {
         self.params.contacts().then_some(self.params.grid_table_size)
-    }
-
-    /// Contacts of the last step.
-    pub(crate) fn contact_stats(&self) -> Result<crate::uniforms::ContactStats, Error> {
-        Ok(read_back(&self.ctx.device, &self.ctx.queue, &self.buffers.contact_stats)?[0])
-    }
-
-    /// Contacts per particle in the last step (for the particles that responded in it).
-    pub(crate) fn contact_counts(&self) -> Result<Vec<u32>, Error> {
-        if self.contacts().is_none() {
-            return Ok(vec![0; self.buffers.particle_count as usize]);
-        }
-        let (device, q) = (&self.ctx.device, &self.ctx.queue);
-        let c: Vec<[f32; 4]> = read_back(device, q, &self.buffers.corrections)?;
-        let sorted: Vec<u32> = read_back(device, q, &self.buffers.sorted)?;
-        let starts: Vec<u32> = read_back(device, q, &self.buffers.starts)?;
-        let mut counts = vec![0; self.buffers.particle_count as usize];
-        for s in 0..starts[self.params.grid_table_size as usize] as usize {
-            counts[sorted[s] as usize] = c[s][3] as u32;
-        }
-        Ok(counts)
     }
 
     /// Runs up to `n` steps; returns the watchdog and sleep status after the last, and the steps
@@ -179,9 +160,9 @@ impl GpuEngine {
     ///
     /// Without sleeping, the steps go out in batches and the status is read once at the end.
     /// With sleeping, every batch ends by copying the status out, and the host reads it while
-    /// the next batch runs: a status says at which step every bin will sleep if nothing moves
-    /// again ([`all_asleep_at`]), and no batch is recorded past that step until a later status
-    /// moves it. The last step recorded is then the first in which every bin slept, where the
+    /// the next batch runs: a status says in how many steps every bin will sleep if nothing
+    /// moves again ([`SleepClock::steps_until_all_asleep`]), and no batch is recorded past that
+    /// step until a later status moves it. The last step recorded is then the first in which every bin slept, where the
     /// CPU engine stops too: the rest of the call costs nothing, and `step(n)` leaves the same
     /// state and clock as `n` single steps (the facade skips every call after that one).
     fn run_steps(&mut self, n: u64) -> Result<(StepStatus, u64), Error> {
@@ -201,7 +182,7 @@ impl GpuEngine {
             None => read_back::<StepStatus>(&self.ctx.device, &self.ctx.queue, &self.buffers.status)?[0],
         };
         // Steps that may be recorded after `status`, and those recorded after it (in flight).
-        let mut horizon = all_asleep_at(&status, quiet).saturating_sub(status.clock as u64);
+        let mut horizon = sleep_clock(&status).steps_until_all_asleep(quiet);
         let (mut ahead, mut left) = (0u64, n);
         let mut in_flight = std::collections::VecDeque::new();
         loop {
@@ -223,7 +204,7 @@ impl GpuEngine {
             let Some((steps, staging, index)) = in_flight.pop_front() else { break };
             status = wait_for_status(&self.ctx.device, &staging, index)?;
             ahead -= steps;
-            horizon = all_asleep_at(&status, quiet).saturating_sub(status.clock as u64);
+            horizon = sleep_clock(&status).steps_until_all_asleep(quiet);
         }
         self.status = Some(status);
         Ok((status, n - left))
@@ -235,12 +216,11 @@ impl GpuEngine {
         let mut encoder =
             self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
         let (k, g, b) = (&self.kernels, &self.groups, &self.buffers);
-        step::record_steps(&mut encoder, k, g, b, self.shape(), steps as u32, self.stale);
+        step::record_steps(&mut encoder, k, g, b, self.shape(), steps as u32, self.fresh.stale());
         if let Some(staging) = staging {
             encoder.copy_buffer_to_buffer(&self.buffers.status, 0, staging, 0, staging.size());
         }
-        self.stale = false;
-        self.reach_valid = true;
+        self.fresh.refreshed();
         self.status = None;
         self.ctx.queue.submit([encoder.finish()])
     }
@@ -252,88 +232,7 @@ impl GpuEngine {
         let (k, g, b) = (&self.kernels, &self.groups, &self.buffers);
         step::record_steps(&mut encoder, k, g, b, self.shape(), 0, true);
         self.ctx.queue.submit([encoder.finish()]);
-        self.stale = false;
-        self.reach_valid = true;
-    }
-
-    /// Breaks the links crossing `region` and returns the counters.
-    pub(crate) fn cut(&mut self, region: &Region, culling: bool) -> Result<CutStats, Error> {
-        if !self.reach_valid {
-            self.refresh();
-        }
-        let q = &self.ctx.queue;
-        q.write_buffer(&self.buffers.cut, 0, bytemuck::bytes_of(&CutParams::new(region, culling)));
-        q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&CutStats::default()));
-        let mut encoder =
-            self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cut") });
-        {
-            let mut pass =
-                encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("cut"), timestamp_writes: None });
-            let threads = step::Dispatch::Threads(self.buffers.particle_count);
-            self.kernels.record(&mut pass, &self.groups, Kernel::CutLinks, 0, threads);
-        }
-        q.submit([encoder.finish()]);
-        let stats = read_back::<CutStats>(&self.ctx.device, q, &self.buffers.cut_stats)?[0];
-        if stats.links_cut > 0 {
-            self.stale = true;
-            self.host.masks = self.read_masks()?;
-        }
-        Ok(stats)
-    }
-
-    /// Labels the pieces on the GPU (rounds until no label changes) and reads the labels back.
-    fn run_labelling(&self) -> Result<Vec<u32>, Error> {
-        let (device, q) = (&self.ctx.device, &self.ctx.queue);
-        let mut init = true;
-        loop {
-            q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&CutStats::default()));
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("labels") });
-            step::record_labelling(
-                &mut encoder,
-                &self.kernels,
-                &self.groups,
-                self.buffers.particle_count,
-                init,
-                step::LABEL_ROUNDS_PER_SUBMIT,
-            );
-            q.submit([encoder.finish()]);
-            init = false;
-            if read_back::<CutStats>(device, q, &self.buffers.cut_stats)?[0].labels_changed == 0 {
-                let forces: Vec<ForceRecord> = read_back(device, q, &self.buffers.forces)?;
-                return Ok(forces.iter().map(|f| f.label).collect());
-            }
-        }
-    }
-
-    /// The nearest particle the ray hits: (index, distance).
-    fn pick_nearest(&self, ray: &Ray, radius: f32) -> Result<Option<(u32, f32)>, Error> {
-        let q = &self.ctx.queue;
-        let params =
-            PickParams { origin: ray.origin.to_array(), radius, direction: ray.direction.to_array(), _pad0: 0.0 };
-        q.write_buffer(&self.buffers.pick, 0, bytemuck::bytes_of(&params));
-        let mut encoder =
-            self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("pick") });
-        {
-            let mut pass = encoder
-                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pick"), timestamp_writes: None });
-            let threads = buffers::pick_candidates(self.buffers.particle_count);
-            self.kernels.record(&mut pass, &self.groups, Kernel::PickNearest, 0, step::Dispatch::Threads(threads));
-        }
-        let (candidates, staging) = (&self.buffers.pick_candidates, &self.buffers.pick_staging);
-        encoder.copy_buffer_to_buffer(candidates, 0, staging, 0, staging.size());
-        q.submit([encoder.finish()]);
-        let candidates = buffers::map_read::<[u32; 2]>(&self.ctx.device, staging)?;
-        // (distance bits, index) in lexicographic order: nearest first, then smallest index.
-        let [bits, index] = candidates.into_iter().min().unwrap_or([u32::MAX; 2]);
-        Ok((index != u32::MAX).then(|| (index, f32::from_bits(bits))))
-    }
-
-    /// Implicit Euler's CG scalars after the last step (`None` for the other integrators).
-    pub(crate) fn cg(&self) -> Result<Option<crate::uniforms::CgScalars>, Error> {
-        if self.params.integrator != crate::params::Integrator::ImplicitEuler.code() {
-            return Ok(None);
-        }
-        Ok(Some(read_back::<crate::uniforms::CgScalars>(&self.ctx.device, &self.ctx.queue, &self.buffers.cg)?[0]))
+        self.fresh.refreshed();
     }
 
     /// Rewrites one particle's topology word ([`crate::uniforms::topology_word`]) from the host
@@ -353,8 +252,7 @@ impl GpuEngine {
 
     /// Uploads positions and velocities with the host's topology (the piece labels stay).
     fn upload_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) {
-        self.stale = true;
-        self.reach_valid = false;
+        self.fresh.state_replaced();
         let h = &self.host;
         let mut state = State {
             pos: std::array::from_fn(|_| vec![0.0; positions.len()]),
@@ -369,130 +267,6 @@ impl GpuEngine {
         q.write_buffer(&self.buffers.particles, 0, bytemuck::cast_slice(&state.particle_records()));
         q.write_buffer(&self.buffers.motions, 0, bytemuck::cast_slice(&state.motion_records()));
     }
-
-    /// Wakes every sleep bin as of step `steps` (the host's count, which steps it skipped
-    /// while everything slept are part of): the sleepers' accelerations are recomputed first.
-    fn wake_bins(&mut self, steps: u64) {
-        let clock = steps as u32;
-        let q = &self.ctx.queue;
-        q.write_buffer(&self.buffers.status, 0, bytemuck::bytes_of(&clock));
-        let asleep = std::mem::offset_of!(StepStatus, asleep) as u64;
-        let stamps = [clock; 32];
-        q.write_buffer(&self.buffers.status, asleep, bytemuck::bytes_of(&0u32));
-        q.write_buffer(&self.buffers.status, asleep + 4, bytemuck::cast_slice(&stamps));
-        if let Some(s) = &mut self.status {
-            (s.clock, s.asleep, s.last_moved) = (clock, 0, stamps);
-        }
-        self.stale = true;
-    }
-
-    /// What the next step reads (see [`EngineState`]), read back from the particle, motion
-    /// and force records and the status; the topology from the host mirror.
-    fn export_state(&self) -> Result<EngineState, Error> {
-        let (device, q) = (&self.ctx.device, &self.ctx.queue);
-        let p: Vec<ParticleRecord> = read_back(device, q, &self.buffers.particles)?;
-        let m: Vec<MotionRecord> = read_back(device, q, &self.buffers.motions)?;
-        let f: Vec<ForceRecord> = read_back(device, q, &self.buffers.forces)?;
-        let status = read_back::<StepStatus>(device, q, &self.buffers.status)?[0];
-        let axes =
-            |get: &dyn Fn(usize, usize) -> f32| std::array::from_fn(|a| (0..p.len()).map(|i| get(i, a)).collect());
-        Ok(EngineState {
-            pos: axes(&|i, a| p[i].x[a]),
-            vel: axes(&|i, a| m[i].v[a]),
-            masks: self.host.masks.clone(),
-            flags: self.host.flags.clone(),
-            labels: f.iter().map(|r| r.label).collect(),
-            acc: axes(&|i, a| f[i].a[a]),
-            reach: m.iter().map(|r| r.reach).collect(),
-            stale: self.stale,
-            reach_valid: self.reach_valid,
-            clock: status.clock,
-            asleep: status.asleep,
-            last_moved: status.last_moved,
-        })
-    }
-
-    /// Uploads what [`GpuEngine::export_state`] gives; the inverse masses stay (they follow
-    /// from the scene), the watchdog starts healthy.
-    fn import_state(&mut self, s: &EngineState) {
-        let EngineState { pos, vel, masks, flags, labels, acc, reach, stale, reach_valid, clock, asleep, last_moved } =
-            s;
-        self.host.masks.clone_from(masks);
-        self.host.flags.clone_from(flags);
-        self.host.labels.clone_from(labels);
-        let h = &self.host;
-        let n = masks.len();
-        let particles: Vec<ParticleRecord> = (0..n)
-            .map(|i| ParticleRecord {
-                x: [pos[0][i], pos[1][i], pos[2][i]],
-                bits: crate::uniforms::topology_word(h.masks[i], h.flags[i], h.inv_mass[i] == 0.0),
-            })
-            .collect();
-        let motions: Vec<MotionRecord> =
-            (0..n).map(|i| MotionRecord { v: [vel[0][i], vel[1][i], vel[2][i]], reach: reach[i] }).collect();
-        let forces: Vec<ForceRecord> =
-            (0..n).map(|i| ForceRecord { a: [acc[0][i], acc[1][i], acc[2][i]], label: labels[i] }).collect();
-        let status = StepStatus { clock: *clock, asleep: *asleep, last_moved: *last_moved, ..StepStatus::HEALTHY };
-        let q = &self.ctx.queue;
-        q.write_buffer(&self.buffers.particles, 0, bytemuck::cast_slice(&particles));
-        q.write_buffer(&self.buffers.motions, 0, bytemuck::cast_slice(&motions));
-        q.write_buffer(&self.buffers.forces, 0, bytemuck::cast_slice(&forces));
-        q.write_buffer(&self.buffers.status, 0, bytemuck::bytes_of(&status));
-        // The sleep prediction of the next `step` reads the cached status: it is the one written.
-        self.status = Some(status);
-        self.stale = *stale;
-        self.reach_valid = *reach_valid;
-    }
-
-    pub(crate) fn set_params(&mut self, params: KernelParams) {
-        self.params = params;
-        self.ctx.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
-    }
-
-    fn upload_external_forces(&mut self, forces: &[ExternalForce]) {
-        if self.buffers.set_external(&self.ctx.device, &self.ctx.queue, forces) {
-            self.groups = BindGroups::new(&self.ctx.device, &self.kernels, &self.buffers);
-        }
-        self.external_count = forces.len() as u32;
-        // The accelerations the next step integrates with include the user forces.
-        self.stale = true;
-        let mut params = self.params;
-        params.external_force_count = self.external_count;
-        self.set_params(params);
-    }
-
-    /// Bytes a step must move per particle at the least (`None` for XPBD and implicit Euler,
-    /// whose traffic depends on the iterations).
-    pub(crate) fn traffic_per_particle(&self) -> Option<u64> {
-        match Scheme::of(&self.params) {
-            Scheme::Explicit { kick } => Some(
-                buffers::EXPLICIT_TRAFFIC_PER_PARTICLE
-                    + if kick { buffers::KICK_TRAFFIC_PER_PARTICLE } else { 0 }
-                    + if self.params.volume() { buffers::VOLUME_TRAFFIC_PER_PARTICLE } else { 0 },
-            ),
-            _ => None,
-        }
-    }
-
-    /// Bytes of GPU memory per particle for the state (the segment table of mesh bodies
-    /// spread over every particle, rounded up).
-    pub(crate) fn bytes_per_particle(&self) -> u64 {
-        let segments = self.buffers.segment_bytes.div_ceil(self.buffers.particle_count.max(1) as u64);
-        use crate::params::Integrator;
-        let contacts = if self.contacts().is_some() {
-            buffers::GRID_BYTES_PER_PARTICLE + buffers::CONTACT_BYTES_PER_PARTICLE
-        } else {
-            0
-        };
-        buffers::BYTES_PER_PARTICLE
-            + contacts
-            + segments
-            + match self.params.integrator {
-                c if c == Integrator::Xpbd.code() => buffers::XPBD_BYTES_PER_PARTICLE,
-                c if c == Integrator::ImplicitEuler.code() => buffers::IMPLICIT_BYTES_PER_PARTICLE,
-                _ => 0,
-            }
-    }
 }
 
 impl Engine for GpuEngine {
@@ -502,8 +276,19 @@ impl Engine for GpuEngine {
         Ok(Stepped { diverged, asleep: status.asleep, ran })
     }
 
+    /// Wakes every sleep bin as of step `steps` in the device's status (and its cached copy):
+    /// the sleepers' accelerations are recomputed first.
     fn wake(&mut self, steps: u64) {
-        self.wake_bins(steps);
+        let woken = SleepClock::woken(steps);
+        use std::mem::offset_of;
+        let write = |at: usize, bytes: &[u8]| self.ctx.queue.write_buffer(&self.buffers.status, at as u64, bytes);
+        write(offset_of!(StepStatus, clock), bytemuck::bytes_of(&woken.clock));
+        write(offset_of!(StepStatus, asleep), bytemuck::bytes_of(&woken.asleep));
+        write(offset_of!(StepStatus, last_moved), bytemuck::cast_slice(&woken.last_moved));
+        if let Some(s) = &mut self.status {
+            (s.clock, s.asleep, s.last_moved) = (woken.clock, woken.asleep, woken.last_moved);
+        }
+        self.fresh.forces_changed();
     }
 
     fn positions(&self) -> Result<Vec<Vec3>, Error> {
@@ -544,60 +329,148 @@ impl Engine for GpuEngine {
         Ok(())
     }
 
-    fn cut(&mut self, region: &Region, culling: bool) -> Result<CutStats, Error> {
-        GpuEngine::cut(self, region, culling)
+    /// What the next step reads (see [`EngineState`]), read back from the particle, motion
+    /// and force records and the status; the topology from the host mirror.
+    fn export_state(&self) -> Result<EngineState, Error> {
+        let (device, q) = (&self.ctx.device, &self.ctx.queue);
+        let p: Vec<ParticleRecord> = read_back(device, q, &self.buffers.particles)?;
+        let m: Vec<MotionRecord> = read_back(device, q, &self.buffers.motions)?;
+        let f: Vec<ForceRecord> = read_back(device, q, &self.buffers.forces)?;
+        let clock = sleep_clock(&read_back::<StepStatus>(device, q, &self.buffers.status)?[0]);
+        let axes =
+            |get: &dyn Fn(usize, usize) -> f32| std::array::from_fn(|a| (0..p.len()).map(|i| get(i, a)).collect());
+        Ok(EngineState {
+            pos: axes(&|i, a| p[i].x[a]),
+            vel: axes(&|i, a| m[i].v[a]),
+            masks: self.host.masks.clone(),
+            flags: self.host.flags.clone(),
+            labels: f.iter().map(|r| r.label).collect(),
+            acc: axes(&|i, a| f[i].a[a]),
+            reach: m.iter().map(|r| r.reach).collect(),
+            ..recorded(self.fresh, clock)
+        })
     }
 
-    fn label_pieces(&mut self) -> Result<(), Error> {
-        self.host.labels = self.run_labelling()?;
+    /// Uploads what [`Engine::export_state`] gives; the inverse masses stay (they follow from
+    /// the scene), the watchdog starts healthy.
+    fn import_state(&mut self, s: &EngineState) -> Result<(), Error> {
+        let EngineState { pos, vel, masks, flags, labels, acc, reach, .. } = s;
+        self.host.masks.clone_from(masks);
+        self.host.flags.clone_from(flags);
+        self.host.labels.clone_from(labels);
+        let h = &self.host;
+        let n = masks.len();
+        let particles: Vec<ParticleRecord> = (0..n)
+            .map(|i| ParticleRecord {
+                x: [pos[0][i], pos[1][i], pos[2][i]],
+                bits: crate::uniforms::topology_word(h.masks[i], h.flags[i], h.inv_mass[i] == 0.0),
+            })
+            .collect();
+        let motions: Vec<MotionRecord> =
+            (0..n).map(|i| MotionRecord { v: [vel[0][i], vel[1][i], vel[2][i]], reach: reach[i] }).collect();
+        let forces: Vec<ForceRecord> =
+            (0..n).map(|i| ForceRecord { a: [acc[0][i], acc[1][i], acc[2][i]], label: labels[i] }).collect();
+        let SleepClock { clock, asleep, last_moved } = SleepClock::of(s);
+        let status = StepStatus { clock, asleep, last_moved, ..StepStatus::HEALTHY };
+        let q = &self.ctx.queue;
+        q.write_buffer(&self.buffers.particles, 0, bytemuck::cast_slice(&particles));
+        q.write_buffer(&self.buffers.motions, 0, bytemuck::cast_slice(&motions));
+        q.write_buffer(&self.buffers.forces, 0, bytemuck::cast_slice(&forces));
+        q.write_buffer(&self.buffers.status, 0, bytemuck::bytes_of(&status));
+        // The sleep prediction of the next `step` reads the cached status: it is the one written.
+        self.status = Some(status);
+        self.fresh = Freshness::of(s);
         Ok(())
+    }
+
+    /// Breaks the links crossing `region` and returns the counters.
+    fn cut(&mut self, region: &Region, culling: bool) -> Result<CutStats, Error> {
+        if !self.fresh.reach_valid() {
+            self.refresh();
+        }
+        let q = &self.ctx.queue;
+        q.write_buffer(&self.buffers.cut, 0, bytemuck::bytes_of(&CutParams::new(region, culling)));
+        q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&CutStats::default()));
+        let mut encoder =
+            self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cut") });
+        {
+            let mut pass =
+                encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("cut"), timestamp_writes: None });
+            let threads = step::Dispatch::Threads(self.buffers.particle_count);
+            self.kernels.record(&mut pass, &self.groups, Kernel::CutLinks, 0, threads);
+        }
+        q.submit([encoder.finish()]);
+        let stats = read_back::<CutStats>(&self.ctx.device, q, &self.buffers.cut_stats)?[0];
+        if stats.links_cut > 0 {
+            self.fresh.forces_changed();
+            self.host.masks = self.read_masks()?;
+        }
+        Ok(stats)
+    }
+
+    /// Labels the pieces on the GPU (rounds until no label changes) and reads the labels back.
+    fn label_pieces(&mut self) -> Result<(), Error> {
+        let (device, q) = (&self.ctx.device, &self.ctx.queue);
+        let mut init = true;
+        loop {
+            q.write_buffer(&self.buffers.cut_stats, 0, bytemuck::bytes_of(&CutStats::default()));
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("labels") });
+            step::record_labelling(
+                &mut encoder,
+                &self.kernels,
+                &self.groups,
+                self.buffers.particle_count,
+                init,
+                step::LABEL_ROUNDS_PER_SUBMIT,
+            );
+            q.submit([encoder.finish()]);
+            init = false;
+            if read_back::<CutStats>(device, q, &self.buffers.cut_stats)?[0].labels_changed == 0 {
+                let forces: Vec<ForceRecord> = read_back(device, q, &self.buffers.forces)?;
+                self.host.labels = forces.iter().map(|f| f.label).collect();
+                return Ok(());
+            }
+        }
     }
 
     fn labels(&self) -> &[u32] {
         &self.host.labels
     }
 
+    /// Uploads the list (growing its buffer, and so the bind groups, when it outgrew it).
     fn set_external_forces(&mut self, forces: &[ExternalForce]) {
-        self.upload_external_forces(forces);
+        if self.buffers.set_external(&self.ctx.device, &self.ctx.queue, forces) {
+            self.groups = BindGroups::new(&self.ctx.device, &self.kernels, &self.buffers);
+        }
+        self.external_count = forces.len() as u32;
+        // The accelerations the next step integrates with include the user forces.
+        self.fresh.forces_changed();
+        self.params.external_force_count = self.external_count;
+        self.ctx.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
 
+    /// The nearest particle the ray hits: one pass leaves a candidate per thread, the host
+    /// takes the nearest (then the smallest index).
     fn pick(&self, ray: &Ray, radius: f32) -> Result<Option<Hit>, Error> {
-        let found = self.pick_nearest(ray, radius)?;
-        Ok(found.map(|(particle, distance)| Hit { particle, distance }))
-    }
-
-    fn contacts(&self) -> Result<ContactReport, Error> {
-        let s = self.contact_stats()?;
-        Ok(ContactReport { pairs: s.pairs, max_penetration: f32::from_bits(s.max_penetration) })
-    }
-
-    fn contact_counts(&self) -> Result<Vec<u32>, Error> {
-        GpuEngine::contact_counts(self)
-    }
-
-    fn solver_report(&self) -> Result<Option<SolverReport>, Error> {
-        Ok(self.cg()?.map(|cg| SolverReport::from_cg(cg.iterations, cg.rr, cg.rr0)))
-    }
-
-    fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
-        GpuEngine::profile(self, repeats)
-    }
-
-    fn export_state(&self) -> Result<EngineState, Error> {
-        GpuEngine::export_state(self)
-    }
-
-    fn import_state(&mut self, state: &EngineState) -> Result<(), Error> {
-        GpuEngine::import_state(self, state);
-        Ok(())
-    }
-
-    fn bytes_per_particle(&self) -> u64 {
-        GpuEngine::bytes_per_particle(self)
-    }
-
-    fn traffic_per_particle_step(&self) -> Option<u64> {
-        self.traffic_per_particle()
+        let q = &self.ctx.queue;
+        let params =
+            PickParams { origin: ray.origin.to_array(), radius, direction: ray.direction.to_array(), _pad0: 0.0 };
+        q.write_buffer(&self.buffers.pick, 0, bytemuck::bytes_of(&params));
+        let mut encoder =
+            self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("pick") });
+        {
+            let mut pass = encoder
+                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pick"), timestamp_writes: None });
+            let threads = buffers::pick_candidates(self.buffers.particle_count);
+            self.kernels.record(&mut pass, &self.groups, Kernel::PickNearest, 0, step::Dispatch::Threads(threads));
+        }
+        let (candidates, staging) = (&self.buffers.pick_candidates, &self.buffers.pick_staging);
+        encoder.copy_buffer_to_buffer(candidates, 0, staging, 0, staging.size());
+        q.submit([encoder.finish()]);
+        let candidates = buffers::map_read::<[u32; 2]>(&self.ctx.device, staging)?;
+        // (distance bits, index) in lexicographic order: nearest first, then smallest index.
+        let [bits, index] = candidates.into_iter().min().unwrap_or([u32::MAX; 2]);
+        Ok((index != u32::MAX).then(|| Hit { particle: index, distance: f32::from_bits(bits) }))
     }
 
     fn gpu_view(&self) -> Option<GpuView<'_>> {

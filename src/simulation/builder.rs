@@ -86,7 +86,7 @@ impl SimulationBuilder {
                 // Refuse before allocating anything, so an oversized lattice costs no memory.
                 crate::gpu::buffers::check_fits(&ctx.device, layout.len() as u64)?;
                 let adapter = Some(context::adapter_info(&ctx.info));
-                let engine = GpuEngine::new(ctx, layout, params, &state, self.checked_shaders)?;
+                let engine = GpuEngine::new(ctx, layout, params, scene.sim.integrator, &state, self.checked_shaders)?;
                 Ok((Box::new(engine) as Box<dyn Engine>, EngineChoice { engine: EngineKind::Gpu, adapter, reason }))
             };
             match (self.backend, self.context.clone()) {

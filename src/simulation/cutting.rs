@@ -49,7 +49,7 @@ impl Simulation {
             self.relabel()?;
             let started = std::time::Instant::now();
             self.slit_surfaces(region, behind)?;
-            self.surface_update = started.elapsed();
+            self.surfaces.last_update = started.elapsed();
         }
         Ok(CutReport {
             particles_tested: stats.particles_tested,
@@ -62,7 +62,7 @@ impl Simulation {
     /// How long the last cut that broke links took to update the surfaces (slit them and bind
     /// the new vertices): what a cut costs beyond its links, measured for `springcut bench --cut`.
     pub fn last_surface_update(&self) -> std::time::Duration {
-        self.surface_update
+        self.surfaces.last_update
     }
 
     /// Labels the pieces after the topology changed and counts them.

@@ -27,6 +27,7 @@ use crate::scene::Scene;
 use crate::stability::Stability;
 use crate::state::{State, flags};
 use crate::uniforms::KernelParams;
+use surfaces::Surfaces;
 use user_forces::UserForce;
 
 /// Every sleep bin: all pieces asleep.
@@ -70,18 +71,8 @@ pub struct Simulation {
     asleep: u32,
     /// Steps the engine computed (see [`Simulation::steps_computed`]).
     computed: u64,
-    /// Each body's embedded surface (drawn, cut and exported).
-    surfaces: Vec<crate::surface::embedded::Surface>,
-    /// Changes whenever `surfaces` do; unique across simulations (what tells a renderer its
-    /// uploaded copy is stale).
-    surface_revision: u64,
-    /// Per body, the cut a blade may still continue (see `surfaces::OpenSlit`).
-    slits: Vec<Option<crate::surface::slit::OpenSlit>>,
-    /// Per body, whether its surface is closed (a cut keeps it so, or open): found once, as
-    /// the check sorts every edge.
-    closed: Vec<bool>,
-    /// How long the last cut's surface update took (a measurement, not state).
-    surface_update: std::time::Duration,
+    /// The bodies' surfaces and the slits in progress.
+    surfaces: Surfaces,
 }
 
 impl Simulation {
@@ -115,11 +106,7 @@ impl Simulation {
         surfaces: Vec<crate::surface::embedded::Surface>,
     ) -> Self {
         Self {
-            slits: surfaces.iter().map(|_| None).collect(),
-            closed: surfaces.iter().map(surfaces::is_closed).collect(),
-            surface_update: std::time::Duration::ZERO,
-            surfaces,
-            surface_revision: surfaces::next_revision(),
+            surfaces: Surfaces::new(surfaces),
             pick_radius: 0.5 * scene.min_spacing(),
             piece_count: scene.bodies.len(),
             scene,
@@ -230,18 +217,6 @@ impl Simulation {
         self.engine.velocities()
     }
 
-    /// Positions; the same as [`Simulation::positions`].
-    #[deprecated(since = "0.2.0", note = "`positions()` returns the `Result` itself")]
-    pub fn try_positions(&self) -> Result<Vec<Vec3>, Error> {
-        self.positions()
-    }
-
-    /// Velocities; the same as [`Simulation::velocities`].
-    #[deprecated(since = "0.2.0", note = "`velocities()` returns the `Result` itself")]
-    pub fn try_velocities(&self) -> Result<Vec<Vec3>, Error> {
-        self.velocities()
-    }
-
     /// Overwrites every position (one per particle).
     pub fn set_positions(&mut self, positions: &[Vec3]) -> Result<(), Error> {
         self.check_len("positions", positions)?;
@@ -277,12 +252,6 @@ impl Simulation {
     /// The alive mask of every particle: bit k set when slot k's link is alive.
     pub fn alive_masks(&self) -> &[u32] {
         self.engine.masks()
-    }
-
-    /// Flag bits of every particle (bit 0 active, bit 1 selected).
-    #[deprecated(since = "0.2.0", note = "use `is_active`, `is_selected` or `selected`")]
-    pub fn flags(&self) -> &[u32] {
-        self.engine.flags()
     }
 
     /// Flag bits of every particle, for the renderer.

@@ -2,7 +2,7 @@
 //! (step count, verdict, user forces, pick radius, pieces, sleeping bins) and the engine's
 //! ([`crate::engine::Engine::export_state`]), so a resumed run continues bit for bit.
 
-use super::{Simulation, SimulationBuilder, UserForce};
+use super::{Simulation, SimulationBuilder, Surfaces, UserForce};
 use crate::backend::Backend;
 use crate::error::Error;
 use crate::report::EngineKind;
@@ -29,14 +29,17 @@ impl Simulation {
             pick_radius,
             piece_count,
             asleep,
-            surfaces,
-            // Which uploaded copy a renderer has: per process, not state.
-            surface_revision: _,
-            slits,
-            // Found from the surfaces.
-            closed: _,
-            // A measurement.
-            surface_update: _,
+            surfaces:
+                Surfaces {
+                    per_body: surfaces,
+                    slits,
+                    // Found from the surfaces.
+                    closed: _,
+                    // Which uploaded copy a renderer has: per process, not state.
+                    revision: _,
+                    // A measurement.
+                    last_update: _,
+                },
         } = self;
         Ok(Snapshot {
             blades: Vec::new(),
@@ -118,7 +121,7 @@ impl SimulationBuilder {
         sim.asleep = snapshot.asleep;
         // A file of format 3 or older carries no slit in progress.
         if !snapshot.slits.is_empty() {
-            sim.slits.clone_from(&snapshot.slits);
+            sim.surfaces.slits.clone_from(&snapshot.slits);
         }
         sim.external = snapshot.user_forces.iter().map(UserForce::from_entry).collect();
         // The user forces first (the engines mark their forces stale on it), then the engine
@@ -180,7 +183,7 @@ mod tests {
         assert!(read.slits.is_empty());
         assert_eq!(read.surfaces, snapshot.surfaces);
         let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
-        assert_eq!(resumed.slits, vec![None]);
+        assert_eq!(resumed.surfaces.slits, vec![None]);
     }
 
     /// A version-4 file is a version-5 one without the slits' new points: it reads with its

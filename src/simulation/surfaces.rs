@@ -33,6 +33,36 @@ pub(super) fn next_revision() -> u64 {
     NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
+/// Every body's surface and what a cut in progress keeps beside it: the facade's one field for
+/// them ([`Simulation::surfaces`] reads them, a cut slits them).
+pub(super) struct Surfaces {
+    /// Each body's embedded surface (drawn, cut and exported).
+    pub(super) per_body: Vec<Surface>,
+    /// Per body, the cut a blade may still continue (see [`OpenSlit`]).
+    pub(super) slits: Vec<Option<OpenSlit>>,
+    /// Per body, whether its surface is closed (a cut keeps it so, or open): found once, as
+    /// the check sorts every edge.
+    pub(super) closed: Vec<bool>,
+    /// Changes whenever `per_body` does; unique across simulations (what tells a renderer its
+    /// uploaded copy is stale).
+    pub(super) revision: u64,
+    /// How long the last cut's surface update took (a measurement, not state).
+    pub(super) last_update: std::time::Duration,
+}
+
+impl Surfaces {
+    /// `per_body` as made, no slit open.
+    pub(super) fn new(per_body: Vec<Surface>) -> Self {
+        Self {
+            slits: per_body.iter().map(|_| None).collect(),
+            closed: per_body.iter().map(is_closed).collect(),
+            per_body,
+            revision: next_revision(),
+            last_update: std::time::Duration::ZERO,
+        }
+    }
+}
+
 /// The surface of every body of `scene` laid out as `layout`, its particles resting at `x`.
 pub(super) fn surfaces_of(scene: &Scene, layout: &Layout, x: &[Vec3]) -> Result<Vec<Surface>, Error> {
     (scene.bodies.iter().zip(layout.spans()).enumerate())
@@ -59,18 +89,20 @@ impl Simulation {
         let flags = self.engine.flags().to_vec();
         let active = |j: u32| flags[j as usize] & crate::state::flags::ACTIVE != 0;
         let mut changed = false;
-        for n in 0..self.surfaces.len() {
+        for n in 0..self.surfaces.per_body.len() {
             // The blade's next step continues its slit; any other cut starts one on the surface
             // as it is.
-            let grown = self.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (w, o.closed)));
+            let grown = self.surfaces.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (w, o.closed)));
             // The blade's last step's surface, where it numbers the base's vertices as the base.
-            let (base, window, previous) = match (&self.slits[n], grown) {
+            let (base, window, previous) = match (&self.surfaces.slits[n], grown) {
                 (Some(open), Some((grown, _))) => {
-                    let last =
-                        open.points.as_deref().map(|points| Previous::new(&self.surfaces[n], &open.base, points));
+                    let last = open
+                        .points
+                        .as_deref()
+                        .map(|points| Previous::new(&self.surfaces.per_body[n], &open.base, points));
                     (&open.base, grown, last)
                 }
-                _ => (&self.surfaces[n], window, None),
+                _ => (&self.surfaces.per_body[n], window, None),
             };
             let mesh = base.mesh(&x);
             let distances = mesh.vertices.iter().map(|&v| plane.signed_distance(v));
@@ -80,7 +112,7 @@ impl Simulation {
             }
             // Closed surfaces get cut faces, open ones (an open source mesh) only their
             // triangles split.
-            let closed = grown.map_or(self.closed[n], |(_, closed)| closed);
+            let closed = grown.map_or(self.surfaces.closed[n], |(_, closed)| closed);
             let slit = if closed {
                 slit_by_plane_of_checked(&mesh, &plane, &window)
             } else {
@@ -98,38 +130,38 @@ impl Simulation {
             let next = Surface { body: base.body, triangles: slit.mesh.triangles, cut, bindings };
             // The base moves into the open slit (bindings and all: 720 k entries on a
             // 100 k-triangle sphere, no copy).
-            let base = match self.slits[n].take().filter(|_| grown.is_some()) {
+            let base = match self.surfaces.slits[n].take().filter(|_| grown.is_some()) {
                 Some(open) => {
-                    self.surfaces[n] = next;
+                    self.surfaces.per_body[n] = next;
                     open.base
                 }
-                None => std::mem::replace(&mut self.surfaces[n], next),
+                None => std::mem::replace(&mut self.surfaces.per_body[n], next),
             };
-            self.slits[n] = Some(OpenSlit { base, window, closed, points: Some(points) });
+            self.surfaces.slits[n] = Some(OpenSlit { base, window, closed, points: Some(points) });
             changed = true;
         }
         if changed {
-            self.surface_revision = next_revision();
+            self.surfaces.revision = next_revision();
         }
         Ok(())
     }
 
     /// Each body's surface: triangles and how each vertex rides on the particles.
     pub fn surfaces(&self) -> &[Surface] {
-        &self.surfaces
+        &self.surfaces.per_body
     }
 
     /// Whether every body's surface is closed by index: each is as made (a cuboid's faces, a
     /// closed source mesh) and cuts keep it so.
     #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
     pub(crate) fn surfaces_closed(&self) -> bool {
-        self.closed.iter().all(|&c| c)
+        self.surfaces.closed.iter().all(|&c| c)
     }
 
     /// Changes whenever [`Simulation::surfaces`] do (a cut, a restore); no two simulations
     /// share one.
     pub fn surface_revision(&self) -> u64 {
-        self.surface_revision
+        self.surfaces.revision
     }
 
     /// Every piece's surface in its current shape with normals, pieces of removed particles
@@ -137,7 +169,7 @@ impl Simulation {
     pub fn piece_meshes(&self) -> Result<Vec<PieceMesh>, Error> {
         let (x, labels) = (self.positions()?, self.piece_labels()?);
         let active = |i: u32| self.active(i as usize);
-        Ok(self.surfaces.iter().flat_map(|s| pieces_of(s, &x, &labels, active)).collect())
+        Ok(self.surfaces.per_body.iter().flat_map(|s| pieces_of(s, &x, &labels, active)).collect())
     }
 
     /// Writes each piece's surface as `dir/piece-<n>.obj` and `dir/piece-<n>.glb` (glTF 2.0

@@ -1,14 +1,26 @@
-//! [`Engine`]: the one interface of the CPU twin (`src/cpu/`) and the wgpu engine
-//! (`src/gpu/`). Each engine owns its state — positions, velocities, alive masks, flags, labels,
-//! sleep clock, user forces — and changes it only through these methods; the facade
-//! ([`crate::Simulation`]) holds no copy of it.
+//! The engine layer: [`Engine`], the one interface of the CPU twin (`src/cpu/`) and the wgpu
+//! engine (`src/gpu/`), and what both keep alike. Each engine owns its state — positions,
+//! velocities, alive masks, flags, labels, sleep clock, user forces — and changes it only
+//! through these methods; the facade ([`crate::Simulation`]) holds no copy of it.
+//!
+//! The interface has two parts: the stepping core here (steps, the state read and written,
+//! cuts and labels, user forces, picking) and the measurements in [`Diagnostics`]
+//! (`diagnostics.rs`), which no step depends on. `bookkeeping.rs` holds what both engines
+//! track the same way: whether the accelerations and reach describe the state
+//! ([`Freshness`]) and the sleep clock ([`SleepClock`]).
+
+mod bookkeeping;
+mod diagnostics;
+
+pub(crate) use bookkeeping::{Freshness, SleepClock, recorded};
+pub(crate) use diagnostics::Diagnostics;
 
 use glam::Vec3;
 
 use crate::blade::Region;
 use crate::error::Error;
 use crate::geometry::Ray;
-use crate::report::{ContactReport, Hit, SolverReport};
+use crate::report::Hit;
 use crate::snapshot::EngineState;
 use crate::uniforms::{CutStats, ExternalForce};
 
@@ -25,8 +37,9 @@ pub(crate) struct Stepped {
     pub(crate) ran: u64,
 }
 
-/// A simulation engine: steps, reads and edits the state it owns.
-pub(crate) trait Engine: Send + Sync {
+/// A simulation engine: steps, reads and edits the state it owns (and is measured through its
+/// [`Diagnostics`]).
+pub(crate) trait Engine: Diagnostics + Send + Sync {
     /// Runs `n` steps.
     fn step(&mut self, n: u64) -> Result<Stepped, Error>;
 
@@ -56,6 +69,13 @@ pub(crate) trait Engine: Send + Sync {
     /// whole piece, so every link's two bits stay equal.
     fn deactivate(&mut self, particles: &[usize]) -> Result<(), Error>;
 
+    /// Everything the next step reads, in the form both engines share (for a snapshot).
+    fn export_state(&self) -> Result<EngineState, Error>;
+
+    /// Replaces everything [`Engine::export_state`] gives (the caller checked that `state`
+    /// holds this engine's particle count); the user forces are set apart.
+    fn import_state(&mut self, state: &EngineState) -> Result<(), Error>;
+
     /// Breaks the alive links crossing `region` (culled when `culling`), returns the counters.
     fn cut(&mut self, region: &Region, culling: bool) -> Result<CutStats, Error>;
 
@@ -71,34 +91,9 @@ pub(crate) trait Engine: Send + Sync {
     /// Replaces the user forces (constant forces and drag springs).
     fn set_external_forces(&mut self, forces: &[ExternalForce]);
 
-    /// The active particle whose sphere of `radius` the ray meets first.
+    /// The active particle whose sphere of `radius` the ray meets first: a query of the state
+    /// the app makes on every click, so part of the core rather than a measurement.
     fn pick(&self, ray: &Ray, radius: f32) -> Result<Option<Hit>, Error>;
-
-    /// Contact pairs and the deepest overlap in the last step.
-    fn contacts(&self) -> Result<ContactReport, Error>;
-
-    /// Contacts of each particle in the last step (for the particles that moved in it).
-    fn contact_counts(&self) -> Result<Vec<u32>, Error>;
-
-    /// Implicit Euler's last solve (`None` for the other integrators).
-    fn solver_report(&self) -> Result<Option<SolverReport>, Error>;
-
-    /// Seconds per call of each pass of a step, each run `repeats` times; leaves the state
-    /// meaningless.
-    fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error>;
-
-    /// Everything the next step reads, in the form both engines share (for a snapshot).
-    fn export_state(&self) -> Result<EngineState, Error>;
-
-    /// Replaces everything [`Engine::export_state`] gives (the caller checked that `state`
-    /// holds this engine's particle count); the user forces are set apart.
-    fn import_state(&mut self, state: &EngineState) -> Result<(), Error>;
-
-    /// Bytes of engine memory per particle.
-    fn bytes_per_particle(&self) -> u64;
-
-    /// Bytes a step must move per particle at the least (`None` for XPBD and implicit Euler).
-    fn traffic_per_particle_step(&self) -> Option<u64>;
 
     /// The GPU engine's device and the buffers the renderer draws from (`None` on the CPU).
     #[cfg(feature = "gpu")]
