@@ -1,7 +1,8 @@
 //! [`Simulation`]: the facade over one engine. It validates what the caller passes, keeps the
 //! step count and the watchdog's verdict, and forwards the rest to the engine, which owns the
-//! state. Building and the choice of engine live in `builder.rs`, cutting and pieces in
-//! `cutting.rs`, user forces in `user_forces.rs`, measurements in `diagnostics.rs`.
+//! state; beside it only the bodies' surfaces (`Surfaces`, in `surfaces.rs`) and its
+//! own bookkeeping. Building and the choice of engine live in `builder.rs`, cutting and pieces
+//! in `cutting.rs`, user forces in `user_forces.rs`, measurements in `diagnostics.rs`.
 
 mod builder;
 mod cutting;
