@@ -6,7 +6,6 @@
 //! a test fails when a case gets worse than measured there, or stops converging.
 #![cfg(feature = "study")]
 
-
 use springcut::study::elasticity::{Case, ElasticityPoint, run, run_with};
 use springcut::{Backend, Simulation};
 
