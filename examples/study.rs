@@ -1,8 +1,8 @@
 //! The integrator study as a library call: `cargo run --release --example study [-- --full]`.
 //! Writes the charts and tables into `target/study` and prints the Pareto front.
 
-use springcut::study::{StudyOptions, charts::pareto_front, run_study};
 use springcut::{Backend, Scene};
+use springcut_cli::study::{StudyOptions, charts::pareto_front, run_study};
 
 fn main() -> Result<(), springcut::Error> {
     let full = std::env::args().any(|a| a == "--full");

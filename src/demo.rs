@@ -9,9 +9,9 @@ use std::path::PathBuf;
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::error::{Error, IoOperation};
-use crate::experiment::sweep_blade;
-use crate::{Backend, Blade, CutMode, CutReport, Piece, Scene, Simulation};
+use springcut::experiment::sweep_blade;
+use springcut::{Backend, Blade, CutMode, CutReport, Piece, Scene, Simulation};
+use springcut::{Error, IoOperation};
 
 /// The app's demo without a window: what it is asked for.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -70,7 +70,7 @@ impl HeadlessDemo {
         #[cfg(not(feature = "gpu"))]
         if self.screenshot.is_some() {
             return Err(Error::on(
-                crate::error::Argument::DemoScreenshot,
+                springcut::Argument::DemoScreenshot,
                 "is drawn by the GPU renderer, and this springcut was built without the `gpu` feature",
             ));
         }
@@ -129,8 +129,8 @@ pub struct Picture {
 impl Picture {
     /// Draws `sim` to the PNG `out` with a renderer on the simulation's device (or a new one
     /// for the CPU engine), and returns that renderer.
-    pub fn save(&self, sim: &Simulation, out: &Path) -> Result<crate::render::Renderer, Error> {
-        use crate::render::{Renderer, View, default_camera};
+    pub fn save(&self, sim: &Simulation, out: &Path) -> Result<springcut::render::Renderer, Error> {
+        use springcut::render::{Renderer, View, default_camera};
         let mut renderer = Renderer::for_simulation(sim, wgpu::TextureFormat::Rgba8UnormSrgb)?;
         let camera = default_camera(sim)?;
         let base = if self.particles { View::particles(camera, self.size) } else { View::new(camera, self.size) };

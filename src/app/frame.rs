@@ -10,9 +10,9 @@ use super::actions::{Action, Tool};
 use super::recovery::{LAST_GOOD_EVERY, autosave_interval};
 use super::window::paint_ui;
 use super::{App, panels};
-use crate::error::Error;
-use crate::interaction::click_point;
-use crate::render::View;
+use springcut::Error;
+use springcut::interaction::click_point;
+use springcut::render::View;
 
 impl App {
     /// One frame: script, blade moves, physics, draw, UI.

@@ -31,8 +31,8 @@ use record::Recorder;
 use script::Script;
 use state::App;
 
-use crate::error::Error;
-use crate::scene::Scene;
+use springcut::Error;
+use springcut::Scene;
 
 /// How to run the app.
 #[derive(Debug, Clone, Default)]
@@ -70,7 +70,7 @@ pub fn run(options: AppOptions) -> Result<(), Error> {
     app.close();
     if let (Some(path), Some(report)) = (&app.options.report, app.report()) {
         std::fs::write(path, report.to_string())
-            .map_err(|source| Error::io(crate::error::IoOperation::WriteReport, path, source))?;
+            .map_err(|source| Error::io(springcut::IoOperation::WriteReport, path, source))?;
     }
     if let Some(sim) = &app.sim {
         let seconds = start.elapsed().as_secs_f64();

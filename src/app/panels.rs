@@ -10,11 +10,11 @@ use super::actions::{
     Action, ELASTIC_PARTS, Key, MAX_STEPS_PER_FRAME, Rule, Setting, Tool, elastic_body, lattice_body,
 };
 use super::state::{Fields, Ui};
-use crate::blade::CutMode;
-use crate::body::{BodyDesc, Mass};
-use crate::interaction::{BladeEditor, BladePoint};
-use crate::material::Material;
-use crate::params::Integrator;
+use springcut::CutMode;
+use springcut::Integrator;
+use springcut::Material;
+use springcut::interaction::{BladeEditor, BladePoint};
+use springcut::{BodyDesc, Mass};
 
 /// Shows the panels; returns the actions their widgets made this pass, in order.
 pub(crate) fn show(root: &mut EguiUi, ui: &Ui, fields: &mut Fields, editor: &BladeEditor) -> Vec<Action> {
@@ -330,7 +330,7 @@ fn simulation(p: &mut EguiUi, ui: &Ui, out: &mut Vec<Action>) {
         });
         let mut auto = sim.auto_accuracy.is_some();
         if p.checkbox(&mut auto, "dt from the physics").changed() {
-            let accuracy = if auto { crate::params::SimParams::AUTO_ACCURACY } else { 0.0 };
+            let accuracy = if auto { springcut::SimParams::AUTO_ACCURACY } else { 0.0 };
             set(out, Setting::Accuracy, &[accuracy]);
         }
         if let Some(accuracy) = sim.auto_accuracy {
@@ -365,7 +365,7 @@ fn simulation(p: &mut EguiUi, ui: &Ui, out: &mut Vec<Action>) {
         }
         p.label("(integrator, dt, substeps and solver take effect on Reset)");
         egui::ComboBox::from_label("engine").selected_text(backend_label(ui.backend)).show_ui(p, |c| {
-            for b in [crate::Backend::Auto, crate::Backend::Gpu, crate::Backend::Cpu] {
+            for b in [springcut::Backend::Auto, springcut::Backend::Gpu, springcut::Backend::Cpu] {
                 if c.selectable_label(ui.backend == b, backend_label(b)).clicked() && ui.backend != b {
                     out.push(Action::Engine(b));
                 }
@@ -481,11 +481,11 @@ fn snapshot(p: &mut EguiUi, fields: &mut Fields, out: &mut Vec<Action>) {
 }
 
 /// The engine choices as the panel names them.
-fn backend_label(backend: crate::Backend) -> &'static str {
+fn backend_label(backend: springcut::Backend) -> &'static str {
     match backend {
-        crate::Backend::Auto => "auto (the faster here)",
-        crate::Backend::Gpu => "GPU (the window's device)",
-        crate::Backend::Cpu => "CPU",
+        springcut::Backend::Auto => "auto (the faster here)",
+        springcut::Backend::Gpu => "GPU (the window's device)",
+        springcut::Backend::Cpu => "CPU",
     }
 }
 
@@ -511,7 +511,7 @@ mod tests {
     /// holds what the user did and nothing every frame.
     #[test]
     fn the_panels_make_no_action_without_input() {
-        let scene = crate::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
+        let scene = springcut::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
         let mut app = App::new(scene, AppOptions::default());
         app.fields.help = true;
         let ctx = egui::Context::default();
@@ -541,7 +541,7 @@ mod tests {
     /// changes what is shown and makes none.
     #[test]
     fn a_click_on_a_panel_widget_makes_its_action() {
-        let scene = crate::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
+        let scene = springcut::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
         let mut app = App::new(scene, AppOptions::default());
         let ctx = egui::Context::default();
         let pass = |app: &mut App, events: Vec<egui::Event>| {

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use super::App;
 use super::actions::Action;
-use crate::error::Error;
+use springcut::Error;
 
 /// The open recording.
 pub(crate) struct Recorder {
@@ -53,7 +53,7 @@ impl Recorder {
 impl App {
     /// The step the simulation is at (what a recorded line is stamped with).
     pub(crate) fn step_stamp(&self) -> u64 {
-        self.sim.as_ref().map_or(0, crate::simulation::Simulation::steps_taken)
+        self.sim.as_ref().map_or(0, springcut::Simulation::steps_taken)
     }
 
     /// Writes `action`, which runs at the start of frame `self.frame`, into the recording, after
@@ -98,7 +98,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("springcut-record-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("recording.txt");
-        let scene = crate::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
+        let scene = springcut::Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cut-demo.toml")).unwrap();
         let mut app = App::new(scene, AppOptions::default());
         app.recorder = Some(Recorder::create(&path).unwrap());
         app.recorded_camera = Some(app.camera);

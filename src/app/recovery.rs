@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::App;
-use crate::error::Error;
-use crate::snapshot::Snapshot;
+use springcut::Error;
+use springcut::Snapshot;
 
 /// Frames between the in-memory snapshots a divergence goes back to.
 pub(crate) const LAST_GOOD_EVERY: u64 = 30;

@@ -18,9 +18,9 @@
 use std::fmt;
 
 use super::actions::{Action, Key, Setting, Tool};
-use crate::blade::CutMode;
-use crate::error::Error;
-use crate::params::Integrator;
+use springcut::CutMode;
+use springcut::Error;
+use springcut::Integrator;
 
 /// One line of a script.
 #[derive(Debug, Clone, PartialEq)]
@@ -57,7 +57,7 @@ impl fmt::Display for Action {
                 write!(f, "set {}", setting.name())?;
                 values.iter().try_for_each(|v| write!(f, " {v:?}"))
             }
-            Action::Engine(b) => write!(f, "engine {}", name_of(crate::Backend::NAMES, *b)),
+            Action::Engine(b) => write!(f, "engine {}", name_of(springcut::Backend::NAMES, *b)),
             Action::Integrator(i) => write!(f, "integrator {}", i.name()),
             Action::Mode(m) => write!(f, "mode {}", name_of(CutMode::NAMES, *m)),
             Action::Camera(c) => {
@@ -167,19 +167,19 @@ fn parse_line(line: &str) -> Result<Event, String> {
         }
         "tool" => {
             arity(1, format!("a tool: {}", Tool::NAMES.join(", ")).as_str())?;
-            Action::Tool(args[0].parse().map_err(|e: crate::ParseNameError| e.to_string())?)
+            Action::Tool(args[0].parse().map_err(|e: springcut::ParseNameError| e.to_string())?)
         }
         "engine" => {
-            arity(1, format!("an engine: {}", crate::Backend::NAMES.join(", ")).as_str())?;
-            Action::Engine(args[0].parse().map_err(|e: crate::ParseNameError| e.to_string())?)
+            arity(1, format!("an engine: {}", springcut::Backend::NAMES.join(", ")).as_str())?;
+            Action::Engine(args[0].parse().map_err(|e: springcut::ParseNameError| e.to_string())?)
         }
         "integrator" => {
             arity(1, format!("an integrator: {}", Integrator::NAMES.join(", ")).as_str())?;
-            Action::Integrator(args[0].parse().map_err(|e: crate::ParseNameError| e.to_string())?)
+            Action::Integrator(args[0].parse().map_err(|e: springcut::ParseNameError| e.to_string())?)
         }
         "mode" => {
             arity(1, format!("a cut mode: {}", CutMode::NAMES.join(", ")).as_str())?;
-            Action::Mode(args[0].parse().map_err(|e: crate::ParseNameError| e.to_string())?)
+            Action::Mode(args[0].parse().map_err(|e: springcut::ParseNameError| e.to_string())?)
         }
         "camera" => {
             arity(6, "TARGET_X TARGET_Y TARGET_Z YAW PITCH DISTANCE")?;
@@ -349,7 +349,7 @@ mod tests {
             Action::Set(Setting::Blade, vec![0.1, 0.2, 0.3, 1.1, 1.2, 1.3, 0.7, 0.8, 0.9, 0.2]),
             Action::Set(Setting::Gravity, vec![0.0, -9.81, std::f32::consts::PI]),
             Action::Set(Setting::Elastic, vec![1.234_567e6, 0.45, 1070.3, 0.1]),
-            Action::Engine(crate::Backend::Cpu),
+            Action::Engine(springcut::Backend::Cpu),
             Action::Integrator(Integrator::VelocityVerlet),
             Action::Mode(CutMode::Discrete),
             Action::Camera([1.0, 0.5, 1.0, 0.5, 0.3, 3.333_333_3]),

@@ -12,13 +12,13 @@ use super::actions::Tool;
 use super::record::Recorder;
 use super::recovery::Recovery;
 use super::window::Gfx;
-use crate::blade::{Blade, CutMode};
-use crate::error::Error;
-use crate::interaction::{BladeEditor, BladePoint, Camera, Drag};
-use crate::render::View;
-use crate::scene::Scene;
-use crate::simulation::Simulation;
-use crate::snapshot::Snapshot;
+use springcut::Error;
+use springcut::Scene;
+use springcut::Simulation;
+use springcut::Snapshot;
+use springcut::interaction::{BladeEditor, BladePoint, Camera, Drag};
+use springcut::render::View;
+use springcut::{Blade, CutMode};
 
 /// What the panels show and only [`App::apply`](super::App) changes (and the frame, which
 /// moves the blade and steps).
@@ -46,7 +46,7 @@ pub(crate) struct Ui {
     pub(crate) body: usize,
     /// The engine asked for in the Simulation panel; `Auto` takes the CPU engine when the
     /// window's adapter is a software rasteriser.
-    pub(crate) backend: crate::Backend,
+    pub(crate) backend: springcut::Backend,
     /// After a crash: the prompt offering the autosaved state, until answered.
     pub(crate) recovery_prompt: Option<String>,
     /// What the last save, open or recovery did (shown under the error).
@@ -87,7 +87,7 @@ pub(crate) struct Stats {
     /// The engine stepping the simulation, and why.
     pub(crate) engine: String,
     /// Implicit Euler's last solve: CG iterations and relative residual.
-    pub(crate) solver: Option<crate::SolverReport>,
+    pub(crate) solver: Option<springcut::SolverReport>,
 }
 
 /// The running app.
@@ -162,7 +162,7 @@ impl App {
             stats: Stats::default(),
             advance: 0,
             body: 0,
-            backend: crate::Backend::Auto,
+            backend: springcut::Backend::Auto,
             recovery_prompt: None,
             notice: None,
         };

@@ -11,9 +11,9 @@ use winit::window::{Window, WindowId};
 
 use super::App;
 use super::actions::Action;
-use crate::error::Error;
-use crate::gpu::context::GpuContext;
-use crate::render::{Renderer, default_camera};
+use springcut::Error;
+use springcut::gpu::context::GpuContext;
+use springcut::render::{Renderer, default_camera};
 
 /// The window, its surface and what draws into it.
 pub(crate) struct Gfx {

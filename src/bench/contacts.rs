@@ -7,9 +7,9 @@ use serde::Serialize;
 
 use super::BenchLine;
 use super::step::{bench_scene, step_case};
-use crate::error::Error;
-use crate::scene::{Collision, Scene};
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::{Backend, Simulation};
+use springcut::{Collision, Scene};
 
 /// `{"case": "contacts", …}`: steps with contacts against steps without.
 #[derive(Debug, Clone, PartialEq, Serialize)]

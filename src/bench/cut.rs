@@ -7,11 +7,11 @@ use serde::Serialize;
 use super::BenchLine;
 use super::report::engine_name;
 use super::shapes::surface_sphere_scene;
-use crate::blade::CutMode;
-use crate::error::Error;
-use crate::experiment::benchmark_blade;
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::CutMode;
+use springcut::Error;
+use springcut::Scene;
+use springcut::experiment::benchmark_blade;
+use springcut::{Backend, Simulation};
 
 /// `{"case": "cut", …}`: one blade position cut again and again.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -8,10 +8,10 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::shapes::surface_sphere_scene;
-use crate::error::Error;
-use crate::render::{Renderer, View, default_camera};
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::Scene;
+use springcut::render::{Renderer, View, default_camera};
+use springcut::{Backend, Simulation};
 
 /// The picture's size: the app's default window.
 const SIZE: [u32; 2] = [1280, 800];

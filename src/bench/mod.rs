@@ -37,10 +37,10 @@ pub use soak::{ENERGY_TOLERANCE, SoakCase, SoakRun, soak_case, soak_table, stand
 pub use step::{StepCase, bench_scene, step_case};
 pub use timing::time_steps;
 
-use crate::Backend;
-use crate::error::{Argument, Error, ParseNameError};
-use crate::params::Integrator;
-use crate::scene::Scene;
+use springcut::Backend;
+use springcut::Integrator;
+use springcut::Scene;
+use springcut::{Argument, Error, ParseNameError};
 
 /// What each case of a [`run`] measures (`springcut bench --measure`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

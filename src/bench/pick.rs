@@ -6,10 +6,10 @@ use glam::Vec3;
 use serde::Serialize;
 
 use super::report::engine_name;
-use crate::error::Error;
-use crate::interaction::Ray;
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::Scene;
+use springcut::interaction::Ray;
+use springcut::{Backend, Simulation};
 
 /// `{"case": "pick", …}`: one ray picked again and again.
 #[derive(Debug, Clone, PartialEq, Serialize)]

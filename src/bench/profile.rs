@@ -3,9 +3,9 @@
 use serde::Serialize;
 
 use super::report::engine_name;
-use crate::error::Error;
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::Scene;
+use springcut::{Backend, Simulation};
 
 /// `{"case": "profile", …}`: one kernel or pass of a step.
 #[derive(Debug, Clone, PartialEq, Serialize)]

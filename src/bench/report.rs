@@ -5,9 +5,9 @@ use std::time::Instant;
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::error::Error;
-use crate::scene::Scene;
-use crate::{Backend, Energy, Simulation};
+use springcut::Error;
+use springcut::Scene;
+use springcut::{Backend, Energy, Simulation};
 
 /// `cpu` or `gpu`: the engine `sim` runs on, as the JSON lines name it.
 pub fn engine_name(sim: &Simulation) -> &'static str {
@@ -132,7 +132,7 @@ impl HeadlessRun {
     }
 
     /// As [`HeadlessRun::new`] on a simulation the caller built (one resumed from a
-    /// [`crate::Snapshot`], say): times `steps` more steps of it.
+    /// [`springcut::Snapshot`], say): times `steps` more steps of it.
     pub fn of(mut sim: Simulation, steps: u64) -> Result<Self, Error> {
         let start = Instant::now();
         let outcome = sim.step(steps);

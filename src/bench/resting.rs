@@ -14,9 +14,9 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::report::engine_name;
-use crate::error::Error;
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::Scene;
+use springcut::{Backend, Simulation};
 
 /// `{"case": "resting", …}`: the times, or why there are none.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -5,11 +5,11 @@ use serde::Serialize;
 
 use super::step::bench_scene;
 use super::timing::time_steps;
-use crate::body::BodyDesc;
-use crate::error::Error;
-use crate::mesh::TriMesh;
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::BodyDesc;
+use springcut::Error;
+use springcut::Scene;
+use springcut::mesh::TriMesh;
+use springcut::{Backend, Simulation};
 
 /// `{"case": "shape", …}`: one shape against its cube, on one engine.
 #[derive(Debug, Clone, PartialEq, Serialize)]

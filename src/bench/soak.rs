@@ -3,7 +3,7 @@
 //! without energy from nowhere.
 //!
 //! Energy: no user force acts in a soak, so the total (kinetic, gravitational, elastic; see
-//! [`crate::Energy`]) may only fall from its value at the start; a sample may exceed the start
+//! [`springcut::Energy`]) may only fall from its value at the start; a sample may exceed the start
 //! by at most [`ENERGY_TOLERANCE`] of the start's magnitude, the f32 state's rounding and the
 //! integrators' bounded energy error at these steps. A cut removes springs, so a cut scene's
 //! start is taken after the cut.
@@ -13,10 +13,10 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::report::engine_name;
-use crate::blade::CutMode;
-use crate::error::Error;
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::CutMode;
+use springcut::Error;
+use springcut::Scene;
+use springcut::{Backend, Simulation};
 
 /// How far a sample's total energy may exceed the start's, as a fraction of the start's
 /// magnitude.
@@ -113,7 +113,7 @@ pub fn soak_case(run: &SoakRun, backend: Backend, sample_every: u64) -> Result<S
             return Err(Error::field(format!("{}.blade", run.name), "the cut soak needs a scene with a blade"));
         };
         let mut blade = blade;
-        links_cut = crate::experiment::sweep_blade(&mut sim, &mut blade, CutMode::Swept, None)?.0.links_cut;
+        links_cut = springcut::experiment::sweep_blade(&mut sim, &mut blade, CutMode::Swept, None)?.0.links_cut;
     }
     let energy_start = sim.energy()?.total();
     let tolerance = ENERGY_TOLERANCE * energy_start.abs();

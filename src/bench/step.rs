@@ -5,10 +5,10 @@ use serde::Serialize;
 
 use super::report::RunReport;
 use super::timing::time_steps;
-use crate::error::Error;
-use crate::params::SimParams;
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::Scene;
+use springcut::SimParams;
+use springcut::{Backend, Simulation};
 
 /// A line with no `case`: [`RunReport`]'s fields, then what a step costs in memory.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -2,8 +2,8 @@
 
 use std::time::Instant;
 
-use crate::Simulation;
-use crate::error::Error;
+use springcut::Error;
+use springcut::Simulation;
 
 /// Seconds per step over about `seconds` of wall clock, in doubling batches.
 ///

@@ -5,12 +5,12 @@ use std::path::Path;
 use std::time::Instant;
 
 use super::{Plan, Point, Study, StudyOptions, progress};
-use crate::error::Error;
-use crate::params::{Integrator, SimParams};
-use crate::reference::{Reference, Trajectory};
-use crate::scene::Scene;
-use crate::stability::Stability;
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::Scene;
+use springcut::Stability;
+use springcut::reference::{Reference, Trajectory};
+use springcut::{Backend, Simulation};
+use springcut::{Integrator, SimParams};
 
 /// The dt sweep of every integrator against the converged f64 reference.
 pub(super) fn sweep(
@@ -136,8 +136,8 @@ fn accuracy_point(
         seconds: elapsed / simulated.max(f64::MIN_POSITIVE),
         backend: format!("{:?}", sim.engine_choice().engine).to_lowercase(),
         adapter: match sim.engine_choice().engine {
-            crate::EngineKind::Gpu => sim.engine_choice().adapter.as_ref().map(|a| a.name.clone()),
-            crate::EngineKind::Cpu => None,
+            springcut::EngineKind::Gpu => sim.engine_choice().adapter.as_ref().map(|a| a.name.clone()),
+            springcut::EngineKind::Cpu => None,
         },
     })
 }

@@ -8,8 +8,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{Point, Study};
-use crate::error::Error;
-use crate::params::Integrator;
+use springcut::Error;
+use springcut::Integrator;
 
 const SIZE: (u32, u32) = (960, 640);
 const FONT: &str = "sans-serif";

@@ -4,25 +4,25 @@
 use std::time::Instant;
 
 use super::CutResolutionPoint;
-use crate::error::Error;
-use crate::scene::Scene;
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::Scene;
+use springcut::{Backend, Simulation};
 
 /// Cuts cut-demo's block (its blade, swept down through it) at `spacing` and compares the
 /// pieces with the exact prisms. Geometry only: no gravity, no steps between blade steps.
 pub fn cut_resolution_point(spacing: f32) -> Result<CutResolutionPoint, Error> {
     use glam::{DVec3, Vec3};
     let origin = Vec3::new(1.5, 0.0, 1.5);
-    let body = crate::body::BodyDesc::cuboid([1.0; 3], spacing)?.with_origin(origin);
+    let body = springcut::BodyDesc::cuboid([1.0; 3], spacing)?.with_origin(origin);
     let mut scene = Scene::new(body);
     scene.forces.gravity = Vec3::ZERO;
     let mut sim = Simulation::new(&scene, Backend::Cpu)?;
     let mut blade =
-        crate::blade::Blade::new(Vec3::new(1.4, 1.2, 1.4), Vec3::new(2.6, 1.2, 2.6), Vec3::new(2.0, 2.0, 2.0), 0.2)?;
+        springcut::Blade::new(Vec3::new(1.4, 1.2, 1.4), Vec3::new(2.6, 1.2, 2.6), Vec3::new(2.0, 2.0, 2.0), 0.2)?;
     blade.set_step(0.05)?;
     let whole: f64 = sim.piece_meshes()?.iter().map(|p| p.mesh.signed_volume()).sum();
     let start = Instant::now();
-    let (report, _) = crate::experiment::sweep_blade(&mut sim, &mut blade, crate::blade::CutMode::Swept, None)?;
+    let (report, _) = springcut::experiment::sweep_blade(&mut sim, &mut blade, springcut::CutMode::Swept, None)?;
     let seconds = start.elapsed().as_secs_f64();
     // The plane through the block's centre halves its surface's volume exactly.
     let surface_volume_error =

@@ -22,14 +22,14 @@ use std::time::Instant;
 use glam::{DVec3, IVec3, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::body::{BodyDesc, Face, Pin};
-use crate::error::Error;
-use crate::lattice::Lattice;
-use crate::material::Material;
-use crate::params::{Integrator, SimParams};
-use crate::scene::{Room, Scene};
-use crate::stability::Stability;
-use crate::{Backend, Simulation};
+use springcut::Error;
+use springcut::Material;
+use springcut::Stability;
+use springcut::lattice::Lattice;
+use springcut::{Backend, Simulation};
+use springcut::{BodyDesc, Face, Pin};
+use springcut::{Integrator, SimParams};
+use springcut::{Room, Scene};
 
 /// Young's modulus of every case, Pa (a soft rubber).
 pub const YOUNGS_MODULUS: f32 = 1.0e5;
@@ -100,13 +100,13 @@ impl std::fmt::Display for Case {
 }
 
 impl std::str::FromStr for Case {
-    type Err = crate::error::ParseNameError;
+    type Err = springcut::ParseNameError;
 
     fn from_str(name: &str) -> Result<Self, Self::Err> {
         Self::ALL
             .into_iter()
             .find(|c| c.name() == name)
-            .ok_or_else(|| crate::error::ParseNameError::new("elasticity case", name, Self::NAMES))
+            .ok_or_else(|| springcut::ParseNameError::new("elasticity case", name, Self::NAMES))
     }
 }
 

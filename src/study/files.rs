@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use csv::QuoteStyle;
 
 use super::Study;
-use crate::error::{Error, IoOperation};
+use springcut::{Error, IoOperation};
 
 impl Study {
     /// Reads a `study.json` written by [`Study::write`].

@@ -1,6 +1,6 @@
 //! The integrator study: error against cost for every integrator (a dt sweep against the f64
 //! reference), and the largest stable dt against stiffness (bisection) next to the prediction
-//! of [`crate::Stability`], how the error of a cut scene falls with the spacing, and how the
+//! of [`springcut::Stability`], how the error of a cut scene falls with the spacing, and how the
 //! elastic bodies of [`elasticity`] approach linear elasticity as the spacing falls. Results are
 //! written as they are measured (`study.json`, `study.csv`), so an interrupted study leaves
 //! what it finished; charts come from [`charts`]. [`run_sweeps`] runs some of the sweeps only.
@@ -22,9 +22,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Deserializer, Serialize};
 
-use crate::Backend;
-use crate::error::Error;
-use crate::scene::Scene;
+use springcut::Backend;
+use springcut::Error;
+use springcut::Scene;
 
 /// What to sweep.
 #[derive(Debug, Clone)]
@@ -183,13 +183,13 @@ impl Sweep {
 }
 
 impl std::str::FromStr for Sweep {
-    type Err = crate::error::ParseNameError;
+    type Err = springcut::ParseNameError;
 
     fn from_str(name: &str) -> Result<Self, Self::Err> {
         Self::ALL
             .into_iter()
             .find(|s| s.name() == name)
-            .ok_or_else(|| crate::error::ParseNameError::new("sweep", name, Self::NAMES))
+            .ok_or_else(|| springcut::ParseNameError::new("sweep", name, Self::NAMES))
     }
 }
 
@@ -275,7 +275,7 @@ pub fn run_sweeps(
     sweeps: &[Sweep],
     out: &Path,
 ) -> Result<Study, Error> {
-    std::fs::create_dir_all(out).map_err(|source| Error::io(crate::error::IoOperation::WriteStudy, out, source))?;
+    std::fs::create_dir_all(out).map_err(|source| Error::io(springcut::IoOperation::WriteStudy, out, source))?;
     let plan = Plan::of(options.quick);
     let mut study = if sweeps.contains(&Sweep::Accuracy) {
         Study { scene: name.to_string(), span: plan.span, ..Default::default() }

@@ -4,12 +4,12 @@
 use std::path::Path;
 
 use super::{Plan, StabilityPoint, Study, StudyOptions, progress};
-use crate::body::BodyDesc;
-use crate::error::Error;
-use crate::params::{Integrator, SimParams};
-use crate::scene::Scene;
-use crate::stability::Stability;
-use crate::{Backend, Simulation};
+use springcut::BodyDesc;
+use springcut::Error;
+use springcut::Scene;
+use springcut::Stability;
+use springcut::{Backend, Simulation};
+use springcut::{Integrator, SimParams};
 
 /// The largest stable dt of every integrator against stiffness and damping, by bisection.
 pub(super) fn sweep(

@@ -137,7 +137,7 @@ fn a_recording_survives_the_app_being_killed() {
     let f = window::cut_demo_steps_per_frame();
     assert!(text.contains(&format!("3 @{0} press 640.0 400.0\n3 @{0} release\n", 3 * f)), "{text}");
     let again = std::fs::read_to_string(&recording).unwrap();
-    assert!(springcut::app::script::Script::parse(&again).is_ok(), "{again}");
+    assert!(springcut_cli::app::script::Script::parse(&again).is_ok(), "{again}");
 }
 
 /// Material edits through the Body panel's fields: a physical material (`set elastic`), then the

@@ -352,7 +352,7 @@ fn a_sweep_stops_at_the_distance_asked() {
 /// `bench` refused a size only after seconds of measurements; options are checked first.
 #[test]
 fn bench_options_are_checked_before_anything_is_measured() {
-    use springcut::bench::{BenchOptions, run};
+    use springcut_cli::bench::{BenchOptions, run};
     let base = common::scene("cube-drop.toml");
     let field = |options: BenchOptions| {
         let mut lines = 0;

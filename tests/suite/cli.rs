@@ -325,7 +325,7 @@ fn help_lists_every_name_the_flags_accept() {
         ("run", springcut::Backend::NAMES),
         ("cut", springcut::Material::PRESETS),
         ("cut", springcut::CutMode::NAMES),
-        ("bench", springcut::bench::Collisions::NAMES),
+        ("bench", springcut_cli::bench::Collisions::NAMES),
     ] {
         let (code, out, err) = springcut(&[command, "--help"]);
         assert_eq!(code, 0, "{err}");

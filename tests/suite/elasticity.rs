@@ -1,13 +1,13 @@
 //! Validation against linear elasticity (issue 14): the four cases of
-//! `springcut::study::elasticity` at small sizes, on the CPU engine at 3 and 5 particles across
+//! `springcut_cli::study::elasticity` at small sizes, on the CPU engine at 3 and 5 particles across
 //! (spacings p and p/2), and each once on the GPU engine (the software adapter in CI) at 3
 //! across against the CPU engine. Each bound is the error that size earns, from the sweep in
 //! docs/validation.md (the 5 % target is for 10 particles across, which the study checks):
 //! a test fails when a case gets worse than measured there, or stops converging.
 #![cfg(feature = "study")]
 
-use springcut::study::elasticity::{Case, ElasticityPoint, run, run_with};
 use springcut::{Backend, Simulation};
+use springcut_cli::study::elasticity::{Case, ElasticityPoint, run, run_with};
 
 /// Runs `case` on the CPU engine and checks that it settled (or, for the wave, rang).
 fn cpu(case: Case, nu: f32, across: u32) -> Vec<ElasticityPoint> {

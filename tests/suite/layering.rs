@@ -1,5 +1,7 @@
-//! The crate's layers point down only (ARCHITECTURE.md, "Layers"): a module may name modules of
-//! its own layer or below, never above. This reads every `crate::…` path in the code of `src/`
+//! The crates' layers point down only (ARCHITECTURE.md, "Layers"): a module may name modules of
+//! its own layer or below, never above. This reads every `crate::…` path in the code of the
+//! library (`crates/springcut/src/`) and of the program (`src/`, whose modules sit above the
+//! library's and name it as `springcut::`)
 //! (comments, where doc links may point anywhere, are left out; crate-root names re-exported by
 //! `src/lib.rs` count as their module) and fails on every upward one, so an engine importing
 //! the facade, or the scene importing an engine, fails `cargo test`.
@@ -119,13 +121,24 @@ fn named_modules(text: &str, roots: &BTreeMap<String, String>) -> Vec<String> {
 
 #[test]
 fn layers_point_down_only() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut upward = Vec::new();
+    for src in [root.join("crates/springcut/src"), root.join("src")] {
+        upward.extend(upward_imports(&src));
+    }
+    upward.sort();
+    upward.dedup();
+    assert!(upward.is_empty(), "imports that point up:\n{}", upward.join("\n"));
+}
+
+/// The upward imports of the crate whose sources are `src`.
+fn upward_imports(src: &Path) -> Vec<String> {
     let roots = root_names(&std::fs::read_to_string(src.join("lib.rs")).unwrap());
     let mut files = Vec::new();
-    rust_files(&src, &mut files);
+    rust_files(src, &mut files);
     let mut upward = Vec::new();
     for file in files {
-        let relative = file.strip_prefix(&src).unwrap();
+        let relative = file.strip_prefix(src).unwrap();
         let first = relative.components().next().unwrap().as_os_str().to_string_lossy().to_string();
         let module = first.trim_end_matches(".rs").to_string();
         if module == "lib" || module == "bin" {
@@ -137,13 +150,11 @@ fn layers_point_down_only() {
         for named in named_modules(&code, &roots) {
             let (from, to) = (layer(&module), layer(&named));
             if to > from {
-                upward.push(format!("{} (layer {from}) names `crate::{named}` (layer {to})", relative.display()));
+                upward.push(format!("{} (layer {from}) names `crate::{named}` (layer {to})", file.display()));
             }
         }
     }
-    upward.sort();
-    upward.dedup();
-    assert!(upward.is_empty(), "imports that point up:\n{}", upward.join("\n"));
+    upward
 }
 
 #[test]

@@ -6,8 +6,8 @@
 use crate::common;
 
 use glam::Vec3;
-use springcut::bench::HeadlessRun;
 use springcut::{Backend, BodyDesc, Error, Integrator, Material, Scene, SimParams, Simulation, Stability, Stiffness};
+use springcut_cli::bench::HeadlessRun;
 
 /// A 0.3 m cube of spacing 0.1 (64 particles of 1 kg) in mid-air, no gravity, the integrator
 /// given, stiffness `k` on every family and damping `c`.

@@ -6,7 +6,7 @@ use crate::common;
 
 use glam::Vec3;
 use springcut::Backend;
-use springcut::bench::{SoakRun, soak_case, standard_runs};
+use springcut_cli::bench::{SoakRun, soak_case, standard_runs};
 
 fn load(file: &str) -> Result<springcut::Scene, springcut::Error> {
     Ok(common::scene(file))

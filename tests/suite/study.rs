@@ -8,8 +8,8 @@
 use crate::common;
 
 use springcut::reference::{Reference, max_distance};
-use springcut::study::{StudyOptions, Sweep, run_study};
 use springcut::{Backend, Integrator, SimParams, Simulation, Stability};
+use springcut_cli::study::{StudyOptions, Sweep, run_study};
 
 fn png_size_and_colours(path: &std::path::Path) -> (u32, u32, usize) {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
@@ -35,7 +35,7 @@ fn quick_study_writes_both_charts_and_consistent_results() {
         assert_eq!((w, h), (960, 640));
         assert!(colours > 20, "{chart} has only {colours} colours: nothing drawn");
     }
-    let back = springcut::study::Study::read(&out).unwrap();
+    let back = springcut_cli::study::Study::read(&out).unwrap();
     assert_eq!((back.points.len(), back.stability.len()), (study.points.len(), study.stability.len()));
     // The cut-resolution sweep: a lattice of n particles per side puts the n² particles on the
     // diagonal plane all on one side, so a piece holds n(n+1)/2·n of n³: an error of 1/(2n).
@@ -53,7 +53,7 @@ fn quick_study_writes_both_charts_and_consistent_results() {
     // The elasticity sweep: every case at both ν, its chart, its table; each value near its
     // closed form even at 3 particles across (the cantilever is the worst: −16 %).
     assert_eq!(back.elasticity.len(), study.elasticity.len());
-    for case in springcut::study::elasticity::Case::NAMES {
+    for case in springcut_cli::study::elasticity::Case::NAMES {
         for nu in [0.25, 0.45] {
             assert!(back.elasticity.iter().any(|e| e.case == *case && e.poisson_ratio == nu), "{case} ν {nu} missing");
         }
@@ -63,7 +63,8 @@ fn quick_study_writes_both_charts_and_consistent_results() {
     assert!((w, h) == (960, 640) && colours > 20, "elasticity.png: {w}×{h}, {colours} colours");
     assert!(std::fs::read_to_string(out.join("study.csv")).unwrap().contains("case,quantity,poisson_ratio"));
     // One sweep again into the same folder keeps the others.
-    let again = springcut::study::run_sweeps(&scene, "study-cube", &options, &[Sweep::CutResolution], &out).unwrap();
+    let again =
+        springcut_cli::study::run_sweeps(&scene, "study-cube", &options, &[Sweep::CutResolution], &out).unwrap();
     assert_eq!(
         (again.points.len(), again.stability.len(), again.elasticity.len(), again.cut_resolution.len()),
         (study.points.len(), study.stability.len(), study.elasticity.len(), 2)

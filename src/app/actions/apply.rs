@@ -11,17 +11,17 @@ use glam::{Vec2, Vec3};
 use super::{Action, Key, Setting, Tool};
 use crate::app::App;
 use crate::app::state::Ui;
-use crate::blade::Blade;
-use crate::body::{BodyDesc, Mass, MeshShape};
-use crate::error::Error;
-use crate::gpu::context::GpuContext;
-use crate::interaction::{BladeEditor, Camera, Drag, click_point, click_select};
-use crate::material::{LatticeForm, Material};
-use crate::render::default_camera;
-use crate::simulation::Simulation;
-use crate::snapshot::Snapshot;
+use springcut::Blade;
+use springcut::Error;
+use springcut::Simulation;
+use springcut::Snapshot;
+use springcut::gpu::context::GpuContext;
+use springcut::interaction::{BladeEditor, Camera, Drag, click_point, click_select};
+use springcut::render::default_camera;
+use springcut::{BodyDesc, Mass, MeshShape};
+use springcut::{LatticeForm, Material};
 
-/// `body` in the lattice form ([`Elastic::lattice_form`](crate::Elastic::lattice_form) at its
+/// `body` in the lattice form ([`Elastic::lattice_form`](springcut::Elastic::lattice_form) at its
 /// spacing, with that mass per particle); a lattice body as it is.
 pub(in crate::app) fn lattice_body(body: &BodyDesc) -> BodyDesc {
     let Material::Elastic(e) = body.material else { return body.clone() };
@@ -348,7 +348,7 @@ impl App {
 
     /// The engine the Simulation panel asks for, on the renderer's device where it is the GPU
     /// engine (so the renderer draws its buffers without a readback).
-    pub(crate) fn engine_options(&self, ctx: &GpuContext) -> crate::SimulationBuilder {
+    pub(crate) fn engine_options(&self, ctx: &GpuContext) -> springcut::SimulationBuilder {
         Simulation::builder().context(ctx.clone()).backend(self.ui.backend)
     }
 
@@ -450,7 +450,7 @@ impl App {
         let path = self.fields.mesh_path.trim().to_string();
         let index = self.ui.body.min(self.ui.scene.bodies.len() - 1);
         let old = &self.ui.scene.bodies[index];
-        let loaded = crate::mesh::TriMesh::read(Path::new(&path)).and_then(|mesh| {
+        let loaded = springcut::mesh::TriMesh::read(Path::new(&path)).and_then(|mesh| {
             let shape = MeshShape::new(path.clone(), &mesh, self.fields.mesh_scale)?;
             let name =
                 Path::new(&path).file_stem().map_or_else(|| old.name.clone(), |s| s.to_string_lossy().into_owned());
@@ -493,7 +493,7 @@ impl Ui {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::Stiffness;
+    use springcut::Stiffness;
 
     #[test]
     fn the_lattice_form_has_the_elastic_bodys_interior_springs_and_masses() {

@@ -9,8 +9,8 @@ mod setting;
 pub(super) use apply::{elastic_body, lattice_body};
 pub use setting::{ELASTIC_PARTS, MAX_STEPS_PER_FRAME, Part, Rule, Setting, Spec};
 
-use crate::blade::CutMode;
-use crate::params::Integrator;
+use springcut::CutMode;
+use springcut::Integrator;
 
 /// The tool the left mouse button uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,11 +44,11 @@ impl Tool {
 }
 
 impl std::str::FromStr for Tool {
-    type Err = crate::ParseNameError;
+    type Err = springcut::ParseNameError;
 
     fn from_str(name: &str) -> Result<Self, Self::Err> {
         let at = Self::NAMES.iter().position(|n| *n == name);
-        at.map(|i| Self::ALL[i]).ok_or_else(|| crate::ParseNameError::new("tool", name, Self::NAMES))
+        at.map(|i| Self::ALL[i]).ok_or_else(|| springcut::ParseNameError::new("tool", name, Self::NAMES))
     }
 }
 
@@ -187,7 +187,7 @@ pub enum Action {
     /// Enter values into a panel field (checked against [`Setting::check`]).
     Set(Setting, Vec<f32>),
     /// Pick the engine in the Simulation panel: `auto`, `gpu` or `cpu`.
-    Engine(crate::Backend),
+    Engine(springcut::Backend),
     /// Pick the integrator in the Simulation panel (takes effect on Reset).
     Integrator(Integrator),
     /// Pick the blade's cut mode in the Blade panel.

@@ -2,8 +2,8 @@
 //! its script name, how many numbers it takes and what each may be are spelled once, in
 //! [`Setting::spec`]; the parser, the recorder, the panels' ranges and `apply` all read them there.
 
-use crate::error::Error;
-use crate::material::Elastic;
+use springcut::Elastic;
+use springcut::Error;
 
 /// The most integration steps (or solver iterations) per frame a panel or a script may ask
 /// for: beyond it one frame takes minutes and the window stops answering.
@@ -183,12 +183,9 @@ impl Setting {
     pub const fn spec(self) -> Spec {
         use Rule::*;
         match self {
-            Setting::Body => spec(
-                "body",
-                1,
-                Count(0, crate::params::MAX_BODIES as u32 - 1),
-                "the body the Body panel edits (0-based)",
-            ),
+            Setting::Body => {
+                spec("body", 1, Count(0, springcut::MAX_BODIES as u32 - 1), "the body the Body panel edits (0-based)")
+            }
             Setting::Size => spec("size", 3, Positive, "the body's size in metres"),
             Setting::Spacing => spec("spacing", 1, Positive, "the body's particle spacing in metres"),
             Setting::Stiffness => spec(

@@ -34,7 +34,7 @@ pub(crate) struct AppArgs {
     /// Save the last frame as a PNG (with --frames). Headless: the only picture written.
     #[arg(long)]
     pub(crate) screenshot: Option<PathBuf>,
-    /// Scripted input (see `springcut::app::script`).
+    /// Scripted input (see `springcut_cli::app::script`).
     #[arg(long)]
     pub(crate) script: Option<PathBuf>,
     /// Replaces the body by an N×N×N-particle cube.

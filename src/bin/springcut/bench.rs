@@ -1,11 +1,11 @@
-//! `bench` and `soak`: the measurements of `springcut::bench`, one JSON line each.
+//! `bench` and `soak`: the measurements of `springcut_cli::bench`, one JSON line each.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Arg, ArgAction, ArgMatches};
-use springcut::bench::{BenchLine, BenchOptions, Collisions, Measure};
 use springcut::{Backend, Error, Integrator, Scene};
+use springcut_cli::bench::{BenchLine, BenchOptions, Collisions, Measure};
 
 use crate::args::names;
 use crate::headless::{Out, print_meshes};
@@ -139,7 +139,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<ExitCode, Error> {
     };
     // Every option is checked before the first measurement (`bench::run` does it too).
     options.validate(&base)?;
-    springcut::bench::run(&base, &options, &mut |line| {
+    springcut_cli::bench::run(&base, &options, &mut |line| {
         println!("{}", serde_json::to_string(&line).expect("a bench line serialises"));
     })?;
     Ok(ExitCode::SUCCESS)
@@ -163,7 +163,7 @@ pub(crate) struct SoakArgs {
 
 /// `soak`: each soak's JSON line as it ends, then the table; exit status 1 where one failed.
 pub(crate) fn soak(args: SoakArgs) -> Result<ExitCode, Error> {
-    use springcut::bench::{soak_case, soak_table, standard_runs};
+    use springcut_cli::bench::{soak_case, soak_table, standard_runs};
     let runs = standard_runs(args.scale, |file| Scene::from_file(args.scenes.join(file)))?;
     let mut cases = Vec::new();
     for run in &runs {

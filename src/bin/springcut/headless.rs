@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use glam::Vec3;
-use springcut::bench::{HeadlessRun, engine_name};
 use springcut::experiment::{CutExperiment, ExperimentLine, ExperimentReport, run_cut_experiment_on};
 use springcut::{Blade, CutMode, Error, Material, Scene, Simulation, Snapshot};
+use springcut_cli::bench::{HeadlessRun, engine_name};
 
 use crate::args::{EngineArg, Outputs, SceneArgs, names, no_scene, preset};
 use crate::{exit_status, invalid};

@@ -1,7 +1,7 @@
 //! The `springcut` command line: the desktop app, a scene run headless, the cut experiment, a
 //! picture, the study, the benchmarks and the soak. It parses the arguments, calls the library
-//! and prints; what it computes lives in the library (`springcut::bench`, `springcut::demo`,
-//! `springcut::experiment`, `springcut::study`).
+//! and prints; what it computes lives in the library (`springcut_cli::bench`, `springcut_cli::demo`,
+//! `springcut::experiment`, `springcut_cli::study`).
 
 mod args;
 mod bench;

@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use springcut::demo::HeadlessDemo;
 use springcut::{Backend, Error, Scene};
+use springcut_cli::demo::HeadlessDemo;
 
 use crate::args::{AppArgs, names};
 
@@ -47,8 +47,8 @@ pub(crate) struct RenderArgs {
 /// `render`: the scene simulated (and cut) as asked, drawn to `--out`.
 #[cfg(feature = "gpu")]
 pub(crate) fn render(args: RenderArgs) -> Result<ExitCode, Error> {
-    use springcut::demo::{Picture, explode_pieces};
     use springcut::{CutMode, IoOperation, Simulation};
+    use springcut_cli::demo::{Picture, explode_pieces};
     if !(args.explode.is_finite() && args.explode >= 0.0) {
         return Err(crate::invalid("--explode", format!("must be a distance ≥ 0 in metres, got {}", args.explode)));
     }
@@ -92,13 +92,13 @@ pub(crate) fn app(args: AppArgs) -> Result<ExitCode, Error> {
     #[cfg(feature = "app")]
     {
         let script = match &args.script {
-            Some(path) => Some(springcut::app::script::Script::parse(
+            Some(path) => Some(springcut_cli::app::script::Script::parse(
                 &std::fs::read_to_string(path)
                     .map_err(|source| Error::io(springcut::IoOperation::ReadScript, path, source))?,
             )?),
             None => None,
         };
-        let options = springcut::app::AppOptions {
+        let options = springcut_cli::app::AppOptions {
             scene: args.scene.clone(),
             frames: args.frames,
             screenshot: args.screenshot.clone(),
@@ -107,7 +107,7 @@ pub(crate) fn app(args: AppArgs) -> Result<ExitCode, Error> {
             report: args.report.clone(),
             record: args.record.clone(),
         };
-        match springcut::app::run(options) {
+        match springcut_cli::app::run(options) {
             Ok(()) => return Ok(ExitCode::SUCCESS),
             Err(Error::NoDisplay { reason, source }) if args.script.is_some() || args.record.is_some() => {
                 let flag = if args.script.is_some() { "--script drives" } else { "--record records" };

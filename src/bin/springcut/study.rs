@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[cfg(feature = "study")]
-use springcut::study::Sweep;
-#[cfg(feature = "study")]
 use springcut::{Error, IoOperation, Scene};
+#[cfg(feature = "study")]
+use springcut_cli::study::Sweep;
 
 use crate::args::names;
 use springcut::Backend;
@@ -47,10 +47,10 @@ pub(crate) fn study(args: StudyArgs) -> Result<ExitCode, Error> {
     }
     let scene = Scene::from_file(&args.scene)?;
     let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let options = springcut::study::StudyOptions { backends: args.backends.clone(), quick: args.quick, progress };
+    let options = springcut_cli::study::StudyOptions { backends: args.backends.clone(), quick: args.quick, progress };
     let sweeps = if args.sweep.is_empty() { Sweep::ALL.to_vec() } else { args.sweep.clone() };
-    let study = springcut::study::run_sweeps(&scene, &args.scene.display().to_string(), &options, &sweeps, out)?;
-    for p in springcut::study::charts::pareto_front(&study.points) {
+    let study = springcut_cli::study::run_sweeps(&scene, &args.scene.display().to_string(), &options, &sweeps, out)?;
+    for p in springcut_cli::study::charts::pareto_front(&study.points) {
         println!(
             "pareto: {} dt = {:.3e} s ({} steps per 1/60 s): error {:.2e}, {:.3} s per simulated s ({})",
             p.integrator,
@@ -92,7 +92,7 @@ pub(crate) fn study(args: StudyArgs) -> Result<ExitCode, Error> {
             e.backend
         );
     }
-    for (case, quantity, nu, backend, order) in springcut::study::elasticity::orders(&study.elasticity) {
+    for (case, quantity, nu, backend, order) in springcut_cli::study::elasticity::orders(&study.elasticity) {
         if let Some(order) = order {
             println!("elasticity: {case} {quantity} ν = {nu}: observed order {order:.2} ({backend})");
         }
@@ -117,8 +117,8 @@ fn replot(out: &std::path::Path) -> Result<ExitCode, Error> {
             source,
         });
     }
-    let study = springcut::study::Study::read(out)?;
-    springcut::study::charts::write_all(&study, out)?;
+    let study = springcut_cli::study::Study::read(out)?;
+    springcut_cli::study::charts::write_all(&study, out)?;
     println!("redrew {}/{{pareto,stability}}.{{svg,png}} from study.json", out.display());
     Ok(ExitCode::SUCCESS)
 }

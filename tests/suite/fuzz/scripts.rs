@@ -2,9 +2,9 @@
 //! number (refused), then mutated (words dropped, duplicated, replaced by weird tokens, lines
 //! truncated), parsed.
 
-use springcut::app::script::Script;
-use springcut::app::{Action, Key, Rule, Setting, Tool};
 use springcut::{Backend, CutMode, Integrator};
+use springcut_cli::app::script::Script;
+use springcut_cli::app::{Action, Key, Rule, Setting, Tool};
 
 use super::rng::{Rng, tally};
 

@@ -162,7 +162,8 @@ fn particle_count_text(particles: u64) -> String {
 }
 
 impl ParseNameError {
-    pub(crate) fn new(kind: &'static str, got: &str, expected: &'static [&'static str]) -> Self {
+    /// `got` is not one of the `expected` names of a `kind` (an integrator, a backend, ...).
+    pub fn new(kind: &'static str, got: &str, expected: &'static [&'static str]) -> Self {
         Self { kind, got: got.to_string(), expected }
     }
 }
@@ -376,40 +377,39 @@ impl Error {
     }
 
     /// [`Error::InvalidField`] on `argument`.
-    pub(crate) fn on(argument: Argument, message: impl Into<String>) -> Self {
+    pub fn on(argument: Argument, message: impl Into<String>) -> Self {
         Error::field(argument.field(), message)
     }
 
     /// [`Error::Gpu`] with nothing underneath.
     #[cfg(feature = "gpu")]
-    pub(crate) fn gpu(during: impl Into<String>) -> Self {
+    pub fn gpu(during: impl Into<String>) -> Self {
         Error::Gpu { during: during.into(), source: None }
     }
 
     /// [`Error::Gpu`] caused by `source`.
     #[cfg(feature = "gpu")]
-    pub(crate) fn gpu_because(during: impl Into<String>, source: impl Into<Source>) -> Self {
+    pub fn gpu_because(during: impl Into<String>, source: impl Into<Source>) -> Self {
         Error::Gpu { during: during.into(), source: Some(source.into()) }
     }
 
     /// [`Error::NoAdapter`] with nothing underneath.
-    pub(crate) fn no_adapter(reason: impl Into<String>) -> Self {
+    pub fn no_adapter(reason: impl Into<String>) -> Self {
         Error::NoAdapter { reason: reason.into(), source: None }
     }
 
     /// [`Error::NoDisplay`] caused by `source`.
-    #[cfg(feature = "app")]
-    pub(crate) fn no_display(reason: impl Into<String>, source: impl Into<Source>) -> Self {
+    pub fn no_display(reason: impl Into<String>, source: impl Into<Source>) -> Self {
         Error::NoDisplay { reason: reason.into(), source: Some(source.into()) }
     }
 
     /// [`Error::Snapshot`] without an underlying cause.
-    pub(crate) fn snapshot(path: impl Into<String>, fault: SnapshotFault, message: impl Into<String>) -> Self {
+    pub fn snapshot(path: impl Into<String>, fault: SnapshotFault, message: impl Into<String>) -> Self {
         Error::Snapshot { path: path.into(), fault, message: message.into(), source: None }
     }
 
     /// Shorthand for [`Error::InvalidField`].
-    pub(crate) fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
+    pub fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
         Error::InvalidField { field: field.into(), message: message.into() }
     }
 }

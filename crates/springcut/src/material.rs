@@ -86,7 +86,7 @@ impl Elastic {
     }
 
     /// Checks every field; `path` prefixes the field names in errors (e.g. `body[0]`).
-    pub(crate) fn validate(&self, path: &str) -> Result<(), Error> {
+    pub fn validate(&self, path: &str) -> Result<(), Error> {
         let positive = |v: f32, field: &str, unit: &str| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

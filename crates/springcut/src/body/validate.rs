@@ -109,7 +109,7 @@ impl BodyDesc {
     }
 
     /// Checks mass, material and velocity; `path` prefixes field names in errors.
-    pub(crate) fn validate(&self, path: &str) -> Result<Lattice, Error> {
+    pub fn validate(&self, path: &str) -> Result<Lattice, Error> {
         let lattice = self.lattice_in(path)?;
         let positive = |v: f32, field: &str, what: &str| {
             if v.is_finite() && v > 0.0 {
