@@ -18,10 +18,11 @@
 //! # Ok::<(), springcut::Error>(())
 //! ```
 //!
-//! Features: `gpu` adds the wgpu engine, `app` (with `gpu`) the desktop app, `study` the
-//! integrator study's charts; all are on by default. Without default features the crate is the
-//! headless CPU engine alone. ARCHITECTURE.md draws the layers; `docs/` holds the physics,
-//! cutting, the study and the performance figures.
+//! Features: `gpu` (default) adds the wgpu engine and the offscreen renderer, `cli` derives
+//! `clap::ValueEnum` on the named enums. Without default features the crate is the headless CPU
+//! engine alone. The desktop app, the benchmark harness and the study's charts are the program
+//! `springcut-cli` built on this crate (the repository's root). ARCHITECTURE.md draws the
+//! layers; `docs/` holds the physics, cutting, the study and the performance figures.
 
 /// The README's examples run as doctests.
 #[cfg(doctest)]
