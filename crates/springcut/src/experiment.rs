@@ -6,7 +6,7 @@ use glam::Vec3;
 use serde::Serialize;
 
 use crate::blade::{Blade, CutMode};
-use crate::error::Error;
+use crate::error::{Argument, Error};
 use crate::scene::Scene;
 use crate::shape::shape_error;
 use crate::{Backend, CutReport, Simulation};
@@ -61,15 +61,15 @@ pub fn run_cut_experiment(scene: &Scene, backend: Backend, e: &CutExperiment) ->
 
 /// Refuses settle, after and sweep values that mean nothing.
 fn check(e: &CutExperiment) -> Result<(), Error> {
-    for (v, field) in [(e.settle, "experiment.settle"), (e.after, "experiment.after")] {
+    for (v, argument) in [(e.settle, Argument::ExperimentSettle), (e.after, Argument::ExperimentAfter)] {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(Error::field(field, format!("must be a finite number of seconds >= 0, got {v}")));
+            return Err(Error::on(argument, format!("must be a finite number of seconds >= 0, got {v}")));
         }
     }
     if let Some(s) = e.sweep
         && !(s.is_finite() && s > 0.0)
     {
-        return Err(Error::field("experiment.sweep", format!("must be a positive distance in metres, got {s}")));
+        return Err(Error::on(Argument::ExperimentSweep, format!("must be a positive distance in metres, got {s}")));
     }
     Ok(())
 }

@@ -20,7 +20,7 @@ pub use image::Image;
 use glam::Vec3;
 
 use crate::blade::Blade;
-use crate::error::Error;
+use crate::error::{Argument, Error};
 use crate::gpu::context::GpuContext;
 use crate::interaction::Camera;
 use crate::simulation::Simulation;
@@ -161,7 +161,7 @@ impl Renderer {
     ) -> Result<Image, Error> {
         let [w, h] = view.size;
         if w == 0 || h == 0 || w > 8192 || h > 8192 {
-            return Err(Error::field("view.size", format!("must be 1..=8192 pixels, got {w}×{h}")));
+            return Err(Error::on(Argument::ViewSize, format!("must be 1..=8192 pixels, got {w}×{h}")));
         }
         let targets = self.offscreen([w, h]);
         let (target, depth) =

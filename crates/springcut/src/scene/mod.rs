@@ -15,7 +15,7 @@ use glam::Vec3;
 use crate::backend::Backend;
 use crate::blade::Blade;
 use crate::body::BodyDesc;
-use crate::error::Error;
+use crate::error::{Argument, Error};
 use crate::lattice::{Lattice, Layout};
 use crate::params::SimParams;
 
@@ -164,7 +164,7 @@ impl Scene {
     /// the same height above the floor. An `n` of 0 is an [`Error::InvalidField`] on `size`.
     pub fn with_cube_of(mut self, n: u32) -> Result<Self, Error> {
         if n == 0 {
-            return Err(Error::field("size", "must be at least 1 particle per side"));
+            return Err(Error::on(Argument::CubeSize, "must be at least 1 particle per side"));
         }
         let old = self.bodies.first().cloned().ok_or_else(|| Error::field("body", "the scene has no body"))?;
         let lattice = old.lattice()?;
