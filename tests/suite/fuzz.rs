@@ -107,7 +107,7 @@ fn random_api_calls_keep_the_invariants_across_both_engines() {
 /// The large run: `SPRINGCUT_FUZZ_CASES` cases (default 100 000), split 2 : 2 : 1 between scene
 /// files, scripts and API sequences, on the CPU engine.
 #[test]
-#[ignore = "the large run, one command (docs/reliability.md)"]
+#[ignore = "10^5 cases on the CPU engine, hours on 2 cores: run by hand with one command (docs/reliability.md); cargo test runs the same three generators at CI size in the tests above, on both engines"]
 fn large_run() {
     let total = env("SPRINGCUT_FUZZ_CASES").unwrap_or(100_000);
     let first = env("SPRINGCUT_FUZZ_SEED").unwrap_or(10_000_000);
@@ -136,7 +136,7 @@ fn large_run() {
 /// (`SPRINGCUT_FUZZ_TRACE=1` also prints the scene or file and every call); nothing without a
 /// seed, so that `-- --ignored` runs the large run alone.
 #[test]
-#[ignore = "replays one failing case"]
+#[ignore = "a tool, not a check: replays the one case SPRINGCUT_FUZZ_SEED names and does nothing without it"]
 fn replay() {
     let kind = std::env::var("SPRINGCUT_FUZZ_KIND").unwrap_or_else(|_| "api".into());
     let Some(seed) = env("SPRINGCUT_FUZZ_SEED") else {
