@@ -99,10 +99,10 @@ fn cut_on_the_mesh_scene_halves_the_ball_and_reports_the_mesh() {
     assert_eq!(halves, vec![particles / 2, particles / 2], "{v}");
     assert!(v["links_cut"].as_u64().unwrap() > 0, "{v}");
     for n in 0..2 {
-        let (models, _) = tobj::load_obj(dir.join(format!("piece-{n}.obj")), &tobj::GPU_LOAD_OPTIONS).unwrap();
-        let m = &models[0].mesh;
-        let at = |i: u32| glam::DVec3::from_array(std::array::from_fn(|k| m.positions[3 * i as usize + k] as f64));
-        let enclosed: f64 = m.indices.chunks(3).map(|t| at(t[0]).dot(at(t[1]).cross(at(t[2])))).sum::<f64>() / 6.0;
+        // Closed as the files are read (the blade's plane z = 2 is the ball's symmetry plane and
+        // holds mesh vertices), no zero-area or repeated face.
+        let obj = crate::cut_invariants::check_exported(&dir, n);
+        let enclosed = obj.signed_volume();
         // Half the mesh's volume, less what 0.05 s of falling apart deforms.
         assert!((enclosed / (volume / 2.0) - 1.0).abs() < 0.05, "piece {n} encloses {enclosed} m³ of {volume} m³");
         assert!(dir.join(format!("piece-{n}.glb")).is_file());

@@ -38,6 +38,7 @@ mod bodies;
 mod cli;
 mod collisions;
 mod culling;
+mod cut_invariants;
 mod cutting;
 mod economy;
 mod elasticity;

@@ -4,6 +4,7 @@
 //! the section contributes nothing and the caps are not used), caps on the plane facing out,
 //! provenance that reproduces every vertex.
 
+use crate::cut_invariants::{defects, reference_volume};
 use glam::{DVec3, Vec3};
 use springcut::mesh::TriMesh;
 use springcut::surface::{Plane, SidedMesh, Split, SplitMode, VertexOrigin, check_closed, split_by_plane};
@@ -19,50 +20,15 @@ fn size(mesh: &TriMesh) -> f64 {
     (hi - lo).as_dvec3().length()
 }
 
-/// The volume of `mesh` inside every half-space of `cuts` (a plane, and whether the part below
-/// it is kept): each triangle clipped to them (Sutherland–Hodgman) and coned from `apex`, a
-/// point on every plane, so the sections' cones are flat and the caps are never needed.
-fn reference_volume(mesh: &TriMesh, cuts: &[(Plane, bool)], apex: DVec3) -> f64 {
-    for (plane, _) in cuts {
-        let d = plane.normal.as_dvec3().dot(apex) - plane.offset as f64;
-        assert!(d.abs() < 1e-6, "the apex is off a plane by {d}");
-    }
-    let mut volume = 0.0;
-    for t in &mesh.triangles {
-        let mut polygon: Vec<DVec3> = t.iter().map(|&i| mesh.vertices[i as usize].as_dvec3()).collect();
-        for (plane, keep_below) in cuts {
-            let n = plane.normal.as_dvec3();
-            let inside = |p: DVec3| {
-                let d = n.dot(p) - plane.offset as f64;
-                if *keep_below { -d } else { d }
-            };
-            let mut clipped = Vec::new();
-            for k in 0..polygon.len() {
-                let (p, q) = (polygon[k], polygon[(k + 1) % polygon.len()]);
-                let (dp, dq) = (inside(p), inside(q));
-                if dp >= 0.0 {
-                    clipped.push(p);
-                }
-                if (dp >= 0.0) != (dq >= 0.0) {
-                    clipped.push(p + (q - p) * (dp / (dp - dq)));
-                }
-            }
-            polygon = clipped;
-        }
-        for k in 1..polygon.len().saturating_sub(1) {
-            let (a, b, c) = (polygon[0] - apex, polygon[k] - apex, polygon[k + 1] - apex);
-            volume += a.dot(b.cross(c)) / 6.0;
-        }
-    }
-    volume
-}
-
-/// What every side of every split must be: closed and wound outward by index; every vertex's
-/// origin reproducing it from `input`; every input vertex on its side; every cap vertex a plane
-/// point on the plane; every cap face of some area facing out of the side.
+/// What every side of every split must be: closed and wound outward by index, with no
+/// degenerate or repeated triangle; every vertex's origin reproducing it from `input`; every
+/// input vertex on its side, or on the plane; every cap vertex a plane point on the plane; every
+/// cap face facing out of the side.
 fn check_side(side: &SidedMesh, input: &TriMesh, plane: &Plane, below: bool) {
     let m = &side.mesh;
     check_closed(m, "side").unwrap();
+    let d = defects(m);
+    assert!(d.none(), "{d:?}");
     assert_eq!((side.origins.len(), side.cap.len()), (m.vertices.len(), m.triangles.len()));
     if side.is_empty() {
         return;
@@ -75,13 +41,23 @@ fn check_side(side: &SidedMesh, input: &TriMesh, plane: &Plane, below: bool) {
         match *origin {
             VertexOrigin::Source(i) => {
                 assert_eq!(at, input.vertices[i as usize]);
+                // On its side, or on the plane where the plane only touches the mesh (it is all
+                // on one side, as it was).
                 let d = plane.signed_distance(at);
-                assert!(if below { d < 0.0 } else { d >= 0.0 }, "source vertex {i} at distance {d} on the wrong side");
+                let on = d.abs() <= 1e-5 * scale && side.cap.iter().all(|c| !c);
+                assert!(
+                    on || if below { d < 0.0 } else { d > 0.0 },
+                    "source vertex {i} at distance {d} on the wrong side"
+                );
+            }
+            VertexOrigin::OnPlane(i) => {
+                assert_eq!(at, input.vertices[i as usize]);
+                assert!(plane.signed_distance(at).abs() <= 1e-5 * scale, "vertex {i} is not on the plane");
             }
             VertexOrigin::Edge { a, b, t } => {
                 let (pa, pb) = (input.vertices[a as usize], input.vertices[b as usize]);
-                assert!(plane.signed_distance(pa) < 0.0 && plane.signed_distance(pb) >= 0.0, "edge {a}→{b}");
-                assert!(t > 0.0 && t <= 1.0, "t = {t}");
+                assert!(plane.signed_distance(pa) < 0.0 && plane.signed_distance(pb) > 0.0, "edge {a}→{b}");
+                assert!(t > 0.0 && t < 1.0, "t = {t}");
                 assert!((pa + (pb - pa) * t - at).length() as f64 <= 1e-6 * scale, "edge point off its edge");
                 assert!(plane.signed_distance(at).abs() <= 1e-6 * scale, "edge point off the plane");
             }
@@ -93,13 +69,14 @@ fn check_side(side: &SidedMesh, input: &TriMesh, plane: &Plane, below: bool) {
             continue;
         }
         for &i in tri {
-            assert!(matches!(side.origins[i as usize], VertexOrigin::Edge { .. }), "cap vertex {i} is not on an edge");
+            assert!(
+                matches!(side.origins[i as usize], VertexOrigin::Edge { .. } | VertexOrigin::OnPlane(_)),
+                "cap vertex {i} is not on the plane"
+            );
         }
         let [a, b, c] = tri.map(|i| m.vertices[i as usize].as_dvec3());
         let area_normal = (b - a).cross(c - a) * 0.5;
-        if area_normal.length() > 1e-9 * scale * scale {
-            assert!(area_normal.normalize().dot(outward) > 0.999, "cap face {t} does not face out of its side");
-        }
+        assert!(area_normal.normalize().dot(outward) > 0.999, "cap face {t} does not face out of its side");
     }
 }
 
@@ -195,7 +172,7 @@ fn a_plane_missing_or_touching_the_mesh_leaves_it_whole_on_one_side() {
     let split = split_checked(&sphere, &Plane::through(Vec3::new(0.0, 1.0, 0.0), Vec3::Y));
     assert!(split.above.is_empty());
     assert!((volume(&split.below) / sphere.signed_volume() - 1.0).abs() < 1e-12);
-    // Touching the bottom pole: it counts as above, so nothing is below.
+    // Touching the bottom pole: nothing is below.
     let split =
         split_by_plane(&sphere, &Plane::through(Vec3::new(0.0, -1.0, 0.0), Vec3::Y), SplitMode::Closed).unwrap();
     assert!(split.below.is_empty() && split.above.mesh == sphere);

@@ -75,25 +75,11 @@ fn exported_pieces_read_back_with_the_same_triangles_and_volume() {
     assert_eq!(files.len(), 4);
     for (n, piece) in pieces.iter().enumerate() {
         let expected = volume(&piece.mesh);
-        // OBJ through tobj (welding by position, as a modelling tool would).
-        let (models, _) = tobj::load_obj(dir.join(format!("piece-{n}.obj")), &tobj::GPU_LOAD_OPTIONS).unwrap();
-        let m = &models[0].mesh;
-        let obj = TriMesh {
-            vertices: m.positions.chunks(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect(),
-            triangles: m.indices.chunks(3).map(|t| [t[0], t[1], t[2]]).collect(),
-        };
+        // OBJ through tobj, closed as read (no welding); GLB through gltf, closed once welded.
+        let obj = crate::cut_invariants::check_exported(&dir, n);
         assert_eq!(obj.triangles.len(), piece.mesh.triangles.len());
         assert!((volume(&obj) - expected).abs() < 1e-6 * expected.abs().max(1e-3), "OBJ volume {}", volume(&obj));
-        assert!(obj.welded().summary().is_closed(), "piece {n}: the OBJ surface is closed");
-        // GLB through gltf.
-        let file = gltf::Gltf::from_slice(&std::fs::read(dir.join(format!("piece-{n}.glb"))).unwrap()).unwrap();
-        let prim = file.meshes().next().unwrap().primitives().next().unwrap();
-        let reader = prim.reader(|_| file.blob.as_deref());
-        let vertices: Vec<Vec3> = reader.read_positions().unwrap().map(Vec3::from).collect();
-        let normals: Vec<Vec3> = reader.read_normals().unwrap().map(Vec3::from).collect();
-        let indices: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
-        let glb = TriMesh { vertices, triangles: indices.chunks(3).map(|t| [t[0], t[1], t[2]]).collect() };
-        assert_eq!(glb.triangles.len(), piece.mesh.triangles.len());
+        let (glb, normals) = crate::cut_invariants::read_glb(&dir.join(format!("piece-{n}.glb")));
         assert!((volume(&glb) - expected).abs() < 1e-6 * expected.abs().max(1e-3), "GLB volume {}", volume(&glb));
         // Normals point away from the piece's centre (both shapes are convex).
         let centre = glb.vertices.iter().sum::<Vec3>() / glb.vertices.len() as f32;

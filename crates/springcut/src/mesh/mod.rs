@@ -15,7 +15,7 @@ use crate::error::Error;
 use glam::{DVec3, Vec3};
 
 /// A triangle mesh: vertices and triangles as vertex indices. Orientation is not relied on.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct TriMesh {
     /// Vertex positions.
     pub vertices: Vec<Vec3>,

@@ -377,7 +377,13 @@ impl<'a, A: Fn(u32) -> bool> Rebind<'a, A> {
         pieces.sort_unstable();
         pieces.dedup();
         let accept = |j: u32| active(j) && !across(j) && (pieces.is_empty() || pieces.contains(&labels[j as usize]));
-        Row::New(bind(y, grid.coord(near[0]), grid, x, accept).unwrap_or_else(|| {
+        // Bound around where it is: from the nearest of its sources' particles on its side, the
+        // walk to the particle nearest it (far from them on a mesh coarser than the lattice).
+        let start = (near.iter().copied().filter(|&j| accept(j)))
+            .min_by(|&a, &b| x[a as usize].distance_squared(y).total_cmp(&x[b as usize].distance_squared(y)))
+            .unwrap_or(near[0]);
+        let around = grid.walk(y, grid.coord(start), x, accept);
+        Row::New(bind(y, around, grid, x, accept).unwrap_or_else(|| {
             // No particle on its side within two spacings (a sliver of the source mesh): the
             // nearest of the old binding's on its side, else its heaviest.
             let j = (near.iter().copied().filter(|&j| !across(j)))

@@ -1,26 +1,120 @@
-//! The cap: the plane's section of the solid, bounded by the intersection loops, triangulated
-//! in the plane's 2-D coordinates with earcut (Mapbox's ear clipping with hole bridging, the
-//! georust port).
+//! The cap: the plane's section of the solid, bounded by the section's directed edges,
+//! triangulated in the plane's 2-D coordinates.
 //!
-//! The cap must close the side it belongs to *by index*: every loop edge in exactly one cap
-//! triangle, every other cap edge in two opposite ones. Earcut leaves out points that coincide
-//! with or are collinear with their neighbours (common here: a vertex on the plane gives several
-//! plane points at its position; a square face crossed by the plane gives three collinear
-//! ones), so the points it skipped are put back as zero-area fans onto the next point it kept.
-//! Every group (an outer loop and its holes) is then checked; where the check fails (earcut
-//! gave up on a touching or self-crossing section) the group falls back to a fan per loop,
-//! which still closes the side and encloses the right volume (a planar cap's signed area is the
-//! loops' area whatever the fan), though its triangles may overlap.
+//! The cap must close the side it belongs to *by index*: every section edge in exactly one cap
+//! triangle, run its way, and every other cap edge in two opposite ones. First a constrained
+//! Delaunay triangulation (spade's, on exact predicates) of the section's points with its edges
+//! as constraints; its faces left of each section edge, and those reached from them without
+//! crossing one, are the cap. No cap triangle then has zero area, and points on a straight run
+//! of the section (a square face crossed by the plane) are corners like any other. Where that
+//! fails (two points at one position, a section edge through another point or crossing another:
+//! a section that touches or crosses itself by rounding), the section's loops go to earcut
+//! (Mapbox's ear clipping with hole bridging, the georust port), whose skipped points are put
+//! back as zero-area fans, and, where that does not close them either, to a fan per loop, which
+//! still closes the side and encloses the right volume (a planar cap's signed area is the loops'
+//! area whatever the fan), though its triangles may overlap.
 
 use crate::error::Error;
 use glam::{DVec2, DVec3};
 use rustc_hash::FxHashMap as HashMap;
+use spade::handles::{FixedDirectedEdgeHandle, FixedFaceHandle, FixedVertexHandle, InnerTag};
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
-/// Triangles covering the region bounded by `loops`, as indices into `points`. Each loop is a
-/// cycle of point indices run in the cap's direction: counter-clockwise seen from `normal` for
-/// an outer boundary, clockwise for a hole, so every triangle faces `normal` (zero-area ones
-/// aside) and its edges on a loop run the loop's way.
-pub(super) fn triangulate(loops: &[Vec<u32>], points: &[DVec3], normal: DVec3) -> Result<Vec<[u32; 3]>, Error> {
+/// Triangles covering the region the section's directed `edges` (between indices into `points`)
+/// bound on their left seen from `normal`, each facing `normal` and running the edges their way.
+pub(super) fn triangulate(edges: &[(u32, u32)], points: &[DVec3], normal: DVec3) -> Result<Vec<[u32; 3]>, Error> {
+    if edges.is_empty() {
+        return Ok(Vec::new());
+    }
+    let u = normal.any_orthonormal_vector();
+    let v = normal.cross(u);
+    let flat: Vec<DVec2> = points.iter().map(|p| DVec2::new(p.dot(u), p.dot(v))).collect();
+    if let Some(triangles) = delaunay(edges, &flat).filter(|t| closes(t, edges)) {
+        return Ok(triangles);
+    }
+    triangulate_loops(&loops(edges), &flat)
+}
+
+/// The constrained Delaunay triangulation's faces inside the section; `None` where the section's
+/// edges do not make one (see the module's notes).
+fn delaunay(edges: &[(u32, u32)], flat: &[DVec2]) -> Option<Vec<[u32; 3]>> {
+    let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
+    let mut ids: Vec<u32> = edges.iter().flat_map(|&(a, b)| [a, b]).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let mut handle: HashMap<u32, FixedVertexHandle> = HashMap::default();
+    let mut point_of: HashMap<FixedVertexHandle, u32> = HashMap::default();
+    for &p in &ids {
+        let at = flat[p as usize];
+        let h = cdt.insert(Point2::new(at.x, at.y)).ok()?;
+        if point_of.insert(h, p).is_some() {
+            return None; // two points at one position
+        }
+        handle.insert(p, h);
+    }
+    let mut constraints: Vec<FixedDirectedEdgeHandle> = Vec::with_capacity(edges.len());
+    for &(a, b) in edges {
+        let added = cdt.try_add_constraint(handle[&a], handle[&b]);
+        let [e] = added.as_slice() else { return None }; // through another point, or crossing an edge
+        let e = cdt.directed_edge(*e);
+        constraints.push(if e.from().fix() == handle[&a] { e.fix() } else { e.rev().fix() });
+    }
+    // The faces left of the section's edges, and all they reach without crossing one.
+    let mut inside = vec![false; cdt.num_all_faces()];
+    let mut stack: Vec<FixedFaceHandle<InnerTag>> = Vec::new();
+    for &e in &constraints {
+        stack.push(cdt.directed_edge(e).face().fix().as_inner()?);
+    }
+    while let Some(f) = stack.pop() {
+        if std::mem::replace(&mut inside[f.index()], true) {
+            continue;
+        }
+        for e in cdt.face(f).adjacent_edges() {
+            if !e.is_constraint_edge() {
+                stack.push(e.rev().face().fix().as_inner()?); // the outside reached: not a section
+            }
+        }
+    }
+    if constraints.iter().any(|&e| inside[cdt.directed_edge(e).rev().face().fix().index()]) {
+        return None; // inside on both sides of a section edge
+    }
+    let triangles: Vec<[u32; 3]> = (cdt.inner_faces())
+        .filter(|f| inside[f.fix().index()])
+        .map(|f| f.vertices().map(|h| point_of[&h.fix()]))
+        .collect();
+    let area = |t: &[u32; 3]| signed_area(&t.map(|i| flat[i as usize]));
+    triangles.iter().all(|t| area(t) > 0.0).then_some(triangles)
+}
+
+/// The section's edges as loops, each followed from its lowest point (at a point where the
+/// section touches itself, on along the first edge from it not yet taken).
+fn loops(edges: &[(u32, u32)]) -> Vec<Vec<u32>> {
+    let mut out_of: HashMap<u32, Vec<u32>> = HashMap::default();
+    for &(a, b) in edges {
+        out_of.entry(a).or_default().push(b);
+    }
+    let mut starts: Vec<u32> = out_of.keys().copied().collect();
+    starts.sort_unstable();
+    let mut loops = Vec::new();
+    for start in starts {
+        while let Some(mut p) = out_of.get_mut(&start).and_then(|n| n.pop()) {
+            let mut l = vec![start];
+            while p != start {
+                l.push(p);
+                match out_of.get_mut(&p).and_then(|n| n.pop()) {
+                    Some(q) => p = q,
+                    None => break, // an open run (not a section): closed by its fan
+                }
+            }
+            loops.push(l);
+        }
+    }
+    loops
+}
+
+/// The loops' triangles by earcut (an outer loop, counter-clockwise seen from the normal, with
+/// its holes, clockwise), falling back to a fan per group.
+fn triangulate_loops(loops: &[Vec<u32>], flat: &[DVec2]) -> Result<Vec<[u32; 3]>, Error> {
     if let Some(l) = loops.iter().find(|l| l.len() < 3) {
         return Err(Error::Mesh {
             mesh: "surface".into(),
@@ -31,9 +125,6 @@ pub(super) fn triangulate(loops: &[Vec<u32>], points: &[DVec3], normal: DVec3) -
             ),
         });
     }
-    let u = normal.any_orthonormal_vector();
-    let v = normal.cross(u);
-    let flat: Vec<DVec2> = points.iter().map(|p| DVec2::new(p.dot(u), p.dot(v))).collect();
     let ring = |l: &[u32]| l.iter().map(|&i| flat[i as usize]).collect::<Vec<_>>();
     let areas: Vec<f64> = loops.iter().map(|l| signed_area(&ring(l))).collect();
 
@@ -69,8 +160,10 @@ pub(super) fn triangulate(loops: &[Vec<u32>], points: &[DVec3], normal: DVec3) -
             continue; // a hole now triangulated with its outer loop
         }
         let group: Vec<&[u32]> = group.iter().map(|&l| loops[l].as_slice()).collect();
-        let mut triangles = if areas[groups[g][0]] > 0.0 { ear_cut(&mut earcut, &group, &flat) } else { Vec::new() };
-        if !closes(&triangles, &group) {
+        let mut triangles = if areas[groups[g][0]] > 0.0 { ear_cut(&mut earcut, &group, flat) } else { Vec::new() };
+        let edges: Vec<(u32, u32)> =
+            group.iter().flat_map(|l| (0..l.len()).map(move |k| (l[k], l[(k + 1) % l.len()]))).collect();
+        if !closes(&triangles, &edges) {
             triangles = group.iter().flat_map(|l| fan(l)).collect();
         }
         out.extend(triangles);
@@ -141,9 +234,10 @@ fn ear_cut(earcut: &mut earcut::Earcut<f64>, group: &[&[u32]], flat: &[DVec2]) -
     triangles
 }
 
-/// Whether `triangles` close the loops by index: every loop edge in one triangle, run the loop's
-/// way, and not the other way; every other edge once each way; no triangle repeats a corner.
-fn closes(triangles: &[[u32; 3]], group: &[&[u32]]) -> bool {
+/// Whether `triangles` close the section's `edges` by index: every section edge in one
+/// triangle, run its way, and not the other way; every other edge once each way; no triangle
+/// repeats a corner.
+fn closes(triangles: &[[u32; 3]], edges: &[(u32, u32)]) -> bool {
     let mut count: HashMap<(u32, u32), u32> = HashMap::default();
     for t in triangles {
         if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
@@ -153,16 +247,11 @@ fn closes(triangles: &[[u32; 3]], group: &[&[u32]]) -> bool {
             *count.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
         }
     }
-    let mut boundary = HashMap::default();
-    for l in group {
-        for k in 0..l.len() {
-            boundary.insert((l[k], l[(k + 1) % l.len()]), ());
-        }
-    }
+    let boundary: rustc_hash::FxHashSet<(u32, u32)> = edges.iter().copied().collect();
     let get = |e: (u32, u32)| count.get(&e).copied().unwrap_or(0);
-    boundary.keys().all(|&(a, b)| get((a, b)) == 1 && get((b, a)) == 0)
+    boundary.iter().all(|&(a, b)| get((a, b)) == 1 && get((b, a)) == 0)
         && count.iter().all(|(&(a, b), &c)| {
-            boundary.contains_key(&(a, b)) || boundary.contains_key(&(b, a)) || (c == 1 && get((b, a)) == 1)
+            boundary.contains(&(a, b)) || boundary.contains(&(b, a)) || (c == 1 && get((b, a)) == 1)
         })
 }
 

@@ -108,6 +108,27 @@ impl Grid<'_> {
     pub fn coord(&self, i: u32) -> IVec3 {
         self.lattice.coord(i as usize - self.base)
     }
+
+    /// The lattice point of a particle that `accept` takes near `v` (at positions `x`): from
+    /// `from`, on to whichever of the 26 neighbours is nearer `v`, while one is. A point far
+    /// from the particles its triangle's corners ride on (a mesh coarser than the lattice) is
+    /// bound around where it is, not around them.
+    pub fn walk(&self, v: Vec3, from: IVec3, x: &[Vec3], accept: impl Fn(u32) -> bool) -> IVec3 {
+        let distance = |c: IVec3| self.particle(c).filter(|&i| accept(i)).map(|i| x[i as usize].distance_squared(v));
+        let (mut at, mut best) = (from, distance(from).unwrap_or(f32::INFINITY));
+        loop {
+            let mut next = None;
+            for d in (0..27).filter(|&k| k != 13).map(|k| IVec3::new(k % 3 - 1, k / 3 % 3 - 1, k / 9 - 1)) {
+                if let Some(e) = distance(at + d).filter(|&e| e < best) {
+                    (best, next) = (e, Some(at + d));
+                }
+            }
+            match next {
+                Some(c) => at = c,
+                None => return at,
+            }
+        }
+    }
 }
 
 /// Binds a vertex at `v` to the particles around lattice point `around` that `accept` takes,

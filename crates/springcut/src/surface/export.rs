@@ -1,6 +1,7 @@
-//! Pieces as meshes ([`PieceMesh`]) and their files: Wavefront OBJ (text, written here: a
-//! vertex, normal and face per line) and glTF 2.0 binary (the document built with the `gltf`
-//! crate's JSON types and its GLB container).
+//! Pieces as meshes ([`PieceMesh`]) and their files: Wavefront OBJ (text, written here: each
+//! point of the surface once, each normal once, faces indexing both, so the file is closed as
+//! the piece is) and glTF 2.0 binary (the document built with the `gltf` crate's JSON types and
+//! its GLB container; a vertex per position and normal, as glTF has one index per vertex).
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
@@ -26,6 +27,10 @@ pub struct PieceMesh {
     pub mesh: TriMesh,
     /// Unit normal per vertex.
     pub normals: Vec<Vec3>,
+    /// Per vertex, its point of the piece's surface: the vertices of one point with their own
+    /// normals (along a crease, a cut face's rim) share it; a file that indexes positions apart
+    /// from normals (OBJ) writes each point once.
+    pub points: Vec<u32>,
 }
 
 /// The pieces of `surface` at particle positions `x` with piece labels `labels`, leaving out
@@ -35,8 +40,16 @@ pub fn pieces_of(surface: &Surface, x: &[Vec3], labels: &[u32], active: impl Fn(
     let whole = surface.mesh(x);
     let shading = Shading::of(&whole, &surface.cut);
     let normals = shading.normals(&shading.positions(&whole));
-    // Per piece label: its mesh, normals, and each shaded vertex's index in it.
-    type Building = (TriMesh, Vec<Vec3>, HashMap<u32, u32>);
+    // Per piece label: its mesh, normals and points, each shaded vertex's index in it and each
+    // surface vertex's point.
+    #[derive(Default)]
+    struct Building {
+        mesh: TriMesh,
+        normals: Vec<Vec3>,
+        points: Vec<u32>,
+        index: HashMap<u32, u32>,
+        point: HashMap<u32, u32>,
+    }
     let mut pieces: BTreeMap<u32, Building> = BTreeMap::new();
     for (t, corners) in whole.triangles.iter().zip(&shading.corners) {
         let anchor = surface.anchor(t[0] as usize);
@@ -46,41 +59,47 @@ pub fn pieces_of(surface: &Surface, x: &[Vec3], labels: &[u32], active: impl Fn(
         let [a, b, c] = t.map(|i| whole.vertices[i as usize]);
         // A sliver's corners may have no normal of their own: its face's, or any.
         let flat = (b - a).cross(c - a).try_normalize().unwrap_or(Vec3::Z);
-        let (mesh, piece_normals, index) = pieces
-            .entry(labels[anchor as usize])
-            .or_insert_with(|| (TriMesh { vertices: Vec::new(), triangles: Vec::new() }, Vec::new(), HashMap::new()));
+        let b = pieces.entry(labels[anchor as usize]).or_default();
         let tri = std::array::from_fn(|k| {
             let s = corners[k];
-            *index.entry(s).or_insert_with(|| {
-                mesh.vertices.push(whole.vertices[t[k] as usize]);
+            *b.index.entry(s).or_insert_with(|| {
+                b.mesh.vertices.push(whole.vertices[t[k] as usize]);
                 let n = normals[s as usize];
-                piece_normals.push(if n == Vec3::ZERO { flat } else { n });
-                mesh.vertices.len() as u32 - 1
+                b.normals.push(if n == Vec3::ZERO { flat } else { n });
+                let points = b.point.len() as u32;
+                b.points.push(*b.point.entry(t[k]).or_insert(points));
+                b.mesh.vertices.len() as u32 - 1
             })
         });
-        mesh.triangles.push(tri);
+        b.mesh.triangles.push(tri);
     }
     (pieces.into_iter())
-        .map(|(label, (mesh, normals, _))| PieceMesh { body: surface.body, label, mesh, normals })
+        .map(|(label, b)| PieceMesh { body: surface.body, label, mesh: b.mesh, normals: b.normals, points: b.points })
         .collect()
 }
 
-/// The piece as Wavefront OBJ text: `v`, `vn` and `f v//vn` lines (1-based), `comment` first.
+/// The piece as Wavefront OBJ text, `comment` first: a `v` line per point of the surface, a
+/// `vn` line per normal, and `f p//n` lines (1-based), so a reader that does not weld sees the
+/// piece closed.
 pub fn to_obj(piece: &PieceMesh, comment: &str) -> String {
     use std::fmt::Write;
     let mut out = String::new();
     for line in comment.lines() {
         let _ = writeln!(out, "# {line}");
     }
-    for v in &piece.mesh.vertices {
-        let _ = writeln!(out, "v {} {} {}", v.x, v.y, v.z);
+    let mut written = vec![false; piece.mesh.vertices.len()];
+    for (v, &p) in piece.mesh.vertices.iter().zip(&piece.points) {
+        // Points are numbered in their first vertex's order.
+        if !std::mem::replace(&mut written[p as usize], true) {
+            let _ = writeln!(out, "v {} {} {}", v.x, v.y, v.z);
+        }
     }
     for n in &piece.normals {
         let _ = writeln!(out, "vn {} {} {}", n.x, n.y, n.z);
     }
     for t in &piece.mesh.triangles {
-        let [a, b, c] = t.map(|i| i + 1);
-        let _ = writeln!(out, "f {a}//{a} {b}//{b} {c}//{c}");
+        let [(a, na), (b, nb), (c, nc)] = t.map(|i| (piece.points[i as usize] + 1, i + 1));
+        let _ = writeln!(out, "f {a}//{na} {b}//{nb} {c}//{nc}");
     }
     out
 }

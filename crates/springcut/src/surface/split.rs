@@ -1,21 +1,26 @@
 //! Cutting a closed, outward-wound triangle mesh by a plane into two closed sides, each capped
 //! by the plane's section of the solid.
 //!
-//! **Which side a vertex is on.** A vertex is below when `plane.signed_distance(v) < 0` and
-//! above otherwise: a vertex exactly on the plane counts as above, as if the plane were moved
-//! down by an infinitesimal. No triangle is then ambiguous, and the sides are what that moved
-//! plane would cut, so both stay closed by index. The price is zero-area triangles where the
-//! plane passes through vertices: an edge from a below vertex to one on the plane is cut at
-//! t = 1, so its plane point sits on that vertex, and the above side keeps the vertex with a
-//! zero-area sliver joining it to the plane point. Volumes and areas are unaffected. A
-//! component of the above side with every vertex on the plane (the plane touching the mesh at a
-//! vertex, an edge or a face lying in the plane) encloses nothing and is left out.
+//! **Which side a vertex is on.** Below, on or above the plane: a vertex within the split's
+//! tolerance of it ([`tolerance`]: a millionth of the mesh's size) is on it. An off-plane vertex
+//! has one copy, on its side; a vertex on the plane is a point of the section with a copy on each
+//! side that uses it, as is each point where an edge crosses the plane (strictly between its
+//! ends). So the plane passing through vertices, along edges or containing faces makes no
+//! sliver: a triangle with no corner above is below (and the other way); a triangle with every
+//! corner on the plane goes to the side it bounds (below when it faces along the normal); a
+//! triangle with one corner on the plane and its other two across is cut in two at the opposite
+//! edge's crossing, one with a corner alone on its side in three. Every edge of the input is
+//! then in two triangles of one side, or its two halves' copies run it once on each side, where
+//! both its ends are section points: each side is closed but for those edges, which the cap
+//! closes (below's cap runs them the other way; above's is its mirror). A component of a side
+//! with every vertex on the plane (the plane touching the mesh at a vertex, along an edge, or a
+//! face lying in it) encloses nothing and is left out.
 //!
 //! **Provenance.** Every output vertex says where it came from in *this split's* input:
-//! [`VertexOrigin::Source`] an input vertex, [`VertexOrigin::Edge`] the point on an input edge
-//! where the plane crosses it. Splitting an output again (a second, crossing cut, or a cut of one
-//! piece) gives provenance in terms of that output's vertices; compose the two to reach the
-//! first input.
+//! [`VertexOrigin::Source`] an input vertex off the plane, [`VertexOrigin::OnPlane`] one on it,
+//! [`VertexOrigin::Edge`] the point on an input edge where the plane crosses it. Splitting an
+//! output again (a second, crossing cut, or a cut of one piece) gives provenance in terms of that
+//! output's vertices; compose the two to reach the first input.
 
 use super::cap;
 use super::plane::Plane;
@@ -23,16 +28,18 @@ use super::topology::{check_closed, components};
 use crate::error::Error;
 use crate::mesh::TriMesh;
 use glam::DVec3;
-use rustc_hash::FxHashMap as HashMap;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Where a vertex of a split's output comes from, in the split's input.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum VertexOrigin {
-    /// Input vertex `0`, unmoved.
+    /// Input vertex `0`, off the plane, unmoved.
     Source(u32),
+    /// Input vertex `0`, on the plane (within the split's tolerance), unmoved: a point of the
+    /// section, with a copy on each side that uses it.
+    OnPlane(u32),
     /// The point `a + t·(b − a)` on input edge a → b where the plane crosses it: `a` is the
-    /// edge's below end, `b` its above end, `t` in (0, 1] (exactly 1 when `b` is on the plane).
-    /// Every cap vertex is one; each side has its own copy.
+    /// edge's below end, `b` its above end, `t` in (0, 1). Each side has its own copy.
     Edge {
         /// The edge's end below the plane.
         a: u32,
@@ -67,7 +74,7 @@ pub const CAP: u32 = u32::MAX;
 pub struct Split {
     /// Where `normal · x < offset`; its cap faces along the plane's normal.
     pub below: SidedMesh,
-    /// Where `normal · x ≥ offset`; its cap faces against the plane's normal.
+    /// Where `normal · x > offset`; its cap faces against the plane's normal.
     pub above: SidedMesh,
 }
 
@@ -143,6 +150,45 @@ pub enum SplitMode {
     Open,
 }
 
+/// How far from a plane a vertex of `mesh` may be and count as on it: 1e-5 of the mesh's size
+/// (so a vertex of a cut face is at most that far off the plane), plus a few f32 steps of its
+/// largest coordinate (a vertex meant to be on the plane, as a symmetric mesh's are on its
+/// symmetry planes, is off it by its rounding). A vertex beyond it is at least that far from
+/// the points where its edges cross the plane, so no triangle the split makes is a sliver
+/// thinner than it.
+pub(crate) fn tolerance(mesh: &TriMesh) -> f64 {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for v in mesh.vertices.iter().filter(|v| v.is_finite()) {
+        lo = lo.min(v.as_dvec3());
+        hi = hi.max(v.as_dvec3());
+    }
+    if lo.x > hi.x {
+        return 0.0;
+    }
+    1e-5 * (hi - lo).max_element() + 4.0 * f64::from(f32::EPSILON) * lo.abs().max(hi.abs()).max_element()
+}
+
+/// Which side of the plane a vertex is on, with the split's tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Class {
+    Below,
+    On,
+    Above,
+}
+
+impl Class {
+    /// The class of a vertex at signed distance `d`.
+    pub(crate) fn of(d: f64, tolerance: f64) -> Class {
+        if d < -tolerance {
+            Class::Below
+        } else if d > tolerance {
+            Class::Above
+        } else {
+            Class::On
+        }
+    }
+}
+
 /// Cuts `mesh` by `plane` into its part below and its part above; for a closed `mode`, each
 /// closed with cap faces on the plane.
 ///
@@ -154,6 +200,12 @@ pub enum SplitMode {
 /// vertex or, for [`SplitMode::Closed`], one that is not closed, manifold and consistently wound
 /// ([`Error::Mesh`], naming the first offending triangle or edge).
 pub fn split_by_plane(mesh: &TriMesh, plane: &Plane, mode: SplitMode) -> Result<Split, Error> {
+    split_within(mesh, plane, mode, tolerance(mesh))
+}
+
+/// [`split_by_plane`] with the vertices within `tolerance` of the plane on it (a slit of some
+/// of a mesh's triangles uses the whole mesh's).
+pub(crate) fn split_within(mesh: &TriMesh, plane: &Plane, mode: SplitMode, tolerance: f64) -> Result<Split, Error> {
     const WHAT: &str = "surface";
     plane.check()?;
     if mesh.triangles.is_empty() {
@@ -174,134 +226,163 @@ pub fn split_by_plane(mesh: &TriMesh, plane: &Plane, mode: SplitMode) -> Result<
         });
     }
     let distance: Vec<f64> = mesh.vertices.iter().map(|&v| plane.signed_distance(v)).collect();
-    let below: Vec<bool> = distance.iter().map(|&d| d < 0.0).collect();
-    let any_below = (0..below.len()).any(|v| used[v] && below[v]);
-    let any_above = (0..below.len()).any(|v| used[v] && !below[v]);
-    if !any_below {
+    let class: Vec<Class> = distance.iter().map(|&d| Class::of(d, tolerance)).collect();
+    let any = |c: Class| (0..class.len()).any(|v| used[v] && class[v] == c);
+    if !any(Class::Below) {
         return Ok(Split { below: SidedMesh::empty(), above: SidedMesh::whole(mesh) });
     }
-    if !any_above {
+    if !any(Class::Above) {
         return Ok(Split { below: SidedMesh::whole(mesh), above: SidedMesh::empty() });
     }
 
     let mut sides = [SidedMesh::empty(), SidedMesh::empty()]; // [below, above]
-    let side_of = |v: u32| usize::from(!below[v as usize]);
-    // Each input vertex's index on its side, the vertices first in input order.
+    let side_of = |v: u32| usize::from(class[v as usize] == Class::Above);
+    // Each vertex off the plane has one copy, on its side, these first in input order.
     let mut source = vec![u32::MAX; mesh.vertices.len()];
     for v in 0..mesh.vertices.len() {
-        if used[v] {
+        if used[v] && class[v] != Class::On {
             let side = &mut sides[side_of(v as u32)];
             source[v] = side.mesh.vertices.len() as u32;
             side.mesh.vertices.push(mesh.vertices[v]);
             side.origins.push(VertexOrigin::Source(v as u32));
         }
     }
-    // Plane points, one per crossed edge (keyed by its below end, above end), with their index
-    // on each side and their position in f64 for the cap's triangulation.
-    let mut point_of: HashMap<(u32, u32), u32> = HashMap::default();
-    let mut on_side: Vec<[u32; 2]> = Vec::new();
-    let mut positions: Vec<DVec3> = Vec::new();
-    let mut point = |sides: &mut [SidedMesh; 2], x: u32, y: u32| -> u32 {
-        let (a, b) = if below[x as usize] { (x, y) } else { (y, x) };
-        *point_of.entry((a, b)).or_insert_with(|| {
-            let (da, db) = (distance[a as usize], distance[b as usize]);
-            let t = da / (da - db); // da < 0 ≤ db, so t in (0, 1]
-            let (pa, pb) = (mesh.vertices[a as usize].as_dvec3(), mesh.vertices[b as usize].as_dvec3());
-            let p = if t == 1.0 { pb } else { pa + (pb - pa) * t };
-            let origin = VertexOrigin::Edge { a, b, t: t as f32 };
-            let index = sides.each_mut().map(|side| {
-                side.mesh.vertices.push(p.as_vec3());
-                side.origins.push(origin);
-                side.mesh.vertices.len() as u32 - 1
-            });
-            on_side.push(index);
-            positions.push(p.as_vec3().as_dvec3());
-            on_side.len() as u32 - 1
-        })
-    };
-    // Per plane point, the next one along the cap's boundary, run the way the below side's cap
-    // runs it (the reverse of the below side's cut edge).
-    let mut next: HashMap<u32, u32> = HashMap::default();
-    let mut pending: Vec<(usize, u32, [Corner; 3])> = Vec::new();
+    let mut points = Points::default();
+    // Every triangle to its side: whole where no edge crosses the plane (one lying in it by its
+    // normal), else cut at the crossing points.
+    let mut pending: Vec<(usize, u32, [Corner; 3])> = Vec::with_capacity(mesh.triangles.len() + 64);
     for (parent, tri) in (0u32..).zip(&mesh.triangles) {
-        let count = tri.iter().filter(|&&i| below[i as usize]).count();
-        if count == 0 || count == 3 {
-            let side = side_of(tri[0]);
-            sides[side].mesh.triangles.push(tri.map(|i| source[i as usize]));
-            sides[side].cap.push(false);
-            sides[side].parent.push(parent);
-            continue;
-        }
-        // The corner alone on its side first (keeps the winding), then v, w.
-        let k = (0..3)
-            .find(|&k| {
-                below[tri[k] as usize] != below[tri[(k + 1) % 3] as usize]
-                    && below[tri[k] as usize] != below[tri[(k + 2) % 3] as usize]
-            })
-            .unwrap();
-        let (lone, v, w) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
-        let (p_lv, p_wl) = (point(&mut sides, lone, v), point(&mut sides, w, lone));
-        let (lone_side, other) = (side_of(lone), 1 - side_of(lone));
-        pending.push((lone_side, parent, [Corner::Source(lone), Corner::Point(p_lv), Corner::Point(p_wl)]));
-        pending.push((other, parent, [Corner::Point(p_lv), Corner::Source(v), Corner::Source(w)]));
-        pending.push((other, parent, [Corner::Point(p_lv), Corner::Source(w), Corner::Point(p_wl)]));
-        // An edge run below → above ends the cap's edge, one run above → below starts it.
-        if lone_side == 0 {
-            next.insert(p_wl, p_lv);
+        let c = tri.map(|v| class[v as usize]);
+        let count = |k: Class| c.iter().filter(|&&x| x == k).count();
+        let (below, above) = (count(Class::Below), count(Class::Above));
+        let corner = |points: &mut Points, v: u32| match class[v as usize] {
+            Class::On => Corner::Point(points.on(mesh, v)),
+            _ => Corner::Source(v),
+        };
+        if below == 0 || above == 0 {
+            let side = if below > 0 {
+                0
+            } else if above > 0 {
+                1
+            } else {
+                // In the plane: on the side it bounds (below it when it faces the normal).
+                let [a, b, c] = tri.map(|v| mesh.vertices[v as usize].as_dvec3());
+                usize::from((b - a).cross(c - a).dot(plane.normal.as_dvec3()) <= 0.0)
+            };
+            let corners = tri.map(|v| corner(&mut points, v));
+            pending.push((side, parent, corners));
+        } else if below + above == 2 {
+            // One corner on the plane, o, and the edge x–y across it: two triangles.
+            let k = (0..3).find(|&k| c[k] == Class::On).unwrap();
+            let (o, x, y) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+            let (o, p) = (corner(&mut points, o), Corner::Point(points.crossing(mesh, &distance, &class, x, y)));
+            pending.push((side_of(x), parent, [o, Corner::Source(x), p]));
+            pending.push((side_of(y), parent, [o, p, Corner::Source(y)]));
         } else {
-            next.insert(p_lv, p_wl);
+            // The corner alone on its side first (keeps the winding), then v, w.
+            let k = (0..3).find(|&k| c[k] != c[(k + 1) % 3] && c[k] != c[(k + 2) % 3]).unwrap();
+            let (lone, v, w) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+            let p_lv = Corner::Point(points.crossing(mesh, &distance, &class, lone, v));
+            let p_wl = Corner::Point(points.crossing(mesh, &distance, &class, w, lone));
+            let (lone_side, other) = (side_of(lone), 1 - side_of(lone));
+            pending.push((lone_side, parent, [Corner::Source(lone), p_lv, p_wl]));
+            pending.push((other, parent, [p_lv, Corner::Source(v), Corner::Source(w)]));
+            pending.push((other, parent, [p_lv, Corner::Source(w), p_wl]));
         }
     }
-    for (side, parent, corners) in pending {
+    // The cap closes the below side's edges on the plane that no below triangle runs back: it
+    // runs each of them the other way (the above side's triangles run them so).
+    let mut plane_edges: HashSet<(u32, u32)> = HashSet::default();
+    for (side, parent, corners) in &pending {
         let tri = corners.map(|c| match c {
             Corner::Source(i) => source[i as usize],
-            Corner::Point(p) => on_side[p as usize][side],
+            Corner::Point(p) => points.copy(&mut sides[*side], p, *side),
         });
-        sides[side].mesh.triangles.push(tri);
-        sides[side].cap.push(false);
-        sides[side].parent.push(parent);
+        if *side == 0 {
+            for k in 0..3 {
+                if let (Corner::Point(p), Corner::Point(q)) = (corners[k], corners[(k + 1) % 3]) {
+                    plane_edges.insert((p, q));
+                }
+            }
+        }
+        sides[*side].mesh.triangles.push(tri);
+        sides[*side].cap.push(false);
+        sides[*side].parent.push(*parent);
     }
 
-    if mode == SplitMode::Open {
-        let [below, above] = sides;
-        return Ok(Split { below, above });
-    }
-    // The loops, each followed from its lowest-numbered point.
-    let mut loops = Vec::new();
-    let mut seen = vec![false; on_side.len()];
-    for start in 0..on_side.len() as u32 {
-        if seen[start as usize] {
-            continue;
+    if mode != SplitMode::Open {
+        let mut cap_edges: Vec<(u32, u32)> =
+            plane_edges.iter().filter(|&&(p, q)| !plane_edges.contains(&(q, p))).map(|&(p, q)| (q, p)).collect();
+        cap_edges.sort_unstable();
+        for tri in cap::triangulate(&cap_edges, &points.positions, plane.normal.as_dvec3())? {
+            for (side, tri) in [(0, tri), (1, [tri[0], tri[2], tri[1]])] {
+                let tri = tri.map(|p| points.copy(&mut sides[side], p, side));
+                sides[side].mesh.triangles.push(tri);
+                sides[side].cap.push(true);
+                sides[side].parent.push(CAP);
+            }
         }
-        let mut l = Vec::new();
-        let mut p = start;
-        while !seen[p as usize] {
-            seen[p as usize] = true;
-            l.push(p);
-            p = next[&p];
-        }
-        loops.push(l);
-    }
-    for tri in cap::triangulate(&loops, &positions, plane.normal.as_dvec3())? {
-        let [below_side, above_side] = &mut sides;
-        below_side.mesh.triangles.push(tri.map(|p| on_side[p as usize][0]));
-        below_side.cap.push(true);
-        below_side.parent.push(CAP);
-        above_side.mesh.triangles.push([tri[0], tri[2], tri[1]].map(|p| on_side[p as usize][1]));
-        above_side.cap.push(true);
-        above_side.parent.push(CAP);
     }
 
     let [below_side, above_side] = sides;
     let flat = |side: &SidedMesh, triangles: &[usize]| {
         triangles.iter().all(|&t| {
-            side.mesh.triangles[t].iter().all(|&i| match side.origins[i as usize] {
-                VertexOrigin::Source(v) => distance[v as usize] == 0.0,
-                VertexOrigin::Edge { .. } => true,
-            })
+            side.mesh.triangles[t].iter().all(|&i| !matches!(side.origins[i as usize], VertexOrigin::Source(_)))
         })
     };
     Ok(Split { below: without_flat(below_side, flat), above: without_flat(above_side, flat) })
+}
+
+/// The points of a split on the plane: its input vertices on the plane and the points where its
+/// edges cross it, each with a copy on each side it is used on, made on first use.
+#[derive(Default)]
+struct Points {
+    /// By what each lies on: an input vertex `(v, v)`, or an input edge by its below end and
+    /// its above end.
+    by_key: HashMap<(u32, u32), u32>,
+    origins: Vec<VertexOrigin>,
+    /// Where each is, as stored (f32), for the cap's triangulation.
+    positions: Vec<DVec3>,
+    /// Each one's vertex on each side, `u32::MAX` until used there.
+    copies: Vec<[u32; 2]>,
+}
+
+impl Points {
+    fn add(&mut self, key: (u32, u32), origin: VertexOrigin, at: impl FnOnce() -> glam::Vec3) -> u32 {
+        *self.by_key.entry(key).or_insert_with(|| {
+            self.origins.push(origin);
+            self.positions.push(at().as_dvec3());
+            self.copies.push([u32::MAX; 2]);
+            self.origins.len() as u32 - 1
+        })
+    }
+
+    /// Input vertex `v`, which is on the plane.
+    fn on(&mut self, mesh: &TriMesh, v: u32) -> u32 {
+        self.add((v, v), VertexOrigin::OnPlane(v), || mesh.vertices[v as usize])
+    }
+
+    /// Where the plane crosses input edge x–y, whose ends are on opposite sides.
+    fn crossing(&mut self, mesh: &TriMesh, distance: &[f64], class: &[Class], x: u32, y: u32) -> u32 {
+        let (a, b) = if class[x as usize] == Class::Below { (x, y) } else { (y, x) };
+        let (da, db) = (distance[a as usize], distance[b as usize]);
+        let t = da / (da - db); // da < 0 < db, so t in (0, 1)
+        self.add((a, b), VertexOrigin::Edge { a, b, t: t as f32 }, || {
+            let (pa, pb) = (mesh.vertices[a as usize].as_dvec3(), mesh.vertices[b as usize].as_dvec3());
+            (pa + (pb - pa) * t).as_vec3()
+        })
+    }
+
+    /// Point `p`'s vertex on `side` (0 below, 1 above), made there if it is not yet.
+    fn copy(&mut self, mesh: &mut SidedMesh, p: u32, side: usize) -> u32 {
+        let copy = &mut self.copies[p as usize][side];
+        if *copy == u32::MAX {
+            *copy = mesh.mesh.vertices.len() as u32;
+            mesh.mesh.vertices.push(self.positions[p as usize].as_vec3());
+            mesh.origins.push(self.origins[p as usize]);
+        }
+        *copy
+    }
 }
 
 /// A triangle corner before the sides' numbering: an input vertex or a plane point.

@@ -20,6 +20,11 @@ pub(super) enum Point {
     Mid(u32, u32),
 }
 
+/// How near a window's edge line a point may be and count as on it: rounding.
+pub(super) fn tolerance(window: &Window) -> f64 {
+    1e-9 * (window.length + (window.v.1 - window.v.0))
+}
+
 /// What a clipped polygon's edge runs along.
 #[derive(Debug, Clone, Copy)]
 enum Carrier {
@@ -40,6 +45,7 @@ pub(super) fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) ->
     let sorted = |a: u32, b: u32| Carrier::Edge(a.min(b), a.max(b));
     let mut polygon: Vec<(Point, Carrier)> =
         (0..3).map(|k| (Point::Input(tri[k]), sorted(tri[k], tri[(k + 1) % 3]))).collect();
+    let tolerance = tolerance(window);
     for line in 0..4u8 {
         if polygon.is_empty() {
             break;
@@ -49,16 +55,24 @@ pub(super) fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) ->
             Carrier::Edge(lo, hi) => Point::OnEdge(lo, hi, line),
             Carrier::Line(m) => Point::Corner(m.min(line), m.max(line)),
         };
+        // A point inside on the line (or within rounding of it) is where its edge leaves or enters
+        // the window: no point of its own at the same place (a zero-area face). Neighbouring faces
+        // decide the same, as they compute the same point's lines.
+        let on_line = |s: f64| (0.0..=tolerance).contains(&s);
         let mut next = Vec::with_capacity(polygon.len() + 1);
         for e in 0..polygon.len() {
             let (p, carrier) = polygon[e];
             let (sp, sq) = (s[e], s[(e + 1) % polygon.len()]);
             if sp >= 0.0 {
-                next.push((p, carrier));
-                if sq < 0.0 {
+                if sq >= 0.0 {
+                    next.push((p, carrier));
+                } else if on_line(sp) {
+                    next.push((p, Carrier::Line(line)));
+                } else {
+                    next.push((p, carrier));
                     next.push((crossing(carrier), Carrier::Line(line)));
                 }
-            } else if sq >= 0.0 {
+            } else if sq >= 0.0 && !on_line(sq) {
                 next.push((crossing(carrier), carrier));
             }
         }

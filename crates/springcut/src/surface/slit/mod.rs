@@ -11,11 +11,12 @@
 //! closed pocket open to the outside and every piece stays closed by index. A window that holds
 //! the whole section gives the plain split.
 //!
-//! **Points on the window's edge** count as inside it (the window is closed); a clip through a
-//! corner puts its crossing point there as a vertex of its own at the corner's position, as
-//! `split_by_plane` does on the plane: zero-area triangles, no gaps. Crossing points are keyed
-//! by what they lie on (an input edge and a window line, or two window lines) and computed from
-//! that alone, so neighbouring faces make the same vertex.
+//! **Points on the window's edge.** A section point on it (within rounding) is on the slit's
+//! tip or ends, where the slit is closed: one vertex for both sides. A window line through a
+//! cap face's corner makes no point of its own there (it would be a zero-area face). Crossing
+//! points are keyed by what they lie on (an input edge and a window line, or two window lines)
+//! and computed from that alone, so neighbouring faces make the same vertex and the same
+//! decisions.
 //!
 //! **Open meshes** ([`SplitMode::Open`]) have no caps: the split's triangles, the plane
 //! points welded outside the window, and the section edges the window's edge crosses
@@ -33,7 +34,7 @@ mod window;
 pub use window::Window;
 
 use super::plane::Plane;
-use super::split::{CAP, SplitMode};
+use super::split::{CAP, Class, SplitMode, tolerance};
 use super::topology::check_closed;
 use crate::error::Error;
 use crate::mesh::TriMesh;
@@ -125,13 +126,16 @@ pub struct Slit {
 /// of the mesh keeps its triangles), and the output numbers the input's vertices as the input
 /// does, the new points after them (`onto_input`). The touching ones (a corner exactly on the
 /// plane) come along so that a component lying in the plane is seen whole and left out as the
-/// whole split leaves it. An input that is not finite is slit whole (for its error).
+/// whole split leaves it. Which vertices are on the plane is decided with the whole mesh's
+/// tolerance (`split::tolerance`), so the part slit decides as the whole split would. An input
+/// that is not finite is slit whole (for its error).
 pub fn slit_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window, mode: SplitMode) -> Result<Option<Slit>, Error> {
     let distance: Vec<f64> = mesh.vertices.iter().map(|&v| plane.signed_distance(v)).collect();
+    let tolerance = tolerance(mesh);
     let whole = || -> Result<Option<Slit>, Error> {
         let vertices: Vec<u32> = (0..mesh.vertices.len() as u32).collect();
         let triangles: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
-        let slit = slit_whole(mesh, plane, window, mode)?;
+        let slit = slit_whole(mesh, plane, window, mode, tolerance)?;
         Ok(slit.map(|s| onto_input(s, mesh, &distance, &vertices, &[], &triangles)))
     };
     if plane.check().is_err()
@@ -144,7 +148,7 @@ pub fn slit_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Split
     if mode == SplitMode::Closed {
         check_closed(mesh, "surface")?;
     }
-    let (crossing, kept) = near_plane(mesh, &distance);
+    let (crossing, kept) = near_plane(mesh, &distance, tolerance);
     if crossing.is_empty() {
         return Ok(None); // the plane misses it (or passes between its components)
     }
@@ -152,18 +156,17 @@ pub fn slit_by_plane(mesh: &TriMesh, plane: &Plane, window: &Window, mode: Split
     // The crossed triangles close the same section loops the whole mesh has; a component in the
     // plane has all its triangles here.
     let mode = if mode == SplitMode::Open { SplitMode::Open } else { SplitMode::KnownClosed };
-    let slit = slit_whole(&near, plane, window, mode)?;
+    let slit = slit_whole(&near, plane, window, mode, tolerance)?;
     Ok(slit.map(|s| onto_input(s, mesh, &distance, &to_input, &kept, &crossing)))
 }
 
-/// `mesh`'s triangles the plane crosses or touches (by the signed `distance` of each vertex),
-/// and the others.
-fn near_plane(mesh: &TriMesh, distance: &[f64]) -> (Vec<u32>, Vec<u32>) {
-    let below = |v: u32| distance[v as usize] < 0.0;
+/// `mesh`'s triangles the plane crosses or touches (by the signed `distance` of each vertex and
+/// the split's `tolerance`), and the others.
+fn near_plane(mesh: &TriMesh, distance: &[f64], tolerance: f64) -> (Vec<u32>, Vec<u32>) {
+    let class = |v: u32| Class::of(distance[v as usize], tolerance);
     (0..mesh.triangles.len() as u32).partition(|&t| {
-        let tri = mesh.triangles[t as usize];
-        let n = tri.iter().filter(|&&v| below(v)).count();
-        n == 1 || n == 2 || tri.iter().any(|&v| distance[v as usize] == 0.0)
+        let c = mesh.triangles[t as usize].map(class);
+        c.contains(&Class::On) || (c.contains(&Class::Below) && c.contains(&Class::Above))
     })
 }
 
@@ -290,7 +293,7 @@ mod tests {
                     Window { origin: origin - edge * (length / 2.0 - 0.3), edge, along, length, v: (0.0, reach) };
                 for mode in [SplitMode::KnownClosed, SplitMode::Open] {
                     let local = slit_by_plane(mesh, plane, &window, mode).unwrap().expect("the window meets the mesh");
-                    let whole = slit_whole(mesh, plane, &window, mode).unwrap().unwrap();
+                    let whole = slit_whole(mesh, plane, &window, mode, tolerance(mesh)).unwrap().unwrap();
                     // The whole slit numbered as the input: the same triangles, corners and sides.
                     let distance: Vec<f64> = mesh.vertices.iter().map(|&v| plane.signed_distance(v)).collect();
                     let vertices: Vec<u32> = (0..mesh.vertices.len() as u32).collect();
@@ -310,7 +313,7 @@ mod tests {
         let top = Plane::through(Vec3::new(0.0, 0.0, 1.0), Vec3::Z);
         let window =
             Window { origin: DVec3::new(-1.0, -1.0, 1.0), edge: DVec3::X, along: DVec3::Y, length: 2.0, v: (0.0, 2.0) };
-        assert!(slit_whole(&cube, &top, &window, SplitMode::KnownClosed).unwrap().is_none());
+        assert!(slit_whole(&cube, &top, &window, SplitMode::KnownClosed, tolerance(&cube)).unwrap().is_none());
         assert!(slit_by_plane(&cube, &top, &window, SplitMode::KnownClosed).unwrap().is_none());
     }
 }

@@ -6,13 +6,13 @@
 use glam::DVec3;
 use rustc_hash::FxHashMap as HashMap;
 
-use super::clip::{Point, clip};
+use super::clip::{self, Point, clip};
 use super::subdivide::{subdivide, subdivide_sided};
 use super::{Side, Slit, SlitOrigin, Window, empty_slit};
 use crate::error::Error;
 use crate::mesh::TriMesh;
 use crate::surface::plane::Plane;
-use crate::surface::split::{CAP, SidedMesh, SplitMode, VertexOrigin, split_by_plane};
+use crate::surface::split::{CAP, SidedMesh, SplitMode, VertexOrigin, split_within};
 
 /// A point on an edge of the below side: where along it (from its lower-numbered end), and its
 /// vertex on each side.
@@ -27,8 +27,9 @@ pub(super) fn slit_whole(
     plane: &Plane,
     window: &Window,
     mode: SplitMode,
+    tolerance: f64,
 ) -> Result<Option<Slit>, Error> {
-    let split = split_by_plane(mesh, plane, mode)?;
+    let split = split_within(mesh, plane, mode, tolerance)?;
     if split.below.is_empty() || split.above.is_empty() {
         return Ok(None);
     }
@@ -56,19 +57,32 @@ pub(super) fn slit_whole(
     Ok(Some(compacted(joined.out)))
 }
 
-/// The input edge a split's plane point lies on; `None` for an input vertex.
+/// What a split's point on the plane lies on: the input edge it crosses, or `(v, v)` for input
+/// vertex v on the plane; `None` for a vertex off the plane.
 fn key(o: &VertexOrigin) -> Option<(u32, u32)> {
     match *o {
         VertexOrigin::Edge { a, b, .. } => Some((a, b)),
+        VertexOrigin::OnPlane(v) => Some((v, v)),
         VertexOrigin::Source(_) => None,
     }
 }
 
-/// A split's vertex origin as a slit's.
+/// A split's vertex origin as a slit's new point's (an input vertex on the plane: a point at
+/// it, as the slit's other side's copy of it is).
 fn near(o: &VertexOrigin) -> SlitOrigin {
     match *o {
         VertexOrigin::Source(i) => SlitOrigin::Source(i),
+        VertexOrigin::OnPlane(v) => SlitOrigin::Near([v, v]),
         VertexOrigin::Edge { a, b, .. } => SlitOrigin::Near([a, b]),
+    }
+}
+
+/// A split's vertex origin as the slit's vertex that stays the input's: an input vertex on the
+/// plane is the input's own (below's copy of it, or above's where below has none).
+fn kept(o: &VertexOrigin) -> SlitOrigin {
+    match *o {
+        VertexOrigin::OnPlane(v) => SlitOrigin::Source(v),
+        _ => near(o),
     }
 }
 
@@ -91,8 +105,14 @@ impl<'a> Sides<'a> {
         };
         let mut sides =
             Sides { below, above, window, inside: Vec::new(), above_of: by_edge(above), below_of: by_edge(below) };
+        // Strictly inside: a plane point on the window's edge (within the clip's rounding) is on
+        // the slit's tip or ends, where the slit is closed, so one vertex for both sides.
+        let tolerance = clip::tolerance(window);
         sides.inside = (0..below.mesh.vertices.len() as u32)
-            .map(|v| key(&below.origins[v as usize]).is_some() && window.contains(sides.position(v)))
+            .map(|v| {
+                key(&below.origins[v as usize]).is_some()
+                    && window.lines(sides.position(v)).iter().all(|&s| s > tolerance)
+            })
             .collect();
         sides
     }
@@ -135,6 +155,9 @@ impl<'a> Sides<'a> {
 struct Joined {
     out: Slit,
     copies: Copies,
+    /// Per vertex of `out` made from the sides: whether it is on the plane (every one made
+    /// after them is).
+    on_plane: Vec<bool>,
 }
 
 /// Where each side's vertices are in the slit being built.
@@ -170,7 +193,7 @@ impl Joined {
             .map(|v| {
                 let origin = &below.origins[v];
                 let side = if key(origin).is_some() && !sides.inside[v] { Side::Both } else { Side::Below };
-                push(&mut out, below.mesh.vertices[v], near(origin), side)
+                push(&mut out, below.mesh.vertices[v], kept(origin), side)
             })
             .collect();
         let above_out: Vec<u32> = (0..above.mesh.vertices.len())
@@ -178,9 +201,21 @@ impl Joined {
                 let origin = &above.origins[v];
                 match key(origin).and_then(|k| sides.below_of.get(&k)) {
                     Some(&b) if !sides.inside[b as usize] => below_out[b as usize],
-                    _ => push(&mut out, above.mesh.vertices[v], near(origin), Side::Above),
+                    Some(_) => push(&mut out, above.mesh.vertices[v], near(origin), Side::Above),
+                    None => push(&mut out, above.mesh.vertices[v], kept(origin), Side::Above),
                 }
             })
+            .collect();
+        let on_plane: Vec<bool> = (below.origins.iter().map(key))
+            .chain(
+                above
+                    .origins
+                    .iter()
+                    .zip(&above_out)
+                    .filter(|&(_, &o)| o as usize >= below_out.len())
+                    .map(|(o, _)| key(o)),
+            )
+            .map(|k| k.is_some())
             .collect();
         for (side, index) in [(below, &below_out), (above, &above_out)] {
             for ((t, &cap), &parent) in side.mesh.triangles.iter().zip(&side.cap).zip(&side.parent) {
@@ -191,7 +226,7 @@ impl Joined {
                 }
             }
         }
-        Joined { out, copies: Copies { below_out, above_out } }
+        Joined { out, copies: Copies { below_out, above_out }, on_plane }
     }
 
     /// The caps: below's as it faces, above's reversed on its own copies of the plane points
@@ -290,7 +325,8 @@ impl Joined {
         let cap_edges: rustc_hash::FxHashSet<(u32, u32)> =
             caps.iter().flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3]))).collect();
         // Only faces with two corners on the plane can hold a section edge.
-        let on_plane: Vec<bool> = (out.origins.iter()).map(|o| !matches!(o, SlitOrigin::Source(_))).collect();
+        let on_plane: Vec<bool> =
+            (0..out.mesh.vertices.len()).map(|v| self.on_plane.get(v).copied().unwrap_or(true)).collect();
         let mut faces: HashMap<(u32, u32), usize> = HashMap::default();
         // An open mesh's by undirected edge and side (below's triangles come first): it need not
         // be consistently wound, so both sides' faces on an edge outside the window may run it
