@@ -114,7 +114,18 @@ impl App {
         self.ui.recovery_prompt = None;
         let Some(file) = self.recovery_offer.take() else { return };
         if recover {
-            match Snapshot::read_from(&file).and_then(|s| self.continue_from(&s).map(|()| s)) {
+            // Reading refuses a non-finite state; a diverged one would only stop again.
+            let read = Snapshot::read_from(&file).and_then(|s| {
+                if s.diverged() {
+                    return Err(Error::snapshot(
+                        file.display().to_string(),
+                        springcut::SnapshotFault::Inconsistent,
+                        "holds a diverged state, nothing to continue from; start again from the scene",
+                    ));
+                }
+                Ok(s)
+            });
+            match read.and_then(|s| self.continue_from(&s).map(|()| s)) {
                 Ok(s) => {
                     self.ui.notice = Some(format!(
                         "recovered step {} (t = {:.3} s) from {}",
@@ -135,7 +146,10 @@ impl App {
             return;
         }
         let Some(recovery) = &self.recovery else { return };
-        if let Err(e) = self.snapshot().and_then(|s| recovery.save(&s)) {
+        // A diverged or non-finite state is nothing to recover: the file keeps the last good one.
+        let saved =
+            self.snapshot().and_then(|s| if s.diverged() || !s.is_finite() { Ok(()) } else { recovery.save(&s) });
+        if let Err(e) = saved {
             self.ui.error = Some(format!("autosave: {}", e.with_causes()));
         }
         self.last_autosave = Instant::now();
@@ -158,6 +172,7 @@ impl App {
         let Some(scene) = self.running_scene.clone() else { return };
         if let Ok(snapshot) = self.snapshot()
             && !snapshot.diverged()
+            && snapshot.is_finite()
         {
             self.last_good = Some((snapshot, scene));
         }

@@ -217,41 +217,85 @@ impl std::fmt::Display for IoOperation {
 
 impl IoOperation {
     /// Refuses, before any work, a file this operation could not write at `path`: its directory
-    /// must exist and `path` must not be a directory. Nothing is created.
+    /// must exist and be writable, `path` must not be a directory, and an existing file there
+    /// must be writable. Nothing is left behind (the directory is tried with a file made and
+    /// removed at once: permission bits alone do not say, under root or a read-only mount).
     pub fn check_destination(self, path: &std::path::Path) -> Result<(), Error> {
-        match unwritable(path) {
+        match unwritable(path, false) {
             Some(source) => Err(Error::io(self, path, source)),
             None => Ok(()),
         }
     }
 
-    /// Refuses, before any work, a directory to write into where a file is in the way (a
-    /// missing directory is made when the files are written).
+    /// Refuses, before any work, a directory to write into where a file is in the way, or
+    /// that cannot be written (a missing directory is made when the files are written: the
+    /// nearest existing one above it must then be writable).
     pub fn check_directory(self, dir: &std::path::Path) -> Result<(), Error> {
-        match std::fs::metadata(dir) {
-            Ok(m) if !m.is_dir() => Err(Error::io(self, dir, std::io::ErrorKind::NotADirectory.into())),
-            _ => Ok(()),
+        let existing = dir.ancestors().find(|a| a.as_os_str().is_empty() || std::fs::metadata(a).is_ok());
+        let existing = match existing {
+            Some(a) if a.as_os_str().is_empty() => std::path::Path::new("."),
+            Some(a) => a,
+            None => return Ok(()),
+        };
+        if !existing.is_dir() {
+            return Err(Error::io(self, dir, std::io::ErrorKind::NotADirectory.into()));
+        }
+        match try_creating_in(existing) {
+            Some(source) => Err(Error::io(self, dir, source)),
+            None => Ok(()),
         }
     }
 }
 
-/// Why a file could not be written at `path` (it is a directory, or its directory is missing or
-/// a file), or `None` where it could: the check behind [`IoOperation::check_destination`] and
-/// [`crate::Snapshot::check_destination`].
-pub(crate) fn unwritable(path: &std::path::Path) -> Option<std::io::Error> {
+/// Why a file could not be written at `path` (it is a directory, its directory is missing, is
+/// a file or may not be written, or the file exists and may not be written), or `None` where
+/// it could: the check behind [`IoOperation::check_destination`] and
+/// [`crate::Snapshot::check_destination`]. `renamed`: the file is written beside and renamed
+/// into place (a snapshot), so only its directory must be writable.
+pub(crate) fn unwritable(path: &std::path::Path, renamed: bool) -> Option<std::io::Error> {
     use std::io::ErrorKind;
     if path.is_dir() {
         return Some(ErrorKind::IsADirectory.into());
     }
-    let dir = match path.parent() {
+    let dir = directory_of(path);
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => return Some(ErrorKind::NotADirectory.into()),
+        Err(source) => return Some(source),
+    }
+    if !renamed && path.is_file() {
+        // Opened for writing without truncating: the file keeps what it holds.
+        return std::fs::OpenOptions::new().write(true).open(path).err();
+    }
+    try_creating_in(dir)
+}
+
+/// The directory a file at `path` is written into (`.` for a bare name).
+pub(crate) fn directory_of(path: &std::path::Path) -> &std::path::Path {
+    match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => std::path::Path::new("."),
-    };
-    match std::fs::metadata(dir) {
-        Ok(m) if m.is_dir() => None,
-        Ok(_) => Some(ErrorKind::NotADirectory.into()),
-        Err(source) => Some(source),
     }
+}
+
+/// Whether a file can be made in the existing directory `dir`: one is made and removed at once.
+fn try_creating_in(dir: &std::path::Path) -> Option<std::io::Error> {
+    let probe = dir.join(format!(".springcut-write-check-{}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            None
+        }
+        // Left by an earlier check of this process id: the directory took a file then.
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => None,
+        Err(e) => Some(e),
+    }
+}
+
+/// The first of `path` and the directories above it that is a file (not a directory): what
+/// stands in the way of a path meant to go through it.
+pub(crate) fn file_in_the_way(path: &std::path::Path) -> Option<&std::path::Path> {
+    path.ancestors().find(|a| std::fs::metadata(a).is_ok_and(|m| !m.is_dir()))
 }
 
 /// An argument of a library function (not a scene field) that an [`Error::InvalidField`] can
@@ -357,10 +401,17 @@ impl Error {
             }
             (ErrorKind::IsADirectory, true) => "name a file inside it".into(),
             (ErrorKind::IsADirectory, false) => "name the file itself".into(),
-            (ErrorKind::NotADirectory | ErrorKind::AlreadyExists, _) => {
-                "a file is in the way: name a directory, or move the file".into()
+            (ErrorKind::NotADirectory | ErrorKind::AlreadyExists, _) => match file_in_the_way(path) {
+                Some(file) => format!(
+                    "`{}` is a file, not a directory: name a directory (or a path through directories), or move the file",
+                    file.display()
+                ),
+                None => "a file is in the way: name a directory, or move the file".into(),
+            },
+            (ErrorKind::PermissionDenied | ErrorKind::ReadOnlyFilesystem, true) => {
+                "it may not be written there (read-only); name a path you may write to, or change its permissions"
+                    .into()
             }
-            (ErrorKind::PermissionDenied, true) => "name a path you may write to, or change its permissions".into(),
             (ErrorKind::PermissionDenied, false) => "change the file's permissions".into(),
             _ => "check the path".into(),
         };

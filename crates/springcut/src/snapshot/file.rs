@@ -178,22 +178,34 @@ fn describe(bytes: &[u8]) -> String {
     }
 }
 
-/// Whether a snapshot could be written to `path`: its directory exists and `path` is not a
-/// directory. Callers check this before long work, so that the work is not lost at the end.
+/// Whether a snapshot could be written to `path`: its directory exists and may be written, and
+/// `path` is not a directory. Callers check this before long work, so that the work is not lost
+/// at the end.
 pub(crate) fn check_destination(path: &Path) -> Result<(), Error> {
+    use std::io::ErrorKind;
     let shown = path.display().to_string();
     let fail = |message: String| Error::snapshot(&shown, SnapshotFault::Unwritable, message);
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    match crate::error::unwritable(path) {
+    let dir = crate::error::directory_of(path);
+    match crate::error::unwritable(path, true) {
         None => Ok(()),
-        Some(e) if e.kind() == std::io::ErrorKind::IsADirectory => {
+        Some(e) if e.kind() == ErrorKind::IsADirectory => {
             Err(fail("is a directory; name a file to write the snapshot to".into()))
         }
-        Some(_) => Err(fail(format!(
+        Some(e) if e.kind() == ErrorKind::NotADirectory => {
+            let file = crate::error::file_in_the_way(dir).unwrap_or(dir);
+            Err(fail(format!(
+                "cannot be written: `{}` is a file, not a directory; name a path through directories, or move \
+                 the file",
+                file.display()
+            )))
+        }
+        Some(e) if e.kind() == ErrorKind::NotFound => Err(fail(format!(
             "cannot be written: the directory `{}` does not exist; create it or save elsewhere",
+            dir.display()
+        ))),
+        Some(e) => Err(fail(format!(
+            "cannot be written: a file cannot be made in the directory `{}` ({e}); change its permissions or \
+             save elsewhere",
             dir.display()
         ))),
     }

@@ -89,6 +89,21 @@ pub(crate) struct EngineState {
 }
 
 impl EngineState {
+    /// The first non-finite number in the particle state, as `field: particle i's axis is NaN`
+    /// (`None` where all are finite).
+    pub(crate) fn non_finite(&self) -> Option<String> {
+        let fields = [("positions", &self.pos), ("velocities", &self.vel), ("accelerations", &self.acc)];
+        for (name, axes) in fields {
+            for (axis, values) in ["x", "y", "z"].iter().zip(axes) {
+                if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                    return Some(format!("its {name} are not finite: particle {i}'s {axis} is {}", values[i]));
+                }
+            }
+        }
+        let i = self.reach.iter().position(|v| !v.is_finite())?;
+        Some(format!("its reach is not finite: particle {i}'s is {}", self.reach[i]))
+    }
+
     /// Particles it holds (the length every array must have).
     pub(crate) fn len(&self) -> usize {
         self.masks.len()
@@ -159,6 +174,20 @@ impl Snapshot {
         self.diverged.is_some()
     }
 
+    /// Whether every position, velocity, acceleration, reach and user force is finite (a
+    /// state to continue from; the app keeps and autosaves no other).
+    pub fn is_finite(&self) -> bool {
+        self.engine.non_finite().is_none() && self.non_finite_force().is_none()
+    }
+
+    /// The first user force with a non-finite number, said as a snapshot error says it.
+    fn non_finite_force(&self) -> Option<String> {
+        self.user_forces
+            .iter()
+            .find(|f| !(f.force.iter().chain(&f.target).all(|v| v.is_finite()) && f.stiffness.is_finite()))
+            .map(|f| format!("the user force on particle {} holds a non-finite number", f.particle))
+    }
+
     /// The snapshot as the bytes of a snapshot file.
     pub fn to_bytes(&self) -> Result<Vec<u8>, Error> {
         file::encode(self)
@@ -222,6 +251,20 @@ impl Snapshot {
         }
         if let Some(f) = self.user_forces.iter().find(|f| f.particle as usize >= n) {
             return Err(bad(format!("a user force acts on particle {}, beyond the {n} particles", f.particle)));
+        }
+        // A simulation that diverged keeps the state it diverged in (and refuses to step on);
+        // any other must be finite, or it would only diverge again at its first step.
+        if self.diverged.is_none()
+            && let Some(what) = self.engine.non_finite().or_else(|| self.non_finite_force())
+        {
+            return Err(Error::snapshot(
+                origin,
+                SnapshotFault::Inconsistent,
+                format!(
+                    "{what}, though the snapshot is not marked as diverged; a simulation cannot continue from a \
+                     non-finite state: use an earlier snapshot, or start again from the scene"
+                ),
+            ));
         }
         if !(self.pick_radius.is_finite() && self.pick_radius > 0.0) {
             return Err(bad(format!("its pick radius {} is not a positive length", self.pick_radius)));
