@@ -14,7 +14,7 @@ pub use resolution::Resolution;
 use crate::error::Error;
 use crate::lattice::Lattice;
 use crate::material::{LatticeConstants, Material};
-use crate::mesh::{MeshSummary, TriMesh, Voxelization};
+use crate::mesh::{MeshSummary, RepeatedFaces, TriMesh, Voxelization};
 use glam::{IVec3, Vec3};
 use std::sync::Arc;
 
@@ -94,8 +94,11 @@ pub struct MeshShape {
     pub name: String,
     /// The scale applied to the source mesh.
     pub scale: f32,
-    /// The scaled mesh, its bounding box's minimum corner at the origin.
+    /// The scaled mesh, its bounding box's minimum corner at the origin, without the source's
+    /// repeated triangles.
     pub mesh: TriMesh,
+    /// The source's repeated triangles, dropped ([`TriMesh::without_repeated_faces`]).
+    pub repeated: RepeatedFaces,
 }
 
 impl MeshShape {
@@ -105,6 +108,7 @@ impl MeshShape {
         if !(scale.is_finite() && scale > 0.0) {
             return Err(Error::Mesh { mesh: name, message: format!("scale must be a finite number > 0, got {scale}") });
         }
+        let (mesh, repeated) = mesh.without_repeated_faces();
         let placed = mesh.placed(scale, Vec3::ZERO);
         if !placed.vertices.iter().all(|v| v.is_finite()) {
             return Err(Error::Mesh {
@@ -112,12 +116,12 @@ impl MeshShape {
                 message: format!("scaled by {scale} its coordinates overflow; use a smaller scale"),
             });
         }
-        Ok(Self { name, scale, mesh: placed })
+        Ok(Self { name, scale, mesh: placed, repeated })
     }
 
     /// A shape whose mesh is already placed and scaled (a snapshot's).
     pub(crate) fn restore(name: String, scale: f32, placed: TriMesh) -> Self {
-        Self { name, scale, mesh: placed }
+        Self { name, scale, mesh: placed, repeated: RepeatedFaces::default() }
     }
 
     /// The scaled mesh's extents, m.
@@ -163,6 +167,8 @@ pub struct MeshReport {
     /// The scaled mesh: counts, how open, how wound, its volume ([`TriMesh::summary`]). An open
     /// mesh still voxelizes (three rays vote on each point) but near the holes inside is a guess.
     pub summary: MeshSummary,
+    /// The file's repeated triangles, dropped before the summary and the voxels.
+    pub repeated: RepeatedFaces,
     /// Particles inside.
     pub particles: usize,
     /// Intact springs between them.
@@ -183,7 +189,12 @@ impl MeshReport {
     /// and what was made (particles, springs, N·p³ against the mesh's volume), one line each.
     pub fn lines(&self, body: usize) -> [String; 2] {
         [
-            format!("mesh       body[{body}] `{}` × {}: {}", self.name, self.scale, self.summary),
+            format!(
+                "mesh       body[{body}] `{}` × {}: {}",
+                self.name,
+                self.scale,
+                self.summary.describe("m³ (scaled)")
+            ),
             format!(
                 "voxels     body[{body}] {} particles, {} springs at p = {} m: N·p³ = {:.6} m³, {:+.2} % of the mesh's",
                 self.particles,
@@ -193,6 +204,19 @@ impl MeshReport {
                 100.0 * (self.voxel_volume / self.summary.volume - 1.0)
             ),
         ]
+    }
+
+    /// How many repeated triangles were dropped, and what to do about them.
+    pub fn repeated_warning(&self) -> Option<String> {
+        let RepeatedFaces { same, opposite } = self.repeated;
+        (self.repeated.total() > 0).then(|| {
+            format!(
+                "mesh `{}` repeats triangles on the same corners ({same} exact duplicates, {opposite} with the \
+                 opposite winding); they were dropped, one of each kept; remove the duplicate faces in a modelling \
+                 tool (merge by distance, delete duplicate faces)",
+                self.name
+            )
+        })
     }
 
     /// Where the mesh is open, why its voxels are a guess near the holes and what to do.
@@ -255,6 +279,7 @@ impl BodyDesc {
             name: shape.name.clone(),
             scale: shape.scale,
             summary: shape.mesh.summary(),
+            repeated: shape.repeated,
             particles: v.lattice.len(),
             springs: v.lattice.spring_count(&v.lattice.full_masks()),
             spacing: self.spacing,

@@ -87,6 +87,25 @@ impl BodyDesc {
     /// within 32-bit indices.
     pub(super) fn voxels_in(&self, shape: &Arc<MeshShape>, path: &str) -> Result<Arc<Voxelization>, Error> {
         let p = self.spacing_in(path)?;
+        let size = shape.size();
+        // (A flat mesh, of no thickness, encloses no point: the voxelizer says so.)
+        if size.min_element() > 0.0 && p > size.min_element() {
+            // One layer of particles at most along the thinnest axis, each weighing a whole
+            // spacing cubed: neither its shape nor its mass is the mesh's.
+            return Err(Error::field(
+                format!("{path}.spacing"),
+                format!(
+                    "= {p} m is larger than mesh `{}` is thick: it measures {:.4} × {:.4} × {:.4} m (scaled), so its \
+                     lattice would be at most one layer of particles, and its mass and shape not the mesh's; use a \
+                     spacing of at most {:.4} m (two layers across its thinnest side), or a larger `{path}.scale`",
+                    shape.name,
+                    size.x,
+                    size.y,
+                    size.z,
+                    size.min_element() / 2.0
+                ),
+            ));
+        }
         let box_points = (0..3).map(|a| (self.size[a] as f64 / p as f64).ceil().max(1.0)).product::<f64>();
         if box_points > (u32::MAX / 2) as f64 {
             return Err(Error::TooLarge {

@@ -11,6 +11,27 @@ mod voxelize;
 
 pub use voxelize::{Voxelization, voxelize};
 
+/// Triangles from which reading and voxelizing a mesh report progress to [`on_progress`]'s hook.
+pub const PROGRESS_TRIANGLES: usize = 500_000;
+
+static PROGRESS: std::sync::OnceLock<fn(&str)> = std::sync::OnceLock::new();
+
+/// Installs the hook that hears how reading and voxelizing a big mesh (from
+/// [`PROGRESS_TRIANGLES`]) goes, a line at each stage (the command line prints them on stderr).
+/// The first hook installed stays.
+pub fn on_progress(hook: fn(&str)) {
+    let _ = PROGRESS.set(hook);
+}
+
+/// Tells the hook `message` where the mesh has `triangles`, enough to be worth it.
+pub(crate) fn progress(triangles: usize, message: impl FnOnce() -> String) {
+    if triangles >= PROGRESS_TRIANGLES
+        && let Some(hook) = PROGRESS.get()
+    {
+        hook(&message());
+    }
+}
+
 use crate::error::Error;
 use glam::{DVec3, Vec3};
 
@@ -66,6 +87,33 @@ impl TriMesh {
             .collect();
         let triangles = self.triangles.iter().map(|t| t.map(|i| remap[i as usize])).collect();
         TriMesh { vertices, triangles }
+    }
+
+    /// The mesh without its repeated triangles (those on the same three positions as an earlier
+    /// one, either winding: an export that wrote a face twice, or a double-sided one), the
+    /// first of each kept, and how many went ([`RepeatedFaces`]). A repeated face would be
+    /// crossed twice by every ray through it, and voxelizing counts crossings.
+    pub fn without_repeated_faces(&self) -> (TriMesh, RepeatedFaces) {
+        let welded = self.welded();
+        let mut seen = std::collections::HashMap::with_capacity(self.triangles.len());
+        let mut dropped = RepeatedFaces::default();
+        let mut triangles = Vec::with_capacity(self.triangles.len());
+        for (t, w) in self.triangles.iter().zip(&welded.triangles) {
+            let mut key = *w;
+            key.sort_unstable();
+            // The winding: whether the corners run in the sorted key's cyclic order.
+            let turn = (0..3).any(|k| [w[k], w[(k + 1) % 3], w[(k + 2) % 3]] == key);
+            match seen.get(&key).copied() {
+                _ if key[0] == key[1] || key[1] == key[2] => triangles.push(*t),
+                Some(first) if first == turn => dropped.same += 1,
+                Some(_) => dropped.opposite += 1,
+                None => {
+                    seen.insert(key, turn);
+                    triangles.push(*t);
+                }
+            }
+        }
+        (TriMesh { vertices: self.vertices.clone(), triangles }, dropped)
     }
 
     /// What the mesh is made of and how closed it is, counted on the welded mesh (so an
@@ -219,6 +267,23 @@ impl TriMesh {
     }
 }
 
+/// The triangles [`TriMesh::without_repeated_faces`] dropped: repeats of an earlier triangle
+/// on the same three positions.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RepeatedFaces {
+    /// Wound as the first (an exact duplicate).
+    pub same: usize,
+    /// Wound the other way (a double-sided face).
+    pub opposite: usize,
+}
+
+impl RepeatedFaces {
+    /// Triangles dropped.
+    pub fn total(&self) -> usize {
+        self.same + self.opposite
+    }
+}
+
 /// What a mesh is made of ([`TriMesh::summary`]): its size, how much of it is open, whether
 /// its winding is consistent. An open mesh still voxelizes (the three-axis vote outvotes rays
 /// through a small hole); callers warn with [`MeshSummary::open_share`].
@@ -262,21 +327,37 @@ impl MeshSummary {
     }
 }
 
-impl std::fmt::Display for MeshSummary {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} vertices ({} distinct), {} triangles", self.vertices, self.welded_vertices, self.triangles)?;
+impl MeshSummary {
+    /// The summary as [`Display`](std::fmt::Display) words it, the volume in `unit` (`m³` for
+    /// a body's mesh, scaled; the display says cubed units of the file).
+    pub fn describe(&self, unit: &str) -> String {
+        use std::fmt::Write as _;
+        let mut f =
+            format!("{} vertices ({} distinct), {} triangles", self.vertices, self.welded_vertices, self.triangles);
         if self.is_closed() {
-            write!(f, ", closed, volume {:.4e} (cubed units of the file)", self.volume)?;
+            let _ = write!(f, ", closed, volume {:.4e} {unit}", self.volume);
         } else {
-            write!(f, ", open: {} of {} edges ({:.1} %) open", self.open_edges, self.edges, 100.0 * self.open_share())?;
+            let _ = write!(
+                f,
+                ", open: {} of {} edges ({:.1} %) open",
+                self.open_edges,
+                self.edges,
+                100.0 * self.open_share()
+            );
             if self.non_manifold_edges > 0 {
-                write!(f, ", {} non-manifold", self.non_manifold_edges)?;
+                let _ = write!(f, ", {} non-manifold", self.non_manifold_edges);
             }
         }
         if !self.is_consistently_wound() {
-            write!(f, ", winding inconsistent at {} edges", self.misoriented_edges)?;
+            let _ = write!(f, ", winding inconsistent at {} edges", self.misoriented_edges);
         }
-        Ok(())
+        f
+    }
+}
+
+impl std::fmt::Display for MeshSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.describe("(cubed units of the file)"))
     }
 }
 

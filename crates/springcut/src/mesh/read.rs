@@ -23,6 +23,9 @@ pub(super) fn read(path: &Path) -> Result<TriMesh, Error> {
         )));
     };
     let bytes = std::fs::read(path).map_err(|e| Error::io(IoOperation::ReadMesh, path, e))?;
+    let start = std::time::Instant::now();
+    // About 30 bytes a triangle in the smallest of the formats (binary STL has 50).
+    super::progress(bytes.len() / 30, || format!("mesh `{name}`: parsing {:.0} MB", bytes.len() as f64 / 1e6));
     let (vertices, triangles) = match ext.as_str() {
         "obj" => obj(&bytes),
         "stl" => stl(&bytes),
@@ -31,6 +34,9 @@ pub(super) fn read(path: &Path) -> Result<TriMesh, Error> {
         _ => unreachable!("extension checked above"),
     }
     .map_err(bad)?;
+    super::progress(triangles.len(), || {
+        format!("mesh `{name}`: {} triangles read in {:.1} s", triangles.len(), start.elapsed().as_secs_f64())
+    });
     TriMesh::new(vertices, triangles, &name)
 }
 
@@ -113,7 +119,13 @@ fn ply(bytes: &[u8]) -> Parsed {
         let Some(list) = f.get("vertex_indices").or_else(|| f.get("vertex_index")).and_then(index_list) else {
             return Err(format!("face {n} has no integer `vertex_indices` list; export faces as vertex index lists"));
         };
-        // Negative indices become u32::MAX, out of range for TriMesh::new to report.
+        if let Some(&i) = list.iter().find(|&&i| i < 0) {
+            return Err(format!(
+                "face {n} uses vertex index {i}, a negative index (PLY counts vertices from 0); fix the face in the \
+                 modelling tool or re-export the mesh"
+            ));
+        }
+        // Past u32: out of range for TriMesh::new to report.
         let at = |k: usize| u32::try_from(list[k]).unwrap_or(u32::MAX);
         triangles.extend((1..list.len().saturating_sub(1)).map(|k| [at(0), at(k), at(k + 1)]));
     }

@@ -80,6 +80,9 @@ const JITTER: [f64; 3] = [1.234_567e-4, 2.718_281e-4, 3.141_592e-4];
 /// `min + (c + ½)·p` with `min` the mesh's bounding-box minimum, and links whose midpoints are
 /// inside too. `what` names the mesh in errors.
 pub fn voxelize(mesh: &TriMesh, p: f32, what: &str) -> Result<Voxelization, Error> {
+    // A repeated triangle is crossed twice by each ray through it and would flip its inside.
+    let (deduplicated, repeated) = mesh.without_repeated_faces();
+    let mesh = if repeated.total() > 0 { &deduplicated } else { mesh };
     let (lo, hi) = mesh.bounds();
     let size = (hi - lo).as_dvec3();
     if !(p.is_finite() && p > 0.0) {
@@ -107,6 +110,9 @@ pub fn voxelize(mesh: &TriMesh, p: f32, what: &str) -> Result<Voxelization, Erro
         let tris: Vec<[DVec3; 3]> =
             mesh.triangles.iter().map(|t| t.map(|i| mesh.vertices[i as usize].as_dvec3())).collect();
         for a in 0..3 {
+            super::progress(tris.len(), || {
+                format!("mesh `{what}`: voxelizing at p = {spacing} m, axis {} of 3", a + 1)
+            });
             let (b, c) = ((a + 1) % 3, (a + 2) % 3);
             // Bin each triangle into the rows (fine b, fine c) its box covers.
             let rows = fine[b] * fine[c];

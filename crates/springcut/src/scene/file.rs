@@ -402,8 +402,28 @@ impl BodyFile {
                         format!("must be a finite factor > 0 (1 keeps the file's units as metres), got {scale}"),
                     ));
                 }
+                let given = Path::new(file);
                 let file = dir.join(file);
-                let mesh = TriMesh::read(&file)?;
+                let mesh = TriMesh::read(&file).map_err(|e| match e {
+                    // The generic advice names the working directory; a relative `mesh` starts at
+                    // the scene file's.
+                    Error::Io { operation, path: shown, source, .. }
+                        if source.kind() == std::io::ErrorKind::NotFound && given.is_relative() =>
+                    {
+                        let from = if dir.as_os_str().is_empty() {
+                            "the scene file's directory (here the working directory)".to_string()
+                        } else {
+                            format!("the scene file's directory `{}`", dir.display())
+                        };
+                        let fix = format!(
+                            "`{path}.mesh = \"{}\"` is read relative to {from}; check the name, or give a path \
+                             from there or an absolute one",
+                            given.display()
+                        );
+                        Error::Io { operation, path: shown, fix, source }
+                    }
+                    other => other,
+                })?;
                 let shape = MeshShape::new(file.display().to_string(), &mesh, scale).map_err(|e| match e {
                     Error::Mesh { mesh, message } => {
                         Error::field(format!("{path}.scale"), format!("mesh `{mesh}` {message}"))
