@@ -7,5 +7,6 @@
 pub mod app;
 pub mod bench;
 pub mod demo;
+pub mod stdout;
 #[cfg(feature = "study")]
 pub mod study;

@@ -25,12 +25,16 @@ impl App {
         let mut failed = None;
         if self.ui.playing || self.ui.single_step {
             let steps = sim.sim_params().substeps as u64;
+            let computed_before = sim.steps_computed();
             if let Err(e) = sim.step(steps) {
                 failed = Some(e);
             }
             self.ui.single_step = false;
-            self.ui.stats.particle_steps =
-                sim.particle_count() as f64 * steps as f64 / t.elapsed().as_secs_f64().max(1e-9);
+            // Only the steps the engine computed: those passed asleep cost nothing and claim
+            // no throughput (`None`: everything slept the whole frame).
+            let computed = sim.steps_computed() - computed_before;
+            self.ui.stats.particle_steps = (computed > 0)
+                .then(|| sim.particle_count() as f64 * computed as f64 / t.elapsed().as_secs_f64().max(1e-9));
         }
         match failed {
             Some(e @ Error::Diverged { .. }) => self.recover_from_divergence(e),
@@ -232,7 +236,7 @@ impl App {
             }
         })?;
         image.save_png(&path)?;
-        println!("screenshot: {}", path.display());
+        crate::outln!("screenshot: {}", path.display());
         Ok(())
     }
 }

@@ -74,7 +74,7 @@ pub fn run(options: AppOptions) -> Result<(), Error> {
     }
     if let Some(sim) = &app.sim {
         let seconds = start.elapsed().as_secs_f64();
-        println!(
+        crate::outln!(
             "{} frames in {seconds:.2} s ({:.1} FPS incl. start-up; last {:.1} FPS), {} particles, {:.3} s simulated",
             app.frame,
             app.frame as f64 / seconds,

@@ -174,8 +174,11 @@ fn body(p: &mut EguiUi, ui: &Ui, fields: &mut Fields, out: &mut Vec<Action>) {
             }
         });
         if let Ok(Some(r)) = b.mesh_report() {
-            p.label(r.summary.to_string());
+            p.label(r.summary.describe("m³ (scaled)"));
             p.label(format!("voxels N·p³ {:.4e} m³", r.voxel_volume));
+            if let Some(warning) = r.repeated_warning() {
+                p.label(warning);
+            }
         }
         let total: Result<u64, _> = ui.scene.bodies.iter().map(|b| b.particle_count()).sum();
         match total {
@@ -183,7 +186,7 @@ fn body(p: &mut EguiUi, ui: &Ui, fields: &mut Fields, out: &mut Vec<Action>) {
                 p.label(format!("{n} particles"));
                 // What a Rebuild would cost, at the speed the engine shows now.
                 let substeps = ui.scene.resolved_params().map_or(ui.scene.sim.substeps, |s| s.substeps);
-                if rate > 0.0 {
+                if let Some(rate) = rate.filter(|r| *r > 0.0) {
                     let ms = n as f64 * substeps as f64 / rate * 1e3;
                     p.label(format!("≈ {ms:.1} ms of simulation per frame ({substeps} steps) at the current speed"));
                 }
@@ -493,7 +496,10 @@ fn stats(p: &mut EguiUi, ui: &Ui) {
     egui::CollapsingHeader::new("Stats").default_open(true).show(p, |p| {
         let s = &ui.stats;
         p.label(format!("{:.1} FPS, simulation {:.2} ms/frame", s.fps, s.sim_ms));
-        p.label(format!("{:.2} M particle-steps/s", s.particle_steps / 1e6));
+        match s.particle_steps {
+            Some(rate) => p.label(format!("{:.2} M particle-steps/s", rate / 1e6)),
+            None => p.label("asleep: no step computed (0 particle-steps/s)"),
+        };
         p.label(format!("{} particles, {} springs, {} pieces", s.particles, s.springs, s.pieces));
         if let Some(r) = s.solver {
             p.label(format!("solver: {} CG iterations, residual {:.1e}", r.iterations, r.relative_residual));

@@ -79,7 +79,9 @@ pub(crate) struct Fields {
 pub(crate) struct Stats {
     pub(crate) fps: f32,
     pub(crate) sim_ms: f32,
-    pub(crate) particle_steps: f64,
+    /// Particle-steps per second of the last frame's computed steps; `None` where it computed
+    /// none (every piece asleep).
+    pub(crate) particle_steps: Option<f64>,
     pub(crate) particles: usize,
     pub(crate) springs: usize,
     pub(crate) pieces: usize,

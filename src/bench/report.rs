@@ -27,6 +27,8 @@ pub struct RunReport {
     pub steps: u64,
     /// Steps asked for.
     pub steps_requested: u64,
+    /// Of `steps`, those the engine computed (the rest passed while everything slept).
+    pub steps_computed: u64,
     /// Where and why the watchdog stopped the run; `None` (null) when it did not.
     pub diverged: Option<Box<Divergence>>,
     /// Time step, seconds.
@@ -74,6 +76,7 @@ impl RunReport {
             springs: sim.spring_count(),
             steps,
             steps_requested: steps,
+            steps_computed: steps,
             diverged: None,
             dt: params.dt.into(),
             integrator: params.integrator.name(),
@@ -108,10 +111,14 @@ pub struct Divergence {
 pub struct HeadlessRun {
     /// The simulation after the run.
     pub sim: Simulation,
-    /// Steps done: all of those asked for, or up to and including the one that diverged.
+    /// Steps done in this run: all of those asked for, or up to and including the one that
+    /// diverged (a resumed simulation's earlier steps are not counted).
     pub steps: u64,
     /// Steps asked for.
     pub requested: u64,
+    /// Of [`HeadlessRun::steps`], those the engine computed: the others passed while every
+    /// piece slept, costing nothing, and count for no throughput.
+    pub computed: u64,
     /// Wall-clock seconds they took.
     pub seconds: f64,
     /// The divergence that stopped the run early, if one did.
@@ -134,6 +141,7 @@ impl HeadlessRun {
     /// As [`HeadlessRun::new`] on a simulation the caller built (one resumed from a
     /// [`springcut::Snapshot`], say): times `steps` more steps of it.
     pub fn of(mut sim: Simulation, steps: u64) -> Result<Self, Error> {
+        let (taken_before, computed_before) = (sim.steps_taken(), sim.steps_computed());
         let start = Instant::now();
         let outcome = sim.step(steps);
         let seconds = start.elapsed().as_secs_f64();
@@ -144,8 +152,19 @@ impl HeadlessRun {
         };
         let (energy, centroid) = (sim.energy()?, sim.centroid()?);
         let finite = sim.positions()?.iter().chain(&sim.velocities()?).all(|v| v.is_finite());
-        let done = sim.steps_taken();
-        Ok(Self { sim, steps: done, requested: steps, seconds, diverged, centroid, energy, all_finite: finite })
+        let done = sim.steps_taken() - taken_before;
+        let computed = sim.steps_computed() - computed_before;
+        Ok(Self {
+            sim,
+            steps: done,
+            requested: steps,
+            computed,
+            seconds,
+            diverged,
+            centroid,
+            energy,
+            all_finite: finite,
+        })
     }
 
     /// No divergence, every position and velocity finite, and a finite centroid and energy.
@@ -153,16 +172,19 @@ impl HeadlessRun {
         self.diverged.is_none() && self.all_finite && self.centroid.is_finite() && self.energy.total().is_finite()
     }
 
-    /// Particles × steps / wall-clock seconds; `None` for a run that diverged (the time went
-    /// partly into steps of garbage, and no throughput is claimed for them).
+    /// Particles × steps computed / wall-clock seconds; `None` for a run that diverged (the time
+    /// went partly into steps of garbage, and no throughput is claimed for them) or that
+    /// computed no step (everything slept: no work was timed).
     pub fn particle_steps_per_s(&self) -> Option<f64> {
-        self.diverged.is_none().then(|| particle_steps_per_s(&self.sim, self.steps, self.seconds))
+        (self.diverged.is_none() && self.computed > 0)
+            .then(|| particle_steps_per_s(&self.sim, self.computed, self.seconds))
     }
 
     /// The JSON line of `springcut run --json`.
     pub fn report(&self) -> Result<RunReport, Error> {
         let mut report = RunReport::of(&self.sim, self.steps, self.seconds, self.finite())?;
         report.steps_requested = self.requested;
+        report.steps_computed = self.computed;
         report.particle_steps_per_s = self.particle_steps_per_s();
         if let Some(e @ Error::Diverged { step, .. }) = &self.diverged {
             report.diverged = Some(Box::new(Divergence { step: *step, reason: e.to_string() }));

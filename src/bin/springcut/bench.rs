@@ -140,7 +140,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<ExitCode, Error> {
     // Every option is checked before the first measurement (`bench::run` does it too).
     options.validate(&base)?;
     springcut_cli::bench::run(&base, &options, &mut |line| {
-        println!("{}", serde_json::to_string(&line).expect("a bench line serialises"));
+        springcut_cli::outln!("{}", serde_json::to_string(&line).expect("a bench line serialises"));
     })?;
     Ok(ExitCode::SUCCESS)
 }
@@ -169,10 +169,13 @@ pub(crate) fn soak(args: SoakArgs) -> Result<ExitCode, Error> {
     for run in &runs {
         for &backend in &args.backends {
             let case = soak_case(run, backend, args.sample_every)?;
-            println!("{}", serde_json::to_string(&BenchLine::Soak(case.clone())).expect("a soak line serialises"));
+            springcut_cli::outln!(
+                "{}",
+                serde_json::to_string(&BenchLine::Soak(case.clone())).expect("a soak line serialises")
+            );
             cases.push(case);
         }
     }
-    print!("{}", soak_table(&cases));
+    springcut_cli::stdout::write(format_args!("{}", soak_table(&cases)));
     Ok(if cases.iter().all(|c| c.passed) { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

@@ -162,7 +162,12 @@ fn write_outputs(sim: &Simulation, blades: Vec<Blade>, outputs: &Outputs, diverg
             snapshot.blades = blades;
             snapshot.write_to(path)?;
             if !outputs.json {
-                println!("snapshot   {} ({} steps, {:.3} s simulated)", path.display(), sim.steps_taken(), sim.time());
+                springcut_cli::outln!(
+                    "snapshot   {} ({} steps, {:.3} s simulated)",
+                    path.display(),
+                    sim.steps_taken(),
+                    sim.time()
+                );
             }
         }
     }
@@ -173,7 +178,7 @@ fn write_outputs(sim: &Simulation, blades: Vec<Blade>, outputs: &Outputs, diverg
         }
         let files = sim.export_pieces(dir)?;
         let line = format!("export     {} pieces to {} (OBJ and GLB)", files.len() / 2, dir.display());
-        if outputs.json { eprintln!("{line}") } else { println!("{line}") }
+        if outputs.json { eprintln!("{line}") } else { springcut_cli::outln!("{line}") }
     }
     Ok(())
 }
@@ -194,10 +199,13 @@ pub(crate) fn print_meshes(scene: &Scene, out: Out) -> Result<(), Error> {
         let Some(m) = body.mesh_report()? else { continue };
         for line in m.lines(n) {
             match out {
-                Out::Stdout => println!("{line}"),
+                Out::Stdout => springcut_cli::outln!("{line}"),
                 Out::Stderr => eprintln!("{line}"),
                 Out::Quiet => {}
             }
+        }
+        if let Some(warning) = m.repeated_warning() {
+            eprintln!("springcut: warning: {warning}");
         }
         if let Some(warning) = m.open_warning() {
             eprintln!("springcut: warning: {warning}");
@@ -222,32 +230,53 @@ fn with_meshes(report: &impl serde::Serialize, scene: &Scene) -> Result<String, 
 fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<(), Error> {
     let (sim, centroid, energy) = (&run.sim, run.centroid, run.energy);
     if json {
-        println!("{}", with_meshes(&run.report()?, scene)?);
+        springcut_cli::outln!("{}", with_meshes(&run.report()?, scene)?);
         return Ok(());
     }
-    println!("scene      {} particles, {} springs", sim.particle_count(), sim.spring_count());
-    println!("engine     {} ({})", engine_name(sim), sim.engine_choice().reason);
+    springcut_cli::outln!("scene      {} particles, {} springs", sim.particle_count(), sim.spring_count());
+    springcut_cli::outln!("engine     {} ({})", engine_name(sim), sim.engine_choice().reason);
     let params = sim.sim_params();
-    println!(
-        "stepping   {} steps of {:e} s with {} ({:.3} s simulated)",
+    // This run's steps; a resumed simulation's earlier ones show only in where it ended (t).
+    let simulated = run.steps as f64 * params.dt as f64;
+    let ended = if sim.steps_taken() > run.steps { format!(", to t = {:.3} s", sim.time()) } else { String::new() };
+    springcut_cli::outln!(
+        "stepping   {} steps of {:e} s with {} ({simulated:.3} s simulated{ended})",
         run.steps,
         params.dt,
-        params.integrator,
-        sim.time()
+        params.integrator
     );
     match run.particle_steps_per_s() {
-        Some(rate) => println!("speed      {:.3} s wall, {:.2} M particle-steps/s", run.seconds, rate / 1e6),
-        None => println!(
+        Some(rate) if run.computed < run.steps => springcut_cli::outln!(
+            "speed      {:.3} s wall, {:.2} M particle-steps/s ({} steps computed, the other {} asleep)",
+            run.seconds,
+            rate / 1e6,
+            run.computed,
+            run.steps - run.computed
+        ),
+        Some(rate) => {
+            springcut_cli::outln!("speed      {:.3} s wall, {:.2} M particle-steps/s", run.seconds, rate / 1e6)
+        }
+        None if run.diverged.is_some() => springcut_cli::outln!(
             "speed      {:.3} s wall (no throughput: diverged after {} of {} steps)",
-            run.seconds, run.steps, run.requested
+            run.seconds,
+            run.steps,
+            run.requested
+        ),
+        None => springcut_cli::outln!(
+            "speed      {:.3} s wall (no throughput: every piece asleep, no step computed)",
+            run.seconds
         ),
     }
-    println!("centroid   [{:.4}, {:.4}, {:.4}] m", centroid.x, centroid.y, centroid.z);
+    springcut_cli::outln!("centroid   [{:.4}, {:.4}, {:.4}] m", centroid.x, centroid.y, centroid.z);
     if scene.collision.enabled {
         let c = sim.contacts()?;
-        println!("contacts   {} pairs in the last step, deepest overlap {:.2e} m", c.pairs, c.max_penetration);
+        springcut_cli::outln!(
+            "contacts   {} pairs in the last step, deepest overlap {:.2e} m",
+            c.pairs,
+            c.max_penetration
+        );
     }
-    println!(
+    springcut_cli::outln!(
         "energy     kinetic {:.4} J, elastic {:.4} J, gravity {:.4} J, total {:.4} J",
         energy.kinetic,
         energy.elastic,
@@ -260,16 +289,21 @@ fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<(), Error> 
 /// `cut`'s JSON line or table.
 fn print_cut(r: &ExperimentReport, scene: &Scene, json: bool) -> Result<(), Error> {
     if json {
-        println!("{}", with_meshes(&ExperimentLine::from(r), scene)?);
+        springcut_cli::outln!("{}", with_meshes(&ExperimentLine::from(r), scene)?);
         return Ok(());
     }
-    println!(
+    springcut_cli::outln!(
         "{} blade steps ({:.4} m) cut {} links ({} link tests on {} particles): {} pieces",
-        r.blade_steps, r.blade_travel, r.cut.links_cut, r.cut.links_tested, r.cut.particles_tested, r.cut.pieces
+        r.blade_steps,
+        r.blade_travel,
+        r.cut.links_cut,
+        r.cut.links_tested,
+        r.cut.particles_tested,
+        r.cut.pieces
     );
-    println!("{:>6} {:>10} {:>16} {:>16}", "piece", "particles", "displacement m", "shape error m");
+    springcut_cli::outln!("{:>6} {:>10} {:>16} {:>16}", "piece", "particles", "displacement m", "shape error m");
     for (n, p) in r.pieces.iter().enumerate() {
-        println!("{n:>6} {:>10} {:>16.5} {:>16.5}", p.particles, p.displacement, p.shape_error);
+        springcut_cli::outln!("{n:>6} {:>10} {:>16.5} {:>16.5}", p.particles, p.displacement, p.shape_error);
     }
     Ok(())
 }

@@ -76,6 +76,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // A big mesh takes seconds to read and voxelize: say how it goes.
+    springcut::mesh::on_progress(|line| eprintln!("springcut: {line}"));
     // No command is the app with its defaults.
     let command = Cli::parse().command.unwrap_or_else(|| Command::App(AppArgs::parse_from(["springcut"])));
     match run(command) {

@@ -60,7 +60,7 @@ pub(crate) fn render(args: RenderArgs) -> Result<ExitCode, Error> {
         let first = scene.blades.first().copied();
         let mut b = first.ok_or_else(|| crate::invalid("blade", "--cut needs a [[blade]] in the scene"))?;
         let (report, _) = springcut::experiment::sweep_blade(&mut sim, &mut b, CutMode::Swept, None)?;
-        println!("cut {} links: {} pieces", report.links_cut, report.pieces);
+        springcut_cli::outln!("cut {} links: {} pieces", report.links_cut, report.pieces);
         blade = Some(b);
     }
     sim.step(args.steps)?;
@@ -73,7 +73,7 @@ pub(crate) fn render(args: RenderArgs) -> Result<ExitCode, Error> {
         Some(ctx) => format!("the GPU engine on {}", ctx.info.name),
         None => "the CPU engine".to_string(),
     };
-    println!(
+    springcut_cli::outln!(
         "wrote {} ({}×{}): {} particles, {} pieces, {:.3} s simulated on {engine}, drawn on {}",
         args.out.display(),
         size[0],
@@ -116,7 +116,7 @@ pub(crate) fn app(args: AppArgs) -> Result<ExitCode, Error> {
             }
             Err(e @ Error::NoDisplay { .. }) => {
                 let why = crate::without_source_locations(&e.with_causes());
-                println!("{why}: running the demo headless instead");
+                springcut_cli::outln!("{why}: running the demo headless instead");
             }
             Err(e) => return Err(e),
         }
@@ -131,7 +131,7 @@ pub(crate) fn app(args: AppArgs) -> Result<ExitCode, Error> {
                 ));
             }
         }
-        println!("built without the `app` feature: running the demo headless");
+        springcut_cli::outln!("built without the `app` feature: running the demo headless");
     }
     headless_demo(&args, &scene)
 }
@@ -141,18 +141,24 @@ fn headless_demo(args: &AppArgs, scene: &Scene) -> Result<ExitCode, Error> {
     let demo = HeadlessDemo { frames: args.frames, screenshot: args.screenshot.clone(), report: args.report.clone() };
     let run = demo.run(scene)?;
     if let (Some(cut), Some(steps)) = (&run.cut, run.report.blade_steps) {
-        println!("cut: {steps} blade steps broke {} links into {} pieces", cut.links_cut, cut.pieces);
+        springcut_cli::outln!("cut: {steps} blade steps broke {} links into {} pieces", cut.links_cut, cut.pieces);
     }
     match &args.screenshot {
-        Some(out) => println!("wrote {}", out.display()),
-        None => println!("no picture written (--screenshot FILE saves one)"),
+        Some(out) => springcut_cli::outln!("wrote {}", out.display()),
+        None => springcut_cli::outln!("no picture written (--screenshot FILE saves one)"),
     }
     if let Some(path) = &args.report {
-        println!("wrote {}", path.display());
+        springcut_cli::outln!("wrote {}", path.display());
     }
     for (n, p) in run.pieces.iter().enumerate() {
         let c = p.centroid;
-        println!("piece {n}: {} particles, centroid [{:.3}, {:.3}, {:.3}]", p.particles.len(), c.x, c.y, c.z);
+        springcut_cli::outln!(
+            "piece {n}: {} particles, centroid [{:.3}, {:.3}, {:.3}]",
+            p.particles.len(),
+            c.x,
+            c.y,
+            c.z
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -51,7 +51,7 @@ pub(crate) fn study(args: StudyArgs) -> Result<ExitCode, Error> {
     let sweeps = if args.sweep.is_empty() { Sweep::ALL.to_vec() } else { args.sweep.clone() };
     let study = springcut_cli::study::run_sweeps(&scene, &args.scene.display().to_string(), &options, &sweeps, out)?;
     for p in springcut_cli::study::charts::pareto_front(&study.points) {
-        println!(
+        springcut_cli::outln!(
             "pareto: {} dt = {:.3e} s ({} steps per 1/60 s): error {:.2e}, {:.3} s per simulated s ({})",
             p.integrator,
             p.dt,
@@ -62,23 +62,33 @@ pub(crate) fn study(args: StudyArgs) -> Result<ExitCode, Error> {
         );
     }
     for s in &study.stability {
-        println!(
+        springcut_cli::outln!(
             "stability: {} k = {:.0} N/m, c = {}: measured {:.3e} s, predicted {:.3e} s",
-            s.integrator, s.stiffness, s.damping, s.measured_dt, s.predicted_dt
+            s.integrator,
+            s.stiffness,
+            s.damping,
+            s.measured_dt,
+            s.predicted_dt
         );
     }
     for why in &study.skipped {
-        println!("skipped: {why}");
+        springcut_cli::outln!("skipped: {why}");
     }
     for c in &study.cut_resolution {
-        println!(
+        springcut_cli::outln!(
             "cut: p = {} m ({} particles): {} pieces, mass error {:.2e}, centroid error {:.2e} m, surface volume error \
              {:.2e}, {:.3} s",
-            c.spacing, c.particles, c.pieces, c.mass_error, c.centroid_error, c.surface_volume_error, c.seconds
+            c.spacing,
+            c.particles,
+            c.pieces,
+            c.mass_error,
+            c.centroid_error,
+            c.surface_volume_error,
+            c.seconds
         );
     }
     for e in &study.elasticity {
-        println!(
+        springcut_cli::outln!(
             "elasticity: {} {} ν = {} ({} across, p = {:.4} m): measured {:.5e}, analytic {:.5e}, error {:+.2}%{} ({})",
             e.case,
             e.quantity,
@@ -94,11 +104,11 @@ pub(crate) fn study(args: StudyArgs) -> Result<ExitCode, Error> {
     }
     for (case, quantity, nu, backend, order) in springcut_cli::study::elasticity::orders(&study.elasticity) {
         if let Some(order) = order {
-            println!("elasticity: {case} {quantity} ν = {nu}: observed order {order:.2} ({backend})");
+            springcut_cli::outln!("elasticity: {case} {quantity} ν = {nu}: observed order {order:.2} ({backend})");
         }
     }
     let charts = if study.elasticity.is_empty() { "{pareto,stability}" } else { "{pareto,stability,elasticity}" };
-    println!("wrote {}/{charts}.{{svg,png}}, study.json, study.csv", out.display());
+    springcut_cli::outln!("wrote {}/{charts}.{{svg,png}}, study.json, study.csv", out.display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -119,6 +129,6 @@ fn replot(out: &std::path::Path) -> Result<ExitCode, Error> {
     }
     let study = springcut_cli::study::Study::read(out)?;
     springcut_cli::study::charts::write_all(&study, out)?;
-    println!("redrew {}/{{pareto,stability}}.{{svg,png}} from study.json", out.display());
+    springcut_cli::outln!("redrew {}/{{pareto,stability}}.{{svg,png}} from study.json", out.display());
     Ok(ExitCode::SUCCESS)
 }
