@@ -39,6 +39,7 @@ mod cli;
 mod collisions;
 mod culling;
 mod cutting;
+mod defects;
 mod economy;
 mod elasticity;
 mod engines;
