@@ -236,7 +236,7 @@ impl App {
             }
         })?;
         image.save_png(&path)?;
-        crate::outln!("screenshot: {}", path.display());
+        crate::stdout::write(format_args!("screenshot: {}\n", path.display()));
         Ok(())
     }
 }

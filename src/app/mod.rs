@@ -74,14 +74,14 @@ pub fn run(options: AppOptions) -> Result<(), Error> {
     }
     if let Some(sim) = &app.sim {
         let seconds = start.elapsed().as_secs_f64();
-        crate::outln!(
-            "{} frames in {seconds:.2} s ({:.1} FPS incl. start-up; last {:.1} FPS), {} particles, {:.3} s simulated",
+        crate::stdout::write(format_args!(
+            "{} frames in {seconds:.2} s ({:.1} FPS incl. start-up; last {:.1} FPS), {} particles, {:.3} s simulated\n",
             app.frame,
             app.frame as f64 / seconds,
             app.ui.stats.fps,
             sim.particle_count(),
             sim.time()
-        );
+        ));
     }
     match app.failure.take() {
         Some(e) => Err(e),

@@ -50,6 +50,8 @@ const LAYERS: &[(&str, u32)] = &[
     ("study", 6),
     ("bench", 6),
     ("demo", 6),
+    // The program's standard output (a closed pipe is no error).
+    ("stdout", 6),
     // The desktop app.
     ("app", 7),
 ];

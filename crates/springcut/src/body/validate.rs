@@ -96,8 +96,8 @@ impl BodyDesc {
                 format!("{path}.spacing"),
                 format!(
                     "= {p} m is larger than mesh `{}` is thick: it measures {:.4} × {:.4} × {:.4} m (scaled), so its \
-                     lattice would be at most one layer of particles, and its mass and shape not the mesh's; use a \
-                     spacing of at most {:.4} m (two layers across its thinnest side), or a larger `{path}.scale`",
+                     lattice would be at most one layer of particles, and its mass and shape not the mesh's; use a smaller \
+                     spacing, at most {:.4} m (two layers across its thinnest side), or a larger `{path}.scale`",
                     shape.name,
                     size.x,
                     size.y,
