@@ -166,31 +166,67 @@ fn crc32(bytes: &[u8]) -> u32 {
     !c
 }
 
-#[test]
-fn a_snapshot_with_a_nan_position_and_a_valid_checksum_is_refused() {
-    let mut sim = Simulation::new(&common::scene("cube-drop.toml"), Backend::Cpu).unwrap();
+/// A snapshot file of `scene` after 10 steps whose particle 0 has a NaN x, its checksum made
+/// valid again (as an edit or a bad writer would leave it), written to `path`.
+fn nan_snapshot(scene: &Scene, path: &Path) {
+    let mut sim = Simulation::new(scene, Backend::Cpu).unwrap();
     sim.step(10).unwrap();
     let snapshot = sim.snapshot().unwrap();
     assert!(snapshot.is_finite());
     let mut bytes = snapshot.to_bytes().unwrap();
     // Every particle's x, as the body stores them (four little-endian bytes each).
-    let x = sim.positions().unwrap();
-    let pattern: Vec<u8> = x.iter().flat_map(|p| p.x.to_le_bytes()).collect();
+    let pattern: Vec<u8> = sim.positions().unwrap().iter().flat_map(|p| p.x.to_le_bytes()).collect();
     let at: Vec<usize> =
         (0..bytes.len() - pattern.len()).filter(|&i| bytes[i..i + pattern.len()] == pattern[..]).collect();
     assert_eq!(at.len(), 1, "the positions are found once");
     bytes[at[0]..at[0] + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     let crc = crc32(&bytes[24..]);
     bytes[20..24].copy_from_slice(&crc.to_le_bytes());
+    std::fs::write(path, &bytes).unwrap();
+}
+
+#[test]
+fn a_snapshot_with_a_nan_position_and_a_valid_checksum_is_refused() {
     let dir = scratch("nan");
     let path = dir.join("nan.snap");
-    std::fs::write(&path, &bytes).unwrap();
+    nan_snapshot(&common::scene("cube-drop.toml"), &path);
     let e = springcut::Snapshot::read_from(&path).unwrap_err();
     assert!(matches!(e, Error::Snapshot { .. }), "{e}");
     let (code, _, err) = springcut(&["run", "--resume", text(&path), "--steps", "10", "--backend", "cpu"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("nan.snap") && err.contains("positions") && err.contains("NaN"), "{err}");
     assert!(!err.contains("try dt"), "refused when read, not run into a divergence: {err}");
+}
+
+/// The app offered a crashed session's NaN autosave, went back to it on every divergence and
+/// autosaved it again: now the recovery is refused, naming the file, the app runs on from its
+/// scene, and what it autosaves on closing is finite.
+#[cfg(feature = "app")]
+#[test]
+fn the_app_neither_recovers_nor_keeps_a_nan_state() {
+    require_display!();
+    let dir = crate::window::fresh_dir("defects", "nan-recovery");
+    let state = dir.join("state/springcut");
+    std::fs::create_dir_all(&state).unwrap();
+    let recovery = state.join("recovery.snapshot");
+    nan_snapshot(&common::scene("cut-demo.toml"), &recovery);
+    // The marker of a session that is gone: a crash.
+    std::fs::write(state.join("running"), "4194999").unwrap();
+    let (report, script) = (dir.join("report.json"), dir.join("script.txt"));
+    std::fs::write(&script, "1 engine cpu\n1 recover yes\n").unwrap();
+    let mut app = Command::new(env!("CARGO_BIN_EXE_springcut"));
+    app.current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("XDG_STATE_HOME", dir.join("state"))
+        .args(["app", "--scene", "scenes/cut-demo.toml", "--frames", "3", "--script"])
+        .arg(&script)
+        .arg("--report")
+        .arg(&report);
+    let report = crate::window::app_report(&mut app, &report);
+    let seen: Vec<&str> = report["errors_seen"].as_array().unwrap().iter().filter_map(|e| e.as_str()).collect();
+    assert!(seen.iter().any(|e| e.contains("recovery.snapshot") && e.contains("not finite")), "{report}");
+    assert_eq!(report["steps"], 3 * crate::window::cut_demo_steps_per_frame(), "it ran on from the scene: {report}");
+    assert!(report["centroid"].as_array().unwrap().iter().all(|c| c.as_f64().is_some_and(f64::is_finite)), "{report}");
+    assert!(springcut::Snapshot::read_from(&recovery).unwrap().is_finite(), "the closing autosave is finite");
 }
 
 /// A scene of one mesh body (`mesh`, relative to the scene's directory) at `spacing`.
