@@ -270,6 +270,9 @@ fn repeated_faces_are_dropped_with_a_warning() {
         assert!(report.summary.is_closed(), "{name}: {}", report.summary);
         assert!(report.repeated_warning().is_some(), "{name}");
     }
+    // The voxelizer alone, as a library caller uses it, drops them too.
+    let voxels = springcut::mesh::voxelize(&double_sided, 0.1, "box").unwrap();
+    assert_eq!(voxels.particles() as u64, clean);
     let dir = scratch("repeated");
     std::fs::write(dir.join("box.obj"), twice.to_obj("", 6)).unwrap();
     let scene = mesh_scene(&dir, "box.obj", 1.0, 0.1);
