@@ -40,6 +40,7 @@ mod collisions;
 mod culling;
 mod cut_invariants;
 mod cutting;
+mod defects;
 mod economy;
 mod elasticity;
 mod engines;
