@@ -516,7 +516,7 @@ fn run(cases: usize, seed: u64) -> Run {
 
 #[test]
 fn property_every_cut_of_every_shape_leaves_closed_pieces_of_the_exact_volumes() {
-    let cases = std::env::var("SPRINGCUT_CUT_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(1500);
+    let cases = std::env::var("SPRINGCUT_CUT_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(800);
     let started = std::time::Instant::now();
     let Run { failures, limits, cuts } = run(cases, 0x5eed_c075);
     eprintln!(

@@ -38,6 +38,7 @@ mod bodies;
 mod cli;
 mod collisions;
 mod culling;
+mod cut_flows;
 mod cut_invariants;
 mod cutting;
 mod defects;

@@ -89,7 +89,7 @@ impl Simulation {
         let flags = self.engine.flags().to_vec();
         let active = |j: u32| flags[j as usize] & crate::state::flags::ACTIVE != 0;
         let mut changed = false;
-        for n in 0..self.surfaces.per_body.len() {
+        'bodies: for n in 0..self.surfaces.per_body.len() {
             // The blade's next step continues its slit; any other cut starts one on the surface
             // as it is.
             let grown = self.surfaces.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (w, o.closed)));
@@ -114,14 +114,26 @@ impl Simulation {
             // triangles split.
             let closed = grown.map_or(self.surfaces.closed[n], |(_, closed)| closed);
             let mode = if closed { SplitMode::KnownClosed } else { SplitMode::Open };
-            let slit = slit_by_plane(&mesh, &plane, &window, mode);
-            let Ok(Some(slit)) = slit else { continue };
             let span = &self.layout.spans()[n];
             let body = &self.scene.bodies[n];
             let grid =
                 Grid { lattice: &span.lattice, base: span.base, first: body.lattice_origin(), spacing: body.spacing };
-            let sides = Sides::new(plane, window, behind, &x);
-            let (cut, bindings) = rebind_slit(base, previous.as_ref(), &slit, &sides, &grid, &labels, &active);
+            // Where the lattice came apart before the surface's slit did (the blade past the last
+            // particles, not yet past the surface beyond them), the slit goes on through: no
+            // triangle may join two pieces.
+            let (mut window, mut through) = (window, false);
+            let (slit, cut, bindings) = loop {
+                let Ok(Some(slit)) = slit_by_plane(&mesh, &plane, &window, mode) else { continue 'bodies };
+                let sides = Sides::new(plane, window, behind, &x);
+                let (cut, bindings) = rebind_slit(base, previous.as_ref(), &slit, &sides, &grid, &labels, &active);
+                let piece = |v: u32| labels[bindings.of(v as usize)[0].0 as usize];
+                let joins = |t: &[u32; 3]| piece(t[0]) != piece(t[1]) || piece(t[1]) != piece(t[2]);
+                if through || !slit.mesh.triangles.iter().any(joins) {
+                    break (slit, cut, bindings);
+                }
+                // Ahead of the blade (its edge is at v.0, it moves towards −along).
+                (window.v.0, through) = (window.v.0 - mesh_size(&mesh), true);
+            };
             let points =
                 (slit.origins.iter().zip(&slit.side)).skip(base.vertex_count()).map(|(&o, &s)| (o, s)).collect();
             let next = Surface { body: base.body, triangles: slit.mesh.triangles, cut, bindings };
@@ -176,6 +188,12 @@ impl Simulation {
         let comment = format!("springcut {}: step {}, t = {} s", env!("CARGO_PKG_VERSION"), self.steps, self.time());
         write_pieces(dir, &pieces, &comment)
     }
+}
+
+/// The length of `mesh`'s bounding box's diagonal.
+fn mesh_size(mesh: &crate::mesh::TriMesh) -> f64 {
+    let (lo, hi) = mesh.bounds();
+    (hi - lo).as_dvec3().length()
 }
 
 /// Which particles a vertex of a slit surface may ride on: none across the slit from it.

@@ -20,9 +20,10 @@ pub(super) enum Point {
     Mid(u32, u32),
 }
 
-/// How near a window's edge line a point may be and count as on it: rounding.
+/// How near a window's edge line a point may be and count as on it: the rounding of f32
+/// positions and blades, a millionth of the window's size and distance from the origin.
 pub(super) fn tolerance(window: &Window) -> f64 {
-    1e-9 * (window.length + (window.v.1 - window.v.0))
+    1e-6 * (window.length + (window.v.1 - window.v.0) + window.origin.abs().max_element())
 }
 
 /// What a clipped polygon's edge runs along.
@@ -38,19 +39,24 @@ enum Carrier {
 pub(super) fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) -> DVec3) -> Vec<Point> {
     // Most of a section lies outside a blade's window: a triangle with every corner outside
     // one edge line has nothing inside.
+    let tolerance = tolerance(window);
     let corners = tri.map(|v| window.lines(position(Point::Input(v))));
-    if (0..4).any(|k| corners.iter().all(|l| l[k] < 0.0)) {
+    if (0..4).any(|k| corners.iter().all(|l| l[k] < -tolerance)) {
         return Vec::new();
     }
     let sorted = |a: u32, b: u32| Carrier::Edge(a.min(b), a.max(b));
     let mut polygon: Vec<(Point, Carrier)> =
         (0..3).map(|k| (Point::Input(tri[k]), sorted(tri[k], tri[(k + 1) % 3]))).collect();
-    let tolerance = tolerance(window);
     for line in 0..4u8 {
         if polygon.is_empty() {
             break;
         }
-        let s: Vec<f64> = polygon.iter().map(|&(p, _)| window.lines(position(p))[line as usize]).collect();
+        // Within rounding of the line is on it (f32 positions and blade: a vertex on the
+        // blade's edge is off it by a few steps of its coordinates).
+        let s: Vec<f64> = (polygon.iter())
+            .map(|&(p, _)| window.lines(position(p))[line as usize])
+            .map(|s| if s.abs() <= tolerance { 0.0 } else { s })
+            .collect();
         let crossing = |c: Carrier| match c {
             Carrier::Edge(lo, hi) => Point::OnEdge(lo, hi, line),
             Carrier::Line(m) => Point::Corner(m.min(line), m.max(line)),
@@ -58,7 +64,7 @@ pub(super) fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) ->
         // A point inside on the line (or within rounding of it) is where its edge leaves or enters
         // the window: no point of its own at the same place (a zero-area face). Neighbouring faces
         // decide the same, as they compute the same point's lines.
-        let on_line = |s: f64| (0.0..=tolerance).contains(&s);
+        let on_line = |s: f64| s == 0.0;
         let mut next = Vec::with_capacity(polygon.len() + 1);
         for e in 0..polygon.len() {
             let (p, carrier) = polygon[e];
