@@ -186,7 +186,7 @@ fn loading_a_mesh_in_the_body_panel_replaces_the_body_and_it_cuts() {
 }
 
 /// After the demo cut, E exports both prisms into the export directory the script names: two
-/// OBJ and two GLB files, each prism closed with half the block's volume.
+/// OBJ and two GLB files, each prism closed as its files are read, with half the block's volume.
 #[test]
 fn e_exports_the_pieces_after_the_cut() {
     require_display!();
@@ -197,12 +197,60 @@ fn e_exports_the_pieces_after_the_cut() {
     let (report, _) = run_app("export", &script, 13);
     assert!(errors_seen(&report).is_empty(), "{report}");
     for n in 0..2 {
-        let (models, _) = tobj::load_obj(dir.join(format!("piece-{n}.obj")), &tobj::GPU_LOAD_OPTIONS).unwrap();
-        let m = &models[0].mesh;
-        let v = |i: u32| Vec3::from_slice(&m.positions[3 * i as usize..3 * i as usize + 3]);
-        let volume: f32 = m.indices.chunks(3).map(|t| v(t[0]).dot(v(t[1]).cross(v(t[2]))) / 6.0).sum();
+        let volume = crate::cut_invariants::check_exported(&dir, n).signed_volume();
         assert!((volume - 0.5).abs() < 0.02, "prism {n} encloses {volume} m³, half the 1 m³ block");
-        assert!(dir.join(format!("piece-{n}.glb")).is_file());
+    }
+}
+
+/// The app's cut flows as a user drives them, each exported with E: the shipped mesh ball cut
+/// paused (Space, then C until through), playing (C every other frame) and with the continuous
+/// blade (V); a box meshed as 12 triangles cut paused. Every exported piece is closed as its
+/// files are read (no welding), with no zero-area or repeated face, and holds its share of the
+/// mesh's volume: within 1 % paused, 3 % once the pieces fell apart.
+#[test]
+fn cuts_in_the_app_paused_playing_or_continuous_export_closed_pieces() {
+    require_display!();
+    let sphere =
+        springcut::mesh::TriMesh::read(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/sphere.obj")));
+    let half_ball = sphere.unwrap().welded().placed(0.4, Vec3::new(1.6, 0.0, 1.6)).signed_volume() / 2.0;
+    // A 0.8 m box of 12 triangles on the floor under the ball scene's blade (z = 2), at spacing 0.1.
+    let scenes = std::env::temp_dir().join(format!("springcut-app-flows-{}", std::process::id()));
+    std::fs::create_dir_all(&scenes).unwrap();
+    let cube = springcut::mesh::TriMesh::unit_cube();
+    std::fs::write(scenes.join("box.obj"), cube.to_obj("a box of 12 triangles", 6)).unwrap();
+    let ball_scene = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/mesh-cut.toml")).unwrap();
+    let box_scene = ball_scene
+        .replace("mesh = \"../meshes/sphere.obj\"", "mesh = \"box.obj\"")
+        .replace("scale = 0.4 ", "scale = 0.8 ")
+        .replace("spacing = 0.05", "spacing = 0.1");
+    assert!(box_scene.contains("box.obj") && box_scene.contains("scale = 0.8"), "the ball scene's lines changed");
+    std::fs::write(scenes.join("box.toml"), box_scene).unwrap();
+    let presses =
+        |from: u32, every: u32, n: u32| (0..n).map(|k| format!("{} key c\n", from + k * every)).collect::<String>();
+    let ball = "scenes/mesh-cut.toml".to_string();
+    let flows = [
+        ("paused", ball.clone(), format!("1 key space\n2 tool cut\n{}", presses(3, 1, 25)), 30, half_ball, 0.01),
+        ("playing", ball.clone(), format!("2 tool cut\n{}", presses(3, 2, 25)), 62, half_ball, 0.03),
+        ("continuous", ball, "2 tool cut\n2 set blade_speed 3\n3 key v\n".to_string(), 34, half_ball, 0.03),
+        (
+            "box",
+            scenes.join("box.toml").display().to_string(),
+            format!("1 key space\n2 tool cut\n{}", presses(3, 1, 25)),
+            30,
+            0.256,
+            0.01,
+        ),
+    ];
+    for (name, scene, script, frames, share, tolerance) in flows {
+        let dir = scenes.join(format!("export-{name}"));
+        let script = format!("{script}{frames} export-dir {}\n{} key e\n", dir.display(), frames + 1);
+        let (report, _) = run_app_on(&scene, &format!("flow-{name}"), &script, frames + 3);
+        assert_eq!(report["pieces"], 2, "{name}: {report}");
+        for n in 0..2 {
+            let volume = crate::cut_invariants::check_exported(&dir, n).signed_volume();
+            assert!((volume / share - 1.0).abs() < tolerance, "{name}: piece {n} encloses {volume} m³ of {share}");
+        }
+        assert!(!dir.join("piece-2.obj").exists(), "{name}: two pieces only");
     }
 }
 

@@ -74,8 +74,101 @@ pub fn pieces_of(surface: &Surface, x: &[Vec3], labels: &[u32], active: impl Fn(
         b.mesh.triangles.push(tri);
     }
     (pieces.into_iter())
-        .map(|(label, b)| PieceMesh { body: surface.body, label, mesh: b.mesh, normals: b.normals, points: b.points })
+        .map(|(label, b)| {
+            let piece = PieceMesh { body: surface.body, label, mesh: b.mesh, normals: b.normals, points: b.points };
+            without_tiny(piece)
+        })
         .collect()
+}
+
+/// A triangle flatter than this share of its piece's size is tiny: its corners are collinear
+/// within f32's rounding (a cut's cap around a vertex lying just off the blade's plane, once the
+/// body moved), and its normal is noise.
+const TINY_HEIGHT: f64 = 1e-7;
+
+/// An edge this share of its piece's size or shorter may be collapsed to rid a tiny triangle.
+const SHORT_EDGE: f64 = 1e-4;
+
+/// `piece` with its tiny triangles gone, each by collapsing its shortest edge (both its points
+/// one, at the first's position, and the two triangles on it dropped) where that edge is short
+/// and the collapse keeps the surface 2-manifold (the two points' only common neighbours are the
+/// two triangles' third corners). Closed stays closed; the shape moves by at most the edge's
+/// length. Points and vertices are renumbered in order of use.
+fn without_tiny(mut piece: PieceMesh) -> PieceMesh {
+    use std::collections::HashSet;
+    let (lo, hi) = piece.mesh.bounds();
+    let size = (hi - lo).as_dvec3().length();
+    let mut refused: HashSet<(u32, u32)> = HashSet::new();
+    let mut changed = false;
+    loop {
+        let (x, points) = (&piece.mesh.vertices, &piece.points);
+        let candidate = piece.mesh.triangles.iter().find_map(|t| {
+            let at = t.map(|v| x[v as usize].as_dvec3());
+            let length = |k: usize| at[k].distance(at[(k + 1) % 3]);
+            let longest = length(0).max(length(1)).max(length(2));
+            let height = (at[1] - at[0]).cross(at[2] - at[0]).length() / longest.max(f64::MIN_POSITIVE);
+            let k = (0..3).min_by(|&i, &j| length(i).total_cmp(&length(j)))?;
+            let (a, b) = (points[t[k] as usize], points[t[(k + 1) % 3] as usize]);
+            (height <= TINY_HEIGHT * size && length(k) <= SHORT_EDGE * size && !refused.contains(&(a, b)))
+                .then_some((a, b))
+        });
+        let Some((a, b)) = candidate else { break };
+        // The link condition, by points.
+        let mut around = [HashSet::new(), HashSet::new()];
+        let mut opposite = HashSet::new();
+        for t in &piece.mesh.triangles {
+            let q = t.map(|v| points[v as usize]);
+            for (k, p) in [a, b].into_iter().enumerate() {
+                if q.contains(&p) {
+                    around[k].extend(q.iter().copied().filter(|&r| r != p));
+                }
+            }
+            if q.contains(&a) && q.contains(&b) {
+                opposite.extend(q.iter().copied().filter(|&r| r != a && r != b));
+            }
+        }
+        let common: HashSet<u32> = around[0].intersection(&around[1]).copied().filter(|&r| r != a && r != b).collect();
+        if opposite.len() != 2 || common != opposite {
+            refused.extend([(a, b), (b, a)]);
+            continue;
+        }
+        let target = piece.points.iter().position(|&p| p == a).map(|v| piece.mesh.vertices[v]).unwrap_or_default();
+        for (v, p) in piece.points.iter_mut().enumerate() {
+            if *p == b {
+                *p = a;
+                piece.mesh.vertices[v] = target;
+            }
+        }
+        let points = &piece.points;
+        piece.mesh.triangles.retain(|t| {
+            let q = t.map(|v| points[v as usize]);
+            q[0] != q[1] && q[1] != q[2] && q[2] != q[0]
+        });
+        changed = true;
+    }
+    if changed { renumbered(piece) } else { piece }
+}
+
+/// `piece` with only the vertices its triangles use, and its points, each numbered in order of
+/// first use.
+fn renumbered(piece: PieceMesh) -> PieceMesh {
+    let mut vertex = vec![u32::MAX; piece.mesh.vertices.len()];
+    let mut point: HashMap<u32, u32> = HashMap::new();
+    let mut out = PieceMesh { mesh: TriMesh::default(), normals: Vec::new(), points: Vec::new(), ..piece };
+    for t in &piece.mesh.triangles {
+        let tri = t.map(|v| {
+            if vertex[v as usize] == u32::MAX {
+                vertex[v as usize] = out.mesh.vertices.len() as u32;
+                out.mesh.vertices.push(piece.mesh.vertices[v as usize]);
+                out.normals.push(piece.normals[v as usize]);
+                let next = point.len() as u32;
+                out.points.push(*point.entry(piece.points[v as usize]).or_insert(next));
+            }
+            vertex[v as usize]
+        });
+        out.mesh.triangles.push(tri);
+    }
+    out
 }
 
 /// The piece as Wavefront OBJ text, `comment` first: a `v` line per point of the surface, a
