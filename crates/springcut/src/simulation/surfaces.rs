@@ -94,17 +94,28 @@ impl Simulation {
             // as it is.
             let grown = self.surfaces.slits[n].as_ref().and_then(|o| o.window.merged(&window).map(|w| (w, o.closed)));
             // The blade's last step's surface, where it numbers the base's vertices as the base.
-            let (base, window, previous) = match (&self.surfaces.slits[n], grown) {
+            let (base, window, previous, decided) = match (&self.surfaces.slits[n], grown) {
                 (Some(open), Some((grown, _))) => {
                     let last = open
                         .points
                         .as_deref()
                         .map(|points| Previous::new(&self.surfaces.per_body[n], &open.base, points));
-                    (&open.base, grown, last)
+                    (&open.base, grown, last, open.decided.as_deref())
                 }
-                _ => (&self.surfaces.per_body[n], window, None),
+                _ => (&self.surfaces.per_body[n], window, None, None),
             };
-            let mesh = base.mesh(&x);
+            // The slit is made on the base where its vertices were decided (where the blade
+            // reached them), then put where they are now.
+            let current = base.mesh(&x);
+            let mesh = match decided {
+                Some(decided) => std::borrow::Cow::Owned(TriMesh {
+                    vertices: (current.vertices.iter().zip(decided))
+                        .map(|(&now, &then)| if then.is_finite() { then } else { now })
+                        .collect(),
+                    triangles: current.triangles.clone(),
+                }),
+                None => std::borrow::Cow::Borrowed(&current),
+            };
             let distances = mesh.vertices.iter().map(|&v| plane.signed_distance(v));
             let (lo, hi) = distances.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| (lo.min(d), hi.max(d)));
             if !(lo < 0.0 && hi >= 0.0) {
@@ -123,7 +134,10 @@ impl Simulation {
             // triangle may join two pieces.
             let (mut window, mut through) = (window, false);
             let (slit, cut, bindings) = loop {
-                let Ok(Some(slit)) = slit_by_plane(&mesh, &plane, &window, mode) else { continue 'bodies };
+                let Ok(Some(mut slit)) = slit_by_plane(&mesh, &plane, &window, mode) else { continue 'bodies };
+                if decided.is_some() {
+                    now(&mut slit, &mesh, &current, &plane);
+                }
                 let sides = Sides::new(plane, window, behind, &x);
                 let (cut, bindings) = rebind_slit(base, previous.as_ref(), &slit, &sides, &grid, &labels, &active);
                 let piece = |v: u32| labels[bindings.of(v as usize)[0].0 as usize];
@@ -136,6 +150,7 @@ impl Simulation {
             };
             let points =
                 (slit.origins.iter().zip(&slit.side)).skip(base.vertex_count()).map(|(&o, &s)| (o, s)).collect();
+            let decided = Some(reached(decided, &mesh, &plane, &window));
             let next = Surface { body: base.body, triangles: slit.mesh.triangles, cut, bindings };
             // The base moves into the open slit (bindings and all: 720 k entries on a
             // 100 k-triangle sphere, no copy).
@@ -146,7 +161,7 @@ impl Simulation {
                 }
                 None => std::mem::replace(&mut self.surfaces.per_body[n], next),
             };
-            self.surfaces.slits[n] = Some(OpenSlit { base, window, closed, points: Some(points) });
+            self.surfaces.slits[n] = Some(OpenSlit { base, window, closed, points: Some(points), decided });
             changed = true;
         }
         if changed {
@@ -188,6 +203,75 @@ impl Simulation {
         let comment = format!("springcut {}: step {}, t = {} s", env!("CARGO_PKG_VERSION"), self.steps, self.time());
         write_pieces(dir, &pieces, &comment)
     }
+}
+
+/// `slit` (of the base where its vertices were `decided`) with its vertices where they are now
+/// (the base `current`): an input vertex where it is; a point on an input edge at the same share
+/// of it; a point between two section points at the same share between them; any other (a
+/// window corner) moved as its vertices moved on average.
+fn now(slit: &mut Slit, decided: &TriMesh, current: &TriMesh, plane: &Plane) {
+    let then = |i: u32| decided.vertices[i as usize].as_dvec3();
+    let now = |i: u32| current.vertices[i as usize].as_dvec3();
+    // The share of segment p–q (then) nearest y.
+    let share = |p: DVec3, q: DVec3, y: DVec3| {
+        let pq = q - p;
+        if pq.length_squared() > 0.0 { ((y - p).dot(pq) / pq.length_squared()).clamp(0.0, 1.0) } else { 0.0 }
+    };
+    // Where the plane crossed edge a–b then, as (then, now).
+    let crossing = |[a, b]: [u32; 2]| {
+        let (da, db) = (plane.signed_distance(then(a).as_vec3()), plane.signed_distance(then(b).as_vec3()));
+        let t = if da == db { 0.0 } else { (da / (da - db)).clamp(0.0, 1.0) };
+        (then(a).lerp(then(b), t), now(a).lerp(now(b), t))
+    };
+    for (v, origin) in slit.origins.iter().enumerate() {
+        let y = slit.mesh.vertices[v].as_dvec3();
+        let moved = match *origin {
+            SlitOrigin::Source(i) => now(i),
+            SlitOrigin::Near([a, b]) => {
+                let t = share(then(a), then(b), y);
+                now(a).lerp(now(b), t) + (y - then(a).lerp(then(b), t))
+            }
+            SlitOrigin::OnSection([e, f]) => {
+                let ((p, p_now), (q, q_now)) = (crossing(e), crossing(f));
+                let t = share(p, q, y);
+                p_now.lerp(q_now, t) + (y - p.lerp(q, t))
+            }
+            SlitOrigin::Corner([a, b]) => y + (now(a) - then(a) + now(b) - then(b)) / 2.0,
+        };
+        slit.mesh.vertices[v] = moved.as_vec3();
+    }
+}
+
+/// The positions the slit decided the base's vertices at (`decided`, NaN where not yet), with
+/// those of every triangle the plane crosses or touches inside `window` now decided at `mesh`'s
+/// (the positions this step decided them at).
+fn reached(decided: Option<&[Vec3]>, mesh: &TriMesh, plane: &Plane, window: &Window) -> Vec<Vec3> {
+    let mut out = decided.map_or_else(|| vec![Vec3::NAN; mesh.vertices.len()], <[Vec3]>::to_vec);
+    let d: Vec<f64> = mesh.vertices.iter().map(|&v| plane.signed_distance(v)).collect();
+    let n = plane.normal.as_dvec3();
+    let on_plane = |p: DVec3, dp: f64| p - n * dp;
+    for t in &mesh.triangles {
+        let reached = (0..3).any(|k| {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            let (pa, pb) = (mesh.vertices[a].as_dvec3(), mesh.vertices[b].as_dvec3());
+            if d[a] == 0.0 {
+                window.contains(pa)
+            } else if (d[a] < 0.0) != (d[b] < 0.0) {
+                let x = pa.lerp(pb, d[a] / (d[a] - d[b]));
+                window.contains(on_plane(x, plane.normal.as_dvec3().dot(x) - plane.offset as f64))
+            } else {
+                false
+            }
+        });
+        if reached {
+            for &v in t {
+                if !out[v as usize].is_finite() {
+                    out[v as usize] = mesh.vertices[v as usize];
+                }
+            }
+        }
+    }
+    out
 }
 
 /// The length of `mesh`'s bounding box's diagonal.

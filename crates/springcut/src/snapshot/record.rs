@@ -172,7 +172,7 @@ pub(super) struct SlitRecord {
 
 impl SlitRecord {
     pub(super) fn of(s: &OpenSlit) -> Self {
-        let OpenSlit { base, window, closed, points: _ } = s;
+        let OpenSlit { base, window, closed, points: _, decided: _ } = s;
         let Window { origin, edge, along, length, v } = *window;
         Self {
             base: SurfaceRecord::of(base),
@@ -191,7 +191,7 @@ impl SlitRecord {
         let [origin, edge, along] = [origin, edge, along].map(glam::DVec3::from_array);
         let window = Window { origin, edge, along, length, v };
         let points = points.map(|p| p.into_iter().map(PointRecord::into_point).collect());
-        OpenSlit { base: base.into_surface(), window, closed, points }
+        OpenSlit { base: base.into_surface(), window, closed, points, decided: None }
     }
 }
 
