@@ -106,15 +106,14 @@ impl Simulation {
             };
             // The slit is made on the base where its vertices were decided (where the blade
             // reached them), then put where they are now.
-            let current = base.mesh(&x);
-            let mesh = match decided {
-                Some(decided) => std::borrow::Cow::Owned(TriMesh {
-                    vertices: (current.vertices.iter().zip(decided))
-                        .map(|(&now, &then)| if then.is_finite() { then } else { now })
-                        .collect(),
-                    triangles: current.triangles.clone(),
-                }),
-                None => std::borrow::Cow::Borrowed(&current),
+            let mut mesh = base.mesh(&x);
+            let current = match decided {
+                Some(decided) => {
+                    let then = (mesh.vertices.iter().zip(decided)).map(|(&now, &then)| if then.is_finite() { then } else { now });
+                    let then = then.collect();
+                    Some(std::mem::replace(&mut mesh.vertices, then))
+                }
+                None => None,
             };
             let distances = mesh.vertices.iter().map(|&v| plane.signed_distance(v));
             let (lo, hi) = distances.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| (lo.min(d), hi.max(d)));
@@ -135,13 +134,16 @@ impl Simulation {
             let (mut window, mut through) = (window, false);
             let (slit, cut, bindings) = loop {
                 let Ok(Some(mut slit)) = slit_by_plane(&mesh, &plane, &window, mode) else { continue 'bodies };
-                if decided.is_some() {
-                    now(&mut slit, &mesh, &current, &plane);
+                if let Some(current) = &current {
+                    now(&mut slit, &mesh, current, &plane, base.vertex_count());
                 }
                 let sides = Sides::new(plane, window, behind, &x);
                 let (cut, bindings) = rebind_slit(base, previous.as_ref(), &slit, &sides, &grid, &labels, &active);
                 let piece = |v: u32| labels[bindings.of(v as usize)[0].0 as usize];
-                let joins = |t: &[u32; 3]| piece(t[0]) != piece(t[1]) || piece(t[1]) != piece(t[2]);
+                // Only a triangle with a new point (on the section) can join two pieces.
+                let new = base.vertex_count() as u32;
+                let joins = |t: &&[u32; 3]| piece(t[0]) != piece(t[1]) || piece(t[1]) != piece(t[2]);
+                let joins = |t: &[u32; 3]| t.iter().any(|&v| v >= new) && joins(&t);
                 if through || !slit.mesh.triangles.iter().any(joins) {
                     break (slit, cut, bindings);
                 }
@@ -209,9 +211,11 @@ impl Simulation {
 /// (the base `current`): an input vertex where it is; a point on an input edge at the same share
 /// of it; a point between two section points at the same share between them; any other (a
 /// window corner) moved as its vertices moved on average.
-fn now(slit: &mut Slit, decided: &TriMesh, current: &TriMesh, plane: &Plane) {
+fn now(slit: &mut Slit, decided: &TriMesh, current: &[Vec3], plane: &Plane, base: usize) {
     let then = |i: u32| decided.vertices[i as usize].as_dvec3();
-    let now = |i: u32| current.vertices[i as usize].as_dvec3();
+    let now = |i: u32| current[i as usize].as_dvec3();
+    // The base's vertices keep their numbers: where they are now.
+    slit.mesh.vertices[..base].copy_from_slice(&current[..base]);
     // The share of segment p–q (then) nearest y.
     let share = |p: DVec3, q: DVec3, y: DVec3| {
         let pq = q - p;
@@ -223,7 +227,7 @@ fn now(slit: &mut Slit, decided: &TriMesh, current: &TriMesh, plane: &Plane) {
         let t = if da == db { 0.0 } else { (da / (da - db)).clamp(0.0, 1.0) };
         (then(a).lerp(then(b), t), now(a).lerp(now(b), t))
     };
-    for (v, origin) in slit.origins.iter().enumerate() {
+    for (v, origin) in slit.origins.iter().enumerate().skip(base) {
         let y = slit.mesh.vertices[v].as_dvec3();
         let moved = match *origin {
             SlitOrigin::Source(i) => now(i),
