@@ -9,9 +9,9 @@
 //! and coned from a point on the plane, so the section contributes nothing).
 //!
 //! The property test is deterministic (a seeded generator); `cargo test --test suite
-//! cut_invariants::` runs its quick form, and `SPRINGCUT_CUT_CASES=N` (e.g. 100000, in a release
-//! build) a larger one: `SPRINGCUT_CUT_CASES=100000 cargo test --release --test suite
-//! cut_invariants::property -- --nocapture`.
+//! cut_invariants::` runs its quick form (800 cases, about 5 100 cuts, 9 s on the 2-core VM), and
+//! `SPRINGCUT_CUT_CASES=N` a larger one: `SPRINGCUT_CUT_CASES=8000 cargo test --test suite
+//! cut_invariants::property -- --nocapture` (about 64 000 cuts, 105 s there).
 
 use glam::{DVec3, Vec3};
 use springcut::mesh::TriMesh;
@@ -381,8 +381,9 @@ fn check_split(mesh: &TriMesh, plane: &Plane, limits: &mut Vec<String>) -> Resul
         let got = if side.is_empty() { 0.0 } else { side.mesh.signed_volume() };
         let want = reference_volume(mesh, &[(*plane, below)], apex);
         // The exact split within f32 positions' rounding (a few steps of the largest
-        // coordinate, over the surface's area).
-        if (got - want).abs() > 1e-5 * whole + rounding(mesh) {
+        // coordinate, over the surface's area) and the split's tolerance (a vertex within 1e-5
+        // of the size from the plane is on it: the surface near the plane moves by at most that).
+        if (got - want).abs() > 1e-5 * whole + rounding(mesh) + snapping(mesh) {
             return Err(format!("{} side's volume {got} against {want}", if below { "below" } else { "above" }));
         }
         // Cut-face vertices on the plane.
@@ -400,18 +401,28 @@ fn check_split(mesh: &TriMesh, plane: &Plane, limits: &mut Vec<String>) -> Resul
     Ok([split.below.mesh, split.above.mesh])
 }
 
-/// How much f32 rounding of `mesh`'s positions may change a volume: four steps of its largest
-/// coordinate over its area.
-fn rounding(mesh: &TriMesh) -> f64 {
-    let (lo, hi) = mesh.bounds();
-    let largest = lo.abs().max(hi.abs()).max_element() as f64;
-    let area: f64 = (mesh.triangles.iter())
+/// The surface's area.
+fn area(mesh: &TriMesh) -> f64 {
+    (mesh.triangles.iter())
         .map(|t| {
             let [a, b, c] = t.map(|i| mesh.vertices[i as usize].as_dvec3());
             (b - a).cross(c - a).length() / 2.0
         })
-        .sum();
-    4.0 * f32::EPSILON as f64 * largest * area
+        .sum()
+}
+
+/// How much f32 rounding of `mesh`'s positions may change a volume: four steps of its largest
+/// coordinate over its area.
+fn rounding(mesh: &TriMesh) -> f64 {
+    let (lo, hi) = mesh.bounds();
+    4.0 * f32::EPSILON as f64 * lo.abs().max(hi.abs()).max_element() as f64 * area(mesh)
+}
+
+/// How much the split's tolerance may change a side's volume: 1e-5 of the largest extent over
+/// the surface's area (a bound: only the part within the tolerance of the plane moves).
+fn snapping(mesh: &TriMesh) -> f64 {
+    let (lo, hi) = mesh.bounds();
+    1e-5 * (hi - lo).max_element() as f64 * area(mesh)
 }
 
 /// A blade sweeping `plane` across `mesh` in steps of `step` (a share of the mesh's size): the

@@ -109,7 +109,8 @@ impl Simulation {
             let mut mesh = base.mesh(&x);
             let current = match decided {
                 Some(decided) => {
-                    let then = (mesh.vertices.iter().zip(decided)).map(|(&now, &then)| if then.is_finite() { then } else { now });
+                    let then = (mesh.vertices.iter().zip(decided))
+                        .map(|(&now, &then)| if then.is_finite() { then } else { now });
                     let then = then.collect();
                     Some(std::mem::replace(&mut mesh.vertices, then))
                 }
