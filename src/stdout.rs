@@ -23,7 +23,7 @@ pub fn write(text: std::fmt::Arguments<'_>) {
     }
 }
 
-/// `println!` through [`write`]: a closed stdout drops the line instead of panicking.
+/// `println!` through [`write()`]: a closed stdout drops the line instead of panicking.
 #[macro_export]
 macro_rules! outln {
     ($($arg:tt)*) => {

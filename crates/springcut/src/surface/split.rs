@@ -2,7 +2,7 @@
 //! by the plane's section of the solid.
 //!
 //! **Which side a vertex is on.** Below, on or above the plane: a vertex within the split's
-//! tolerance of it ([`tolerance`]: a millionth of the mesh's size) is on it. An off-plane vertex
+//! tolerance of it (`tolerance`: 1e-5 of the mesh's size) is on it. An off-plane vertex
 //! has one copy, on its side; a vertex on the plane is a point of the section with a copy on each
 //! side that uses it, as is each point where an edge crosses the plane (strictly between its
 //! ends). So the plane passing through vertices, along edges or containing faces makes no
