@@ -8,6 +8,7 @@ use crate::error::Error;
 use crate::report::EngineKind;
 use crate::snapshot::Snapshot;
 use crate::state::State;
+use crate::surface::slit::OpenSlit;
 use crate::uniforms::KernelParams;
 
 impl Simulation {
@@ -52,7 +53,10 @@ impl Simulation {
             user_forces: external.iter().map(|(&i, f)| f.to_entry(i)).collect(),
             engine: engine.export_state()?,
             surfaces: surfaces.clone(),
-            slits: slits.clone(),
+            // Where the slit decided its vertices is not kept (a file has no room for it): a
+            // restored blade decides them where they are at its next step, in memory as from a
+            // file.
+            slits: slits.iter().map(|s| s.clone().map(|s| OpenSlit { decided: None, ..s })).collect(),
         })
     }
 
