@@ -55,3 +55,24 @@ pub(crate) fn engines(scene: &Scene) -> Vec<Simulation> {
     }
     sims
 }
+
+/// Runs the `springcut` binary from the repository root: its exit code, stdout and stderr.
+#[cfg(feature = "cli")]
+pub(crate) fn springcut(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_springcut"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("springcut runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+/// One line of the binary's output as JSON.
+#[cfg(feature = "cli")]
+pub(crate) fn json(line: &str) -> serde_json::Value {
+    serde_json::from_str(line.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {line}"))
+}

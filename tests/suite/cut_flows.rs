@@ -19,7 +19,7 @@ use springcut::{Blade, BodyDesc, CutMode, Scene, Simulation};
 
 /// Each piece's surface as the simulation holds it, by piece label (the label of each
 /// triangle's first vertex's heaviest particle), with the vertices it uses.
-fn pieces(sim: &Simulation) -> Vec<(u32, TriMesh)> {
+pub(crate) fn pieces(sim: &Simulation) -> Vec<(u32, TriMesh)> {
     let (x, labels) = (sim.positions().unwrap(), sim.piece_labels().unwrap());
     let mut by_label: std::collections::BTreeMap<u32, TriMesh> = Default::default();
     for surface in sim.surfaces() {

@@ -27,22 +27,9 @@ fn vertical_blade(x: f32) -> Blade {
     Blade::new(Vec3::new(x, 0.05, 0.1), Vec3::new(x, 0.05, 3.9), Vec3::new(x, 2.9, 0.1), 2.9).unwrap()
 }
 
-/// Each piece's surface as the simulation holds it (vertices shared by index), grouped by the
-/// piece label of each triangle's first vertex's heaviest particle.
+/// Each piece's surface as the simulation holds it (vertices shared by index), by piece label.
 fn pieces(sim: &Simulation) -> Vec<TriMesh> {
-    let (x, labels) = (sim.positions().unwrap(), sim.piece_labels().unwrap());
-    let mut by_label: std::collections::BTreeMap<u32, TriMesh> = Default::default();
-    for surface in sim.surfaces() {
-        let whole = surface.mesh(&x);
-        for t in &surface.triangles {
-            let label = labels[surface.anchor(t[0] as usize) as usize];
-            let piece = by_label
-                .entry(label)
-                .or_insert_with(|| TriMesh { vertices: whole.vertices.clone(), triangles: Vec::new() });
-            piece.triangles.push(*t);
-        }
-    }
-    by_label.into_values().collect()
+    crate::cut_flows::pieces(sim).into_iter().map(|(_, mesh)| mesh).collect()
 }
 
 /// Closed by index: every edge in exactly two triangles, run both ways.
