@@ -492,14 +492,20 @@ fn backend_label(backend: springcut::Backend) -> &'static str {
     }
 }
 
+/// The Stats panel's throughput line: the rate of the steps the engine computed in the last
+/// frame, or that it computed none (everything asleep).
+pub(crate) fn rate_text(particle_steps: Option<f64>) -> String {
+    match particle_steps {
+        Some(rate) => format!("{:.2} M particle-steps/s", rate / 1e6),
+        None => "asleep: no step computed (0 particle-steps/s)".into(),
+    }
+}
+
 fn stats(p: &mut EguiUi, ui: &Ui) {
     egui::CollapsingHeader::new("Stats").default_open(true).show(p, |p| {
         let s = &ui.stats;
         p.label(format!("{:.1} FPS, simulation {:.2} ms/frame", s.fps, s.sim_ms));
-        match s.particle_steps {
-            Some(rate) => p.label(format!("{:.2} M particle-steps/s", rate / 1e6)),
-            None => p.label("asleep: no step computed (0 particle-steps/s)"),
-        };
+        p.label(rate_text(s.particle_steps));
         p.label(format!("{} particles, {} springs, {} pieces", s.particles, s.springs, s.pieces));
         if let Some(r) = s.solver {
             p.label(format!("solver: {} CG iterations, residual {:.1e}", r.iterations, r.relative_residual));

@@ -48,6 +48,8 @@ impl App {
                 (0..s.lattice.len()).map(|i| b.particle_mass_at(&s.lattice, i) as f64).sum::<f64>()
             }).sum::<f64>(),
             "state_hash": sim.velocities().ok().map(|u| state_hash(&x, &u)),
+            // The Stats panel's throughput line as it reads on the last frame.
+            "stats_rate": super::panels::rate_text(self.ui.stats.particle_steps),
         }))
     }
 }

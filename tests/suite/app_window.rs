@@ -326,3 +326,21 @@ fn the_app_picks_the_faster_engine_and_switches_it_live() {
     assert!(a.distance(vec3(&stay["centroid_start"])) > 0.02, "the drag moves the block");
     assert!(a.distance(b) < 1e-3, "switching engines moved the block: {a} vs {b}");
 }
+
+/// The Stats panel claims a rate only for steps the engine computed: a small cube resting on
+/// the floor shows its rate while it settles, and "asleep" once it sleeps (before, it showed
+/// the rate of steps it skipped).
+#[test]
+fn the_stats_panel_says_asleep_once_the_body_sleeps() {
+    let dir = std::env::temp_dir().join(format!("springcut-app-asleep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("rest.toml");
+    std::fs::write(&scene, "[[body]]\nsize = [0.4, 0.4, 0.4]\nspacing = 0.1\norigin = [1.8, 0.05, 1.8]\n").unwrap();
+    let scene = scene.to_str().unwrap();
+    let (settling, _) = run_app_on(scene, "settling", "", 3);
+    let rate = settling["stats_rate"].as_str().unwrap();
+    assert!(rate.ends_with("M particle-steps/s") && !rate.contains("asleep"), "{settling}");
+    // About 2 s of simulated time (4 000 steps) to sleep; 300 frames are 5 s.
+    let (rested, _) = run_app_on(scene, "rested", "", 300);
+    assert!(rested["stats_rate"].as_str().unwrap().starts_with("asleep"), "{rested}");
+}

@@ -5,13 +5,10 @@
 //! surface is checked (`cut_invariants::defects`): closed by index, 2-manifold, wound out, no
 //! zero-area or repeated face; each vertex bound only to particles of its own piece; at the end
 //! the volumes against the exact split of the mesh (within 1 % at rest, 3 % once it moved).
-//! Tiny triangles (flat within f32 rounding) are counted, not failed (`cut_invariants::judge`).
+//! Not even a tiny triangle (flat within f32 rounding) is allowed, on a moving body as at rest.
 
 use crate::common;
-use crate::cut_invariants::{Defects, defects, fine_box};
-
-/// Tiny triangles met, over all flows (printed with `--nocapture`).
-static TINY: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+use crate::cut_invariants::{defects, fine_box};
 
 use glam::Vec3;
 use springcut::mesh::TriMesh;
@@ -36,20 +33,15 @@ pub(crate) fn pieces(sim: &Simulation) -> Vec<(u32, TriMesh)> {
     by_label.into_iter().collect()
 }
 
-/// What must hold after every blade step: every piece's surface free of defects, and every
-/// vertex of a piece bound only to particles of that piece once the cut is through it. On a
-/// body that moves between blade steps (`moving`), a cap triangle of a cluster of tiny ones may
-/// also be flat (its corners collinear in f32 once the body moved): counted with the tiny ones.
-fn check_step(sim: &Simulation, what: &str, moving: bool) {
+/// What must hold after every blade step: every piece's surface free of defects (not even a
+/// tiny triangle: a moving body's vertices graze the plane just beyond the split's tolerance
+/// all the time, and the split merges the crowded section points that would make them), and
+/// every vertex of a piece bound only to particles of that piece once the cut is through it.
+fn check_step(sim: &Simulation, what: &str) {
     let labels = sim.piece_labels().unwrap();
     for (label, mesh) in pieces(sim) {
-        // Tiny triangles (flat within f32 rounding, where a vertex lies just beyond the split's
-        // tolerance of the plane, as a moving body's do) are counted, not failed: see
-        // `cut_invariants::judge`.
         let d = defects(&mesh);
-        let flat = if moving { d.degenerate } else { 0 };
-        TINY.fetch_add(d.tiny + flat, std::sync::atomic::Ordering::Relaxed);
-        assert!(Defects { tiny: 0, degenerate: d.degenerate - flat, ..d }.none(), "{what}: piece {label}: {d:?}");
+        assert!(d.none(), "{what}: piece {label}: {d:?}");
     }
     for surface in sim.surfaces() {
         for t in &surface.triangles {
@@ -75,7 +67,7 @@ fn cut_through(sim: &mut Simulation, blade: &mut Blade, steps: u64, what: &str) 
             break; // the blade left the room
         }
         n += 1;
-        check_step(sim, &format!("{what}, blade step {n}"), steps > 0);
+        check_step(sim, &format!("{what}, blade step {n}"));
         sim.step(steps).unwrap();
     }
     n
@@ -132,9 +124,8 @@ fn the_mesh_ball_cut_while_playing_or_continuously_stays_closed() {
         cut_through(&mut sim, &mut blade.clone(), (frame * between) as u64, &what);
         // The halves fall apart: a few frames more, then the volumes.
         sim.step(4 * frame as u64).unwrap();
-        check_step(&sim, &what, true);
+        check_step(&sim, &what);
         assert_halves(&sim, 0.03, &what);
-        eprintln!("{what}: {} tiny triangles met so far", TINY.load(std::sync::atomic::Ordering::Relaxed));
     }
 }
 
@@ -197,5 +188,62 @@ fn crossing_cuts_of_the_ball_give_four_closed_quarters() {
             let v = mesh.signed_volume();
             assert!((v / quarter - 1.0).abs() < 0.01, "{what}: piece {label} encloses {v} of {quarter}");
         }
+    }
+}
+
+/// The blade backed up (the app's B) part way through and stepped on again while the ball
+/// plays: backing up cuts nothing, the steps back over the part already cut change nothing
+/// there, and the cut then goes on through to two closed halves, checked at every step.
+#[test]
+fn the_ball_cut_with_the_blade_backed_up_part_way_stays_closed() {
+    let (scene, mut blade) = ball(0.04);
+    let between = scene.resolved_params().unwrap().substeps as u64 / 4;
+    let mut sim = Simulation::new(&scene, springcut::Backend::Cpu).unwrap();
+    let what = "Cpu, backed up";
+    for n in 0..12 {
+        sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        check_step(&sim, &format!("{what}, blade step {n}"));
+        sim.step(between).unwrap();
+    }
+    let before = sim.surface_revision();
+    for _ in 0..4 {
+        blade.back_up();
+    }
+    // Forward again over the part already cut: nothing new to cut until it passes where it was.
+    for n in 0..4 {
+        sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        check_step(&sim, &format!("{what}, forward again {n}"));
+        sim.step(between).unwrap();
+    }
+    assert_eq!(sim.surface_revision(), before, "{what}: stepping back over the cut part changed the surface");
+    cut_through(&mut sim, &mut blade, between, what);
+    sim.step(4 * scene.resolved_params().unwrap().substeps as u64).unwrap();
+    check_step(&sim, what);
+    assert_halves(&sim, 0.03, what);
+}
+
+/// A snapshot of the ball saved part way through a cut while it plays, read back from its
+/// bytes and played on with the same blade: the same surfaces, bit for bit, as the run that was
+/// never interrupted (where each slit vertex was decided is in the file, format 6).
+#[test]
+fn a_ball_cut_while_playing_continues_its_slit_after_a_restore() {
+    let (scene, mut blade) = ball(0.04);
+    let between = scene.resolved_params().unwrap().substeps as u64 / 4;
+    let mut sim = Simulation::new(&scene, springcut::Backend::Cpu).unwrap();
+    for _ in 0..14 {
+        sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        sim.step(between).unwrap();
+    }
+    let bytes = sim.snapshot().unwrap().to_bytes().unwrap();
+    let snapshot = springcut::Snapshot::from_bytes(&bytes).unwrap();
+    let mut back = Simulation::from_snapshot(&snapshot, springcut::Backend::Cpu).unwrap();
+    let mut again = blade;
+    for n in 0..8 {
+        sim.advance_blade(&mut blade, CutMode::Swept).unwrap();
+        back.advance_blade(&mut again, CutMode::Swept).unwrap();
+        assert!(back.surfaces() == sim.surfaces(), "blade step {n} after the restore: the slits differ");
+        check_step(&back, &format!("restored, blade step {n}"));
+        sim.step(between).unwrap();
+        back.step(between).unwrap();
     }
 }

@@ -540,8 +540,9 @@ fn property_every_cut_of_every_shape_leaves_closed_pieces_of_the_exact_volumes()
         eprintln!("{}\n    {}", f.case, f.what);
     }
     assert!(failures.is_empty(), "{} of {cases} cases failed (the first above)", failures.len());
-    // The known limits stay rare: under one cut in a hundred.
-    assert!(limits.len() * 100 <= cuts, "{} of {cuts} cuts met a known limit", limits.len());
+    // The known limits stay rare: under one cut in a thousand (63 583 cuts at 8 000 cases met
+    // 39; 433 before the split merged crowded section points).
+    assert!(limits.len() * 1000 <= cuts, "{} of {cuts} cuts met a known limit", limits.len());
 }
 
 #[test]
@@ -562,4 +563,24 @@ fn the_checks_catch_what_they_look_for() {
     let mut flipped = cube.clone();
     flipped.triangles.iter_mut().for_each(|t| t.swap(1, 2));
     assert!(defects(&flipped).inward && defects(&flipped).open == 0);
+}
+
+/// A plane along a torus's edge whose two faces both dip below it (found by the property test,
+/// case 821): the solid below is two wedges meeting along the edge, which the split gives as
+/// two closed, 2-manifold wedges (each with its own copies of the edge's points), not one
+/// surface with four triangles on an edge.
+#[test]
+fn a_plane_touching_a_valley_edge_leaves_two_wedges_not_a_pinch() {
+    let mesh = TriMesh::torus(1.0, 0.35, 24, 12);
+    let plane = Plane { normal: Vec3::new(0.33845216, -0.2577049, 0.90500736), offset: 0.6251491 };
+    let mut met = Vec::new();
+    let [below, above] = check_split(&mesh, &plane, &mut met).unwrap();
+    assert!(met.is_empty(), "{met:?}");
+    assert_eq!((defects(&below), defects(&above)), (Defects::default(), Defects::default()));
+    // The edge the plane lies along: its two faces are below, and both its ends are on the plane.
+    let on = |v: Vec3| plane.signed_distance(v).abs() < 1e-6;
+    let pinched = below.vertices.iter().filter(|&&v| on(v)).count();
+    let unique: std::collections::HashSet<[u32; 3]> =
+        below.vertices.iter().filter(|&&v| on(v)).map(|v| v.to_array().map(f32::to_bits)).collect();
+    assert!(pinched > unique.len(), "the wedges share no copied point: {pinched} on the plane");
 }

@@ -242,12 +242,13 @@ fn a_snapshot_that_does_not_fit_its_scene_is_refused_and_changes_nothing() {
     let good = sim.snapshot().unwrap().to_bytes().unwrap();
     // After the record (format 3) come the surfaces: per body (body, triangles, cut flags,
     // binding rows, entries) in postcard's encoding, as docs/snapshots.md gives them; then
-    // (format 4) each body's slit in progress and (format 5) its new points, none here.
+    // (format 4) each body's slit in progress, (format 5) its new points and (format 6) where
+    // it decided its vertices, none here.
     let surfaces: Vec<_> = (sim.surfaces().iter())
         .map(|s| (s.body as u64, &s.triangles, &s.cut, &s.bindings.offsets, &s.bindings.entries))
         .collect();
     let slits = postcard::to_stdvec(&vec![None::<u8>; surfaces.len()]).unwrap().len();
-    let stale_at = good.len() - postcard::to_stdvec(&surfaces).unwrap().len() - 2 * slits - 36;
+    let stale_at = good.len() - postcard::to_stdvec(&surfaces).unwrap().len() - 3 * slits - 36;
     let last_label_at = stale_at - 4 * (1 + 64 * 4) - 1;
     assert_eq!((good[stale_at], good[stale_at + 1], good[stale_at + 2]), (0, 1, 50), "the layout the docs give");
     assert_eq!(good[last_label_at], 0);

@@ -8,7 +8,6 @@ use crate::error::Error;
 use crate::report::EngineKind;
 use crate::snapshot::Snapshot;
 use crate::state::State;
-use crate::surface::slit::OpenSlit;
 use crate::uniforms::KernelParams;
 
 impl Simulation {
@@ -53,10 +52,7 @@ impl Simulation {
             user_forces: external.iter().map(|(&i, f)| f.to_entry(i)).collect(),
             engine: engine.export_state()?,
             surfaces: surfaces.clone(),
-            // Where the slit decided its vertices is not kept (a file has no room for it): a
-            // restored blade decides them where they are at its next step, in memory as from a
-            // file.
-            slits: slits.iter().map(|s| s.clone().map(|s| OpenSlit { decided: None, ..s })).collect(),
+            slits: slits.clone(),
         })
     }
 
@@ -159,7 +155,7 @@ mod tests {
         old
     }
 
-    /// A version-2 file is a version-5 one without the surfaces, slits and their points after
+    /// A version-2 file is a version-6 one without the surfaces, slits and their points after
     /// the record: it reads, with no surfaces, and the simulation makes them anew from the scene.
     #[test]
     fn a_version_2_file_reads_without_surfaces() {
@@ -169,13 +165,13 @@ mod tests {
         assert_eq!((snapshot.surfaces.len(), snapshot.slits.len()), (1, 1));
         snapshot.surfaces.clear();
         snapshot.slits.clear();
-        let read = Snapshot::from_bytes(&older(&snapshot, &[0, 0, 0], 2)).unwrap();
+        let read = Snapshot::from_bytes(&older(&snapshot, &[0, 0, 0, 0], 2)).unwrap();
         assert!(read.surfaces.is_empty());
         let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
         assert_eq!(resumed.surfaces(), sim.surfaces(), "made anew from the scene");
     }
 
-    /// A version-3 file is a version-5 one without the slits in progress and their points: it
+    /// A version-3 file is a version-6 one without the slits in progress and their points: it
     /// reads, with its surfaces and no slit.
     #[test]
     fn a_version_3_file_reads_without_slits() {
@@ -183,14 +179,14 @@ mod tests {
         let sim = Simulation::new(&scene, Backend::Cpu).unwrap();
         let mut snapshot = sim.snapshot().unwrap();
         snapshot.slits.clear();
-        let read = Snapshot::from_bytes(&older(&snapshot, &[0, 0], 3)).unwrap();
+        let read = Snapshot::from_bytes(&older(&snapshot, &[0, 0, 0], 3)).unwrap();
         assert!(read.slits.is_empty());
         assert_eq!(read.surfaces, snapshot.surfaces);
         let resumed = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
         assert_eq!(resumed.surfaces.slits, vec![None]);
     }
 
-    /// A version-4 file is a version-5 one without the slits' new points: it reads with its
+    /// A version-4 file is a version-6 one without the slits' new points and decisions: it reads with its
     /// slit in progress, which the blade continues, binding the slit's points anew, to the same
     /// closed surface (by position) as an uninterrupted blade.
     #[test]
@@ -209,9 +205,15 @@ mod tests {
         }
         let mut snapshot = sim.snapshot().unwrap();
         assert!(snapshot.slits[0].as_ref().is_some_and(|s| s.points.is_some()), "a slit in progress");
-        snapshot.slits[0].as_mut().unwrap().points = None; // written as one `None`: two bytes
-        let read = Snapshot::from_bytes(&older(&snapshot, &[1, 0], 4)).unwrap();
+        // Each written as one `None`: two bytes.
+        let slit = snapshot.slits[0].as_mut().unwrap();
+        (slit.points, slit.decided) = (None, None);
+        let read = Snapshot::from_bytes(&older(&snapshot, &[1, 0, 1, 0], 4)).unwrap();
         assert_eq!(read.slits, snapshot.slits);
+        // A version-5 file has the points but not the decisions.
+        let mut v5 = sim.snapshot().unwrap();
+        v5.slits[0].as_mut().unwrap().decided = None;
+        assert_eq!(Snapshot::from_bytes(&older(&v5, &[1, 0], 5)).unwrap().slits, v5.slits);
         let mut back = Simulation::from_snapshot(&read, Backend::Cpu).unwrap();
         let mut again = blade;
         for _ in 0..3 {

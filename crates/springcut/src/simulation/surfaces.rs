@@ -109,8 +109,7 @@ impl Simulation {
             let mut mesh = base.mesh(&x);
             let current = match decided {
                 Some(decided) => {
-                    let then = (mesh.vertices.iter().zip(decided))
-                        .map(|(&now, &then)| if then.is_finite() { then } else { now });
+                    let then = (mesh.vertices.iter().zip(decided)).map(|(&now, &then)| then.unwrap_or(now));
                     let then = then.collect();
                     Some(std::mem::replace(&mut mesh.vertices, then))
                 }
@@ -247,11 +246,11 @@ fn now(slit: &mut Slit, decided: &TriMesh, current: &[Vec3], plane: &Plane, base
     }
 }
 
-/// The positions the slit decided the base's vertices at (`decided`, NaN where not yet), with
+/// The positions the slit decided the base's vertices at (`decided`, `None` where not yet), with
 /// those of every triangle the plane crosses or touches inside `window` now decided at `mesh`'s
 /// (the positions this step decided them at).
-fn reached(decided: Option<&[Vec3]>, mesh: &TriMesh, plane: &Plane, window: &Window) -> Vec<Vec3> {
-    let mut out = decided.map_or_else(|| vec![Vec3::NAN; mesh.vertices.len()], <[Vec3]>::to_vec);
+fn reached(decided: Option<&[Option<Vec3>]>, mesh: &TriMesh, plane: &Plane, window: &Window) -> Vec<Option<Vec3>> {
+    let mut out = decided.map_or_else(|| vec![None; mesh.vertices.len()], <[Option<Vec3>]>::to_vec);
     let d: Vec<f64> = mesh.vertices.iter().map(|&v| plane.signed_distance(v)).collect();
     let n = plane.normal.as_dvec3();
     let on_plane = |p: DVec3, dp: f64| p - n * dp;
@@ -270,9 +269,7 @@ fn reached(decided: Option<&[Vec3]>, mesh: &TriMesh, plane: &Plane, window: &Win
         });
         if reached {
             for &v in t {
-                if !out[v as usize].is_finite() {
-                    out[v as usize] = mesh.vertices[v as usize];
-                }
+                out[v as usize].get_or_insert(mesh.vertices[v as usize]);
             }
         }
     }

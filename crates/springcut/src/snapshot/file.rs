@@ -14,17 +14,22 @@ use crate::error::{Error, SnapshotFault};
 /// The first eight bytes of every snapshot file. The high first byte catches a transfer that
 /// strips the eighth bit, the newline one that rewrites line ends (as PNG's signature does).
 pub(crate) const MAGIC: [u8; 8] = *b"\x89SPRCUT\n";
-/// The format version this build writes: 5 since the slits' new points follow the slits in
-/// progress (which since 4 follow the surfaces, which since 3 follow the record). Version 4
-/// still reads, its blades' next steps binding the slit's vertices afresh; version 3 with no
+/// The format version this build writes: 6 since where each slit decided its base's vertices
+/// follows the slits' new points (which since 5 follow the slits in progress, which since 4
+/// follow the surfaces, which since 3 follow the record). Version 5 still reads, its blades
+/// deciding the slit's vertices where they are at the next step; version 4 too, its blades'
+/// next steps binding the slit's vertices afresh; version 3 with no
 /// slit in progress; version 2
 /// (physical materials, no surfaces) too, its surfaces made anew from the scene; version 1
 /// (spring constants and masses only) does not.
-pub(crate) const FORMAT_VERSION: u32 = 5;
+pub(crate) const FORMAT_VERSION: u32 = 6;
 /// The oldest format version this build reads.
 const OLDEST_READ: u32 = 2;
 /// Magic, version (u32), body length (u64), CRC-32 of the body (u32); all little-endian.
 pub(crate) const HEADER_LEN: usize = 24;
+
+/// Per body, where its slit in progress decided each of its base's vertices (format 6).
+type DecidedRecord = Vec<Option<Vec<Option<[f32; 3]>>>>;
 
 /// The bytes of a snapshot file.
 pub(super) fn encode(snapshot: &Snapshot) -> Result<Vec<u8>, Error> {
@@ -40,6 +45,12 @@ pub(super) fn encode(snapshot: &Snapshot) -> Result<Vec<u8>, Error> {
         .map(|s| s.as_ref().and_then(|s| s.points.as_ref()).map(|p| p.iter().map(PointRecord::of).collect()))
         .collect();
     body.extend(postcard::to_stdvec(&points).map_err(unwritable)?);
+    let decided: DecidedRecord = (snapshot.slits.iter())
+        .map(|s| {
+            s.as_ref().and_then(|s| s.decided.as_ref()).map(|d| d.iter().map(|p| p.map(|p| p.to_array())).collect())
+        })
+        .collect();
+    body.extend(postcard::to_stdvec(&decided).map_err(unwritable)?);
     let mut out = Vec::with_capacity(HEADER_LEN + body.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -137,6 +148,7 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
     let (surfaces, rest): (Vec<SurfaceRecord>, _) = part(rest, (version, 3), "surfaces", &fail)?;
     let (slits, rest): (Vec<Option<SlitRecord>>, _) = part(rest, (version, 4), "slits in progress", &fail)?;
     let (mut points, rest): (Vec<Option<Vec<PointRecord>>>, _) = part(rest, (version, 5), "slits' new points", &fail)?;
+    let (mut decided, rest): (DecidedRecord, _) = part(rest, (version, 6), "slits' decided vertices", &fail)?;
     if !rest.is_empty() {
         return Err(fail(
             SnapshotFault::Inconsistent,
@@ -145,7 +157,12 @@ pub(super) fn decode(bytes: &[u8], origin: &str) -> Result<Snapshot, Error> {
     }
     let surfaces = surfaces.into_iter().map(SurfaceRecord::into_surface).collect();
     points.resize_with(slits.len(), || None);
-    let slits = slits.into_iter().zip(points).map(|(s, p)| s.map(|s| s.into_slit(p))).collect();
+    decided.resize_with(slits.len(), || None);
+    let slits = (slits.into_iter().zip(points).zip(decided))
+        .map(|((s, p), d)| {
+            s.map(|s| s.into_slit(p, d.map(|d| d.into_iter().map(|p| p.map(glam::Vec3::from_array)).collect())))
+        })
+        .collect();
     record.into_snapshot(surfaces, slits, origin)
 }
 

@@ -285,6 +285,16 @@ impl Snapshot {
                     check_points(points, slit.base.vertex_count(), self.surfaces.get(b).map(|s| s.vertex_count()))
                         .map_err(|what| bad(format!("body {b}'s slit in progress: {what}")))?;
                 }
+                if let Some(decided) = &slit.decided {
+                    if decided.len() != slit.base.vertex_count() {
+                        let what =
+                            format!("{} decided vertices for a base of {}", decided.len(), slit.base.vertex_count());
+                        return Err(bad(format!("body {b}'s slit in progress: {what}")));
+                    }
+                    if decided.iter().flatten().any(|p| !p.is_finite()) {
+                        return Err(bad(format!("body {b}'s slit in progress: a decided vertex is not finite")));
+                    }
+                }
             }
         }
         Ok(())

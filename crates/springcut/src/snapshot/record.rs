@@ -185,13 +185,17 @@ impl SlitRecord {
         }
     }
 
-    /// The slit, with `points` (format version 5; `None` before).
-    pub(super) fn into_slit(self, points: Option<Vec<PointRecord>>) -> OpenSlit {
+    /// The slit, with `points` (format version 5; `None` before) and `decided` (6).
+    pub(super) fn into_slit(
+        self,
+        points: Option<Vec<PointRecord>>,
+        decided: Option<Vec<Option<glam::Vec3>>>,
+    ) -> OpenSlit {
         let Self { base, origin, edge, along, length, v, closed } = self;
         let [origin, edge, along] = [origin, edge, along].map(glam::DVec3::from_array);
         let window = Window { origin, edge, along, length, v };
         let points = points.map(|p| p.into_iter().map(PointRecord::into_point).collect());
-        OpenSlit { base: base.into_surface(), window, closed, points, decided: None }
+        OpenSlit { base: base.into_surface(), window, closed, points, decided }
     }
 }
 

@@ -29,10 +29,84 @@ pub(super) fn triangulate(edges: &[(u32, u32)], points: &[DVec3], normal: DVec3)
     let u = normal.any_orthonormal_vector();
     let v = normal.cross(u);
     let flat: Vec<DVec2> = points.iter().map(|p| DVec2::new(p.dot(u), p.dot(v))).collect();
-    if let Some(triangles) = delaunay(edges, &flat).filter(|t| closes(t, edges)) {
-        return Ok(triangles);
+    let triangles = match delaunay(edges, &flat).filter(|t| closes(t, edges)) {
+        Some(triangles) => triangles,
+        None => triangulate_loops(&loops(edges), &flat)?,
+    };
+    Ok(without_flat_ears(triangles, &flat))
+}
+
+/// `triangles` with each flat one (its corners collinear within a millionth of the cap's size,
+/// so its normal is rounding noise once the body moves) replaced where a flip of its longest
+/// edge makes two that are not: three points in a row along the section (the plane just missing
+/// a vertex, its edges crossing close round it) make such an ear, which the Delaunay criterion
+/// prefers to two long needles. The flip keeps the cap closed by index; a flat triangle on a
+/// section edge (its longest edge a constraint) stays.
+fn without_flat_ears(mut triangles: Vec<[u32; 3]>, flat: &[DVec2]) -> Vec<[u32; 3]> {
+    let at = |i: u32| flat[i as usize];
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for &i in triangles.iter().flatten() {
+        (lo, hi) = (lo.min(at(i)), hi.max(at(i)));
     }
-    triangulate_loops(&loops(edges), &flat)
+    let threshold = 1e-6 * (hi - lo).length();
+    // The least height of a triangle (twice its area over its longest edge), signed by its turn.
+    let height = |t: &[u32; 3]| {
+        let [a, b, c] = t.map(at);
+        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+        if longest > 0.0 { (b - a).perp_dot(c - a) / longest } else { 0.0 }
+    };
+    if !triangles.iter().any(|t| height(t) < threshold) {
+        return triangles;
+    }
+    let mut by_edge: HashMap<(u32, u32), usize> = HashMap::default();
+    for (n, t) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            by_edge.insert((t[k], t[(k + 1) % 3]), n);
+        }
+    }
+    // Each flip raises the least height of the two triangles it touches, so this ends; the bound
+    // only guards against rounding.
+    for _ in 0..4 * triangles.len() {
+        let mut flipped = false;
+        for n in 0..triangles.len() {
+            let t = triangles[n];
+            let h = height(&t);
+            if h >= threshold {
+                continue;
+            }
+            // The longest edge a → b, c the corner opposite it.
+            let k = (0..3)
+                .max_by(|&i, &j| {
+                    let len = |k: usize| (at(t[(k + 1) % 3]) - at(t[k])).length_squared();
+                    len(i).total_cmp(&len(j))
+                })
+                .unwrap();
+            let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            let Some(&m) = by_edge.get(&(b, a)) else { continue }; // a section edge
+            let other = triangles[m];
+            let d = other[(other.iter().position(|&v| v == b).unwrap() + 2) % 3];
+            let (one, two) = ([a, d, c], [d, b, c]);
+            if height(&one).min(height(&two)) <= h.max(height(&other).min(h)) {
+                continue;
+            }
+            for tri in [t, other] {
+                for k in 0..3 {
+                    by_edge.remove(&(tri[k], tri[(k + 1) % 3]));
+                }
+            }
+            (triangles[n], triangles[m]) = (one, two);
+            for (i, tri) in [(n, one), (m, two)] {
+                for k in 0..3 {
+                    by_edge.insert((tri[k], tri[(k + 1) % 3]), i);
+                }
+            }
+            flipped = true;
+        }
+        if !flipped {
+            break;
+        }
+    }
+    triangles
 }
 
 /// The constrained Delaunay triangulation's faces inside the section; `None` where the section's

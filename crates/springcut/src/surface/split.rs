@@ -290,6 +290,8 @@ pub(crate) fn split_within(mesh: &TriMesh, plane: &Plane, mode: SplitMode, toler
             pending.push((other, parent, [p_lv, Corner::Source(w), p_wl]));
         }
     }
+    // Section points crowding round a vertex just beyond the tolerance: merged.
+    merge_crowded(&mut pending, mesh, &points, 8.0 * tolerance);
     // The cap closes the below side's edges on the plane that no below triangle runs back: it
     // runs each of them the other way (the above side's triangles run them so).
     let mut plane_edges: HashSet<(u32, u32)> = HashSet::default();
@@ -324,13 +326,121 @@ pub(crate) fn split_within(mesh: &TriMesh, plane: &Plane, mode: SplitMode, toler
         }
     }
 
-    let [below_side, above_side] = sides;
+    let [mut below_side, mut above_side] = sides;
+    if mode != SplitMode::Open {
+        for side in [&mut below_side, &mut above_side] {
+            unpinch(side, plane.normal.as_dvec3());
+        }
+    }
     let flat = |side: &SidedMesh, triangles: &[usize]| {
         triangles.iter().all(|&t| {
             side.mesh.triangles[t].iter().all(|&i| !matches!(side.origins[i as usize], VertexOrigin::Source(_)))
         })
     };
     Ok(Split { below: without_flat(below_side, flat), above: without_flat(above_side, flat) })
+}
+
+/// `side` with each edge on the plane that four of its triangles share made two: where the plane
+/// lies along a mesh edge whose two faces dip to the same side (a valley it touches), the solid
+/// on that side is two wedges meeting along the edge, each a surface face and a cap face. Each
+/// surface face is paired with the cap face on its side of the edge (by which side of the edge,
+/// in the plane, their third corners lie), and every vertex whose triangles then make more than
+/// one fan gets a copy (same position and origin) for each fan after the first, so the side is
+/// 2-manifold by index: two closed wedges touching along a line.
+fn unpinch(side: &mut SidedMesh, normal: DVec3) {
+    let mut by_edge: HashMap<(u32, u32), Vec<usize>> = HashMap::default();
+    for (n, t) in side.mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            by_edge.entry((t[k], t[(k + 1) % 3])).or_default().push(n);
+        }
+    }
+    let at = |v: u32| side.mesh.vertices[v as usize].as_dvec3();
+    let third = |t: usize, p: u32, q: u32| *side.mesh.triangles[t].iter().find(|&&v| v != p && v != q).unwrap();
+    // Per pinched edge (lower end first) and triangle on it, the triangle across it in its fan.
+    let mut partner: HashMap<(usize, (u32, u32)), usize> = HashMap::default();
+    let mut pinched_vertices: Vec<u32> = Vec::new();
+    for (&(p, q), forward) in &by_edge {
+        let Some(backward) = by_edge.get(&(q, p)) else { continue };
+        if p > q || forward.len() != 2 || backward.len() != 2 {
+            continue;
+        }
+        let across = normal.cross(at(q) - at(p));
+        let sign = |t: usize| (at(third(t, p, q)) - at(p)).dot(across) > 0.0;
+        let (f, b) = ([sign(forward[0]), sign(forward[1])], [sign(backward[0]), sign(backward[1])]);
+        if f[0] == f[1] || b[0] == b[1] {
+            continue; // not two wedges on either side of the edge
+        }
+        for (k, &t) in forward.iter().enumerate() {
+            let other = if b[0] == f[k] { backward[0] } else { backward[1] };
+            partner.insert((t, (p, q)), other);
+            partner.insert((other, (p, q)), t);
+        }
+        pinched_vertices.extend([p, q]);
+    }
+    if partner.is_empty() {
+        return;
+    }
+    pinched_vertices.sort_unstable();
+    pinched_vertices.dedup();
+    let mut around: HashMap<u32, Vec<usize>> = HashMap::default();
+    for (n, t) in side.mesh.triangles.iter().enumerate() {
+        for &v in t {
+            if pinched_vertices.binary_search(&v).is_ok() {
+                around.entry(v).or_default().push(n);
+            }
+        }
+    }
+    // Each pinched vertex's fans, found on the triangles as they are, then the copies made.
+    let mut moves: Vec<(u32, Vec<usize>)> = Vec::new();
+    for v in pinched_vertices {
+        let fan = &around[&v];
+        // Union–find over v's triangles, joined across each edge at v.
+        let mut parent: Vec<usize> = (0..fan.len()).collect();
+        fn root(parent: &mut [usize], mut i: usize) -> usize {
+            while parent[i] != i {
+                parent[i] = parent[parent[i]];
+                i = parent[i];
+            }
+            i
+        }
+        let local = |t: usize| fan.iter().position(|&u| u == t);
+        for (i, &t) in fan.iter().enumerate() {
+            let tri = side.mesh.triangles[t];
+            for w in tri.iter().copied().filter(|&w| w != v) {
+                let key = (v.min(w), v.max(w));
+                let next = match partner.get(&(t, key)) {
+                    Some(&other) => Some(other),
+                    None => {
+                        // The one triangle running the edge the other way.
+                        let runs = |a: u32, b: u32| (0..3).any(|k| tri[k] == a && tri[(k + 1) % 3] == b);
+                        let reverse = if runs(v, w) { (w, v) } else { (v, w) };
+                        by_edge.get(&reverse).filter(|ts| ts.len() == 1).map(|ts| ts[0])
+                    }
+                };
+                if let Some(j) = next.and_then(local) {
+                    let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+        let roots: Vec<usize> = (0..fan.len()).map(|i| root(&mut parent, i)).collect();
+        let mut groups: Vec<usize> = roots.clone();
+        groups.sort_unstable();
+        groups.dedup();
+        for &g in &groups[1..] {
+            moves.push((v, (0..fan.len()).filter(|&i| roots[i] == g).map(|i| fan[i]).collect()));
+        }
+    }
+    for (v, triangles) in moves {
+        side.mesh.vertices.push(side.mesh.vertices[v as usize]);
+        side.origins.push(side.origins[v as usize]);
+        let copy = side.mesh.vertices.len() as u32 - 1;
+        for t in triangles {
+            for c in side.mesh.triangles[t].iter_mut().filter(|c| **c == v) {
+                *c = copy;
+            }
+        }
+    }
 }
 
 /// The points of a split on the plane: its input vertices on the plane and the points where its
@@ -385,8 +495,132 @@ impl Points {
     }
 }
 
+/// A triangle before the sides' numbering: its side (0 below, 1 above), its input triangle, its
+/// corners.
+type Pending = (usize, u32, [Corner; 3]);
+
+/// `pending` with each section edge shorter than `within` collapsed (shortest first), where
+/// that keeps both sides 2-manifold: the plane passing just beyond a vertex's tolerance crosses
+/// its edges in a crowd of points round it, whose cap and surface triangles would be flat
+/// within f32's rounding (their normals noise). A crossing point goes into its neighbour (an
+/// input vertex on the plane is kept; of two crossings, the one whose position sorts first),
+/// so every point stays where it was, on the plane, and the surface moves by less than
+/// `within` near it; a collapse that would turn a triangle over or flatten it is not made. The order and the choices depend on positions only, so a slit of some of a
+/// mesh's triangles merges as the whole mesh's split does.
+fn merge_crowded(pending: &mut Vec<Pending>, mesh: &TriMesh, points: &Points, within: f64) {
+    let mut below_edges: HashSet<(u32, u32)> = HashSet::default();
+    for (_, _, c) in pending.iter().filter(|t| t.0 == 0) {
+        for k in 0..3 {
+            if let (Corner::Point(p), Corner::Point(q)) = (c[k], c[(k + 1) % 3]) {
+                below_edges.insert((p, q));
+            }
+        }
+    }
+    let at = |p: u32| points.positions[p as usize];
+    let bits = |p: u32| at(p).to_array().map(f64::to_bits);
+    let mut short: Vec<(f64, [[u64; 3]; 2], u32, u32)> = (below_edges.iter())
+        .filter(|&&(p, q)| !below_edges.contains(&(q, p)))
+        .filter_map(|&(p, q)| {
+            let length = at(p).distance(at(q));
+            let key = if bits(p) <= bits(q) { [bits(p), bits(q)] } else { [bits(q), bits(p)] };
+            (length < within).then_some((length, key, p, q))
+        })
+        .collect();
+    if short.is_empty() {
+        return;
+    }
+    short.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    // The triangles at each point, and what each point went into.
+    let mut at_point: HashMap<u32, Vec<usize>> = HashMap::default();
+    for (n, (_, _, c)) in pending.iter().enumerate() {
+        for corner in c {
+            if let Corner::Point(p) = *corner {
+                at_point.entry(p).or_default().push(n);
+            }
+        }
+    }
+    let position = |c: Corner| match c {
+        Corner::Point(p) => at(p),
+        Corner::Source(i) => mesh.vertices[i as usize].as_dvec3(),
+    };
+    let normal = |t: &[Corner; 3]| {
+        let [a, b, c] = t.map(position);
+        (b - a).cross(c - a)
+    };
+    // Twice the area over the longest edge.
+    let height = |t: &[Corner; 3]| {
+        let [a, b, c] = t.map(position);
+        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+        (b - a).cross(c - a).length() / longest
+    };
+    let mut into: HashMap<u32, u32> = HashMap::default();
+    let find = |into: &HashMap<u32, u32>, mut p: u32| {
+        while let Some(&q) = into.get(&p) {
+            p = q;
+        }
+        p
+    };
+    let map = |into: &HashMap<u32, u32>, c: Corner| match c {
+        Corner::Point(p) => Corner::Point(find(into, p)),
+        source => source,
+    };
+    for (_, _, p, q) in short {
+        let (p, q) = (find(&into, p), find(&into, q));
+        if p == q {
+            continue;
+        }
+        let on = |p: u32| matches!(points.origins[p as usize], VertexOrigin::OnPlane(_));
+        let (keep, gone) = match (on(p), on(q)) {
+            (true, true) => continue,
+            (true, false) => (p, q),
+            (false, true) => (q, p),
+            (false, false) if bits(p) <= bits(q) => (p, q),
+            (false, false) => (q, p),
+        };
+        // Each side: the triangles on both points must be the one the section edge is in, and
+        // the points' only other common neighbour its third corner.
+        let manifold = (0..2).all(|side| {
+            let live = |n: &usize| {
+                let (s, _, c) = pending[*n];
+                let c = c.map(|c| map(&into, c));
+                (s == side && c[0] != c[1] && c[1] != c[2] && c[2] != c[0]).then_some(c)
+            };
+            let around = |p: u32| -> Vec<[Corner; 3]> { at_point[&p].iter().filter_map(live).collect() };
+            let (a, b) = (around(keep), around(gone));
+            let neighbours = |ts: &[[Corner; 3]], p: u32| -> HashSet<Corner> {
+                ts.iter().flatten().copied().filter(|&c| c != Corner::Point(p)).collect()
+            };
+            let shared: Vec<&[Corner; 3]> = a.iter().filter(|t| t.contains(&Corner::Point(gone))).collect();
+            let [t] = shared.as_slice() else { return false };
+            let third = *t.iter().find(|&&c| c != Corner::Point(keep) && c != Corner::Point(gone)).unwrap();
+            let (na, nb) = (neighbours(&a, keep), neighbours(&b, gone));
+            na.intersection(&nb).all(|&c| c == third)
+                && b.iter().all(|t| {
+                    t.contains(&Corner::Point(keep)) || {
+                        let moved = t.map(|c| if c == Corner::Point(gone) { Corner::Point(keep) } else { c });
+                        let (before, after) = (normal(t), normal(&moved));
+                        before.dot(after) > 0.0 && height(&moved) > 1e-2 * within
+                    }
+                })
+        });
+        if !manifold {
+            continue;
+        }
+        into.insert(gone, keep);
+        let moved = at_point.remove(&gone).unwrap_or_default();
+        at_point.entry(keep).or_default().extend(moved);
+    }
+    if into.is_empty() {
+        return;
+    }
+    pending.retain_mut(|(_, _, c)| {
+        *c = c.map(|c| map(&into, c));
+        c[0] != c[1] && c[1] != c[2] && c[2] != c[0]
+    });
+}
+
 /// A triangle corner before the sides' numbering: an input vertex or a plane point.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
 enum Corner {
     Source(u32),
     Point(u32),

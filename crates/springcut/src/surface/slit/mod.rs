@@ -56,11 +56,11 @@ pub struct OpenSlit {
     /// the blade's next step can keep each one's binding from this one.
     pub points: Option<Vec<(SlitOrigin, Side)>>,
     /// Where the slit decided each of `base`'s vertices' side: its position when the blade
-    /// first reached a triangle of it (NaN for one not reached yet, which is decided where it
-    /// is at the next step). The body moves between steps; the part already cut keeps its
-    /// decisions, so the slit behind the blade does not change. `None` (a snapshot's): every
-    /// vertex decided where it is.
-    pub decided: Option<Vec<glam::Vec3>>,
+    /// first reached a triangle of it (`None` for one not reached yet, which is decided where
+    /// it is at the next step). The body moves between steps; the part already cut keeps its
+    /// decisions, so the slit behind the blade does not change. `None` as a whole (a snapshot
+    /// of format 5 or older): every vertex decided where it is.
+    pub decided: Option<Vec<Option<glam::Vec3>>>,
 }
 
 /// Which particles a slit surface's vertex may ride on.

@@ -100,8 +100,16 @@ struct Sides<'a> {
 
 impl<'a> Sides<'a> {
     fn new(below: &'a SidedMesh, above: &'a SidedMesh, window: &'a Window) -> Self {
+        // The first vertex on each key: a side unpinched along an edge has a second copy of
+        // the edge's points (`split::unpinch`), after every other vertex.
         let by_edge = |side: &SidedMesh| -> HashMap<(u32, u32), u32> {
-            (0u32..).zip(&side.origins).filter_map(|(v, o)| key(o).map(|k| (k, v))).collect()
+            let mut out = HashMap::default();
+            for (v, o) in (0u32..).zip(&side.origins) {
+                if let Some(k) = key(o) {
+                    out.entry(k).or_insert(v);
+                }
+            }
+            out
         };
         let mut sides =
             Sides { below, above, window, inside: Vec::new(), above_of: by_edge(above), below_of: by_edge(below) };
@@ -189,13 +197,22 @@ impl Joined {
     fn outside_window(sides: &Sides) -> Joined {
         let (below, above) = (sides.below, sides.above);
         let mut out = Slit { mesh: TriMesh { vertices: Vec::new(), triangles: Vec::new() }, ..empty_slit() };
-        let below_out: Vec<u32> = (0..below.mesh.vertices.len())
-            .map(|v| {
-                let origin = &below.origins[v];
-                let side = if key(origin).is_some() && !sides.inside[v] { Side::Both } else { Side::Below };
-                push(&mut out, below.mesh.vertices[v], kept(origin), side)
-            })
-            .collect();
+        let mut below_out: Vec<u32> = Vec::with_capacity(below.mesh.vertices.len());
+        for v in 0..below.mesh.vertices.len() {
+            let origin = &below.origins[v];
+            let first = key(origin).map(|k| sides.below_of[&k] as usize).filter(|&f| f != v);
+            let vertex = match first {
+                // A pinched side's second copy of a plane point: its own vertex inside the
+                // window (where the two wedges are apart), the first copy's outside it.
+                Some(_) if sides.inside[v] => push(&mut out, below.mesh.vertices[v], near(origin), Side::Below),
+                Some(f) => below_out[f],
+                None => {
+                    let side = if key(origin).is_some() && !sides.inside[v] { Side::Both } else { Side::Below };
+                    push(&mut out, below.mesh.vertices[v], kept(origin), side)
+                }
+            };
+            below_out.push(vertex);
+        }
         let above_out: Vec<u32> = (0..above.mesh.vertices.len())
             .map(|v| {
                 let origin = &above.origins[v];
