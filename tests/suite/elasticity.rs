@@ -147,3 +147,47 @@ fn gpu_engine_measures_what_the_cpu_engine_does() {
         }
     }
 }
+
+/// Issue 27: implicit Euler takes the volume term implicitly, so a ν = 0.45 body steps at
+/// dt = 1/60 s (about 300 times its explicit limit at 3 across) and settles to the static
+/// answer: the cantilever's deflections and the hanging bar's drop within 5 % of symplectic
+/// Euler's at its own small step (the same lattice, so the same static answer; measured: within
+/// 0.01 %) and within the bounds the explicit runs earn against elasticity. The hanging bar on
+/// both engines, the cantilever (1 150 steps of 200 CG iterations) on the CPU engine.
+#[test]
+fn implicit_euler_settles_a_nu_045_body_at_a_sixtieth_of_a_second() {
+    fn big_step(scene: &springcut::Scene) -> springcut::Scene {
+        let mut s = scene.clone();
+        s.sim.integrator = springcut::Integrator::ImplicitEuler;
+        s.sim.dt = 1.0 / 60.0;
+        s.sim.iterations = 200;
+        s.sim.tolerance = 1e-5;
+        s
+    }
+    let check = |case: Case,
+                 bounds: &[f64],
+                 engine: &str,
+                 open: &dyn Fn(&springcut::Scene) -> Result<Simulation, springcut::Error>| {
+        let reference = cpu(case, 0.45, 3);
+        let points = run_with(case, 0.45, 3, open).unwrap();
+        for ((p, r), &bound) in points.iter().zip(&reference).zip(bounds) {
+            let off = p.measured / r.measured - 1.0;
+            eprintln!(
+                "{engine} {case} {}: {:.5e}, {:+.3} % off the small step's, {} steps",
+                p.quantity,
+                p.measured,
+                100.0 * off,
+                p.steps
+            );
+            assert!(p.settled, "{engine} {case}: did not settle: {p:?}");
+            assert!(off.abs() < 0.05, "{engine} {case} {}: {p:?} against {r:?}", p.quantity);
+            within(p, bound);
+        }
+    };
+    let on_cpu = |scene: &springcut::Scene| Simulation::new(&big_step(scene), Backend::Cpu);
+    check(Case::Cantilever, &[0.13, 0.14], "cpu", &on_cpu);
+    check(Case::HangingBar, &[0.02], "cpu", &on_cpu);
+    let ctx = require_gpu!();
+    let on_gpu = |scene: &springcut::Scene| Simulation::builder().context(ctx.clone()).build(&big_step(scene));
+    check(Case::HangingBar, &[0.02], "gpu", &on_gpu);
+}

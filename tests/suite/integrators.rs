@@ -294,3 +294,51 @@ fn xpbd_stiffness_does_not_depend_on_the_iteration_count() {
     let spread = stretches.iter().fold(0.0f64, |m, s| m.max((s - stretches[0]).abs()));
     assert!(spread < 0.005 * expected, "stretches {stretches:?}");
 }
+
+/// A small silicone ball (ν = 0.45, the shipped mesh at a quarter of the shipped scene's size)
+/// dropped on the floor: implicit Euler at dt = 1/60 s comes to rest with its centroid where
+/// symplectic Euler's does at its own small step, on both engines. Before issue 27 the volume
+/// term bound implicit Euler's step (it diverged within ten steps), and with it implicit, the
+/// floor did: the solve drove the lower layers through the floor in one step and the ball ended
+/// flattened (centroid at 55–80 % of its height); the solve now holds a particle resting on a
+/// wall on that axis (`wall_filter`). Held by the forces alone, the bottom layer was let go
+/// every other step and the ball chattered at 0.15 m/s.
+#[test]
+fn implicit_euler_rests_a_silicone_ball_on_the_floor_at_a_sixtieth_of_a_second() {
+    let mesh =
+        springcut::mesh::TriMesh::read(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/sphere.obj")))
+            .unwrap()
+            .welded();
+    let ball = BodyDesc::from_mesh(&mesh, "ball", 0.2, 0.05)
+        .unwrap()
+        .with_material(Material::silicone())
+        .with_origin(Vec3::new(1.8, 0.05, 1.8));
+    let mut scene = Scene::new(ball);
+    scene.collision.enabled = false;
+    scene.sim.sleep_speed = 0.0;
+    let height = |sim: &Simulation| {
+        let x = sim.positions().unwrap();
+        x.iter().map(|p| p.y).sum::<f32>() / x.len() as f32
+    };
+    // The reference: symplectic Euler at its stable step, 3 s.
+    let mut reference = scene.clone();
+    reference.sim.integrator = Integrator::SymplecticEuler;
+    reference.sim.dt = 0.5 * Stability::of(&reference.bodies[0], Integrator::SymplecticEuler).critical_dt;
+    let mut sim = Simulation::new(&reference, Backend::Cpu).unwrap();
+    sim.step((3.0 / reference.sim.dt) as u64).unwrap();
+    let want = height(&sim);
+    let mut big = scene.clone();
+    big.sim.integrator = Integrator::ImplicitEuler;
+    big.sim.dt = 1.0 / 60.0;
+    big.sim.iterations = 40;
+    for mut sim in engines(&big) {
+        let engine = sim.engine_choice().engine;
+        sim.step(180).unwrap();
+        let got = height(&sim);
+        let speed = sim.velocities().unwrap().iter().map(|v| v.length()).fold(0.0, f32::max);
+        eprintln!("{engine:?}: centroid {got} m, symplectic Euler's {want} m, fastest particle {speed} m/s");
+        // Measured: within 1 µm of it, every particle under 1e-5 m/s (CPU engine).
+        assert!((got - want).abs() < 0.002 * 0.2, "{engine:?}: centroid at {got} m, {want} m at the small step");
+        assert!(speed < 1e-3, "{engine:?}: still moving at {speed} m/s");
+    }
+}

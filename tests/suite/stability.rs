@@ -211,23 +211,20 @@ fn an_elastic_body_is_stable_under_the_critical_step_and_diverges_just_over_it()
 }
 
 #[test]
-fn xpbd_and_implicit_euler_are_bounded_by_the_explicit_volume_term() {
+fn xpbd_is_bounded_by_the_explicit_volume_term_and_implicit_euler_is_not() {
     let body = elastic_cube(4, 0.05).with_pin(Pin::Face(Face::MaxY));
     let e = *body.material.as_elastic().unwrap();
     let springs_only = body.clone().with_material(Material::Elastic(springcut::Elastic { poisson_ratio: 0.25, ..e }));
-    for integrator in [Integrator::Xpbd, Integrator::ImplicitEuler] {
-        assert_eq!(Stability::of(&springs_only, integrator).critical_dt, f32::INFINITY, "{integrator}: no volume term");
-        let s = Stability::of(&body, integrator);
-        assert!(
-            s.critical_dt.is_finite() && s.critical_dt > Stability::of(&body, Integrator::SymplecticEuler).critical_dt
-        );
-        assert!(
-            hanging_cube_run_with(integrator, 0.9 * s.critical_dt, 2000).is_some(),
-            "{integrator} at 0.9 × critical"
-        );
-    }
-    // Implicit Euler's explicit volume term diverges past its limit (measured: XPBD's
-    // constraints hold it longer; at 1.5 × it had swung 7 cm after 2000 steps, growing).
-    let s = Stability::of(&body, Integrator::ImplicitEuler);
-    assert!(hanging_cube_run_with(Integrator::ImplicitEuler, 1.5 * s.critical_dt, 2000).is_none());
+    let integrator = Integrator::Xpbd;
+    assert_eq!(Stability::of(&springs_only, integrator).critical_dt, f32::INFINITY, "{integrator}: no volume term");
+    let s = Stability::of(&body, integrator);
+    assert!(s.critical_dt.is_finite() && s.critical_dt > Stability::of(&body, Integrator::SymplecticEuler).critical_dt);
+    assert!(hanging_cube_run_with(integrator, 0.9 * s.critical_dt, 2000).is_some(), "{integrator} at 0.9 × critical");
+    // Implicit Euler holds the volume term's Gauss–Newton blocks in its system: no bound, and
+    // the cube hangs still at 100 × XPBD's (before, with the volume term explicit, implicit
+    // Euler had XPBD's bound and diverged at 1.5 × it).
+    assert_eq!(Stability::of(&body, Integrator::ImplicitEuler).critical_dt, f32::INFINITY);
+    let xpbd = Stability::of(&body, Integrator::Xpbd).critical_dt;
+    let moved = hanging_cube_run_with(Integrator::ImplicitEuler, 100.0 * xpbd, 300).expect("100 × XPBD's bound");
+    assert!(moved < 0.01, "moved {moved} m");
 }

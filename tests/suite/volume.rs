@@ -402,10 +402,17 @@ fn xpbd_and_implicit_euler_steps_follow_the_weighted_forces() {
 /// period (ω_min·dt ≫ 1) one step from rest is one Newton step towards the equilibrium of the
 /// pinned, randomly deformed block, which removes nearly all of its elastic energy when the
 /// matrix is the forces' Jacobian. (Measured: 0.2 % left; 10 % with the links unweighted.)
-/// ν = 0.25: no volume term, which implicit Euler takes explicitly.
+/// At ν = 0.45 the volume term's Gauss–Newton blocks are in the matrix too (before issue 27
+/// it was explicit, and this step diverged).
 #[test]
 fn a_long_implicit_euler_step_is_a_newton_step_to_equilibrium() {
-    let mut scene = elastic_scene([0.4, 0.2, 0.2], 0.25, Integrator::ImplicitEuler, 1.0);
+    for nu in [0.25, 0.45] {
+        newton_step(nu);
+    }
+}
+
+fn newton_step(nu: f32) {
+    let mut scene = elastic_scene([0.4, 0.2, 0.2], nu, Integrator::ImplicitEuler, 1.0);
     scene.sim.iterations = 300;
     scene.sim.tolerance = 1e-6;
     scene.bodies[0] = scene.bodies[0].clone().with_pin(Pin::Face(Face::MinX));
@@ -427,7 +434,7 @@ fn a_long_implicit_euler_step_is_a_newton_step_to_equilibrium() {
         let before = sim.energy().unwrap().elastic;
         sim.step(1).unwrap();
         let after = sim.energy().unwrap().elastic;
-        eprintln!("{engine:?}: elastic energy {before:e} J -> {after:e} J");
-        assert!(after < 0.01 * before, "{engine:?}: {after} J of {before} J left after the step");
+        eprintln!("{engine:?}, ν {nu}: elastic energy {before:e} J -> {after:e} J");
+        assert!(after < 0.01 * before, "{engine:?}, ν {nu}: {after} J of {before} J left after the step");
     }
 }

@@ -1,8 +1,13 @@
 // Implicit Euler, CG: Ap = (M(1 + dt·drag) + dt·C + dt²·K)·p over the lattice stencil, and
-// dots[i] = p·Ap. Pinned and inactive particles are identity rows (their p is 0).
+// dots[i] = p·Ap. Pinned and inactive particles are identity rows (their p is 0). C and K hold
+// the links' blocks and, for a body with a volume term, each intact cell's Gauss–Newton blocks
+// c_V·∇J ∇Jᵀ and κV₀·∇J ∇Jᵀ (∇J at the step's start positions): row i gathers
+// ∇_q J·((dt·c_V + dt²·κV₀)·Σ_r ∇_r J·p_r) over its cells, the cell's sum recomputed here for
+// each of its corners (the CPU twin computes it once per cell; the same operations).
 //
 // Index safety: `i` is checked against the particle count, the length of every per-particle
-// buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too.
+// buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too; the
+// cells' corners are below it (`common/cells.wgsl`).
 
 @group(0) @binding(0) var<uniform> params: KernelParams;
 @group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
@@ -47,6 +52,26 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
         let w = link_weight(shares, k);
         y += implicit_link(vi - p[j].xyz, u, g, w * params.bodies[body].stiffness[family], w * params.bodies[body].damping[family], dt);
     }
+    let stiffness = params.bodies[body].volume_stiffness;
+    if stiffness > 0.0 {
+        let coefficient = dt * params.bodies[body].volume_damping + dt * dt * stiffness;
+        var yv = vec3(0.0);
+        for (var q = 0u; q < 8u; q++) {
+            let cell = cell_corners(body, i, q);
+            if !cell.found || !cell_intact(cell.corners) {
+                continue;
+            }
+            let cof = cell_cofactors(body, cell.corners);
+            var sum = 0.0;
+            for (var r = 0u; r < 8u; r++) {
+                sum += dot3(corner_gradient(body, cof, r), p[cell.corners[r]].xyz);
+            }
+            yv += corner_gradient(body, cof, q) * (coefficient * sum);
+        }
+        y += yv;
+    }
+    // The axes held on a wall (`wall_filter`, from `implicit_rhs`) stay out of the solve.
+    y = y * filter_of(p[i].w);
     ap[i] = vec4(y, 0.0);
     dots[i] = vi.x * y.x + vi.y * y.y + vi.z * y.z;
 }

@@ -14,5 +14,6 @@ fn cg_direction(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     if i >= params.particle_count {
         return;
     }
-    p[i] = vec4(r[i].xyz * jacobi(i, particles[i].bits) + cg.beta * p[i].xyz, 0.0);
+    // p.w keeps the particle's wall filter (`implicit_rhs`).
+    p[i] = vec4(r[i].xyz * jacobi(i, particles[i].bits) + cg.beta * p[i].xyz, p[i].w);
 }

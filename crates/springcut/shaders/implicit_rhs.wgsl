@@ -1,9 +1,13 @@
 // Implicit Euler, setup: the right-hand side b = dt·(f + dt·∂f/∂x·v) of the mass-weighted
 // system, with f = m·a from the force passes; the solve starts at Δv = 0, so r = b and
 // p = z = D⁻¹·r (`jacobi`). dots[i] = r·z for the first reduction. Pinned and inactive particles have b = 0.
+// ∂f/∂x holds the links' blocks and each intact cell's κV₀·∇J ∇Jᵀ (as in `cg_apply`). The
+// axes on which a particle rests on a wall are held (`wall_filter`): zero in b, their bits in
+// p.w for the products.
 //
 // Index safety: `i` is checked against the particle count, the length of every per-particle
-// buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too.
+// buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too; the
+// cells' corners are below it (`common/cells.wgsl`).
 
 @group(0) @binding(0) var<uniform> params: KernelParams;
 @group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
@@ -54,9 +58,29 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         let w = link_weight(shares, k);
         kv += implicit_link(vi - motions[j].v, u, g, w * params.bodies[body].stiffness[family], 0.0, 1.0);
     }
-    let b = dt * (forces[i].a * (1.0 / particle_inverse_mass(i, mask)) - dt * kv);
+    let stiffness = params.bodies[body].volume_stiffness;
+    if stiffness > 0.0 {
+        var kvol = vec3(0.0);
+        for (var q = 0u; q < 8u; q++) {
+            let cell = cell_corners(body, i, q);
+            if !cell.found || !cell_intact(cell.corners) {
+                continue;
+            }
+            let cof = cell_cofactors(body, cell.corners);
+            var sum = 0.0;
+            for (var r = 0u; r < 8u; r++) {
+                sum += dot3(corner_gradient(body, cof, r), motions[cell.corners[r]].v);
+            }
+            kvol += corner_gradient(body, cof, q) * (stiffness * sum);
+        }
+        kv += kvol;
+    }
+    let free_axes = wall_filter(xi, vi, forces[i].a);
+    let b = dt * (forces[i].a * (1.0 / particle_inverse_mass(i, mask)) - dt * kv) * free_axes;
     let z = b * jacobi(i, mask);
     r[i] = vec4(b, 0.0);
-    p[i] = vec4(z, 0.0);
+    p[i] = vec4(z, filter_bits(free_axes));
+    // A held axis ends the step at rest on the wall (Δv = −v there; the others start at 0).
+    dv[i] = vec4(-vi * (1.0 - free_axes), 0.0);
     dots[i] = b.x * z.x + b.y * z.y + b.z * z.z;
 }

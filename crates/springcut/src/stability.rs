@@ -289,9 +289,9 @@ impl Stability {
         });
         let (omega, gamma_links) = refined.unwrap_or((omega_bound, gamma_bound));
         let gamma = gamma_links + drag;
-        // XPBD and implicit Euler take the links implicitly but the volume term explicitly (in
-        // the forces their prediction / right-hand side reads): its own modes, stepped like
-        // symplectic Euler, bound their step. Refined the same way.
+        // XPBD takes the links as constraints but the volume term explicitly (in the forces its
+        // prediction reads): its own modes, stepped like symplectic Euler, bound its step.
+        // Refined the same way.
         let explicit_volume = || {
             if constants.volume_stiffness <= 0.0 {
                 return f64::INFINITY;
@@ -315,9 +315,9 @@ impl Stability {
                 let d = gamma + (gamma * gamma + 4.0 * omega * omega).sqrt();
                 if d > 0.0 { 4.0 / d } else { f64::INFINITY }
             }
-            // The links only remove energy: no step is too large for them (accuracy is another
-            // matter); an explicit volume term has its limit.
-            Integrator::ImplicitEuler => explicit_volume(),
+            // The links and the cells' volume term (its Gauss–Newton blocks in the system) only
+            // remove energy: no step is too large for them (accuracy is another matter).
+            Integrator::ImplicitEuler => f64::INFINITY,
             // The links are constraints, but the prediction applies the air drag explicitly,
             // v·(1 − drag·dt): stable while drag·dt ≤ 2; and the volume term explicitly.
             Integrator::Xpbd => {

@@ -205,11 +205,20 @@ impl CpuEngine {
             }
             Pass::XpbdFinish => xpbd::finish(p, &mut self.state, self.xpbd.as_ref().expect(XPBD)),
             Pass::ImplicitRhs => {
-                implicit::implicit_rhs(p, layout, &self.state, &self.acc, self.implicit.as_mut().expect(IMPLICIT))
+                let cells = if p.volume() { &self.cells[..] } else { &[] };
+                implicit::implicit_rhs(
+                    p,
+                    layout,
+                    &self.state,
+                    &self.acc,
+                    cells,
+                    self.implicit.as_mut().expect(IMPLICIT),
+                )
             }
             Pass::ConjugateGradient => {
                 let x = self.implicit.as_mut().expect(IMPLICIT);
-                implicit::conjugate_gradient(p, layout, &self.state, x, scheme.iterations());
+                let cells = if p.volume() { &self.cells[..] } else { &[] };
+                implicit::conjugate_gradient(p, layout, &self.state, cells, x, scheme.iterations());
             }
             Pass::ImplicitFinish => {
                 implicit::implicit_finish(p, &mut self.state, self.implicit.as_ref().expect(IMPLICIT))

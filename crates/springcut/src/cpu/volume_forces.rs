@@ -91,10 +91,15 @@ pub(crate) struct CellTerm {
 /// Bytes per particle of the cell terms (one cell per particle, at its minimum corner).
 pub(crate) const BYTES_PER_PARTICLE: u64 = std::mem::size_of::<CellTerm>() as u64;
 
+/// The corners of the cell with minimum corner `m` (inside the box).
+fn box_corners(body: &BodyParams, lattice: &Lattice, m: IVec3) -> [usize; 8] {
+    let base = body.base as usize;
+    std::array::from_fn(|r| base + lattice.index(corner(m, r)))
+}
+
 /// The cell term of the cell with minimum corner `m` (inside the box).
 fn box_cell_term(body: &BodyParams, lattice: &Lattice, s: &State, m: IVec3) -> CellTerm {
-    let base = body.base as usize;
-    cell_term(body, s, std::array::from_fn(|r| base + lattice.index(corner(m, r))))
+    cell_term(body, s, box_corners(body, lattice, m))
 }
 
 /// The neighbour of `j` in slot `k` when `j`'s bit for it is set (a mesh body's particle).
@@ -107,13 +112,32 @@ fn linked(span: &Span, s: &State, j: usize, k: usize) -> Option<usize> {
 /// cell's edges and face diagonals from `m` (the far corner through two), as
 /// `sparse_cell_force` in the WGSL; not intact when a link is missing.
 fn sparse_cell_term(body: &BodyParams, span: &Span, s: &State, m: usize) -> CellTerm {
+    sparse_corners(span, s, m).map_or_else(CellTerm::default, |corners| cell_term(body, s, corners))
+}
+
+/// A mesh body's cell with minimum corner `m`: its corners by links (`None` where a link up
+/// from `m`, or the far corner's, is missing).
+fn sparse_corners(span: &Span, s: &State, m: usize) -> Option<[usize; 8]> {
     if s.masks[m] & CORNER_LINKS[0] != CORNER_LINKS[0] {
-        return CellTerm::default();
+        return None;
     }
     let up = |k: usize| linked(span, s, m, k).expect("corner 0 has the bit");
     let c3 = up(6);
-    let Some(c7) = linked(span, s, c3, 4) else { return CellTerm::default() };
-    cell_term(body, s, [m, up(0), up(2), c3, up(4), up(10), up(14), c7])
+    let c7 = linked(span, s, c3, 4)?;
+    Some([m, up(0), up(2), c3, up(4), up(10), up(14), c7])
+}
+
+/// The corners of the cell whose minimum corner is particle `m` (of a body with a volume
+/// term), where that cell exists; whether it is intact is the cell term's.
+pub(crate) fn cell_corners(p: &KernelParams, layout: &Layout, s: &State, m: usize) -> Option<[usize; 8]> {
+    let b = flags::body_of(s.flags[m]);
+    let (body, span) = (&p.bodies[b], &layout.spans()[b]);
+    if span.lattice.as_sparse().is_some() {
+        return sparse_corners(span, s, m);
+    }
+    let lattice = Lattice::cuboid(body.dims);
+    let c = lattice.coord(m - body.base as usize);
+    c.cmplt(high_corner(body)).all().then(|| box_corners(body, &lattice, c))
 }
 
 /// The cell term of the cell whose corners are `corners` (corner r = a + 2b + 4c at the minimum
@@ -139,13 +163,30 @@ fn cell_term(body: &BodyParams, s: &State, corners: [usize; 8]) -> CellTerm {
     CellTerm { cof: [c0, c1, c2], pressure, intact: true }
 }
 
-/// The force of `cell` on its corner `q`.
-fn corner_force(body: &BodyParams, cell: &CellTerm, q: usize) -> Vec3 {
+/// ∂J/∂x_q of `cell` (cof(F)·g_q): the gradient of its volume ratio at corner `q`.
+pub(crate) fn corner_gradient(body: &BodyParams, cell: &CellTerm, q: usize) -> Vec3 {
     let inv4p = 1.0 / (4.0 * body.rest[0]);
     let [c0, c1, c2] = cell.cof;
     let sign = |bit: usize| if (q >> bit) & 1 == 1 { 1.0 } else { -1.0 };
-    let grad = ((c0 * sign(0) + c1 * sign(1)) + c2 * sign(2)) * inv4p;
-    grad * -cell.pressure
+    ((c0 * sign(0) + c1 * sign(1)) + c2 * sign(2)) * inv4p
+}
+
+/// The force of `cell` on its corner `q`.
+fn corner_force(body: &BodyParams, cell: &CellTerm, q: usize) -> Vec3 {
+    corner_gradient(body, cell, q) * -cell.pressure
+}
+
+impl CellTerm {
+    /// Whether the cell counts (all 24 of its links alive).
+    pub(crate) fn intact(&self) -> bool {
+        self.intact
+    }
+
+    /// κV₀·(J − 1) + c_V·J̇.
+    #[cfg(test)]
+    pub(crate) fn pressure(&self) -> f32 {
+        self.pressure
+    }
 }
 
 /// The cell terms of every cell of the bodies with a volume term, each at its minimum
@@ -179,39 +220,52 @@ fn high_corner(body: &BodyParams) -> IVec3 {
     IVec3::new(body.dims[0] as i32, body.dims[1] as i32, body.dims[2] as i32) - 1
 }
 
-/// The volume force on particle `i` (of a body with a volume term), gathered over its cells.
-fn particle_force(p: &KernelParams, layout: &Layout, s: &State, cells: &[CellTerm], i: usize) -> Vec3 {
+/// Σ over the intact cells of particle `i` (of a body with a volume term), in the order of its
+/// corner number q in them, of `f(cell's minimum corner, q)`.
+pub(crate) fn over_cells(
+    p: &KernelParams,
+    layout: &Layout,
+    s: &State,
+    cells: &[CellTerm],
+    i: usize,
+    mut f: impl FnMut(usize, usize) -> Vec3,
+) -> Vec3 {
     let body = &p.bodies[flags::body_of(s.flags[i])];
     let span = &layout.spans()[flags::body_of(s.flags[i])];
+    let mut sum = Vec3::ZERO;
     if span.lattice.as_sparse().is_some() {
         // The minimum corner of the cell of which i is corner q: down the cell's edges along
         // x, then y, then z (a missing link: the cell is not intact).
-        let mut f = Vec3::ZERO;
         for q in 0..8 {
             let m = (0..3).filter(|a| (q >> a) & 1 == 1).try_fold(i, |m, a| linked(span, s, m, 2 * a + 1));
             if let Some(m) = m
                 && cells[m].intact
             {
-                f += corner_force(body, &cells[m], q);
+                sum += f(m, q);
             }
         }
-        return f;
+        return sum;
     }
     let lattice = Lattice::cuboid(body.dims);
     let c = lattice.coord(i - body.base as usize);
     let high = high_corner(body);
-    let mut f = Vec3::ZERO;
     for q in 0..8 {
         let m = c - corner(IVec3::ZERO, q);
         if m.cmplt(IVec3::ZERO).any() || m.cmpge(high).any() {
             continue;
         }
-        let cell = &cells[body.base as usize + lattice.index(m)];
-        if cell.intact {
-            f += corner_force(body, cell, q);
+        let m = body.base as usize + lattice.index(m);
+        if cells[m].intact {
+            sum += f(m, q);
         }
     }
-    f
+    sum
+}
+
+/// The volume force on particle `i` (of a body with a volume term), gathered over its cells.
+fn particle_force(p: &KernelParams, layout: &Layout, s: &State, cells: &[CellTerm], i: usize) -> Vec3 {
+    let body = &p.bodies[flags::body_of(s.flags[i])];
+    over_cells(p, layout, s, cells, i, |m, q| corner_force(body, &cells[m], q))
 }
 
 /// Adds each moving particle's volume force × its inverse mass to its acceleration; `cells`

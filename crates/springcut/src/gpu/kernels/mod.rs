@@ -97,7 +97,7 @@ kernels! {
         Segments: Read, SegmentOf: Read,
     }
     /// The lattice cells' volume term added to the accelerations.
-    VolumeForces = "volume_forces" + "slots" + "mass" {
+    VolumeForces = "volume_forces" + "slots" + "mass" + "cells" {
         Params: Uniform, Particles: Read, Motions: Read, Forces: ReadWrite, Status: Read,
         Segments: Read, SegmentOf: Read,
     }
@@ -123,13 +123,13 @@ kernels! {
     /// XPBD, 3 of 3.
     XpbdFinish = "xpbd_finish" { Params: Uniform, Particles: Read, Motions: ReadWrite, Prev: Read }
     /// Implicit Euler: the right-hand side, r = b, p = z = D⁻¹·r (Jacobi), Δv = 0.
-    ImplicitRhs = "implicit_rhs" + "slots" + "jacobi" + "mass" {
+    ImplicitRhs = "implicit_rhs" + "slots" + "jacobi" + "mass" + "cells" {
         Params: Uniform, Particles: Read, Motions: Read, Forces: Read, Dv: ReadWrite, R: ReadWrite, P: ReadWrite,
         Dots: ReadWrite,
         Segments: Read, SegmentOf: Read,
     }
     /// Implicit Euler: Ap.
-    CgApply = "cg_apply" + "slots" + "mass" { Params: Uniform, Particles: Read, P: Read, Ap: ReadWrite, Dots: ReadWrite, Segments: Read, SegmentOf: Read }
+    CgApply = "cg_apply" + "slots" + "mass" + "cells" + "jacobi" { Params: Uniform, Particles: Read, P: Read, Ap: ReadWrite, Dots: ReadWrite, Segments: Read, SegmentOf: Read }
     /// Implicit Euler: one workgroup sums the dot products; one bind group per stage.
     CgReduce = "cg_reduce" { Params: Uniform, CgReductions: Uniform, Dots: Read, Cg: ReadWrite }
     /// Implicit Euler: Δv and r.
