@@ -74,3 +74,4 @@ mod surface_split;
 mod surfaces;
 mod volume;
 mod voxelize;
+mod xpbd_volume;

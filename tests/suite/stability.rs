@@ -210,24 +210,28 @@ fn an_elastic_body_is_stable_under_the_critical_step_and_diverges_just_over_it()
     assert!(hanging_cube_run(by_bound as f32, 3000).is_some(), "the bound's step must be stable");
 }
 
+/// XPBD projects the cells' volume term as constraints: no bound from it, and the hanging cube
+/// is stable at a whole frame per step, 40 × symplectic Euler's critical step and more.
 #[test]
-fn xpbd_and_implicit_euler_are_bounded_by_the_explicit_volume_term() {
+fn xpbd_is_not_bounded_by_the_volume_term() {
+    let body = elastic_cube(4, 0.05).with_pin(Pin::Face(Face::MaxY));
+    assert_eq!(Stability::of(&body, Integrator::Xpbd).critical_dt, f32::INFINITY);
+    let explicit = Stability::of(&body, Integrator::SymplecticEuler).critical_dt;
+    assert!(explicit < 1.0 / 600.0, "symplectic Euler's critical dt {explicit} s");
+    let moved = hanging_cube_run_with(Integrator::Xpbd, 1.0 / 60.0, 300).expect("XPBD at 1/60 s must not diverge");
+    assert!(moved < 0.05, "XPBD at 1/60 s: moved {moved} m");
+}
+
+#[test]
+fn implicit_euler_is_bounded_by_the_explicit_volume_term() {
     let body = elastic_cube(4, 0.05).with_pin(Pin::Face(Face::MaxY));
     let e = *body.material.as_elastic().unwrap();
     let springs_only = body.clone().with_material(Material::Elastic(springcut::Elastic { poisson_ratio: 0.25, ..e }));
-    for integrator in [Integrator::Xpbd, Integrator::ImplicitEuler] {
-        assert_eq!(Stability::of(&springs_only, integrator).critical_dt, f32::INFINITY, "{integrator}: no volume term");
-        let s = Stability::of(&body, integrator);
-        assert!(
-            s.critical_dt.is_finite() && s.critical_dt > Stability::of(&body, Integrator::SymplecticEuler).critical_dt
-        );
-        assert!(
-            hanging_cube_run_with(integrator, 0.9 * s.critical_dt, 2000).is_some(),
-            "{integrator} at 0.9 × critical"
-        );
-    }
-    // Implicit Euler's explicit volume term diverges past its limit (measured: XPBD's
-    // constraints hold it longer; at 1.5 × it had swung 7 cm after 2000 steps, growing).
-    let s = Stability::of(&body, Integrator::ImplicitEuler);
-    assert!(hanging_cube_run_with(Integrator::ImplicitEuler, 1.5 * s.critical_dt, 2000).is_none());
+    let integrator = Integrator::ImplicitEuler;
+    assert_eq!(Stability::of(&springs_only, integrator).critical_dt, f32::INFINITY, "{integrator}: no volume term");
+    let s = Stability::of(&body, integrator);
+    assert!(s.critical_dt.is_finite() && s.critical_dt > Stability::of(&body, Integrator::SymplecticEuler).critical_dt);
+    assert!(hanging_cube_run_with(integrator, 0.9 * s.critical_dt, 2000).is_some(), "{integrator} at 0.9 × critical");
+    // Implicit Euler's explicit volume term diverges past its limit.
+    assert!(hanging_cube_run_with(integrator, 1.5 * s.critical_dt, 2000).is_none());
 }

@@ -1,4 +1,4 @@
-// XPBD, 3 of 3: the velocity the projected positions imply, v = (x − x_prev)/dt.
+// XPBD, 4 of 4: the velocity the projected positions imply, v = (x − x_prev)/dt.
 //
 // Index safety: `i` is checked against the particle count, the length of every buffer here.
 

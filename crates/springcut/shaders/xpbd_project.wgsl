@@ -1,4 +1,4 @@
-// XPBD, 2 of 3: one colour of one Gauss–Seidel sweep over the links. A thread owns the link in
+// XPBD, 2 of 4: one colour of one Gauss–Seidel sweep over the links. A thread owns the link in
 // even slot k = colour − parity from its particle i to j = i + offset_k, when the link is
 // alive, has this colour's parity and a non-zero stiffness; no two links of a colour share a
 // particle, so the thread writes both ends without a race. Compliance α̃ = 1/(k·dt²) and the
@@ -10,8 +10,8 @@
 // Index safety: `i` is checked against the particle count, `j` comes from coordinates that
 // `lattice_contains` accepted inside `i`'s body (whose particles are all below the count) or, in
 // a mesh body, from an alive slot (`slot_neighbour`), the
-// body index has four bits (`body_of`, below MAX_BODIES) and `lambda` holds XPBD_LINKS entries
-// per particle.
+// body index has four bits (`body_of`, below MAX_BODIES) and `lambda` holds XPBD_MULTIPLIERS
+// entries per particle, the first XPBD_LINKS of them the links'.
 
 @group(0) @binding(0) var<uniform> params: KernelParams;
 @group(0) @binding(1) var<uniform> sweep: XpbdSweep;
@@ -21,8 +21,6 @@
 // The segment table and each particle's row in it (`common/slots.wgsl`; mesh bodies only).
 @group(0) @binding(5) var<storage, read> segments: array<Segment>;
 @group(0) @binding(6) var<storage, read> segment_of: array<u32>;
-
-const XPBD_LINKS: u32 = 12u;
 
 @compute @workgroup_size(64)
 fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -78,7 +76,7 @@ fn xpbd_project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let gamma = (weight * params.bodies[body].damping[family]) / (stiffness * dt);
     let moved = (xi - prev[i].xyz) - (xj - prev[j].xyz);
     let rate = g.x * moved.x + g.y * moved.y + g.z * moved.z;
-    let slot = i * XPBD_LINKS + k / 2u;
+    let slot = i * XPBD_MULTIPLIERS + k / 2u;
     let lam = lambda[slot];
     let dl = (-(len - params.bodies[body].rest[family]) - alpha * lam - gamma * rate) / ((1.0 + gamma) * w + alpha);
     lambda[slot] = lam + dl;

@@ -5,10 +5,11 @@
 //! A step: [`Pass::AdvanceClock`], the scheme's motion (`integrate`, which also meets the
 //! walls; XPBD's predict, sweeps and finish, or implicit Euler's right-hand side, conjugate
 //! gradients and finish, each followed by `collide_walls`), with contacts on the grid and the
-//! contact passes, then the forces of the new state ([`FORCES`]: springs, the cells' volume
-//! term, user forces) and, for velocity Verlet, the
-//! second half-kick. The force passes run last, so the accelerations and reach always describe
-//! the current state; after the host changed the state, [`FORCES`] alone brings them up to date.
+//! contact passes, then the forces of the new state ([`forces`]: springs, the cells' volume
+//! term but for XPBD, which projects it as constraints in its sweeps, user forces) and, for
+//! velocity Verlet, the second half-kick. The force passes run last, so the accelerations and
+//! reach always describe the current state; after the host changed the state, [`forces`] alone
+//! brings them up to date.
 
 use crate::params::Integrator;
 
@@ -17,7 +18,8 @@ use crate::params::Integrator;
 pub(crate) enum Scheme {
     /// `integrate`, then for velocity Verlet (`kick`) the second half-kick.
     Explicit { kick: bool },
-    /// Predict, `iterations` sweeps of the 24 link colours, velocities from the motion.
+    /// Predict, `iterations` sweeps of the 24 link colours (then the 8 cell colours of the
+    /// volume constraints, when a body has a volume term), velocities from the motion.
     Xpbd { iterations: u32 },
     /// The linearised backward-Euler system by at most `iterations` CG iterations.
     Implicit { iterations: u32 },
@@ -68,7 +70,8 @@ pub(crate) enum Pass {
     Integrate,
     /// XPBD: start positions, predicted positions from the body and user forces.
     XpbdPredict,
-    /// XPBD: every sweep over the 24 link colours.
+    /// XPBD: every sweep over the 24 link colours, then the 8 cell colours when a body has a
+    /// volume term.
     XpbdProject,
     /// XPBD: velocities from the motion.
     XpbdFinish,
@@ -88,7 +91,8 @@ pub(crate) enum Pass {
     ApplyContacts,
     /// Spring forces (for XPBD only the body forces), gravity, drag and reach.
     SpringForces,
-    /// The lattice cells' volume term (elastic bodies with ν > 1/4), when a body has one.
+    /// The lattice cells' volume term (elastic bodies with ν > 1/4), when a body has one; not
+    /// for XPBD, which projects it.
     VolumeForces,
     /// User forces, when there are any.
     ExternalForces,
@@ -97,8 +101,17 @@ pub(crate) enum Pass {
 }
 
 /// The passes that bring the accelerations and reach up to date with the state, which end
-/// every step.
+/// every step (of the schemes that take the volume term as a force: [`forces`]).
 pub(crate) const FORCES: [Pass; 3] = [Pass::SpringForces, Pass::VolumeForces, Pass::ExternalForces];
+
+/// The force passes of `scheme`: [`FORCES`], but for XPBD without `VolumeForces`, whose sweeps
+/// project the cells' volume term as constraints (counted once, not also as a force).
+pub(crate) fn forces(scheme: Scheme) -> &'static [Pass] {
+    match scheme {
+        Scheme::Xpbd { .. } => &[Pass::SpringForces, Pass::ExternalForces],
+        Scheme::Explicit { .. } | Scheme::Implicit { .. } => &FORCES,
+    }
+}
 
 /// The passes of one step of `scheme`, in order, with the contact passes when particles
 /// collide.
@@ -111,7 +124,7 @@ pub(crate) fn passes(scheme: Scheme, contacts: bool) -> impl Iterator<Item = Pas
     };
     let contact: &[Pass] = if contacts { &[BuildGrid, CollideParticles, ApplyContacts] } else { &[] };
     let kick: &[Pass] = if scheme == (Scheme::Explicit { kick: true }) { &[Kick] } else { &[] };
-    [AdvanceClock].iter().chain(motion).chain(contact).chain(&FORCES).chain(kick).copied()
+    [AdvanceClock].iter().chain(motion).chain(contact).chain(forces(scheme)).chain(kick).copied()
 }
 
 #[cfg(test)]
@@ -130,8 +143,12 @@ mod tests {
             for contacts in [false, true] {
                 let list: Vec<Pass> = passes(scheme, contacts).collect();
                 assert_eq!(list[0], Pass::AdvanceClock);
-                let forces = list.iter().position(|&p| p == Pass::SpringForces).unwrap();
-                assert_eq!(list[forces..forces + 3], FORCES);
+                let at = list.iter().position(|&p| p == Pass::SpringForces).unwrap();
+                let force_passes = forces(scheme);
+                assert_eq!(list[at..at + force_passes.len()], *force_passes);
+                // XPBD's sweeps project the volume term; the others take it as a force.
+                let xpbd = matches!(scheme, Scheme::Xpbd { .. });
+                assert_eq!(list.contains(&Pass::VolumeForces), !xpbd);
                 assert_eq!(list.contains(&Pass::Kick), scheme == Scheme::Explicit { kick: true });
                 assert_eq!(list.contains(&Pass::BuildGrid), contacts);
                 // Walls (in `integrate` or `collide_walls`) before the contacts.

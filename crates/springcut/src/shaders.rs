@@ -233,6 +233,23 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn xpbd_constants_match_rust() {
+        let module = parse(crate::gpu::kernels::Kernel::XpbdVolume.source().source);
+        let u32_of = |name: &str| {
+            let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
+            match module.global_expressions[c.init] {
+                naga::Expression::Literal(naga::Literal::U32(v)) => v,
+                ref other => panic!("{name}: {other:?}"),
+            }
+        };
+        assert_eq!(u32_of("XPBD_LINKS") as usize, crate::cpu::XPBD_LINKS);
+        assert_eq!(u32_of("XPBD_MULTIPLIERS") as usize, crate::cpu::XPBD_MULTIPLIERS);
+        assert_eq!(u32_of("XPBD_LINK_COLOURS") as usize, crate::gpu::step::XPBD_LINK_COLOURS);
+        assert_eq!(crate::gpu::step::XPBD_LINK_COLOURS, crate::cpu::XPBD_COLOURS as usize);
+        assert_eq!(crate::gpu::step::XPBD_CELL_COLOURS, crate::cpu::XPBD_CELL_COLOURS as usize);
+    }
+
+    #[test]
     fn status_mirror_matches_wgsl() {
         let rust = rust_layout!(StepStatus { clock, first_bad_step, bad_kind, asleep, last_moved });
         assert_eq!(rust, wgsl_layout("StepStatus"));

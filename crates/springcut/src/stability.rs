@@ -24,7 +24,9 @@
 //! - seed Verlet: its determinant is 1 − γ·dt + ½ω²·dt², so it is stable only while
 //!   dt ≤ 2γ/ω² (and γ·dt ≤ 2). Axial damping is proportional to the stiffness within a
 //!   family (γ/ω² = c/k), so the bound is 2c/k for the stiffest family, whatever the mode;
-//!   without damping seed Verlet gains energy at every dt.
+//!   without damping seed Verlet gains energy at every dt;
+//! - XPBD: the links and the cells' volume term are compliant constraints, unconditionally
+//!   stable; only the air drag its prediction applies explicitly bounds it (drag·dt ≤ 2).
 
 use crate::body::BodyDesc;
 use crate::lattice::{self, SLOTS};
@@ -289,9 +291,9 @@ impl Stability {
         });
         let (omega, gamma_links) = refined.unwrap_or((omega_bound, gamma_bound));
         let gamma = gamma_links + drag;
-        // XPBD and implicit Euler take the links implicitly but the volume term explicitly (in
-        // the forces their prediction / right-hand side reads): its own modes, stepped like
-        // symplectic Euler, bound their step. Refined the same way.
+        // Implicit Euler takes the links implicitly but the volume term explicitly (in the
+        // forces its right-hand side reads): its own modes, stepped like symplectic Euler, bound
+        // its step. Refined the same way. (XPBD projects it as constraints.)
         let explicit_volume = || {
             if constants.volume_stiffness <= 0.0 {
                 return f64::INFINITY;
@@ -318,11 +320,14 @@ impl Stability {
             // The links only remove energy: no step is too large for them (accuracy is another
             // matter); an explicit volume term has its limit.
             Integrator::ImplicitEuler => explicit_volume(),
-            // The links are constraints, but the prediction applies the air drag explicitly,
-            // v·(1 − drag·dt): stable while drag·dt ≤ 2; and the volume term explicitly.
+            // The links and the cells' volume term are constraints, but the prediction applies
+            // the air drag explicitly, v·(1 − drag·dt): stable while drag·dt ≤ 2.
             Integrator::Xpbd => {
-                let by_drag = if drag > 0.0 { 2.0 / drag } else { f64::INFINITY };
-                by_drag.min(explicit_volume())
+                if drag > 0.0 {
+                    2.0 / drag
+                } else {
+                    f64::INFINITY
+                }
             }
             Integrator::SeedVerlet | Integrator::ExplicitEuler => {
                 // det = 1 − γdt + f·ω²dt²: f = ½ for seed Verlet, 1 for explicit Euler; per
@@ -435,6 +440,21 @@ mod tests {
         }
         // Implicit Euler takes the drag implicitly, 1/(1 + drag·dt): no bound.
         assert_eq!(Stability::with_drag(&body, Integrator::ImplicitEuler, 1e30).critical_dt, f32::INFINITY);
+    }
+
+    /// XPBD projects the cells' volume term as constraints (compliance 1/(κV₀)), so a stiff
+    /// volume term (ν → 1/2) bounds its step no more than the links do: only the drag does.
+    #[test]
+    fn xpbd_is_not_bounded_by_the_volume_term() {
+        let body = BodyDesc::cuboid([0.2; 3], 0.05)
+            .unwrap()
+            .with_material(Material::elastic(2.0e5, 0.49, 1100.0).with_viscosity(20.0));
+        assert!(body.constants(&body.lattice().unwrap()).volume_stiffness > 0.0, "ν = 0.49 has a volume term");
+        assert_eq!(Stability::of(&body, Integrator::Xpbd).critical_dt, f32::INFINITY);
+        let s = Stability::with_drag(&body, Integrator::Xpbd, 10.0);
+        assert!((s.critical_seconds - 0.2).abs() <= 1e-12, "2/drag: {}", s.critical_seconds);
+        // The explicit schemes still see the volume term's modes.
+        assert!(Stability::of(&body, Integrator::SymplecticEuler).critical_dt.is_finite());
     }
 
     #[test]

@@ -409,7 +409,7 @@ pub(crate) struct PickParams {
 }
 
 /// Mirrors `struct XpbdSweep` in `shaders/common/params.wgsl`: the colour one `xpbd_project`
-/// dispatch projects.
+/// (0..24) or `xpbd_volume` (24..32) dispatch projects.
 #[cfg(feature = "gpu")]
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]

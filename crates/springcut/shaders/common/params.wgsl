@@ -246,13 +246,22 @@ fn thread_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return gid.x + gid.y * groups.x * WORKGROUP;
 }
 
-// Which colour one `xpbd_project` dispatch projects (one uniform per colour).
+// Which colour one XPBD dispatch projects (one uniform per colour): 0..24 the link colours of
+// `xpbd_project`, 24..32 the cell colours of `xpbd_volume` (cell colour = colour − 24).
 struct XpbdSweep {
-    colour: u32,                   // 0..24
+    colour: u32,                   // 0..32
     _pad0: u32,
     _pad1: u32,
     _pad2: u32,
 }
+
+// XPBD's multipliers per particle: its 12 links' (the even slots), then that of the cell whose
+// minimum corner it is (`MULTIPLIERS` in `src/cpu/xpbd.rs`).
+const XPBD_LINKS: u32 = 12u;
+const XPBD_MULTIPLIERS: u32 = 13u;
+// The link colours: the sweep uniforms before the cell colours (`XPBD_LINK_COLOURS` in
+// `src/gpu/step.rs`).
+const XPBD_LINK_COLOURS: u32 = 24u;
 
 // Which stage one `cg_reduce` dispatch finishes (one uniform per stage): 0 the setup, 1 p·Ap,
 // 2 r·r.

@@ -1,7 +1,7 @@
 //! The CPU engine's [`Diagnostics`]: its contacts and solver as the last step left them, the
 //! time of each pass, and its memory and traffic per particle.
 
-use super::{CpuEngine, grid, volume_forces};
+use super::{CpuEngine, grid, volume_forces, xpbd};
 use crate::engine::Diagnostics;
 use crate::error::Error;
 use crate::params::Integrator;
@@ -59,15 +59,19 @@ impl Diagnostics for CpuEngine {
 
     /// Bytes of memory per particle: positions, velocities, accelerations (3 × 12), inverse
     /// mass, mask, flags, reach and sleep label (5 × 4); with contacts at most 76 more (grid,
-    /// sorted points, responses, start positions); XPBD adds start positions and 12 multipliers
-    /// (60), implicit Euler four vectors and a dot-product term (52); a volume term its cell
-    /// terms (44).
+    /// sorted points, responses, start positions); XPBD adds start positions and 13 multipliers
+    /// (64), implicit Euler four vectors and a dot-product term (52); a volume term its cell
+    /// terms (44), or for XPBD one cell colour's corrections (an eighth of the cells').
     fn bytes_per_particle(&self) -> u64 {
         // At most: the grid (16), the sorted points (16), the responses (32, if every surface
         // particle touched something; pairs found once add one side per pair until they are
         // summed, a step's scratch that this leaves out) and the start positions (12).
         let contacts = if self.params.contacts() { grid::Grid::BYTES_PER_PARTICLE + 16 + 32 + 12 } else { 0 };
-        let volume = if self.params.volume() { volume_forces::BYTES_PER_PARTICLE } else { 0 };
+        let volume = match (self.params.volume(), self.integrator) {
+            (false, _) => 0,
+            (true, Integrator::Xpbd) => xpbd::CELL_UPDATE_BYTES.div_ceil(xpbd::CELL_COLOURS as u64),
+            (true, _) => volume_forces::BYTES_PER_PARTICLE,
+        };
         // Mesh bodies: the lattice's segment and row tables, each particle's segment number and
         // the spring pass's plan, spread over every particle (rounded up).
         let n = self.state.len().max(1) as u64;
@@ -86,7 +90,7 @@ impl Diagnostics for CpuEngine {
             + contacts
             + volume
             + match self.integrator {
-                Integrator::Xpbd => 12 + 48,
+                Integrator::Xpbd => 12 + 4 * xpbd::MULTIPLIERS as u64,
                 Integrator::ImplicitEuler => 4 * 12 + 4,
                 _ => 0,
             }

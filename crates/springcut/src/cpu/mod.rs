@@ -27,6 +27,10 @@ pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 pub(crate) use grid::AXIS_LINKS;
 #[cfg(test)]
 pub(crate) use grid::ROW_RUN;
+#[cfg(test)]
+pub(crate) use xpbd::{
+    CELL_COLOURS as XPBD_CELL_COLOURS, COLOURS as XPBD_COLOURS, LINKS as XPBD_LINKS, MULTIPLIERS as XPBD_MULTIPLIERS,
+};
 
 use rayon::prelude::*;
 
@@ -38,7 +42,7 @@ use crate::error::Error;
 use crate::geometry::Ray;
 use crate::lattice::Layout;
 use crate::params::Integrator;
-use crate::passes::{FORCES, Pass, Scheme, passes};
+use crate::passes::{Pass, Scheme, forces, passes};
 use crate::report::Hit;
 use crate::snapshot::EngineState;
 use crate::state::{State, flags};
@@ -171,7 +175,7 @@ impl CpuEngine {
     /// Accelerations (springs, body forces, then user forces) and reach of the current state:
     /// the end-of-step passes.
     fn refresh(&mut self) {
-        for pass in FORCES {
+        for &pass in forces(self.scheme) {
             self.run(self.scheme, pass);
         }
         self.fresh.refreshed();
@@ -200,6 +204,12 @@ impl CpuEngine {
                 for _ in 0..scheme.iterations() {
                     for colour in 0..xpbd::COLOURS {
                         xpbd::project(p, layout, &mut self.state, x, colour);
+                    }
+                    // The cells' volume constraints after the links, in every sweep.
+                    if p.volume() {
+                        for colour in 0..xpbd::CELL_COLOURS {
+                            xpbd::project_cells(p, layout, &mut self.state, x, colour);
+                        }
                     }
                 }
             }

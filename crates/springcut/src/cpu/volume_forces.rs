@@ -61,16 +61,16 @@ pub(crate) fn corner(m: IVec3, r: usize) -> IVec3 {
     m + IVec3::new((r & 1) as i32, ((r >> 1) & 1) as i32, (r >> 2) as i32)
 }
 
-fn dot(a: Vec3, b: Vec3) -> f32 {
+pub(crate) fn dot(a: Vec3, b: Vec3) -> f32 {
     a.x * b.x + a.y * b.y + a.z * b.z
 }
 
-fn cross(a: Vec3, b: Vec3) -> Vec3 {
+pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
     Vec3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
 }
 
 /// (1/(4p))·Σ of the 4 edge differences along each axis of the corner values `x`.
-fn gradient(x: &[Vec3; 8], inv4p: f32) -> [Vec3; 3] {
+pub(crate) fn gradient(x: &[Vec3; 8], inv4p: f32) -> [Vec3; 3] {
     [
         ((((x[1] - x[0]) + (x[3] - x[2])) + (x[5] - x[4])) + (x[7] - x[6])) * inv4p,
         ((((x[2] - x[0]) + (x[3] - x[1])) + (x[6] - x[4])) + (x[7] - x[5])) * inv4p,
@@ -139,13 +139,40 @@ fn cell_term(body: &BodyParams, s: &State, corners: [usize; 8]) -> CellTerm {
     CellTerm { cof: [c0, c1, c2], pressure, intact: true }
 }
 
+/// ∂J/∂x_q = cof(F)·g_q of corner `q`, from the columns `cof` of cof(F).
+pub(crate) fn corner_gradient(cof: &[Vec3; 3], q: usize, inv4p: f32) -> Vec3 {
+    let [c0, c1, c2] = *cof;
+    let sign = |bit: usize| if (q >> bit) & 1 == 1 { 1.0 } else { -1.0 };
+    ((c0 * sign(0) + c1 * sign(1)) + c2 * sign(2)) * inv4p
+}
+
 /// The force of `cell` on its corner `q`.
 fn corner_force(body: &BodyParams, cell: &CellTerm, q: usize) -> Vec3 {
     let inv4p = 1.0 / (4.0 * body.rest[0]);
-    let [c0, c1, c2] = cell.cof;
-    let sign = |bit: usize| if (q >> bit) & 1 == 1 { 1.0 } else { -1.0 };
-    let grad = ((c0 * sign(0) + c1 * sign(1)) + c2 * sign(2)) * inv4p;
-    grad * -cell.pressure
+    corner_gradient(&cell.cof, q, inv4p) * -cell.pressure
+}
+
+/// The corners of the cell whose minimum corner is particle `m` (at `c` in its body's lattice),
+/// when that cell exists and is intact: by coordinates in a full box, by links in a mesh body
+/// (the corners `sparse_cell_term` finds). XPBD's volume constraint projects it
+/// (`xpbd::project_cells`).
+pub(crate) fn intact_cell(body: &BodyParams, span: &Span, s: &State, m: usize, c: IVec3) -> Option<[usize; 8]> {
+    let corners = if span.lattice.as_sparse().is_some() {
+        if s.masks[m] & CORNER_LINKS[0] != CORNER_LINKS[0] {
+            return None;
+        }
+        let up = |k: usize| linked(span, s, m, k).expect("corner 0 has the bit");
+        let c3 = up(6);
+        let c7 = linked(span, s, c3, 4)?;
+        [m, up(0), up(2), c3, up(4), up(10), up(14), c7]
+    } else {
+        if !c.cmplt(high_corner(body)).all() {
+            return None;
+        }
+        let lattice = Lattice::cuboid(body.dims);
+        std::array::from_fn(|r| body.base as usize + lattice.index(corner(c, r)))
+    };
+    (0..8).all(|r| s.masks[corners[r]] & CORNER_LINKS[r] == CORNER_LINKS[r]).then_some(corners)
 }
 
 /// The cell terms of every cell of the bodies with a volume term, each at its minimum

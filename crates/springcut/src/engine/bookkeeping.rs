@@ -6,7 +6,7 @@
 
 use crate::snapshot::EngineState;
 
-/// Whether what the force passes ([`crate::passes::FORCES`]) derive from the state is current.
+/// Whether what the force passes ([`crate::passes::forces`]) derive from the state is current.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Freshness {
     /// The accelerations no longer describe the state: the next step recomputes them first.

@@ -6,6 +6,7 @@ use wgpu::util::DeviceExt;
 use crate::error::Error;
 use bytemuck::Zeroable;
 
+use super::step::{XPBD_CELL_COLOURS, XPBD_LINK_COLOURS};
 use crate::passes::Scheme;
 use crate::state::State;
 use crate::uniforms::{
@@ -18,8 +19,9 @@ use crate::uniforms::{
 /// `shaders/common/params.wgsl`): position + topology word (alive mask, flags, pinned),
 /// velocity + reach, acceleration + piece label. The inverse mass is not stored: it is the body's, or 0 with the pinned bit.
 pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16;
-/// What XPBD adds: the step's start positions (16) and 12 link multipliers (48).
-pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 48;
+/// What XPBD adds: the step's start positions (16), 12 link multipliers and that of the cell
+/// whose minimum corner the particle is (52).
+pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 52;
 /// What implicit Euler adds: Δv, r, p, Ap (4 × 16) and a dot-product term (4).
 pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
 /// What the contact grid adds when particles collide: a rank and a sorted slot per particle, and
@@ -83,7 +85,8 @@ pub(crate) struct StateBuffers {
     pub(crate) prev: wgpu::Buffer,
     /// XPBD: one multiplier per link (12 per particle), likewise.
     pub(crate) lambda: wgpu::Buffer,
-    /// XPBD: the `XpbdSweep` uniform of each of the 24 colour dispatches.
+    /// XPBD: the `XpbdSweep` uniform of each of the 24 link colour dispatches, then of the 8
+    /// cell colour dispatches (`xpbd_volume`).
     pub(crate) xpbd_sweeps: Vec<wgpu::Buffer>,
     /// Implicit Euler: Δv, r, p, Ap (one vec4 per particle each when the integrator is
     /// implicit Euler, otherwise one), the dot-product terms and the CG scalars.
@@ -229,7 +232,7 @@ impl StateBuffers {
                 mapped_at_creation: false,
             }),
             prev: init("xpbd prev", &vec![0u8; if xpbd { n as usize * 16 } else { 16 }], STORAGE),
-            lambda: init("xpbd lambda", &vec![0u8; if xpbd { n as usize * 48 } else { 48 }], STORAGE),
+            lambda: init("xpbd lambda", &vec![0u8; if xpbd { n as usize * 52 } else { 52 }], STORAGE),
             cg_vectors: std::array::from_fn(|_| {
                 init("cg vector", &vec![0u8; if implicit { n as usize * 16 } else { 16 }], STORAGE)
             }),
@@ -241,7 +244,7 @@ impl StateBuffers {
                     init("cg stage", bytemuck::bytes_of(&reduction), wgpu::BufferUsages::UNIFORM)
                 })
                 .collect(),
-            xpbd_sweeps: (0..24u32)
+            xpbd_sweeps: (0..(XPBD_LINK_COLOURS + XPBD_CELL_COLOURS) as u32)
                 .map(|colour| {
                     let sweep = XpbdSweep { colour, ..XpbdSweep::zeroed() };
                     init("xpbd colour", bytemuck::bytes_of(&sweep), wgpu::BufferUsages::UNIFORM)

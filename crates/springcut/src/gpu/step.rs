@@ -3,7 +3,14 @@
 
 use super::buffers::StateBuffers;
 use super::kernels::{BindGroups, Kernel, Kernels};
-use crate::passes::{FORCES, Pass, Scheme, passes};
+use crate::passes::{Pass, Scheme, forces, passes};
+
+/// XPBD's link colours (`XPBD_LINK_COLOURS` in `shaders/common/params.wgsl`): the sweep uniforms
+/// 0..24, dispatched by `xpbd_project`.
+pub(crate) const XPBD_LINK_COLOURS: usize = 24;
+/// XPBD's cell colours: the sweep uniforms 24..32, dispatched by `xpbd_volume` (its cell colour
+/// is the uniform's colour − 24).
+pub(crate) const XPBD_CELL_COLOURS: usize = 8;
 
 /// Buckets per block of the contact grid's scan (`SCAN_BLOCK` in `shaders/common/grid.wgsl`).
 pub(crate) const SCAN_BLOCK: u32 = 64;
@@ -16,7 +23,8 @@ pub(crate) struct StepShape {
     pub(crate) scheme: Scheme,
     pub(crate) contacts: Option<u32>,
     pub(crate) external_forces: u32,
-    /// A body has a volume term (`KernelParams.volume_on`): `volume_forces` runs.
+    /// A body has a volume term (`KernelParams.volume_on`): `volume_forces` runs (XPBD:
+    /// `xpbd_volume`).
     pub(crate) volume: bool,
 }
 
@@ -41,7 +49,7 @@ pub(crate) fn record_steps(
         })
     };
     if refresh_first {
-        FORCES.into_iter().for_each(&mut record);
+        forces(shape.scheme).iter().copied().for_each(&mut record);
     }
     let step = passes(shape.scheme, shape.contacts.is_some());
     for _ in 0..steps {
@@ -76,8 +84,14 @@ pub(crate) fn dispatches<'a>(
         Pass::XpbdPredict => f(Kernel::XpbdPredict, 0, threads),
         Pass::XpbdProject => {
             for _ in 0..iterations {
-                for colour in 0..buffers.xpbd_sweeps.len() {
+                for colour in 0..XPBD_LINK_COLOURS {
                     f(Kernel::XpbdProject, colour, threads);
+                }
+                // The cells' volume constraints after the links, in every sweep.
+                if shape.volume {
+                    for colour in XPBD_LINK_COLOURS..XPBD_LINK_COLOURS + XPBD_CELL_COLOURS {
+                        f(Kernel::XpbdVolume, colour, threads);
+                    }
                 }
             }
         }

@@ -97,7 +97,7 @@ kernels! {
         Segments: Read, SegmentOf: Read,
     }
     /// The lattice cells' volume term added to the accelerations.
-    VolumeForces = "volume_forces" + "slots" + "mass" {
+    VolumeForces = "volume_forces" + "slots" + "mass" + "cells" {
         Params: Uniform, Particles: Read, Motions: Read, Forces: ReadWrite, Status: Read,
         Segments: Read, SegmentOf: Read,
     }
@@ -111,16 +111,22 @@ kernels! {
     }
     /// Velocity Verlet's second half-kick.
     Kick = "kick" { Params: Uniform, Particles: Read, Motions: ReadWrite, Forces: Read, Status: Read }
-    /// XPBD, 1 of 3.
+    /// XPBD, 1 of 4.
     XpbdPredict = "xpbd_predict" {
         Params: Uniform, Particles: ReadWrite, Motions: ReadWrite, Forces: Read, Prev: ReadWrite, Lambda: ReadWrite,
     }
-    /// XPBD, 2 of 3: one bind group per colour.
+    /// XPBD, 2 of 4: the links, one bind group per colour (the link colours' 24 used).
     XpbdProject = "xpbd_project" + "slots" + "mass" {
         Params: Uniform, XpbdSweeps: Uniform, Particles: ReadWrite, Prev: Read, Lambda: ReadWrite,
         Segments: Read, SegmentOf: Read,
     }
-    /// XPBD, 3 of 3.
+    /// XPBD, 3 of 4: the cells' volume constraints, one bind group per colour (the cell
+    /// colours' 8 used).
+    XpbdVolume = "xpbd_volume" + "slots" + "mass" + "cells" {
+        Params: Uniform, XpbdSweeps: Uniform, Particles: ReadWrite, Prev: Read, Lambda: ReadWrite,
+        Segments: Read, SegmentOf: Read,
+    }
+    /// XPBD, 4 of 4.
     XpbdFinish = "xpbd_finish" { Params: Uniform, Particles: Read, Motions: ReadWrite, Prev: Read }
     /// Implicit Euler: the right-hand side, r = b, p = z = D⁻¹·r (Jacobi), Δv = 0.
     ImplicitRhs = "implicit_rhs" + "slots" + "jacobi" + "mass" {
