@@ -181,7 +181,9 @@ fn the_volume_constraint_keeps_a_squeezed_cube_closer_to_its_volume() {
 
 /// How soft XPBD is at few sweeps: the ν = 0.45 cantilever of docs/validation.md (4 across,
 /// tip deflection 10⁻³ L by the closed form) at 1/60 s per step, settled, for 5, 10, 20 and 40
-/// sweeps per step. Printed, not asserted; the figures are in docs/physics.md.
+/// sweeps per step. Printed, not asserted; the figures are in docs/physics.md (the 1/60 s step
+/// and the sweeps are the solver's error; symplectic Euler at its small step on the same lattice
+/// gives 943 µm, docs/validation.md).
 #[cfg(feature = "study")]
 #[test]
 #[ignore = "a measurement (about a minute on 2 cores): cargo test --test suite xpbd_volume::xpbd_cantilever_sag -- --ignored --nocapture"]
@@ -223,19 +225,21 @@ fn xpbd_cantilever_sag_at_few_sweeps() {
         scene.sim = SimParams { dt: FRAME, substeps: 1, integrator: Integrator::Xpbd, iterations, ..scene.sim };
         let mut sim = Simulation::new(&scene, Backend::Cpu).unwrap();
         let rest = sim.positions().unwrap();
-        let (mut last, mut tip, mut steps) = (f64::NAN, 0.0, 0);
+        let (mut last, mut tip, mut steps, mut settled) = (f64::NAN, 0.0, 0, false);
         for _ in 0..30 {
             sim.step(period).unwrap();
             steps += period;
             tip = tip_of(&sim.positions().unwrap(), &rest);
-            if (tip - last).abs() <= 1e-5 * tip.abs() {
+            settled = (tip - last).abs() <= 1e-5 * tip.abs();
+            if settled {
                 break;
             }
             last = tip;
         }
+        let how = if settled { "settled" } else { "still changing (30 periods)" };
         println!(
             "XPBD, {iterations:2} sweeps, dt 1/60 s: tip deflection {:.2} µm vs {:.2} µm closed form ({:+.1} %), \
-             settled after {steps} steps",
+             {how} after {steps} steps",
             tip * 1e6,
             tip_theory * 1e6,
             100.0 * (tip / tip_theory - 1.0)

@@ -6,10 +6,11 @@
 // −[κV₀·(J − 1) + c_V·dJ/dt]·cof(F)·g_r, dJ/dt = Σ_α cof(F)_α·Ḟ_α (Ḟ from the velocities as F
 // from the positions). A cell counts while intact: its 12 edges and 12 face diagonals alive
 // (`corner_links`); a cut that breaks one switches it off. A full box finds a cell's corners by
-// coordinates, a mesh body by links (`sparse_cell_corners` in `common/cells.wgsl`): a cell counts only where all 8
-// corners exist, with the same 24 links alive. Runs after `spring_forces` (which
-// wrote the accelerations) and adds f·w (w the inverse mass) to them; not dispatched when no
-// body has a volume term (`KernelParams.volume_on`). One thread per particle gathers over its up
+// coordinates, a mesh body by links (`sparse_cell_corners` in `common/cells.wgsl`): a cell
+// counts only where all 8 corners exist, with the same 24 links alive. Runs after
+// `spring_forces` (which wrote the accelerations) and adds f·w (w the inverse mass) to them;
+// not dispatched when no body has a volume term (`KernelParams.volume_on`), nor for XPBD,
+// which projects the term as constraints (`xpbd_volume`). One thread per particle gathers over its up
 // to 8 cells, in the order of its corner number in them, each cell's F from its 8 corners in
 // order: the arithmetic of `src/cpu/volume_forces.rs`. Pinned, inactive and sleeping particles
 // get nothing; the thread writes only its own `ForceRecord.a`.

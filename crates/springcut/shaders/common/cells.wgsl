@@ -1,6 +1,11 @@
 // The lattice cells of the volume term, for `volume_forces` and `xpbd_volume` (twins in
 // `src/cpu/volume_forces.rs`). Corner r = a + 2b + 4c of the cell with minimum corner m sits at
 // m + (a, b, c). Needs `params`, `particles`, `segments` and `segment_of` (`common/slots.wgsl`).
+//
+// Index safety: the callers pass particle indices below the particle count; `box_cell_corners`
+// is called only for a minimum corner with m + 1 < dims on every axis (its corners lie in the
+// body); `slot_neighbour` is taken only on alive slots (checked bits), whose neighbours exist;
+// the private arrays are indexed by constants or loop counters below 8.
 
 // Corner r's offset from the cell's minimum corner.
 fn corner_of(r: u32) -> vec3<i32> {
