@@ -210,21 +210,19 @@ fn an_elastic_body_is_stable_under_the_critical_step_and_diverges_just_over_it()
     assert!(hanging_cube_run(by_bound as f32, 3000).is_some(), "the bound's step must be stable");
 }
 
+/// Neither XPBD (the cells' volume term as constraints) nor implicit Euler (its Gauss–Newton
+/// blocks in the system) is bound by the volume term any more: no bound from it, and the
+/// hanging cube is stable at a whole frame per step, 40 × symplectic Euler's critical step and
+/// more. (Before issue 27 both had the explicit volume term's bound, and implicit Euler
+/// diverged at 1.5 × it.)
 #[test]
-fn xpbd_is_bounded_by_the_explicit_volume_term_and_implicit_euler_is_not() {
+fn neither_xpbd_nor_implicit_euler_is_bounded_by_the_volume_term() {
     let body = elastic_cube(4, 0.05).with_pin(Pin::Face(Face::MaxY));
-    let e = *body.material.as_elastic().unwrap();
-    let springs_only = body.clone().with_material(Material::Elastic(springcut::Elastic { poisson_ratio: 0.25, ..e }));
-    let integrator = Integrator::Xpbd;
-    assert_eq!(Stability::of(&springs_only, integrator).critical_dt, f32::INFINITY, "{integrator}: no volume term");
-    let s = Stability::of(&body, integrator);
-    assert!(s.critical_dt.is_finite() && s.critical_dt > Stability::of(&body, Integrator::SymplecticEuler).critical_dt);
-    assert!(hanging_cube_run_with(integrator, 0.9 * s.critical_dt, 2000).is_some(), "{integrator} at 0.9 × critical");
-    // Implicit Euler holds the volume term's Gauss–Newton blocks in its system: no bound, and
-    // the cube hangs still at 100 × XPBD's (before, with the volume term explicit, implicit
-    // Euler had XPBD's bound and diverged at 1.5 × it).
-    assert_eq!(Stability::of(&body, Integrator::ImplicitEuler).critical_dt, f32::INFINITY);
-    let xpbd = Stability::of(&body, Integrator::Xpbd).critical_dt;
-    let moved = hanging_cube_run_with(Integrator::ImplicitEuler, 100.0 * xpbd, 300).expect("100 × XPBD's bound");
-    assert!(moved < 0.01, "moved {moved} m");
+    let explicit = Stability::of(&body, Integrator::SymplecticEuler).critical_dt;
+    assert!(explicit < 1.0 / 600.0, "symplectic Euler's critical dt {explicit} s");
+    for (integrator, most) in [(Integrator::Xpbd, 0.05), (Integrator::ImplicitEuler, 0.01)] {
+        assert_eq!(Stability::of(&body, integrator).critical_dt, f32::INFINITY, "{integrator}");
+        let moved = hanging_cube_run_with(integrator, 1.0 / 60.0, 300).expect("1/60 s must not diverge");
+        assert!(moved < most, "{integrator} at 1/60 s: moved {moved} m");
+    }
 }

@@ -1,5 +1,5 @@
-// The lattice cells of the volume term (`volume_forces`, and implicit Euler's `implicit_rhs` and
-// `cg_apply`, which hold its Gauss–Newton blocks): the cell of which a particle is corner q,
+// The lattice cells of the volume term (`volume_forces`; implicit Euler's `implicit_rhs` and
+// `cg_apply`, which hold its Gauss–Newton blocks; XPBD's `xpbd_volume`, its constraints): the cell of which a particle is corner q,
 // and the columns of cof(F) that give each corner's ∂J/∂x. Corner r = a + 2b + 4c of a cell
 // sits at its minimum corner + (a, b, c). The CPU twin is `src/cpu/volume_forces.rs`. Needs
 // `params`, `particles` (positions and link bits) and, for mesh bodies, `segments` and
@@ -49,10 +49,45 @@ struct CellCorners {
     corners: array<u32, 8>,
 }
 
+// A full box's cell with minimum corner m (0 ≤ m, m + 1 < dims): its corners by coordinates.
+fn box_cell_corners(body: u32, m: vec3<i32>) -> array<u32, 8> {
+    let base = params.bodies[body].base;
+    let dims = params.bodies[body].dims;
+    var corners: array<u32, 8>;
+    for (var r = 0u; r < 8u; r++) {
+        corners[r] = base + lattice_index(m + corner_of(r), dims);
+    }
+    return corners;
+}
+
+// A mesh body's cell with minimum corner m: its corners by links, up the cell's edges and face
+// diagonals from m (the far corner through two); corners[0] = NO_PARTICLE when a link is missing.
+fn sparse_cell_corners(body: u32, m: u32) -> array<u32, 8> {
+    var corners: array<u32, 8>;
+    // Corner 0 owns the links to corners 1, 2, 4 (edges) and 3, 5, 6 (face diagonals).
+    let need = corner_links(0u);
+    if (particles[m].bits & need) != need {
+        corners[0] = NO_PARTICLE;
+        return corners;
+    }
+    corners[0] = m;
+    corners[1] = slot_neighbour(m, body, 0u);
+    corners[2] = slot_neighbour(m, body, 2u);
+    corners[3] = slot_neighbour(m, body, 6u);
+    corners[4] = slot_neighbour(m, body, 4u);
+    corners[5] = slot_neighbour(m, body, 10u);
+    corners[6] = slot_neighbour(m, body, 14u);
+    corners[7] = linked(corners[3], body, 4u);
+    if corners[7] == NO_PARTICLE {
+        corners[0] = NO_PARTICLE;
+    }
+    return corners;
+}
+
 // The cell of which particle i (of body `body`) is corner q. A full box's by coordinates; a
-// mesh body's by links: the minimum corner down the cell's edges from i (x, then y, then z),
-// the others up its edges and face diagonals from there (the far corner through two). Not found
-// where the box has no such cell or a link on the way is missing (the cell is not intact).
+// mesh body's by links, its minimum corner down the cell's edges from i (x, then y, then z).
+// Not found where the box has no such cell or a link on the way is missing (the cell is not
+// intact).
 fn cell_corners(body: u32, i: u32, q: u32) -> CellCorners {
     var out: CellCorners;
     out.found = false;
@@ -62,10 +97,7 @@ fn cell_corners(body: u32, i: u32, q: u32) -> CellCorners {
         if any(m < vec3(0)) || any(m >= vec3<i32>(dims) - 1) {
             return out;
         }
-        let base = params.bodies[body].base;
-        for (var r = 0u; r < 8u; r++) {
-            out.corners[r] = base + lattice_index(m + corner_of(r), dims);
-        }
+        out.corners = box_cell_corners(body, m);
         out.found = true;
         return out;
     }
@@ -78,20 +110,8 @@ fn cell_corners(body: u32, i: u32, q: u32) -> CellCorners {
             }
         }
     }
-    // Corner 0 owns the links to corners 1, 2, 4 (edges) and 3, 5, 6 (face diagonals).
-    let need = corner_links(0u);
-    if (particles[m].bits & need) != need {
-        return out;
-    }
-    out.corners[0] = m;
-    out.corners[1] = slot_neighbour(m, body, 0u);
-    out.corners[2] = slot_neighbour(m, body, 2u);
-    out.corners[3] = slot_neighbour(m, body, 6u);
-    out.corners[4] = slot_neighbour(m, body, 4u);
-    out.corners[5] = slot_neighbour(m, body, 10u);
-    out.corners[6] = slot_neighbour(m, body, 14u);
-    out.corners[7] = linked(out.corners[3], body, 4u);
-    out.found = out.corners[7] != NO_PARTICLE;
+    out.corners = sparse_cell_corners(body, m);
+    out.found = out.corners[0] != NO_PARTICLE;
     return out;
 }
 

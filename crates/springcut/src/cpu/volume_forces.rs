@@ -61,16 +61,16 @@ pub(crate) fn corner(m: IVec3, r: usize) -> IVec3 {
     m + IVec3::new((r & 1) as i32, ((r >> 1) & 1) as i32, (r >> 2) as i32)
 }
 
-fn dot(a: Vec3, b: Vec3) -> f32 {
+pub(crate) fn dot(a: Vec3, b: Vec3) -> f32 {
     a.x * b.x + a.y * b.y + a.z * b.z
 }
 
-fn cross(a: Vec3, b: Vec3) -> Vec3 {
+pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
     Vec3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
 }
 
 /// (1/(4p))·Σ of the 4 edge differences along each axis of the corner values `x`.
-fn gradient(x: &[Vec3; 8], inv4p: f32) -> [Vec3; 3] {
+pub(crate) fn gradient(x: &[Vec3; 8], inv4p: f32) -> [Vec3; 3] {
     [
         ((((x[1] - x[0]) + (x[3] - x[2])) + (x[5] - x[4])) + (x[7] - x[6])) * inv4p,
         ((((x[2] - x[0]) + (x[3] - x[1])) + (x[6] - x[4])) + (x[7] - x[5])) * inv4p,
@@ -163,12 +163,16 @@ fn cell_term(body: &BodyParams, s: &State, corners: [usize; 8]) -> CellTerm {
     CellTerm { cof: [c0, c1, c2], pressure, intact: true }
 }
 
-/// ∂J/∂x_q of `cell` (cof(F)·g_q): the gradient of its volume ratio at corner `q`.
-pub(crate) fn corner_gradient(body: &BodyParams, cell: &CellTerm, q: usize) -> Vec3 {
-    let inv4p = 1.0 / (4.0 * body.rest[0]);
-    let [c0, c1, c2] = cell.cof;
+/// ∂J/∂x_q = cof(F)·g_q of corner `q`, from the columns `cof` of cof(F).
+pub(crate) fn cof_gradient(cof: &[Vec3; 3], q: usize, inv4p: f32) -> Vec3 {
+    let [c0, c1, c2] = *cof;
     let sign = |bit: usize| if (q >> bit) & 1 == 1 { 1.0 } else { -1.0 };
     ((c0 * sign(0) + c1 * sign(1)) + c2 * sign(2)) * inv4p
+}
+
+/// ∂J/∂x_q of `cell` (cof(F)·g_q): the gradient of its volume ratio at corner `q`.
+pub(crate) fn corner_gradient(body: &BodyParams, cell: &CellTerm, q: usize) -> Vec3 {
+    cof_gradient(&cell.cof, q, 1.0 / (4.0 * body.rest[0]))
 }
 
 /// The force of `cell` on its corner `q`.
@@ -187,6 +191,22 @@ impl CellTerm {
     pub(crate) fn pressure(&self) -> f32 {
         self.pressure
     }
+}
+
+/// The corners of the cell whose minimum corner is particle `m` (at `c` in its body's lattice),
+/// when that cell exists and is intact: by coordinates in a full box, by links in a mesh body
+/// (the corners `sparse_cell_term` finds). XPBD's volume constraint projects it
+/// (`xpbd::project_cells`).
+pub(crate) fn intact_cell(body: &BodyParams, span: &Span, s: &State, m: usize, c: IVec3) -> Option<[usize; 8]> {
+    let corners = if span.lattice.as_sparse().is_some() {
+        sparse_corners(span, s, m)?
+    } else {
+        if !c.cmplt(high_corner(body)).all() {
+            return None;
+        }
+        box_corners(body, &Lattice::cuboid(body.dims), c)
+    };
+    (0..8).all(|r| s.masks[corners[r]] & CORNER_LINKS[r] == CORNER_LINKS[r]).then_some(corners)
 }
 
 /// The cell terms of every cell of the bodies with a volume term, each at its minimum
