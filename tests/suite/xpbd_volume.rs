@@ -121,10 +121,11 @@ fn a_nearly_incompressible_cantilever_steps_a_frame_at_a_time_and_settles() {
 /// The shipped silicone ball (`scenes/mesh-cut.toml`, a mesh body of 2176 particles, ν = 0.45)
 /// with XPBD at 1/60 s per step, as a user would switch it: it stays finite, in the room and
 /// round (the volume constraint holds its centroid up; the same ball at ν = 1/4, links only,
-/// slumps to 0.11 m), on both engines. It does not come to rest: squashed by its landing at this
-/// step it rolls off at about 0.3 m/s, and its floor particles keep a speed of about 1 m/s in
-/// the wall response (ν = 1/4 too), because the walls act after the solve, not inside it
-/// (measured on the CPU engine, 10 and 40 sweeps alike; at 2 ms steps it stays put).
+/// slumps to 0.11 m), and it stays where it landed, on both engines. Before the walls were
+/// constraints inside the sweeps (`xpbd_walls`), squashed by its landing it rolled off at about
+/// 0.3 m/s (0.22 m in 1 s), its floor particles at about 1 m/s in the wall response. At 10 sweeps
+/// it still is not at rest (some particles at 0.3–0.5 m/s, the sweeps unconverged; measured:
+/// centroid 0.327–0.331 m, within 10 µm of x = z = 2 m).
 #[test]
 fn the_shipped_silicone_ball_stays_round_with_xpbd_at_a_frame_per_step() {
     let mut scene = common::scene("mesh-cut.toml");
@@ -144,7 +145,9 @@ fn the_shipped_silicone_ball_stays_round_with_xpbd_at_a_frame_per_step() {
             assert!(x.iter().all(|p| p.is_finite() && p.cmpge(lo).all() && p.cmple(hi).all()), "{engine:?}");
             let (centroid, speed) = (sim.centroid().unwrap(), max_speed(&sim));
             eprintln!("{engine:?}: centroid {start} -> {centroid}, largest speed {speed:.2} m/s");
-            assert!(centroid.y > 0.2, "{engine:?}: the ball keeps its shape (centroid at {} m)", centroid.y);
+            assert!(centroid.y > 0.3, "{engine:?}: the ball keeps its shape (centroid at {} m)", centroid.y);
+            let drift = (centroid - start).with_y(0.0).length();
+            assert!(drift < 0.01, "{engine:?}: the ball rolled {drift} m");
             assert!(speed < 3.0, "{engine:?}: a particle at {speed} m/s");
         }
     }
@@ -186,7 +189,7 @@ fn the_volume_constraint_keeps_a_squeezed_cube_closer_to_its_volume() {
 /// gives 943 µm, docs/validation.md).
 #[cfg(feature = "study")]
 #[test]
-#[ignore = "a measurement (about a minute on 2 cores): cargo test --test suite xpbd_volume::xpbd_cantilever_sag -- --ignored --nocapture"]
+#[ignore = "a measurement (about 7 minutes on 2 cores): cargo test --test suite xpbd_volume::xpbd_cantilever_sag -- --ignored --nocapture"]
 fn xpbd_cantilever_sag_at_few_sweeps() {
     use springcut_cli::study::elasticity::{Case, DENSITY, WIDTH, YOUNGS_MODULUS, scene, theory};
     let base = scene(Case::Cantilever, 0.45, 4).unwrap();

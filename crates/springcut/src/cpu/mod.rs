@@ -211,6 +211,8 @@ impl CpuEngine {
                             xpbd::project_cells(p, layout, &mut self.state, x, colour);
                         }
                     }
+                    // The walls as constraints, in every sweep.
+                    xpbd::walls(p, &mut self.state);
                 }
             }
             Pass::XpbdFinish => xpbd::finish(p, &mut self.state, self.xpbd.as_ref().expect(XPBD)),

@@ -100,6 +100,20 @@ pub(crate) fn predict(p: &KernelParams, s: &mut State, acc: &[Vec<f32>; 3], x: &
     });
 }
 
+/// `shaders/xpbd_walls.wgsl`: each moving particle's position clamped into the room, after each
+/// sweep (the walls as constraints inside the solve).
+pub(crate) fn walls(p: &KernelParams, s: &mut State) {
+    let State { pos, inv_mass, flags: f, .. } = s;
+    for (a, axis) in pos.iter_mut().enumerate() {
+        let (lo, hi) = (p.room_min[a], p.room_max[a]);
+        for (i, x) in axis.iter_mut().enumerate() {
+            if inv_mass[i] != 0.0 && f[i] & flags::ACTIVE != 0 {
+                *x = x.clamp(lo, hi);
+            }
+        }
+    }
+}
+
 pub(crate) fn project(p: &KernelParams, layout: &Layout, s: &mut State, x: &mut Xpbd, colour: u32) {
     let k = (colour & !1) as usize;
     let family = lattice::family(k) as usize;

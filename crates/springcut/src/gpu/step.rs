@@ -93,6 +93,8 @@ pub(crate) fn dispatches<'a>(
                         f(Kernel::XpbdVolume, colour, threads);
                     }
                 }
+                // The walls as constraints, in every sweep.
+                f(Kernel::XpbdWalls, 0, threads);
             }
         }
         Pass::XpbdFinish => f(Kernel::XpbdFinish, 0, threads),

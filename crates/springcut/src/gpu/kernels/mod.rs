@@ -126,6 +126,8 @@ kernels! {
         Params: Uniform, XpbdSweeps: Uniform, Particles: ReadWrite, Prev: Read, Lambda: ReadWrite,
         Segments: Read, SegmentOf: Read,
     }
+    /// XPBD, after each sweep: the room's walls clamp the positions.
+    XpbdWalls = "xpbd_walls" { Params: Uniform, Particles: ReadWrite }
     /// XPBD, 4 of 4.
     XpbdFinish = "xpbd_finish" { Params: Uniform, Particles: Read, Motions: ReadWrite, Prev: Read }
     /// Implicit Euler: the right-hand side, r = b, p = z = D⁻¹·r (Jacobi), Δv = 0.
