@@ -149,7 +149,8 @@ fn gpu_engine_measures_what_the_cpu_engine_does() {
 }
 
 /// Issue 27: implicit Euler takes the volume term implicitly, so a ν = 0.45 body steps at
-/// dt = 1/60 s (about 300 times its explicit limit at 3 across) and settles to the static
+/// dt = 1/60 s (about 12 times symplectic Euler's bound 2/ω for it at 3 across, p = 5 cm:
+/// ω² = (31.5μ + 12κ)/(ρp²), 1.4 ms) and settles to the static
 /// answer: the cantilever's deflections and the hanging bar's drop within 5 % of symplectic
 /// Euler's at its own small step (the same lattice, so the same static answer; measured: within
 /// 0.01 %) and within the bounds the explicit runs earn against elasticity. The hanging bar on

@@ -295,12 +295,12 @@ fn xpbd_stiffness_does_not_depend_on_the_iteration_count() {
     assert!(spread < 0.005 * expected, "stretches {stretches:?}");
 }
 
-/// A small silicone ball (ν = 0.45, the shipped mesh at a quarter of the shipped scene's size)
+/// A small silicone ball (ν = 0.45, the shipped mesh at half the shipped ball's radius)
 /// dropped on the floor: implicit Euler at dt = 1/60 s comes to rest with its centroid where
 /// symplectic Euler's does at its own small step, on both engines. Before issue 27 the volume
-/// term bound implicit Euler's step (it diverged within ten steps), and with it implicit, the
-/// floor did: the solve drove the lower layers through the floor in one step and the ball ended
-/// flattened (centroid at 55–80 % of its height); the solve now holds a particle resting on a
+/// term bound implicit Euler's step (the shipped ball diverged at step 9), and with it implicit,
+/// the floor did: the solve drove the lower layers through the floor in one step and the
+/// shipped ball ended flattened (centroid at 0.22–0.35 m instead of 0.37 m); the solve now holds a particle resting on a
 /// wall on that axis (`wall_filter`). Held by the forces alone, the bottom layer was let go
 /// every other step and the ball chattered at 0.15 m/s.
 #[test]
