@@ -61,12 +61,11 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
             if !cell.found || !cell_intact(cell.corners) {
                 continue;
             }
-            let cof = cell_cofactors(body, cell.corners);
-            var sum = 0.0;
+            var values: array<vec3<f32>, 8>;
             for (var r = 0u; r < 8u; r++) {
-                sum += dot3(corner_gradient(body, cof, r), p[cell.corners[r]].xyz);
+                values[r] = p[cell.corners[r]].xyz;
             }
-            yv += corner_gradient(body, cof, q) * (coefficient * sum);
+            yv += cell_block_row(body, cell.corners, q, values, coefficient);
         }
         y += yv;
     }

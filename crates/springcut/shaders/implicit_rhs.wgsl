@@ -66,12 +66,11 @@ fn implicit_rhs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
             if !cell.found || !cell_intact(cell.corners) {
                 continue;
             }
-            let cof = cell_cofactors(body, cell.corners);
-            var sum = 0.0;
+            var values: array<vec3<f32>, 8>;
             for (var r = 0u; r < 8u; r++) {
-                sum += dot3(corner_gradient(body, cof, r), motions[cell.corners[r]].v);
+                values[r] = motions[cell.corners[r]].v;
             }
-            kvol += corner_gradient(body, cof, q) * (stiffness * sum);
+            kvol += cell_block_row(body, cell.corners, q, values, stiffness);
         }
         kv += kvol;
     }

@@ -149,6 +149,18 @@ fn cell_cofactors(body: u32, corners: array<u32, 8>) -> mat3x3<f32> {
     return cofactors(cell_gradient(x, 1.0 / (4.0 * params.bodies[body].rest.x)));
 }
 
+// Corner q's row of a cell's Gauss–Newton block times `values` (the cell's corners' entries of
+// the vector multiplied): ∇_q J·(coefficient·Σ_r ∇_r J·values[r]), at the cell's positions now
+// (implicit Euler's `implicit_rhs` and `cg_apply`; `volume_row` in `src/cpu/implicit.rs`).
+fn cell_block_row(body: u32, corners: array<u32, 8>, q: u32, values: array<vec3<f32>, 8>, coefficient: f32) -> vec3<f32> {
+    let cof = cell_cofactors(body, corners);
+    var sum = 0.0;
+    for (var r = 0u; r < 8u; r++) {
+        sum += dot3(corner_gradient(body, cof, r), values[r]);
+    }
+    return corner_gradient(body, cof, q) * (coefficient * sum);
+}
+
 // ∂J/∂x_q = cof(F)·g_q, g_q = (±1, ±1, ±1)/(4p) (− on the low side).
 fn corner_gradient(body: u32, cof: mat3x3<f32>, q: u32) -> vec3<f32> {
     let inv4p = 1.0 / (4.0 * params.bodies[body].rest.x);

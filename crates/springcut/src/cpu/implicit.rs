@@ -33,6 +33,8 @@ pub(crate) struct Implicit {
     dots: Vec<f32>,
     /// Per cell (at its minimum corner), Σ_r ∇_r J·(the vector being multiplied).
     cell_sums: Vec<f32>,
+    /// The velocities as vectors, for the right-hand side's cell sums (kept between steps).
+    velocities: Vec<Vec3>,
     /// Per particle, the axes the solve holds on a wall (0) and leaves free (1): `wall_filter`.
     filter: Vec<Vec3>,
     pub(crate) cg: crate::uniforms::CgScalars,
@@ -47,6 +49,7 @@ impl Implicit {
             ap: vec![Vec3::ZERO; n],
             dots: vec![0.0; n],
             cell_sums: Vec::new(),
+            velocities: Vec::new(),
             filter: vec![Vec3::ONE; n],
             cg: Default::default(),
         }
@@ -191,12 +194,11 @@ pub(crate) fn implicit_rhs(
     x: &mut Implicit,
 ) {
     let dt = p.dt;
-    let velocities: Vec<Vec3> = if cells.is_empty() {
-        Vec::new()
-    } else {
-        (0..state.len()).map(|i| Vec3::new(state.vel[0][i], state.vel[1][i], state.vel[2][i])).collect()
-    };
-    cell_sums(p, l, state, cells, &velocities, &mut x.cell_sums);
+    if !cells.is_empty() {
+        x.velocities.clear();
+        x.velocities.extend((0..state.len()).map(|i| Vec3::new(state.vel[0][i], state.vel[1][i], state.vel[2][i])));
+    }
+    cell_sums(p, l, state, cells, &x.velocities, &mut x.cell_sums);
     let sums = &x.cell_sums;
     x.r.par_iter_mut().zip(x.filter.par_iter_mut()).enumerate().for_each(|(i, (b, filter))| {
         *b = Vec3::ZERO;
