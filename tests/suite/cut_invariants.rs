@@ -356,12 +356,14 @@ struct Failure {
     what: String,
 }
 
-/// What a cut's defects mean for the property test: `Err` a failure (a hole, a flipped or
-/// zero-area or repeated face); `Ok(Some(..))` a known limit, counted (a tiny triangle where a
-/// vertex grazes the plane just beyond the split's tolerance; a non-manifold edge where the
-/// plane runs along a valley edge of the mesh, so the side below really pinches to a line).
+/// What a cut's defects mean for the property test: `Err` a failure (a hole, a non-manifold
+/// edge, a flipped or zero-area or repeated face); `Ok(Some(..))` a known limit, counted: a tiny
+/// triangle (flat within f32's rounding, not of zero area), where the window's edge passes just
+/// beside a sharp corner of the section (two section edges from one point at an angle of about
+/// 1e-3 rad, on the shipped blob cut along an axis through its vertices) or a vertex grazes the
+/// plane just beyond the split's tolerance.
 fn judge(d: Defects, what: impl Fn() -> String) -> Result<Option<String>, String> {
-    if d.open > 0 || d.degenerate > 0 || d.repeated > 0 || d.inward {
+    if d.open > 0 || d.non_manifold > 0 || d.degenerate > 0 || d.repeated > 0 || d.inward {
         Err(format!("{}: {d:?}", what()))
     } else if !d.none() {
         Ok(Some(format!("{}: {d:?}", what())))
@@ -494,9 +496,7 @@ fn run(cases: usize, seed: u64) -> Run {
             Err(what) => failures.push(Failure { case: label.clone(), what }),
             Ok(sides) => {
                 for (k, side) in sides.iter().enumerate() {
-                    // A side that pinches to a line (counted above) is not cut again: a split
-                    // takes only 2-manifold meshes.
-                    if side.triangles.is_empty() || defects(side).non_manifold > 0 {
+                    if side.triangles.is_empty() {
                         continue;
                     }
                     let (again, again_kind) = plane_for(side, &mut rng);
@@ -540,8 +540,9 @@ fn property_every_cut_of_every_shape_leaves_closed_pieces_of_the_exact_volumes()
         eprintln!("{}\n    {}", f.case, f.what);
     }
     assert!(failures.is_empty(), "{} of {cases} cases failed (the first above)", failures.len());
-    // The known limits stay rare: under one cut in a thousand (63 583 cuts at 8 000 cases met
-    // 39; 433 before the split merged crowded section points).
+    // The known limits stay rare: under one cut in a thousand (62 983 cuts at 8 000 cases met
+    // 30, all tiny triangles on the shipped blob; 433 before the split merged crowded section
+    // points).
     assert!(limits.len() * 1000 <= cuts, "{} of {cuts} cuts met a known limit", limits.len());
 }
 
@@ -583,4 +584,54 @@ fn a_plane_touching_a_valley_edge_leaves_two_wedges_not_a_pinch() {
     let unique: std::collections::HashSet<[u32; 3]> =
         below.vertices.iter().filter(|&&v| on(v)).map(|v| v.to_array().map(f32::to_bits)).collect();
     assert!(pinched > unique.len(), "the wedges share no copied point: {pinched} on the plane");
+}
+
+/// The window's far edge crossing the shipped blob's section where a cap face's edge runs from a
+/// point on the window's side line to one on its far line, inside the window between them
+/// (found by the property test, case 6752 of 8 000): each side gets its own copy of that edge's
+/// middle, where before both sides' caps shared the edge and four faces met on it.
+#[test]
+fn a_window_across_a_cap_edge_between_two_points_on_its_edge_opens_the_edge() {
+    let meshes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
+    let mesh = TriMesh::read(&meshes.join("blob.obj")).expect("the shipped blob").welded();
+    let plane = Plane { normal: Vec3::new(0.164326, -0.7511818, -0.63931435), offset: 0.75510967 };
+    let window = Window {
+        origin: DVec3::new(3.782644782026568, 0.35804155529755416, -0.6295448073355594),
+        edge: DVec3::new(0.062101396718549196, -0.6389607500657513, 0.7667284810586283),
+        along: DVec3::new(-0.9844492449873583, -0.16569573654965905, -0.05834842463979138),
+        length: 2.300369200646217,
+        v: (0.0, 4.614502880971276),
+    };
+    let slit = slit_by_plane(&mesh, &plane, &window, SplitMode::Closed).unwrap().expect("the window holds a section");
+    assert_eq!(defects(&slit.mesh), Defects::default());
+    assert!((slit.mesh.signed_volume() - mesh.signed_volume()).abs() <= 1e-5 * mesh.signed_volume());
+}
+
+/// [`a_plane_touching_a_valley_edge_leaves_two_wedges_not_a_pinch`]'s plane turned over, so the
+/// side above is the two wedges, and slit inside a window round the valley edge: the slit's
+/// upper cap takes each wedge's own copy of the edge's points (from the above side's own cap
+/// faces), so the slit is closed and 2-manifold.
+#[test]
+fn a_slit_through_a_valley_edge_from_above_keeps_the_upper_wedges_apart() {
+    let mesh = TriMesh::torus(1.0, 0.35, 24, 12);
+    let plane = Plane { normal: -Vec3::new(0.33845216, -0.2577049, 0.90500736), offset: -0.6251491 };
+    let split = split_by_plane(&mesh, &plane, SplitMode::Closed).unwrap();
+    assert_eq!(defects(&split.above.mesh), Defects::default());
+    let normal = plane.normal.as_dvec3();
+    let (edge, along) = (normal.any_orthonormal_vector(), normal.cross(normal.any_orthonormal_vector()));
+    let centre = normal * plane.offset as f64;
+    let mut slits = 0;
+    for &(u, v) in &[(0.3, 0.3), (0.5, 0.5), (0.8, 0.2), (3.0, 3.0)] {
+        let window = Window {
+            origin: centre - edge * 1.5 - along * 1.5,
+            edge,
+            along,
+            length: 3.0 * u + 0.1,
+            v: (0.0, 3.0 * v + 0.1),
+        };
+        let Some(slit) = slit_by_plane(&mesh, &plane, &window, SplitMode::Closed).unwrap() else { continue };
+        slits += 1;
+        assert_eq!(defects(&slit.mesh), Defects::default(), "window {u} × {v}");
+    }
+    assert!(slits >= 3, "{slits} windows held a section");
 }

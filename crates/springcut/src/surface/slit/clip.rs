@@ -15,13 +15,15 @@ pub(super) enum Point {
     /// Where window lines `0` and `1` meet (lower first).
     Corner(u8, u8),
     /// The middle of the part of the below side's edge `0`–`1` inside the window, where the
-    /// edge enters and leaves it between its ends: each side has its own copy, so the slit's
-    /// two lips along the edge are two edges.
+    /// edge enters and leaves it between its ends, or runs inside it between two points on its
+    /// edge: each side has its own copy, so the slit's two lips along the edge are two edges.
     Mid(u32, u32),
 }
 
 /// How near a window's edge line a point may be and count as on it: the rounding of f32
-/// positions and blades, a millionth of the window's size and distance from the origin.
+/// positions and blades, a millionth of the window's size and distance from the origin. (Ten
+/// times that was tried: it ends fewer slivers at sharp section corners but lays more section
+/// edges along a window line, where four faces would meet.)
 pub(super) fn tolerance(window: &Window) -> f64 {
     1e-6 * (window.length + (window.v.1 - window.v.0) + window.origin.abs().max_element())
 }
@@ -84,20 +86,40 @@ pub(super) fn clip(tri: &[u32; 3], window: &Window, position: &impl Fn(Point) ->
         }
         polygon = next;
     }
-    let mut points: Vec<Point> = polygon.into_iter().map(|(p, _)| p).collect();
-    points.dedup();
-    while points.len() > 1 && points.first() == points.last() {
-        points.pop();
+    // Repeated points dropped (each keeps the carrier of the edge leaving its last copy).
+    let mut points: Vec<(Point, Carrier)> = Vec::with_capacity(polygon.len());
+    for (p, carrier) in polygon {
+        match points.last_mut() {
+            Some(last) if last.0 == p => last.1 = carrier,
+            _ => points.push((p, carrier)),
+        }
     }
-    // Between the two points where an edge enters and leaves the window, its middle.
+    while points.len() > 1 && points.first().map(|f| f.0) == points.last().map(|l| l.0) {
+        points.pop(); // the first copy's carrier leaves it
+    }
+    // Between two points on the window's edge joined by an edge of the below side that runs
+    // inside the window (where it enters and leaves between its ends, or cuts across a corner
+    // of the window), that edge's middle: the two points are each one vertex for both sides
+    // (the slit is closed there), the edge between them is not, or four faces would share it.
+    let strictly_inside = |p: Point| window.lines(position(p)).iter().all(|&s| s > tolerance);
     let n = points.len();
     let mut out = Vec::with_capacity(n + 1);
     for k in 0..n {
-        out.push(points[k]);
-        if let (Point::OnEdge(lo, hi, _), Point::OnEdge(lo2, hi2, _)) = (points[k], points[(k + 1) % n])
-            && (lo, hi) == (lo2, hi2)
-        {
-            out.push(Point::Mid(lo, hi));
+        let ((p, carrier), q) = (points[k], points[(k + 1) % n].0);
+        out.push(p);
+        match (p, q, carrier) {
+            (Point::OnEdge(lo, hi, _), Point::OnEdge(lo2, hi2, _), _) if (lo, hi) == (lo2, hi2) => {
+                out.push(Point::Mid(lo, hi));
+            }
+            (_, _, Carrier::Edge(lo, hi))
+                if n >= 3
+                    && !strictly_inside(p)
+                    && !strictly_inside(q)
+                    && window.lines((position(p) + position(q)) / 2.0).iter().all(|&s| s > tolerance) =>
+            {
+                out.push(Point::Mid(lo, hi));
+            }
+            _ => {}
         }
     }
     out

@@ -37,8 +37,8 @@ pub(super) fn slit_whole(
     // The caps' faces clipped to the window (polygons of at least three points).
     let caps: Vec<[u32; 3]> =
         (sides.below.mesh.triangles.iter().zip(&sides.below.cap)).filter(|(_, c)| **c).map(|(t, _)| *t).collect();
-    let polygons: Vec<(u32, Vec<Point>)> = (caps.iter())
-        .map(|tri| (tri[0], clip(tri, window, &|p| sides.point_position(p))))
+    let polygons: Vec<(usize, Vec<Point>)> = (caps.iter().enumerate())
+        .map(|(k, tri)| (k, clip(tri, window, &|p| sides.point_position(p))))
         .filter(|(_, polygon)| polygon.len() >= 3)
         .collect();
     let open = mode == SplitMode::Open;
@@ -46,7 +46,7 @@ pub(super) fn slit_whole(
         return Ok(None);
     }
     let mut joined = Joined::outside_window(&sides);
-    let mut on_edge = joined.cap_faces(&sides, &polygons);
+    let mut on_edge = joined.cap_faces(&sides, &caps, &polygons);
     if open {
         joined.section_crossings(&sides, &mut on_edge);
         if !sides.inside.contains(&true) && on_edge.is_empty() {
@@ -96,6 +96,9 @@ struct Sides<'a> {
     inside: Vec<bool>,
     above_of: HashMap<(u32, u32), u32>,
     below_of: HashMap<(u32, u32), u32>,
+    /// Per cap face of below, in order: above's mirror of it, its corners in the order of
+    /// below's (`None` if the sides' caps are not in lockstep).
+    mirrors: Option<Vec<[u32; 3]>>,
 }
 
 impl<'a> Sides<'a> {
@@ -111,8 +114,15 @@ impl<'a> Sides<'a> {
             }
             out
         };
-        let mut sides =
-            Sides { below, above, window, inside: Vec::new(), above_of: by_edge(above), below_of: by_edge(below) };
+        let mut sides = Sides {
+            below,
+            above,
+            window,
+            inside: Vec::new(),
+            above_of: by_edge(above),
+            below_of: by_edge(below),
+            mirrors: mirrors(below, above),
+        };
         // Strictly inside: a plane point on the window's edge (within the clip's rounding) is on
         // the slit's tip or ends, where the slit is closed, so one vertex for both sides.
         let tolerance = clip::tolerance(window);
@@ -159,6 +169,31 @@ impl<'a> Sides<'a> {
     }
 }
 
+/// Per cap face of `below`, in order, the corners of `above`'s mirror of it in the order of
+/// below's. The split makes the two caps in lockstep, above's the reverse of below's (`split`):
+/// where a side is unpinched, its copy of a plane point differs from face to face, so above's
+/// corner of a cap face is found from its own face, not from the point (checked here; `None`
+/// if the caps do not pair up point by point).
+fn mirrors(below: &SidedMesh, above: &SidedMesh) -> Option<Vec<[u32; 3]>> {
+    let caps = |side: &'_ SidedMesh| -> Vec<[u32; 3]> {
+        (side.mesh.triangles.iter().zip(&side.cap)).filter(|(_, c)| **c).map(|(t, _)| *t).collect()
+    };
+    let (lower, upper) = (caps(below), caps(above));
+    if lower.len() != upper.len() {
+        return None;
+    }
+    (lower.iter().zip(&upper))
+        .map(|(b, a)| {
+            let mirror = [a[0], a[2], a[1]];
+            let same = (0..3).all(|r| {
+                let k = key(&below.origins[b[r] as usize]);
+                k.is_some() && k == key(&above.origins[mirror[r] as usize])
+            });
+            same.then_some(mirror)
+        })
+        .collect()
+}
+
 /// The slit being built, with where each side's vertices went in it.
 struct Joined {
     out: Slit,
@@ -180,6 +215,16 @@ impl Copies {
         key(&sides.below.origins[v as usize])
             .and_then(|k| sides.above_of.get(&k))
             .map_or(self.below_out[v as usize], |&a| self.above_out[a as usize])
+    }
+
+    /// Below vertex `v`, a corner of cap face `k` (`caps[k]`), on the above side: the corner of
+    /// above's mirror face, so that a side unpinched along an edge keeps each wedge's copy.
+    fn up_in(&self, sides: &Sides, caps: &[[u32; 3]], k: usize, v: u32) -> u32 {
+        let r = caps[k].iter().position(|&c| c == v);
+        match (&sides.mirrors, r) {
+            (Some(mirrors), Some(r)) => self.above_out[mirrors[k][r] as usize],
+            _ => self.up(sides, v),
+        }
     }
 }
 
@@ -249,20 +294,21 @@ impl Joined {
     /// The caps: below's as it faces, above's reversed on its own copies of the plane points
     /// inside the window; the points the clip made are shared (but for a `Mid`, one per side).
     /// The points made on each edge of the below side, with where along it.
-    fn cap_faces(&mut self, sides: &Sides, polygons: &[(u32, Vec<Point>)]) -> EdgePoints {
+    fn cap_faces(&mut self, sides: &Sides, caps: &[[u32; 3]], polygons: &[(usize, Vec<Point>)]) -> EdgePoints {
         let (out, copies) = (&mut self.out, &self.copies);
         let mut made: HashMap<Point, [u32; 2]> = HashMap::default();
         let mut on_edge = EdgePoints::default();
-        for (first, polygon) in polygons {
+        for &(k, ref polygon) in polygons {
+            let first = caps[k][0];
             let mut ids: Vec<[u32; 2]> = polygon
                 .iter()
                 .map(|&p| match p {
-                    Point::Input(v) => [copies.below_out[v as usize], copies.up(sides, v)],
+                    Point::Input(v) => [copies.below_out[v as usize], copies.up_in(sides, caps, k, v)],
                     _ => *made.entry(p).or_insert_with(|| {
                         let x = sides.point_position(p);
                         let origin = match p {
                             Point::OnEdge(lo, hi, _) | Point::Mid(lo, hi) => sides.on_section(lo, hi),
-                            _ => match near(&sides.below.origins[*first as usize]) {
+                            _ => match near(&sides.below.origins[first as usize]) {
                                 SlitOrigin::Near(pair) => SlitOrigin::Corner(pair),
                                 other => other,
                             },
@@ -339,8 +385,9 @@ impl Joined {
     /// crossing points `on_edge`, below's face and above's each in its own direction.
     fn subdivide_section(&mut self, sides: &Sides, caps: &[[u32; 3]], on_edge: EdgePoints, open: bool) {
         let (out, copies) = (&mut self.out, &self.copies);
-        let cap_edges: rustc_hash::FxHashSet<(u32, u32)> =
-            caps.iter().flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3]))).collect();
+        // Each directed edge of the cap, with the cap face that runs it.
+        let cap_edges: HashMap<(u32, u32), usize> =
+            (caps.iter().enumerate()).flat_map(|(f, t)| (0..3).map(move |k| ((t[k], t[(k + 1) % 3]), f))).collect();
         // Only faces with two corners on the plane can hold a section edge.
         let on_plane: Vec<bool> =
             (0..out.mesh.vertices.len()).map(|v| self.on_plane.get(v).copied().unwrap_or(true)).collect();
@@ -377,12 +424,10 @@ impl Joined {
                 continue;
             }
             // The cap runs each section edge opposite to the surface face on it.
-            let (i, j) = if cap_edges.contains(&(lo, hi)) && !cap_edges.contains(&(hi, lo)) {
-                (lo, hi)
-            } else if cap_edges.contains(&(hi, lo)) && !cap_edges.contains(&(lo, hi)) {
-                (hi, lo)
-            } else {
-                continue; // an edge inside the cap, not on the section's boundary
+            let (i, j, face) = match (cap_edges.get(&(lo, hi)), cap_edges.get(&(hi, lo))) {
+                (Some(&f), None) => (lo, hi, f),
+                (None, Some(&f)) => (hi, lo, f),
+                _ => continue, // an edge inside the cap, not on the section's boundary
             };
             points.sort_by(|a, b| a.0.total_cmp(&b.0)); // from lo to hi
             if i != lo {
@@ -392,7 +437,8 @@ impl Joined {
             let reversed: Vec<u32> = points.iter().rev().map(|p| p.1[0]).collect();
             let ids: Vec<u32> = points.iter().map(|p| p.1[1]).collect();
             subdivide(out, &mut faces, below_out[j as usize], below_out[i as usize], &reversed);
-            subdivide(out, &mut faces, up(i), up(j), &ids);
+            let up_in = |v: u32| copies.up_in(sides, caps, face, v);
+            subdivide(out, &mut faces, up_in(i), up_in(j), &ids);
         }
     }
 }
