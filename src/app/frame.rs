@@ -106,6 +106,18 @@ impl App {
         stats.solver = sim.solver_report().ok().flatten();
         let choice = sim.engine_choice();
         stats.engine = format!("{} engine: {}", choice.engine, choice.reason);
+        // Worked out again only when the running simulation's time stepping changes (a Reset).
+        let params = sim.sim_params();
+        if stats.integrator_of != Some(params) {
+            stats.integrator = match (params.auto_integrator, params.auto_accuracy) {
+                (true, Some(accuracy)) => match sim.scene().choose_integrator(accuracy) {
+                    Ok(c) => format!("auto: {} ({})", c.params.integrator, c.reason),
+                    Err(e) => format!("auto: {e}"),
+                },
+                _ => String::new(),
+            };
+            stats.integrator_of = Some(params);
+        }
         let dt = self.last_frame.elapsed().as_secs_f32();
         self.last_frame = Instant::now();
         stats.fps = 0.9 * stats.fps + 0.1 / dt.max(1e-6);

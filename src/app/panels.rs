@@ -324,13 +324,21 @@ fn forces(p: &mut EguiUi, ui: &Ui, out: &mut Vec<Action>) {
 fn simulation(p: &mut EguiUi, ui: &Ui, out: &mut Vec<Action>) {
     p.collapsing("Simulation", |p| {
         let sim = &ui.scene.sim;
-        egui::ComboBox::from_label("integrator").selected_text(sim.integrator.name()).show_ui(p, |c| {
+        let shown = if sim.auto_integrator { "auto".to_string() } else { sim.integrator.name().to_string() };
+        egui::ComboBox::from_label("integrator").selected_text(shown).show_ui(p, |c| {
+            if c.selectable_label(sim.auto_integrator, "auto").clicked() && !sim.auto_integrator {
+                out.push(Action::Integrator(None));
+            }
             for i in Integrator::ALL {
-                if c.selectable_label(sim.integrator == i, i.name()).clicked() && sim.integrator != i {
-                    out.push(Action::Integrator(i));
+                let chosen = !sim.auto_integrator && sim.integrator == i;
+                if c.selectable_label(chosen, i.name()).clicked() && !chosen {
+                    out.push(Action::Integrator(Some(i)));
                 }
             }
         });
+        if !ui.stats.integrator.is_empty() {
+            p.label(&ui.stats.integrator);
+        }
         let mut auto = sim.auto_accuracy.is_some();
         if p.checkbox(&mut auto, "dt from the physics").changed() {
             let accuracy = if auto { springcut::SimParams::AUTO_ACCURACY } else { 0.0 };

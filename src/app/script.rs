@@ -58,7 +58,7 @@ impl fmt::Display for Action {
                 values.iter().try_for_each(|v| write!(f, " {v:?}"))
             }
             Action::Engine(b) => write!(f, "engine {}", name_of(springcut::Backend::NAMES, *b)),
-            Action::Integrator(i) => write!(f, "integrator {}", i.name()),
+            Action::Integrator(i) => write!(f, "integrator {}", i.map_or("auto", Integrator::name)),
             Action::Mode(m) => write!(f, "mode {}", name_of(CutMode::NAMES, *m)),
             Action::Camera(c) => {
                 f.write_str("camera")?;
@@ -174,8 +174,11 @@ fn parse_line(line: &str) -> Result<Event, String> {
             Action::Engine(args[0].parse().map_err(|e: springcut::ParseNameError| e.to_string())?)
         }
         "integrator" => {
-            arity(1, format!("an integrator: {}", Integrator::NAMES.join(", ")).as_str())?;
-            Action::Integrator(args[0].parse().map_err(|e: springcut::ParseNameError| e.to_string())?)
+            arity(1, format!("an integrator: auto, {}", Integrator::NAMES.join(", ")).as_str())?;
+            match args[0] {
+                "auto" => Action::Integrator(None),
+                name => Action::Integrator(Some(name.parse().map_err(|e: springcut::ParseNameError| e.to_string())?)),
+            }
         }
         "mode" => {
             arity(1, format!("a cut mode: {}", CutMode::NAMES.join(", ")).as_str())?;
@@ -350,7 +353,8 @@ mod tests {
             Action::Set(Setting::Gravity, vec![0.0, -9.81, std::f32::consts::PI]),
             Action::Set(Setting::Elastic, vec![1.234_567e6, 0.45, 1070.3, 0.1]),
             Action::Engine(springcut::Backend::Cpu),
-            Action::Integrator(Integrator::VelocityVerlet),
+            Action::Integrator(Some(Integrator::VelocityVerlet)),
+            Action::Integrator(None),
             Action::Mode(CutMode::Discrete),
             Action::Camera([1.0, 0.5, 1.0, 0.5, 0.3, 3.333_333_3]),
             Action::Window(1280, 800),

@@ -88,6 +88,10 @@ pub(crate) struct Stats {
     pub(crate) adapter: String,
     /// The engine stepping the simulation, and why.
     pub(crate) engine: String,
+    /// What `integrator = "auto"` chose for the running simulation, and why (empty when the
+    /// scene names its integrator), with the time stepping it was worked out for.
+    pub(crate) integrator: String,
+    pub(crate) integrator_of: Option<springcut::SimParams>,
     /// Implicit Euler's last solve: CG iterations and relative residual.
     pub(crate) solver: Option<springcut::SolverReport>,
 }

@@ -211,7 +211,7 @@ fn stability<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, study: &Study) ->
     let sweep: Vec<_> = study.stability.iter().filter(|s| s.damping == damping).collect();
     let x = log_range(sweep.iter().map(|s| s.stiffness));
     let y = log_range(sweep.iter().flat_map(|s| [s.measured_dt, s.predicted_dt]).filter(|v| v.is_finite()));
-    let caption = format!("Largest stable dt (damping {damping} N·s/m): measured ●, predicted ―");
+    let caption = format!("Largest stable dt (damping {damping:.3} N·s/m): measured (dots), predicted (lines)");
     let axes = ("structural stiffness, N/m (shear and bend scaled with it)", "time step, s");
     let mut chart = log_log(&area, &caption, x, y, axes).map_err(err)?;
     for integrator in Integrator::ALL {

@@ -247,7 +247,7 @@ impl Plan {
                 stability_span: 2.0,
                 bisections: 10,
                 xpbd_iterations: &[1, 4, 16],
-                cg_iterations: &[5, 40],
+                cg_iterations: &[5, 10, 40],
                 cut_spacings: &[0.25, 0.125, 0.0625, 0.03125, 0.015625],
                 // p and p/2 pairs: 4 and 7, 7 and 13, 10 and 19 particles across. The static
                 // bars stop where one run would take over ten minutes on 2 cores (the ν = 0.45

@@ -174,6 +174,66 @@ fn dt_auto_mistakes_name_the_field() {
     assert_eq!(field("dt = \"auto\"\nsubsteps = 4"), "sim.substeps");
     assert_eq!(field("dt = \"auto\"\naccuracy = -1.0"), "sim.accuracy");
     assert_eq!(field("sleep_speed = -0.1"), "sim.sleep_speed");
+    // `integrator = "auto"` chooses dt and the solver's iterations too.
+    assert_eq!(field("dt = 1e-3\nintegrator = \"auto\""), "sim.integrator");
+    assert_eq!(field("dt = \"auto\"\nintegrator = \"auto\"\niterations = 8"), "sim.iterations");
+    match Scene::from_toml_str(&format!("[sim]\ndt = \"auto\"\nintegrator = \"fastest\"\n{body}")) {
+        Err(e @ springcut::Error::Toml(_)) => assert!(e.to_string().contains("\"auto\" or one of seed-verlet"), "{e}"),
+        Err(e) => panic!("not a TOML error at its line: {e}"),
+        Ok(_) => panic!("an unknown integrator loaded"),
+    }
+}
+
+/// The shipped silicone ball (`mesh-cut.toml`) with `integrator = "auto"`: a damped body, so
+/// velocity Verlet is held to the first-order rule and needs symplectic Euler's steps at more
+/// cost a step, and implicit Euler at the same error per step on the fastest mode needs as
+/// many steps at 10.5 times the cost: symplectic Euler, at the dt the shipped scene has.
+#[test]
+fn integrator_auto_takes_symplectic_euler_for_the_shipped_silicone_ball() {
+    let shipped = common::scene("mesh-cut.toml");
+    let text = std::fs::read_to_string(format!("{}/scenes/mesh-cut.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let text = text.replace("integrator = \"symplectic-euler\"", "integrator = \"auto\"");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let auto = Scene::from_toml_str_in(&text, &dir).unwrap();
+    assert!(auto.sim.auto_integrator);
+    assert_eq!(auto.sim.integrator, springcut::Integrator::SymplecticEuler);
+    assert_eq!((auto.sim.dt, auto.sim.substeps), (shipped.sim.dt, shipped.sim.substeps));
+    let choice = auto.choose_integrator(auto.sim.auto_accuracy.unwrap()).unwrap();
+    assert_eq!(choice.params, auto.sim);
+    let of = |i: springcut::Integrator| *choice.candidates.iter().find(|c| c.integrator == i).expect("a candidate");
+    let (se, vv, ie) = (
+        of(springcut::Integrator::SymplecticEuler),
+        of(springcut::Integrator::VelocityVerlet),
+        of(springcut::Integrator::ImplicitEuler),
+    );
+    assert_eq!(vv.substeps, se.substeps, "damped: first order");
+    assert_eq!(ie.substeps, se.substeps, "the same error per step on the fastest mode");
+    assert!(se.cost_per_frame < vv.cost_per_frame && vv.cost_per_frame < ie.cost_per_frame);
+    assert!(choice.reason.contains("velocity-verlet") && choice.reason.contains("implicit-euler"), "{}", choice.reason);
+    // The simulation built from it steps what the shipped scene steps.
+    let sim = Simulation::new(&auto, Backend::Cpu).unwrap();
+    assert_eq!(sim.sim_params().integrator, springcut::Integrator::SymplecticEuler);
+}
+
+/// An undamped lattice body (no link damping, no drag): velocity Verlet is second order there,
+/// so at the same accuracy it takes fewer steps than symplectic Euler, enough to pay for its
+/// second pass, and `auto` takes it.
+#[test]
+fn integrator_auto_takes_velocity_verlet_for_an_undamped_body() {
+    let text = "[forces]\ndrag = 0.0\n[sim]\ndt = \"auto\"\naccuracy = 0.05\nintegrator = \"auto\"\n\
+                [[body]]\nsize = [0.4, 0.4, 0.4]\nspacing = 0.1\norigin = [1.8, 0.5, 1.8]\n\
+                stiffness = { structural = 1e4, shear = 1e4, bend = 4e3 }\ndamping = 0.0\n";
+    let scene = Scene::from_toml_str(text).unwrap();
+    assert_eq!(scene.sim.integrator, springcut::Integrator::VelocityVerlet);
+    let symplectic = scene.auto_params(springcut::Integrator::SymplecticEuler, 0.05).unwrap();
+    let verlet = scene.auto_params(springcut::Integrator::VelocityVerlet, 0.05).unwrap();
+    assert_eq!((scene.sim.dt, scene.sim.substeps), (verlet.dt, verlet.substeps));
+    assert!(
+        (verlet.substeps as f64) * 1.14 < symplectic.substeps as f64,
+        "{} against {}",
+        verlet.substeps,
+        symplectic.substeps
+    );
 }
 
 #[test]

@@ -71,7 +71,7 @@ pub use lattice::{Lattice, Layout, Span};
 pub use material::{Elastic, LatticeConstants, LatticeForm, Material, Stiffness};
 pub use params::{Integrator, MAX_BODIES, SimParams};
 pub use report::{AdapterInfo, ContactReport, CutReport, Energy, EngineChoice, EngineKind, Hit, Piece, SolverReport};
-pub use scene::{Collision, Forces, Room, Scene};
+pub use scene::{Candidate, Collision, Forces, IntegratorChoice, Room, Scene};
 pub use simulation::{Simulation, SimulationBuilder};
 pub use snapshot::Snapshot;
 pub use stability::Stability;

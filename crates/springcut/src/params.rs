@@ -130,6 +130,11 @@ pub struct SimParams {
     /// simulation is built (so a stiffer material or finer spacing gets a smaller step). Scene
     /// files say `dt = "auto"`.
     pub auto_accuracy: Option<f32>,
+    /// `integrator`, `iterations`, `dt` and `substeps` chosen by
+    /// [`Scene::choose_integrator`](crate::Scene::choose_integrator) at `auto_accuracy`
+    /// whenever a simulation is built (scene files say `integrator = "auto"`, with
+    /// `dt = "auto"`). A snapshot keeps the integrator chosen, not the choice.
+    pub auto_integrator: bool,
 }
 
 impl Default for SimParams {
@@ -143,6 +148,7 @@ impl Default for SimParams {
             sleep_speed: Self::SLEEP_SPEED,
             sleep_after: Self::SLEEP_AFTER,
             auto_accuracy: None,
+            auto_integrator: false,
         }
     }
 }

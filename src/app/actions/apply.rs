@@ -88,7 +88,15 @@ impl App {
             }
             Action::Integrator(integrator) => {
                 self.record(&action);
-                self.ui.scene.sim.integrator = integrator;
+                let sim = &mut self.ui.scene.sim;
+                match integrator {
+                    Some(i) => (sim.integrator, sim.auto_integrator) = (i, false),
+                    // `auto` chooses dt too: from the accuracy shown, or the default one.
+                    None => {
+                        sim.auto_integrator = true;
+                        sim.auto_accuracy = sim.auto_accuracy.or(Some(springcut::SimParams::AUTO_ACCURACY));
+                    }
+                }
             }
             Action::Mode(mode) => {
                 self.record(&action);

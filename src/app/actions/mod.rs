@@ -188,8 +188,9 @@ pub enum Action {
     Set(Setting, Vec<f32>),
     /// Pick the engine in the Simulation panel: `auto`, `gpu` or `cpu`.
     Engine(springcut::Backend),
-    /// Pick the integrator in the Simulation panel (takes effect on Reset).
-    Integrator(Integrator),
+    /// Pick the integrator in the Simulation panel, or `None` for `auto` (the scene's cheapest
+    /// at its accuracy, `Scene::choose_integrator`); takes effect on Reset.
+    Integrator(Option<Integrator>),
     /// Pick the blade's cut mode in the Blade panel.
     Mode(CutMode),
     /// Put the camera here: target x y z, yaw, pitch (radians), distance (m).

@@ -245,6 +245,9 @@ fn print_run(scene: &Scene, run: &HeadlessRun, json: bool) -> Result<(), Error> 
         params.dt,
         params.integrator
     );
+    if let (true, Some(accuracy)) = (params.auto_integrator, params.auto_accuracy) {
+        springcut_cli::outln!("integrator auto: {}", scene.choose_integrator(accuracy)?.reason);
+    }
     match run.particle_steps_per_s() {
         Some(rate) if run.computed < run.steps => springcut_cli::outln!(
             "speed      {:.3} s wall, {:.2} M particle-steps/s ({} steps computed, the other {} asleep)",

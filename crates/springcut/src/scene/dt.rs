@@ -43,6 +43,11 @@ impl Scene {
     /// one frame to hold them (more than `u32::MAX` substeps, or below what an f32 holds), or
     /// when `accuracy` is not a positive number.
     pub fn auto_params(&self, integrator: Integrator, accuracy: f32) -> Result<SimParams, Error> {
+        self.auto_params_of_order(integrator, accuracy, integrator.order())
+    }
+
+    /// [`Scene::auto_params`] with the accuracy rule of a scheme of this order.
+    fn auto_params_of_order(&self, integrator: Integrator, accuracy: f32, order: u32) -> Result<SimParams, Error> {
         if !(accuracy.is_finite() && accuracy > 0.0) {
             return Err(Error::field("accuracy", format!("must be a positive phase error in radians, got {accuracy}")));
         }
@@ -51,8 +56,8 @@ impl Scene {
             let reason = stability.no_step_reason(integrator).unwrap_or_default();
             return Err(Error::field("sim.integrator", format!("has no stable time step for this scene: {reason}")));
         }
-        let order = integrator.order() as f64;
-        let constant = if integrator.order() >= 2 { 24.0 } else { 2.0 };
+        let constant = if order >= 2 { 24.0 } else { 2.0 };
+        let order = order as f64;
         let by_accuracy = |omega: f64| {
             if omega > 0.0 { (accuracy as f64 * constant).powf(1.0 / (order + 1.0)) / omega } else { f64::INFINITY }
         };
@@ -94,15 +99,133 @@ impl Scene {
     }
 
     /// The scene's time stepping (`sim`) with `dt` and `substeps` chosen by
-    /// [`Scene::auto_params`] when `auto_accuracy` asks for it (unchanged otherwise).
+    /// [`Scene::auto_params`] when `auto_accuracy` asks for it, and the integrator too by
+    /// [`Scene::choose_integrator`] when `auto_integrator` does (unchanged otherwise).
     pub fn resolved_params(&self) -> Result<SimParams, Error> {
         let sim = self.sim;
         match sim.auto_accuracy {
+            None if sim.auto_integrator => Err(Error::field(
+                "sim.integrator",
+                "\"auto\" chooses dt too, from the scene's accuracy: set dt = \"auto\" or name an integrator",
+            )),
             None => Ok(sim),
+            Some(accuracy) if sim.auto_integrator => Ok(self.choose_integrator(accuracy)?.params),
             Some(accuracy) => {
                 let auto = self.auto_params(sim.integrator, accuracy)?;
                 Ok(SimParams { dt: auto.dt, substeps: auto.substeps, ..sim })
             }
         }
     }
+
+    /// `integrator = "auto"`: the integrator, dt and solver iterations that simulate a frame at
+    /// `accuracy` for the least work, by the criteria of the integrator study
+    /// (docs/study.md, "Real materials"): every candidate keeps
+    /// the error per step of the body's fastest mode under `accuracy` ([`Scene::auto_params`]);
+    /// the cheapest per frame wins, by each scheme's measured cost per step.
+    ///
+    /// - Symplectic Euler: one force pass per step.
+    /// - Velocity Verlet: 1.14 steps of symplectic Euler per step; second order only where nothing
+    ///   damps (the study: on a damped body its error at a dt is symplectic Euler's, so it gets
+    ///   the first-order rule there and never wins).
+    /// - Implicit Euler: 3 + 1.5 per CG iteration, with 5 iterations; held to
+    ///   the same error per step on the fastest mode (its amplitude loss, (ω·dt)²/2, against
+    ///   the explicit schemes' phase error), it wins only where the explicit schemes' stability
+    ///   bound, not the accuracy, sets their step.
+    /// - Not candidates: seed Verlet and explicit Euler (their damping bound makes them slower
+    ///   for the same error in every study), XPBD (its stiffness is not converged at a few
+    ///   sweeps: the study's error at a frame per step is 0.12 of the body at 1 sweep, 0.026 at
+    ///   16, against symplectic Euler's 2.6e-4 at its stability limit).
+    ///
+    /// The solver settings (`tolerance`, sleeping) stay the scene's. Fails only when no
+    /// candidate has a step (then with symplectic Euler's reason).
+    pub fn choose_integrator(&self, accuracy: f32) -> Result<IntegratorChoice, Error> {
+        let damped = self.stability(Integrator::VelocityVerlet).gamma_estimate > 0.0;
+        let plans = [
+            (Integrator::SymplecticEuler, 1, 1.0),
+            (Integrator::VelocityVerlet, if damped { 1 } else { 2 }, VELOCITY_VERLET_COST),
+            (Integrator::ImplicitEuler, 1, implicit_euler_cost(AUTO_CG_ITERATIONS)),
+        ];
+        let mut candidates = Vec::new();
+        let mut first_error = None;
+        for (integrator, order, cost) in plans {
+            match self.auto_params_of_order(integrator, accuracy, order) {
+                Ok(p) => candidates.push(Candidate {
+                    integrator,
+                    dt: p.dt,
+                    substeps: p.substeps,
+                    iterations: if integrator == Integrator::ImplicitEuler { AUTO_CG_ITERATIONS } else { 1 },
+                    cost_per_frame: p.substeps as f64 * cost,
+                }),
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        let Some(best) = candidates.iter().min_by(|a, b| a.cost_per_frame.total_cmp(&b.cost_per_frame)).copied() else {
+            return Err(first_error.expect("a candidate failed"));
+        };
+        let params = SimParams {
+            dt: best.dt,
+            substeps: best.substeps,
+            integrator: best.integrator,
+            iterations: best.iterations,
+            auto_accuracy: Some(accuracy),
+            ..self.sim
+        };
+        let others: Vec<String> = (candidates.iter())
+            .filter(|c| c.integrator != best.integrator)
+            .map(|c| format!("{} {:.0}", c.integrator, c.cost_per_frame))
+            .collect();
+        let damping = if damped { "; damped, so velocity Verlet is first order" } else { "" };
+        let reason = format!(
+            "{} steps of {:.3e} s a frame at {accuracy} rad per step: {:.0} force passes a frame, against {}{damping}",
+            best.substeps,
+            best.dt,
+            best.cost_per_frame,
+            others.join(", ")
+        );
+        Ok(IntegratorChoice { params, candidates, reason })
+    }
+}
+
+/// Velocity Verlet's cost per step in symplectic Euler steps: its second velocity pass
+/// (docs/performance.md, every integrator at 32³: 26.3 M against 29.9 M particle-steps/s).
+const VELOCITY_VERLET_COST: f64 = 1.14;
+
+/// Implicit Euler's CG iterations under `integrator = "auto"`: at the small steps the
+/// accuracy rule gives it, the study's errors with 5, 10 and 40 iterations agree to 3 digits.
+const AUTO_CG_ITERATIONS: u32 = 5;
+
+/// Implicit Euler's cost per step in symplectic Euler steps with at most `iterations` CG
+/// iterations: 3 + 1.5 per iteration, fitted to the shipped silicone ball (release, CPU
+/// engine: 6.1 ms a step at 10 iterations, 11.2 ms at 20, against 0.35 ms for a symplectic
+/// Euler step; docs/performance.md).
+fn implicit_euler_cost(iterations: u32) -> f64 {
+    3.0 + 1.5 * iterations as f64
+}
+
+/// What [`Scene::choose_integrator`] chose, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntegratorChoice {
+    /// The scene's time stepping with the chosen integrator, dt, substeps and iterations.
+    pub params: SimParams,
+    /// Every candidate that has a step, in the order weighed.
+    pub candidates: Vec<Candidate>,
+    /// One line: the choice's steps and cost against the others'.
+    pub reason: String,
+}
+
+/// One integrator [`Scene::choose_integrator`] weighed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// The scheme.
+    pub integrator: Integrator,
+    /// The step its accuracy rule gives.
+    pub dt: f32,
+    /// Steps per 1/60 s frame.
+    pub substeps: u32,
+    /// Solver iterations per step.
+    pub iterations: u32,
+    /// Work per frame in symplectic Euler steps.
+    pub cost_per_frame: f64,
 }

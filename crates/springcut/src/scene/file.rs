@@ -126,12 +126,34 @@ struct SimFile {
     /// Phase error per step for `dt = "auto"`.
     accuracy: Option<f32>,
     substeps: Option<u32>,
-    integrator: Integrator,
-    iterations: u32,
+    integrator: IntegratorFile,
+    iterations: Option<u32>,
     tolerance: f32,
     sleep_speed: f32,
     sleep_after: f32,
     backend: Backend,
+}
+
+/// `integrator = "symplectic-euler"` (any of [`Integrator::NAMES`]) or `integrator = "auto"`;
+/// another word is a TOML error at its line, naming the choices.
+enum IntegratorFile {
+    Named(Integrator),
+    Auto,
+}
+
+impl<'de> Deserialize<'de> for IntegratorFile {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let word = String::deserialize(d)?;
+        match word.as_str() {
+            "auto" => Ok(IntegratorFile::Auto),
+            name => name.parse().map(IntegratorFile::Named).map_err(|_| {
+                serde::de::Error::custom(format!(
+                    "unknown integrator \"{name}\": expected \"auto\" or one of {}",
+                    Integrator::NAMES.join(", ")
+                ))
+            }),
+        }
+    }
 }
 
 /// `dt = 5e-4` or `dt = "auto"`.
@@ -149,8 +171,8 @@ impl Default for SimFile {
             dt: DtFile::Seconds(s.dt as f64),
             accuracy: None,
             substeps: None,
-            integrator: s.integrator,
-            iterations: s.iterations,
+            integrator: IntegratorFile::Named(s.integrator),
+            iterations: None,
             tolerance: s.tolerance,
             sleep_speed: s.sleep_speed,
             sleep_after: s.sleep_after,
@@ -183,15 +205,34 @@ impl SimFile {
                 return Err(Error::field("sim.dt", format!("must be seconds or \"auto\", got \"{w}\"")));
             }
         };
+        let (integrator, auto_integrator) = match &self.integrator {
+            IntegratorFile::Named(i) => (*i, false),
+            IntegratorFile::Auto => {
+                if auto_accuracy.is_none() {
+                    return Err(Error::field(
+                        "sim.integrator",
+                        "\"auto\" chooses dt too, from the scene's accuracy: set dt = \"auto\" or name an integrator",
+                    ));
+                }
+                if self.iterations.is_some() {
+                    return Err(Error::field(
+                        "sim.iterations",
+                        "is chosen with integrator = \"auto\"; remove it or name an integrator",
+                    ));
+                }
+                (defaults.integrator, true)
+            }
+        };
         Ok(SimParams {
             dt,
             substeps: self.substeps.unwrap_or(defaults.substeps),
-            integrator: self.integrator,
-            iterations: self.iterations,
+            integrator,
+            iterations: self.iterations.unwrap_or(defaults.iterations),
             tolerance: self.tolerance,
             sleep_speed: self.sleep_speed,
             sleep_after: self.sleep_after,
             auto_accuracy,
+            auto_integrator,
         })
     }
 }

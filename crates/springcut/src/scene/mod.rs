@@ -5,6 +5,8 @@
 //! time step chosen from them (`dt = "auto"`) in `dt.rs`.
 
 mod dt;
+
+pub use dt::{Candidate, IntegratorChoice};
 mod file;
 mod validate;
 

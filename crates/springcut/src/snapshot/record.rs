@@ -320,8 +320,17 @@ impl SceneRecord {
         let Room { min, max, restitution: room_restitution, friction: room_friction } = *room;
         let Forces { gravity, wind, drag } = *forces;
         let Collision { enabled, radius, restitution, friction } = *collision;
-        let SimParams { dt, substeps, integrator, iterations, tolerance, sleep_speed, sleep_after, auto_accuracy } =
-            *sim;
+        let SimParams {
+            dt,
+            substeps,
+            integrator,
+            iterations,
+            tolerance,
+            sleep_speed,
+            sleep_after,
+            auto_accuracy,
+            auto_integrator: _,
+        } = *sim;
         Self {
             room: [min.to_array(), max.to_array()],
             room_restitution,
@@ -391,6 +400,8 @@ impl SceneRecord {
                 sleep_speed,
                 sleep_after,
                 auto_accuracy,
+                // The integrator this run was given or chose: a resumed run keeps it.
+                auto_integrator: false,
             },
             backend: backend.parse()?,
             bodies: bodies.into_iter().map(BodyRecord::into_body).collect::<Result<_, _>>()?,
