@@ -1,4 +1,4 @@
-// The lattice cells of the volume term (`volume_forces`; implicit Euler's `implicit_rhs` and
+// The lattice cells of the volume term (`cell_terms` and `volume_forces`; implicit Euler's `implicit_rhs` and
 // `cg_apply`, which hold its Gauss–Newton blocks; XPBD's `xpbd_volume`, its constraints): the cell of which a particle is corner q,
 // and the columns of cof(F) that give each corner's ∂J/∂x. Corner r = a + 2b + 4c of a cell
 // sits at its minimum corner + (a, b, c). The CPU twin is `src/cpu/volume_forces.rs`. Needs
@@ -84,10 +84,25 @@ fn sparse_cell_corners(body: u32, m: u32) -> array<u32, 8> {
     return corners;
 }
 
+// A mesh body's minimum corner of the cell of which particle i is corner q: down the cell's
+// edges from i (x, then y, then z); NO_PARTICLE where a link on the way is missing (the cell
+// is not intact).
+fn sparse_minimum_corner(body: u32, i: u32, q: u32) -> u32 {
+    var m = i;
+    for (var a = 0u; a < 3u; a++) {
+        if ((q >> a) & 1u) == 1u {
+            m = linked(m, body, 2u * a + 1u);
+            if m == NO_PARTICLE {
+                return NO_PARTICLE;
+            }
+        }
+    }
+    return m;
+}
+
 // The cell of which particle i (of body `body`) is corner q. A full box's by coordinates; a
-// mesh body's by links, its minimum corner down the cell's edges from i (x, then y, then z).
-// Not found where the box has no such cell or a link on the way is missing (the cell is not
-// intact).
+// mesh body's by links (`sparse_minimum_corner`). Not found where the box has no such cell or
+// a link on the way is missing (the cell is not intact).
 fn cell_corners(body: u32, i: u32, q: u32) -> CellCorners {
     var out: CellCorners;
     out.found = false;
@@ -101,18 +116,43 @@ fn cell_corners(body: u32, i: u32, q: u32) -> CellCorners {
         out.found = true;
         return out;
     }
-    var m = i;
-    for (var a = 0u; a < 3u; a++) {
-        if ((q >> a) & 1u) == 1u {
-            m = linked(m, body, 2u * a + 1u);
-            if m == NO_PARTICLE {
-                return out;
-            }
-        }
+    let m = sparse_minimum_corner(body, i, q);
+    if m == NO_PARTICLE {
+        return out;
     }
     out.corners = sparse_cell_corners(body, m);
     out.found = out.corners[0] != NO_PARTICLE;
     return out;
+}
+
+// The index of the minimum corner of the cell of which particle i is corner q (the cell whose
+// term `cell_terms` wrote there), or NO_PARTICLE where the box has no such cell or, in a mesh
+// body, a link down to it is missing.
+fn cell_minimum_corner(body: u32, i: u32, q: u32) -> u32 {
+    if params.bodies[body].first_segment == NOT_SPARSE {
+        let dims = params.bodies[body].dims;
+        let m = lattice_coord(i - params.bodies[body].base, dims) - corner_of(q);
+        if any(m < vec3(0)) || any(m >= vec3<i32>(dims) - 1) {
+            return NO_PARTICLE;
+        }
+        return params.bodies[body].base + lattice_index(m, dims);
+    }
+    return sparse_minimum_corner(body, i, q);
+}
+
+// One cell's part of its corners' volume forces, written by `cell_terms` at the cell's minimum
+// corner and gathered by `volume_forces` (`CellTerm` in `src/cpu/volume_forces.rs`): the
+// columns of cof(F) and the pressure κV₀·(J − 1) + c_V·dJ/dt; corner q's force is
+// −pressure·cof(F)·g_q. 48 bytes (`CELL_TERM_BYTES` in `src/gpu/buffers.rs`).
+struct CellTerm {
+    cof0: vec3<f32>,
+    pressure: f32,
+    cof1: vec3<f32>,
+    // 1 when all 24 of the cell's links are alive, else 0 (and the rest is not read).
+    intact: u32,
+    cof2: vec3<f32>,
+    // J, which no kernel reads: written so that `cell_terms` rounds J − 1 as the CPU twin does.
+    jacobian: f32,
 }
 
 // Whether every one of the cell's 24 links is alive.

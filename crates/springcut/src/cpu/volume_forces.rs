@@ -1,5 +1,6 @@
-//! CPU twin of `shaders/volume_forces.wgsl`: the force of each lattice cell's volume term on
-//! its corners, added to the accelerations after `spring_forces`.
+//! CPU twin of `shaders/cell_terms.wgsl` and `shaders/volume_forces.wgsl`: the force of each
+//! lattice cell's volume term on its corners, added to the accelerations after
+//! `spring_forces`.
 //!
 //! A cell (minimum corner m, corners m + (a, b, c) with a, b, c ∈ {0, 1}, numbered
 //! r = a + 2b + 4c) has the energy ½·κV₀·(J − 1)², J = det F with F the deformation gradient at
@@ -10,12 +11,13 @@
 //! positions). A cell counts only while intact: its 12 edges and 12 face diagonals alive
 //! ([`CORNER_LINKS`]), so a cut that breaks one switches it off.
 //!
-//! Each particle gathers over its up to 8 cells in the order of its corner number in them
-//! (0..8), each cell's F from its 8 corners in order, the same arithmetic as the WGSL; pinned,
-//! inactive and sleeping particles get nothing (as in `spring_forces`). Where the GPU's thread
-//! recomputes each of its cells, the CPU computes every cell once ([`CellTerm`], a scratch of
-//! one per particle) and the corners gather from it: the same operations on the same values.
-//! A mesh body's cells are found by links as on the GPU: corners up the cell's edges and face
+//! Both engines compute every cell once into a scratch of one [`CellTerm`] per particle, at the
+//! cell's minimum corner (its F from its 8 corners in order; `shaders/cell_terms.wgsl`), then
+//! each particle gathers over its up to 8 cells in the order of its corner number in them
+//! (0..8), skipping those not intact (`shaders/volume_forces.wgsl`): the same operations in the
+//! same order, so the engines agree bit for bit (`gpu::tests`; on lavapipe only because the
+//! GPU keeps J too, `shaders/cell_terms.wgsl` says why). Pinned, inactive and sleeping particles get nothing (as in `spring_forces`). A
+//! mesh body's cells are found by links as on the GPU: corners up the cell's edges and face
 //! diagonals from the minimum corner, which a corner reaches down the cell's edges.
 
 use glam::{IVec3, Vec3};
@@ -34,7 +36,7 @@ const CHUNK: usize = 1024;
 /// The links corner r of a cell owns among the cell's 24 (each as the bit of its slot from r):
 /// the edges and face diagonals leaving r towards the cell's high sides. A link's two bits
 /// always agree, so the cell is intact when every corner has all of its bits
-/// (`corner_links` in `shaders/volume_forces.wgsl`).
+/// (`corner_links` in `shaders/common/cells.wgsl`).
 pub(crate) const CORNER_LINKS: [u32; 8] = {
     let mut out = [0u32; 8];
     let mut r = 0;
@@ -79,7 +81,8 @@ pub(crate) fn gradient(x: &[Vec3; 8], inv4p: f32) -> [Vec3; 3] {
 }
 
 /// One cell's part of its corners' forces: the columns of cof(F) and the pressure
-/// κV₀·(J − 1) + c_V·dJ/dt; corner q's force is −pressure·cof(F)·g_q.
+/// κV₀·(J − 1) + c_V·dJ/dt; corner q's force is −pressure·cof(F)·g_q (`CellTerm` in
+/// `shaders/common/cells.wgsl`).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct CellTerm {
     cof: [Vec3; 3],
@@ -110,7 +113,7 @@ fn linked(span: &Span, s: &State, j: usize, k: usize) -> Option<usize> {
 
 /// A mesh body's cell with minimum corner `m` (a particle index): its corners by links, up the
 /// cell's edges and face diagonals from `m` (the far corner through two), as
-/// `sparse_cell_force` in the WGSL; not intact when a link is missing.
+/// `sparse_cell_corners` in the WGSL; not intact when a link is missing.
 fn sparse_cell_term(body: &BodyParams, span: &Span, s: &State, m: usize) -> CellTerm {
     sparse_corners(span, s, m).map_or_else(CellTerm::default, |corners| cell_term(body, s, corners))
 }
@@ -210,7 +213,7 @@ pub(crate) fn intact_cell(body: &BodyParams, span: &Span, s: &State, m: usize, c
 }
 
 /// The cell terms of every cell of the bodies with a volume term, each at its minimum
-/// corner's index (the GPU recomputes a cell for each of its corners; the same arithmetic).
+/// corner's index (`cell_terms` in the WGSL).
 fn cell_terms(p: &KernelParams, layout: &Layout, s: &State, cells: &mut Vec<CellTerm>) {
     cells.resize(s.len(), CellTerm::default());
     cells.par_chunks_mut(CHUNK).enumerate().for_each(|(chunk, cells)| {

@@ -24,6 +24,10 @@ pub(crate) const BYTES_PER_PARTICLE: u64 = 16 + 16 + 16;
 pub(crate) const XPBD_BYTES_PER_PARTICLE: u64 = 16 + 52;
 /// What implicit Euler adds: Δv, r, p, Ap (4 × 16) and a dot-product term (4).
 pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
+/// What the volume term adds when a body has one (but for XPBD, which projects it): one
+/// `CellTerm` per particle (`shaders/common/cells.wgsl`), the cell whose minimum corner it is,
+/// written by `cell_terms` and gathered by `volume_forces`.
+pub(crate) const CELL_TERM_BYTES: u64 = 48;
 /// What the contact grid adds when particles collide: a rank and a sorted slot per particle, and
 /// at most one bucket start per particle (the table is the largest power of two not above the
 /// count, for 256 particles or more), plus a block sum per 64 buckets.
@@ -40,9 +44,11 @@ pub(crate) const CONTACT_BYTES_PER_PARTICLE: u64 = 16 + 4;
 pub(crate) const EXPLICIT_TRAFFIC_PER_PARTICLE: u64 = 48 + 24 + 32 + 16;
 /// What velocity Verlet's `kick` adds: reads the three records, writes the velocity.
 pub(crate) const KICK_TRAFFIC_PER_PARTICLE: u64 = 48 + 12;
-/// What `volume_forces` adds when a body has a volume term: reads the three records (the
-/// neighbours' from cache), writes the acceleration.
-pub(crate) const VOLUME_TRAFFIC_PER_PARTICLE: u64 = 48 + 12;
+/// What the volume term adds when a body has one: `cell_terms` reads position and velocity
+/// with their words (32, the other corners' from cache) and writes a cell term (48);
+/// `volume_forces` reads the particle and force records (32) and its cell terms (48, the other
+/// cells' from cache) and writes the acceleration (12).
+pub(crate) const VOLUME_TRAFFIC_PER_PARTICLE: u64 = 32 + CELL_TERM_BYTES + 32 + CELL_TERM_BYTES + 12;
 
 /// Particles one picking thread scans (`PICK_PER_THREAD` in `shaders/pick_nearest.wgsl`).
 pub(crate) const PICK_PER_THREAD: u32 = 32;
@@ -116,6 +122,9 @@ pub(crate) struct StateBuffers {
     /// Grows when more particles are forced at once than it holds.
     pub(crate) external: wgpu::Buffer,
     pub(crate) external_capacity: u32,
+    /// The volume term's `CellTerm`s, one per particle when a body has a volume term and the
+    /// scheme takes it as a force (not XPBD), otherwise one element.
+    pub(crate) cell_terms: wgpu::Buffer,
     /// The mesh bodies' [`SegmentRecord`]s (`uniforms::segment_table`; one zero record while
     /// no body is sparse).
     pub(crate) segments: wgpu::Buffer,
@@ -160,6 +169,8 @@ pub(crate) enum BufferId {
     RespondDispatch,
     PassDispatch,
     External,
+    /// The volume term's cell terms.
+    CellTerms,
     /// The segment table and each particle's row in it (mesh bodies).
     Segments,
     SegmentOf,
@@ -273,6 +284,11 @@ impl StateBuffers {
                 STORAGE | wgpu::BufferUsages::INDIRECT,
             ),
             external: init("external forces", bytemuck::cast_slice(&external), STORAGE),
+            cell_terms: init(
+                "cell terms",
+                &vec![0u8; if cell_terms(params, scheme) { n as usize } else { 1 } * CELL_TERM_BYTES as usize],
+                STORAGE,
+            ),
             external_capacity,
             segments: if segment_table.is_empty() {
                 init("segments", bytemuck::bytes_of(&SegmentRecord::zeroed()), STORAGE)
@@ -318,6 +334,7 @@ impl StateBuffers {
             RespondDispatch => &self.respond_dispatch,
             PassDispatch => &self.pass_dispatch,
             External => &self.external,
+            CellTerms => &self.cell_terms,
             Segments => &self.segments,
             SegmentOf => &self.segment_of,
         }
@@ -355,6 +372,12 @@ impl StateBuffers {
         }
         grown
     }
+}
+
+/// Whether the step computes the volume term's cell terms (`cell_terms`): a body has a volume
+/// term and the scheme takes it as a force (XPBD projects it instead).
+pub(crate) fn cell_terms(params: &KernelParams, scheme: Scheme) -> bool {
+    params.volume() && !matches!(scheme, Scheme::Xpbd { .. })
 }
 
 /// Fails with [`Error::TooLarge`] when a per-particle buffer of `particles` `vec4`s would

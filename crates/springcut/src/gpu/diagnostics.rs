@@ -48,13 +48,17 @@ impl Diagnostics for GpuEngine {
     }
 
     /// Seconds per dispatch of each kernel of an explicit step (the passes of
-    /// `crate::passes`, each kernel under its own name), averaged over `repeats` steps, and the
-    /// fixed cost of a submission ("submit + wait", already taken off the others).
+    /// `crate::passes`, each kernel under its own name; for XPBD without the volume pass),
+    /// averaged over `repeats` steps, and the fixed cost of a submission ("submit + wait",
+    /// already taken off the others).
     fn profile(&mut self, repeats: u32) -> Result<Vec<(&'static str, f64)>, Error> {
         self.status = None; // the timed passes run the sleep clock too
         let empty = (0..5).map(|_| self.time_pass(None)).collect::<Result<Vec<_>, _>>()?;
         let empty = empty.into_iter().fold(f64::INFINITY, f64::min);
-        let shape = StepShape { scheme: self.scheme.profiled(), ..self.shape() };
+        // XPBD projects the volume term and holds no cell terms: its profile leaves the
+        // explicit volume pass out.
+        let volume = self.shape().volume && buffers::cell_terms(&self.params, self.scheme);
+        let shape = StepShape { scheme: self.scheme.profiled(), volume, ..self.shape() };
         let mut list: Vec<(Kernel, usize, Dispatch)> = Vec::new();
         for pass in passes(shape.scheme, shape.contacts.is_some()) {
             dispatches(pass, shape, &self.buffers, |k, instance, dispatch| list.push((k, instance, dispatch)));
@@ -72,7 +76,8 @@ impl Diagnostics for GpuEngine {
     }
 
     /// Bytes of GPU memory per particle for the state (the segment table of mesh bodies
-    /// spread over every particle, rounded up).
+    /// spread over every particle, rounded up; the volume term's cell terms when a step
+    /// computes them).
     fn bytes_per_particle(&self) -> u64 {
         let segments = self.buffers.segment_bytes.div_ceil(self.buffers.particle_count.max(1) as u64);
         let contacts = if self.contact_grid().is_some() {
@@ -80,9 +85,11 @@ impl Diagnostics for GpuEngine {
         } else {
             0
         };
+        let cells = if buffers::cell_terms(&self.params, self.scheme) { buffers::CELL_TERM_BYTES } else { 0 };
         buffers::BYTES_PER_PARTICLE
             + contacts
             + segments
+            + cells
             + match self.scheme {
                 Scheme::Xpbd { .. } => buffers::XPBD_BYTES_PER_PARTICLE,
                 Scheme::Implicit { .. } => buffers::IMPLICIT_BYTES_PER_PARTICLE,

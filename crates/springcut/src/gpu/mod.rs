@@ -477,3 +477,6 @@ impl Engine for GpuEngine {
         Some(GpuView { context: &self.ctx, particles: &self.buffers.particles, forces: &self.buffers.forces })
     }
 }
+
+#[cfg(test)]
+mod tests;

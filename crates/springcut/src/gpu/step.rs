@@ -131,6 +131,12 @@ pub(crate) fn dispatches<'a>(
         Pass::SpringForces => f(Kernel::SpringForces, 0, threads),
         Pass::VolumeForces => {
             if shape.volume {
+                // `cell_terms` writes one term per particle: the buffer must hold them.
+                debug_assert!(
+                    buffers.cell_terms.size() >= buffers.particle_count as u64 * super::buffers::CELL_TERM_BYTES
+                );
+                // Each cell once, then each particle gathers from its cells.
+                f(Kernel::CellTerms, 0, threads);
                 f(Kernel::VolumeForces, 0, threads);
             }
         }

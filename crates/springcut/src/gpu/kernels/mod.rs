@@ -96,9 +96,14 @@ kernels! {
         Params: Uniform, Particles: Read, Motions: ReadWrite, Forces: ReadWrite, Status: Read,
         Segments: Read, SegmentOf: Read,
     }
-    /// The lattice cells' volume term added to the accelerations.
+    /// The lattice cells' volume term, 1 of 2: each cell's cof(F) and pressure, once.
+    CellTerms = "cell_terms" + "slots" + "cells" {
+        Params: Uniform, Particles: Read, Motions: Read, CellTerms: ReadWrite, Segments: Read, SegmentOf: Read,
+    }
+    /// The lattice cells' volume term, 2 of 2: gathered from the cells and added to the
+    /// accelerations.
     VolumeForces = "volume_forces" + "slots" + "mass" + "cells" {
-        Params: Uniform, Particles: Read, Motions: Read, Forces: ReadWrite, Status: Read,
+        Params: Uniform, Particles: Read, CellTerms: Read, Forces: ReadWrite, Status: Read,
         Segments: Read, SegmentOf: Read,
     }
     /// User forces added to the accelerations.
@@ -385,6 +390,7 @@ mod tests {
             RespondDispatch => &["respond"],
             PassDispatch => &["passes"],
             External => &["user_forces"],
+            CellTerms => &["cells"],
             Segments => &["segments"],
             SegmentOf => &["segment_of"],
         }
@@ -415,6 +421,13 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The volume term's scratch, as the memory count and the buffer's size take it.
+    #[test]
+    fn a_cell_term_takes_the_bytes_the_memory_count_says() {
+        let (_, size) = crate::shaders::tests::wgsl_layout_in(Kernel::CellTerms.source().source, "CellTerm");
+        assert_eq!(size as u64, crate::gpu::buffers::CELL_TERM_BYTES);
     }
 
     #[test]
