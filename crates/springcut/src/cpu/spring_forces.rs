@@ -17,8 +17,12 @@
 //!
 //! A weighted body (an elastic material) scales each link's force by its share of the cells it
 //! borders ([`Lattice::link_weight`](crate::Lattice::link_weight), `link_weight` in
-//! `shaders/common/mass.wgsl`): a power of two, so the product is exact, and an unweighted body
-//! runs the loop without it, as before.
+//! `shaders/common/mass.wgsl`): a power of two, so the product is exact. The share differs from
+//! 1 only on the body's boundary, so each slot's run is split into stretches ([`Weights`]):
+//! the boundary's lanes go through the loop with a weight per lane, the rest (and every lane of
+//! an unweighted body) through the loop without; × 1 being exact, the forces are bit for bit
+//! those of weighing every lane, and the weights cost a few stretches per block instead of a
+//! product per link and a weight computed per lane and slot.
 
 use rayon::prelude::*;
 
@@ -40,6 +44,22 @@ const BLOCK: usize = 1024;
 /// whether the springs are forces here or XPBD's constraints.
 #[expect(clippy::too_many_arguments, reason = "a kernel's twin takes what its bindings hold, one argument each")]
 pub(crate) fn spring_forces(
+    p: &KernelParams,
+    scheme: Scheme,
+    sleep: Sleep<'_>,
+    layout: &Layout,
+    plan: &Plan,
+    s: &State,
+    acc: &mut Accelerations,
+    reach: &mut [f32],
+) -> f32 {
+    weighed_spring_forces::<false>(p, scheme, sleep, layout, plan, s, acc, reach)
+}
+
+/// [`spring_forces`]; with `EVERY_LANE`, a weighted body's every lane goes through the weighted
+/// loop (the tests' reference for the split into stretches).
+#[expect(clippy::too_many_arguments, reason = "spring_forces' arguments")]
+fn weighed_spring_forces<const EVERY_LANE: bool>(
     p: &KernelParams,
     scheme: Scheme,
     sleep: Sleep<'_>,
@@ -81,7 +101,7 @@ pub(crate) fn spring_forces(
             ay.fill(0.0);
             az.fill(0.0);
             reach.fill(0.0);
-            let mut weights = Vec::new();
+            let mut weights = Weights::default();
             let mut gathered = Gathered::default();
             // Each body's share of the block, with its own offsets and constants: a full box's
             // share is one run, a mesh body's is planned slot by slot (`Plan`).
@@ -120,8 +140,11 @@ pub(crate) fn spring_forces(
                 }
                 super::slots::runs(span, base..base + len, offsets, |run, offsets| {
                     let (start, end) = (run.start, run.end);
-                    // The axis shares of the run's particles (weighted bodies only).
-                    let shares = (body.weighted != 0).then(|| axis_shares(body, start, end));
+                    // Where the run's links need their weights (weighted bodies only).
+                    let weighted = body.weighted != 0;
+                    if weighted {
+                        weights.plan(body, start, end, EVERY_LANE);
+                    }
                     for k in 0..SLOTS {
                         // Particles of this run whose slot-k neighbour index lies in 0..n.
                         let o = offsets[k];
@@ -142,15 +165,37 @@ pub(crate) fn spring_forces(
                             stiffness: if xpbd { 0.0 } else { body.stiffness[family] },
                             damping: if xpbd { 0.0 } else { body.damping[family] },
                         };
-                        let out = (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]);
-                        match &shares {
-                            None => row_links::<false>(run, &[], s, out),
-                            Some(shares) => {
-                                let first = base + lo - start;
-                                weights.clear();
-                                weights.extend((first..first + (hi - lo)).map(|t| slot_weight(shares, t, k)));
-                                row_links::<true>(run, &weights, s, out);
+                        if !weighted {
+                            let out = (&mut ax[lo..hi], &mut ay[lo..hi], &mut az[lo..hi], &mut reach[lo..hi]);
+                            row_links::<false>(run, &[], s, out);
+                            continue;
+                        }
+                        // The lanes of weight 1 through the unweighted loop, the others through
+                        // the weighted one: × 1 is exact, so the forces are those of weighing
+                        // every lane.
+                        let fixed = fixed_axes(k);
+                        let first = base + lo - start;
+                        let mut lanes = |a: usize, b: usize, weighted: bool| {
+                            let (from, to) = (lo + a - first, lo + b - first);
+                            let part = Run { i0: run.i0 + a - first, j0: run.j0 + a - first, len: b - a, ..run };
+                            let out = (&mut ax[from..to], &mut ay[from..to], &mut az[from..to], &mut reach[from..to]);
+                            if weighted {
+                                row_links::<true>(part, &weights.of(fixed)[a..b], s, out);
+                            } else {
+                                row_links::<false>(part, &[], s, out);
                             }
+                        };
+                        let last = first + (hi - lo);
+                        let mut t = first;
+                        for r in weights.stretches(fixed, first..last) {
+                            if r.start > t {
+                                lanes(t, r.start, false);
+                            }
+                            lanes(r.start, r.end, true);
+                            t = r.end;
+                        }
+                        if t < last {
+                            lanes(t, last, false);
                         }
                     }
                 });
@@ -162,6 +207,7 @@ pub(crate) fn spring_forces(
 }
 
 /// One slot over a contiguous run of particles.
+#[derive(Clone, Copy)]
 struct Run {
     i0: usize,
     j0: usize,
@@ -369,22 +415,120 @@ impl Gathered {
     }
 }
 
-/// Per axis, [`Lattice::axis_share`](crate::Lattice::axis_share) of each particle of
-/// `start..end` (one body's): 1 inside, 1/2 on a face layer (`axis_shares` in
-/// `shaders/common/mass.wgsl`).
-fn axis_shares(body: &crate::uniforms::BodyParams, start: usize, end: usize) -> [Vec<f32>; 3] {
-    let lattice = lattice::Lattice::cuboid(body.dims);
-    let coords: Vec<glam::IVec3> = (start..end).map(|i| lattice.coord(i - body.base as usize)).collect();
-    std::array::from_fn(|a| coords.iter().map(|c| lattice.axis_share(c[a], a)).collect())
+/// The axes slot `k` does not move along, as bits (bit a: axis a): its link's weight is the
+/// product of the particle's shares of these axes.
+fn fixed_axes(k: usize) -> usize {
+    let o = lattice::OFFSETS[k];
+    (0..3).filter(|&a| o[a] == 0).fold(0, |m, a| m | (1 << a))
 }
 
-/// `link_weight` of `shaders/common/mass.wgsl`: the product of the shares of the axes slot `k`
-/// does not move along, in the order x, y, z.
-#[inline(always)]
-fn slot_weight(shares: &[Vec<f32>; 3], t: usize, k: usize) -> f32 {
-    let o = lattice::OFFSETS[k];
-    let w = |a: usize| if o[a] == 0 { shares[a][t] } else { 1.0 };
-    w(0) * w(1) * w(2)
+/// The sets of fixed axes the 24 slots have (each slot moves along one axis or two).
+const USED: [usize; 6] = [1, 2, 3, 4, 5, 6];
+
+/// Unweighted lanes shorter than this between two weighted ones go through the weighted loop
+/// too: a call per short stretch costs more than the product by 1 it saves.
+const SHORTEST_UNWEIGHTED: usize = 48;
+
+/// A weighted cuboid's link weights over one run of particles, per set of fixed axes
+/// ([`fixed_axes`]): each lane's weight ([`Lattice::link_weight`](crate::Lattice::link_weight),
+/// `link_weight` in `shaders/common/mass.wgsl`: the product of the particle's
+/// [`Lattice::axis_share`](crate::Lattice::axis_share)s over those axes, 1 inside, ½ per face
+/// layer) and the stretches of lanes that need it. Weights differ from 1 only on the body's
+/// boundary: for the slots along x on the rows of its y and z faces; for those that do not move
+/// along x also at every row's two ends, whose stretches the shortest-gap rule merges on
+/// narrow bodies. Made row by row, without a division per particle.
+#[derive(Default)]
+struct Weights {
+    /// Per set of fixed axes, each lane's weight.
+    lanes: [Vec<f32>; 8],
+    /// Per set of fixed axes, the lanes (from the run's first) to weigh, in order, disjoint;
+    /// every other lane's weight is 1.
+    stretches: [Vec<std::ops::Range<usize>>; 8],
+}
+
+impl Weights {
+    /// Plans the particles `start..end` (global indices) of cuboid `body`; with `every_lane`,
+    /// one stretch of all of them for each set of axes.
+    fn plan(&mut self, body: &crate::uniforms::BodyParams, start: usize, end: usize, every_lane: bool) {
+        let lattice = lattice::Lattice::cuboid(body.dims);
+        let nx = body.dims[0] as usize;
+        let first = start - body.base as usize;
+        let c = lattice.coord(first);
+        let (x0, mut y, mut z) = (c.x as usize, c.y, c.z);
+        let share = |c: i32, a: usize| lattice.axis_share(c, a);
+        for fixed in USED {
+            self.lanes[fixed].clear();
+            self.lanes[fixed].resize(end - start, 1.0);
+            self.stretches[fixed].clear();
+        }
+        // Row by row: lanes `t .. t + row` hold x = x0 .. x0 + row of row (y, z).
+        let (mut t, mut x) = (0, x0);
+        while t < end - start {
+            let row = (nx - x).min(end - start - t);
+            let (sy, sz) = (share(y, 1), share(z, 2));
+            for fixed in USED {
+                let pick = |a: usize, s: f32| if fixed & (1 << a) != 0 { s } else { 1.0 };
+                let lanes = &mut self.lanes[fixed][t..t + row];
+                let inner = pick(1, sy) * pick(2, sz);
+                if inner != 1.0 {
+                    lanes.fill(inner);
+                    push_stretch(&mut self.stretches[fixed], t..t + row);
+                }
+                if fixed & 1 == 0 {
+                    continue;
+                }
+                // The row's ends on the x faces (inside the run), in the x, y, z order of the
+                // product.
+                for end_x in [0, nx - 1] {
+                    if (x..x + row).contains(&end_x) {
+                        let lane = t + end_x - x;
+                        let w = share(end_x as i32, 0) * pick(1, sy) * pick(2, sz);
+                        lanes[end_x - x] = w;
+                        if w != 1.0 {
+                            push_stretch(&mut self.stretches[fixed], lane..lane + 1);
+                        }
+                    }
+                }
+            }
+            t += row;
+            x = 0;
+            y += 1;
+            if y == body.dims[1] as i32 {
+                y = 0;
+                z += 1;
+            }
+        }
+        if every_lane {
+            for fixed in USED {
+                self.stretches[fixed].clear();
+                self.stretches[fixed].push(0..end - start);
+            }
+        }
+    }
+
+    /// The weights of the lanes for the slots with these fixed axes.
+    fn of(&self, fixed: usize) -> &[f32] {
+        &self.lanes[fixed]
+    }
+
+    /// The stretches to weigh for the slots with these fixed axes, clipped to `lanes`.
+    fn stretches(&self, fixed: usize, lanes: std::ops::Range<usize>) -> impl Iterator<Item = std::ops::Range<usize>> {
+        let list = &self.stretches[fixed];
+        let from = list.partition_point(|r| r.end <= lanes.start);
+        list[from..]
+            .iter()
+            .take_while(move |r| r.start < lanes.end)
+            .map(move |r| r.start.max(lanes.start)..r.end.min(lanes.end))
+    }
+}
+
+/// Appends `r` to the ordered stretches, merged with the last one when the unweighted gap
+/// between them is shorter than [`SHORTEST_UNWEIGHTED`].
+fn push_stretch(list: &mut Vec<std::ops::Range<usize>>, r: std::ops::Range<usize>) {
+    match list.last_mut() {
+        Some(last) if r.start < last.end + SHORTEST_UNWEIGHTED => last.end = last.end.max(r.end),
+        _ => list.push(r),
+    }
 }
 
 /// The links of one slot over a run; with `WEIGHTED`, each link's force × `weights[t]`.
@@ -468,7 +612,118 @@ fn finish_block(
 mod tests {
     use super::*;
     use crate::body::BodyDesc;
+    use crate::material::Material;
     use crate::mesh::TriMesh;
+    use crate::scene::Scene;
+
+    /// Weighted (elastic) cuboids: a wide one (rows of 70, so the x faces' stretches stay apart),
+    /// a narrow one (rows of 9 that blocks start and end inside) and a flat one (one layer in
+    /// z: its z shares are 0), one after the other, each particle moved and given a velocity.
+    fn weighted_bodies() -> (Scene, Layout, KernelParams, State) {
+        let p = 0.1;
+        let material = Material::elastic(1.0e5, 0.25, 1000.0).with_viscosity(2.0);
+        let sizes = [[6.9, 0.3, 0.4], [0.8, 1.0, 2.6], [0.5, 0.6, 0.0]];
+        let mut bodies = sizes.iter().enumerate().map(|(b, &size)| {
+            BodyDesc::cuboid(size, p)
+                .unwrap()
+                .with_origin(glam::Vec3::new(0.5, 0.5 + 3.0 * b as f32, 0.5))
+                .with_material(material)
+        });
+        let mut scene = Scene::new(bodies.next().unwrap());
+        scene.room.max = glam::Vec3::splat(12.0);
+        scene.bodies.extend(bodies);
+        let layout = scene.layout().unwrap();
+        let params = KernelParams::new(&scene, &layout);
+        let mut state = State::from_scene(&scene, &layout);
+        let mut seed = 0x2545f4914f6cdd1du64;
+        let mut noise = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            ((seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.02
+        };
+        for axis in 0..3 {
+            for i in 0..state.len() {
+                state.pos[axis][i] += noise();
+                state.vel[axis][i] = noise() * 10.0;
+            }
+        }
+        (scene, layout, params, state)
+    }
+
+    /// Each lane's weight as the plan gives it is the lattice's `link_weight` for every slot,
+    /// over runs that start and end anywhere in a row, and every lane outside the stretches to
+    /// weigh has weight 1.
+    #[test]
+    fn the_weights_are_the_lattices_link_weights_and_one_outside_the_stretches() {
+        let (_, layout, params, _) = weighted_bodies();
+        let mut weights = Weights::default();
+        for (b, span) in layout.spans().iter().enumerate() {
+            let body = &params.bodies[b];
+            assert_ne!(body.weighted, 0);
+            let range = span.range();
+            for (start, end) in
+                [(range.start, range.end), (range.start + 5, range.end - 3), (range.start + 17, range.start + 40)]
+            {
+                weights.plan(body, start, end, false);
+                for k in 0..SLOTS {
+                    let fixed = fixed_axes(k);
+                    let stretches: Vec<_> = weights.stretches(fixed, 0..end - start).collect();
+                    for t in 0..end - start {
+                        let c = span.lattice.coord(start + t - span.base);
+                        let want = span.lattice.link_weight(c, k);
+                        assert_eq!(weights.of(fixed)[t], want, "body {b}, particle {}, slot {k}", start + t);
+                        if !stretches.iter().any(|r| r.contains(&t)) {
+                            assert_eq!(want, 1.0, "body {b}, particle {} left unweighted in slot {k}", start + t);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The stretches: weighted and unweighted lanes give the forces and reach of weighing every
+    /// lane, bit for bit (a product by 1 is exact).
+    #[test]
+    fn weighing_only_the_boundary_gives_the_forces_of_weighing_every_lane() {
+        let (scene, layout, params, state) = weighted_bodies();
+        let plan = Plan::new(&layout);
+        let labels = state.initial_labels(&params);
+        let sleep = Sleep::new(&params, 0, &labels);
+        let scheme = Scheme::of(scene.sim.integrator, 1);
+        let n = state.len();
+        let run = |params: &KernelParams, every: bool| {
+            let mut acc: Accelerations = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+            let mut reach = vec![0.0; n];
+            if every {
+                weighed_spring_forces::<true>(params, scheme, sleep, &layout, &plan, &state, &mut acc, &mut reach);
+            } else {
+                spring_forces(params, scheme, sleep, &layout, &plan, &state, &mut acc, &mut reach);
+            }
+            (acc, reach)
+        };
+        let ((split, split_reach), (every, every_reach)) = (run(&params, false), run(&params, true));
+        // And the weights do weigh: the same links unweighted give the inner particles' forces
+        // (all their weights are 1) and not all of the boundary's.
+        let mut unweighted = params;
+        unweighted.bodies.iter_mut().for_each(|b| b.weighted = 0);
+        let (plain, _) = run(&unweighted, false);
+        let (mut boundary, mut weighed) = (0, 0);
+        let bits = |a: &Accelerations, i: usize| [0, 1, 2].map(|axis| a[axis][i].to_bits());
+        for i in 0..n {
+            assert_eq!(bits(&split, i), bits(&every, i), "particle {i}'s acceleration");
+            assert_eq!(split_reach[i].to_bits(), every_reach[i].to_bits(), "particle {i}'s reach");
+            let (b, c) = layout.coord(i);
+            let lattice = &layout.spans()[b].lattice;
+            if (0..3).any(|a| lattice.axis_share(c[a], a) != 1.0) {
+                boundary += 1;
+                weighed += (bits(&split, i) != bits(&plain, i)) as usize;
+            } else {
+                assert_eq!(bits(&split, i), bits(&plain, i), "inner particle {i}");
+            }
+        }
+        assert!(boundary < n && weighed > boundary / 2, "{weighed} of {boundary} boundary particles of {n} weighed");
+    }
 
     /// A cuboid and two tori laid out one after the other (so shares start and end inside
     /// blocks): for every mesh-body particle and slot, the plan reads the neighbour at the
