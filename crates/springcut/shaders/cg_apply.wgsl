@@ -2,12 +2,15 @@
 // dots[i] = p·Ap. Pinned and inactive particles are identity rows (their p is 0). C and K hold
 // the links' blocks and, for a body with a volume term, each intact cell's Gauss–Newton blocks
 // c_V·∇J ∇Jᵀ and κV₀·∇J ∇Jᵀ (∇J at the step's start positions): row i gathers
-// ∇_q J·((dt·c_V + dt²·κV₀)·Σ_r ∇_r J·p_r) over its cells, the cell's sum recomputed here for
-// each of its corners (the CPU twin computes it once per cell; the same operations).
+// ∇_q J·((dt·c_V + dt²·κV₀)·Σ_r ∇_r J·p_r) over its intact cells in the order of its corner
+// number q in them, ∇J from the cell's term (`cell_terms`) and the cell's sum from
+// `cg_cell_sums`, each computed once per cell; the CPU twin (`src/cpu/implicit.rs`) does the
+// same operations in the same order.
 //
 // Index safety: `i` is checked against the particle count, the length of every per-particle
-// buffer; `j` is the neighbour of an alive slot (`slot_neighbour`), below the count too; the
-// cells' corners are below it (`common/cells.wgsl`).
+// buffer (`cells` and `sums` included when a body has a volume term); `j` is the neighbour of
+// an alive slot (`slot_neighbour`), below the count too; a cell's minimum corner is below it
+// (`common/cells.wgsl`).
 
 @group(0) @binding(0) var<uniform> params: KernelParams;
 @group(0) @binding(1) var<storage, read> particles: array<ParticleRecord>;
@@ -17,6 +20,9 @@
 // The segment table and each particle's row in it (`common/slots.wgsl`; mesh bodies only).
 @group(0) @binding(5) var<storage, read> segments: array<Segment>;
 @group(0) @binding(6) var<storage, read> segment_of: array<u32>;
+// The cells' terms (`cell_terms`) and their sums (`cg_cell_sums`), at their minimum corners.
+@group(0) @binding(7) var<storage, read> cells: array<CellTerm>;
+@group(0) @binding(8) var<storage, read> sums: array<f32>;
 
 @compute @workgroup_size(64)
 fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -57,15 +63,16 @@ fn cg_apply(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
         let coefficient = dt * params.bodies[body].volume_damping + dt * dt * stiffness;
         var yv = vec3(0.0);
         for (var q = 0u; q < 8u; q++) {
-            let cell = cell_corners(body, i, q);
-            if !cell.found || !cell_intact(cell.corners) {
+            let m = cell_minimum_corner(body, i, q);
+            if m == NO_PARTICLE {
                 continue;
             }
-            var values: array<vec3<f32>, 8>;
-            for (var r = 0u; r < 8u; r++) {
-                values[r] = p[cell.corners[r]].xyz;
+            let cell = cells[m];
+            if cell.intact == 0u {
+                continue;
             }
-            yv += cell_block_row(body, cell.corners, q, values, coefficient);
+            let cof = mat3x3(cell.cof0, cell.cof1, cell.cof2);
+            yv += corner_gradient(body, cof, q) * (coefficient * sums[m]);
         }
         y += yv;
     }

@@ -9,8 +9,8 @@
 //! κV₀(J − 1)·∇²J, which is indefinite). So the stable step no longer depends on κ, which grows
 //! without bound as ν → 1/2. Each product computes every intact cell's Σ_r ∇_r J·p_r once
 //! (`cell_sums`, at its minimum corner) and each particle gathers ∇_q J·(coefficient·sum) over
-//! its cells in the order of its corner number q, the GPU's arithmetic (which recomputes a
-//! cell's sum for each of its corners).
+//! its cells in the order of its corner number q, ∇J from the volume pass's cell terms: the
+//! GPU's `cg_cell_sums` and `cg_apply`, the same operations in the same order.
 
 use glam::Vec3;
 use rayon::prelude::*;

@@ -28,6 +28,9 @@ pub(crate) const IMPLICIT_BYTES_PER_PARTICLE: u64 = 4 * 16 + 4;
 /// `CellTerm` per particle (`shaders/common/cells.wgsl`), the cell whose minimum corner it is,
 /// written by `cell_terms` and gathered by `volume_forces`.
 pub(crate) const CELL_TERM_BYTES: u64 = 48;
+/// What implicit Euler adds when a body has a volume term: each cell's sum for the CG product
+/// (`cg_cell_sums`), one per particle.
+pub(crate) const CELL_SUM_BYTES: u64 = 4;
 /// What the contact grid adds when particles collide: a rank and a sorted slot per particle, and
 /// at most one bucket start per particle (the table is the largest power of two not above the
 /// count, for 256 particles or more), plus a block sum per 64 buckets.
@@ -125,6 +128,9 @@ pub(crate) struct StateBuffers {
     /// The volume term's `CellTerm`s, one per particle when a body has a volume term and the
     /// scheme takes it as a force (not XPBD), otherwise one element.
     pub(crate) cell_terms: wgpu::Buffer,
+    /// Implicit Euler: each cell's Σ_r ∇_r J·p_r (one per particle when a body has a volume
+    /// term, otherwise one element).
+    pub(crate) cell_sums: wgpu::Buffer,
     /// The mesh bodies' [`SegmentRecord`]s (`uniforms::segment_table`; one zero record while
     /// no body is sparse).
     pub(crate) segments: wgpu::Buffer,
@@ -171,6 +177,8 @@ pub(crate) enum BufferId {
     External,
     /// The volume term's cell terms.
     CellTerms,
+    /// Implicit Euler's per-cell sums.
+    CellSums,
     /// The segment table and each particle's row in it (mesh bodies).
     Segments,
     SegmentOf,
@@ -289,6 +297,11 @@ impl StateBuffers {
                 &vec![0u8; if cell_terms(params, scheme) { n as usize } else { 1 } * CELL_TERM_BYTES as usize],
                 STORAGE,
             ),
+            cell_sums: init(
+                "cell sums",
+                &vec![0u8; if implicit && params.volume() { n as usize } else { 1 } * CELL_SUM_BYTES as usize],
+                STORAGE,
+            ),
             external_capacity,
             segments: if segment_table.is_empty() {
                 init("segments", bytemuck::bytes_of(&SegmentRecord::zeroed()), STORAGE)
@@ -335,6 +348,7 @@ impl StateBuffers {
             PassDispatch => &self.pass_dispatch,
             External => &self.external,
             CellTerms => &self.cell_terms,
+            CellSums => &self.cell_sums,
             Segments => &self.segments,
             SegmentOf => &self.segment_of,
         }

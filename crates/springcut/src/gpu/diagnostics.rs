@@ -92,7 +92,10 @@ impl Diagnostics for GpuEngine {
             + cells
             + match self.scheme {
                 Scheme::Xpbd { .. } => buffers::XPBD_BYTES_PER_PARTICLE,
-                Scheme::Implicit { .. } => buffers::IMPLICIT_BYTES_PER_PARTICLE,
+                Scheme::Implicit { .. } => {
+                    buffers::IMPLICIT_BYTES_PER_PARTICLE
+                        + if self.params.volume() { buffers::CELL_SUM_BYTES } else { 0 }
+                }
                 Scheme::Explicit { .. } => 0,
             }
     }

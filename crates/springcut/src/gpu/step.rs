@@ -104,6 +104,13 @@ pub(crate) fn dispatches<'a>(
         }
         Pass::ConjugateGradient => {
             for _ in 0..iterations {
+                // The cells' sums once, then each row gathers them.
+                if shape.volume {
+                    debug_assert!(
+                        buffers.cell_sums.size() >= buffers.particle_count as u64 * super::buffers::CELL_SUM_BYTES
+                    );
+                    f(Kernel::CgCellSums, 0, threads);
+                }
                 f(Kernel::CgApply, 0, threads);
                 f(Kernel::CgReduce, 1, one_workgroup);
                 f(Kernel::CgUpdate, 0, threads);

@@ -141,8 +141,15 @@ kernels! {
         Dots: ReadWrite,
         Segments: Read, SegmentOf: Read,
     }
+    /// Implicit Euler: each cell's Σ_r ∇_r J·p_r, once.
+    CgCellSums = "cg_cell_sums" + "slots" + "cells" {
+        Params: Uniform, Particles: Read, CellTerms: Read, P: Read, CellSums: ReadWrite, Segments: Read, SegmentOf: Read,
+    }
     /// Implicit Euler: Ap.
-    CgApply = "cg_apply" + "slots" + "mass" + "cells" + "jacobi" { Params: Uniform, Particles: Read, P: Read, Ap: ReadWrite, Dots: ReadWrite, Segments: Read, SegmentOf: Read }
+    CgApply = "cg_apply" + "slots" + "mass" + "cells" + "jacobi" {
+        Params: Uniform, Particles: Read, P: Read, Ap: ReadWrite, Dots: ReadWrite, Segments: Read, SegmentOf: Read,
+        CellTerms: Read, CellSums: Read,
+    }
     /// Implicit Euler: one workgroup sums the dot products; one bind group per stage.
     CgReduce = "cg_reduce" { Params: Uniform, CgReductions: Uniform, Dots: Read, Cg: ReadWrite }
     /// Implicit Euler: Δv and r.
@@ -391,6 +398,7 @@ mod tests {
             PassDispatch => &["passes"],
             External => &["user_forces"],
             CellTerms => &["cells"],
+            CellSums => &["sums"],
             Segments => &["segments"],
             SegmentOf => &["segment_of"],
         }
