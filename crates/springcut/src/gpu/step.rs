@@ -104,6 +104,13 @@ pub(crate) fn dispatches<'a>(
         }
         Pass::ConjugateGradient => {
             for _ in 0..iterations {
+                // The cells' sums once, then each row gathers them.
+                if shape.volume {
+                    debug_assert!(
+                        buffers.cell_sums.size() >= buffers.particle_count as u64 * super::buffers::CELL_SUM_BYTES
+                    );
+                    f(Kernel::CgCellSums, 0, threads);
+                }
                 f(Kernel::CgApply, 0, threads);
                 f(Kernel::CgReduce, 1, one_workgroup);
                 f(Kernel::CgUpdate, 0, threads);
@@ -131,6 +138,12 @@ pub(crate) fn dispatches<'a>(
         Pass::SpringForces => f(Kernel::SpringForces, 0, threads),
         Pass::VolumeForces => {
             if shape.volume {
+                // `cell_terms` writes one term per particle: the buffer must hold them.
+                debug_assert!(
+                    buffers.cell_terms.size() >= buffers.particle_count as u64 * super::buffers::CELL_TERM_BYTES
+                );
+                // Each cell once, then each particle gathers from its cells.
+                f(Kernel::CellTerms, 0, threads);
                 f(Kernel::VolumeForces, 0, threads);
             }
         }
