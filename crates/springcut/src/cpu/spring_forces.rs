@@ -21,8 +21,10 @@
 //! 1 only on the body's boundary, so each slot's run is split into stretches ([`Weights`]):
 //! the boundary's lanes go through the loop with a weight per lane, the rest (and every lane of
 //! an unweighted body) through the loop without; × 1 being exact, the forces are bit for bit
-//! those of weighing every lane, and the weights cost a few stretches per block instead of a
-//! product per link and a weight computed per lane and slot.
+//! those of weighing every lane. The weights are made once per run, row by row, instead of per
+//! lane and slot from coordinates divided out of the index (on a body narrower than about 50
+//! particles the slots that do not move along x still weigh every lane, their row ends being
+//! too close together to split at).
 
 use rayon::prelude::*;
 
@@ -426,7 +428,8 @@ fn fixed_axes(k: usize) -> usize {
 const USED: [usize; 6] = [1, 2, 3, 4, 5, 6];
 
 /// Unweighted lanes shorter than this between two weighted ones go through the weighted loop
-/// too: a call per short stretch costs more than the product by 1 it saves.
+/// too: a call per short stretch would cost more than the product by 1 it saves (a guess, not
+/// tuned: at 32³ the weighted spring pass already takes the unweighted one's time).
 const SHORTEST_UNWEIGHTED: usize = 48;
 
 /// A weighted cuboid's link weights over one run of particles, per set of fixed axes
