@@ -39,6 +39,9 @@ impl App {
             "viewport": v(self.viewport().extend(0.0))[..2],
             "steps": sim.steps_taken(),
             "dt": sim.sim_params().dt,
+            "integrator": sim.sim_params().integrator.name(),
+            // The Simulation panel's line for `integrator = "auto"` (empty otherwise).
+            "integrator_auto": self.ui.stats.integrator,
             "notice": self.ui.notice,
             "recovery_prompt": self.ui.recovery_prompt,
             "springs": sim.spring_count(),

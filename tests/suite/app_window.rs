@@ -344,3 +344,36 @@ fn the_stats_panel_says_asleep_once_the_body_sleeps() {
     let (rested, _) = run_app_on(scene, "rested", "", 300);
     assert!(rested["stats_rate"].as_str().unwrap().starts_with("asleep"), "{rested}");
 }
+
+/// The Simulation panel's `auto` integrator, as a user picks it: on an undamped lattice cube
+/// (no link damping, no drag) whose scene names seed Verlet, choosing `auto` and pressing Reset
+/// runs velocity Verlet (second order there, so the fewest steps for the accuracy) and the
+/// panel says so and why; a dt set by hand afterwards ends `auto` and keeps its choice.
+#[test]
+fn the_simulation_panel_runs_and_explains_the_auto_integrator() {
+    let dir = std::env::temp_dir().join(format!("springcut-app-auto-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("undamped.toml");
+    std::fs::write(
+        &scene,
+        "[forces]\ndrag = 0.0\n[sim]\ndt = \"auto\"\nintegrator = \"symplectic-euler\"\n[[body]]\n\
+         size = [0.4, 0.4, 0.4]\nspacing = 0.1\norigin = [1.8, 0.5, 1.8]\n\
+         stiffness = { structural = 1e4, shear = 1e4, bend = 4e3 }\ndamping = 0.0\n",
+    )
+    .unwrap();
+    let scene = scene.to_str().unwrap();
+    let (named, _) = run_app_on(scene, "auto-named", "", 2);
+    assert_eq!((named["integrator"].as_str(), named["integrator_auto"].as_str()), (Some("symplectic-euler"), Some("")));
+    let (auto, _) = run_app_on(scene, "auto-chosen", "1 integrator auto\n2 key r\n", 5);
+    assert_eq!(auto["integrator"].as_str(), Some("velocity-verlet"), "{auto}");
+    let line = auto["integrator_auto"].as_str().unwrap();
+    assert!(line.starts_with("auto: velocity-verlet (") && line.contains("symplectic-euler"), "{line}");
+    assert!(auto["dt"].as_f64().unwrap() > named["dt"].as_f64().unwrap(), "fewer, longer steps: {auto}");
+    let (by_hand, _) = run_app_on(scene, "auto-by-hand", "1 integrator auto\n2 set dt 0.001\n3 key r\n", 6);
+    assert_eq!(
+        (by_hand["integrator"].as_str(), by_hand["integrator_auto"].as_str()),
+        (Some("symplectic-euler"), Some("")),
+        "{by_hand}"
+    );
+    assert_eq!(by_hand["error"], Value::Null, "{by_hand}");
+}

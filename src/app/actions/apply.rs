@@ -295,9 +295,13 @@ impl App {
                 *body = body.clone().with_material(m);
             }
             Setting::Mass => body.mass = Mass::PerParticle(values[0]),
-            Setting::Dt => (sim.dt, sim.auto_accuracy) = (values[0], None),
+            // A dt by hand ends `integrator = "auto"` too (it chooses dt), keeping its choice.
+            Setting::Dt => (sim.dt, sim.auto_accuracy, sim.auto_integrator) = (values[0], None, false),
             Setting::Substeps => sim.substeps = values[0] as u32,
-            Setting::Accuracy => sim.auto_accuracy = (values[0] > 0.0).then_some(values[0]),
+            Setting::Accuracy => {
+                sim.auto_accuracy = (values[0] > 0.0).then_some(values[0]);
+                sim.auto_integrator &= sim.auto_accuracy.is_some();
+            }
             Setting::Iterations => sim.iterations = values[0] as u32,
             Setting::Tolerance => sim.tolerance = values[0],
             Setting::Gravity | Setting::Wind | Setting::Drag => {
