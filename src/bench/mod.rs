@@ -263,7 +263,9 @@ pub fn run(base: &Scene, options: &BenchOptions, emit: &mut dyn FnMut(BenchLine)
     }
     for &integrator in &integrators {
         let mut base = base.clone();
-        base.sim.integrator = integrator;
+        // The integrator each line names is the one measured: `integrator = "auto"` would choose
+        // again for each size.
+        (base.sim.integrator, base.sim.auto_integrator) = (integrator, false);
         for &n in &options.sizes {
             let scene = base.clone().with_cube_of(n)?;
             for &backend in &options.backends {

@@ -618,3 +618,36 @@ fn render_names_the_engine_that_simulated() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("simulated on the CPU engine, drawn on"), "{out}");
 }
+
+/// A scene with `integrator = "auto"` (an undamped cube: velocity Verlet chosen) run as a user
+/// does: `run` says what it chose and why; `--integrator` is the integrator that runs (not one
+/// chosen again); `--dt` ends `auto` without an error, keeping its choice.
+#[test]
+fn run_says_what_integrator_auto_chose_and_its_flags_override_it() {
+    let dir = std::env::temp_dir().join(format!("springcut-cli-auto-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("auto.toml");
+    std::fs::write(
+        &scene,
+        "[forces]\ndrag = 0.0\n[sim]\ndt = \"auto\"\nintegrator = \"auto\"\n[[body]]\n\
+         size = [0.4, 0.4, 0.4]\nspacing = 0.1\norigin = [1.8, 0.5, 1.8]\n\
+         stiffness = { structural = 1e4, shear = 1e4, bend = 4e3 }\ndamping = 0.0\n",
+    )
+    .unwrap();
+    let scene = scene.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let args: Vec<&str> = ["run", "--scene", scene, "--steps", "5", "--backend", "cpu"]
+            .into_iter()
+            .chain(extra.iter().copied())
+            .collect();
+        let (code, out, err) = springcut(&args);
+        assert_eq!(code, 0, "{extra:?}: {err}");
+        out
+    };
+    let chosen = run(&[]);
+    assert!(chosen.contains("with velocity-verlet") && chosen.contains("integrator auto: "), "{chosen}");
+    let named = run(&["--integrator", "symplectic-euler"]);
+    assert!(named.contains("with symplectic-euler") && !named.contains("integrator auto"), "{named}");
+    let by_hand = run(&["--dt", "1e-3"]);
+    assert!(by_hand.contains("5 steps of 1e-3 s with velocity-verlet"), "{by_hand}");
+}

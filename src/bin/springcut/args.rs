@@ -99,12 +99,15 @@ impl SceneArgs {
         let path = self.scene.as_ref().ok_or_else(no_scene)?;
         let mut scene = Scene::from_file(path)?;
         if let Some(i) = self.integrator {
-            scene.sim.integrator = i;
+            // The flag's integrator, not one `integrator = "auto"` would choose again.
+            (scene.sim.integrator, scene.sim.auto_integrator) = (i, false);
         }
         if let Some(dt) = self.dt {
             // Read as f64 and checked: an f32 parse turned 1e-50 into 0 ("got 0").
             scene.sim.dt = springcut::SimParams::dt_from_seconds("--dt", dt)?;
-            scene.sim.auto_accuracy = None;
+            // A dt by hand ends `dt = "auto"`, and `integrator = "auto"` with it (it chooses
+            // dt), which keeps the integrator it chose.
+            (scene.sim.auto_accuracy, scene.sim.auto_integrator) = (None, false);
             // The scene's check words a bad value; it came from the flag, not the file.
             scene.validate().map_err(|e| match e {
                 Error::InvalidField { field, message } if field == "sim.dt" => invalid("--dt", message),
