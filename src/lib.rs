@@ -6,6 +6,7 @@
 #[cfg(feature = "app")]
 pub mod app;
 pub mod bench;
+pub mod cluster;
 pub mod demo;
 pub mod stdout;
 #[cfg(feature = "study")]

@@ -23,6 +23,12 @@ pub fn write(text: std::fmt::Arguments<'_>) {
     }
 }
 
+/// Drops everything written from now on: a distributed run's ranks but rank 0
+/// (`crate::cluster`), so that each line is printed once.
+pub fn silence() {
+    GONE.store(true, Ordering::Relaxed);
+}
+
 /// `println!` through [`write()`]: a closed stdout drops the line instead of panicking.
 #[macro_export]
 macro_rules! outln {

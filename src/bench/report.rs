@@ -135,7 +135,7 @@ impl HeadlessRun {
     /// Builds the simulation of `scene` on `backend` and times `steps` steps of it. A divergence
     /// is a result (in [`HeadlessRun::diverged`]); any other error is returned.
     pub fn new(scene: &Scene, backend: Backend, steps: u64) -> Result<Self, Error> {
-        Self::of(Simulation::new(scene, backend)?, steps)
+        Self::of(crate::cluster::builder().backend(backend).build(scene)?, steps)
     }
 
     /// As [`HeadlessRun::new`] on a simulation the caller built (one resumed from a

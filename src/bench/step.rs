@@ -8,7 +8,7 @@ use super::timing::time_steps;
 use springcut::Error;
 use springcut::Scene;
 use springcut::SimParams;
-use springcut::{Backend, Simulation};
+use springcut::Backend;
 
 /// A line with no `case`: [`RunReport`]'s fields, then what a step costs in memory.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -46,7 +46,7 @@ pub fn bench_scene(scene: &Scene) -> Scene {
 /// Whole steps of [`bench_scene`] on `backend` for about `seconds`, after a warm-up.
 pub fn step_case(scene: &Scene, backend: Backend, seconds: f64) -> Result<StepCase, Error> {
     let scene = bench_scene(scene);
-    let mut sim = Simulation::new(&scene, backend)?;
+    let mut sim = crate::cluster::builder().backend(backend).build(&scene)?;
     sim.step(2)?; // warm-up: pipelines, caches, thread pool
     let before = sim.steps_taken();
     let per_step = time_steps(&mut sim, seconds)?;

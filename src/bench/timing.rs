@@ -15,13 +15,15 @@ pub fn time_steps(sim: &mut Simulation, seconds: f64) -> Result<f64, Error> {
     let mut steps = 0u64;
     let start = Instant::now();
     // At least one batch, so that a tiny budget still measures something.
-    while steps == 0 || start.elapsed().as_secs_f64() < seconds {
+    // Distributed, every rank steps alike: the slowest rank's clock decides for all.
+    let slowest = |t: f64| crate::cluster::world().map_or(Ok(t), |w| w.max_f64(t));
+    while steps == 0 || slowest(start.elapsed().as_secs_f64())? < seconds {
         let t = Instant::now();
         sim.step(batch)?;
         steps += batch;
-        if t.elapsed().as_secs_f64() < seconds / 10.0 && batch < 1 << 20 {
+        if slowest(t.elapsed().as_secs_f64())? < seconds / 10.0 && batch < 1 << 20 {
             batch *= 2;
         }
     }
-    Ok(start.elapsed().as_secs_f64() / steps as f64)
+    Ok(slowest(start.elapsed().as_secs_f64())? / steps as f64)
 }

@@ -42,6 +42,7 @@ mod cut_flows;
 mod cut_invariants;
 mod cutting;
 mod defects;
+mod distributed;
 mod economy;
 mod elasticity;
 mod engines;

@@ -112,6 +112,16 @@ pub enum Error {
         #[source]
         source: Option<Source>,
     },
+
+    /// One body across processes (`crate::distributed`) cannot go on: a rank failed, left, or
+    /// disagrees with the others, or the scene cannot be split as asked.
+    #[error("distributed run, rank {rank}: {message}")]
+    Distributed {
+        /// The rank the failure is about (the reporting rank where no other is to blame).
+        rank: usize,
+        /// What went wrong and what to do about it.
+        message: String,
+    },
 }
 
 /// Which way a snapshot file is wrong ([`Error::Snapshot`]).

@@ -118,6 +118,28 @@ pub struct ContactReport {
     pub max_penetration: f32,
 }
 
+/// How a distributed simulation splits its scene across ranks
+/// ([`crate::Simulation::distribution`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DistributionReport {
+    /// Ranks the scene is split across.
+    pub ranks: usize,
+    /// The axis the slabs are stacked along: the scene's longest extent.
+    pub axis: &'static str,
+    /// Particles each rank owns, by rank.
+    pub owned: Vec<usize>,
+    /// Halo particles this rank holds (owned by others, stepped here too).
+    pub halo_particles: usize,
+    /// The halo's width in lattice planes: 2 per step between exchanges.
+    pub halo_planes: u32,
+    /// `m`: steps between halo exchanges, chosen from the exchange's latency.
+    pub steps_per_exchange: u32,
+    /// Bytes all ranks send one another in one halo exchange.
+    pub halo_bytes_per_exchange: u64,
+    /// One empty exchange's time as measured when the run started (the largest rank's median).
+    pub exchange_latency_s: f64,
+}
+
 /// What an iterative solver achieved in the last step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverReport {

@@ -47,6 +47,24 @@ pub(crate) struct BodyParams {
     pub _pad2: f32,
 }
 
+impl BodyParams {
+    /// The fields that say where the body lies in the arrays: its lattice's dims and slot
+    /// offsets, its first particle, its first segment (`segments` counts the rows before it).
+    fn place(&mut self, span: &lattice::Span, segments: &mut u32) {
+        let l = &span.lattice;
+        self.dims = l.dims;
+        self.base = span.base as u32;
+        self.slot_offsets = std::array::from_fn(|q| std::array::from_fn(|r| l.index_offset(4 * q + r) as i32));
+        self.first_segment = match l.as_sparse() {
+            Some(sparse) => {
+                *segments += sparse.segments().len() as u32;
+                *segments - sparse.segments().len() as u32
+            }
+            None => NOT_SPARSE,
+        };
+    }
+}
+
 /// [`BodyParams::first_segment`] of a full box (`NOT_SPARSE` in WGSL).
 pub(crate) const NOT_SPARSE: u32 = u32::MAX;
 
@@ -151,6 +169,23 @@ pub(crate) struct KernelParams {
 
 impl KernelParams {
     /// The uniform of `scene` laid out as `layout`.
+    /// These parameters (a whole scene's) for a part of it: `layout` holds parts of the bodies
+    /// `bodies` names, in order (a rank's subdomain, `crate::distributed`). Each body keeps its
+    /// constants (masses, springs, volume term are the whole body's); where it lies changes.
+    pub(crate) fn for_part(&self, layout: &Layout, bodies: &[usize]) -> Self {
+        let mut part = *self;
+        let mut segments = 0u32;
+        part.bodies = [BodyParams::zeroed(); MAX_BODIES];
+        for ((slot, &b), span) in part.bodies.iter_mut().zip(bodies).zip(layout.spans()) {
+            *slot = self.bodies[b];
+            slot.place(span, &mut segments);
+        }
+        part.particle_count = layout.len() as u32;
+        part.body_count = bodies.len() as u32;
+        part.grid_table_size = grid_table_size(layout.len(), layout.surface_len());
+        part
+    }
+
     pub(crate) fn new(scene: &Scene, layout: &Layout) -> Self {
         let (r, f, sim) = (&scene.room, &scene.forces, &scene.sim);
         let mut bodies = [BodyParams::zeroed(); MAX_BODIES];
@@ -159,8 +194,6 @@ impl KernelParams {
             let (p, l) = (body.spacing, &span.lattice);
             let constants = body.constants(l);
             *slot = BodyParams {
-                dims: l.dims,
-                base: span.base as u32,
                 rest: lattice::Family::ALL.map(|family| family.rest_length(p)),
                 // The GPU derives every free particle's inverse mass from this and a pinned bit.
                 inverse_mass: 1.0 / body.particle_mass(l),
@@ -169,17 +202,10 @@ impl KernelParams {
                 damping: constants.damping.map(|c| c as f32),
                 volume_damping: constants.volume_damping as f32,
                 weighted: constants.weighted as u32,
-                slot_offsets: std::array::from_fn(|q| std::array::from_fn(|r| l.index_offset(4 * q + r) as i32)),
                 collision_radius: scene.collision.radius_of(body),
-                first_segment: match l.as_sparse() {
-                    Some(sparse) => {
-                        segments += sparse.segments().len() as u32;
-                        segments - sparse.segments().len() as u32
-                    }
-                    None => NOT_SPARSE,
-                },
                 ..BodyParams::zeroed()
             };
+            slot.place(span, &mut segments);
         }
         let c = &scene.collision;
         // The largest contact distance R; grid cells a little over 2R wide, so that the cells from

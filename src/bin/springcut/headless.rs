@@ -130,7 +130,7 @@ pub(crate) fn cut(args: CutArgs) -> Result<ExitCode, Error> {
     let backend = args.engine.backend.unwrap_or(scene.backend);
     let mut sim = match &snapshot {
         Some(snapshot) => Simulation::from_snapshot(snapshot, backend)?,
-        None => Simulation::new(&scene, backend)?,
+        None => springcut_cli::cluster::builder().backend(backend).build(&scene)?,
     };
     let (report, blade) = run_cut_experiment_on(&mut sim, &experiment)?;
     print_cut(&report, sim.scene(), args.outputs.json)?;
@@ -160,6 +160,10 @@ fn write_outputs(sim: &Simulation, blades: Vec<Blade>, outputs: &Outputs, diverg
         } else {
             let mut snapshot = sim.snapshot()?;
             snapshot.blades = blades;
+            // Distributed, every rank gathered the state above; rank 0 writes it.
+            if !springcut_cli::cluster::is_root() {
+                return Ok(());
+            }
             snapshot.write_to(path)?;
             if !outputs.json {
                 springcut_cli::outln!(
@@ -174,6 +178,10 @@ fn write_outputs(sim: &Simulation, blades: Vec<Blade>, outputs: &Outputs, diverg
     if let Some(dir) = &outputs.export {
         if diverged {
             eprintln!("springcut: --export {} not written: the run diverged", dir.display());
+            return Ok(());
+        }
+        if !springcut_cli::cluster::is_root() {
+            sim.positions()?; // the gather rank 0's export takes part in
             return Ok(());
         }
         let files = sim.export_pieces(dir)?;

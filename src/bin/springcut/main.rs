@@ -13,6 +13,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use springcut::{Argument, Error};
+use springcut_cli::cluster;
 
 use crate::args::AppArgs;
 
@@ -80,14 +81,31 @@ fn main() -> ExitCode {
     springcut::mesh::on_progress(|line| eprintln!("springcut: {line}"));
     // No command is the app with its defaults.
     let command = Cli::parse().command.unwrap_or_else(|| Command::App(AppArgs::parse_from(["springcut"])));
-    match run(command) {
+    let ranks = match cluster::join() {
+        Ok(ranks) => ranks,
+        Err(e) => {
+            eprintln!("springcut: {}", e.with_causes());
+            return ExitCode::from(exit_status(&e));
+        }
+    };
+    let code = match run(command) {
         Ok(code) => code,
         Err(e) => {
             let e = as_flags(e);
-            eprintln!("springcut: {}", without_source_locations(&e.with_causes()));
+            let text = without_source_locations(&e.with_causes());
+            match ranks {
+                // Every rank says what it saw, and none waits for a rank that stopped.
+                Some((rank, _)) => {
+                    eprintln!("springcut: rank {rank}: {text}");
+                    cluster::abort(&text);
+                }
+                None => eprintln!("springcut: {text}"),
+            }
             ExitCode::from(exit_status(&e))
         }
-    }
+    };
+    cluster::leave();
+    code
 }
 
 fn run(command: Command) -> Result<ExitCode, Error> {

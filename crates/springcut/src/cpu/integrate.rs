@@ -93,7 +93,7 @@ fn pass(
             // per-particle test: any non-finite value wins over any speed over the limit) ...
             let (mut nonfinite, mut fast) = (false, false);
             for t in 0..n {
-                let inside = moves[t] & !outside[t];
+                let inside = moves[t] & !outside[t] & sleep.judges(base + t);
                 nonfinite |= inside & bad[t];
                 fast |= inside & (speed2[t] > limit2);
                 outside[t] &= moves[t];
@@ -109,7 +109,8 @@ fn pass(
             for t in (0..n).filter(|&t| outside[t]) {
                 let mut x = [c.x[0][t], c.x[1][t], c.x[2][t]];
                 let mut v = [c.v[0][t], c.v[1][t], c.v[2][t]];
-                verdict = verdict.max(collide_with_walls(p, &mut x, &mut v));
+                let walls = collide_with_walls(p, &mut x, &mut v);
+                verdict = if sleep.judges(base + t) { verdict.max(walls) } else { verdict };
                 for axis in 0..3 {
                     c.x[axis][t] = x[axis];
                     c.v[axis][t] = v[axis];

@@ -4,14 +4,14 @@
 //! (every piece labelled by its smallest particle index) in fewer rounds.
 
 use crate::lattice::{Layout, SLOTS};
-use crate::state::{State, flags};
+use crate::state::flags;
 
 /// Label of inactive particles (`NO_LABEL` in WGSL).
 pub(crate) const NO_LABEL: u32 = u32::MAX;
 
-pub(crate) fn label_pieces(layout: &Layout, s: &State) -> Vec<u32> {
-    let n = s.len();
-    let active = |i: usize| s.flags[i] & flags::ACTIVE != 0;
+pub(crate) fn label_pieces(layout: &Layout, masks: &[u32], particle_flags: &[u32]) -> Vec<u32> {
+    let n = particle_flags.len();
+    let active = |i: usize| particle_flags[i] & flags::ACTIVE != 0;
     let mut labels: Vec<u32> = (0..n).map(|i| if active(i) { i as u32 } else { NO_LABEL }).collect();
     loop {
         let mut changed = false;
@@ -22,7 +22,7 @@ pub(crate) fn label_pieces(layout: &Layout, s: &State) -> Vec<u32> {
             let old = labels[i];
             let mut m = old;
             for k in 0..SLOTS {
-                if let Some(j) = layout.link_alive(&s.masks, i, k)
+                if let Some(j) = layout.link_alive(masks, i, k)
                     && active(j)
                 {
                     m = m.min(labels[j]);

@@ -6,7 +6,7 @@ mod collide_walls;
 mod cut_links;
 mod diagnostics;
 mod external_forces;
-mod grid;
+pub(crate) mod grid;
 mod implicit;
 mod integrate;
 mod kick;
@@ -17,9 +17,11 @@ mod spring_forces;
 mod volume_forces;
 mod xpbd;
 
-pub(crate) use label_pieces::NO_LABEL;
+pub(crate) use label_pieces::{NO_LABEL, label_pieces};
+pub(crate) use pick_nearest::pick_nearest;
 
-pub(crate) use collide_particles::ContactStats;
+pub(crate) use collide_particles::{ContactStats, Contacts, Response, apply_contacts, collide_particles};
+pub(crate) use grid::Grid;
 #[cfg(test)]
 pub(crate) use collide_particles::{CONTACT_CORRECTION, CONTACT_PUSH_SPEED};
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
@@ -88,11 +90,20 @@ pub(crate) struct Sleep<'a> {
     pub(crate) asleep_bins: u32,
     pub(crate) speed: f32,
     pub(crate) labels: &'a [u32],
+    /// Per particle, whether it is another rank's (a distributed subdomain's halo): its motion
+    /// and its watchdog are its owner's to judge. Empty: every particle is this engine's.
+    pub(crate) halo: &'a [bool],
 }
 
 impl<'a> Sleep<'a> {
     pub(crate) fn new(p: &KernelParams, asleep_bins: u32, labels: &'a [u32]) -> Self {
-        Self { asleep_bins, speed: p.sleep_speed, labels }
+        Self { asleep_bins, speed: p.sleep_speed, labels, halo: &[] }
+    }
+
+    /// Whether this engine judges particle `i`'s motion and numbers (not a halo particle).
+    #[inline(always)]
+    pub(crate) fn judges(&self, i: usize) -> bool {
+        self.halo.is_empty() || !self.halo[i]
     }
 
     #[inline(always)]
@@ -104,7 +115,7 @@ impl<'a> Sleep<'a> {
     /// `shaders/common/walls.wgsl`; 0 when slow enough).
     #[inline(always)]
     pub(crate) fn moving(&self, i: usize, speed2: f32) -> u32 {
-        if self.speed > 0.0 && speed2 > self.speed * self.speed { sleep_bin(self.labels[i]) } else { 0 }
+        if self.speed > 0.0 && speed2 > self.speed * self.speed && self.judges(i) { sleep_bin(self.labels[i]) } else { 0 }
     }
 }
 
@@ -142,6 +153,9 @@ pub(crate) struct CpuEngine {
     contact_stats: ContactStats,
     /// The volume term's cell terms, when a body has one (scratch of `volume_forces`).
     cells: Vec<volume_forces::CellTerm>,
+    /// Per particle, whether it belongs to another rank's subdomain ([`Sleep::halo`]); empty
+    /// for one process.
+    halo: Vec<bool>,
 }
 
 impl CpuEngine {
@@ -169,6 +183,7 @@ impl CpuEngine {
             contacts: collide_particles::Contacts::default(),
             contact_stats: ContactStats::default(),
             cells: Vec::new(),
+            halo: Vec::new(),
         }
     }
 
@@ -186,7 +201,7 @@ impl CpuEngine {
     /// hit).
     fn run(&mut self, scheme: Scheme, pass: Pass) -> (Verdict, u32) {
         let (p, layout) = (&self.params, &self.layout);
-        let sleep = Sleep::new(p, self.sleep_clock.asleep, &self.sleep_labels);
+        let sleep = Sleep { halo: &self.halo, ..Sleep::new(p, self.sleep_clock.asleep, &self.sleep_labels) };
         const XPBD: &str = "XPBD passes run with the XPBD integrator";
         const IMPLICIT: &str = "implicit Euler's passes run with implicit Euler";
         match pass {
@@ -276,6 +291,91 @@ impl CpuEngine {
         (0, 0)
     }
 
+    /// [`Engine::step`] with `hook` called in every step after the motion, before the contacts
+    /// and the forces read the new positions, with the watchdog's verdict and the moving sleep
+    /// bins so far; what it returns are the verdict and bins the step goes on with. With
+    /// `hook_contacts` the hook resolves the contacts itself (the contact passes are skipped).
+    /// A distributed subdomain exchanges its halo there (`crate::distributed`).
+    pub(crate) fn step_hooked(
+        &mut self,
+        n: u64,
+        hook_contacts: bool,
+        hook: &mut dyn FnMut(&mut Self, Verdict, u32) -> Result<(Verdict, u32), Error>,
+    ) -> Result<Stepped, Error> {
+        if self.fresh.stale() && n > 0 {
+            self.refresh();
+        }
+        let before = self.sleep_clock.clock as u64;
+        let contacts = self.params.contacts();
+        let step = passes(self.scheme, contacts);
+        let at = if contacts && hook_contacts { Pass::BuildGrid } else { forces(self.scheme)[0] };
+        let skipped = |pass: Pass| {
+            hook_contacts && matches!(pass, Pass::BuildGrid | Pass::CollideParticles | Pass::ApplyContacts)
+        };
+        for s in 0..n {
+            let (mut verdict, mut moving) = (0, 0);
+            for pass in step.clone() {
+                if pass == at {
+                    (verdict, moving) = hook(self, verdict, moving)?;
+                }
+                if skipped(pass) {
+                    continue;
+                }
+                let (v, m) = self.run(self.scheme, pass);
+                verdict = verdict.max(v);
+                moving |= m;
+            }
+            // The bins that moved (or whose sleepers were hit) stay awake for the next steps.
+            self.sleep_clock.moved(moving);
+            self.fresh.refreshed();
+            let diverged = (verdict != 0).then_some((before + s + 1, verdict));
+            if diverged.is_some() || self.sleep_clock.all_asleep() {
+                return Ok(Stepped { diverged, asleep: self.sleep_clock.asleep, ran: s + 1 });
+            }
+        }
+        Ok(Stepped { diverged: None, asleep: self.sleep_clock.asleep, ran: n })
+    }
+
+    /// The state the engine steps in place (a subdomain's halo is written into it).
+    pub(crate) fn state_mut(&mut self) -> &mut State {
+        &mut self.state
+    }
+
+    /// The state the engine steps.
+    pub(crate) fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Steps counted by the sleep clock (every step, asleep or not).
+    pub(crate) fn clock(&self) -> u64 {
+        self.sleep_clock.clock as u64
+    }
+
+    /// Marks the particles another rank owns ([`Sleep::halo`]).
+    pub(crate) fn set_halo(&mut self, halo: Vec<bool>) {
+        self.halo = halo;
+    }
+
+    /// The kernels' parameters.
+    pub(crate) fn params(&self) -> KernelParams {
+        self.params
+    }
+
+    /// Bins asleep in the last step.
+    pub(crate) fn asleep_bins(&self) -> u32 {
+        self.sleep_clock.asleep
+    }
+
+    /// Start-of-step positions of the surface particles (empty unless contacts judge motion).
+    pub(crate) fn start(&self) -> &[[f32; 3]] {
+        &self.start
+    }
+
+    /// Replaces the piece labels (a subdomain takes the whole body's).
+    pub(crate) fn set_labels(&mut self, labels: Vec<u32>) {
+        self.sleep_labels = labels;
+    }
+
     /// The start positions of the surface particles, when contacts judge their motion.
     fn remember_surface(p: &KernelParams, s: &State, start: &mut Vec<[f32; 3]>) {
         if !p.contacts() || p.sleep_speed <= 0.0 {
@@ -302,27 +402,7 @@ impl Engine for CpuEngine {
     /// facade skips the calls after it (and the GPU engine records no step past it), so `n`
     /// single steps and one `step(n)` leave the same state, clock included.
     fn step(&mut self, n: u64) -> Result<Stepped, Error> {
-        if self.fresh.stale() && n > 0 {
-            self.refresh();
-        }
-        let before = self.sleep_clock.clock as u64;
-        let step = passes(self.scheme, self.params.contacts());
-        for s in 0..n {
-            let (mut verdict, mut moving) = (0, 0);
-            for pass in step.clone() {
-                let (v, m) = self.run(self.scheme, pass);
-                verdict = verdict.max(v);
-                moving |= m;
-            }
-            // The bins that moved (or whose sleepers were hit) stay awake for the next steps.
-            self.sleep_clock.moved(moving);
-            self.fresh.refreshed();
-            let diverged = (verdict != 0).then_some((before + s + 1, verdict));
-            if diverged.is_some() || self.sleep_clock.all_asleep() {
-                return Ok(Stepped { diverged, asleep: self.sleep_clock.asleep, ran: s + 1 });
-            }
-        }
-        Ok(Stepped { diverged: None, asleep: self.sleep_clock.asleep, ran: n })
+        self.step_hooked(n, false, &mut |_, verdict, moving| Ok((verdict, moving)))
     }
 
     fn wake(&mut self, steps: u64) {
@@ -412,7 +492,7 @@ impl Engine for CpuEngine {
     }
 
     fn label_pieces(&mut self) -> Result<(), Error> {
-        self.sleep_labels = label_pieces::label_pieces(&self.layout, &self.state);
+        self.sleep_labels = label_pieces::label_pieces(&self.layout, &self.state.masks, &self.state.flags);
         Ok(())
     }
 

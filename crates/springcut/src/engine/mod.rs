@@ -96,6 +96,12 @@ pub(crate) trait Engine: Diagnostics + Send + Sync {
     fn pick(&self, ray: &Ray, radius: f32) -> Result<Option<Hit>, Error>;
 
     /// The GPU engine's device and the buffers the renderer draws from (`None` on the CPU).
+    /// How the engine splits the scene across ranks (`crate::distributed`); `None` for one
+    /// process.
+    fn distribution(&self) -> Option<crate::report::DistributionReport> {
+        None
+    }
+
     #[cfg(feature = "gpu")]
     fn gpu_view(&self) -> Option<GpuView<'_>> {
         None

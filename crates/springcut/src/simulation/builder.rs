@@ -19,6 +19,7 @@ pub struct SimulationBuilder {
     #[cfg(feature = "gpu")]
     context: Option<crate::gpu::context::GpuContext>,
     checked_shaders: bool,
+    communicator: Option<std::sync::Arc<dyn crate::distributed::Communicator>>,
 }
 
 impl SimulationBuilder {
@@ -46,6 +47,14 @@ impl SimulationBuilder {
         self
     }
 
+    /// Splits the scene across the ranks of `communicator` (more than one: every rank steps its
+    /// slab on the CPU engine, `crate::distributed`); every rank must build the same scene with
+    /// the same options. One rank is one process, as without it.
+    pub fn communicator(mut self, communicator: std::sync::Arc<dyn crate::distributed::Communicator>) -> Self {
+        self.communicator = Some(communicator);
+        self
+    }
+
     /// Validates the scene, builds the state and opens the engine.
     pub fn build(self, scene: &Scene) -> Result<Simulation, Error> {
         scene.validate()?;
@@ -68,6 +77,18 @@ impl SimulationBuilder {
         params: KernelParams,
         state: State,
     ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
+        if let Some(comm) = self.communicator.as_ref().filter(|c| c.size() > 1) {
+            if self.backend == Backend::Gpu {
+                return Err(Error::Distributed {
+                    rank: comm.rank(),
+                    message: "the GPU engine does not run distributed yet; use the CPU engine (--backend cpu)".to_string(),
+                });
+            }
+            let ranks = comm.size();
+            let engine = crate::distributed::DistributedEngine::new(scene, layout, params, state, comm.clone())?;
+            let reason = format!("distributed over {ranks} ranks, each on the CPU engine");
+            return Ok((Box::new(engine), EngineChoice { engine: EngineKind::Cpu, adapter: None, reason }));
+        }
         let cpu = |reason: String, adapter, state| {
             let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);
             Ok((Box::new(engine) as Box<dyn Engine>, EngineChoice { engine: EngineKind::Cpu, adapter, reason }))

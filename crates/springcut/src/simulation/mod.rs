@@ -348,6 +348,12 @@ impl Simulation {
         &self.choice
     }
 
+    /// How the scene is split across ranks, when it is
+    /// ([`SimulationBuilder::communicator`]); `None` for one process.
+    pub fn distribution(&self) -> Option<crate::report::DistributionReport> {
+        self.engine.distribution()
+    }
+
     /// Steps taken so far.
     pub fn steps_taken(&self) -> u64 {
         self.steps
