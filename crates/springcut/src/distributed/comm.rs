@@ -109,11 +109,13 @@ impl ThreadRank {
         loop {
             let (b, timeout) = self.shared.turn.wait_timeout(board, THREAD_TIMEOUT).expect("a rank panicked holding the board");
             board = b;
-            if let Some((rank, message)) = &board.fault {
-                return Err(Error::Distributed { rank: *rank, message: message.clone() });
-            }
+            // The round completed before any fault: a rank that finished and left after it
+            // does not spoil it.
             if board.generation != generation {
                 return Ok(board);
+            }
+            if let Some((rank, message)) = &board.fault {
+                return Err(Error::Distributed { rank: *rank, message: message.clone() });
             }
             if timeout.timed_out() {
                 let message = format!("the other ranks did not reach an exchange within {} s", THREAD_TIMEOUT.as_secs());
