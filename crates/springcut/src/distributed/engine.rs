@@ -73,6 +73,10 @@ pub(crate) struct DistributedEngine {
     steps_per_exchange: u32,
     /// Steps left before the next exchange is due (0: at the next step).
     left: u32,
+    /// The host changed the state: the halo is made exact before the next step refreshes the
+    /// forces (mid-cycle, the velocities of its inner planes are a step stale under velocity
+    /// Verlet, and the damping of the owned edge reads them).
+    resync: bool,
     /// The watchdog's verdict and the moving sleep bins since the last exchange.
     pending: (Verdict, u32),
     report: DistributionReport,
@@ -80,13 +84,14 @@ pub(crate) struct DistributedEngine {
 
 impl DistributedEngine {
     /// Rank `comm.rank()`'s share of the scene whose whole `layout`, `params` and `state` every
-    /// rank builds alike.
+    /// rank builds alike; `asked`: the steps between exchanges the caller wants, if any.
     pub(crate) fn new(
         scene: &Scene,
         layout: &Layout,
         params: KernelParams,
         state: State,
         comm: Arc<dyn Communicator>,
+        asked: Option<u32>,
     ) -> Result<Self, Error> {
         let (rank, ranks) = (comm.rank(), comm.size());
         let refuse = |message: String| Err(Error::Distributed { rank, message });
@@ -103,8 +108,16 @@ impl DistributedEngine {
         let whole = slabs(scene, layout, ranks);
         // Contacts and sleeping need every step's motion of every rank: an exchange a step.
         let every_step = params.contacts() || params.sleep_speed > 0.0;
-        let steps_per_exchange =
-            if every_step { 1 } else { choose_steps_per_exchange(&whole, layout.len(), latency) };
+        if let Some(m) = asked.filter(|m| !(1..=MAX_STEPS_PER_EXCHANGE).contains(m)) {
+            return refuse(format!(
+                "{m} steps per exchange is out of range; ask for 1 to {MAX_STEPS_PER_EXCHANGE}, or leave the choice to the engine"
+            ));
+        }
+        let steps_per_exchange = match asked {
+            _ if every_step => 1,
+            Some(m) => m,
+            None => choose_steps_per_exchange(&whole, layout.len(), latency),
+        };
         let halo_planes = REACH_PLANES * steps_per_exchange;
         whole.check(halo_planes, rank)?;
         let part = Subdomain::new(layout, &whole, rank, halo_planes);
@@ -178,6 +191,7 @@ impl DistributedEngine {
             labels,
             steps_per_exchange,
             left: 0,
+            resync: false,
             pending: (0, 0),
             report,
         };
@@ -230,6 +244,7 @@ impl DistributedEngine {
     /// After the host changed the state: exchange at the next step.
     fn changed(&mut self) {
         self.left = 0;
+        self.resync = true;
     }
 
     /// `f` of the scene with the body bits of `flags` naming the local body.
@@ -453,6 +468,9 @@ impl Engine for DistributedEngine {
     /// every rank stops at the first step any rank's watchdog rejected (found at the next
     /// exchange, at the latest when the call ends).
     fn step(&mut self, n: u64) -> Result<Stepped, Error> {
+        if n > 0 && std::mem::take(&mut self.resync) {
+            self.sync_halo()?;
+        }
         let Self { comm, local, part, send, recv, steps_per_exchange, left, pending, contacts, labels, .. } = self;
         let m = *steps_per_exchange;
         let before = local.clock();

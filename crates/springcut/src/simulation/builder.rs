@@ -20,6 +20,7 @@ pub struct SimulationBuilder {
     context: Option<crate::gpu::context::GpuContext>,
     checked_shaders: bool,
     communicator: Option<std::sync::Arc<dyn crate::distributed::Communicator>>,
+    steps_per_exchange: Option<u32>,
 }
 
 impl SimulationBuilder {
@@ -55,6 +56,14 @@ impl SimulationBuilder {
         self
     }
 
+    /// With a [`SimulationBuilder::communicator`]: exchange the halo every `m` steps (a halo
+    /// `2m` planes wide) instead of the engine's choice from the measured latency. Contacts and
+    /// sleeping exchange every step whatever is asked.
+    pub fn steps_per_exchange(mut self, m: u32) -> Self {
+        self.steps_per_exchange = Some(m);
+        self
+    }
+
     /// Validates the scene, builds the state and opens the engine.
     pub fn build(self, scene: &Scene) -> Result<Simulation, Error> {
         scene.validate()?;
@@ -85,7 +94,7 @@ impl SimulationBuilder {
                 });
             }
             let ranks = comm.size();
-            let engine = crate::distributed::DistributedEngine::new(scene, layout, params, state, comm.clone())?;
+            let engine = crate::distributed::DistributedEngine::new(scene, layout, params, state, comm.clone(), self.steps_per_exchange)?;
             let reason = format!("distributed over {ranks} ranks, each on the CPU engine");
             return Ok((Box::new(engine), EngineChoice { engine: EngineKind::Cpu, adapter: None, reason }));
         }
