@@ -63,6 +63,9 @@ pub struct RunReport {
     pub contacts: u32,
     /// The deepest overlap of two collision spheres, metres.
     pub max_penetration: f64,
+    /// Under `mpirun`: how the scene is split across the ranks, the halo and its exchanges
+    /// (`None`, null, in one process).
+    pub distribution: Option<springcut::DistributionReport>,
 }
 
 impl RunReport {
@@ -94,6 +97,7 @@ impl RunReport {
             max_speed: sim.velocities()?.iter().map(|v| v.as_dvec3().length()).fold(0.0f64, f64::max),
             contacts: contacts.pairs,
             max_penetration: contacts.max_penetration.into(),
+            distribution: sim.distribution(),
         })
     }
 }

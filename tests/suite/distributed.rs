@@ -7,7 +7,7 @@ use std::sync::Arc;
 use glam::Vec3;
 use springcut::distributed::{Communicator, ThreadGroup};
 use springcut::experiment::sweep_blade;
-use springcut::{Backend, CutMode, Error, Integrator, Ray, Scene, Simulation};
+use springcut::{Backend, CutMode, Error, Integrator, Ray, Scene, Simulation, Snapshot};
 
 use crate::common::scene;
 
@@ -215,4 +215,40 @@ fn ranks_that_built_different_scenes_are_told_which_one_differs() {
             other => panic!("expected the scenes to disagree, got {other:?}"),
         }
     }
+}
+
+#[test]
+fn a_snapshot_is_the_same_file_at_any_rank_count_and_resumes_at_any_other() {
+    let s = scene("two-bodies.toml");
+    let dir = std::env::temp_dir().join(format!("springcut-distributed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (one_file, three_file) = (dir.join("one.snap"), dir.join("three.snap"));
+    let mut one = Simulation::new(&s, Backend::Cpu).unwrap();
+    one.step(1000).unwrap();
+    one.snapshot().unwrap().write_to(&one_file).unwrap();
+    one.step(1000).unwrap();
+    let end = bits(&one.positions().unwrap());
+
+    on_ranks(3, |comm| {
+        let root = comm.rank() == 0;
+        let mut sim = Simulation::builder().backend(Backend::Cpu).communicator(comm).build(&s).unwrap();
+        sim.step(1000).unwrap();
+        let snapshot = sim.snapshot().unwrap();
+        if root {
+            snapshot.write_to(&three_file).unwrap();
+        }
+    });
+    assert!(std::fs::read(&one_file).unwrap() == std::fs::read(&three_file).unwrap(), "3 ranks wrote another file");
+
+    let one_saved = Snapshot::read_from(&one_file).unwrap();
+    let resumed = on_ranks(2, |comm| {
+        let mut sim = Simulation::builder().backend(Backend::Cpu).communicator(comm).resume(&one_saved).unwrap();
+        sim.step(1000).unwrap();
+        bits(&sim.positions().unwrap())
+    });
+    assert!(resumed.iter().all(|r| *r == end), "one process's file resumed on 2 ranks ends elsewhere");
+    let mut back = Simulation::from_snapshot(&Snapshot::read_from(&three_file).unwrap(), Backend::Cpu).unwrap();
+    back.step(1000).unwrap();
+    assert!(bits(&back.positions().unwrap()) == end, "3 ranks' file resumed in one process ends elsewhere");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -41,6 +41,8 @@ const LAYERS: &[(&str, u32)] = &[
     ("shaders", 4),
     ("cpu", 4),
     ("gpu", 4),
+    // One body's engine split across ranks: the CPU engine per subdomain, over a Communicator.
+    ("distributed", 4),
     // The facade.
     ("simulation", 5),
     // What uses a simulation.
@@ -52,6 +54,8 @@ const LAYERS: &[(&str, u32)] = &[
     ("demo", 6),
     // The program's standard output (a closed pipe is no error).
     ("stdout", 6),
+    // The ranks `mpirun` started (the program's; the library's transport is `distributed`).
+    ("cluster", 6),
     // The desktop app.
     ("app", 7),
 ];

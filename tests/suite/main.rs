@@ -53,6 +53,8 @@ mod integrators;
 mod interaction;
 mod layering;
 mod materials;
+#[cfg(feature = "cli")]
+mod mpi;
 mod mesh_bodies;
 mod mesh_in_use;
 mod mesh_io;

@@ -129,9 +129,19 @@ pub(crate) fn bench(args: BenchArgs) -> Result<ExitCode, Error> {
     // stdout carries the measurements.
     print_meshes(&base, if args.json { Out::Quiet } else { Out::Stderr })?;
     let integrators = if args.all_integrators { Integrator::ALL.to_vec() } else { args.integrators };
+    let mut backends = args.backends;
+    if springcut_cli::cluster::world().is_some() && backends.contains(&Backend::Gpu) {
+        backends.retain(|&b| b != Backend::Gpu);
+        if springcut_cli::cluster::is_root() {
+            eprintln!("springcut: bench under mpirun measures the CPU engine: the GPU engine does not run distributed yet");
+        }
+        if backends.is_empty() {
+            return Err(crate::invalid("--backends", "under mpirun only `cpu` runs distributed; pass --backends cpu"));
+        }
+    }
     let options = BenchOptions {
         sizes: args.sizes,
-        backends: args.backends,
+        backends,
         integrators,
         seconds: args.seconds,
         measure,

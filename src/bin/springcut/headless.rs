@@ -75,7 +75,7 @@ pub(crate) fn run(args: RunArgs) -> Result<ExitCode, Error> {
             let backend = scene.engine.backend.unwrap_or(snapshot.scene().backend);
             // What was read and made, before the run (which may take long).
             print_meshes(snapshot.scene(), meshes)?;
-            HeadlessRun::of(Simulation::from_snapshot(&snapshot, backend)?, steps)?
+            HeadlessRun::of(springcut_cli::cluster::builder().backend(backend).resume(&snapshot)?, steps)?
         }
         None => {
             let (scene, backend) = scene.load()?;
@@ -129,7 +129,7 @@ pub(crate) fn cut(args: CutArgs) -> Result<ExitCode, Error> {
         CutExperiment { blade, mode: args.mode, sweep: args.sweep, settle: args.settle, after: args.after };
     let backend = args.engine.backend.unwrap_or(scene.backend);
     let mut sim = match &snapshot {
-        Some(snapshot) => Simulation::from_snapshot(snapshot, backend)?,
+        Some(snapshot) => springcut_cli::cluster::builder().backend(backend).resume(snapshot)?,
         None => springcut_cli::cluster::builder().backend(backend).build(&scene)?,
     };
     let (report, blade) = run_cut_experiment_on(&mut sim, &experiment)?;

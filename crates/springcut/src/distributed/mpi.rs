@@ -70,9 +70,12 @@ impl Communicator for MpiWorld {
             counts.iter().scan(0, |at, &c| { let here = *at; *at += c; Some(here) }).collect()
         };
         let (send_at, recv_at) = (offsets(&send_counts), offsets(&recv_counts));
-        let flat: Vec<u8> = outgoing.concat();
+        // Never an empty buffer: two empty Vecs share one dangling address, and MPI refuses a
+        // send buffer that is the receive buffer (MPI_ERR_ARG). The counts say what is read.
+        let mut flat: Vec<u8> = outgoing.concat();
+        flat.push(0);
         let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
-        let mut inbox = vec![0u8; total];
+        let mut inbox = vec![0u8; total + 1];
         {
             let send = Partition::new(&flat[..], &send_counts[..], &send_at[..]);
             let mut recv = PartitionMut::new(&mut inbox[..], &recv_counts[..], &recv_at[..]);
