@@ -34,7 +34,8 @@ pub(crate) struct Contacts {
 }
 
 /// One particle's contacts: how many, its position and velocity changes.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
 pub(crate) struct Response {
     pub(crate) particle: u32,
     pub(crate) count: u32,
@@ -204,17 +205,50 @@ pub(crate) fn collide_particles(
     start: Option<&[[f32; 3]]>,
     out: &mut Contacts,
 ) -> (ContactStats, u32) {
+    let found = search_contacts(p, layout, sleep, s, grid, start, &|_| true);
+    finish_contacts(p, sleep, s, grid, start, found, out)
+}
+
+/// What one chunk of searchers found: the sides in the order found, the pairs, the moving bins.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Found {
+    pub(crate) sides: Vec<Response>,
+    pub(crate) stats: ContactStats,
+    pub(crate) moved: u32,
+}
+
+/// Chunks of searchers in the grid's surface order: [`search_contacts`] returns one [`Found`]
+/// per chunk, in this order.
+pub(crate) fn search_chunks(grid: &Grid) -> usize {
+    grid.surface.len().div_ceil(SEARCH_CHUNK)
+}
+
+/// The search of [`collide_particles`] over the chunks `take` accepts (by index; the others
+/// are left empty): the part a distributed rank does, whose chunks put together in order are
+/// what one process finds.
+pub(crate) fn search_contacts(
+    p: &KernelParams,
+    layout: &crate::lattice::Layout,
+    sleep: Sleep<'_>,
+    s: &State,
+    grid: &Grid,
+    start: Option<&[[f32; 3]]>,
+    take: &(dyn Fn(usize) -> bool + Sync),
+) -> Vec<Found> {
     let once = grid.all_free && sleep.asleep_bins == 0;
     let responds = |j: usize| s.inv_mass[j] > 0.0 && s.flags[j] & flags::ACTIVE != 0 && !sleep.asleep(j);
     let (reach_max, e, mu) = (p.contact_distance, p.contact_restitution, p.contact_friction);
     let position = |j: usize| [s.pos[0][j], s.pos[1][j], s.pos[2][j]];
     let velocity = |j: usize| [s.vel[0][j], s.vel[1][j], s.vel[2][j]];
     let dt = p.dt;
-    let (mut responses, stats, moved) = grid
-        .surface
+    grid.surface
         .par_chunks(SEARCH_CHUNK)
         .zip(grid.own_slot.par_chunks(SEARCH_CHUNK))
-        .map(|(chunk, own_slots)| {
+        .enumerate()
+        .map(|(c, (chunk, own_slots))| {
+            if !take(c) {
+                return Found::default();
+            }
             let mut window = Window::default();
             let mut sides = Vec::new();
             let (mut stats, mut moved) = (ContactStats::default(), 0u32);
@@ -309,16 +343,30 @@ pub(crate) fn collide_particles(
                     moved |= touched;
                 }
             }
-            (sides, stats, moved)
+            Found { sides, stats, moved }
         })
-        .reduce(
-            || (Vec::new(), ContactStats::default(), 0),
-            |(mut a, sa, ma), (b, sb, mb)| {
-                a.extend(b);
-                (a, merge(sa, sb), ma | mb)
-            },
-        );
-    let mut moved = moved;
+        .collect()
+}
+
+/// The chunks' finds of [`search_contacts`] (every chunk's, in order) made the step's
+/// contacts, as [`collide_particles`] returns them.
+pub(crate) fn finish_contacts(
+    p: &KernelParams,
+    sleep: Sleep<'_>,
+    s: &State,
+    grid: &Grid,
+    start: Option<&[[f32; 3]]>,
+    found: Vec<Found>,
+    out: &mut Contacts,
+) -> (ContactStats, u32) {
+    let once = grid.all_free && sleep.asleep_bins == 0;
+    let dt = p.dt;
+    let (mut stats, mut moved) = (ContactStats::default(), 0u32);
+    let mut responses = Vec::with_capacity(found.iter().map(|f| f.sides.len()).sum());
+    for f in found {
+        responses.extend(f.sides);
+        (stats, moved) = (merge(stats, f.stats), moved | f.moved);
+    }
     if once {
         // Each particle's sides summed (pairs are few; the order of a particle's sides differs
         // from a gather's, so its sums may differ in the last bits).

@@ -20,7 +20,10 @@ mod xpbd;
 pub(crate) use label_pieces::{NO_LABEL, label_pieces};
 pub(crate) use pick_nearest::pick_nearest;
 
-pub(crate) use collide_particles::{ContactStats, Contacts, Response, apply_contacts, collide_particles};
+pub(crate) use collide_particles::{
+    ContactStats, Contacts, Found, Response, apply_contacts, finish_contacts, search_chunks,
+    search_contacts,
+};
 pub(crate) use grid::Grid;
 #[cfg(test)]
 pub(crate) use collide_particles::{CONTACT_CORRECTION, CONTACT_PUSH_SPEED};

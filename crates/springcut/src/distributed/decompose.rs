@@ -35,7 +35,7 @@ pub(crate) fn slabs(scene: &Scene, layout: &Layout, ranks: usize) -> Slabs {
         hi = hi.max(o + d * body.spacing);
     }
     let extent = hi - lo;
-    let axis = [2, 1, 0].into_iter().max_by(|&a, &b| extent[a].total_cmp(&extent[b])).expect("three axes");
+    let axis = [0, 1, 2].into_iter().max_by(|&a, &b| extent[a].total_cmp(&extent[b])).expect("three axes");
     // Every plane of every body, with its position and particle count, in position order.
     let mut planes = Vec::new();
     for (b, (body, span)) in scene.bodies.iter().zip(spans).enumerate() {

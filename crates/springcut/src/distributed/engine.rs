@@ -18,8 +18,8 @@ use glam::Vec3;
 use crate::blade::Region;
 use crate::cpu::grid::surface;
 use crate::cpu::{
-    ContactStats, Contacts, CpuEngine, Grid, Response, Sleep, Verdict, apply_contacts, collide_particles, label_pieces,
-    pick_nearest,
+    ContactStats, Contacts, CpuEngine, Found, Grid, Response, Sleep, Verdict, apply_contacts, finish_contacts,
+    label_pieces, pick_nearest, search_chunks, search_contacts,
 };
 use crate::engine::{Diagnostics, Engine, Stepped};
 use crate::error::Error;
@@ -376,7 +376,17 @@ impl SceneContacts {
 
     /// The contacts of the scene's surface as every rank sent it; applied to the particles
     /// `part` holds; the bins of the sleepers they hit.
-    fn resolve(&mut self, from: &[&[f32]], judged: bool, asleep: u32, labels: &[u32], part: &Subdomain, local: &mut CpuEngine) -> u32 {
+    #[allow(clippy::too_many_arguments)]
+    fn resolve(
+        &mut self,
+        comm: &dyn Communicator,
+        from: &[&[f32]],
+        judged: bool,
+        asleep: u32,
+        labels: &[u32],
+        part: &Subdomain,
+        local: &mut CpuEngine,
+    ) -> Result<u32, Error> {
         if judged {
             self.start.resize(self.scene.len(), [0.0; 3]);
         }
@@ -396,7 +406,17 @@ impl SceneContacts {
         self.grid.build(p, &self.scene);
         let sleep = Sleep::new(p, asleep, labels);
         let start = judged.then_some(&self.start[..]);
-        let (stats, hit) = collide_particles(p, &self.layout, sleep, &self.scene, &self.grid, start, &mut self.found);
+        // The search split: rank r takes chunks r, r + R, …; every rank puts all of them
+        // together in order, as one process finds them.
+        let (rank, ranks) = (comm.rank(), comm.size());
+        let take = |c: usize| c % ranks == rank;
+        let mine = search_contacts(p, &self.layout, sleep, &self.scene, &self.grid, start, &take);
+        let chunks = search_chunks(&self.grid);
+        let mut found = vec![Found::default(); chunks];
+        for (q, bytes) in comm.all_gather(&found_to_words(&mine, &take))?.iter().enumerate() {
+            words_to_found(&bytemuck::pod_collect_to_vec(bytes), &mut found, q)?;
+        }
+        let (stats, hit) = finish_contacts(p, sleep, &self.scene, &self.grid, start, found, &mut self.found);
         self.stats = stats;
         let responses = self
             .found
@@ -406,8 +426,38 @@ impl SceneContacts {
             .collect();
         let params = local.params();
         apply_contacts(&params, local.state_mut(), &Contacts { responses });
-        hit
+        Ok(hit)
     }
+}
+
+/// The chunks `take` accepted of `found`, as words: per chunk its index, pairs, deepest
+/// overlap, moving bins and sides' count, then the sides.
+fn found_to_words(found: &[Found], take: &dyn Fn(usize) -> bool) -> Vec<u8> {
+    let mut words: Vec<u32> = Vec::new();
+    for (c, f) in found.iter().enumerate().filter(|(c, _)| take(*c)) {
+        let head = [c as u32, f.stats.pairs, f.stats.max_penetration.to_bits(), f.moved, f.sides.len() as u32];
+        words.extend(head);
+        words.extend_from_slice(bytemuck::cast_slice(&f.sides));
+    }
+    bytemuck::cast_slice(&words).to_vec()
+}
+
+/// Rank `q`'s chunks from [`found_to_words`], put in their places.
+fn words_to_found(mut words: &[u32], found: &mut [Found], q: usize) -> Result<(), Error> {
+    let side = std::mem::size_of::<Response>() / 4;
+    let bad = || Error::Distributed { rank: q, message: "the rank sent contacts this rank cannot read".to_string() };
+    while let [c, pairs, deepest, moved, n, rest @ ..] = words {
+        let n = *n as usize * side;
+        let (sides, after) = (rest.get(..n).ok_or_else(bad)?, &rest[n..]);
+        let slot = found.get_mut(*c as usize).ok_or_else(bad)?;
+        *slot = Found {
+            sides: bytemuck::pod_collect_to_vec(sides),
+            stats: ContactStats { pairs: *pairs, max_penetration: f32::from_bits(*deepest) },
+            moved: *moved,
+        };
+        words = after;
+    }
+    if words.is_empty() { Ok(()) } else { Err(bad()) }
 }
 
 /// Who sends what to whom at an exchange.
@@ -488,7 +538,7 @@ impl Engine for DistributedEngine {
             let Some(c) = contacts.as_mut() else { return Ok(worst) };
             let from: Vec<&[f32]> = rest.iter().map(Vec::as_slice).collect();
             let judged = !engine.start().is_empty();
-            let hit = c.resolve(&from, judged, engine.asleep_bins(), labels, part, engine);
+            let hit = c.resolve(&**comm, &from, judged, engine.asleep_bins(), labels, part, engine)?;
             Ok((worst.0, worst.1 | hit))
         })?;
         // A verdict no exchange carried yet: every rank learns it before the call returns.
