@@ -5,10 +5,10 @@ use serde::Serialize;
 
 use super::report::RunReport;
 use super::timing::time_steps;
+use springcut::Backend;
 use springcut::Error;
 use springcut::Scene;
 use springcut::SimParams;
-use springcut::Backend;
 
 /// A line with no `case`: [`RunReport`]'s fields, then what a step costs in memory.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -146,7 +146,13 @@ fn a_halo_exchanged_every_2_or_3_steps_gives_the_same_bits_with_each_explicit_in
         let mut s = scene("cube-drop.toml").with_cube_of(20).unwrap();
         (s.sim.integrator, s.sim.sleep_speed, s.collision.enabled) = (integrator, 0.0, false);
         for m in [2, 3] {
-            assert_same_with_exchanges(&s, DROP, &[2, 3], Some(m), &format!("a 20³ cube, {integrator}, every {m} steps"));
+            assert_same_with_exchanges(
+                &s,
+                DROP,
+                &[2, 3],
+                Some(m),
+                &format!("a 20³ cube, {integrator}, every {m} steps"),
+            );
         }
     }
 }

@@ -53,12 +53,12 @@ mod integrators;
 mod interaction;
 mod layering;
 mod materials;
-#[cfg(feature = "cli")]
-mod mpi;
 mod mesh_bodies;
 mod mesh_in_use;
 mod mesh_io;
 mod mesh_scenes;
+#[cfg(feature = "cli")]
+mod mpi;
 mod physics;
 mod reference;
 mod regression_extremes;

@@ -166,7 +166,8 @@ fn a_springcut_without_the_mpi_feature_under_mpirun_says_how_to_build_one() {
         return skip_unless_required("SPRINGCUT_REQUIRE_MPI", "no MPI run", "mpirun is not on the PATH");
     }
     let plain = PathBuf::from(env!("CARGO_BIN_EXE_springcut"));
-    let (code, out, err) = mpirun(&plain, &[(2, strings(&["run", "--scene", "scenes/cube-drop.toml", "--steps", "1"]))]);
+    let (code, out, err) =
+        mpirun(&plain, &[(2, strings(&["run", "--scene", "scenes/cube-drop.toml", "--steps", "1"]))]);
     assert_ne!(code, 0, "{out}{err}");
     assert!(err.contains("--features mpi"), "{err}");
 }

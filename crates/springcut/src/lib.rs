@@ -71,7 +71,10 @@ pub use geometry::Ray;
 pub use lattice::{Lattice, Layout, Span};
 pub use material::{Elastic, LatticeConstants, LatticeForm, Material, Stiffness};
 pub use params::{Integrator, MAX_BODIES, SimParams};
-pub use report::{AdapterInfo, ContactReport, CutReport, DistributionReport, Energy, EngineChoice, EngineKind, Hit, Piece, SolverReport};
+pub use report::{
+    AdapterInfo, ContactReport, CutReport, DistributionReport, Energy, EngineChoice, EngineKind, Hit, Piece,
+    SolverReport,
+};
 pub use scene::{Candidate, Collision, Forces, IntegratorChoice, Room, Scene};
 pub use simulation::{Simulation, SimulationBuilder};
 pub use snapshot::Snapshot;

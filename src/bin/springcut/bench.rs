@@ -133,7 +133,9 @@ pub(crate) fn bench(args: BenchArgs) -> Result<ExitCode, Error> {
     if springcut_cli::cluster::world().is_some() && backends.contains(&Backend::Gpu) {
         backends.retain(|&b| b != Backend::Gpu);
         if springcut_cli::cluster::is_root() {
-            eprintln!("springcut: bench under mpirun measures the CPU engine: the GPU engine does not run distributed yet");
+            eprintln!(
+                "springcut: bench under mpirun measures the CPU engine: the GPU engine does not run distributed yet"
+            );
         }
         if backends.is_empty() {
             return Err(crate::invalid("--backends", "under mpirun only `cpu` runs distributed; pass --backends cpu"));

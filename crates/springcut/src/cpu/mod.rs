@@ -20,16 +20,15 @@ mod xpbd;
 pub(crate) use label_pieces::{NO_LABEL, label_pieces};
 pub(crate) use pick_nearest::pick_nearest;
 
-pub(crate) use collide_particles::{
-    ContactStats, Contacts, Found, Response, apply_contacts, finish_contacts, search_chunks,
-    search_contacts,
-};
-pub(crate) use grid::Grid;
 #[cfg(test)]
 pub(crate) use collide_particles::{CONTACT_CORRECTION, CONTACT_PUSH_SPEED};
+pub(crate) use collide_particles::{
+    ContactStats, Contacts, Found, Response, apply_contacts, finish_contacts, search_chunks, search_contacts,
+};
 pub(crate) use collide_walls::{EXPLODED, NON_FINITE, Verdict};
 #[cfg(test)]
 pub(crate) use grid::AXIS_LINKS;
+pub(crate) use grid::Grid;
 #[cfg(test)]
 pub(crate) use grid::ROW_RUN;
 #[cfg(test)]
@@ -118,7 +117,11 @@ impl<'a> Sleep<'a> {
     /// `shaders/common/walls.wgsl`; 0 when slow enough).
     #[inline(always)]
     pub(crate) fn moving(&self, i: usize, speed2: f32) -> u32 {
-        if self.speed > 0.0 && speed2 > self.speed * self.speed && self.judges(i) { sleep_bin(self.labels[i]) } else { 0 }
+        if self.speed > 0.0 && speed2 > self.speed * self.speed && self.judges(i) {
+            sleep_bin(self.labels[i])
+        } else {
+            0
+        }
     }
 }
 

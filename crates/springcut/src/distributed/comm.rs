@@ -61,15 +61,12 @@ impl ThreadGroup {
     #[allow(clippy::new_ret_no_self)]
     pub fn new(n: usize) -> Vec<Box<dyn Communicator>> {
         let shared = Arc::new(Shared {
-            board: Mutex::new(Board {
-                mail: vec![vec![None; n]; n],
-                arrived: 0,
-                generation: 0,
-                fault: None,
-            }),
+            board: Mutex::new(Board { mail: vec![vec![None; n]; n], arrived: 0, generation: 0, fault: None }),
             turn: Condvar::new(),
         });
-        (0..n).map(|rank| Box::new(ThreadRank { rank, size: n, shared: shared.clone() }) as Box<dyn Communicator>).collect()
+        (0..n)
+            .map(|rank| Box::new(ThreadRank { rank, size: n, shared: shared.clone() }) as Box<dyn Communicator>)
+            .collect()
     }
 }
 
@@ -97,7 +94,10 @@ struct ThreadRank {
 
 impl ThreadRank {
     /// Waits until every rank has arrived at this round.
-    fn rendezvous<'a>(&self, mut board: std::sync::MutexGuard<'a, Board>) -> Result<std::sync::MutexGuard<'a, Board>, Error> {
+    fn rendezvous<'a>(
+        &self,
+        mut board: std::sync::MutexGuard<'a, Board>,
+    ) -> Result<std::sync::MutexGuard<'a, Board>, Error> {
         let generation = board.generation;
         board.arrived += 1;
         if board.arrived == self.size {
@@ -107,7 +107,8 @@ impl ThreadRank {
             return Ok(board);
         }
         loop {
-            let (b, timeout) = self.shared.turn.wait_timeout(board, THREAD_TIMEOUT).expect("a rank panicked holding the board");
+            let (b, timeout) =
+                self.shared.turn.wait_timeout(board, THREAD_TIMEOUT).expect("a rank panicked holding the board");
             board = b;
             // The round completed before any fault: a rank that finished and left after it
             // does not spoil it.
@@ -118,7 +119,8 @@ impl ThreadRank {
                 return Err(Error::Distributed { rank: *rank, message: message.clone() });
             }
             if timeout.timed_out() {
-                let message = format!("the other ranks did not reach an exchange within {} s", THREAD_TIMEOUT.as_secs());
+                let message =
+                    format!("the other ranks did not reach an exchange within {} s", THREAD_TIMEOUT.as_secs());
                 board.fault = Some((self.rank, message.clone()));
                 self.shared.turn.notify_all();
                 return Err(Error::Distributed { rank: self.rank, message });
@@ -182,7 +184,9 @@ mod tests {
         let got: Vec<Vec<Vec<u8>>> = std::thread::scope(|s| {
             let handles: Vec<_> = ranks
                 .iter()
-                .map(|c| s.spawn(move || c.exchange((0..3).map(|to| vec![c.rank() as u8, to as u8]).collect()).unwrap()))
+                .map(|c| {
+                    s.spawn(move || c.exchange((0..3).map(|to| vec![c.rank() as u8, to as u8]).collect()).unwrap())
+                })
                 .collect();
             handles.into_iter().map(|h| h.join().unwrap()).collect()
         });

@@ -117,8 +117,7 @@ impl Subdomain {
         let axis = slabs.axis;
         let (mut lattices, mut bodies, mut global, mut owned) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (b, span) in layout.spans().iter().enumerate() {
-            let mine: Vec<usize> =
-                (0..slabs.owner[b].len()).filter(|&c| slabs.owner[b][c] as usize == rank).collect();
+            let mine: Vec<usize> = (0..slabs.owner[b].len()).filter(|&c| slabs.owner[b][c] as usize == rank).collect();
             let (Some(&first), Some(&last)) = (mine.first(), mine.last()) else { continue };
             let n = span.lattice.dims[axis] as usize;
             let lo = first.saturating_sub(halo_planes as usize);

@@ -147,8 +147,11 @@ impl DistributedEngine {
         }
         let mine: Vec<u32> = (0..part.global.len() as u32).filter(|&j| part.owned[j as usize]).collect();
         let my_globals: Vec<u32> = mine.iter().map(|&j| part.global[j as usize]).collect();
-        let owned_by: Vec<Vec<u32>> =
-            comm.all_gather(bytemuck::cast_slice(&my_globals))?.iter().map(|b| bytemuck::pod_collect_to_vec(b)).collect();
+        let owned_by: Vec<Vec<u32>> = comm
+            .all_gather(bytemuck::cast_slice(&my_globals))?
+            .iter()
+            .map(|b| bytemuck::pod_collect_to_vec(b))
+            .collect();
 
         let contacts = params.contacts().then(|| Box::new(SceneContacts::new(params, layout, &state)));
         let intact = part.layout.full_masks();
@@ -474,7 +477,11 @@ impl Wire<'_> {
     /// the surface records to all), with this rank's watchdog verdict and moving bins, and
     /// writes what the owners sent into the halo; returns the worst verdict, every rank's
     /// moving bins and what each rank sent after its halo records.
-    fn exchange(&self, local: &mut CpuEngine, (verdict, moving): (Verdict, u32)) -> Result<((Verdict, u32), Vec<Vec<f32>>), Error> {
+    fn exchange(
+        &self,
+        local: &mut CpuEngine,
+        (verdict, moving): (Verdict, u32),
+    ) -> Result<((Verdict, u32), Vec<Vec<f32>>), Error> {
         let s = local.state();
         let outgoing = self
             .send
@@ -624,7 +631,9 @@ impl Engine for DistributedEngine {
             acc: std::array::from_fn(|a| pick(&s.acc[a])),
             reach: pick(&s.reach),
             masks: self.local_masks(),
-            flags: (0..self.part.global.len()).map(|j| self.local_flags(j, s.flags[self.part.global[j] as usize])).collect(),
+            flags: (0..self.part.global.len())
+                .map(|j| self.local_flags(j, s.flags[self.part.global[j] as usize]))
+                .collect(),
             labels: self.part.global.iter().map(|&g| s.labels[g as usize]).collect(),
             stale: s.stale,
             reach_valid: s.reach_valid,

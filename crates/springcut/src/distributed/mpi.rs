@@ -63,11 +63,21 @@ impl Communicator for MpiWorld {
             rank: self.rank,
             message: "a thread panicked while it talked to MPI".to_string(),
         })?;
-        let send_counts = outgoing.iter().map(|m| Count::try_from(m.len()).map_err(|_| too_long(m.len()))).collect::<Result<Vec<Count>, Error>>()?;
+        let send_counts = outgoing
+            .iter()
+            .map(|m| Count::try_from(m.len()).map_err(|_| too_long(m.len())))
+            .collect::<Result<Vec<Count>, Error>>()?;
         let mut recv_counts = vec![0 as Count; self.size];
         world.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
         let offsets = |counts: &[Count]| -> Vec<Count> {
-            counts.iter().scan(0, |at, &c| { let here = *at; *at += c; Some(here) }).collect()
+            counts
+                .iter()
+                .scan(0, |at, &c| {
+                    let here = *at;
+                    *at += c;
+                    Some(here)
+                })
+                .collect()
         };
         let (send_at, recv_at) = (offsets(&send_counts), offsets(&recv_counts));
         // Never an empty buffer: two empty Vecs share one dangling address, and MPI refuses a

@@ -90,11 +90,19 @@ impl SimulationBuilder {
             if self.backend == Backend::Gpu {
                 return Err(Error::Distributed {
                     rank: comm.rank(),
-                    message: "the GPU engine does not run distributed yet; use the CPU engine (--backend cpu)".to_string(),
+                    message: "the GPU engine does not run distributed yet; use the CPU engine (--backend cpu)"
+                        .to_string(),
                 });
             }
             let ranks = comm.size();
-            let engine = crate::distributed::DistributedEngine::new(scene, layout, params, state, comm.clone(), self.steps_per_exchange)?;
+            let engine = crate::distributed::DistributedEngine::new(
+                scene,
+                layout,
+                params,
+                state,
+                comm.clone(),
+                self.steps_per_exchange,
+            )?;
             let reason = format!("distributed over {ranks} ranks, each on the CPU engine");
             return Ok((Box::new(engine), EngineChoice { engine: EngineKind::Cpu, adapter: None, reason }));
         }
