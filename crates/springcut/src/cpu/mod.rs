@@ -306,7 +306,7 @@ impl CpuEngine {
         &mut self,
         n: u64,
         hook_contacts: bool,
-        hook: &mut dyn FnMut(&mut Self, Verdict, u32) -> Result<(Verdict, u32), Error>,
+        hook: &mut StepHook<'_>,
     ) -> Result<Stepped, Error> {
         if self.fresh.stale() && n > 0 {
             self.refresh();
@@ -395,6 +395,10 @@ impl CpuEngine {
         }
     }
 }
+
+/// What [`CpuEngine::step_hooked`] calls in every step: the engine, the watchdog's verdict
+/// and the moving sleep bins so far; it returns the verdict and bins the step goes on with.
+pub(crate) type StepHook<'a> = dyn FnMut(&mut CpuEngine, Verdict, u32) -> Result<(Verdict, u32), Error> + 'a;
 
 impl Engine for CpuEngine {
     /// Runs up to `n` steps, stopping at the first whose state the watchdog rejected.

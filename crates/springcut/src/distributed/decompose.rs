@@ -157,6 +157,6 @@ fn part_of(lattice: &Lattice, axis: usize, lo: i32, hi: i32) -> Lattice {
         .collect();
     let masks = sparse.masks();
     let link = |c: IVec3, k: usize| lattice.find(c + shift).is_some_and(|i| masks[i] & (1 << k) != 0);
-    debug_assert!(SLOTS <= 32);
+    const { assert!(SLOTS <= 32) };
     Lattice::sparse(dims, Sparse::new(dims, points, link))
 }

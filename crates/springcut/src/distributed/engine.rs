@@ -463,6 +463,10 @@ fn words_to_found(mut words: &[u32], found: &mut [Found], q: usize) -> Result<()
     if words.is_empty() { Ok(()) } else { Err(bad()) }
 }
 
+/// What an exchange heard: the worst verdict and every rank's moving bins, and what each rank
+/// sent after its halo records.
+type Heard = ((Verdict, u32), Vec<Vec<f32>>);
+
 /// Who sends what to whom at an exchange.
 struct Wire<'a> {
     comm: &'a dyn Communicator,
@@ -477,11 +481,7 @@ impl Wire<'_> {
     /// the surface records to all), with this rank's watchdog verdict and moving bins, and
     /// writes what the owners sent into the halo; returns the worst verdict, every rank's
     /// moving bins and what each rank sent after its halo records.
-    fn exchange(
-        &self,
-        local: &mut CpuEngine,
-        (verdict, moving): (Verdict, u32),
-    ) -> Result<((Verdict, u32), Vec<Vec<f32>>), Error> {
+    fn exchange(&self, local: &mut CpuEngine, (verdict, moving): (Verdict, u32)) -> Result<Heard, Error> {
         let s = local.state();
         let outgoing = self
             .send

@@ -2,7 +2,7 @@
 //! extent, one per rank, each rank stepping its slab and a halo of its neighbours' planes on its
 //! own CPU engine and exchanging the halo every `m` steps (docs/distributed.md).
 //!
-//! A [`Communicator`] is how ranks talk: MPI's world under `mpirun` ([`MpiWorld`], feature
+//! A [`Communicator`] is how ranks talk: MPI's world under `mpirun` (`MpiWorld`, feature
 //! `mpi`), or threads of one process ([`ThreadGroup`]). Hand one to
 //! [`crate::SimulationBuilder::communicator`]; every rank builds the same scene and calls the
 //! same methods of its [`crate::Simulation`], which then answers for the whole scene on every
