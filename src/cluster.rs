@@ -68,6 +68,31 @@ pub fn builder() -> SimulationBuilder {
     }
 }
 
+/// A builder for a program only rank 0 runs (the app): with several ranks, rank 0 leads and the
+/// others wait in [`serve`].
+pub fn lead(builder: SimulationBuilder) -> SimulationBuilder {
+    match world() {
+        Some(w) => builder.leader(w),
+        None => builder,
+    }
+}
+
+/// On a rank other than 0 of a led program: makes rank 0's engine calls until rank 0 is done.
+pub fn serve() -> Result<(), Error> {
+    match world() {
+        Some(w) => springcut::distributed::serve(w),
+        None => Ok(()),
+    }
+}
+
+/// On rank 0 of a led program, once it is done: the other ranks leave [`serve`].
+pub fn release() -> Result<(), Error> {
+    match world() {
+        Some(w) if w.rank() == 0 => springcut::distributed::release(&*w),
+        _ => Ok(()),
+    }
+}
+
 /// Ends every rank after this one failed (its error already printed), so none waits for it.
 pub fn abort(message: &str) {
     if let Some(w) = world() {

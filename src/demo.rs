@@ -74,7 +74,7 @@ impl HeadlessDemo {
                 "is drawn by the GPU renderer, and this springcut was built without the `gpu` feature",
             ));
         }
-        let mut sim = Simulation::builder().backend(Backend::Auto).build(scene)?;
+        let mut sim = crate::cluster::lead(Simulation::builder().backend(Backend::Auto)).build(scene)?;
         let start = sim.centroid()?;
         let mut blade = scene.blades.first().copied();
         let cut = match blade.as_mut() {

@@ -20,6 +20,8 @@ impl App {
             "frames": self.frame,
             "engine": sim.engine_choice().engine.name(),
             "engine_reason": sim.engine_choice().reason,
+            // Under mpirun: how the body is split across the ranks (null in one process).
+            "distribution": sim.distribution(),
             "time": sim.time(),
             "particles": sim.particle_count(),
             "pieces": sim.piece_count(),

@@ -56,7 +56,8 @@ fn play(sim: &mut Simulation, flow: Flow) -> Outcome {
     }
     sim.step(rest).unwrap();
     let centre = sim.centroid().unwrap();
-    let ray = Ray::new(centre + Vec3::new(0.0, 5.0, 0.0), Vec3::NEG_Y);
+    // Oblique, so that a ray normalised twice would differ in its last bits.
+    let ray = Ray::new(centre + Vec3::new(-1.5, 5.0, -1.0), Vec3::new(0.3, -1.0, 0.2));
     Outcome {
         positions: bits(&sim.positions().unwrap()),
         velocities: bits(&sim.velocities().unwrap()),
@@ -257,4 +258,28 @@ fn a_snapshot_is_the_same_file_at_any_rank_count_and_resumes_at_any_other() {
     back.step(1000).unwrap();
     assert!(bits(&back.positions().unwrap()) == end, "3 ranks' file resumed in one process ends elsewhere");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_run_rank_0_leads_is_the_same_bit_for_bit_as_one_process() {
+    for name in ["cut-demo.toml", "cube-drop.toml"] {
+        let s = scene(name);
+        let one = play(&mut Simulation::new(&s, Backend::Cpu).unwrap(), CUT);
+        for n in [2, 3] {
+            let led = on_ranks(n, |comm| {
+                if comm.rank() != 0 {
+                    springcut::distributed::serve(comm).unwrap();
+                    return None;
+                }
+                let mut sim = Simulation::builder().backend(Backend::Cpu).leader(comm.clone()).build(&s).unwrap();
+                let outcome = play(&mut sim, CUT);
+                drop(sim);
+                springcut::distributed::release(&*comm).unwrap();
+                Some(outcome)
+            });
+            if let Some(d) = first_difference(&one, led[0].as_ref().unwrap()) {
+                panic!("{name}, led on {n} ranks: {d}");
+            }
+        }
+    }
 }

@@ -171,3 +171,76 @@ fn a_springcut_without_the_mpi_feature_under_mpirun_says_how_to_build_one() {
     assert_ne!(code, 0, "{out}{err}");
     assert!(err.contains("--features mpi"), "{err}");
 }
+
+/// The session of `app_record.rs`: the CPU engine, a selection click, three blade steps that
+/// split the block, a drag, a new blade from three clicks.
+const SESSION: &str = "1 engine cpu
+2 tool select
+3 click 640 400
+4 tool cut
+4 set blade_step 0.45
+5 key c
+6 key c
+7 key c
+9 tool drag
+9 set drag_strength 20000
+10 drag 640 400 900 400 8
+22 tool blade
+23 click 560 430
+24 click 760 390
+25 click 660 230
+26 set blade_width 0.3
+";
+
+#[cfg(feature = "app")]
+#[test]
+fn the_app_under_mpirun_ends_a_scripted_session_in_the_state_one_process_ends_in() {
+    let Some(bin) = mpi_build() else { return };
+    if !crate::window::have_display() {
+        return;
+    }
+    let dir = crate::window::fresh_dir("mpi", "app");
+    let script = dir.join("session.txt");
+    std::fs::write(&script, SESSION).unwrap();
+    let args = |name: &str| {
+        let report = dir.join(format!("{name}.json"));
+        let a = ["app", "--scene", "scenes/cut-demo.toml", "--frames", "34", "--script"];
+        let mut a = strings(&a);
+        a.extend([script.display().to_string(), "--report".into(), report.display().to_string()]);
+        (a, report)
+    };
+    let (one_args, one_report) = args("one");
+    let one = crate::window::app_report(
+        Command::new(env!("CARGO_BIN_EXE_springcut"))
+            .args(&one_args)
+            .env("XDG_STATE_HOME", dir.join("state-one"))
+            .current_dir(env!("CARGO_MANIFEST_DIR")),
+        &one_report,
+    );
+    let (two_args, two_report) = args("two");
+    // The ranks inherit mpirun's environment: their own state directory.
+    let (code, out, err) = {
+        let mut cmd = Command::new("timeout");
+        cmd.args(["300", "mpirun", "--allow-run-as-root", "--oversubscribe", "-np", "2"]).arg(&bin).args(&two_args);
+        let o = cmd
+            .env("RAYON_NUM_THREADS", "1")
+            .env("XDG_STATE_HOME", dir.join("state-two"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stdout).to_string(),
+            String::from_utf8_lossy(&o.stderr).to_string(),
+        )
+    };
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(!out.contains("no display"), "the app fell back to headless: {out}");
+    let two: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&two_report).unwrap()).unwrap();
+    assert!(one["pieces"].as_u64().unwrap() >= 2, "the session split the block: {one}");
+    for key in ["state_hash", "steps", "springs", "pieces", "selected", "blade"] {
+        assert_eq!(one[key], two[key], "{key}: one process {one}\n2 ranks {two}");
+    }
+    assert_eq!(two["distribution"]["ranks"], 2, "the 2-rank app stepped a split body: {two}");
+    assert!(one["distribution"].is_null(), "{one}");
+}

@@ -361,7 +361,8 @@ impl App {
     /// The engine the Simulation panel asks for, on the renderer's device where it is the GPU
     /// engine (so the renderer draws its buffers without a readback).
     pub(crate) fn engine_options(&self, ctx: &GpuContext) -> springcut::SimulationBuilder {
-        Simulation::builder().context(ctx.clone()).backend(self.ui.backend)
+        // Under mpirun, rank 0's app leads the other ranks' shares of the body.
+        crate::cluster::lead(Simulation::builder().context(ctx.clone()).backend(self.ui.backend))
     }
 
     /// Moves the running simulation onto the engine the panel now asks for.

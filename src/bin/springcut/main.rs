@@ -110,7 +110,13 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<ExitCode, Error> {
     match command {
-        Command::App(args) => picture::app(args),
+        // Under mpirun the app is rank 0's: it leads, the other ranks serve its engine calls.
+        Command::App(_) if !cluster::is_root() => cluster::serve().map(|()| ExitCode::SUCCESS),
+        Command::App(args) => {
+            let done = picture::app(args);
+            cluster::release()?;
+            done
+        }
         Command::Run(args) => headless::run(args),
         Command::Cut(args) => headless::cut(args),
         #[cfg(feature = "gpu")]

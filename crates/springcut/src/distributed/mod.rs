@@ -6,15 +6,20 @@
 //! `mpi`), or threads of one process ([`ThreadGroup`]). Hand one to
 //! [`crate::SimulationBuilder::communicator`]; every rank builds the same scene and calls the
 //! same methods of its [`crate::Simulation`], which then answers for the whole scene on every
-//! rank ([`crate::Simulation::distribution`] says how it is split).
+//! rank ([`crate::Simulation::distribution`] says how it is split). A program whose calls only
+//! rank 0 makes (the app) leads instead: [`crate::SimulationBuilder::leader`] on rank 0,
+//! [`serve`] on the others until rank 0 calls [`release`].
 
 mod comm;
 mod decompose;
 mod engine;
+mod leader;
 #[cfg(feature = "mpi")]
 mod mpi;
 
 pub use comm::{Communicator, ThreadGroup};
 pub(crate) use engine::DistributedEngine;
+pub(crate) use leader::LeaderEngine;
+pub use leader::{release, serve};
 #[cfg(feature = "mpi")]
 pub use mpi::MpiWorld;

@@ -19,8 +19,16 @@ pub struct SimulationBuilder {
     #[cfg(feature = "gpu")]
     context: Option<crate::gpu::context::GpuContext>,
     checked_shaders: bool,
+    cluster: Cluster,
+}
+
+/// The ranks a simulation is split across, and how.
+#[derive(Default, Clone)]
+pub(crate) struct Cluster {
     communicator: Option<std::sync::Arc<dyn crate::distributed::Communicator>>,
     steps_per_exchange: Option<u32>,
+    /// Rank 0 drives the run alone; the other ranks serve (`distributed::serve`).
+    led: bool,
 }
 
 impl SimulationBuilder {
@@ -52,7 +60,16 @@ impl SimulationBuilder {
     /// slab on the CPU engine, `crate::distributed`); every rank must build the same scene with
     /// the same options. One rank is one process, as without it.
     pub fn communicator(mut self, communicator: std::sync::Arc<dyn crate::distributed::Communicator>) -> Self {
-        self.communicator = Some(communicator);
+        self.cluster.communicator = Some(communicator);
+        self
+    }
+
+    /// As [`SimulationBuilder::communicator`], for a program whose calls only rank 0 makes
+    /// (the desktop app): this builder runs on rank 0, and every engine call goes to the other
+    /// ranks, which wait in [`crate::distributed::serve`] and make it on their shares.
+    pub fn leader(mut self, communicator: std::sync::Arc<dyn crate::distributed::Communicator>) -> Self {
+        self.cluster.communicator = Some(communicator);
+        self.cluster.led = true;
         self
     }
 
@@ -60,8 +77,19 @@ impl SimulationBuilder {
     /// `2m` planes wide) instead of the engine's choice from the measured latency. Contacts and
     /// sleeping exchange every step whatever is asked.
     pub fn steps_per_exchange(mut self, m: u32) -> Self {
-        self.steps_per_exchange = Some(m);
+        self.cluster.steps_per_exchange = Some(m);
         self
+    }
+
+    /// Splits the simulation across the ranks `cluster` names (a restored one as before).
+    pub(crate) fn cluster(mut self, cluster: Cluster) -> Self {
+        self.cluster = cluster;
+        self
+    }
+
+    /// The ranks this builder splits a simulation across.
+    pub(crate) fn cluster_of(&self) -> Cluster {
+        self.cluster.clone()
     }
 
     /// Validates the scene, builds the state and opens the engine.
@@ -75,7 +103,9 @@ impl SimulationBuilder {
         let state = State::from_scene(&scene, &layout);
         let surfaces = super::surfaces::surfaces_of(&scene, &layout, &state.positions())?;
         let (engine, choice) = self.open(&scene, &layout, params, state)?;
-        Ok(Simulation::from_parts(scene, layout, params, engine, choice, surfaces))
+        let mut sim = Simulation::from_parts(scene, layout, params, engine, choice, surfaces);
+        sim.cluster = self.cluster;
+        Ok(sim)
     }
 
     /// Opens the engine this builder asks for on `state`.
@@ -86,7 +116,7 @@ impl SimulationBuilder {
         params: KernelParams,
         state: State,
     ) -> Result<(Box<dyn Engine>, EngineChoice), Error> {
-        if let Some(comm) = self.communicator.as_ref().filter(|c| c.size() > 1) {
+        if let Some(comm) = self.cluster.communicator.as_ref().filter(|c| c.size() > 1) {
             if self.backend == Backend::Gpu {
                 return Err(Error::Distributed {
                     rank: comm.rank(),
@@ -95,16 +125,19 @@ impl SimulationBuilder {
                 });
             }
             let ranks = comm.size();
-            let engine = crate::distributed::DistributedEngine::new(
-                scene,
-                layout,
-                params,
-                state,
-                comm.clone(),
-                self.steps_per_exchange,
-            )?;
+            let (c, m) = (comm.clone(), self.cluster.steps_per_exchange);
+            let engine: Box<dyn Engine> = match self.cluster.led {
+                true if comm.rank() != 0 => {
+                    return Err(Error::Distributed {
+                        rank: comm.rank(),
+                        message: "only rank 0 leads a run; the other ranks call distributed::serve".to_string(),
+                    });
+                }
+                true => Box::new(crate::distributed::LeaderEngine::open(scene, layout, params, state, c, m)?),
+                false => Box::new(crate::distributed::DistributedEngine::new(scene, layout, params, state, c, m)?),
+            };
             let reason = format!("distributed over {ranks} ranks, each on the CPU engine");
-            return Ok((Box::new(engine), EngineChoice { engine: EngineKind::Cpu, adapter: None, reason }));
+            return Ok((engine, EngineChoice { engine: EngineKind::Cpu, adapter: None, reason }));
         }
         let cpu = |reason: String, adapter, state| {
             let engine = CpuEngine::new(layout.clone(), params, scene.sim.integrator, state);

@@ -73,6 +73,9 @@ pub struct Simulation {
     computed: u64,
     /// The bodies' surfaces and the slits in progress.
     surfaces: Surfaces,
+    /// The ranks it is split across, as its builder was given them: a restored engine is split
+    /// alike.
+    pub(crate) cluster: builder::Cluster,
 }
 
 impl Simulation {
@@ -119,6 +122,7 @@ impl Simulation {
             external: BTreeMap::new(),
             asleep: 0,
             computed: 0,
+            cluster: builder::Cluster::default(),
         }
     }
 

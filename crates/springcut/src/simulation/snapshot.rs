@@ -23,6 +23,8 @@ impl Simulation {
             choice: _,
             // Work this process did (a measurement), not state the next step reads.
             computed: _,
+            // Where this run steps, not what: a snapshot resumes at any rank count.
+            cluster: _,
             steps,
             diverged,
             external,
@@ -68,7 +70,8 @@ impl Simulation {
         let options = match self.choice.engine {
             EngineKind::Cpu => Self::builder().backend(Backend::Cpu),
             EngineKind::Gpu => self.same_device(),
-        };
+        }
+        .cluster(self.cluster.clone());
         let mut restored = options.resume(snapshot)?;
         restored.choice = self.choice.clone();
         *self = restored;
@@ -114,6 +117,7 @@ impl SimulationBuilder {
         state.flags.clone_from(&s.flags);
         let (engine, choice) = self.open(&scene, &layout, params, state)?;
         let mut sim = Simulation::from_parts(scene, layout, params, engine, choice, surfaces);
+        sim.cluster = self.cluster_of();
         sim.steps = snapshot.steps;
         sim.diverged = snapshot.diverged;
         sim.pick_radius = snapshot.pick_radius;

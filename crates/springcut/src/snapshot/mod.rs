@@ -7,6 +7,8 @@
 mod file;
 mod record;
 
+pub(crate) use record::{scene_bytes, scene_from_bytes};
+
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 

@@ -314,6 +314,21 @@ impl SnapshotRecord {
     }
 }
 
+/// A scene as bytes, the record a snapshot keeps (a distributed run sends it to its ranks).
+pub(crate) fn scene_bytes(scene: &Scene) -> Result<Vec<u8>, Error> {
+    postcard::to_stdvec(&SceneRecord::of(scene))
+        .map_err(|e| Error::Distributed { rank: 0, message: format!("the scene could not be encoded ({e})") })
+}
+
+/// The scene [`scene_bytes`] made.
+pub(crate) fn scene_from_bytes(bytes: &[u8]) -> Result<Scene, Error> {
+    let record: SceneRecord = postcard::from_bytes(bytes).map_err(|e| Error::Distributed {
+        rank: 0,
+        message: format!("the scene rank 0 sent could not be read ({e})"),
+    })?;
+    record.into_scene()
+}
+
 impl SceneRecord {
     fn of(s: &Scene) -> Self {
         let Scene { room, forces, collision, sim, backend, bodies, blades } = s;
