@@ -71,7 +71,7 @@ enum Call {
     },
     ImportState {
         id: u64,
-        state: EngineState,
+        state: Box<EngineState>,
     },
     Cut {
         id: u64,
@@ -326,7 +326,7 @@ impl Engine for LeaderEngine {
     }
 
     fn import_state(&mut self, state: &EngineState) -> Result<(), Error> {
-        self.send(Call::ImportState { id: self.id, state: state.clone() })?;
+        self.send(Call::ImportState { id: self.id, state: Box::new(state.clone()) })?;
         self.inner.import_state(state)
     }
 
