@@ -244,3 +244,52 @@ fn the_app_under_mpirun_ends_a_scripted_session_in_the_state_one_process_ends_in
     assert_eq!(two["distribution"]["ranks"], 2, "the 2-rank app stepped a split body: {two}");
     assert!(one["distribution"].is_null(), "{one}");
 }
+
+#[test]
+fn cut_under_mpirun_exports_the_pieces_one_process_exports() {
+    let Some(bin) = mpi_build() else { return };
+    let dir = |n: usize| temp(&format!("export-{n}"));
+    let args = |n: usize| {
+        let a = ["cut", "--scene", "scenes/mesh-cut.toml", "--after", "0.2", "--backend", "cpu", "--export"];
+        let mut a = strings(&a);
+        a.push(dir(n).display().to_string());
+        a
+    };
+    let single = Command::new(&bin).args(args(1)).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
+    assert!(single.status.success(), "{}", String::from_utf8_lossy(&single.stderr));
+    let (code, out, err) = mpirun(&bin, &[(2, args(2))]);
+    assert_eq!(code, 0, "{out}{err}");
+    let files = |d: PathBuf| {
+        let mut names: Vec<PathBuf> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().path()).collect();
+        names.sort();
+        names
+    };
+    let (one, two) = (files(dir(1)), files(dir(2)));
+    assert_eq!(one.len(), 4, "two pieces, each as OBJ and GLB: {one:?}");
+    assert_eq!(
+        one.iter().map(|p| p.file_name()).collect::<Vec<_>>(),
+        two.iter().map(|p| p.file_name()).collect::<Vec<_>>()
+    );
+    for (a, b) in one.iter().zip(&two) {
+        assert!(std::fs::read(a).unwrap() == std::fs::read(b).unwrap(), "{} differs on 2 ranks", b.display());
+    }
+}
+
+#[test]
+fn a_rank_killed_mid_run_ends_every_rank_within_seconds() {
+    let Some(bin) = mpi_build() else { return };
+    let run =
+        strings(&["run", "--scene", "scenes/cube-drop.toml", "--size", "40", "--steps", "1000000", "--backend", "cpu"]);
+    // Rank 1 runs under `timeout`, which kills it with SIGKILL after 3 s.
+    let mut killed = strings(&["-s", "KILL", "3"]);
+    killed.push(bin.display().to_string());
+    killed.extend(run.iter().cloned());
+    let started = std::time::Instant::now();
+    let mut cmd = Command::new("timeout");
+    cmd.args(["120", "mpirun", "--allow-run-as-root", "--oversubscribe", "-np", "1"]).arg(&bin).args(&run);
+    cmd.args([":", "-np", "1", "timeout"]).args(&killed);
+    let out = cmd.env("RAYON_NUM_THREADS", "1").current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
+    let code = out.status.code().unwrap_or(-1);
+    assert!(code != 0 && code != 124, "mpirun: {code}, {}", String::from_utf8_lossy(&out.stderr));
+    assert!(started.elapsed().as_secs() < 60, "the other rank outlived the killed one by {:?}", started.elapsed());
+}

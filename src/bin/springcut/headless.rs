@@ -181,7 +181,7 @@ fn write_outputs(sim: &Simulation, blades: Vec<Blade>, outputs: &Outputs, diverg
             return Ok(());
         }
         if !springcut_cli::cluster::is_root() {
-            sim.positions()?; // the gather rank 0's export takes part in
+            sim.piece_meshes()?; // the gathers of rank 0's export (its meshes, then the files)
             return Ok(());
         }
         let files = sim.export_pieces(dir)?;

@@ -76,9 +76,6 @@ impl Grid {
 
     /// Sorts the surface particles of `s` into the buckets of `p`'s table.
     pub(crate) fn build(&mut self, p: &KernelParams, s: &State) {
-        let table = p.grid_table_size as usize;
-        self.starts.clear();
-        self.starts.resize(table + 1, 0);
         // The surface particles 64 at a time: a branch-free test that vectorises, then the set
         // bits (the faces make the pattern too irregular for a branch per particle).
         self.surface.clear();
@@ -89,6 +86,23 @@ impl Grid {
                 bits &= bits - 1;
             }
         }
+        self.sort(p, s);
+    }
+
+    /// [`Grid::build`] on the surface particles `surface` (increasing: what `build` finds), known
+    /// to the caller: a distributed rank keeps the list between cuts instead of scanning every
+    /// particle of the scene each step.
+    pub(crate) fn build_on(&mut self, p: &KernelParams, s: &State, surface: &[u32]) {
+        self.surface.clear();
+        self.surface.extend_from_slice(surface);
+        self.sort(p, s);
+    }
+
+    /// The surface particles in `self.surface` sorted into their buckets.
+    fn sort(&mut self, p: &KernelParams, s: &State) {
+        let table = p.grid_table_size as usize;
+        self.starts.clear();
+        self.starts.resize(table + 1, 0);
         self.own_slot.clear();
         let mut free = true;
         self.own_slot.extend(self.surface.iter().map(|&i| {

@@ -242,6 +242,8 @@ impl DistributedEngine {
         let on = |g: u32| surface(self.flags[g as usize], self.masks[g as usize]);
         c.surface_by = self.owned_by.iter().map(|list| list.iter().copied().filter(|&g| on(g)).collect()).collect();
         c.mine = self.mine.iter().copied().filter(|&j| on(self.part.global[j as usize])).collect();
+        c.all = c.surface_by.concat();
+        c.all.sort_unstable();
     }
 
     /// After the host changed the state: exchange at the next step.
@@ -347,6 +349,8 @@ struct SceneContacts {
     surface_by: Vec<Vec<u32>>,
     /// This rank's owned surface particles, local indices.
     mine: Vec<u32>,
+    /// The scene's surface particles, increasing (the grid's, found at the last change).
+    all: Vec<u32>,
 }
 
 impl SceneContacts {
@@ -361,6 +365,7 @@ impl SceneContacts {
             stats: ContactStats::default(),
             surface_by: Vec::new(),
             mine: Vec::new(),
+            all: Vec::new(),
         }
     }
 
@@ -406,7 +411,7 @@ impl SceneContacts {
             }
         }
         let p = &self.params;
-        self.grid.build(p, &self.scene);
+        self.grid.build_on(p, &self.scene, &self.all);
         let sleep = Sleep::new(p, asleep, labels);
         let start = judged.then_some(&self.start[..]);
         // The search split: rank r takes chunks r, r + R, …; every rank puts all of them
