@@ -293,3 +293,11 @@ fn a_rank_killed_mid_run_ends_every_rank_within_seconds() {
     assert!(code != 0 && code != 124, "mpirun: {code}, {}", String::from_utf8_lossy(&out.stderr));
     assert!(started.elapsed().as_secs() < 60, "the other rank outlived the killed one by {:?}", started.elapsed());
 }
+
+#[test]
+fn a_command_that_runs_in_one_process_is_refused_under_mpirun() {
+    let Some(bin) = mpi_build() else { return };
+    let (code, out, err) = mpirun(&bin, &[(2, strings(&["soak", "--scale", "0.01", "--backends", "cpu"]))]);
+    assert_ne!(code, 0, "{out}{err}");
+    assert!(err.contains("`soak` runs in one process"), "{err}");
+}

@@ -109,6 +109,21 @@ fn main() -> ExitCode {
 }
 
 fn run(command: Command) -> Result<ExitCode, Error> {
+    // Each rank would do the whole of these, and write the same files at once.
+    let single = match &command {
+        Command::Render(_) => Some("render"),
+        Command::Study(_) => Some("study"),
+        Command::Soak(_) => Some("soak"),
+        _ => None,
+    };
+    if let (Some(name), Some(_)) = (single, cluster::world()) {
+        return Err(Error::Distributed {
+            rank: cluster::world().map_or(0, |w| w.rank()),
+            message: format!(
+                "`{name}` runs in one process; start it without mpirun (run, cut, bench and app split a scene)"
+            ),
+        });
+    }
     match command {
         // Under mpirun the app is rank 0's: it leads, the other ranks serve its engine calls.
         Command::App(_) if !cluster::is_root() => cluster::serve().map(|()| ExitCode::SUCCESS),
