@@ -159,6 +159,28 @@ fn a_halo_exchanged_every_2_or_3_steps_gives_the_same_bits_with_each_explicit_in
 }
 
 #[test]
+fn xpbd_exchanging_after_every_colour_is_the_same_bit_for_bit_on_2_3_and_4_ranks() {
+    for (name, flow) in [("cube-drop.toml", DROP), ("cut-demo.toml", CUT)] {
+        let mut s = scene(name);
+        s.sim.integrator = Integrator::Xpbd;
+        assert_same_as_one_process(&s, flow, &[2, 3, 4], &format!("{name}, xpbd"));
+    }
+}
+
+#[test]
+fn implicit_euler_is_refused_naming_the_integrators_that_run_distributed() {
+    let mut s = scene("cube-drop.toml");
+    s.sim.integrator = Integrator::ImplicitEuler;
+    let errors = on_ranks(2, |comm| Simulation::builder().backend(Backend::Cpu).communicator(comm).build(&s).err());
+    for e in errors {
+        match e {
+            Some(Error::Distributed { message, .. }) => assert!(message.contains("xpbd"), "{message}"),
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+    }
+}
+
+#[test]
 fn two_bodies_in_contact_are_the_same_bit_for_bit_on_2_3_and_4_ranks() {
     let s = scene("two-bodies.toml");
     assert_same_as_one_process(&s, DROP, &[2, 3, 4], "two-bodies");

@@ -78,9 +78,9 @@ fn assert_same_snapshot(bin: &Path, args: &[&str], what: &str) {
 }
 
 #[test]
-fn run_under_mpirun_saves_the_snapshot_one_process_saves_with_each_explicit_integrator() {
+fn run_under_mpirun_saves_the_snapshot_one_process_saves_with_each_explicit_integrator_and_xpbd() {
     let Some(bin) = mpi_build() else { return };
-    for integrator in ["seed-verlet", "symplectic-euler", "explicit-euler", "velocity-verlet"] {
+    for integrator in ["seed-verlet", "symplectic-euler", "explicit-euler", "velocity-verlet", "xpbd"] {
         let args = ["run", "--scene", "scenes/cube-drop.toml", "--steps", "2000", "--integrator", integrator];
         assert_same_snapshot(&bin, &args, &format!("cube-drop-{integrator}"));
     }

@@ -162,6 +162,10 @@ pub(crate) struct CpuEngine {
     /// Per particle, whether it belongs to another rank's subdomain ([`Sleep::halo`]); empty
     /// for one process.
     halo: Vec<bool>,
+    /// A distributed subdomain's halo made exact after every XPBD colour (`crate::distributed`),
+    /// and the first error it met (returned when the pass ends).
+    colour_sync: Option<ColourSync>,
+    sync_failed: Option<Error>,
 }
 
 impl CpuEngine {
@@ -190,6 +194,8 @@ impl CpuEngine {
             contact_stats: ContactStats::default(),
             cells: Vec::new(),
             halo: Vec::new(),
+            colour_sync: None,
+            sync_failed: None,
         }
     }
 
@@ -225,11 +231,13 @@ impl CpuEngine {
                 for _ in 0..scheme.iterations() {
                     for colour in 0..xpbd::COLOURS {
                         xpbd::project(p, layout, &mut self.state, x, colour);
+                        sync_colour(&mut self.colour_sync, &mut self.sync_failed, &mut self.state);
                     }
                     // The cells' volume constraints after the links, in every sweep.
                     if p.volume() {
                         for colour in 0..xpbd::CELL_COLOURS {
                             xpbd::project_cells(p, layout, &mut self.state, x, colour);
+                            sync_colour(&mut self.colour_sync, &mut self.sync_failed, &mut self.state);
                         }
                     }
                     // The walls as constraints, in every sweep.
@@ -328,6 +336,9 @@ impl CpuEngine {
                     continue;
                 }
                 let (v, m) = self.run(self.scheme, pass);
+                if let Some(e) = self.sync_failed.take() {
+                    return Err(e);
+                }
                 verdict = verdict.max(v);
                 moving |= m;
             }
@@ -355,6 +366,12 @@ impl CpuEngine {
     /// Steps counted by the sleep clock (every step, asleep or not).
     pub(crate) fn clock(&self) -> u64 {
         self.sleep_clock.clock as u64
+    }
+
+    /// Makes a subdomain's halo exact after every XPBD colour (its corrections reach a link
+    /// further each colour).
+    pub(crate) fn set_colour_sync(&mut self, sync: ColourSync) {
+        self.colour_sync = Some(sync);
     }
 
     /// Marks the particles another rank owns ([`Sleep::halo`]).
@@ -393,6 +410,19 @@ impl CpuEngine {
                 *x = [s.pos[0][i], s.pos[1][i], s.pos[2][i]];
             }
         }
+    }
+}
+
+/// What a distributed subdomain runs after every XPBD colour: its halo's positions made the
+/// owners'.
+pub(crate) type ColourSync = Box<dyn FnMut(&mut State) -> Result<(), Error> + Send + Sync>;
+
+/// Runs the colour sync, if any, keeping its first error.
+fn sync_colour(sync: &mut Option<ColourSync>, failed: &mut Option<Error>, state: &mut State) {
+    if let (Some(f), None) = (sync.as_mut(), failed.as_ref())
+        && let Err(e) = f(state)
+    {
+        *failed = Some(e);
     }
 }
 

@@ -112,15 +112,17 @@ pub(crate) struct Subdomain {
 }
 
 impl Subdomain {
-    /// Rank `rank`'s planes of `layout` by `slabs`, with `halo_planes` planes either side.
-    pub(crate) fn new(layout: &Layout, slabs: &Slabs, rank: usize, halo_planes: u32) -> Self {
+    /// Rank `rank`'s planes of `layout` by `slabs`, with `halo_planes` planes either side, the
+    /// first at a multiple of `align` (XPBD's colours follow the coordinates modulo 4: a bend
+    /// link's parity is that of c / 2; from a multiple of 4 the part's colours are the body's).
+    pub(crate) fn new(layout: &Layout, slabs: &Slabs, rank: usize, halo_planes: u32, align: usize) -> Self {
         let axis = slabs.axis;
         let (mut lattices, mut bodies, mut global, mut owned) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (b, span) in layout.spans().iter().enumerate() {
             let mine: Vec<usize> = (0..slabs.owner[b].len()).filter(|&c| slabs.owner[b][c] as usize == rank).collect();
             let (Some(&first), Some(&last)) = (mine.first(), mine.last()) else { continue };
             let n = span.lattice.dims[axis] as usize;
-            let lo = first.saturating_sub(halo_planes as usize);
+            let lo = first.saturating_sub(halo_planes as usize) / align * align;
             let hi = (last + 1 + halo_planes as usize).min(n);
             let lattice = part_of(&span.lattice, axis, lo as i32, hi as i32);
             let mut shift = IVec3::ZERO;

@@ -96,18 +96,19 @@ impl DistributedEngine {
         let (rank, ranks) = (comm.rank(), comm.size());
         let refuse = |message: String| Err(Error::Distributed { rank, message });
         let integrator = scene.sim.integrator;
-        if matches!(integrator, Integrator::Xpbd | Integrator::ImplicitEuler) {
+        if integrator == Integrator::ImplicitEuler {
             return refuse(format!(
-                "the {integrator} integrator is not distributed yet (its solver couples every particle in \
-                 every sweep); use an explicit integrator (seed-verlet, symplectic-euler, explicit-euler, \
-                 velocity-verlet) or one process"
+                "the {integrator} integrator is not distributed yet (its conjugate gradients couple every \
+                 particle in every iteration); use an explicit integrator (seed-verlet, symplectic-euler, \
+                 explicit-euler, velocity-verlet), xpbd, or one process"
             ));
         }
         agree_on_scene(&*comm, &params, &state)?;
         let latency = exchange_latency(&*comm)?;
         let whole = slabs(scene, layout, ranks);
         // Contacts and sleeping need every step's motion of every rank: an exchange a step.
-        let every_step = params.contacts() || params.sleep_speed > 0.0;
+        // XPBD exchanges after every colour as well.
+        let every_step = params.contacts() || params.sleep_speed > 0.0 || integrator == Integrator::Xpbd;
         if let Some(m) = asked.filter(|m| !(1..=MAX_STEPS_PER_EXCHANGE).contains(m)) {
             return refuse(format!(
                 "{m} steps per exchange is out of range; ask for 1 to {MAX_STEPS_PER_EXCHANGE}, or leave the choice to the engine"
@@ -120,7 +121,8 @@ impl DistributedEngine {
         };
         let halo_planes = REACH_PLANES * steps_per_exchange;
         whole.check(halo_planes, rank)?;
-        let part = Subdomain::new(layout, &whole, rank, halo_planes);
+        let align = if integrator == Integrator::Xpbd { 4 } else { 1 };
+        let part = Subdomain::new(layout, &whole, rank, halo_planes, align);
 
         // Who sends what to whom: each rank asks the owners of its halo particles for them.
         let mut asks = vec![Vec::<u32>::new(); ranks];
@@ -160,6 +162,10 @@ impl DistributedEngine {
         let local_params = params.for_part(&part.layout, &part.bodies);
         let mut local = CpuEngine::new(part.layout.clone(), local_params, integrator, local_state);
         local.set_halo(part.owned.iter().map(|&o| !o).collect());
+        if integrator == Integrator::Xpbd {
+            let (c, out, into) = (comm.clone(), send.clone(), recv.clone());
+            local.set_colour_sync(Box::new(move |s| exchange_positions(&*c, &out, &into, s)));
+        }
         local.set_labels(part.global.iter().map(|&g| labels[g as usize]).collect());
 
         let halo_bytes_per_exchange = comm
@@ -310,6 +316,34 @@ fn choose_steps_per_exchange(s: &Slabs, particles: usize, latency: f64) -> u32 {
     let best = (latency / (REACH_PLANES as f64 * sides * plane * PARTICLE_STEP_SECONDS)).sqrt().round();
     let room = (s.positions / (ranks * REACH_PLANES as usize)).max(1) as u32;
     (best as u32).clamp(1, MAX_STEPS_PER_EXCHANGE).min(room)
+}
+
+/// The positions of the owned particles each rank holds in its halo (`send`), sent; those the
+/// owners sent written into this rank's halo (`recv`).
+fn exchange_positions(
+    comm: &dyn Communicator,
+    send: &[Vec<u32>],
+    recv: &[Vec<u32>],
+    s: &mut State,
+) -> Result<(), Error> {
+    let outgoing = send
+        .iter()
+        .map(|list| {
+            let m: Vec<f32> =
+                list.iter().flat_map(|&j| (0..3).map(move |a| (a, j as usize))).map(|(a, j)| s.pos[a][j]).collect();
+            bytemuck::cast_slice(&m).to_vec()
+        })
+        .collect();
+    let inbox = comm.exchange(outgoing)?;
+    for (bytes, list) in inbox.iter().zip(recv) {
+        let m: Vec<f32> = bytemuck::pod_collect_to_vec(bytes);
+        for (&j, x) in list.iter().zip(m.chunks_exact(3)) {
+            for a in 0..3 {
+                s.pos[a][j as usize] = x[a];
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The subdomain's particles of the whole `state`: links to particles outside it dropped, the
