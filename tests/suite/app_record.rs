@@ -34,7 +34,7 @@ fn run_app(dir: &Path, name: &str, frames: u32, extra: &[&std::ffi::OsStr]) -> V
 /// The session: the CPU engine, a selection click, a panel edit of Δs, three blade steps with
 /// the scene's blade (which split the block), a drag, then a new blade from three clicks and a
 /// panel edit of its width.
-const SESSION: &str = "1 engine cpu
+pub(crate) const SESSION: &str = "1 engine cpu
 2 tool select
 3 click 640 400
 4 tool cut

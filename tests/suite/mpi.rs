@@ -172,26 +172,6 @@ fn a_springcut_without_the_mpi_feature_under_mpirun_says_how_to_build_one() {
     assert!(err.contains("--features mpi"), "{err}");
 }
 
-/// The session of `app_record.rs`: the CPU engine, a selection click, three blade steps that
-/// split the block, a drag, a new blade from three clicks.
-const SESSION: &str = "1 engine cpu
-2 tool select
-3 click 640 400
-4 tool cut
-4 set blade_step 0.45
-5 key c
-6 key c
-7 key c
-9 tool drag
-9 set drag_strength 20000
-10 drag 640 400 900 400 8
-22 tool blade
-23 click 560 430
-24 click 760 390
-25 click 660 230
-26 set blade_width 0.3
-";
-
 #[cfg(feature = "app")]
 #[test]
 fn the_app_under_mpirun_ends_a_scripted_session_in_the_state_one_process_ends_in() {
@@ -201,7 +181,8 @@ fn the_app_under_mpirun_ends_a_scripted_session_in_the_state_one_process_ends_in
     }
     let dir = crate::window::fresh_dir("mpi", "app");
     let script = dir.join("session.txt");
-    std::fs::write(&script, SESSION).unwrap();
+    // The session `app_record.rs` replays: selection, three blade steps, a drag, a new blade.
+    std::fs::write(&script, crate::app_record::SESSION).unwrap();
     let args = |name: &str| {
         let report = dir.join(format!("{name}.json"));
         let a = ["app", "--scene", "scenes/cut-demo.toml", "--frames", "34", "--script"];
